@@ -1,0 +1,1 @@
+//! Criterion benchmarks of ZonoReach live in `benches/`; this library is empty.

@@ -1,0 +1,13 @@
+//! The contract both ZonoReach processes compile against: the fixed-size linear algebra
+//! vocabulary ([`linalg`]) and the system models of the paper's section 5 ([`model`]).
+//!
+//! Nothing here allocates.
+
+pub mod linalg;
+pub mod model;
+
+pub use linalg::{Matrix, Vector};
+pub use model::{
+    DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError, Pendulum,
+    PendulumGravity, wrap_angle,
+};
