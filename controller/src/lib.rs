@@ -4,3 +4,6 @@
 pub mod discretize;
 pub mod frt;
 pub mod zonotope;
+
+#[cfg(test)]
+pub(crate) mod testutil;
