@@ -1,0 +1,474 @@
+//! The forward reachable tube (section 4.1, eq. 17) and the intermediate target (section 4.2,
+//! eq. 19; Algorithm 1, lines 4–9).
+//!
+//! From a point x0 the recurrence X_{j+1} = A_d X_j + B_d U + E_d (eq. 17) gives zonotopes
+//!
+//! ```text
+//! FRS_j = { c_j + sum_{i<j} alpha_i g_i },   c_j = A_d c_{j-1} + B_d u_c + E_d,  c_0 = x0,
+//!                                           g_i = A_d^i B_d u_r,
+//! ```
+//!
+//! where U = [u_c - u_r, u_c + u_r]. FRS_j uses the first j generators, so all k sets share one
+//! array of k generators and the tube stores k centres and k generators: O(k) memory, no
+//! allocation. Generator g_i multiplies the input applied i steps before the end, so a point with
+//! coefficients alpha is reached by the admissible inputs u_t = u_c + u_r alpha_{j-1-t},
+//! t = 0..j-1 (the "inverse problem" of section 3.1; NOTES.md).
+//!
+//! No order reduction is applied, as in the paper ("such order reduction is not conducted");
+//! [`crate::zonotope::Zonotope::reduce`] is available for sets that do not need the input
+//! sequence.
+
+use crate::discretize::DiscreteModel;
+use crate::zonotope::{ZonoRef, ZonotopeError};
+use core::fmt;
+use heapless::Vec as HVec;
+use zonoreach_shared::{InputBox, Matrix, Vector};
+
+/// Why the forward tube or the intermediate target could not be computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FrtError {
+    /// The horizon k is 0.
+    ZeroHorizon,
+    /// The horizon k exceeds the compiled capacity `K`.
+    HorizonAboveCapacity {
+        /// The horizon asked for.
+        k: usize,
+        /// The compiled capacity.
+        capacity: usize,
+    },
+    /// A state, target or model entry is NaN or infinite.
+    NonFinite {
+        /// Which value.
+        what: &'static str,
+    },
+    /// The intermediate target was asked for before any tube was computed.
+    NotComputed,
+    /// A zonotope operation failed (cannot happen with a tube's own buffers; reported, not
+    /// hidden).
+    Zonotope(ZonotopeError),
+}
+
+impl fmt::Display for FrtError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::ZeroHorizon => write!(f, "FRT horizon k is 0; it must be at least 1 step"),
+            Self::HorizonAboveCapacity { k, capacity } => write!(
+                f,
+                "FRT horizon k = {k} exceeds the compiled capacity of {capacity} steps; \
+                 use k <= {capacity} or build with a larger capacity"
+            ),
+            Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
+            Self::NotComputed => {
+                write!(f, "no forward tube has been computed yet; call compute() first")
+            }
+            Self::Zonotope(e) => write!(f, "zonotope operation failed: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for FrtError {}
+
+impl From<ZonotopeError> for FrtError {
+    fn from(e: ZonotopeError) -> Self {
+        Self::Zonotope(e)
+    }
+}
+
+/// The forward reachable tube FRS_1..FRS_k of a discrete affine model from a point, for horizons
+/// up to the compiled capacity `K`. Create once, then [`ForwardTube::compute`] at every replan.
+///
+/// # Memory
+/// `size_of::<ForwardTube<V, K>>()` is about `K * (2 * size_of::<V>() + 8)` bytes: 5 KiB for 2-D
+/// with K = 128, 7 KiB for 3-D. Everything is inline; nothing is allocated.
+#[derive(Debug, Clone)]
+pub struct ForwardTube<V: Vector, const K: usize> {
+    k: usize,
+    /// centers[j - 1] is the centre of FRS_j.
+    centers: [V; K],
+    /// generators[i] = A_d^i B_d u_r.
+    generators: [V; K],
+    input: Option<InputBox>,
+    /// Scratch coefficients of the latest projection.
+    alpha: [f64; K],
+}
+
+impl<V: Vector, const K: usize> Default for ForwardTube<V, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// The intermediate target x_int of eq. (19) with the FRS it lies on and the inputs that reach it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntermediateTarget<V, const K: usize> {
+    /// x_int: the target itself if it lies in the tube (Algorithm 1, line 6), else the point of
+    /// the tube closest to it (line 8, eq. 19).
+    pub point: V,
+    /// j: the FRS (1..=k) that holds x_int; the first one when several do.
+    pub step: usize,
+    /// ||x_int - x_target|| (0 when the target is in the tube).
+    pub distance: f64,
+    /// Whether the target lies in the tube (Algorithm 1, line 5).
+    pub target_in_frt: bool,
+    /// The admissible input sequence u_0..u_{j-1} (each in U) that takes the discrete model from
+    /// x0 to x_int in j steps.
+    pub inputs: HVec<f64, K>,
+}
+
+impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
+    /// An empty result, to be filled by [`ForwardTube::intermediate_target`].
+    #[must_use]
+    pub fn new() -> Self {
+        Self { point: V::ZERO, step: 0, distance: f64::INFINITY, target_in_frt: false, inputs: HVec::new() }
+    }
+}
+
+impl<V: Vector, const K: usize> Default for IntermediateTarget<V, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<V: Vector, const K: usize> ForwardTube<V, K> {
+    /// An empty tube with capacity `K` steps.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            k: 0,
+            centers: [V::ZERO; K],
+            generators: [V::ZERO; K],
+            input: None,
+            alpha: [0.0; K],
+        }
+    }
+
+    /// The compiled capacity `K`.
+    #[must_use]
+    pub const fn capacity(&self) -> usize {
+        K
+    }
+
+    /// The horizon k of the last computed tube (0 before the first).
+    #[must_use]
+    pub fn horizon(&self) -> usize {
+        self.k
+    }
+
+    /// Computes FRS_1..FRS_k of `model` from `x0` with inputs in `input` (eq. 17).
+    ///
+    /// # Errors
+    /// [`FrtError::ZeroHorizon`], [`FrtError::HorizonAboveCapacity`], or
+    /// [`FrtError::NonFinite`] for a non-finite x0 or model (the tube is then left empty).
+    pub fn compute(
+        &mut self,
+        model: &DiscreteModel<V>,
+        x0: V,
+        input: InputBox,
+        k: usize,
+    ) -> Result<(), FrtError> {
+        if k == 0 {
+            return Err(FrtError::ZeroHorizon);
+        }
+        if k > K {
+            return Err(FrtError::HorizonAboveCapacity { k, capacity: K });
+        }
+        if !x0.is_finite() {
+            return Err(FrtError::NonFinite { what: "initial state x0" });
+        }
+        if !(model.ad.is_finite() && model.bd.is_finite() && model.ed.is_finite()) {
+            return Err(FrtError::NonFinite { what: "discrete model (A_d, B_d, E_d)" });
+        }
+        self.k = 0;
+        let drift = model.bd * input.center() + model.ed;
+        let mut c = x0;
+        let mut g = model.bd * input.radius();
+        for j in 0..k {
+            c = model.ad * c + drift;
+            self.centers[j] = c;
+            self.generators[j] = g;
+            g = model.ad * g;
+        }
+        if !(c.is_finite() && self.generators[k - 1].is_finite()) {
+            return Err(FrtError::NonFinite { what: "propagated reachable set" });
+        }
+        self.k = k;
+        self.input = Some(input);
+        Ok(())
+    }
+
+    /// FRS_j for 1 <= j <= k, as a borrowed zonotope (`None` outside that range).
+    #[must_use]
+    pub fn frs(&self, j: usize) -> Option<ZonoRef<'_, V>> {
+        if j == 0 || j > self.k {
+            return None;
+        }
+        Some(ZonoRef::new(self.centers[j - 1], &self.generators[..j]))
+    }
+
+    /// Whether `x` lies in some FRS of the tube (Algorithm 1, line 5).
+    ///
+    /// # Errors
+    /// [`FrtError::NotComputed`] before the first tube, [`FrtError::NonFinite`] for a bad point.
+    pub fn contains(&self, x: V) -> Result<bool, FrtError> {
+        if self.k == 0 {
+            return Err(FrtError::NotComputed);
+        }
+        for j in 1..=self.k {
+            if let Some(z) = self.frs(j) {
+                if z.contains(x).map_err(|_| FrtError::NonFinite { what: "query point" })? {
+                    return Ok(true);
+                }
+            }
+        }
+        Ok(false)
+    }
+
+    /// The intermediate target of eq. (19) for `target`, written into `out` (Algorithm 1,
+    /// lines 5–9): the first FRS that contains the target gives x_int = x_target; otherwise x_int
+    /// is the closest point over all FRSs, the earliest j on exact ties. Each FRS is projected
+    /// with GJK, warm-started from the previous FRS's direction.
+    ///
+    /// # Errors
+    /// [`FrtError::NotComputed`] before the first tube, [`FrtError::NonFinite`] for a non-finite
+    /// target.
+    pub fn intermediate_target(
+        &mut self,
+        target: V,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<(), FrtError> {
+        let Some(input) = self.input.filter(|_| self.k > 0) else {
+            return Err(FrtError::NotComputed);
+        };
+        if !target.is_finite() {
+            return Err(FrtError::NonFinite { what: "target" });
+        }
+        out.distance = f64::INFINITY;
+        out.target_in_frt = false;
+        out.step = 0;
+        out.inputs.clear();
+        let mut warm = None;
+        for j in 1..=self.k {
+            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+            let pr = z.project_into(target, &mut self.alpha[..j], warm)?;
+            warm = if pr.inside { None } else { Some(-pr.direction) };
+            if pr.inside || pr.distance < out.distance {
+                out.point = if pr.inside { target } else { pr.point };
+                out.distance = if pr.inside { 0.0 } else { pr.distance };
+                out.step = j;
+                out.target_in_frt = pr.inside;
+                out.inputs.clear();
+                for t in 0..j {
+                    // Cannot fail: j <= k <= K.
+                    let _ = out.inputs.push(input.from_coefficient(self.alpha[j - 1 - t]));
+                }
+                if pr.inside {
+                    break;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Applies an input sequence to the discrete model from `x0`: the state after the last input.
+#[must_use]
+pub fn simulate_inputs<V: Vector>(model: &DiscreteModel<V>, x0: V, inputs: &[f64]) -> V {
+    inputs.iter().fold(x0, |x, &u| model.step(x, u))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretize::discretize;
+    use crate::testutil::Rng;
+    use glam::{DVec2, DVec3};
+    use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+
+    fn di_model() -> DiscreteModel<DVec2> {
+        let lin = DoubleIntegrator::default().linearize(DVec2::new(0.5, 0.25), 0.0).unwrap();
+        discretize(&lin, 0.01).unwrap()
+    }
+
+    #[test]
+    fn frs_sets_match_step_by_step_propagation() {
+        // Eq. (17) by explicit zonotope operations: X_{j+1} = A_d X_j + B_d U + E_d.
+        use crate::zonotope::Zonotope;
+        let lin = DubinsCar::default().linearize(DVec3::new(-2.0, 0.5, 0.5), 0.2).unwrap();
+        let model = discretize(&lin, 0.01).unwrap();
+        let u = InputBox::new(-1.0, 0.5).unwrap();
+        let mut tube = ForwardTube::<DVec3, 16>::new();
+        tube.compute(&model, DVec3::new(-2.0, 0.5, 0.5), u, 12).unwrap();
+        let mut x = Zonotope::<DVec3, 16>::point(DVec3::new(-2.0, 0.5, 0.5)).unwrap();
+        let mut rng = Rng::new(3);
+        for j in 1..=12 {
+            x.affine_map(model.ad, model.ed);
+            x.add_input_box(model.bd, u).unwrap();
+            let frs = tube.frs(j).unwrap();
+            for _ in 0..50 {
+                let d: DVec3 = rng.vector(1.0);
+                assert!((frs.support(d) - x.support(d)).abs() < 1e-13, "FRS_{j}");
+            }
+        }
+        assert!(tube.frs(0).is_none() && tube.frs(13).is_none());
+    }
+
+    fn check_inputs_land<V: Vector, const K: usize>(
+        model: &DiscreteModel<V>,
+        x0: V,
+        u: InputBox,
+        it: &IntermediateTarget<V, K>,
+    ) {
+        assert_eq!(it.inputs.len(), it.step);
+        assert!(it.inputs.iter().all(|&v| u.contains(v)), "inputs outside U");
+        let x = simulate_inputs(model, x0, &it.inputs);
+        assert!((x - it.point).length() <= 1e-9, "inputs land at {x:?}, x_int {:?}", it.point);
+    }
+
+    #[test]
+    fn double_integrator_intermediate_target_is_reached_by_its_inputs() {
+        let model = di_model();
+        let u = DoubleIntegrator::default().input_box();
+        let x0 = DVec2::new(0.5, 0.25);
+        let mut tube = ForwardTube::<DVec2, 64>::new();
+        tube.compute(&model, x0, u, 50).unwrap();
+        let mut it = IntermediateTarget::new();
+        tube.intermediate_target(DVec2::ZERO, &mut it).unwrap();
+        assert!(!it.target_in_frt);
+        check_inputs_land(&model, x0, u, &it);
+        // It is the closest point over all FRSs: no FRS is closer (distance computed separately).
+        for j in 1..=50 {
+            let d = tube.frs(j).unwrap().distance(DVec2::ZERO).unwrap();
+            assert!(d >= it.distance - 1e-12, "FRS_{j} is closer: {d} < {}", it.distance);
+        }
+        assert!((it.point.length() - it.distance).abs() < 1e-15);
+        assert!(!tube.contains(DVec2::ZERO).unwrap());
+    }
+
+    #[test]
+    fn target_inside_the_tube_becomes_the_intermediate_target() {
+        let model = di_model();
+        let u = DoubleIntegrator::default().input_box();
+        let x0 = DVec2::new(0.02, 0.05);
+        let mut tube = ForwardTube::<DVec2, 64>::new();
+        tube.compute(&model, x0, u, 50).unwrap();
+        let mut it = IntermediateTarget::new();
+        tube.intermediate_target(DVec2::ZERO, &mut it).unwrap();
+        assert!(it.target_in_frt);
+        assert_eq!(it.point, DVec2::ZERO);
+        assert_eq!(it.distance, 0.0);
+        check_inputs_land(&model, x0, u, &it);
+        // The first FRS that contains the target.
+        assert!(!tube.frs(it.step - 1).is_some_and(|z| z.contains(DVec2::ZERO).unwrap()));
+        assert!(tube.contains(DVec2::ZERO).unwrap());
+    }
+
+    #[test]
+    fn random_linearisations_land_on_x_int() {
+        let mut rng = Rng::new(21);
+        let car = DubinsCar::default();
+        let pend = Pendulum::paper(PendulumGravity::CentreOfMass);
+        let mut tube3 = ForwardTube::<DVec3, 64>::new();
+        let mut tube2 = ForwardTube::<DVec2, 64>::new();
+        let mut it3 = IntermediateTarget::new();
+        let mut it2 = IntermediateTarget::new();
+        for trial in 0..40 {
+            let x0 = DVec3::new(rng.uniform() * 3.0, rng.uniform() * 3.0, rng.uniform() * 3.0);
+            let model = discretize(&car.linearize(x0, rng.uniform()).unwrap(), 0.01).unwrap();
+            let target: DVec3 = x0 + rng.vector::<DVec3>(if trial % 2 == 0 { 0.05 } else { 2.0 });
+            let k = 1 + trial % 50;
+            tube3.compute(&model, x0, car.input_box(), k).unwrap();
+            tube3.intermediate_target(target, &mut it3).unwrap();
+            check_inputs_land(&model, x0, car.input_box(), &it3);
+
+            let x0 = DVec2::new(rng.uniform(), rng.uniform() * 3.0);
+            let model = discretize(&pend.linearize(x0, 0.0).unwrap(), 0.01).unwrap();
+            let target = x0 + rng.vector::<DVec2>(if trial % 2 == 0 { 0.01 } else { 1.0 });
+            tube2.compute(&model, x0, pend.input_box(), k).unwrap();
+            tube2.intermediate_target(target, &mut it2).unwrap();
+            check_inputs_land(&model, x0, pend.input_box(), &it2);
+        }
+    }
+
+    #[test]
+    fn small_tube_matches_vertex_enumeration() {
+        // k = 6: every FRS has at most 2^6 vertices; the closest vertex-hull point by brute force.
+        let model = di_model();
+        let u = DoubleIntegrator::default().input_box();
+        let mut rng = Rng::new(22);
+        let mut tube = ForwardTube::<DVec2, 8>::new();
+        let mut it = IntermediateTarget::new();
+        for _ in 0..50 {
+            let x0 = DVec2::new(rng.uniform() * 0.01, rng.uniform() * 0.05);
+            let target = x0 + rng.vector::<DVec2>(0.002);
+            tube.compute(&model, x0, u, 6).unwrap();
+            tube.intermediate_target(target, &mut it).unwrap();
+            // Brute force: distance from target to the densest sampling of each FRS's
+            // vertices and edges (all 2^j sign patterns, segments between neighbours along each
+            // generator).
+            let mut best = f64::INFINITY;
+            for j in 1..=6 {
+                let z = tube.frs(j).unwrap();
+                for mask in 0..1usize << j {
+                    let mut v = z.center;
+                    for (i, &g) in z.generators.iter().enumerate() {
+                        v += if mask & (1 << i) != 0 { g } else { -g };
+                    }
+                    for (i, &g) in z.generators.iter().enumerate() {
+                        if mask & (1 << i) != 0 {
+                            // Edge from v to v - 2g: closest point on the segment.
+                            let e = -g * 2.0;
+                            let t = ((target - v).dot(e) / e.dot(e)).clamp(0.0, 1.0);
+                            best = best.min((v + e * t - target).length());
+                        }
+                    }
+                }
+            }
+            if it.target_in_frt {
+                assert_eq!(it.distance, 0.0);
+            } else {
+                // Outside every FRS the closest point lies on an edge of one of them.
+                assert!((it.distance - best).abs() < 1e-12, "{} vs {best}", it.distance);
+            }
+        }
+    }
+
+    #[test]
+    fn bad_input_is_a_typed_error() {
+        let model = di_model();
+        let u = DoubleIntegrator::default().input_box();
+        let mut tube = ForwardTube::<DVec2, 8>::new();
+        let mut it = IntermediateTarget::new();
+        assert_eq!(tube.intermediate_target(DVec2::ZERO, &mut it), Err(FrtError::NotComputed));
+        assert_eq!(tube.compute(&model, DVec2::ZERO, u, 0), Err(FrtError::ZeroHorizon));
+        assert_eq!(
+            tube.compute(&model, DVec2::ZERO, u, 9),
+            Err(FrtError::HorizonAboveCapacity { k: 9, capacity: 8 })
+        );
+        assert!(matches!(
+            tube.compute(&model, DVec2::new(f64::NAN, 0.0), u, 5),
+            Err(FrtError::NonFinite { .. })
+        ));
+        let mut bad = model;
+        bad.bd.x = f64::INFINITY;
+        assert!(matches!(tube.compute(&bad, DVec2::ZERO, u, 5), Err(FrtError::NonFinite { .. })));
+        tube.compute(&model, DVec2::ZERO, u, 5).unwrap();
+        assert!(matches!(
+            tube.intermediate_target(DVec2::new(0.0, f64::NAN), &mut it),
+            Err(FrtError::NonFinite { what: "target" })
+        ));
+        let msg = FrtError::HorizonAboveCapacity { k: 9, capacity: 8 }.to_string();
+        assert!(msg.contains("k = 9") && msg.contains("8"), "{msg}");
+        // Infinite results of a wildly unstable model are reported, not propagated.
+        let unstable = DiscreteModel {
+            ad: <glam::DMat2 as Matrix<DVec2>>::IDENTITY * 1e200,
+            bd: DVec2::ONE,
+            ed: DVec2::ZERO,
+            dt: 0.01,
+        };
+        assert!(matches!(
+            tube.compute(&unstable, DVec2::ONE, u, 5),
+            Err(FrtError::NonFinite { what: "propagated reachable set" })
+        ));
+        assert_eq!(tube.horizon(), 0);
+    }
+}
