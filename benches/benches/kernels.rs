@@ -1,2 +1,103 @@
-//! placeholder
-fn main() {}
+//! Criterion benchmarks of the ZonoReach kernels: discretisation, FRT + intermediate target.
+//!
+//! Inputs are prepared outside the timed closures and passed through `black_box`.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use glam::{DVec2, DVec3};
+use std::hint::black_box;
+use zonoreach_controller::discretize::discretize;
+use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};
+use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+
+const DT: f64 = 0.01;
+
+fn bench_discretize(c: &mut Criterion) {
+    let mut g = c.benchmark_group("discretize");
+    let di = DoubleIntegrator::default()
+        .linearize(DVec2::new(0.5, 0.25), 0.0)
+        .expect("valid state");
+    let pend = Pendulum::paper(PendulumGravity::CentreOfMass)
+        .linearize(DVec2::new(core::f64::consts::PI / 12.0, 0.0), 0.0)
+        .expect("valid state");
+    let car = DubinsCar::default()
+        .linearize(DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6), 0.0)
+        .expect("valid state");
+    g.bench_function("double-integrator", |b| {
+        b.iter(|| discretize(black_box(&di), black_box(DT)))
+    });
+    g.bench_function("pendulum", |b| {
+        b.iter(|| discretize(black_box(&pend), black_box(DT)))
+    });
+    g.bench_function("dubins", |b| {
+        b.iter(|| discretize(black_box(&car), black_box(DT)))
+    });
+    g.finish();
+}
+
+fn bench_frt(c: &mut Criterion) {
+    let mut g = c.benchmark_group("frt_intermediate_target");
+    let di = DoubleIntegrator::default();
+    let x0 = DVec2::new(0.5, 0.25);
+    let m2 = discretize(&di.linearize(x0, 0.0).expect("valid"), DT).expect("valid");
+    let mut tube2 = Box::new(ForwardTube::<DVec2, 256>::new());
+    let mut it2 = Box::new(IntermediateTarget::<DVec2, 256>::new());
+    g.bench_function("double-integrator/k=50", |b| {
+        b.iter(|| {
+            tube2
+                .compute(black_box(&m2), black_box(x0), di.input_box(), 50)
+                .expect("ok");
+            tube2
+                .intermediate_target(black_box(DVec2::ZERO), &mut it2)
+                .expect("ok");
+            black_box(it2.distance)
+        })
+    });
+    let car = DubinsCar::default();
+    let y0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    let m3 = discretize(&car.linearize(y0, 0.0).expect("valid"), DT).expect("valid");
+    let mut tube3 = Box::new(ForwardTube::<DVec3, 256>::new());
+    let mut it3 = Box::new(IntermediateTarget::<DVec3, 256>::new());
+    g.bench_function("dubins/k=40", |b| {
+        b.iter(|| {
+            tube3
+                .compute(black_box(&m3), black_box(y0), car.input_box(), 40)
+                .expect("ok");
+            tube3
+                .intermediate_target(black_box(DVec3::ZERO), &mut it3)
+                .expect("ok");
+            black_box(it3.distance)
+        })
+    });
+    g.finish();
+
+    // Scaling with the horizon k.
+    let mut g = c.benchmark_group("frt_scaling_k");
+    for k in [10usize, 25, 50, 100, 200] {
+        g.bench_with_input(BenchmarkId::new("double-integrator", k), &k, |b, &k| {
+            b.iter(|| {
+                tube2
+                    .compute(&m2, black_box(x0), di.input_box(), k)
+                    .expect("ok");
+                tube2
+                    .intermediate_target(black_box(DVec2::ZERO), &mut it2)
+                    .expect("ok");
+                black_box(it2.distance)
+            })
+        });
+        g.bench_with_input(BenchmarkId::new("dubins", k), &k, |b, &k| {
+            b.iter(|| {
+                tube3
+                    .compute(&m3, black_box(y0), car.input_box(), k)
+                    .expect("ok");
+                tube3
+                    .intermediate_target(black_box(DVec3::ZERO), &mut it3)
+                    .expect("ok");
+                black_box(it3.distance)
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_discretize, bench_frt);
+criterion_main!(benches);

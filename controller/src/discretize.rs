@@ -63,7 +63,10 @@ impl fmt::Display for DiscretizeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::InvalidTimeStep { dt } => {
-                write!(f, "time step dt = {dt} must be a finite number greater than 0")
+                write!(
+                    f,
+                    "time step dt = {dt} must be a finite number greater than 0"
+                )
             }
             Self::NonFiniteModel => {
                 write!(f, "the linear model (A, B, E) has a NaN or infinite entry")
@@ -87,7 +90,10 @@ const TAYLOR_ORDER: u32 = 20;
 /// [`DiscretizeError::InvalidTimeStep`] if dt is not finite and positive,
 /// [`DiscretizeError::NonFiniteModel`] if A is not finite, [`DiscretizeError::Overflow`] if the
 /// result is not finite.
-pub fn exp_and_phi<V: Vector>(a: V::Matrix, dt: f64) -> Result<(V::Matrix, V::Matrix), DiscretizeError> {
+pub fn exp_and_phi<V: Vector>(
+    a: V::Matrix,
+    dt: f64,
+) -> Result<(V::Matrix, V::Matrix), DiscretizeError> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(DiscretizeError::InvalidTimeStep { dt });
     }
@@ -128,14 +134,24 @@ pub fn exp_and_phi<V: Vector>(a: V::Matrix, dt: f64) -> Result<(V::Matrix, V::Ma
 ///
 /// # Errors
 /// As [`exp_and_phi`]; also [`DiscretizeError::NonFiniteModel`] if B or E is not finite.
-pub fn discretize<V: Vector>(model: &LinearModel<V>, dt: f64) -> Result<DiscreteModel<V>, DiscretizeError> {
+pub fn discretize<V: Vector>(
+    model: &LinearModel<V>,
+    dt: f64,
+) -> Result<DiscreteModel<V>, DiscretizeError> {
     if !model.is_finite() {
         return Err(DiscretizeError::NonFiniteModel);
     }
     let (ad, phi) = exp_and_phi::<V>(model.a, dt)?;
-    let out = DiscreteModel { ad, bd: phi * model.b, ed: phi * model.e, dt };
+    let out = DiscreteModel {
+        ad,
+        bd: phi * model.b,
+        ed: phi * model.e,
+        dt,
+    };
     if !(out.bd.is_finite() && out.ed.is_finite()) {
-        return Err(DiscretizeError::Overflow { norm: model.a.norm_l1() * dt });
+        return Err(DiscretizeError::Overflow {
+            norm: model.a.norm_l1() * dt,
+        });
     }
     Ok(out)
 }
@@ -143,8 +159,8 @@ pub fn discretize<V: Vector>(model: &LinearModel<V>, dt: f64) -> Result<Discrete
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::{DMat2, DMat3, DVec2, DVec3};
     use crate::testutil::Rng;
+    use glam::{DMat2, DMat3, DVec2, DVec3};
     use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
 
     fn max_abs<V: Vector>(m: V::Matrix) -> f64 {
@@ -174,13 +190,22 @@ mod tests {
 
     #[test]
     fn double_integrator_closed_form() {
-        let lin = DoubleIntegrator::default().linearize(DVec2::new(0.5, 0.25), 0.0).unwrap();
+        let lin = DoubleIntegrator::default()
+            .linearize(DVec2::new(0.5, 0.25), 0.0)
+            .unwrap();
         for dt in [0.01, 0.1, 1.0, 7.5] {
             let d = discretize(&lin, dt).unwrap();
             let want = DMat2::from_cols(DVec2::new(1.0, 0.0), DVec2::new(dt, 1.0));
-            assert!(max_abs::<DVec2>(d.ad - want) <= 1e-15 * (1.0 + dt), "A_d at dt = {dt}");
+            assert!(
+                max_abs::<DVec2>(d.ad - want) <= 1e-15 * (1.0 + dt),
+                "A_d at dt = {dt}"
+            );
             let bd = DVec2::new(dt * dt / 2.0, dt);
-            assert!((d.bd - bd).length() <= 1e-15 * (1.0 + dt * dt), "B_d {:?} vs {bd:?}", d.bd);
+            assert!(
+                (d.bd - bd).length() <= 1e-15 * (1.0 + dt * dt),
+                "B_d {:?} vs {bd:?}",
+                d.bd
+            );
             assert_eq!(d.ed, DVec2::ZERO);
         }
     }
@@ -238,7 +263,10 @@ mod tests {
         let (e_ref, phi_ref) = series_reference::<V>(a, dt);
         let rel_e = max_abs::<V>(e - e_ref) / max_abs::<V>(e_ref);
         let rel_p = max_abs::<V>(phi - phi_ref) / max_abs::<V>(phi_ref);
-        assert!(rel_e <= 1e-12, "e^(A dt) relative error {rel_e:e} for {a:?}");
+        assert!(
+            rel_e <= 1e-12,
+            "e^(A dt) relative error {rel_e:e} for {a:?}"
+        );
         assert!(rel_p <= 1e-12, "Phi relative error {rel_p:e} for {a:?}");
     }
 
@@ -264,7 +292,9 @@ mod tests {
 
     #[test]
     fn bad_input_is_a_typed_error() {
-        let lin = DoubleIntegrator::default().linearize(DVec2::ZERO, 0.0).unwrap();
+        let lin = DoubleIntegrator::default()
+            .linearize(DVec2::ZERO, 0.0)
+            .unwrap();
         for dt in [0.0, -0.01, f64::NAN, f64::INFINITY] {
             assert!(matches!(
                 discretize(&lin, dt),
@@ -279,6 +309,10 @@ mod tests {
             exp_and_phi::<DVec2>(huge, 1.0),
             Err(DiscretizeError::Overflow { .. })
         ));
-        assert!(DiscretizeError::InvalidTimeStep { dt: 0.0 }.to_string().contains("dt = 0"));
+        assert!(
+            DiscretizeError::InvalidTimeStep { dt: 0.0 }
+                .to_string()
+                .contains("dt = 0")
+        );
     }
 }

@@ -19,7 +19,7 @@
 //! sequence.
 
 use crate::discretize::DiscreteModel;
-use crate::zonotope::{ZonoRef, ZonotopeError};
+use crate::zonotope::{DistanceQuery, ZonoRef, ZonotopeError};
 use core::fmt;
 use heapless::Vec as HVec;
 use zonoreach_shared::{InputBox, Matrix, Vector};
@@ -59,7 +59,10 @@ impl fmt::Display for FrtError {
             ),
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
             Self::NotComputed => {
-                write!(f, "no forward tube has been computed yet; call compute() first")
+                write!(
+                    f,
+                    "no forward tube has been computed yet; call compute() first"
+                )
             }
             Self::Zonotope(e) => write!(f, "zonotope operation failed: {e}"),
         }
@@ -119,7 +122,13 @@ impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
     /// An empty result, to be filled by [`ForwardTube::intermediate_target`].
     #[must_use]
     pub fn new() -> Self {
-        Self { point: V::ZERO, step: 0, distance: f64::INFINITY, target_in_frt: false, inputs: HVec::new() }
+        Self {
+            point: V::ZERO,
+            step: 0,
+            distance: f64::INFINITY,
+            target_in_frt: false,
+            inputs: HVec::new(),
+        }
     }
 }
 
@@ -173,10 +182,14 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
             return Err(FrtError::HorizonAboveCapacity { k, capacity: K });
         }
         if !x0.is_finite() {
-            return Err(FrtError::NonFinite { what: "initial state x0" });
+            return Err(FrtError::NonFinite {
+                what: "initial state x0",
+            });
         }
         if !(model.ad.is_finite() && model.bd.is_finite() && model.ed.is_finite()) {
-            return Err(FrtError::NonFinite { what: "discrete model (A_d, B_d, E_d)" });
+            return Err(FrtError::NonFinite {
+                what: "discrete model (A_d, B_d, E_d)",
+            });
         }
         self.k = 0;
         let drift = model.bd * input.center() + model.ed;
@@ -189,7 +202,9 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
             g = model.ad * g;
         }
         if !(c.is_finite() && self.generators[k - 1].is_finite()) {
-            return Err(FrtError::NonFinite { what: "propagated reachable set" });
+            return Err(FrtError::NonFinite {
+                what: "propagated reachable set",
+            });
         }
         self.k = k;
         self.input = Some(input);
@@ -214,10 +229,11 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
             return Err(FrtError::NotComputed);
         }
         for j in 1..=self.k {
-            if let Some(z) = self.frs(j) {
-                if z.contains(x).map_err(|_| FrtError::NonFinite { what: "query point" })? {
-                    return Ok(true);
-                }
+            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+            if z.contains(x).map_err(|_| FrtError::NonFinite {
+                what: "query point",
+            })? {
+                return Ok(true);
             }
         }
         Ok(false)
@@ -246,25 +262,41 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.target_in_frt = false;
         out.step = 0;
         out.inputs.clear();
+        // Distance queries for every FRS; the coefficients only for the winner.
+        let mut best: Option<(usize, DistanceQuery<V>)> = None;
         let mut warm = None;
+        let mut gen_scale = 0.0; // sum over i < j of ||g_i||_1
         for j in 1..=self.k {
+            gen_scale += self.generators[j - 1].norm_l1();
             let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
-            let pr = z.project_into(target, &mut self.alpha[..j], warm)?;
-            warm = if pr.inside { None } else { Some(-pr.direction) };
-            if pr.inside || pr.distance < out.distance {
-                out.point = if pr.inside { target } else { pr.point };
-                out.distance = if pr.inside { 0.0 } else { pr.distance };
-                out.step = j;
-                out.target_in_frt = pr.inside;
-                out.inputs.clear();
-                for t in 0..j {
-                    // Cannot fail: j <= k <= K.
-                    let _ = out.inputs.push(input.from_coefficient(self.alpha[j - 1 - t]));
-                }
-                if pr.inside {
-                    break;
-                }
+            let scale = (self.centers[j - 1] - target).length() + gen_scale;
+            let q = z.distance_query(target, warm, Some(scale))?;
+            warm = if q.inside { None } else { Some(-q.direction) };
+            if best.is_none_or(|(_, b)| q.distance < b.distance) {
+                best = Some((j, q));
             }
+            if q.inside {
+                break;
+            }
+        }
+        let Some((j, q)) = best else {
+            return Err(FrtError::NotComputed);
+        };
+        let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        out.point = if q.inside { target } else { point };
+        out.distance = if q.inside {
+            0.0
+        } else {
+            (point - target).length()
+        };
+        out.step = j;
+        out.target_in_frt = q.inside;
+        for t in 0..j {
+            // Cannot fail: j <= k <= K.
+            let _ = out
+                .inputs
+                .push(input.from_coefficient(self.alpha[j - 1 - t]));
         }
         Ok(())
     }
@@ -285,7 +317,9 @@ mod tests {
     use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
     fn di_model() -> DiscreteModel<DVec2> {
-        let lin = DoubleIntegrator::default().linearize(DVec2::new(0.5, 0.25), 0.0).unwrap();
+        let lin = DoubleIntegrator::default()
+            .linearize(DVec2::new(0.5, 0.25), 0.0)
+            .unwrap();
         discretize(&lin, 0.01).unwrap()
     }
 
@@ -293,11 +327,14 @@ mod tests {
     fn frs_sets_match_step_by_step_propagation() {
         // Eq. (17) by explicit zonotope operations: X_{j+1} = A_d X_j + B_d U + E_d.
         use crate::zonotope::Zonotope;
-        let lin = DubinsCar::default().linearize(DVec3::new(-2.0, 0.5, 0.5), 0.2).unwrap();
+        let lin = DubinsCar::default()
+            .linearize(DVec3::new(-2.0, 0.5, 0.5), 0.2)
+            .unwrap();
         let model = discretize(&lin, 0.01).unwrap();
         let u = InputBox::new(-1.0, 0.5).unwrap();
         let mut tube = ForwardTube::<DVec3, 16>::new();
-        tube.compute(&model, DVec3::new(-2.0, 0.5, 0.5), u, 12).unwrap();
+        tube.compute(&model, DVec3::new(-2.0, 0.5, 0.5), u, 12)
+            .unwrap();
         let mut x = Zonotope::<DVec3, 16>::point(DVec3::new(-2.0, 0.5, 0.5)).unwrap();
         let mut rng = Rng::new(3);
         for j in 1..=12 {
@@ -321,7 +358,11 @@ mod tests {
         assert_eq!(it.inputs.len(), it.step);
         assert!(it.inputs.iter().all(|&v| u.contains(v)), "inputs outside U");
         let x = simulate_inputs(model, x0, &it.inputs);
-        assert!((x - it.point).length() <= 1e-9, "inputs land at {x:?}, x_int {:?}", it.point);
+        assert!(
+            (x - it.point).length() <= 1e-9,
+            "inputs land at {x:?}, x_int {:?}",
+            it.point
+        );
     }
 
     #[test]
@@ -338,7 +379,11 @@ mod tests {
         // It is the closest point over all FRSs: no FRS is closer (distance computed separately).
         for j in 1..=50 {
             let d = tube.frs(j).unwrap().distance(DVec2::ZERO).unwrap();
-            assert!(d >= it.distance - 1e-12, "FRS_{j} is closer: {d} < {}", it.distance);
+            assert!(
+                d >= it.distance - 1e-12,
+                "FRS_{j} is closer: {d} < {}",
+                it.distance
+            );
         }
         assert!((it.point.length() - it.distance).abs() < 1e-15);
         assert!(!tube.contains(DVec2::ZERO).unwrap());
@@ -358,7 +403,11 @@ mod tests {
         assert_eq!(it.distance, 0.0);
         check_inputs_land(&model, x0, u, &it);
         // The first FRS that contains the target.
-        assert!(!tube.frs(it.step - 1).is_some_and(|z| z.contains(DVec2::ZERO).unwrap()));
+        assert!(
+            !tube
+                .frs(it.step - 1)
+                .is_some_and(|z| z.contains(DVec2::ZERO).unwrap())
+        );
         assert!(tube.contains(DVec2::ZERO).unwrap());
     }
 
@@ -372,7 +421,11 @@ mod tests {
         let mut it3 = IntermediateTarget::new();
         let mut it2 = IntermediateTarget::new();
         for trial in 0..40 {
-            let x0 = DVec3::new(rng.uniform() * 3.0, rng.uniform() * 3.0, rng.uniform() * 3.0);
+            let x0 = DVec3::new(
+                rng.uniform() * 3.0,
+                rng.uniform() * 3.0,
+                rng.uniform() * 3.0,
+            );
             let model = discretize(&car.linearize(x0, rng.uniform()).unwrap(), 0.01).unwrap();
             let target: DVec3 = x0 + rng.vector::<DVec3>(if trial % 2 == 0 { 0.05 } else { 2.0 });
             let k = 1 + trial % 50;
@@ -427,7 +480,11 @@ mod tests {
                 assert_eq!(it.distance, 0.0);
             } else {
                 // Outside every FRS the closest point lies on an edge of one of them.
-                assert!((it.distance - best).abs() < 1e-12, "{} vs {best}", it.distance);
+                assert!(
+                    (it.distance - best).abs() < 1e-12,
+                    "{} vs {best}",
+                    it.distance
+                );
             }
         }
     }
@@ -438,8 +495,14 @@ mod tests {
         let u = DoubleIntegrator::default().input_box();
         let mut tube = ForwardTube::<DVec2, 8>::new();
         let mut it = IntermediateTarget::new();
-        assert_eq!(tube.intermediate_target(DVec2::ZERO, &mut it), Err(FrtError::NotComputed));
-        assert_eq!(tube.compute(&model, DVec2::ZERO, u, 0), Err(FrtError::ZeroHorizon));
+        assert_eq!(
+            tube.intermediate_target(DVec2::ZERO, &mut it),
+            Err(FrtError::NotComputed)
+        );
+        assert_eq!(
+            tube.compute(&model, DVec2::ZERO, u, 0),
+            Err(FrtError::ZeroHorizon)
+        );
         assert_eq!(
             tube.compute(&model, DVec2::ZERO, u, 9),
             Err(FrtError::HorizonAboveCapacity { k: 9, capacity: 8 })
@@ -450,7 +513,10 @@ mod tests {
         ));
         let mut bad = model;
         bad.bd.x = f64::INFINITY;
-        assert!(matches!(tube.compute(&bad, DVec2::ZERO, u, 5), Err(FrtError::NonFinite { .. })));
+        assert!(matches!(
+            tube.compute(&bad, DVec2::ZERO, u, 5),
+            Err(FrtError::NonFinite { .. })
+        ));
         tube.compute(&model, DVec2::ZERO, u, 5).unwrap();
         assert!(matches!(
             tube.intermediate_target(DVec2::new(0.0, f64::NAN), &mut it),
@@ -467,7 +533,9 @@ mod tests {
         };
         assert!(matches!(
             tube.compute(&unstable, DVec2::ONE, u, 5),
-            Err(FrtError::NonFinite { what: "propagated reachable set" })
+            Err(FrtError::NonFinite {
+                what: "propagated reachable set"
+            })
         ));
         assert_eq!(tube.horizon(), 0);
     }

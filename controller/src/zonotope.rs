@@ -77,7 +77,10 @@ impl fmt::Display for ZonotopeError {
             ),
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
             Self::InvalidOrder { order } => {
-                write!(f, "reduction order {order} is invalid; it must be at least 1")
+                write!(
+                    f,
+                    "reduction order {order} is invalid; it must be at least 1"
+                )
             }
             Self::InvertedBox { axis, lo, hi } => write!(
                 f,
@@ -119,6 +122,23 @@ pub struct Projection<V> {
     pub converged: bool,
     /// The final search direction y - point scaled to unit length, or zero when inside; a good
     /// warm start for the projection of a nearby problem.
+    pub direction: V,
+}
+
+/// A finished GJK distance query ([`ZonoRef::distance_query`]); the coefficients of the closest
+/// point follow from it with [`ZonoRef::coefficients`].
+#[derive(Debug, Clone, Copy)]
+pub struct DistanceQuery<V> {
+    simplex: Simplex<V>,
+    /// Distance from the query point to the zonotope (0 inside).
+    pub distance: f64,
+    /// Whether the query point is inside (distance below 1e-11 of the problem's scale).
+    pub inside: bool,
+    /// GJK iterations taken.
+    pub iterations: usize,
+    /// False if GJK stopped at its iteration cap.
+    pub converged: bool,
+    /// Unit direction from the closest point to the query point (zero inside).
     pub direction: V,
 }
 
@@ -212,13 +232,67 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
         p
     }
 
-    /// A length scale of the zonotope and a query point: ||c - y|| + sum ||g_i||.
+    /// A length scale of the zonotope and a query point: ||c - y|| + sum ||g_i||_1 (the 1-norm
+    /// avoids a square root per generator).
     fn scale(&self, y: V) -> f64 {
         let mut s = (self.center - y).length();
         for &g in self.generators {
-            s += g.length();
+            s += g.norm_l1();
         }
         s
+    }
+
+    /// GJK distance query from `y` without forming the coefficients: the cheap part of
+    /// [`ZonoRef::project_into`]. `scale` is the problem's length scale
+    /// (||c - y|| + sum ||g_i||_1; computed if `None`), which sets the containment tolerance
+    /// 1e-11 * scale. Finish with [`ZonoRef::coefficients`] when the coefficients are needed.
+    ///
+    /// # Errors
+    /// [`ZonotopeError::NonFinite`] if `y` is not finite.
+    pub fn distance_query(
+        &self,
+        y: V,
+        warm: Option<V>,
+        scale: Option<f64>,
+    ) -> Result<DistanceQuery<V>, ZonotopeError> {
+        if !y.is_finite() {
+            return Err(ZonotopeError::NonFinite {
+                what: "query point",
+            });
+        }
+        let scale = scale
+            .unwrap_or_else(|| self.scale(y))
+            .max(f64::MIN_POSITIVE);
+        let tol_abs = CONTAINMENT_REL_TOL * scale;
+        let (simplex, v, iterations, converged) = self.gjk(y, warm, tol_abs);
+        let d = v.length();
+        let inside = d <= tol_abs;
+        Ok(DistanceQuery {
+            simplex,
+            distance: if inside { 0.0 } else { d },
+            inside,
+            iterations,
+            converged,
+            direction: if inside { V::ZERO } else { -v / d },
+        })
+    }
+
+    /// The coefficients alpha (written to `alpha[..p]`) and the point c + G alpha of a finished
+    /// [`DistanceQuery`] on this zonotope: alpha = sum_k lambda_k sign(d_k . g_i), a convex
+    /// combination of the sign patterns of the simplex's vertices.
+    ///
+    /// # Panics
+    /// If `alpha` is shorter than the number of generators (a bug in the caller).
+    pub fn coefficients(&self, q: &DistanceQuery<V>, alpha: &mut [f64]) -> V {
+        let s = &q.simplex;
+        for (i, g) in self.generators.iter().enumerate() {
+            let mut a = 0.0;
+            for k in 0..s.len {
+                a += s.lambda[k] * sign(s.dirs[k].dot(*g));
+            }
+            alpha[i] = a.clamp(-1.0, 1.0);
+        }
+        self.point_at(alpha)
     }
 
     /// Runs GJK from `y`; returns the final simplex (relative to y), the closest point relative
@@ -248,7 +322,11 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
                 }
             }
             let previous = simplex;
-            let vv_before = if simplex.len > 0 { v.dot(v) } else { f64::INFINITY };
+            let vv_before = if simplex.len > 0 {
+                v.dot(v)
+            } else {
+                f64::INFINITY
+            };
             simplex.push(w, d);
             v = simplex.reduce_to_closest();
             if v.dot(v) >= vv_before {
@@ -262,11 +340,6 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
             }
         }
         (simplex, v, iterations, false)
-    }
-
-    /// The distance below which y counts as inside: 1e-11 times ||c - y|| + sum ||g_i||.
-    fn tolerance(&self, y: V) -> f64 {
-        CONTAINMENT_REL_TOL * self.scale(y).max(f64::MIN_POSITIVE)
     }
 
     /// Euclidean projection of `y` onto Z; writes the coefficients alpha (one per generator, in
@@ -284,26 +357,26 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
     ) -> Result<Projection<V>, ZonotopeError> {
         let p = self.generators.len();
         if alpha.len() < p {
-            return Err(ZonotopeError::Capacity { capacity: alpha.len(), needed: p });
+            return Err(ZonotopeError::Capacity {
+                capacity: alpha.len(),
+                needed: p,
+            });
         }
-        if !y.is_finite() {
-            return Err(ZonotopeError::NonFinite { what: "query point" });
-        }
-        let tol_abs = self.tolerance(y);
-        let (simplex, _, iterations, converged) = self.gjk(y, warm, tol_abs);
-        // alpha = sum_k lambda_k sign(d_k . g_i): a convex combination of vertex sign patterns.
-        for (i, g) in self.generators.iter().enumerate() {
-            let mut a = 0.0;
-            for k in 0..simplex.len {
-                a += simplex.lambda[k] * sign(simplex.dirs[k].dot(*g));
-            }
-            alpha[i] = a.clamp(-1.0, 1.0);
-        }
-        let point = self.point_at(alpha);
+        let q = self.distance_query(y, warm, None)?;
+        let point = self.coefficients(&q, alpha);
         let distance = (point - y).length();
-        let inside = distance <= tol_abs;
-        let direction = if inside { V::ZERO } else { (y - point) / distance };
-        Ok(Projection { point, distance, inside, iterations, converged, direction })
+        Ok(Projection {
+            point,
+            distance,
+            inside: q.inside,
+            iterations: q.iterations,
+            converged: q.converged,
+            direction: if q.inside {
+                V::ZERO
+            } else {
+                (y - point) / distance
+            },
+        })
     }
 
     /// Euclidean distance from `y` to Z (0 inside), without the coefficients.
@@ -311,13 +384,7 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
     /// # Errors
     /// [`ZonotopeError::NonFinite`] if `y` is not finite.
     pub fn distance(&self, y: V) -> Result<f64, ZonotopeError> {
-        if !y.is_finite() {
-            return Err(ZonotopeError::NonFinite { what: "query point" });
-        }
-        let tol_abs = self.tolerance(y);
-        let (_, v, _, _) = self.gjk(y, None, tol_abs);
-        let d = v.length();
-        Ok(if d <= tol_abs { 0.0 } else { d })
+        Ok(self.distance_query(y, None, None)?.distance)
     }
 
     /// Whether `y` lies in Z (to a relative tolerance of 1e-11 of ||c - y|| + sum ||g_i||).
@@ -392,7 +459,7 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
 
 /// The GJK simplex: up to n + 1 points w_k = (support point - y), the directions d_k that
 /// produced them, and the barycentric weights of the current closest point.
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 struct Simplex<V> {
     pts: [V; MAX_DIM + 1],
     dirs: [V; MAX_DIM + 1],
@@ -420,7 +487,7 @@ impl<V: Vector> Simplex<V> {
     }
 
     fn contains_point(&self, w: V) -> bool {
-        self.pts[..self.len].iter().any(|&p| p == w)
+        self.pts[..self.len].contains(&w)
     }
 
     fn push(&mut self, w: V, d: V) {
@@ -436,20 +503,53 @@ impl<V: Vector> Simplex<V> {
     /// sub-algorithm, by enumeration of the at most 2^(n+1) - 1 subsets). Returns that point.
     fn reduce_to_closest(&mut self) -> V {
         let m = self.len;
+        let newest = m - 1;
+        if m == 1 {
+            self.lambda[0] = 1.0;
+            return self.pts[0];
+        }
+        if m == 2 {
+            // Segment [a, b] with b the newest: closed form.
+            let (a, b) = (self.pts[0], self.pts[1]);
+            let ab = b - a;
+            let t = -a.dot(ab) / ab.dot(ab);
+            if t > 0.0 && t < 1.0 {
+                self.lambda[0] = 1.0 - t;
+                self.lambda[1] = t;
+                return a + ab * t;
+            }
+            if t <= 0.0 {
+                // No progress beyond the old point; the caller stops.
+                self.lambda[0] = 1.0;
+                self.len = 1;
+                return a;
+            }
+            // The newest point alone.
+            self.pts[0] = b;
+            self.dirs[0] = self.dirs[1];
+            self.lambda[0] = 1.0;
+            self.len = 1;
+            return b;
+        }
+        // Only subsets that contain the newest point can improve on the previous simplex
+        // (the classic GJK argument); a failure to improve is caught by the caller.
         let mut best_mask = 0usize;
         let mut best_vv = f64::INFINITY;
         let mut best_lambda = [0.0; MAX_DIM + 1];
         let mut best_v = V::ZERO;
-        for mask in 1usize..(1 << m) {
+        for rest in 0usize..(1 << newest) {
+            let mask = rest | (1 << newest);
             let mut members = [0usize; MAX_DIM + 1];
             let mut c = 0;
-            for (i, _) in self.pts[..m].iter().enumerate() {
+            for i in 0..m {
                 if mask & (1 << i) != 0 {
                     members[c] = i;
                     c += 1;
                 }
             }
-            let Some(lam) = affine_closest(&self.pts, &members[..c]) else { continue };
+            let Some(lam) = affine_closest(&self.pts, &members[..c]) else {
+                continue;
+            };
             if c > 1 && lam[..c].iter().any(|&l| l <= 0.0) {
                 continue;
             }
@@ -483,7 +583,10 @@ impl<V: Vector> Simplex<V> {
 
 /// Barycentric weights of the point of the affine hull of `pts[members]` closest to the origin,
 /// or `None` when those points are affinely dependent (to a relative tolerance).
-fn affine_closest<V: Vector>(pts: &[V; MAX_DIM + 1], members: &[usize]) -> Option<[f64; MAX_DIM + 1]> {
+fn affine_closest<V: Vector>(
+    pts: &[V; MAX_DIM + 1],
+    members: &[usize],
+) -> Option<[f64; MAX_DIM + 1]> {
     let c = members.len();
     let mut lam = [0.0; MAX_DIM + 1];
     if c == 1 {
@@ -559,9 +662,14 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
     /// [`ZonotopeError::NonFinite`] if the centre is not finite.
     pub fn point(center: V) -> Result<Self, ZonotopeError> {
         if !center.is_finite() {
-            return Err(ZonotopeError::NonFinite { what: "zonotope centre" });
+            return Err(ZonotopeError::NonFinite {
+                what: "zonotope centre",
+            });
         }
-        Ok(Self { center, generators: HVec::new() })
+        Ok(Self {
+            center,
+            generators: HVec::new(),
+        })
     }
 
     /// The zonotope with `center` and `generators`.
@@ -600,7 +708,10 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
     /// A borrowed view for the read-only operations.
     #[must_use]
     pub fn as_ref(&self) -> ZonoRef<'_, V> {
-        ZonoRef { center: self.center, generators: &self.generators }
+        ZonoRef {
+            center: self.center,
+            generators: &self.generators,
+        }
     }
 
     /// The compiled generator capacity `P`.
@@ -616,10 +727,15 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
     pub fn push_generators(&mut self, gens: &[V]) -> Result<(), ZonotopeError> {
         let needed = self.generators.len() + gens.len();
         if needed > P {
-            return Err(ZonotopeError::Capacity { capacity: P, needed });
+            return Err(ZonotopeError::Capacity {
+                capacity: P,
+                needed,
+            });
         }
         if gens.iter().any(|g| !g.is_finite()) {
-            return Err(ZonotopeError::NonFinite { what: "zonotope generator" });
+            return Err(ZonotopeError::NonFinite {
+                what: "zonotope generator",
+            });
         }
         for &g in gens {
             // Cannot fail: capacity checked above.
@@ -642,7 +758,9 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
     /// [`ZonotopeError::Capacity`] if the generators do not fit.
     pub fn minkowski_sum(&mut self, other: ZonoRef<'_, V>) -> Result<(), ZonotopeError> {
         if !other.center.is_finite() {
-            return Err(ZonotopeError::NonFinite { what: "zonotope centre" });
+            return Err(ZonotopeError::NonFinite {
+                what: "zonotope centre",
+            });
         }
         self.push_generators(other.generators)?;
         self.center += other.center;
@@ -656,7 +774,9 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
     /// [`ZonotopeError::Capacity`] if full, [`ZonotopeError::NonFinite`] if b is not finite.
     pub fn add_input_box(&mut self, b: V, u: InputBox) -> Result<(), ZonotopeError> {
         if !b.is_finite() {
-            return Err(ZonotopeError::NonFinite { what: "input matrix B" });
+            return Err(ZonotopeError::NonFinite {
+                what: "input matrix B",
+            });
         }
         self.push_generators(&[b * u.radius()])?;
         self.center += b * u.center();
@@ -676,7 +796,11 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
         let mut k = 0;
         for axis in 0..V::DIM {
             if lo[axis] > hi[axis] {
-                return Err(ZonotopeError::InvertedBox { axis, lo: lo[axis], hi: hi[axis] });
+                return Err(ZonotopeError::InvertedBox {
+                    axis,
+                    lo: lo[axis],
+                    hi: hi[axis],
+                });
             }
             let r = 0.5 * (hi[axis] - lo[axis]);
             if r > 0.0 {
@@ -737,7 +861,8 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
             ReductionMethod::Combastel => g.length(),
         };
         // Descending by rank; in-place, no allocation, deterministic.
-        self.generators.sort_unstable_by(|a, b| key(b).total_cmp(&key(a)));
+        self.generators
+            .sort_unstable_by(|a, b| key(b).total_cmp(&key(a)));
         let keep = n * (order - 1);
         let mut radius = V::ZERO;
         for &g in &self.generators[keep..] {

@@ -173,7 +173,11 @@ macro_rules! impl_linalg {
             }
 
             fn orthogonal_complement(vs: &[Self]) -> Self {
-                assert_eq!(vs.len(), $n - 1, "orthogonal_complement takes DIM - 1 vectors");
+                assert_eq!(
+                    vs.len(),
+                    $n - 1,
+                    "orthogonal_complement takes DIM - 1 vectors"
+                );
                 orthogonal_complement_impl(vs)
             }
         }
@@ -282,6 +286,9 @@ mod tests {
         assert_eq!(Matrix::get(&m, 1, 0), 10.0);
         let v = m * DVec2::new(1.0, 0.0);
         assert_eq!(v, DVec2::new(0.0, 10.0));
-        assert_eq!(DMat2::from_fn(|r, c| if r == 0 && c == 0 { -3.0 } else { 1.0 }).norm_l1(), 4.0);
+        assert_eq!(
+            DMat2::from_fn(|r, c| if r == 0 && c == 0 { -3.0 } else { 1.0 }).norm_l1(),
+            4.0
+        );
     }
 }

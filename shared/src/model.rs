@@ -37,7 +37,10 @@ impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::NonFinite { what } => {
-                write!(f, "{what} is not finite (NaN or infinite); give a finite number")
+                write!(
+                    f,
+                    "{what} is not finite (NaN or infinite); give a finite number"
+                )
             }
             Self::NotPositive { what, value } => {
                 write!(f, "{what} = {value} must be strictly positive")
@@ -199,22 +202,24 @@ pub trait Dynamics {
 
     /// The local affine model of eqs. (13)–(15) at (x0, u0):
     /// A = df/dx, B = df/du and E = f(x0, u0) - A x0 - B u0.
-    fn linearize(
-        &self,
-        x0: Self::State,
-        u0: f64,
-    ) -> Result<LinearModel<Self::State>, ModelError> {
+    fn linearize(&self, x0: Self::State, u0: f64) -> Result<LinearModel<Self::State>, ModelError> {
         if !x0.is_finite() {
-            return Err(ModelError::NonFinite { what: "linearisation state x0" });
+            return Err(ModelError::NonFinite {
+                what: "linearisation state x0",
+            });
         }
         if !u0.is_finite() {
-            return Err(ModelError::NonFinite { what: "linearisation input u0" });
+            return Err(ModelError::NonFinite {
+                what: "linearisation input u0",
+            });
         }
         let (a, b) = self.jacobians(x0, u0);
         let e = self.f(x0, u0) - a * x0 - b * u0; // eq. (15)
         let model = LinearModel { a, b, e };
         if !model.is_finite() {
-            return Err(ModelError::NonFinite { what: "linear model (A, B, E)" });
+            return Err(ModelError::NonFinite {
+                what: "linear model (A, B, E)",
+            });
         }
         Ok(model)
     }
@@ -229,7 +234,9 @@ pub struct DoubleIntegrator {
 impl DoubleIntegrator {
     /// With input bound `u_max` > 0.
     pub fn new(u_max: f64) -> Result<Self, ModelError> {
-        Ok(Self { u_max: check_positive("double integrator u_max", u_max)? })
+        Ok(Self {
+            u_max: check_positive("double integrator u_max", u_max)?,
+        })
     }
 }
 
@@ -254,11 +261,17 @@ impl Dynamics for DoubleIntegrator {
 
     #[inline]
     fn jacobians(&self, _x: DVec2, _u: f64) -> (DMat2, DVec2) {
-        (DMat2::from_cols(DVec2::ZERO, DVec2::new(1.0, 0.0)), DVec2::new(0.0, 1.0))
+        (
+            DMat2::from_cols(DVec2::ZERO, DVec2::new(1.0, 0.0)),
+            DVec2::new(0.0, 1.0),
+        )
     }
 
     fn input_box(&self) -> InputBox {
-        InputBox { lo: -self.u_max, hi: self.u_max }
+        InputBox {
+            lo: -self.u_max,
+            hi: self.u_max,
+        }
     }
 }
 
@@ -323,13 +336,27 @@ impl Pendulum {
         check_nonnegative("pendulum damping", damping)?;
         check_nonnegative("pendulum gravity", gravity)?;
         check_positive("pendulum torque_max", torque_max)?;
-        Ok(Self { mass, length, damping, gravity, torque_max, model })
+        Ok(Self {
+            mass,
+            length,
+            damping,
+            gravity,
+            torque_max,
+            model,
+        })
     }
 
     /// Table 1's pendulum (m = 1, l = 1, b = 0.05, g = 9.81, |T| <= 2) with the given gravity model.
     #[must_use]
     pub fn paper(model: PendulumGravity) -> Self {
-        Self { mass: 1.0, length: 1.0, damping: 0.05, gravity: 9.81, torque_max: 2.0, model }
+        Self {
+            mass: 1.0,
+            length: 1.0,
+            damping: 0.05,
+            gravity: 9.81,
+            torque_max: 2.0,
+            model,
+        }
     }
 
     /// Which gravity model this is.
@@ -390,7 +417,10 @@ impl Dynamics for Pendulum {
     }
 
     fn input_box(&self) -> InputBox {
-        InputBox { lo: -self.torque_max, hi: self.torque_max }
+        InputBox {
+            lo: -self.torque_max,
+            hi: self.torque_max,
+        }
     }
 
     fn angle_axes(&self) -> &'static [usize] {
@@ -411,7 +441,10 @@ impl DubinsCar {
     pub fn new(speed: f64, turn_rate_max: f64) -> Result<Self, ModelError> {
         check_positive("Dubins speed", speed)?;
         check_positive("Dubins turn_rate_max", turn_rate_max)?;
-        Ok(Self { speed, turn_rate_max })
+        Ok(Self {
+            speed,
+            turn_rate_max,
+        })
     }
 
     /// Forward speed V.
@@ -424,7 +457,10 @@ impl DubinsCar {
 impl Default for DubinsCar {
     /// Section 5.3 and Table 1: V = 1 m/s, U = [-1, 1] rad/s.
     fn default() -> Self {
-        Self { speed: 1.0, turn_rate_max: 1.0 }
+        Self {
+            speed: 1.0,
+            turn_rate_max: 1.0,
+        }
     }
 }
 
@@ -453,7 +489,10 @@ impl Dynamics for DubinsCar {
     }
 
     fn input_box(&self) -> InputBox {
-        InputBox { lo: -self.turn_rate_max, hi: self.turn_rate_max }
+        InputBox {
+            lo: -self.turn_rate_max,
+            hi: self.turn_rate_max,
+        }
     }
 
     fn angle_axes(&self) -> &'static [usize] {
@@ -558,8 +597,14 @@ mod tests {
         assert!(com.gravity_torque() * (PI / 12.0).sin() < 2.0);
         assert!((com.inertia() - 1.0 / 3.0).abs() < 1e-15);
         assert_eq!(com.input_box(), InputBox::symmetric(2.0).unwrap());
-        assert_eq!(DubinsCar::default().input_box(), InputBox::symmetric(1.0).unwrap());
-        assert_eq!(DoubleIntegrator::default().f(DVec2::new(3.0, 4.0), -1.0), DVec2::new(4.0, -1.0));
+        assert_eq!(
+            DubinsCar::default().input_box(),
+            InputBox::symmetric(1.0).unwrap()
+        );
+        assert_eq!(
+            DoubleIntegrator::default().f(DVec2::new(3.0, 4.0), -1.0),
+            DVec2::new(4.0, -1.0)
+        );
     }
 
     #[test]
@@ -583,22 +628,45 @@ mod tests {
     fn bad_parameters_are_typed_errors() {
         assert_eq!(
             DoubleIntegrator::new(-1.0),
-            Err(ModelError::NotPositive { what: "double integrator u_max", value: -1.0 })
+            Err(ModelError::NotPositive {
+                what: "double integrator u_max",
+                value: -1.0
+            })
         );
         assert!(matches!(
             DubinsCar::new(f64::NAN, 1.0),
-            Err(ModelError::NonFinite { what: "Dubins speed" })
+            Err(ModelError::NonFinite {
+                what: "Dubins speed"
+            })
         ));
-        assert!(matches!(InputBox::new(1.0, 1.0), Err(ModelError::InvalidInputBox { .. })));
-        assert!(matches!(InputBox::new(2.0, -2.0), Err(ModelError::InvalidInputBox { .. })));
+        assert!(matches!(
+            InputBox::new(1.0, 1.0),
+            Err(ModelError::InvalidInputBox { .. })
+        ));
+        assert!(matches!(
+            InputBox::new(2.0, -2.0),
+            Err(ModelError::InvalidInputBox { .. })
+        ));
         assert!(matches!(
             InputBox::new(f64::NEG_INFINITY, 1.0),
             Err(ModelError::InvalidInputBox { .. })
         ));
         assert!(Pendulum::new(1.0, 1.0, -0.1, 9.81, 2.0, PendulumGravity::AsPrinted).is_err());
         let err = DoubleIntegrator::default().linearize(DVec2::new(f64::NAN, 0.0), 0.0);
-        assert_eq!(err, Err(ModelError::NonFinite { what: "linearisation state x0" }));
-        let msg = ModelError::NotPositive { what: "Dubins speed", value: 0.0 }.to_string();
-        assert!(msg.contains("Dubins speed") && msg.contains("positive"), "{msg}");
+        assert_eq!(
+            err,
+            Err(ModelError::NonFinite {
+                what: "linearisation state x0"
+            })
+        );
+        let msg = ModelError::NotPositive {
+            what: "Dubins speed",
+            value: 0.0,
+        }
+        .to_string();
+        assert!(
+            msg.contains("Dubins speed") && msg.contains("positive"),
+            "{msg}"
+        );
     }
 }

@@ -34,8 +34,11 @@ fn hull(mut pts: std::vec::Vec<DVec2>) -> std::vec::Vec<DVec2> {
     let mut h: std::vec::Vec<DVec2> = std::vec::Vec::new();
     for pass in 0..2 {
         let start = h.len();
-        let iter: std::vec::Vec<DVec2> =
-            if pass == 0 { pts.clone() } else { pts.iter().rev().copied().collect() };
+        let iter: std::vec::Vec<DVec2> = if pass == 0 {
+            pts.clone()
+        } else {
+            pts.iter().rev().copied().collect()
+        };
         for p in iter {
             while h.len() >= start + 2 && cross2(h[h.len() - 2], h[h.len() - 1], p) <= 1e-15 {
                 h.pop();
@@ -63,7 +66,9 @@ fn polygon_signed_distance(h: &[DVec2], p: DVec2) -> f64 {
     if n == 1 {
         return (p - h[0]).length();
     }
-    let d = (0..n).map(|i| seg_dist(p, h[i], h[(i + 1) % n])).fold(f64::INFINITY, f64::min);
+    let d = (0..n)
+        .map(|i| seg_dist(p, h[i], h[(i + 1) % n]))
+        .fold(f64::INFINITY, f64::min);
     if n == 2 {
         return d;
     }
@@ -122,14 +127,24 @@ fn projection_and_signed_distance_match_2d_vertex_enumeration() {
                 pr.distance
             );
             let sd = z.signed_distance(y).unwrap();
-            assert!((sd - reference).abs() <= 1e-9, "signed distance {sd} vs {reference}");
+            assert!(
+                (sd - reference).abs() <= 1e-9,
+                "signed distance {sd} vs {reference}"
+            );
             if reference.abs() > 1e-7 {
                 assert_eq!(z.contains(y).unwrap(), reference < 0.0);
-                if reference < 0.0 { inside_seen += 1 } else { outside_seen += 1 }
+                if reference < 0.0 {
+                    inside_seen += 1
+                } else {
+                    outside_seen += 1
+                }
             }
         }
     }
-    assert!(inside_seen > 300 && outside_seen > 1000, "{inside_seen} {outside_seen}");
+    assert!(
+        inside_seen > 300 && outside_seen > 1000,
+        "{inside_seen} {outside_seen}"
+    );
 }
 
 #[test]
@@ -147,14 +162,21 @@ fn projection_3d_is_certified_and_beats_dense_sampling() {
             let pr = z.project_into(y, &mut alpha, None).unwrap();
             check_certificate(z, y, &pr, &alpha[..p]);
             // Brute force: no vertex and no sampled point of Z is closer than the projection.
-            let mut best = verts.iter().map(|&v| (v - y).length()).fold(f64::INFINITY, f64::min);
+            let mut best = verts
+                .iter()
+                .map(|&v| (v - y).length())
+                .fold(f64::INFINITY, f64::min);
             for _ in 0..2000 {
                 for a in coef[..p].iter_mut() {
                     *a = rng.uniform();
                 }
                 best = best.min((z.point_at(&coef) - y).length());
             }
-            assert!(pr.distance <= best + 1e-12, "GJK {} > sampled {best}", pr.distance);
+            assert!(
+                pr.distance <= best + 1e-12,
+                "GJK {} > sampled {best}",
+                pr.distance
+            );
             if pr.inside {
                 // Constructive certificate: alpha in the box reproduces y.
                 assert!((z.point_at(&alpha) - y).length() <= 1e-10);
@@ -183,7 +205,10 @@ fn depth_inside_3d_matches_direction_sampling_and_ball_test() {
             let d = rng.vector::<DVec3>(1.0).normalize();
             ub = ub.min(z.support(d) - d.dot(y));
         }
-        assert!(depth <= ub + 1e-12, "depth {depth} above sampled bound {ub}");
+        assert!(
+            depth <= ub + 1e-12,
+            "depth {depth} above sampled bound {ub}"
+        );
         // Lower bound: the ball of radius depth (shrunk by 1e-9) around y lies in Z.
         for _ in 0..200 {
             let u = rng.vector::<DVec3>(1.0).normalize();
@@ -196,7 +221,11 @@ fn depth_inside_3d_matches_direction_sampling_and_ball_test() {
 #[test]
 fn flat_zonotope_in_3d_has_zero_depth_and_correct_distance() {
     // All generators in the plane z = 0: no interior.
-    let gens = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(0.3, 0.8, 0.0), DVec3::new(-0.2, 0.5, 0.0)];
+    let gens = [
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::new(0.3, 0.8, 0.0),
+        DVec3::new(-0.2, 0.5, 0.0),
+    ];
     let z = ZonoRef::new(DVec3::ZERO, &gens);
     assert_eq!(z.signed_distance(DVec3::new(0.1, 0.1, 0.0)).unwrap(), 0.0);
     let d = z.signed_distance(DVec3::new(0.1, 0.1, 0.25)).unwrap();
@@ -250,13 +279,18 @@ fn input_box_and_state_box_sums() {
     z.add_input_box(DVec2::new(0.0, 2.0), u).unwrap();
     assert_eq!(z.center(), DVec2::new(1.0, 3.0));
     assert_eq!(z.generators(), &[DVec2::new(0.0, 2.0)]);
-    z.add_box(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0)).unwrap();
+    z.add_box(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0))
+        .unwrap();
     assert_eq!(z.generators().len(), 2, "zero-width axis adds no generator");
     let (lo, hi) = z.interval_hull();
     assert_eq!((lo, hi), (DVec2::new(0.0, 1.0), DVec2::new(2.0, 5.0)));
     assert_eq!(
         z.add_box(DVec2::new(1.0, 0.0), DVec2::new(0.0, 1.0)),
-        Err(ZonotopeError::InvertedBox { axis: 0, lo: 1.0, hi: 0.0 })
+        Err(ZonotopeError::InvertedBox {
+            axis: 0,
+            lo: 1.0,
+            hi: 0.0
+        })
     );
 }
 
@@ -287,16 +321,26 @@ fn reduction_contains_the_original() {
     let mut z = Zonotope::<DVec2, 8>::new(c, &gens).unwrap();
     z.reduce(ReductionMethod::Girard, 2).unwrap();
     assert_eq!(z.generators(), &gens[..]);
-    assert_eq!(z.reduce(ReductionMethod::Girard, 0), Err(ZonotopeError::InvalidOrder { order: 0 }));
+    assert_eq!(
+        z.reduce(ReductionMethod::Girard, 0),
+        Err(ZonotopeError::InvalidOrder { order: 0 })
+    );
 }
 
 #[test]
 fn girard_keeps_the_least_axis_aligned_generators() {
     // Axis-aligned generators cost nothing to box; Girard keeps the diagonal one.
-    let gens = [DVec2::new(1.0, 0.0), DVec2::new(0.0, 1.0), DVec2::new(0.5, 0.5)];
+    let gens = [
+        DVec2::new(1.0, 0.0),
+        DVec2::new(0.0, 1.0),
+        DVec2::new(0.5, 0.5),
+    ];
     let mut z = Zonotope::<DVec2, 8>::new(DVec2::ZERO, &gens).unwrap();
     z.reduce(ReductionMethod::Girard, 1).unwrap(); // order 1: a box (2 generators)
-    assert_eq!(z.generators(), &[DVec2::new(1.5, 0.0), DVec2::new(0.0, 1.5)]);
+    assert_eq!(
+        z.generators(),
+        &[DVec2::new(1.5, 0.0), DVec2::new(0.0, 1.5)]
+    );
     let gens = [
         DVec2::new(1.0, 0.0),
         DVec2::new(0.0, 1.0),
@@ -314,7 +358,12 @@ fn girard_keeps_the_least_axis_aligned_generators() {
 
 #[test]
 fn compact_merges_parallel_and_drops_zero_generators() {
-    let gens = [DVec2::new(1.0, 1.0), DVec2::ZERO, DVec2::new(-2.0, -2.0), DVec2::new(1.0, 0.0)];
+    let gens = [
+        DVec2::new(1.0, 1.0),
+        DVec2::ZERO,
+        DVec2::new(-2.0, -2.0),
+        DVec2::new(1.0, 0.0),
+    ];
     let mut z = Zonotope::<DVec2, 8>::new(DVec2::ZERO, &gens).unwrap();
     let before = z.clone();
     z.compact(1e-12);
@@ -333,12 +382,24 @@ fn capacity_and_bad_input_are_errors_and_change_nothing() {
     assert_eq!(z.capacity(), 4);
     assert_eq!(
         z.push_generators(&[DVec2::Y]),
-        Err(ZonotopeError::Capacity { capacity: 4, needed: 5 })
+        Err(ZonotopeError::Capacity {
+            capacity: 4,
+            needed: 5
+        })
     );
     let before = z.clone();
-    assert!(z.minkowski_sum(ZonoRef::new(DVec2::ONE, &[DVec2::Y])).is_err());
-    assert!(z.add_input_box(DVec2::Y, InputBox::symmetric(1.0).unwrap()).is_err());
-    assert_eq!(z, before, "a failed operation leaves the zonotope unchanged");
+    assert!(
+        z.minkowski_sum(ZonoRef::new(DVec2::ONE, &[DVec2::Y]))
+            .is_err()
+    );
+    assert!(
+        z.add_input_box(DVec2::Y, InputBox::symmetric(1.0).unwrap())
+            .is_err()
+    );
+    assert_eq!(
+        z, before,
+        "a failed operation leaves the zonotope unchanged"
+    );
     assert!(Zonotope::<DVec2, 2>::new(DVec2::ZERO, &gens).is_err());
     assert!(matches!(
         Zonotope::<DVec2, 4>::new(DVec2::new(f64::NAN, 0.0), &[]),
@@ -348,13 +409,23 @@ fn capacity_and_bad_input_are_errors_and_change_nothing() {
         Zonotope::<DVec2, 4>::new(DVec2::ZERO, &[DVec2::new(0.0, f64::INFINITY)]),
         Err(ZonotopeError::NonFinite { .. })
     ));
-    assert!(matches!(z.contains(DVec2::new(f64::NAN, 0.0)), Err(ZonotopeError::NonFinite { .. })));
+    assert!(matches!(
+        z.contains(DVec2::new(f64::NAN, 0.0)),
+        Err(ZonotopeError::NonFinite { .. })
+    ));
     let mut short = [0.0; 2];
     assert_eq!(
         z.as_ref().project_into(DVec2::ZERO, &mut short, None),
-        Err(ZonotopeError::Capacity { capacity: 2, needed: 4 })
+        Err(ZonotopeError::Capacity {
+            capacity: 2,
+            needed: 4
+        })
     );
-    let msg = ZonotopeError::Capacity { capacity: 4, needed: 5 }.to_string();
+    let msg = ZonotopeError::Capacity {
+        capacity: 4,
+        needed: 5,
+    }
+    .to_string();
     assert!(msg.contains("capacity is 4"), "{msg}");
 }
 
