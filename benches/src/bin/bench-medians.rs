@@ -16,27 +16,28 @@ fn collect(dir: &Path, out: &mut Vec<(String, f64)>, root: &Path) {
     };
     for entry in entries.flatten() {
         let path = entry.path();
-        if path.is_dir() {
-            if path.file_name().is_some_and(|n| n == "new") {
-                let est = path.join("estimates.json");
-                if let Ok(text) = std::fs::read_to_string(&est) {
-                    if let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) {
-                        if let Some(m) = v["median"]["point_estimate"].as_f64() {
-                            let name = dir
-                                .strip_prefix(root)
-                                .unwrap_or(dir)
-                                .to_string_lossy()
-                                .replace('\\', "/");
-                            out.push((name, m));
-                        }
-                    }
-                }
-            } else if path
-                .file_name()
-                .is_none_or(|n| n != "report" && n != "base")
-            {
-                collect(&path, out, root);
+        if !path.is_dir() {
+            continue;
+        }
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if name == "new" {
+            let median = std::fs::read_to_string(path.join("estimates.json"))
+                .ok()
+                .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+                .and_then(|v| v["median"]["point_estimate"].as_f64());
+            if let Some(m) = median {
+                let id = dir
+                    .strip_prefix(root)
+                    .unwrap_or(dir)
+                    .to_string_lossy()
+                    .into_owned();
+                out.push((id, m));
             }
+        } else if name != "report" && name != "base" {
+            collect(&path, out, root);
         }
     }
 }
