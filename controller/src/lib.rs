@@ -1,8 +1,11 @@
 //! The ZonoReach controller: exact zero-order-hold discretisation, fixed-capacity zonotopes and
-//! the forward reachable tube with its intermediate target.
+//! the forward reachable tube with its intermediate target, the exact linear reach value,
+//! and the local Hamilton–Jacobi BRT solver.
 
 pub mod discretize;
+pub mod exact;
 pub mod frt;
+pub mod hj;
 pub mod zonotope;
 
 #[cfg(test)]

@@ -1,0 +1,373 @@
+//! Grid solver tests against the exact linear value (crate::exact) and structural properties.
+
+use super::*;
+use crate::discretize::discretize;
+use crate::exact::ExactValue;
+use glam::{DVec2, DVec3};
+use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+
+fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
+    BrtProblem {
+        model: DoubleIntegrator::default().linearize(DVec2::ZERO, 0.0).unwrap(),
+        input: InputBox::symmetric(1.0).unwrap(),
+        target_center: DVec2::ZERO,
+        target_radius: 0.1,
+        horizon,
+        lo: DVec2::splat(-1.0),
+        hi: DVec2::splat(1.0),
+        periodic: [false; 3],
+        early_stop: None,
+    }
+}
+
+/// Exact value of the discretised problem with a fine ZOH step (reference for the grid).
+struct Reference<V: Vector> {
+    exact: Box<ExactValue<V, 512>>,
+    model: crate::discretize::DiscreteModel<V>,
+    k: usize,
+    input: InputBox,
+    center: V,
+    radius: f64,
+}
+
+impl<V: Vector> Reference<V> {
+    fn new(p: &BrtProblem<V>, dt: f64) -> Self {
+        let k = (p.horizon / dt).round() as usize;
+        Self {
+            exact: Box::new(ExactValue::new()),
+            model: discretize(&p.model, p.horizon / k as f64).unwrap(),
+            k,
+            input: p.input,
+            center: p.target_center,
+            radius: p.target_radius,
+        }
+    }
+    fn value(&mut self, x: V) -> f64 {
+        self.exact.value(&self.model, self.input, self.k, x, self.center, self.radius).unwrap().0
+    }
+}
+
+/// Max and mean |V_grid - V_exact| over the 51 x 51 subgrid nodes within 0.5 of the target.
+fn di_errors<const N: usize>(reference: &[(DVec2, f64)]) -> (f64, f64, usize) {
+    let mut s = HjSolver::<DVec2, N, N>::new().unwrap();
+    let rep = s.solve(&di_problem(0.5), &SolverSettings::default()).unwrap();
+    let mut max: f64 = 0.0;
+    let mut sum = 0.0;
+    for &(x, v) in reference {
+        let e = (s.interpolate_value(x).unwrap() - v).abs();
+        max = max.max(e);
+        sum += e;
+    }
+    (max, sum / reference.len() as f64, rep.steps)
+}
+
+#[test]
+fn double_integrator_converges_to_the_exact_value() {
+    let p = di_problem(0.5);
+    let mut r = Reference::new(&p, 0.002);
+    // Nodes of the 51-node grid (shared by the 101- and 201-node grids) within 0.5 of the target.
+    let mut pts = std::vec::Vec::new();
+    for i in 0..51 {
+        for j in 0..51 {
+            let x = DVec2::new(-1.0 + 0.04 * i as f64, -1.0 + 0.04 * j as f64);
+            if x.length() <= 0.5 {
+                pts.push((x, r.value(x)));
+            }
+        }
+    }
+    let (m51, a51, s51) = di_errors::<51>(&pts);
+    let (m101, a101, s101) = di_errors::<101>(&pts);
+    let (m201, a201, s201) = di_errors::<201>(&pts);
+    let order = |e1: f64, e2: f64| (e1 / e2).log2();
+    eprintln!(
+        "double integrator WENO5+RK3 vs exact, {} nodes within 0.5: \
+         max error 51: {m51:.2e} ({s51} steps), 101: {m101:.2e} ({s101}), 201: {m201:.2e} ({s201}); \
+         mean 51: {a51:.2e}, 101: {a101:.2e}, 201: {a201:.2e}; \
+         observed order (mean) {:.2} then {:.2}, (max) {:.2} then {:.2}",
+        pts.len(),
+        order(a51, a101),
+        order(a101, a201),
+        order(m51, m101),
+        order(m101, m201)
+    );
+    assert_eq!(s101, 67, "hj_reachability takes 67 CFL steps for this problem");
+    assert!(a101 < a51 && a201 < a101, "mean error must fall with refinement");
+    assert!(m101 < m51 && m201 < m101, "max error must fall with refinement");
+    assert!(m101 <= 0.01, "101 x 101 max error {m101} above 0.01");
+}
+
+#[test]
+fn double_integrator_max_error_at_101_nodes_within_half_of_the_target() {
+    let p = di_problem(0.5);
+    let mut r = Reference::new(&p, 0.002);
+    let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+    s.solve(&p, &SolverSettings::default()).unwrap();
+    let mut max: f64 = 0.0;
+    let mut count = 0;
+    for i in 0..101 {
+        for j in 0..101 {
+            let x = s.node_position([i, j, 0]);
+            if x.length() <= 0.5 {
+                let e = s.node_value([i, j, 0]) - r.value(x);
+                if e.abs() > max {
+                    eprintln!("new max {e:.4e} at {x:?} grid {} ", s.node_value([i, j, 0]));
+                }
+                max = max.max(e.abs());
+                count += 1;
+            }
+        }
+    }
+    eprintln!("101 x 101 WENO5+RK3: max error {max:.3e} over {count} nodes within 0.5");
+    assert!(count > 1900);
+    assert!(max <= 0.01, "max error {max}");
+}
+
+#[test]
+fn control_sign_agrees_with_the_exact_gradient() {
+    let p = di_problem(0.5);
+    let mut r = Reference::new(&p, 0.002);
+    let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+    s.solve(&p, &SolverSettings::default()).unwrap();
+    // B^T grad V = dV/dx2 for the double integrator; exact by central differences.
+    let h = 1e-5;
+    let mut rows = std::vec::Vec::new();
+    for i in 0..101 {
+        for j in 0..101 {
+            let x = s.node_position([i, j, 0]);
+            if x.length() <= 0.5 {
+                let g = (r.value(x + DVec2::new(0.0, h)) - r.value(x - DVec2::new(0.0, h))) / (2.0 * h);
+                rows.push((x, g));
+            }
+        }
+    }
+    let gmax = rows.iter().fold(0.0_f64, |m, r| m.max(r.1.abs()));
+    let mut agree = 0;
+    let mut total = 0;
+    for &(x, g) in &rows {
+        if g.abs() > 0.05 * gmax {
+            total += 1;
+            let q = s.query(x).unwrap();
+            if q.grad.y.signum() == g.signum() {
+                agree += 1;
+            }
+            // eq. (21): u = -sign(B^T grad V).
+            assert_eq!(q.control, if q.grad.y > 0.0 { -1.0 } else if q.grad.y < 0.0 { 1.0 } else { 0.0 });
+        }
+    }
+    let frac = agree as f64 / total as f64;
+    eprintln!("sign(B^T grad V) agrees at {agree} of {total} nodes ({:.1} %)", 100.0 * frac);
+    assert!(total > 500);
+    assert!(frac >= 0.95, "agreement {frac}");
+}
+
+#[test]
+fn dubins_linearised_3d_against_the_exact_value() {
+    let car = DubinsCar::default();
+    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    let p = BrtProblem {
+        model: car.linearize(x0, 0.0).unwrap(),
+        input: car.input_box(),
+        target_center: x0,
+        target_radius: 0.1,
+        horizon: 0.4,
+        lo: x0 - DVec3::new(0.5, 0.5, 0.5),
+        hi: x0 + DVec3::new(0.5, 0.5, 0.5),
+        periodic: [false; 3],
+        early_stop: None,
+    };
+    let mut r = Reference::new(&p, 0.002);
+    let mut s = HjSolver::<DVec3, 41, 41, 41>::new().unwrap();
+    let rep = s.solve(&p, &SolverSettings::default()).unwrap();
+    let mut max: f64 = 0.0;
+    let mut sum = 0.0;
+    let mut count = 0;
+    for i in (0..41).step_by(2) {
+        for j in (0..41).step_by(2) {
+            for k in (0..41).step_by(2) {
+                let x = s.node_position([i, j, k]);
+                if (x - x0).length() <= 0.3 {
+                    let e = (s.node_value([i, j, k]) - r.value(x)).abs();
+                    max = max.max(e);
+                    sum += e;
+                    count += 1;
+                }
+            }
+        }
+    }
+    eprintln!(
+        "Dubins 41^3 WENO5+RK3 ({} steps): max error {max:.3e}, mean {:.3e} over {count} nodes within 0.3",
+        rep.steps,
+        sum / count as f64
+    );
+    assert!(count > 400);
+    assert!(max <= 0.02, "max error {max}");
+}
+
+#[test]
+fn value_stays_below_target_and_tube_grows_with_horizon() {
+    for settings in [
+        SolverSettings { scheme: UpwindScheme::FirstOrder, integrator: TimeIntegrator::Rk1, cfl: 0.9 },
+        SolverSettings { scheme: UpwindScheme::Eno2, integrator: TimeIntegrator::Rk2, cfl: 0.75 },
+        SolverSettings::default(),
+    ] {
+        let mut short = HjSolver::<DVec2, 51, 51>::new().unwrap();
+        let mut long = HjSolver::<DVec2, 51, 51>::new().unwrap();
+        short.solve(&di_problem(0.2), &settings).unwrap();
+        long.solve(&di_problem(0.5), &settings).unwrap();
+        let mut strictly_grew = 0;
+        for i in 0..51 {
+            for j in 0..51 {
+                let x = short.node_position([i, j, 0]);
+                let l = x.length() - 0.1;
+                let (vs, vl) = (short.node_value([i, j, 0]), long.node_value([i, j, 0]));
+                assert!(vs <= l && vl <= l, "V above l at {x:?}");
+                assert!(vl <= vs + 1e-12, "tube shrank at {x:?}: {vl} > {vs}");
+                if vl < 0.0 && vs > 0.0 {
+                    strictly_grew += 1;
+                }
+            }
+        }
+        assert!(strictly_grew > 20, "{settings:?}: the longer tube should contain more nodes");
+    }
+}
+
+#[test]
+fn lower_order_schemes_are_less_accurate() {
+    let p = di_problem(0.5);
+    let mut r = Reference::new(&p, 0.002);
+    let mut pts = std::vec::Vec::new();
+    for i in 0..26 {
+        for j in 0..26 {
+            let x = DVec2::new(-1.0 + 0.08 * i as f64, -1.0 + 0.08 * j as f64);
+            if x.length() <= 0.5 {
+                pts.push((x, r.value(x)));
+            }
+        }
+    }
+    let mut errs = [0.0; 3];
+    for (e, scheme) in errs.iter_mut().zip([UpwindScheme::FirstOrder, UpwindScheme::Eno2, UpwindScheme::Weno5]) {
+        let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+        let settings = SolverSettings { scheme, integrator: TimeIntegrator::Rk3, cfl: 0.75 };
+        s.solve(&p, &settings).unwrap();
+        *e = pts.iter().map(|&(x, v)| (s.interpolate_value(x).unwrap() - v).abs()).sum::<f64>() / pts.len() as f64;
+    }
+    eprintln!("mean error first-order {:.2e}, ENO2 {:.2e}, WENO5 {:.2e}", errs[0], errs[1], errs[2]);
+    assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
+}
+
+#[test]
+fn periodic_axis_wraps() {
+    // x' = (0, u) with axis 0 periodic of period 2: shifting the target by one period changes
+    // nothing, and the duplicated end nodes stay equal.
+    let mut p = di_problem(0.3);
+    p.model.a = glam::DMat2::ZERO;
+    p.periodic = [true, false, false];
+    let mut a = HjSolver::<DVec2, 41, 41>::new().unwrap();
+    let mut b = HjSolver::<DVec2, 41, 41>::new().unwrap();
+    a.solve(&p, &SolverSettings::default()).unwrap();
+    p.target_center = DVec2::new(2.0, 0.0);
+    b.solve(&p, &SolverSettings::default()).unwrap();
+    for i in 0..41 {
+        for j in 0..41 {
+            assert!((a.node_value([i, j, 0]) - b.node_value([i, j, 0])).abs() < 1e-12);
+        }
+        assert!((a.node_value([0, i, 0]) - a.node_value([40, i, 0])).abs() < 1e-12);
+    }
+    // Queries wrap on the periodic axis and are refused outside on the other.
+    let q1 = a.query(DVec2::new(0.3, 0.2)).unwrap();
+    let q2 = a.query(DVec2::new(2.3, 0.2)).unwrap();
+    assert!((q1.value - q2.value).abs() < 1e-12);
+    assert!(matches!(a.query(DVec2::new(0.0, 1.5)), Err(QueryError::OutsideBox { axis: 1, .. })));
+}
+
+#[test]
+fn queries_answer_membership_and_refuse_bad_points() {
+    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    assert_eq!(s.query(DVec2::ZERO), Err(QueryError::NotSolved));
+    s.solve(&di_problem(0.5), &SolverSettings::default()).unwrap();
+    let inside = s.query(DVec2::new(0.1, -0.1)).unwrap();
+    assert_eq!(inside.membership, TubeMembership::InTube);
+    let outside = s.query(DVec2::new(0.9, 0.9)).unwrap();
+    assert_eq!(outside.membership, TubeMembership::NotInTube);
+    assert!(outside.value > 0.0);
+    // At a node the interpolants reproduce the node data.
+    let x = s.node_position([30, 20, 0]);
+    let q = s.query(x).unwrap();
+    assert!((q.value - s.node_value([30, 20, 0])).abs() < 1e-12);
+    assert!((q.grad - s.node_gradient([30, 20, 0])).length() < 1e-12);
+    assert!(matches!(s.query(DVec2::new(1.2, 0.0)), Err(QueryError::OutsideBox { axis: 0, .. })));
+    assert_eq!(s.query(DVec2::new(f64::NAN, 0.0)), Err(QueryError::NonFinite));
+    assert!(s.query(DVec2::new(1.0, -1.0)).is_ok(), "the box's corners are inside");
+}
+
+#[test]
+fn early_stop_ends_once_the_state_is_in_the_tube() {
+    // From (0.15, 0) the ball of radius 0.1 in (position, velocity) is entered after about 0.47 s.
+    let mut p = di_problem(1.0);
+    p.early_stop = Some(EarlyStop { state: DVec2::new(0.15, 0.0), threshold: 0.0 });
+    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let rep = s.solve(&p, &SolverSettings::default()).unwrap();
+    assert!(rep.stopped_early);
+    assert!(rep.time > 0.4 && rep.time < 0.55, "{rep:?}");
+    assert!(s.interpolate_value(DVec2::new(0.15, 0.0)).unwrap() <= 0.0);
+    // One step earlier it was not yet in the tube.
+    let mut q = di_problem(rep.time - rep.dt);
+    q.early_stop = None;
+    let mut t = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    t.solve(&q, &SolverSettings::default()).unwrap();
+    assert!(t.interpolate_value(DVec2::new(0.15, 0.0)).unwrap() > 0.0);
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let ok = di_problem(0.5);
+    let set = SolverSettings::default();
+    let mut p = ok;
+    p.model.a = glam::DMat2::from_cols(DVec2::new(f64::NAN, 0.0), DVec2::ZERO);
+    assert_eq!(s.solve(&p, &set), Err(HjError::NonFiniteModel));
+    let mut p = ok;
+    p.lo = DVec2::new(1.0, -1.0);
+    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidBox { axis: 0, lo: 1.0, hi: 1.0 }));
+    let mut p = ok;
+    p.hi.y = f64::INFINITY;
+    assert!(matches!(s.solve(&p, &set), Err(HjError::InvalidBox { axis: 1, .. })));
+    let mut p = ok;
+    p.target_radius = 0.0;
+    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidRadius { radius: 0.0 }));
+    let mut p = ok;
+    p.horizon = -1.0;
+    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidHorizon { horizon: -1.0 }));
+    for cfl in [0.0, 1.5, f64::NAN] {
+        let bad = SolverSettings { cfl, ..set };
+        assert!(matches!(s.solve(&ok, &bad), Err(HjError::InvalidCfl { .. })));
+    }
+    let mut tiny = HjSolver::<DVec2, 4, 51>::new().unwrap();
+    assert_eq!(
+        tiny.solve(&ok, &set),
+        Err(HjError::TooFewNodes { axis: 0, nodes: 4, scheme: UpwindScheme::Weno5, min: 5 })
+    );
+    let eno = SolverSettings { scheme: UpwindScheme::Eno2, ..set };
+    assert!(tiny.solve(&ok, &eno).is_ok());
+    assert!(matches!(HjSolver::<DVec2, 5, 5, 5>::new(), Err(HjError::UnsupportedShape { dim: 2 })));
+    let msg = HjError::TooFewNodes { axis: 0, nodes: 4, scheme: UpwindScheme::Weno5, min: 5 }.to_string();
+    assert!(msg.contains("weno5") && msg.contains("at least 5"), "{msg}");
+    // A failed solve leaves no stale answer behind.
+    assert_eq!(s.query(DVec2::ZERO), Err(QueryError::NotSolved));
+}
+
+#[test]
+fn blow_up_is_reported_with_node_and_time() {
+    // A huge drift with a huge CFL-compliant step still stays finite; force a blow-up with a
+    // model whose entries overflow in the Hamiltonian.
+    let mut p = di_problem(0.5);
+    p.model.e = DVec2::new(1e300, 1e300);
+    p.model.a = glam::DMat2::from_cols(DVec2::new(1e300, 0.0), DVec2::new(0.0, 1e300));
+    let mut s = HjSolver::<DVec2, 21, 21>::new().unwrap();
+    match s.solve(&p, &SolverSettings::default()) {
+        Err(HjError::NonFiniteValue { node, time }) => {
+            assert!(node[0] < 21 && node[1] < 21 && time > 0.0);
+        }
+        other => panic!("expected a non-finite report, got {other:?}"),
+    }
+}
