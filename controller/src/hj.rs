@@ -23,7 +23,7 @@
 //!   `V_tau = H(x, (p- + p+)/2) + 1/2 sum_i alpha_i (p+_i - p-_i)` (the sign of the dissipation is
 //!   that of a diffusion in tau);
 //! - one-sided derivatives p-, p+ by first-order upwind differences, ENO2 or WENO5
-//!   ([`UpwindScheme`]; WENO5 with the Jiang–Shu weights and Osher–Fedkiw's scaled epsilon);
+//!   ([`UpwindScheme`]; WENO5 with the Jiang–Shu weights and hj_reachability's epsilon 1e-6);
 //! - TVD Runge–Kutta of order 1, 2 or 3 ([`TimeIntegrator`], Shu–Osher form);
 //! - time step from the CFL condition: dt = cfl / max_x sum_i alpha_i(x) / dx_i, the maximum
 //!   taken over the grid's corners (alpha is convex in x), and the horizon is split into
@@ -53,6 +53,12 @@ use zonoreach_shared::{InputBox, LinearModel, Matrix, Vector};
 
 /// Ghost cells per side (enough for WENO5).
 const GHOST: usize = 3;
+
+/// WENO5's epsilon in the nonlinear weights, as in hj_reachability.
+const WENO_EPS: f64 = 1e-6;
+
+/// The most time steps one solve may take (a guard against a CFL step that is absurdly small).
+pub const MAX_STEPS: usize = 1_000_000;
 
 /// Spatial upwind scheme for the one-sided derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -210,6 +216,14 @@ pub enum HjError {
         /// The value given.
         horizon: f64,
     },
+    /// The CFL condition needs more time steps than [`MAX_STEPS`] (the dynamics are far too fast
+    /// for the grid spacing, or not finite at the box corners).
+    TooManySteps {
+        /// Steps the CFL condition asks for (may be infinite).
+        needed: f64,
+        /// The limit.
+        limit: usize,
+    },
     /// The solve produced a non-finite value; it stopped there.
     NonFiniteValue {
         /// The node (per-axis indices; unused axes 0).
@@ -244,6 +258,11 @@ impl fmt::Display for HjError {
             Self::InvalidHorizon { horizon } => {
                 write!(f, "horizon {horizon} must be a finite number of seconds greater than 0")
             }
+            Self::TooManySteps { needed, limit } => write!(
+                f,
+                "the CFL condition needs {needed:.3e} time steps, more than the limit of {limit}; \
+                 use a shorter horizon, a coarser grid or a larger box spacing"
+            ),
             Self::NonFiniteValue { node, time } => write!(
                 f,
                 "the solve produced a non-finite value at node {node:?} at time-to-go {time} s; \
@@ -479,7 +498,8 @@ impl Stencil for Eno2Stencil {
 }
 
 /// WENO5 reconstruction from five consecutive one-sided differences (Osher & Fedkiw, eqs.
-/// 3.28–3.39; Jiang & Shu 1996 weights; epsilon = 1e-6 max(v_k^2) + 1e-99).
+/// 3.28–3.39; Jiang & Shu 1996 smoothness indicators and weights 0.1, 0.6, 0.3), with the fixed
+/// epsilon 1e-6 of hj_reachability (`WENO_EPS`) so the two solvers agree node for node.
 #[inline(always)]
 fn weno5(v1: f64, v2: f64, v3: f64, v4: f64, v5: f64) -> f64 {
     let p1 = v1 / 3.0 - 7.0 / 6.0 * v2 + 11.0 / 6.0 * v3;
@@ -494,8 +514,7 @@ fn weno5(v1: f64, v2: f64, v3: f64, v4: f64, v5: f64) -> f64 {
     let a = v3 - 2.0 * v4 + v5;
     let b = 3.0 * v3 - 4.0 * v4 + v5;
     let s3 = 13.0 / 12.0 * a * a + 0.25 * b * b;
-    let m = (v1 * v1).max(v2 * v2).max(v3 * v3).max(v4 * v4).max(v5 * v5);
-    let eps = 1e-6 * m + 1e-99;
+    let eps = WENO_EPS;
     let a1 = 0.1 / ((s1 + eps) * (s1 + eps));
     let a2 = 0.6 / ((s2 + eps) * (s2 + eps));
     let a3 = 0.3 / ((s3 + eps) * (s3 + eps));
@@ -825,7 +844,11 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             rate_max = rate_max.max(r);
         }
         let dt_cfl = if rate_max > 0.0 { settings.cfl / rate_max } else { problem.horizon };
-        let steps = ((problem.horizon / dt_cfl) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let needed = ((problem.horizon / dt_cfl) * (1.0 - 1e-12)).ceil().max(1.0);
+        if !(needed <= MAX_STEPS as f64) {
+            return Err(HjError::TooManySteps { needed, limit: MAX_STEPS });
+        }
+        let steps = needed as usize;
         let dt = problem.horizon / steps as f64;
 
         let mut report = SolveReport { steps: 0, dt, time: 0.0, stopped_early: false };
@@ -844,7 +867,7 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
                 return Err(HjError::NonFiniteValue { node, time: report.time });
             }
             if let Some(es) = problem.early_stop {
-                if let Ok(v) = self.interpolate_value(es.state) {
+                if let Ok(v) = self.interpolate_current(es.state) {
                     if v <= es.threshold {
                         report.stopped_early = step + 1 < steps;
                         break;
@@ -949,7 +972,15 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// # Errors
     /// [`QueryError`] if not solved, non-finite or outside the box.
     pub fn interpolate_value(&self, x: V) -> Result<f64, QueryError> {
-        let (cell, t) = self.locate(x)?;
+        if self.problem.is_none() {
+            return Err(QueryError::NotSolved);
+        }
+        self.interpolate_current(x)
+    }
+
+    /// V(x) of the current value array (also during a solve).
+    fn interpolate_current(&self, x: V) -> Result<f64, QueryError> {
+        let (cell, t) = locate::<V>(&self.lay, x)?;
         let lay = &self.lay;
         let mut v = 0.0;
         for corner in 0..(1usize << V::DIM) {
@@ -999,6 +1030,31 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
         let membership = if v <= 0.0 { TubeMembership::InTube } else { TubeMembership::NotInTube };
         Ok(BrtQuery { value: v, grad: g, control, membership })
     }
+}
+
+/// Cell and weights of `x` in the grid `lay`: per axis the lower node index and the fraction.
+fn locate<V: Vector>(lay: &Layout, x: V) -> Result<([usize; 3], [f64; 3]), QueryError> {
+    if !x.is_finite() {
+        return Err(QueryError::NonFinite);
+    }
+    let mut cell = [0usize; 3];
+    let mut t = [0.0; 3];
+    for a in 0..V::DIM {
+        let n = lay.n[a];
+        let span = (n - 1) as f64;
+        let mut s = (x[a] - lay.lo[a]) / lay.dx[a];
+        if lay.periodic[a] {
+            s = s.rem_euclid(span);
+        } else if !(-1e-9..=span + 1e-9).contains(&s) {
+            let (lo, hi) = (lay.lo[a], lay.lo[a] + span * lay.dx[a]);
+            return Err(QueryError::OutsideBox { axis: a, value: x[a], lo, hi });
+        }
+        let s = s.clamp(0.0, span);
+        let i = (s.floor() as usize).min(n - 2);
+        cell[a] = i;
+        t[a] = s - i as f64;
+    }
+    Ok((cell, t))
 }
 
 /// The bang-bang control of eq. (21) for a box input: argmin over u in U of (B.p) u, i.e.
