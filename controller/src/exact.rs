@@ -31,7 +31,10 @@ impl<V: Vector, const K: usize> ExactValue<V, K> {
     /// Buffers for horizons up to `K`.
     #[must_use]
     pub fn new() -> Self {
-        Self { tube: ForwardTube::new(), it: IntermediateTarget::new() }
+        Self {
+            tube: ForwardTube::new(),
+            it: IntermediateTarget::new(),
+        }
     }
 
     /// min over 0 <= j <= k of dist(center, FRS_j(x)) - radius, and the j that attains it (the

@@ -130,7 +130,11 @@ pub struct SolverSettings {
 impl Default for SolverSettings {
     /// WENO5, RK3, CFL 0.75 (hj_reachability's "very high accuracy" preset).
     fn default() -> Self {
-        Self { scheme: UpwindScheme::Weno5, integrator: TimeIntegrator::Rk3, cfl: 0.75 }
+        Self {
+            scheme: UpwindScheme::Weno5,
+            integrator: TimeIntegrator::Rk3,
+            cfl: 0.75,
+        }
     }
 }
 
@@ -240,23 +244,36 @@ impl fmt::Display for HjError {
                 f,
                 "the HJ grid supports 2-D and 3-D states (with N2 = 1 in 2-D); this one has {dim}"
             ),
-            Self::NonFiniteModel => write!(f, "the linear model (A, B, E) has a NaN or infinite entry"),
+            Self::NonFiniteModel => {
+                write!(f, "the linear model (A, B, E) has a NaN or infinite entry")
+            }
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
             Self::InvalidBox { axis, lo, hi } => write!(
                 f,
                 "grid box on axis {axis} is [{lo}, {hi}]; give finite bounds with lo < hi"
             ),
-            Self::TooFewNodes { axis, nodes, scheme, min } => write!(
+            Self::TooFewNodes {
+                axis,
+                nodes,
+                scheme,
+                min,
+            } => write!(
                 f,
                 "axis {axis} has {nodes} nodes but {} needs at least {min}",
                 scheme.name()
             ),
             Self::InvalidRadius { radius } => {
-                write!(f, "target radius {radius} must be a finite number greater than 0")
+                write!(
+                    f,
+                    "target radius {radius} must be a finite number greater than 0"
+                )
             }
             Self::InvalidCfl { cfl } => write!(f, "CFL number {cfl} must be in (0, 1]"),
             Self::InvalidHorizon { horizon } => {
-                write!(f, "horizon {horizon} must be a finite number of seconds greater than 0")
+                write!(
+                    f,
+                    "horizon {horizon} must be a finite number of seconds greater than 0"
+                )
             }
             Self::TooManySteps { needed, limit } => write!(
                 f,
@@ -335,7 +352,12 @@ impl fmt::Display for QueryError {
         match self {
             Self::NotSolved => write!(f, "no BRT has been solved yet"),
             Self::NonFinite => write!(f, "the query point is not finite"),
-            Self::OutsideBox { axis, value, lo, hi } => write!(
+            Self::OutsideBox {
+                axis,
+                value,
+                lo,
+                hi,
+            } => write!(
                 f,
                 "query coordinate {value} on axis {axis} is outside the grid box [{lo}, {hi}]"
             ),
@@ -400,6 +422,7 @@ impl Layout {
     }
 
     /// Calls `f(start_node)` for every line along the last axis (start node has last index 0).
+    #[inline(always)]
     fn for_each_line(&self, mut f: impl FnMut([usize; 3])) {
         if self.dim == 2 {
             for i0 in 0..self.n[0] {
@@ -465,6 +488,46 @@ impl Layout {
 /// One-sided derivatives (p-, p+) at the centre of a 7-point stencil phi_{-3..3}.
 trait Stencil {
     fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64);
+
+    /// Both one-sided derivatives along an axis of stride `s`, for the `n` nodes of a line (along
+    /// the contiguous last axis) whose node j is `src[base + j]`, into `pm[..n]` and `pp[..n]`.
+    #[inline(always)]
+    fn line(
+        src: &[f64],
+        base: usize,
+        s: usize,
+        n: usize,
+        inv_dx: f64,
+        pm: &mut [f64],
+        pp: &mut [f64],
+    ) {
+        line_per_node::<Self>(src, base, s, n, inv_dx, pm, pp);
+    }
+}
+
+/// [`Stencil::line`] node by node.
+#[inline(always)]
+fn line_per_node<S: Stencil + ?Sized>(
+    src: &[f64],
+    base: usize,
+    s: usize,
+    n: usize,
+    inv_dx: f64,
+    pm: &mut [f64],
+    pp: &mut [f64],
+) {
+    let at = |k: usize| {
+        let off = base + k * s - 3 * s;
+        &src[off..off + n]
+    };
+    let (v0, v1, v2, v3, v4, v5, v6) = (at(0), at(1), at(2), at(3), at(4), at(5), at(6));
+    let (pm, pp) = (&mut pm[..n], &mut pp[..n]);
+    for j in 0..n {
+        let st = [v0[j], v1[j], v2[j], v3[j], v4[j], v5[j], v6[j]];
+        let (m, p) = S::derivs(&st, inv_dx);
+        pm[j] = m;
+        pp[j] = p;
+    }
 }
 
 struct FirstOrderStencil;
@@ -514,10 +577,14 @@ fn weno5(v1: f64, v2: f64, v3: f64, v4: f64, v5: f64) -> f64 {
     let a = v3 - 2.0 * v4 + v5;
     let b = 3.0 * v3 - 4.0 * v4 + v5;
     let s3 = 13.0 / 12.0 * a * a + 0.25 * b * b;
-    let eps = WENO_EPS;
-    let a1 = 0.1 / ((s1 + eps) * (s1 + eps));
-    let a2 = 0.6 / ((s2 + eps) * (s2 + eps));
-    let a3 = 0.3 / ((s3 + eps) * (s3 + eps));
+    // Weights alpha_k = c_k / q_k with q_k = (s_k + eps)^2, normalised. Multiplying numerator
+    // and denominator by q1 q2 q3 leaves one division: w_k ~ c_k prod_{m != k} q_m.
+    let q1 = (s1 + WENO_EPS) * (s1 + WENO_EPS);
+    let q2 = (s2 + WENO_EPS) * (s2 + WENO_EPS);
+    let q3 = (s3 + WENO_EPS) * (s3 + WENO_EPS);
+    let a1 = 0.1 * (q2 * q3);
+    let a2 = 0.6 * (q1 * q3);
+    let a3 = 0.3 * (q1 * q2);
     (a1 * p1 + a2 * p2 + a3 * p3) / (a1 + a2 + a3)
 }
 
@@ -532,7 +599,10 @@ impl Stencil for Weno5Stencil {
             (v[5] - v[4]) * inv_dx,
             (v[6] - v[5]) * inv_dx,
         ];
-        (weno5(d[0], d[1], d[2], d[3], d[4]), weno5(d[5], d[4], d[3], d[2], d[1]))
+        (
+            weno5(d[0], d[1], d[2], d[3], d[4]),
+            weno5(d[5], d[4], d[3], d[2], d[1]),
+        )
     }
 }
 
@@ -576,7 +646,11 @@ fn sweep<S: Stencil, const D: usize>(
     let last = D - 1;
     let n_last = lay.n[last];
     let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
-    let col_last = [co.a[0][last] * lay.dx[last], co.a[1][last] * lay.dx[last], co.a[2][last] * lay.dx[last]];
+    let col_last = [
+        co.a[0][last] * lay.dx[last],
+        co.a[1][last] * lay.dx[last],
+        co.a[2][last] * lay.dx[last],
+    ];
     lay.for_each_line(|start| {
         let base = lay.pidx(start);
         let ubase = lay.uidx(start);
@@ -603,7 +677,15 @@ fn sweep<S: Stencil, const D: usize>(
             let mut pm = [0.0; 3];
             let mut pp = [0.0; 3];
             for a in 0..D {
-                let st = [sl[a][0][j], sl[a][1][j], sl[a][2][j], sl[a][3][j], sl[a][4][j], sl[a][5][j], sl[a][6][j]];
+                let st = [
+                    sl[a][0][j],
+                    sl[a][1][j],
+                    sl[a][2][j],
+                    sl[a][3][j],
+                    sl[a][4][j],
+                    sl[a][5][j],
+                    sl[a][6][j],
+                ];
                 let (m, p) = S::derivs(&st, inv_dx[a]);
                 pm[a] = m;
                 pp[a] = p;
@@ -614,24 +696,131 @@ fn sweep<S: Stencil, const D: usize>(
 }
 
 /// dV/dtau at every node into `out` (unpadded): the Lax–Friedrichs Hamiltonian (module docs).
-fn rhs<S: Stencil, const D: usize>(lay: &Layout, co: &Coeffs, src: &[f64], out: &mut [f64]) {
-    let out = &mut out[..lay.nodes()];
-    sweep::<S, D>(lay, co, src, |u, f0, pm, pp| {
-        let mut pf = 0.0;
-        let mut pb = 0.0;
-        let mut diss = 0.0;
-        for a in 0..D {
-            let p = 0.5 * (pm[a] + pp[a]);
-            pf += p * f0[a];
-            pb += p * co.b[a];
-            diss += (f0[a].abs() + co.b[a].abs() * co.u_r) * (pp[a] - pm[a]);
+/// Uses the AVX2 build of the same kernel where the CPU has it (identical results: Rust never
+/// contracts a * b + c into an FMA, so both builds perform the same IEEE operations).
+fn rhs<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F, the only requirement of `rhs_avx512`.
+            unsafe { rhs_avx512::<S, D>(lay, co, src, out, scratch) };
+            return;
         }
-        out[u] = pf - co.u_r * pb.abs() + 0.5 * diss;
-    });
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, the only requirement of `rhs_avx2`.
+            unsafe { rhs_avx2::<S, D>(lay, co, src, out, scratch) };
+            return;
+        }
+    }
+    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+}
+
+/// [`rhs_kernel`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rhs_avx2<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+}
+
+/// [`rhs_kernel`] compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rhs_avx512<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+}
+
+/// The per-line kernel: for each axis, one loop over the line computes both one-sided
+/// derivatives of every node into a line-sized scratch (six loops' worth of data in L1, never a
+/// grid-sized derivative array); a last loop forms the Hamiltonian (eq. 20) with the
+/// Lax–Friedrichs dissipation. Every slice of an inner loop has the loop's length, so the loops
+/// run without bounds checks and vectorise across the line.
+#[inline(always)]
+fn rhs_kernel<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let last = D - 1;
+    let n = lay.n[last];
+    let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
+    let col_last = [
+        co.a[0][last] * lay.dx[last],
+        co.a[1][last] * lay.dx[last],
+        co.a[2][last] * lay.dx[last],
+    ];
+    let b_abs_ur = [
+        co.b[0].abs() * co.u_r,
+        co.b[1].abs() * co.u_r,
+        co.b[2].abs() * co.u_r,
+    ];
+    let (pm_all, rest) = scratch.split_at_mut(D * n);
+    let pp_all = &mut rest[..D * n];
+    lay.for_each_line(
+        #[inline(always)]
+        |start| {
+            let base = lay.pidx(start);
+            let ubase = lay.uidx(start);
+            let mut x0 = [0.0; 3];
+            for a in 0..D {
+                x0[a] = lay.lo[a] + start[a] as f64 * lay.dx[a];
+            }
+            let f_line = co.f0(&x0, D);
+            for a in 0..D {
+                let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
+                S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
+            }
+            let out_line = &mut out[ubase..ubase + n];
+            for j in 0..n {
+                let mut pf = 0.0;
+                let mut pb = 0.0;
+                let mut diss = 0.0;
+                for a in 0..D {
+                    let (m, p) = (pm_all[a * n + j], pp_all[a * n + j]);
+                    let f0 = f_line[a] + col_last[a] * j as f64;
+                    let avg = 0.5 * (m + p);
+                    pf += avg * f0;
+                    pb += avg * co.b[a];
+                    diss += (f0.abs() + b_abs_ur[a]) * (p - m);
+                }
+                out_line[j] = pf - co.u_r * pb.abs() + 0.5 * diss;
+            }
+        },
+    );
 }
 
 /// Node gradients (p- + p+)/2 into `grads[a]`.
-fn gradients<S: Stencil, const D: usize>(lay: &Layout, co: &Coeffs, src: &[f64], grads: &mut [Box<[f64]>; 3]) {
+fn gradients<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    grads: &mut [Box<[f64]>; 3],
+) {
     let [g0, g1, g2] = grads;
     sweep::<S, D>(lay, co, src, |u, _, pm, pp| {
         g0[u] = 0.5 * (pm[0] + pp[0]);
@@ -660,6 +849,8 @@ pub struct HjSolver<V: Vector, const N0: usize, const N1: usize, const N2: usize
     rate: Box<[f64]>,
     target: Box<[f64]>,
     grads: [Box<[f64]>; 3],
+    /// Per-line scratch: the one-sided derivatives of one line, 2 n (last-axis nodes) doubles.
+    line: Box<[f64]>,
     problem: Option<BrtProblem<V>>,
     settings: SolverSettings,
 }
@@ -686,6 +877,7 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             rate: z(n),
             target: z(n),
             grads: [z(n), z(n), if dim == 3 { z(n) } else { z(0) }],
+            line: z(2 * dim * lay.n[dim - 1]),
             problem: None,
             settings: SolverSettings::default(),
         })
@@ -696,7 +888,7 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     pub fn workspace_bytes(&self) -> usize {
         let p = self.lay.padded_len();
         let n = self.lay.nodes();
-        8 * (3 * p + 2 * n + V::DIM * n)
+        8 * (3 * p + 2 * n + V::DIM * n + 2 * V::DIM * self.lay.n[V::DIM - 1])
     }
 
     /// Nodes per axis.
@@ -723,7 +915,10 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// If `i` is out of range (a bug in the caller).
     #[must_use]
     pub fn node_value(&self, i: [usize; 3]) -> f64 {
-        assert!(i[0] < N0 && i[1] < N1 && i[2] < N2, "node {i:?} out of range");
+        assert!(
+            i[0] < N0 && i[1] < N1 && i[2] < N2,
+            "node {i:?} out of range"
+        );
         self.value[self.lay.pidx(i)]
     }
 
@@ -733,7 +928,10 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// If `i` is out of range (a bug in the caller).
     #[must_use]
     pub fn node_gradient(&self, i: [usize; 3]) -> V {
-        assert!(i[0] < N0 && i[1] < N1 && i[2] < N2, "node {i:?} out of range");
+        assert!(
+            i[0] < N0 && i[1] < N1 && i[2] < N2,
+            "node {i:?} out of range"
+        );
         let u = self.lay.uidx(i);
         V::from_fn(|a| self.grads[a][u])
     }
@@ -754,10 +952,14 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             return Err(HjError::NonFiniteModel);
         }
         if !p.target_center.is_finite() {
-            return Err(HjError::NonFinite { what: "target centre" });
+            return Err(HjError::NonFinite {
+                what: "target centre",
+            });
         }
         if !(p.target_radius.is_finite() && p.target_radius > 0.0) {
-            return Err(HjError::InvalidRadius { radius: p.target_radius });
+            return Err(HjError::InvalidRadius {
+                radius: p.target_radius,
+            });
         }
         if !(p.horizon.is_finite() && p.horizon > 0.0) {
             return Err(HjError::InvalidHorizon { horizon: p.horizon });
@@ -773,13 +975,20 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             let nodes = self.lay.n[axis];
             let min = s.scheme.min_nodes();
             if nodes < min {
-                return Err(HjError::TooFewNodes { axis, nodes, scheme: s.scheme, min });
+                return Err(HjError::TooFewNodes {
+                    axis,
+                    nodes,
+                    scheme: s.scheme,
+                    min,
+                });
             }
         }
-        if let Some(es) = p.early_stop {
-            if !(es.state.is_finite() && es.threshold.is_finite()) {
-                return Err(HjError::NonFinite { what: "early-stop state or threshold" });
-            }
+        if let Some(es) = p.early_stop
+            && !(es.state.is_finite() && es.threshold.is_finite())
+        {
+            return Err(HjError::NonFinite {
+                what: "early-stop state or threshold",
+            });
         }
         Ok(())
     }
@@ -834,7 +1043,11 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
         for corner in 0..(1usize << dim) {
             let mut x = [0.0; 3];
             for a in 0..dim {
-                x[a] = if corner & (1 << a) != 0 { problem.hi[a] } else { problem.lo[a] };
+                x[a] = if corner & (1 << a) != 0 {
+                    problem.hi[a]
+                } else {
+                    problem.lo[a]
+                };
             }
             let f0 = co.f0(&x, dim);
             let mut r = 0.0;
@@ -843,45 +1056,87 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             }
             rate_max = rate_max.max(r);
         }
-        let dt_cfl = if rate_max > 0.0 { settings.cfl / rate_max } else { problem.horizon };
+        let dt_cfl = if rate_max > 0.0 {
+            settings.cfl / rate_max
+        } else {
+            problem.horizon
+        };
         let needed = ((problem.horizon / dt_cfl) * (1.0 - 1e-12)).ceil().max(1.0);
-        if !(needed <= MAX_STEPS as f64) {
-            return Err(HjError::TooManySteps { needed, limit: MAX_STEPS });
+        if needed.is_nan() || needed > MAX_STEPS as f64 {
+            return Err(HjError::TooManySteps {
+                needed,
+                limit: MAX_STEPS,
+            });
         }
         let steps = needed as usize;
         let dt = problem.horizon / steps as f64;
 
-        let mut report = SolveReport { steps: 0, dt, time: 0.0, stopped_early: false };
+        let mut report = SolveReport {
+            steps: 0,
+            dt,
+            time: 0.0,
+            stopped_early: false,
+        };
         for step in 0..steps {
             match (settings.scheme, dim) {
-                (UpwindScheme::FirstOrder, 2) => self.step::<FirstOrderStencil, 2>(&co, dt, settings.integrator),
-                (UpwindScheme::FirstOrder, _) => self.step::<FirstOrderStencil, 3>(&co, dt, settings.integrator),
-                (UpwindScheme::Eno2, 2) => self.step::<Eno2Stencil, 2>(&co, dt, settings.integrator),
-                (UpwindScheme::Eno2, _) => self.step::<Eno2Stencil, 3>(&co, dt, settings.integrator),
-                (UpwindScheme::Weno5, 2) => self.step::<Weno5Stencil, 2>(&co, dt, settings.integrator),
-                (UpwindScheme::Weno5, _) => self.step::<Weno5Stencil, 3>(&co, dt, settings.integrator),
+                (UpwindScheme::FirstOrder, 2) => {
+                    self.step::<FirstOrderStencil, 2>(&co, dt, settings.integrator)
+                }
+                (UpwindScheme::FirstOrder, _) => {
+                    self.step::<FirstOrderStencil, 3>(&co, dt, settings.integrator)
+                }
+                (UpwindScheme::Eno2, 2) => {
+                    self.step::<Eno2Stencil, 2>(&co, dt, settings.integrator)
+                }
+                (UpwindScheme::Eno2, _) => {
+                    self.step::<Eno2Stencil, 3>(&co, dt, settings.integrator)
+                }
+                (UpwindScheme::Weno5, 2) => {
+                    self.step::<Weno5Stencil, 2>(&co, dt, settings.integrator)
+                }
+                (UpwindScheme::Weno5, _) => {
+                    self.step::<Weno5Stencil, 3>(&co, dt, settings.integrator)
+                }
             }
             report.steps = step + 1;
-            report.time = if step + 1 == steps { problem.horizon } else { (step + 1) as f64 * dt };
+            report.time = if step + 1 == steps {
+                problem.horizon
+            } else {
+                (step + 1) as f64 * dt
+            };
             if let Some(node) = self.first_non_finite() {
-                return Err(HjError::NonFiniteValue { node, time: report.time });
+                return Err(HjError::NonFiniteValue {
+                    node,
+                    time: report.time,
+                });
             }
-            if let Some(es) = problem.early_stop {
-                if let Ok(v) = self.interpolate_current(es.state) {
-                    if v <= es.threshold {
-                        report.stopped_early = step + 1 < steps;
-                        break;
-                    }
-                }
+            if let Some(es) = problem.early_stop
+                && let Ok(v) = self.interpolate_current(es.state)
+                && v <= es.threshold
+            {
+                report.stopped_early = step + 1 < steps;
+                break;
             }
         }
         match (settings.scheme, dim) {
-            (UpwindScheme::FirstOrder, 2) => gradients::<FirstOrderStencil, 2>(&lay, &co, &self.value, &mut self.grads),
-            (UpwindScheme::FirstOrder, _) => gradients::<FirstOrderStencil, 3>(&lay, &co, &self.value, &mut self.grads),
-            (UpwindScheme::Eno2, 2) => gradients::<Eno2Stencil, 2>(&lay, &co, &self.value, &mut self.grads),
-            (UpwindScheme::Eno2, _) => gradients::<Eno2Stencil, 3>(&lay, &co, &self.value, &mut self.grads),
-            (UpwindScheme::Weno5, 2) => gradients::<Weno5Stencil, 2>(&lay, &co, &self.value, &mut self.grads),
-            (UpwindScheme::Weno5, _) => gradients::<Weno5Stencil, 3>(&lay, &co, &self.value, &mut self.grads),
+            (UpwindScheme::FirstOrder, 2) => {
+                gradients::<FirstOrderStencil, 2>(&lay, &co, &self.value, &mut self.grads)
+            }
+            (UpwindScheme::FirstOrder, _) => {
+                gradients::<FirstOrderStencil, 3>(&lay, &co, &self.value, &mut self.grads)
+            }
+            (UpwindScheme::Eno2, 2) => {
+                gradients::<Eno2Stencil, 2>(&lay, &co, &self.value, &mut self.grads)
+            }
+            (UpwindScheme::Eno2, _) => {
+                gradients::<Eno2Stencil, 3>(&lay, &co, &self.value, &mut self.grads)
+            }
+            (UpwindScheme::Weno5, 2) => {
+                gradients::<Weno5Stencil, 2>(&lay, &co, &self.value, &mut self.grads)
+            }
+            (UpwindScheme::Weno5, _) => {
+                gradients::<Weno5Stencil, 3>(&lay, &co, &self.value, &mut self.grads)
+            }
         }
         self.problem = Some(*problem);
         self.settings = *settings;
@@ -900,7 +1155,12 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             drift[r] = d[r];
             b[r] = p.model.b[r];
         }
-        Coeffs { a, drift, b, u_r: p.input.radius() }
+        Coeffs {
+            a,
+            drift,
+            b,
+            u_r: p.input.radius(),
+        }
     }
 
     /// One TVD-RK step of size dt, then V <- min(V, l) and the ghost cells.
@@ -908,34 +1168,40 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
         let lay = self.lay;
         match integ {
             TimeIntegrator::Rk1 => {
-                rhs::<S, D>(&lay, co, &self.value, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.value, &mut self.rate, &mut self.line);
                 combine(&lay, &mut self.value, dt, &self.rate, Some(&self.target));
             }
             TimeIntegrator::Rk2 => {
-                rhs::<S, D>(&lay, co, &self.value, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.value, &mut self.rate, &mut self.line);
                 copy_interior(&lay, &self.value, &mut self.stage1);
                 combine(&lay, &mut self.stage1, dt, &self.rate, None);
                 lay.fill_ghosts(&mut self.stage1);
-                rhs::<S, D>(&lay, co, &self.stage1, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.stage1, &mut self.rate, &mut self.line);
                 // V <- 1/2 V + 1/2 (V1 + dt L(V1))
                 combine(&lay, &mut self.stage1, dt, &self.rate, None);
                 combine_avg(&lay, &mut self.value, 0.5, &self.stage1, Some(&self.target));
             }
             TimeIntegrator::Rk3 => {
-                rhs::<S, D>(&lay, co, &self.value, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.value, &mut self.rate, &mut self.line);
                 copy_interior(&lay, &self.value, &mut self.stage1);
                 combine(&lay, &mut self.stage1, dt, &self.rate, None);
                 lay.fill_ghosts(&mut self.stage1);
-                rhs::<S, D>(&lay, co, &self.stage1, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.stage1, &mut self.rate, &mut self.line);
                 // V2 = 3/4 V + 1/4 (V1 + dt L(V1))
                 combine(&lay, &mut self.stage1, dt, &self.rate, None);
                 copy_interior(&lay, &self.value, &mut self.stage2);
                 combine_avg(&lay, &mut self.stage2, 0.75, &self.stage1, None);
                 lay.fill_ghosts(&mut self.stage2);
-                rhs::<S, D>(&lay, co, &self.stage2, &mut self.rate);
+                rhs::<S, D>(&lay, co, &self.stage2, &mut self.rate, &mut self.line);
                 // V = 1/3 V + 2/3 (V2 + dt L(V2))
                 combine(&lay, &mut self.stage2, dt, &self.rate, None);
-                combine_avg(&lay, &mut self.value, 1.0 / 3.0, &self.stage2, Some(&self.target));
+                combine_avg(
+                    &lay,
+                    &mut self.value,
+                    1.0 / 3.0,
+                    &self.stage2,
+                    Some(&self.target),
+                );
             }
         }
         lay.fill_ghosts(&mut self.value);
@@ -950,7 +1216,10 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             }
             let base = lay.pidx(start);
             let n = lay.n[lay.last()];
-            if let Some(j) = self.value[base..base + n].iter().position(|v| !v.is_finite()) {
+            if let Some(j) = self.value[base..base + n]
+                .iter()
+                .position(|v| !v.is_finite())
+            {
                 let mut i = start;
                 i[lay.last()] = j;
                 found = Some(i);
@@ -1005,7 +1274,9 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// [`QueryError`] if not solved, non-finite or outside the box.
     pub fn query(&self, x: V) -> Result<BrtQuery<V>, QueryError> {
         let (cell, t) = self.locate(x)?;
-        let Some(p) = self.problem.as_ref() else { return Err(QueryError::NotSolved) };
+        let Some(p) = self.problem.as_ref() else {
+            return Err(QueryError::NotSolved);
+        };
         let lay = &self.lay;
         let mut v = 0.0;
         let mut g = V::ZERO;
@@ -1027,8 +1298,17 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
             }
         }
         let control = bang_bang(p.model.b, g, p.input);
-        let membership = if v <= 0.0 { TubeMembership::InTube } else { TubeMembership::NotInTube };
-        Ok(BrtQuery { value: v, grad: g, control, membership })
+        let membership = if v <= 0.0 {
+            TubeMembership::InTube
+        } else {
+            TubeMembership::NotInTube
+        };
+        Ok(BrtQuery {
+            value: v,
+            grad: g,
+            control,
+            membership,
+        })
     }
 }
 
@@ -1047,7 +1327,12 @@ fn locate<V: Vector>(lay: &Layout, x: V) -> Result<([usize; 3], [f64; 3]), Query
             s = s.rem_euclid(span);
         } else if !(-1e-9..=span + 1e-9).contains(&s) {
             let (lo, hi) = (lay.lo[a], lay.lo[a] + span * lay.dx[a]);
-            return Err(QueryError::OutsideBox { axis: a, value: x[a], lo, hi });
+            return Err(QueryError::OutsideBox {
+                axis: a,
+                value: x[a],
+                lo,
+                hi,
+            });
         }
         let s = s.clamp(0.0, span);
         let i = (s.floor() as usize).min(n - 2);

@@ -8,7 +8,9 @@ use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
 
 fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
     BrtProblem {
-        model: DoubleIntegrator::default().linearize(DVec2::ZERO, 0.0).unwrap(),
+        model: DoubleIntegrator::default()
+            .linearize(DVec2::ZERO, 0.0)
+            .unwrap(),
         input: InputBox::symmetric(1.0).unwrap(),
         target_center: DVec2::ZERO,
         target_radius: 0.1,
@@ -43,14 +45,19 @@ impl<V: Vector> Reference<V> {
         }
     }
     fn value(&mut self, x: V) -> f64 {
-        self.exact.value(&self.model, self.input, self.k, x, self.center, self.radius).unwrap().0
+        self.exact
+            .value(&self.model, self.input, self.k, x, self.center, self.radius)
+            .unwrap()
+            .0
     }
 }
 
 /// Max and mean |V_grid - V_exact| over the 51 x 51 subgrid nodes within 0.5 of the target.
 fn di_errors<const N: usize>(reference: &[(DVec2, f64)]) -> (f64, f64, usize) {
     let mut s = HjSolver::<DVec2, N, N>::new().unwrap();
-    let rep = s.solve(&di_problem(0.5), &SolverSettings::default()).unwrap();
+    let rep = s
+        .solve(&di_problem(0.5), &SolverSettings::default())
+        .unwrap();
     let mut max: f64 = 0.0;
     let mut sum = 0.0;
     for &(x, v) in reference {
@@ -90,9 +97,18 @@ fn double_integrator_converges_to_the_exact_value() {
         order(m51, m101),
         order(m101, m201)
     );
-    assert_eq!(s101, 67, "hj_reachability takes 67 CFL steps for this problem");
-    assert!(a101 < a51 && a201 < a101, "mean error must fall with refinement");
-    assert!(m101 < m51 && m201 < m101, "max error must fall with refinement");
+    assert_eq!(
+        s101, 67,
+        "hj_reachability takes 67 CFL steps for this problem"
+    );
+    assert!(
+        a101 < a51 && a201 < a101,
+        "mean error must fall with refinement"
+    );
+    assert!(
+        m101 < m51 && m201 < m101,
+        "max error must fall with refinement"
+    );
 }
 
 #[test]
@@ -129,7 +145,10 @@ fn double_integrator_max_error_at_101_nodes_within_half_of_the_target() {
          {max_away:.3e} away from the V = -r valley"
     );
     assert!(count > 1900);
-    assert!(max_away <= 0.01, "max error away from the valley {max_away}");
+    assert!(
+        max_away <= 0.01,
+        "max error away from the valley {max_away}"
+    );
     assert!(max <= 0.025, "max error {max}");
 }
 
@@ -146,7 +165,8 @@ fn control_sign_agrees_with_the_exact_gradient() {
         for j in 0..101 {
             let x = s.node_position([i, j, 0]);
             if x.length() <= 0.5 {
-                let g = (r.value(x + DVec2::new(0.0, h)) - r.value(x - DVec2::new(0.0, h))) / (2.0 * h);
+                let g =
+                    (r.value(x + DVec2::new(0.0, h)) - r.value(x - DVec2::new(0.0, h))) / (2.0 * h);
                 rows.push((x, g));
             }
         }
@@ -162,11 +182,23 @@ fn control_sign_agrees_with_the_exact_gradient() {
                 agree += 1;
             }
             // eq. (21): u = -sign(B^T grad V).
-            assert_eq!(q.control, if q.grad.y > 0.0 { -1.0 } else if q.grad.y < 0.0 { 1.0 } else { 0.0 });
+            assert_eq!(
+                q.control,
+                if q.grad.y > 0.0 {
+                    -1.0
+                } else if q.grad.y < 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            );
         }
     }
     let frac = agree as f64 / total as f64;
-    eprintln!("sign(B^T grad V) agrees at {agree} of {total} nodes ({:.1} %)", 100.0 * frac);
+    eprintln!(
+        "sign(B^T grad V) agrees at {agree} of {total} nodes ({:.1} %)",
+        100.0 * frac
+    );
     assert!(total > 500);
     assert!(frac >= 0.95, "agreement {frac}");
 }
@@ -217,8 +249,16 @@ fn dubins_linearised_3d_against_the_exact_value() {
 #[test]
 fn value_stays_below_target_and_tube_grows_with_horizon() {
     for settings in [
-        SolverSettings { scheme: UpwindScheme::FirstOrder, integrator: TimeIntegrator::Rk1, cfl: 0.9 },
-        SolverSettings { scheme: UpwindScheme::Eno2, integrator: TimeIntegrator::Rk2, cfl: 0.75 },
+        SolverSettings {
+            scheme: UpwindScheme::FirstOrder,
+            integrator: TimeIntegrator::Rk1,
+            cfl: 0.9,
+        },
+        SolverSettings {
+            scheme: UpwindScheme::Eno2,
+            integrator: TimeIntegrator::Rk2,
+            cfl: 0.75,
+        },
         SolverSettings::default(),
     ] {
         let mut short = HjSolver::<DVec2, 51, 51>::new().unwrap();
@@ -234,14 +274,20 @@ fn value_stays_below_target_and_tube_grows_with_horizon() {
                 assert!(vs <= l && vl <= l, "V above l at {x:?}");
                 // The tube (zero sublevel set) only grows; values agree with the exact
                 // monotonicity up to the scheme's dissipation near the box edge.
-                assert!(!(vs <= 0.0 && vl > 0.0), "tube shrank at {x:?}: {vl} > 0 >= {vs}");
+                assert!(
+                    !(vs <= 0.0 && vl > 0.0),
+                    "tube shrank at {x:?}: {vl} > 0 >= {vs}"
+                );
                 assert!(vl <= vs + 1e-3, "value grew at {x:?}: {vl} > {vs}");
                 if vl < 0.0 && vs > 0.0 {
                     strictly_grew += 1;
                 }
             }
         }
-        assert!(strictly_grew > 20, "{settings:?}: the longer tube should contain more nodes");
+        assert!(
+            strictly_grew > 20,
+            "{settings:?}: the longer tube should contain more nodes"
+        );
     }
 }
 
@@ -259,13 +305,28 @@ fn lower_order_schemes_are_less_accurate() {
         }
     }
     let mut errs = [0.0; 3];
-    for (e, scheme) in errs.iter_mut().zip([UpwindScheme::FirstOrder, UpwindScheme::Eno2, UpwindScheme::Weno5]) {
+    for (e, scheme) in errs.iter_mut().zip([
+        UpwindScheme::FirstOrder,
+        UpwindScheme::Eno2,
+        UpwindScheme::Weno5,
+    ]) {
         let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
-        let settings = SolverSettings { scheme, integrator: TimeIntegrator::Rk3, cfl: 0.75 };
+        let settings = SolverSettings {
+            scheme,
+            integrator: TimeIntegrator::Rk3,
+            cfl: 0.75,
+        };
         s.solve(&p, &settings).unwrap();
-        *e = pts.iter().map(|&(x, v)| (s.interpolate_value(x).unwrap() - v).abs()).sum::<f64>() / pts.len() as f64;
+        *e = pts
+            .iter()
+            .map(|&(x, v)| (s.interpolate_value(x).unwrap() - v).abs())
+            .sum::<f64>()
+            / pts.len() as f64;
     }
-    eprintln!("mean error first-order {:.2e}, ENO2 {:.2e}, WENO5 {:.2e}", errs[0], errs[1], errs[2]);
+    eprintln!(
+        "mean error first-order {:.2e}, ENO2 {:.2e}, WENO5 {:.2e}",
+        errs[0], errs[1], errs[2]
+    );
     assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
 }
 
@@ -291,14 +352,18 @@ fn periodic_axis_wraps() {
     let q1 = a.query(DVec2::new(0.3, 0.2)).unwrap();
     let q2 = a.query(DVec2::new(2.3, 0.2)).unwrap();
     assert!((q1.value - q2.value).abs() < 1e-12);
-    assert!(matches!(a.query(DVec2::new(0.0, 1.5)), Err(QueryError::OutsideBox { axis: 1, .. })));
+    assert!(matches!(
+        a.query(DVec2::new(0.0, 1.5)),
+        Err(QueryError::OutsideBox { axis: 1, .. })
+    ));
 }
 
 #[test]
 fn queries_answer_membership_and_refuse_bad_points() {
     let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
     assert_eq!(s.query(DVec2::ZERO), Err(QueryError::NotSolved));
-    s.solve(&di_problem(0.5), &SolverSettings::default()).unwrap();
+    s.solve(&di_problem(0.5), &SolverSettings::default())
+        .unwrap();
     let inside = s.query(DVec2::new(0.1, -0.1)).unwrap();
     assert_eq!(inside.membership, TubeMembership::InTube);
     let outside = s.query(DVec2::new(0.9, 0.9)).unwrap();
@@ -309,16 +374,28 @@ fn queries_answer_membership_and_refuse_bad_points() {
     let q = s.query(x).unwrap();
     assert!((q.value - s.node_value([30, 20, 0])).abs() < 1e-12);
     assert!((q.grad - s.node_gradient([30, 20, 0])).length() < 1e-12);
-    assert!(matches!(s.query(DVec2::new(1.2, 0.0)), Err(QueryError::OutsideBox { axis: 0, .. })));
-    assert_eq!(s.query(DVec2::new(f64::NAN, 0.0)), Err(QueryError::NonFinite));
-    assert!(s.query(DVec2::new(1.0, -1.0)).is_ok(), "the box's corners are inside");
+    assert!(matches!(
+        s.query(DVec2::new(1.2, 0.0)),
+        Err(QueryError::OutsideBox { axis: 0, .. })
+    ));
+    assert_eq!(
+        s.query(DVec2::new(f64::NAN, 0.0)),
+        Err(QueryError::NonFinite)
+    );
+    assert!(
+        s.query(DVec2::new(1.0, -1.0)).is_ok(),
+        "the box's corners are inside"
+    );
 }
 
 #[test]
 fn early_stop_ends_once_the_state_is_in_the_tube() {
     // From (0.15, 0) the ball of radius 0.1 in (position, velocity) is entered after about 0.47 s.
     let mut p = di_problem(1.0);
-    p.early_stop = Some(EarlyStop { state: DVec2::new(0.15, 0.0), threshold: 0.0 });
+    p.early_stop = Some(EarlyStop {
+        state: DVec2::new(0.15, 0.0),
+        threshold: 0.0,
+    });
     let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
     let rep = s.solve(&p, &SolverSettings::default()).unwrap();
     assert!(rep.stopped_early);
@@ -342,29 +419,65 @@ fn bad_input_is_a_typed_error() {
     assert_eq!(s.solve(&p, &set), Err(HjError::NonFiniteModel));
     let mut p = ok;
     p.lo = DVec2::new(1.0, -1.0);
-    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidBox { axis: 0, lo: 1.0, hi: 1.0 }));
+    assert_eq!(
+        s.solve(&p, &set),
+        Err(HjError::InvalidBox {
+            axis: 0,
+            lo: 1.0,
+            hi: 1.0
+        })
+    );
     let mut p = ok;
     p.hi.y = f64::INFINITY;
-    assert!(matches!(s.solve(&p, &set), Err(HjError::InvalidBox { axis: 1, .. })));
+    assert!(matches!(
+        s.solve(&p, &set),
+        Err(HjError::InvalidBox { axis: 1, .. })
+    ));
     let mut p = ok;
     p.target_radius = 0.0;
-    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidRadius { radius: 0.0 }));
+    assert_eq!(
+        s.solve(&p, &set),
+        Err(HjError::InvalidRadius { radius: 0.0 })
+    );
     let mut p = ok;
     p.horizon = -1.0;
-    assert_eq!(s.solve(&p, &set), Err(HjError::InvalidHorizon { horizon: -1.0 }));
+    assert_eq!(
+        s.solve(&p, &set),
+        Err(HjError::InvalidHorizon { horizon: -1.0 })
+    );
     for cfl in [0.0, 1.5, f64::NAN] {
         let bad = SolverSettings { cfl, ..set };
-        assert!(matches!(s.solve(&ok, &bad), Err(HjError::InvalidCfl { .. })));
+        assert!(matches!(
+            s.solve(&ok, &bad),
+            Err(HjError::InvalidCfl { .. })
+        ));
     }
     let mut tiny = HjSolver::<DVec2, 4, 51>::new().unwrap();
     assert_eq!(
         tiny.solve(&ok, &set),
-        Err(HjError::TooFewNodes { axis: 0, nodes: 4, scheme: UpwindScheme::Weno5, min: 5 })
+        Err(HjError::TooFewNodes {
+            axis: 0,
+            nodes: 4,
+            scheme: UpwindScheme::Weno5,
+            min: 5
+        })
     );
-    let eno = SolverSettings { scheme: UpwindScheme::Eno2, ..set };
+    let eno = SolverSettings {
+        scheme: UpwindScheme::Eno2,
+        ..set
+    };
     assert!(tiny.solve(&ok, &eno).is_ok());
-    assert!(matches!(HjSolver::<DVec2, 5, 5, 5>::new(), Err(HjError::UnsupportedShape { dim: 2 })));
-    let msg = HjError::TooFewNodes { axis: 0, nodes: 4, scheme: UpwindScheme::Weno5, min: 5 }.to_string();
+    assert!(matches!(
+        HjSolver::<DVec2, 5, 5, 5>::new(),
+        Err(HjError::UnsupportedShape { dim: 2 })
+    ));
+    let msg = HjError::TooFewNodes {
+        axis: 0,
+        nodes: 4,
+        scheme: UpwindScheme::Weno5,
+        min: 5,
+    }
+    .to_string();
     assert!(msg.contains("weno5") && msg.contains("at least 5"), "{msg}");
     // A failed solve leaves no stale answer behind.
     assert_eq!(s.query(DVec2::ZERO), Err(QueryError::NotSolved));
@@ -392,6 +505,9 @@ fn an_absurd_cfl_step_count_is_refused() {
     let mut s = HjSolver::<DVec2, 21, 21>::new().unwrap();
     assert!(matches!(
         s.solve(&p, &SolverSettings::default()),
-        Err(HjError::TooManySteps { limit: MAX_STEPS, .. })
+        Err(HjError::TooManySteps {
+            limit: MAX_STEPS,
+            ..
+        })
     ));
 }
