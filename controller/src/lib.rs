@@ -6,6 +6,7 @@ pub mod discretize;
 pub mod exact;
 pub mod frt;
 pub mod hj;
+pub mod npy;
 pub mod zonotope;
 
 #[cfg(test)]

@@ -511,3 +511,55 @@ fn an_absurd_cfl_step_count_is_refused() {
         })
     ));
 }
+
+#[test]
+fn vector_builds_match_the_portable_kernel_bit_for_bit() {
+    fn check<
+        V: Vector,
+        const N0: usize,
+        const N1: usize,
+        const N2: usize,
+        S: Stencil,
+        const D: usize,
+    >(
+        p: &BrtProblem<V>,
+        settings: &SolverSettings,
+    ) {
+        let mut s = HjSolver::<V, N0, N1, N2>::new().unwrap();
+        s.solve(p, settings).unwrap();
+        let co = s.coeffs(p);
+        let n = s.lay.nodes();
+        let mut scratch = std::vec![0.0; s.line.len()];
+        let mut portable = std::vec![0.0; n];
+        let mut dispatched = std::vec![1.0; n];
+        rhs_kernel::<S, D>(&s.lay, &co, &s.value, &mut portable, &mut scratch);
+        rhs::<S, D>(&s.lay, &co, &s.value, &mut dispatched, &mut scratch);
+        assert!(
+            portable
+                .iter()
+                .zip(&dispatched)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert!(portable.iter().any(|&v| v != 0.0));
+    }
+    let car = DubinsCar::default();
+    let x0 = DVec3::new(-2.0, 0.5, 0.5);
+    let p3 = BrtProblem {
+        model: car.linearize(x0, 0.0).unwrap(),
+        input: car.input_box(),
+        target_center: x0,
+        target_radius: 0.1,
+        horizon: 0.1,
+        lo: x0 - DVec3::splat(0.4),
+        hi: x0 + DVec3::splat(0.4),
+        periodic: [false; 3],
+        early_stop: None,
+    };
+    check::<DVec3, 13, 15, 17, Weno5Stencil, 3>(&p3, &SolverSettings::default());
+    let eno = SolverSettings {
+        scheme: UpwindScheme::Eno2,
+        ..SolverSettings::default()
+    };
+    check::<DVec2, 23, 37, 1, Eno2Stencil, 2>(&di_problem(0.2), &eno);
+    check::<DVec2, 23, 37, 1, Weno5Stencil, 2>(&di_problem(0.2), &SolverSettings::default());
+}

@@ -1,0 +1,443 @@
+//! `zonoreach brt`: solve one local BRT and report it (for checking the solver against other
+//! toolboxes).
+
+use clap::{Args, ValueEnum};
+use glam::{DMat2, DMat3, DVec2, DVec3};
+use serde_json::{Value, json};
+use std::error::Error;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::time::Instant;
+use zonoreach_controller::hj::{
+    BrtProblem, EarlyStop, HjSolver, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme,
+};
+use zonoreach_controller::npy;
+use zonoreach_shared::{
+    DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, Matrix, Pendulum,
+    PendulumGravity, Vector,
+};
+
+/// A system of the paper whose linearisation defines the BRT's dynamics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SystemArg {
+    /// Eq. (22), |u| <= 1.
+    DoubleIntegrator,
+    /// Eq. (24) with gravity at the rod's centre of mass, |T| <= 2.
+    Pendulum,
+    /// Eq. (24) as printed, |T| <= 2.
+    PendulumAsPrinted,
+    /// Eq. (25), V = 1, |u| <= 1.
+    Dubins,
+}
+
+/// Spatial scheme names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SchemeArg {
+    /// First-order upwind.
+    FirstOrder,
+    /// ENO2.
+    Eno2,
+    /// WENO5.
+    Weno5,
+}
+
+/// Time integrator names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorArg {
+    /// Forward Euler.
+    Rk1,
+    /// TVD RK2.
+    Rk2,
+    /// TVD RK3.
+    Rk3,
+}
+
+/// Node counts per axis compiled into this binary (the grid is fixed-size).
+pub const NODES_2D: [usize; 8] = [21, 31, 41, 51, 61, 81, 101, 201];
+/// Node counts per axis compiled into this binary for 3-D states.
+pub const NODES_3D: [usize; 4] = [11, 21, 31, 41];
+
+/// Arguments of `zonoreach brt`.
+#[derive(Debug, Args)]
+pub struct BrtArgs {
+    /// A system of the paper, linearised at --at (and --u0). Alternatively give --a, --b, --e,
+    /// --u-min and --u-max.
+    #[arg(long, value_enum)]
+    system: Option<SystemArg>,
+    /// Linearisation state, comma-separated (with --system).
+    #[arg(long, allow_hyphen_values = true)]
+    at: Option<Coords>,
+    /// Linearisation input (with --system).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    u0: f64,
+    /// Explicit A, row-major: rows separated by ';', entries by ',' (e.g. "0,1;0,0").
+    #[arg(long, allow_hyphen_values = true)]
+    a: Option<String>,
+    /// Explicit B (one input), comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    b: Option<Coords>,
+    /// Explicit E, comma-separated (default zero).
+    #[arg(long, allow_hyphen_values = true)]
+    e: Option<Coords>,
+    /// Explicit input lower bound.
+    #[arg(long, allow_hyphen_values = true)]
+    u_min: Option<f64>,
+    /// Explicit input upper bound.
+    #[arg(long, allow_hyphen_values = true)]
+    u_max: Option<f64>,
+    /// Target centre c, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    target: Coords,
+    /// Target radius r > 0 (l(x) = ||x - c|| - r).
+    #[arg(long)]
+    radius: f64,
+    /// Lower corner of the grid box, comma-separated (write --lo=-1,-1 for negative numbers).
+    #[arg(long, allow_hyphen_values = true)]
+    lo: Coords,
+    /// Upper corner of the grid box, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    hi: Coords,
+    /// Nodes per axis (one of the compiled sizes: 2-D 21 31 41 51 61 81 101 201; 3-D 11 21 31 41).
+    #[arg(long)]
+    nodes: usize,
+    /// Horizon T (s).
+    #[arg(long)]
+    horizon: f64,
+    /// Spatial scheme.
+    #[arg(long, value_enum, default_value_t = SchemeArg::Weno5)]
+    scheme: SchemeArg,
+    /// Time integrator.
+    #[arg(long, value_enum, default_value_t = IntegratorArg::Rk3)]
+    integrator: IntegratorArg,
+    /// CFL number in (0, 1].
+    #[arg(long, default_value_t = 0.75)]
+    cfl: f64,
+    /// A periodic axis (repeatable): it spans one period hi - lo.
+    #[arg(long)]
+    periodic: Vec<usize>,
+    /// Stop early once the value at this state is <= --stop-threshold.
+    #[arg(long, allow_hyphen_values = true)]
+    stop_at: Option<Coords>,
+    /// Threshold for --stop-at.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    stop_threshold: f64,
+    /// A state to query (repeatable): value, gradient and control of eq. (21).
+    #[arg(long, allow_hyphen_values = true)]
+    query: Vec<Coords>,
+    /// Write the final value array as NumPy .npy (C order, float64, axis 0 = state 0).
+    #[arg(long)]
+    dump: Option<PathBuf>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// A comma-separated list of numbers, e.g. `0.5,0.25`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coords(pub Vec<f64>);
+
+impl std::str::FromStr for Coords {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_vec(s).map(Coords)
+    }
+}
+
+impl std::ops::Deref for Coords {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        &self.0
+    }
+}
+
+fn parse_vec(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|t| {
+            let t = t.trim();
+            t.parse::<f64>()
+                .map_err(|_| format!("'{t}' is not a number (in '{s}')"))
+        })
+        .collect()
+}
+
+fn parse_matrix(s: &str) -> Result<Vec<Vec<f64>>, String> {
+    s.split(';').map(parse_vec).collect()
+}
+
+fn need_dim(what: &str, v: &[f64], n: usize) -> Result<(), String> {
+    if v.len() == n {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} has {} entries but the state has {n}",
+            v.len()
+        ))
+    }
+}
+
+fn vec_of<V: Vector>(v: &[f64]) -> V {
+    V::from_fn(|i| v[i])
+}
+
+/// The dynamics of the BRT: a system's linearisation or the explicit model.
+fn linear_model<V: Vector>(args: &BrtArgs) -> Result<(LinearModel<V>, InputBox), Box<dyn Error>>
+where
+    V::Matrix: Matrix<V>,
+{
+    let n = V::DIM;
+    if let Some(system) = args.system {
+        if args.a.is_some() || args.b.is_some() || args.e.is_some() {
+            return Err("give either --system or --a/--b/--e, not both".into());
+        }
+        let at = args
+            .at
+            .as_ref()
+            .ok_or("--system needs --at (the linearisation state)")?;
+        need_dim("--at", at, n)?;
+        return Ok(system_model::<V>(system, at, args.u0)?);
+    }
+    let a = parse_matrix(
+        args.a
+            .as_deref()
+            .ok_or("give --system, or --a, --b, --u-min and --u-max")?,
+    )?;
+    if a.len() != n || a.iter().any(|r| r.len() != n) {
+        return Err(format!("--a must be {n} x {n} (rows separated by ';')").into());
+    }
+    let b = args.b.as_ref().ok_or("--a needs --b")?;
+    need_dim("--b", b, n)?;
+    let e = args
+        .e
+        .as_ref()
+        .map_or_else(|| vec![0.0; n], |c| c.0.clone());
+    need_dim("--e", &e, n)?;
+    let (lo, hi) = (
+        args.u_min.ok_or("--a needs --u-min")?,
+        args.u_max.ok_or("--a needs --u-max")?,
+    );
+    let input = InputBox::new(lo, hi)?;
+    let am = <V::Matrix as Matrix<V>>::from_fn(|r, c| a[r][c]);
+    Ok((
+        LinearModel {
+            a: am,
+            b: vec_of(b),
+            e: vec_of(&e),
+        },
+        input,
+    ))
+}
+
+fn system_model<V: Vector>(
+    system: SystemArg,
+    at: &[f64],
+    u0: f64,
+) -> Result<(LinearModel<V>, InputBox), Box<dyn Error>> {
+    // Convert through the concrete types of each system; the dimension was checked by the caller.
+    fn cast2<V: Vector>(m: LinearModel<DVec2>) -> Result<LinearModel<V>, Box<dyn Error>> {
+        if V::DIM != 2 {
+            return Err("this system has a 2-D state".into());
+        }
+        Ok(LinearModel {
+            a: <V::Matrix as Matrix<V>>::from_fn(|r, c| Matrix::<DVec2>::get(&m.a, r, c)),
+            b: V::from_fn(|i| m.b[i]),
+            e: V::from_fn(|i| m.e[i]),
+        })
+    }
+    fn cast3<V: Vector>(m: LinearModel<DVec3>) -> Result<LinearModel<V>, Box<dyn Error>> {
+        if V::DIM != 3 {
+            return Err("this system has a 3-D state".into());
+        }
+        Ok(LinearModel {
+            a: <V::Matrix as Matrix<V>>::from_fn(|r, c| Matrix::<DVec3>::get(&m.a, r, c)),
+            b: V::from_fn(|i| m.b[i]),
+            e: V::from_fn(|i| m.e[i]),
+        })
+    }
+    let _ = (DMat2::IDENTITY, DMat3::IDENTITY);
+    match system {
+        SystemArg::DoubleIntegrator => {
+            let d = DoubleIntegrator::default();
+            Ok((
+                cast2(d.linearize(DVec2::new(at[0], at[1]), u0)?)?,
+                d.input_box(),
+            ))
+        }
+        SystemArg::Pendulum | SystemArg::PendulumAsPrinted => {
+            let g = if system == SystemArg::Pendulum {
+                PendulumGravity::CentreOfMass
+            } else {
+                PendulumGravity::AsPrinted
+            };
+            let d = Pendulum::paper(g);
+            Ok((
+                cast2(d.linearize(DVec2::new(at[0], at[1]), u0)?)?,
+                d.input_box(),
+            ))
+        }
+        SystemArg::Dubins => {
+            let d = DubinsCar::default();
+            Ok((
+                cast3(d.linearize(DVec3::new(at[0], at[1], at[2]), u0)?)?,
+                d.input_box(),
+            ))
+        }
+    }
+}
+
+fn state_dim(args: &BrtArgs) -> Result<usize, String> {
+    let n = match args.system {
+        Some(SystemArg::Dubins) => 3,
+        Some(_) => 2,
+        None => args.lo.len(),
+    };
+    if n != 2 && n != 3 {
+        return Err(format!(
+            "the BRT grid supports 2-D and 3-D states; --lo has {n} entries"
+        ));
+    }
+    Ok(n)
+}
+
+fn run_grid<V: Vector, const N0: usize, const N1: usize, const N2: usize>(
+    args: &BrtArgs,
+) -> Result<Value, Box<dyn Error>> {
+    let n = V::DIM;
+    need_dim("--target", &args.target, n)?;
+    need_dim("--lo", &args.lo, n)?;
+    need_dim("--hi", &args.hi, n)?;
+    for q in &args.query {
+        need_dim("--query", q, n)?;
+    }
+    let mut periodic = [false; 3];
+    for &axis in &args.periodic {
+        if axis >= n {
+            return Err(format!("--periodic {axis}: the state has axes 0..{}", n - 1).into());
+        }
+        periodic[axis] = true;
+    }
+    let early_stop = match &args.stop_at {
+        Some(x) => {
+            need_dim("--stop-at", x, n)?;
+            Some(EarlyStop {
+                state: vec_of::<V>(x),
+                threshold: args.stop_threshold,
+            })
+        }
+        None => None,
+    };
+    let (model, input) = linear_model::<V>(args)?;
+    let problem = BrtProblem {
+        model,
+        input,
+        target_center: vec_of(&args.target),
+        target_radius: args.radius,
+        horizon: args.horizon,
+        lo: vec_of(&args.lo),
+        hi: vec_of(&args.hi),
+        periodic,
+        early_stop,
+    };
+    let settings = SolverSettings {
+        scheme: match args.scheme {
+            SchemeArg::FirstOrder => UpwindScheme::FirstOrder,
+            SchemeArg::Eno2 => UpwindScheme::Eno2,
+            SchemeArg::Weno5 => UpwindScheme::Weno5,
+        },
+        integrator: match args.integrator {
+            IntegratorArg::Rk1 => TimeIntegrator::Rk1,
+            IntegratorArg::Rk2 => TimeIntegrator::Rk2,
+            IntegratorArg::Rk3 => TimeIntegrator::Rk3,
+        },
+        cfl: args.cfl,
+    };
+    // Open the dump file before solving so an unwritable path fails before any work.
+    let dump = match &args.dump {
+        Some(path) => Some(
+            std::fs::File::create(path)
+                .map_err(|e| format!("cannot write --dump {}: {e}", path.display()))?,
+        ),
+        None => None,
+    };
+    let mut solver = HjSolver::<V, N0, N1, N2>::new()?;
+    let t0 = Instant::now();
+    let report = solver.solve(&problem, &settings)?;
+    let solve_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut queries = Vec::new();
+    for q in &args.query {
+        let x: V = vec_of(q);
+        match solver.query(x) {
+            Ok(a) => queries.push(json!({
+                "x": q.0,
+                "value": a.value,
+                "grad": (0..n).map(|i| a.grad[i]).collect::<Vec<_>>(),
+                "u": a.control,
+                "in_tube": a.membership == TubeMembership::InTube,
+            })),
+            Err(e) => queries.push(json!({ "x": q.0, "error": e.to_string() })),
+        }
+    }
+    let shape: Vec<usize> = solver.nodes()[..n].to_vec();
+    if let (Some(file), Some(path)) = (dump, &args.dump) {
+        let mut w = BufWriter::new(file);
+        npy::write_f64(&mut w, &shape, |f| solver.for_each_value(f))
+            .and_then(|()| std::io::Write::flush(&mut w))
+            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+    }
+    Ok(json!({
+        "nodes": shape,
+        "lo": args.lo.0,
+        "hi": args.hi.0,
+        "scheme": settings.scheme.name(),
+        "integrator": settings.integrator.name(),
+        "cfl": settings.cfl,
+        "horizon": args.horizon,
+        "steps": report.steps,
+        "dt": report.dt,
+        "time_reached": report.time,
+        "stopped_early": report.stopped_early,
+        "solve_ms": solve_ms,
+        "workspace_bytes": solver.workspace_bytes(),
+        "queries": queries,
+    }))
+}
+
+/// Runs `zonoreach brt`.
+///
+/// # Errors
+/// Invalid arguments or a failed solve, with a message naming the cause.
+pub fn run(args: &BrtArgs) -> Result<(), Box<dyn Error>> {
+    let n = state_dim(args)?;
+    let nodes = args.nodes;
+    macro_rules! dispatch2 { ($($k:literal),*) => { match nodes { $($k => run_grid::<DVec2, $k, $k, 1>(args),)* _ => Err(format!("--nodes {nodes} is not compiled in for 2-D states; use one of {NODES_2D:?}").into()) } } }
+    macro_rules! dispatch3 { ($($k:literal),*) => { match nodes { $($k => run_grid::<DVec3, $k, $k, $k>(args),)* _ => Err(format!("--nodes {nodes} is not compiled in for 3-D states; use one of {NODES_3D:?}").into()) } } }
+    let summary = if n == 2 {
+        dispatch2!(21, 31, 41, 51, 61, 81, 101, 201)
+    } else {
+        dispatch3!(11, 21, 31, 41)
+    }?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        println!(
+            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {} steps of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
+            nodes,
+            summary["scheme"].as_str().unwrap_or(""),
+            summary["integrator"].as_str().unwrap_or(""),
+            args.cfl,
+            summary["steps"],
+            summary["dt"].as_f64().unwrap_or(f64::NAN),
+            summary["time_reached"],
+            summary["solve_ms"].as_f64().unwrap_or(f64::NAN),
+            summary["workspace_bytes"],
+        );
+        if let Some(qs) = summary["queries"].as_array() {
+            for q in qs {
+                println!("  query {q}");
+            }
+        }
+        if let Some(path) = &args.dump {
+            println!("  values written to {}", path.display());
+        }
+    }
+    Ok(())
+}

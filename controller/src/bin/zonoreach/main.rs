@@ -1,0 +1,38 @@
+//! `zonoreach`: the project's user-facing command.
+//!
+//! ```text
+//! zonoreach brt ...      solve one local BRT and report it (JSON with --json, .npy with --dump)
+//! ```
+
+mod brt;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// ZonoReach: a reachability-guided controller (zonotope forward tubes, local HJ backward tubes).
+#[derive(Debug, Parser)]
+#[command(name = "zonoreach", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve one local Hamilton-Jacobi backward reachable tube and report it.
+    Brt(brt::BrtArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Brt(args) => brt::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("zonoreach: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
