@@ -2,7 +2,7 @@
 //! toolboxes).
 
 use clap::{Args, ValueEnum};
-use glam::{DMat2, DMat3, DVec2, DVec3};
+use glam::{DVec2, DVec3};
 use serde_json::{Value, json};
 use std::error::Error;
 use std::io::BufWriter;
@@ -194,7 +194,7 @@ where
             .as_ref()
             .ok_or("--system needs --at (the linearisation state)")?;
         need_dim("--at", at, n)?;
-        return Ok(system_model::<V>(system, at, args.u0)?);
+        return system_model::<V>(system, at, args.u0);
     }
     let a = parse_matrix(
         args.a
@@ -253,7 +253,6 @@ fn system_model<V: Vector>(
             e: V::from_fn(|i| m.e[i]),
         })
     }
-    let _ = (DMat2::IDENTITY, DMat3::IDENTITY);
     match system {
         SystemArg::DoubleIntegrator => {
             let d = DoubleIntegrator::default();
