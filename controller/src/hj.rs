@@ -837,9 +837,20 @@ fn gradients<S: Stencil, const D: usize>(
 /// # Memory
 /// Allocated once in [`HjSolver::new`]: three padded arrays (the value and two RK stages, each
 /// (N0 + 6)(N1 + 6)(N2 + 6) doubles in 3-D, (N0 + 6)(N1 + 6) in 2-D), two node arrays (dV/dtau
-/// and the target function) and n node arrays of gradients. [`HjSolver::workspace_bytes`] gives
-/// the total: 2-D 51^2: 0.16 MB, 101^2: 0.55 MB, 201^2: 2.1 MB; 3-D 21^3: 0.43 MB, 41^3:
-/// 2.6 MB (see the README's table, printed by `zonoreach brt --json`).
+/// and the target function), n node arrays of gradients and a line scratch of 2 n N_last doubles.
+/// [`HjSolver::workspace_bytes`] gives the total (printed as `workspace_bytes` by
+/// `zonoreach brt --json`); for the sizes `zonoreach brt` ships:
+///
+/// | 2-D nodes | bytes | 3-D nodes | bytes |
+/// |---|---|---|---|
+/// | 21^2 | 32 280 | 11^3 | 171 680 |
+/// | 31^2 | 64 600 | 21^3 | 843 840 |
+/// | 41^2 | 108 120 | 31^3 | 2 408 800 |
+/// | 51^2 | 162 840 | 41^3 | 5 250 560 |
+/// | 61^2 | 228 760 | | |
+/// | 81^2 | 394 200 | | |
+/// | 101^2 | 604 440 | | |
+/// | 201^2 | 2 327 640 | | |
 #[derive(Debug)]
 pub struct HjSolver<V: Vector, const N0: usize, const N1: usize, const N2: usize = 1> {
     lay: Layout,

@@ -563,3 +563,35 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
     check::<DVec2, 23, 37, 1, Eno2Stencil, 2>(&di_problem(0.2), &eno);
     check::<DVec2, 23, 37, 1, Weno5Stencil, 2>(&di_problem(0.2), &SolverSettings::default());
 }
+
+#[test]
+fn workspace_bytes_match_the_documented_table() {
+    assert_eq!(
+        HjSolver::<DVec2, 21, 21>::new().unwrap().workspace_bytes(),
+        32_280
+    );
+    assert_eq!(
+        HjSolver::<DVec2, 101, 101>::new()
+            .unwrap()
+            .workspace_bytes(),
+        604_440
+    );
+    assert_eq!(
+        HjSolver::<DVec2, 201, 201>::new()
+            .unwrap()
+            .workspace_bytes(),
+        2_327_640
+    );
+    assert_eq!(
+        HjSolver::<DVec3, 21, 21, 21>::new()
+            .unwrap()
+            .workspace_bytes(),
+        843_840
+    );
+    assert_eq!(
+        HjSolver::<DVec3, 41, 41, 41>::new()
+            .unwrap()
+            .workspace_bytes(),
+        5_250_560
+    );
+}
