@@ -7,6 +7,8 @@ pub mod exact;
 pub mod frt;
 pub mod hj;
 pub mod npy;
+pub mod policy;
+pub mod sim;
 pub mod zonotope;
 
 #[cfg(test)]

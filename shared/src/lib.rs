@@ -5,6 +5,7 @@
 
 pub mod linalg;
 pub mod model;
+pub mod scenario;
 
 pub use linalg::{Matrix, Vector};
 pub use model::{

@@ -200,6 +200,12 @@ pub trait Dynamics {
         x
     }
 
+    /// A physical reason why the target may be out of reach from `x`, if the model knows one
+    /// (e.g. gravity torque above the torque limit); used in the `unreachable` message.
+    fn why_unreachable(&self, _x: Self::State) -> Option<String> {
+        None
+    }
+
     /// The local affine model of eqs. (13)–(15) at (x0, u0):
     /// A = df/dx, B = df/du and E = f(x0, u0) - A x0 - B u0.
     fn linearize(&self, x0: Self::State, u0: f64) -> Result<LinearModel<Self::State>, ModelError> {
@@ -425,6 +431,20 @@ impl Dynamics for Pendulum {
 
     fn angle_axes(&self) -> &'static [usize] {
         &[0]
+    }
+
+    fn why_unreachable(&self, x: DVec2) -> Option<String> {
+        let tau = self.gravity_torque() * x.x.sin();
+        (tau.abs() > self.torque_max).then(|| {
+            format!(
+                "the gravity torque m g l_g sin(theta) = {:.2} N m at theta = {:.3} rad exceeds \
+                 the torque limit of {} N m ({} gravity model)",
+                tau.abs(),
+                x.x,
+                self.torque_max,
+                self.model.name()
+            )
+        })
     }
 }
 

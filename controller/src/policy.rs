@@ -1,0 +1,493 @@
+//! The ZonoReach policy: Algorithm 1 of the paper, one control step at a time.
+//!
+//! ```text
+//! Algorithm 1                                   here
+//!  1 while not in the target set                the caller's loop (it checks the target ball)
+//!  2   local (A, B, E) at the current state     Dynamics::linearize(x, u_prev)      [replan]
+//!  3   discretise                               discretize (eq. 18, exact ZOH)
+//!  4   FRT over k steps                         ForwardTube::compute (eq. 17)
+//!  5-9 x_int = target if in FRT, else closest   ForwardTube::intermediate_target (eq. 19)
+//! 10   BRT around x_int, model at x_int         HjSolver::solve (eqs. 7, 8, 20)
+//! 11   for i = 1..n_c                           `since_replan` counts the n_c steps
+//! 12     grad V at the current state            HjSolver::query
+//! 13     u* by eq. (21)                         bang_bang, then the chattering filter
+//! 14     apply u*, update the state             the caller applies the returned command
+//! ```
+//!
+//! Everything the paper leaves open is a field of [`ZonoReachSettings`] (see its docs for the
+//! defaults and why). [`ZonoReach::step`] allocates nothing.
+
+use crate::discretize::{DiscretizeError, discretize};
+use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
+use crate::hj::{
+    BrtProblem, EarlyStop, HjError, HjSolver, QueryError, SolverSettings, TubeMembership, bang_bang,
+};
+use core::f64::consts::TAU;
+use core::fmt;
+use zonoreach_shared::{Dynamics, ModelError, Vector};
+
+/// Mitigation of bang-bang chattering (section 4.3: low-pass filter or hysteresis).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Chattering {
+    /// The paper's behaviour: the raw bang-bang command of eq. (21).
+    Off,
+    /// First-order low-pass filter u <- u + alpha (u* - u), alpha in (0, 1].
+    LowPass {
+        /// Filter gain per step.
+        alpha: f64,
+    },
+    /// Keep the previous command while |B^T grad V| < band (a dead band around the switching
+    /// surface); switch only outside it.
+    Hysteresis {
+        /// Half-width of the dead band on B^T grad V.
+        band: f64,
+    },
+}
+
+/// The settings of the ZonoReach policy. The paper fixes k, n_c and dt (Table 1); the rest are
+/// our choices, documented with their defaults in [`ZonoReachSettings::paper`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZonoReachSettings {
+    /// Sampling period dt (s).
+    pub dt: f64,
+    /// FRT horizon k (steps).
+    pub k: usize,
+    /// Control horizon n_c (steps between replans).
+    pub n_c: usize,
+    /// Radius of the intermediate target ball around x_int for the BRT.
+    pub intermediate_radius: f64,
+    /// Margin added on every side of the BRT box, as a fraction of the box's extent.
+    pub box_margin: f64,
+    /// The smallest extent of the BRT box on any axis (keeps a degenerate axis usable).
+    pub min_box_extent: f64,
+    /// BRT horizon as a multiple of the FRT horizon k dt.
+    pub brt_horizon_factor: f64,
+    /// Stop the BRT solve as soon as the current state is in the tube (then the state lies on
+    /// the tube's boundary, where eq. (9) gives the time-optimal control).
+    pub brt_early_stop: bool,
+    /// Numerical settings of the BRT.
+    pub solver: SolverSettings,
+    /// Chattering mitigation (off by default).
+    pub chattering: Chattering,
+    /// Declare the target unreachable after this many consecutive replans in which the FRT's
+    /// closest approach to the target grew.
+    pub unreachable_patience: usize,
+}
+
+impl ZonoReachSettings {
+    /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02, box margin
+    /// 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, WENO5 + RK3 with
+    /// CFL 0.75, no chattering filter, unreachable after 10 replans of growing distance.
+    #[must_use]
+    pub fn paper(k: usize, n_c: usize, dt: f64) -> Self {
+        Self {
+            dt,
+            k,
+            n_c,
+            intermediate_radius: 0.02,
+            box_margin: 0.25,
+            min_box_extent: 0.1,
+            brt_horizon_factor: 1.0,
+            brt_early_stop: true,
+            solver: SolverSettings::default(),
+            chattering: Chattering::Off,
+            unreachable_patience: 10,
+        }
+    }
+}
+
+/// Why the policy could not produce a command.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PolicyError {
+    /// A setting is out of range.
+    InvalidSetting {
+        /// The setting's name.
+        name: &'static str,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// The state handed to the policy is not finite.
+    NonFiniteState,
+    /// Linearisation failed.
+    Model(ModelError),
+    /// Discretisation failed.
+    Discretize(DiscretizeError),
+    /// The forward tube failed.
+    Frt(FrtError),
+    /// The BRT solve failed.
+    Brt(HjError),
+}
+
+impl fmt::Display for PolicyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::InvalidSetting { name, allowed } => write!(f, "setting {name}: {allowed}"),
+            Self::NonFiniteState => write!(f, "the state is not finite"),
+            Self::Model(e) => write!(f, "linearisation: {e}"),
+            Self::Discretize(e) => write!(f, "discretisation: {e}"),
+            Self::Frt(e) => write!(f, "forward reachable tube: {e}"),
+            Self::Brt(e) => write!(f, "backward reachable tube: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for PolicyError {}
+
+/// How the command of a step was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControlSource {
+    /// Eq. (21) at a state inside the BRT.
+    BrtInTube,
+    /// Eq. (21) at a state in the box but outside the tube (V > 0): still the greedy descent.
+    BrtNotInTube,
+    /// The state left the BRT box: the FRT's admissible input sequence towards x_int
+    /// (open loop), or the last command once that sequence is used up.
+    FrtPlan,
+}
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo<V> {
+    /// The command to apply.
+    pub u: f64,
+    /// Whether this step replanned (lines 2–10).
+    pub replanned: bool,
+    /// The current intermediate target.
+    pub x_int: V,
+    /// V at the current state (NaN when the state is outside the box).
+    pub value: f64,
+    /// B^T grad V at the current state (NaN outside the box).
+    pub switching: f64,
+    /// Where the command came from.
+    pub source: ControlSource,
+    /// The FRS (1..=k) of the last replan that holds x_int.
+    pub frs_step: usize,
+    /// The FRT's closest approach to the target at the last replan (0 if inside).
+    pub frt_distance: f64,
+    /// Set when the target is judged unreachable (the FRT moved away for
+    /// `unreachable_patience` replans in a row): a human explanation.
+    pub unreachable: Option<Unreachable>,
+}
+
+/// The verdict that the target is out of reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unreachable {
+    /// Replans done.
+    pub replans: usize,
+    /// The FRT's closest approach to the target when the growth started.
+    pub first_distance: f64,
+    /// Its closest approach now.
+    pub last_distance: f64,
+}
+
+/// The ZonoReach controller for plant `D`, with FRT capacity `K` steps and a BRT grid of
+/// `N0 x N1 (x N2)` nodes. Create once with [`ZonoReach::new`]; [`ZonoReach::step`] never
+/// allocates.
+#[derive(Debug)]
+pub struct ZonoReach<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: usize>
+{
+    dynamics: D,
+    settings: ZonoReachSettings,
+    goal_center: D::State,
+    goal_radius: f64,
+    tube: ForwardTube<D::State, K>,
+    it: IntermediateTarget<D::State, K>,
+    solver: HjSolver<D::State, N0, N1, N2>,
+    since_replan: usize,
+    steps: u64,
+    last_u: f64,
+    replans: usize,
+    growth: usize,
+    growth_start: f64,
+    last_distance: f64,
+    box_lo: D::State,
+    box_hi: D::State,
+    x_int: D::State,
+}
+
+impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: usize>
+    ZonoReach<D, K, N0, N1, N2>
+{
+    /// A policy driving `dynamics` to the ball (`goal_center`, `goal_radius`).
+    ///
+    /// # Errors
+    /// [`PolicyError::InvalidSetting`] naming the first bad setting, or a BRT shape error.
+    pub fn new(
+        dynamics: D,
+        settings: ZonoReachSettings,
+        goal_center: D::State,
+        goal_radius: f64,
+    ) -> Result<Self, PolicyError> {
+        let s = &settings;
+        let bad = |name, allowed| Err(PolicyError::InvalidSetting { name, allowed });
+        if !(s.dt.is_finite() && s.dt > 0.0) {
+            return bad("dt", "a finite time step > 0");
+        }
+        if s.k == 0 || s.k > K {
+            return bad("k", "between 1 and the compiled FRT capacity");
+        }
+        if s.n_c == 0 {
+            return bad("n_c", "at least 1 step");
+        }
+        if !(s.intermediate_radius.is_finite() && s.intermediate_radius > 0.0) {
+            return bad("intermediate_radius", "a finite radius > 0");
+        }
+        if !(s.box_margin.is_finite() && s.box_margin >= 0.0) {
+            return bad("box_margin", "a finite fraction >= 0");
+        }
+        if !(s.min_box_extent.is_finite() && s.min_box_extent > 0.0) {
+            return bad("min_box_extent", "a finite extent > 0");
+        }
+        if !(s.brt_horizon_factor.is_finite() && s.brt_horizon_factor > 0.0) {
+            return bad("brt_horizon_factor", "a finite factor > 0");
+        }
+        if !(s.solver.cfl > 0.0 && s.solver.cfl <= 1.0) {
+            return bad("cfl", "in (0, 1]");
+        }
+        for n in [N0, N1, N2].iter().take(D::State::DIM) {
+            if *n < s.solver.scheme.min_nodes() {
+                return bad(
+                    "grid",
+                    "at least the scheme's stencil width of nodes per axis",
+                );
+            }
+        }
+        match s.chattering {
+            Chattering::LowPass { alpha } if !(alpha > 0.0 && alpha <= 1.0) => {
+                return bad("chattering.alpha", "in (0, 1]");
+            }
+            Chattering::Hysteresis { band } if !(band.is_finite() && band >= 0.0) => {
+                return bad("chattering.band", "a finite band >= 0");
+            }
+            _ => {}
+        }
+        if s.unreachable_patience == 0 {
+            return bad("unreachable_patience", "at least 1 replan");
+        }
+        if !goal_center.is_finite() {
+            return bad("target", "a finite state");
+        }
+        if !(goal_radius.is_finite() && goal_radius > 0.0) {
+            return bad("target_radius", "a finite radius > 0");
+        }
+        let solver = HjSolver::new().map_err(PolicyError::Brt)?;
+        Ok(Self {
+            dynamics,
+            settings,
+            goal_center,
+            goal_radius,
+            tube: ForwardTube::new(),
+            it: IntermediateTarget::new(),
+            solver,
+            since_replan: 0,
+            steps: 0,
+            last_u: 0.0,
+            replans: 0,
+            growth: 0,
+            growth_start: f64::INFINITY,
+            last_distance: f64::INFINITY,
+            box_lo: D::State::ZERO,
+            box_hi: D::State::ZERO,
+            x_int: D::State::ZERO,
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &ZonoReachSettings {
+        &self.settings
+    }
+
+    /// The forward tube of the last replan (for plots).
+    #[must_use]
+    pub fn tube(&self) -> &ForwardTube<D::State, K> {
+        &self.tube
+    }
+
+    /// The BRT box of the last replan.
+    #[must_use]
+    pub fn brt_box(&self) -> (D::State, D::State) {
+        (self.box_lo, self.box_hi)
+    }
+
+    /// Whether `x` lies in the goal ball (angles measured the short way round).
+    #[must_use]
+    pub fn reached(&self, x: D::State) -> bool {
+        (x - self.local_goal(x)).length() <= self.goal_radius
+    }
+
+    /// Replans done so far.
+    #[must_use]
+    pub fn replans(&self) -> usize {
+        self.replans
+    }
+
+    /// The goal's centre with its angle components moved by whole turns next to `x`, so that
+    /// distances are measured the short way round.
+    fn local_goal(&self, x: D::State) -> D::State {
+        let mut c = self.goal_center;
+        for &i in self.dynamics.angle_axes() {
+            c[i] += TAU * ((x[i] - c[i]) / TAU).round();
+        }
+        c
+    }
+
+    /// Lines 2–10 of Algorithm 1.
+    fn replan(&mut self, x: D::State) -> Result<(), PolicyError> {
+        let s = self.settings;
+        let input = self.dynamics.input_box();
+        // Lines 2-3: local model at the current state and input, exact ZOH.
+        let lin = self
+            .dynamics
+            .linearize(x, self.last_u)
+            .map_err(PolicyError::Model)?;
+        let model = discretize(&lin, s.dt).map_err(PolicyError::Discretize)?;
+        // Lines 4-9: FRT and the intermediate target.
+        let goal = self.local_goal(x);
+        self.tube
+            .compute(&model, x, input, s.k)
+            .map_err(PolicyError::Frt)?;
+        self.tube
+            .intermediate_target(goal, &mut self.it)
+            .map_err(PolicyError::Frt)?;
+        // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
+        // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
+        // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
+        // the closest point (line 8) with a ball of `intermediate_radius` around it.
+        let (x_int, radius) = if self.it.distance <= self.goal_radius {
+            (goal, self.goal_radius)
+        } else {
+            (self.it.point, s.intermediate_radius)
+        };
+        self.x_int = x_int;
+        // Line 10: BRT around x_int with the model linearised at x_int, on a box holding the
+        // whole FRT, the current state and the intermediate target ball, plus a margin.
+        let mut lo = x;
+        let mut hi = x;
+        for j in 1..=self.tube.horizon() {
+            if let Some(z) = self.tube.frs(j) {
+                let (a, b) = z.interval_hull();
+                for i in 0..D::State::DIM {
+                    lo[i] = lo[i].min(a[i]);
+                    hi[i] = hi[i].max(b[i]);
+                }
+            }
+        }
+        for i in 0..D::State::DIM {
+            lo[i] = lo[i].min(x_int[i] - radius);
+            hi[i] = hi[i].max(x_int[i] + radius);
+            let extent = (hi[i] - lo[i]).max(s.min_box_extent);
+            let mid = 0.5 * (lo[i] + hi[i]);
+            let half = 0.5 * extent * (1.0 + 2.0 * s.box_margin);
+            lo[i] = mid - half;
+            hi[i] = mid + half;
+        }
+        self.box_lo = lo;
+        self.box_hi = hi;
+        let brt_model = self
+            .dynamics
+            .linearize(x_int, self.last_u)
+            .map_err(PolicyError::Model)?;
+        let problem = BrtProblem {
+            model: brt_model,
+            input,
+            target_center: x_int,
+            target_radius: radius,
+            horizon: s.brt_horizon_factor * s.k as f64 * s.dt,
+            lo,
+            hi,
+            periodic: [false; 3],
+            early_stop: if s.brt_early_stop {
+                Some(EarlyStop {
+                    state: x,
+                    threshold: 0.0,
+                })
+            } else {
+                None
+            },
+        };
+        self.solver
+            .solve(&problem, &s.solver)
+            .map_err(PolicyError::Brt)?;
+        self.replans += 1;
+        // Progress watch: the FRT's closest approach to the target.
+        let d = self.it.distance;
+        if d > self.last_distance + 1e-12 {
+            if self.growth == 0 {
+                self.growth_start = self.last_distance;
+            }
+            self.growth += 1;
+        } else {
+            self.growth = 0;
+        }
+        self.last_distance = d;
+        Ok(())
+    }
+
+    /// One control step at state `x`: replans every n_c steps (the first call replans), then
+    /// the command of eq. (21) from the BRT's gradient at `x`.
+    ///
+    /// # Errors
+    /// [`PolicyError`] if the state is not finite or a replan fails.
+    pub fn step(&mut self, x: D::State) -> Result<StepInfo<D::State>, PolicyError> {
+        if !x.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        let replanned = self.since_replan == 0;
+        if replanned {
+            self.replan(x)?;
+        }
+        let input = self.dynamics.input_box();
+        let (raw, value, switching, source) = match self.solver.query(x) {
+            Ok(q) => {
+                let b = self.dynamics.jacobians(x, self.last_u).1;
+                let source = match q.membership {
+                    TubeMembership::InTube => ControlSource::BrtInTube,
+                    TubeMembership::NotInTube => ControlSource::BrtNotInTube,
+                };
+                // Eq. (21) with B at the current state (the paper's B^T grad V).
+                (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
+            }
+            Err(QueryError::OutsideBox { .. } | QueryError::NotSolved | QueryError::NonFinite) => {
+                let u = self
+                    .it
+                    .inputs
+                    .get(self.since_replan)
+                    .copied()
+                    .unwrap_or(self.last_u);
+                (u, f64::NAN, f64::NAN, ControlSource::FrtPlan)
+            }
+        };
+        let u = match self.settings.chattering {
+            Chattering::Off => raw,
+            Chattering::LowPass { alpha } => self.last_u + alpha * (raw - self.last_u),
+            Chattering::Hysteresis { band } => {
+                if self.steps > 0 && switching.is_finite() && switching.abs() < band {
+                    self.last_u
+                } else {
+                    raw
+                }
+            }
+        };
+        self.last_u = u;
+        self.steps += 1;
+        self.since_replan = (self.since_replan + 1) % self.settings.n_c;
+        let unreachable =
+            (self.growth >= self.settings.unreachable_patience).then_some(Unreachable {
+                replans: self.replans,
+                first_distance: self.growth_start,
+                last_distance: self.last_distance,
+            });
+        Ok(StepInfo {
+            u,
+            replanned,
+            x_int: self.x_int,
+            value,
+            switching,
+            source,
+            frs_step: self.it.step,
+            frt_distance: self.it.distance,
+            unreachable,
+        })
+    }
+}

@@ -1,0 +1,557 @@
+//! Scenario configuration: the paper's experiments (Table 1) as presets, loadable from TOML,
+//! overridable key by key, validated once before a run.
+//!
+//! A scenario file has the fields of [`ScenarioConfig`] (unknown keys are rejected); any field
+//! may be omitted, and then the preset named by `--scenario` (or the file's `system`) supplies it.
+//! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering="low-pass"`.
+
+use crate::model::{DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity};
+use core::fmt;
+use serde::{Deserialize, Serialize};
+
+/// The plant of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SystemKind {
+    /// Eq. (22).
+    DoubleIntegrator,
+    /// Eq. (24) with gravity at the rod's centre of mass (the default pendulum; NOTES.md).
+    Pendulum,
+    /// Eq. (24) exactly as printed.
+    PendulumAsPrinted,
+    /// Eq. (25).
+    Dubins,
+}
+
+impl SystemKind {
+    /// State dimension.
+    #[must_use]
+    pub fn dim(self) -> usize {
+        match self {
+            Self::Dubins => 3,
+            _ => 2,
+        }
+    }
+
+    /// The scenario name (`double-integrator`, `pendulum`, `pendulum-as-printed`, `dubins`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::DoubleIntegrator => "double-integrator",
+            Self::Pendulum => "pendulum",
+            Self::PendulumAsPrinted => "pendulum-as-printed",
+            Self::Dubins => "dubins",
+        }
+    }
+
+    /// Parses a scenario name.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Self::DoubleIntegrator,
+            Self::Pendulum,
+            Self::PendulumAsPrinted,
+            Self::Dubins,
+        ]
+        .into_iter()
+        .find(|k| k.name() == name)
+    }
+}
+
+/// Physical parameters (Table 1 and section 5 by default).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Input bound: |u| <= u_max (double integrator: acceleration; pendulum: torque, N m;
+    /// Dubins: turn rate, rad/s).
+    pub u_max: f64,
+    /// Pendulum mass m (kg).
+    pub mass: f64,
+    /// Pendulum length l (m).
+    pub length: f64,
+    /// Pendulum viscous damping b (kg m^2 / s).
+    pub damping: f64,
+    /// Gravitational acceleration g (m/s^2).
+    pub gravity: f64,
+    /// Dubins forward speed V (m/s).
+    pub speed: f64,
+}
+
+/// Chattering mitigation (section 4.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChatteringMode {
+    /// Raw bang-bang, as in the paper.
+    Off,
+    /// Low-pass filter on the command.
+    LowPass,
+    /// Dead band on B^T grad V.
+    Hysteresis,
+}
+
+/// Upwind scheme of the BRT solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchemeName {
+    /// First-order upwind.
+    FirstOrder,
+    /// ENO2.
+    Eno2,
+    /// WENO5.
+    Weno5,
+}
+
+/// Time integrator of the BRT solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegratorName {
+    /// Forward Euler.
+    Rk1,
+    /// TVD RK2.
+    Rk2,
+    /// TVD RK3.
+    Rk3,
+}
+
+/// Settings of the ZonoReach policy (see `controller::policy::ZonoReachSettings`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZonoReachConfig {
+    /// FRT horizon k (steps; Table 1).
+    pub k: usize,
+    /// Control horizon n_c (steps; Table 1).
+    pub n_c: usize,
+    /// Radius of the BRT's target ball around x_int when the goal is not yet in the FRT.
+    pub intermediate_radius: f64,
+    /// Margin on every side of the BRT box, as a fraction of its extent.
+    pub box_margin: f64,
+    /// Smallest extent of the BRT box on any axis.
+    pub min_box_extent: f64,
+    /// BRT horizon as a multiple of k dt.
+    pub brt_horizon_factor: f64,
+    /// Stop the BRT solve once the current state is in the tube.
+    pub brt_early_stop: bool,
+    /// BRT upwind scheme.
+    pub scheme: SchemeName,
+    /// BRT time integrator.
+    pub integrator: IntegratorName,
+    /// BRT CFL number in (0, 1].
+    pub cfl: f64,
+    /// Chattering mitigation.
+    pub chattering: ChatteringMode,
+    /// Low-pass gain per step in (0, 1] (with `chattering = "low-pass"`).
+    pub low_pass_alpha: f64,
+    /// Dead band on B^T grad V (with `chattering = "hysteresis"`).
+    pub hysteresis_band: f64,
+    /// Replans of growing FRT distance before the target is declared unreachable.
+    pub unreachable_patience: usize,
+}
+
+/// One closed-loop experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// The plant.
+    pub system: SystemKind,
+    /// Initial state x0.
+    pub x0: Vec<f64>,
+    /// Target centre.
+    pub target: Vec<f64>,
+    /// Target radius (a Euclidean ball in the full state).
+    pub target_radius: f64,
+    /// Sampling period dt (s), also the plant's integration step.
+    pub dt: f64,
+    /// The run ends with `time_limit` status after this simulated time (s).
+    pub time_limit: f64,
+    /// Physical parameters.
+    pub model: ModelConfig,
+    /// Policy settings.
+    pub zonoreach: ZonoReachConfig,
+}
+
+/// A configuration error naming the field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// The field (dotted path), or `""` for a file-level problem.
+    pub field: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.field.is_empty() {
+            write!(f, "{}", self.message)
+        } else {
+            write!(f, "{}: {}", self.field, self.message)
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {}
+
+fn err(field: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+impl ScenarioConfig {
+    /// Table 1's experiment for `system`, with our defaults for what the paper leaves open.
+    #[must_use]
+    pub fn preset(system: SystemKind) -> Self {
+        let zr = |k, n_c, r_int| ZonoReachConfig {
+            k,
+            n_c,
+            intermediate_radius: r_int,
+            box_margin: 0.25,
+            min_box_extent: 0.1,
+            brt_horizon_factor: 1.0,
+            brt_early_stop: true,
+            scheme: SchemeName::Weno5,
+            integrator: IntegratorName::Rk3,
+            cfl: 0.75,
+            chattering: ChatteringMode::Off,
+            low_pass_alpha: 0.3,
+            hysteresis_band: 0.05,
+            unreachable_patience: 10,
+        };
+        let model = |u_max| ModelConfig {
+            u_max,
+            mass: 1.0,
+            length: 1.0,
+            damping: 0.05,
+            gravity: 9.81,
+            speed: 1.0,
+        };
+        match system {
+            SystemKind::DoubleIntegrator => Self {
+                system,
+                x0: vec![0.5, 0.25],
+                target: vec![0.0, 0.0],
+                target_radius: 0.1,
+                dt: 0.01,
+                time_limit: 10.0,
+                model: model(1.0),
+                zonoreach: zr(50, 5, 0.02),
+            },
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => Self {
+                system,
+                x0: vec![core::f64::consts::PI / 12.0, 0.0],
+                target: vec![0.0, 0.0],
+                target_radius: 0.05,
+                dt: 0.01,
+                time_limit: 10.0,
+                model: model(2.0),
+                zonoreach: zr(15, 5, 0.01),
+            },
+            SystemKind::Dubins => Self {
+                system,
+                x0: vec![-2.0, 0.5, core::f64::consts::FRAC_PI_6],
+                target: vec![0.0, 0.0, 0.0],
+                target_radius: 0.5,
+                dt: 0.01,
+                time_limit: 20.0,
+                model: model(1.0),
+                zonoreach: zr(40, 10, 0.05),
+            },
+        }
+    }
+
+    /// The preset for `scenario`, then the TOML text `file` merged over it (fields present in
+    /// the file win), then each `key=value` override (TOML values, dotted keys), then
+    /// [`ScenarioConfig::validate`].
+    ///
+    /// # Errors
+    /// A [`ConfigError`] naming the field: unknown scenario, unknown key, wrong type, value out
+    /// of range.
+    pub fn load(
+        scenario: &str,
+        file: Option<&str>,
+        overrides: &[String],
+    ) -> Result<Self, ConfigError> {
+        let system = SystemKind::from_name(scenario).ok_or_else(|| {
+            err(
+                "scenario",
+                format!(
+                    "unknown scenario '{scenario}'; use double-integrator, pendulum, \
+                     pendulum-as-printed or dubins"
+                ),
+            )
+        })?;
+        let mut table = toml::Table::try_from(Self::preset(system))
+            .map_err(|e| err("", format!("internal: {e}")))?;
+        if let Some(text) = file {
+            let t: toml::Table = text
+                .parse()
+                .map_err(|e: toml::de::Error| err("", format!("config file: {e}")))?;
+            if let Some(toml::Value::String(s)) = t.get("system") {
+                if s != scenario {
+                    return Err(err(
+                        "system",
+                        format!("the file is for '{s}' but the scenario is '{scenario}'"),
+                    ));
+                }
+            }
+            merge(&mut table, t);
+        }
+        for o in overrides {
+            let (key, value) = o
+                .split_once('=')
+                .ok_or_else(|| err(o, "an override is key=value, e.g. zonoreach.k=60"))?;
+            let key = key.trim();
+            let value: toml::Value = parse_value(value.trim())
+                .map_err(|m| err(key, format!("cannot read the value '{value}': {m}")))?;
+            set_path(&mut table, key, value)?;
+        }
+        let config: Self = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| err("", format!("configuration: {e}")))?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every field; the first problem is returned with the field's name.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] naming the field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let n = self.system.dim();
+        let vec_ok = |name: &str, v: &[f64]| -> Result<(), ConfigError> {
+            if v.len() != n {
+                return Err(err(
+                    name,
+                    format!(
+                        "has {} entries; the {} state has {n}",
+                        v.len(),
+                        self.system.name()
+                    ),
+                ));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(err(name, "must be finite"));
+            }
+            Ok(())
+        };
+        vec_ok("x0", &self.x0)?;
+        vec_ok("target", &self.target)?;
+        let pos = |name: &str, v: f64| -> Result<(), ConfigError> {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(name, format!("{v} must be a finite number > 0")))
+            }
+        };
+        pos("target_radius", self.target_radius)?;
+        pos("dt", self.dt)?;
+        pos("time_limit", self.time_limit)?;
+        pos("model.u_max", self.model.u_max)?;
+        self.model_error_to_config()?;
+        let z = &self.zonoreach;
+        if z.k == 0 || z.k > MAX_FRT_STEPS {
+            return Err(err(
+                "zonoreach.k",
+                format!(
+                    "{} must be between 1 and the compiled capacity {MAX_FRT_STEPS}",
+                    z.k
+                ),
+            ));
+        }
+        if z.n_c == 0 {
+            return Err(err("zonoreach.n_c", "must be at least 1"));
+        }
+        pos("zonoreach.intermediate_radius", z.intermediate_radius)?;
+        pos("zonoreach.min_box_extent", z.min_box_extent)?;
+        pos("zonoreach.brt_horizon_factor", z.brt_horizon_factor)?;
+        if !(z.box_margin.is_finite() && z.box_margin >= 0.0) {
+            return Err(err(
+                "zonoreach.box_margin",
+                "must be a finite fraction >= 0",
+            ));
+        }
+        if !(z.cfl > 0.0 && z.cfl <= 1.0) {
+            return Err(err("zonoreach.cfl", format!("{} must be in (0, 1]", z.cfl)));
+        }
+        if !(z.low_pass_alpha > 0.0 && z.low_pass_alpha <= 1.0) {
+            return Err(err("zonoreach.low_pass_alpha", "must be in (0, 1]"));
+        }
+        if !(z.hysteresis_band.is_finite() && z.hysteresis_band >= 0.0) {
+            return Err(err(
+                "zonoreach.hysteresis_band",
+                "must be a finite number >= 0",
+            ));
+        }
+        if z.unreachable_patience == 0 {
+            return Err(err("zonoreach.unreachable_patience", "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    fn model_error_to_config(&self) -> Result<(), ConfigError> {
+        let map = |e: ModelError| err("model", e.to_string());
+        match self.system {
+            SystemKind::DoubleIntegrator => DoubleIntegrator::new(self.model.u_max)
+                .map(|_| ())
+                .map_err(map),
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
+                self.pendulum().map(|_| ()).map_err(map)
+            }
+            SystemKind::Dubins => DubinsCar::new(self.model.speed, self.model.u_max)
+                .map(|_| ())
+                .map_err(map),
+        }
+    }
+
+    /// The pendulum of this scenario (for the pendulum systems).
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn pendulum(&self) -> Result<Pendulum, ModelError> {
+        let g = if self.system == SystemKind::PendulumAsPrinted {
+            PendulumGravity::AsPrinted
+        } else {
+            PendulumGravity::CentreOfMass
+        };
+        Pendulum::new(
+            self.model.mass,
+            self.model.length,
+            self.model.damping,
+            self.model.gravity,
+            self.model.u_max,
+            g,
+        )
+    }
+}
+
+/// The FRT capacity compiled into the controller (steps).
+pub const MAX_FRT_STEPS: usize = 128;
+
+fn parse_value(text: &str) -> Result<toml::Value, String> {
+    // A bare word that is not a TOML literal is taken as a string (e.g. chattering=low-pass).
+    let doc = format!("v = {text}");
+    match doc.parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").ok_or_else(|| "empty value".to_string()),
+        Err(_)
+            if !text.is_empty()
+                && text
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') =>
+        {
+            Ok(toml::Value::String(text.to_string()))
+        }
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ConfigError> {
+    let mut parts: Vec<&str> = key.split('.').collect();
+    let last = parts.pop().unwrap_or_default();
+    let mut t = table;
+    for p in parts {
+        t = match t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        {
+            toml::Value::Table(inner) => inner,
+            _ => return Err(err(key, format!("'{p}' is not a section"))),
+        };
+    }
+    t.insert(last.to_string(), value);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_table_1() {
+        let di = ScenarioConfig::load("double-integrator", None, &[]).unwrap();
+        assert_eq!(
+            (di.zonoreach.k, di.zonoreach.n_c, di.target_radius),
+            (50, 5, 0.1)
+        );
+        let p = ScenarioConfig::load("pendulum", None, &[]).unwrap();
+        assert_eq!(
+            (p.zonoreach.k, p.model.u_max, p.target_radius),
+            (15, 2.0, 0.05)
+        );
+        assert_eq!(
+            p.pendulum().unwrap().gravity_model(),
+            PendulumGravity::CentreOfMass
+        );
+        let pp = ScenarioConfig::load("pendulum-as-printed", None, &[]).unwrap();
+        assert_eq!(
+            pp.pendulum().unwrap().gravity_model(),
+            PendulumGravity::AsPrinted
+        );
+        let d = ScenarioConfig::load("dubins", None, &[]).unwrap();
+        assert_eq!(
+            (d.zonoreach.k, d.zonoreach.n_c, d.target_radius, d.x0.len()),
+            (40, 10, 0.5, 3)
+        );
+    }
+
+    #[test]
+    fn file_and_overrides_merge_over_the_preset() {
+        let file = "[zonoreach]\nk = 30\nchattering = \"low-pass\"\n";
+        let c = ScenarioConfig::load(
+            "double-integrator",
+            Some(file),
+            &[
+                "x0=[0.4, 0.1]".into(),
+                "zonoreach.n_c=3".into(),
+                "zonoreach.chattering=hysteresis".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.zonoreach.k, 30);
+        assert_eq!(c.zonoreach.n_c, 3);
+        assert_eq!(c.zonoreach.chattering, ChatteringMode::Hysteresis);
+        assert_eq!(c.x0, vec![0.4, 0.1]);
+        assert_eq!(c.target_radius, 0.1, "untouched fields keep the preset");
+    }
+
+    #[test]
+    fn bad_configurations_name_the_field() {
+        let e = |file: Option<&str>, o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            ScenarioConfig::load("double-integrator", file, &o)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(e(None, &["target_radius=-1"]).contains("target_radius"));
+        assert!(e(None, &["zonoreach.k=500"]).contains("zonoreach.k"));
+        assert!(e(None, &["x0=[1.0]"]).contains("x0"));
+        assert!(e(None, &["x0=[nan, 0.0]"]).contains("x0"));
+        assert!(e(None, &["dt=0"]).contains("dt"));
+        assert!(e(None, &["zonoreach.cfl=1.5"]).contains("zonoreach.cfl"));
+        assert!(e(Some("bogus = 1\n"), &[]).contains("bogus"));
+        assert!(e(Some("[zonoreach]\ngrid = 3\n"), &[]).contains("grid"));
+        assert!(e(Some("system = \"dubins\"\n"), &[]).contains("system"));
+        assert!(
+            e(None, &["zonoreach.k=abc"]).contains("zonoreach.k")
+                || e(None, &["zonoreach.k=abc"]).contains("invalid type")
+        );
+        assert!(e(Some("this is not toml"), &[]).contains("config file"));
+        assert!(
+            ScenarioConfig::load("cartpole", None, &[])
+                .unwrap_err()
+                .to_string()
+                .contains("unknown scenario")
+        );
+        assert!(e(None, &["model.u_max=0"]).contains("model.u_max"));
+    }
+}
