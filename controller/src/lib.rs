@@ -4,9 +4,11 @@
 
 pub mod discretize;
 pub mod exact;
+pub mod experiment;
 pub mod frt;
 pub mod hj;
 pub mod npy;
+pub mod plot;
 pub mod policy;
 pub mod sim;
 pub mod zonotope;

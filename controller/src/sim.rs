@@ -115,7 +115,8 @@ pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
 }
 
 /// Runs the closed loop until the target is reached, the policy gives up, or `time_limit`
-/// passes; appends every step to `log`.
+/// passes; appends every step to `log` and calls `on_replan` after every replan (for plots; the
+/// wall time of the replan is measured before it).
 pub fn run<
     D: Dynamics + Clone,
     const K: usize,
@@ -127,6 +128,7 @@ pub fn run<
     policy: &mut ZonoReach<D, K, N0, N1, N2>,
     time_limit: f64,
     log: &mut Vec<Record<D::State>>,
+    mut on_replan: impl FnMut(&ZonoReach<D, K, N0, N1, N2>, &StepInfo<D::State>, f64),
 ) -> Outcome {
     let mut out = Outcome {
         status: Status::TimeLimit,
@@ -168,6 +170,7 @@ pub fn run<
         };
         if info.replanned {
             out.replan_us.push(t0.elapsed().as_secs_f64() * 1e6);
+            on_replan(policy, &info, t);
         }
         log.push(Record {
             t,

@@ -1,0 +1,189 @@
+//! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
+
+use clap::Args;
+use serde_json::{Value, json};
+use std::error::Error;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use zonoreach_controller::experiment::{self, Experiment};
+use zonoreach_controller::{plot, sim};
+use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+
+/// Arguments of `zonoreach simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins.
+    scenario: String,
+    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Output directory (default out/<scenario>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also print summary.json to stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Loads and validates the configuration of a run.
+pub fn load_config(
+    scenario: &str,
+    config: Option<&Path>,
+    set: &[String],
+) -> Result<ScenarioConfig, Box<dyn Error>> {
+    let text = match config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
+    Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)
+}
+
+/// Creates `dir` and checks that it is writable, before any work.
+pub fn prepare_out_dir(dir: &Path) -> Result<(), Box<dyn Error>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
+    let probe = dir.join(".zonoreach-write-test");
+    std::fs::write(&probe, b"")
+        .map_err(|e| format!("output directory {} is not writable: {e}", dir.display()))?;
+    std::fs::remove_file(&probe).map_err(|e| format!("output directory {}: {e}", dir.display()))?;
+    Ok(())
+}
+
+/// Writes `bytes` to `dir/name` atomically (a temporary file renamed into place), so a reader
+/// never sees a half-written result.
+pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), Box<dyn Error>> {
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let mut f =
+        std::fs::File::create(&tmp).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+    f.write_all(bytes)?;
+    f.sync_all()?;
+    std::fs::rename(&tmp, dir.join(name)).map_err(|e| format!("cannot write {name}: {e}"))?;
+    Ok(())
+}
+
+/// The trajectory as CSV: t, state, command, x_int, V, replan.
+pub fn trajectory_csv(e: &Experiment) -> String {
+    let n = e.dim;
+    let mut s = String::from("t");
+    for i in 0..n {
+        s.push_str(&format!(",x{i}"));
+    }
+    s.push_str(",u");
+    for i in 0..n {
+        s.push_str(&format!(",x_int{i}"));
+    }
+    s.push_str(",value,replan\n");
+    for r in &e.rows {
+        s.push_str(&format!("{}", r.t));
+        for i in 0..n {
+            s.push_str(&format!(",{}", r.x[i]));
+        }
+        s.push_str(&format!(",{}", r.u));
+        for i in 0..n {
+            s.push_str(&format!(",{}", r.x_int[i]));
+        }
+        s.push_str(&format!(",{},{}\n", r.value, u8::from(r.replan)));
+    }
+    s
+}
+
+/// summary.json of a run.
+pub fn summary(e: &Experiment, policy: &str) -> Value {
+    let o = &e.outcome;
+    let (p50, p99, max) = sim::percentiles(&o.replan_us);
+    let applied: Vec<f64> = e.rows.iter().filter(|r| r.commanded).map(|r| r.u).collect();
+    let sgn = |u: f64| {
+        if u > 0.0 {
+            1
+        } else if u < 0.0 {
+            -1
+        } else {
+            0
+        }
+    };
+    let switches = applied
+        .windows(2)
+        .filter(|w| sgn(w[0]) != sgn(w[1]))
+        .count();
+    let effort: f64 = applied.iter().map(|u| u.abs() * e.config.dt).sum();
+    let mut v = json!({
+        "scenario": e.config.system.name(),
+        "policy": policy,
+        "status": o.status.name(),
+        "reached": o.status == sim::Status::Reached,
+        "time_to_reach_s": o.time_to_reach,
+        "steps": o.steps,
+        "replans": o.replans,
+        "switches": switches,
+        "control_effort": effort,
+        "replan_us": { "p50": p50, "p99": p99, "max": max },
+        "trajectory_sha256": e.trajectory_sha256,
+        "trajectory_hash_order": "per row, little-endian f64: t, x[0..n], u, x_int[0..n], value, replan (1.0/0.0)",
+        "grid_nodes_per_axis": e.grid_nodes,
+        "message": o.message,
+        "settings": serde_json::to_value(&e.config).unwrap_or(Value::Null),
+    });
+    if matches!(
+        e.config.system,
+        SystemKind::Pendulum | SystemKind::PendulumAsPrinted
+    ) {
+        v["pendulum_model"] = json!(if e.config.system == SystemKind::Pendulum {
+            "centre-of-mass"
+        } else {
+            "as-printed"
+        });
+    }
+    v
+}
+
+/// Runs `zonoreach simulate`.
+///
+/// # Errors
+/// Bad configuration or an unwritable output directory, before any work.
+pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
+    let config = load_config(&args.scenario, args.config.as_deref(), &args.set)?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario));
+    prepare_out_dir(&dir)?;
+    let e = experiment::simulate(&config)?;
+    let s = summary(&e, "zonoreach");
+    write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
+    write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
+    let text = serde_json::to_string_pretty(&s)?;
+    write_atomic(&dir, "summary.json", format!("{text}\n").as_bytes())?;
+    if args.json {
+        println!("{text}");
+    } else {
+        println!(
+            "{}: {} in {} steps, {} replans, replan p50 {:.0} us; results in {}",
+            config.system.name(),
+            match e.outcome.time_to_reach {
+                Some(t) => format!("reached the target at {t:.2} s"),
+                None => e.outcome.status.name().to_string(),
+            },
+            e.outcome.steps,
+            e.outcome.replans,
+            s["replan_us"]["p50"].as_f64().unwrap_or(0.0),
+            dir.display()
+        );
+        if let Some(m) = &e.outcome.message {
+            println!("  {m}");
+        }
+    }
+    if e.outcome.status == sim::Status::Error {
+        return Err(e
+            .outcome
+            .message
+            .unwrap_or_else(|| "the run failed".into())
+            .into());
+    }
+    Ok(())
+}
