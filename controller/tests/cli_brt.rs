@@ -1,5 +1,8 @@
 //! `zonoreach brt` end to end: JSON summary, .npy dump, and typed errors with a non-zero exit.
 
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
 use std::process::Command;
 
 fn zonoreach() -> Command {

@@ -286,13 +286,13 @@ impl ScenarioConfig {
             let t: toml::Table = text
                 .parse()
                 .map_err(|e: toml::de::Error| err("", format!("config file: {e}")))?;
-            if let Some(toml::Value::String(s)) = t.get("system") {
-                if s != scenario {
-                    return Err(err(
-                        "system",
-                        format!("the file is for '{s}' but the scenario is '{scenario}'"),
-                    ));
-                }
+            if let Some(toml::Value::String(s)) = t.get("system")
+                && s != scenario
+            {
+                return Err(err(
+                    "system",
+                    format!("the file is for '{s}' but the scenario is '{scenario}'"),
+                ));
             }
             merge(&mut table, t);
         }

@@ -1,6 +1,9 @@
 //! No heap allocation in the forward tube, the intermediate target, projection and reduction
 //! (after construction), proven with a counting global allocator.
 
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
 use glam::{DVec2, DVec3};
 use zonoreach_controller::discretize::discretize;
 use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};

@@ -1,5 +1,8 @@
 //! No heap allocation during a BRT solve or its queries (after the workspace is created).
 
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
 use glam::{DVec2, DVec3};
 use zonoreach_controller::hj::{
     BrtProblem, EarlyStop, HjSolver, SolverSettings, TimeIntegrator, UpwindScheme,

@@ -22,7 +22,7 @@ struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Solve one local Hamilton-Jacobi backward reachable tube and report it.
-    Brt(brt::BrtArgs),
+    Brt(Box<brt::BrtArgs>),
     /// Run a paper experiment in one process (the closed loop of Algorithm 1) and write
     /// trajectory.csv, summary.json and plot.svg.
     Simulate(simulate::SimulateArgs),

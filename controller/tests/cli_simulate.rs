@@ -1,0 +1,215 @@
+//! `zonoreach simulate` end to end: the paper's four scenarios (acceptance figures of the
+//! closed-loop issue), determinism, and bad input.
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("zonoreach-sim-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn simulate(scenario: &str, dir: &PathBuf, extra: &[&str]) -> (bool, Value, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["simulate", scenario, "--json", "--out"])
+        .arg(dir)
+        .args(extra)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let v = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
+    (out.status.success(), v, stderr)
+}
+
+#[test]
+fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
+    let (d1, d2) = (out_dir("di1"), out_dir("di2"));
+    let (ok, a, err) = simulate("double-integrator", &d1, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(a["status"], "reached");
+    let t = a["time_to_reach_s"].as_f64().unwrap();
+    assert!(t <= 1.60 + 1e-9, "time to reach {t} s");
+    assert!(t >= 1.535, "cannot beat the time-optimal 1.5355 s: {t}");
+    let (ok, b, err) = simulate("double-integrator", &d2, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        a["trajectory_sha256"], b["trajectory_sha256"],
+        "two runs must be bit-identical"
+    );
+    // The files are complete and consistent with the summary.
+    let csv = std::fs::read_to_string(d1.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "t,x0,x1,u,x_int0,x_int1,value,replan"
+    );
+    assert_eq!(lines.count() as u64, a["steps"].as_u64().unwrap() + 1);
+    let svg = std::fs::read_to_string(d1.join("plot.svg")).unwrap();
+    assert!(
+        svg.starts_with("<svg")
+            && svg.trim_end().ends_with("</svg>")
+            && svg.contains("x2 (velocity)")
+    );
+    let on_disk: Value =
+        serde_json::from_str(&std::fs::read_to_string(d1.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(on_disk, a);
+    for key in [
+        "scenario",
+        "policy",
+        "reached",
+        "steps",
+        "replans",
+        "switches",
+        "control_effort",
+        "replan_us",
+        "settings",
+    ] {
+        assert!(!a[key].is_null(), "summary.json lacks {key}");
+    }
+    assert!(a["replan_us"]["p99"].as_f64().unwrap() >= a["replan_us"]["p50"].as_f64().unwrap());
+    std::fs::remove_dir_all(&d1).unwrap();
+    std::fs::remove_dir_all(&d2).unwrap();
+}
+
+#[test]
+fn pendulum_reaches_within_0_60_s_without_overshoot() {
+    let d = out_dir("pend");
+    let (ok, v, err) = simulate("pendulum", &d, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(v["status"], "reached");
+    assert_eq!(v["pendulum_model"], "centre-of-mass");
+    let t = v["time_to_reach_s"].as_f64().unwrap();
+    assert!((0.481..=0.60 + 1e-9).contains(&t), "time to reach {t}");
+    let csv = std::fs::read_to_string(d.join("trajectory.csv")).unwrap();
+    let min_theta = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .next()
+                .map(|_| l.split(',').nth(1).unwrap().parse::<f64>().unwrap())
+                .unwrap()
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        min_theta >= -0.05,
+        "overshoot of theta = 0 by {}",
+        -min_theta
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn pendulum_as_printed_is_reported_unreachable_with_the_reason() {
+    let d = out_dir("printed");
+    let (ok, v, err) = simulate("pendulum-as-printed", &d, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(v["status"], "unreachable");
+    assert_eq!(v["reached"], false);
+    assert_eq!(v["pendulum_model"], "as-printed");
+    let m = v["message"].as_str().unwrap();
+    assert!(
+        m.contains("gravity torque") && m.contains("torque limit") && m.contains("moved away"),
+        "{m}"
+    );
+    assert!(
+        v["replans"].as_u64().unwrap() <= 20,
+        "bounded number of replans"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn dubins_reaches_the_target() {
+    let d = out_dir("dubins");
+    let (ok, v, err) = simulate("dubins", &d, &[]);
+    assert!(ok, "{err}");
+    assert_eq!(v["status"], "reached");
+    assert!(v["time_to_reach_s"].as_f64().unwrap() < 5.0);
+    let csv = std::fs::read_to_string(d.join("trajectory.csv")).unwrap();
+    assert!(csv.starts_with("t,x0,x1,x2,u,x_int0,x_int1,x_int2,value,replan\n"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn chattering_filters_are_settings() {
+    let d = out_dir("chatter");
+    let (ok, off, _) = simulate("double-integrator", &d, &[]);
+    assert!(ok);
+    let (ok, hyst, err) = simulate(
+        "double-integrator",
+        &d,
+        &["--set", "zonoreach.chattering=hysteresis"],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(hyst["status"], "reached");
+    assert!(hyst["switches"].as_u64().unwrap() < off["switches"].as_u64().unwrap());
+    let (ok, lp, err) = simulate(
+        "double-integrator",
+        &d,
+        &["--set", "zonoreach.chattering=low-pass"],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(lp["status"], "reached");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_input_fails_before_any_work_and_leaves_nothing() {
+    let cases: [(&str, &[&str], &str); 6] = [
+        ("cartpole", &[], "unknown scenario"),
+        (
+            "double-integrator",
+            &["--set", "target_radius=-1"],
+            "target_radius",
+        ),
+        (
+            "double-integrator",
+            &["--set", "zonoreach.k=1000"],
+            "zonoreach.k",
+        ),
+        ("double-integrator", &["--set", "x0=[nan, 0.0]"], "x0"),
+        ("dubins", &["--set", "zonoreach.bogus=1"], "bogus"),
+        ("pendulum", &["--set", "zonoreach.scheme=weno9"], "weno9"),
+    ];
+    for (i, (scenario, extra, needle)) in cases.iter().enumerate() {
+        let d = out_dir(&format!("bad{i}"));
+        let (ok, _, err) = simulate(scenario, &d, extra);
+        assert!(!ok, "{scenario} {extra:?} should fail");
+        assert!(
+            err.contains(needle),
+            "{extra:?}: '{err}' should mention {needle}"
+        );
+        assert!(
+            !d.join("summary.json").exists(),
+            "nothing that looks like a result"
+        );
+    }
+    // A config file with an unknown key, and an unwritable output directory.
+    let f = std::env::temp_dir().join(format!("zonoreach-bad-{}.toml", std::process::id()));
+    std::fs::write(&f, "[zonoreach]\nk = 20\ngrid = 5\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["simulate", "double-integrator", "--config"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    std::fs::remove_file(&f).unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("grid"));
+    let out = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args([
+            "simulate",
+            "double-integrator",
+            "--out",
+            "/proc/zonoreach-cannot-write",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("output directory"));
+}

@@ -1,0 +1,66 @@
+//! The ZonoReach policy's step allocates nothing over whole closed-loop runs (after
+//! construction), for every scenario: every replan (linearise, discretise, FRT, intermediate
+//! target, BRT solve) and every non-replan step (gradient query and eq. 21).
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use glam::{DVec2, DVec3};
+use zonoreach_controller::experiment::policy_settings;
+use zonoreach_controller::policy::ZonoReach;
+use zonoreach_plant_sim::Plant;
+use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_tests::{CountingAlloc, count_allocations};
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
+    d: D,
+    c: &ScenarioConfig,
+) -> (u64, usize, bool) {
+    let x0 = <D::State as Vector>::try_from_slice(&c.x0).unwrap();
+    let goal = <D::State as Vector>::try_from_slice(&c.target).unwrap();
+    let mut policy =
+        ZonoReach::<D, 128, N0, N1, N2>::new(d.clone(), policy_settings(c), goal, c.target_radius)
+            .unwrap();
+    let mut plant = Plant::new(d, x0, c.dt).unwrap();
+    let mut steps = 0;
+    let mut reached = false;
+    let (_, n) = count_allocations(|| {
+        while steps < 300 {
+            let x = plant.state();
+            if policy.reached(x) {
+                reached = true;
+                break;
+            }
+            let info = policy.step(x).unwrap();
+            if info.unreachable.is_some() {
+                break;
+            }
+            plant.step(info.u).unwrap();
+            steps += 1;
+        }
+    });
+    (n, steps, reached)
+}
+
+#[test]
+fn a_whole_run_of_every_scenario_allocates_nothing() {
+    let c = ScenarioConfig::preset(SystemKind::DoubleIntegrator);
+    let (n, steps, reached) = run::<_, 81, 81, 1>(DoubleIntegrator::default(), &c);
+    assert!(reached && steps > 100);
+    assert_eq!(n, 0, "double integrator: {n} allocations in {steps} steps");
+    for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
+        let c = ScenarioConfig::preset(system);
+        let (n, steps, _) = run::<_, 51, 51, 1>(c.pendulum().unwrap(), &c);
+        assert!(steps > 30);
+        assert_eq!(n, 0, "{system:?}: {n} allocations in {steps} steps");
+    }
+    let c = ScenarioConfig::preset(SystemKind::Dubins);
+    let (n, steps, reached) = run::<_, 21, 21, 21>(DubinsCar::default(), &c);
+    assert!(reached && steps > 100);
+    assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
+    let _ = (DVec2::ZERO, DVec3::ZERO);
+}
