@@ -505,6 +505,16 @@ mod tests {
     }
 
     #[test]
+    fn the_example_file_is_the_default() {
+        let text = include_str!("../scenarios/double-integrator.toml");
+        let from_file = ScenarioConfig::load("double-integrator", Some(text), &[]).unwrap();
+        assert_eq!(
+            from_file,
+            ScenarioConfig::preset(SystemKind::DoubleIntegrator)
+        );
+    }
+
+    #[test]
     fn file_and_overrides_merge_over_the_preset() {
         let file = "[zonoreach]\nk = 30\nchattering = \"low-pass\"\n";
         let c = ScenarioConfig::load(

@@ -4,7 +4,7 @@ Not part of the test suite (it needs JAX). Usage:
 
     python3 -m venv /tmp/hjvenv && /tmp/hjvenv/bin/pip install jax hj_reachability numpy
     cargo build --release -p zonoreach-controller --bin zonoreach
-    /tmp/hjvenv/bin/python tools/crosscheck_hj_reachability.py target/release/zonoreach
+    /tmp/hjvenv/bin/python benches/crosscheck/hj_reachability.py target/release/zonoreach
 
 For each problem it solves with hj_reachability ("very_high" accuracy: WENO5 + TVD-RK3, CFL
 0.75, backwards_reachable_tube), times the median of 3 solves after a compile run, runs the same
