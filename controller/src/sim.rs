@@ -185,14 +185,11 @@ pub fn run<
         if let Some(un) = info.unreachable {
             out.status = Status::Unreachable;
             let why = plant.dynamics().why_unreachable(x);
-            out.message = Some(format!(
-                "target unreachable: the forward reachable tube moved away from the target for \
-                 {} consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
+            out.message = Some(unreachable_message(
                 policy.settings().unreachable_patience,
-                un.first_distance,
-                un.last_distance,
-                un.replans,
-                why.map(|w| format!("; {w}")).unwrap_or_default()
+                &un,
+                t,
+                why,
             ));
             break;
         }
@@ -207,11 +204,33 @@ pub fn run<
     out
 }
 
-fn policy_error_message(e: &PolicyError, t: f64) -> String {
+/// The human explanation of an `unreachable` verdict.
+#[must_use]
+pub fn unreachable_message(
+    patience: usize,
+    un: &crate::policy::Unreachable,
+    t: f64,
+    why: Option<String>,
+) -> String {
+    format!(
+        "target unreachable: the forward reachable tube moved away from the target for \
+         {patience} consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
+        un.first_distance,
+        un.last_distance,
+        un.replans,
+        why.map(|w| format!("; {w}")).unwrap_or_default()
+    )
+}
+
+/// The human explanation of a policy failure.
+#[must_use]
+pub fn policy_error_message(e: &PolicyError, t: f64) -> String {
     format!("controller failed at t = {t:.2} s: {e}")
 }
 
-fn plant_error_message(e: &PlantError, t: f64) -> String {
+/// The human explanation of a plant failure.
+#[must_use]
+pub fn plant_error_message(e: &PlantError, t: f64) -> String {
     format!("plant failed at t = {t:.2} s: {e}")
 }
 

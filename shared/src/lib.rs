@@ -3,6 +3,7 @@
 //!
 //! Nothing here allocates.
 
+pub mod ipc;
 pub mod linalg;
 pub mod model;
 pub mod scenario;

@@ -3,9 +3,11 @@
 //! ```text
 //! zonoreach brt ...            solve one local BRT and report it (JSON with --json, .npy with --dump)
 //! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
+//! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep)
 //! ```
 
 mod brt;
+mod run;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -26,6 +28,9 @@ enum Command {
     /// Run a paper experiment in one process (the closed loop of Algorithm 1) and write
     /// trajectory.csv, summary.json and plot.svg.
     Simulate(simulate::SimulateArgs),
+    /// Run a paper experiment as two processes (plant-sim and controller over iceoryx2) and
+    /// write the same results as `simulate`.
+    Run(run::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +38,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Brt(args) => brt::run(args),
         Command::Simulate(args) => simulate::run(args),
+        Command::Run(args) => run::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
