@@ -8,6 +8,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+/// The iceoryx2 service flavour of both processes: inter-process, shared memory.
+pub type Transport = iceoryx2::service::ipc::Service;
+
 /// "ZRCH" little-endian: the first four bytes of every message.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ZRCH");
 /// Contract version; bumped on any layout or meaning change.
@@ -66,6 +69,9 @@ pub struct PlantState {
 impl PlantState {
     /// The plant applied its safe command in the last step (realtime mode, commands missing).
     pub const FLAG_SAFE_COMMAND: u32 = 1;
+    /// The plant stopped (realtime mode: time limit reached or terminated): this is the last
+    /// state of the run and needs no answer.
+    pub const FLAG_END: u32 = 2;
 }
 
 /// What a command asks of the plant.
@@ -76,7 +82,9 @@ pub enum CommandKind {
     Apply = 0,
     /// The run is over (target reached, unreachable or time limit): stop.
     Finish = 1,
-    /// The controller rejected the state; hold (or apply the safe command).
+    /// The controller rejected the state whose `seq` this echoes (`u` is 0). Not an answer:
+    /// in lockstep the plant keeps waiting for the command that answers k, in realtime it keeps
+    /// holding its last command (and falls back to the safe command if that goes on).
     Hold = 2,
 }
 
@@ -121,8 +129,23 @@ impl Header {
     }
 }
 
+impl SystemId {
+    /// The id of a scenario's system.
+    #[must_use]
+    pub fn of(kind: crate::scenario::SystemKind) -> Self {
+        use crate::scenario::SystemKind;
+        match kind {
+            SystemKind::DoubleIntegrator => Self::DoubleIntegrator,
+            SystemKind::Pendulum => Self::Pendulum,
+            SystemKind::PendulumAsPrinted => Self::PendulumAsPrinted,
+            SystemKind::Dubins => Self::Dubins,
+        }
+    }
+}
+
 /// Why a received message was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
 pub enum Rejection {
     /// Wrong magic.
     Magic,
@@ -137,6 +160,33 @@ pub enum Rejection {
 }
 
 impl Rejection {
+    /// Every rejection, in the order of [`Rejection::index`].
+    pub const ALL: [Self; 5] = [
+        Self::Magic,
+        Self::Version,
+        Self::System,
+        Self::Sequence,
+        Self::Value,
+    ];
+
+    /// Position in [`Rejection::ALL`] (for per-reason counters).
+    #[must_use]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    /// A snake_case key for reports.
+    #[must_use]
+    pub fn key(self) -> &'static str {
+        match self {
+            Self::Magic => "magic",
+            Self::Version => "version",
+            Self::System => "system",
+            Self::Sequence => "sequence",
+            Self::Value => "value",
+        }
+    }
+
     /// A short name.
     #[must_use]
     pub fn name(self) -> &'static str {
@@ -182,6 +232,18 @@ pub fn check_state(
         return Err(Rejection::Sequence);
     }
     if s.dim as usize != dim || s.x[..dim].iter().any(|v| !v.is_finite()) {
+        return Err(Rejection::Value);
+    }
+    Ok(())
+}
+
+/// Checks a command: header, finite input, known kind.
+///
+/// # Errors
+/// The first [`Rejection`] that applies.
+pub fn check_command(c: &Command, system: SystemId) -> Result<(), Rejection> {
+    check_header(&c.header, system)?;
+    if !c.u.is_finite() || c.kind > CommandKind::Hold as u32 {
         return Err(Rejection::Value);
     }
     Ok(())
@@ -280,15 +342,77 @@ mod tests {
     }
 }
 
-/// Opening the iceoryx2 side of a process.
+/// Opening, watching and cleaning up the iceoryx2 side of a process.
+///
+/// Every run is its own iceoryx2 *domain*: all files iceoryx2 creates for run `R` (shared memory
+/// in `/dev/shm`, node and service records under `/tmp/iceoryx2`) start with the prefix
+/// [`prefix`]`(R)` = `zr_<R>_`, so a run's leftovers can be found and removed without touching
+/// any other iceoryx2 user on the host, and two rigs on one host never see each other.
 pub mod endpoint {
+    use iceoryx2::node::NodeView;
     use iceoryx2::prelude::*;
+    use std::path::{Path as StdPath, PathBuf};
 
-    /// Removes the resources of iceoryx2 nodes whose processes died (a crashed earlier run
+    /// The iceoryx2 file prefix of run `run_id`: `zr_<run_id>_`.
+    #[must_use]
+    pub fn prefix(run_id: &str) -> String {
+        format!("zr_{run_id}_")
+    }
+
+    /// The iceoryx2 configuration of run `run_id`: the library defaults with the run's prefix.
+    ///
+    /// # Errors
+    /// A message if the run id is not valid (see [`super::service_names`]).
+    pub fn config(run_id: &str) -> Result<Config, String> {
+        super::service_names(run_id)?;
+        let mut cfg = Config::global_config().clone();
+        let p = prefix(run_id);
+        cfg.global.prefix =
+            FileName::new(p.as_bytes()).map_err(|e| format!("iceoryx2 prefix {p}: {e:?}"))?;
+        Ok(cfg)
+    }
+
+    /// What the node list says about a peer node.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum Peer {
+        /// No node of that name exists in the run's domain.
+        Absent,
+        /// Its process is running.
+        Alive,
+        /// Its process died without cleaning up (killed); its resources are stale.
+        Dead,
+    }
+
+    /// The state of the node called `name` in the domain of `cfg` (the first one found). This
+    /// lists the domain's nodes, which allocates: call it when a peer has been silent, not in
+    /// the steady-state cycle.
+    #[must_use]
+    pub fn peer(cfg: &Config, name: &str) -> Peer {
+        let mut found = Peer::Absent;
+        let _ = Node::<ipc::Service>::list(cfg, |state| {
+            let (view_name, state_is) = match &state {
+                NodeState::Alive(v) => {
+                    (v.details().as_ref().map(|d| d.name().clone()), Peer::Alive)
+                }
+                NodeState::Dead(v) => (v.details().as_ref().map(|d| d.name().clone()), Peer::Dead),
+                _ => (None, Peer::Absent),
+            };
+            if view_name.is_some_and(|n| n.as_str() == name) {
+                found = state_is;
+                if found == Peer::Alive {
+                    return CallbackProgression::Stop;
+                }
+            }
+            CallbackProgression::Continue
+        });
+        found
+    }
+
+    /// Removes the resources of the run's iceoryx2 nodes whose processes died (a killed process
     /// leaves its shared memory behind otherwise). Returns how many were cleaned.
-    pub fn cleanup_dead_nodes() -> usize {
+    pub fn cleanup_dead_nodes(cfg: &Config) -> usize {
         let mut cleaned = 0;
-        let _ = Node::<ipc::Service>::list(Config::global_config(), |state| {
+        let _ = Node::<ipc::Service>::list(cfg, |state| {
             if let NodeState::Dead(view) = state
                 && view.try_remove_stale_resources().is_ok()
             {
@@ -299,18 +423,96 @@ pub mod endpoint {
         cleaned
     }
 
-    /// A node named `name` that turns SIGINT/SIGTERM into `node.wait` errors.
+    /// Number of live nodes in the run's domain.
+    #[must_use]
+    pub fn alive_nodes(cfg: &Config) -> usize {
+        let mut alive = 0;
+        let _ = Node::<ipc::Service>::list(cfg, |state| {
+            if matches!(state, NodeState::Alive(_)) {
+                alive += 1;
+            }
+            CallbackProgression::Continue
+        });
+        alive
+    }
+
+    /// Called by a process after it dropped its node: cleans up dead nodes of the run and, if
+    /// no node of the run is alive any more, removes the domain's last file (iceoryx2's
+    /// persistent node counter, `<prefix>…node….global_mgmt` in `/dev/shm`). Returns whether
+    /// the domain is now empty.
+    pub fn release_domain(cfg: &Config) -> bool {
+        cleanup_dead_nodes(cfg);
+        if alive_nodes(cfg) > 0 {
+            return false;
+        }
+        // SAFETY: iceoryx2 requires that no other process uses the domain; the domain is this
+        // run's alone (its prefix is derived from the run id) and no node of it is alive. A
+        // process of the run starting at this very instant would get a fresh counter, which
+        // only matters for node ids already in use, of which there are none.
+        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<ipc::Service>(cfg) };
+        leftover_files(cfg).is_empty()
+    }
+
+    /// Files of the run's domain still present in `/dev/shm` and under iceoryx2's root
+    /// directory (`/tmp/iceoryx2`). Empty after a clean end.
+    #[must_use]
+    pub fn leftover_files(cfg: &Config) -> Vec<PathBuf> {
+        let p = cfg.global.prefix.to_string();
+        let mut out = Vec::new();
+        let root = PathBuf::from(cfg.global.root_path().to_string());
+        for dir in [StdPath::new("/dev/shm"), root.as_path()] {
+            collect(dir, &p, &mut out, 0);
+        }
+        out
+    }
+
+    fn collect(dir: &StdPath, prefix: &str, out: &mut Vec<PathBuf>, depth: usize) {
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
+        for e in rd.flatten() {
+            let path = e.path();
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                out.push(path);
+            } else if depth < 4 && path.is_dir() && dir != StdPath::new("/dev/shm") {
+                collect(&path, prefix, out, depth + 1);
+            }
+        }
+    }
+
+    /// A node named `name` in the domain of `cfg` that turns SIGINT/SIGTERM into `node.wait`
+    /// errors (so the process can drop its ports and node before it exits).
     ///
     /// # Errors
     /// The iceoryx2 error, as text.
-    pub fn node(name: &str) -> Result<Node<ipc::Service>, String> {
+    pub fn node(name: &str, cfg: &Config) -> Result<Node<ipc::Service>, String> {
         let name: NodeName = name
             .try_into()
             .map_err(|e| format!("node name {name}: {e:?}"))?;
         NodeBuilder::new()
             .name(&name)
+            .config(cfg)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))
+    }
+
+    /// Opens this process's node `role-<run_id>` after cleaning up dead nodes of the run; fails
+    /// if a live node of the same name exists (the run id is in use by another rig).
+    ///
+    /// # Errors
+    /// A message naming the cause.
+    pub fn open(role: &str, run_id: &str) -> Result<(Config, Node<ipc::Service>), String> {
+        let cfg = config(run_id)?;
+        cleanup_dead_nodes(&cfg);
+        let name = format!("{role}-{run_id}");
+        if peer(&cfg, &name) == Peer::Alive {
+            return Err(format!(
+                "run id '{run_id}' is in use: a live {role} of that run exists on this host; \
+                 choose another --run-id or stop the other rig"
+            ));
+        }
+        let node = node(&name, &cfg)?;
+        Ok((cfg, node))
     }
 }

@@ -11,56 +11,42 @@
 use core::time::Duration;
 use iceoryx2::prelude::*;
 use serde_json::{Value, json};
-use std::alloc::{GlobalAlloc, Layout, System};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
+use zonoreach_controller::alloc::PoolAlloc;
 use zonoreach_controller::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
 use zonoreach_controller::policy::ZonoReach;
 use zonoreach_controller::sim::{self, Record, Status};
-use zonoreach_shared::ipc::{self, Command, CommandKind, Header, PlantState, SystemId};
+use zonoreach_shared::ipc::{
+    self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
+};
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
-/// Counts every allocation of the process (it is single-threaded in its loop).
-struct CountingAlloc;
-
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; the counter is an atomic.
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded contract.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded contract.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded contract.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded contract.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+/// Counting allocator with a fixed pool of 256 blocks of 64 bytes (16 KiB, static) for the
+/// small blocks iceoryx2 allocates per loan; see `zonoreach_controller::alloc`.
 #[global_allocator]
-static ALLOC: CountingAlloc = CountingAlloc;
+static ALLOC: PoolAlloc<64, 4> = PoolAlloc::new();
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Lockstep,
+    Realtime,
+}
 
 struct Args {
     scenario: String,
     run_id: String,
     report: String,
+    mode: Mode,
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
 }
+
+const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
+                     [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
+                     [--timeout-ms MS]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -68,6 +54,7 @@ fn parse_args() -> Result<Args, String> {
         scenario: String::new(),
         run_id: String::new(),
         report: String::new(),
+        mode: Mode::Lockstep,
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
@@ -86,23 +73,22 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
                 a.timeout = Duration::from_millis(ms);
             }
-            s if s.starts_with("--") => return Err(format!("unknown option {s}")),
+            "--mode" => {
+                let v = val("--mode")?;
+                a.mode = match v.as_str() {
+                    "lockstep" => Mode::Lockstep,
+                    "realtime" => Mode::Realtime,
+                    _ => return Err(format!("--mode {v}: choose lockstep or realtime")),
+                };
+            }
+            s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
     }
     if a.scenario.is_empty() || a.run_id.is_empty() || a.report.is_empty() {
-        return Err("usage: controller <scenario> --run-id ID --report FILE [--config FILE] [--set KEY=VALUE]...".into());
+        return Err(USAGE.into());
     }
     Ok(a)
-}
-
-fn system_id(k: SystemKind) -> SystemId {
-    match k {
-        SystemKind::DoubleIntegrator => SystemId::DoubleIntegrator,
-        SystemKind::Pendulum => SystemId::Pendulum,
-        SystemKind::PendulumAsPrinted => SystemId::PendulumAsPrinted,
-        SystemKind::Dubins => SystemId::Dubins,
-    }
 }
 
 /// An FRS at a replan: time, centre and generators on the first two axes, generator count.
@@ -112,29 +98,47 @@ fn num(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
+/// What the receive step found.
+enum Incoming {
+    /// A valid state to answer.
+    State(PlantState),
+    /// The plant's last state (realtime: time limit or terminated).
+    End(PlantState),
+    /// SIGINT or SIGTERM.
+    Interrupted,
+}
+
+#[allow(clippy::too_many_lines)]
 fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
     d: D,
     cfg: &ScenarioConfig,
     args: &Args,
+    node: &Node<ipc::Transport>,
+    icfg: &Config,
 ) -> Result<Value, String> {
-    let system = system_id(cfg.system);
+    let system = SystemId::of(cfg.system);
     let n = D::State::DIM;
     let (state_name, command_name) = ipc::service_names(&args.run_id)?;
-    ipc::endpoint::cleanup_dead_nodes();
-    let node = ipc::endpoint::node(&format!("controller-{}", args.run_id))?;
     let name = |s: &str| -> Result<ServiceName, String> {
         s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
+    };
+    let incompatible = |s: &str, e: String| {
+        format!(
+            "cannot open service {s}: {e}; if it exists with another message type, the peer \
+             speaks another contract version (this is zonoreach.*.v{})",
+            ipc::CONTRACT_VERSION
+        )
     };
     let state_svc = node
         .service_builder(&name(&state_name)?)
         .publish_subscribe::<PlantState>()
         .open_or_create()
-        .map_err(|e| format!("cannot open service {state_name}: {e:?}"))?;
+        .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
     let command_svc = node
         .service_builder(&name(&command_name)?)
         .publish_subscribe::<Command>()
         .open_or_create()
-        .map_err(|e| format!("cannot open service {command_name}: {e:?}"))?;
+        .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
     let subscriber = state_svc
         .subscriber_builder()
         .create()
@@ -143,6 +147,7 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
         .publisher_builder()
         .create()
         .map_err(|e| format!("command publisher: {e:?}"))?;
+    let plant_name = format!("plant-{}", args.run_id);
 
     let goal = D::State::from_fn(|i| cfg.target[i]);
     let mut policy = ZonoReach::<D, MAX_FRT_STEPS, N0, N1, N2>::new(
@@ -154,11 +159,19 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
     .map_err(|e| e.to_string())?;
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as usize + 2;
     let mut log: Vec<Record<D::State>> = Vec::with_capacity(max_steps);
+    let mut seqs: Vec<u64> = Vec::with_capacity(max_steps);
     let mut replan_us: Vec<f64> = Vec::with_capacity(max_steps);
     // FRS snapshots (centre and generators on the first two axes) at every replan.
     let mut frs_raw: Vec<FrsRaw> = Vec::with_capacity(max_steps / cfg.zonoreach.n_c + 2);
 
     let send = |seq: u64, kind: CommandKind, u: f64| -> Result<(), String> {
+        // Never publish a non-finite command (the policy's output is finite by construction;
+        // this is the last line of defence).
+        if !u.is_finite() {
+            return Err(format!(
+                "refusing to publish a non-finite command u = {u} for state {seq}"
+            ));
+        }
         let t_ns = (seq as f64 * cfg.dt * 1e9).round() as u64;
         let msg = Command {
             header: Header::new(system, seq, t_ns),
@@ -177,55 +190,142 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
     };
 
     let mut status = Status::TimeLimit;
+    let mut interrupted = false;
     let mut message = None;
     let mut time_to_reach = None;
     let mut last_seq: Option<u64> = None;
     let mut last_x_int = None;
-    let mut rejected = 0u64;
+    let mut rejected = [0u64; 5];
     let mut cycles = 0u64;
-    let mut allocs_at_init = 0u64;
-    let mut steps;
+    let mut at_init = ALLOC.counts();
+    // Counters after the last steady-state cycle (one that ended by publishing an Apply): the
+    // final cycle formats the outcome and is not part of the steady state.
+    let mut at_last_apply = at_init;
+    let mut steady_cycles = 0u64;
+    let mut steps = 0;
     loop {
-        // Receive the next valid state, bounded by the timeout.
-        let deadline = Instant::now() + args.timeout;
-        let state = loop {
-            match subscriber
+        // Receive the next valid state (realtime: the newest one), bounded by the timeout, and
+        // watching the plant's liveness once it has been silent for 50 ms.
+        let t_wait = Instant::now();
+        let deadline = t_wait + args.timeout;
+        let mut next_check = t_wait + Duration::from_millis(50);
+        let incoming = loop {
+            let mut newest = None;
+            while let Some(s) = subscriber
                 .receive()
                 .map_err(|e| format!("receive: {e:?}"))?
             {
-                Some(s) => {
-                    let st = *s;
-                    match ipc::check_state(&st, system, n, last_seq) {
-                        Ok(()) => break st,
-                        Err(_) => rejected += 1,
+                let st = *s;
+                match ipc::check_state(&st, system, n, last_seq) {
+                    Ok(()) => {
+                        last_seq = Some(st.header.seq);
+                        newest = Some(st);
+                        if args.mode == Mode::Lockstep {
+                            break;
+                        }
                     }
-                }
-                None => {
-                    if Instant::now() > deadline {
-                        return Err(format!(
-                            "plant silent for {} ms (last state {:?}); is plant-sim running with run id {}?",
-                            args.timeout.as_millis(),
-                            last_seq,
-                            args.run_id
-                        ));
-                    }
-                    if let Err(e) = node.wait(Duration::from_micros(10)) {
-                        return Err(format!("terminated: {e:?}"));
+                    Err(r) => {
+                        rejected[r.index()] += 1;
+                        // Tell the sender which state was refused; u = 0 is not applied.
+                        send(st.header.seq, CommandKind::Hold, 0.0)?;
                     }
                 }
             }
+            if let Some(st) = newest {
+                if st.flags & PlantState::FLAG_END != 0 {
+                    break Incoming::End(st);
+                }
+                break Incoming::State(st);
+            }
+            let now = Instant::now();
+            if now > next_check {
+                next_check = now + Duration::from_millis(50);
+                match endpoint::peer(icfg, &plant_name) {
+                    endpoint::Peer::Dead => {
+                        endpoint::cleanup_dead_nodes(icfg);
+                        return Err(format!(
+                            "the plant-sim process died (its iceoryx2 node is dead; killed?) \
+                             after state {last_seq:?}"
+                        ));
+                    }
+                    endpoint::Peer::Absent if last_seq.is_some() => {
+                        return Err(format!(
+                            "plant-sim left the run without ending it (after state {last_seq:?})"
+                        ));
+                    }
+                    _ => {}
+                }
+            }
+            if now > deadline {
+                let total: u64 = rejected.iter().sum();
+                let why = if total > 0 {
+                    let parts: Vec<String> = Rejection::ALL
+                        .iter()
+                        .filter(|r| rejected[r.index()] > 0)
+                        .map(|r| format!("{} x {}", rejected[r.index()], r.name()))
+                        .collect();
+                    format!(
+                        "; {total} states were rejected ({}): is the plant running scenario {} \
+                         with contract v{}?",
+                        parts.join(", "),
+                        args.scenario,
+                        ipc::CONTRACT_VERSION
+                    )
+                } else {
+                    String::new()
+                };
+                return Err(format!(
+                    "no valid state from the plant for {} ms (last state {:?}); is plant-sim \
+                     running with run id {}?{why}",
+                    args.timeout.as_millis(),
+                    last_seq,
+                    args.run_id
+                ));
+            }
+            if node.wait(Duration::from_micros(10)).is_err() {
+                break Incoming::Interrupted;
+            }
+        };
+        let state = match incoming {
+            Incoming::State(st) => st,
+            Incoming::End(st) => {
+                steps = st.header.seq;
+                let x = D::State::from_fn(|i| st.x[i]);
+                let t = steps as f64 * cfg.dt;
+                if policy.reached(x) {
+                    status = Status::Reached;
+                    time_to_reach = Some(t);
+                }
+                seqs.push(steps);
+                log.push(Record {
+                    t,
+                    x,
+                    u: 0.0,
+                    x_int: last_x_int.unwrap_or(x),
+                    value: f64::NAN,
+                    replan: false,
+                    source: None,
+                });
+                break;
+            }
+            Incoming::Interrupted => {
+                interrupted = true;
+                break;
+            }
         };
         if cycles == 1 {
-            allocs_at_init = ALLOCATIONS.load(Ordering::Relaxed);
+            // The steady state begins: from here on small blocks come from the fixed pool.
+            ALLOC.activate();
+            at_init = ALLOC.counts();
         }
         cycles += 1;
         let k = state.header.seq;
-        last_seq = Some(k);
         steps = k;
         let x = D::State::from_fn(|i| state.x[i]);
         let t = k as f64 * cfg.dt;
         if policy.reached(x) || t > cfg.time_limit + 1e-9 {
             let reached = policy.reached(x);
+            seqs.push(k);
             log.push(Record {
                 t,
                 x,
@@ -263,6 +363,7 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             }
         }
         last_x_int = Some(info.x_int);
+        seqs.push(k);
         log.push(Record {
             t,
             x,
@@ -284,9 +385,17 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             break;
         }
         send(k, CommandKind::Apply, info.u)?;
+        if cycles > 1 {
+            at_last_apply = ALLOC.counts();
+            steady_cycles = cycles - 1;
+        }
     }
-    let allocations_after_init = ALLOCATIONS.load(Ordering::Relaxed) - allocs_at_init;
-    let cycles_after_init = cycles.saturating_sub(1);
+    let now = at_last_apply;
+    let cycles_after_init = steady_cycles;
+    let mut by_reason = serde_json::Map::new();
+    for r in Rejection::ALL {
+        by_reason.insert(r.key().into(), rejected[r.index()].into());
+    }
 
     use sha2::{Digest, Sha256};
     let mut hasher = Sha256::new();
@@ -298,8 +407,10 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
         .collect();
     let rows: Vec<Value> = log
         .iter()
-        .map(|r| {
+        .zip(&seqs)
+        .map(|(r, seq)| {
             json!({
+                "seq": seq,
                 "t": r.t,
                 "x": (0..n).map(|i| r.x[i]).collect::<Vec<_>>(),
                 "u": r.u,
@@ -315,16 +426,22 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
         .map(|(t, c, g, len)| json!({ "t": t, "polygon": experiment::polygon_2d(*c, &g[..*len]) }))
         .collect();
     Ok(json!({
-        "status": status.name(),
+        "mode": if args.mode == Mode::Lockstep { "lockstep" } else { "realtime" },
+        "status": if interrupted { "interrupted" } else { status.name() },
         "message": message,
         "time_to_reach_s": time_to_reach,
         "steps": steps,
         "replans": policy.replans(),
         "replan_us": replan_us,
         "trajectory_sha256": sha,
-        "allocations_after_init": allocations_after_init,
+        "allocations_after_init": now.heap - at_init.heap,
+        "pool_allocations_after_init": now.pool - at_init.pool,
+        "pool_fallbacks_after_init": now.pool_fallbacks - at_init.pool_fallbacks,
+        "pool_high_water": now.pool_high_water,
+        "pool_capacity": ALLOC.capacity(),
         "cycles_after_init": cycles_after_init,
-        "rejected_messages": rejected,
+        "rejected_messages": rejected.iter().sum::<u64>(),
+        "rejected_by_reason": by_reason,
         "rows": rows,
         "frs": frs,
     }))
@@ -342,35 +459,42 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
+        let (icfg, node) = endpoint::open("controller", &args.run_id)?;
         let m = &cfg.model;
         let report = match cfg.system {
             SystemKind::DoubleIntegrator => {
                 const N: usize = GRID_DOUBLE_INTEGRATOR;
-                run::<_, N, N, 1>(
-                    DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?,
-                    &cfg,
-                    &args,
-                )
+                DoubleIntegrator::new(m.u_max)
+                    .map_err(|e| e.to_string())
+                    .and_then(|d| run::<_, N, N, 1>(d, &cfg, &args, &node, &icfg))
             }
             SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
                 const N: usize = GRID_PENDULUM;
-                run::<_, N, N, 1>(cfg.pendulum().map_err(|e| e.to_string())?, &cfg, &args)
+                cfg.pendulum()
+                    .map_err(|e| e.to_string())
+                    .and_then(|d| run::<_, N, N, 1>(d, &cfg, &args, &node, &icfg))
             }
             SystemKind::Dubins => {
                 const N: usize = GRID_DUBINS;
-                run::<_, N, N, N>(
-                    DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?,
-                    &cfg,
-                    &args,
-                )
+                DubinsCar::new(m.speed, m.u_max)
+                    .map_err(|e| e.to_string())
+                    .and_then(|d| run::<_, N, N, N>(d, &cfg, &args, &node, &icfg))
             }
-        }?;
+        };
+        // Drop the ports (inside run) and the node, then leave nothing of the run behind if
+        // this was its last process.
+        drop(node);
+        endpoint::release_domain(&icfg);
+        let report = report?;
         let text = serde_json::to_string(&report).map_err(|e| e.to_string())?;
         let tmp = format!("{}.tmp", args.report);
         std::fs::write(&tmp, text)
             .map_err(|e| format!("cannot write --report {}: {e}", args.report))?;
         std::fs::rename(&tmp, &args.report)
             .map_err(|e| format!("cannot write --report {}: {e}", args.report))?;
+        if report["status"] == "interrupted" {
+            return Err("terminated by a signal; report written".into());
+        }
         Ok(())
     });
     match result {

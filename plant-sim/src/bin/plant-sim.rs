@@ -3,38 +3,71 @@
 //! `zonoreach simulate` (RK4 under zero-order hold).
 //!
 //! ```text
-//! plant-sim <scenario> --run-id ID [--config FILE] [--set KEY=VALUE]... [--timeout-ms 2000]
+//! plant-sim <scenario> --run-id ID [--mode lockstep|realtime] [--config FILE]
+//!           [--set KEY=VALUE]... [--timeout-ms 2000] [--max-missed 10] [--safe-u 0]
+//!           [--report FILE]
 //! ```
 //!
-//! Lockstep pacing: after publishing state k it waits (bounded by --timeout-ms) for the command
-//! that answers k, then steps. It ends when the controller sends `Finish`, and exits non-zero if
-//! the controller stays silent past the timeout or the process is asked to terminate.
+//! - `lockstep`: after publishing state k it waits (bounded by `--timeout-ms`) for the command
+//!   that answers k, then steps. Deterministic: bit-identical to `zonoreach simulate`. It ends
+//!   when the controller sends `Finish`; it fails if the controller dies or stays silent.
+//! - `realtime`: state k is published at the absolute deadline start + k dt; the plant then
+//!   steps with the command that answered k if it arrived before the next deadline, else it
+//!   holds the last command (counted as missed; a command answering an older state counts as
+//!   late and becomes the held command). After `--max-missed` consecutive periods without any
+//!   command it applies `--safe-u` (flagged in the state and counted) until commands return —
+//!   a controller started again with the same run id reconnects and the run continues. It ends
+//!   on `Finish` or at the scenario's time limit (the last state carries `FLAG_END`).
+//!
+//! Either way it writes a JSON report (`--report`): what it applied, on-time / late / missed
+//! commands, safe-command periods and the round trip from state publish to command receipt.
 
 use core::time::Duration;
 use iceoryx2::prelude::*;
+use serde_json::{Value, json};
 use std::process::ExitCode;
 use std::time::Instant;
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::ipc::{self, Command, CommandKind, Header, PlantState, SystemId};
+use zonoreach_shared::ipc::{
+    self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
+};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Lockstep,
+    Realtime,
+}
 
 struct Args {
     scenario: String,
     run_id: String,
+    mode: Mode,
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    max_missed: u32,
+    safe_u: f64,
+    report: Option<String>,
 }
+
+const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
+                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--max-missed N] \
+                     [--safe-u U] [--report FILE]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let mut a = Args {
         scenario: String::new(),
         run_id: String::new(),
+        mode: Mode::Lockstep,
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        max_missed: 10,
+        safe_u: 0.0,
+        report: None,
     };
     while let Some(arg) = it.next() {
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
@@ -42,6 +75,7 @@ fn parse_args() -> Result<Args, String> {
             "--run-id" => a.run_id = val("--run-id")?,
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
+            "--report" => a.report = Some(val("--report")?),
             "--timeout-ms" => {
                 let v = val("--timeout-ms")?;
                 let ms: u64 = v
@@ -49,140 +83,458 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
                 a.timeout = Duration::from_millis(ms);
             }
+            "--max-missed" => {
+                let v = val("--max-missed")?;
+                a.max_missed = v
+                    .parse()
+                    .ok()
+                    .filter(|&n| n >= 1)
+                    .ok_or_else(|| format!("--max-missed {v}: give a whole number >= 1"))?;
+            }
+            "--safe-u" => {
+                let v = val("--safe-u")?;
+                a.safe_u = v
+                    .parse()
+                    .ok()
+                    .filter(|u: &f64| u.is_finite())
+                    .ok_or_else(|| format!("--safe-u {v}: give a finite number"))?;
+            }
             "--mode" => {
                 let v = val("--mode")?;
-                if v != "lockstep" {
-                    return Err(format!("--mode {v}: this build supports lockstep only"));
-                }
+                a.mode = match v.as_str() {
+                    "lockstep" => Mode::Lockstep,
+                    "realtime" => Mode::Realtime,
+                    _ => return Err(format!("--mode {v}: choose lockstep or realtime")),
+                };
             }
-            s if s.starts_with("--") => return Err(format!("unknown option {s}")),
+            s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
     }
     if a.scenario.is_empty() || a.run_id.is_empty() {
-        return Err(
-            "usage: plant-sim <scenario> --run-id ID [--config FILE] [--set KEY=VALUE]...".into(),
-        );
+        return Err(USAGE.into());
     }
     Ok(a)
 }
 
-fn system_id(k: SystemKind) -> SystemId {
-    match k {
-        SystemKind::DoubleIntegrator => SystemId::DoubleIntegrator,
-        SystemKind::Pendulum => SystemId::Pendulum,
-        SystemKind::PendulumAsPrinted => SystemId::PendulumAsPrinted,
-        SystemKind::Dubins => SystemId::Dubins,
+/// Nearest-rank percentiles (p50, p99, max) in µs; zeros when empty.
+fn percentiles(v: &mut [f64]) -> Value {
+    if v.is_empty() {
+        return json!({ "p50": 0.0, "p99": 0.0, "max": 0.0, "count": 0 });
+    }
+    v.sort_by(f64::total_cmp);
+    let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+    json!({ "p50": rank(0.5), "p99": rank(0.99), "max": v[v.len() - 1], "count": v.len() })
+}
+
+/// Which command a period got.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Got {
+    /// The one answering this state, before the next deadline.
+    OnTime,
+    /// Only one answering an older state.
+    Late,
+    /// None.
+    Nothing,
+}
+
+/// What the plant did, for the report.
+struct Log {
+    rows: Vec<Value>,
+    rtt_us: Vec<f64>,
+    on_time: u64,
+    late: u64,
+    missed: u64,
+    holds: u64,
+    safe_steps: u64,
+    first_safe_t: Option<f64>,
+    safe_episodes: Vec<(f64, Option<f64>)>,
+    overruns: u64,
+    rejected: [u64; 5],
+}
+
+impl Log {
+    fn new(capacity: usize) -> Self {
+        Self {
+            rows: Vec::with_capacity(capacity),
+            rtt_us: Vec::with_capacity(capacity),
+            on_time: 0,
+            late: 0,
+            missed: 0,
+            holds: 0,
+            safe_steps: 0,
+            first_safe_t: None,
+            safe_episodes: Vec::new(),
+            overruns: 0,
+            rejected: [0; 5],
+        }
+    }
+    fn reject(&mut self, r: Rejection) {
+        self.rejected[r.index()] += 1;
+    }
+    fn rejected_total(&self) -> u64 {
+        self.rejected.iter().sum()
+    }
+    fn rejected_summary(&self) -> String {
+        Rejection::ALL
+            .iter()
+            .filter(|r| self.rejected[r.index()] > 0)
+            .map(|r| format!("{} x {}", self.rejected[r.index()], r.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
-fn run<D: Dynamics>(d: D, cfg: &ScenarioConfig, args: &Args) -> Result<(), String> {
-    let system = system_id(cfg.system);
-    let n = D::State::DIM;
-    let (state_name, command_name) = ipc::service_names(&args.run_id)?;
-    ipc::endpoint::cleanup_dead_nodes();
-    let node = ipc::endpoint::node(&format!("plant-{}", args.run_id))?;
-    let name = |s: &str| -> Result<ServiceName, String> {
-        s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
-    };
-    let state_svc = node
-        .service_builder(&name(&state_name)?)
-        .publish_subscribe::<PlantState>()
-        .open_or_create()
-        .map_err(|e| format!("cannot open service {state_name}: {e:?}"))?;
-    let command_svc = node
-        .service_builder(&name(&command_name)?)
-        .publish_subscribe::<Command>()
-        .open_or_create()
-        .map_err(|e| format!("cannot open service {command_name}: {e:?}"))?;
-    let publisher = state_svc
-        .publisher_builder()
-        .create()
-        .map_err(|e| format!("state publisher: {e:?}"))?;
-    let subscriber = command_svc
-        .subscriber_builder()
-        .create()
-        .map_err(|e| format!("command subscriber: {e:?}"))?;
-    let x0 = D::State::from_fn(|i| cfg.x0[i]);
-    let mut plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
-    let dt_ns = (cfg.dt * 1e9).round() as u64;
+struct Rig<'a> {
+    node: &'a Node<ipc::Transport>,
+    cfg: &'a Config,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Transport, PlantState, ()>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, Command, ()>,
+    system: SystemId,
+    controller_name: String,
+}
 
-    // Wait for the controller to connect (a subscriber on the state service).
-    let deadline = Instant::now() + args.timeout;
-    while state_svc.dynamic_config().number_of_subscribers() == 0 {
-        if Instant::now() > deadline {
-            return Err(format!(
-                "no controller connected to {state_name} within {} ms",
-                args.timeout.as_millis()
-            ));
-        }
-        node.wait(Duration::from_millis(1))
-            .map_err(|e| format!("terminated while waiting for the controller: {e:?}"))?;
-    }
-    let mut rejected = 0u64;
-    loop {
-        let k = plant.steps();
-        let x = plant.state();
-        let mut msg = PlantState {
-            header: Header::new(system, k, k * dt_ns),
-            dim: n as u32,
-            flags: 0,
-            x: [0.0; ipc::MAX_STATE_DIM],
-        };
-        for i in 0..n {
-            msg.x[i] = x[i];
-        }
-        let sample = publisher
+impl Rig<'_> {
+    fn publish(&self, msg: PlantState) -> Result<(), String> {
+        let sample = self
+            .publisher
             .loan_uninit()
             .map_err(|e| format!("loan: {e:?}"))?;
         sample
             .write_payload(msg)
             .send()
             .map_err(|e| format!("send: {e:?}"))?;
-        // The command that answers k.
-        let deadline = Instant::now() + args.timeout;
-        let cmd = loop {
-            match subscriber
+        Ok(())
+    }
+    fn receive(&self, log: &mut Log) -> Result<Option<Command>, String> {
+        loop {
+            let Some(s) = self
+                .subscriber
                 .receive()
                 .map_err(|e| format!("receive: {e:?}"))?
-            {
-                Some(s) => {
-                    let c = *s;
-                    if ipc::check_header(&c.header, system).is_ok()
-                        && c.header.seq == k
-                        && c.u.is_finite()
-                    {
-                        break c;
-                    }
-                    rejected += 1;
-                }
-                None => {
-                    if Instant::now() > deadline {
-                        return Err(format!(
-                            "controller did not answer state {k} within {} ms",
-                            args.timeout.as_millis()
-                        ));
-                    }
-                    if let Err(e) = node.wait(Duration::from_micros(10)) {
-                        return Err(format!("terminated at step {k}: {e:?}"));
-                    }
-                }
-            }
-        };
-        match cmd.kind {
-            k if k == CommandKind::Finish as u32 => break,
-            k if k == CommandKind::Apply as u32 => {
-                plant.step(cmd.u).map_err(|e| e.to_string())?;
-            }
-            _ => {
-                plant.step(0.0).map_err(|e| e.to_string())?;
+            else {
+                return Ok(None);
+            };
+            let c = *s;
+            match ipc::check_command(&c, self.system) {
+                Ok(()) if c.kind == CommandKind::Hold as u32 => log.holds += 1,
+                Ok(()) => return Ok(Some(c)),
+                Err(r) => log.reject(r),
             }
         }
     }
-    if rejected > 0 {
-        eprintln!("plant-sim: rejected {rejected} malformed or stale commands");
+}
+
+fn run<D: Dynamics>(
+    d: D,
+    cfg: &ScenarioConfig,
+    args: &Args,
+    node: &Node<ipc::Transport>,
+    icfg: &Config,
+) -> Result<Value, String> {
+    let system = SystemId::of(cfg.system);
+    let n = D::State::DIM;
+    let (state_name, command_name) = ipc::service_names(&args.run_id)?;
+    let name = |s: &str| -> Result<ServiceName, String> {
+        s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
+    };
+    let incompatible = |s: &str, e: String| {
+        format!(
+            "cannot open service {s}: {e}; if it exists with another message type, the peer \
+             speaks another contract version (this is zonoreach.*.v{})",
+            ipc::CONTRACT_VERSION
+        )
+    };
+    let state_svc = node
+        .service_builder(&name(&state_name)?)
+        .publish_subscribe::<PlantState>()
+        .open_or_create()
+        .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
+    let command_svc = node
+        .service_builder(&name(&command_name)?)
+        .publish_subscribe::<Command>()
+        .open_or_create()
+        .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
+    let rig = Rig {
+        node,
+        cfg: icfg,
+        publisher: state_svc
+            .publisher_builder()
+            .create()
+            .map_err(|e| format!("state publisher: {e:?}"))?,
+        subscriber: command_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("command subscriber: {e:?}"))?,
+        system,
+        controller_name: format!("controller-{}", args.run_id),
+    };
+    let x0 = D::State::from_fn(|i| cfg.x0[i]);
+    let mut plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
+    let dt_ns = (cfg.dt * 1e9).round() as u64;
+    let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
+    let mut log = Log::new(max_steps as usize + 2);
+
+    // Wait for a controller to connect (a subscriber on the state service).
+    let deadline = Instant::now() + args.timeout;
+    while state_svc.dynamic_config().number_of_subscribers() == 0 {
+        if Instant::now() > deadline {
+            return Err(format!(
+                "no controller connected to {state_name} within {} ms; start `controller {} \
+                 --run-id {}`",
+                args.timeout.as_millis(),
+                args.scenario,
+                args.run_id
+            ));
+        }
+        node.wait(Duration::from_millis(1))
+            .map_err(|_| "terminated while waiting for the controller".to_string())?;
     }
-    Ok(())
+    let msg = |k: u64, x: D::State, flags: u32| {
+        let mut m = PlantState {
+            header: Header::new(system, k, k * dt_ns),
+            dim: n as u32,
+            flags,
+            x: [0.0; ipc::MAX_STATE_DIM],
+        };
+        for i in 0..n {
+            m.x[i] = x[i];
+        }
+        m
+    };
+    let row = |log: &mut Log, k: u64, x: D::State, u: f64, safe: bool, got: Got| {
+        log.rows.push(json!({
+            "seq": k,
+            "t": k as f64 * cfg.dt,
+            "x": (0..n).map(|i| x[i]).collect::<Vec<_>>(),
+            "u": u,
+            "safe": safe,
+            "answered": got == Got::OnTime,
+            "late": got == Got::Late,
+        }));
+    };
+
+    let status = match args.mode {
+        Mode::Lockstep => lockstep(&rig, &mut plant, args, &mut log, msg, row)?,
+        Mode::Realtime => realtime(&rig, &mut plant, cfg, args, &mut log, msg, row, max_steps)?,
+    };
+    if log.rejected_total() > 0 {
+        eprintln!(
+            "plant-sim: rejected {} commands ({})",
+            log.rejected_total(),
+            log.rejected_summary()
+        );
+    }
+    let mut rejected = serde_json::Map::new();
+    for r in Rejection::ALL {
+        rejected.insert(r.key().into(), log.rejected[r.index()].into());
+    }
+    Ok(json!({
+        "mode": if args.mode == Mode::Lockstep { "lockstep" } else { "realtime" },
+        "status": status,
+        "steps": plant.steps(),
+        "dt": cfg.dt,
+        "commands_on_time": log.on_time,
+        "commands_late": log.late,
+        "periods_missed": log.missed,
+        "holds_received": log.holds,
+        "safe_command": args.safe_u,
+        "max_missed": args.max_missed,
+        "safe_steps": log.safe_steps,
+        "first_safe_t": log.first_safe_t,
+        "safe_episodes": log.safe_episodes.iter().map(|(a, b)| json!({"from_t": a, "to_t": b})).collect::<Vec<_>>(),
+        "deadline_overruns": log.overruns,
+        "rejected_commands": log.rejected_total(),
+        "rejected_by_reason": rejected,
+        "rtt_us": percentiles(&mut log.rtt_us),
+        "rows": log.rows,
+    }))
+}
+
+/// Lockstep pacing; returns the status.
+fn lockstep<D: Dynamics>(
+    rig: &Rig<'_>,
+    plant: &mut Plant<D>,
+    args: &Args,
+    log: &mut Log,
+    msg: impl Fn(u64, D::State, u32) -> PlantState,
+    row: impl Fn(&mut Log, u64, D::State, f64, bool, Got),
+) -> Result<&'static str, String> {
+    loop {
+        let k = plant.steps();
+        let x = plant.state();
+        rig.publish(msg(k, x, 0))?;
+        let t_pub = Instant::now();
+        // The command that answers k.
+        let deadline = t_pub + args.timeout;
+        let mut next_check = t_pub + Duration::from_millis(50);
+        let cmd = loop {
+            if let Some(c) = rig.receive(log)? {
+                if c.header.seq == k {
+                    break c;
+                }
+                log.reject(Rejection::Sequence);
+                continue;
+            }
+            let now = Instant::now();
+            if now > next_check {
+                // Silent for a while: is the controller still there?
+                next_check = now + Duration::from_millis(50);
+                if endpoint::peer(rig.cfg, &rig.controller_name) == endpoint::Peer::Dead {
+                    endpoint::cleanup_dead_nodes(rig.cfg);
+                    return Err(format!(
+                        "the controller process died (its iceoryx2 node is dead) while state {k} \
+                         waited for its answer"
+                    ));
+                }
+            }
+            if now > deadline {
+                let why = if log.rejected_total() > 0 {
+                    format!("; its commands were rejected: {}", log.rejected_summary())
+                } else {
+                    String::new()
+                };
+                return Err(format!(
+                    "controller did not answer state {k} within {} ms{why}",
+                    args.timeout.as_millis()
+                ));
+            }
+            if rig.node.wait(Duration::from_micros(10)).is_err() {
+                row(log, k, x, 0.0, false, Got::Nothing);
+                return Ok("interrupted");
+            }
+        };
+        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
+        log.on_time += 1;
+        if cmd.kind == CommandKind::Finish as u32 {
+            row(log, k, x, 0.0, false, Got::OnTime);
+            return Ok("finished");
+        }
+        row(log, k, x, cmd.u, false, Got::OnTime);
+        plant.step(cmd.u).map_err(|e| e.to_string())?;
+    }
+}
+
+/// Realtime pacing with absolute deadlines; returns the status.
+#[allow(clippy::too_many_arguments)]
+fn realtime<D: Dynamics>(
+    rig: &Rig<'_>,
+    plant: &mut Plant<D>,
+    cfg: &ScenarioConfig,
+    args: &Args,
+    log: &mut Log,
+    msg: impl Fn(u64, D::State, u32) -> PlantState,
+    row: impl Fn(&mut Log, u64, D::State, f64, bool, Got),
+    max_steps: u64,
+) -> Result<&'static str, String> {
+    let period = Duration::from_secs_f64(cfg.dt);
+    let start = Instant::now();
+    let mut held = args.safe_u;
+    let mut silent_periods = 0u32;
+    let mut safe_last = false;
+    loop {
+        let k = plant.steps();
+        let x = plant.state();
+        let end = k >= max_steps;
+        let flags = if safe_last {
+            PlantState::FLAG_SAFE_COMMAND
+        } else {
+            0
+        } | if end { PlantState::FLAG_END } else { 0 };
+        rig.publish(msg(k, x, flags))?;
+        let t_pub = Instant::now();
+        if end {
+            row(log, k, x, 0.0, false, Got::Nothing);
+            return Ok("time_limit");
+        }
+        let deadline = start + period * (k as u32 + 1);
+        if t_pub > deadline {
+            log.overruns += 1;
+        }
+        let mut answer = None;
+        let mut late = None;
+        loop {
+            while let Some(c) = rig.receive(log)? {
+                if c.header.seq == k {
+                    if c.kind == CommandKind::Finish as u32 {
+                        row(log, k, x, 0.0, false, Got::OnTime);
+                        return Ok("finished");
+                    }
+                    if answer.is_none() {
+                        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
+                    }
+                    answer = Some(c.u);
+                } else if c.header.seq < k {
+                    log.late += 1;
+                    if c.kind == CommandKind::Apply as u32 {
+                        late = Some(c.u);
+                    }
+                } else {
+                    log.reject(Rejection::Sequence);
+                }
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                break;
+            }
+            if rig
+                .node
+                .wait((deadline - now).min(Duration::from_micros(50)))
+                .is_err()
+            {
+                row(log, k, x, held, safe_last, Got::Nothing);
+                return Ok("interrupted");
+            }
+        }
+        let t = k as f64 * cfg.dt;
+        let u = match (answer, late) {
+            (Some(u), _) => {
+                log.on_time += 1;
+                Some(u)
+            }
+            (None, l) => {
+                log.missed += 1;
+                l
+            }
+        };
+        if let Some(u) = u {
+            held = u;
+            silent_periods = 0;
+        } else {
+            silent_periods = silent_periods.saturating_add(1);
+        }
+        let safe = silent_periods >= args.max_missed;
+        if safe && !safe_last {
+            log.first_safe_t.get_or_insert(t);
+            log.safe_episodes.push((t, None));
+            eprintln!(
+                "plant-sim: no command for {silent_periods} periods at t = {t:.3} s; applying the \
+                 safe command u = {}",
+                args.safe_u
+            );
+            // The controller may have died: release its stale resources so a new one can
+            // connect cleanly.
+            endpoint::cleanup_dead_nodes(rig.cfg);
+        }
+        if !safe
+            && safe_last
+            && let Some(e) = log.safe_episodes.last_mut()
+        {
+            e.1 = Some(t);
+        }
+        let applied = if safe { args.safe_u } else { held };
+        if safe {
+            log.safe_steps += 1;
+        }
+        safe_last = safe;
+        let got = match (answer, late) {
+            (Some(_), _) => Got::OnTime,
+            (None, Some(_)) => Got::Late,
+            (None, None) => Got::Nothing,
+        };
+        row(log, k, x, applied, safe, got);
+        plant.step(applied).map_err(|e| e.to_string())?;
+    }
 }
 
 fn main() -> ExitCode {
@@ -197,22 +549,43 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
-        let m = &cfg.model;
-        match cfg.system {
-            SystemKind::DoubleIntegrator => run(
-                DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?,
-                &cfg,
-                &args,
-            ),
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-                run(cfg.pendulum().map_err(|e| e.to_string())?, &cfg, &args)
-            }
-            SystemKind::Dubins => run(
-                DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?,
-                &cfg,
-                &args,
-            ),
+        let (in_box_lo, in_box_hi) = (-cfg.model.u_max, cfg.model.u_max);
+        if !(in_box_lo..=in_box_hi).contains(&args.safe_u) {
+            return Err(format!(
+                "--safe-u {} is outside the input box [{in_box_lo}, {in_box_hi}]",
+                args.safe_u
+            ));
         }
+        let (icfg, node) = endpoint::open("plant", &args.run_id)?;
+        let m = &cfg.model;
+        let report = match cfg.system {
+            SystemKind::DoubleIntegrator => DoubleIntegrator::new(m.u_max)
+                .map_err(|e| e.to_string())
+                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => cfg
+                .pendulum()
+                .map_err(|e| e.to_string())
+                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
+            SystemKind::Dubins => DubinsCar::new(m.speed, m.u_max)
+                .map_err(|e| e.to_string())
+                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
+        };
+        // Drop the node and its ports before the report, then leave nothing of the run behind
+        // if this was its last process.
+        drop(node);
+        endpoint::release_domain(&icfg);
+        let report = report?;
+        if let Some(path) = &args.report {
+            let text = serde_json::to_string(&report).map_err(|e| e.to_string())?;
+            let tmp = format!("{path}.tmp");
+            std::fs::write(&tmp, text).map_err(|e| format!("cannot write --report {path}: {e}"))?;
+            std::fs::rename(&tmp, path)
+                .map_err(|e| format!("cannot write --report {path}: {e}"))?;
+        }
+        if report["status"] == "interrupted" {
+            return Err("terminated by a signal; report written".into());
+        }
+        Ok(())
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,12 @@
 //! `zonoreach run <scenario>`: the two-process rig. Starts `plant-sim` and `controller` (found
 //! next to this binary) as children that talk over iceoryx2, supervises them, and writes the same
-//! trajectory.csv, summary.json and plot.svg as `zonoreach simulate`.
+//! trajectory.csv, summary.json and plot.svg as `zonoreach simulate`, plus the IPC figures.
+//!
+//! The launcher owns its children: when one fails it stops the other; on SIGINT or SIGTERM it
+//! stops both (SIGINT, then SIGTERM, then SIGKILL, each after a grace period), writes what the
+//! controller reported so far (complete files, written atomically) and exits non-zero. After
+//! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
+//! child leaves its shared memory behind) and reports what remains (`shm_files_left`).
 
 use crate::simulate::{load_config, prepare_out_dir, summary, trajectory_csv, write_atomic};
 use clap::Args;
@@ -22,7 +28,8 @@ pub enum Mode {
     /// The plant waits for the command that answers each state: deterministic, bit-identical to
     /// `zonoreach simulate`.
     Lockstep,
-    /// The plant advances on the wall clock (not in this build).
+    /// The plant advances every dt on the wall clock with absolute deadlines, holds the last
+    /// command, and applies the safe command after `--max-missed` silent periods.
     Realtime,
 }
 
@@ -53,6 +60,13 @@ pub struct RunArgs {
     /// How long either process waits for its peer before giving up (ms).
     #[arg(long, default_value_t = 2000)]
     timeout_ms: u64,
+    /// Realtime: consecutive periods without a command after which the plant applies the safe
+    /// command.
+    #[arg(long, default_value_t = 10)]
+    max_missed: u32,
+    /// Realtime: the safe command (within the input box).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    safe_u: f64,
 }
 
 fn sibling(name: &str) -> Result<PathBuf, Box<dyn Error>> {
@@ -71,22 +85,60 @@ fn sibling(name: &str) -> Result<PathBuf, Box<dyn Error>> {
     Ok(p)
 }
 
-/// Stops a child: SIGTERM, then SIGKILL after `grace`.
+fn signal(child: &Child, sig: i32) {
+    if let Ok(pid) = libc::pid_t::try_from(child.id()) {
+        // SAFETY: kill(2) on our own child's pid; it is not reaped before try_wait says so.
+        unsafe { libc::kill(pid, sig) };
+    }
+}
+
+fn wait_for(child: &mut Child, grace: Duration) -> bool {
+    let deadline = Instant::now() + grace;
+    loop {
+        if matches!(child.try_wait(), Ok(Some(_))) {
+            return true;
+        }
+        if Instant::now() >= deadline {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// Stops a child: SIGINT, then SIGTERM, then SIGKILL, each after `grace`.
 fn stop(child: &mut Child, grace: Duration) {
     if matches!(child.try_wait(), Ok(Some(_))) {
         return;
     }
-    let pid = child.id().to_string();
-    let _ = Command::new("kill").args(["-TERM", &pid]).status();
-    let deadline = Instant::now() + grace;
-    while Instant::now() < deadline {
-        if matches!(child.try_wait(), Ok(Some(_))) {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        signal(child, sig);
+        if wait_for(child, grace) {
             return;
         }
-        std::thread::sleep(Duration::from_millis(5));
     }
     let _ = child.kill();
     let _ = child.wait();
+}
+
+/// How a child ended, in words.
+fn ended(s: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match s.signal() {
+        Some(9) => "was killed (SIGKILL)".into(),
+        Some(sig) => format!("was stopped by signal {sig}"),
+        None => format!("exited with {s}"),
+    }
+}
+
+/// The child's stderr as "; controller: ..." if it has exited, else "".
+fn stderr_of_if_done(child: &mut Child) -> String {
+    if matches!(child.try_wait(), Ok(Some(_))) {
+        let e = stderr_of(child);
+        if !e.is_empty() {
+            return format!("; {e}");
+        }
+    }
+    String::new()
 }
 
 fn stderr_of(child: &mut Child) -> String {
@@ -177,18 +229,92 @@ fn experiment_from_report(
     })
 }
 
+/// Realtime: the trajectory is what the plant did (states and the commands it applied, held or
+/// safe); the intermediate target, value and replan marks come from the controller's rows of
+/// the same sequence number (the previous ones are carried over where the controller skipped a
+/// state).
+fn merge_realtime(e: &mut Experiment, controller: &Value, plant: &Value) {
+    let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    let mut by_seq = std::collections::HashMap::new();
+    if let Some(rows) = controller["rows"].as_array() {
+        for r in rows {
+            if let Some(k) = r["seq"].as_u64() {
+                by_seq.insert(k, r);
+            }
+        }
+    }
+    let Some(prows) = plant["rows"].as_array() else {
+        return;
+    };
+    let mut last_x_int = [f64::NAN; 4];
+    let mut rows = Vec::with_capacity(prows.len());
+    for p in prows {
+        let mut x = [0.0; 4];
+        if let Some(xs) = p["x"].as_array() {
+            for (slot, v) in x.iter_mut().zip(xs) {
+                *slot = f(v);
+            }
+        }
+        if last_x_int[0].is_nan() {
+            last_x_int = x;
+        }
+        let c = p["seq"].as_u64().and_then(|k| by_seq.get(&k));
+        if let Some(xi) = c.and_then(|c| c["x_int"].as_array()) {
+            for (slot, v) in last_x_int.iter_mut().zip(xi) {
+                *slot = f(v);
+            }
+        }
+        rows.push(Row {
+            t: f(&p["t"]),
+            x,
+            u: f(&p["u"]),
+            x_int: last_x_int,
+            value: c.map_or(f64::NAN, |c| f(&c["value"])),
+            replan: c.is_some_and(|c| c["replan"].as_bool().unwrap_or(false)),
+            // The final row applies nothing.
+            commanded: p["seq"].as_u64() != plant["steps"].as_u64(),
+        });
+    }
+    e.rows = rows;
+    e.outcome.steps = plant["steps"].as_u64().unwrap_or(e.outcome.steps);
+    use sha2::{Digest, Sha256};
+    e.trajectory_sha256 = Sha256::digest(trajectory_csv(e).as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+}
+
 /// Runs `zonoreach run`.
 ///
 /// # Errors
-/// Bad configuration, missing binaries, an unwritable output directory (before anything
-/// starts), or a child process that failed (with its message).
+/// Bad configuration, missing binaries, a run id in use, an unwritable output directory (all
+/// before anything starts), a child process that failed (with its message), or an interruption
+/// by SIGINT/SIGTERM (after the children are stopped and the results so far written).
+#[allow(clippy::too_many_lines)]
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
-    if args.mode == Mode::Realtime {
-        return Err(
-            "--mode realtime is not available in this build yet; use --mode lockstep".into(),
-        );
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use zonoreach_shared::ipc::endpoint;
+
+    // iceoryx2 warns when no config file exists; the defaults are what we want.
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    // Catch SIGINT/SIGTERM from the start, so that no child is ever left behind.
+    let term = Arc::new(AtomicUsize::new(0));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
     let config = load_config(&args.scenario, args.config.as_deref(), &args.set)?;
+    if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
+        return Err(format!(
+            "--safe-u {} must be finite and within the input box [-{u}, {u}]",
+            args.safe_u,
+            u = config.model.u_max
+        )
+        .into());
+    }
+    if args.max_missed == 0 {
+        return Err("--max-missed must be at least 1".into());
+    }
     let dir = args
         .out
         .clone()
@@ -199,10 +325,31 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         .run_id
         .clone()
         .unwrap_or_else(|| format!("run-{}", std::process::id()));
-    zonoreach_shared::ipc::service_names(&run_id)?;
+    let icfg = endpoint::config(&run_id)?;
+    endpoint::cleanup_dead_nodes(&icfg);
+    for role in ["plant", "controller"] {
+        if endpoint::peer(&icfg, &format!("{role}-{run_id}")) == endpoint::Peer::Alive {
+            return Err(format!(
+                "run id '{run_id}' is in use: a live {role} of that run exists on this host; \
+                 choose another --run-id or stop the other rig"
+            )
+            .into());
+        }
+    }
     prepare_out_dir(&dir)?;
+    let mode = match args.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
     let report_path = dir.join(format!(".controller-report-{run_id}.json"));
-    let mut common: Vec<String> = vec![args.scenario.clone(), "--run-id".into(), run_id.clone()];
+    let plant_report_path = dir.join(format!(".plant-report-{run_id}.json"));
+    let mut common: Vec<String> = vec![
+        args.scenario.clone(),
+        "--run-id".into(),
+        run_id.clone(),
+        "--mode".into(),
+        mode.into(),
+    ];
     if let Some(c) = &args.config {
         common.push("--config".into());
         common.push(c.display().to_string());
@@ -228,16 +375,44 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         &controller_bin,
         &["--report".into(), report_path.display().to_string()],
     )?;
-    let mut plant = match spawn(&plant_bin, &[]) {
+    let mut plant = match spawn(
+        &plant_bin,
+        &[
+            "--report".into(),
+            plant_report_path.display().to_string(),
+            "--max-missed".into(),
+            args.max_missed.to_string(),
+            "--safe-u".into(),
+            args.safe_u.to_string(),
+        ],
+    ) {
         Ok(p) => p,
         Err(e) => {
             stop(&mut controller, Duration::from_millis(200));
+            endpoint::release_domain(&icfg);
             return Err(e.into());
         }
     };
+    eprintln!(
+        "zonoreach: run {run_id} ({mode}): plant-sim pid {}, controller pid {}",
+        plant.id(),
+        controller.id()
+    );
     // Supervise: both must end with success; the first failure stops the other.
     let grace = Duration::from_millis(500);
+    let mut interrupted = None;
     let failure = loop {
+        let sig = term.load(Ordering::Relaxed);
+        if sig != 0 {
+            interrupted = Some(if sig == libc::SIGINT as usize {
+                "SIGINT"
+            } else {
+                "SIGTERM"
+            });
+            stop(&mut plant, grace);
+            stop(&mut controller, grace);
+            break None;
+        }
         let c = controller.try_wait()?;
         let p = plant.try_wait()?;
         match (c, p) {
@@ -246,47 +421,127 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                     break None;
                 }
                 break Some(format!(
-                    "controller {cs}: {}; plant-sim {ps}: {}",
+                    "controller {}: {}; plant-sim {}: {}",
+                    ended(cs),
                     stderr_of(&mut controller),
+                    ended(ps),
                     stderr_of(&mut plant)
                 ));
             }
             (Some(cs), None) if !cs.success() => {
                 stop(&mut plant, grace);
                 break Some(format!(
-                    "controller failed ({cs}): {}",
+                    "controller {}: {}",
+                    ended(cs),
                     stderr_of(&mut controller)
                 ));
             }
             (None, Some(ps)) if !ps.success() => {
+                // Give the controller a moment to notice and say why, then stop it.
+                wait_for(&mut controller, Duration::from_millis(300));
+                let c_msg = stderr_of_if_done(&mut controller);
                 stop(&mut controller, grace);
                 break Some(format!(
-                    "plant-sim failed ({ps}): {}",
+                    "plant-sim {}: {}{c_msg}",
+                    ended(ps),
                     stderr_of(&mut plant)
                 ));
             }
             _ => std::thread::sleep(Duration::from_millis(2)),
         }
     };
+    // Both children are gone: remove whatever the run left (a killed child leaves its shared
+    // memory), then look.
+    endpoint::release_domain(&icfg);
+    let left = endpoint::leftover_files(&icfg);
+    let read = |p: &Path| -> Option<Value> {
+        let text = std::fs::read_to_string(p).ok()?;
+        let _ = std::fs::remove_file(p);
+        serde_json::from_str(&text).ok()
+    };
+    let report = read(&report_path);
+    let plant_report = read(&plant_report_path);
     if let Some(f) = failure {
-        let _ = std::fs::remove_file(&report_path);
-        return Err(f.into());
+        let left = if left.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; {} iceoryx2 files of the run remain: {left:?}",
+                left.len()
+            )
+        };
+        return Err(format!("{f}{left}").into());
     }
-    let text = std::fs::read_to_string(&report_path)
-        .map_err(|e| format!("controller report {}: {e}", report_path.display()))?;
-    let _ = std::fs::remove_file(&report_path);
-    let report: Value = serde_json::from_str(&text)?;
-    let e = experiment_from_report(&config, &report)?;
+    let Some(report) = report else {
+        return match interrupted {
+            Some(sig) => Err(format!(
+                "interrupted by {sig} before the controller reported; both processes stopped, \
+                 nothing written"
+            )
+            .into()),
+            None => Err(format!(
+                "the controller wrote no report at {}",
+                report_path.display()
+            )
+            .into()),
+        };
+    };
+    let mut e = experiment_from_report(&config, &report)?;
+    if args.mode == Mode::Realtime
+        && let Some(p) = &plant_report
+    {
+        merge_realtime(&mut e, &report, p);
+    }
+    if interrupted.is_some() {
+        e.outcome.message = Some(format!(
+            "interrupted by {} at t = {:.2} s",
+            interrupted.unwrap_or_default(),
+            e.rows.last().map_or(0.0, |r| r.t)
+        ));
+    }
     let mut s = summary(&e, "zonoreach");
-    s["mode"] = "lockstep".into();
+    if interrupted.is_some() {
+        s["status"] = "interrupted".into();
+    }
+    s["mode"] = mode.into();
     s["processes"] = 2.into();
     s["run_id"] = run_id.clone().into();
+    s["shm_files_left"] = left.len().into();
+    if args.mode == Mode::Realtime {
+        s["trajectory_hash_order"] =
+            "sha256 of trajectory.csv (realtime runs depend on timing)".into();
+    }
     for k in [
         "allocations_after_init",
+        "pool_allocations_after_init",
+        "pool_fallbacks_after_init",
+        "pool_high_water",
+        "pool_capacity",
         "cycles_after_init",
         "rejected_messages",
+        "rejected_by_reason",
     ] {
         s[k] = report[k].clone();
+    }
+    if let Some(p) = &plant_report {
+        let mut ipc = serde_json::Map::new();
+        for k in [
+            "rtt_us",
+            "commands_on_time",
+            "commands_late",
+            "periods_missed",
+            "holds_received",
+            "safe_command",
+            "max_missed",
+            "safe_steps",
+            "first_safe_t",
+            "safe_episodes",
+            "deadline_overruns",
+            "rejected_commands",
+        ] {
+            ipc.insert(k.into(), p[k].clone());
+        }
+        s["ipc"] = Value::Object(ipc);
     }
     write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
     write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
@@ -295,9 +550,12 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if args.json {
         println!("{text}");
     } else {
+        let rtt = &s["ipc"]["rtt_us"];
         println!(
-            "{} (two processes, lockstep, run id {run_id}): {} in {} steps, {} replans; \
-             controller allocations after init: {} in {} cycles; results in {}",
+            "{} (two processes, {mode}, run id {run_id}): {} in {} steps, {} replans; \
+             round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
+             controller heap allocations after init: {} in {} cycles ({} from the fixed pool); \
+             results in {}",
             config.system.name(),
             e.outcome
                 .time_to_reach
@@ -306,13 +564,27 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 )),
             e.outcome.steps,
             e.outcome.replans,
+            rtt["p50"].as_f64().unwrap_or(f64::NAN),
+            rtt["p99"].as_f64().unwrap_or(f64::NAN),
+            rtt["max"].as_f64().unwrap_or(f64::NAN),
+            s["ipc"]["commands_late"],
+            s["ipc"]["periods_missed"],
+            s["ipc"]["safe_steps"],
             s["allocations_after_init"],
             s["cycles_after_init"],
+            s["pool_allocations_after_init"],
             dir.display()
         );
         if let Some(m) = &e.outcome.message {
             println!("  {m}");
         }
+    }
+    if let Some(sig) = interrupted {
+        return Err(format!(
+            "interrupted by {sig}: both processes stopped; the results so far are in {}",
+            dir.display()
+        )
+        .into());
     }
     Ok(())
 }
