@@ -2,6 +2,7 @@
 //! the forward reachable tube with its intermediate target, the exact linear reach value,
 //! and the local Hamilton–Jacobi BRT solver.
 
+pub mod baseline;
 pub mod discretize;
 pub mod exact;
 pub mod experiment;

@@ -1,0 +1,843 @@
+//! Linear MPC for the double integrator (section 6.1's "MPC" baseline), on the exact discrete
+//! model of eq. (22) (zero-order hold, [`crate::discretize`]; exact for this linear plant).
+//!
+//! # The problem solved at each re-solve
+//! With e_j = x_j - c the error to the target centre c and the prediction
+//! e_{j+1} = A_d e_j + B_d u_j + (A_d c - c) (the offset vanishes for a target at rest),
+//!
+//! ```text
+//! minimise   sum_{j=1}^{k-1} e_j^T Q e_j  +  e_k^T P e_k  +  r sum_{j=0}^{k-1} u_j^2
+//! subject to u_lo <= u_j <= u_hi,  j = 0..k-1
+//! ```
+//!
+//! with P = Q ([`TerminalCost::None`]: the plain stage cost up to step k) or the solution of the
+//! discrete algebraic Riccati equation (DARE) for (A_d, B_d, Q, r) ([`TerminalCost::Lqr`]), and
+//! r = 0 by default (the paper's "no control penalty"). The states are eliminated (condensed QP):
+//! e_j = A_d^j e_0 + sum_{i<j} A_d^{j-1-i} (B_d u_i + offset), so the QP has k variables, a dense
+//! Hessian H = 2 sum_j Gamma_j^T W_j Gamma_j + 2 r I (positive definite even with r = 0, since
+//! each u_i moves e_{i+1} through B_d != 0 and W_j is positive definite) and 2k box rows. H and the
+//! linear map e_0 -> gradient are built once in [`LinearMpc::new`]; a re-solve only overwrites the
+//! linear term q (Clarabel's data update, no refactorisation of the problem structure).
+//! The objective is scaled by 1 / max_i H_ii (the minimiser is unchanged) so that Clarabel sees
+//! entries of order one although B_d is of order dt.
+//!
+//! # R = 0 in the Riccati equation
+//! With r = 0 the DARE P = Q + A^T P A - A^T P B (B^T P B)^{-1} B^T P A is still well posed: the
+//! division is by B^T P B >= B^T Q B > 0 (Q positive definite on the direction of B_d, checked at
+//! construction). It is solved by fixed-point iteration from P = Q to a relative change of 1e-14
+//! (at most [`RICCATI_MAX_ITER`] iterations); no small artificial R is added.
+//!
+//! # Control horizon
+//! The QP is re-solved every n_c steps; the first n_c inputs of the plan are applied in turn.
+//! A re-solve whose status is not `Solved`/`AlmostSolved`, or whose solution is not finite or
+//! leaves the box by more than 1e-6, is not applied: the rest of the previous plan (shifted by
+//! the steps already taken) goes on, the fallback is counted, and the next step tries again.
+//! Past the end of a plan the last input of it is held. The plan before the first solve is all
+//! zeros (the centre of the box).
+//!
+//! # Solver settings (Clarabel 0.11)
+//! `verbose = false`, `presolve_enable = false` (so that data updates are always allowed),
+//! `max_iter` = [`QpSettings::max_iter`] (default 200), `tol_gap_abs = tol_gap_rel = tol_feas =
+//! 1e-8` (Clarabel's defaults), everything else at Clarabel's defaults (equilibration on, QDLDL
+//! direct solver, static and dynamic regularisation on). Clarabel is an interior-point solver and
+//! cannot be warm-started: each re-solve starts from its own initial point.
+//!
+//! # Allocation
+//! [`LinearMpc::new`] allocates everything (condensed matrices, the solver and its KKT factors).
+//! On steps that only follow the plan, `step` allocates nothing. On re-solve steps, Clarabel's
+//! `solve` allocates internally (a handful of small allocations per solve: its timers and info
+//! bookkeeping); this is measured in `tests/tests/baseline_alloc.rs`.
+
+use super::{
+    Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, check_horizon,
+    check_positive, check_weight, state_from,
+};
+use crate::discretize::discretize;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus as ClarabelStatus,
+};
+use glam::{DMat2, DVec2};
+use zonoreach_shared::scenario::SystemKind;
+use zonoreach_shared::{DoubleIntegrator, Dynamics, InputBox, Matrix, Vector};
+
+/// The largest prediction horizon k accepted (steps).
+pub const MPC_MAX_HORIZON: usize = 200;
+
+/// Iteration cap of the Riccati fixed-point iteration.
+pub const RICCATI_MAX_ITER: usize = 1_000_000;
+
+/// The terminal cost on e_k.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TerminalCost {
+    /// P = Q: the stage cost up to step k and nothing more.
+    None,
+    /// P from the discrete algebraic Riccati equation of (A_d, B_d, Q, r): the infinite-horizon
+    /// LQR cost-to-go. The default: it reproduces the paper's 2.51 s (an independent
+    /// implementation and this one: about 2.5 s; without it about 4.3 s).
+    Lqr,
+}
+
+/// Settings of Clarabel (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QpSettings {
+    /// Iteration limit of one solve (Clarabel's default 200).
+    pub max_iter: u32,
+    /// Absolute and relative duality-gap tolerance and feasibility tolerance (default 1e-8).
+    pub tolerance: f64,
+}
+
+impl Default for QpSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 200,
+            tolerance: 1e-8,
+        }
+    }
+}
+
+/// Settings of the linear MPC baseline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcSettings {
+    /// Prediction horizon k (steps), 1..=[`MPC_MAX_HORIZON`].
+    pub horizon: usize,
+    /// Control horizon n_c (steps between re-solves), 1..=k.
+    pub control_horizon: usize,
+    /// The diagonal of the stage weight Q (finite, >= 0, not both zero).
+    pub q: DVec2,
+    /// The control weight r >= 0 (0: the paper's "no control penalty").
+    pub control_weight: f64,
+    /// The terminal cost.
+    pub terminal: TerminalCost,
+    /// The QP solver's settings.
+    pub solver: QpSettings,
+}
+
+impl MpcSettings {
+    /// The paper's setup (section 6.1, Table 1): k = 50, n_c = 5, Q = I, r = 0, LQR terminal cost.
+    #[must_use]
+    pub fn paper() -> Self {
+        Self {
+            horizon: 50,
+            control_horizon: 5,
+            q: DVec2::ONE,
+            control_weight: 0.0,
+            terminal: TerminalCost::Lqr,
+            solver: QpSettings::default(),
+        }
+    }
+
+    /// The paper's setup with Q = diag(1, 0.1).
+    #[must_use]
+    pub fn paper_q_diag() -> Self {
+        Self {
+            q: DVec2::new(1.0, 0.1),
+            ..Self::paper()
+        }
+    }
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// The solution P of the DARE P = Q + A^T P A - A^T P B (B^T P B + r)^{-1} B^T P A by
+/// fixed-point iteration from P = Q; returns P and the iterations taken.
+///
+/// # Errors
+/// [`BaselineError::RiccatiNotConverged`] if the relative change does not fall below 1e-14
+/// within [`RICCATI_MAX_ITER`] iterations or P stops being finite;
+/// [`BaselineError::InvalidSetting`] if B^T Q B + r <= 0 (the equation is then ill-posed).
+pub fn solve_dare<V: Vector>(
+    a: V::Matrix,
+    b: V,
+    q: V::Matrix,
+    r: f64,
+) -> Result<(V::Matrix, usize), BaselineError> {
+    if (q * b).dot(b) + r <= 0.0 {
+        return Err(BaselineError::InvalidSetting {
+            name: "q",
+            value: (q * b).dot(b),
+            allowed: "with control weight 0, Q must weigh the input direction B_d (B^T Q B > 0)",
+        });
+    }
+    let at = a.transpose();
+    let mut p = q;
+    let mut residual = f64::INFINITY;
+    for it in 1..=RICCATI_MAX_ITER {
+        let pb = p * b;
+        let atpb = at * pb;
+        let denom = pb.dot(b) + r;
+        let gain = <V::Matrix as Matrix<V>>::from_fn(|i, j| atpb[i] * atpb[j] / denom);
+        let next = q + at * p * a - gain;
+        let next = (next + next.transpose()) * 0.5;
+        let mut change = 0.0_f64;
+        let mut size = 0.0_f64;
+        for i in 0..V::DIM {
+            for j in 0..V::DIM {
+                change = change.max((next.get(i, j) - p.get(i, j)).abs());
+                size = size.max(next.get(i, j).abs());
+            }
+        }
+        p = next;
+        if !p.is_finite() {
+            break;
+        }
+        residual = change / size.max(f64::MIN_POSITIVE);
+        if residual <= 1e-14 {
+            return Ok((p, it));
+        }
+    }
+    Err(BaselineError::RiccatiNotConverged {
+        iterations: RICCATI_MAX_ITER,
+        residual,
+    })
+}
+
+/// Linear MPC on the exact discrete double integrator (module docs).
+pub struct LinearMpc {
+    settings: MpcSettings,
+    input: InputBox,
+    center: DVec2,
+    ad: DMat2,
+    bd: DVec2,
+    offset: DVec2,
+    terminal_p: DMat2,
+    /// Gradient map: q_i = scale * (grad_e0[i] . e0 + grad_const[i]).
+    grad_e0: Vec<DVec2>,
+    grad_const: Vec<f64>,
+    /// The scaled Hessian, dense row-major k x k (kept for checks).
+    hessian: Vec<f64>,
+    scale: f64,
+    solver: DefaultSolver<f64>,
+    q_buf: Vec<f64>,
+    plan: Vec<f64>,
+    cursor: usize,
+    since_solve: usize,
+    solved_once: bool,
+    stats: SolveStats,
+}
+
+impl core::fmt::Debug for LinearMpc {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("LinearMpc")
+            .field("settings", &self.settings)
+            .field("terminal_p", &self.terminal_p)
+            .field("stats", &self.stats)
+            .finish_non_exhaustive()
+    }
+}
+
+impl LinearMpc {
+    /// From a double-integrator scenario (u_max, dt, target) and the settings.
+    ///
+    /// # Errors
+    /// [`BaselineError::WrongSystem`], [`BaselineError::WrongDimension`],
+    /// [`BaselineError::HorizonOutOfRange`] (k = 0 or k > [`MPC_MAX_HORIZON`], n_c = 0),
+    /// [`BaselineError::ControlHorizonTooLong`], [`BaselineError::InvalidSetting`] (weights,
+    /// tolerance, iteration limit), [`BaselineError::Model`], [`BaselineError::Discretize`],
+    /// [`BaselineError::RiccatiNotConverged`], [`BaselineError::SolverSetup`].
+    pub fn new(config: &ScenarioConfig, settings: MpcSettings) -> Result<Self, BaselineError> {
+        if config.system != SystemKind::DoubleIntegrator {
+            return Err(BaselineError::WrongSystem {
+                baseline: "linear-mpc",
+                system: config.system,
+            });
+        }
+        let k = check_horizon("horizon", settings.horizon, MPC_MAX_HORIZON)?;
+        let n_c = check_horizon("control_horizon", settings.control_horizon, MPC_MAX_HORIZON)?;
+        if n_c > k {
+            return Err(BaselineError::ControlHorizonTooLong { n_c, k });
+        }
+        check_weight("q[0]", settings.q.x)?;
+        check_weight("q[1]", settings.q.y)?;
+        if settings.q.x + settings.q.y <= 0.0 {
+            return Err(BaselineError::InvalidSetting {
+                name: "q",
+                value: 0.0,
+                allowed: "at least one state weight must be > 0",
+            });
+        }
+        let r = check_weight("control_weight", settings.control_weight)?;
+        check_positive("solver.tolerance", settings.solver.tolerance)?;
+        if settings.solver.max_iter == 0 {
+            return Err(BaselineError::InvalidSetting {
+                name: "solver.max_iter",
+                value: 0.0,
+                allowed: "at least 1 iteration",
+            });
+        }
+        let di = DoubleIntegrator::new(config.model.u_max)?;
+        let input = di.input_box();
+        let center: DVec2 = state_from("target", &config.target)?;
+        let lin = di.linearize(center, 0.0)?;
+        let dm = discretize(&lin, config.dt)?;
+        let (ad, bd) = (dm.ad, dm.bd);
+        let offset = ad * center - center;
+        let qm = DMat2::from_diagonal(settings.q);
+        let terminal_p = match settings.terminal {
+            TerminalCost::None => qm,
+            TerminalCost::Lqr => solve_dare::<DVec2>(ad, bd, qm, r)?.0,
+        };
+        if (terminal_p * bd).dot(bd) + r <= 0.0 || (qm * bd).dot(bd) + r <= 0.0 {
+            return Err(BaselineError::InvalidSetting {
+                name: "q",
+                value: (qm * bd).dot(bd),
+                allowed: "with control weight 0, Q must weigh the input direction B_d (B^T Q B > 0)",
+            });
+        }
+
+        // Powers A^0..A^k and the free offset response g_j = sum_{i<j} A^{j-1-i} offset.
+        let mut pow = vec![DMat2::IDENTITY; k + 1];
+        for j in 1..=k {
+            pow[j] = ad * pow[j - 1];
+        }
+        let mut g = vec![DVec2::ZERO; k + 1];
+        for j in 1..=k {
+            g[j] = ad * g[j - 1] + offset;
+        }
+        let w = |j: usize| if j == k { terminal_p } else { qm };
+        // Gamma_{j,i} = A^{j-1-i} B for i < j.
+        let gamma = |j: usize, i: usize| pow[j - 1 - i] * bd;
+        let mut hessian = vec![0.0; k * k];
+        let mut grad_e0 = vec![DVec2::ZERO; k];
+        let mut grad_const = vec![0.0; k];
+        for j in 1..=k {
+            let wj = w(j);
+            for i in 0..j {
+                let wg = wj * gamma(j, i);
+                for l in 0..=i {
+                    let v = 2.0 * wg.dot(gamma(j, l));
+                    hessian[i * k + l] += v;
+                }
+                // 2 Gamma^T W Phi_j (a row vector) and 2 Gamma^T W g_j.
+                grad_e0[i] += pow[j].transpose() * wg * 2.0;
+                grad_const[i] += 2.0 * wg.dot(g[j]);
+            }
+        }
+        for i in 0..k {
+            hessian[i * k + i] += 2.0 * r;
+            for l in 0..i {
+                hessian[l * k + i] = hessian[i * k + l];
+            }
+        }
+        let diag_max = (0..k).map(|i| hessian[i * k + i]).fold(0.0, f64::max);
+        if !(diag_max.is_finite() && diag_max > 0.0) {
+            return Err(BaselineError::SolverSetup {
+                reason: "the condensed Hessian is zero or not finite",
+            });
+        }
+        let scale = 1.0 / diag_max;
+        for v in &mut hessian {
+            *v *= scale;
+        }
+
+        // Clarabel data: P = upper triangle of H (CSC, column by column), A = [I; -I], b = [hi; -lo].
+        let mut colptr = Vec::with_capacity(k + 1);
+        let mut rowval = Vec::with_capacity(k * (k + 1) / 2);
+        let mut nzval = Vec::with_capacity(k * (k + 1) / 2);
+        colptr.push(0);
+        for c in 0..k {
+            for rr in 0..=c {
+                rowval.push(rr);
+                nzval.push(hessian[rr * k + c]);
+            }
+            colptr.push(rowval.len());
+        }
+        let p_csc = CscMatrix::new(k, k, colptr, rowval, nzval);
+        let mut a_col = Vec::with_capacity(k + 1);
+        let mut a_row = Vec::with_capacity(2 * k);
+        let mut a_val = Vec::with_capacity(2 * k);
+        a_col.push(0);
+        for c in 0..k {
+            a_row.push(c);
+            a_val.push(1.0);
+            a_row.push(k + c);
+            a_val.push(-1.0);
+            a_col.push(a_row.len());
+        }
+        let a_csc = CscMatrix::new(2 * k, k, a_col, a_row, a_val);
+        let mut b = vec![input.hi(); 2 * k];
+        for v in &mut b[k..] {
+            *v = -input.lo();
+        }
+        let q0 = vec![0.0; k];
+        let cones = [NonnegativeConeT(2 * k)];
+        let cl = DefaultSettings {
+            verbose: false,
+            presolve_enable: false,
+            max_iter: settings.solver.max_iter,
+            tol_gap_abs: settings.solver.tolerance,
+            tol_gap_rel: settings.solver.tolerance,
+            tol_feas: settings.solver.tolerance,
+            ..DefaultSettings::default()
+        };
+        let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b, &cones, cl).map_err(|_| {
+            BaselineError::SolverSetup {
+                reason: "Clarabel rejected the QP data or settings",
+            }
+        })?;
+        Ok(Self {
+            settings,
+            input,
+            center,
+            ad,
+            bd,
+            offset,
+            terminal_p,
+            grad_e0,
+            grad_const,
+            hessian,
+            scale,
+            solver,
+            q_buf: q0,
+            plan: vec![input.center(); k],
+            cursor: 0,
+            since_solve: 0,
+            solved_once: false,
+            stats: SolveStats::default(),
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The terminal weight P (Q for [`TerminalCost::None`], the DARE solution for
+    /// [`TerminalCost::Lqr`]).
+    #[must_use]
+    pub fn terminal_weight(&self) -> DMat2 {
+        self.terminal_p
+    }
+
+    /// The discrete model (A_d, B_d).
+    #[must_use]
+    pub fn model(&self) -> (DMat2, DVec2) {
+        (self.ad, self.bd)
+    }
+
+    /// The current plan (k inputs; the one applied next is at [`LinearMpc::plan_cursor`]).
+    #[must_use]
+    pub fn plan(&self) -> &[f64] {
+        &self.plan
+    }
+
+    /// Index of the next input of the plan.
+    #[must_use]
+    pub fn plan_cursor(&self) -> usize {
+        self.cursor
+    }
+
+    /// The QP's cost (unscaled, without the constant term e_0-only terms) of the input sequence
+    /// `u` from state `x`: 1/2 u^T H u + h(x)^T u.
+    #[must_use]
+    pub fn qp_cost(&self, x: DVec2, u: &[f64]) -> f64 {
+        let k = self.settings.horizon;
+        let e0 = x - self.center;
+        let mut c = 0.0;
+        for i in 0..k.min(u.len()) {
+            let mut hu = 0.0;
+            for l in 0..k.min(u.len()) {
+                hu += self.hessian[i * k + l] * u[l];
+            }
+            c += 0.5 * u[i] * hu
+                + (self.grad_e0[i].dot(e0) + self.grad_const[i]) * self.scale * u[i];
+        }
+        c / self.scale
+    }
+
+    /// The predicted errors e_1..e_k (written into `out`, which must hold k entries) under the
+    /// inputs `u` from state `x`, by the recursion e_{j+1} = A_d e_j + B_d u_j + offset.
+    pub fn predict(&self, x: DVec2, u: &[f64], out: &mut [DVec2]) {
+        let mut e = x - self.center;
+        for (o, &uj) in out.iter_mut().zip(u) {
+            e = self.ad * e + self.bd * uj + self.offset;
+            *o = e;
+        }
+    }
+
+    fn solve(&mut self, x: DVec2) -> (SolveStatus, u32) {
+        let e0 = x - self.center;
+        for i in 0..self.settings.horizon {
+            self.q_buf[i] = self.scale * (self.grad_e0[i].dot(e0) + self.grad_const[i]);
+        }
+        if self.solver.update_q(&self.q_buf).is_err() {
+            return (SolveStatus::Failed, 0);
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let status = match sol.status {
+            ClarabelStatus::Solved => SolveStatus::Solved,
+            ClarabelStatus::AlmostSolved => SolveStatus::AlmostSolved,
+            ClarabelStatus::MaxIterations | ClarabelStatus::MaxTime => SolveStatus::NotConverged,
+            _ => SolveStatus::Failed,
+        };
+        let tol = 1e-6 * (1.0 + self.input.radius());
+        let admissible = sol
+            .x
+            .iter()
+            .all(|&u| u.is_finite() && u >= self.input.lo() - tol && u <= self.input.hi() + tol);
+        let status = if status.is_applied_solve() && !admissible {
+            SolveStatus::Failed
+        } else {
+            status
+        };
+        if status.is_applied_solve() {
+            for (p, &u) in self.plan.iter_mut().zip(&sol.x) {
+                *p = u.clamp(self.input.lo(), self.input.hi());
+            }
+            self.cursor = 0;
+        }
+        (status, sol.iterations)
+    }
+}
+
+impl Baseline for LinearMpc {
+    type State = DVec2;
+
+    fn name(&self) -> &'static str {
+        "linear-mpc"
+    }
+
+    fn step(&mut self, x: DVec2) -> Result<BaselineStep, BaselineError> {
+        if !x.is_finite() {
+            return Err(BaselineError::NonFiniteState);
+        }
+        let resolve = !self.solved_once || self.since_solve >= self.settings.control_horizon;
+        let (status, iterations) = if resolve {
+            self.solved_once = true;
+            self.since_solve = 0;
+            self.solve(x)
+        } else {
+            (SolveStatus::FollowingPlan, 0)
+        };
+        let fallback = resolve && !status.is_applied_solve();
+        let u = self.plan[self.cursor.min(self.plan.len() - 1)];
+        self.cursor += 1;
+        self.since_solve += 1;
+        let s = BaselineStep {
+            u,
+            resolved: resolve,
+            iterations,
+            status,
+            fallback,
+        };
+        self.stats.record(&s);
+        Ok(s)
+    }
+
+    fn stats(&self) -> SolveStats {
+        self.stats
+    }
+
+    fn reset(&mut self) {
+        self.plan.fill(self.input.center());
+        self.cursor = 0;
+        self.since_solve = 0;
+        self.solved_once = false;
+        self.stats = SolveStats::default();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::run_to_target;
+    use crate::baseline::testsupport::iteration_summary;
+    use zonoreach_plant_sim::Plant;
+
+    fn scenario() -> ScenarioConfig {
+        ScenarioConfig::preset(SystemKind::DoubleIntegrator)
+    }
+
+    fn closed_loop(settings: MpcSettings) -> (f64, crate::baseline::BaselineRun) {
+        let c = scenario();
+        let x0 = DVec2::new(c.x0[0], c.x0[1]);
+        let mut mpc = LinearMpc::new(&c, settings).unwrap();
+        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let run = run_to_target(
+            &mut plant,
+            &mut mpc,
+            DVec2::ZERO,
+            c.target_radius,
+            c.time_limit,
+        )
+        .unwrap();
+        let (med, max) = iteration_summary(&run.log);
+        eprintln!(
+            "linear MPC q = {:?}, terminal {:?}: reached {:?} s, solves {}, fallbacks {}, \
+             iterations median {med} max {max}",
+            settings.q, settings.terminal, run.time_to_reach, run.stats.solves, run.stats.fallbacks
+        );
+        assert_eq!(run.stats.fallbacks, 0);
+        assert!(run.log.iter().all(|s| s.u.is_finite() && s.u.abs() <= 1.0));
+        (run.time_to_reach.unwrap_or(f64::INFINITY), run)
+    }
+
+    /// Issue 6 acceptance: Q = I with the LQR terminal cost within 0.1 s of the paper's 2.51 s.
+    #[test]
+    fn lqr_terminal_reproduces_the_paper() {
+        let (t, run) = closed_loop(MpcSettings::paper());
+        assert!((t - 2.51).abs() <= 0.1, "time to reach {t}");
+        assert!(run.log.iter().all(|s| s.status != SolveStatus::Failed));
+    }
+
+    /// The independent implementation's 4.3 s without a terminal cost; tolerance 0.1 s.
+    #[test]
+    fn no_terminal_cost_is_slower() {
+        let (t, _) = closed_loop(MpcSettings {
+            terminal: TerminalCost::None,
+            ..MpcSettings::paper()
+        });
+        assert!((t - 4.3).abs() <= 0.1, "time to reach {t}");
+    }
+
+    /// Q = diag(1, 0.1): reported (no paper figure); both terminal costs reach the target.
+    #[test]
+    fn q_diag_is_reported() {
+        let (t1, _) = closed_loop(MpcSettings::paper_q_diag());
+        let (t2, _) = closed_loop(MpcSettings {
+            terminal: TerminalCost::None,
+            ..MpcSettings::paper_q_diag()
+        });
+        assert!(t1.is_finite() && t2.is_finite(), "{t1} {t2}");
+    }
+
+    #[test]
+    fn riccati_solution_satisfies_the_equation() {
+        let c = scenario();
+        for r in [0.0, 1e-3, 1.0] {
+            for q in [DVec2::ONE, DVec2::new(1.0, 0.1)] {
+                let mpc = LinearMpc::new(
+                    &c,
+                    MpcSettings {
+                        q,
+                        control_weight: r,
+                        ..MpcSettings::paper()
+                    },
+                )
+                .unwrap();
+                let p = mpc.terminal_weight();
+                let (a, b) = mpc.model();
+                let qm = DMat2::from_diagonal(q);
+                let atpb = a.transpose() * (p * b);
+                let rhs = qm + a.transpose() * p * a
+                    - DMat2::from_fn(|i, j| atpb[i] * atpb[j] / ((p * b).dot(b) + r));
+                let res = (0..2)
+                    .flat_map(|i| (0..2).map(move |j| (i, j)))
+                    .map(|(i, j)| (rhs.get(i, j) - p.get(i, j)).abs())
+                    .fold(0.0, f64::max);
+                let size = p.x_axis.x.abs().max(p.y_axis.y.abs());
+                assert!(
+                    res <= 1e-10 * size,
+                    "DARE residual {res:e} (|P| {size}), r = {r}"
+                );
+                assert!(
+                    p.determinant() > 0.0 && p.x_axis.x > 0.0,
+                    "P is positive definite"
+                );
+            }
+        }
+    }
+
+    /// Unconstrained (huge box) with a control penalty: receding-horizon MPC with the LQR
+    /// terminal cost is exactly the LQR law u = -K e, K = (B^T P B + r)^{-1} B^T P A.
+    #[test]
+    fn unconstrained_mpc_is_the_lqr_gain() {
+        let mut c = scenario();
+        c.model.u_max = 1e6;
+        for r in [1.0, 0.01] {
+            let mut mpc = LinearMpc::new(
+                &c,
+                MpcSettings {
+                    horizon: 10,
+                    control_horizon: 1,
+                    control_weight: r,
+                    solver: QpSettings {
+                        max_iter: 200,
+                        tolerance: 1e-10,
+                    },
+                    ..MpcSettings::paper()
+                },
+            )
+            .unwrap();
+            let p = mpc.terminal_weight();
+            let (a, b) = mpc.model();
+            let k_gain = (a.transpose() * (p * b)) / ((p * b).dot(b) + r);
+            for x in [DVec2::new(0.5, 0.25), DVec2::new(-1.0, 2.0)] {
+                let s = mpc.step(x).unwrap();
+                let want = -k_gain.dot(x);
+                assert!(
+                    (s.u - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                    "MPC {} vs LQR {want} at {x:?}, r = {r}",
+                    s.u
+                );
+            }
+        }
+    }
+
+    /// The applied plan is admissible, optimal within the box (KKT by perturbation) and its
+    /// prediction is the plant's own trajectory (the plant is RK4, exact for the double
+    /// integrator under zero-order hold): the model equations hold to 1e-12.
+    #[test]
+    fn qp_solution_is_admissible_and_consistent_with_the_plant() {
+        let c = scenario();
+        let mut mpc = LinearMpc::new(&c, MpcSettings::paper()).unwrap();
+        let x0 = DVec2::new(0.5, 0.25);
+        let s = mpc.step(x0).unwrap();
+        assert_eq!(s.status, SolveStatus::Solved);
+        let plan = mpc.plan().to_vec();
+        assert!(plan.iter().all(|u| u.abs() <= 1.0));
+        let mut pred = vec![DVec2::ZERO; plan.len()];
+        mpc.predict(x0, &plan, &mut pred);
+        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        for (j, &u) in plan.iter().enumerate() {
+            let x = plant.step(u).unwrap();
+            assert!(
+                (x - pred[j]).length() < 1e-12,
+                "step {j}: {x:?} vs {:?}",
+                pred[j]
+            );
+        }
+        // No admissible coordinate perturbation lowers the cost (to the solver's accuracy).
+        let j0 = mpc.qp_cost(x0, &plan);
+        for i in 0..plan.len() {
+            for d in [-1e-3, 1e-3] {
+                let mut v = plan.clone();
+                v[i] = (v[i] + d).clamp(-1.0, 1.0);
+                assert!(
+                    mpc.qp_cost(x0, &v) >= j0 - 1e-9 * (1.0 + j0.abs()),
+                    "coordinate {i}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn control_horizon_and_reset() {
+        let c = scenario();
+        let mut mpc = LinearMpc::new(&c, MpcSettings::paper()).unwrap();
+        let x = DVec2::new(0.5, 0.25);
+        let resolved: Vec<bool> = (0..11).map(|_| mpc.step(x).unwrap().resolved).collect();
+        let want = [
+            true, false, false, false, false, true, false, false, false, false, true,
+        ];
+        assert_eq!(resolved, want);
+        assert_eq!(mpc.stats().solves, 3);
+        mpc.reset();
+        assert_eq!(mpc.stats(), SolveStats::default());
+        assert!(mpc.step(x).unwrap().resolved);
+    }
+
+    /// A solve that cannot succeed (iteration limit 1) is never applied: the previous plan goes
+    /// on, shifted, and the fallback is counted.
+    #[test]
+    fn failed_solves_fall_back_to_the_shifted_plan() {
+        let c = scenario();
+        let mut good = LinearMpc::new(&c, MpcSettings::paper()).unwrap();
+        let x = DVec2::new(0.5, 0.25);
+        good.step(x).unwrap();
+        let plan = good.plan().to_vec();
+        let mut mpc = LinearMpc::new(&c, MpcSettings::paper()).unwrap();
+        mpc.step(x).unwrap();
+        // Swap in a solver limited to one iteration for the next solves.
+        mpc.solver
+            .update_settings(DefaultSettings {
+                max_iter: 1,
+                ..mpc.solver.settings().clone()
+            })
+            .unwrap();
+        for i in 1..12 {
+            let s = mpc.step(x).unwrap();
+            assert_eq!(s.u, plan[i], "step {i} follows the first plan");
+            if s.resolved {
+                assert!(s.fallback && s.status == SolveStatus::NotConverged, "{s:?}");
+            }
+        }
+        assert_eq!(mpc.stats().fallbacks, 2);
+    }
+
+    #[test]
+    fn bad_settings_are_typed_errors() {
+        let c = scenario();
+        let e = |s: MpcSettings| LinearMpc::new(&c, s).unwrap_err();
+        let p = MpcSettings::paper();
+        assert!(matches!(
+            e(MpcSettings { horizon: 0, ..p }),
+            BaselineError::HorizonOutOfRange {
+                name: "horizon",
+                ..
+            }
+        ));
+        assert!(matches!(
+            e(MpcSettings {
+                horizon: MPC_MAX_HORIZON + 1,
+                ..p
+            }),
+            BaselineError::HorizonOutOfRange { .. }
+        ));
+        assert_eq!(
+            e(MpcSettings { horizon: 4, ..p }),
+            BaselineError::ControlHorizonTooLong { n_c: 5, k: 4 }
+        );
+        assert!(matches!(
+            e(MpcSettings {
+                control_horizon: 0,
+                ..p
+            }),
+            BaselineError::HorizonOutOfRange { .. }
+        ));
+        assert!(matches!(
+            e(MpcSettings {
+                q: DVec2::new(-1.0, 1.0),
+                ..p
+            }),
+            BaselineError::InvalidSetting { name: "q[0]", .. }
+        ));
+        assert!(matches!(
+            e(MpcSettings {
+                q: DVec2::new(1.0, f64::NAN),
+                ..p
+            }),
+            BaselineError::InvalidSetting { name: "q[1]", .. }
+        ));
+        assert!(matches!(
+            e(MpcSettings {
+                q: DVec2::ZERO,
+                ..p
+            }),
+            BaselineError::InvalidSetting { name: "q", .. }
+        ));
+        assert!(matches!(
+            e(MpcSettings {
+                control_weight: f64::INFINITY,
+                ..p
+            }),
+            BaselineError::InvalidSetting { .. }
+        ));
+        let mut bad = c.clone();
+        bad.system = SystemKind::Dubins;
+        assert!(matches!(
+            LinearMpc::new(&bad, p),
+            Err(BaselineError::WrongSystem { .. })
+        ));
+        let mut bad = c.clone();
+        bad.dt = 0.0;
+        assert!(matches!(
+            LinearMpc::new(&bad, p),
+            Err(BaselineError::Discretize(_))
+        ));
+        let msg = e(MpcSettings { horizon: 4, ..p }).to_string();
+        assert!(msg.contains("n_c = 5") && msg.contains("n_c <= k"), "{msg}");
+        let mut mpc = LinearMpc::new(&c, p).unwrap();
+        assert_eq!(
+            mpc.step(DVec2::new(0.0, f64::INFINITY)),
+            Err(BaselineError::NonFiniteState)
+        );
+        assert_eq!(mpc.stats().steps, 0, "a refused state changes nothing");
+    }
+}

@@ -1,0 +1,444 @@
+//! Baseline controllers for the paper's comparisons (section 6): the analytic time-optimal law of
+//! the double integrator (eq. 23, [27]), linear MPC on the exact discrete double integrator, and
+//! NMPC with the true nonlinear model for the pendulum (eq. 24) and the Dubins car (eq. 25).
+//!
+//! Every baseline has the same shape ([`Baseline`]): it is built once from the scenario
+//! configuration ([`ScenarioConfig`]) and its own settings (all buffers and solver workspaces are
+//! allocated there), and [`Baseline::step`] maps the measured state to the command for the next
+//! sampling period, with a [`BaselineStep`] saying whether it re-solved, how the solver ended
+//! and how many iterations it took. A solve that fails or does not converge is never applied: the
+//! policy keeps following the rest of its previous plan (shifted by the steps already applied)
+//! and counts a fallback ([`SolveStats::fallbacks`]).
+//!
+//! | baseline | module | solver | `step` allocates? |
+//! |---|---|---|---|
+//! | time-optimal DI | [`time_optimal`] | closed form | no |
+//! | linear MPC DI | [`linear_mpc`] | Clarabel (interior point) | on re-solve steps, inside Clarabel (see the module docs) |
+//! | NMPC pendulum, Dubins | [`nmpc`] | PANOC (optimization_engine) | see the module docs |
+//!
+//! The allocation column is measured in `tests/tests/baseline_alloc.rs` with the counting
+//! allocator of the `zonoreach-tests` crate.
+
+pub mod linear_mpc;
+pub mod nmpc;
+pub mod time_optimal;
+
+use crate::discretize::DiscretizeError;
+use core::fmt;
+use zonoreach_plant_sim::{Plant, PlantError};
+use zonoreach_shared::scenario::SystemKind;
+use zonoreach_shared::{Dynamics, ModelError, Vector};
+
+pub use linear_mpc::{LinearMpc, MpcSettings, TerminalCost};
+pub use nmpc::{Nmpc, NmpcSettings, NmpcWeights};
+pub use time_optimal::{TimeOptimal, TimeOptimalAim};
+
+pub use zonoreach_shared::scenario::ScenarioConfig;
+
+/// How the command of one step came about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SolveStatus {
+    /// A closed-form law; no solver ran.
+    Analytic,
+    /// The solver converged to its stated tolerances; its plan is applied.
+    Solved,
+    /// Clarabel's `AlmostSolved` (the reduced tolerances were met but not the full ones); the plan
+    /// is applied and the status reported so that it is visible.
+    AlmostSolved,
+    /// The solver hit its iteration limit: its result is not applied; the previous plan goes on
+    /// (a fallback).
+    NotConverged,
+    /// The solver failed (numerical error, infeasibility certificate, non-finite result, a
+    /// result outside the input box): its result is not applied; the previous plan goes on (a
+    /// fallback).
+    Failed,
+    /// No re-solve at this step: the next input of the current plan (control horizon n_c).
+    FollowingPlan,
+}
+
+impl SolveStatus {
+    /// A stable name: `analytic`, `solved`, `almost_solved`, `not_converged`, `failed`,
+    /// `following_plan`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Analytic => "analytic",
+            Self::Solved => "solved",
+            Self::AlmostSolved => "almost_solved",
+            Self::NotConverged => "not_converged",
+            Self::Failed => "failed",
+            Self::FollowingPlan => "following_plan",
+        }
+    }
+
+    /// Whether a solve at this step produced the plan that is applied.
+    #[must_use]
+    pub fn is_applied_solve(self) -> bool {
+        matches!(self, Self::Solved | Self::AlmostSolved)
+    }
+}
+
+/// The result of one [`Baseline::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaselineStep {
+    /// The command for the next sampling period: finite and inside the input box.
+    pub u: f64,
+    /// Whether the policy re-solved its problem at this step (the feedback law of the time-optimal
+    /// baseline is evaluated at every step and counts as a re-solve).
+    pub resolved: bool,
+    /// Solver iterations of this step's solve (0 without a solve).
+    pub iterations: u32,
+    /// How the command came about.
+    pub status: SolveStatus,
+    /// Whether this step's solve was rejected and the previous plan was used instead.
+    pub fallback: bool,
+}
+
+/// Counters over the life of a baseline (since construction or [`Baseline::reset`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SolveStats {
+    /// Steps taken.
+    pub steps: u64,
+    /// Solves attempted.
+    pub solves: u64,
+    /// Solves whose result was rejected (not converged or failed).
+    pub fallbacks: u64,
+    /// Sum of the iterations of all solves.
+    pub iterations_total: u64,
+    /// The largest iteration count of one solve.
+    pub iterations_max: u32,
+}
+
+impl SolveStats {
+    pub(crate) fn record(&mut self, step: &BaselineStep) {
+        self.steps += 1;
+        if step.resolved && step.status != SolveStatus::Analytic {
+            self.solves += 1;
+            self.iterations_total += u64::from(step.iterations);
+            self.iterations_max = self.iterations_max.max(step.iterations);
+        }
+        if step.fallback {
+            self.fallbacks += 1;
+        }
+    }
+}
+
+/// Why a baseline could not be built or could not produce a command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BaselineError {
+    /// The baseline is for another system than the scenario's.
+    WrongSystem {
+        /// The baseline.
+        baseline: &'static str,
+        /// The scenario's system.
+        system: SystemKind,
+    },
+    /// A vector of the scenario (x0 or target) has the wrong length for the system.
+    WrongDimension {
+        /// Which vector.
+        what: &'static str,
+        /// Its length.
+        len: usize,
+        /// The state dimension.
+        dim: usize,
+    },
+    /// A setting is out of range (NaN, infinite, negative, zero where it must be positive).
+    InvalidSetting {
+        /// The setting's name.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+    /// A horizon is 0 or beyond the compiled capacity.
+    HorizonOutOfRange {
+        /// The setting's name.
+        name: &'static str,
+        /// The value given.
+        value: usize,
+        /// The largest allowed value.
+        max: usize,
+    },
+    /// The control horizon n_c is longer than the prediction horizon k.
+    ControlHorizonTooLong {
+        /// n_c.
+        n_c: usize,
+        /// k.
+        k: usize,
+    },
+    /// The time-optimal law of eq. (23) steers to a point at rest; the target centre has a
+    /// nonzero velocity.
+    TargetNotAtRest {
+        /// The target's velocity component.
+        velocity: f64,
+    },
+    /// The state handed to `step` has a NaN or infinite entry.
+    NonFiniteState,
+    /// A model parameter of the scenario is invalid.
+    Model(ModelError),
+    /// The exact discretisation failed.
+    Discretize(DiscretizeError),
+    /// The discrete Riccati iteration for the LQR terminal cost did not converge.
+    RiccatiNotConverged {
+        /// Iterations run.
+        iterations: usize,
+        /// Relative change of P in the last iteration.
+        residual: f64,
+    },
+    /// The QP solver refused the problem at set-up (a bug or an ill-posed problem).
+    SolverSetup {
+        /// The solver's own words.
+        reason: &'static str,
+    },
+}
+
+impl fmt::Display for BaselineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::WrongSystem { baseline, system } => write!(
+                f,
+                "the {baseline} baseline does not apply to the {} scenario; pick a baseline of \
+                 that scenario",
+                system.name()
+            ),
+            Self::WrongDimension { what, len, dim } => write!(
+                f,
+                "{what} has {len} entries but the state has {dim}; give {dim} entries"
+            ),
+            Self::InvalidSetting {
+                name,
+                value,
+                allowed,
+            } => write!(f, "setting {name} = {value} is invalid: {allowed}"),
+            Self::HorizonOutOfRange { name, value, max } => write!(
+                f,
+                "setting {name} = {value} is out of range: give a number of steps from 1 to {max} \
+                 (the compiled capacity)"
+            ),
+            Self::ControlHorizonTooLong { n_c, k } => write!(
+                f,
+                "control horizon n_c = {n_c} is longer than the prediction horizon k = {k}; \
+                 choose n_c <= k"
+            ),
+            Self::TargetNotAtRest { velocity } => write!(
+                f,
+                "the time-optimal law to the origin (eq. 23) needs a target at rest, but the \
+                 target velocity is {velocity}; use TimeOptimalAim::TargetBall"
+            ),
+            Self::NonFiniteState => write!(
+                f,
+                "the state is NaN or infinite; the baseline cannot compute a command (check the \
+                 plant or the measurement)"
+            ),
+            Self::Model(e) => write!(f, "invalid model: {e}"),
+            Self::Discretize(e) => write!(f, "discretisation failed: {e}"),
+            Self::RiccatiNotConverged {
+                iterations,
+                residual,
+            } => write!(
+                f,
+                "the discrete Riccati iteration did not converge in {iterations} iterations \
+                 (relative change {residual:e}); use TerminalCost::None or a positive control weight"
+            ),
+            Self::SolverSetup { reason } => {
+                write!(f, "the QP solver refused the problem at set-up: {reason}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for BaselineError {}
+
+impl From<ModelError> for BaselineError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
+}
+
+impl From<DiscretizeError> for BaselineError {
+    fn from(e: DiscretizeError) -> Self {
+        Self::Discretize(e)
+    }
+}
+
+/// The common shape of the baselines.
+pub trait Baseline {
+    /// The state type of the plant.
+    type State: Vector;
+
+    /// A short stable name, e.g. `"linear-mpc"`.
+    fn name(&self) -> &'static str;
+
+    /// The command for the next sampling period at state `x`.
+    ///
+    /// # Errors
+    /// [`BaselineError::NonFiniteState`] for a NaN or infinite state; the baseline's state is
+    /// then unchanged.
+    fn step(&mut self, x: Self::State) -> Result<BaselineStep, BaselineError>;
+
+    /// The counters since construction or the last reset.
+    fn stats(&self) -> SolveStats;
+
+    /// Forgets the plan and the counters (a new run from a new state).
+    fn reset(&mut self);
+}
+
+/// Reads a scenario vector into a state, checking its length.
+pub(crate) fn state_from<V: Vector>(what: &'static str, v: &[f64]) -> Result<V, BaselineError> {
+    if v.len() != V::DIM {
+        return Err(BaselineError::WrongDimension {
+            what,
+            len: v.len(),
+            dim: V::DIM,
+        });
+    }
+    let s = V::from_fn(|i| v[i]);
+    if !s.is_finite() {
+        return Err(BaselineError::InvalidSetting {
+            name: what,
+            value: f64::NAN,
+            allowed: "every entry must be finite",
+        });
+    }
+    Ok(s)
+}
+
+/// Checks a horizon against 1..=max.
+pub(crate) fn check_horizon(
+    name: &'static str,
+    value: usize,
+    max: usize,
+) -> Result<usize, BaselineError> {
+    if value == 0 || value > max {
+        return Err(BaselineError::HorizonOutOfRange { name, value, max });
+    }
+    Ok(value)
+}
+
+/// Checks a weight: finite and >= 0.
+pub(crate) fn check_weight(name: &'static str, value: f64) -> Result<f64, BaselineError> {
+    if !(value.is_finite() && value >= 0.0) {
+        return Err(BaselineError::InvalidSetting {
+            name,
+            value,
+            allowed: "a weight must be a finite number >= 0",
+        });
+    }
+    Ok(value)
+}
+
+/// Checks a tolerance or other strictly positive number.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<f64, BaselineError> {
+    if !(value.is_finite() && value > 0.0) {
+        return Err(BaselineError::InvalidSetting {
+            name,
+            value,
+            allowed: "must be a finite number > 0",
+        });
+    }
+    Ok(value)
+}
+
+/// The state error x - target with angle components wrapped to [-pi, pi).
+#[inline]
+pub(crate) fn state_error<D: Dynamics>(d: &D, x: D::State, target: D::State) -> D::State {
+    let mut e = x - target;
+    for &i in d.angle_axes() {
+        e[i] = zonoreach_shared::wrap_angle(e[i]);
+    }
+    e
+}
+
+/// A closed-loop run of a baseline against the plant library (RK4 of the true model at dt).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BaselineRun {
+    /// First time the state was inside the target ball (checked at the sampling instants).
+    pub time_to_reach: Option<f64>,
+    /// Plant steps taken.
+    pub steps: u64,
+    /// Every step's result, in order.
+    pub log: Vec<BaselineStep>,
+    /// The baseline's counters at the end.
+    pub stats: SolveStats,
+}
+
+/// Why a closed-loop run stopped with an error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunError {
+    /// The baseline refused a state.
+    Baseline(BaselineError),
+    /// The plant refused a command or blew up.
+    Plant(PlantError),
+}
+
+impl fmt::Display for RunError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Baseline(e) => write!(f, "baseline: {e}"),
+            Self::Plant(e) => write!(f, "plant: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for RunError {}
+
+/// Runs `baseline` against `plant` until the state is within `radius` of `target` (the
+/// Euclidean ball in the full state, angles wrapped) or `time_limit` (s) passes. The target is
+/// checked at every sampling instant before the step, as in `sim::run`.
+///
+/// # Errors
+/// The first [`RunError`].
+pub fn run_to_target<D, B>(
+    plant: &mut Plant<D>,
+    baseline: &mut B,
+    target: D::State,
+    radius: f64,
+    time_limit: f64,
+) -> Result<BaselineRun, RunError>
+where
+    D: Dynamics,
+    B: Baseline<State = D::State>,
+{
+    let mut log = Vec::new();
+    let mut time_to_reach = None;
+    loop {
+        let x = plant.state();
+        let t = plant.time();
+        if state_error(plant.dynamics(), x, target).length() <= radius {
+            time_to_reach = Some(t);
+            break;
+        }
+        if t > time_limit + 1e-9 {
+            break;
+        }
+        let s = baseline.step(x).map_err(RunError::Baseline)?;
+        log.push(s);
+        plant.step(s.u).map_err(RunError::Plant)?;
+    }
+    Ok(BaselineRun {
+        time_to_reach,
+        steps: plant.steps(),
+        log,
+        stats: baseline.stats(),
+    })
+}
+
+#[cfg(test)]
+pub(crate) mod testsupport {
+    use super::BaselineStep;
+
+    /// (median, max) of the iteration counts of the steps that solved.
+    pub(crate) fn iteration_summary(log: &[BaselineStep]) -> (u32, u32) {
+        let mut it: Vec<u32> = log
+            .iter()
+            .filter(|s| s.resolved)
+            .map(|s| s.iterations)
+            .collect();
+        if it.is_empty() {
+            return (0, 0);
+        }
+        it.sort_unstable();
+        (it[it.len() / 2], it[it.len() - 1])
+    }
+}

@@ -1,0 +1,5 @@
+//! stub
+#![allow(missing_docs)]
+pub struct Nmpc;
+pub struct NmpcSettings;
+pub struct NmpcWeights;

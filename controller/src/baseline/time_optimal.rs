@@ -1,0 +1,493 @@
+//! The analytic time-optimal control of the double integrator (eq. 22), the paper's reference [27].
+//!
+//! Two laws:
+//! - [`switching_curve_law`]: eq. (23), the bang-bang feedback to the origin,
+//!   u = -u_max sign(x1 + x2 |x2| / (2 u_max)), with the ties resolved on the switching curve
+//!   (there u = -u_max sign(x2), which slides along the curve into the origin; u = 0 at the
+//!   origin itself).
+//! - [`min_time_to_ball`]: the minimum time to *enter the target ball* and the first arc of the
+//!   bang-bang input that achieves it. The paper's "time-optimal 1.54 s" is this time (NOTES.md:
+//!   1.5355 s from Table 1's x0; eq. 23 itself reaches the ball only at about 1.61 s, on its way
+//!   to the origin at 1.708 s).
+//!
+//! # Minimum time to a ball, exactly
+//! Every trajectory that enters the ball crosses its boundary first, so the minimum time to the
+//! ball is the minimum over boundary points y of T(x, y), the minimum time from x to the *point*
+//! y (with any terminal velocity the point prescribes). T(x, y) has a closed form
+//! ([`min_time_to_point`]): one switch, u = s u_max then -s u_max, with the switching velocity
+//! v_s solving v_s^2 = s u_max (p_f - p_0) + (v_0^2 + v_f^2) / 2. The boundary is a circle
+//! y(phi) = c + r (cos phi, sin phi); the minimum over phi is found on a dense grid
+//! ([`BALL_GRID`] points) and refined by golden-section search on the grid cell on either side of
+//! the best node, to 1e-12 rad. This is exact up to the (unlikely) event of two local minima
+//! within one grid cell; the tests cross-check it against an independent brute-force search over
+//! switching times.
+
+use super::{
+    Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, state_from,
+};
+use glam::DVec2;
+use zonoreach_shared::scenario::SystemKind;
+use zonoreach_shared::{DoubleIntegrator, Dynamics};
+
+/// Points of the dense grid over the ball's boundary in [`min_time_to_ball`].
+pub const BALL_GRID: usize = 720;
+
+/// The switching function of eq. (23): sigma(x) = x1 + x2 |x2| / (2 u_max). The switching curve
+/// is sigma = 0.
+#[inline]
+#[must_use]
+pub fn switching_function(x: DVec2, u_max: f64) -> f64 {
+    x.x + x.y * x.y.abs() / (2.0 * u_max)
+}
+
+/// Eq. (23): the time-optimal feedback to the origin, u = -u_max sign(sigma(x)). On the switching
+/// curve (sigma = 0, the tie) the law is u = -u_max sign(x2), which keeps the state on the curve
+/// until the origin; at the origin u = 0.
+#[inline]
+#[must_use]
+pub fn switching_curve_law(x: DVec2, u_max: f64) -> f64 {
+    let s = switching_function(x, u_max);
+    if s > 0.0 {
+        -u_max
+    } else if s < 0.0 {
+        u_max
+    } else if x.y > 0.0 {
+        -u_max
+    } else if x.y < 0.0 {
+        u_max
+    } else {
+        0.0
+    }
+}
+
+/// A bang-bang plan with at most one switch: `first_sign * u_max` for `switch_time`, then
+/// `-first_sign * u_max` until `time`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BangBang {
+    /// The total time (s).
+    pub time: f64,
+    /// The sign of the first arc (+1.0 or -1.0; 0.0 for the empty plan).
+    pub first_sign: f64,
+    /// The duration of the first arc (s), in [0, time].
+    pub switch_time: f64,
+}
+
+/// The minimum time from `x` = (p0, v0) to the point `y` = (pf, vf) with |u| <= u_max, as a
+/// [`BangBang`] plan (one switch at most): u = s u_max until the switching velocity v_s, then
+/// -s u_max, with v_s^2 = s u_max (pf - p0) + (v0^2 + vf^2) / 2 and s v_s >= s max/min(v0, vf).
+/// A single arc is a plan whose first arc has zero length (then `first_sign` is the sign of the
+/// arc that is flown).
+#[must_use]
+pub fn min_time_to_point(x: DVec2, y: DVec2, u_max: f64) -> BangBang {
+    let mut best = BangBang {
+        time: 0.0,
+        first_sign: 0.0,
+        switch_time: 0.0,
+    };
+    if x == y {
+        return best;
+    }
+    best.time = f64::INFINITY;
+    let (p0, v0, pf, vf) = (x.x, x.y, y.x, y.y);
+    let energy = 0.5 * (v0 * v0 + vf * vf);
+    for s in [1.0, -1.0] {
+        let sq = s * u_max * (pf - p0) + energy;
+        if sq < 0.0 {
+            continue;
+        }
+        let vs = s * sq.sqrt();
+        // A tolerance of a few ulps: on a single arc v_s equals v0 or vf up to rounding.
+        let tol = 1e-12 * (1.0 + vs.abs());
+        if s * vs + tol < (s * v0).max(s * vf) {
+            continue;
+        }
+        let t1 = (s * (vs - v0)).max(0.0) / u_max;
+        let t2 = (s * (vs - vf)).max(0.0) / u_max;
+        if t1 + t2 < best.time {
+            // A first arc of zero length: the plan is the single arc of the other sign.
+            let (first_sign, switch_time) = if t1 <= tol / u_max {
+                (-s, 0.0)
+            } else {
+                (s, t1)
+            };
+            best = BangBang {
+                time: t1 + t2,
+                first_sign,
+                switch_time: if first_sign == s {
+                    switch_time
+                } else {
+                    t1 + t2
+                },
+            };
+        }
+    }
+    best
+}
+
+/// The minimum time to enter a ball and how to start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MinTimeToBall {
+    /// The minimum time (s); 0 inside the ball.
+    pub time: f64,
+    /// The optimal plan (its `time` equals [`MinTimeToBall::time`]).
+    pub plan: BangBang,
+    /// The point of the boundary where the optimal trajectory enters.
+    pub entry: DVec2,
+}
+
+/// The minimum time from `x` to enter the ball of `radius` around `center` (module docs).
+#[must_use]
+pub fn min_time_to_ball(x: DVec2, center: DVec2, radius: f64, u_max: f64) -> MinTimeToBall {
+    if (x - center).length() <= radius {
+        return MinTimeToBall {
+            time: 0.0,
+            plan: min_time_to_point(x, x, u_max),
+            entry: x,
+        };
+    }
+    let point = |phi: f64| center + DVec2::new(phi.cos(), phi.sin()) * radius;
+    let time = |phi: f64| min_time_to_point(x, point(phi), u_max).time;
+    let h = core::f64::consts::TAU / BALL_GRID as f64;
+    let mut best_i = 0;
+    let mut best_t = f64::INFINITY;
+    for i in 0..BALL_GRID {
+        let t = time(i as f64 * h);
+        if t < best_t {
+            best_t = t;
+            best_i = i;
+        }
+    }
+    // Golden-section search on [phi_i - h, phi_i + h].
+    let inv_phi = 0.5 * (5.0_f64.sqrt() - 1.0);
+    let (mut a, mut b) = ((best_i as f64 - 1.0) * h, (best_i as f64 + 1.0) * h);
+    let mut c = b - inv_phi * (b - a);
+    let mut d = a + inv_phi * (b - a);
+    let (mut fc, mut fd) = (time(c), time(d));
+    while b - a > 1e-12 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - inv_phi * (b - a);
+            fc = time(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + inv_phi * (b - a);
+            fd = time(d);
+        }
+    }
+    let phi = if fc < fd { c } else { d };
+    let mut phi_best = phi;
+    let mut t_best = time(phi);
+    if best_t < t_best {
+        phi_best = best_i as f64 * h;
+        t_best = best_t;
+    }
+    let entry = point(phi_best);
+    MinTimeToBall {
+        time: t_best,
+        plan: min_time_to_point(x, entry, u_max),
+        entry,
+    }
+}
+
+/// Where the time-optimal baseline steers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TimeOptimalAim {
+    /// Minimum time into the target ball ([`min_time_to_ball`] from the current state at every
+    /// step, first arc applied). The default: it is the paper's "time-optimal" reference.
+    TargetBall,
+    /// Eq. (23) as printed: minimum time to the target centre (which must be at rest), relative
+    /// coordinates x - c.
+    Centre,
+}
+
+/// The time-optimal double-integrator baseline: a state feedback evaluated at every step.
+///
+/// `step` allocates nothing: [`min_time_to_ball`] is [`BALL_GRID`] closed-form evaluations plus
+/// about 60 golden-section steps (a few microseconds), all on the stack.
+#[derive(Debug, Clone)]
+pub struct TimeOptimal {
+    u_max: f64,
+    dt: f64,
+    center: DVec2,
+    radius: f64,
+    aim: TimeOptimalAim,
+    stats: SolveStats,
+}
+
+impl TimeOptimal {
+    /// From a double-integrator scenario (its u_max, target and radius).
+    ///
+    /// # Errors
+    /// [`BaselineError::WrongSystem`] for another system, [`BaselineError::WrongDimension`],
+    /// [`BaselineError::Model`] for a bad u_max, [`BaselineError::InvalidSetting`] for a bad
+    /// radius, [`BaselineError::TargetNotAtRest`] for [`TimeOptimalAim::Centre`] with a moving
+    /// target.
+    pub fn new(config: &ScenarioConfig, aim: TimeOptimalAim) -> Result<Self, BaselineError> {
+        if config.system != SystemKind::DoubleIntegrator {
+            return Err(BaselineError::WrongSystem {
+                baseline: "time-optimal",
+                system: config.system,
+            });
+        }
+        let u_max = DoubleIntegrator::new(config.model.u_max)?.input_box().hi();
+        let center: DVec2 = state_from("target", &config.target)?;
+        let radius = super::check_positive("target_radius", config.target_radius)?;
+        if aim == TimeOptimalAim::Centre && center.y != 0.0 {
+            return Err(BaselineError::TargetNotAtRest { velocity: center.y });
+        }
+        let dt = super::check_positive("dt", config.dt)?;
+        Ok(Self {
+            u_max,
+            dt,
+            center,
+            radius,
+            aim,
+            stats: SolveStats::default(),
+        })
+    }
+
+    /// The minimum time from `x` into this scenario's target ball (s): the reference time of a
+    /// double-integrator run.
+    #[must_use]
+    pub fn min_time_from(&self, x: DVec2) -> f64 {
+        min_time_to_ball(x, self.center, self.radius, self.u_max).time
+    }
+
+    /// The aim.
+    #[must_use]
+    pub fn aim(&self) -> TimeOptimalAim {
+        self.aim
+    }
+}
+
+impl Baseline for TimeOptimal {
+    type State = DVec2;
+
+    fn name(&self) -> &'static str {
+        match self.aim {
+            TimeOptimalAim::TargetBall => "time-optimal",
+            TimeOptimalAim::Centre => "time-optimal-centre",
+        }
+    }
+
+    fn step(&mut self, x: DVec2) -> Result<BaselineStep, BaselineError> {
+        if !x.is_finite() {
+            return Err(BaselineError::NonFiniteState);
+        }
+        let u = match self.aim {
+            TimeOptimalAim::TargetBall => {
+                let plan = min_time_to_ball(x, self.center, self.radius, self.u_max).plan;
+                // The switch rounded to the nearest sampling instant (zero-order hold).
+                let sign = if plan.switch_time >= 0.5 * self.dt {
+                    plan.first_sign
+                } else {
+                    -plan.first_sign
+                };
+                sign * self.u_max
+            }
+            TimeOptimalAim::Centre => switching_curve_law(x - self.center, self.u_max),
+        };
+        let s = BaselineStep {
+            u,
+            resolved: true,
+            iterations: 0,
+            status: SolveStatus::Analytic,
+            fallback: false,
+        };
+        self.stats.record(&s);
+        Ok(s)
+    }
+
+    fn stats(&self) -> SolveStats {
+        self.stats
+    }
+
+    fn reset(&mut self) {
+        self.stats = SolveStats::default();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::baseline::run_to_target;
+    use zonoreach_plant_sim::Plant;
+
+    fn scenario() -> ScenarioConfig {
+        ScenarioConfig::preset(SystemKind::DoubleIntegrator)
+    }
+
+    /// Exact state after time t under constant u from x.
+    fn flow(x: DVec2, u: f64, t: f64) -> DVec2 {
+        DVec2::new(x.x + x.y * t + 0.5 * u * t * t, x.y + u * t)
+    }
+
+    /// Independent reference: brute force over the switching time t1 (u = s then -s), first
+    /// entry into the ball found by sampling the exact trajectory at 1e-5 s and bisecting.
+    fn brute_force_min_time(x0: DVec2, r: f64) -> f64 {
+        let mut best = f64::INFINITY;
+        for s in [1.0, -1.0] {
+            for i in 0..=3000 {
+                let t1 = i as f64 * 1e-3;
+                let xs = flow(x0, s, t1);
+                let at = |t: f64| {
+                    if t <= t1 {
+                        flow(x0, s, t)
+                    } else {
+                        flow(xs, -s, t - t1)
+                    }
+                };
+                let mut t = 0.0;
+                while t < best.min(4.0) {
+                    let tn = t + 1e-3;
+                    if at(tn).length() <= r {
+                        let (mut a, mut b) = (t, tn);
+                        for _ in 0..60 {
+                            let m = 0.5 * (a + b);
+                            if at(m).length() <= r { b = m } else { a = m }
+                        }
+                        best = best.min(b);
+                        break;
+                    }
+                    t = tn;
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn minimum_time_to_the_ball_is_notes_figure() {
+        let c = scenario();
+        let x0 = DVec2::new(c.x0[0], c.x0[1]);
+        let m = min_time_to_ball(x0, DVec2::ZERO, c.target_radius, 1.0);
+        assert!((m.time - 1.5354).abs() < 1e-3, "min time {}", m.time);
+        assert_eq!(m.plan.first_sign, -1.0, "NOTES.md: u = -1 first");
+        assert!(
+            (m.plan.switch_time - 0.918).abs() < 1e-3,
+            "switch {}",
+            m.plan.switch_time
+        );
+        assert!((m.entry.length() - 0.1).abs() < 1e-12);
+        let brute = brute_force_min_time(x0, c.target_radius);
+        assert!(
+            (m.time - brute).abs() < 2e-3,
+            "closed form {} vs brute force {brute}",
+            m.time
+        );
+        // To the origin itself (NOTES.md: 1.708 s, one switch).
+        let p = min_time_to_point(x0, DVec2::ZERO, 1.0);
+        assert!(
+            (p.time - 1.708).abs() < 1e-3 && p.first_sign == -1.0,
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn point_to_point_time_matches_the_flow() {
+        // Follow the closed-form plan exactly and land on y.
+        let x = DVec2::new(0.3, -0.7);
+        for y in [
+            DVec2::new(-0.2, 0.4),
+            DVec2::new(1.0, 0.0),
+            DVec2::new(0.0, -2.0),
+        ] {
+            let p = min_time_to_point(x, y, 2.0);
+            let (s, t1) = (p.first_sign, p.switch_time);
+            let end = flow(flow(x, s * 2.0, t1), -s * 2.0, p.time - t1);
+            assert!((end - y).length() < 1e-12, "miss {end:?} for {y:?}");
+            // No faster two-arc plan: scan switching times on a grid for a shorter hit.
+            for sign in [1.0, -1.0] {
+                for i in 0..=2000 {
+                    let t1 = p.time * i as f64 / 2000.0;
+                    let mid = flow(x, sign * 2.0, t1);
+                    for j in 0..=200 {
+                        let t2 = (p.time - t1) * j as f64 / 200.0 * 0.98;
+                        assert!(
+                            (flow(mid, -sign * 2.0, t2) - y).length() > 1e-3
+                                || t1 + t2 > 0.98 * p.time
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn switching_curve_law_ties() {
+        // On the curve x1 = -x2|x2|/2: slide along it.
+        assert_eq!(switching_curve_law(DVec2::new(-0.5, 1.0), 1.0), -1.0);
+        assert_eq!(switching_curve_law(DVec2::new(0.5, -1.0), 1.0), 1.0);
+        assert_eq!(switching_curve_law(DVec2::ZERO, 1.0), 0.0);
+        assert_eq!(switching_curve_law(DVec2::new(0.5, 0.25), 1.0), -1.0);
+        assert_eq!(switching_curve_law(DVec2::new(-0.5, 0.0), 2.0), 2.0);
+    }
+
+    /// Tolerance of the closed-loop time: the sampled loop checks the ball at multiples of dt
+    /// and holds u over each step, so the entry comes up to 2 dt after the continuous optimum.
+    const CLOSED_LOOP_TOL_STEPS: f64 = 2.0;
+
+    #[test]
+    fn closed_loop_reaches_the_ball_in_the_minimum_time() {
+        let c = scenario();
+        let x0 = DVec2::new(c.x0[0], c.x0[1]);
+        let mut policy = TimeOptimal::new(&c, TimeOptimalAim::TargetBall).unwrap();
+        let t_min = policy.min_time_from(x0);
+        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let run = run_to_target(&mut plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
+        let t = run.time_to_reach.unwrap();
+        eprintln!("time-optimal (ball): reached at {t:.2} s, minimum {t_min:.4} s");
+        assert!(t >= t_min - 1e-9, "faster than the minimum time: {t}");
+        assert!(t <= t_min + CLOSED_LOOP_TOL_STEPS * c.dt, "{t} vs {t_min}");
+        assert!(
+            t <= 1.55 + 1e-9,
+            "issue 6 acceptance: at most 1.55 s, got {t}"
+        );
+        assert!(run.log.iter().all(|s| s.u.abs() == 1.0));
+        // Eq. (23) to the origin enters the ball later (about 1.61 s: it aims at the centre).
+        let mut policy = TimeOptimal::new(&c, TimeOptimalAim::Centre).unwrap();
+        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let run = run_to_target(&mut plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
+        let t = run.time_to_reach.unwrap();
+        eprintln!("time-optimal (eq. 23 to the origin): reached the ball at {t:.2} s");
+        assert!((t - 1.608).abs() <= CLOSED_LOOP_TOL_STEPS * c.dt, "{t}");
+    }
+
+    #[test]
+    fn bad_input_is_a_typed_error() {
+        let mut c = ScenarioConfig::preset(SystemKind::Pendulum);
+        assert!(matches!(
+            TimeOptimal::new(&c, TimeOptimalAim::TargetBall),
+            Err(BaselineError::WrongSystem { .. })
+        ));
+        c = scenario();
+        c.target = vec![0.0, 0.5];
+        assert_eq!(
+            TimeOptimal::new(&c, TimeOptimalAim::Centre).unwrap_err(),
+            BaselineError::TargetNotAtRest { velocity: 0.5 }
+        );
+        c = scenario();
+        c.target = vec![0.0];
+        assert!(matches!(
+            TimeOptimal::new(&c, TimeOptimalAim::TargetBall),
+            Err(BaselineError::WrongDimension { .. })
+        ));
+        c = scenario();
+        c.model.u_max = -1.0;
+        assert!(matches!(
+            TimeOptimal::new(&c, TimeOptimalAim::TargetBall),
+            Err(BaselineError::Model(_))
+        ));
+        // A single arc: the first arc has zero length, the sign is the arc flown.
+        let p = min_time_to_point(DVec2::new(0.0, 1.0), DVec2::new(0.5, 0.0), 1.0);
+        assert_eq!((p.first_sign, p.switch_time), (-1.0, p.time));
+        let mut p = TimeOptimal::new(&scenario(), TimeOptimalAim::TargetBall).unwrap();
+        let e = p.step(DVec2::new(f64::NAN, 0.0)).unwrap_err();
+        assert_eq!(e, BaselineError::NonFiniteState);
+        assert!(e.to_string().contains("NaN"));
+    }
+}
