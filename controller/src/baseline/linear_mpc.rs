@@ -45,8 +45,9 @@
 //! # Allocation
 //! [`LinearMpc::new`] allocates everything (condensed matrices, the solver and its KKT factors).
 //! On steps that only follow the plan, `step` allocates nothing. On re-solve steps, Clarabel's
-//! `solve` allocates internally (a handful of small allocations per solve: its timers and info
-//! bookkeeping); this is measured in `tests/tests/baseline_alloc.rs`.
+//! `solve` allocates internally: at most 2 allocations per solve (measured over a closed-loop run
+//! in `tests/tests/baseline_alloc.rs`, which asserts that bound). Our own code allocates nothing
+//! in `step`.
 
 use super::{
     Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, check_horizon,

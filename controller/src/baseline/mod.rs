@@ -1,5 +1,5 @@
 //! Baseline controllers for the paper's comparisons (section 6): the analytic time-optimal law of
-//! the double integrator (eq. 23, [27]), linear MPC on the exact discrete double integrator, and
+//! the double integrator (eq. 23, ref. \[27\]), linear MPC on the exact discrete double integrator, and
 //! NMPC with the true nonlinear model for the pendulum (eq. 24) and the Dubins car (eq. 25).
 //!
 //! Every baseline has the same shape ([`Baseline`]): it is built once from the scenario
@@ -13,8 +13,8 @@
 //! | baseline | module | solver | `step` allocates? |
 //! |---|---|---|---|
 //! | time-optimal DI | [`time_optimal`] | closed form | no |
-//! | linear MPC DI | [`linear_mpc`] | Clarabel (interior point) | on re-solve steps, inside Clarabel (see the module docs) |
-//! | NMPC pendulum, Dubins | [`nmpc`] | PANOC (optimization_engine) | see the module docs |
+//! | linear MPC DI | [`linear_mpc`] | Clarabel (interior point) | not on plan-following steps; at most 2 allocations inside Clarabel's `solve` on re-solve steps |
+//! | NMPC pendulum, Dubins | [`nmpc`] | PANOC (optimization_engine) | not on plan-following steps; 1 allocation inside PANOC's `solve` on re-solve steps |
 //!
 //! The allocation column is measured in `tests/tests/baseline_alloc.rs` with the counting
 //! allocator of the `zonoreach-tests` crate.
@@ -29,8 +29,8 @@ use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_shared::scenario::SystemKind;
 use zonoreach_shared::{Dynamics, ModelError, Vector};
 
-pub use linear_mpc::{LinearMpc, MpcSettings, TerminalCost};
-pub use nmpc::{Nmpc, NmpcSettings, NmpcWeights};
+pub use linear_mpc::{LinearMpc, MpcSettings, QpSettings, TerminalCost};
+pub use nmpc::{Nmpc, NmpcSettings, NmpcWeights, PanocSettings, TerminalWeight};
 pub use time_optimal::{TimeOptimal, TimeOptimalAim};
 
 pub use zonoreach_shared::scenario::ScenarioConfig;

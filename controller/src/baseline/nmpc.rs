@@ -50,9 +50,9 @@
 //! # Allocation
 //! [`Nmpc::new`] allocates the PANOC cache and the plan buffers. The cost and gradient work on
 //! stack arrays of capacity [`NMPC_MAX_HORIZON`]. On steps that follow the plan `step`
-//! allocates nothing; on re-solve steps optimization_engine allocates inside `solve` (its local
-//! Lipschitz estimator makes a work vector of N entries on every call), measured in
-//! `tests/tests/baseline_alloc.rs`.
+//! allocates nothing; on re-solve steps optimization_engine allocates inside `solve`: exactly one
+//! allocation per solve (its local Lipschitz estimator makes a work vector of N entries on every
+//! call; measured and bounded in `tests/tests/baseline_alloc.rs`).
 
 use super::{
     Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, check_horizon,

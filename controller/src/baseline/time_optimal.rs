@@ -1,4 +1,4 @@
-//! The analytic time-optimal control of the double integrator (eq. 22), the paper's reference [27].
+//! The analytic time-optimal control of the double integrator (eq. 22), the paper's reference \[27\].
 //!
 //! Two laws:
 //! - [`switching_curve_law`]: eq. (23), the bang-bang feedback to the origin,
