@@ -3,6 +3,7 @@
 //! and the local Hamilton–Jacobi BRT solver.
 
 pub mod alloc;
+pub mod baseline;
 pub mod discretize;
 pub mod exact;
 pub mod experiment;
