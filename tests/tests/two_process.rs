@@ -571,7 +571,8 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
     let mut m = good(1, x0);
     m.header.system = SystemId::Dubins as u16;
     bad.push(("system", m));
-    bad.push(("repeated seq", good(0, x0)));
+    // A repeated sequence number with another payload (an exact repeat is a retransmission).
+    bad.push(("repeated seq", good(0, [0.5, 0.5])));
     bad.push(("nan", good(1, [f64::NAN, 0.0])));
     bad.push(("inf", good(1, [0.0, f64::INFINITY])));
     let mut m = good(1, x0);
@@ -703,5 +704,51 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
         "{ep}"
     );
     assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
+    let d = temp_dir("realtime");
+    for (scenario, status) in [
+        ("pendulum", "reached"),
+        ("pendulum-as-printed", "unreachable"),
+    ] {
+        let id = run_id(&format!("rt-{scenario}"));
+        let out = d.join(scenario);
+        let (ok, s, err) = zonoreach(&[
+            "run",
+            scenario,
+            "--mode",
+            "realtime",
+            "--run-id",
+            &id,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(ok, "{err}");
+        assert_eq!(s["mode"], "realtime");
+        assert_eq!(s["status"], status, "{s}");
+        // The plant stopped on the controller's Finish (even a late one), long before the
+        // 10 s time limit.
+        assert!(s["steps"].as_u64().unwrap() < 200, "{s}");
+        let ipc = &s["ipc"];
+        let periods = s["steps"].as_u64().unwrap();
+        assert_eq!(
+            ipc["commands_on_time"].as_u64().unwrap() + ipc["periods_missed"].as_u64().unwrap(),
+            periods,
+            "every period is on time or missed: {ipc}"
+        );
+        assert_eq!(s["allocations_after_init"], 0);
+        assert_eq!(s["shm_files_left"], 0);
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        assert_eq!(
+            csv.lines().count() as u64,
+            periods + 2,
+            "header + one row per state"
+        );
+        assert_clean(&id);
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -194,6 +194,7 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
     let mut message = None;
     let mut time_to_reach = None;
     let mut last_seq: Option<u64> = None;
+    let mut last_state: Option<PlantState> = None;
     let mut last_x_int = None;
     let mut rejected = [0u64; 5];
     let mut cycles = 0u64;
@@ -216,9 +217,15 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
                 .map_err(|e| format!("receive: {e:?}"))?
             {
                 let st = *s;
+                if last_state == Some(st) {
+                    // The plant's retransmission of the state already answered (connection
+                    // handshake, IPC-CONTRACT.md): not a fault.
+                    continue;
+                }
                 match ipc::check_state(&st, system, n, last_seq) {
                     Ok(()) => {
                         last_seq = Some(st.header.seq);
+                        last_state = Some(st);
                         newest = Some(st);
                         if args.mode == Mode::Lockstep {
                             break;

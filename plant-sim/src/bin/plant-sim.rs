@@ -368,6 +368,7 @@ fn lockstep<D: Dynamics>(
         // The command that answers k.
         let deadline = t_pub + args.timeout;
         let mut next_check = t_pub + Duration::from_millis(50);
+        let mut next_resend = t_pub + Duration::from_millis(50);
         let cmd = loop {
             if let Some(c) = rig.receive(log)? {
                 if c.header.seq == k {
@@ -377,6 +378,14 @@ fn lockstep<D: Dynamics>(
                 continue;
             }
             let now = Instant::now();
+            if log.on_time == 0 && now > next_resend {
+                // Until the first answer, another subscriber (an observer) may have started us
+                // before the controller subscribed, and a subscriber sees only what is published
+                // after it connects: publish the first state again. The controller ignores an
+                // exact repeat of the state it already has.
+                next_resend = now + Duration::from_millis(50);
+                rig.publish(msg(k, x, 0))?;
+            }
             if now > next_check {
                 // Silent for a while: is the controller still there?
                 next_check = now + Duration::from_millis(50);
@@ -455,11 +464,12 @@ fn realtime<D: Dynamics>(
         let mut late = None;
         loop {
             while let Some(c) = rig.receive(log)? {
+                // The controller ended the run, answering this state or (late) an older one.
+                if c.kind == CommandKind::Finish as u32 && c.header.seq <= k {
+                    row(log, k, x, 0.0, false, Got::OnTime);
+                    return Ok("finished");
+                }
                 if c.header.seq == k {
-                    if c.kind == CommandKind::Finish as u32 {
-                        row(log, k, x, 0.0, false, Got::OnTime);
-                        return Ok("finished");
-                    }
                     if answer.is_none() {
                         log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
                     }
