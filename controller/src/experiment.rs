@@ -1,8 +1,10 @@
 //! The paper's experiments run in-process from a [`ScenarioConfig`]: the compiled grid and FRT
 //! sizes per system, the closed loop, and a dimension-free result for writing files.
 
+use crate::baseline::{SolveStats, SolveStatus};
+use crate::harness::{self, Feedback, PolicyChoice};
 use crate::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
-use crate::policy::{Chattering, ZonoReach, ZonoReachSettings};
+use crate::policy::{Chattering, ZonoReachSettings};
 use crate::sim::{self, Outcome, Record};
 use sha2::{Digest, Sha256};
 use zonoreach_plant_sim::Plant;
@@ -63,6 +65,14 @@ pub struct Experiment {
     pub grid_nodes: usize,
     /// SHA-256 (hex) of the trajectory bytes ([`sim::trajectory_bytes`]).
     pub trajectory_sha256: String,
+    /// The `--policy` name.
+    pub policy: &'static str,
+    /// A baseline's solver counters (None for ZonoReach).
+    pub solver_stats: Option<SolveStats>,
+    /// A baseline's re-solves: (t, status, iterations).
+    pub solves: Vec<(f64, SolveStatus, u32)>,
+    /// Whether the policy's step allocates (measured; README).
+    pub step_allocates: bool,
 }
 
 /// The policy settings of a configuration.
@@ -133,43 +143,27 @@ pub fn polygon_2d(c: [f64; 2], gens: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
-fn run_generic<D, const N0: usize, const N1: usize, const N2: usize>(
+fn run_with<D: Dynamics>(
     dynamics: D,
+    policy: &mut dyn Feedback<D::State>,
     config: &ScenarioConfig,
     grid_nodes: usize,
-) -> Result<Experiment, String>
-where
-    D: Dynamics + Clone,
-{
+) -> Result<Experiment, String> {
     let n = D::State::DIM;
     let x0 = D::State::from_fn(|i| config.x0[i]);
-    let goal = D::State::from_fn(|i| config.target[i]);
-    let mut policy = ZonoReach::<D, MAX_FRT_STEPS, N0, N1, N2>::new(
-        dynamics.clone(),
-        policy_settings(config),
-        goal,
-        config.target_radius,
-    )
-    .map_err(|e| e.to_string())?;
     let mut plant = Plant::new(dynamics, x0, config.dt).map_err(|e| e.to_string())?;
     let capacity = (config.time_limit / config.dt).ceil() as usize + 2;
     let mut log: Vec<Record<D::State>> = Vec::with_capacity(capacity);
     let mut frs = Vec::new();
-    let outcome = sim::run(
-        &mut plant,
-        &mut policy,
-        config.time_limit,
-        &mut log,
-        |p, info, t| {
-            if let Some(z) = p.tube().frs(info.frs_step) {
-                let gens: Vec<[f64; 2]> = z.generators.iter().map(|g| [g[0], g[1]]).collect();
-                frs.push(FrsSnapshot {
-                    t,
-                    polygon: polygon_2d([z.center[0], z.center[1]], &gens),
-                });
-            }
-        },
-    );
+    let mut gens = vec![[0.0; 2]; MAX_FRT_STEPS];
+    let outcome = sim::run(&mut plant, policy, config.time_limit, &mut log, |p, t| {
+        if let Some((c, len)) = p.frs_2d(&mut gens) {
+            frs.push(FrsSnapshot {
+                t,
+                polygon: polygon_2d(c, &gens[..len]),
+            });
+        }
+    });
     let mut hasher = Sha256::new();
     hasher.update(sim::trajectory_bytes(&log));
     let trajectory_sha256 = hasher
@@ -204,31 +198,58 @@ where
         frs,
         grid_nodes,
         trajectory_sha256,
+        policy: policy.name(),
+        solver_stats: policy.solver_stats(),
+        solves: policy.solves().to_vec(),
+        step_allocates: policy.step_allocates(),
     })
 }
 
-/// Runs the experiment of `config` in-process.
+/// The BRT grid nodes per axis of a system's ZonoReach policy.
+#[must_use]
+pub fn grid_nodes(system: SystemKind) -> usize {
+    match system {
+        SystemKind::DoubleIntegrator => GRID_DOUBLE_INTEGRATOR,
+        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => GRID_PENDULUM,
+        SystemKind::Dubins => GRID_DUBINS,
+    }
+}
+
+/// Runs the ZonoReach experiment of `config` in-process.
 ///
 /// # Errors
 /// A message if the model or the policy cannot be built from the (validated) configuration.
 pub fn simulate(config: &ScenarioConfig) -> Result<Experiment, String> {
+    simulate_policy(config, PolicyChoice::ZonoReach)
+}
+
+/// Runs the experiment of `config` in-process with the policy `choice`.
+///
+/// # Errors
+/// A message if the configuration is invalid, the policy does not exist for the scenario, or
+/// the model or the policy cannot be built.
+pub fn simulate_policy(
+    config: &ScenarioConfig,
+    choice: PolicyChoice,
+) -> Result<Experiment, String> {
     config.validate().map_err(|e| e.to_string())?;
     let m = &config.model;
+    let nodes = grid_nodes(config.system);
     match config.system {
         SystemKind::DoubleIntegrator => {
-            const N: usize = GRID_DOUBLE_INTEGRATOR;
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            run_generic::<_, N, N, 1>(d, config, N)
+            let mut p = harness::build_2d(config, choice)?;
+            run_with(d, p.as_mut(), config, nodes)
         }
         SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-            const N: usize = GRID_PENDULUM;
             let d = config.pendulum().map_err(|e| e.to_string())?;
-            run_generic::<_, N, N, 1>(d, config, N)
+            let mut p = harness::build_2d(config, choice)?;
+            run_with(d, p.as_mut(), config, nodes)
         }
         SystemKind::Dubins => {
-            const N: usize = GRID_DUBINS;
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            run_generic::<_, N, N, N>(d, config, N)
+            let mut p = harness::build_3d(config, choice)?;
+            run_with(d, p.as_mut(), config, nodes)
         }
     }
 }

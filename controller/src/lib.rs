@@ -8,6 +8,7 @@ pub mod discretize;
 pub mod exact;
 pub mod experiment;
 pub mod frt;
+pub mod harness;
 pub mod hj;
 pub mod npy;
 pub mod plot;

@@ -272,3 +272,100 @@ pub fn render(e: &Experiment) -> String {
     s.push_str("</svg>\n");
     s
 }
+
+const COLOURS: [&str; 7] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf",
+];
+
+/// Renders several runs of one scenario (one per policy) as an SVG document: the trajectories
+/// in the phase plane (x–y for the Dubins car) with the target ball, and the control signals
+/// against time, as in the paper's Figs. 2 and 3.
+#[must_use]
+pub fn render_compare(runs: &[&Experiment]) -> String {
+    let mut out = String::new();
+    let Some(first) = runs.first() else {
+        return out;
+    };
+    let system = first.config.system.name();
+    let (xl, yl) = labels(system);
+    let c = [first.config.target[0], first.config.target[1]];
+    let r = first.config.target_radius;
+    let all = || runs.iter().flat_map(|e| e.rows.iter());
+    let phase = Panel {
+        x0: 70.0,
+        y0: 40.0,
+        w: 440.0,
+        h: 380.0,
+        xr: range(all().map(|q| q.x[0]).chain([c[0] - r, c[0] + r])),
+        yr: range(all().map(|q| q.x[1]).chain([c[1] - r, c[1] + r])),
+    };
+    let u_max = first.config.model.u_max;
+    let control = Panel {
+        x0: 620.0,
+        y0: 40.0,
+        w: 440.0,
+        h: 380.0,
+        xr: range(all().map(|q| q.t)),
+        yr: (-1.15 * u_max, 1.15 * u_max),
+    };
+    let _ = write!(
+        out,
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##
+    );
+    phase.frame(
+        &mut out,
+        xl,
+        yl,
+        &format!("{system}: trajectories of every policy"),
+    );
+    control.frame(&mut out, "t (s)", "u", "control");
+    let rx = (phase.px(c[0] + r) - phase.px(c[0])).abs();
+    let ry = (phase.py(c[1] + r) - phase.py(c[1])).abs();
+    let _ = write!(
+        out,
+        r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{rx:.1}" ry="{ry:.1}" fill="#2ca02c" fill-opacity="0.2" stroke="#2ca02c"/>"##,
+        phase.px(c[0]),
+        phase.py(c[1])
+    );
+    for (i, e) in runs.iter().enumerate() {
+        let colour = COLOURS[i % COLOURS.len()];
+        let pts: Vec<String> = e
+            .rows
+            .iter()
+            .map(|q| format!("{:.1},{:.1}", phase.px(q.x[0]), phase.py(q.x[1])))
+            .collect();
+        let _ = write!(
+            out,
+            r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.6"/>"##,
+            pts.join(" ")
+        );
+        // The control as a staircase (zero-order hold).
+        let mut steps = Vec::new();
+        let cmds: Vec<_> = e.rows.iter().filter(|q| q.commanded).collect();
+        for (j, q) in cmds.iter().enumerate() {
+            let t1 = cmds.get(j + 1).map_or(q.t + e.config.dt, |n| n.t);
+            steps.push(format!("{:.1},{:.1}", control.px(q.t), control.py(q.u)));
+            steps.push(format!("{:.1},{:.1}", control.px(t1), control.py(q.u)));
+        }
+        let _ = write!(
+            out,
+            r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.2"/>"##,
+            steps.join(" ")
+        );
+        let reach = e
+            .outcome
+            .time_to_reach
+            .map_or(e.outcome.status.name().to_string(), |t| format!("{t:.2} s"));
+        let (lx, ly) = (80.0 + (i % 4) as f64 * 250.0, 450.0 + (i / 4) as f64 * 20.0);
+        let _ = write!(
+            out,
+            r##"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="12">{} ({reach})</text>"##,
+            lx + 20.0,
+            lx + 26.0,
+            ly + 4.0,
+            e.policy,
+        );
+    }
+    out.push_str("</svg>\n");
+    out
+}

@@ -143,6 +143,8 @@ pub enum ControlSource {
     /// The state left the BRT box: the FRT's admissible input sequence towards x_int
     /// (open loop), or the last command once that sequence is used up.
     FrtPlan,
+    /// A baseline's command (time-optimal law, MPC, NMPC; `crate::harness`).
+    Baseline,
 }
 
 /// What one step did.

@@ -4,7 +4,8 @@
 //! This is the only place the controller crate uses the plant simulator's library; the two
 //! processes of `zonoreach run` use the same policy and plant code on either side of the IPC.
 
-use crate::policy::{ControlSource, PolicyError, StepInfo, ZonoReach};
+use crate::harness::Feedback;
+use crate::policy::{ControlSource, PolicyError};
 use std::time::Instant;
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_shared::{Dynamics, Vector};
@@ -116,19 +117,14 @@ pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
 
 /// Runs the closed loop until the target is reached, the policy gives up, or `time_limit`
 /// passes; appends every step to `log` and calls `on_replan` after every replan (for plots; the
-/// wall time of the replan is measured before it).
-pub fn run<
-    D: Dynamics + Clone,
-    const K: usize,
-    const N0: usize,
-    const N1: usize,
-    const N2: usize,
->(
+/// wall time of the replan is measured before it). Any [`Feedback`] policy: ZonoReach or a
+/// baseline.
+pub fn run<D: Dynamics, F: Feedback<D::State> + ?Sized>(
     plant: &mut Plant<D>,
-    policy: &mut ZonoReach<D, K, N0, N1, N2>,
+    policy: &mut F,
     time_limit: f64,
     log: &mut Vec<Record<D::State>>,
-    mut on_replan: impl FnMut(&ZonoReach<D, K, N0, N1, N2>, &StepInfo<D::State>, f64),
+    mut on_replan: impl FnMut(&F, f64),
 ) -> Outcome {
     let mut out = Outcome {
         status: Status::TimeLimit,
@@ -138,7 +134,7 @@ pub fn run<
         replan_us: Vec::new(),
         message: None,
     };
-    let mut last: Option<StepInfo<D::State>> = None;
+    let mut last_x_int: Option<D::State> = None;
     loop {
         let x = plant.state();
         let t = plant.time();
@@ -148,7 +144,7 @@ pub fn run<
                 t,
                 x,
                 u: 0.0,
-                x_int: last.map_or(x, |l| l.x_int),
+                x_int: last_x_int.unwrap_or(x),
                 value: f64::NAN,
                 replan: false,
                 source: None,
@@ -160,40 +156,34 @@ pub fn run<
             break;
         }
         let t0 = Instant::now();
-        let info = match policy.step(x) {
-            Ok(info) => info,
-            Err(e) => {
+        let act = match policy.act(x, t) {
+            Ok(a) => a,
+            Err(m) => {
                 out.status = Status::Error;
-                out.message = Some(policy_error_message(&e, t));
+                out.message = Some(m);
                 break;
             }
         };
-        if info.replanned {
+        if act.replanned {
             out.replan_us.push(t0.elapsed().as_secs_f64() * 1e6);
-            on_replan(policy, &info, t);
+            on_replan(policy, t);
         }
         log.push(Record {
             t,
             x,
-            u: info.u,
-            x_int: info.x_int,
-            value: info.value,
-            replan: info.replanned,
-            source: Some(info.source),
+            u: act.u,
+            x_int: act.x_int,
+            value: act.value,
+            replan: act.replanned,
+            source: Some(act.source),
         });
-        last = Some(info);
-        if let Some(un) = info.unreachable {
+        last_x_int = Some(act.x_int);
+        if act.unreachable {
             out.status = Status::Unreachable;
-            let why = plant.dynamics().why_unreachable(x);
-            out.message = Some(unreachable_message(
-                policy.settings().unreachable_patience,
-                &un,
-                t,
-                why,
-            ));
+            out.message = Some(policy.unreachable_message(x, t));
             break;
         }
-        if let Err(e) = plant.step(info.u) {
+        if let Err(e) = plant.step(act.u) {
             out.status = Status::Error;
             out.message = Some(plant_error_message(&e, t));
             break;

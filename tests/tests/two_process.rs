@@ -35,21 +35,29 @@ fn assert_clean(run: &str) {
 }
 
 fn same_as_simulate(scenario: &str) {
-    let d = temp_dir(scenario);
+    same_as_simulate_with(scenario, "zonoreach", 2);
+}
+
+fn same_as_simulate_with(scenario: &str, policy: &str, runs: usize) {
+    let d = temp_dir(&format!("{scenario}-{policy}"));
     let (sim_dir, run_dir) = (d.join("sim"), d.join("run"));
     let (ok, sim, err) = zonoreach(&[
         "simulate",
         scenario,
+        "--policy",
+        policy,
         "--out",
         sim_dir.to_str().unwrap(),
         "--json",
     ]);
     assert!(ok, "{err}");
-    for attempt in 0..2 {
-        let id = run_id(&format!("{scenario}-{attempt}"));
+    for attempt in 0..runs {
+        let id = run_id(&format!("{scenario}-{policy}-{attempt}"));
         let (ok, run, err) = zonoreach(&[
             "run",
             scenario,
+            "--policy",
+            policy,
             "--run-id",
             &id,
             "--out",
@@ -66,9 +74,20 @@ fn same_as_simulate(scenario: &str) {
         assert_eq!(run["mode"], "lockstep");
         assert_eq!(run["processes"], 2);
         assert_eq!(run["rejected_messages"], 0);
+        assert_eq!(run["policy"], policy);
+        assert_eq!(run["solver"]["solves"], sim["solver"]["solves"]);
         // No heap allocation in the controller's steady-state cycle, IPC included; iceoryx2's
         // one small block per published command comes from the fixed pool, which never fills.
-        assert_eq!(run["allocations_after_init"], 0, "{run}");
+        // The QP/NLP solvers of the MPC baselines allocate inside their solve (measured and
+        // reported, README).
+        if run["step_allocates"] == false {
+            assert_eq!(run["allocations_after_init"], 0, "{run}");
+        } else {
+            println!(
+                "{scenario} {policy}: {} heap allocations after init",
+                run["allocations_after_init"]
+            );
+        }
         assert_eq!(run["pool_fallbacks_after_init"], 0);
         assert_eq!(run["pool_allocations_after_init"], run["cycles_after_init"]);
         assert!(run["pool_high_water"].as_u64().unwrap() <= 4);
@@ -111,6 +130,14 @@ fn pendulum_as_printed_two_processes_match_simulate() {
 #[test]
 fn dubins_two_processes_match_simulate() {
     same_as_simulate("dubins");
+}
+
+#[test]
+fn baselines_run_as_two_processes_and_match_simulate() {
+    same_as_simulate_with("double-integrator", "time-optimal", 1);
+    same_as_simulate_with("double-integrator", "mpc", 1);
+    same_as_simulate_with("pendulum", "nmpc", 1);
+    same_as_simulate_with("dubins", "nmpc", 1);
 }
 
 /// The test's own iceoryx2 endpoint in a run's domain.
@@ -240,10 +267,18 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
             "5000",
         ],
     );
+    let mut launcher = launcher;
+    let deadline = Instant::now() + Duration::from_secs(30);
     let plant_pid = loop {
-        let found = find_pid("plant-sim", &run2);
-        if let Some(p) = found {
+        if let Some(p) = find_pid("plant-sim", &run2) {
             break p;
+        }
+        if launcher.exited() || Instant::now() > deadline {
+            let o = launcher.wait(Duration::from_secs(1));
+            panic!(
+                "the launcher ended before its plant was seen: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(5));
     };
@@ -671,6 +706,39 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     assert!(!o4.status.success());
     assert_clean(&run);
 
+    // A missing peer: each side alone gives up within its timeout, naming what it waited for.
+    let run = run_id("alone");
+    let o = Proc::start(
+        "plant-sim",
+        &["pendulum", "--run-id", &run, "--timeout-ms", "300"],
+    )
+    .wait(Duration::from_secs(20));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("no controller connected"),
+        "{e}"
+    );
+    let report = d.join("alone.json");
+    let o = Proc::start(
+        "controller",
+        &[
+            "pendulum",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "300",
+        ],
+    )
+    .wait(Duration::from_secs(20));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("no valid state from the plant"),
+        "{e}"
+    );
+    assert_clean(&run);
+
     // A mismatched peer: the plant runs another system. Both give up within their timeout,
     // naming the cause.
     let run = run_id("mismatch");
@@ -747,6 +815,61 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
             csv.lines().count() as u64,
             periods + 2,
             "header + one row per state"
+        );
+        assert_clean(&id);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// The no-alloc claim over long runs: a target ball too small to enter keeps every scenario's
+/// controller cycling until the time limit (a longer control horizon keeps the test short).
+#[test]
+fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
+    let d = temp_dir("long");
+    for (scenario, extra) in [
+        (
+            "double-integrator",
+            vec!["time_limit=12", "zonoreach.n_c=25", "target=[60.0,0.0]"],
+        ),
+        ("pendulum", vec!["time_limit=15", "zonoreach.n_c=25"]),
+        (
+            "pendulum-as-printed",
+            vec!["time_limit=15", "zonoreach.n_c=25", "x0=[0.01,0.0]"],
+        ),
+        (
+            "dubins",
+            vec!["time_limit=12", "zonoreach.n_c=40", "target=[30.0,0.0,0.0]"],
+        ),
+    ] {
+        let id = run_id(&format!("long-{scenario}"));
+        let out = d.join(scenario);
+        let mut args = vec![
+            "run",
+            scenario,
+            "--run-id",
+            &id,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+            "--set",
+            "target_radius=0.0001",
+        ];
+        for e in &extra {
+            args.push("--set");
+            args.push(e);
+        }
+        let (ok, s, err) = zonoreach(&args);
+        assert!(ok, "{scenario}: {err}");
+        assert_eq!(s["status"], "time_limit", "{scenario}: {}", s["message"]);
+        let cycles = s["cycles_after_init"].as_u64().unwrap();
+        assert!(cycles >= 1000, "{scenario}: only {cycles} cycles");
+        assert_eq!(s["allocations_after_init"], 0, "{scenario}");
+        assert_eq!(s["pool_fallbacks_after_init"], 0, "{scenario}");
+        assert_eq!(s["pool_allocations_after_init"].as_u64().unwrap(), cycles);
+        assert!(s["pool_high_water"].as_u64().unwrap() <= 2);
+        println!(
+            "{scenario}: {cycles} cycles, 0 heap allocations, {} pool blocks (high water {})",
+            s["pool_allocations_after_init"], s["pool_high_water"]
         );
         assert_clean(&id);
     }

@@ -14,14 +14,14 @@ use serde_json::{Value, json};
 use std::process::ExitCode;
 use std::time::Instant;
 use zonoreach_controller::alloc::PoolAlloc;
-use zonoreach_controller::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
-use zonoreach_controller::policy::ZonoReach;
+use zonoreach_controller::experiment;
+use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
 use zonoreach_controller::sim::{self, Record, Status};
+use zonoreach_shared::Vector;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 /// Counting allocator with a fixed pool of 256 blocks of 64 bytes (16 KiB, static) for the
 /// small blocks iceoryx2 allocates per loan; see `zonoreach_controller::alloc`.
@@ -42,11 +42,12 @@ struct Args {
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    policy: PolicyChoice,
 }
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
-                     [--timeout-ms MS]";
+                     [--timeout-ms MS] [--policy NAME]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -58,6 +59,7 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        policy: PolicyChoice::ZonoReach,
     };
     while let Some(arg) = it.next() {
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
@@ -73,6 +75,7 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
                 a.timeout = Duration::from_millis(ms);
             }
+            "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
             "--mode" => {
                 let v = val("--mode")?;
                 a.mode = match v.as_str() {
@@ -109,15 +112,15 @@ enum Incoming {
 }
 
 #[allow(clippy::too_many_lines)]
-fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
-    d: D,
+fn run<V: Vector>(
+    policy: &mut dyn Feedback<V>,
     cfg: &ScenarioConfig,
     args: &Args,
     node: &Node<ipc::Transport>,
     icfg: &Config,
 ) -> Result<Value, String> {
     let system = SystemId::of(cfg.system);
-    let n = D::State::DIM;
+    let n = V::DIM;
     let (state_name, command_name) = ipc::service_names(&args.run_id)?;
     let name = |s: &str| -> Result<ServiceName, String> {
         s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
@@ -149,16 +152,8 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
         .map_err(|e| format!("command publisher: {e:?}"))?;
     let plant_name = format!("plant-{}", args.run_id);
 
-    let goal = D::State::from_fn(|i| cfg.target[i]);
-    let mut policy = ZonoReach::<D, MAX_FRT_STEPS, N0, N1, N2>::new(
-        d.clone(),
-        experiment::policy_settings(cfg),
-        goal,
-        cfg.target_radius,
-    )
-    .map_err(|e| e.to_string())?;
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as usize + 2;
-    let mut log: Vec<Record<D::State>> = Vec::with_capacity(max_steps);
+    let mut log: Vec<Record<V>> = Vec::with_capacity(max_steps);
     let mut seqs: Vec<u64> = Vec::with_capacity(max_steps);
     let mut replan_us: Vec<f64> = Vec::with_capacity(max_steps);
     // FRS snapshots (centre and generators on the first two axes) at every replan.
@@ -203,6 +198,9 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
     // final cycle formats the outcome and is not part of the steady state.
     let mut at_last_apply = at_init;
     let mut steady_cycles = 0u64;
+    // Liveness checks after init: (count, heap allocations, pool allocations).
+    let mut liveness = (0u64, 0u64, 0u64);
+    let mut liveness_at_last_apply = liveness;
     let mut steps = 0;
     loop {
         // Receive the next valid state (realtime: the newest one), bounded by the timeout, and
@@ -247,7 +245,15 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             let now = Instant::now();
             if now > next_check {
                 next_check = now + Duration::from_millis(50);
-                match endpoint::peer(icfg, &plant_name) {
+                // The node list allocates; it runs only while the plant is silent, so its
+                // allocations are counted apart from the steady-state cycle's.
+                let before = ALLOC.counts();
+                let peer = endpoint::peer(icfg, &plant_name);
+                let after = ALLOC.counts();
+                liveness.0 += 1;
+                liveness.1 += after.heap - before.heap;
+                liveness.2 += after.pool - before.pool;
+                match peer {
                     endpoint::Peer::Dead => {
                         endpoint::cleanup_dead_nodes(icfg);
                         return Err(format!(
@@ -297,7 +303,7 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             Incoming::State(st) => st,
             Incoming::End(st) => {
                 steps = st.header.seq;
-                let x = D::State::from_fn(|i| st.x[i]);
+                let x = V::from_fn(|i| st.x[i]);
                 let t = steps as f64 * cfg.dt;
                 if policy.reached(x) {
                     status = Status::Reached;
@@ -324,11 +330,12 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             // The steady state begins: from here on small blocks come from the fixed pool.
             ALLOC.activate();
             at_init = ALLOC.counts();
+            liveness = (0, 0, 0);
         }
         cycles += 1;
         let k = state.header.seq;
         steps = k;
-        let x = D::State::from_fn(|i| state.x[i]);
+        let x = V::from_fn(|i| state.x[i]);
         let t = k as f64 * cfg.dt;
         if policy.reached(x) || t > cfg.time_limit + 1e-9 {
             let reached = policy.reached(x);
@@ -350,23 +357,20 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             break;
         }
         let t0 = Instant::now();
-        let info = match policy.step(x) {
+        let info = match policy.act(x, t) {
             Ok(i) => i,
-            Err(e) => {
+            Err(m) => {
                 status = Status::Error;
-                message = Some(sim::policy_error_message(&e, t));
+                message = Some(m);
                 send(k, CommandKind::Finish, 0.0)?;
                 break;
             }
         };
         if info.replanned {
             replan_us.push(t0.elapsed().as_secs_f64() * 1e6);
-            if let Some(z) = policy.tube().frs(info.frs_step) {
-                let mut g = [[0.0; 2]; MAX_FRT_STEPS];
-                for (slot, v) in g.iter_mut().zip(z.generators) {
-                    *slot = [v[0], v[1]];
-                }
-                frs_raw.push((t, [z.center[0], z.center[1]], g, z.generators.len()));
+            let mut g = [[0.0; 2]; MAX_FRT_STEPS];
+            if let Some((c, len)) = policy.frs_2d(&mut g) {
+                frs_raw.push((t, c, g, len));
             }
         }
         last_x_int = Some(info.x_int);
@@ -380,20 +384,16 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
             replan: info.replanned,
             source: Some(info.source),
         });
-        if let Some(un) = info.unreachable {
+        if info.unreachable {
             status = Status::Unreachable;
-            message = Some(sim::unreachable_message(
-                policy.settings().unreachable_patience,
-                &un,
-                t,
-                d.why_unreachable(x),
-            ));
+            message = Some(policy.unreachable_message(x, t));
             send(k, CommandKind::Finish, 0.0)?;
             break;
         }
         send(k, CommandKind::Apply, info.u)?;
         if cycles > 1 {
             at_last_apply = ALLOC.counts();
+            liveness_at_last_apply = liveness;
             steady_cycles = cycles - 1;
         }
     }
@@ -439,10 +439,15 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
         "time_to_reach_s": time_to_reach,
         "steps": steps,
         "replans": policy.replans(),
+        "policy": policy.name(),
+        "step_allocates": policy.step_allocates(),
+        "solver": harness::solver_json(policy.solver_stats(), policy.solves()),
         "replan_us": replan_us,
         "trajectory_sha256": sha,
-        "allocations_after_init": now.heap - at_init.heap,
-        "pool_allocations_after_init": now.pool - at_init.pool,
+        "allocations_after_init": now.heap - at_init.heap - liveness_at_last_apply.1,
+        "pool_allocations_after_init": now.pool - at_init.pool - liveness_at_last_apply.2,
+        "liveness_checks_after_init": liveness_at_last_apply.0,
+        "liveness_check_allocations": liveness_at_last_apply.1 + liveness_at_last_apply.2,
         "pool_fallbacks_after_init": now.pool_fallbacks - at_init.pool_fallbacks,
         "pool_high_water": now.pool_high_water,
         "pool_capacity": ALLOC.capacity(),
@@ -467,26 +472,13 @@ fn main() -> ExitCode {
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
-        let m = &cfg.model;
-        let report = match cfg.system {
-            SystemKind::DoubleIntegrator => {
-                const N: usize = GRID_DOUBLE_INTEGRATOR;
-                DoubleIntegrator::new(m.u_max)
-                    .map_err(|e| e.to_string())
-                    .and_then(|d| run::<_, N, N, 1>(d, &cfg, &args, &node, &icfg))
-            }
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-                const N: usize = GRID_PENDULUM;
-                cfg.pendulum()
-                    .map_err(|e| e.to_string())
-                    .and_then(|d| run::<_, N, N, 1>(d, &cfg, &args, &node, &icfg))
-            }
-            SystemKind::Dubins => {
-                const N: usize = GRID_DUBINS;
-                DubinsCar::new(m.speed, m.u_max)
-                    .map_err(|e| e.to_string())
-                    .and_then(|d| run::<_, N, N, N>(d, &cfg, &args, &node, &icfg))
-            }
+        // The policy is built (all its buffers allocated) before the node exists.
+        let report = if cfg.system == SystemKind::Dubins {
+            let mut p = harness::build_3d(&cfg, args.policy)?;
+            run(p.as_mut(), &cfg, &args, &node, &icfg)
+        } else {
+            let mut p = harness::build_2d(&cfg, args.policy)?;
+            run(p.as_mut(), &cfg, &args, &node, &icfg)
         };
         // Drop the ports (inside run) and the node, then leave nothing of the run behind if
         // this was its last process.

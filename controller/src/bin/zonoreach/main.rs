@@ -3,10 +3,12 @@
 //! ```text
 //! zonoreach brt ...            solve one local BRT and report it (JSON with --json, .npy with --dump)
 //! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
-//! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep)
+//! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
+//! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
 //! ```
 
 mod brt;
+mod compare;
 mod run;
 mod simulate;
 
@@ -31,6 +33,9 @@ enum Command {
     /// Run a paper experiment as two processes (plant-sim and controller over iceoryx2) and
     /// write the same results as `simulate`.
     Run(run::RunArgs),
+    /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
+    /// compare.json, compare.svg).
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +44,7 @@ fn main() -> ExitCode {
         Command::Brt(args) => brt::run(args),
         Command::Simulate(args) => simulate::run(args),
         Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -15,12 +15,11 @@ use std::error::Error;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use zonoreach_controller::experiment::{
-    Experiment, FrsSnapshot, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM, Row,
-};
+use zonoreach_controller::experiment::{self, Experiment, FrsSnapshot, Row};
+use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
 use zonoreach_controller::sim::{Outcome, Status};
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::scenario::ScenarioConfig;
 
 /// Pacing of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -60,6 +59,10 @@ pub struct RunArgs {
     /// How long either process waits for its peer before giving up (ms).
     #[arg(long, default_value_t = 2000)]
     timeout_ms: u64,
+    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
+    /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
+    #[arg(long, default_value = "zonoreach")]
+    policy: String,
     /// Realtime: consecutive periods without a command after which the plant applies the safe
     /// command.
     #[arg(long, default_value_t = 10)]
@@ -152,6 +155,7 @@ fn stderr_of(child: &mut Child) -> String {
 
 fn experiment_from_report(
     config: &ScenarioConfig,
+    policy: PolicyChoice,
     r: &Value,
 ) -> Result<Experiment, Box<dyn Error>> {
     let dim = config.system.dim();
@@ -210,11 +214,7 @@ fn experiment_from_report(
             .unwrap_or_default(),
         message: r["message"].as_str().map(str::to_string),
     };
-    let grid_nodes = match config.system {
-        SystemKind::DoubleIntegrator => GRID_DOUBLE_INTEGRATOR,
-        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => GRID_PENDULUM,
-        SystemKind::Dubins => GRID_DUBINS,
-    };
+    let grid_nodes = experiment::grid_nodes(config.system);
     Ok(Experiment {
         config: config.clone(),
         dim,
@@ -226,6 +226,10 @@ fn experiment_from_report(
             .as_str()
             .unwrap_or_default()
             .to_string(),
+        policy: policy.name(),
+        solver_stats: None,
+        solves: Vec::new(),
+        step_allocates: r["step_allocates"].as_bool().unwrap_or(false),
     })
 }
 
@@ -304,6 +308,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
     let config = load_config(&args.scenario, args.config.as_deref(), &args.set)?;
+    let policy = PolicyChoice::parse(&args.policy)?;
+    policy.check(config.system)?;
     if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
         return Err(format!(
             "--safe-u {} must be finite and within the input box [-{u}, {u}]",
@@ -373,7 +379,12 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     };
     let mut controller = spawn(
         &controller_bin,
-        &["--report".into(), report_path.display().to_string()],
+        &[
+            "--report".into(),
+            report_path.display().to_string(),
+            "--policy".into(),
+            policy.name().into(),
+        ],
     )?;
     let mut plant = match spawn(
         &plant_bin,
@@ -486,7 +497,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             .into()),
         };
     };
-    let mut e = experiment_from_report(&config, &report)?;
+    let mut e = experiment_from_report(&config, policy, &report)?;
     if args.mode == Mode::Realtime
         && let Some(p) = &plant_report
     {
@@ -499,7 +510,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             e.rows.last().map_or(0.0, |r| r.t)
         ));
     }
-    let mut s = summary(&e, "zonoreach");
+    let mut s = summary(&e);
+    s["solver"] = report["solver"].clone();
     if interrupted.is_some() {
         s["status"] = "interrupted".into();
     }
@@ -517,6 +529,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         "pool_fallbacks_after_init",
         "pool_high_water",
         "pool_capacity",
+        "liveness_checks_after_init",
+        "liveness_check_allocations",
         "cycles_after_init",
         "rejected_messages",
         "rejected_by_reason",
@@ -552,11 +566,12 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     } else {
         let rtt = &s["ipc"]["rtt_us"];
         println!(
-            "{} (two processes, {mode}, run id {run_id}): {} in {} steps, {} replans; \
+            "{} with {} (two processes, {mode}, run id {run_id}): {} in {} steps, {} replans; \
              round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
              controller heap allocations after init: {} in {} cycles ({} from the fixed pool); \
              results in {}",
             config.system.name(),
+            policy.name(),
             e.outcome
                 .time_to_reach
                 .map_or(e.outcome.status.name().to_string(), |t| format!(

@@ -1,11 +1,14 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
 use clap::Args;
+use glam::DVec2;
 use serde_json::{Value, json};
 use std::error::Error;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
 use zonoreach_controller::experiment::{self, Experiment};
+use zonoreach_controller::harness::{self, PolicyChoice};
 use zonoreach_controller::{plot, sim};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
@@ -26,6 +29,10 @@ pub struct SimulateArgs {
     /// Also print summary.json to stdout.
     #[arg(long)]
     json: bool,
+    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
+    /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
+    #[arg(long, default_value = "zonoreach")]
+    policy: String,
 }
 
 /// Loads and validates the configuration of a run.
@@ -94,7 +101,7 @@ pub fn trajectory_csv(e: &Experiment) -> String {
 }
 
 /// summary.json of a run.
-pub fn summary(e: &Experiment, policy: &str) -> Value {
+pub fn summary(e: &Experiment) -> Value {
     let o = &e.outcome;
     let (p50, p99, max) = sim::percentiles(&o.replan_us);
     let applied: Vec<f64> = e.rows.iter().filter(|r| r.commanded).map(|r| r.u).collect();
@@ -114,7 +121,7 @@ pub fn summary(e: &Experiment, policy: &str) -> Value {
     let effort: f64 = applied.iter().map(|u| u.abs() * e.config.dt).sum();
     let mut v = json!({
         "scenario": e.config.system.name(),
-        "policy": policy,
+        "policy": e.policy,
         "status": o.status.name(),
         "reached": o.status == sim::Status::Reached,
         "time_to_reach_s": o.time_to_reach,
@@ -127,8 +134,22 @@ pub fn summary(e: &Experiment, policy: &str) -> Value {
         "trajectory_hash_order": "per row, little-endian f64: t, x[0..n], u, x_int[0..n], value, replan (1.0/0.0)",
         "grid_nodes_per_axis": e.grid_nodes,
         "message": o.message,
+        "solver": harness::solver_json(e.solver_stats, &e.solves),
+        "step_allocates": e.step_allocates,
         "settings": serde_json::to_value(&e.config).unwrap_or(Value::Null),
     });
+    if e.config.system == SystemKind::DoubleIntegrator {
+        // The reference of every double-integrator run: the minimum time into the target
+        // ball from x0 (time-optimal control, eq. 23 and NOTES.md).
+        let c = &e.config;
+        let r = min_time_to_ball(
+            DVec2::new(c.x0[0], c.x0[1]),
+            DVec2::new(c.target[0], c.target[1]),
+            c.target_radius,
+            c.model.u_max,
+        );
+        v["reference_min_time_s"] = json!(r.time);
+    }
     if matches!(
         e.config.system,
         SystemKind::Pendulum | SystemKind::PendulumAsPrinted
@@ -153,8 +174,10 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario));
     prepare_out_dir(&dir)?;
-    let e = experiment::simulate(&config)?;
-    let s = summary(&e, "zonoreach");
+    let policy = PolicyChoice::parse(&args.policy)?;
+    policy.check(config.system)?;
+    let e = experiment::simulate_policy(&config, policy)?;
+    let s = summary(&e);
     write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
     write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
     let text = serde_json::to_string_pretty(&s)?;

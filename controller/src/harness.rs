@@ -1,0 +1,485 @@
+//! One interface for every policy the harnesses run (`zonoreach simulate`, the controller
+//! process of `zonoreach run`, `zonoreach compare`): ZonoReach and the baselines.
+//!
+//! [`Feedback`] is what a closed loop needs from a policy: is the state in the target, and what
+//! to do at this state. [`ZonoReachFeedback`] wraps the ZonoReach policy without changing a bit
+//! of what it does; [`BaselineFeedback`] wraps any [`Baseline`]. [`PolicyChoice`] is the
+//! `--policy` setting and [`build_2d`] / [`build_3d`] make the boxed policy of a scenario.
+
+use crate::baseline::{
+    Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
+    TimeOptimal, TimeOptimalAim,
+};
+use crate::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
+use crate::policy::{ControlSource, ZonoReach};
+use crate::sim;
+use glam::{DVec2, DVec3};
+use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
+use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+
+/// What a policy decided at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Act<V> {
+    /// The command for the next period.
+    pub u: f64,
+    /// The intermediate target in force (the target itself for the baselines).
+    pub x_int: V,
+    /// V at the state (NaN where the policy has no value function).
+    pub value: f64,
+    /// Whether the policy replanned (ZonoReach) or re-solved (baselines) at this step.
+    pub replanned: bool,
+    /// How the command came about.
+    pub source: ControlSource,
+    /// The run must end after this step's row is logged (the target is unreachable).
+    pub unreachable: bool,
+}
+
+/// A policy the closed-loop harnesses can run.
+pub trait Feedback<V: Vector> {
+    /// The `--policy` name.
+    fn name(&self) -> &'static str;
+    /// Whether `x` is inside the target ball (the loop ends there).
+    fn reached(&self, x: V) -> bool;
+    /// The decision at state `x` and time `t` (s).
+    ///
+    /// # Errors
+    /// A message for the run's `error` status (the run ends; this is the end of the loop, so
+    /// the message may allocate).
+    fn act(&mut self, x: V, t: f64) -> Result<Act<V>, String>;
+    /// Why the target is unreachable, after [`Act::unreachable`] (allocates; end of run only).
+    fn unreachable_message(&self, x: V, t: f64) -> String;
+    /// Replans (ZonoReach) or re-solves (baselines) so far.
+    fn replans(&self) -> usize;
+    /// The FRS of the last replan on axes 0 and 1: writes the generators into `gens` and
+    /// returns (centre, number of generators); `None` for policies without a tube.
+    fn frs_2d(&self, gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)>;
+    /// The solver counters (baselines), for the summary.
+    fn solver_stats(&self) -> Option<SolveStats>;
+    /// Whether the step may allocate (measured; see the README).
+    fn step_allocates(&self) -> bool;
+    /// Every re-solve of a baseline: (t, solver status, iterations); empty for ZonoReach.
+    fn solves(&self) -> &[(f64, SolveStatus, u32)] {
+        &[]
+    }
+}
+
+/// ZonoReach (Algorithm 1) as a [`Feedback`].
+pub struct ZonoReachFeedback<D: Dynamics, const N0: usize, const N1: usize, const N2: usize> {
+    policy: ZonoReach<D, MAX_FRT_STEPS, N0, N1, N2>,
+    dynamics: D,
+    last_frs_step: usize,
+    last_unreachable: Option<crate::policy::Unreachable>,
+}
+
+impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>
+    ZonoReachFeedback<D, N0, N1, N2>
+{
+    /// The policy of `config` for `dynamics`.
+    ///
+    /// # Errors
+    /// The policy's construction error, as text.
+    pub fn new(dynamics: D, config: &ScenarioConfig) -> Result<Self, String> {
+        let goal = D::State::from_fn(|i| config.target[i]);
+        let policy = ZonoReach::new(
+            dynamics.clone(),
+            experiment::policy_settings(config),
+            goal,
+            config.target_radius,
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(Self {
+            policy,
+            dynamics,
+            last_frs_step: 0,
+            last_unreachable: None,
+        })
+    }
+}
+
+impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize> Feedback<D::State>
+    for ZonoReachFeedback<D, N0, N1, N2>
+{
+    fn name(&self) -> &'static str {
+        "zonoreach"
+    }
+    fn reached(&self, x: D::State) -> bool {
+        self.policy.reached(x)
+    }
+    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, String> {
+        let info = self
+            .policy
+            .step(x)
+            .map_err(|e| sim::policy_error_message(&e, t))?;
+        if info.replanned {
+            self.last_frs_step = info.frs_step;
+        }
+        self.last_unreachable = info.unreachable;
+        Ok(Act {
+            u: info.u,
+            x_int: info.x_int,
+            value: info.value,
+            replanned: info.replanned,
+            source: info.source,
+            unreachable: info.unreachable.is_some(),
+        })
+    }
+    fn unreachable_message(&self, x: D::State, t: f64) -> String {
+        match &self.last_unreachable {
+            Some(un) => sim::unreachable_message(
+                self.policy.settings().unreachable_patience,
+                un,
+                t,
+                self.dynamics.why_unreachable(x),
+            ),
+            None => format!("target unreachable at t = {t:.2} s"),
+        }
+    }
+    fn replans(&self) -> usize {
+        self.policy.replans()
+    }
+    fn frs_2d(&self, gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
+        let z = self.policy.tube().frs(self.last_frs_step)?;
+        let mut len = 0;
+        for (slot, g) in gens.iter_mut().zip(z.generators) {
+            *slot = [g[0], g[1]];
+            len += 1;
+        }
+        Some(([z.center[0], z.center[1]], len))
+    }
+    fn solver_stats(&self) -> Option<SolveStats> {
+        None
+    }
+    fn step_allocates(&self) -> bool {
+        false
+    }
+}
+
+/// A [`Baseline`] as a [`Feedback`]: the target ball of the scenario decides the end.
+pub struct BaselineFeedback<D: Dynamics, B> {
+    baseline: B,
+    dynamics: D,
+    target: D::State,
+    radius: f64,
+    name: &'static str,
+    allocates: bool,
+    /// Solver status and iterations of every re-solve: (t, status, iterations).
+    solves: Vec<(f64, SolveStatus, u32)>,
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> BaselineFeedback<D, B> {
+    /// Wraps `baseline` for the scenario `config` (target and radius), under the `--policy`
+    /// name `name`; `allocates` says whether its step allocates (measured).
+    #[must_use]
+    pub fn new(
+        baseline: B,
+        dynamics: D,
+        config: &ScenarioConfig,
+        name: &'static str,
+        allocates: bool,
+    ) -> Self {
+        let capacity = (config.time_limit / config.dt).ceil() as usize + 2;
+        Self {
+            baseline,
+            dynamics,
+            target: D::State::from_fn(|i| config.target[i]),
+            radius: config.target_radius,
+            name,
+            allocates,
+            solves: Vec::with_capacity(capacity),
+        }
+    }
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for BaselineFeedback<D, B> {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn reached(&self, x: D::State) -> bool {
+        let mut e = x - self.target;
+        for &i in self.dynamics.angle_axes() {
+            e[i] = zonoreach_shared::wrap_angle(e[i]);
+        }
+        e.length() <= self.radius
+    }
+    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, String> {
+        let s = self
+            .baseline
+            .step(x)
+            .map_err(|e| format!("{} at t = {t:.2} s: {e}", self.name))?;
+        if !s.u.is_finite() {
+            return Err(format!(
+                "{} produced a non-finite command at t = {t:.2} s",
+                self.name
+            ));
+        }
+        if s.resolved && self.solves.len() < self.solves.capacity() {
+            self.solves.push((t, s.status, s.iterations));
+        }
+        Ok(Act {
+            u: s.u,
+            x_int: self.target,
+            value: f64::NAN,
+            replanned: s.resolved,
+            source: ControlSource::Baseline,
+            unreachable: false,
+        })
+    }
+    fn unreachable_message(&self, _x: D::State, t: f64) -> String {
+        format!("{} gave up at t = {t:.2} s", self.name)
+    }
+    fn replans(&self) -> usize {
+        self.baseline.stats().solves as usize
+    }
+    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
+        None
+    }
+    fn solver_stats(&self) -> Option<SolveStats> {
+        Some(self.baseline.stats())
+    }
+    fn step_allocates(&self) -> bool {
+        self.allocates
+    }
+    fn solves(&self) -> &[(f64, SolveStatus, u32)] {
+        &self.solves
+    }
+}
+
+/// The `--policy` setting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyChoice {
+    /// ZonoReach (Algorithm 1), every scenario. The default.
+    ZonoReach,
+    /// The minimum-time bang-bang law into the target ball (eq. 23, [27]); double integrator.
+    TimeOptimal,
+    /// Linear MPC, the paper's setup: k = 50, n_c = 5, Q = I, no control penalty, LQR terminal
+    /// cost (reproduces the paper's 2.51 s); double integrator.
+    Mpc,
+    /// Linear MPC with Q = diag(1, 0.1), LQR terminal cost; double integrator.
+    MpcQDiag,
+    /// Linear MPC, Q = I, no terminal cost; double integrator.
+    MpcNoTerminal,
+    /// NMPC with the true model: pendulum horizon 15, Dubins horizon 40 / control horizon 10.
+    Nmpc,
+    /// NMPC with horizon 100; pendulum.
+    Nmpc100,
+}
+
+impl PolicyChoice {
+    /// Every choice, in the order `compare` lists them.
+    pub const ALL: [Self; 7] = [
+        Self::ZonoReach,
+        Self::TimeOptimal,
+        Self::Mpc,
+        Self::MpcQDiag,
+        Self::MpcNoTerminal,
+        Self::Nmpc,
+        Self::Nmpc100,
+    ];
+
+    /// The `--policy` name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ZonoReach => "zonoreach",
+            Self::TimeOptimal => "time-optimal",
+            Self::Mpc => "mpc",
+            Self::MpcQDiag => "mpc-q-diag",
+            Self::MpcNoTerminal => "mpc-no-terminal",
+            Self::Nmpc => "nmpc",
+            Self::Nmpc100 => "nmpc-100",
+        }
+    }
+
+    /// From a `--policy` name.
+    ///
+    /// # Errors
+    /// A message listing the names.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| {
+                format!(
+                    "unknown policy '{s}'; choose one of {}",
+                    Self::ALL.map(Self::name).join(", ")
+                )
+            })
+    }
+
+    /// Whether the policy exists for `system`.
+    #[must_use]
+    pub fn available(self, system: SystemKind) -> bool {
+        match self {
+            Self::ZonoReach => true,
+            Self::TimeOptimal | Self::Mpc | Self::MpcQDiag | Self::MpcNoTerminal => {
+                system == SystemKind::DoubleIntegrator
+            }
+            Self::Nmpc => system != SystemKind::DoubleIntegrator,
+            Self::Nmpc100 => matches!(system, SystemKind::Pendulum | SystemKind::PendulumAsPrinted),
+        }
+    }
+
+    /// The policies of `system`, in order.
+    #[must_use]
+    pub fn for_system(system: SystemKind) -> Vec<Self> {
+        Self::ALL
+            .into_iter()
+            .filter(|c| c.available(system))
+            .collect()
+    }
+
+    /// Checks that the policy exists for the scenario.
+    ///
+    /// # Errors
+    /// A message naming the policies that do.
+    pub fn check(self, system: SystemKind) -> Result<(), String> {
+        if self.available(system) {
+            return Ok(());
+        }
+        Err(format!(
+            "policy '{}' is not defined for {}; choose one of {}",
+            self.name(),
+            system.name(),
+            Self::for_system(system)
+                .iter()
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    }
+}
+
+/// A boxed policy over 2-D states (double integrator, pendulum).
+pub type Feedback2 = Box<dyn Feedback<DVec2>>;
+/// A boxed policy over 3-D states (Dubins car).
+pub type Feedback3 = Box<dyn Feedback<DVec3>>;
+
+fn mpc(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback2, String> {
+    let settings = match choice {
+        PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
+        PolicyChoice::MpcNoTerminal => MpcSettings {
+            terminal: TerminalCost::None,
+            ..MpcSettings::paper()
+        },
+        _ => MpcSettings::paper(),
+    };
+    let d = DoubleIntegrator::new(config.model.u_max).map_err(|e| e.to_string())?;
+    let b = LinearMpc::new(config, settings).map_err(|e| e.to_string())?;
+    Ok(Box::new(BaselineFeedback::new(
+        b,
+        d,
+        config,
+        choice.name(),
+        true,
+    )))
+}
+
+/// The policy `choice` for a 2-D scenario (double integrator or pendulum).
+///
+/// # Errors
+/// The policy does not exist for the scenario, or its construction failed (bad settings).
+pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback2, String> {
+    choice.check(config.system)?;
+    let m = &config.model;
+    match (config.system, choice) {
+        (SystemKind::DoubleIntegrator, PolicyChoice::ZonoReach) => {
+            const N: usize = GRID_DOUBLE_INTEGRATOR;
+            let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
+            Ok(Box::new(ZonoReachFeedback::<_, N, N, 1>::new(d, config)?))
+        }
+        (SystemKind::DoubleIntegrator, PolicyChoice::TimeOptimal) => {
+            let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
+            let b =
+                TimeOptimal::new(config, TimeOptimalAim::TargetBall).map_err(|e| e.to_string())?;
+            Ok(Box::new(BaselineFeedback::new(
+                b,
+                d,
+                config,
+                choice.name(),
+                false,
+            )))
+        }
+        (SystemKind::DoubleIntegrator, c) => mpc(config, c),
+        (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, PolicyChoice::ZonoReach) => {
+            const N: usize = GRID_PENDULUM;
+            let d = config.pendulum().map_err(|e| e.to_string())?;
+            Ok(Box::new(ZonoReachFeedback::<_, N, N, 1>::new(d, config)?))
+        }
+        (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, c) => {
+            let horizon = if c == PolicyChoice::Nmpc100 { 100 } else { 15 };
+            let d = config.pendulum().map_err(|e| e.to_string())?;
+            let b = Nmpc::pendulum(config, NmpcSettings::pendulum(horizon))
+                .map_err(|e| e.to_string())?;
+            Ok(Box::new(BaselineFeedback::new(
+                b,
+                d,
+                config,
+                choice.name(),
+                true,
+            )))
+        }
+        (SystemKind::Dubins, _) => Err(format!(
+            "{} has a 3-D state; this is a bug in the caller",
+            config.system.name()
+        )),
+    }
+}
+
+/// The policy `choice` for the Dubins car.
+///
+/// # Errors
+/// As [`build_2d`].
+pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback3, String> {
+    choice.check(config.system)?;
+    let m = &config.model;
+    match choice {
+        PolicyChoice::ZonoReach => {
+            const N: usize = GRID_DUBINS;
+            let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
+            Ok(Box::new(ZonoReachFeedback::<_, N, N, N>::new(d, config)?))
+        }
+        _ => {
+            let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
+            let b = Nmpc::dubins(config, NmpcSettings::dubins()).map_err(|e| e.to_string())?;
+            Ok(Box::new(BaselineFeedback::new(
+                b,
+                d,
+                config,
+                choice.name(),
+                true,
+            )))
+        }
+    }
+}
+
+/// The summary's `solver` object for a baseline (`null` for ZonoReach): counters, iterations
+/// per re-solve (p50 and max), the count of each status, and every re-solve's status.
+#[must_use]
+pub fn solver_json(
+    stats: Option<SolveStats>,
+    solves: &[(f64, SolveStatus, u32)],
+) -> serde_json::Value {
+    use serde_json::json;
+    let Some(s) = stats else {
+        return serde_json::Value::Null;
+    };
+    let mut iters: Vec<u32> = solves.iter().map(|x| x.2).collect();
+    iters.sort_unstable();
+    let p50 = iters
+        .get(iters.len().saturating_sub(1) / 2)
+        .copied()
+        .unwrap_or(0);
+    let mut by_status = serde_json::Map::new();
+    for (_, st, _) in solves {
+        let e = by_status.entry(st.name()).or_insert(json!(0));
+        *e = json!(e.as_u64().unwrap_or(0) + 1);
+    }
+    json!({
+        "solves": s.solves,
+        "fallbacks": s.fallbacks,
+        "iterations_p50": p50,
+        "iterations_max": s.iterations_max,
+        "status_counts": by_status,
+        "per_solve": solves.iter().map(|(t, st, it)| json!({"t": t, "status": st.name(), "iterations": it})).collect::<Vec<_>>(),
+    })
+}

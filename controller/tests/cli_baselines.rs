@@ -1,0 +1,152 @@
+//! The baselines through the same harness: `zonoreach simulate --policy`, `zonoreach compare`,
+//! and the paper's reference figures (section 6, Table 1, NOTES.md).
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use serde_json::Value;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("zonoreach-bl-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn zonoreach(args: &[&str]) -> (bool, Value, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        serde_json::from_slice(&o.stdout).unwrap_or(Value::Null),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn simulate(scenario: &str, policy: &str) -> Value {
+    let d = dir(&format!("{scenario}-{policy}"));
+    let (ok, s, err) = zonoreach(&[
+        "simulate",
+        scenario,
+        "--policy",
+        policy,
+        "--out",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{scenario} {policy}: {err}");
+    // No NaN ever reaches the plant: every applied command in the trajectory is finite.
+    let csv = std::fs::read_to_string(d.join("trajectory.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let ui = header.iter().position(|h| *h == "u").unwrap();
+    for line in csv.lines().skip(1) {
+        let u: f64 = line.split(',').nth(ui).unwrap().parse().unwrap();
+        assert!(u.is_finite() && u.abs() <= 2.0 + 1e-12, "{policy}: u = {u}");
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+    s
+}
+
+#[test]
+fn double_integrator_baselines_reproduce_the_reference_times() {
+    let t = simulate("double-integrator", "time-optimal");
+    assert_eq!(t["policy"], "time-optimal");
+    let reach = t["time_to_reach_s"].as_f64().unwrap();
+    assert!(reach <= 1.55, "time-optimal reached at {reach}");
+    let min = t["reference_min_time_s"].as_f64().unwrap();
+    assert!((min - 1.5354).abs() < 1e-3, "{min}");
+    assert!(reach >= min - 1e-9, "nothing beats the minimum time");
+
+    // The paper's MPC (Q = I, LQR terminal cost): 2.51 s.
+    let m = simulate("double-integrator", "mpc");
+    let reach = m["time_to_reach_s"].as_f64().unwrap();
+    assert!((reach - 2.51).abs() <= 0.1, "mpc reached at {reach}");
+    assert_eq!(m["solver"]["fallbacks"], 0);
+    assert!(m["solver"]["solves"].as_u64().unwrap() > 0);
+    assert_eq!(
+        m["solver"]["per_solve"].as_array().unwrap().len() as u64,
+        m["solver"]["solves"].as_u64().unwrap()
+    );
+    // Reported, not asserted against the paper: the other MPC settings.
+    for p in ["mpc-q-diag", "mpc-no-terminal"] {
+        let s = simulate("double-integrator", p);
+        assert_eq!(s["status"], "reached", "{p}");
+        println!("{p}: {}", s["time_to_reach_s"]);
+    }
+    // ZonoReach's own summary carries the reference too.
+    let z = simulate("double-integrator", "zonoreach");
+    assert_eq!(z["reference_min_time_s"], t["reference_min_time_s"]);
+    assert!(z["solver"].is_null());
+}
+
+#[test]
+fn nmpc_reports_its_solver_status_per_replan() {
+    for (scenario, policy) in [("pendulum", "nmpc"), ("dubins", "nmpc")] {
+        let s = simulate(scenario, policy);
+        assert_eq!(s["status"], "reached", "{scenario} {policy}: {s}");
+        let per = s["solver"]["per_solve"].as_array().unwrap();
+        assert!(!per.is_empty());
+        assert!(
+            per.iter()
+                .all(|p| p["status"].is_string() && p["iterations"].is_u64())
+        );
+        let counts = s["solver"]["status_counts"].as_object().unwrap();
+        let total: u64 = counts.values().map(|v| v.as_u64().unwrap()).sum();
+        assert_eq!(total, per.len() as u64);
+        assert!(s["step_allocates"].as_bool().unwrap());
+    }
+}
+
+#[test]
+fn compare_runs_every_policy_of_the_scenario() {
+    let d = dir("compare");
+    let (ok, doc, err) = zonoreach(&[
+        "compare",
+        "double-integrator",
+        "--out",
+        d.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    let names: Vec<&str> = doc["table"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["policy"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "zonoreach",
+            "time-optimal",
+            "mpc",
+            "mpc-q-diag",
+            "mpc-no-terminal"
+        ]
+    );
+    assert!(doc["table"][0]["replan_us_p99"].as_f64().unwrap() > 0.0);
+    let svg = std::fs::read_to_string(d.join("compare.svg")).unwrap();
+    assert!(svg.trim_end().ends_with("</svg>"));
+    assert_eq!(svg.matches("<polyline").count(), 2 * names.len());
+    assert!(d.join("compare.json").is_file());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_policy_must_exist_for_the_scenario() {
+    let d = dir("bad-policy");
+    let o = d.to_str().unwrap();
+    let (ok, _, err) = zonoreach(&["simulate", "pendulum", "--policy", "mpc", "--out", o]);
+    assert!(
+        !ok && err.contains("not defined for pendulum") && err.contains("nmpc"),
+        "{err}"
+    );
+    let (ok, _, err) = zonoreach(&["simulate", "dubins", "--policy", "lqr", "--out", o]);
+    assert!(!ok && err.contains("unknown policy 'lqr'"), "{err}");
+    let (ok, _, err) = zonoreach(&["run", "dubins", "--policy", "time-optimal", "--out", o]);
+    assert!(!ok && err.contains("not defined for dubins"), "{err}");
+    assert!(!d.join("summary.json").exists());
+}
