@@ -10,6 +10,7 @@ pub mod experiment;
 pub mod frt;
 pub mod harness;
 pub mod hj;
+pub mod latency;
 pub mod npy;
 pub mod plot;
 pub mod policy;

@@ -6,6 +6,7 @@
 pub mod ipc;
 pub mod linalg;
 pub mod model;
+pub mod rt;
 pub mod scenario;
 
 pub use linalg::{Matrix, Vector};

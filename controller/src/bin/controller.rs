@@ -42,12 +42,13 @@ struct Args {
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    rt: zonoreach_shared::rt::RtOptions,
     policy: PolicyChoice,
 }
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
-                     [--timeout-ms MS] [--policy NAME]";
+                     [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -59,9 +60,13 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        rt: zonoreach_shared::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
     };
     while let Some(arg) = it.next() {
+        if a.rt.parse_arg(&arg, &mut || it.next())? {
+            continue;
+        }
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
         match arg.as_str() {
             "--run-id" => a.run_id = val("--run-id")?,
@@ -156,6 +161,8 @@ fn run<V: Vector>(
     let mut log: Vec<Record<V>> = Vec::with_capacity(max_steps);
     let mut seqs: Vec<u64> = Vec::with_capacity(max_steps);
     let mut replan_us: Vec<f64> = Vec::with_capacity(max_steps);
+    // Wall time of the steps that did not replan (gradient query and control).
+    let mut step_us: Vec<f64> = Vec::with_capacity(max_steps);
     // FRS snapshots (centre and generators on the first two axes) at every replan.
     let mut frs_raw: Vec<FrsRaw> = Vec::with_capacity(max_steps / cfg.zonoreach.n_c + 2);
 
@@ -366,8 +373,12 @@ fn run<V: Vector>(
                 break;
             }
         };
+        let took = t0.elapsed().as_secs_f64() * 1e6;
+        if !info.replanned {
+            step_us.push(took);
+        }
         if info.replanned {
-            replan_us.push(t0.elapsed().as_secs_f64() * 1e6);
+            replan_us.push(took);
             let mut g = [[0.0; 2]; MAX_FRT_STEPS];
             if let Some((c, len)) = policy.frs_2d(&mut g) {
                 frs_raw.push((t, c, g, len));
@@ -443,6 +454,7 @@ fn run<V: Vector>(
         "step_allocates": policy.step_allocates(),
         "solver": harness::solver_json(policy.solver_stats(), policy.solves()),
         "replan_us": replan_us,
+        "step_us": step_us,
         "trajectory_sha256": sha,
         "allocations_after_init": now.heap - at_init.heap - liveness_at_last_apply.1,
         "pool_allocations_after_init": now.pool - at_init.pool - liveness_at_last_apply.2,
@@ -471,7 +483,10 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
+        args.rt.check()?;
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
+        // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
+        args.rt.apply()?;
         // The policy is built (all its buffers allocated) before the node exists.
         let report = if cfg.system == SystemKind::Dubins {
             let mut p = harness::build_3d(&cfg, args.policy)?;

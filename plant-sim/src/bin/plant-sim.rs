@@ -47,13 +47,14 @@ struct Args {
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    rt: zonoreach_shared::rt::RtOptions,
     max_missed: u32,
     safe_u: f64,
     report: Option<String>,
 }
 
 const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
-                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--max-missed N] \
+                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
                      [--safe-u U] [--report FILE]";
 
 fn parse_args() -> Result<Args, String> {
@@ -65,11 +66,15 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        rt: zonoreach_shared::rt::RtOptions::default(),
         max_missed: 10,
         safe_u: 0.0,
         report: None,
     };
     while let Some(arg) = it.next() {
+        if a.rt.parse_arg(&arg, &mut || it.next())? {
+            continue;
+        }
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
         match arg.as_str() {
             "--run-id" => a.run_id = val("--run-id")?,
@@ -117,14 +122,21 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// Nearest-rank percentiles (p50, p99, max) in µs; zeros when empty.
+/// Nearest-rank percentiles (p50, p90, p99, p99.9, max) in µs; zeros when empty.
 fn percentiles(v: &mut [f64]) -> Value {
     if v.is_empty() {
-        return json!({ "p50": 0.0, "p99": 0.0, "max": 0.0, "count": 0 });
+        return json!({ "p50": 0.0, "p90": 0.0, "p99": 0.0, "p999": 0.0, "max": 0.0, "count": 0 });
     }
     v.sort_by(f64::total_cmp);
     let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
-    json!({ "p50": rank(0.5), "p99": rank(0.99), "max": v[v.len() - 1], "count": v.len() })
+    json!({
+        "p50": rank(0.5),
+        "p90": rank(0.9),
+        "p99": rank(0.99),
+        "p999": rank(0.999),
+        "max": v[v.len() - 1],
+        "count": v.len(),
+    })
 }
 
 /// Which command a period got.
@@ -566,7 +578,10 @@ fn main() -> ExitCode {
                 args.safe_u
             ));
         }
+        args.rt.check()?;
         let (icfg, node) = endpoint::open("plant", &args.run_id)?;
+        // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
+        args.rt.apply()?;
         let m = &cfg.model;
         let report = match cfg.system {
             SystemKind::DoubleIntegrator => DoubleIntegrator::new(m.u_max)

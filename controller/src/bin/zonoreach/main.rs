@@ -5,15 +5,23 @@
 //! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
 //! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
 //! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
+//! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
 //! ```
 
 mod brt;
 mod compare;
+mod latency;
 mod run;
 mod simulate;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use zonoreach_controller::alloc::PoolAlloc;
+
+/// Counting allocator (with the small-block pool of the controller process), so that
+/// `zonoreach latency` can report the allocations made while it measures.
+#[global_allocator]
+pub(crate) static ALLOC: PoolAlloc<64, 4> = PoolAlloc::new();
 
 /// ZonoReach: a reachability-guided controller (zonotope forward tubes, local HJ backward tubes).
 #[derive(Debug, Parser)]
@@ -36,6 +44,12 @@ enum Command {
     /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
     /// compare.json, compare.svg).
     Compare(compare::CompareArgs),
+    /// Measure the two-process round-trip latency of a transport (ping-pong, fixed-bucket
+    /// histogram): p50, p90, p99, p99.9, max.
+    Latency(latency::LatencyArgs),
+    /// The echo side of `zonoreach latency` (started by it).
+    #[command(hide = true)]
+    LatencyEcho(latency::EchoArgs),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +59,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Latency(args) => latency::run(args),
+        Command::LatencyEcho(args) => latency::echo(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -67,6 +67,16 @@ pub struct RunArgs {
     /// command.
     #[arg(long, default_value_t = 10)]
     max_missed: u32,
+    /// Pin the controller to this CPU and the plant to the next one (if it exists).
+    #[arg(long)]
+    cpu: Option<usize>,
+    /// Run both children under SCHED_FIFO at this priority (1..=99; needs privilege, else a
+    /// warning). Do not combine with busy-polling on a 2-core machine (RT throttling, README).
+    #[arg(long)]
+    rt_priority: Option<i32>,
+    /// Lock both children's memory (mlockall).
+    #[arg(long)]
+    lock_memory: bool,
     /// Realtime: the safe command (within the input box).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     safe_u: f64,
@@ -318,6 +328,23 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         )
         .into());
     }
+    let rt = zonoreach_shared::rt::RtOptions {
+        cpu: args.cpu,
+        priority: args.rt_priority,
+        lock_memory: args.lock_memory,
+    };
+    rt.check()?;
+    let plant_cpu = args.cpu.map(|c| {
+        if zonoreach_shared::rt::check_cpu(c + 1).is_ok() {
+            c + 1
+        } else {
+            c
+        }
+    });
+    let plant_rt = zonoreach_shared::rt::RtOptions {
+        cpu: plant_cpu,
+        ..rt
+    };
     if args.max_missed == 0 {
         return Err("--max-missed must be at least 1".into());
     }
@@ -384,7 +411,10 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             report_path.display().to_string(),
             "--policy".into(),
             policy.name().into(),
-        ],
+        ]
+        .into_iter()
+        .chain(rt.to_args())
+        .collect::<Vec<_>>(),
     )?;
     let mut plant = match spawn(
         &plant_bin,
@@ -395,7 +425,10 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             args.max_missed.to_string(),
             "--safe-u".into(),
             args.safe_u.to_string(),
-        ],
+        ]
+        .into_iter()
+        .chain(plant_rt.to_args())
+        .collect::<Vec<_>>(),
     ) {
         Ok(p) => p,
         Err(e) => {
@@ -472,6 +505,15 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     };
     let report = read(&report_path);
     let plant_report = read(&plant_report_path);
+    // What the children said on stderr (warnings, safe-command notices), passed on.
+    if failure.is_none() {
+        for (who, c) in [("controller", &mut controller), ("plant-sim", &mut plant)] {
+            let e = stderr_of(c);
+            if !e.is_empty() {
+                eprintln!("{who}: {e}");
+            }
+        }
+    }
     if let Some(f) = failure {
         let left = if left.is_empty() {
             String::new()
@@ -557,6 +599,31 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         }
         s["ipc"] = Value::Object(ipc);
     }
+    // Tail latency of the run: replan time, non-replan step time (controller), IPC round trip
+    // (plant: state publish to command receipt), and the deadlines the plant missed.
+    let pct = |v: &Value| -> Value {
+        let mut xs: Vec<f64> = v
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default();
+        xs.sort_by(f64::total_cmp);
+        if xs.is_empty() {
+            return Value::Null;
+        }
+        let rank = |p: f64| xs[((p * xs.len() as f64).ceil() as usize).clamp(1, xs.len()) - 1];
+        serde_json::json!({
+            "p50": rank(0.5), "p90": rank(0.9), "p99": rank(0.99), "p999": rank(0.999),
+            "max": xs[xs.len() - 1], "count": xs.len(),
+        })
+    };
+    s["latency_us"] = serde_json::json!({
+        "replan": pct(&report["replan_us"]),
+        "step": pct(&report["step_us"]),
+        "ipc_round_trip": plant_report.as_ref().map_or(Value::Null, |p| p["rtt_us"].clone()),
+    });
+    s["missed_deadlines"] = plant_report
+        .as_ref()
+        .map_or(Value::Null, |p| p["periods_missed"].clone());
     write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
     write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
     let text = serde_json::to_string_pretty(&s)?;

@@ -1,0 +1,239 @@
+//! Criterion benchmarks of the rig: one full replan and one non-replan step of the ZonoReach
+//! policy per scenario, the two-process round trip over iceoryx2 (busy-poll and blocking wait),
+//! a Unix datagram socket and UDP on 127.0.0.1 in the same run, the closed-loop cycle through two
+//! processes (the plant side publishes, the controller process computes a policy step, the
+//! plant receives), and BRT solve time against nodes per axis.
+
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use glam::{DVec2, DVec3};
+use std::hint::black_box;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
+use zonoreach_controller::hj::{BrtProblem, HjSolver, SolverSettings};
+use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+
+/// Times only the steps that replan (`replan = true`) or only the others, over `iters` of them.
+fn policy_steps<V: zonoreach_shared::Vector>(
+    p: &mut dyn Feedback<V>,
+    x: V,
+    replan: bool,
+    iters: u64,
+) -> Duration {
+    let mut total = Duration::ZERO;
+    let mut n = 0;
+    while n < iters {
+        let t0 = Instant::now();
+        let a = p.act(black_box(x), 0.0).expect("steps");
+        let dt = t0.elapsed();
+        if a.replanned == replan {
+            total += dt;
+            n += 1;
+        }
+    }
+    total
+}
+
+fn bench_policy(c: &mut Criterion) {
+    let mut g = c.benchmark_group("policy_step");
+    g.sample_size(10);
+    for scenario in ["double-integrator", "pendulum", "dubins"] {
+        let cfg = ScenarioConfig::load(scenario, None, &[]).expect("preset");
+        if cfg.system == SystemKind::Dubins {
+            let x = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
+            let mut p = harness::build_3d(&cfg, PolicyChoice::ZonoReach).expect("builds");
+            g.bench_function(format!("{scenario}/replan"), |b| {
+                b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+            });
+            g.bench_function(format!("{scenario}/step"), |b| {
+                b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
+            });
+        } else {
+            let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
+            let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach).expect("builds");
+            g.bench_function(format!("{scenario}/replan"), |b| {
+                b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+            });
+            g.bench_function(format!("{scenario}/step"), |b| {
+                b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
+            });
+        }
+    }
+    g.finish();
+}
+
+/// The echo process, stopped by pid when dropped; then the run's iceoryx2 domain is removed.
+struct Echo(Child, String);
+
+impl Drop for Echo {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+        if let Ok(cfg) = zonoreach_shared::ipc::endpoint::config(&self.1) {
+            zonoreach_shared::ipc::endpoint::release_domain(&cfg);
+        }
+    }
+}
+
+/// The pinger's end and the echo process for transport `t`, waiting mode `w`.
+fn rig(t: Transport, w: Wait, scenario: Option<&str>) -> (Box<dyn Link>, Echo) {
+    let id = format!("bench-{}-{}-{}", std::process::id(), t.name(), w.name());
+    let dir = std::env::temp_dir();
+    let ping = dir.join(format!("zr-{id}-ping.sock"));
+    let echo = dir.join(format!("zr-{id}-echo.sock"));
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_ipc-echo"));
+    cmd.args([t.name(), w.name()]).stdout(Stdio::piped());
+    let (mut iox, mut sock) = (None, None);
+    if t == Transport::Iceoryx2 {
+        iox = Some(Iox::open(&id, true, w).expect("iceoryx2"));
+        cmd.arg(&id);
+    } else {
+        let s = if t == Transport::Uds {
+            Socket::uds(ping, w)
+        } else {
+            Socket::udp(w)
+        }
+        .expect("socket");
+        cmd.arg(s.address().expect("address"));
+        if t == Transport::Uds {
+            cmd.arg(&echo);
+        }
+        sock = Some(s);
+    }
+    if let Some(s) = scenario {
+        cmd.args(["--scenario", s]);
+    }
+    let mut child = Echo(cmd.spawn().expect("ipc-echo starts"), id.clone());
+    let mut line = String::new();
+    BufReader::new(child.0.stdout.take().expect("stdout"))
+        .read_line(&mut line)
+        .expect("ready line");
+    let addr = line
+        .trim()
+        .strip_prefix("ready ")
+        .expect("ready")
+        .to_string();
+    let mut link: Box<dyn Link> = match (iox, sock) {
+        (Some(i), _) => Box::new(i),
+        (None, Some(s)) => {
+            s.connect(&addr).expect("connect");
+            Box::new(s)
+        }
+        _ => unreachable!("one transport"),
+    };
+    latency::handshake(link.as_mut(), Duration::from_secs(10)).expect("echo answers");
+    (link, child)
+}
+
+fn round_trips(link: &mut dyn Link, seq: &mut u64, iters: u64) -> Duration {
+    let t0 = Instant::now();
+    for _ in 0..iters {
+        *seq += 1;
+        link.send(*seq).expect("send");
+        while link
+            .recv(Duration::from_secs(2))
+            .expect("recv")
+            .expect("answered")
+            != *seq
+        {}
+    }
+    t0.elapsed()
+}
+
+fn bench_ipc(c: &mut Criterion) {
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    let mut g = c.benchmark_group("ipc_round_trip");
+    for t in [Transport::Iceoryx2, Transport::Uds, Transport::Udp] {
+        for w in [Wait::Spin, Wait::Block] {
+            let (mut link, _echo) = rig(t, w, None);
+            let mut seq = 0;
+            g.bench_function(format!("{}/{}", t.name(), w.name()), |b| {
+                b.iter_custom(|n| round_trips(link.as_mut(), &mut seq, n))
+            });
+            let _ = link.send(u64::MAX);
+            drop(link);
+        }
+    }
+    g.finish();
+
+    // Plant publishes, controller computes one policy step, plant receives.
+    let mut g = c.benchmark_group("closed_loop_cycle");
+    g.sample_size(10);
+    for scenario in ["pendulum", "dubins"] {
+        let (mut link, _echo) = rig(Transport::Iceoryx2, Wait::Spin, Some(scenario));
+        let mut seq = 0;
+        g.bench_function(format!("iceoryx2-spin/{scenario}"), |b| {
+            b.iter_custom(|n| round_trips(link.as_mut(), &mut seq, n))
+        });
+        let _ = link.send(u64::MAX);
+        drop(link);
+    }
+    g.finish();
+}
+
+fn di_problem() -> BrtProblem<DVec2> {
+    BrtProblem {
+        model: DoubleIntegrator::default()
+            .linearize(DVec2::ZERO, 0.0)
+            .expect("valid"),
+        input: DoubleIntegrator::default().input_box(),
+        target_center: DVec2::ZERO,
+        target_radius: 0.1,
+        horizon: 0.5,
+        lo: DVec2::splat(-1.0),
+        hi: DVec2::splat(1.0),
+        periodic: [false; 3],
+        early_stop: None,
+    }
+}
+
+fn dubins_problem() -> BrtProblem<DVec3> {
+    let car = DubinsCar::default();
+    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    BrtProblem {
+        model: car.linearize(x0, 0.0).expect("valid"),
+        input: car.input_box(),
+        target_center: x0,
+        target_radius: 0.1,
+        horizon: 0.4,
+        lo: x0 - DVec3::splat(0.5),
+        hi: x0 + DVec3::splat(0.5),
+        periodic: [false; 3],
+        early_stop: None,
+    }
+}
+
+macro_rules! scale2 {
+    ($g:expr, $p:expr, $s:expr, $($n:literal),*) => {$(
+        let mut solver = HjSolver::<DVec2, $n, $n>::new().expect("2-D");
+        $g.bench_with_input(BenchmarkId::new("double-integrator-2d", $n), &$n, |b, _| {
+            b.iter(|| solver.solve(black_box($p), $s).expect("solves"))
+        });
+    )*};
+}
+
+macro_rules! scale3 {
+    ($g:expr, $p:expr, $s:expr, $($n:literal),*) => {$(
+        let mut solver = HjSolver::<DVec3, $n, $n, $n>::new().expect("3-D");
+        $g.bench_with_input(BenchmarkId::new("dubins-3d", $n), &$n, |b, _| {
+            b.iter(|| solver.solve(black_box($p), $s).expect("solves"))
+        });
+    )*};
+}
+
+fn bench_brt_scaling(c: &mut Criterion) {
+    let settings = SolverSettings::default();
+    let mut g = c.benchmark_group("brt_scaling_nodes");
+    g.sample_size(10);
+    let di = di_problem();
+    scale2!(g, &di, &settings, 21, 31, 41, 61, 81, 101);
+    let du = dubins_problem();
+    scale3!(g, &du, &settings, 11, 21, 31, 41);
+    g.finish();
+}
+
+criterion_group!(benches, bench_policy, bench_ipc, bench_brt_scaling);
+criterion_main!(benches);

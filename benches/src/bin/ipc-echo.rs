@@ -1,0 +1,106 @@
+//! The echo process of the round-trip benchmarks (`benches/benches/rig.rs`): answers every
+//! ping of `zonoreach_controller::latency`. With `--scenario NAME` it runs one ZonoReach policy
+//! step per ping before answering (the controller side of a closed-loop cycle).
+//!
+//! ```text
+//! ipc-echo <iceoryx2|uds|udp> <spin|block> <peer> [<bind path>] [--scenario NAME]
+//! ```
+
+use std::process::ExitCode;
+use std::time::Duration;
+use zonoreach_controller::harness::{self, PolicyChoice};
+use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_shared::scenario::ScenarioConfig;
+
+/// A link that runs a policy step on every received ping.
+struct Computing<'a> {
+    inner: &'a mut dyn Link,
+    step: Box<dyn FnMut()>,
+}
+
+impl Link for Computing<'_> {
+    fn send(&mut self, seq: u64) -> std::io::Result<()> {
+        self.inner.send(seq)
+    }
+    fn recv(&mut self, timeout: Duration) -> std::io::Result<Option<u64>> {
+        let r = self.inner.recv(timeout)?;
+        if matches!(r, Some(s) if s < latency::HELLO) {
+            (self.step)();
+        }
+        Ok(r)
+    }
+}
+
+fn policy_step(scenario: &str) -> Result<Box<dyn FnMut()>, String> {
+    let cfg = ScenarioConfig::load(scenario, None, &[]).map_err(|e| e.to_string())?;
+    let x0 = [cfg.x0[0], cfg.x0[1], cfg.x0.get(2).copied().unwrap_or(0.0)];
+    if cfg.system == zonoreach_shared::scenario::SystemKind::Dubins {
+        let mut p = harness::build_3d(&cfg, PolicyChoice::ZonoReach)?;
+        let x = glam::DVec3::from_array(x0);
+        Ok(Box::new(move || {
+            let _ = std::hint::black_box(p.act(x, 0.0));
+        }))
+    } else {
+        let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach)?;
+        let x = glam::DVec2::new(x0[0], x0[1]);
+        Ok(Box::new(move || {
+            let _ = std::hint::black_box(p.act(x, 0.0));
+        }))
+    }
+}
+
+fn main() -> ExitCode {
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let run = || -> Result<(), String> {
+        let mut pos = Vec::new();
+        let mut scenario = None;
+        let mut it = args.iter();
+        while let Some(a) = it.next() {
+            if a == "--scenario" {
+                scenario = it.next().cloned();
+            } else {
+                pos.push(a.clone());
+            }
+        }
+        let [t, w, peer, rest @ ..] = pos.as_slice() else {
+            return Err("usage: ipc-echo <transport> <wait> <peer> [<bind>] [--scenario S]".into());
+        };
+        let (t, w) = (Transport::parse(t)?, Wait::parse(w)?);
+        let step = scenario.as_deref().map(policy_step).transpose()?;
+        let io = |e: std::io::Error| e.to_string();
+        let mut iox;
+        let mut sock;
+        let link: &mut dyn Link = if t == Transport::Iceoryx2 {
+            iox = Iox::open(peer, false, w).map_err(io)?;
+            println!("ready {peer}");
+            &mut iox
+        } else {
+            sock = if t == Transport::Uds {
+                Socket::uds(rest.first().ok_or("uds needs a bind path")?.into(), w)
+            } else {
+                Socket::udp(w)
+            }
+            .map_err(io)?;
+            sock.connect(peer).map_err(io)?;
+            println!("ready {}", sock.address().map_err(io)?);
+            &mut sock
+        };
+        let idle = Duration::from_secs(30);
+        match step {
+            Some(step) => {
+                let mut c = Computing { inner: link, step };
+                latency::echo(&mut c, idle).map_err(io)?
+            }
+            None => latency::echo(link, idle).map_err(io)?,
+        };
+        Ok(())
+    };
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ipc-echo: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

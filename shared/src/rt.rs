@@ -1,0 +1,227 @@
+//! Real-time options of the rig processes: CPU pinning, SCHED_FIFO priority, locked memory. A refusal by the system
+//! (no privilege, RT throttling) is a warning, not an error; a request that cannot be valid (a
+//! CPU that does not exist, a priority out of range) is an error before anything starts.
+
+/// Checks that CPU `cpu` exists.
+///
+/// # Errors
+/// A message naming the CPUs there are.
+pub fn check_cpu(cpu: usize) -> Result<(), String> {
+    let n = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    // SAFETY: sysconf has no preconditions.
+    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    let n = usize::try_from(online).unwrap_or(n).max(n);
+    if cpu >= n {
+        return Err(format!(
+            "--cpu {cpu}: this machine has CPUs 0..={}",
+            n.saturating_sub(1)
+        ));
+    }
+    Ok(())
+}
+
+/// Pins the calling thread (the process's main thread) to CPU `cpu`; warns if refused.
+///
+/// # Errors
+/// The CPU does not exist.
+pub fn pin(cpu: usize) -> Result<(), String> {
+    check_cpu(cpu)?;
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < 1024.
+    let ok = unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    };
+    if !ok {
+        eprintln!(
+            "warning: cannot pin to CPU {cpu}: {}; continuing unpinned",
+            std::io::Error::last_os_error()
+        );
+    }
+    Ok(())
+}
+
+/// Checks a SCHED_FIFO priority against the system's range (1..=99 on Linux).
+///
+/// # Errors
+/// A message with the range.
+pub fn check_priority(p: i32) -> Result<(), String> {
+    // SAFETY: no preconditions.
+    let (lo, hi) = unsafe {
+        (
+            libc::sched_get_priority_min(libc::SCHED_FIFO),
+            libc::sched_get_priority_max(libc::SCHED_FIFO),
+        )
+    };
+    if p < lo || p > hi {
+        return Err(format!(
+            "--rt-priority {p}: SCHED_FIFO priorities are {lo}..={hi}"
+        ));
+    }
+    Ok(())
+}
+
+/// Runs the calling thread under SCHED_FIFO at priority `p`; warns if refused (no privilege:
+/// CAP_SYS_NICE or an RLIMIT_RTPRIO is needed).
+///
+/// # Errors
+/// The priority is out of range.
+pub fn set_fifo(p: i32) -> Result<(), String> {
+    check_priority(p)?;
+    let param = libc::sched_param { sched_priority: p };
+    // SAFETY: a valid sched_param for the calling thread (pid 0).
+    let ok = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 };
+    if !ok {
+        eprintln!(
+            "warning: cannot set SCHED_FIFO priority {p}: {}; continuing at normal priority",
+            std::io::Error::last_os_error()
+        );
+    } else if let Ok(rt) = std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us")
+        && rt.trim() != "-1"
+    {
+        eprintln!(
+            "note: RT throttling is on (sched_rt_runtime_us = {}): a busy-polling SCHED_FIFO \
+             process is stopped for the rest of every second once it used that budget, which \
+             shows as ~50 ms stalls; on a 2-core machine do not busy-poll both processes at RT \
+             priority",
+            rt.trim()
+        );
+    }
+    Ok(())
+}
+
+/// Locks the process's current and future memory (mlockall); warns if refused.
+pub fn lock_memory() {
+    // SAFETY: no preconditions.
+    let ok = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 };
+    if !ok {
+        eprintln!(
+            "warning: cannot lock memory: {}; continuing (page faults may add latency)",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+/// The real-time options of a process.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RtOptions {
+    /// `--cpu N`.
+    pub cpu: Option<usize>,
+    /// `--rt-priority P`.
+    pub priority: Option<i32>,
+    /// `--lock-memory`.
+    pub lock_memory: bool,
+}
+
+impl RtOptions {
+    /// Checks the options (before anything starts).
+    ///
+    /// # Errors
+    /// A CPU that does not exist or a priority out of range.
+    pub fn check(&self) -> Result<(), String> {
+        if let Some(c) = self.cpu {
+            check_cpu(c)?;
+        }
+        if let Some(p) = self.priority {
+            check_priority(p)?;
+        }
+        Ok(())
+    }
+
+    /// Applies the options to the calling thread and process, warning where refused.
+    ///
+    /// # Errors
+    /// As [`RtOptions::check`].
+    pub fn apply(&self) -> Result<(), String> {
+        self.check()?;
+        if let Some(c) = self.cpu {
+            pin(c)?;
+        }
+        if let Some(p) = self.priority {
+            set_fifo(p)?;
+        }
+        if self.lock_memory {
+            lock_memory();
+        }
+        Ok(())
+    }
+
+    /// Parses `--cpu N`, `--rt-priority P` or `--lock-memory` at `arg` (with its value from
+    /// `next`); returns whether `arg` was one of them.
+    ///
+    /// # Errors
+    /// A value that is not a number.
+    pub fn parse_arg(
+        &mut self,
+        arg: &str,
+        next: &mut dyn FnMut() -> Option<String>,
+    ) -> Result<bool, String> {
+        match arg {
+            "--cpu" => {
+                let v = next().ok_or("--cpu needs a value")?;
+                self.cpu = Some(
+                    v.parse()
+                        .map_err(|_| format!("--cpu {v}: give a CPU index"))?,
+                );
+            }
+            "--rt-priority" => {
+                let v = next().ok_or("--rt-priority needs a value")?;
+                self.priority = Some(
+                    v.parse()
+                        .map_err(|_| format!("--rt-priority {v}: give a number"))?,
+                );
+            }
+            "--lock-memory" => self.lock_memory = true,
+            _ => return Ok(false),
+        }
+        Ok(true)
+    }
+
+    /// The options as command-line arguments (to pass to a child).
+    #[must_use]
+    pub fn to_args(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if let Some(c) = self.cpu {
+            v.extend(["--cpu".to_string(), c.to_string()]);
+        }
+        if let Some(p) = self.priority {
+            v.extend(["--rt-priority".to_string(), p.to_string()]);
+        }
+        if self.lock_memory {
+            v.push("--lock-memory".into());
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn impossible_requests_are_errors_and_refusals_are_not() {
+        assert!(check_cpu(0).is_ok());
+        assert!(
+            check_cpu(100_000)
+                .unwrap_err()
+                .contains("this machine has CPUs")
+        );
+        assert!(check_priority(0).is_err());
+        assert!(check_priority(100).unwrap_err().contains("1..=99"));
+        let o = RtOptions {
+            cpu: Some(0),
+            priority: None,
+            lock_memory: false,
+        };
+        assert!(o.apply().is_ok());
+        let mut p = RtOptions::default();
+        let mut vals = vec!["3".to_string()].into_iter();
+        assert_eq!(p.parse_arg("--cpu", &mut || vals.next()), Ok(true));
+        assert_eq!(p.cpu, Some(3));
+        assert_eq!(p.to_args(), ["--cpu", "3"]);
+        assert!(
+            p.parse_arg("--rt-priority", &mut || Some("x".into()))
+                .is_err()
+        );
+    }
+}
