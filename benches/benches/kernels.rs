@@ -5,9 +5,11 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
 use std::hint::black_box;
+use zonoreach_controller::discretize::DiscreteModel;
 use zonoreach_controller::discretize::discretize;
 use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};
 use zonoreach_controller::hj::{BrtProblem, HjSolver, SolverSettings};
+use zonoreach_controller::zonotope::{ReductionMethod, Zonotope};
 use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
 const DT: f64 = 0.01;
@@ -168,5 +170,52 @@ fn bench_brt(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_discretize, bench_frt, bench_brt);
+/// The FRT propagated step by step as one zonotope with Girard order reduction to order 4 after
+/// every step (the classical reachability-toolbox recursion), and the distance of every FRS to
+/// the target: the alternative to the policy's unreduced tube, whose generators are shared
+/// between the FRSs.
+fn frt_reduced<V: zonoreach_shared::Vector>(
+    m: &DiscreteModel<V>,
+    x0: V,
+    input: zonoreach_shared::InputBox,
+    k: usize,
+    target: V,
+) -> f64 {
+    let mut z = Zonotope::<V, 64>::point(x0).expect("finite");
+    let mut best = f64::INFINITY;
+    for _ in 0..k {
+        z.affine_map(m.ad, m.ed);
+        z.add_input_box(m.bd, input).expect("capacity");
+        z.reduce(ReductionMethod::Girard, 4).expect("order");
+        best = best.min(z.as_ref().distance(target).expect("finite"));
+    }
+    best
+}
+
+fn bench_frt_reduced(c: &mut Criterion) {
+    let di = DoubleIntegrator::default();
+    let x0 = DVec2::new(0.5, 0.25);
+    let m2 = discretize(&di.linearize(x0, 0.0).expect("valid"), DT).expect("valid");
+    let car = DubinsCar::default();
+    let y0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    let m3 = discretize(&car.linearize(y0, 0.0).expect("valid"), DT).expect("valid");
+    let mut g = c.benchmark_group("frt_scaling_k_reduced");
+    for k in [10usize, 25, 50, 100, 200] {
+        g.bench_with_input(BenchmarkId::new("double-integrator", k), &k, |b, &k| {
+            b.iter(|| frt_reduced(&m2, black_box(x0), di.input_box(), k, DVec2::ZERO))
+        });
+        g.bench_with_input(BenchmarkId::new("dubins", k), &k, |b, &k| {
+            b.iter(|| frt_reduced(&m3, black_box(y0), car.input_box(), k, DVec3::ZERO))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_discretize,
+    bench_frt,
+    bench_frt_reduced,
+    bench_brt
+);
 criterion_main!(benches);
