@@ -4,14 +4,15 @@
 use crate::baseline::{SolveStats, SolveStatus};
 use crate::harness::{self, Feedback, PolicyChoice};
 use crate::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
-use crate::policy::{Chattering, ZonoReachSettings};
+use crate::policy::{BrtBackend, Chattering, ZonoReachSettings};
 use crate::sim::{self, Outcome, Record};
 use sha2::{Digest, Sha256};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::{
-    ChatteringMode, IntegratorName, MAX_FRT_STEPS, ScenarioConfig, SchemeName, SystemKind,
+    BrtBackendName, ChatteringMode, IntegratorName, MAX_FRT_STEPS, ScenarioConfig, SchemeName,
+    SystemKind,
 };
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 /// BRT grid nodes per axis for the double integrator (our choice; README).
 pub const GRID_DOUBLE_INTEGRATOR: usize = 81;
@@ -61,7 +62,7 @@ pub struct Experiment {
     pub rows: Vec<Row>,
     /// FRS snapshots at every replan.
     pub frs: Vec<FrsSnapshot>,
-    /// BRT grid nodes per axis.
+    /// BRT grid nodes per axis (0 with the exact backend).
     pub grid_nodes: usize,
     /// SHA-256 (hex) of the trajectory bytes ([`sim::trajectory_bytes`]).
     pub trajectory_sha256: String,
@@ -85,6 +86,10 @@ pub fn policy_settings(c: &ScenarioConfig) -> ZonoReachSettings {
     s.min_box_extent = z.min_box_extent;
     s.brt_horizon_factor = z.brt_horizon_factor;
     s.brt_early_stop = z.brt_early_stop;
+    s.brt = match z.brt {
+        BrtBackendName::Grid => BrtBackend::Grid,
+        BrtBackendName::Exact => BrtBackend::Exact,
+    };
     s.solver = SolverSettings {
         scheme: match z.scheme {
             SchemeName::FirstOrder => UpwindScheme::FirstOrder,
@@ -205,13 +210,15 @@ fn run_with<D: Dynamics>(
     })
 }
 
-/// The BRT grid nodes per axis of a system's ZonoReach policy.
+/// The BRT grid nodes per axis of a system's ZonoReach policy with the grid backend (0 for the
+/// chain of four integrators, which only the exact backend runs).
 #[must_use]
 pub fn grid_nodes(system: SystemKind) -> usize {
     match system {
         SystemKind::DoubleIntegrator => GRID_DOUBLE_INTEGRATOR,
         SystemKind::Pendulum | SystemKind::PendulumAsPrinted => GRID_PENDULUM,
         SystemKind::Dubins => GRID_DUBINS,
+        SystemKind::QuadIntegrator => 0,
     }
 }
 
@@ -234,7 +241,10 @@ pub fn simulate_policy(
 ) -> Result<Experiment, String> {
     config.validate().map_err(|e| e.to_string())?;
     let m = &config.model;
-    let nodes = grid_nodes(config.system);
+    let nodes = match config.zonoreach.brt {
+        BrtBackendName::Grid => grid_nodes(config.system),
+        BrtBackendName::Exact => 0,
+    };
     match config.system {
         SystemKind::DoubleIntegrator => {
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
@@ -249,6 +259,11 @@ pub fn simulate_policy(
         SystemKind::Dubins => {
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
             let mut p = harness::build_3d(config, choice)?;
+            run_with(d, p.as_mut(), config, nodes)
+        }
+        SystemKind::QuadIntegrator => {
+            let d = ChainOfIntegrators4::new(m.u_max).map_err(|e| e.to_string())?;
+            let mut p = harness::build_4d(config, choice)?;
             run_with(d, p.as_mut(), config, nodes)
         }
     }

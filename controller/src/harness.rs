@@ -4,7 +4,9 @@
 //! [`Feedback`] is what a closed loop needs from a policy: is the state in the target, and what
 //! to do at this state. [`ZonoReachFeedback`] wraps the ZonoReach policy without changing a bit
 //! of what it does; [`BaselineFeedback`] wraps any [`Baseline`]. [`PolicyChoice`] is the
-//! `--policy` setting and [`build_2d`] / [`build_3d`] make the boxed policy of a scenario.
+//! `--policy` setting and [`build_2d`] / [`build_3d`] / [`build_4d`] make the boxed policy of a
+//! scenario. With the exact BRT backend (`zonoreach.brt = "exact"`) ZonoReach is built without
+//! a grid (1 x 1 x 1 const nodes, no grid workspace).
 
 use crate::baseline::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
@@ -13,9 +15,9 @@ use crate::baseline::{
 use crate::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
 use crate::policy::{ControlSource, ZonoReach};
 use crate::sim;
-use glam::{DVec2, DVec3};
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use glam::{DVec2, DVec3, DVec4};
+use zonoreach_shared::scenario::{BrtBackendName, MAX_FRT_STEPS, ScenarioConfig, SystemKind};
+use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 /// What a policy decided at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -314,7 +316,10 @@ impl PolicyChoice {
             Self::TimeOptimal | Self::Mpc | Self::MpcQDiag | Self::MpcNoTerminal => {
                 system == SystemKind::DoubleIntegrator
             }
-            Self::Nmpc => system != SystemKind::DoubleIntegrator,
+            Self::Nmpc => matches!(
+                system,
+                SystemKind::Pendulum | SystemKind::PendulumAsPrinted | SystemKind::Dubins
+            ),
             Self::Nmpc100 => matches!(system, SystemKind::Pendulum | SystemKind::PendulumAsPrinted),
         }
     }
@@ -353,6 +358,25 @@ impl PolicyChoice {
 pub type Feedback2 = Box<dyn Feedback<DVec2>>;
 /// A boxed policy over 3-D states (Dubins car).
 pub type Feedback3 = Box<dyn Feedback<DVec3>>;
+/// A boxed policy over 4-D states (chain of four integrators).
+pub type Feedback4 = Box<dyn Feedback<DVec4>>;
+
+/// ZonoReach for `dynamics` with the grid of `N0 x N1 x N2` nodes, or without a grid when the
+/// scenario asks for the exact backend.
+fn zonoreach<D, const N0: usize, const N1: usize, const N2: usize>(
+    dynamics: D,
+    config: &ScenarioConfig,
+) -> Result<Box<dyn Feedback<D::State>>, String>
+where
+    D: Dynamics + Clone + 'static,
+{
+    Ok(match config.zonoreach.brt {
+        BrtBackendName::Grid => {
+            Box::new(ZonoReachFeedback::<_, N0, N1, N2>::new(dynamics, config)?)
+        }
+        BrtBackendName::Exact => Box::new(ZonoReachFeedback::<_, 1, 1, 1>::new(dynamics, config)?),
+    })
+}
 
 fn mpc(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback2, String> {
     let settings = match choice {
@@ -385,7 +409,7 @@ pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
         (SystemKind::DoubleIntegrator, PolicyChoice::ZonoReach) => {
             const N: usize = GRID_DOUBLE_INTEGRATOR;
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            Ok(Box::new(ZonoReachFeedback::<_, N, N, 1>::new(d, config)?))
+            zonoreach::<_, N, N, 1>(d, config)
         }
         (SystemKind::DoubleIntegrator, PolicyChoice::TimeOptimal) => {
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
@@ -403,7 +427,7 @@ pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
         (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, PolicyChoice::ZonoReach) => {
             const N: usize = GRID_PENDULUM;
             let d = config.pendulum().map_err(|e| e.to_string())?;
-            Ok(Box::new(ZonoReachFeedback::<_, N, N, 1>::new(d, config)?))
+            zonoreach::<_, N, N, 1>(d, config)
         }
         (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, c) => {
             let horizon = if c == PolicyChoice::Nmpc100 { 100 } else { 15 };
@@ -418,9 +442,10 @@ pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
                 true,
             )))
         }
-        (SystemKind::Dubins, _) => Err(format!(
-            "{} has a 3-D state; this is a bug in the caller",
-            config.system.name()
+        (SystemKind::Dubins | SystemKind::QuadIntegrator, _) => Err(format!(
+            "{} has a {}-D state; this is a bug in the caller",
+            config.system.name(),
+            config.system.dim()
         )),
     }
 }
@@ -436,7 +461,7 @@ pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
         PolicyChoice::ZonoReach => {
             const N: usize = GRID_DUBINS;
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            Ok(Box::new(ZonoReachFeedback::<_, N, N, N>::new(d, config)?))
+            zonoreach::<_, N, N, N>(d, config)
         }
         _ => {
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
@@ -450,6 +475,23 @@ pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
             )))
         }
     }
+}
+
+/// The policy `choice` for the chain of four integrators: ZonoReach with the exact backend only
+/// (the grid backend refuses a 4-D state with [`crate::policy::PolicyError::GridDimension`]).
+///
+/// # Errors
+/// As [`build_2d`].
+pub fn build_4d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback4, String> {
+    choice.check(config.system)?;
+    if config.system != SystemKind::QuadIntegrator {
+        return Err(format!(
+            "{} does not have a 4-D state; this is a bug in the caller",
+            config.system.name()
+        ));
+    }
+    let d = ChainOfIntegrators4::new(config.model.u_max).map_err(|e| e.to_string())?;
+    Ok(Box::new(ZonoReachFeedback::<_, 1, 1, 1>::new(d, config)?))
 }
 
 /// The summary's `solver` object for a baseline (`null` for ZonoReach): counters, iterations

@@ -8,16 +8,28 @@
 //!  4   FRT over k steps                         ForwardTube::compute (eq. 17)
 //!  5-9 x_int = target if in FRT, else closest   ForwardTube::intermediate_target (eq. 19)
 //! 10   BRT around x_int, model at x_int         HjSolver::solve (eqs. 7, 8, 20)
+//!                                               or ExactBrt::prepare (grid-free backend)
 //! 11   for i = 1..n_c                           `since_replan` counts the n_c steps
-//! 12     grad V at the current state            HjSolver::query
+//! 12     grad V at the current state            HjSolver::query or ExactBrt::query
 //! 13     u* by eq. (21)                         bang_bang, then the chattering filter
 //! 14     apply u*, update the state             the caller applies the returned command
 //! ```
 //!
 //! Everything the paper leaves open is a field of [`ZonoReachSettings`] (see its docs for the
 //! defaults and why). [`ZonoReach::step`] allocates nothing.
+//!
+//! # BRT backends
+//! [`BrtBackend::Grid`] is the paper's: the HJ grid solver on a box around x_int (n <= 3).
+//! [`BrtBackend::Exact`] (issue 8) solves nothing on a grid: at each step it evaluates V and
+//! grad V at the current state only, from the zonotopes of the same linear model (linearised at
+//! x_int, discretised with dt, the same target ball or intermediate radius), as the exact reach
+//! value V(x) = min_j dist(x_int, FRS_j(x)) - r of the discretised model ([`crate::exact`]);
+//! the brt_early_stop setting picks [`HorizonRule::FirstReach`] (the horizon truncated at the
+//! first step that reaches, as the grid's early stop) and the horizon is
+//! round(brt_horizon_factor k) steps. The command is eq. (21) with the same B as the grid's.
 
 use crate::discretize::{DiscretizeError, discretize};
+use crate::exact::{ExactBrt, ExactError, HorizonRule};
 use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
 use crate::hj::{
     BrtProblem, EarlyStop, HjError, HjSolver, QueryError, SolverSettings, TubeMembership, bang_bang,
@@ -44,6 +56,15 @@ pub enum Chattering {
     },
 }
 
+/// Which backend evaluates the BRT (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BrtBackend {
+    /// The HJ grid solver (the paper; states of dimension 2 and 3).
+    Grid,
+    /// The grid-free exact value of the linear model at the current state ([`crate::exact`]).
+    Exact,
+}
+
 /// The settings of the ZonoReach policy. The paper fixes k, n_c and dt (Table 1); the rest are
 /// our choices, documented with their defaults in [`ZonoReachSettings::paper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,7 +86,9 @@ pub struct ZonoReachSettings {
     /// Stop the BRT solve as soon as the current state is in the tube (then the state lies on
     /// the tube's boundary, where eq. (9) gives the time-optimal control).
     pub brt_early_stop: bool,
-    /// Numerical settings of the BRT.
+    /// The BRT backend.
+    pub brt: BrtBackend,
+    /// Numerical settings of the BRT (grid backend).
     pub solver: SolverSettings,
     /// Chattering mitigation (off by default).
     pub chattering: Chattering,
@@ -76,8 +99,9 @@ pub struct ZonoReachSettings {
 
 impl ZonoReachSettings {
     /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02, box margin
-    /// 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, WENO5 + RK3 with
-    /// CFL 0.75, no chattering filter, unreachable after 10 replans of growing distance.
+    /// 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, the grid backend
+    /// with WENO5 + RK3 and CFL 0.75, no chattering filter, unreachable after 10 replans of
+    /// growing distance.
     #[must_use]
     pub fn paper(k: usize, n_c: usize, dt: f64) -> Self {
         Self {
@@ -89,6 +113,7 @@ impl ZonoReachSettings {
             min_box_extent: 0.1,
             brt_horizon_factor: 1.0,
             brt_early_stop: true,
+            brt: BrtBackend::Grid,
             solver: SolverSettings::default(),
             chattering: Chattering::Off,
             unreachable_patience: 10,
@@ -116,6 +141,13 @@ pub enum PolicyError {
     Frt(FrtError),
     /// The BRT solve failed.
     Brt(HjError),
+    /// The grid backend cannot run a state of this dimension.
+    GridDimension {
+        /// The state dimension.
+        dim: usize,
+    },
+    /// The exact backend failed.
+    Exact(ExactError),
 }
 
 impl fmt::Display for PolicyError {
@@ -127,6 +159,12 @@ impl fmt::Display for PolicyError {
             Self::Discretize(e) => write!(f, "discretisation: {e}"),
             Self::Frt(e) => write!(f, "forward reachable tube: {e}"),
             Self::Brt(e) => write!(f, "backward reachable tube: {e}"),
+            Self::GridDimension { dim } => write!(
+                f,
+                "the grid BRT backend supports states of dimension 2 and 3, this one has {dim}; \
+                 use the exact backend (--brt exact, zonoreach.brt = \"exact\")"
+            ),
+            Self::Exact(e) => write!(f, "exact backward reachable tube: {e}"),
         }
     }
 }
@@ -183,8 +221,8 @@ pub struct Unreachable {
 }
 
 /// The ZonoReach controller for plant `D`, with FRT capacity `K` steps and a BRT grid of
-/// `N0 x N1 (x N2)` nodes. Create once with [`ZonoReach::new`]; [`ZonoReach::step`] never
-/// allocates.
+/// `N0 x N1 (x N2)` nodes (unused, and best 1 x 1 x 1, with the exact backend). Create once with
+/// [`ZonoReach::new`]; [`ZonoReach::step`] never allocates.
 #[derive(Debug)]
 pub struct ZonoReach<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: usize>
 {
@@ -194,7 +232,10 @@ pub struct ZonoReach<D: Dynamics, const K: usize, const N0: usize, const N1: usi
     goal_radius: f64,
     tube: ForwardTube<D::State, K>,
     it: IntermediateTarget<D::State, K>,
-    solver: HjSolver<D::State, N0, N1, N2>,
+    /// The grid backend's solver (None with the exact backend).
+    solver: Option<HjSolver<D::State, N0, N1, N2>>,
+    /// The exact backend (None with the grid backend).
+    exact: Option<Box<ExactBrt<D::State, K>>>,
     since_replan: usize,
     steps: u64,
     last_u: f64,
@@ -246,11 +287,25 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         if !(s.solver.cfl > 0.0 && s.solver.cfl <= 1.0) {
             return bad("cfl", "in (0, 1]");
         }
-        for n in [N0, N1, N2].iter().take(D::State::DIM) {
-            if *n < s.solver.scheme.min_nodes() {
+        if s.brt == BrtBackend::Grid {
+            if D::State::DIM > 3 {
+                return Err(PolicyError::GridDimension { dim: D::State::DIM });
+            }
+            for n in [N0, N1, N2].iter().take(D::State::DIM) {
+                if *n < s.solver.scheme.min_nodes() {
+                    return bad(
+                        "grid",
+                        "at least the scheme's stencil width of nodes per axis",
+                    );
+                }
+            }
+        } else {
+            let steps = Self::exact_steps(s);
+            if steps == 0 || steps > K {
                 return bad(
-                    "grid",
-                    "at least the scheme's stencil width of nodes per axis",
+                    "brt_horizon_factor",
+                    "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
+                     (exact backend)",
                 );
             }
         }
@@ -272,7 +327,10 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         if !(goal_radius.is_finite() && goal_radius > 0.0) {
             return bad("target_radius", "a finite radius > 0");
         }
-        let solver = HjSolver::new().map_err(PolicyError::Brt)?;
+        let (solver, exact) = match s.brt {
+            BrtBackend::Grid => (Some(HjSolver::new().map_err(PolicyError::Brt)?), None),
+            BrtBackend::Exact => (None, Some(Box::new(ExactBrt::new()))),
+        };
         Ok(Self {
             dynamics,
             settings,
@@ -281,6 +339,7 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             tube: ForwardTube::new(),
             it: IntermediateTarget::new(),
             solver,
+            exact,
             since_replan: 0,
             steps: 0,
             last_u: 0.0,
@@ -292,6 +351,16 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             box_hi: D::State::ZERO,
             x_int: D::State::ZERO,
         })
+    }
+
+    /// The exact backend's horizon: round(brt_horizon_factor k) steps.
+    fn exact_steps(s: &ZonoReachSettings) -> usize {
+        let steps = (s.brt_horizon_factor * s.k as f64).round();
+        if steps.is_finite() && steps >= 0.0 && steps <= K as f64 {
+            steps as usize
+        } else {
+            usize::MAX
+        }
     }
 
     /// The settings.
@@ -390,6 +459,21 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             .dynamics
             .linearize(x_int, self.last_u)
             .map_err(PolicyError::Model)?;
+        if let Some(exact) = self.exact.as_deref_mut() {
+            // The exact backend: the same model (at x_int, exact ZOH with dt), the same target
+            // ball; V and grad V are evaluated at each step's state.
+            let model = discretize(&brt_model, s.dt).map_err(PolicyError::Discretize)?;
+            let rule = if s.brt_early_stop {
+                HorizonRule::FirstReach
+            } else {
+                HorizonRule::Full
+            };
+            exact
+                .prepare(&model, input, x_int, radius, Self::exact_steps(&s), rule)
+                .map_err(PolicyError::Exact)?;
+            self.after_replan();
+            return Ok(());
+        }
         let problem = BrtProblem {
             model: brt_model,
             input,
@@ -408,9 +492,17 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
                 None
             },
         };
-        self.solver
-            .solve(&problem, &s.solver)
-            .map_err(PolicyError::Brt)?;
+        if let Some(solver) = self.solver.as_mut() {
+            solver
+                .solve(&problem, &s.solver)
+                .map_err(PolicyError::Brt)?;
+        }
+        self.after_replan();
+        Ok(())
+    }
+
+    /// Bookkeeping after a replan: the count and the progress watch.
+    fn after_replan(&mut self) {
         self.replans += 1;
         // Progress watch: the FRT's closest approach to the target.
         let d = self.it.distance;
@@ -423,7 +515,6 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             self.growth = 0;
         }
         self.last_distance = d;
-        Ok(())
     }
 
     /// One control step at state `x`: replans every n_c steps (the first call replans), then
@@ -440,7 +531,25 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             self.replan(x)?;
         }
         let input = self.dynamics.input_box();
-        let (raw, value, switching, source) = match self.solver.query(x) {
+        let query = match (&self.solver, self.exact.as_deref()) {
+            (Some(solver), _) => solver.query(x),
+            (None, Some(exact)) => {
+                // V and grad V at x from the exact value; eq. (21) below, as for the grid.
+                let q = exact.query(x).map_err(PolicyError::Exact)?;
+                Ok(crate::hj::BrtQuery {
+                    value: q.value,
+                    grad: q.grad,
+                    control: f64::NAN, // the command is formed below, with B at x
+                    membership: if q.value <= 0.0 {
+                        TubeMembership::InTube
+                    } else {
+                        TubeMembership::NotInTube
+                    },
+                })
+            }
+            (None, None) => Err(QueryError::NotSolved),
+        };
+        let (raw, value, switching, source) = match query {
             Ok(q) => {
                 let b = self.dynamics.jacobians(x, self.last_u).1;
                 let source = match q.membership {

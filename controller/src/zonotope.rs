@@ -401,13 +401,24 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
     /// enumerated (p, p(p-1)/2, ... of them for n = 2, 3, ...). Only meaningful for y inside Z.
     #[must_use]
     pub fn depth(&self, y: V) -> f64 {
+        self.depth_normal(y).0
+    }
+
+    /// [`ZonoRef::depth`] and the unit outward normal of the nearest facet (sign chosen so that
+    /// it points from the centre's side to y's side, n.(y - c) >= 0): the gradient with
+    /// respect to y of the signed distance -depth inside Z (a one-sided choice where two facets
+    /// are equally near; the first in lexicographic order of generator indices wins). The normal
+    /// is zero when Z has no interior. Cost: C(p, n-1) facets of O(p) each.
+    #[must_use]
+    pub fn depth_normal(&self, y: V) -> (f64, V) {
         let n = V::DIM;
         let p = self.generators.len();
         if p + 1 < n {
-            return 0.0;
+            return (0.0, V::ZERO);
         }
         let rel = y - self.center;
         let mut best = f64::INFINITY;
+        let mut best_normal = V::ZERO;
         let mut idx = [0usize; MAX_DIM];
         let k = n - 1;
         for (i, slot) in idx.iter_mut().enumerate().take(k) {
@@ -426,13 +437,22 @@ impl<'a, V: Vector> ZonoRef<'a, V> {
                 for &g in self.generators {
                     h += nh.dot(g).abs();
                 }
-                best = best.min(h - nh.dot(rel).abs());
+                let along = nh.dot(rel);
+                let d = h - along.abs();
+                if d < best {
+                    best = d;
+                    best_normal = if along < 0.0 { -nh } else { nh };
+                }
             }
             // Next combination of k indices out of p, in lexicographic order.
             let mut j = k;
             loop {
                 if j == 0 {
-                    return if best.is_finite() { best.max(0.0) } else { 0.0 };
+                    return if best.is_finite() {
+                        (best.max(0.0), best_normal)
+                    } else {
+                        (0.0, V::ZERO)
+                    };
                 }
                 j -= 1;
                 if idx[j] < p - k + j {

@@ -30,6 +30,8 @@ pub enum SystemId {
     PendulumAsPrinted = 3,
     /// Eq. (25).
     Dubins = 4,
+    /// A chain of four integrators (n = 4).
+    QuadIntegrator = 5,
 }
 
 /// The header of every message (24 bytes).
@@ -139,6 +141,7 @@ impl SystemId {
             SystemKind::Pendulum => Self::Pendulum,
             SystemKind::PendulumAsPrinted => Self::PendulumAsPrinted,
             SystemKind::Dubins => Self::Dubins,
+            SystemKind::QuadIntegrator => Self::QuadIntegrator,
         }
     }
 }

@@ -10,6 +10,6 @@ pub mod scenario;
 
 pub use linalg::{Matrix, Vector};
 pub use model::{
-    DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError, Pendulum,
-    PendulumGravity, wrap_angle,
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError,
+    Pendulum, PendulumGravity, wrap_angle,
 };

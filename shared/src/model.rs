@@ -7,7 +7,7 @@
 use crate::linalg::{Matrix, Vector};
 use core::f64::consts::{PI, TAU};
 use core::fmt;
-use glam::{DMat2, DMat3, DVec2, DVec3};
+use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, DVec4};
 
 /// A typed error for an invalid model parameter, state or input set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -270,6 +270,58 @@ impl Dynamics for DoubleIntegrator {
         (
             DMat2::from_cols(DVec2::ZERO, DVec2::new(1.0, 0.0)),
             DVec2::new(0.0, 1.0),
+        )
+    }
+
+    fn input_box(&self) -> InputBox {
+        InputBox {
+            lo: -self.u_max,
+            hi: self.u_max,
+        }
+    }
+}
+
+/// A chain of four integrators (not in the paper; the higher-dimensional linear system of the
+/// exact BRT backend, issue 8): x1' = x2, x2' = x3, x3' = x4, x4' = u, |u| <= u_max
+/// (position, velocity, acceleration, jerk; u is the snap).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainOfIntegrators4 {
+    u_max: f64,
+}
+
+impl ChainOfIntegrators4 {
+    /// With input bound `u_max` > 0.
+    pub fn new(u_max: f64) -> Result<Self, ModelError> {
+        Ok(Self {
+            u_max: check_positive("chain of integrators u_max", u_max)?,
+        })
+    }
+}
+
+impl Default for ChainOfIntegrators4 {
+    /// U = [-1, 1].
+    fn default() -> Self {
+        Self { u_max: 1.0 }
+    }
+}
+
+impl Dynamics for ChainOfIntegrators4 {
+    type State = DVec4;
+
+    fn name(&self) -> &'static str {
+        "quad-integrator"
+    }
+
+    #[inline]
+    fn f(&self, x: DVec4, u: f64) -> DVec4 {
+        DVec4::new(x.y, x.z, x.w, u)
+    }
+
+    #[inline]
+    fn jacobians(&self, _x: DVec4, _u: f64) -> (DMat4, DVec4) {
+        (
+            DMat4::from_cols(DVec4::ZERO, DVec4::X, DVec4::Y, DVec4::Z),
+            DVec4::W,
         )
     }
 
@@ -582,6 +634,18 @@ mod tests {
                 ],
             );
         }
+        check_jacobians(
+            &ChainOfIntegrators4::default(),
+            &[
+                (DVec4::new(0.5, 0.25, -0.1, 0.2), 0.3),
+                (DVec4::new(-1.0, 2.0, 3.0, -4.0), -1.0),
+            ],
+        );
+        assert_eq!(
+            ChainOfIntegrators4::default().f(DVec4::new(1.0, 2.0, 3.0, 4.0), -1.0),
+            DVec4::new(2.0, 3.0, 4.0, -1.0)
+        );
+        assert!(ChainOfIntegrators4::new(0.0).is_err());
         check_jacobians(
             &DubinsCar::default(),
             &[

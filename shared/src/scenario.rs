@@ -5,7 +5,9 @@
 //! may be omitted, and then the preset named by `--scenario` (or the file's `system`) supplies it.
 //! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering="low-pass"`.
 
-use crate::model::{DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity};
+use crate::model::{
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
+};
 use core::fmt;
 use serde::{Deserialize, Serialize};
 
@@ -21,6 +23,9 @@ pub enum SystemKind {
     PendulumAsPrinted,
     /// Eq. (25).
     Dubins,
+    /// A chain of four integrators (n = 4; not in the paper): the higher-dimensional linear
+    /// system of the exact BRT backend (issue 8). The grid backend cannot run it.
+    QuadIntegrator,
 }
 
 impl SystemKind {
@@ -29,11 +34,13 @@ impl SystemKind {
     pub fn dim(self) -> usize {
         match self {
             Self::Dubins => 3,
+            Self::QuadIntegrator => 4,
             _ => 2,
         }
     }
 
-    /// The scenario name (`double-integrator`, `pendulum`, `pendulum-as-printed`, `dubins`).
+    /// The scenario name (`double-integrator`, `pendulum`, `pendulum-as-printed`, `dubins`,
+    /// `quad-integrator`).
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
@@ -41,6 +48,7 @@ impl SystemKind {
             Self::Pendulum => "pendulum",
             Self::PendulumAsPrinted => "pendulum-as-printed",
             Self::Dubins => "dubins",
+            Self::QuadIntegrator => "quad-integrator",
         }
     }
 
@@ -52,6 +60,7 @@ impl SystemKind {
             Self::Pendulum,
             Self::PendulumAsPrinted,
             Self::Dubins,
+            Self::QuadIntegrator,
         ]
         .into_iter()
         .find(|k| k.name() == name)
@@ -113,6 +122,28 @@ pub enum IntegratorName {
     Rk3,
 }
 
+/// How the backward reachable tube (Algorithm 1, lines 10-12) is evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BrtBackendName {
+    /// The paper's HJ grid solver around x_int (n <= 3). The default.
+    Grid,
+    /// Grid-free: the exact reach value of the discretised linear model and its gradient at the
+    /// current state only, from the zonotopes (issue 8; any n <= 4).
+    Exact,
+}
+
+impl BrtBackendName {
+    /// The setting's name (`grid`, `exact`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Grid => "grid",
+            Self::Exact => "exact",
+        }
+    }
+}
+
 /// Settings of the ZonoReach policy (see `controller::policy::ZonoReachSettings`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -131,6 +162,8 @@ pub struct ZonoReachConfig {
     pub brt_horizon_factor: f64,
     /// Stop the BRT solve once the current state is in the tube.
     pub brt_early_stop: bool,
+    /// BRT backend: the HJ grid (the paper) or the grid-free exact value (`--brt`).
+    pub brt: BrtBackendName,
     /// BRT upwind scheme.
     pub scheme: SchemeName,
     /// BRT time integrator.
@@ -202,6 +235,7 @@ impl ScenarioConfig {
     #[must_use]
     pub fn preset(system: SystemKind) -> Self {
         let zr = |k, n_c, r_int| ZonoReachConfig {
+            brt: BrtBackendName::Grid,
             k,
             n_c,
             intermediate_radius: r_int,
@@ -256,6 +290,22 @@ impl ScenarioConfig {
                 model: model(1.0),
                 zonoreach: zr(40, 10, 0.05),
             },
+            // Our choice (not in the paper): from rest at x1 = 1 to the ball of radius 0.1 around
+            // the origin of the full 4-D state. With dt = 0.02 the horizon k = 50 covers 1 s of
+            // look-ahead; n_c = 5 replans every 0.1 s. Exact backend only.
+            SystemKind::QuadIntegrator => Self {
+                system,
+                x0: vec![1.0, 0.0, 0.0, 0.0],
+                target: vec![0.0, 0.0, 0.0, 0.0],
+                target_radius: 0.1,
+                dt: 0.02,
+                time_limit: 20.0,
+                model: model(1.0),
+                zonoreach: ZonoReachConfig {
+                    brt: BrtBackendName::Exact,
+                    ..zr(50, 5, 0.02)
+                },
+            },
         }
     }
 
@@ -276,7 +326,7 @@ impl ScenarioConfig {
                 "scenario",
                 format!(
                     "unknown scenario '{scenario}'; use double-integrator, pendulum, \
-                     pendulum-as-printed or dubins"
+                     pendulum-as-printed, dubins or quad-integrator"
                 ),
             )
         })?;
@@ -385,6 +435,28 @@ impl ScenarioConfig {
         if z.unreachable_patience == 0 {
             return Err(err("zonoreach.unreachable_patience", "must be at least 1"));
         }
+        if z.brt == BrtBackendName::Grid && n > 3 {
+            return Err(err(
+                "zonoreach.brt",
+                format!(
+                    "the grid backend supports states of dimension 2 and 3; the {} state has \
+                     {n}: use brt = \"exact\" (--brt exact)",
+                    self.system.name()
+                ),
+            ));
+        }
+        if z.brt == BrtBackendName::Exact {
+            let steps = (z.brt_horizon_factor * z.k as f64).round();
+            if !(1.0..=MAX_FRT_STEPS as f64).contains(&steps) {
+                return Err(err(
+                    "zonoreach.brt_horizon_factor",
+                    format!(
+                        "the exact backend's horizon is round(brt_horizon_factor * k) = {steps} \
+                         steps; it must be between 1 and the compiled capacity {MAX_FRT_STEPS}"
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -398,6 +470,9 @@ impl ScenarioConfig {
                 self.pendulum().map(|_| ()).map_err(map)
             }
             SystemKind::Dubins => DubinsCar::new(self.model.speed, self.model.u_max)
+                .map(|_| ())
+                .map_err(map),
+            SystemKind::QuadIntegrator => ChainOfIntegrators4::new(self.model.u_max)
                 .map(|_| ())
                 .map_err(map),
         }
@@ -497,6 +572,16 @@ mod tests {
             pp.pendulum().unwrap().gravity_model(),
             PendulumGravity::AsPrinted
         );
+        assert_eq!(
+            di.zonoreach.brt,
+            BrtBackendName::Grid,
+            "grid is the default"
+        );
+        let e = ScenarioConfig::load("double-integrator", None, &["zonoreach.brt=exact".into()])
+            .unwrap();
+        assert_eq!(e.zonoreach.brt, BrtBackendName::Exact);
+        let q = ScenarioConfig::load("quad-integrator", None, &[]).unwrap();
+        assert_eq!((q.x0.len(), q.zonoreach.brt), (4, BrtBackendName::Exact));
         let d = ScenarioConfig::load("dubins", None, &[]).unwrap();
         assert_eq!(
             (d.zonoreach.k, d.zonoreach.n_c, d.target_radius, d.x0.len()),
@@ -563,5 +648,20 @@ mod tests {
                 .contains("unknown scenario")
         );
         assert!(e(None, &["model.u_max=0"]).contains("model.u_max"));
+        assert!(
+            e(None, &["zonoreach.brt=hj"]).contains("brt")
+                || e(None, &["zonoreach.brt=hj"]).contains("unknown variant")
+        );
+        assert!(
+            e(
+                None,
+                &["zonoreach.brt=exact", "zonoreach.brt_horizon_factor=3"]
+            )
+            .contains("zonoreach.brt_horizon_factor")
+        );
+        let q = ScenarioConfig::load("quad-integrator", None, &["zonoreach.brt=grid".into()])
+            .unwrap_err();
+        assert_eq!(q.field, "zonoreach.brt");
+        assert!(q.to_string().contains("exact"), "{q}");
     }
 }

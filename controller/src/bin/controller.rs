@@ -476,6 +476,9 @@ fn main() -> ExitCode {
         let report = if cfg.system == SystemKind::Dubins {
             let mut p = harness::build_3d(&cfg, args.policy)?;
             run(p.as_mut(), &cfg, &args, &node, &icfg)
+        } else if cfg.system == SystemKind::QuadIntegrator {
+            let mut p = harness::build_4d(&cfg, args.policy)?;
+            run(p.as_mut(), &cfg, &args, &node, &icfg)
         } else {
             let mut p = harness::build_2d(&cfg, args.policy)?;
             run(p.as_mut(), &cfg, &args, &node, &icfg)

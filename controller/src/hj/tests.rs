@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::discretize::discretize;
-use crate::exact::ExactValue;
+use crate::exact::{ExactBrt, HorizonRule};
 use glam::{DVec2, DVec3};
 use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
 
@@ -22,33 +22,31 @@ fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
     }
 }
 
-/// Exact value of the discretised problem with a fine ZOH step (reference for the grid).
+/// Exact value of the discretised problem with a fine ZOH step (reference for the grid): the
+/// exact BRT backend itself over the whole horizon.
 struct Reference<V: Vector> {
-    exact: Box<ExactValue<V, 512>>,
-    model: crate::discretize::DiscreteModel<V>,
-    k: usize,
-    input: InputBox,
-    center: V,
-    radius: f64,
+    exact: Box<ExactBrt<V, 512>>,
 }
 
 impl<V: Vector> Reference<V> {
     fn new(p: &BrtProblem<V>, dt: f64) -> Self {
         let k = (p.horizon / dt).round() as usize;
-        Self {
-            exact: Box::new(ExactValue::new()),
-            model: discretize(&p.model, p.horizon / k as f64).unwrap(),
-            k,
-            input: p.input,
-            center: p.target_center,
-            radius: p.target_radius,
-        }
+        let model = discretize(&p.model, p.horizon / k as f64).unwrap();
+        let mut exact = Box::new(ExactBrt::new());
+        exact
+            .prepare(
+                &model,
+                p.input,
+                p.target_center,
+                p.target_radius,
+                k,
+                HorizonRule::Full,
+            )
+            .unwrap();
+        Self { exact }
     }
     fn value(&mut self, x: V) -> f64 {
-        self.exact
-            .value(&self.model, self.input, self.k, x, self.center, self.radius)
-            .unwrap()
-            .0
+        self.exact.query(x).unwrap().value
     }
 }
 

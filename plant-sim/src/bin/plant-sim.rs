@@ -32,7 +32,7 @@ use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -577,6 +577,9 @@ fn main() -> ExitCode {
                 .map_err(|e| e.to_string())
                 .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
             SystemKind::Dubins => DubinsCar::new(m.speed, m.u_max)
+                .map_err(|e| e.to_string())
+                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
+            SystemKind::QuadIntegrator => ChainOfIntegrators4::new(m.u_max)
                 .map_err(|e| e.to_string())
                 .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
         };

@@ -46,6 +46,10 @@ pub struct RunArgs {
     /// Override one value (repeatable), as for `simulate`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// ZonoReach's BRT backend: shorthand for --set zonoreach.brt=grid|exact (passed to the
+    /// controller as that --set).
+    #[arg(long, value_enum)]
+    brt: Option<crate::simulate::BrtArg>,
     /// Output directory (default out/<scenario>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -307,7 +311,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
-    let config = load_config(&args.scenario, args.config.as_deref(), &args.set)?;
+    let set = crate::simulate::with_brt(&args.set, args.brt);
+    let config = load_config(&args.scenario, args.config.as_deref(), &set)?;
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
     if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
@@ -360,7 +365,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         common.push("--config".into());
         common.push(c.display().to_string());
     }
-    for s in &args.set {
+    for s in &set {
         common.push("--set".into());
         common.push(s.clone());
     }

@@ -1,6 +1,6 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use glam::DVec2;
 use serde_json::{Value, json};
 use std::error::Error;
@@ -15,7 +15,8 @@ use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 /// Arguments of `zonoreach simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins.
+    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
+    /// quad-integrator (exact backend only).
     scenario: String,
     /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
     #[arg(long)]
@@ -23,6 +24,10 @@ pub struct SimulateArgs {
     /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt=grid|exact (applied
+    /// after the --set values).
+    #[arg(long, value_enum)]
+    brt: Option<BrtArg>,
     /// Output directory (default out/<scenario>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -33,6 +38,28 @@ pub struct SimulateArgs {
     /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
     #[arg(long, default_value = "zonoreach")]
     policy: String,
+}
+
+/// The `--brt` flag of `simulate`, `run` and `compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BrtArg {
+    /// The HJ grid solver (the paper; the default of the paper's scenarios).
+    Grid,
+    /// The grid-free exact value of the linear model at the current state.
+    Exact,
+}
+
+/// The `--set` list with `--brt` appended as `zonoreach.brt=...` (so the flag wins).
+pub fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
+    let mut out = set.to_vec();
+    if let Some(b) = brt {
+        let name = match b {
+            BrtArg::Grid => "grid",
+            BrtArg::Exact => "exact",
+        };
+        out.push(format!("zonoreach.brt={name}"));
+    }
+    out
 }
 
 /// Loads and validates the configuration of a run.
@@ -168,7 +195,8 @@ pub fn summary(e: &Experiment) -> Value {
 /// # Errors
 /// Bad configuration or an unwritable output directory, before any work.
 pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
-    let config = load_config(&args.scenario, args.config.as_deref(), &args.set)?;
+    let set = with_brt(&args.set, args.brt);
+    let config = load_config(&args.scenario, args.config.as_deref(), &set)?;
     let dir = args
         .out
         .clone()
