@@ -264,27 +264,55 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
         let mut best_dir = if d0 > 0.0 { e / d0 } else { V::ZERO };
         let mut best_y = x;
         if d0 > 0.0 && !(first_reach && d0 <= r) {
-            let mut warm = None;
-            let mut gen_scale = 0.0;
-            for j in 1..=self.steps {
-                let Some(frs0) = self.tube.frs(j) else {
-                    return Err(ExactError::NotPrepared);
-                };
-                gen_scale += frs0.generators[j - 1].norm_l1();
-                let y = self.powers[j - 1] * x + frs0.center;
-                let z = ZonoRef::new(self.center, frs0.generators);
-                let scale = (y - self.center).length() + gen_scale;
-                let q = z.distance_query(y, warm, Some(scale))?;
-                warm = if q.inside { None } else { Some(-q.direction) };
-                if q.distance < best_d {
-                    best_j = j;
-                    best_d = q.distance;
-                    best_dir = q.direction;
-                    best_y = y;
+            // Pass 1 (first-reach rule): the first j within r. Pass 2 (full rule, or no step
+            // reaches): the j of least distance. A step is skipped without GJK when the
+            // separating-hyperplane bound d.(y - x_int) - sum |d.g_i| <= dist(y, Z_j) (d the
+            // last unit direction from Z to the query point) already rules it out.
+            let passes: &[bool] = if first_reach {
+                &[true, false]
+            } else {
+                &[false]
+            };
+            for &reach_pass in passes {
+                let mut warm: Option<V> = None;
+                let mut bound_dir = best_dir;
+                let mut gen_scale = 0.0;
+                for j in 1..=self.steps {
+                    let Some(frs0) = self.tube.frs(j) else {
+                        return Err(ExactError::NotPrepared);
+                    };
+                    gen_scale += frs0.generators[j - 1].norm_l1();
+                    let y = self.powers[j - 1] * x + frs0.center;
+                    let z = ZonoRef::new(self.center, frs0.generators);
+                    let lower = bound_dir.dot(y - self.center)
+                        - frs0
+                            .generators
+                            .iter()
+                            .map(|g| bound_dir.dot(*g).abs())
+                            .sum::<f64>();
+                    let cut = if reach_pass { r } else { best_d };
+                    if lower > cut * (1.0 + 1e-12) {
+                        continue;
+                    }
+                    let scale = (y - self.center).length() + gen_scale;
+                    let q = z.distance_query(y, warm, Some(scale))?;
+                    warm = if q.inside { None } else { Some(-q.direction) };
+                    if !q.inside {
+                        bound_dir = q.direction;
+                    }
+                    if q.distance < best_d && (!reach_pass || q.distance <= r) {
+                        best_j = j;
+                        best_d = q.distance;
+                        best_dir = q.direction;
+                        best_y = y;
+                    }
+                    // Nothing later can beat 0 (ties go to the earliest j); the first-reach
+                    // pass stops at the first step within r.
+                    if q.inside || (reach_pass && q.distance <= r) {
+                        break;
+                    }
                 }
-                // Nothing later can beat 0 (ties go to the earliest j); the first-reach rule
-                // stops at the first step within r.
-                if q.inside || (first_reach && q.distance <= r) {
+                if reach_pass && best_j > 0 {
                     break;
                 }
             }

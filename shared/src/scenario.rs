@@ -291,19 +291,22 @@ impl ScenarioConfig {
                 zonoreach: zr(40, 10, 0.05),
             },
             // Our choice (not in the paper): from rest at x1 = 1 to the ball of radius 0.1 around
-            // the origin of the full 4-D state. With dt = 0.02 the horizon k = 50 covers 1 s of
-            // look-ahead; n_c = 5 replans every 0.1 s. Exact backend only.
+            // the origin of the full 4-D state, |u| <= 1. dt = 0.04 with k = 30 gives 1.2 s of
+            // look-ahead in 30 zonotopes (a 4-D FRS costs more GJK work than a 2-D one, and the
+            // replan target is 50 us); n_c = 3 replans every 0.12 s. Exact backend only. Tried:
+            // dt 0.02 / k 50 / n_c 5 reaches at 6.10 s with 113 us replans; dt 0.04 / k 25 at
+            // 6.16-6.28 s; dt 0.04 / k 30 / n_c 3 at 4.52 s.
             SystemKind::QuadIntegrator => Self {
                 system,
                 x0: vec![1.0, 0.0, 0.0, 0.0],
                 target: vec![0.0, 0.0, 0.0, 0.0],
                 target_radius: 0.1,
-                dt: 0.02,
+                dt: 0.04,
                 time_limit: 20.0,
                 model: model(1.0),
                 zonoreach: ZonoReachConfig {
                     brt: BrtBackendName::Exact,
-                    ..zr(50, 5, 0.02)
+                    ..zr(30, 3, 0.02)
                 },
             },
         }

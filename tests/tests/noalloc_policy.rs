@@ -9,8 +9,9 @@ use glam::{DVec2, DVec3};
 use zonoreach_controller::experiment::policy_settings;
 use zonoreach_controller::policy::ZonoReach;
 use zonoreach_plant_sim::Plant;
+use zonoreach_shared::scenario::BrtBackendName;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]
@@ -63,4 +64,32 @@ fn a_whole_run_of_every_scenario_allocates_nothing() {
     assert!(reached && steps > 100);
     assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
     let _ = (DVec2::ZERO, DVec3::ZERO);
+}
+
+#[test]
+fn a_whole_run_with_the_exact_backend_allocates_nothing() {
+    // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
+    // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).
+    let exact = |mut c: ScenarioConfig| {
+        c.zonoreach.brt = BrtBackendName::Exact;
+        c
+    };
+    let c = exact(ScenarioConfig::preset(SystemKind::DoubleIntegrator));
+    let (n, steps, reached) = run::<_, 1, 1, 1>(DoubleIntegrator::default(), &c);
+    assert!(reached && steps > 100);
+    assert_eq!(n, 0, "double integrator: {n} allocations in {steps} steps");
+    for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
+        let c = exact(ScenarioConfig::preset(system));
+        let (n, steps, _) = run::<_, 1, 1, 1>(c.pendulum().unwrap(), &c);
+        assert!(steps > 30);
+        assert_eq!(n, 0, "{system:?}: {n} allocations in {steps} steps");
+    }
+    let c = exact(ScenarioConfig::preset(SystemKind::Dubins));
+    let (n, steps, reached) = run::<_, 1, 1, 1>(DubinsCar::default(), &c);
+    assert!(reached && steps > 100);
+    assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
+    let c = ScenarioConfig::preset(SystemKind::QuadIntegrator);
+    let (n, steps, _) = run::<_, 1, 1, 1>(ChainOfIntegrators4::default(), &c);
+    assert!(steps > 100);
+    assert_eq!(n, 0, "quad integrator: {n} allocations in {steps} steps");
 }

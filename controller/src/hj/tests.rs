@@ -593,3 +593,60 @@ fn workspace_bytes_match_the_documented_table() {
         5_250_560
     );
 }
+
+#[test]
+fn exact_backend_control_agrees_with_the_weno5_grid() {
+    // Issue 8: the exact backend's command (eq. 21 from its gradient, the policy's dt = 0.01 and
+    // horizon 0.5 s = 50 steps, the whole horizon as the grid without early stop) against the
+    // grid's (WENO5 + RK3, 201 x 201 nodes on [-1, 1]^2), at every node within 0.5 of the target
+    // where both |B^T grad V| exceed 5 % of their maxima (away from the switching surface and
+    // from the flat interior). Required: the same command at >= 97 % of those nodes.
+    let p = di_problem(0.5);
+    let mut s = HjSolver::<DVec2, 201, 201>::new().unwrap();
+    s.solve(&p, &SolverSettings::default()).unwrap();
+    let model = discretize(&p.model, 0.01).unwrap();
+    let mut exact = Box::new(ExactBrt::<DVec2, 64>::new());
+    exact
+        .prepare(
+            &model,
+            p.input,
+            p.target_center,
+            p.target_radius,
+            50,
+            HorizonRule::Full,
+        )
+        .unwrap();
+    let b = p.model.b;
+    let mut rows = std::vec::Vec::new();
+    for i in 0..201 {
+        for j in 0..201 {
+            let x = s.node_position([i, j, 0]);
+            if x.length() <= 0.5 {
+                let q = s.query(x).unwrap();
+                let e = exact.query(x).unwrap();
+                rows.push((
+                    b.dot(q.grad),
+                    b.dot(e.grad),
+                    q.control,
+                    bang_bang(b, e.grad, p.input),
+                ));
+            }
+        }
+    }
+    let gmax = rows.iter().fold(0.0_f64, |m, r| m.max(r.0.abs()));
+    let emax = rows.iter().fold(0.0_f64, |m, r| m.max(r.1.abs()));
+    let (mut agree, mut total) = (0, 0);
+    for &(g, e, ug, ue) in &rows {
+        if g.abs() > 0.05 * gmax && e.abs() > 0.05 * emax {
+            total += 1;
+            agree += usize::from(ug == ue);
+        }
+    }
+    let frac = agree as f64 / total as f64;
+    eprintln!(
+        "exact vs WENO5 201^2 grid: same command at {agree} of {total} nodes ({:.1} %)",
+        100.0 * frac
+    );
+    assert!(total > 2000, "{total}");
+    assert!(frac >= 0.97, "agreement {frac}");
+}
