@@ -44,8 +44,11 @@
 //!
 //! # Cost and memory
 //! [`ExactBrt::prepare`] (once per replan) is O(K) matrix products; [`ExactBrt::query`] (every
-//! step) is one GJK projection per step j up to the selected one, O(j n) per GJK iteration, plus
-//! a facet enumeration (C(j, n-1) facets) only when the distance is exactly 0. Nothing is
+//! step) is at most one GJK projection per step j up to the selected one, O(j n) per GJK
+//! iteration; a step whose separating-hyperplane lower bound (from the last GJK direction)
+//! already exceeds the cut-off (r in the first-reach pass, the best distance so far otherwise)
+//! is skipped in O(j n) without GJK. A facet enumeration (C(j, n-1) facets) is needed only when
+//! the distance is exactly 0. Nothing is
 //! allocated; `size_of::<ExactBrt<V, K>>()` is about K (n^2 + 2 n + 1) * 8 bytes (16 KiB for
 //! n = 2 and K = 128, 34 KiB for n = 4).
 
