@@ -573,7 +573,8 @@ mod tests {
         assert_eq!(h.quantile_us(1.0), 1000.0);
         let mut small = Histogram::new();
         small.record(Duration::from_nanos(1234));
-        assert!((small.quantile_us(0.5) - 1.24).abs() < 1e-9);
+        // The bucket edge (1.24 µs) is capped by the exact maximum.
+        assert!((small.quantile_us(0.5) - 1.234).abs() < 1e-9);
         let mut big = Histogram::new();
         big.record(Duration::from_secs(2));
         assert_eq!(big.quantile_us(0.5), 2e6);
