@@ -39,25 +39,33 @@ fn same_as_simulate(scenario: &str) {
 }
 
 fn same_as_simulate_with(scenario: &str, policy: &str, runs: usize) {
-    let d = temp_dir(&format!("{scenario}-{policy}"));
+    same_as_simulate_brt(scenario, policy, runs, "grid");
+}
+
+fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
+    let d = temp_dir(&format!("{scenario}-{policy}-{brt}"));
     let (sim_dir, run_dir) = (d.join("sim"), d.join("run"));
     let (ok, sim, err) = zonoreach(&[
         "simulate",
         scenario,
         "--policy",
         policy,
+        "--brt",
+        brt,
         "--out",
         sim_dir.to_str().unwrap(),
         "--json",
     ]);
     assert!(ok, "{err}");
     for attempt in 0..runs {
-        let id = run_id(&format!("{scenario}-{policy}-{attempt}"));
+        let id = run_id(&format!("{scenario}-{policy}-{brt}-{attempt}"));
         let (ok, run, err) = zonoreach(&[
             "run",
             scenario,
             "--policy",
             policy,
+            "--brt",
+            brt,
             "--run-id",
             &id,
             "--out",
@@ -139,6 +147,13 @@ fn pendulum_as_printed_two_processes_match_simulate() {
 #[test]
 fn dubins_two_processes_match_simulate() {
     same_as_simulate("dubins");
+}
+
+#[test]
+fn exact_backend_runs_as_two_processes_and_matches_simulate() {
+    same_as_simulate_brt("double-integrator", "zonoreach", 1, "exact");
+    same_as_simulate_brt("dubins", "zonoreach", 1, "exact");
+    same_as_simulate_brt("quad-integrator", "zonoreach", 1, "exact");
 }
 
 #[test]
