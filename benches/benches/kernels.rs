@@ -8,7 +8,7 @@ use std::hint::black_box;
 use zonoreach_controller::discretize::DiscreteModel;
 use zonoreach_controller::discretize::discretize;
 use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};
-use zonoreach_controller::hj::{BrtProblem, HjSolver, SolverSettings};
+use zonoreach_controller::hj::{HjSolver, SolverSettings};
 use zonoreach_controller::zonotope::{ReductionMethod, Zonotope};
 use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
@@ -102,43 +102,11 @@ fn bench_frt(c: &mut Criterion) {
     g.finish();
 }
 
-fn di_brt_problem() -> BrtProblem<DVec2> {
-    BrtProblem {
-        model: DoubleIntegrator::default()
-            .linearize(DVec2::ZERO, 0.0)
-            .expect("valid"),
-        input: DoubleIntegrator::default().input_box(),
-        target_center: DVec2::ZERO,
-        target_radius: 0.1,
-        horizon: 0.5,
-        lo: DVec2::splat(-1.0),
-        hi: DVec2::splat(1.0),
-        periodic: [false; 3],
-        early_stop: None,
-    }
-}
-
-fn dubins_brt_problem() -> BrtProblem<DVec3> {
-    let car = DubinsCar::default();
-    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
-    BrtProblem {
-        model: car.linearize(x0, 0.0).expect("valid"),
-        input: car.input_box(),
-        target_center: x0,
-        target_radius: 0.1,
-        horizon: 0.4,
-        lo: x0 - DVec3::splat(0.5),
-        hi: x0 + DVec3::splat(0.5),
-        periodic: [false; 3],
-        early_stop: None,
-    }
-}
-
 fn bench_brt(c: &mut Criterion) {
     let settings = SolverSettings::default(); // WENO5 + RK3, CFL 0.75
     let mut g = c.benchmark_group("brt_solve");
     g.sample_size(10);
-    let di = di_brt_problem();
+    let di = zonoreach_benches::di_brt_problem();
     let mut s51 = HjSolver::<DVec2, 51, 51>::new().expect("2-D");
     g.bench_function("double-integrator/51x51/weno5-rk3", |b| {
         b.iter(|| s51.solve(black_box(&di), &settings).expect("solves"))
@@ -147,7 +115,7 @@ fn bench_brt(c: &mut Criterion) {
     g.bench_function("double-integrator/101x101/weno5-rk3", |b| {
         b.iter(|| s101.solve(black_box(&di), &settings).expect("solves"))
     });
-    let du = dubins_brt_problem();
+    let du = zonoreach_benches::dubins_brt_problem();
     let mut s21 = HjSolver::<DVec3, 21, 21, 21>::new().expect("3-D");
     g.bench_function("dubins/21^3/weno5-rk3", |b| {
         b.iter(|| s21.solve(black_box(&du), &settings).expect("solves"))

@@ -11,10 +11,9 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
-use zonoreach_controller::hj::{BrtProblem, HjSolver, SolverSettings};
+use zonoreach_controller::hj::{HjSolver, SolverSettings};
 use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
 
 /// Times only the steps that replan (`replan = true`) or only the others, over `iters` of them.
 fn policy_steps<V: zonoreach_shared::Vector>(
@@ -174,38 +173,6 @@ fn bench_ipc(c: &mut Criterion) {
     g.finish();
 }
 
-fn di_problem() -> BrtProblem<DVec2> {
-    BrtProblem {
-        model: DoubleIntegrator::default()
-            .linearize(DVec2::ZERO, 0.0)
-            .expect("valid"),
-        input: DoubleIntegrator::default().input_box(),
-        target_center: DVec2::ZERO,
-        target_radius: 0.1,
-        horizon: 0.5,
-        lo: DVec2::splat(-1.0),
-        hi: DVec2::splat(1.0),
-        periodic: [false; 3],
-        early_stop: None,
-    }
-}
-
-fn dubins_problem() -> BrtProblem<DVec3> {
-    let car = DubinsCar::default();
-    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
-    BrtProblem {
-        model: car.linearize(x0, 0.0).expect("valid"),
-        input: car.input_box(),
-        target_center: x0,
-        target_radius: 0.1,
-        horizon: 0.4,
-        lo: x0 - DVec3::splat(0.5),
-        hi: x0 + DVec3::splat(0.5),
-        periodic: [false; 3],
-        early_stop: None,
-    }
-}
-
 macro_rules! scale2 {
     ($g:expr, $p:expr, $s:expr, $($n:literal),*) => {$(
         let mut solver = HjSolver::<DVec2, $n, $n>::new().expect("2-D");
@@ -228,9 +195,9 @@ fn bench_brt_scaling(c: &mut Criterion) {
     let settings = SolverSettings::default();
     let mut g = c.benchmark_group("brt_scaling_nodes");
     g.sample_size(10);
-    let di = di_problem();
+    let di = zonoreach_benches::di_brt_problem();
     scale2!(g, &di, &settings, 21, 31, 41, 61, 81, 101);
-    let du = dubins_problem();
+    let du = zonoreach_benches::dubins_brt_problem();
     scale3!(g, &du, &settings, 11, 21, 31, 41);
     g.finish();
 }
