@@ -215,6 +215,24 @@ impl Drop for Peer {
     }
 }
 
+/// The first state on `sub` that satisfies `pred` (at most 30 s; `what` names it on failure).
+fn watch(
+    sub: &iceoryx2::port::subscriber::Subscriber<Transport, PlantState, ()>,
+    what: &str,
+    pred: &dyn Fn(&PlantState) -> bool,
+) -> PlantState {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        while let Some(s) = sub.receive().unwrap() {
+            if pred(&s) {
+                return *s;
+            }
+        }
+        assert!(Instant::now() < deadline, "never saw {what}");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
 #[test]
 fn killing_the_plant_stops_the_controller_with_the_cause() {
     let run = run_id("kill-plant");
@@ -251,16 +269,7 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
             .subscriber_builder()
             .create()
             .unwrap();
-        let deadline = Instant::now() + Duration::from_secs(30);
-        'watch: loop {
-            while let Some(s) = sub.receive().unwrap() {
-                if s.header.seq >= 20 {
-                    break 'watch;
-                }
-            }
-            assert!(Instant::now() < deadline, "the run did not get under way");
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
     }
     plant.signal(libc::SIGKILL);
     let killed = Instant::now();
@@ -385,18 +394,7 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
         .subscriber_builder()
         .create()
         .unwrap();
-    let wait_for = |what: &str, pred: &dyn Fn(&PlantState) -> bool| {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        loop {
-            while let Some(s) = sub.receive().unwrap() {
-                if pred(&s) {
-                    return *s;
-                }
-            }
-            assert!(Instant::now() < deadline, "never saw {what}");
-            std::thread::sleep(Duration::from_micros(200));
-        }
-    };
+    let wait_for = |what: &str, pred: &dyn Fn(&PlantState) -> bool| watch(&sub, what, pred);
     // Kill it once it has been commanding the plant for a while.
     let commands = peer
         .command_service(&run)
@@ -509,16 +507,7 @@ fn sigterm_to_the_launcher_stops_both_children_and_leaves_complete_files() {
             .subscriber_builder()
             .create()
             .unwrap();
-        let deadline = Instant::now() + Duration::from_secs(30);
-        'watch: loop {
-            while let Some(s) = sub.receive().unwrap() {
-                if s.header.seq >= 30 {
-                    break 'watch;
-                }
-            }
-            assert!(Instant::now() < deadline, "the run did not get under way");
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        watch(&sub, "the run under way", &|s| s.header.seq >= 30);
     }
     let children: Vec<u32> = ["plant-sim", "controller"]
         .iter()
