@@ -500,6 +500,44 @@ pub mod endpoint {
             .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))
     }
 
+    /// An opened publish-subscribe service of the contract.
+    pub type Service<T> =
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<super::Transport, T, ()>;
+
+    /// Opens (or creates) the run's two services, `zonoreach/<run-id>/state` and
+    /// `zonoreach/<run-id>/command`, with the contract's message types.
+    ///
+    /// # Errors
+    /// A message naming the service; if it exists with another message type, the peer speaks
+    /// another contract version, and the message says so.
+    pub fn services(
+        node: &Node<ipc::Service>,
+        run_id: &str,
+    ) -> Result<(Service<super::PlantState>, Service<super::Command>), String> {
+        let (state_name, command_name) = super::service_names(run_id)?;
+        let name = |s: &str| -> Result<ServiceName, String> {
+            s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
+        };
+        let incompatible = |s: &str, e: String| {
+            format!(
+                "cannot open service {s}: {e}; if it exists with another message type, the peer \
+                 speaks another contract version (this is zonoreach.*.v{})",
+                super::CONTRACT_VERSION
+            )
+        };
+        let state = node
+            .service_builder(&name(&state_name)?)
+            .publish_subscribe::<super::PlantState>()
+            .open_or_create()
+            .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
+        let command = node
+            .service_builder(&name(&command_name)?)
+            .publish_subscribe::<super::Command>()
+            .open_or_create()
+            .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
+        Ok((state, command))
+    }
+
     /// Opens this process's node `role-<run_id>` after cleaning up dead nodes of the run; fails
     /// if a live node of the same name exists (the run id is in use by another rig).
     ///

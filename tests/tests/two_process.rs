@@ -180,29 +180,11 @@ impl Peer {
     fn node(&self) -> &Node<Transport> {
         self.node.as_ref().unwrap()
     }
-    fn state_service(
-        &self,
-        run: &str,
-    ) -> iceoryx2::service::port_factory::publish_subscribe::PortFactory<Transport, PlantState, ()>
-    {
-        let (s, _) = ipc::service_names(run).unwrap();
-        self.node()
-            .service_builder(&s.as_str().try_into().unwrap())
-            .publish_subscribe::<PlantState>()
-            .open_or_create()
-            .unwrap()
+    fn state_service(&self, run: &str) -> endpoint::Service<PlantState> {
+        endpoint::services(self.node(), run).unwrap().0
     }
-    fn command_service(
-        &self,
-        run: &str,
-    ) -> iceoryx2::service::port_factory::publish_subscribe::PortFactory<Transport, Command, ()>
-    {
-        let (_, c) = ipc::service_names(run).unwrap();
-        self.node()
-            .service_builder(&c.as_str().try_into().unwrap())
-            .publish_subscribe::<Command>()
-            .open_or_create()
-            .unwrap()
+    fn command_service(&self, run: &str) -> endpoint::Service<Command> {
+        endpoint::services(self.node(), run).unwrap().1
     }
 }
 

@@ -126,27 +126,7 @@ fn run<V: Vector>(
 ) -> Result<Value, String> {
     let system = SystemId::of(cfg.system);
     let n = V::DIM;
-    let (state_name, command_name) = ipc::service_names(&args.run_id)?;
-    let name = |s: &str| -> Result<ServiceName, String> {
-        s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
-    };
-    let incompatible = |s: &str, e: String| {
-        format!(
-            "cannot open service {s}: {e}; if it exists with another message type, the peer \
-             speaks another contract version (this is zonoreach.*.v{})",
-            ipc::CONTRACT_VERSION
-        )
-    };
-    let state_svc = node
-        .service_builder(&name(&state_name)?)
-        .publish_subscribe::<PlantState>()
-        .open_or_create()
-        .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
-    let command_svc = node
-        .service_builder(&name(&command_name)?)
-        .publish_subscribe::<Command>()
-        .open_or_create()
-        .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
+    let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
     let subscriber = state_svc
         .subscriber_builder()
         .create()
