@@ -106,13 +106,8 @@ pub fn control_effort<V>(log: &[Record<V>], dt: f64) -> f64 {
 /// The (p50, p99, max) of a sample, nearest-rank; zeros when empty.
 #[must_use]
 pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
-    if sample.is_empty() {
-        return (0.0, 0.0, 0.0);
-    }
-    let mut v = sample.to_vec();
-    v.sort_by(f64::total_cmp);
-    let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
-    (rank(0.5), rank(0.99), v[v.len() - 1])
+    let p = zonoreach_shared::stats::Percentiles::of(&mut sample.to_vec());
+    (p.p50, p.p99, p.max)
 }
 
 /// Runs the closed loop until the target is reached, the policy gives up, or `time_limit`

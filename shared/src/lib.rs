@@ -8,6 +8,7 @@ pub mod linalg;
 pub mod model;
 pub mod rt;
 pub mod scenario;
+pub mod stats;
 
 pub use linalg::{Matrix, Vector};
 pub use model::{

@@ -32,6 +32,7 @@ use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::stats::Percentiles;
 use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -120,23 +121,6 @@ fn parse_args() -> Result<Args, String> {
         return Err(USAGE.into());
     }
     Ok(a)
-}
-
-/// Nearest-rank percentiles (p50, p90, p99, p99.9, max) in µs; zeros when empty.
-fn percentiles(v: &mut [f64]) -> Value {
-    if v.is_empty() {
-        return json!({ "p50": 0.0, "p90": 0.0, "p99": 0.0, "p999": 0.0, "max": 0.0, "count": 0 });
-    }
-    v.sort_by(f64::total_cmp);
-    let rank = |p: f64| v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
-    json!({
-        "p50": rank(0.5),
-        "p90": rank(0.9),
-        "p99": rank(0.99),
-        "p999": rank(0.999),
-        "max": v[v.len() - 1],
-        "count": v.len(),
-    })
 }
 
 /// Which command a period got.
@@ -339,7 +323,7 @@ fn run<D: Dynamics>(
         "deadline_overruns": log.overruns,
         "rejected_commands": log.rejected_total(),
         "rejected_by_reason": rejected,
-        "rtt_us": percentiles(&mut log.rtt_us),
+        "rtt_us": serde_json::to_value(Percentiles::of(&mut log.rtt_us)).map_err(|e| e.to_string())?,
         "rows": log.rows,
     }))
 }

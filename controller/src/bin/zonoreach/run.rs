@@ -20,6 +20,7 @@ use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
 use zonoreach_controller::sim::{Outcome, Status};
 use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::stats::Percentiles;
 
 /// Pacing of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -611,15 +612,10 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             .as_array()
             .map(|a| a.iter().filter_map(Value::as_f64).collect())
             .unwrap_or_default();
-        xs.sort_by(f64::total_cmp);
         if xs.is_empty() {
             return Value::Null;
         }
-        let rank = |p: f64| xs[((p * xs.len() as f64).ceil() as usize).clamp(1, xs.len()) - 1];
-        serde_json::json!({
-            "p50": rank(0.5), "p90": rank(0.9), "p99": rank(0.99), "p999": rank(0.999),
-            "max": xs[xs.len() - 1], "count": xs.len(),
-        })
+        serde_json::to_value(Percentiles::of(&mut xs)).unwrap_or(Value::Null)
     };
     s["latency_us"] = serde_json::json!({
         "replan": pct(&report["replan_us"]),
