@@ -226,7 +226,8 @@ fn other<E: core::fmt::Debug>(what: &str) -> impl Fn(E) -> io::Error + '_ {
 
 /// The iceoryx2 end.
 pub struct Iox {
-    node: Node<Ipc>,
+    /// Kept alive as long as its ports (the node owns the process's iceoryx2 registration).
+    _node: Node<Ipc>,
     publisher: Publisher<Ipc, PlantState, ()>,
     subscriber: Subscriber<Ipc, PlantState, ()>,
     notifier: Option<Notifier<Ipc>>,
@@ -296,19 +297,13 @@ impl Iox {
             (None, None)
         };
         Ok(Self {
-            node,
+            _node: node,
             publisher,
             subscriber,
             notifier,
             listener,
             wait,
         })
-    }
-
-    /// The node (for liveness and cleanup).
-    #[must_use]
-    pub fn node(&self) -> &Node<Ipc> {
-        &self.node
     }
 }
 
