@@ -2,7 +2,7 @@
 //! through the same harness; one table, `compare.json` (every run's summary) and `compare.svg`
 //! (all trajectories and control signals).
 
-use crate::simulate::{BrtArg, load_config, prepare_out_dir, summary, with_brt, write_atomic};
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_atomic};
 use clap::Args;
 use serde_json::{Value, json};
 use std::error::Error;
@@ -14,17 +14,8 @@ use zonoreach_controller::plot;
 /// Arguments of `zonoreach compare`.
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// double-integrator, pendulum, pendulum-as-printed, dubins, quad-integrator.
-    scenario: String,
-    /// A TOML scenario file merged over the scenario's defaults.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one value (repeatable), as for `simulate`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// ZonoReach's BRT backend: shorthand for --set zonoreach.brt=grid|exact.
-    #[arg(long, value_enum)]
-    brt: Option<BrtArg>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Output directory (default out/<scenario>/compare/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -44,13 +35,13 @@ fn ms(v: &Value) -> String {
 /// Bad configuration or an unwritable output directory (before anything runs), or a policy that
 /// cannot be built.
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
-    let set = with_brt(&args.set, args.brt);
-    let config = load_config(&args.scenario, args.config.as_deref(), &set)?;
+    let (_, config) = args.scenario.load()?;
     config.validate()?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario).join("compare"));
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out")
+            .join(&args.scenario.scenario)
+            .join("compare")
+    });
     prepare_out_dir(&dir)?;
     let mut runs = Vec::new();
     for choice in PolicyChoice::for_system(config.system) {

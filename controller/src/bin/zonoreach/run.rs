@@ -8,7 +8,7 @@
 //! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
 //! child leaves its shared memory behind) and reports what remains (`shm_files_left`).
 
-use crate::simulate::{load_config, prepare_out_dir, summary, trajectory_csv, write_atomic};
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, trajectory_csv, write_atomic};
 use clap::Args;
 use serde_json::Value;
 use std::error::Error;
@@ -36,21 +36,11 @@ pub enum Mode {
 /// Arguments of `zonoreach run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// double-integrator, pendulum, pendulum-as-printed, dubins.
-    scenario: String,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Pacing of the plant.
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     mode: Mode,
-    /// A TOML scenario file merged over the scenario's defaults.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one value (repeatable), as for `simulate`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// ZonoReach's BRT backend: shorthand for --set zonoreach.brt=grid|exact (passed to the
-    /// controller as that --set).
-    #[arg(long, value_enum)]
-    brt: Option<crate::simulate::BrtArg>,
     /// Output directory (default out/<scenario>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -322,8 +312,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
-    let set = crate::simulate::with_brt(&args.set, args.brt);
-    let config = load_config(&args.scenario, args.config.as_deref(), &set)?;
+    let (set, config) = args.scenario.load()?;
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
     if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
@@ -357,7 +346,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario));
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario.scenario));
     let plant_bin = sibling("plant-sim")?;
     let controller_bin = sibling("controller")?;
     let run_id = args
@@ -383,13 +372,13 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let report_path = dir.join(format!(".controller-report-{run_id}.json"));
     let plant_report_path = dir.join(format!(".plant-report-{run_id}.json"));
     let mut common: Vec<String> = vec![
-        args.scenario.clone(),
+        args.scenario.scenario.clone(),
         "--run-id".into(),
         run_id.clone(),
         "--mode".into(),
         mode.into(),
     ];
-    if let Some(c) = &args.config {
+    if let Some(c) = &args.scenario.config {
         common.push("--config".into());
         common.push(c.display().to_string());
     }

@@ -15,19 +15,8 @@ use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 /// Arguments of `zonoreach simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
-    /// quad-integrator (exact backend only).
-    scenario: String,
-    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt=grid|exact (applied
-    /// after the --set values).
-    #[arg(long, value_enum)]
-    brt: Option<BrtArg>,
+    #[command(flatten)]
+    scenario: ScenarioArgs,
     /// Output directory (default out/<scenario>/).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -40,6 +29,36 @@ pub struct SimulateArgs {
     policy: String,
 }
 
+/// The scenario arguments of `simulate`, `run` and `compare`.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
+    /// quad-integrator (exact backend only).
+    pub scenario: String,
+    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt=grid|exact (applied
+    /// after the --set values, and passed to the controller process as that --set).
+    #[arg(long, value_enum)]
+    pub brt: Option<BrtArg>,
+}
+
+impl ScenarioArgs {
+    /// The `--set` list with `--brt` appended, and the validated configuration.
+    ///
+    /// # Errors
+    /// As [`load_config`].
+    pub fn load(&self) -> Result<(Vec<String>, ScenarioConfig), Box<dyn Error>> {
+        let set = with_brt(&self.set, self.brt);
+        let config = load_config(&self.scenario, self.config.as_deref(), &set)?;
+        Ok((set, config))
+    }
+}
+
 /// The `--brt` flag of `simulate`, `run` and `compare`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum BrtArg {
@@ -50,7 +69,7 @@ pub enum BrtArg {
 }
 
 /// The `--set` list with `--brt` appended as `zonoreach.brt=...` (so the flag wins).
-pub fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
+fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
     let mut out = set.to_vec();
     if let Some(b) = brt {
         let name = match b {
@@ -195,12 +214,11 @@ pub fn summary(e: &Experiment) -> Value {
 /// # Errors
 /// Bad configuration or an unwritable output directory, before any work.
 pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
-    let set = with_brt(&args.set, args.brt);
-    let config = load_config(&args.scenario, args.config.as_deref(), &set)?;
+    let (_, config) = args.scenario.load()?;
     let dir = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario));
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario.scenario));
     prepare_out_dir(&dir)?;
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
