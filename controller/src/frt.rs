@@ -241,8 +241,9 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
 
     /// The intermediate target of eq. (19) for `target`, written into `out` (Algorithm 1,
     /// lines 5–9): the first FRS that contains the target gives x_int = x_target; otherwise x_int
-    /// is the closest point over all FRSs, the earliest j on exact ties. Each FRS is projected
-    /// with GJK, warm-started from the previous FRS's direction.
+    /// is the closest point over all FRSs, the earliest j on exact ties. FRS_k is projected
+    /// first; an earlier FRS is projected with GJK (warm-started from the previous direction)
+    /// only if its separating-hyperplane lower bound does not already rule it out.
     ///
     /// # Errors
     /// [`FrtError::NotComputed`] before the first tube, [`FrtError::NonFinite`] for a non-finite
@@ -262,26 +263,58 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.target_in_frt = false;
         out.step = 0;
         out.inputs.clear();
-        // Distance queries for every FRS; the coefficients only for the winner.
-        let mut best: Option<(usize, DistanceQuery<V>)> = None;
-        let mut warm = None;
+        // Distance queries; the coefficients only for the winner. FRS_k first: far from the
+        // target the last set is usually the closest, and its separating hyperplane then rules
+        // out most earlier sets without GJK (the bound below), which leaves one projection
+        // instead of k. The result is the same as projecting every set in order.
+        let k = self.k;
+        let total_scale: f64 = self.generators[..k].iter().map(|g| g.norm_l1()).sum();
+        let last = ZonoRef::new(self.centers[k - 1], &self.generators[..k]);
+        let qk = last.distance_query(
+            target,
+            None,
+            Some((self.centers[k - 1] - target).length() + total_scale),
+        )?;
+        let mut best: (usize, DistanceQuery<V>) = (k, qk);
+        let mut best_d = qk.distance;
+        // Lower bound for FRS_j from a unit direction d pointing from a set towards the target:
+        // dist(target, FRS_j) >= d.(target - c_j) - sum_{i<j} |d.g_i|. `bound_sum` is that sum
+        // for the current j and d (recomputed when d changes).
+        let mut bound_dir = if qk.inside { None } else { Some(qk.direction) };
+        let mut bound_sum = 0.0;
+        let mut warm = bound_dir.map(|d| -d);
         let mut gen_scale = 0.0; // sum over i < j of ||g_i||_1
-        for j in 1..=self.k {
-            gen_scale += self.generators[j - 1].norm_l1();
-            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+        for j in 1..k {
+            let g = self.generators[j - 1];
+            gen_scale += g.norm_l1();
             let scale = (self.centers[j - 1] - target).length() + gen_scale;
+            if let Some(d) = bound_dir {
+                bound_sum += d.dot(g).abs();
+                let lower = d.dot(target - self.centers[j - 1]) - bound_sum;
+                // The cut-off carries GJK's containment tolerance, so that a set GJK would call
+                // a tie (or "inside" when FRS_k holds the target) is never skipped.
+                if lower > best_d + CUT_REL_TOL * scale {
+                    continue;
+                }
+            }
+            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
             let q = z.distance_query(target, warm, Some(scale))?;
             warm = if q.inside { None } else { Some(-q.direction) };
-            if best.is_none_or(|(_, b)| q.distance < b.distance) {
-                best = Some((j, q));
+            // Strictly better, or equal to FRS_k's distance: the earliest j wins ties.
+            if q.distance < best_d || (q.distance == best_d && best.0 == k) {
+                best = (j, q);
+                best_d = q.distance;
             }
             if q.inside {
                 break;
             }
+            bound_dir = Some(q.direction);
+            bound_sum = self.generators[..j]
+                .iter()
+                .map(|h| q.direction.dot(*h).abs())
+                .sum();
         }
-        let Some((j, q)) = best else {
-            return Err(FrtError::NotComputed);
-        };
+        let (j, q) = best;
         let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
         let point = z.coefficients(&q, &mut self.alpha[..j]);
         out.point = if q.inside { target } else { point };
@@ -301,6 +334,10 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         Ok(())
     }
 }
+
+/// Relative slack (times the problem's length scale) of the lower-bound skip in
+/// [`ForwardTube::intermediate_target`]: GJK's containment tolerance, 1e-11, times 10.
+const CUT_REL_TOL: f64 = 1e-10;
 
 /// Applies an input sequence to the discrete model from `x0`: the state after the last input.
 #[must_use]
@@ -487,6 +524,99 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The reference the skipping in `intermediate_target` must reproduce: every FRS
+    /// projected in order (`ZonoRef::distance`, cold GJK), the least distance, the first set
+    /// holding the target.
+    fn in_order<V: Vector, const K: usize>(tube: &ForwardTube<V, K>, target: V) -> (usize, f64) {
+        let mut best = (0, f64::INFINITY);
+        for j in 1..=tube.horizon() {
+            let z = tube.frs(j).unwrap();
+            if z.contains(target).unwrap() {
+                return (j, 0.0);
+            }
+            let d = z.distance(target).unwrap();
+            if d < best.1 {
+                best = (j, d);
+            }
+        }
+        best
+    }
+
+    /// A point of a random FRS of the tube, coefficients uniform in [-0.9, 0.9].
+    fn random_point<V: Vector, const K: usize>(tube: &ForwardTube<V, K>, rng: &mut Rng) -> V {
+        let j = 1 + ((rng.uniform() + 1.0) * 0.5 * tube.horizon() as f64) as usize;
+        let z = tube.frs(j.min(tube.horizon())).unwrap();
+        let alpha: std::vec::Vec<f64> = (0..z.len()).map(|_| 0.9 * rng.uniform()).collect();
+        z.point_at(&alpha)
+    }
+
+    #[test]
+    fn skipping_sets_gives_the_in_order_answer() {
+        use glam::DVec4;
+        use zonoreach_shared::ChainOfIntegrators4;
+        let mut rng = Rng::new(23);
+        let chain = ChainOfIntegrators4::new(1.0).unwrap();
+        let car = DubinsCar::default();
+        let mut tube4 = ForwardTube::<DVec4, 64>::new();
+        let mut tube3 = ForwardTube::<DVec3, 64>::new();
+        let mut it4 = IntermediateTarget::new();
+        let mut it3 = IntermediateTarget::new();
+        let (mut skipped_some, mut inside) = (0, 0);
+        for trial in 0..120 {
+            let k = 1 + trial % 40;
+            // Targets inside a random FRS (so not always the last), near ones and far ones.
+            let spread = [0.0, 0.05, 1.5][trial % 3];
+            let x0: DVec4 = rng.vector(1.0);
+            let model = discretize(&chain.linearize(x0, 0.0).unwrap(), 0.04).unwrap();
+            tube4.compute(&model, x0, chain.input_box(), k).unwrap();
+            let target = if trial % 3 == 0 {
+                random_point(&tube4, &mut rng)
+            } else {
+                x0 + rng.vector::<DVec4>(spread)
+            };
+            tube4.intermediate_target(target, &mut it4).unwrap();
+            let (j, d) = in_order(&tube4, target);
+            assert!(
+                (it4.distance - d).abs() <= 1e-12 * (1.0 + d),
+                "n = 4, k = {k}: {} vs {d}",
+                it4.distance
+            );
+            assert_eq!(it4.target_in_frt, d == 0.0);
+            if d == 0.0 {
+                inside += 1;
+                assert_eq!(it4.step, j, "the first FRS that holds the target");
+            } else {
+                // The step found is one of least distance (the earliest, up to rounding).
+                let dj = tube4.frs(it4.step).unwrap().distance(target).unwrap();
+                assert!((dj - d).abs() <= 1e-12 * (1.0 + d));
+            }
+            check_inputs_land(&model, x0, chain.input_box(), &it4);
+            skipped_some += usize::from(it4.step < k);
+
+            let x0 = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 3.0);
+            let model = discretize(&car.linearize(x0, rng.uniform()).unwrap(), 0.05).unwrap();
+            tube3.compute(&model, x0, car.input_box(), k).unwrap();
+            let target = if trial % 3 == 0 {
+                random_point(&tube3, &mut rng)
+            } else {
+                x0 + rng.vector::<DVec3>(spread)
+            };
+            tube3.intermediate_target(target, &mut it3).unwrap();
+            let (j, d) = in_order(&tube3, target);
+            assert!((it3.distance - d).abs() <= 1e-12 * (1.0 + d));
+            if d == 0.0 {
+                inside += 1;
+                assert_eq!(it3.step, j);
+            }
+            check_inputs_land(&model, x0, car.input_box(), &it3);
+        }
+        // The cases exercised both branches.
+        assert!(
+            inside > 5 && skipped_some > 5,
+            "{inside} inside, {skipped_some} before k"
+        );
     }
 
     #[test]
