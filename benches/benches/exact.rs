@@ -4,6 +4,11 @@
 //! command of eq. (21) (lines 12–13). Target: <= 50 us per replan.
 //!
 //! `n_c = 1` makes every `step` a replan at the same state.
+//!
+//! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
+//! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
+//! facets): a point inside FRS_j of the chain of four integrators (dt = 0.04, p = j generators)
+//! and of the double integrator (dt = 0.01, j = 50).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -63,5 +68,43 @@ fn bench_exact_replan(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_exact_replan);
+fn bench_inside(c: &mut Criterion) {
+    use zonoreach_controller::discretize::discretize;
+    use zonoreach_controller::frt::ForwardTube;
+    fn one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, dt: f64, j: usize) {
+        let x = D::State::ZERO;
+        let m = discretize(&d.linearize(x, 0.0).expect("valid"), dt).expect("valid");
+        let mut tube = Box::new(ForwardTube::<D::State, MAX_FRT_STEPS>::new());
+        tube.compute(&m, x, d.input_box(), j).expect("valid");
+        let z = tube.frs(j).expect("computed");
+        // Inside, near the last generator's facets: a typical depth query.
+        let y = z.center + z.generators[j - 1] * 0.3;
+        c.bench_function(&format!("exact_inside/{name}_depth_p={j}"), |b| {
+            b.iter(|| black_box(z.depth_normal(black_box(y))))
+        });
+    }
+    one(
+        c,
+        "quad-integrator",
+        ChainOfIntegrators4::new(1.0).expect("valid"),
+        0.04,
+        20,
+    );
+    one(
+        c,
+        "quad-integrator",
+        ChainOfIntegrators4::new(1.0).expect("valid"),
+        0.04,
+        30,
+    );
+    one(
+        c,
+        "double-integrator",
+        DoubleIntegrator::new(1.0).expect("valid"),
+        0.01,
+        50,
+    );
+}
+
+criterion_group!(benches, bench_exact_replan, bench_inside);
 criterion_main!(benches);

@@ -82,6 +82,7 @@ pub fn policy_settings(c: &ScenarioConfig) -> ZonoReachSettings {
     let z = &c.zonoreach;
     let mut s = ZonoReachSettings::paper(z.k, z.n_c, c.dt);
     s.intermediate_radius = z.intermediate_radius;
+    s.exact_intermediate_radius = z.exact_intermediate_radius;
     s.box_margin = z.box_margin;
     s.min_box_extent = z.min_box_extent;
     s.brt_horizon_factor = z.brt_horizon_factor;

@@ -75,8 +75,10 @@ pub struct ZonoReachSettings {
     pub k: usize,
     /// Control horizon n_c (steps between replans).
     pub n_c: usize,
-    /// Radius of the intermediate target ball around x_int for the BRT.
+    /// Radius of the intermediate target ball around x_int for the BRT (grid backend).
     pub intermediate_radius: f64,
+    /// The same radius for the exact backend, which needs no grid to resolve the ball.
+    pub exact_intermediate_radius: f64,
     /// Margin added on every side of the BRT box, as a fraction of the box's extent.
     pub box_margin: f64,
     /// The smallest extent of the BRT box on any axis (keeps a degenerate axis usable).
@@ -98,8 +100,8 @@ pub struct ZonoReachSettings {
 }
 
 impl ZonoReachSettings {
-    /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02, box margin
-    /// 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, the grid backend
+    /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02 (both
+    /// backends), box margin 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, the grid backend
     /// with WENO5 + RK3 and CFL 0.75, no chattering filter, unreachable after 10 replans of
     /// growing distance.
     #[must_use]
@@ -109,6 +111,7 @@ impl ZonoReachSettings {
             k,
             n_c,
             intermediate_radius: 0.02,
+            exact_intermediate_radius: 0.02,
             box_margin: 0.25,
             min_box_extent: 0.1,
             brt_horizon_factor: 1.0,
@@ -275,6 +278,9 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         if !(s.intermediate_radius.is_finite() && s.intermediate_radius > 0.0) {
             return bad("intermediate_radius", "a finite radius > 0");
         }
+        if !(s.exact_intermediate_radius.is_finite() && s.exact_intermediate_radius > 0.0) {
+            return bad("exact_intermediate_radius", "a finite radius > 0");
+        }
         if !(s.box_margin.is_finite() && s.box_margin >= 0.0) {
             return bad("box_margin", "a finite fraction >= 0");
         }
@@ -424,9 +430,12 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
         // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
         // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
-        // the closest point (line 8) with a ball of `intermediate_radius` around it.
+        // the closest point (line 8) with a ball of `intermediate_radius` around it (grid
+        // backend) or of `exact_intermediate_radius` (exact backend).
         let (x_int, radius) = if self.it.distance <= self.goal_radius {
             (goal, self.goal_radius)
+        } else if self.exact.is_some() {
+            (self.it.point, s.exact_intermediate_radius)
         } else {
             (self.it.point, s.intermediate_radius)
         };

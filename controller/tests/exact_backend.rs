@@ -26,11 +26,9 @@ fn double_integrator_exact_is_no_later_than_grid() {
     eprintln!("double integrator: grid {tg:.2} s, exact {te:.2} s, time-optimal 1.5354 s");
     assert_eq!((sg, se), (Status::Reached, Status::Reached));
     assert!(te <= tg + 1e-9, "exact {te} later than grid {tg}");
-    // With Table 1's k = 50 the exact backend reaches at 1.58 s, 2.9 % above the minimum time:
-    // the loss is the intermediate-target phase (t = 0.79-1.10 s, before the goal ball enters
-    // the 0.5 s FRT), where both backends aim at x_int and the command alternates between
-    // replans. Not a backend error; a longer look-ahead removes it (below).
-    assert!(te <= 1.5354 * 1.03, "{te}");
+    // Issue 8's target: within 2 % of the minimum time into the ball (1.56 s, 1.6 %, with the
+    // scenario's intermediate radius 0.005; 1.58 s with 0.02).
+    assert!(te <= 1.5354 * 1.02, "{te}");
     let (_, t60) = run(
         "double-integrator",
         &["zonoreach.brt=exact", "zonoreach.k=60"],
@@ -38,6 +36,62 @@ fn double_integrator_exact_is_no_later_than_grid() {
     let t60 = t60.unwrap();
     eprintln!("double integrator, exact, k = 60: {t60:.2} s");
     assert!(t60 <= 1.5354 * 1.02, "{t60}");
+}
+
+/// Fifteen starts of the double integrator (x0 in {-0.8, -0.4, 0.3, 0.6, 0.9} x {-0.5, 0, 0.5}),
+/// each against its exact minimum time into the ball (`time_optimal::min_time_to_ball`): the
+/// excess of each backend with its intermediate radius from the scenario (exact 0.005, grid
+/// 0.02) and with the other one.
+/// Prints the table of the README (`cargo test -p zonoreach-controller --test exact_backend
+/// starts -- --nocapture`).
+#[test]
+fn double_integrator_starts_exact_vs_grid_against_time_optimal() {
+    use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
+    // (backend, intermediate radius): the scenario's, then the other one.
+    let configs = [
+        ("exact", "0.005"),
+        ("exact", "0.02"),
+        ("grid", "0.02"),
+        ("grid", "0.005"),
+    ];
+    let mut excess = vec![Vec::new(); configs.len()];
+    for x in [-0.8, -0.4, 0.3, 0.6, 0.9] {
+        for v in [-0.5, 0.0, 0.5] {
+            let reference =
+                min_time_to_ball(glam::DVec2::new(x, v), glam::DVec2::ZERO, 0.1, 1.0).time;
+            let x0 = format!("x0=[{x:?},{v:?}]");
+            let mut line = format!("x0 = ({x:5.2}, {v:5.2}): minimum {reference:.3} s;");
+            for (i, (brt, r)) in configs.iter().enumerate() {
+                let (s, t) = run(
+                    "double-integrator",
+                    &[
+                        &x0,
+                        &format!("zonoreach.brt={brt}"),
+                        &format!("zonoreach.intermediate_radius={r}"),
+                        &format!("zonoreach.exact_intermediate_radius={r}"),
+                    ],
+                );
+                assert_eq!(s, Status::Reached, "{x0} {brt} r = {r}");
+                let e = 100.0 * (t.unwrap() / reference - 1.0);
+                line += &format!(" {brt} r={r} {e:5.1} %");
+                excess[i].push(e);
+            }
+            eprintln!("{line}");
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let worst = |v: &[f64]| v.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+    for ((brt, r), e) in configs.iter().zip(&excess) {
+        eprintln!(
+            "{brt} r = {r}: mean excess {:.2} %, worst {:.2} %",
+            mean(e),
+            worst(e)
+        );
+    }
+    // The exact backend is closer to time-optimal than the grid on average, and the smaller
+    // intermediate ball (which only a grid-free backend resolves) helps it.
+    assert!(mean(&excess[0]) < mean(&excess[2]));
+    assert!(mean(&excess[0]) < mean(&excess[1]));
 }
 
 #[test]

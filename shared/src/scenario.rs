@@ -152,8 +152,12 @@ pub struct ZonoReachConfig {
     pub k: usize,
     /// Control horizon n_c (steps; Table 1).
     pub n_c: usize,
-    /// Radius of the BRT's target ball around x_int when the goal is not yet in the FRT.
+    /// Radius of the BRT's target ball around x_int when the goal is not yet in the FRT (grid
+    /// backend: a ball the grid resolves).
     pub intermediate_radius: f64,
+    /// The same radius for the exact backend, which has no grid to resolve the ball, so it can
+    /// be smaller (closer to the paper's point x_int).
+    pub exact_intermediate_radius: f64,
     /// Margin on every side of the BRT box, as a fraction of its extent.
     pub box_margin: f64,
     /// Smallest extent of the BRT box on any axis.
@@ -239,6 +243,7 @@ impl ScenarioConfig {
             k,
             n_c,
             intermediate_radius: r_int,
+            exact_intermediate_radius: r_int,
             box_margin: 0.25,
             min_box_extent: 0.1,
             brt_horizon_factor: 1.0,
@@ -268,7 +273,12 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 10.0,
                 model: model(1.0),
-                zonoreach: zr(50, 5, 0.02),
+                zonoreach: ZonoReachConfig {
+                    // Fifteen starts: mean excess over the minimum time 5.9 % with 0.005, 6.9 %
+                    // with 0.02 (README, "Exact vs grid from fifteen starts").
+                    exact_intermediate_radius: 0.005,
+                    ..zr(50, 5, 0.02)
+                },
             },
             SystemKind::Pendulum | SystemKind::PendulumAsPrinted => Self {
                 system,
@@ -415,6 +425,10 @@ impl ScenarioConfig {
             return Err(err("zonoreach.n_c", "must be at least 1"));
         }
         pos("zonoreach.intermediate_radius", z.intermediate_radius)?;
+        pos(
+            "zonoreach.exact_intermediate_radius",
+            z.exact_intermediate_radius,
+        )?;
         pos("zonoreach.min_box_extent", z.min_box_extent)?;
         pos("zonoreach.brt_horizon_factor", z.brt_horizon_factor)?;
         if !(z.box_margin.is_finite() && z.box_margin >= 0.0) {
