@@ -22,7 +22,8 @@
 //! [`BrtBackend::Grid`] is the paper's: the HJ grid solver on a box around x_int (n <= 3).
 //! [`BrtBackend::Exact`] (issue 8) solves nothing on a grid: at each step it evaluates V and
 //! grad V at the current state only, from the zonotopes of the same linear model (linearised at
-//! x_int, discretised with dt, the same target ball or intermediate radius), as the exact reach
+//! x_int, discretised with dt, the same target ball, or `exact_intermediate_radius` around an
+//! intermediate x_int), as the exact reach
 //! value V(x) = min_j dist(x_int, FRS_j(x)) - r of the discretised model ([`crate::exact`]);
 //! the brt_early_stop setting picks [`HorizonRule::FirstReach`] (the horizon truncated at the
 //! first step that reaches, as the grid's early stop) and the horizon is

@@ -650,6 +650,10 @@ mod tests {
         assert!(e(None, &["x0=[nan, 0.0]"]).contains("x0"));
         assert!(e(None, &["dt=0"]).contains("dt"));
         assert!(e(None, &["zonoreach.cfl=1.5"]).contains("zonoreach.cfl"));
+        assert!(
+            e(None, &["zonoreach.exact_intermediate_radius=0.0"])
+                .contains("zonoreach.exact_intermediate_radius")
+        );
         assert!(e(Some("bogus = 1\n"), &[]).contains("bogus"));
         assert!(e(Some("[zonoreach]\ngrid = 3\n"), &[]).contains("grid"));
         assert!(e(Some("system = \"dubins\"\n"), &[]).contains("system"));
