@@ -218,6 +218,79 @@ fn depth_inside_3d_matches_direction_sampling_and_ball_test() {
     assert!(checked > 20, "{checked}");
 }
 
+/// The facet enumeration written the plain way: every (n-1)-subset of generators, its normal
+/// by `Vector::orthogonal_complement`, h(n) summed in full.
+fn depth_by_facets<V: Vector>(z: ZonoRef<'_, V>, y: V) -> (f64, V) {
+    let n = V::DIM;
+    let p = z.len();
+    let mut best = (f64::INFINITY, V::ZERO);
+    let mut subset = std::vec::Vec::new();
+    for mask in 0usize..1 << p {
+        if mask.count_ones() as usize != n - 1 {
+            continue;
+        }
+        subset.clear();
+        subset.extend(
+            (0..p)
+                .filter(|i| mask & (1 << i) != 0)
+                .map(|i| z.generators[i]),
+        );
+        let normal = V::orthogonal_complement(&subset);
+        let len = normal.length();
+        if len < 1e-12 {
+            continue;
+        }
+        let nh = normal / len;
+        let along = nh.dot(y - z.center);
+        let d = z.support(nh) - nh.dot(z.center) - along.abs();
+        if d < best.0 {
+            best = (d, if along < 0.0 { -nh } else { nh });
+        }
+    }
+    best
+}
+
+fn check_depth_against_facets<V: Vector>(seed: u64, trials: usize) -> usize {
+    let mut rng = Rng::new(seed);
+    let mut inside = 0;
+    for trial in 0..trials {
+        // Up to 12 generators: 2^12 subsets for the reference; batches of 64 facets overflow
+        // for n = 4 (C(12, 3) = 220), so several batches and a partial last one are exercised.
+        let (c, gens) = random_zono::<V>(&mut rng, V::DIM + trial % (13 - V::DIM), trial % 5 == 0);
+        let z = ZonoRef::new(c, &gens);
+        let y = c + rng.vector::<V>(0.4);
+        if !z.contains(y).unwrap() {
+            continue;
+        }
+        inside += 1;
+        let (d, nh) = z.depth_normal(y);
+        let (d_ref, n_ref) = depth_by_facets(z, y);
+        assert!(
+            (d - d_ref).abs() <= 1e-12 * (1.0 + d_ref),
+            "n = {}, p = {}: depth {d} vs {d_ref}",
+            V::DIM,
+            gens.len()
+        );
+        // The same facet, unless two are equally near.
+        if (nh - n_ref).length() > 1e-9 {
+            let other = z.support(nh) - nh.dot(c) - nh.dot(y - c).abs();
+            assert!(
+                (other - d_ref).abs() <= 1e-12 * (1.0 + d_ref),
+                "{nh:?} vs {n_ref:?}"
+            );
+        }
+    }
+    inside
+}
+
+#[test]
+fn depth_normal_matches_plain_facet_enumeration_in_2d_3d_4d() {
+    let a = check_depth_against_facets::<DVec2>(31, 80);
+    let b = check_depth_against_facets::<DVec3>(32, 80);
+    let c = check_depth_against_facets::<glam::DVec4>(33, 80);
+    assert!(a > 20 && b > 20 && c > 20, "{a} {b} {c} inside");
+}
+
 #[test]
 fn flat_zonotope_in_3d_has_zero_depth_and_correct_distance() {
     // All generators in the plane z = 0: no interior.
