@@ -552,6 +552,45 @@ mod tests {
         z.point_at(&alpha)
     }
 
+    /// One tube from x0 and one target (inside a random FRS if `spread` is 0, else x0 plus up to
+    /// `spread` per axis) against [`in_order`]: (1 if the target is inside, 1 if the step found
+    /// is before k).
+    fn check_one<V: Vector>(
+        model: &DiscreteModel<V>,
+        x0: V,
+        u: InputBox,
+        k: usize,
+        spread: f64,
+        rng: &mut Rng,
+    ) -> (usize, usize) {
+        let mut tube = ForwardTube::<V, 64>::new();
+        let mut it = IntermediateTarget::new();
+        tube.compute(model, x0, u, k).unwrap();
+        let target = if spread == 0.0 {
+            random_point(&tube, rng)
+        } else {
+            x0 + rng.vector::<V>(spread)
+        };
+        tube.intermediate_target(target, &mut it).unwrap();
+        let (j, d) = in_order(&tube, target);
+        assert!(
+            (it.distance - d).abs() <= 1e-12 * (1.0 + d),
+            "n = {}, k = {k}: {} vs {d}",
+            V::DIM,
+            it.distance
+        );
+        assert_eq!(it.target_in_frt, d == 0.0);
+        if d == 0.0 {
+            assert_eq!(it.step, j, "the first FRS that holds the target");
+        } else {
+            // The step found is one of least distance (the earliest, up to rounding).
+            let dj = tube.frs(it.step).unwrap().distance(target).unwrap();
+            assert!((dj - d).abs() <= 1e-12 * (1.0 + d));
+        }
+        check_inputs_land(model, x0, u, &it);
+        (usize::from(d == 0.0), usize::from(it.step < k))
+    }
+
     #[test]
     fn skipping_sets_gives_the_in_order_answer() {
         use glam::DVec4;
@@ -559,10 +598,6 @@ mod tests {
         let mut rng = Rng::new(23);
         let chain = ChainOfIntegrators4::new(1.0).unwrap();
         let car = DubinsCar::default();
-        let mut tube4 = ForwardTube::<DVec4, 64>::new();
-        let mut tube3 = ForwardTube::<DVec3, 64>::new();
-        let mut it4 = IntermediateTarget::new();
-        let mut it3 = IntermediateTarget::new();
         let (mut skipped_some, mut inside) = (0, 0);
         for trial in 0..120 {
             let k = 1 + trial % 40;
@@ -570,47 +605,14 @@ mod tests {
             let spread = [0.0, 0.05, 1.5][trial % 3];
             let x0: DVec4 = rng.vector(1.0);
             let model = discretize(&chain.linearize(x0, 0.0).unwrap(), 0.04).unwrap();
-            tube4.compute(&model, x0, chain.input_box(), k).unwrap();
-            let target = if trial % 3 == 0 {
-                random_point(&tube4, &mut rng)
-            } else {
-                x0 + rng.vector::<DVec4>(spread)
-            };
-            tube4.intermediate_target(target, &mut it4).unwrap();
-            let (j, d) = in_order(&tube4, target);
-            assert!(
-                (it4.distance - d).abs() <= 1e-12 * (1.0 + d),
-                "n = 4, k = {k}: {} vs {d}",
-                it4.distance
-            );
-            assert_eq!(it4.target_in_frt, d == 0.0);
-            if d == 0.0 {
-                inside += 1;
-                assert_eq!(it4.step, j, "the first FRS that holds the target");
-            } else {
-                // The step found is one of least distance (the earliest, up to rounding).
-                let dj = tube4.frs(it4.step).unwrap().distance(target).unwrap();
-                assert!((dj - d).abs() <= 1e-12 * (1.0 + d));
-            }
-            check_inputs_land(&model, x0, chain.input_box(), &it4);
-            skipped_some += usize::from(it4.step < k);
-
+            let (a, b) = check_one(&model, x0, chain.input_box(), k, spread, &mut rng);
+            inside += a;
+            skipped_some += b;
             let x0 = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 3.0);
             let model = discretize(&car.linearize(x0, rng.uniform()).unwrap(), 0.05).unwrap();
-            tube3.compute(&model, x0, car.input_box(), k).unwrap();
-            let target = if trial % 3 == 0 {
-                random_point(&tube3, &mut rng)
-            } else {
-                x0 + rng.vector::<DVec3>(spread)
-            };
-            tube3.intermediate_target(target, &mut it3).unwrap();
-            let (j, d) = in_order(&tube3, target);
-            assert!((it3.distance - d).abs() <= 1e-12 * (1.0 + d));
-            if d == 0.0 {
-                inside += 1;
-                assert_eq!(it3.step, j);
-            }
-            check_inputs_land(&model, x0, car.input_box(), &it3);
+            let (a, b) = check_one(&model, x0, car.input_box(), k, spread, &mut rng);
+            inside += a;
+            skipped_some += b;
         }
         // The cases exercised both branches.
         assert!(
