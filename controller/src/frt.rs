@@ -116,6 +116,9 @@ pub struct IntermediateTarget<V, const K: usize> {
     /// The admissible input sequence u_0..u_{j-1} (each in U) that takes the discrete model from
     /// x0 to x_int in j steps.
     pub inputs: HVec<f64, K>,
+    /// How many FRSs were projected with GJK (1..=k); the others were ruled out by a
+    /// separating hyperplane.
+    pub projections: usize,
 }
 
 impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
@@ -128,6 +131,7 @@ impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
             distance: f64::INFINITY,
             target_in_frt: false,
             inputs: HVec::new(),
+            projections: 0,
         }
     }
 }
@@ -263,10 +267,12 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.target_in_frt = false;
         out.step = 0;
         out.inputs.clear();
+        out.projections = 1;
         // Distance queries; the coefficients only for the winner. FRS_k first: far from the
         // target the last set is usually the closest, and its separating hyperplane then rules
         // out most earlier sets without GJK (the bound below), which leaves one projection
-        // instead of k. The result is the same as projecting every set in order.
+        // instead of k. The result is that of projecting every set in order, up to GJK's
+        // stopping and containment tolerances (which decide near-ties and boundary cases).
         let k = self.k;
         let total_scale: f64 = self.generators[..k].iter().map(|g| g.norm_l1()).sum();
         let last = ZonoRef::new(self.centers[k - 1], &self.generators[..k]);
@@ -299,6 +305,7 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
             }
             let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
             let q = z.distance_query(target, warm, Some(scale))?;
+            out.projections += 1;
             warm = if q.inside { None } else { Some(-q.direction) };
             // Strictly better, or equal to FRS_k's distance: the earliest j wins ties.
             if q.distance < best_d || (q.distance == best_d && best.0 == k) {
@@ -350,7 +357,7 @@ mod tests {
     use super::*;
     use crate::discretize::discretize;
     use crate::testutil::Rng;
-    use glam::{DVec2, DVec3};
+    use glam::{DMat2, DVec2, DVec3};
     use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
     fn di_model() -> DiscreteModel<DVec2> {
@@ -358,6 +365,10 @@ mod tests {
             .linearize(DVec2::new(0.5, 0.25), 0.0)
             .unwrap();
         discretize(&lin, 0.01).unwrap()
+    }
+
+    fn di_input() -> InputBox {
+        DoubleIntegrator::default().input_box()
     }
 
     #[test]
@@ -553,8 +564,7 @@ mod tests {
     }
 
     /// One tube from x0 and one target (inside a random FRS if `spread` is 0, else x0 plus up to
-    /// `spread` per axis) against [`in_order`]: (1 if the target is inside, 1 if the step found
-    /// is before k).
+    /// `spread` per axis) against [`in_order`]: (1 if the target is inside, GJK projections).
     fn check_one<V: Vector>(
         model: &DiscreteModel<V>,
         x0: V,
@@ -573,14 +583,23 @@ mod tests {
         };
         tube.intermediate_target(target, &mut it).unwrap();
         let (j, d) = in_order(&tube, target);
+        // Equal up to GJK's tolerances: containment is decided within 1e-11 of the problem's
+        // scale (here at most a few units), so a target that close to a boundary may be "inside"
+        // for one warm start and 1e-11 away for another.
         assert!(
-            (it.distance - d).abs() <= 1e-12 * (1.0 + d),
+            (it.distance - d).abs() <= 1e-12 * (1.0 + d) + 1e-10,
             "n = {}, k = {k}: {} vs {d}",
             V::DIM,
             it.distance
         );
-        assert_eq!(it.target_in_frt, d == 0.0);
-        if d == 0.0 {
+        if it.target_in_frt != (d == 0.0) {
+            assert!(
+                d <= 1e-10,
+                "n = {}: inside {} vs {d}",
+                V::DIM,
+                it.target_in_frt
+            );
+        } else if d == 0.0 {
             assert_eq!(it.step, j, "the first FRS that holds the target");
         } else {
             // The step found is one of least distance (the earliest, up to rounding).
@@ -588,7 +607,8 @@ mod tests {
             assert!((dj - d).abs() <= 1e-12 * (1.0 + d));
         }
         check_inputs_land(model, x0, u, &it);
-        (usize::from(d == 0.0), usize::from(it.step < k))
+        assert!((1..=k).contains(&it.projections));
+        (usize::from(d == 0.0), it.projections)
     }
 
     #[test]
@@ -598,27 +618,57 @@ mod tests {
         let mut rng = Rng::new(23);
         let chain = ChainOfIntegrators4::new(1.0).unwrap();
         let car = DubinsCar::default();
-        let (mut skipped_some, mut inside) = (0, 0);
+        let mut inside = 0;
+        // Far targets: GJK projections run, against the k a plain loop would run.
+        let (mut far_projections, mut far_sets) = (0, 0);
         for trial in 0..120 {
             let k = 1 + trial % 40;
             // Targets inside a random FRS (so not always the last), near ones and far ones.
             let spread = [0.0, 0.05, 1.5][trial % 3];
             let x0: DVec4 = rng.vector(1.0);
             let model = discretize(&chain.linearize(x0, 0.0).unwrap(), 0.04).unwrap();
-            let (a, b) = check_one(&model, x0, chain.input_box(), k, spread, &mut rng);
-            inside += a;
-            skipped_some += b;
+            let mut cases = [(0, 0); 3];
+            cases[0] = check_one(&model, x0, chain.input_box(), k, spread, &mut rng);
             let x0 = DVec3::new(rng.uniform(), rng.uniform(), rng.uniform() * 3.0);
             let model = discretize(&car.linearize(x0, rng.uniform()).unwrap(), 0.05).unwrap();
-            let (a, b) = check_one(&model, x0, car.input_box(), k, spread, &mut rng);
-            inside += a;
-            skipped_some += b;
+            cases[1] = check_one(&model, x0, car.input_box(), k, spread, &mut rng);
+            let x0 = DVec2::new(rng.uniform(), rng.uniform());
+            cases[2] = check_one(&di_model(), x0, di_input(), k, spread, &mut rng);
+            for (a, projections) in cases {
+                inside += a;
+                if spread > 1.0 {
+                    far_projections += projections;
+                    far_sets += k;
+                }
+            }
         }
-        // The cases exercised both branches.
+        // Both branches were exercised, and far from the target the bound rules out most sets.
+        assert!(inside > 15, "{inside} inside");
         assert!(
-            inside > 5 && skipped_some > 5,
-            "{inside} inside, {skipped_some} before k"
+            4 * far_projections < far_sets,
+            "{far_projections} projections for {far_sets} sets"
         );
+    }
+
+    #[test]
+    fn ties_go_to_the_earliest_set() {
+        // A_d = I, no input, no drift: every FRS is the point x0, at the same distance from any
+        // target, and the first FRS must win (also when it holds the target).
+        let model = DiscreteModel {
+            ad: <DMat2 as Matrix<DVec2>>::IDENTITY,
+            bd: DVec2::ZERO,
+            ed: DVec2::ZERO,
+            dt: 0.01,
+        };
+        let x0 = DVec2::new(0.3, -0.2);
+        let mut tube = ForwardTube::<DVec2, 16>::new();
+        let mut it = IntermediateTarget::new();
+        tube.compute(&model, x0, di_input(), 12).unwrap();
+        for target in [DVec2::new(1.0, 1.0), x0] {
+            tube.intermediate_target(target, &mut it).unwrap();
+            assert_eq!(it.step, 1, "target {target}");
+            assert_eq!(it.distance, (x0 - target).length());
+        }
     }
 
     #[test]

@@ -102,9 +102,9 @@ pub struct ZonoReachSettings {
 
 impl ZonoReachSettings {
     /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02 (both
-    /// backends), box margin 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early stop on, the grid backend
-    /// with WENO5 + RK3 and CFL 0.75, no chattering filter, unreachable after 10 replans of
-    /// growing distance.
+    /// backends), box margin 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early
+    /// stop on, the grid backend with WENO5 + RK3 and CFL 0.75, no chattering filter,
+    /// unreachable after 10 replans of growing distance.
     #[must_use]
     pub fn paper(k: usize, n_c: usize, dt: f64) -> Self {
         Self {

@@ -793,10 +793,10 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
         assert!(ok, "{err}");
         assert_eq!(s["mode"], "realtime");
         assert_eq!(s["status"], status, "{s}");
-        // The plant stopped on the controller's Finish (even a late one), before the 10 s time
-        // limit (1,000 periods; a loaded machine stretches the run by missed periods, so no
-        // tighter bound).
-        assert!(s["steps"].as_u64().unwrap() < 1000, "{s}");
+        // The plant stopped on the controller's Finish (even a late one), long before the 10 s
+        // time limit of 1,000 periods (about 60 when unloaded; a loaded machine stretches the
+        // run by missed periods and safe-command episodes).
+        assert!(s["steps"].as_u64().unwrap() < 500, "{s}");
         let ipc = &s["ipc"];
         let periods = s["steps"].as_u64().unwrap();
         assert_eq!(
