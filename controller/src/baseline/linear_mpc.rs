@@ -50,8 +50,8 @@
 //! in `step`.
 
 use super::{
-    Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, check_horizon,
-    check_positive, check_weight, state_from,
+    Baseline, BaselineError, BaselineStep, RecedingPlan, ScenarioConfig, SolveStats, SolveStatus,
+    check_horizon, check_positive, check_weight, state_from,
 };
 use crate::discretize::discretize;
 use clarabel::algebra::CscMatrix;
@@ -214,11 +214,7 @@ pub struct LinearMpc {
     scale: f64,
     solver: DefaultSolver<f64>,
     q_buf: Vec<f64>,
-    plan: Vec<f64>,
-    cursor: usize,
-    since_solve: usize,
-    solved_once: bool,
-    stats: SolveStats,
+    plan: RecedingPlan,
 }
 
 impl core::fmt::Debug for LinearMpc {
@@ -226,7 +222,7 @@ impl core::fmt::Debug for LinearMpc {
         f.debug_struct("LinearMpc")
             .field("settings", &self.settings)
             .field("terminal_p", &self.terminal_p)
-            .field("stats", &self.stats)
+            .field("stats", &self.plan.stats())
             .finish_non_exhaustive()
     }
 }
@@ -394,11 +390,7 @@ impl LinearMpc {
             scale,
             solver,
             q_buf: q0,
-            plan: vec![input.center(); k],
-            cursor: 0,
-            since_solve: 0,
-            solved_once: false,
-            stats: SolveStats::default(),
+            plan: RecedingPlan::new(k, settings.control_horizon, input.center()),
         })
     }
 
@@ -424,13 +416,13 @@ impl LinearMpc {
     /// The current plan (k inputs; the one applied next is at [`LinearMpc::plan_cursor`]).
     #[must_use]
     pub fn plan(&self) -> &[f64] {
-        &self.plan
+        self.plan.plan()
     }
 
     /// Index of the next input of the plan.
     #[must_use]
     pub fn plan_cursor(&self) -> usize {
-        self.cursor
+        self.plan.cursor()
     }
 
     /// The QP's cost (unscaled, without the constant term e_0-only terms) of the input sequence
@@ -488,10 +480,8 @@ impl LinearMpc {
             status
         };
         if status.is_applied_solve() {
-            for (p, &u) in self.plan.iter_mut().zip(&sol.x) {
-                *p = u.clamp(self.input.lo(), self.input.hi());
-            }
-            self.cursor = 0;
+            let (lo, hi) = (self.input.lo(), self.input.hi());
+            self.plan.adopt(sol.x.iter().map(|&u| u.clamp(lo, hi)));
         }
         (status, sol.iterations)
     }
@@ -508,39 +498,21 @@ impl Baseline for LinearMpc {
         if !x.is_finite() {
             return Err(BaselineError::NonFiniteState);
         }
-        let resolve = !self.solved_once || self.since_solve >= self.settings.control_horizon;
+        let resolve = self.plan.resolve_due();
         let (status, iterations) = if resolve {
-            self.solved_once = true;
-            self.since_solve = 0;
             self.solve(x)
         } else {
             (SolveStatus::FollowingPlan, 0)
         };
-        let fallback = resolve && !status.is_applied_solve();
-        let u = self.plan[self.cursor.min(self.plan.len() - 1)];
-        self.cursor += 1;
-        self.since_solve += 1;
-        let s = BaselineStep {
-            u,
-            resolved: resolve,
-            iterations,
-            status,
-            fallback,
-        };
-        self.stats.record(&s);
-        Ok(s)
+        Ok(self.plan.advance(resolve, status, iterations))
     }
 
     fn stats(&self) -> SolveStats {
-        self.stats
+        self.plan.stats()
     }
 
     fn reset(&mut self) {
-        self.plan.fill(self.input.center());
-        self.cursor = 0;
-        self.since_solve = 0;
-        self.solved_once = false;
-        self.stats = SolveStats::default();
+        self.plan.reset();
     }
 }
 

@@ -123,6 +123,95 @@ impl SolveStats {
     }
 }
 
+/// The receding-horizon bookkeeping of the MPC baselines: the plan, the index of its next
+/// input, the re-solve schedule (the first step, then every `control_horizon` steps) and the
+/// solve statistics. Past the end of a plan its last input is held.
+#[derive(Debug, Clone)]
+pub(crate) struct RecedingPlan {
+    plan: Vec<f64>,
+    cursor: usize,
+    since_solve: usize,
+    solved_once: bool,
+    control_horizon: usize,
+    initial: f64,
+    stats: SolveStats,
+}
+
+impl RecedingPlan {
+    /// A plan of `len` inputs, all `initial` until the first accepted solve.
+    pub(crate) fn new(len: usize, control_horizon: usize, initial: f64) -> Self {
+        Self {
+            plan: vec![initial; len],
+            cursor: 0,
+            since_solve: 0,
+            solved_once: false,
+            control_horizon,
+            initial,
+            stats: SolveStats::default(),
+        }
+    }
+
+    pub(crate) fn plan(&self) -> &[f64] {
+        &self.plan
+    }
+
+    pub(crate) fn cursor(&self) -> usize {
+        self.cursor
+    }
+
+    pub(crate) fn stats(&self) -> SolveStats {
+        self.stats
+    }
+
+    /// Whether this step re-solves; when it does, the schedule restarts here.
+    pub(crate) fn resolve_due(&mut self) -> bool {
+        let due = !self.solved_once || self.since_solve >= self.control_horizon;
+        if due {
+            self.solved_once = true;
+            self.since_solve = 0;
+        }
+        due
+    }
+
+    /// An accepted solve: its inputs become the plan, applied from the first.
+    pub(crate) fn adopt(&mut self, inputs: impl IntoIterator<Item = f64>) {
+        for (p, u) in self.plan.iter_mut().zip(inputs) {
+            *p = u;
+        }
+        self.cursor = 0;
+    }
+
+    /// The step's command (the plan's next input), counted in the statistics.
+    pub(crate) fn advance(
+        &mut self,
+        resolved: bool,
+        status: SolveStatus,
+        iterations: u32,
+    ) -> BaselineStep {
+        let u = self.plan[self.cursor.min(self.plan.len() - 1)];
+        self.cursor += 1;
+        self.since_solve += 1;
+        let s = BaselineStep {
+            u,
+            resolved,
+            iterations,
+            status,
+            fallback: resolved && !status.is_applied_solve(),
+        };
+        self.stats.record(&s);
+        s
+    }
+
+    /// Back to the state of [`RecedingPlan::new`].
+    pub(crate) fn reset(&mut self) {
+        self.plan.fill(self.initial);
+        self.cursor = 0;
+        self.since_solve = 0;
+        self.solved_once = false;
+        self.stats = SolveStats::default();
+    }
+}
+
 /// Why a baseline could not be built or could not produce a command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BaselineError {

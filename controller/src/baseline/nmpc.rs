@@ -55,8 +55,8 @@
 //! call; measured and bounded in `tests/tests/baseline_alloc.rs`).
 
 use super::{
-    Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, check_horizon,
-    check_positive, check_weight, state_error, state_from,
+    Baseline, BaselineError, BaselineStep, RecedingPlan, ScenarioConfig, SolveStats, SolveStatus,
+    check_horizon, check_positive, check_weight, state_error, state_from,
 };
 use glam::{DVec2, DVec3};
 use optimization_engine::constraints::Rectangle;
@@ -297,14 +297,10 @@ pub struct Nmpc<D: Dynamics> {
     cache: PANOCCache<f64>,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    plan: Vec<f64>,
+    plan: RecedingPlan,
     work: Vec<f64>,
-    cursor: usize,
-    since_solve: usize,
-    solved_once: bool,
     u_prev: f64,
     last_cost: f64,
-    stats: SolveStats,
 }
 
 impl<D: Dynamics> core::fmt::Debug for Nmpc<D> {
@@ -312,7 +308,7 @@ impl<D: Dynamics> core::fmt::Debug for Nmpc<D> {
         f.debug_struct("Nmpc")
             .field("system", &self.dynamics.name())
             .field("settings", &self.settings)
-            .field("stats", &self.stats)
+            .field("stats", &self.plan.stats())
             .finish_non_exhaustive()
     }
 }
@@ -450,14 +446,10 @@ impl<D: Dynamics + Clone> Nmpc<D> {
             cache: PANOCCache::new(n, s.tolerance, s.lbfgs_memory),
             lower: vec![input.lo(); n],
             upper: vec![input.hi(); n],
-            plan: vec![input.center(); n],
+            plan: RecedingPlan::new(n, settings.control_horizon, input.center()),
             work: vec![input.center(); n],
-            cursor: 0,
-            since_solve: 0,
-            solved_once: false,
             u_prev: input.center(),
             last_cost: f64::NAN,
-            stats: SolveStats::default(),
         })
     }
 
@@ -470,13 +462,13 @@ impl<D: Dynamics + Clone> Nmpc<D> {
     /// The current plan (N inputs; the one applied next is at index [`Nmpc::plan_cursor`]).
     #[must_use]
     pub fn plan(&self) -> &[f64] {
-        &self.plan
+        self.plan.plan()
     }
 
     /// Index of the next input of the plan.
     #[must_use]
     pub fn plan_cursor(&self) -> usize {
-        self.cursor
+        self.plan.cursor()
     }
 
     /// The cost of the last solve's result (NaN before the first).
@@ -511,8 +503,9 @@ impl<D: Dynamics + Clone> Nmpc<D> {
     fn solve(&mut self, x: D::State) -> (SolveStatus, u32) {
         let n = self.settings.horizon;
         // Warm start: the previous plan shifted by the steps applied since, tail held.
+        let (plan, cursor) = (self.plan.plan(), self.plan.cursor());
         for i in 0..n {
-            self.work[i] = self.plan[(self.cursor + i).min(n - 1)];
+            self.work[i] = plan[(cursor + i).min(n - 1)];
         }
         let data = self.cost_data(x);
         let bounds = Rectangle::new(Some(&self.lower), Some(&self.upper));
@@ -548,8 +541,7 @@ impl<D: Dynamics + Clone> Nmpc<D> {
             status
         };
         if status.is_applied_solve() {
-            self.plan.copy_from_slice(&self.work);
-            self.cursor = 0;
+            self.plan.adopt(self.work.iter().copied());
             self.last_cost = cost_value;
         }
         (status, iterations)
@@ -567,42 +559,25 @@ impl<D: Dynamics + Clone> Baseline for Nmpc<D> {
         if !x.is_finite() {
             return Err(BaselineError::NonFiniteState);
         }
-        let resolve = !self.solved_once || self.since_solve >= self.settings.control_horizon;
+        let resolve = self.plan.resolve_due();
         let (status, iterations) = if resolve {
-            self.solved_once = true;
-            self.since_solve = 0;
             self.solve(x)
         } else {
             (SolveStatus::FollowingPlan, 0)
         };
-        let fallback = resolve && !status.is_applied_solve();
-        let u = self.plan[self.cursor.min(self.plan.len() - 1)];
-        self.cursor += 1;
-        self.since_solve += 1;
-        self.u_prev = u;
-        let s = BaselineStep {
-            u,
-            resolved: resolve,
-            iterations,
-            status,
-            fallback,
-        };
-        self.stats.record(&s);
+        let s = self.plan.advance(resolve, status, iterations);
+        self.u_prev = s.u;
         Ok(s)
     }
 
     fn stats(&self) -> SolveStats {
-        self.stats
+        self.plan.stats()
     }
 
     fn reset(&mut self) {
-        self.plan.fill(self.input.center());
-        self.cursor = 0;
-        self.since_solve = 0;
-        self.solved_once = false;
+        self.plan.reset();
         self.u_prev = self.input.center();
         self.last_cost = f64::NAN;
-        self.stats = SolveStats::default();
     }
 }
 
@@ -615,8 +590,19 @@ mod tests {
     use zonoreach_plant_sim::Plant;
 
     fn run_pendulum(system: SystemKind, horizon: usize) -> BaselineRun {
+        let name = format!("{} NMPC({horizon})", system.name());
+        run_pendulum_with(system, NmpcSettings::pendulum(horizon), &name).0
+    }
+
+    /// A closed-loop run of NMPC with `settings`, reported under `name`; the run and the final
+    /// state.
+    fn run_pendulum_with(
+        system: SystemKind,
+        settings: NmpcSettings<DVec2>,
+        name: &str,
+    ) -> (BaselineRun, DVec2) {
         let c = ScenarioConfig::preset(system);
-        let mut nmpc = Nmpc::pendulum(&c, NmpcSettings::pendulum(horizon)).unwrap();
+        let mut nmpc = Nmpc::pendulum(&c, settings).unwrap();
         let x0 = DVec2::new(c.x0[0], c.x0[1]);
         let mut plant = Plant::new(c.pendulum().unwrap(), x0, c.dt).unwrap();
         let run = run_to_target(
@@ -627,8 +613,8 @@ mod tests {
             c.time_limit,
         )
         .unwrap();
-        report(&format!("{} NMPC({horizon})", system.name()), &run);
-        run
+        report(name, &run);
+        (run, plant.state())
     }
 
     fn report(name: &str, run: &BaselineRun) {
@@ -661,24 +647,13 @@ mod tests {
     #[test]
     fn pendulum_without_terminal_weight_is_reported() {
         for h in [15, 100] {
-            let c = ScenarioConfig::preset(SystemKind::Pendulum);
             let s = NmpcSettings {
                 weights: NmpcWeights::matlab_defaults(),
                 ..NmpcSettings::pendulum(h)
             };
-            let mut nmpc = Nmpc::pendulum(&c, s).unwrap();
-            let x0 = DVec2::new(c.x0[0], c.x0[1]);
-            let mut plant = Plant::new(c.pendulum().unwrap(), x0, c.dt).unwrap();
-            let run = run_to_target(
-                &mut plant,
-                &mut nmpc,
-                DVec2::ZERO,
-                c.target_radius,
-                c.time_limit,
-            )
-            .unwrap();
-            report(&format!("pendulum NMPC({h}) without terminal weight"), &run);
-            eprintln!("  final state {:?}", plant.state());
+            let name = format!("pendulum NMPC({h}) without terminal weight");
+            let (_, last) = run_pendulum_with(SystemKind::Pendulum, s, &name);
+            eprintln!("  final state {last:?}");
         }
     }
 
