@@ -30,6 +30,22 @@ pub struct Record<V> {
     pub source: Option<ControlSource>,
 }
 
+impl<V> Record<V> {
+    /// The final row: the state where the run ended, no command, no value.
+    #[must_use]
+    pub fn final_row(t: f64, x: V, x_int: V) -> Self {
+        Self {
+            t,
+            x,
+            u: 0.0,
+            x_int,
+            value: f64::NAN,
+            replan: false,
+            source: None,
+        }
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Status {
@@ -135,15 +151,7 @@ pub fn run<D: Dynamics, F: Feedback<D::State> + ?Sized>(
         let t = plant.time();
         if policy.reached(x) || t > time_limit + 1e-9 {
             let reached = policy.reached(x);
-            log.push(Record {
-                t,
-                x,
-                u: 0.0,
-                x_int: last_x_int.unwrap_or(x),
-                value: f64::NAN,
-                replan: false,
-                source: None,
-            });
+            log.push(Record::final_row(t, x, last_x_int.unwrap_or(x)));
             if reached {
                 out.status = Status::Reached;
                 out.time_to_reach = Some(t);

@@ -4,26 +4,15 @@
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
+mod common;
+use common::zonoreach;
 use serde_json::Value;
 use std::path::PathBuf;
-use std::process::Command;
 
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("zonoreach-bl-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn zonoreach(args: &[&str]) -> (bool, Value, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.success(),
-        serde_json::from_slice(&o.stdout).unwrap_or(Value::Null),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 fn simulate(scenario: &str, policy: &str) -> Value {

@@ -4,20 +4,8 @@
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
-use serde_json::Value;
-use std::process::Command;
-
-fn zonoreach(args: &[&str]) -> (bool, Value, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.success(),
-        serde_json::from_slice(&o.stdout).unwrap_or(Value::Null),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::zonoreach;
 
 #[test]
 fn every_transport_and_wait_mode_ping_pongs_without_allocating() {

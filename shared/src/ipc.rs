@@ -252,6 +252,39 @@ pub fn check_command(c: &Command, system: SystemId) -> Result<(), Rejection> {
     Ok(())
 }
 
+/// How the plant is paced (IPC-CONTRACT.md): lockstep (it waits for the answer to each state)
+/// or realtime (absolute deadlines every dt).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// The plant waits for the command that answers each state.
+    Lockstep,
+    /// The plant advances on the wall clock.
+    Realtime,
+}
+
+impl Mode {
+    /// From a `--mode` value.
+    ///
+    /// # Errors
+    /// A message naming the two choices.
+    pub fn parse(v: &str) -> Result<Self, String> {
+        match v {
+            "lockstep" => Ok(Self::Lockstep),
+            "realtime" => Ok(Self::Realtime),
+            _ => Err(format!("--mode {v}: choose lockstep or realtime")),
+        }
+    }
+
+    /// The `--mode` value (and the reports' `mode`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lockstep => "lockstep",
+            Self::Realtime => "realtime",
+        }
+    }
+}
+
 /// The service names of a run: (state, command).
 ///
 /// # Errors
@@ -503,6 +536,27 @@ pub mod endpoint {
     /// An opened publish-subscribe service of the contract.
     pub type Service<T> =
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<super::Transport, T, ()>;
+
+    /// A publisher on one of the contract's services.
+    pub type Publisher<T> = iceoryx2::port::publisher::Publisher<super::Transport, T, ()>;
+
+    /// Publishes one message: a loan, a copy into shared memory, a send.
+    ///
+    /// # Errors
+    /// iceoryx2's loan or send error, as a message.
+    pub fn publish<T: core::fmt::Debug + ZeroCopySend>(
+        publisher: &Publisher<T>,
+        msg: T,
+    ) -> Result<(), String> {
+        let sample = publisher
+            .loan_uninit()
+            .map_err(|e| format!("loan: {e:?}"))?;
+        sample
+            .write_payload(msg)
+            .send()
+            .map_err(|e| format!("send: {e:?}"))?;
+        Ok(())
+    }
 
     /// Opens (or creates) the run's two services, `zonoreach/<run-id>/state` and
     /// `zonoreach/<run-id>/command`, with the contract's message types.

@@ -1,7 +1,7 @@
 //! Starting and stopping the real binaries in tests: where they are, unique run ids, children
 //! that are always stopped by pid (even when the test panics), and the run's leftover files.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -130,4 +130,20 @@ pub fn alive(pid: u32) -> bool {
 pub fn leftovers(run_id: &str) -> Vec<PathBuf> {
     let cfg = zonoreach_shared::ipc::endpoint::config(run_id).expect("valid run id");
     zonoreach_shared::ipc::endpoint::leftover_files(&cfg)
+}
+
+/// Names in `dir` that start with '.': the temporary files an atomic write leaves if it does not
+/// finish (a complete run leaves none).
+#[must_use]
+pub fn temporary_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("the output directory is readable")
+        .map(|e| {
+            e.expect("a directory entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .filter(|n| n.starts_with('.'))
+        .collect()
 }

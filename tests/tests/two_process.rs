@@ -14,7 +14,7 @@ use std::time::Instant;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, PlantState, SystemId, Transport, endpoint,
 };
-use zonoreach_tests::rig::{Proc, alive, leftovers, run_id, temp_dir};
+use zonoreach_tests::rig::{Proc, alive, leftovers, run_id, temp_dir, temporary_files};
 
 fn json_file(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -118,11 +118,7 @@ fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
             std::fs::read_to_string(sim_dir.join("trajectory.csv")).unwrap(),
             std::fs::read_to_string(run_dir.join("trajectory.csv")).unwrap()
         );
-        let stray: Vec<_> = std::fs::read_dir(&run_dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .filter(|n| n.starts_with('.'))
-            .collect();
+        let stray = temporary_files(&run_dir);
         assert!(stray.is_empty(), "temporary files left: {stray:?}");
         assert_clean(&id);
     }
@@ -517,11 +513,7 @@ fn sigterm_to_the_launcher_stops_both_children_and_leaves_complete_files() {
             .trim_end()
             .ends_with("</svg>")
     );
-    let stray: Vec<_> = std::fs::read_dir(&out)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.'))
-        .collect();
+    let stray = temporary_files(&out);
     assert!(stray.is_empty(), "{stray:?}");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();

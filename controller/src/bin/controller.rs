@@ -19,7 +19,7 @@ use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
 use zonoreach_controller::sim::{self, Record, Status};
 use zonoreach_shared::Vector;
 use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
+    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
@@ -27,12 +27,6 @@ use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 /// small blocks iceoryx2 allocates per loan; see `zonoreach_controller::alloc`.
 #[global_allocator]
 static ALLOC: PoolAlloc<64, 4> = PoolAlloc::new();
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Mode {
-    Lockstep,
-    Realtime,
-}
 
 struct Args {
     scenario: String,
@@ -81,14 +75,7 @@ fn parse_args() -> Result<Args, String> {
                 a.timeout = Duration::from_millis(ms);
             }
             "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
-            "--mode" => {
-                let v = val("--mode")?;
-                a.mode = match v.as_str() {
-                    "lockstep" => Mode::Lockstep,
-                    "realtime" => Mode::Realtime,
-                    _ => return Err(format!("--mode {v}: choose lockstep or realtime")),
-                };
-            }
+            "--mode" => a.mode = Mode::parse(&val("--mode")?)?,
             s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
@@ -161,14 +148,7 @@ fn run<V: Vector>(
             reserved: 0,
             u,
         };
-        let sample = publisher
-            .loan_uninit()
-            .map_err(|e| format!("loan: {e:?}"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(|e| format!("send: {e:?}"))?;
-        Ok(())
+        endpoint::publish(&publisher, msg)
     };
 
     let mut status = Status::TimeLimit;
@@ -297,15 +277,7 @@ fn run<V: Vector>(
                     time_to_reach = Some(t);
                 }
                 seqs.push(steps);
-                log.push(Record {
-                    t,
-                    x,
-                    u: 0.0,
-                    x_int: last_x_int.unwrap_or(x),
-                    value: f64::NAN,
-                    replan: false,
-                    source: None,
-                });
+                log.push(Record::final_row(t, x, last_x_int.unwrap_or(x)));
                 break;
             }
             Incoming::Interrupted => {
@@ -327,15 +299,7 @@ fn run<V: Vector>(
         if policy.reached(x) || t > cfg.time_limit + 1e-9 {
             let reached = policy.reached(x);
             seqs.push(k);
-            log.push(Record {
-                t,
-                x,
-                u: 0.0,
-                x_int: last_x_int.unwrap_or(x),
-                value: f64::NAN,
-                replan: false,
-                source: None,
-            });
+            log.push(Record::final_row(t, x, last_x_int.unwrap_or(x)));
             if reached {
                 status = Status::Reached;
                 time_to_reach = Some(t);
@@ -424,7 +388,7 @@ fn run<V: Vector>(
         .map(|(t, c, g, len)| json!({ "t": t, "polygon": experiment::polygon_2d(*c, &g[..*len]) }))
         .collect();
     Ok(json!({
-        "mode": if args.mode == Mode::Lockstep { "lockstep" } else { "realtime" },
+        "mode": args.mode.name(),
         "status": if interrupted { "interrupted" } else { status.name() },
         "message": message,
         "time_to_reach_s": time_to_reach,

@@ -604,18 +604,7 @@ fn exact_backend_control_agrees_with_the_weno5_grid() {
     let p = di_problem(0.5);
     let mut s = HjSolver::<DVec2, 201, 201>::new().unwrap();
     s.solve(&p, &SolverSettings::default()).unwrap();
-    let model = discretize(&p.model, 0.01).unwrap();
-    let mut exact = Box::new(ExactBrt::<DVec2, 64>::new());
-    exact
-        .prepare(
-            &model,
-            p.input,
-            p.target_center,
-            p.target_radius,
-            50,
-            HorizonRule::Full,
-        )
-        .unwrap();
+    let exact = Reference::new(&p, 0.01).exact;
     let b = p.model.b;
     let mut rows = std::vec::Vec::new();
     for i in 0..201 {

@@ -29,17 +29,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, PlantState, Rejection, SystemId, endpoint,
+    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_shared::stats::Percentiles;
 use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Mode {
-    Lockstep,
-    Realtime,
-}
 
 struct Args {
     scenario: String,
@@ -105,14 +99,7 @@ fn parse_args() -> Result<Args, String> {
                     .filter(|u: &f64| u.is_finite())
                     .ok_or_else(|| format!("--safe-u {v}: give a finite number"))?;
             }
-            "--mode" => {
-                let v = val("--mode")?;
-                a.mode = match v.as_str() {
-                    "lockstep" => Mode::Lockstep,
-                    "realtime" => Mode::Realtime,
-                    _ => return Err(format!("--mode {v}: choose lockstep or realtime")),
-                };
-            }
+            "--mode" => a.mode = Mode::parse(&val("--mode")?)?,
             s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
@@ -184,7 +171,7 @@ impl Log {
 struct Rig<'a> {
     node: &'a Node<ipc::Transport>,
     cfg: &'a Config,
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Transport, PlantState, ()>,
+    publisher: endpoint::Publisher<PlantState>,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, Command, ()>,
     system: SystemId,
     controller_name: String,
@@ -192,15 +179,7 @@ struct Rig<'a> {
 
 impl Rig<'_> {
     fn publish(&self, msg: PlantState) -> Result<(), String> {
-        let sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| format!("loan: {e:?}"))?;
-        sample
-            .write_payload(msg)
-            .send()
-            .map_err(|e| format!("send: {e:?}"))?;
-        Ok(())
+        endpoint::publish(&self.publisher, msg)
     }
     fn receive(&self, log: &mut Log) -> Result<Option<Command>, String> {
         loop {
@@ -307,7 +286,7 @@ fn run<D: Dynamics>(
         rejected.insert(r.key().into(), log.rejected[r.index()].into());
     }
     Ok(json!({
-        "mode": if args.mode == Mode::Lockstep { "lockstep" } else { "realtime" },
+        "mode": args.mode.name(),
         "status": status,
         "steps": plant.steps(),
         "dt": cfg.dt,
