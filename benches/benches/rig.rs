@@ -61,6 +61,15 @@ fn bench_policy(c: &mut Criterion) {
             });
         }
     }
+    // The grid with the exact backend's smaller intermediate ball (why the two backends have
+    // their own radius, README).
+    let set = ["zonoreach.intermediate_radius=0.005".to_string()];
+    let cfg = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
+    let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
+    let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach).expect("builds");
+    g.bench_function("double-integrator_intermediate-radius-0.005/replan", |b| {
+        b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+    });
     g.finish();
 }
 

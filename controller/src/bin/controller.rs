@@ -320,8 +320,7 @@ fn run<V: Vector>(
         let took = t0.elapsed().as_secs_f64() * 1e6;
         if !info.replanned {
             step_us.push(took);
-        }
-        if info.replanned {
+        } else {
             replan_us.push(took);
             let mut g = [[0.0; 2]; MAX_FRT_STEPS];
             if let Some((c, len)) = policy.frs_2d(&mut g) {
