@@ -1,0 +1,178 @@
+//! The trajectory hash of every scenario, BRT backend, chattering filter and baseline, recorded
+//! before the one-loop redesign (issue 12) and kept equal by it: a refactor changes no result.
+//!
+//! The hashes are those of `zonoreach simulate` (the in-process closed loop); the two-process
+//! tests check that `zonoreach run` in lockstep gives the same hash. A change in any row means
+//! a change in what the controller computes: if it is meant, re-record the row with
+//! `cargo test -p zonoreach-tests --test golden_hashes -- --nocapture` and say why in the commit.
+
+use zonoreach_controller::experiment::simulate_policy;
+use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_shared::scenario::ScenarioConfig;
+
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes).
+const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=grid"],
+        "a80ad66382d57408228c141ea865b7bf1212d60ec9840e733d4440d2508c1b02",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "421adf05b0539d2d9fb721fa150d16a7c30009d8484288edd417e4858fc8edc3",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.chattering=hysteresis"],
+        "4f4409d9242382acae405762780a0bf9aad8f042519e8a566a47d60b4d1db464",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=exact", "zonoreach.chattering=hysteresis"],
+        "7df70e8dc3b9bbd950d42250bd620a136835f91780979133a2515cb1f311d21e",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.chattering=low-pass"],
+        "3ea7b29a1f23a859c316574056010913785a68ebfb48e5fa99b0bd67413ba2d2",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=exact", "zonoreach.chattering=low-pass"],
+        "2cb81c74be70c77af95a9c5f5538a11ca3045304ef11ca7cef2e5d2441b0a602",
+    ),
+    (
+        "double-integrator",
+        "time-optimal",
+        &[],
+        "a0c836bd56e1e26af806e8ad04793f64d23cf65a76647a3aa6245525ce7dbf14",
+    ),
+    (
+        "double-integrator",
+        "mpc",
+        &[],
+        "471dd7ad7e100775ec7a5d71b2f6bab170925c3212ade8dbc2f71fded6425876",
+    ),
+    (
+        "double-integrator",
+        "mpc-q-diag",
+        &[],
+        "244030ccdfda31ae7873978da68a3b3aaecd1ec6911e96b460dc9c8ea7ddb472",
+    ),
+    (
+        "double-integrator",
+        "mpc-no-terminal",
+        &[],
+        "aaa847236a0f0819a512ed40d4bd39dc067e069ab8af82515fe9aded8a740b5d",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.brt=grid"],
+        "96dd49a9689459122b67b43a004d9923af8486f4923c4a54a17ff9fa76113835",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "879c5ca5bf0e2086c23a092fb38e262ac41ce0181bc1ec331062f090e14defa4",
+    ),
+    (
+        "pendulum",
+        "nmpc",
+        &[],
+        "05b8973faee31932a198bf18dde6107a65c7412dc07831fb8e4e625607a7eca8",
+    ),
+    (
+        "pendulum",
+        "nmpc-100",
+        &[],
+        "4c2f422cc0fb77e18967ab36fd30d310b3f29f5d7ea8c158b5982405cf3bf365",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &["zonoreach.brt=grid"],
+        "e8d168fcd87d9bea0df07811f0b0836474899f71bcd6550ce970ee4bd0f3c4da",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "a6ea3f7b471e59ddb622ba0229a38050654b95855c051044936e99b357ee4cda",
+    ),
+    (
+        "pendulum-as-printed",
+        "nmpc",
+        &[],
+        "7646fe6f76bece92c56ee16813295f457a8879a94e161d20ebe0fa24ff6ab7a7",
+    ),
+    (
+        "pendulum-as-printed",
+        "nmpc-100",
+        &[],
+        "4229198527d5b3bda9fbd504afb7a5a352a69e52b4455b1ad5bb3645015ae686",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.brt=grid"],
+        "87863d9a149a7bd1a38ae31263876457241bdfd7b4eb949ac383ddb9cf9c8548",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "4310bed3c17d4e2a02643124a2a1310e7a43363013e638c9b6e6277e20d8ae87",
+    ),
+    (
+        "dubins",
+        "nmpc",
+        &[],
+        "e1128c850f97fb2052e886c14d172435d8b1c15bb54ef4b4fa9fc7d650d2cb11",
+    ),
+    (
+        "quad-integrator",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "3cafaefbac8f0960834e20567f7bc043a9a23456506f61f62c08f6386be67d41",
+    ),
+];
+
+fn config(scenario: &str, overrides: &[&str]) -> ScenarioConfig {
+    let overrides: Vec<String> = overrides.iter().map(|o| (*o).to_owned()).collect();
+    ScenarioConfig::load(scenario, None, &overrides).expect("scenario and overrides in the table")
+}
+
+#[test]
+fn every_scenario_backend_and_baseline_keeps_its_trajectory_hash() {
+    assert!(!GOLDEN.is_empty(), "no golden hashes recorded");
+    let mut wrong = Vec::new();
+    for (scenario, policy, overrides, want) in GOLDEN {
+        let choice = PolicyChoice::parse(policy).expect("policy name in the table");
+        let e = simulate_policy(&config(scenario, overrides), choice)
+            .unwrap_or_else(|err| panic!("{scenario} {policy} {overrides:?}: {err}"));
+        println!(
+            "    (\"{scenario}\", \"{policy}\", &{overrides:?}, \"{}\"),",
+            e.trajectory_sha256
+        );
+        if e.trajectory_sha256 != *want {
+            wrong.push(format!(
+                "{scenario} {policy} {overrides:?}: {} (recorded {want})",
+                e.trajectory_sha256
+            ));
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "trajectory hashes changed:\n{}",
+        wrong.join("\n")
+    );
+}
