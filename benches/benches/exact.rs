@@ -13,9 +13,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use zonoreach_controller::experiment::policy_settings;
-use zonoreach_controller::policy::{BrtBackend, ZonoReach};
+use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::policy::{BrtBackend, ZonoReach};
+use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
-use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &ScenarioConfig) {
     let mut s = policy_settings(config);
@@ -24,8 +25,14 @@ fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &Scenario
     let goal = D::State::from_fn(|i| config.target[i]);
     let x0 = D::State::from_fn(|i| config.x0[i]);
     let mut p = Box::new(
-        ZonoReach::<D, MAX_FRT_STEPS, 1, 1, 1>::new(d, s, goal, config.target_radius)
-            .expect("valid settings"),
+        ZonoReach::<D, MAX_FRT_STEPS, _>::new(
+            d,
+            s,
+            goal,
+            config.target_radius,
+            ExactBrt::<D::State, MAX_FRT_STEPS>::new(),
+        )
+        .expect("valid settings"),
     );
     c.bench_function(&format!("exact_replan/{name}"), |b| {
         b.iter(|| black_box(p.step(black_box(x0)).expect("ok").u))
@@ -69,8 +76,8 @@ fn bench_exact_replan(c: &mut Criterion) {
 }
 
 fn bench_inside(c: &mut Criterion) {
-    use zonoreach_controller::discretize::discretize;
-    use zonoreach_controller::frt::ForwardTube;
+    use zonoreach_core::discretize::discretize;
+    use zonoreach_core::frt::ForwardTube;
     fn one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, dt: f64, j: usize) {
         let x = D::State::ZERO;
         let m = discretize(&d.linearize(x, 0.0).expect("valid"), dt).expect("valid");

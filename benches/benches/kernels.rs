@@ -5,12 +5,13 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
 use std::hint::black_box;
-use zonoreach_controller::discretize::DiscreteModel;
-use zonoreach_controller::discretize::discretize;
-use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};
-use zonoreach_controller::hj::{HjSolver, SolverSettings};
-use zonoreach_controller::zonotope::{ReductionMethod, Zonotope};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+use zonoreach_controller::harness::grid_brt;
+use zonoreach_core::discretize::DiscreteModel;
+use zonoreach_core::discretize::discretize;
+use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
+use zonoreach_core::hj::SolverSettings;
+use zonoreach_core::zonotope::{ReductionMethod, Zonotope};
+use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
 const DT: f64 = 0.01;
 
@@ -107,20 +108,20 @@ fn bench_brt(c: &mut Criterion) {
     let mut g = c.benchmark_group("brt_solve");
     g.sample_size(10);
     let di = zonoreach_benches::di_brt_problem();
-    let mut s51 = HjSolver::<DVec2, 51, 51>::new().expect("2-D");
+    let mut s51 = grid_brt::<DVec2>(51).expect("2-D");
     g.bench_function("double-integrator/51x51/weno5-rk3", |b| {
         b.iter(|| s51.solve(black_box(&di), &settings).expect("solves"))
     });
-    let mut s101 = HjSolver::<DVec2, 101, 101>::new().expect("2-D");
+    let mut s101 = grid_brt::<DVec2>(101).expect("2-D");
     g.bench_function("double-integrator/101x101/weno5-rk3", |b| {
         b.iter(|| s101.solve(black_box(&di), &settings).expect("solves"))
     });
     let du = zonoreach_benches::dubins_brt_problem();
-    let mut s21 = HjSolver::<DVec3, 21, 21, 21>::new().expect("3-D");
+    let mut s21 = grid_brt::<DVec3>(21).expect("3-D");
     g.bench_function("dubins/21^3/weno5-rk3", |b| {
         b.iter(|| s21.solve(black_box(&du), &settings).expect("solves"))
     });
-    let mut s41 = HjSolver::<DVec3, 41, 41, 41>::new().expect("3-D");
+    let mut s41 = grid_brt::<DVec3>(41).expect("3-D");
     g.bench_function("dubins/41^3/weno5-rk3", |b| {
         b.iter(|| s41.solve(black_box(&du), &settings).expect("solves"))
     });
@@ -142,10 +143,10 @@ fn bench_brt(c: &mut Criterion) {
 /// every step (the classical reachability-toolbox recursion), and the distance of every FRS to
 /// the target: the alternative to the policy's unreduced tube, whose generators are shared
 /// between the FRSs.
-fn frt_reduced<V: zonoreach_shared::Vector>(
+fn frt_reduced<V: zonoreach_core::Vector>(
     m: &DiscreteModel<V>,
     x0: V,
-    input: zonoreach_shared::InputBox,
+    input: zonoreach_core::InputBox,
     k: usize,
     target: V,
 ) -> f64 {

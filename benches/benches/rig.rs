@@ -10,13 +10,14 @@ use std::hint::black_box;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use zonoreach_controller::harness::grid_brt;
 use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
-use zonoreach_controller::hj::{HjSolver, SolverSettings};
 use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_core::hj::SolverSettings;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// Times only the steps that replan (`replan = true`) or only the others, over `iters` of them.
-fn policy_steps<V: zonoreach_shared::Vector>(
+fn policy_steps<V: zonoreach_core::Vector>(
     p: &mut dyn Feedback<V>,
     x: V,
     replan: bool,
@@ -184,7 +185,7 @@ fn bench_ipc(c: &mut Criterion) {
 
 macro_rules! scale2 {
     ($g:expr, $p:expr, $s:expr, $($n:literal),*) => {$(
-        let mut solver = HjSolver::<DVec2, $n, $n>::new().expect("2-D");
+        let mut solver = grid_brt::<DVec2>($n).expect("2-D");
         $g.bench_with_input(BenchmarkId::new("double-integrator-2d", $n), &$n, |b, _| {
             b.iter(|| solver.solve(black_box($p), $s).expect("solves"))
         });
@@ -193,7 +194,7 @@ macro_rules! scale2 {
 
 macro_rules! scale3 {
     ($g:expr, $p:expr, $s:expr, $($n:literal),*) => {$(
-        let mut solver = HjSolver::<DVec3, $n, $n, $n>::new().expect("3-D");
+        let mut solver = grid_brt::<DVec3>($n).expect("3-D");
         $g.bench_with_input(BenchmarkId::new("dubins-3d", $n), &$n, |b, _| {
             b.iter(|| solver.solve(black_box($p), $s).expect("solves"))
         });

@@ -1,8 +1,8 @@
 //! Shared inputs of the criterion benchmarks in `benches/` (the kernels and the rig).
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::hj::BrtProblem;
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+use zonoreach_core::hj::BrtProblem;
+use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
 
 /// The double integrator's BRT benchmark problem: linearised at the origin, target r = 0.1 at
 /// the origin, box [-1, 1]^2, horizon 0.5 s.

@@ -3,16 +3,16 @@
 
 use crate::baseline::{SolveStats, SolveStatus};
 use crate::harness::{self, Feedback, PolicyChoice};
-use crate::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
-use crate::policy::{BrtBackend, Chattering, ZonoReachSettings};
 use crate::sim::{self, Outcome, Record};
 use sha2::{Digest, Sha256};
+use zonoreach_core::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
+use zonoreach_core::policy::{BrtBackend, Chattering, ZonoReachSettings};
+use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::{
     BrtBackendName, ChatteringMode, IntegratorName, MAX_FRT_STEPS, ScenarioConfig, SchemeName,
     SystemKind,
 };
-use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 /// BRT grid nodes per axis for the double integrator (our choice; README).
 pub const GRID_DOUBLE_INTEGRATOR: usize = 81;

@@ -6,18 +6,21 @@
 //! of what it does; [`BaselineFeedback`] wraps any [`Baseline`]. [`PolicyChoice`] is the
 //! `--policy` setting and [`build_2d`] / [`build_3d`] / [`build_4d`] make the boxed policy of a
 //! scenario. With the exact BRT backend (`zonoreach.brt = "exact"`) ZonoReach is built without
-//! a grid (1 x 1 x 1 const nodes, no grid workspace).
+//! a grid ([`ExactBrt`] as its backend, no grid workspace).
 
 use crate::baseline::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
     TimeOptimal, TimeOptimalAim,
 };
 use crate::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
-use crate::policy::{ControlSource, ZonoReach};
 use crate::sim;
 use glam::{DVec2, DVec3, DVec4};
+use zonoreach_core::brt::Brt;
+use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::hj::HjSolver;
+use zonoreach_core::policy::{ControlSource, PolicyError, ZonoReach};
+use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_shared::scenario::{BrtBackendName, MAX_FRT_STEPS, ScenarioConfig, SystemKind};
-use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 /// What a policy decided at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,28 +68,43 @@ pub trait Feedback<V: Vector> {
     }
 }
 
-/// ZonoReach (Algorithm 1) as a [`Feedback`].
-pub struct ZonoReachFeedback<D: Dynamics, const N0: usize, const N1: usize, const N2: usize> {
-    policy: ZonoReach<D, MAX_FRT_STEPS, N0, N1, N2>,
-    dynamics: D,
-    last_frs_step: usize,
-    last_unreachable: Option<crate::policy::Unreachable>,
+/// The grid backend with its arrays on the heap (allocated once, at construction).
+pub type GridBrt<V> = HjSolver<V, Box<[f64]>>;
+
+/// The grid backend for `nodes` per axis on every axis of `V`.
+///
+/// # Errors
+/// [`PolicyError::GridDimension`] for a state of more than 3 dimensions, or the grid's shape
+/// error ([`PolicyError::Brt`]).
+pub fn grid_brt<V: Vector>(nodes: usize) -> Result<GridBrt<V>, PolicyError> {
+    if V::DIM > 3 {
+        return Err(PolicyError::GridDimension { dim: V::DIM });
+    }
+    let shape = [nodes, nodes, if V::DIM == 3 { nodes } else { 1 }];
+    HjSolver::with_buffers(shape, |len| vec![0.0; len].into_boxed_slice()).map_err(PolicyError::Brt)
 }
 
-impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>
-    ZonoReachFeedback<D, N0, N1, N2>
-{
-    /// The policy of `config` for `dynamics`.
+/// ZonoReach (Algorithm 1) as a [`Feedback`], with the BRT backend `B`.
+pub struct ZonoReachFeedback<D: Dynamics, B> {
+    policy: ZonoReach<D, MAX_FRT_STEPS, B>,
+    dynamics: D,
+    last_frs_step: usize,
+    last_unreachable: Option<zonoreach_core::policy::Unreachable>,
+}
+
+impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
+    /// The policy of `config` for `dynamics` with the backend `brt`.
     ///
     /// # Errors
     /// The policy's construction error, as text.
-    pub fn new(dynamics: D, config: &ScenarioConfig) -> Result<Self, String> {
+    pub fn new(dynamics: D, config: &ScenarioConfig, brt: B) -> Result<Self, String> {
         let goal = D::State::from_fn(|i| config.target[i]);
         let policy = ZonoReach::new(
             dynamics.clone(),
             experiment::policy_settings(config),
             goal,
             config.target_radius,
+            brt,
         )
         .map_err(|e| e.to_string())?;
         Ok(Self {
@@ -98,9 +116,7 @@ impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>
     }
 }
 
-impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize> Feedback<D::State>
-    for ZonoReachFeedback<D, N0, N1, N2>
-{
+impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeedback<D, B> {
     fn name(&self) -> &'static str {
         "zonoreach"
     }
@@ -131,7 +147,7 @@ impl<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize> Fee
                 self.policy.settings().unreachable_patience,
                 un,
                 t,
-                self.dynamics.why_unreachable(x),
+                self.dynamics.why_unreachable(x).map(|w| w.to_string()),
             ),
             None => format!("target unreachable at t = {t:.2} s"),
         }
@@ -199,7 +215,7 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
     fn reached(&self, x: D::State) -> bool {
         let mut e = x - self.target;
         for &i in self.dynamics.angle_axes() {
-            e[i] = zonoreach_shared::wrap_angle(e[i]);
+            e[i] = zonoreach_core::wrap_angle(e[i]);
         }
         e.length() <= self.radius
     }
@@ -361,20 +377,26 @@ pub type Feedback3 = Box<dyn Feedback<DVec3>>;
 /// A boxed policy over 4-D states (chain of four integrators).
 pub type Feedback4 = Box<dyn Feedback<DVec4>>;
 
-/// ZonoReach for `dynamics` with the grid of `N0 x N1 x N2` nodes, or without a grid when the
+/// ZonoReach for `dynamics` with a grid of `nodes` per axis, or without a grid when the
 /// scenario asks for the exact backend.
-fn zonoreach<D, const N0: usize, const N1: usize, const N2: usize>(
+fn zonoreach<D>(
     dynamics: D,
     config: &ScenarioConfig,
+    nodes: usize,
 ) -> Result<Box<dyn Feedback<D::State>>, String>
 where
     D: Dynamics + Clone + 'static,
 {
     Ok(match config.zonoreach.brt {
         BrtBackendName::Grid => {
-            Box::new(ZonoReachFeedback::<_, N0, N1, N2>::new(dynamics, config)?)
+            let grid = grid_brt(nodes).map_err(|e| e.to_string())?;
+            Box::new(ZonoReachFeedback::new(dynamics, config, grid)?)
         }
-        BrtBackendName::Exact => Box::new(ZonoReachFeedback::<_, 1, 1, 1>::new(dynamics, config)?),
+        BrtBackendName::Exact => Box::new(ZonoReachFeedback::new(
+            dynamics,
+            config,
+            ExactBrt::<D::State, MAX_FRT_STEPS>::new(),
+        )?),
     })
 }
 
@@ -407,9 +429,8 @@ pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
     let m = &config.model;
     match (config.system, choice) {
         (SystemKind::DoubleIntegrator, PolicyChoice::ZonoReach) => {
-            const N: usize = GRID_DOUBLE_INTEGRATOR;
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            zonoreach::<_, N, N, 1>(d, config)
+            zonoreach(d, config, GRID_DOUBLE_INTEGRATOR)
         }
         (SystemKind::DoubleIntegrator, PolicyChoice::TimeOptimal) => {
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
@@ -425,9 +446,8 @@ pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
         }
         (SystemKind::DoubleIntegrator, c) => mpc(config, c),
         (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, PolicyChoice::ZonoReach) => {
-            const N: usize = GRID_PENDULUM;
             let d = config.pendulum().map_err(|e| e.to_string())?;
-            zonoreach::<_, N, N, 1>(d, config)
+            zonoreach(d, config, GRID_PENDULUM)
         }
         (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, c) => {
             let horizon = if c == PolicyChoice::Nmpc100 { 100 } else { 15 };
@@ -459,9 +479,8 @@ pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
     let m = &config.model;
     match choice {
         PolicyChoice::ZonoReach => {
-            const N: usize = GRID_DUBINS;
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            zonoreach::<_, N, N, N>(d, config)
+            zonoreach(d, config, GRID_DUBINS)
         }
         _ => {
             let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
@@ -478,7 +497,7 @@ pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
 }
 
 /// The policy `choice` for the chain of four integrators: ZonoReach with the exact backend only
-/// (the grid backend refuses a 4-D state with [`crate::policy::PolicyError::GridDimension`]).
+/// (the grid backend refuses a 4-D state with [`zonoreach_core::policy::PolicyError::GridDimension`]).
 ///
 /// # Errors
 /// As [`build_2d`].
@@ -491,7 +510,7 @@ pub fn build_4d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
         ));
     }
     let d = ChainOfIntegrators4::new(config.model.u_max).map_err(|e| e.to_string())?;
-    Ok(Box::new(ZonoReachFeedback::<_, 1, 1, 1>::new(d, config)?))
+    zonoreach(d, config, 0)
 }
 
 /// The summary's `solver` object for a baseline (`null` for ZonoReach): counters, iterations

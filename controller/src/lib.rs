@@ -4,18 +4,12 @@
 
 pub mod alloc;
 pub mod baseline;
-pub mod discretize;
-pub mod exact;
 pub mod experiment;
-pub mod frt;
 pub mod harness;
-pub mod hj;
 pub mod latency;
 pub mod npy;
 pub mod plot;
-pub mod policy;
 pub mod sim;
-pub mod zonotope;
 
 #[cfg(test)]
 pub(crate) mod testutil;

@@ -5,10 +5,10 @@
 //! processes of `zonoreach run` use the same policy and plant code on either side of the IPC.
 
 use crate::harness::Feedback;
-use crate::policy::{ControlSource, PolicyError};
 use std::time::Instant;
+use zonoreach_core::policy::{ControlSource, PolicyError};
+use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
-use zonoreach_shared::{Dynamics, Vector};
 
 /// One logged step: the state at time t, the command applied over [t, t + dt], the intermediate
 /// target, V at the state, whether the step replanned.
@@ -201,7 +201,7 @@ pub fn run<D: Dynamics, F: Feedback<D::State> + ?Sized>(
 #[must_use]
 pub fn unreachable_message(
     patience: usize,
-    un: &crate::policy::Unreachable,
+    un: &zonoreach_core::policy::Unreachable,
     t: f64,
     why: Option<String>,
 ) -> String {

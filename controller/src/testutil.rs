@@ -16,9 +16,4 @@ impl Rng {
         let r = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
         ((r >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
-
-    /// A vector with entries uniform in [-s, s).
-    pub(crate) fn vector<V: zonoreach_shared::Vector>(&mut self, s: f64) -> V {
-        V::from_fn(|_| self.uniform() * s)
-    }
 }

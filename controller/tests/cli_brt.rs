@@ -163,11 +163,11 @@ fn bad_input_fails_with_a_message_and_nonzero_exit() {
                 "--hi",
                 "1,1",
                 "--nodes",
-                "57",
+                "300",
                 "--horizon",
                 "0.5",
             ],
-            "not compiled in",
+            "at most 68921 nodes",
         ),
         (
             &[

@@ -6,9 +6,11 @@
 
 use glam::DVec4;
 use zonoreach_controller::experiment::{policy_settings, simulate};
-use zonoreach_controller::policy::{BrtBackend, PolicyError, ZonoReach};
+use zonoreach_controller::harness::grid_brt;
 use zonoreach_controller::sim::Status;
-use zonoreach_shared::ChainOfIntegrators4;
+use zonoreach_core::ChainOfIntegrators4;
+use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReach};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {
@@ -126,25 +128,34 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
     let c = ScenarioConfig::preset(SystemKind::QuadIntegrator);
     let mut s = policy_settings(&c);
     s.brt = BrtBackend::Grid;
-    let r =
-        ZonoReach::<_, 128, 21, 21, 21>::new(ChainOfIntegrators4::default(), s, DVec4::ZERO, 0.1);
-    let err = r.err().unwrap();
+    let err = grid_brt::<DVec4>(21).err().unwrap();
     assert_eq!(err, PolicyError::GridDimension { dim: 4 });
     assert!(err.to_string().contains("--brt exact"), "{err}");
     // Out-of-capacity and non-finite inputs are typed errors with the exact backend too.
     s.brt = BrtBackend::Exact;
     s.brt_horizon_factor = 10.0;
     assert!(matches!(
-        ZonoReach::<_, 128, 1, 1, 1>::new(ChainOfIntegrators4::default(), s, DVec4::ZERO, 0.1),
+        ZonoReach::<_, 128, _>::new(
+            ChainOfIntegrators4::default(),
+            s,
+            DVec4::ZERO,
+            0.1,
+            ExactBrt::<DVec4, 128>::new(),
+        ),
         Err(PolicyError::InvalidSetting {
             name: "brt_horizon_factor",
             ..
         })
     ));
     s.brt_horizon_factor = 1.0;
-    let mut p =
-        ZonoReach::<_, 128, 1, 1, 1>::new(ChainOfIntegrators4::default(), s, DVec4::ZERO, 0.1)
-            .unwrap();
+    let mut p = ZonoReach::<_, 128, _>::new(
+        ChainOfIntegrators4::default(),
+        s,
+        DVec4::ZERO,
+        0.1,
+        ExactBrt::<DVec4, 128>::new(),
+    )
+    .unwrap();
     assert_eq!(
         p.step(DVec4::new(f64::NAN, 0.0, 0.0, 0.0)).err(),
         Some(PolicyError::NonFiniteState)

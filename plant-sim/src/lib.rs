@@ -3,7 +3,7 @@
 //! to [-pi, pi) after every step. The in-process simulation (`zonoreach simulate`) and the plant
 //! process run exactly this code.
 
-use zonoreach_shared::{Dynamics, Vector};
+use zonoreach_core::{Dynamics, Vector};
 
 /// A plant: the system, its state and the simulated time.
 #[derive(Debug, Clone)]
@@ -127,7 +127,7 @@ impl<D: Dynamics> Plant<D> {
 mod tests {
     use super::*;
     use glam::{DVec2, DVec3};
-    use zonoreach_shared::{DoubleIntegrator, DubinsCar, Pendulum, PendulumGravity};
+    use zonoreach_core::{DoubleIntegrator, DubinsCar, Pendulum, PendulumGravity};
 
     #[test]
     fn double_integrator_is_exact_under_zoh() {

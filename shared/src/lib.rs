@@ -1,17 +1,9 @@
-//! The contract both ZonoReach processes compile against: the fixed-size linear algebra
-//! vocabulary ([`linalg`]) and the system models of the paper's section 5 ([`model`]).
-//!
-//! Nothing here allocates.
+//! The contract both ZonoReach processes compile against: the IPC messages and the per-run
+//! iceoryx2 domain ([`ipc`]), the scenario files ([`scenario`]), real-time process options
+//! ([`rt`]) and the nearest-rank percentiles both sides report ([`stats`]). The models and the
+//! linear algebra are the core crate's (`zonoreach_core`).
 
 pub mod ipc;
-pub mod linalg;
-pub mod model;
 pub mod rt;
 pub mod scenario;
 pub mod stats;
-
-pub use linalg::{Matrix, Vector};
-pub use model::{
-    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError,
-    Pendulum, PendulumGravity, wrap_angle,
-};

@@ -5,11 +5,11 @@
 //! may be omitted, and then the preset named by `--scenario` (or the file's `system`) supplies it.
 //! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering="low-pass"`.
 
-use crate::model::{
-    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
-};
 use core::fmt;
 use serde::{Deserialize, Serialize};
+use zonoreach_core::model::{
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
+};
 
 /// The plant of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

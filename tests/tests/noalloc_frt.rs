@@ -5,10 +5,10 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::discretize::discretize;
-use zonoreach_controller::frt::{ForwardTube, IntermediateTarget};
-use zonoreach_controller::zonotope::{ReductionMethod, Zonotope};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+use zonoreach_core::discretize::discretize;
+use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
+use zonoreach_core::zonotope::{ReductionMethod, Zonotope};
+use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]

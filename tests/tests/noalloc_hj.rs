@@ -4,10 +4,9 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::hj::{
-    BrtProblem, EarlyStop, HjSolver, SolverSettings, TimeIntegrator, UpwindScheme,
-};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+use zonoreach_controller::harness::grid_brt;
+use zonoreach_core::hj::{BrtProblem, EarlyStop, SolverSettings, TimeIntegrator, UpwindScheme};
+use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]
@@ -43,8 +42,8 @@ fn solve_and_queries_allocate_nothing() {
         periodic: [false, false, true],
         early_stop: None,
     };
-    let mut s2 = HjSolver::<DVec2, 51, 51>::new().unwrap();
-    let mut s3 = HjSolver::<DVec3, 21, 21, 21>::new().unwrap();
+    let mut s2 = grid_brt::<DVec2>(51).unwrap();
+    let mut s3 = grid_brt::<DVec3>(21).unwrap();
     let (sum, n) = count_allocations(|| {
         let mut sum = 0.0;
         for scheme in [

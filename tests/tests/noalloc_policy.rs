@@ -7,24 +7,28 @@
 
 use glam::{DVec2, DVec3};
 use zonoreach_controller::experiment::policy_settings;
-use zonoreach_controller::policy::ZonoReach;
+use zonoreach_controller::harness::grid_brt;
+use zonoreach_core::brt::Brt;
+use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::policy::ZonoReach;
+use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::BrtBackendName;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
-use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
-fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
+fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     d: D,
     c: &ScenarioConfig,
+    brt: B,
 ) -> (u64, usize, bool) {
     let x0 = <D::State as Vector>::try_from_slice(&c.x0).unwrap();
     let goal = <D::State as Vector>::try_from_slice(&c.target).unwrap();
     let mut policy =
-        ZonoReach::<D, 128, N0, N1, N2>::new(d.clone(), policy_settings(c), goal, c.target_radius)
+        ZonoReach::<D, 128, B>::new(d.clone(), policy_settings(c), goal, c.target_radius, brt)
             .unwrap();
     let mut plant = Plant::new(d, x0, c.dt).unwrap();
     let mut steps = 0;
@@ -50,17 +54,17 @@ fn run<D: Dynamics + Clone, const N0: usize, const N1: usize, const N2: usize>(
 #[test]
 fn a_whole_run_of_every_scenario_allocates_nothing() {
     let c = ScenarioConfig::preset(SystemKind::DoubleIntegrator);
-    let (n, steps, reached) = run::<_, 81, 81, 1>(DoubleIntegrator::default(), &c);
+    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, grid_brt(81).unwrap());
     assert!(reached && steps > 100);
     assert_eq!(n, 0, "double integrator: {n} allocations in {steps} steps");
     for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
         let c = ScenarioConfig::preset(system);
-        let (n, steps, _) = run::<_, 51, 51, 1>(c.pendulum().unwrap(), &c);
+        let (n, steps, _) = run(c.pendulum().unwrap(), &c, grid_brt(51).unwrap());
         assert!(steps > 30);
         assert_eq!(n, 0, "{system:?}: {n} allocations in {steps} steps");
     }
     let c = ScenarioConfig::preset(SystemKind::Dubins);
-    let (n, steps, reached) = run::<_, 21, 21, 21>(DubinsCar::default(), &c);
+    let (n, steps, reached) = run(DubinsCar::default(), &c, grid_brt(21).unwrap());
     assert!(reached && steps > 100);
     assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
     let _ = (DVec2::ZERO, DVec3::ZERO);
@@ -75,21 +79,25 @@ fn a_whole_run_with_the_exact_backend_allocates_nothing() {
         c
     };
     let c = exact(ScenarioConfig::preset(SystemKind::DoubleIntegrator));
-    let (n, steps, reached) = run::<_, 1, 1, 1>(DoubleIntegrator::default(), &c);
+    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, ExactBrt::<_, 128>::new());
     assert!(reached && steps > 100);
     assert_eq!(n, 0, "double integrator: {n} allocations in {steps} steps");
     for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
         let c = exact(ScenarioConfig::preset(system));
-        let (n, steps, _) = run::<_, 1, 1, 1>(c.pendulum().unwrap(), &c);
+        let (n, steps, _) = run(c.pendulum().unwrap(), &c, ExactBrt::<_, 128>::new());
         assert!(steps > 30);
         assert_eq!(n, 0, "{system:?}: {n} allocations in {steps} steps");
     }
     let c = exact(ScenarioConfig::preset(SystemKind::Dubins));
-    let (n, steps, reached) = run::<_, 1, 1, 1>(DubinsCar::default(), &c);
+    let (n, steps, reached) = run(DubinsCar::default(), &c, ExactBrt::<_, 128>::new());
     assert!(reached && steps > 100);
     assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
     let c = ScenarioConfig::preset(SystemKind::QuadIntegrator);
-    let (n, steps, _) = run::<_, 1, 1, 1>(ChainOfIntegrators4::default(), &c);
+    let (n, steps, _) = run(
+        ChainOfIntegrators4::default(),
+        &c,
+        ExactBrt::<_, 128>::new(),
+    );
     assert!(steps > 100);
     assert_eq!(n, 0, "quad integrator: {n} allocations in {steps} steps");
 }

@@ -1,5 +1,5 @@
 //! Linear MPC for the double integrator (section 6.1's "MPC" baseline), on the exact discrete
-//! model of eq. (22) (zero-order hold, [`crate::discretize`]; exact for this linear plant).
+//! model of eq. (22) (zero-order hold, [`zonoreach_core::discretize`]; exact for this linear plant).
 //!
 //! # The problem solved at each re-solve
 //! With e_j = x_j - c the error to the target centre c and the prediction
@@ -53,14 +53,14 @@ use super::{
     Baseline, BaselineError, BaselineStep, RecedingPlan, ScenarioConfig, SolveStats, SolveStatus,
     check_horizon, check_positive, check_weight, state_from,
 };
-use crate::discretize::discretize;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus as ClarabelStatus,
 };
 use glam::{DMat2, DVec2};
+use zonoreach_core::discretize::discretize;
+use zonoreach_core::{DoubleIntegrator, Dynamics, InputBox, Matrix, Vector};
 use zonoreach_shared::scenario::SystemKind;
-use zonoreach_shared::{DoubleIntegrator, Dynamics, InputBox, Matrix, Vector};
 
 /// The largest prediction horizon k accepted (steps).
 pub const MPC_MAX_HORIZON: usize = 200;

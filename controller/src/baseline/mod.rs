@@ -23,11 +23,11 @@ pub mod linear_mpc;
 pub mod nmpc;
 pub mod time_optimal;
 
-use crate::discretize::DiscretizeError;
 use core::fmt;
+use zonoreach_core::discretize::DiscretizeError;
+use zonoreach_core::{Dynamics, ModelError, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_shared::scenario::SystemKind;
-use zonoreach_shared::{Dynamics, ModelError, Vector};
 
 pub use linear_mpc::{LinearMpc, MpcSettings, QpSettings, TerminalCost};
 pub use nmpc::{Nmpc, NmpcSettings, NmpcWeights, PanocSettings, TerminalWeight};
@@ -434,7 +434,7 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<f64, Base
 pub(crate) fn state_error<D: Dynamics>(d: &D, x: D::State, target: D::State) -> D::State {
     let mut e = x - target;
     for &i in d.angle_axes() {
-        e[i] = zonoreach_shared::wrap_angle(e[i]);
+        e[i] = zonoreach_core::wrap_angle(e[i]);
     }
     e
 }

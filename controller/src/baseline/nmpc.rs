@@ -63,8 +63,8 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::core::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
+use zonoreach_core::{DubinsCar, Dynamics, InputBox, Matrix, Pendulum, Vector};
 use zonoreach_shared::scenario::SystemKind;
-use zonoreach_shared::{DubinsCar, Dynamics, InputBox, Matrix, Pendulum, Vector};
 
 /// The largest prediction horizon N accepted (steps); the cost and gradient keep N + 1 states
 /// on the stack.
@@ -429,7 +429,7 @@ impl<D: Dynamics + Clone> Nmpc<D> {
             }
             TerminalWeight::Lqr => {
                 let lin = dynamics.linearize(target, input.center())?;
-                let dm = crate::discretize::discretize(&lin, dt)?;
+                let dm = zonoreach_core::discretize::discretize(&lin, dt)?;
                 let qm = <<D::State as Vector>::Matrix as Matrix<D::State>>::from_fn(|i, j| {
                     if i == j { w.q[i] } else { 0.0 }
                 });

@@ -17,7 +17,7 @@ use zonoreach_controller::alloc::PoolAlloc;
 use zonoreach_controller::experiment;
 use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
 use zonoreach_controller::sim::{self, Record, Status};
-use zonoreach_shared::Vector;
+use zonoreach_core::Vector;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };

@@ -27,13 +27,13 @@ use iceoryx2::prelude::*;
 use serde_json::{Value, json};
 use std::process::ExitCode;
 use std::time::Instant;
+use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_shared::stats::Percentiles;
-use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 
 struct Args {
     scenario: String,

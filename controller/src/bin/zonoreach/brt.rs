@@ -8,11 +8,12 @@ use std::error::Error;
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
-use zonoreach_controller::hj::{
-    BrtProblem, EarlyStop, HjSolver, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme,
-};
+use zonoreach_controller::harness::grid_brt;
 use zonoreach_controller::npy;
-use zonoreach_shared::{
+use zonoreach_core::hj::{
+    BrtProblem, EarlyStop, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme,
+};
+use zonoreach_core::{
     DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, Matrix, Pendulum,
     PendulumGravity, Vector,
 };
@@ -51,11 +52,6 @@ pub enum IntegratorArg {
     /// TVD RK3.
     Rk3,
 }
-
-/// Node counts per axis compiled into this binary (the grid is fixed-size).
-pub const NODES_2D: [usize; 8] = [21, 31, 41, 51, 61, 81, 101, 201];
-/// Node counts per axis compiled into this binary for 3-D states.
-pub const NODES_3D: [usize; 4] = [11, 21, 31, 41];
 
 /// Arguments of `zonoreach brt`.
 #[derive(Debug, Args)]
@@ -97,7 +93,8 @@ pub struct BrtArgs {
     /// Upper corner of the grid box, comma-separated.
     #[arg(long, allow_hyphen_values = true)]
     hi: Coords,
-    /// Nodes per axis (one of the compiled sizes: 2-D 21 31 41 51 61 81 101 201; 3-D 11 21 31 41).
+    /// Nodes per axis, any count from 2 up to the grid's capacity of 68 921 nodes in all
+    /// (262 per axis in 2-D, 41 in 3-D).
     #[arg(long)]
     nodes: usize,
     /// Horizon T (s).
@@ -297,9 +294,7 @@ fn state_dim(args: &BrtArgs) -> Result<usize, String> {
     Ok(n)
 }
 
-fn run_grid<V: Vector, const N0: usize, const N1: usize, const N2: usize>(
-    args: &BrtArgs,
-) -> Result<Value, Box<dyn Error>> {
+fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
     let n = V::DIM;
     need_dim("--target", &args.target, n)?;
     need_dim("--lo", &args.lo, n)?;
@@ -357,7 +352,7 @@ fn run_grid<V: Vector, const N0: usize, const N1: usize, const N2: usize>(
         ),
         None => None,
     };
-    let mut solver = HjSolver::<V, N0, N1, N2>::new()?;
+    let mut solver = grid_brt::<V>(args.nodes)?;
     let t0 = Instant::now();
     let report = solver.solve(&problem, &settings)?;
     let solve_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -407,12 +402,10 @@ fn run_grid<V: Vector, const N0: usize, const N1: usize, const N2: usize>(
 pub fn run(args: &BrtArgs) -> Result<(), Box<dyn Error>> {
     let n = state_dim(args)?;
     let nodes = args.nodes;
-    macro_rules! dispatch2 { ($($k:literal),*) => { match nodes { $($k => run_grid::<DVec2, $k, $k, 1>(args),)* _ => Err(format!("--nodes {nodes} is not compiled in for 2-D states; use one of {NODES_2D:?}").into()) } } }
-    macro_rules! dispatch3 { ($($k:literal),*) => { match nodes { $($k => run_grid::<DVec3, $k, $k, $k>(args),)* _ => Err(format!("--nodes {nodes} is not compiled in for 3-D states; use one of {NODES_3D:?}").into()) } } }
     let summary = if n == 2 {
-        dispatch2!(21, 31, 41, 51, 61, 81, 101, 201)
+        run_grid::<DVec2>(args)
     } else {
-        dispatch3!(11, 21, 31, 41)
+        run_grid::<DVec3>(args)
     }?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);

@@ -5,6 +5,8 @@
 //! an interval, [`InputBox`].
 
 use crate::linalg::{Matrix, Vector};
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
 use core::f64::consts::{PI, TAU};
 use core::fmt;
 use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, DVec4};
@@ -169,6 +171,40 @@ pub fn wrap_angle(theta: f64) -> f64 {
     w
 }
 
+/// A physical reason why a target may be out of reach, as a model knows it
+/// ([`Dynamics::why_unreachable`]); its `Display` is the sentence of the `unreachable` message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WhyUnreachable {
+    /// The pendulum's gravity torque at the state exceeds the torque limit.
+    GravityAboveTorque {
+        /// |m g l_g sin(theta)| (N m).
+        torque: f64,
+        /// The angle (rad).
+        theta: f64,
+        /// The torque limit (N m).
+        limit: f64,
+        /// The gravity model's name.
+        model: &'static str,
+    },
+}
+
+impl fmt::Display for WhyUnreachable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::GravityAboveTorque {
+                torque,
+                theta,
+                limit,
+                model,
+            } => write!(
+                f,
+                "the gravity torque m g l_g sin(theta) = {torque:.2} N m at theta = {theta:.3} rad \
+                 exceeds the torque limit of {limit} N m ({model} gravity model)"
+            ),
+        }
+    }
+}
+
 /// A continuous-time plant x' = f(x, u) with one input (eq. 1), its Jacobians and input set.
 pub trait Dynamics {
     /// The state vector type (its dimension is the state dimension n).
@@ -202,7 +238,7 @@ pub trait Dynamics {
 
     /// A physical reason why the target may be out of reach from `x`, if the model knows one
     /// (e.g. gravity torque above the torque limit); used in the `unreachable` message.
-    fn why_unreachable(&self, _x: Self::State) -> Option<String> {
+    fn why_unreachable(&self, _x: Self::State) -> Option<WhyUnreachable> {
         None
     }
 
@@ -485,17 +521,13 @@ impl Dynamics for Pendulum {
         &[0]
     }
 
-    fn why_unreachable(&self, x: DVec2) -> Option<String> {
+    fn why_unreachable(&self, x: DVec2) -> Option<WhyUnreachable> {
         let tau = self.gravity_torque() * x.x.sin();
-        (tau.abs() > self.torque_max).then(|| {
-            format!(
-                "the gravity torque m g l_g sin(theta) = {:.2} N m at theta = {:.3} rad exceeds \
-                 the torque limit of {} N m ({} gravity model)",
-                tau.abs(),
-                x.x,
-                self.torque_max,
-                self.model.name()
-            )
+        (tau.abs() > self.torque_max).then_some(WhyUnreachable::GravityAboveTorque {
+            torque: tau.abs(),
+            theta: x.x,
+            limit: self.torque_max,
+            model: self.model.name(),
         })
     }
 }
@@ -575,6 +607,7 @@ impl Dynamics for DubinsCar {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::prelude::rust_2024::*;
 
     /// Central finite differences of f: columns of A and the vector B, step h.
     fn fd_jacobians<D: Dynamics>(

@@ -17,8 +17,10 @@
 //! argument as for Padé approximants, with a Taylor kernel that also yields Phi without inverting
 //! anything; it is accurate to a few ulps times the condition of the exponential.
 
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::{LinearModel, Matrix, Vector};
 use core::fmt;
-use zonoreach_shared::{LinearModel, Matrix, Vector};
 
 /// The discrete affine model x_{k+1} = A_d x_k + B_d u_k + E_d of eq. (16).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,8 +162,9 @@ pub fn discretize<V: Vector>(
 mod tests {
     use super::*;
     use crate::testutil::Rng;
+    use crate::{DoubleIntegrator, DubinsCar, Dynamics};
     use glam::{DMat2, DMat3, DVec2, DVec3};
-    use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+    use std::prelude::rust_2024::*;
 
     fn max_abs<V: Vector>(m: V::Matrix) -> f64 {
         let mut r = 0.0_f64;

@@ -2,9 +2,10 @@
 //! patterns), dense sampling of coefficients, and dual (support-function) certificates.
 
 use super::*;
+use crate::Matrix;
 use crate::testutil::Rng;
 use glam::{DMat2, DMat3, DVec2, DVec3};
-use zonoreach_shared::Matrix;
+use std::prelude::rust_2024::*;
 
 /// All 2^p vertices c + sum s_i g_i (p <= 10).
 fn vertices<V: Vector>(z: ZonoRef<'_, V>) -> std::vec::Vec<V> {

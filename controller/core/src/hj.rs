@@ -33,8 +33,10 @@
 //!   wrapping on periodic axes.
 //!
 //! # Fixed size, no allocation
-//! Node counts per axis are const generics `N0, N1, N2` (`N2 = 1` in 2-D); the box is chosen per
-//! solve. All arrays live in one [`HjSolver`] workspace allocated once by [`HjSolver::new`];
+//! Node counts per axis are a run-time shape within the capacity [`MAX_NODES`] (one node on
+//! axis 2 in 2-D); the box is chosen per solve. All arrays live in one [`HjSolver`] workspace
+//! whose buffers the caller provides once ([`HjSolver::with_buffers`]; this crate cannot
+//! allocate);
 //! [`HjSolver::solve`] and the queries never allocate. The inner loop is one fused pass per RK
 //! stage over contiguous lines: stencil values, one-sided derivatives, Hamiltonian and dissipation
 //! for every node without intermediate derivative arrays, with the scheme chosen by
@@ -48,8 +50,10 @@
 //! the scheme's own derivatives; the interpolated node gradient is continuous and a query costs
 //! one pass over the 2^n cell corners.
 
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::{InputBox, LinearModel, Matrix, Vector};
 use core::fmt;
-use zonoreach_shared::{InputBox, LinearModel, Matrix, Vector};
 
 /// Ghost cells per side (enough for WENO5).
 const GHOST: usize = 3;
@@ -59,6 +63,18 @@ const WENO_EPS: f64 = 1e-6;
 
 /// The most time steps one solve may take (a guard against a CFL step that is absurdly small).
 pub const MAX_STEPS: usize = 1_000_000;
+
+/// The grid's capacity: the most nodes a grid may have, 41^3 = 68 921 (262^2 in 2-D). The node
+/// count per axis is a run-time shape within it; the arrays are the caller's
+/// ([`HjSolver::with_buffers`]), sized for the shape asked for.
+pub const MAX_NODES: usize = 41 * 41 * 41;
+
+/// Storage for one of the solver's arrays: anything that derefs to a mutable slice of f64, e.g.
+/// `Box<[f64]>` in a process or `&'static mut [f64]` from a `static` array on a microcontroller.
+/// The solver never resizes it.
+pub trait GridBuffer: core::ops::DerefMut<Target = [f64]> {}
+
+impl<T: core::ops::DerefMut<Target = [f64]>> GridBuffer for T {}
 
 /// Spatial upwind scheme for the one-sided derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -173,10 +189,22 @@ pub struct BrtProblem<V: Vector> {
 /// Why a BRT solve was refused or stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum HjError {
-    /// Only 2-D and 3-D grids are supported, with `N2 = 1` in 2-D.
+    /// Only 2-D and 3-D grids are supported, with one node on axis 2 in 2-D.
     UnsupportedShape {
         /// The state dimension.
         dim: usize,
+    },
+    /// The grid has more nodes than [`MAX_NODES`], or an axis has fewer than 2.
+    GridShape {
+        /// Nodes per axis asked for.
+        nodes: [usize; 3],
+    },
+    /// A buffer handed to [`HjSolver::with_buffers`] is shorter than the grid needs.
+    BufferTooSmall {
+        /// Doubles needed.
+        needed: usize,
+        /// Doubles given.
+        got: usize,
     },
     /// A, B or E has a NaN or infinite entry.
     NonFiniteModel,
@@ -242,7 +270,17 @@ impl fmt::Display for HjError {
         match self {
             Self::UnsupportedShape { dim } => write!(
                 f,
-                "the HJ grid supports 2-D and 3-D states (with N2 = 1 in 2-D); this one has {dim}"
+                "the HJ grid supports 2-D and 3-D states (one node on axis 2 in 2-D); this one \
+                 has {dim}"
+            ),
+            Self::GridShape { nodes } => write!(
+                f,
+                "a grid of {nodes:?} nodes per axis: every axis needs at least 2 nodes and the \
+                 grid at most {MAX_NODES} nodes in all (41^3, or 262^2 in 2-D)"
+            ),
+            Self::BufferTooSmall { needed, got } => write!(
+                f,
+                "a grid buffer of {got} doubles is too small: this grid needs {needed}"
             ),
             Self::NonFiniteModel => {
                 write!(f, "the linear model (A, B, E) has a NaN or infinite entry")
@@ -705,20 +743,15 @@ fn rhs<S: Stencil, const D: usize>(
     out: &mut [f64],
     scratch: &mut [f64],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, the only requirement of `rhs_avx512`.
-            unsafe { rhs_avx512::<S, D>(lay, co, src, out, scratch) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, the only requirement of `rhs_avx2`.
-            unsafe { rhs_avx2::<S, D>(lay, co, src, out, scratch) };
-            return;
-        }
+    match crate::simd::level() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX-512F on this CPU, the only requirement of `rhs_avx512`.
+        crate::simd::Level::Avx512 => unsafe { rhs_avx512::<S, D>(lay, co, src, out, scratch) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX2 on this CPU, the only requirement of `rhs_avx2`.
+        crate::simd::Level::Avx2 => unsafe { rhs_avx2::<S, D>(lay, co, src, out, scratch) },
+        _ => rhs_kernel::<S, D>(lay, co, src, out, scratch),
     }
-    rhs_kernel::<S, D>(lay, co, src, out, scratch);
 }
 
 /// [`rhs_kernel`] compiled for AVX2.
@@ -819,7 +852,7 @@ fn gradients<S: Stencil, const D: usize>(
     lay: &Layout,
     co: &Coeffs,
     src: &[f64],
-    grads: &mut [Box<[f64]>; 3],
+    grads: &mut [impl GridBuffer; 3],
 ) {
     let [g0, g1, g2] = grads;
     sweep::<S, D>(lay, co, src, |u, _, pm, pp| {
@@ -831,15 +864,15 @@ fn gradients<S: Stencil, const D: usize>(
     });
 }
 
-/// The solver workspace for a grid of `N0 x N1 (x N2)` nodes (`N2 = 1` in 2-D), with state type
-/// `V` (2-D or 3-D).
+/// The solver workspace for a grid of `n0 x n1 (x n2)` nodes (one node on axis 2 in 2-D, at
+/// most [`MAX_NODES`] in all), with state type `V` (2-D or 3-D) and arrays of type `S`.
 ///
 /// # Memory
-/// Allocated once in [`HjSolver::new`]: three padded arrays (the value and two RK stages, each
-/// (N0 + 6)(N1 + 6)(N2 + 6) doubles in 3-D, (N0 + 6)(N1 + 6) in 2-D), two node arrays (dV/dtau
-/// and the target function), n node arrays of gradients and a line scratch of 2 n N_last doubles.
-/// [`HjSolver::workspace_bytes`] gives the total (printed as `workspace_bytes` by
-/// `zonoreach brt --json`); for the sizes `zonoreach brt` ships:
+/// Given once to [`HjSolver::with_buffers`], which asks for each array by length: three padded
+/// arrays (the value and two RK stages, each (n0 + 6)(n1 + 6)(n2 + 6) doubles in 3-D,
+/// (n0 + 6)(n1 + 6) in 2-D), two node arrays (dV/dtau and the target function), n node arrays of
+/// gradients and a line scratch of 2 n n_last doubles. [`HjSolver::workspace_bytes`] gives the
+/// total (printed as `workspace_bytes` by `zonoreach brt --json`), e.g.:
 ///
 /// | 2-D nodes | bytes | 3-D nodes | bytes |
 /// |---|---|---|---|
@@ -852,60 +885,90 @@ fn gradients<S: Stencil, const D: usize>(
 /// | 101^2 | 604 440 | | |
 /// | 201^2 | 2 327 640 | | |
 #[derive(Debug)]
-pub struct HjSolver<V: Vector, const N0: usize, const N1: usize, const N2: usize = 1> {
+pub struct HjSolver<V: Vector, S: GridBuffer> {
     lay: Layout,
-    value: Box<[f64]>,
-    stage1: Box<[f64]>,
-    stage2: Box<[f64]>,
-    rate: Box<[f64]>,
-    target: Box<[f64]>,
-    grads: [Box<[f64]>; 3],
+    value: S,
+    stage1: S,
+    stage2: S,
+    rate: S,
+    target: S,
+    grads: [S; 3],
     /// Per-line scratch: the one-sided derivatives of one line, 2 n (last-axis nodes) doubles.
-    line: Box<[f64]>,
+    line: S,
     problem: Option<BrtProblem<V>>,
     settings: SolverSettings,
 }
 
-impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N0, N1, N2> {
-    /// Allocates the workspace (the only allocation this solver ever makes).
+impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
+    /// A solver for a grid of `nodes` per axis (`nodes[2] = 1` in 2-D) whose arrays come from
+    /// `buffer(len)`, called once per array with the doubles it needs (the only memory the
+    /// solver ever uses; zeroed or not, every entry is written before it is read).
     ///
     /// # Errors
-    /// [`HjError::UnsupportedShape`] unless V is 2-D with `N2 = 1` or 3-D.
-    pub fn new() -> Result<Self, HjError> {
+    /// [`HjError::UnsupportedShape`] unless V is 2-D with `nodes[2] = 1` or 3-D;
+    /// [`HjError::GridShape`] for an axis with fewer than 2 nodes or more than [`MAX_NODES`] in
+    /// all; [`HjError::BufferTooSmall`] if a buffer is shorter than asked.
+    pub fn with_buffers(
+        nodes: [usize; 3],
+        mut buffer: impl FnMut(usize) -> Buf,
+    ) -> Result<Self, HjError> {
         let dim = V::DIM;
-        if !(dim == 2 && N2 == 1 || dim == 3) {
+        if !(dim == 2 && nodes[2] == 1 || dim == 3) {
             return Err(HjError::UnsupportedShape { dim });
         }
-        let lay = Layout::new(dim, [N0, N1, N2]);
+        let total = nodes[0]
+            .checked_mul(nodes[1])
+            .and_then(|n| n.checked_mul(nodes[2]));
+        if nodes[..dim].iter().any(|&n| n < 2) || total.is_none_or(|t| t > MAX_NODES) {
+            return Err(HjError::GridShape { nodes });
+        }
+        let lay = Layout::new(dim, nodes);
         let p = lay.padded_len();
         let n = lay.nodes();
-        let z = |len: usize| vec![0.0; len].into_boxed_slice();
+        let mut z = |len: usize| {
+            let b = buffer(len);
+            if b.len() < len {
+                return Err(HjError::BufferTooSmall {
+                    needed: len,
+                    got: b.len(),
+                });
+            }
+            Ok(b)
+        };
         Ok(Self {
             lay,
-            value: z(p),
-            stage1: z(p),
-            stage2: z(p),
-            rate: z(n),
-            target: z(n),
-            grads: [z(n), z(n), if dim == 3 { z(n) } else { z(0) }],
-            line: z(2 * dim * lay.n[dim - 1]),
+            value: z(p)?,
+            stage1: z(p)?,
+            stage2: z(p)?,
+            rate: z(n)?,
+            target: z(n)?,
+            grads: [z(n)?, z(n)?, if dim == 3 { z(n)? } else { z(0)? }],
+            line: z(2 * dim * lay.n[dim - 1])?,
             problem: None,
             settings: SolverSettings::default(),
         })
     }
 
+    /// The doubles [`HjSolver::with_buffers`] asks for, in all, for a grid of `nodes`.
+    #[must_use]
+    pub fn workspace_len(nodes: [usize; 3]) -> usize {
+        let dim = V::DIM;
+        let lay = Layout::new(dim, nodes);
+        let p = lay.padded_len();
+        let n = lay.nodes();
+        3 * p + 2 * n + dim * n + 2 * dim * lay.n[dim - 1]
+    }
+
     /// Bytes of the workspace's arrays.
     #[must_use]
     pub fn workspace_bytes(&self) -> usize {
-        let p = self.lay.padded_len();
-        let n = self.lay.nodes();
-        8 * (3 * p + 2 * n + V::DIM * n + 2 * V::DIM * self.lay.n[V::DIM - 1])
+        8 * Self::workspace_len(self.lay.n)
     }
 
     /// Nodes per axis.
     #[must_use]
     pub fn nodes(&self) -> [usize; 3] {
-        [N0, N1, N2]
+        self.lay.n
     }
 
     /// Grid spacing per axis of the last solve.
@@ -926,8 +989,9 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// If `i` is out of range (a bug in the caller).
     #[must_use]
     pub fn node_value(&self, i: [usize; 3]) -> f64 {
+        let n = self.lay.n;
         assert!(
-            i[0] < N0 && i[1] < N1 && i[2] < N2,
+            i[0] < n[0] && i[1] < n[1] && i[2] < n[2],
             "node {i:?} out of range"
         );
         self.value[self.lay.pidx(i)]
@@ -939,8 +1003,9 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
     /// If `i` is out of range (a bug in the caller).
     #[must_use]
     pub fn node_gradient(&self, i: [usize; 3]) -> V {
+        let n = self.lay.n;
         assert!(
-            i[0] < N0 && i[1] < N1 && i[2] < N2,
+            i[0] < n[0] && i[1] < n[1] && i[2] < n[2],
             "node {i:?} out of range"
         );
         let u = self.lay.uidx(i);
@@ -949,9 +1014,10 @@ impl<V: Vector, const N0: usize, const N1: usize, const N2: usize> HjSolver<V, N
 
     /// Calls `f` with every node value in C order (axis 0 slowest), e.g. to write a .npy file.
     pub fn for_each_value(&self, mut f: impl FnMut(f64)) {
-        for i0 in 0..N0 {
-            for i1 in 0..N1 {
-                for i2 in 0..N2 {
+        let n = self.lay.n;
+        for i0 in 0..n[0] {
+            for i1 in 0..n[1] {
+                for i2 in 0..n[2] {
                     f(self.value[self.lay.pidx([i0, i1, i2])]);
                 }
             }

@@ -55,8 +55,8 @@
 use crate::discretize::DiscreteModel;
 use crate::frt::{ForwardTube, FrtError};
 use crate::zonotope::{ZonoRef, ZonotopeError};
+use crate::{InputBox, Matrix, Vector};
 use core::fmt;
-use zonoreach_shared::{InputBox, Matrix, Vector};
 
 /// Which step j of the exact value gives the gradient (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -353,8 +353,9 @@ mod tests {
     use super::*;
     use crate::discretize::discretize;
     use crate::testutil::Rng;
+    use crate::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics};
     use glam::{DVec2, DVec3, DVec4};
-    use zonoreach_shared::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics};
+    use std::prelude::rust_2024::*;
 
     fn di(dt: f64) -> DiscreteModel<DVec2> {
         let lin = DoubleIntegrator::default()

@@ -20,9 +20,9 @@
 
 use crate::discretize::DiscreteModel;
 use crate::zonotope::{DistanceQuery, ZonoRef, ZonotopeError};
+use crate::{InputBox, Matrix, Vector};
 use core::fmt;
 use heapless::Vec as HVec;
-use zonoreach_shared::{InputBox, Matrix, Vector};
 
 /// Why the forward tube or the intermediate target could not be computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -357,8 +357,9 @@ mod tests {
     use super::*;
     use crate::discretize::discretize;
     use crate::testutil::Rng;
+    use crate::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
     use glam::{DMat2, DVec2, DVec3};
-    use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+    use std::prelude::rust_2024::*;
 
     fn di_model() -> DiscreteModel<DVec2> {
         let lin = DoubleIntegrator::default()
@@ -613,8 +614,8 @@ mod tests {
 
     #[test]
     fn skipping_sets_gives_the_in_order_answer() {
+        use crate::ChainOfIntegrators4;
         use glam::DVec4;
-        use zonoreach_shared::ChainOfIntegrators4;
         let mut rng = Rng::new(23);
         let chain = ChainOfIntegrators4::new(1.0).unwrap();
         let car = DubinsCar::default();

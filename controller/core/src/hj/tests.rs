@@ -3,8 +3,14 @@
 use super::*;
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};
+use crate::{DoubleIntegrator, DubinsCar, Dynamics};
 use glam::{DVec2, DVec3};
-use zonoreach_shared::{DoubleIntegrator, DubinsCar, Dynamics};
+use std::prelude::rust_2024::*;
+
+/// A solver for `nodes` with its arrays on the heap (the test's allocator; the crate has none).
+fn grid<V: Vector>(nodes: [usize; 3]) -> Result<HjSolver<V, Box<[f64]>>, HjError> {
+    HjSolver::with_buffers(nodes, |len| vec![0.0; len].into_boxed_slice())
+}
 
 fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
     BrtProblem {
@@ -52,7 +58,7 @@ impl<V: Vector> Reference<V> {
 
 /// Max and mean |V_grid - V_exact| over the 51 x 51 subgrid nodes within 0.5 of the target.
 fn di_errors<const N: usize>(reference: &[(DVec2, f64)]) -> (f64, f64, usize) {
-    let mut s = HjSolver::<DVec2, N, N>::new().unwrap();
+    let mut s = grid::<DVec2>([N, N, 1]).unwrap();
     let rep = s
         .solve(&di_problem(0.5), &SolverSettings::default())
         .unwrap();
@@ -113,7 +119,7 @@ fn double_integrator_converges_to_the_exact_value() {
 fn double_integrator_max_error_at_101_nodes_within_half_of_the_target() {
     let p = di_problem(0.5);
     let mut r = Reference::new(&p, 0.002);
-    let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+    let mut s = grid::<DVec2>([101, 101, 1]).unwrap();
     s.solve(&p, &SolverSettings::default()).unwrap();
     let mut max: f64 = 0.0;
     let mut max_away: f64 = 0.0;
@@ -154,7 +160,7 @@ fn double_integrator_max_error_at_101_nodes_within_half_of_the_target() {
 fn control_sign_agrees_with_the_exact_gradient() {
     let p = di_problem(0.5);
     let mut r = Reference::new(&p, 0.002);
-    let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+    let mut s = grid::<DVec2>([101, 101, 1]).unwrap();
     s.solve(&p, &SolverSettings::default()).unwrap();
     // B^T grad V = dV/dx2 for the double integrator; exact by central differences.
     let h = 1e-5;
@@ -217,7 +223,7 @@ fn dubins_linearised_3d_against_the_exact_value() {
         early_stop: None,
     };
     let mut r = Reference::new(&p, 0.002);
-    let mut s = HjSolver::<DVec3, 41, 41, 41>::new().unwrap();
+    let mut s = grid::<DVec3>([41, 41, 41]).unwrap();
     let rep = s.solve(&p, &SolverSettings::default()).unwrap();
     let mut max: f64 = 0.0;
     let mut sum = 0.0;
@@ -259,8 +265,8 @@ fn value_stays_below_target_and_tube_grows_with_horizon() {
         },
         SolverSettings::default(),
     ] {
-        let mut short = HjSolver::<DVec2, 51, 51>::new().unwrap();
-        let mut long = HjSolver::<DVec2, 51, 51>::new().unwrap();
+        let mut short = grid::<DVec2>([51, 51, 1]).unwrap();
+        let mut long = grid::<DVec2>([51, 51, 1]).unwrap();
         short.solve(&di_problem(0.2), &settings).unwrap();
         long.solve(&di_problem(0.5), &settings).unwrap();
         let mut strictly_grew = 0;
@@ -308,7 +314,7 @@ fn lower_order_schemes_are_less_accurate() {
         UpwindScheme::Eno2,
         UpwindScheme::Weno5,
     ]) {
-        let mut s = HjSolver::<DVec2, 101, 101>::new().unwrap();
+        let mut s = grid::<DVec2>([101, 101, 1]).unwrap();
         let settings = SolverSettings {
             scheme,
             integrator: TimeIntegrator::Rk3,
@@ -335,8 +341,8 @@ fn periodic_axis_wraps() {
     let mut p = di_problem(0.3);
     p.model.a = glam::DMat2::ZERO;
     p.periodic = [true, false, false];
-    let mut a = HjSolver::<DVec2, 41, 41>::new().unwrap();
-    let mut b = HjSolver::<DVec2, 41, 41>::new().unwrap();
+    let mut a = grid::<DVec2>([41, 41, 1]).unwrap();
+    let mut b = grid::<DVec2>([41, 41, 1]).unwrap();
     a.solve(&p, &SolverSettings::default()).unwrap();
     p.target_center = DVec2::new(2.0, 0.0);
     b.solve(&p, &SolverSettings::default()).unwrap();
@@ -358,7 +364,7 @@ fn periodic_axis_wraps() {
 
 #[test]
 fn queries_answer_membership_and_refuse_bad_points() {
-    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let mut s = grid::<DVec2>([51, 51, 1]).unwrap();
     assert_eq!(s.query(DVec2::ZERO), Err(QueryError::NotSolved));
     s.solve(&di_problem(0.5), &SolverSettings::default())
         .unwrap();
@@ -394,7 +400,7 @@ fn early_stop_ends_once_the_state_is_in_the_tube() {
         state: DVec2::new(0.15, 0.0),
         threshold: 0.0,
     });
-    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let mut s = grid::<DVec2>([51, 51, 1]).unwrap();
     let rep = s.solve(&p, &SolverSettings::default()).unwrap();
     assert!(rep.stopped_early);
     assert!(rep.time > 0.4 && rep.time < 0.55, "{rep:?}");
@@ -402,14 +408,14 @@ fn early_stop_ends_once_the_state_is_in_the_tube() {
     // One step earlier it was not yet in the tube.
     let mut q = di_problem(rep.time - rep.dt);
     q.early_stop = None;
-    let mut t = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let mut t = grid::<DVec2>([51, 51, 1]).unwrap();
     t.solve(&q, &SolverSettings::default()).unwrap();
     assert!(t.interpolate_value(DVec2::new(0.15, 0.0)).unwrap() > 0.0);
 }
 
 #[test]
 fn bad_input_is_a_typed_error() {
-    let mut s = HjSolver::<DVec2, 51, 51>::new().unwrap();
+    let mut s = grid::<DVec2>([51, 51, 1]).unwrap();
     let ok = di_problem(0.5);
     let set = SolverSettings::default();
     let mut p = ok;
@@ -450,7 +456,7 @@ fn bad_input_is_a_typed_error() {
             Err(HjError::InvalidCfl { .. })
         ));
     }
-    let mut tiny = HjSolver::<DVec2, 4, 51>::new().unwrap();
+    let mut tiny = grid::<DVec2>([4, 51, 1]).unwrap();
     assert_eq!(
         tiny.solve(&ok, &set),
         Err(HjError::TooFewNodes {
@@ -466,7 +472,7 @@ fn bad_input_is_a_typed_error() {
     };
     assert!(tiny.solve(&ok, &eno).is_ok());
     assert!(matches!(
-        HjSolver::<DVec2, 5, 5, 5>::new(),
+        grid::<DVec2>([5, 5, 5]),
         Err(HjError::UnsupportedShape { dim: 2 })
     ));
     let msg = HjError::TooFewNodes {
@@ -487,12 +493,12 @@ fn blow_up_is_reported_with_node_and_time() {
     let mut p = di_problem(0.5);
     p.lo = DVec2::splat(-1e307);
     p.hi = DVec2::splat(1e307);
-    let mut s = HjSolver::<DVec2, 21, 21>::new().unwrap();
+    let mut s = grid::<DVec2>([21, 21, 1]).unwrap();
     match s.solve(&p, &SolverSettings::default()) {
         Err(HjError::NonFiniteValue { node, time }) => {
             assert!(node[0] < 21 && node[1] < 21 && time > 0.0);
         }
-        other => panic!("expected a non-finite report, got {other:?}"),
+        other => std::panic!("expected a non-finite report, got {other:?}"),
     }
 }
 
@@ -500,7 +506,7 @@ fn blow_up_is_reported_with_node_and_time() {
 fn an_absurd_cfl_step_count_is_refused() {
     let mut p = di_problem(0.5);
     p.model.a = glam::DMat2::from_cols(DVec2::new(1e300, 0.0), DVec2::new(0.0, 1e300));
-    let mut s = HjSolver::<DVec2, 21, 21>::new().unwrap();
+    let mut s = grid::<DVec2>([21, 21, 1]).unwrap();
     assert!(matches!(
         s.solve(&p, &SolverSettings::default()),
         Err(HjError::TooManySteps {
@@ -512,18 +518,12 @@ fn an_absurd_cfl_step_count_is_refused() {
 
 #[test]
 fn vector_builds_match_the_portable_kernel_bit_for_bit() {
-    fn check<
-        V: Vector,
-        const N0: usize,
-        const N1: usize,
-        const N2: usize,
-        S: Stencil,
-        const D: usize,
-    >(
+    fn check<V: Vector, S: Stencil, const D: usize>(
+        nodes: [usize; 3],
         p: &BrtProblem<V>,
         settings: &SolverSettings,
     ) {
-        let mut s = HjSolver::<V, N0, N1, N2>::new().unwrap();
+        let mut s = grid::<V>(nodes).unwrap();
         s.solve(p, settings).unwrap();
         let co = s.coeffs(p);
         let n = s.lay.nodes();
@@ -553,43 +553,35 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
         periodic: [false; 3],
         early_stop: None,
     };
-    check::<DVec3, 13, 15, 17, Weno5Stencil, 3>(&p3, &SolverSettings::default());
+    check::<DVec3, Weno5Stencil, 3>([13, 15, 17], &p3, &SolverSettings::default());
     let eno = SolverSettings {
         scheme: UpwindScheme::Eno2,
         ..SolverSettings::default()
     };
-    check::<DVec2, 23, 37, 1, Eno2Stencil, 2>(&di_problem(0.2), &eno);
-    check::<DVec2, 23, 37, 1, Weno5Stencil, 2>(&di_problem(0.2), &SolverSettings::default());
+    check::<DVec2, Eno2Stencil, 2>([23, 37, 1], &di_problem(0.2), &eno);
+    check::<DVec2, Weno5Stencil, 2>([23, 37, 1], &di_problem(0.2), &SolverSettings::default());
 }
 
 #[test]
 fn workspace_bytes_match_the_documented_table() {
     assert_eq!(
-        HjSolver::<DVec2, 21, 21>::new().unwrap().workspace_bytes(),
+        grid::<DVec2>([21, 21, 1]).unwrap().workspace_bytes(),
         32_280
     );
     assert_eq!(
-        HjSolver::<DVec2, 101, 101>::new()
-            .unwrap()
-            .workspace_bytes(),
+        grid::<DVec2>([101, 101, 1]).unwrap().workspace_bytes(),
         604_440
     );
     assert_eq!(
-        HjSolver::<DVec2, 201, 201>::new()
-            .unwrap()
-            .workspace_bytes(),
+        grid::<DVec2>([201, 201, 1]).unwrap().workspace_bytes(),
         2_327_640
     );
     assert_eq!(
-        HjSolver::<DVec3, 21, 21, 21>::new()
-            .unwrap()
-            .workspace_bytes(),
+        grid::<DVec3>([21, 21, 21]).unwrap().workspace_bytes(),
         843_840
     );
     assert_eq!(
-        HjSolver::<DVec3, 41, 41, 41>::new()
-            .unwrap()
-            .workspace_bytes(),
+        grid::<DVec3>([41, 41, 41]).unwrap().workspace_bytes(),
         5_250_560
     );
 }
@@ -602,7 +594,7 @@ fn exact_backend_control_agrees_with_the_weno5_grid() {
     // where both |B^T grad V| exceed 5 % of their maxima (away from the switching surface and
     // from the flat interior). Required: the same command at >= 97 % of those nodes.
     let p = di_problem(0.5);
-    let mut s = HjSolver::<DVec2, 201, 201>::new().unwrap();
+    let mut s = grid::<DVec2>([201, 201, 1]).unwrap();
     s.solve(&p, &SolverSettings::default()).unwrap();
     let exact = Reference::new(&p, 0.01).exact;
     let b = p.model.b;

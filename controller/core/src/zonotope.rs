@@ -17,9 +17,11 @@
 //! forward tube these coefficients are the admissible input sequence (NOTES.md). On polytopes GJK
 //! terminates finitely; a cap on the iterations is reported in [`Projection::converged`].
 
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::{InputBox, Vector};
 use core::fmt;
 use heapless::Vec as HVec;
-use zonoreach_shared::{InputBox, Vector};
 
 /// The largest state dimension the zonotope code supports (the GJK simplex holds n + 1 points).
 pub const MAX_DIM: usize = 4;
@@ -576,20 +578,15 @@ impl FacetBatch {
 /// Uses an AVX-512 or AVX2 build of the same loop where the CPU has it (Rust never contracts
 /// a * b + c into an FMA, so every build performs the same IEEE operations).
 fn facet_supports<V: Vector>(generators: &[V], rel: V, batch: &mut FacetBatch, m: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F, the only requirement of the callee.
-            unsafe { facet_supports_avx512(generators, rel, batch, m) };
-            return;
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, the only requirement of the callee.
-            unsafe { facet_supports_avx2(generators, rel, batch, m) };
-            return;
-        }
+    match crate::simd::level() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX-512F on this CPU, the only requirement of the callee.
+        crate::simd::Level::Avx512 => unsafe { facet_supports_avx512(generators, rel, batch, m) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX2 on this CPU, the only requirement of the callee.
+        crate::simd::Level::Avx2 => unsafe { facet_supports_avx2(generators, rel, batch, m) },
+        _ => facet_supports_kernel(generators, rel, batch, m),
     }
-    facet_supports_kernel(generators, rel, batch, m);
 }
 
 /// [`facet_supports_kernel`] compiled for AVX2.

@@ -29,15 +29,16 @@
 //! first step that reaches, as the grid's early stop) and the horizon is
 //! round(brt_horizon_factor k) steps. The command is eq. (21) with the same B as the grid's.
 
+use crate::brt::{Brt, BrtRequest};
 use crate::discretize::{DiscretizeError, discretize};
-use crate::exact::{ExactBrt, ExactError, HorizonRule};
+use crate::exact::ExactError;
 use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
-use crate::hj::{
-    BrtProblem, EarlyStop, HjError, HjSolver, QueryError, SolverSettings, TubeMembership, bang_bang,
-};
+use crate::hj::{HjError, SolverSettings, TubeMembership, bang_bang};
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
 use core::fmt;
-use zonoreach_shared::{Dynamics, ModelError, Vector};
 
 /// Mitigation of bang-bang chattering (section 4.3: low-pass filter or hysteresis).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -224,22 +225,19 @@ pub struct Unreachable {
     pub last_distance: f64,
 }
 
-/// The ZonoReach controller for plant `D`, with FRT capacity `K` steps and a BRT grid of
-/// `N0 x N1 (x N2)` nodes (unused, and best 1 x 1 x 1, with the exact backend). Create once with
+/// The ZonoReach controller for plant `D`, with FRT capacity `K` steps and the BRT backend `B`
+/// ([`crate::hj::HjSolver`], the paper's grid, or [`crate::exact::ExactBrt`]). Create once with
 /// [`ZonoReach::new`]; [`ZonoReach::step`] never allocates.
 #[derive(Debug)]
-pub struct ZonoReach<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: usize>
-{
+pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     dynamics: D,
     settings: ZonoReachSettings,
     goal_center: D::State,
     goal_radius: f64,
     tube: ForwardTube<D::State, K>,
     it: IntermediateTarget<D::State, K>,
-    /// The grid backend's solver (None with the exact backend).
-    solver: Option<HjSolver<D::State, N0, N1, N2>>,
-    /// The exact backend (None with the grid backend).
-    exact: Option<Box<ExactBrt<D::State, K>>>,
+    /// The BRT backend.
+    brt: B,
     since_replan: usize,
     steps: u64,
     last_u: f64,
@@ -252,18 +250,19 @@ pub struct ZonoReach<D: Dynamics, const K: usize, const N0: usize, const N1: usi
     x_int: D::State,
 }
 
-impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: usize>
-    ZonoReach<D, K, N0, N1, N2>
-{
-    /// A policy driving `dynamics` to the ball (`goal_center`, `goal_radius`).
+impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
+    /// A policy driving `dynamics` to the ball (`goal_center`, `goal_radius`) with the BRT
+    /// backend `brt` (made, with its buffers, by the caller).
     ///
     /// # Errors
-    /// [`PolicyError::InvalidSetting`] naming the first bad setting, or a BRT shape error.
+    /// [`PolicyError::InvalidSetting`] naming the first bad setting (including a `brt` setting
+    /// that is not the backend given).
     pub fn new(
         dynamics: D,
         settings: ZonoReachSettings,
         goal_center: D::State,
         goal_radius: f64,
+        brt: B,
     ) -> Result<Self, PolicyError> {
         let s = &settings;
         let bad = |name, allowed| Err(PolicyError::InvalidSetting { name, allowed });
@@ -294,28 +293,10 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         if !(s.solver.cfl > 0.0 && s.solver.cfl <= 1.0) {
             return bad("cfl", "in (0, 1]");
         }
-        if s.brt == BrtBackend::Grid {
-            if D::State::DIM > 3 {
-                return Err(PolicyError::GridDimension { dim: D::State::DIM });
-            }
-            for n in [N0, N1, N2].iter().take(D::State::DIM) {
-                if *n < s.solver.scheme.min_nodes() {
-                    return bad(
-                        "grid",
-                        "at least the scheme's stencil width of nodes per axis",
-                    );
-                }
-            }
-        } else {
-            let steps = Self::exact_steps(s);
-            if steps == 0 || steps > K {
-                return bad(
-                    "brt_horizon_factor",
-                    "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
-                     (exact backend)",
-                );
-            }
+        if s.brt != B::BACKEND {
+            return bad("brt", "the backend the policy is built with");
         }
+        brt.check(s)?;
         match s.chattering {
             Chattering::LowPass { alpha } if !(alpha > 0.0 && alpha <= 1.0) => {
                 return bad("chattering.alpha", "in (0, 1]");
@@ -334,10 +315,6 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         if !(goal_radius.is_finite() && goal_radius > 0.0) {
             return bad("target_radius", "a finite radius > 0");
         }
-        let (solver, exact) = match s.brt {
-            BrtBackend::Grid => (Some(HjSolver::new().map_err(PolicyError::Brt)?), None),
-            BrtBackend::Exact => (None, Some(Box::new(ExactBrt::new()))),
-        };
         Ok(Self {
             dynamics,
             settings,
@@ -345,8 +322,7 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             goal_radius,
             tube: ForwardTube::new(),
             it: IntermediateTarget::new(),
-            solver,
-            exact,
+            brt,
             since_replan: 0,
             steps: 0,
             last_u: 0.0,
@@ -360,14 +336,10 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         })
     }
 
-    /// The exact backend's horizon: round(brt_horizon_factor k) steps.
-    fn exact_steps(s: &ZonoReachSettings) -> usize {
-        let steps = (s.brt_horizon_factor * s.k as f64).round();
-        if steps.is_finite() && steps >= 0.0 && steps <= K as f64 {
-            steps as usize
-        } else {
-            usize::MAX
-        }
+    /// The BRT backend (its last solve, for plots and dumps).
+    #[must_use]
+    pub fn brt(&self) -> &B {
+        &self.brt
     }
 
     /// The settings.
@@ -435,10 +407,8 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
         // backend) or of `exact_intermediate_radius` (exact backend).
         let (x_int, radius) = if self.it.distance <= self.goal_radius {
             (goal, self.goal_radius)
-        } else if self.exact.is_some() {
-            (self.it.point, s.exact_intermediate_radius)
         } else {
-            (self.it.point, s.intermediate_radius)
+            (self.it.point, self.brt.intermediate_radius(&s))
         };
         self.x_int = x_int;
         // Line 10: BRT around x_int with the model linearised at x_int, on a box holding the
@@ -469,44 +439,16 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             .dynamics
             .linearize(x_int, self.last_u)
             .map_err(PolicyError::Model)?;
-        if let Some(exact) = self.exact.as_deref_mut() {
-            // The exact backend: the same model (at x_int, exact ZOH with dt), the same target
-            // ball; V and grad V are evaluated at each step's state.
-            let model = discretize(&brt_model, s.dt).map_err(PolicyError::Discretize)?;
-            let rule = if s.brt_early_stop {
-                HorizonRule::FirstReach
-            } else {
-                HorizonRule::Full
-            };
-            exact
-                .prepare(&model, input, x_int, radius, Self::exact_steps(&s), rule)
-                .map_err(PolicyError::Exact)?;
-            self.after_replan();
-            return Ok(());
-        }
-        let problem = BrtProblem {
+        self.brt.prepare(&BrtRequest {
+            settings: &s,
             model: brt_model,
             input,
-            target_center: x_int,
-            target_radius: radius,
-            horizon: s.brt_horizon_factor * s.k as f64 * s.dt,
+            center: x_int,
+            radius,
             lo,
             hi,
-            periodic: [false; 3],
-            early_stop: if s.brt_early_stop {
-                Some(EarlyStop {
-                    state: x,
-                    threshold: 0.0,
-                })
-            } else {
-                None
-            },
-        };
-        if let Some(solver) = self.solver.as_mut() {
-            solver
-                .solve(&problem, &s.solver)
-                .map_err(PolicyError::Brt)?;
-        }
+            state: x,
+        })?;
         self.after_replan();
         Ok(())
     }
@@ -541,26 +483,8 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
             self.replan(x)?;
         }
         let input = self.dynamics.input_box();
-        let query = match (&self.solver, self.exact.as_deref()) {
-            (Some(solver), _) => solver.query(x),
-            (None, Some(exact)) => {
-                // V and grad V at x from the exact value; eq. (21) below, as for the grid.
-                let q = exact.query(x).map_err(PolicyError::Exact)?;
-                Ok(crate::hj::BrtQuery {
-                    value: q.value,
-                    grad: q.grad,
-                    control: f64::NAN, // the command is formed below, with B at x
-                    membership: if q.value <= 0.0 {
-                        TubeMembership::InTube
-                    } else {
-                        TubeMembership::NotInTube
-                    },
-                })
-            }
-            (None, None) => Err(QueryError::NotSolved),
-        };
-        let (raw, value, switching, source) = match query {
-            Ok(q) => {
+        let (raw, value, switching, source) = match self.brt.query(x)? {
+            Some(q) => {
                 let b = self.dynamics.jacobians(x, self.last_u).1;
                 let source = match q.membership {
                     TubeMembership::InTube => ControlSource::BrtInTube,
@@ -569,7 +493,7 @@ impl<D: Dynamics, const K: usize, const N0: usize, const N1: usize, const N2: us
                 // Eq. (21) with B at the current state (the paper's B^T grad V).
                 (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
             }
-            Err(QueryError::OutsideBox { .. } | QueryError::NotSolved | QueryError::NonFinite) => {
+            None => {
                 let u = self
                     .it
                     .inputs

@@ -5,6 +5,8 @@
 //! [`Vector`] and [`Matrix`]; the dimension is a compile-time property of the type, never a heap
 //! shape. Every method is `#[inline]` and allocation-free.
 
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
 use core::fmt::Debug;
 use core::ops::{Add, AddAssign, Div, Index, IndexMut, Mul, MulAssign, Neg, Sub, SubAssign};
 use glam::{DMat2, DMat3, DMat4, DVec2, DVec3, DVec4};
@@ -257,6 +259,7 @@ fn orthogonal_complement_impl<V: Vector>(vs: &[V]) -> V {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::prelude::rust_2024::*;
 
     #[test]
     fn orthogonal_complement_is_orthogonal_and_matches_cross() {

@@ -1,0 +1,198 @@
+//! The BRT step of Algorithm 1 behind one trait: [`Brt::prepare`] at a replan (line 10), and
+//! [`Brt::query`] at each control step's state (line 12: V and grad V, from which the policy
+//! forms eq. 21).
+//!
+//! Two backends implement it: the paper's HJ grid solver ([`HjSolver`], eqs. 7, 8, 20; states of
+//! dimension 2 and 3) and the grid-free exact reach value of the discretised linear model
+//! ([`ExactBrt`], any dimension up to 4). The policy is generic over it
+//! (`ZonoReach<D, K, B: Brt>`), so neither carries the other's buffers.
+
+use crate::discretize::discretize;
+use crate::exact::{ExactBrt, HorizonRule};
+use crate::hj::{BrtProblem, EarlyStop, GridBuffer, HjSolver, QueryError, TubeMembership};
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::policy::{BrtBackend, PolicyError, ZonoReachSettings};
+use crate::{InputBox, LinearModel, Vector};
+
+/// What a replan hands the backend: the model linearised at x_int (continuous time), the target
+/// ball around x_int, the FRT's box and the state the replan started from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrtRequest<'a, V: Vector> {
+    /// The policy's settings (dt, k, horizon factor, early stop, solver).
+    pub settings: &'a ZonoReachSettings,
+    /// x' = A x + B u + E, linearised at x_int and the last command (eqs. 13-15).
+    pub model: LinearModel<V>,
+    /// The input box.
+    pub input: InputBox,
+    /// The BRT's target centre: x_int (or the goal itself once the goal is in the FRT).
+    pub center: V,
+    /// The target ball's radius.
+    pub radius: f64,
+    /// The box holding the FRT, the state and the target ball, with the margin.
+    pub lo: V,
+    /// Upper corner of that box.
+    pub hi: V,
+    /// The state at the replan (the grid's early stop watches it).
+    pub state: V,
+}
+
+/// V and grad V at a state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrtValue<V> {
+    /// V(x).
+    pub value: f64,
+    /// grad V(x).
+    pub grad: V,
+    /// Whether x lies in the tube (V <= 0).
+    pub membership: TubeMembership,
+}
+
+/// A BRT backend of the ZonoReach policy.
+pub trait Brt<V: Vector> {
+    /// Which backend this is (the `zonoreach.brt` setting it implements).
+    const BACKEND: BrtBackend;
+
+    /// Checks the settings this backend reads, at construction.
+    ///
+    /// # Errors
+    /// [`PolicyError::InvalidSetting`] naming the setting.
+    fn check(&self, settings: &ZonoReachSettings) -> Result<(), PolicyError>;
+
+    /// The radius of the ball around an intermediate x_int.
+    fn intermediate_radius(&self, settings: &ZonoReachSettings) -> f64 {
+        match Self::BACKEND {
+            BrtBackend::Grid => settings.intermediate_radius,
+            BrtBackend::Exact => settings.exact_intermediate_radius,
+        }
+    }
+
+    /// Line 10: the BRT of `request`.
+    ///
+    /// # Errors
+    /// The backend's failure as a [`PolicyError`].
+    fn prepare(&mut self, request: &BrtRequest<'_, V>) -> Result<(), PolicyError>;
+
+    /// V and grad V at `x`; `Ok(None)` where the backend has no value (outside the grid's box,
+    /// or before the first replan), where the policy falls back to the FRT's input sequence.
+    ///
+    /// # Errors
+    /// A failure of the backend at `x` (the run ends).
+    fn query(&self, x: V) -> Result<Option<BrtValue<V>>, PolicyError>;
+}
+
+impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
+    const BACKEND: BrtBackend = BrtBackend::Grid;
+
+    fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
+        for n in self.nodes().iter().take(V::DIM) {
+            if *n < s.solver.scheme.min_nodes() {
+                return Err(PolicyError::InvalidSetting {
+                    name: "grid",
+                    allowed: "at least the scheme's stencil width of nodes per axis",
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn prepare(&mut self, r: &BrtRequest<'_, V>) -> Result<(), PolicyError> {
+        let s = r.settings;
+        let problem = BrtProblem {
+            model: r.model,
+            input: r.input,
+            target_center: r.center,
+            target_radius: r.radius,
+            horizon: s.brt_horizon_factor * s.k as f64 * s.dt,
+            lo: r.lo,
+            hi: r.hi,
+            periodic: [false; 3],
+            early_stop: if s.brt_early_stop {
+                Some(EarlyStop {
+                    state: r.state,
+                    threshold: 0.0,
+                })
+            } else {
+                None
+            },
+        };
+        self.solve(&problem, &s.solver).map_err(PolicyError::Brt)?;
+        Ok(())
+    }
+
+    fn query(&self, x: V) -> Result<Option<BrtValue<V>>, PolicyError> {
+        match HjSolver::query(self, x) {
+            Ok(q) => Ok(Some(BrtValue {
+                value: q.value,
+                grad: q.grad,
+                membership: q.membership,
+            })),
+            Err(QueryError::OutsideBox { .. } | QueryError::NotSolved | QueryError::NonFinite) => {
+                Ok(None)
+            }
+        }
+    }
+}
+
+/// The exact backend's horizon: round(brt_horizon_factor k) steps, or `usize::MAX` when that is
+/// not a step count within the capacity `K`.
+#[must_use]
+pub fn exact_steps<const K: usize>(s: &ZonoReachSettings) -> usize {
+    let steps = (s.brt_horizon_factor * s.k as f64).round();
+    if steps.is_finite() && steps >= 0.0 && steps <= K as f64 {
+        steps as usize
+    } else {
+        usize::MAX
+    }
+}
+
+impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
+    const BACKEND: BrtBackend = BrtBackend::Exact;
+
+    fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
+        let steps = exact_steps::<K>(s);
+        if steps == 0 || steps > K {
+            return Err(PolicyError::InvalidSetting {
+                name: "brt_horizon_factor",
+                allowed: "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
+                          (exact backend)",
+            });
+        }
+        Ok(())
+    }
+
+    fn prepare(&mut self, r: &BrtRequest<'_, V>) -> Result<(), PolicyError> {
+        // The same model (at x_int, exact ZOH with dt), the same target ball; V and grad V are
+        // evaluated at each step's state.
+        let s = r.settings;
+        let model = discretize(&r.model, s.dt).map_err(PolicyError::Discretize)?;
+        let rule = if s.brt_early_stop {
+            HorizonRule::FirstReach
+        } else {
+            HorizonRule::Full
+        };
+        ExactBrt::prepare(
+            self,
+            &model,
+            r.input,
+            r.center,
+            r.radius,
+            exact_steps::<K>(s),
+            rule,
+        )
+        .map_err(PolicyError::Exact)
+    }
+
+    fn query(&self, x: V) -> Result<Option<BrtValue<V>>, PolicyError> {
+        let q = ExactBrt::query(self, x).map_err(PolicyError::Exact)?;
+        Ok(Some(BrtValue {
+            value: q.value,
+            grad: q.grad,
+            membership: if q.value <= 0.0 {
+                TubeMembership::InTube
+            } else {
+                TubeMembership::NotInTube
+            },
+        }))
+    }
+}
