@@ -1,17 +1,16 @@
 //! The paper's experiments run in-process from a [`ScenarioConfig`]: the compiled grid and FRT
 //! sizes per system, the closed loop, and a dimension-free result for writing files.
 
-use crate::baseline::{SolveStats, SolveStatus};
+use crate::closed_loop::{self, InProcess, Outcome, Record, RunLog, control_loop};
 use crate::harness::{self, Feedback, PolicyChoice};
-use crate::sim::{self, Outcome, Record};
+use crate::report::SolverSummary;
 use sha2::{Digest, Sha256};
 use zonoreach_core::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
 use zonoreach_core::policy::{BrtBackend, Chattering, ZonoReachSettings};
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::{
-    BrtBackendName, ChatteringMode, IntegratorName, MAX_FRT_STEPS, ScenarioConfig, SchemeName,
-    SystemKind,
+    BrtBackendName, ChatteringMode, IntegratorName, ScenarioConfig, SchemeName, SystemKind,
 };
 
 /// BRT grid nodes per axis for the double integrator (our choice; README).
@@ -41,7 +40,8 @@ pub struct Row {
 }
 
 /// An FRS (the one holding x_int) at one replan, projected on the first two state axes.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FrsSnapshot {
     /// Replan time (s).
     pub t: f64,
@@ -64,14 +64,12 @@ pub struct Experiment {
     pub frs: Vec<FrsSnapshot>,
     /// BRT grid nodes per axis (0 with the exact backend).
     pub grid_nodes: usize,
-    /// SHA-256 (hex) of the trajectory bytes ([`sim::trajectory_bytes`]).
+    /// SHA-256 (hex) of the trajectory bytes ([`trajectory_bytes`]).
     pub trajectory_sha256: String,
     /// The `--policy` name.
     pub policy: &'static str,
-    /// A baseline's solver counters (None for ZonoReach).
-    pub solver_stats: Option<SolveStats>,
-    /// A baseline's re-solves: (t, status, iterations).
-    pub solves: Vec<(f64, SolveStatus, u32)>,
+    /// A baseline's solver figures (None for ZonoReach).
+    pub solver: Option<SolverSummary>,
     /// Whether the policy's step allocates (measured; README).
     pub step_allocates: bool,
 }
@@ -149,42 +147,17 @@ pub fn polygon_2d(c: [f64; 2], gens: &[[f64; 2]]) -> Vec<[f64; 2]> {
     out
 }
 
-fn run_with<D: Dynamics>(
-    dynamics: D,
-    policy: &mut dyn Feedback<D::State>,
-    config: &ScenarioConfig,
-    grid_nodes: usize,
-) -> Result<Experiment, String> {
-    let n = D::State::DIM;
-    let x0 = D::State::from_fn(|i| config.x0[i]);
-    let mut plant = Plant::new(dynamics, x0, config.dt).map_err(|e| e.to_string())?;
-    let capacity = (config.time_limit / config.dt).ceil() as usize + 2;
-    let mut log: Vec<Record<D::State>> = Vec::with_capacity(capacity);
-    let mut frs = Vec::new();
-    let mut gens = vec![[0.0; 2]; MAX_FRT_STEPS];
-    let outcome = sim::run(&mut plant, policy, config.time_limit, &mut log, |p, t| {
-        if let Some((c, len)) = p.frs_2d(&mut gens) {
-            frs.push(FrsSnapshot {
-                t,
-                polygon: polygon_2d(c, &gens[..len]),
-            });
-        }
-    });
-    let mut hasher = Sha256::new();
-    hasher.update(sim::trajectory_bytes(&log));
-    let trajectory_sha256 = hasher
-        .finalize()
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
-    let arr = |v: D::State| {
+/// The dimension-free rows of a log.
+#[must_use]
+pub fn rows_of<V: Vector>(records: &[Record<V>]) -> Vec<Row> {
+    let arr = |v: V| {
         let mut a = [0.0; 4];
-        for i in 0..n {
+        for i in 0..V::DIM {
             a[i] = v[i];
         }
         a
     };
-    let rows = log
+    records
         .iter()
         .map(|r| Row {
             t: r.t,
@@ -195,18 +168,84 @@ fn run_with<D: Dynamics>(
             replan: r.replan,
             commanded: r.source.is_some(),
         })
-        .collect();
+        .collect()
+}
+
+/// The trajectory's exact bytes, hashed as `trajectory_sha256`: for every row, in order, the
+/// little-endian f64 bytes of t, the `n` state components, u, the `n` intermediate-target
+/// components, V and the replan flag (1.0 or 0.0). NaN values hash as their bit patterns. One
+/// definition for `simulate`, `run` in lockstep and `run` in realtime (the plant's rows).
+#[must_use]
+pub fn trajectory_bytes(rows: &[Row], n: usize) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(rows.len() * 8 * (4 + 2 * n));
+    for r in rows {
+        let mut put = |v: f64| bytes.extend_from_slice(&v.to_le_bytes());
+        put(r.t);
+        for &x in &r.x[..n] {
+            put(x);
+        }
+        put(r.u);
+        for &x in &r.x_int[..n] {
+            put(x);
+        }
+        put(r.value);
+        put(if r.replan { 1.0 } else { 0.0 });
+    }
+    bytes
+}
+
+/// SHA-256 (hex) of bytes.
+#[must_use]
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The FRS snapshots of a log as polygons.
+#[must_use]
+pub fn frs_snapshots(frs: &[closed_loop::FrsRaw]) -> Vec<FrsSnapshot> {
+    frs.iter()
+        .map(|(t, c, g, len)| FrsSnapshot {
+            t: *t,
+            polygon: polygon_2d(*c, &g[..*len]),
+        })
+        .collect()
+}
+
+fn run_with<D: Dynamics>(
+    dynamics: D,
+    policy: &mut dyn Feedback<D::State>,
+    config: &ScenarioConfig,
+    grid_nodes: usize,
+) -> Result<Experiment, String> {
+    let x0 = D::State::from_fn(|i| config.x0[i]);
+    let plant = Plant::new(dynamics, x0, config.dt).map_err(|e| e.to_string())?;
+    let mut port = InProcess::new(plant);
+    let mut log = RunLog::for_run(config.time_limit, config.dt, config.zonoreach.n_c);
+    let outcome = match control_loop(
+        policy,
+        &mut port,
+        config.dt,
+        config.time_limit,
+        &mut log,
+        &mut (),
+    ) {
+        Ok(o) => o,
+        Err(never) => match never {},
+    };
+    let rows = rows_of(&log.records);
     Ok(Experiment {
         config: config.clone(),
-        dim: n,
+        dim: D::State::DIM,
         outcome,
+        trajectory_sha256: sha256_hex(&trajectory_bytes(&rows, D::State::DIM)),
         rows,
-        frs,
+        frs: frs_snapshots(&log.frs),
         grid_nodes,
-        trajectory_sha256,
         policy: policy.name(),
-        solver_stats: policy.solver_stats(),
-        solves: policy.solves().to_vec(),
+        solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         step_allocates: policy.step_allocates(),
     })
 }
@@ -220,6 +259,16 @@ pub fn grid_nodes(system: SystemKind) -> usize {
         SystemKind::Pendulum | SystemKind::PendulumAsPrinted => GRID_PENDULUM,
         SystemKind::Dubins => GRID_DUBINS,
         SystemKind::QuadIntegrator => 0,
+    }
+}
+
+/// The BRT grid nodes per axis that the run of `config` with `policy` uses: the system's grid
+/// with ZonoReach's grid backend, else 0 (the exact backend, a baseline).
+#[must_use]
+pub fn grid_nodes_for(config: &ScenarioConfig, policy: PolicyChoice) -> usize {
+    match (policy, config.zonoreach.brt) {
+        (PolicyChoice::ZonoReach, BrtBackendName::Grid) => grid_nodes(config.system),
+        _ => 0,
     }
 }
 
@@ -242,10 +291,7 @@ pub fn simulate_policy(
 ) -> Result<Experiment, String> {
     config.validate().map_err(|e| e.to_string())?;
     let m = &config.model;
-    let nodes = match config.zonoreach.brt {
-        BrtBackendName::Grid => grid_nodes(config.system),
-        BrtBackendName::Exact => 0,
-    };
+    let nodes = grid_nodes_for(config, choice);
     match config.system {
         SystemKind::DoubleIntegrator => {
             let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;

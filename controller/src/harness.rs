@@ -9,11 +9,11 @@
 //! a grid ([`ExactBrt`] as its backend, no grid workspace).
 
 use crate::baseline::{
-    Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
-    TimeOptimal, TimeOptimalAim,
+    Baseline, BaselineError, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus,
+    TerminalCost, TimeOptimal, TimeOptimalAim,
 };
+use crate::closed_loop;
 use crate::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
-use crate::sim;
 use glam::{DVec2, DVec3, DVec4};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
@@ -39,7 +39,41 @@ pub struct Act<V> {
     pub unreachable: bool,
 }
 
-/// A policy the closed-loop harnesses can run.
+/// Why a policy could not act at a state: small and `Copy`, formatted once, at the end of the
+/// run ([`ActError::message`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ActError {
+    /// ZonoReach failed (linearisation, discretisation, FRT, BRT).
+    Policy(PolicyError),
+    /// A baseline refused the state.
+    Baseline {
+        /// The `--policy` name.
+        name: &'static str,
+        /// Its error.
+        error: BaselineError,
+    },
+    /// A baseline produced a NaN or infinite command.
+    NonFiniteCommand {
+        /// The `--policy` name.
+        name: &'static str,
+    },
+}
+
+impl ActError {
+    /// The run's `error` message for a failure at time `t` (s).
+    #[must_use]
+    pub fn message(&self, t: f64) -> String {
+        match self {
+            Self::Policy(e) => closed_loop::policy_error_message(e, t),
+            Self::Baseline { name, error } => format!("{name} at t = {t:.2} s: {error}"),
+            Self::NonFiniteCommand { name } => {
+                format!("{name} produced a non-finite command at t = {t:.2} s")
+            }
+        }
+    }
+}
+
+/// A policy the closed loop can run.
 pub trait Feedback<V: Vector> {
     /// The `--policy` name.
     fn name(&self) -> &'static str;
@@ -48,9 +82,8 @@ pub trait Feedback<V: Vector> {
     /// The decision at state `x` and time `t` (s).
     ///
     /// # Errors
-    /// A message for the run's `error` status (the run ends; this is the end of the loop, so
-    /// the message may allocate).
-    fn act(&mut self, x: V, t: f64) -> Result<Act<V>, String>;
+    /// An [`ActError`]: the run ends with status `error`.
+    fn act(&mut self, x: V, t: f64) -> Result<Act<V>, ActError>;
     /// Why the target is unreachable, after [`Act::unreachable`] (allocates; end of run only).
     fn unreachable_message(&self, x: V, t: f64) -> String;
     /// Replans (ZonoReach) or re-solves (baselines) so far.
@@ -123,11 +156,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     fn reached(&self, x: D::State) -> bool {
         self.policy.reached(x)
     }
-    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, String> {
-        let info = self
-            .policy
-            .step(x)
-            .map_err(|e| sim::policy_error_message(&e, t))?;
+    fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
+        let info = self.policy.step(x).map_err(ActError::Policy)?;
         if info.replanned {
             self.last_frs_step = info.frs_step;
         }
@@ -143,7 +173,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     }
     fn unreachable_message(&self, x: D::State, t: f64) -> String {
         match &self.last_unreachable {
-            Some(un) => sim::unreachable_message(
+            Some(un) => closed_loop::unreachable_message(
                 self.policy.settings().unreachable_patience,
                 un,
                 t,
@@ -219,16 +249,13 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
         }
         e.length() <= self.radius
     }
-    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, String> {
-        let s = self
-            .baseline
-            .step(x)
-            .map_err(|e| format!("{} at t = {t:.2} s: {e}", self.name))?;
+    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, ActError> {
+        let s = self.baseline.step(x).map_err(|error| ActError::Baseline {
+            name: self.name,
+            error,
+        })?;
         if !s.u.is_finite() {
-            return Err(format!(
-                "{} produced a non-finite command at t = {t:.2} s",
-                self.name
-            ));
+            return Err(ActError::NonFiniteCommand { name: self.name });
         }
         if s.resolved && self.solves.len() < self.solves.capacity() {
             self.solves.push((t, s.status, s.iterations));
@@ -511,36 +538,4 @@ pub fn build_4d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedbac
     }
     let d = ChainOfIntegrators4::new(config.model.u_max).map_err(|e| e.to_string())?;
     zonoreach(d, config, 0)
-}
-
-/// The summary's `solver` object for a baseline (`null` for ZonoReach): counters, iterations
-/// per re-solve (p50 and max), the count of each status, and every re-solve's status.
-#[must_use]
-pub fn solver_json(
-    stats: Option<SolveStats>,
-    solves: &[(f64, SolveStatus, u32)],
-) -> serde_json::Value {
-    use serde_json::json;
-    let Some(s) = stats else {
-        return serde_json::Value::Null;
-    };
-    let mut iters: Vec<u32> = solves.iter().map(|x| x.2).collect();
-    iters.sort_unstable();
-    let p50 = iters
-        .get(iters.len().saturating_sub(1) / 2)
-        .copied()
-        .unwrap_or(0);
-    let mut by_status = serde_json::Map::new();
-    for (_, st, _) in solves {
-        let e = by_status.entry(st.name()).or_insert(json!(0));
-        *e = json!(e.as_u64().unwrap_or(0) + 1);
-    }
-    json!({
-        "solves": s.solves,
-        "fallbacks": s.fallbacks,
-        "iterations_p50": p50,
-        "iterations_max": s.iterations_max,
-        "status_counts": by_status,
-        "per_solve": solves.iter().map(|(t, st, it)| json!({"t": t, "status": st.name(), "iterations": it})).collect::<Vec<_>>(),
-    })
 }

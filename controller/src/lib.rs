@@ -4,12 +4,14 @@
 
 pub mod alloc;
 pub mod baseline;
+pub mod closed_loop;
 pub mod experiment;
 pub mod harness;
 pub mod latency;
+pub mod node;
 pub mod npy;
 pub mod plot;
-pub mod sim;
+pub mod report;
 
 #[cfg(test)]
 pub(crate) mod testutil;

@@ -5,9 +5,9 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec4;
+use zonoreach_controller::closed_loop::Status;
 use zonoreach_controller::experiment::{policy_settings, simulate};
 use zonoreach_controller::harness::grid_brt;
-use zonoreach_controller::sim::Status;
 use zonoreach_core::ChainOfIntegrators4;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReach};

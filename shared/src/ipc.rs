@@ -254,7 +254,8 @@ pub fn check_command(c: &Command, system: SystemId) -> Result<(), Rejection> {
 
 /// How the plant is paced (IPC-CONTRACT.md): lockstep (it waits for the answer to each state)
 /// or realtime (absolute deadlines every dt).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// The plant waits for the command that answers each state.
     Lockstep,
@@ -379,6 +380,9 @@ mod tests {
 }
 
 /// Opening, watching and cleaning up the iceoryx2 side of a process.
+//
+// `release_domain` holds the crate's one `unsafe` block (iceoryx2's removal of a domain's
+// persistent node counter); its SAFETY comment says why no other process can be using it.
 ///
 /// Every run is its own iceoryx2 *domain*: all files iceoryx2 creates for run `R` (shared memory
 /// in `/dev/shm`, node and service records under `/tmp/iceoryx2`) start with the prefix
@@ -422,10 +426,13 @@ pub mod endpoint {
     /// The state of the node called `name` in the domain of `cfg` (the first one found). This
     /// lists the domain's nodes, which allocates: call it when a peer has been silent, not in
     /// the steady-state cycle.
-    #[must_use]
-    pub fn peer(cfg: &Config, name: &str) -> Peer {
+    ///
+    /// # Errors
+    /// iceoryx2's [`NodeListFailure`](iceoryx2::node::NodeListFailure): the list could not be
+    /// read, which says nothing about the peer.
+    pub fn peer(cfg: &Config, name: &str) -> Result<Peer, iceoryx2::node::NodeListFailure> {
         let mut found = Peer::Absent;
-        let _ = Node::<ipc::Service>::list(cfg, |state| {
+        Node::<ipc::Service>::list(cfg, |state| {
             let (view_name, state_is) = match &state {
                 NodeState::Alive(v) => {
                     (v.details().as_ref().map(|d| d.name().clone()), Peer::Alive)
@@ -440,8 +447,8 @@ pub mod endpoint {
                 }
             }
             CallbackProgression::Continue
-        });
-        found
+        })?;
+        Ok(found)
     }
 
     /// Removes the resources of the run's iceoryx2 nodes whose processes died (a killed process
@@ -540,21 +547,39 @@ pub mod endpoint {
     /// A publisher on one of the contract's services.
     pub type Publisher<T> = iceoryx2::port::publisher::Publisher<super::Transport, T, ()>;
 
+    /// Why a message could not be published (iceoryx2's own errors, kept as they are).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum PublishError {
+        /// No sample could be loaned from the publisher's shared memory.
+        Loan(iceoryx2::port::LoanError),
+        /// The sample could not be delivered.
+        Send(iceoryx2::port::SendError),
+    }
+
+    impl core::fmt::Display for PublishError {
+        fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+            match self {
+                Self::Loan(e) => write!(f, "iceoryx2 could not loan a sample: {e:?}"),
+                Self::Send(e) => write!(f, "iceoryx2 could not send the sample: {e:?}"),
+            }
+        }
+    }
+
+    impl core::error::Error for PublishError {}
+
     /// Publishes one message: a loan, a copy into shared memory, a send.
     ///
     /// # Errors
-    /// iceoryx2's loan or send error, as a message.
+    /// iceoryx2's loan or send error.
     pub fn publish<T: core::fmt::Debug + ZeroCopySend>(
         publisher: &Publisher<T>,
         msg: T,
-    ) -> Result<(), String> {
-        let sample = publisher
-            .loan_uninit()
-            .map_err(|e| format!("loan: {e:?}"))?;
+    ) -> Result<(), PublishError> {
+        let sample = publisher.loan_uninit().map_err(PublishError::Loan)?;
         sample
             .write_payload(msg)
             .send()
-            .map_err(|e| format!("send: {e:?}"))?;
+            .map_err(PublishError::Send)?;
         Ok(())
     }
 
@@ -601,7 +626,9 @@ pub mod endpoint {
         let cfg = config(run_id)?;
         cleanup_dead_nodes(&cfg);
         let name = format!("{role}-{run_id}");
-        if peer(&cfg, &name) == Peer::Alive {
+        let state = peer(&cfg, &name)
+            .map_err(|e| format!("cannot list the nodes of run '{run_id}': {e:?}"))?;
+        if state == Peer::Alive {
             return Err(format!(
                 "run id '{run_id}' is in use: a live {role} of that run exists on this host; \
                  choose another --run-id or stop the other rig"

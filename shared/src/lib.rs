@@ -4,6 +4,7 @@
 //! linear algebra are the core crate's (`zonoreach_core`).
 
 pub mod ipc;
+pub mod report;
 pub mod rt;
 pub mod scenario;
 pub mod stats;

@@ -1,10 +1,11 @@
 //! Nearest-rank percentiles of a sample (replan times, round trips): one definition for the
 //! plant, the controller's summaries and the launcher.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// p50, p90, p99, p99.9 and the maximum of a sample, nearest rank; zeros when empty.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Percentiles {
     /// Median.
     pub p50: f64,

@@ -455,7 +455,7 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
             .any(|r| r["answered"] == true || r["late"] == true)
     );
     // The controller's own steady state allocated nothing on the heap.
-    assert_eq!(r2["allocations_after_init"], 0);
+    assert_eq!(r2["alloc"]["allocations_after_init"], 0);
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -679,7 +679,7 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     );
     let cfg = endpoint::config(&run).unwrap();
     let deadline = Instant::now() + Duration::from_secs(20);
-    while endpoint::peer(&cfg, &format!("plant-{run}")) != endpoint::Peer::Alive {
+    while endpoint::peer(&cfg, &format!("plant-{run}")) != Ok(endpoint::Peer::Alive) {
         assert!(Instant::now() < deadline);
         std::thread::sleep(Duration::from_millis(5));
     }

@@ -127,7 +127,7 @@ impl ZonoReachSettings {
 }
 
 /// Why the policy could not produce a command.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PolicyError {
     /// A setting is out of range.
     InvalidSetting {

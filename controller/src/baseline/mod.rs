@@ -474,7 +474,7 @@ impl core::error::Error for RunError {}
 
 /// Runs `baseline` against `plant` until the state is within `radius` of `target` (the
 /// Euclidean ball in the full state, angles wrapped) or `time_limit` (s) passes. The target is
-/// checked at every sampling instant before the step, as in `sim::run`.
+/// checked at every sampling instant before the step, as in `closed_loop::run`.
 ///
 /// # Errors
 /// The first [`RunError`].

@@ -24,13 +24,15 @@
 
 use core::time::Duration;
 use iceoryx2::prelude::*;
-use serde_json::{Value, json};
 use std::process::ExitCode;
 use std::time::Instant;
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
+};
+use zonoreach_shared::report::{
+    PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_shared::stats::Percentiles;
@@ -123,7 +125,7 @@ enum Got {
 
 /// What the plant did, for the report.
 struct Log {
-    rows: Vec<Value>,
+    rows: Vec<PlantRow>,
     rtt_us: Vec<f64>,
     on_time: u64,
     late: u64,
@@ -131,7 +133,7 @@ struct Log {
     holds: u64,
     safe_steps: u64,
     first_safe_t: Option<f64>,
-    safe_episodes: Vec<(f64, Option<f64>)>,
+    safe_episodes: Vec<SafeEpisode>,
     overruns: u64,
     rejected: [u64; 5],
 }
@@ -166,6 +168,21 @@ impl Log {
             .collect::<Vec<_>>()
             .join(", ")
     }
+    fn row<V: Vector>(&mut self, k: u64, dt: f64, x: V, u: f64, safe: bool, got: Got) {
+        let mut xs = [0.0; 4];
+        for i in 0..V::DIM {
+            xs[i] = x[i];
+        }
+        self.rows.push(PlantRow {
+            seq: k,
+            t: k as f64 * dt,
+            x: xs,
+            u,
+            safe,
+            answered: got == Got::OnTime,
+            late: got == Got::Late,
+        });
+    }
 }
 
 struct Rig<'a> {
@@ -179,14 +196,14 @@ struct Rig<'a> {
 
 impl Rig<'_> {
     fn publish(&self, msg: PlantState) -> Result<(), String> {
-        endpoint::publish(&self.publisher, msg)
+        endpoint::publish(&self.publisher, msg).map_err(|e| e.to_string())
     }
     fn receive(&self, log: &mut Log) -> Result<Option<Command>, String> {
         loop {
             let Some(s) = self
                 .subscriber
                 .receive()
-                .map_err(|e| format!("receive: {e:?}"))?
+                .map_err(|e| format!("iceoryx2 could not receive a command: {e:?}"))?
             else {
                 return Ok(None);
             };
@@ -206,9 +223,8 @@ fn run<D: Dynamics>(
     args: &Args,
     node: &Node<ipc::Transport>,
     icfg: &Config,
-) -> Result<Value, String> {
+) -> Result<PlantReport, String> {
     let system = SystemId::of(cfg.system);
-    let n = D::State::DIM;
     let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
     let (state_name, _) = ipc::service_names(&args.run_id)?;
     let rig = Rig {
@@ -227,7 +243,6 @@ fn run<D: Dynamics>(
     };
     let x0 = D::State::from_fn(|i| cfg.x0[i]);
     let mut plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
-    let dt_ns = (cfg.dt * 1e9).round() as u64;
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
@@ -246,9 +261,59 @@ fn run<D: Dynamics>(
         node.wait(Duration::from_millis(1))
             .map_err(|_| "terminated while waiting for the controller".to_string())?;
     }
+    let status = step_loop(&rig, &mut plant, cfg, args, &mut log, max_steps)?;
+    if log.rejected_total() > 0 {
+        eprintln!(
+            "plant-sim: rejected {} commands ({})",
+            log.rejected_total(),
+            log.rejected_summary()
+        );
+    }
+    Ok(PlantReport {
+        mode: args.mode,
+        status,
+        steps: plant.steps(),
+        dt: cfg.dt,
+        commands_on_time: log.on_time,
+        commands_late: log.late,
+        periods_missed: log.missed,
+        holds_received: log.holds,
+        safe_command: args.safe_u,
+        max_missed: args.max_missed,
+        safe_steps: log.safe_steps,
+        first_safe_t: log.first_safe_t,
+        safe_episodes: log.safe_episodes,
+        deadline_overruns: log.overruns,
+        rejected_commands: log.rejected.iter().sum(),
+        rejected_by_reason: rejected_by_reason(&log.rejected),
+        rtt_us: Percentiles::of(&mut log.rtt_us),
+        rows: log.rows,
+    })
+}
+
+/// The plant's one stepping loop: publish state k, wait for its answer, step. The pacing only
+/// changes how long it waits and what a missing answer means:
+///
+/// - lockstep: the answer to k is awaited (bounded by `--timeout-ms`, with liveness checks of
+///   the controller's node); a command for another state is rejected;
+/// - realtime: the wait ends at the absolute deadline start + (k + 1) dt; then the plant steps
+///   with the answer to k, else the newest late command, else holds the last one, and after
+///   `--max-missed` silent periods applies `--safe-u`. At the time limit the last state carries
+///   `FLAG_END`.
+fn step_loop<D: Dynamics>(
+    rig: &Rig<'_>,
+    plant: &mut Plant<D>,
+    cfg: &ScenarioConfig,
+    args: &Args,
+    log: &mut Log,
+    max_steps: u64,
+) -> Result<PlantStatus, String> {
+    let realtime = args.mode == Mode::Realtime;
+    let dt_ns = (cfg.dt * 1e9).round() as u64;
+    let n = D::State::DIM;
     let msg = |k: u64, x: D::State, flags: u32| {
         let mut m = PlantState {
-            header: Header::new(system, k, k * dt_ns),
+            header: Header::new(rig.system, k, k * dt_ns),
             dim: n as u32,
             flags,
             x: [0.0; ipc::MAX_STATE_DIM],
@@ -258,102 +323,100 @@ fn run<D: Dynamics>(
         }
         m
     };
-    let row = |log: &mut Log, k: u64, x: D::State, u: f64, safe: bool, got: Got| {
-        log.rows.push(json!({
-            "seq": k,
-            "t": k as f64 * cfg.dt,
-            "x": (0..n).map(|i| x[i]).collect::<Vec<_>>(),
-            "u": u,
-            "safe": safe,
-            "answered": got == Got::OnTime,
-            "late": got == Got::Late,
-        }));
-    };
-
-    let status = match args.mode {
-        Mode::Lockstep => lockstep(&rig, &mut plant, args, &mut log, msg, row)?,
-        Mode::Realtime => realtime(&rig, &mut plant, cfg, args, &mut log, msg, row, max_steps)?,
-    };
-    if log.rejected_total() > 0 {
-        eprintln!(
-            "plant-sim: rejected {} commands ({})",
-            log.rejected_total(),
-            log.rejected_summary()
-        );
-    }
-    let mut rejected = serde_json::Map::new();
-    for r in Rejection::ALL {
-        rejected.insert(r.key().into(), log.rejected[r.index()].into());
-    }
-    Ok(json!({
-        "mode": args.mode.name(),
-        "status": status,
-        "steps": plant.steps(),
-        "dt": cfg.dt,
-        "commands_on_time": log.on_time,
-        "commands_late": log.late,
-        "periods_missed": log.missed,
-        "holds_received": log.holds,
-        "safe_command": args.safe_u,
-        "max_missed": args.max_missed,
-        "safe_steps": log.safe_steps,
-        "first_safe_t": log.first_safe_t,
-        "safe_episodes": log.safe_episodes.iter().map(|(a, b)| json!({"from_t": a, "to_t": b})).collect::<Vec<_>>(),
-        "deadline_overruns": log.overruns,
-        "rejected_commands": log.rejected_total(),
-        "rejected_by_reason": rejected,
-        "rtt_us": serde_json::to_value(Percentiles::of(&mut log.rtt_us)).map_err(|e| e.to_string())?,
-        "rows": log.rows,
-    }))
-}
-
-/// Lockstep pacing; returns the status.
-fn lockstep<D: Dynamics>(
-    rig: &Rig<'_>,
-    plant: &mut Plant<D>,
-    args: &Args,
-    log: &mut Log,
-    msg: impl Fn(u64, D::State, u32) -> PlantState,
-    row: impl Fn(&mut Log, u64, D::State, f64, bool, Got),
-) -> Result<&'static str, String> {
+    let period = Duration::from_secs_f64(cfg.dt);
+    let start = Instant::now();
+    let mut held = args.safe_u;
+    let mut silent_periods = 0u32;
+    let mut safe_last = false;
     loop {
         let k = plant.steps();
         let x = plant.state();
-        rig.publish(msg(k, x, 0))?;
+        let end = realtime && k >= max_steps;
+        let flags = if safe_last {
+            PlantState::FLAG_SAFE_COMMAND
+        } else {
+            0
+        } | if end { PlantState::FLAG_END } else { 0 };
+        rig.publish(msg(k, x, flags))?;
         let t_pub = Instant::now();
-        // The command that answers k.
-        let deadline = t_pub + args.timeout;
+        if end {
+            log.row(k, cfg.dt, x, 0.0, false, Got::Nothing);
+            return Ok(PlantStatus::TimeLimit);
+        }
+        let deadline = if realtime {
+            start + period * (k as u32 + 1)
+        } else {
+            t_pub + args.timeout
+        };
+        if realtime && t_pub > deadline {
+            log.overruns += 1;
+        }
         let mut next_check = t_pub + Duration::from_millis(50);
         let mut next_resend = t_pub + Duration::from_millis(50);
-        let cmd = loop {
-            if let Some(c) = rig.receive(log)? {
-                if c.header.seq == k {
-                    break c;
+        let mut answer = None;
+        let mut late = None;
+        'wait: loop {
+            while let Some(c) = rig.receive(log)? {
+                let seq = c.header.seq;
+                let finish = c.kind == CommandKind::Finish as u32;
+                if !realtime && seq != k {
+                    log.reject(Rejection::Sequence);
+                } else if realtime && finish && seq <= k {
+                    // The controller ended the run, answering this state or (late) an older
+                    // one.
+                    log.row(k, cfg.dt, x, 0.0, false, Got::OnTime);
+                    return Ok(PlantStatus::Finished);
+                } else if seq == k {
+                    if answer.is_none() {
+                        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
+                    }
+                    if finish {
+                        log.on_time += 1;
+                        log.row(k, cfg.dt, x, 0.0, false, Got::OnTime);
+                        return Ok(PlantStatus::Finished);
+                    }
+                    answer = Some(c.u);
+                    if !realtime {
+                        break 'wait;
+                    }
+                } else if seq < k {
+                    log.late += 1;
+                    if c.kind == CommandKind::Apply as u32 {
+                        late = Some(c.u);
+                    }
+                } else {
+                    log.reject(Rejection::Sequence);
                 }
-                log.reject(Rejection::Sequence);
-                continue;
             }
             let now = Instant::now();
-            if log.on_time == 0 && now > next_resend {
-                // Until the first answer, another subscriber (an observer) may have started us
-                // before the controller subscribed, and a subscriber sees only what is published
-                // after it connects: publish the first state again. The controller ignores an
-                // exact repeat of the state it already has.
-                next_resend = now + Duration::from_millis(50);
-                rig.publish(msg(k, x, 0))?;
-            }
-            if now > next_check {
-                // Silent for a while: is the controller still there?
-                next_check = now + Duration::from_millis(50);
-                if endpoint::peer(rig.cfg, &rig.controller_name) == endpoint::Peer::Dead {
-                    endpoint::cleanup_dead_nodes(rig.cfg);
-                    return Err(format!(
-                        "the controller process died (its iceoryx2 node is dead) while state {k} \
-                         waited for its answer"
-                    ));
+            if !realtime {
+                if log.on_time == 0 && now > next_resend {
+                    // Until the first answer, another subscriber (an observer) may have started
+                    // us before the controller subscribed, and a subscriber sees only what is
+                    // published after it connects: publish the first state again. The
+                    // controller ignores an exact repeat of the state it already has.
+                    next_resend = now + Duration::from_millis(50);
+                    rig.publish(msg(k, x, 0))?;
+                }
+                if now > next_check {
+                    // Silent for a while: is the controller still there?
+                    next_check = now + Duration::from_millis(50);
+                    let peer = endpoint::peer(rig.cfg, &rig.controller_name).map_err(|e| {
+                        format!("cannot list the iceoryx2 nodes to check on the controller: {e:?}")
+                    })?;
+                    if peer == endpoint::Peer::Dead {
+                        endpoint::cleanup_dead_nodes(rig.cfg);
+                        return Err(format!(
+                            "the controller process died (its iceoryx2 node is dead) while state \
+                             {k} waited for its answer"
+                        ));
+                    }
                 }
             }
-            if now > deadline {
+            if now >= deadline {
+                if realtime {
+                    break 'wait;
+                }
                 let why = if log.rejected_total() > 0 {
                     format!("; its commands were rejected: {}", log.rejected_summary())
                 } else {
@@ -364,92 +427,19 @@ fn lockstep<D: Dynamics>(
                     args.timeout.as_millis()
                 ));
             }
-            if rig.node.wait(Duration::from_micros(10)).is_err() {
-                row(log, k, x, 0.0, false, Got::Nothing);
-                return Ok("interrupted");
-            }
-        };
-        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
-        log.on_time += 1;
-        if cmd.kind == CommandKind::Finish as u32 {
-            row(log, k, x, 0.0, false, Got::OnTime);
-            return Ok("finished");
-        }
-        row(log, k, x, cmd.u, false, Got::OnTime);
-        plant.step(cmd.u).map_err(|e| e.to_string())?;
-    }
-}
-
-/// Realtime pacing with absolute deadlines; returns the status.
-#[allow(clippy::too_many_arguments)]
-fn realtime<D: Dynamics>(
-    rig: &Rig<'_>,
-    plant: &mut Plant<D>,
-    cfg: &ScenarioConfig,
-    args: &Args,
-    log: &mut Log,
-    msg: impl Fn(u64, D::State, u32) -> PlantState,
-    row: impl Fn(&mut Log, u64, D::State, f64, bool, Got),
-    max_steps: u64,
-) -> Result<&'static str, String> {
-    let period = Duration::from_secs_f64(cfg.dt);
-    let start = Instant::now();
-    let mut held = args.safe_u;
-    let mut silent_periods = 0u32;
-    let mut safe_last = false;
-    loop {
-        let k = plant.steps();
-        let x = plant.state();
-        let end = k >= max_steps;
-        let flags = if safe_last {
-            PlantState::FLAG_SAFE_COMMAND
-        } else {
-            0
-        } | if end { PlantState::FLAG_END } else { 0 };
-        rig.publish(msg(k, x, flags))?;
-        let t_pub = Instant::now();
-        if end {
-            row(log, k, x, 0.0, false, Got::Nothing);
-            return Ok("time_limit");
-        }
-        let deadline = start + period * (k as u32 + 1);
-        if t_pub > deadline {
-            log.overruns += 1;
-        }
-        let mut answer = None;
-        let mut late = None;
-        loop {
-            while let Some(c) = rig.receive(log)? {
-                // The controller ended the run, answering this state or (late) an older one.
-                if c.kind == CommandKind::Finish as u32 && c.header.seq <= k {
-                    row(log, k, x, 0.0, false, Got::OnTime);
-                    return Ok("finished");
-                }
-                if c.header.seq == k {
-                    if answer.is_none() {
-                        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
-                    }
-                    answer = Some(c.u);
-                } else if c.header.seq < k {
-                    log.late += 1;
-                    if c.kind == CommandKind::Apply as u32 {
-                        late = Some(c.u);
-                    }
+            let wait = if realtime {
+                (deadline - now).min(Duration::from_micros(50))
+            } else {
+                Duration::from_micros(10)
+            };
+            if rig.node.wait(wait).is_err() {
+                let (u, safe) = if realtime {
+                    (held, safe_last)
                 } else {
-                    log.reject(Rejection::Sequence);
-                }
-            }
-            let now = Instant::now();
-            if now >= deadline {
-                break;
-            }
-            if rig
-                .node
-                .wait((deadline - now).min(Duration::from_micros(50)))
-                .is_err()
-            {
-                row(log, k, x, held, safe_last, Got::Nothing);
-                return Ok("interrupted");
+                    (0.0, false)
+                };
+                log.row(k, cfg.dt, x, u, safe, Got::Nothing);
+                return Ok(PlantStatus::Interrupted);
             }
         }
         let t = k as f64 * cfg.dt;
@@ -472,7 +462,10 @@ fn realtime<D: Dynamics>(
         let safe = silent_periods >= args.max_missed;
         if safe && !safe_last {
             log.first_safe_t.get_or_insert(t);
-            log.safe_episodes.push((t, None));
+            log.safe_episodes.push(SafeEpisode {
+                from_t: t,
+                to_t: None,
+            });
             eprintln!(
                 "plant-sim: no command for {silent_periods} periods at t = {t:.3} s; applying the \
                  safe command u = {}",
@@ -486,7 +479,7 @@ fn realtime<D: Dynamics>(
             && safe_last
             && let Some(e) = log.safe_episodes.last_mut()
         {
-            e.1 = Some(t);
+            e.to_t = Some(t);
         }
         let applied = if safe { args.safe_u } else { held };
         if safe {
@@ -498,7 +491,7 @@ fn realtime<D: Dynamics>(
             (None, Some(_)) => Got::Late,
             (None, None) => Got::Nothing,
         };
-        row(log, k, x, applied, safe, got);
+        log.row(k, cfg.dt, x, applied, safe, got);
         plant.step(applied).map_err(|e| e.to_string())?;
     }
 }
@@ -548,13 +541,9 @@ fn main() -> ExitCode {
         endpoint::release_domain(&icfg);
         let report = report?;
         if let Some(path) = &args.report {
-            let text = serde_json::to_string(&report).map_err(|e| e.to_string())?;
-            let tmp = format!("{path}.tmp");
-            std::fs::write(&tmp, text).map_err(|e| format!("cannot write --report {path}: {e}"))?;
-            std::fs::rename(&tmp, path)
-                .map_err(|e| format!("cannot write --report {path}: {e}"))?;
+            write_json(path, &report)?;
         }
-        if report["status"] == "interrupted" {
+        if report.status == PlantStatus::Interrupted {
             return Err("terminated by a signal; report written".into());
         }
         Ok(())

@@ -4,12 +4,13 @@
 
 use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_atomic};
 use clap::Args;
-use serde_json::{Value, json};
+use serde::Serialize;
 use std::error::Error;
 use std::path::PathBuf;
-use zonoreach_controller::experiment;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
+use zonoreach_controller::report::{StatusName, Summary};
+use zonoreach_controller::{closed_loop, experiment};
 
 /// Arguments of `zonoreach compare`.
 #[derive(Debug, Args)]
@@ -24,9 +25,31 @@ pub struct CompareArgs {
     json: bool,
 }
 
-fn ms(v: &Value) -> String {
-    v.as_f64()
-        .map_or("-".into(), |us| format!("{:.2}", us / 1000.0))
+/// One line of the comparison table.
+#[derive(Debug, Serialize)]
+struct CompareRow {
+    policy: String,
+    status: StatusName,
+    time_to_reach_s: Option<f64>,
+    switches: usize,
+    control_effort: f64,
+    replan_us_p50: f64,
+    replan_us_p99: f64,
+    replans: usize,
+}
+
+/// `compare.json`.
+#[derive(Debug, Serialize)]
+struct CompareDoc {
+    scenario: String,
+    table: Vec<CompareRow>,
+    runs: Vec<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reference_min_time_s: Option<f64>,
+}
+
+fn ms(us: f64) -> String {
+    format!("{:.2}", us / 1000.0)
 }
 
 /// Runs `zonoreach compare`.
@@ -47,33 +70,26 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     for choice in PolicyChoice::for_system(config.system) {
         runs.push(experiment::simulate_policy(&config, choice)?);
     }
-    let summaries: Vec<Value> = runs.iter().map(summary).collect();
-    let table: Vec<Value> = summaries
+    let summaries: Vec<Summary> = runs.iter().map(summary).collect();
+    let table: Vec<CompareRow> = summaries
         .iter()
-        .map(|s| {
-            json!({
-                "policy": s["policy"],
-                "status": s["status"],
-                "time_to_reach_s": s["time_to_reach_s"],
-                "switches": s["switches"],
-                "control_effort": s["control_effort"],
-                "replan_us_p50": s["replan_us"]["p50"],
-                "replan_us_p99": s["replan_us"]["p99"],
-                "replans": s["replans"],
-            })
+        .map(|s| CompareRow {
+            policy: s.policy.clone(),
+            status: s.status,
+            time_to_reach_s: s.time_to_reach_s,
+            switches: s.switches,
+            control_effort: s.control_effort,
+            replan_us_p50: s.replan_us.p50,
+            replan_us_p99: s.replan_us.p99,
+            replans: s.replans,
         })
         .collect();
-    let mut doc = json!({
-        "scenario": config.system.name(),
-        "table": table,
-        "runs": summaries,
-    });
-    if let Some(t) = summaries
-        .first()
-        .and_then(|s| s.get("reference_min_time_s"))
-    {
-        doc["reference_min_time_s"] = t.clone();
-    }
+    let doc = CompareDoc {
+        scenario: config.system.name().to_string(),
+        reference_min_time_s: summaries.first().and_then(|s| s.reference_min_time_s),
+        table,
+        runs: summaries,
+    };
     let refs: Vec<_> = runs.iter().collect();
     write_atomic(&dir, "compare.svg", plot::render_compare(&refs).as_bytes())?;
     let text = serde_json::to_string_pretty(&doc)?;
@@ -86,21 +102,20 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         "{:<16} {:<12} {:>10} {:>9} {:>8} {:>12} {:>12}",
         "policy", "status", "reach (s)", "switches", "effort", "replan p50", "replan p99"
     );
-    for row in &table {
+    for row in &doc.table {
         println!(
             "{:<16} {:<12} {:>10} {:>9} {:>8.3} {:>9} ms {:>9} ms",
-            row["policy"].as_str().unwrap_or("?"),
-            row["status"].as_str().unwrap_or("?"),
-            row["time_to_reach_s"]
-                .as_f64()
+            row.policy,
+            closed_loop::Status::from(row.status).name(),
+            row.time_to_reach_s
                 .map_or("-".into(), |t| format!("{t:.2}")),
-            row["switches"].as_u64().unwrap_or(0),
-            row["control_effort"].as_f64().unwrap_or(f64::NAN),
-            ms(&row["replan_us_p50"]),
-            ms(&row["replan_us_p99"]),
+            row.switches,
+            row.control_effort,
+            ms(row.replan_us_p50),
+            ms(row.replan_us_p99),
         );
     }
-    if let Some(t) = doc["reference_min_time_s"].as_f64() {
+    if let Some(t) = doc.reference_min_time_s {
         println!("minimum time into the target ball (time-optimal, analytic): {t:.4} s");
     }
     println!("results in {}", dir.display());

@@ -10,15 +10,19 @@
 
 use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, trajectory_csv, write_atomic};
 use clap::Args;
-use serde_json::Value;
+use std::collections::HashMap;
 use std::error::Error;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use zonoreach_controller::experiment::{self, Experiment, FrsSnapshot, Row};
+use zonoreach_controller::closed_loop::{Outcome, Status};
+use zonoreach_controller::experiment::{self, Experiment, Row};
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
-use zonoreach_controller::sim::{Outcome, Status};
+use zonoreach_controller::report::{
+    ControllerReport, ControllerRow, IpcFigures, LatencyFigures, RunFigures,
+};
+use zonoreach_shared::report::{PlantReport, read_json};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 
@@ -161,136 +165,57 @@ fn stderr_of(child: &mut Child) -> String {
 fn experiment_from_report(
     config: &ScenarioConfig,
     policy: PolicyChoice,
-    r: &Value,
-) -> Result<Experiment, Box<dyn Error>> {
-    let dim = config.system.dim();
-    let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    let arr = |v: &Value| {
-        let mut a = [0.0; 4];
-        if let Some(xs) = v.as_array() {
-            for (slot, x) in a.iter_mut().zip(xs) {
-                *slot = f(x);
-            }
-        }
-        a
-    };
-    let rows = r["rows"]
-        .as_array()
-        .ok_or("controller report has no rows")?
-        .iter()
-        .map(|row| Row {
-            t: f(&row["t"]),
-            x: arr(&row["x"]),
-            u: f(&row["u"]),
-            x_int: arr(&row["x_int"]),
-            value: f(&row["value"]),
-            replan: row["replan"].as_bool().unwrap_or(false),
-            commanded: row["commanded"].as_bool().unwrap_or(false),
-        })
-        .collect();
-    let frs = r["frs"]
-        .as_array()
-        .map(|v| {
-            v.iter()
-                .map(|s| FrsSnapshot {
-                    t: f(&s["t"]),
-                    polygon: s["polygon"]
-                        .as_array()
-                        .map(|p| p.iter().map(|q| [f(&q[0]), f(&q[1])]).collect())
-                        .unwrap_or_default(),
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let status = match r["status"].as_str() {
-        Some("reached") => Status::Reached,
-        Some("unreachable") => Status::Unreachable,
-        Some("time_limit") => Status::TimeLimit,
-        _ => Status::Error,
-    };
-    let outcome = Outcome {
-        status,
-        time_to_reach: r["time_to_reach_s"].as_f64(),
-        steps: r["steps"].as_u64().unwrap_or(0),
-        replans: r["replans"].as_u64().unwrap_or(0) as usize,
-        replan_us: r["replan_us"]
-            .as_array()
-            .map(|v| v.iter().map(f).collect())
-            .unwrap_or_default(),
-        message: r["message"].as_str().map(str::to_string),
-    };
-    let grid_nodes = experiment::grid_nodes(config.system);
-    Ok(Experiment {
+    r: &ControllerReport,
+) -> Experiment {
+    Experiment {
         config: config.clone(),
-        dim,
-        outcome,
-        rows,
-        frs,
-        grid_nodes,
-        trajectory_sha256: r["trajectory_sha256"]
-            .as_str()
-            .unwrap_or_default()
-            .to_string(),
+        dim: config.system.dim(),
+        outcome: Outcome {
+            status: r.status.into(),
+            time_to_reach: r.time_to_reach_s,
+            steps: r.steps,
+            replans: r.replans,
+            replan_us: r.replan_us.clone(),
+            message: r.message.clone(),
+        },
+        rows: r.rows.iter().map(ControllerRow::row).collect(),
+        frs: r.frs.clone(),
+        grid_nodes: experiment::grid_nodes_for(config, policy),
+        trajectory_sha256: r.trajectory_sha256.clone(),
         policy: policy.name(),
-        solver_stats: None,
-        solves: Vec::new(),
-        step_allocates: r["step_allocates"].as_bool().unwrap_or(false),
-    })
+        solver: r.solver.clone(),
+        step_allocates: r.step_allocates,
+    }
 }
 
 /// Realtime: the trajectory is what the plant did (states and the commands it applied, held or
 /// safe); the intermediate target, value and replan marks come from the controller's rows of
 /// the same sequence number (the previous ones are carried over where the controller skipped a
-/// state).
-fn merge_realtime(e: &mut Experiment, controller: &Value, plant: &Value) {
-    let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
-    let mut by_seq = std::collections::HashMap::new();
-    if let Some(rows) = controller["rows"].as_array() {
-        for r in rows {
-            if let Some(k) = r["seq"].as_u64() {
-                by_seq.insert(k, r);
-            }
-        }
-    }
-    let Some(prows) = plant["rows"].as_array() else {
-        return;
-    };
-    let mut last_x_int = [f64::NAN; 4];
-    let mut rows = Vec::with_capacity(prows.len());
-    for p in prows {
-        let mut x = [0.0; 4];
-        if let Some(xs) = p["x"].as_array() {
-            for (slot, v) in x.iter_mut().zip(xs) {
-                *slot = f(v);
-            }
-        }
-        if last_x_int[0].is_nan() {
-            last_x_int = x;
-        }
-        let c = p["seq"].as_u64().and_then(|k| by_seq.get(&k));
-        if let Some(xi) = c.and_then(|c| c["x_int"].as_array()) {
-            for (slot, v) in last_x_int.iter_mut().zip(xi) {
-                *slot = f(v);
-            }
+/// state). Its hash is over the same byte layout as lockstep's.
+fn merge_realtime(e: &mut Experiment, controller: &ControllerReport, plant: &PlantReport) {
+    let by_seq: HashMap<u64, &ControllerRow> = controller.rows.iter().map(|r| (r.seq, r)).collect();
+    // Before the controller's first row: the first state.
+    let mut last_x_int = plant.rows.first().map_or([f64::NAN; 4], |p| p.x);
+    let mut rows = Vec::with_capacity(plant.rows.len());
+    for p in &plant.rows {
+        let c = by_seq.get(&p.seq);
+        if let Some(c) = c {
+            last_x_int = c.x_int;
         }
         rows.push(Row {
-            t: f(&p["t"]),
-            x,
-            u: f(&p["u"]),
+            t: p.t,
+            x: p.x,
+            u: p.u,
             x_int: last_x_int,
-            value: c.map_or(f64::NAN, |c| f(&c["value"])),
-            replan: c.is_some_and(|c| c["replan"].as_bool().unwrap_or(false)),
+            value: c.and_then(|c| c.value).unwrap_or(f64::NAN),
+            replan: c.is_some_and(|c| c.replan),
             // The final row applies nothing.
-            commanded: p["seq"].as_u64() != plant["steps"].as_u64(),
+            commanded: p.seq != plant.steps,
         });
     }
     e.rows = rows;
-    e.outcome.steps = plant["steps"].as_u64().unwrap_or(e.outcome.steps);
-    use sha2::{Digest, Sha256};
-    e.trajectory_sha256 = Sha256::digest(trajectory_csv(e).as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    e.outcome.steps = plant.steps;
+    e.trajectory_sha256 = experiment::sha256_hex(&experiment::trajectory_bytes(&e.rows, e.dim));
 }
 
 /// Runs `zonoreach run`.
@@ -356,7 +281,9 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let icfg = endpoint::config(&run_id)?;
     endpoint::cleanup_dead_nodes(&icfg);
     for role in ["plant", "controller"] {
-        if endpoint::peer(&icfg, &format!("{role}-{run_id}")) == endpoint::Peer::Alive {
+        let state = endpoint::peer(&icfg, &format!("{role}-{run_id}"))
+            .map_err(|e| format!("cannot list the iceoryx2 nodes of run '{run_id}': {e:?}"))?;
+        if state == endpoint::Peer::Alive {
             return Err(format!(
                 "run id '{run_id}' is in use: a live {role} of that run exists on this host; \
                  choose another --run-id or stop the other rig"
@@ -493,13 +420,17 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     // memory), then look.
     endpoint::release_domain(&icfg);
     let left = endpoint::leftover_files(&icfg);
-    let read = |p: &Path| -> Option<Value> {
-        let text = std::fs::read_to_string(p).ok()?;
+    // A report that is absent is a fact to report; one that is malformed is an error.
+    fn read<T: for<'de> serde::Deserialize<'de>>(p: &Path) -> Result<Option<T>, String> {
+        if !p.exists() {
+            return Ok(None);
+        }
+        let r = read_json(p);
         let _ = std::fs::remove_file(p);
-        serde_json::from_str(&text).ok()
-    };
-    let report = read(&report_path);
-    let plant_report = read(&plant_report_path);
+        r.map(Some)
+    }
+    let report: Option<ControllerReport> = read(&report_path)?;
+    let plant_report: Option<PlantReport> = read(&plant_report_path)?;
     // What the children said on stderr (warnings, safe-command notices), passed on.
     if failure.is_none() {
         for (who, c) in [("controller", &mut controller), ("plant-sim", &mut plant)] {
@@ -534,13 +465,14 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             .into()),
         };
     };
-    let mut e = experiment_from_report(&config, policy, &report)?;
+    let mut e = experiment_from_report(&config, policy, &report);
     if args.mode == Mode::Realtime
         && let Some(p) = &plant_report
     {
         merge_realtime(&mut e, &report, p);
     }
     if interrupted.is_some() {
+        e.outcome.status = Status::Interrupted;
         e.outcome.message = Some(format!(
             "interrupted by {} at t = {:.2} s",
             interrupted.unwrap_or_default(),
@@ -548,72 +480,38 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         ));
     }
     let mut s = summary(&e);
-    s["solver"] = report["solver"].clone();
-    if interrupted.is_some() {
-        s["status"] = "interrupted".into();
-    }
-    s["mode"] = mode.into();
-    s["processes"] = 2.into();
-    s["run_id"] = run_id.clone().into();
-    s["shm_files_left"] = left.len().into();
-    if args.mode == Mode::Realtime {
-        s["trajectory_hash_order"] =
-            "sha256 of trajectory.csv (realtime runs depend on timing)".into();
-    }
-    for k in [
-        "allocations_after_init",
-        "pool_allocations_after_init",
-        "pool_fallbacks_after_init",
-        "pool_high_water",
-        "pool_capacity",
-        "liveness_checks_after_init",
-        "liveness_check_allocations",
-        "cycles_after_init",
-        "rejected_messages",
-        "rejected_by_reason",
-    ] {
-        s[k] = report[k].clone();
-    }
-    if let Some(p) = &plant_report {
-        let mut ipc = serde_json::Map::new();
-        for k in [
-            "rtt_us",
-            "commands_on_time",
-            "commands_late",
-            "periods_missed",
-            "holds_received",
-            "safe_command",
-            "max_missed",
-            "safe_steps",
-            "first_safe_t",
-            "safe_episodes",
-            "deadline_overruns",
-            "rejected_commands",
-        ] {
-            ipc.insert(k.into(), p[k].clone());
-        }
-        s["ipc"] = Value::Object(ipc);
-    }
-    // Tail latency of the run: replan time, non-replan step time (controller), IPC round trip
-    // (plant: state publish to command receipt), and the deadlines the plant missed.
-    let pct = |v: &Value| -> Value {
-        let mut xs: Vec<f64> = v
-            .as_array()
-            .map(|a| a.iter().filter_map(Value::as_f64).collect())
-            .unwrap_or_default();
-        if xs.is_empty() {
-            return Value::Null;
-        }
-        serde_json::to_value(Percentiles::of(&mut xs)).unwrap_or(Value::Null)
-    };
-    s["latency_us"] = serde_json::json!({
-        "replan": pct(&report["replan_us"]),
-        "step": pct(&report["step_us"]),
-        "ipc_round_trip": plant_report.as_ref().map_or(Value::Null, |p| p["rtt_us"].clone()),
+    let pct = |xs: &[f64]| (!xs.is_empty()).then(|| Percentiles::of(&mut xs.to_vec()));
+    s.run = Some(RunFigures {
+        mode: report.mode,
+        processes: 2,
+        run_id: run_id.clone(),
+        shm_files_left: left.len(),
+        alloc: report.alloc,
+        rejected_messages: report.rejected_messages,
+        rejected_by_reason: report.rejected_by_reason.clone(),
+        ipc: plant_report.as_ref().map(|p| IpcFigures {
+            rtt_us: p.rtt_us,
+            commands_on_time: p.commands_on_time,
+            commands_late: p.commands_late,
+            periods_missed: p.periods_missed,
+            holds_received: p.holds_received,
+            safe_command: p.safe_command,
+            max_missed: p.max_missed,
+            safe_steps: p.safe_steps,
+            first_safe_t: p.first_safe_t,
+            safe_episodes: p.safe_episodes.clone(),
+            deadline_overruns: p.deadline_overruns,
+            rejected_commands: p.rejected_commands,
+        }),
+        // Tail latency of the run: replan time, non-replan step time (controller), IPC round
+        // trip (plant: state publish to command receipt), and the deadlines the plant missed.
+        latency_us: LatencyFigures {
+            replan: pct(&report.replan_us),
+            step: pct(&report.step_us),
+            ipc_round_trip: plant_report.as_ref().map(|p| p.rtt_us),
+        },
+        missed_deadlines: plant_report.as_ref().map(|p| p.periods_missed),
     });
-    s["missed_deadlines"] = plant_report
-        .as_ref()
-        .map_or(Value::Null, |p| p["periods_missed"].clone());
     write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
     write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
     let text = serde_json::to_string_pretty(&s)?;
@@ -621,7 +519,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if args.json {
         println!("{text}");
     } else {
-        let rtt = &s["ipc"]["rtt_us"];
+        let ipc = s.run.as_ref().and_then(|r| r.ipc.as_ref());
+        let rtt = ipc.map(|i| i.rtt_us);
         println!(
             "{} with {} (two processes, {mode}, run id {run_id}): {} in {} steps, {} replans; \
              round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
@@ -636,15 +535,15 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 )),
             e.outcome.steps,
             e.outcome.replans,
-            rtt["p50"].as_f64().unwrap_or(f64::NAN),
-            rtt["p99"].as_f64().unwrap_or(f64::NAN),
-            rtt["max"].as_f64().unwrap_or(f64::NAN),
-            s["ipc"]["commands_late"],
-            s["ipc"]["periods_missed"],
-            s["ipc"]["safe_steps"],
-            s["allocations_after_init"],
-            s["cycles_after_init"],
-            s["pool_allocations_after_init"],
+            rtt.map_or(f64::NAN, |r| r.p50),
+            rtt.map_or(f64::NAN, |r| r.p99),
+            rtt.map_or(f64::NAN, |r| r.max),
+            ipc.map_or(0, |i| i.commands_late),
+            ipc.map_or(0, |i| i.periods_missed),
+            ipc.map_or(0, |i| i.safe_steps),
+            report.alloc.allocations_after_init,
+            report.alloc.cycles_after_init,
+            report.alloc.pool_allocations_after_init,
             dir.display()
         );
         if let Some(m) = &e.outcome.message {

@@ -2,14 +2,14 @@
 
 use clap::{Args, ValueEnum};
 use glam::DVec2;
-use serde_json::{Value, json};
 use std::error::Error;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
 use zonoreach_controller::experiment::{self, Experiment};
-use zonoreach_controller::harness::{self, PolicyChoice};
-use zonoreach_controller::{plot, sim};
+use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_controller::report::{ReplanTimes, Summary, TRAJECTORY_HASH_ORDER};
+use zonoreach_controller::{closed_loop, plot};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// Arguments of `zonoreach simulate`.
@@ -147,9 +147,9 @@ pub fn trajectory_csv(e: &Experiment) -> String {
 }
 
 /// summary.json of a run.
-pub fn summary(e: &Experiment) -> Value {
+pub fn summary(e: &Experiment) -> Summary {
     let o = &e.outcome;
-    let (p50, p99, max) = sim::percentiles(&o.replan_us);
+    let (p50, p99, max) = closed_loop::percentiles(&o.replan_us);
     let applied: Vec<f64> = e.rows.iter().filter(|r| r.commanded).map(|r| r.u).collect();
     let sgn = |u: f64| {
         if u > 0.0 {
@@ -165,48 +165,45 @@ pub fn summary(e: &Experiment) -> Value {
         .filter(|w| sgn(w[0]) != sgn(w[1]))
         .count();
     let effort: f64 = applied.iter().map(|u| u.abs() * e.config.dt).sum();
-    let mut v = json!({
-        "scenario": e.config.system.name(),
-        "policy": e.policy,
-        "status": o.status.name(),
-        "reached": o.status == sim::Status::Reached,
-        "time_to_reach_s": o.time_to_reach,
-        "steps": o.steps,
-        "replans": o.replans,
-        "switches": switches,
-        "control_effort": effort,
-        "replan_us": { "p50": p50, "p99": p99, "max": max },
-        "trajectory_sha256": e.trajectory_sha256,
-        "trajectory_hash_order": "per row, little-endian f64: t, x[0..n], u, x_int[0..n], value, replan (1.0/0.0)",
-        "grid_nodes_per_axis": e.grid_nodes,
-        "message": o.message,
-        "solver": harness::solver_json(e.solver_stats, &e.solves),
-        "step_allocates": e.step_allocates,
-        "settings": serde_json::to_value(&e.config).unwrap_or(Value::Null),
-    });
-    if e.config.system == SystemKind::DoubleIntegrator {
-        // The reference of every double-integrator run: the minimum time into the target
-        // ball from x0 (time-optimal control, eq. 23 and NOTES.md).
-        let c = &e.config;
-        let r = min_time_to_ball(
+    let c = &e.config;
+    // The reference of every double-integrator run: the minimum time into the target ball from
+    // x0 (time-optimal control, eq. 23).
+    let reference_min_time_s = (c.system == SystemKind::DoubleIntegrator).then(|| {
+        min_time_to_ball(
             DVec2::new(c.x0[0], c.x0[1]),
             DVec2::new(c.target[0], c.target[1]),
             c.target_radius,
             c.model.u_max,
-        );
-        v["reference_min_time_s"] = json!(r.time);
+        )
+        .time
+    });
+    let pendulum_model = match c.system {
+        SystemKind::Pendulum => Some("centre-of-mass".to_string()),
+        SystemKind::PendulumAsPrinted => Some("as-printed".to_string()),
+        _ => None,
+    };
+    Summary {
+        scenario: c.system.name().to_string(),
+        policy: e.policy.to_string(),
+        status: o.status.into(),
+        reached: o.status == closed_loop::Status::Reached,
+        time_to_reach_s: o.time_to_reach,
+        steps: o.steps,
+        replans: o.replans,
+        switches,
+        control_effort: effort,
+        replan_us: ReplanTimes { p50, p99, max },
+        trajectory_sha256: e.trajectory_sha256.clone(),
+        trajectory_hash_order: TRAJECTORY_HASH_ORDER.to_string(),
+        grid_nodes_per_axis: e.grid_nodes,
+        message: o.message.clone(),
+        solver: e.solver.clone(),
+        step_allocates: e.step_allocates,
+        settings: c.clone(),
+        reference_min_time_s,
+        pendulum_model,
+        run: None,
     }
-    if matches!(
-        e.config.system,
-        SystemKind::Pendulum | SystemKind::PendulumAsPrinted
-    ) {
-        v["pendulum_model"] = json!(if e.config.system == SystemKind::Pendulum {
-            "centre-of-mass"
-        } else {
-            "as-printed"
-        });
-    }
-    v
 }
 
 /// Runs `zonoreach simulate`.
@@ -240,14 +237,14 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             },
             e.outcome.steps,
             e.outcome.replans,
-            s["replan_us"]["p50"].as_f64().unwrap_or(0.0),
+            s.replan_us.p50,
             dir.display()
         );
         if let Some(m) = &e.outcome.message {
             println!("  {m}");
         }
     }
-    if e.outcome.status == sim::Status::Error {
+    if e.outcome.status == closed_loop::Status::Error {
         return Err(e
             .outcome
             .message

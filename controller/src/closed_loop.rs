@@ -1,0 +1,411 @@
+//! The closed loop, once: [`control_loop`] runs a [`Feedback`] policy against a [`PlantPort`],
+//! wherever the plant is. [`InProcess`] steps the plant library in this process
+//! (`zonoreach simulate`, the tests); the controller process's port crosses iceoryx2
+//! (`crate::node`). So "`simulate` equals `run`" holds by construction: the same loop, the same
+//! records, the same hash.
+//!
+//! The cycle is receive -> act -> publish; logging, timing and FRS snapshots come after the
+//! publish, into buffers allocated before the first cycle.
+
+use crate::harness::Feedback;
+use std::time::Instant;
+use zonoreach_core::policy::{ControlSource, PolicyError};
+use zonoreach_core::{Dynamics, Vector};
+use zonoreach_plant_sim::{Plant, PlantError};
+use zonoreach_shared::ipc::CommandKind;
+use zonoreach_shared::scenario::MAX_FRT_STEPS;
+
+/// One logged step: the state at time t, the command applied over [t, t + dt], the intermediate
+/// target, V at the state, whether the step replanned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record<V> {
+    /// Simulated time (s).
+    pub t: f64,
+    /// State at t.
+    pub x: V,
+    /// Command applied from t (0 on the final row, where no command is applied).
+    pub u: f64,
+    /// Intermediate target in force.
+    pub x_int: V,
+    /// V at the state (NaN outside the BRT box or on the final row).
+    pub value: f64,
+    /// Whether the policy replanned at this step.
+    pub replan: bool,
+    /// Where the command came from.
+    pub source: Option<ControlSource>,
+}
+
+impl<V> Record<V> {
+    /// The final row: the state where the run ended, no command, no value.
+    #[must_use]
+    pub fn final_row(t: f64, x: V, x_int: V) -> Self {
+        Self {
+            t,
+            x,
+            u: 0.0,
+            x_int,
+            value: f64::NAN,
+            replan: false,
+            source: None,
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// The state entered the target ball.
+    Reached,
+    /// The policy judged the target out of reach.
+    Unreachable,
+    /// The time limit passed first.
+    TimeLimit,
+    /// The policy or the plant failed.
+    Error,
+    /// A termination request (SIGINT, SIGTERM) ended the run.
+    Interrupted,
+}
+
+impl Status {
+    /// `reached`, `unreachable`, `time_limit`, `error` or `interrupted`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Reached => "reached",
+            Self::Unreachable => "unreachable",
+            Self::TimeLimit => "time_limit",
+            Self::Error => "error",
+            Self::Interrupted => "interrupted",
+        }
+    }
+}
+
+/// The result of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// How it ended.
+    pub status: Status,
+    /// First time the state was inside the target ball.
+    pub time_to_reach: Option<f64>,
+    /// Plant steps taken.
+    pub steps: u64,
+    /// Replans.
+    pub replans: usize,
+    /// Wall time of each replan step (µs): the policy step that replanned.
+    pub replan_us: Vec<f64>,
+    /// A human explanation for `unreachable` and `error`.
+    pub message: Option<String>,
+}
+
+/// Sign changes of the command: steps where sign(u_i) differs from sign(u_{i-1}) (signs in
+/// {-1, 0, +1}).
+#[must_use]
+pub fn switches<V>(log: &[Record<V>]) -> usize {
+    let sgn = |u: f64| {
+        if u > 0.0 {
+            1
+        } else if u < 0.0 {
+            -1
+        } else {
+            0
+        }
+    };
+    let cmds: Vec<i32> = log
+        .iter()
+        .filter(|r| r.source.is_some())
+        .map(|r| sgn(r.u))
+        .collect();
+    cmds.windows(2).filter(|w| w[0] != w[1]).count()
+}
+
+/// Integral of |u| dt over the commands applied.
+#[must_use]
+pub fn control_effort<V>(log: &[Record<V>], dt: f64) -> f64 {
+    log.iter()
+        .filter(|r| r.source.is_some())
+        .map(|r| r.u.abs() * dt)
+        .sum()
+}
+
+/// The (p50, p99, max) of a sample, nearest-rank; zeros when empty.
+#[must_use]
+pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
+    let p = zonoreach_shared::stats::Percentiles::of(&mut sample.to_vec());
+    (p.p50, p.p99, p.max)
+}
+
+/// What the plant side handed the loop at a receive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Incoming<V> {
+    /// State `seq` (time seq dt), to answer.
+    State {
+        /// Sequence number (the plant's step count).
+        seq: u64,
+        /// The state.
+        x: V,
+    },
+    /// The plant's last state: it ended the run (realtime: its time limit).
+    End {
+        /// Sequence number.
+        seq: u64,
+        /// The state.
+        x: V,
+    },
+    /// A termination request (SIGINT, SIGTERM) arrived.
+    Interrupted,
+    /// The plant refused the last command or its integration blew up.
+    PlantFailed(PlantError),
+}
+
+/// Where the plant is: the loop receives states from it and publishes commands to it.
+pub trait PlantPort<V> {
+    /// A failure of the port itself (IPC); ends the run with an error.
+    type Error;
+    /// The next state to answer (blocking, within the port's own timeout).
+    ///
+    /// # Errors
+    /// The port's failure.
+    fn receive(&mut self) -> Result<Incoming<V>, Self::Error>;
+    /// The answer to state `seq`: apply `u` (`Apply`) or end the run (`Finish`).
+    ///
+    /// # Errors
+    /// The port's failure.
+    fn publish(&mut self, seq: u64, kind: CommandKind, u: f64) -> Result<(), Self::Error>;
+}
+
+/// Calls at fixed points of the cycle (the controller process counts allocations there).
+pub trait CycleHooks {
+    /// Before the policy acts on the `cycle`-th state (from 0).
+    fn before_act(&mut self, _cycle: u64) {}
+    /// After an `Apply` command of `cycle` was published.
+    fn after_apply(&mut self, _cycle: u64) {}
+}
+
+impl CycleHooks for () {}
+
+/// An FRS at a replan: time, centre and generators on the first two axes, generator count.
+pub type FrsRaw = (f64, [f64; 2], [[f64; 2]; MAX_FRT_STEPS], usize);
+
+/// Everything a run logs, in buffers sized before the first cycle.
+#[derive(Debug, Clone)]
+pub struct RunLog<V> {
+    /// One record per received state, and the final row.
+    pub records: Vec<Record<V>>,
+    /// The sequence number of each record.
+    pub seqs: Vec<u64>,
+    /// Wall time of each step that replanned (µs).
+    pub replan_us: Vec<f64>,
+    /// Wall time of each step that did not replan (µs).
+    pub step_us: Vec<f64>,
+    /// The FRS holding x_int at every replan (policies with a tube).
+    pub frs: Vec<FrsRaw>,
+}
+
+impl<V> RunLog<V> {
+    /// Buffers for a run of `time_limit` at `dt` replanning every `n_c` steps.
+    #[must_use]
+    pub fn for_run(time_limit: f64, dt: f64, n_c: usize) -> Self {
+        let steps = (time_limit / dt).ceil() as usize + 2;
+        Self {
+            records: Vec::with_capacity(steps),
+            seqs: Vec::with_capacity(steps),
+            replan_us: Vec::with_capacity(steps),
+            step_us: Vec::with_capacity(steps),
+            frs: Vec::with_capacity(steps / n_c.max(1) + 2),
+        }
+    }
+}
+
+/// Runs the closed loop until the target is reached, the policy gives up, the plant ends the
+/// run or `time_limit` passes; logs every step into `log`. Any [`Feedback`] policy (ZonoReach or
+/// a baseline), any [`PlantPort`].
+///
+/// # Errors
+/// The port's failure (the run ends there; `log` holds what happened before).
+pub fn control_loop<V, F, P, H>(
+    policy: &mut F,
+    port: &mut P,
+    dt: f64,
+    time_limit: f64,
+    log: &mut RunLog<V>,
+    hooks: &mut H,
+) -> Result<Outcome, P::Error>
+where
+    V: Vector,
+    F: Feedback<V> + ?Sized,
+    P: PlantPort<V>,
+    H: CycleHooks,
+{
+    let mut out = Outcome {
+        status: Status::TimeLimit,
+        time_to_reach: None,
+        steps: 0,
+        replans: 0,
+        replan_us: Vec::new(),
+        message: None,
+    };
+    let mut last_x_int: Option<V> = None;
+    let mut last_t = 0.0;
+    let mut cycle = 0u64;
+    loop {
+        let (seq, x, end) = match port.receive()? {
+            Incoming::State { seq, x } => (seq, x, false),
+            Incoming::End { seq, x } => (seq, x, true),
+            Incoming::Interrupted => {
+                out.status = Status::Interrupted;
+                break;
+            }
+            Incoming::PlantFailed(e) => {
+                out.status = Status::Error;
+                out.message = Some(plant_error_message(&e, last_t));
+                break;
+            }
+        };
+        out.steps = seq;
+        let t = seq as f64 * dt;
+        last_t = t;
+        if end || policy.reached(x) || t > time_limit + 1e-9 {
+            let reached = policy.reached(x);
+            if !end {
+                port.publish(seq, CommandKind::Finish, 0.0)?;
+            }
+            log.seqs.push(seq);
+            log.records
+                .push(Record::final_row(t, x, last_x_int.unwrap_or(x)));
+            if reached {
+                out.status = Status::Reached;
+                out.time_to_reach = Some(t);
+            }
+            break;
+        }
+        hooks.before_act(cycle);
+        let t0 = Instant::now();
+        let act = match policy.act(x, t) {
+            Ok(a) => a,
+            Err(e) => {
+                port.publish(seq, CommandKind::Finish, 0.0)?;
+                out.status = Status::Error;
+                out.message = Some(e.message(t));
+                break;
+            }
+        };
+        let took = t0.elapsed().as_secs_f64() * 1e6;
+        let kind = if act.unreachable {
+            CommandKind::Finish
+        } else {
+            CommandKind::Apply
+        };
+        port.publish(seq, kind, if act.unreachable { 0.0 } else { act.u })?;
+        if kind == CommandKind::Apply {
+            hooks.after_apply(cycle);
+        }
+        // After the publish: the log, the timing, the FRS snapshot.
+        if act.replanned {
+            log.replan_us.push(took);
+            let mut g = [[0.0; 2]; MAX_FRT_STEPS];
+            if let Some((c, len)) = policy.frs_2d(&mut g) {
+                log.frs.push((t, c, g, len));
+            }
+        } else {
+            log.step_us.push(took);
+        }
+        log.seqs.push(seq);
+        log.records.push(Record {
+            t,
+            x,
+            u: act.u,
+            x_int: act.x_int,
+            value: act.value,
+            replan: act.replanned,
+            source: Some(act.source),
+        });
+        last_x_int = Some(act.x_int);
+        cycle += 1;
+        if act.unreachable {
+            out.status = Status::Unreachable;
+            out.message = Some(policy.unreachable_message(x, t));
+            break;
+        }
+    }
+    out.replans = policy.replans();
+    out.replan_us.clone_from(&log.replan_us);
+    Ok(out)
+}
+
+/// The plant in this process: [`PlantPort`] over the plant library (RK4 under zero-order
+/// hold), for `zonoreach simulate` and the tests.
+#[derive(Debug)]
+pub struct InProcess<D: Dynamics> {
+    plant: Plant<D>,
+    failed: Option<PlantError>,
+}
+
+impl<D: Dynamics> InProcess<D> {
+    /// The port over `plant`.
+    #[must_use]
+    pub fn new(plant: Plant<D>) -> Self {
+        Self {
+            plant,
+            failed: None,
+        }
+    }
+
+    /// The plant.
+    #[must_use]
+    pub fn plant(&self) -> &Plant<D> {
+        &self.plant
+    }
+}
+
+impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
+    type Error = core::convert::Infallible;
+
+    fn receive(&mut self) -> Result<Incoming<D::State>, Self::Error> {
+        if let Some(e) = self.failed.take() {
+            return Ok(Incoming::PlantFailed(e));
+        }
+        Ok(Incoming::State {
+            seq: self.plant.steps(),
+            x: self.plant.state(),
+        })
+    }
+
+    fn publish(&mut self, _seq: u64, kind: CommandKind, u: f64) -> Result<(), Self::Error> {
+        if kind == CommandKind::Apply
+            && let Err(e) = self.plant.step(u)
+        {
+            self.failed = Some(e);
+        }
+        Ok(())
+    }
+}
+
+/// The human explanation of an `unreachable` verdict.
+#[must_use]
+pub fn unreachable_message(
+    patience: usize,
+    un: &zonoreach_core::policy::Unreachable,
+    t: f64,
+    why: Option<String>,
+) -> String {
+    format!(
+        "target unreachable: the forward reachable tube moved away from the target for \
+         {patience} consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
+        un.first_distance,
+        un.last_distance,
+        un.replans,
+        why.map(|w| format!("; {w}")).unwrap_or_default()
+    )
+}
+
+/// The human explanation of a policy failure.
+#[must_use]
+pub fn policy_error_message(e: &PolicyError, t: f64) -> String {
+    format!("controller failed at t = {t:.2} s: {e}")
+}
+
+/// The human explanation of a plant failure.
+#[must_use]
+pub fn plant_error_message(e: &PlantError, t: f64) -> String {
+    format!("plant failed at t = {t:.2} s: {e}")
+}

@@ -1,0 +1,427 @@
+//! The controller process: [`IpcPlant`], the [`PlantPort`] onto a plant across iceoryx2, and
+//! [`run`], which runs the one closed loop ([`control_loop`]) over it and returns the typed
+//! [`ControllerReport`]. The binary (`bin/controller.rs`) parses arguments, builds the policy
+//! and opens the node; everything else is here.
+//!
+//! The port's receive is where waiting happens: timed polls of `node.wait(10 µs)` between
+//! receives (a termination request ends the wait), a liveness check of the plant's node after
+//! 50 ms of silence and every 50 ms after, and the run's timeout. Rejected states are counted and
+//! answered with `Hold`. Its errors are small `Copy` values ([`PortError`]), formatted once, at
+//! the end ([`PortError::message`]).
+
+use crate::alloc::AllocCounts;
+use crate::closed_loop::{
+    CycleHooks, Incoming, Outcome, PlantPort, Record, RunLog, Status, control_loop,
+};
+use crate::experiment::{frs_snapshots, rows_of, sha256_hex, trajectory_bytes};
+use crate::harness::Feedback;
+use crate::report::{AllocFigures, ControllerReport, ControllerRow, SolverSummary};
+use core::cell::Cell;
+use core::time::Duration;
+use iceoryx2::node::NodeListFailure;
+use iceoryx2::port::ReceiveError;
+use iceoryx2::prelude::*;
+use std::time::Instant;
+use zonoreach_core::Vector;
+use zonoreach_shared::ipc::{
+    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
+};
+use zonoreach_shared::report::rejected_by_reason;
+use zonoreach_shared::scenario::ScenarioConfig;
+
+/// Why the controller's port onto the plant failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PortError {
+    /// iceoryx2 could not receive from the state service.
+    Receive(ReceiveError),
+    /// iceoryx2 could not publish a command.
+    Publish(endpoint::PublishError),
+    /// The policy produced a NaN or infinite command (never published).
+    NonFiniteCommand {
+        /// The state it answered.
+        seq: u64,
+    },
+    /// The plant's node is dead: its process was killed.
+    PlantDied {
+        /// The last state received.
+        after: Option<u64>,
+    },
+    /// The plant's node is gone without ending the run.
+    PlantLeft {
+        /// The last state received.
+        after: Option<u64>,
+    },
+    /// The run's node list could not be read (this says nothing about the plant).
+    NodeList(NodeListFailure),
+    /// No valid state within the timeout.
+    Timeout {
+        /// The timeout (ms).
+        ms: u64,
+        /// The last state received.
+        last: Option<u64>,
+        /// States rejected so far, per [`Rejection::index`].
+        rejected: [u64; 5],
+    },
+}
+
+impl PortError {
+    /// What happened and what to do, for a run of `scenario` with run id `run_id`.
+    #[must_use]
+    pub fn message(&self, scenario: &str, run_id: &str) -> String {
+        match *self {
+            Self::Receive(e) => format!("iceoryx2 could not receive a state: {e:?}"),
+            Self::Publish(e) => format!("cannot publish the command: {e}"),
+            Self::NonFiniteCommand { seq } => {
+                format!("refusing to publish a non-finite command for state {seq}")
+            }
+            Self::PlantDied { after } => format!(
+                "the plant-sim process died (its iceoryx2 node is dead; killed?) after state \
+                 {after:?}"
+            ),
+            Self::PlantLeft { after } => {
+                format!("plant-sim left the run without ending it (after state {after:?})")
+            }
+            Self::NodeList(e) => format!(
+                "cannot list the iceoryx2 nodes of run {run_id} to check on the plant: {e:?}"
+            ),
+            Self::Timeout { ms, last, rejected } => {
+                let total: u64 = rejected.iter().sum();
+                let why = if total > 0 {
+                    let parts: Vec<String> = Rejection::ALL
+                        .iter()
+                        .filter(|r| rejected[r.index()] > 0)
+                        .map(|r| format!("{} x {}", rejected[r.index()], r.name()))
+                        .collect();
+                    format!(
+                        "; {total} states were rejected ({}): is the plant running scenario \
+                         {scenario} with contract v{}?",
+                        parts.join(", "),
+                        ipc::CONTRACT_VERSION
+                    )
+                } else {
+                    String::new()
+                };
+                format!(
+                    "no valid state from the plant for {ms} ms (last state {last:?}); is \
+                     plant-sim running with run id {run_id}?{why}"
+                )
+            }
+        }
+    }
+}
+
+/// Liveness checks (node listings) and the allocations they made: (checks, heap, pool).
+#[derive(Debug, Default)]
+pub struct Liveness {
+    checks: Cell<u64>,
+    heap: Cell<u64>,
+    pool: Cell<u64>,
+}
+
+impl Liveness {
+    fn snapshot(&self) -> (u64, u64, u64) {
+        (self.checks.get(), self.heap.get(), self.pool.get())
+    }
+}
+
+/// The plant across iceoryx2 (the run's state and command services).
+pub struct IpcPlant<'a, V> {
+    node: &'a Node<ipc::Transport>,
+    icfg: &'a Config,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, PlantState, ()>,
+    publisher: endpoint::Publisher<Command>,
+    system: SystemId,
+    mode: Mode,
+    timeout: Duration,
+    dt: f64,
+    plant_name: String,
+    last_seq: Option<u64>,
+    last_state: Option<PlantState>,
+    rejected: [u64; 5],
+    liveness: &'a Liveness,
+    counts: fn() -> AllocCounts,
+    _state: core::marker::PhantomData<V>,
+}
+
+impl<'a, V: Vector> IpcPlant<'a, V> {
+    /// The port of run `run_id` on `node` (the services opened, a subscriber and a publisher
+    /// made). `counts` reads the process's allocation counters (for the liveness checks' own
+    /// allocations, reported apart from the cycle's).
+    ///
+    /// # Errors
+    /// A message naming the service or port that could not be made.
+    #[allow(clippy::too_many_arguments)]
+    pub fn open(
+        node: &'a Node<ipc::Transport>,
+        icfg: &'a Config,
+        run_id: &str,
+        cfg: &ScenarioConfig,
+        mode: Mode,
+        timeout: Duration,
+        liveness: &'a Liveness,
+        counts: fn() -> AllocCounts,
+    ) -> Result<Self, String> {
+        let (state_svc, command_svc) = endpoint::services(node, run_id)?;
+        let subscriber = state_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("cannot create the state subscriber: {e:?}"))?;
+        let publisher = command_svc
+            .publisher_builder()
+            .create()
+            .map_err(|e| format!("cannot create the command publisher: {e:?}"))?;
+        Ok(Self {
+            node,
+            icfg,
+            subscriber,
+            publisher,
+            system: SystemId::of(cfg.system),
+            mode,
+            timeout,
+            dt: cfg.dt,
+            plant_name: format!("plant-{run_id}"),
+            last_seq: None,
+            last_state: None,
+            rejected: [0; 5],
+            liveness,
+            counts,
+            _state: core::marker::PhantomData,
+        })
+    }
+
+    /// States rejected so far, per [`Rejection::index`].
+    #[must_use]
+    pub fn rejected(&self) -> [u64; 5] {
+        self.rejected
+    }
+
+    /// Lists the run's nodes: is the plant still there?
+    fn check_plant(&self) -> Result<(), PortError> {
+        let before = (self.counts)();
+        let peer = endpoint::peer(self.icfg, &self.plant_name);
+        let after = (self.counts)();
+        let l = self.liveness;
+        l.checks.set(l.checks.get() + 1);
+        l.heap.set(l.heap.get() + after.heap - before.heap);
+        l.pool.set(l.pool.get() + after.pool - before.pool);
+        match peer.map_err(PortError::NodeList)? {
+            endpoint::Peer::Dead => {
+                endpoint::cleanup_dead_nodes(self.icfg);
+                Err(PortError::PlantDied {
+                    after: self.last_seq,
+                })
+            }
+            endpoint::Peer::Absent if self.last_seq.is_some() => Err(PortError::PlantLeft {
+                after: self.last_seq,
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
+impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
+    type Error = PortError;
+
+    fn receive(&mut self) -> Result<Incoming<V>, PortError> {
+        let n = V::DIM;
+        let t_wait = Instant::now();
+        let deadline = t_wait + self.timeout;
+        let mut next_check = t_wait + Duration::from_millis(50);
+        loop {
+            // The next valid state (realtime: the newest one).
+            let mut newest = None;
+            while let Some(s) = self.subscriber.receive().map_err(PortError::Receive)? {
+                let st = *s;
+                if self.last_state == Some(st) {
+                    // The plant's retransmission of the state already answered (connection
+                    // handshake, IPC-CONTRACT.md): not a fault.
+                    continue;
+                }
+                match ipc::check_state(&st, self.system, n, self.last_seq) {
+                    Ok(()) => {
+                        self.last_seq = Some(st.header.seq);
+                        self.last_state = Some(st);
+                        newest = Some(st);
+                        if self.mode == Mode::Lockstep {
+                            break;
+                        }
+                    }
+                    Err(r) => {
+                        self.rejected[r.index()] += 1;
+                        // Tell the sender which state was refused; u = 0 is not applied.
+                        self.publish(st.header.seq, CommandKind::Hold, 0.0)?;
+                    }
+                }
+            }
+            if let Some(st) = newest {
+                let seq = st.header.seq;
+                let x = V::from_fn(|i| st.x[i]);
+                return Ok(if st.flags & PlantState::FLAG_END != 0 {
+                    Incoming::End { seq, x }
+                } else {
+                    Incoming::State { seq, x }
+                });
+            }
+            let now = Instant::now();
+            if now > next_check {
+                // The node list allocates; it runs only while the plant is silent, so its
+                // allocations are counted apart from the steady-state cycle's.
+                next_check = now + Duration::from_millis(50);
+                self.check_plant()?;
+            }
+            if now > deadline {
+                return Err(PortError::Timeout {
+                    ms: self.timeout.as_millis() as u64,
+                    last: self.last_seq,
+                    rejected: self.rejected,
+                });
+            }
+            if self.node.wait(Duration::from_micros(10)).is_err() {
+                return Ok(Incoming::Interrupted);
+            }
+        }
+    }
+
+    fn publish(&mut self, seq: u64, kind: CommandKind, u: f64) -> Result<(), PortError> {
+        // Never publish a non-finite command (the policy's output is finite by construction;
+        // this is the last line of defence).
+        if !u.is_finite() {
+            return Err(PortError::NonFiniteCommand { seq });
+        }
+        let t_ns = (seq as f64 * self.dt * 1e9).round() as u64;
+        let msg = Command {
+            header: Header::new(self.system, seq, t_ns),
+            kind: kind as u32,
+            reserved: 0,
+            u,
+        };
+        endpoint::publish(&self.publisher, msg).map_err(PortError::Publish)
+    }
+}
+
+/// The process's allocator, as the cycle hooks see it.
+#[derive(Debug, Clone, Copy)]
+pub struct Allocator {
+    /// Reads the counters.
+    pub counts: fn() -> AllocCounts,
+    /// Switches small requests to the fixed pool (the steady state begins).
+    pub activate: fn(),
+    /// Pool blocks.
+    pub capacity: usize,
+}
+
+/// Allocation counting over the steady state: from the second cycle (the first one warms up
+/// iceoryx2's lazily made buffers) to the last cycle that published an `Apply`.
+struct Counting<'a> {
+    alloc: Allocator,
+    liveness: &'a Liveness,
+    at_init: AllocCounts,
+    at_last_apply: AllocCounts,
+    liveness_at_init: (u64, u64, u64),
+    liveness_at_last_apply: (u64, u64, u64),
+    steady_cycles: u64,
+}
+
+impl CycleHooks for Counting<'_> {
+    fn before_act(&mut self, cycle: u64) {
+        if cycle == 1 {
+            (self.alloc.activate)();
+            self.at_init = (self.alloc.counts)();
+            self.at_last_apply = self.at_init;
+            self.liveness_at_init = self.liveness.snapshot();
+            self.liveness_at_last_apply = self.liveness_at_init;
+        }
+    }
+    fn after_apply(&mut self, cycle: u64) {
+        if cycle >= 1 {
+            self.at_last_apply = (self.alloc.counts)();
+            self.liveness_at_last_apply = self.liveness.snapshot();
+            self.steady_cycles = cycle;
+        }
+    }
+}
+
+impl Counting<'_> {
+    fn figures(&self) -> AllocFigures {
+        let now = self.at_last_apply;
+        let (c0, h0, p0) = self.liveness_at_init;
+        let (c1, h1, p1) = self.liveness_at_last_apply;
+        AllocFigures {
+            allocations_after_init: now.heap - self.at_init.heap - (h1 - h0),
+            pool_allocations_after_init: now.pool - self.at_init.pool - (p1 - p0),
+            liveness_checks_after_init: c1 - c0,
+            liveness_check_allocations: (h1 - h0) + (p1 - p0),
+            pool_fallbacks_after_init: now.pool_fallbacks - self.at_init.pool_fallbacks,
+            pool_high_water: now.pool_high_water,
+            pool_capacity: self.alloc.capacity,
+            cycles_after_init: self.steady_cycles,
+        }
+    }
+}
+
+/// Runs the controller of `cfg` with `policy` against the plant behind `port` until the run
+/// ends; the report of what happened.
+///
+/// # Errors
+/// The port's failure (IPC, a dead or silent plant): no report, the run failed.
+pub fn run<V: Vector>(
+    policy: &mut dyn Feedback<V>,
+    port: &mut IpcPlant<'_, V>,
+    cfg: &ScenarioConfig,
+    alloc: Allocator,
+) -> Result<ControllerReport, PortError> {
+    let mut log = RunLog::for_run(cfg.time_limit, cfg.dt, cfg.zonoreach.n_c);
+    let start = (alloc.counts)();
+    let mut hooks = Counting {
+        alloc,
+        liveness: port.liveness,
+        at_init: start,
+        at_last_apply: start,
+        liveness_at_init: (0, 0, 0),
+        liveness_at_last_apply: (0, 0, 0),
+        steady_cycles: 0,
+    };
+    let outcome = control_loop(policy, port, cfg.dt, cfg.time_limit, &mut log, &mut hooks)?;
+    Ok(report(policy, port, &log, outcome, hooks.figures()))
+}
+
+fn report<V: Vector>(
+    policy: &dyn Feedback<V>,
+    port: &IpcPlant<'_, V>,
+    log: &RunLog<V>,
+    outcome: Outcome,
+    alloc: AllocFigures,
+) -> ControllerReport {
+    let records: &[Record<V>] = &log.records;
+    let rejected = port.rejected();
+    ControllerReport {
+        mode: port.mode,
+        status: outcome.status.into(),
+        message: outcome.message,
+        time_to_reach_s: outcome.time_to_reach,
+        steps: outcome.steps,
+        replans: outcome.replans,
+        policy: policy.name().to_string(),
+        step_allocates: policy.step_allocates(),
+        solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
+        replan_us: log.replan_us.clone(),
+        step_us: log.step_us.clone(),
+        trajectory_sha256: sha256_hex(&trajectory_bytes(&rows_of(records), V::DIM)),
+        alloc,
+        rejected_messages: rejected.iter().sum(),
+        rejected_by_reason: rejected_by_reason(&rejected),
+        rows: log
+            .seqs
+            .iter()
+            .zip(records)
+            .map(|(seq, r)| ControllerRow::of(*seq, r))
+            .collect(),
+        frs: frs_snapshots(&log.frs),
+    }
+}
+
+/// Whether the run ended on a termination request.
+#[must_use]
+pub fn interrupted(report: &ControllerReport) -> bool {
+    Status::from(report.status) == Status::Interrupted
+}

@@ -1,0 +1,375 @@
+//! The controller process's report to the launcher and the run's `summary.json`, as Rust types
+//! defined once (serde). The controller writes [`ControllerReport`], the launcher reads it
+//! back (a missing, renamed or unknown field is an error naming it) and writes [`Summary`],
+//! the same type `zonoreach simulate` writes; the plant's report is
+//! [`zonoreach_shared::report::PlantReport`].
+
+use crate::baseline::{SolveStats, SolveStatus};
+use crate::closed_loop::{Record, Status};
+use crate::experiment::{FrsSnapshot, Row};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use zonoreach_core::Vector;
+use zonoreach_shared::ipc::Mode;
+use zonoreach_shared::report::RejectedByReason;
+use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::stats::Percentiles;
+
+/// A run's status as reports and summaries write it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StatusName {
+    /// The state entered the target ball.
+    Reached,
+    /// The policy judged the target out of reach.
+    Unreachable,
+    /// The time limit passed first.
+    TimeLimit,
+    /// The policy or the plant failed.
+    Error,
+    /// A termination request ended the run.
+    Interrupted,
+}
+
+impl From<Status> for StatusName {
+    fn from(s: Status) -> Self {
+        match s {
+            Status::Reached => Self::Reached,
+            Status::Unreachable => Self::Unreachable,
+            Status::TimeLimit => Self::TimeLimit,
+            Status::Error => Self::Error,
+            Status::Interrupted => Self::Interrupted,
+        }
+    }
+}
+
+impl From<StatusName> for Status {
+    fn from(s: StatusName) -> Self {
+        match s {
+            StatusName::Reached => Self::Reached,
+            StatusName::Unreachable => Self::Unreachable,
+            StatusName::TimeLimit => Self::TimeLimit,
+            StatusName::Error => Self::Error,
+            StatusName::Interrupted => Self::Interrupted,
+        }
+    }
+}
+
+/// One re-solve of a baseline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolveRecord {
+    /// Time of the re-solve (s).
+    pub t: f64,
+    /// The solver's status name.
+    pub status: String,
+    /// Iterations.
+    pub iterations: u32,
+}
+
+/// A baseline's solver figures (absent for ZonoReach): counters, iterations per re-solve (p50
+/// and max), the count of each status, and every re-solve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSummary {
+    /// Solves attempted.
+    pub solves: u64,
+    /// Solves whose result was rejected.
+    pub fallbacks: u64,
+    /// Median iterations per re-solve (nearest rank, lower).
+    pub iterations_p50: u32,
+    /// Most iterations of one solve.
+    pub iterations_max: u32,
+    /// Re-solves per status name.
+    pub status_counts: BTreeMap<String, u64>,
+    /// Every re-solve.
+    pub per_solve: Vec<SolveRecord>,
+}
+
+impl SolverSummary {
+    /// The figures of a baseline's counters and re-solves; `None` without counters (ZonoReach).
+    #[must_use]
+    pub fn of(stats: Option<SolveStats>, solves: &[(f64, SolveStatus, u32)]) -> Option<Self> {
+        let s = stats?;
+        let mut iters: Vec<u32> = solves.iter().map(|x| x.2).collect();
+        iters.sort_unstable();
+        let p50 = iters
+            .get(iters.len().saturating_sub(1) / 2)
+            .copied()
+            .unwrap_or(0);
+        let mut status_counts = BTreeMap::new();
+        for (_, st, _) in solves {
+            *status_counts.entry(st.name().to_string()).or_insert(0) += 1;
+        }
+        Some(Self {
+            solves: s.solves,
+            fallbacks: s.fallbacks,
+            iterations_p50: p50,
+            iterations_max: s.iterations_max,
+            status_counts,
+            per_solve: solves
+                .iter()
+                .map(|(t, st, it)| SolveRecord {
+                    t: *t,
+                    status: st.name().to_string(),
+                    iterations: *it,
+                })
+                .collect(),
+        })
+    }
+}
+
+/// One row of the controller's trajectory (non-finite values as `null`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerRow {
+    /// The state's sequence number.
+    pub seq: u64,
+    /// Time (s).
+    pub t: f64,
+    /// State (first n entries).
+    pub x: [f64; 4],
+    /// Command.
+    pub u: f64,
+    /// Intermediate target.
+    pub x_int: [f64; 4],
+    /// V at the state (`null` where not finite).
+    pub value: Option<f64>,
+    /// Replan flag.
+    pub replan: bool,
+    /// Whether a command was applied at this row.
+    pub commanded: bool,
+}
+
+impl ControllerRow {
+    /// The row of record `r` with sequence number `seq`.
+    #[must_use]
+    pub fn of<V: Vector>(seq: u64, r: &Record<V>) -> Self {
+        let arr = |v: V| {
+            let mut a = [0.0; 4];
+            for i in 0..V::DIM {
+                a[i] = v[i];
+            }
+            a
+        };
+        Self {
+            seq,
+            t: r.t,
+            x: arr(r.x),
+            u: r.u,
+            x_int: arr(r.x_int),
+            value: r.value.is_finite().then_some(r.value),
+            replan: r.replan,
+            commanded: r.source.is_some(),
+        }
+    }
+
+    /// The dimension-free trajectory row.
+    #[must_use]
+    pub fn row(&self) -> Row {
+        Row {
+            t: self.t,
+            x: self.x,
+            u: self.u,
+            x_int: self.x_int,
+            value: self.value.unwrap_or(f64::NAN),
+            replan: self.replan,
+            commanded: self.commanded,
+        }
+    }
+}
+
+/// The controller's allocation figures over the steady-state cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AllocFigures {
+    /// Heap allocations after the first cycle, liveness checks excluded.
+    pub allocations_after_init: u64,
+    /// Allocations served by the fixed pool after the first cycle.
+    pub pool_allocations_after_init: u64,
+    /// Liveness checks (node listings) after the first cycle.
+    pub liveness_checks_after_init: u64,
+    /// Allocations of those checks (they run only while the plant is silent).
+    pub liveness_check_allocations: u64,
+    /// Pool requests that fell back to the heap.
+    pub pool_fallbacks_after_init: u64,
+    /// Most pool blocks in use at once.
+    pub pool_high_water: usize,
+    /// Pool blocks.
+    pub pool_capacity: usize,
+    /// Steady-state cycles counted.
+    pub cycles_after_init: u64,
+}
+
+/// The controller process's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerReport {
+    /// Pacing.
+    pub mode: Mode,
+    /// How the run ended.
+    pub status: StatusName,
+    /// Why (unreachable, error).
+    pub message: Option<String>,
+    /// First time in the target ball (s).
+    pub time_to_reach_s: Option<f64>,
+    /// The last state's sequence number.
+    pub steps: u64,
+    /// Replans (baselines: re-solves).
+    pub replans: usize,
+    /// The `--policy` name.
+    pub policy: String,
+    /// Whether the policy's step allocates (measured).
+    pub step_allocates: bool,
+    /// A baseline's solver figures.
+    pub solver: Option<SolverSummary>,
+    /// Wall time of each replan (µs).
+    pub replan_us: Vec<f64>,
+    /// Wall time of each step that did not replan (µs).
+    pub step_us: Vec<f64>,
+    /// SHA-256 of the trajectory bytes (same layout as `simulate`).
+    pub trajectory_sha256: String,
+    /// Allocation figures.
+    pub alloc: AllocFigures,
+    /// States rejected.
+    pub rejected_messages: u64,
+    /// States rejected, per reason.
+    pub rejected_by_reason: RejectedByReason,
+    /// The trajectory.
+    pub rows: Vec<ControllerRow>,
+    /// The FRS holding x_int at every replan.
+    pub frs: Vec<FrsSnapshot>,
+}
+
+/// p50, p99 and max of the replan times (µs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReplanTimes {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// The plant's IPC figures in a two-process summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IpcFigures {
+    /// Round trip from state publish to command receipt (µs).
+    pub rtt_us: Percentiles,
+    /// Commands that answered their state in time.
+    pub commands_on_time: u64,
+    /// Commands that answered an older state.
+    pub commands_late: u64,
+    /// Periods without the answer to their state.
+    pub periods_missed: u64,
+    /// `Hold` answers received.
+    pub holds_received: u64,
+    /// The safe command.
+    pub safe_command: f64,
+    /// Silent periods before the safe command.
+    pub max_missed: u32,
+    /// Periods under the safe command.
+    pub safe_steps: u64,
+    /// When the safe command was first applied (s).
+    pub first_safe_t: Option<f64>,
+    /// Every stretch under the safe command.
+    pub safe_episodes: Vec<zonoreach_shared::report::SafeEpisode>,
+    /// Periods published after their deadline.
+    pub deadline_overruns: u64,
+    /// Commands rejected.
+    pub rejected_commands: u64,
+}
+
+/// Tail latency of a two-process run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatencyFigures {
+    /// Replan time (controller).
+    pub replan: Option<Percentiles>,
+    /// Non-replan step time (controller).
+    pub step: Option<Percentiles>,
+    /// State publish to command receipt (plant).
+    pub ipc_round_trip: Option<Percentiles>,
+}
+
+/// What a two-process run adds to the summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunFigures {
+    /// Pacing.
+    pub mode: Mode,
+    /// Always 2.
+    pub processes: u32,
+    /// The run id.
+    pub run_id: String,
+    /// iceoryx2 files of the run left after it.
+    pub shm_files_left: usize,
+    /// The controller's allocation figures.
+    #[serde(flatten)]
+    pub alloc: AllocFigures,
+    /// States the controller rejected.
+    pub rejected_messages: u64,
+    /// Per reason.
+    pub rejected_by_reason: RejectedByReason,
+    /// The plant's IPC figures (absent if the plant wrote no report).
+    pub ipc: Option<IpcFigures>,
+    /// Tail latency.
+    pub latency_us: LatencyFigures,
+    /// Periods the plant missed (realtime).
+    pub missed_deadlines: Option<u64>,
+}
+
+/// `summary.json`: the run's result, written by `simulate`, `run` and (one per policy)
+/// `compare`. (Flattened parts rule out serde's `deny_unknown_fields` here.)
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The `--policy` name.
+    pub policy: String,
+    /// How the run ended.
+    pub status: StatusName,
+    /// Whether the target was reached.
+    pub reached: bool,
+    /// First time in the target ball (s).
+    pub time_to_reach_s: Option<f64>,
+    /// Plant steps.
+    pub steps: u64,
+    /// Replans.
+    pub replans: usize,
+    /// Sign changes of the applied command.
+    pub switches: usize,
+    /// Integral of |u| dt.
+    pub control_effort: f64,
+    /// Replan times (µs).
+    pub replan_us: ReplanTimes,
+    /// SHA-256 of the trajectory bytes.
+    pub trajectory_sha256: String,
+    /// What the hash covers.
+    pub trajectory_hash_order: String,
+    /// BRT grid nodes per axis (0 with the exact backend or a baseline without a grid).
+    pub grid_nodes_per_axis: usize,
+    /// Why the run ended as it did (unreachable, error, interrupted).
+    pub message: Option<String>,
+    /// A baseline's solver figures.
+    pub solver: Option<SolverSummary>,
+    /// Whether the policy's step allocates.
+    pub step_allocates: bool,
+    /// The scenario that ran.
+    pub settings: ScenarioConfig,
+    /// Double integrator: the minimum time into the target ball from x0 (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_min_time_s: Option<f64>,
+    /// Pendulum: `centre-of-mass` or `as-printed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pendulum_model: Option<String>,
+    /// Two-process runs: mode, run id, allocations, IPC figures.
+    #[serde(default, skip_serializing_if = "Option::is_none", flatten)]
+    pub run: Option<RunFigures>,
+}
+
+/// The trajectory hash's byte layout, as the summary states it.
+pub const TRAJECTORY_HASH_ORDER: &str =
+    "per row, little-endian f64: t, x[0..n], u, x_int[0..n], value, replan (1.0/0.0)";

@@ -1,0 +1,128 @@
+//! The reports the two processes write for the launcher (`--report FILE`, JSON), as Rust types
+//! defined once: the plant's here, the controller's in the controller crate. Reading a report
+//! with a missing, renamed or unknown field is an error naming the field (serde,
+//! `deny_unknown_fields`), never a silent default.
+
+use crate::ipc::{Mode, Rejection};
+use crate::stats::Percentiles;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Rejected messages per reason, keyed by [`Rejection::key`].
+pub type RejectedByReason = BTreeMap<String, u64>;
+
+/// The per-reason map of the counters indexed by [`Rejection::index`].
+#[must_use]
+pub fn rejected_by_reason(counts: &[u64; 5]) -> RejectedByReason {
+    Rejection::ALL
+        .iter()
+        .map(|r| (r.key().to_string(), counts[r.index()]))
+        .collect()
+}
+
+/// How the plant's run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlantStatus {
+    /// The controller sent `Finish`.
+    Finished,
+    /// Realtime: the scenario's time limit.
+    TimeLimit,
+    /// A termination request (SIGINT, SIGTERM).
+    Interrupted,
+}
+
+/// One period of the plant: the state it published and the command it applied.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantRow {
+    /// Sequence number (step count).
+    pub seq: u64,
+    /// Simulated time seq dt (s).
+    pub t: f64,
+    /// The state published.
+    pub x: [f64; 4],
+    /// The command applied over the period (0 where none was: the last row).
+    pub u: f64,
+    /// Whether the safe command was applied.
+    pub safe: bool,
+    /// Whether the command answering this state arrived in time.
+    pub answered: bool,
+    /// Whether only a command answering an older state arrived.
+    pub late: bool,
+}
+
+/// A stretch of periods under the safe command.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafeEpisode {
+    /// First period under the safe command (s).
+    pub from_t: f64,
+    /// First period with commands again (s), if they returned.
+    pub to_t: Option<f64>,
+}
+
+/// The plant process's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantReport {
+    /// Pacing.
+    pub mode: Mode,
+    /// How it ended.
+    pub status: PlantStatus,
+    /// Steps integrated.
+    pub steps: u64,
+    /// The period (s).
+    pub dt: f64,
+    /// Commands that answered their state in time.
+    pub commands_on_time: u64,
+    /// Commands that answered an older state.
+    pub commands_late: u64,
+    /// Periods without the answer to their state (realtime).
+    pub periods_missed: u64,
+    /// `Hold` answers received (a rejected state).
+    pub holds_received: u64,
+    /// The safe command (`--safe-u`).
+    pub safe_command: f64,
+    /// Silent periods before the safe command (`--max-missed`).
+    pub max_missed: u32,
+    /// Periods under the safe command.
+    pub safe_steps: u64,
+    /// When the safe command was first applied (s).
+    pub first_safe_t: Option<f64>,
+    /// Every stretch under the safe command.
+    pub safe_episodes: Vec<SafeEpisode>,
+    /// Periods whose state was published after its deadline.
+    pub deadline_overruns: u64,
+    /// Commands rejected.
+    pub rejected_commands: u64,
+    /// Commands rejected, per reason.
+    pub rejected_by_reason: RejectedByReason,
+    /// Round trip from state publish to command receipt (µs).
+    pub rtt_us: Percentiles,
+    /// Every period.
+    pub rows: Vec<PlantRow>,
+}
+
+/// Writes `value` as JSON to `path` atomically (a temporary file, then a rename).
+///
+/// # Errors
+/// A message naming the file.
+pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), String> {
+    let text = serde_json::to_string(value).map_err(|e| format!("report {path}: {e}"))?;
+    let tmp = format!("{path}.tmp");
+    std::fs::write(&tmp, text).map_err(|e| format!("cannot write --report {path}: {e}"))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write --report {path}: {e}"))
+}
+
+/// Reads a report written by [`write_json`].
+///
+/// # Errors
+/// A message naming the file and, for a malformed report, the field.
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read the report {}: {e}", path.display()))?;
+    serde_json::from_str(&text)
+        .map_err(|e| format!("the report {} is malformed: {e}", path.display()))
+}
