@@ -338,6 +338,7 @@ where
 pub struct InProcess<D: Dynamics> {
     plant: Plant<D>,
     failed: Option<PlantError>,
+    failure: Option<PlantError>,
 }
 
 impl<D: Dynamics> InProcess<D> {
@@ -347,7 +348,14 @@ impl<D: Dynamics> InProcess<D> {
         Self {
             plant,
             failed: None,
+            failure: None,
         }
+    }
+
+    /// The plant's failure, if a command was refused or the integration blew up.
+    #[must_use]
+    pub fn failure(&self) -> Option<PlantError> {
+        self.failure
     }
 
     /// The plant.
@@ -375,6 +383,7 @@ impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
             && let Err(e) = self.plant.step(u)
         {
             self.failed = Some(e);
+            self.failure = Some(e);
         }
         Ok(())
     }

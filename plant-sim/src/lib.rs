@@ -88,6 +88,12 @@ impl<D: Dynamics> Plant<D> {
         self.steps as f64 * self.dt
     }
 
+    /// The integration step (s).
+    #[must_use]
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
     /// Steps taken.
     #[must_use]
     pub fn steps(&self) -> u64 {

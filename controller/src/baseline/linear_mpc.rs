@@ -531,15 +531,9 @@ mod tests {
         let c = scenario();
         let x0 = DVec2::new(c.x0[0], c.x0[1]);
         let mut mpc = LinearMpc::new(&c, settings).unwrap();
-        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
-        let run = run_to_target(
-            &mut plant,
-            &mut mpc,
-            DVec2::ZERO,
-            c.target_radius,
-            c.time_limit,
-        )
-        .unwrap();
+        let plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let (run, _) =
+            run_to_target(plant, &mut mpc, DVec2::ZERO, c.target_radius, c.time_limit).unwrap();
         let (med, max) = iteration_summary(&run.log);
         eprintln!(
             "linear MPC q = {:?}, terminal {:?}: reached {:?} s, solves {}, fallbacks {}, \

@@ -23,8 +23,11 @@ pub mod linear_mpc;
 pub mod nmpc;
 pub mod time_optimal;
 
+use crate::closed_loop::{InProcess, RunLog, control_loop};
+use crate::harness::{Act, ActError, Feedback};
 use core::fmt;
 use zonoreach_core::discretize::DiscretizeError;
+use zonoreach_core::policy::ControlSource;
 use zonoreach_core::{Dynamics, ModelError, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_shared::scenario::SystemKind;
@@ -472,45 +475,106 @@ impl fmt::Display for RunError {
 
 impl core::error::Error for RunError {}
 
+/// A baseline as a [`Feedback`] that keeps every step's result (for [`run_to_target`]).
+struct Recording<'a, D: Dynamics, B> {
+    baseline: &'a mut B,
+    dynamics: D,
+    target: D::State,
+    radius: f64,
+    log: Vec<BaselineStep>,
+    error: Option<BaselineError>,
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Recording<'_, D, B> {
+    fn name(&self) -> &'static str {
+        "baseline"
+    }
+    fn reached(&self, x: D::State) -> bool {
+        state_error(&self.dynamics, x, self.target).length() <= self.radius
+    }
+    fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
+        let s = self.baseline.step(x).map_err(|error| {
+            self.error = Some(error);
+            ActError::Baseline {
+                name: "baseline",
+                error,
+            }
+        })?;
+        self.log.push(s);
+        Ok(Act {
+            u: s.u,
+            x_int: self.target,
+            value: f64::NAN,
+            replanned: s.resolved,
+            source: ControlSource::Baseline,
+            unreachable: false,
+        })
+    }
+    fn unreachable_message(&self, _x: D::State, t: f64) -> String {
+        format!("baseline gave up at t = {t:.2} s")
+    }
+    fn replans(&self) -> usize {
+        self.baseline.stats().solves as usize
+    }
+    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
+        None
+    }
+    fn solver_stats(&self) -> Option<SolveStats> {
+        Some(self.baseline.stats())
+    }
+    fn step_allocates(&self) -> bool {
+        true
+    }
+}
+
 /// Runs `baseline` against `plant` until the state is within `radius` of `target` (the
-/// Euclidean ball in the full state, angles wrapped) or `time_limit` (s) passes. The target is
-/// checked at every sampling instant before the step, as in `closed_loop::run`.
+/// Euclidean ball in the full state, angles wrapped) or `time_limit` (s) passes: the one closed
+/// loop ([`control_loop`]) with the plant in this process. Returns the run and the final state.
 ///
 /// # Errors
 /// The first [`RunError`].
 pub fn run_to_target<D, B>(
-    plant: &mut Plant<D>,
+    plant: Plant<D>,
     baseline: &mut B,
     target: D::State,
     radius: f64,
     time_limit: f64,
-) -> Result<BaselineRun, RunError>
+) -> Result<(BaselineRun, D::State), RunError>
 where
-    D: Dynamics,
+    D: Dynamics + Clone,
     B: Baseline<State = D::State>,
 {
-    let mut log = Vec::new();
-    let mut time_to_reach = None;
-    loop {
-        let x = plant.state();
-        let t = plant.time();
-        if state_error(plant.dynamics(), x, target).length() <= radius {
-            time_to_reach = Some(t);
-            break;
-        }
-        if t > time_limit + 1e-9 {
-            break;
-        }
-        let s = baseline.step(x).map_err(RunError::Baseline)?;
-        log.push(s);
-        plant.step(s.u).map_err(RunError::Plant)?;
+    let dt = plant.dt();
+    let mut feedback = Recording {
+        dynamics: plant.dynamics().clone(),
+        baseline,
+        target,
+        radius,
+        log: Vec::new(),
+        error: None,
+    };
+    let mut port = InProcess::new(plant);
+    let mut log = RunLog::for_run(time_limit, dt, 1);
+    let outcome = match control_loop(&mut feedback, &mut port, dt, time_limit, &mut log, &mut ()) {
+        Ok(o) => o,
+        Err(never) => match never {},
+    };
+    if let Some(e) = feedback.error {
+        return Err(RunError::Baseline(e));
     }
-    Ok(BaselineRun {
-        time_to_reach,
-        steps: plant.steps(),
-        log,
-        stats: baseline.stats(),
-    })
+    if let Some(e) = port.failure() {
+        return Err(RunError::Plant(e));
+    }
+    let stats = feedback.baseline.stats();
+    Ok((
+        BaselineRun {
+            time_to_reach: outcome.time_to_reach,
+            steps: outcome.steps,
+            log: feedback.log,
+            stats,
+        },
+        port.plant().state(),
+    ))
 }
 
 #[cfg(test)]

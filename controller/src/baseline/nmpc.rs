@@ -604,17 +604,11 @@ mod tests {
         let c = ScenarioConfig::preset(system);
         let mut nmpc = Nmpc::pendulum(&c, settings).unwrap();
         let x0 = DVec2::new(c.x0[0], c.x0[1]);
-        let mut plant = Plant::new(c.pendulum().unwrap(), x0, c.dt).unwrap();
-        let run = run_to_target(
-            &mut plant,
-            &mut nmpc,
-            DVec2::ZERO,
-            c.target_radius,
-            c.time_limit,
-        )
-        .unwrap();
+        let plant = Plant::new(c.pendulum().unwrap(), x0, c.dt).unwrap();
+        let (run, last) =
+            run_to_target(plant, &mut nmpc, DVec2::ZERO, c.target_radius, c.time_limit).unwrap();
         report(name, &run);
-        (run, plant.state())
+        (run, last)
     }
 
     fn report(name: &str, run: &BaselineRun) {
@@ -676,15 +670,9 @@ mod tests {
         let c = ScenarioConfig::preset(SystemKind::Dubins);
         let mut nmpc = Nmpc::dubins(&c, NmpcSettings::dubins()).unwrap();
         let x0 = DVec3::new(c.x0[0], c.x0[1], c.x0[2]);
-        let mut plant = Plant::new(DubinsCar::default(), x0, c.dt).unwrap();
-        let run = run_to_target(
-            &mut plant,
-            &mut nmpc,
-            DVec3::ZERO,
-            c.target_radius,
-            c.time_limit,
-        )
-        .unwrap();
+        let plant = Plant::new(DubinsCar::default(), x0, c.dt).unwrap();
+        let (run, _) =
+            run_to_target(plant, &mut nmpc, DVec3::ZERO, c.target_radius, c.time_limit).unwrap();
         report("dubins NMPC(40)", &run);
         assert!(run.time_to_reach.is_some());
         assert!(run.log.iter().all(|s| s.u.abs() <= 1.0));

@@ -437,8 +437,8 @@ mod tests {
         let x0 = DVec2::new(c.x0[0], c.x0[1]);
         let mut policy = TimeOptimal::new(&c, TimeOptimalAim::TargetBall).unwrap();
         let t_min = policy.min_time_from(x0);
-        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
-        let run = run_to_target(&mut plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
+        let plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let (run, _) = run_to_target(plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
         let t = run.time_to_reach.unwrap();
         eprintln!("time-optimal (ball): reached at {t:.2} s, minimum {t_min:.4} s");
         assert!(t >= t_min - 1e-9, "faster than the minimum time: {t}");
@@ -450,8 +450,8 @@ mod tests {
         assert!(run.log.iter().all(|s| s.u.abs() == 1.0));
         // Eq. (23) to the origin enters the ball later (about 1.61 s: it aims at the centre).
         let mut policy = TimeOptimal::new(&c, TimeOptimalAim::Centre).unwrap();
-        let mut plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
-        let run = run_to_target(&mut plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
+        let plant = Plant::new(DoubleIntegrator::default(), x0, c.dt).unwrap();
+        let (run, _) = run_to_target(plant, &mut policy, DVec2::ZERO, 0.1, c.time_limit).unwrap();
         let t = run.time_to_reach.unwrap();
         eprintln!("time-optimal (eq. 23 to the origin): reached the ball at {t:.2} s");
         assert!((t - 1.608).abs() <= CLOSED_LOOP_TOL_STEPS * c.dt, "{t}");
