@@ -12,14 +12,13 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
-use zonoreach_controller::experiment::policy_settings;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::policy::{BrtBackend, ZonoReach};
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
 fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &ScenarioConfig) {
-    let mut s = policy_settings(config);
+    let mut s = config.zonoreach;
     s.brt = BrtBackend::Exact;
     s.n_c = 1;
     let goal = D::State::from_fn(|i| config.target[i]);
@@ -28,6 +27,7 @@ fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &Scenario
         ZonoReach::<D, MAX_FRT_STEPS, _>::new(
             d,
             s,
+            config.dt,
             goal,
             config.target_radius,
             ExactBrt::<D::State, MAX_FRT_STEPS>::new(),

@@ -14,7 +14,9 @@ use zonoreach_controller::harness::grid_brt;
 use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
 use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_core::hj::SolverSettings;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_core::{DoubleIntegrator, Vector};
+use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::with_model;
 
 /// Times only the steps that replan (`replan = true`) or only the others, over `iters` of them.
 fn policy_steps<V: zonoreach_core::Vector>(
@@ -42,32 +44,24 @@ fn bench_policy(c: &mut Criterion) {
     g.sample_size(10);
     for scenario in ["double-integrator", "pendulum", "dubins"] {
         let cfg = ScenarioConfig::load(scenario, None, &[]).expect("preset");
-        if cfg.system == SystemKind::Dubins {
-            let x = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
-            let mut p = harness::build_3d(&cfg, PolicyChoice::ZonoReach).expect("builds");
+        with_model!(cfg.model().expect("preset model"), d => {
+            let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
+            let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
             g.bench_function(format!("{scenario}/replan"), |b| {
                 b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
             });
             g.bench_function(format!("{scenario}/step"), |b| {
                 b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
             });
-        } else {
-            let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
-            let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach).expect("builds");
-            g.bench_function(format!("{scenario}/replan"), |b| {
-                b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
-            });
-            g.bench_function(format!("{scenario}/step"), |b| {
-                b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
-            });
-        }
+        });
     }
     // The grid with the exact backend's smaller intermediate ball (why the two backends have
     // their own radius, README).
     let set = ["zonoreach.intermediate_radius=0.005".to_string()];
     let cfg = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
     let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
-    let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach).expect("builds");
+    let d = DoubleIntegrator::new(cfg.model.u_max).expect("preset");
+    let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
     g.bench_function("double-integrator_intermediate-radius-0.005/replan", |b| {
         b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
     });

@@ -5,20 +5,11 @@ use crate::closed_loop::{self, InProcess, Outcome, Record, RunLog, control_loop}
 use crate::harness::{self, Feedback, PolicyChoice};
 use crate::report::SolverSummary;
 use sha2::{Digest, Sha256};
-use zonoreach_core::hj::{SolverSettings, TimeIntegrator, UpwindScheme};
-use zonoreach_core::policy::{BrtBackend, Chattering, ZonoReachSettings};
-use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_core::policy::BrtBackend;
+use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::scenario::{
-    BrtBackendName, ChatteringMode, IntegratorName, ScenarioConfig, SchemeName, SystemKind,
-};
-
-/// BRT grid nodes per axis for the double integrator (our choice; README).
-pub const GRID_DOUBLE_INTEGRATOR: usize = 81;
-/// BRT grid nodes per axis for the pendulum.
-pub const GRID_PENDULUM: usize = 51;
-/// BRT grid nodes per axis for the Dubins car.
-pub const GRID_DUBINS: usize = 21;
+use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::with_model;
 
 /// One row of a trajectory, for any state dimension (n <= 4).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,47 +63,6 @@ pub struct Experiment {
     pub solver: Option<SolverSummary>,
     /// Whether the policy's step allocates (measured; README).
     pub step_allocates: bool,
-}
-
-/// The policy settings of a configuration.
-#[must_use]
-pub fn policy_settings(c: &ScenarioConfig) -> ZonoReachSettings {
-    let z = &c.zonoreach;
-    let mut s = ZonoReachSettings::paper(z.k, z.n_c, c.dt);
-    s.intermediate_radius = z.intermediate_radius;
-    s.exact_intermediate_radius = z.exact_intermediate_radius;
-    s.box_margin = z.box_margin;
-    s.min_box_extent = z.min_box_extent;
-    s.brt_horizon_factor = z.brt_horizon_factor;
-    s.brt_early_stop = z.brt_early_stop;
-    s.brt = match z.brt {
-        BrtBackendName::Grid => BrtBackend::Grid,
-        BrtBackendName::Exact => BrtBackend::Exact,
-    };
-    s.solver = SolverSettings {
-        scheme: match z.scheme {
-            SchemeName::FirstOrder => UpwindScheme::FirstOrder,
-            SchemeName::Eno2 => UpwindScheme::Eno2,
-            SchemeName::Weno5 => UpwindScheme::Weno5,
-        },
-        integrator: match z.integrator {
-            IntegratorName::Rk1 => TimeIntegrator::Rk1,
-            IntegratorName::Rk2 => TimeIntegrator::Rk2,
-            IntegratorName::Rk3 => TimeIntegrator::Rk3,
-        },
-        cfl: z.cfl,
-    };
-    s.chattering = match z.chattering {
-        ChatteringMode::Off => Chattering::Off,
-        ChatteringMode::LowPass => Chattering::LowPass {
-            alpha: z.low_pass_alpha,
-        },
-        ChatteringMode::Hysteresis => Chattering::Hysteresis {
-            band: z.hysteresis_band,
-        },
-    };
-    s.unreachable_patience = z.unreachable_patience;
-    s
 }
 
 /// Vertices of a zonotope projected on axes 0 and 1 (centre c, generators g), in order.
@@ -250,24 +200,12 @@ fn run_with<D: Dynamics>(
     })
 }
 
-/// The BRT grid nodes per axis of a system's ZonoReach policy with the grid backend (0 for the
-/// chain of four integrators, which only the exact backend runs).
-#[must_use]
-pub fn grid_nodes(system: SystemKind) -> usize {
-    match system {
-        SystemKind::DoubleIntegrator => GRID_DOUBLE_INTEGRATOR,
-        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => GRID_PENDULUM,
-        SystemKind::Dubins => GRID_DUBINS,
-        SystemKind::QuadIntegrator => 0,
-    }
-}
-
 /// The BRT grid nodes per axis that the run of `config` with `policy` uses: the system's grid
 /// with ZonoReach's grid backend, else 0 (the exact backend, a baseline).
 #[must_use]
 pub fn grid_nodes_for(config: &ScenarioConfig, policy: PolicyChoice) -> usize {
     match (policy, config.zonoreach.brt) {
-        (PolicyChoice::ZonoReach, BrtBackendName::Grid) => grid_nodes(config.system),
+        (PolicyChoice::ZonoReach, BrtBackend::Grid) => config.system.grid_nodes(),
         _ => 0,
     }
 }
@@ -290,28 +228,10 @@ pub fn simulate_policy(
     choice: PolicyChoice,
 ) -> Result<Experiment, String> {
     config.validate().map_err(|e| e.to_string())?;
-    let m = &config.model;
     let nodes = grid_nodes_for(config, choice);
-    match config.system {
-        SystemKind::DoubleIntegrator => {
-            let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            let mut p = harness::build_2d(config, choice)?;
-            run_with(d, p.as_mut(), config, nodes)
-        }
-        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-            let d = config.pendulum().map_err(|e| e.to_string())?;
-            let mut p = harness::build_2d(config, choice)?;
-            run_with(d, p.as_mut(), config, nodes)
-        }
-        SystemKind::Dubins => {
-            let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            let mut p = harness::build_3d(config, choice)?;
-            run_with(d, p.as_mut(), config, nodes)
-        }
-        SystemKind::QuadIntegrator => {
-            let d = ChainOfIntegrators4::new(m.u_max).map_err(|e| e.to_string())?;
-            let mut p = harness::build_4d(config, choice)?;
-            run_with(d, p.as_mut(), config, nodes)
-        }
-    }
+    let model = config.model().map_err(|e| e.to_string())?;
+    with_model!(model, d => {
+        let mut p = harness::build(d, config, choice)?;
+        run_with(d, p.as_mut(), config, nodes)
+    })
 }

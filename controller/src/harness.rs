@@ -13,14 +13,14 @@ use crate::baseline::{
     TerminalCost, TimeOptimal, TimeOptimalAim,
 };
 use crate::closed_loop;
-use crate::experiment::{self, GRID_DOUBLE_INTEGRATOR, GRID_DUBINS, GRID_PENDULUM};
-use glam::{DVec2, DVec3, DVec4};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::HjSolver;
-use zonoreach_core::policy::{ControlSource, PolicyError, ZonoReach};
-use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
-use zonoreach_shared::scenario::{BrtBackendName, MAX_FRT_STEPS, ScenarioConfig, SystemKind};
+use zonoreach_core::policy::{BrtBackend, ControlSource, PolicyError, ZonoReach};
+use zonoreach_core::{
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Vector,
+};
+use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
 /// What a policy decided at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,7 +134,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
         let goal = D::State::from_fn(|i| config.target[i]);
         let policy = ZonoReach::new(
             dynamics.clone(),
-            experiment::policy_settings(config),
+            config.zonoreach,
+            config.dt,
             goal,
             config.target_radius,
             brt,
@@ -397,29 +398,21 @@ impl PolicyChoice {
     }
 }
 
-/// A boxed policy over 2-D states (double integrator, pendulum).
-pub type Feedback2 = Box<dyn Feedback<DVec2>>;
-/// A boxed policy over 3-D states (Dubins car).
-pub type Feedback3 = Box<dyn Feedback<DVec3>>;
-/// A boxed policy over 4-D states (chain of four integrators).
-pub type Feedback4 = Box<dyn Feedback<DVec4>>;
+/// A boxed policy for the states of `D`.
+pub type BoxedFeedback<D> = Box<dyn Feedback<<D as Dynamics>::State>>;
 
-/// ZonoReach for `dynamics` with a grid of `nodes` per axis, or without a grid when the
-/// scenario asks for the exact backend.
-fn zonoreach<D>(
-    dynamics: D,
-    config: &ScenarioConfig,
-    nodes: usize,
-) -> Result<Box<dyn Feedback<D::State>>, String>
+/// ZonoReach for `dynamics` with the system's grid, or without a grid when the scenario asks for
+/// the exact backend.
+fn zonoreach<D>(dynamics: D, config: &ScenarioConfig) -> Result<BoxedFeedback<D>, String>
 where
     D: Dynamics + Clone + 'static,
 {
     Ok(match config.zonoreach.brt {
-        BrtBackendName::Grid => {
-            let grid = grid_brt(nodes).map_err(|e| e.to_string())?;
+        BrtBackend::Grid => {
+            let grid = grid_brt(config.system.grid_nodes()).map_err(|e| e.to_string())?;
             Box::new(ZonoReachFeedback::new(dynamics, config, grid)?)
         }
-        BrtBackendName::Exact => Box::new(ZonoReachFeedback::new(
+        BrtBackend::Exact => Box::new(ZonoReachFeedback::new(
             dynamics,
             config,
             ExactBrt::<D::State, MAX_FRT_STEPS>::new(),
@@ -427,115 +420,116 @@ where
     })
 }
 
-fn mpc(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback2, String> {
-    let settings = match choice {
-        PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
-        PolicyChoice::MpcNoTerminal => MpcSettings {
-            terminal: TerminalCost::None,
-            ..MpcSettings::paper()
-        },
-        _ => MpcSettings::paper(),
-    };
-    let d = DoubleIntegrator::new(config.model.u_max).map_err(|e| e.to_string())?;
-    let b = LinearMpc::new(config, settings).map_err(|e| e.to_string())?;
-    Ok(Box::new(BaselineFeedback::new(
+/// The baselines a system has (its model type decides which exist).
+pub trait Baselines: Dynamics + Clone + 'static {
+    /// The baseline `choice` for the scenario `config` (`choice` is not ZonoReach and is
+    /// available for the system).
+    ///
+    /// # Errors
+    /// The baseline's construction error, as text.
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String>;
+}
+
+fn boxed<D: Dynamics + 'static, B: Baseline<State = D::State> + 'static>(
+    b: B,
+    d: D,
+    config: &ScenarioConfig,
+    choice: PolicyChoice,
+    allocates: bool,
+) -> BoxedFeedback<D> {
+    Box::new(BaselineFeedback::new(
         b,
         d,
         config,
         choice.name(),
-        true,
-    )))
+        allocates,
+    ))
 }
 
-/// The policy `choice` for a 2-D scenario (double integrator or pendulum).
+impl Baselines for DoubleIntegrator {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let settings = match choice {
+            PolicyChoice::TimeOptimal => {
+                let b = TimeOptimal::new(config, TimeOptimalAim::TargetBall)
+                    .map_err(|e| e.to_string())?;
+                return Ok(boxed(b, self, config, choice, false));
+            }
+            PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
+            PolicyChoice::MpcNoTerminal => MpcSettings {
+                terminal: TerminalCost::None,
+                ..MpcSettings::paper()
+            },
+            _ => MpcSettings::paper(),
+        };
+        let b = LinearMpc::new(config, settings).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for Pendulum {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let horizon = if choice == PolicyChoice::Nmpc100 {
+            100
+        } else {
+            15
+        };
+        let b =
+            Nmpc::pendulum(config, NmpcSettings::pendulum(horizon)).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for DubinsCar {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let b = Nmpc::dubins(config, NmpcSettings::dubins()).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for ChainOfIntegrators4 {
+    fn baseline(
+        self,
+        _config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        Err(format!(
+            "policy '{}' has no baseline for the chain of four integrators; this is a bug in \
+             the caller",
+            choice.name()
+        ))
+    }
+}
+
+/// The policy `choice` for the scenario `config` with its model `dynamics` (from
+/// [`ScenarioConfig::model`]); with the `with_model!` macro this is the one way any harness
+/// builds a policy.
 ///
 /// # Errors
 /// The policy does not exist for the scenario, or its construction failed (bad settings).
-pub fn build_2d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback2, String> {
+pub fn build<D: Baselines>(
+    dynamics: D,
+    config: &ScenarioConfig,
+    choice: PolicyChoice,
+) -> Result<BoxedFeedback<D>, String> {
     choice.check(config.system)?;
-    let m = &config.model;
-    match (config.system, choice) {
-        (SystemKind::DoubleIntegrator, PolicyChoice::ZonoReach) => {
-            let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            zonoreach(d, config, GRID_DOUBLE_INTEGRATOR)
-        }
-        (SystemKind::DoubleIntegrator, PolicyChoice::TimeOptimal) => {
-            let d = DoubleIntegrator::new(m.u_max).map_err(|e| e.to_string())?;
-            let b =
-                TimeOptimal::new(config, TimeOptimalAim::TargetBall).map_err(|e| e.to_string())?;
-            Ok(Box::new(BaselineFeedback::new(
-                b,
-                d,
-                config,
-                choice.name(),
-                false,
-            )))
-        }
-        (SystemKind::DoubleIntegrator, c) => mpc(config, c),
-        (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, PolicyChoice::ZonoReach) => {
-            let d = config.pendulum().map_err(|e| e.to_string())?;
-            zonoreach(d, config, GRID_PENDULUM)
-        }
-        (SystemKind::Pendulum | SystemKind::PendulumAsPrinted, c) => {
-            let horizon = if c == PolicyChoice::Nmpc100 { 100 } else { 15 };
-            let d = config.pendulum().map_err(|e| e.to_string())?;
-            let b = Nmpc::pendulum(config, NmpcSettings::pendulum(horizon))
-                .map_err(|e| e.to_string())?;
-            Ok(Box::new(BaselineFeedback::new(
-                b,
-                d,
-                config,
-                choice.name(),
-                true,
-            )))
-        }
-        (SystemKind::Dubins | SystemKind::QuadIntegrator, _) => Err(format!(
-            "{} has a {}-D state; this is a bug in the caller",
-            config.system.name(),
-            config.system.dim()
-        )),
-    }
-}
-
-/// The policy `choice` for the Dubins car.
-///
-/// # Errors
-/// As [`build_2d`].
-pub fn build_3d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback3, String> {
-    choice.check(config.system)?;
-    let m = &config.model;
     match choice {
-        PolicyChoice::ZonoReach => {
-            let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            zonoreach(d, config, GRID_DUBINS)
-        }
-        _ => {
-            let d = DubinsCar::new(m.speed, m.u_max).map_err(|e| e.to_string())?;
-            let b = Nmpc::dubins(config, NmpcSettings::dubins()).map_err(|e| e.to_string())?;
-            Ok(Box::new(BaselineFeedback::new(
-                b,
-                d,
-                config,
-                choice.name(),
-                true,
-            )))
-        }
+        PolicyChoice::ZonoReach => zonoreach(dynamics, config),
+        c => dynamics.baseline(config, c),
     }
-}
-
-/// The policy `choice` for the chain of four integrators: ZonoReach with the exact backend only
-/// (the grid backend refuses a 4-D state with [`zonoreach_core::policy::PolicyError::GridDimension`]).
-///
-/// # Errors
-/// As [`build_2d`].
-pub fn build_4d(config: &ScenarioConfig, choice: PolicyChoice) -> Result<Feedback4, String> {
-    choice.check(config.system)?;
-    if config.system != SystemKind::QuadIntegrator {
-        return Err(format!(
-            "{} does not have a 4-D state; this is a bug in the caller",
-            config.system.name()
-        ));
-    }
-    let d = ChainOfIntegrators4::new(config.model.u_max).map_err(|e| e.to_string())?;
-    zonoreach(d, config, 0)
 }

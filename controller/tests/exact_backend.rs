@@ -6,7 +6,7 @@
 
 use glam::DVec4;
 use zonoreach_controller::closed_loop::Status;
-use zonoreach_controller::experiment::{policy_settings, simulate};
+use zonoreach_controller::experiment::simulate;
 use zonoreach_controller::harness::grid_brt;
 use zonoreach_core::ChainOfIntegrators4;
 use zonoreach_core::exact::ExactBrt;
@@ -126,7 +126,7 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
     assert!(e.to_string().contains("exact"), "{e}");
     // The policy itself, built past the configuration check.
     let c = ScenarioConfig::preset(SystemKind::QuadIntegrator);
-    let mut s = policy_settings(&c);
+    let mut s = c.zonoreach;
     s.brt = BrtBackend::Grid;
     let err = grid_brt::<DVec4>(21).err().unwrap();
     assert_eq!(err, PolicyError::GridDimension { dim: 4 });
@@ -138,6 +138,7 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
         ZonoReach::<_, 128, _>::new(
             ChainOfIntegrators4::default(),
             s,
+            c.dt,
             DVec4::ZERO,
             0.1,
             ExactBrt::<DVec4, 128>::new(),
@@ -151,6 +152,7 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
     let mut p = ZonoReach::<_, 128, _>::new(
         ChainOfIntegrators4::default(),
         s,
+        c.dt,
         DVec4::ZERO,
         0.1,
         ExactBrt::<DVec4, 128>::new(),

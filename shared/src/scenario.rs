@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use zonoreach_core::model::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
 };
+use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReachSettings};
 
 /// The plant of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -67,6 +68,48 @@ impl SystemKind {
     }
 }
 
+impl SystemKind {
+    /// The BRT grid nodes per axis of the system's ZonoReach policy with the grid backend (our
+    /// choice; README), 0 for the chain of four integrators, which only the exact backend runs.
+    /// With [`MAX_FRT_STEPS`] and [`ScenarioConfig::model`], the registry of the systems.
+    #[must_use]
+    pub fn grid_nodes(self) -> usize {
+        match self {
+            Self::DoubleIntegrator => 81,
+            Self::Pendulum | Self::PendulumAsPrinted => 51,
+            Self::Dubins => 21,
+            Self::QuadIntegrator => 0,
+        }
+    }
+}
+
+/// A system's model, concrete: what [`ScenarioConfig::model`] makes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Model {
+    /// Eq. (22).
+    DoubleIntegrator(DoubleIntegrator),
+    /// Eq. (24), either gravity model.
+    Pendulum(Pendulum),
+    /// Eq. (25).
+    Dubins(DubinsCar),
+    /// The chain of four integrators.
+    QuadIntegrator(ChainOfIntegrators4),
+}
+
+/// Runs `$body` with `$d` bound to the concrete model inside a [`Model`] (one monomorphised
+/// copy per system): `with_model!(config.model()?, d => run(d, &config))`.
+#[macro_export]
+macro_rules! with_model {
+    ($model:expr, $d:ident => $body:expr) => {
+        match $model {
+            $crate::scenario::Model::DoubleIntegrator($d) => $body,
+            $crate::scenario::Model::Pendulum($d) => $body,
+            $crate::scenario::Model::Dubins($d) => $body,
+            $crate::scenario::Model::QuadIntegrator($d) => $body,
+        }
+    };
+}
+
 /// Physical parameters (Table 1 and section 5 by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,104 +127,6 @@ pub struct ModelConfig {
     pub gravity: f64,
     /// Dubins forward speed V (m/s).
     pub speed: f64,
-}
-
-/// Chattering mitigation (section 4.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum ChatteringMode {
-    /// Raw bang-bang, as in the paper.
-    Off,
-    /// Low-pass filter on the command.
-    LowPass,
-    /// Dead band on B^T grad V.
-    Hysteresis,
-}
-
-/// Upwind scheme of the BRT solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SchemeName {
-    /// First-order upwind.
-    FirstOrder,
-    /// ENO2.
-    Eno2,
-    /// WENO5.
-    Weno5,
-}
-
-/// Time integrator of the BRT solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum IntegratorName {
-    /// Forward Euler.
-    Rk1,
-    /// TVD RK2.
-    Rk2,
-    /// TVD RK3.
-    Rk3,
-}
-
-/// How the backward reachable tube (Algorithm 1, lines 10-12) is evaluated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum BrtBackendName {
-    /// The paper's HJ grid solver around x_int (n <= 3). The default.
-    Grid,
-    /// Grid-free: the exact reach value of the discretised linear model and its gradient at the
-    /// current state only, from the zonotopes (issue 8; any n <= 4).
-    Exact,
-}
-
-impl BrtBackendName {
-    /// The setting's name (`grid`, `exact`).
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Grid => "grid",
-            Self::Exact => "exact",
-        }
-    }
-}
-
-/// Settings of the ZonoReach policy (see `controller::policy::ZonoReachSettings`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ZonoReachConfig {
-    /// FRT horizon k (steps; Table 1).
-    pub k: usize,
-    /// Control horizon n_c (steps; Table 1).
-    pub n_c: usize,
-    /// Radius of the BRT's target ball around x_int when the goal is not yet in the FRT (grid
-    /// backend: a ball the grid resolves).
-    pub intermediate_radius: f64,
-    /// The same radius for the exact backend, which has no grid to resolve the ball, so it can
-    /// be smaller (closer to the paper's point x_int).
-    pub exact_intermediate_radius: f64,
-    /// Margin on every side of the BRT box, as a fraction of its extent.
-    pub box_margin: f64,
-    /// Smallest extent of the BRT box on any axis.
-    pub min_box_extent: f64,
-    /// BRT horizon as a multiple of k dt.
-    pub brt_horizon_factor: f64,
-    /// Stop the BRT solve once the current state is in the tube.
-    pub brt_early_stop: bool,
-    /// BRT backend: the HJ grid (the paper) or the grid-free exact value (`--brt`).
-    pub brt: BrtBackendName,
-    /// BRT upwind scheme.
-    pub scheme: SchemeName,
-    /// BRT time integrator.
-    pub integrator: IntegratorName,
-    /// BRT CFL number in (0, 1].
-    pub cfl: f64,
-    /// Chattering mitigation.
-    pub chattering: ChatteringMode,
-    /// Low-pass gain per step in (0, 1] (with `chattering = "low-pass"`).
-    pub low_pass_alpha: f64,
-    /// Dead band on B^T grad V (with `chattering = "hysteresis"`).
-    pub hysteresis_band: f64,
-    /// Replans of growing FRT distance before the target is declared unreachable.
-    pub unreachable_patience: usize,
 }
 
 /// One closed-loop experiment.
@@ -202,8 +147,8 @@ pub struct ScenarioConfig {
     pub time_limit: f64,
     /// Physical parameters.
     pub model: ModelConfig,
-    /// Policy settings.
-    pub zonoreach: ZonoReachConfig,
+    /// Policy settings (the core's own type: one list of fields, one validation).
+    pub zonoreach: ZonoReachSettings,
 }
 
 /// A configuration error naming the field.
@@ -238,23 +183,10 @@ impl ScenarioConfig {
     /// Table 1's experiment for `system`, with our defaults for what the paper leaves open.
     #[must_use]
     pub fn preset(system: SystemKind) -> Self {
-        let zr = |k, n_c, r_int| ZonoReachConfig {
-            brt: BrtBackendName::Grid,
-            k,
-            n_c,
+        let zr = |k, n_c, r_int| ZonoReachSettings {
             intermediate_radius: r_int,
             exact_intermediate_radius: r_int,
-            box_margin: 0.25,
-            min_box_extent: 0.1,
-            brt_horizon_factor: 1.0,
-            brt_early_stop: true,
-            scheme: SchemeName::Weno5,
-            integrator: IntegratorName::Rk3,
-            cfl: 0.75,
-            chattering: ChatteringMode::Off,
-            low_pass_alpha: 0.3,
-            hysteresis_band: 0.05,
-            unreachable_patience: 10,
+            ..ZonoReachSettings::paper(k, n_c)
         };
         let model = |u_max| ModelConfig {
             u_max,
@@ -273,7 +205,7 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 10.0,
                 model: model(1.0),
-                zonoreach: ZonoReachConfig {
+                zonoreach: ZonoReachSettings {
                     // Fifteen starts: mean excess over the minimum time 5.9 % with 0.005, 6.9 %
                     // with 0.02 (README, "Exact vs grid from fifteen starts").
                     exact_intermediate_radius: 0.005,
@@ -314,8 +246,8 @@ impl ScenarioConfig {
                 dt: 0.04,
                 time_limit: 20.0,
                 model: model(1.0),
-                zonoreach: ZonoReachConfig {
-                    brt: BrtBackendName::Exact,
+                zonoreach: ZonoReachSettings {
+                    brt: BrtBackend::Exact,
                     ..zr(30, 3, 0.02)
                 },
             },
@@ -411,88 +343,49 @@ impl ScenarioConfig {
         pos("time_limit", self.time_limit)?;
         pos("model.u_max", self.model.u_max)?;
         self.model_error_to_config()?;
-        let z = &self.zonoreach;
-        if z.k == 0 || z.k > MAX_FRT_STEPS {
-            return Err(err(
-                "zonoreach.k",
-                format!(
-                    "{} must be between 1 and the compiled capacity {MAX_FRT_STEPS}",
-                    z.k
-                ),
-            ));
-        }
-        if z.n_c == 0 {
-            return Err(err("zonoreach.n_c", "must be at least 1"));
-        }
-        pos("zonoreach.intermediate_radius", z.intermediate_radius)?;
-        pos(
-            "zonoreach.exact_intermediate_radius",
-            z.exact_intermediate_radius,
-        )?;
-        pos("zonoreach.min_box_extent", z.min_box_extent)?;
-        pos("zonoreach.brt_horizon_factor", z.brt_horizon_factor)?;
-        if !(z.box_margin.is_finite() && z.box_margin >= 0.0) {
-            return Err(err(
-                "zonoreach.box_margin",
-                "must be a finite fraction >= 0",
-            ));
-        }
-        if !(z.cfl > 0.0 && z.cfl <= 1.0) {
-            return Err(err("zonoreach.cfl", format!("{} must be in (0, 1]", z.cfl)));
-        }
-        if !(z.low_pass_alpha > 0.0 && z.low_pass_alpha <= 1.0) {
-            return Err(err("zonoreach.low_pass_alpha", "must be in (0, 1]"));
-        }
-        if !(z.hysteresis_band.is_finite() && z.hysteresis_band >= 0.0) {
-            return Err(err(
-                "zonoreach.hysteresis_band",
-                "must be a finite number >= 0",
-            ));
-        }
-        if z.unreachable_patience == 0 {
-            return Err(err("zonoreach.unreachable_patience", "must be at least 1"));
-        }
-        if z.brt == BrtBackendName::Grid && n > 3 {
-            return Err(err(
-                "zonoreach.brt",
-                format!(
-                    "the grid backend supports states of dimension 2 and 3; the {} state has \
-                     {n}: use brt = \"exact\" (--brt exact)",
-                    self.system.name()
-                ),
-            ));
-        }
-        if z.brt == BrtBackendName::Exact {
-            let steps = (z.brt_horizon_factor * z.k as f64).round();
-            if !(1.0..=MAX_FRT_STEPS as f64).contains(&steps) {
-                return Err(err(
-                    "zonoreach.brt_horizon_factor",
-                    format!(
-                        "the exact backend's horizon is round(brt_horizon_factor * k) = {steps} \
-                         steps; it must be between 1 and the compiled capacity {MAX_FRT_STEPS}"
-                    ),
-                ));
-            }
+        if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
+            return Err(match e {
+                PolicyError::InvalidSetting { name, allowed } => {
+                    let capacity = if matches!(name, "k" | "brt_horizon_factor") {
+                        format!(" (the compiled FRT capacity is {MAX_FRT_STEPS} steps)")
+                    } else {
+                        String::new()
+                    };
+                    err(
+                        &format!("zonoreach.{name}"),
+                        format!("must be {allowed}{capacity}"),
+                    )
+                }
+                other => err("zonoreach", other.to_string()),
+            });
         }
         Ok(())
     }
 
     fn model_error_to_config(&self) -> Result<(), ConfigError> {
-        let map = |e: ModelError| err("model", e.to_string());
-        match self.system {
-            SystemKind::DoubleIntegrator => DoubleIntegrator::new(self.model.u_max)
-                .map(|_| ())
-                .map_err(map),
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-                self.pendulum().map(|_| ()).map_err(map)
+        self.model()
+            .map(|_| ())
+            .map_err(|e| err("model", e.to_string()))
+    }
+
+    /// The system's model with this scenario's parameters: the one place a [`SystemKind`]
+    /// becomes a concrete [`zonoreach_core::Dynamics`] (run generic code on it with
+    /// [`with_model!`](crate::with_model)).
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn model(&self) -> Result<Model, ModelError> {
+        let m = &self.model;
+        Ok(match self.system {
+            SystemKind::DoubleIntegrator => {
+                Model::DoubleIntegrator(DoubleIntegrator::new(m.u_max)?)
             }
-            SystemKind::Dubins => DubinsCar::new(self.model.speed, self.model.u_max)
-                .map(|_| ())
-                .map_err(map),
-            SystemKind::QuadIntegrator => ChainOfIntegrators4::new(self.model.u_max)
-                .map(|_| ())
-                .map_err(map),
-        }
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
+                Model::Pendulum(self.pendulum()?)
+            }
+            SystemKind::Dubins => Model::Dubins(DubinsCar::new(m.speed, m.u_max)?),
+            SystemKind::QuadIntegrator => Model::QuadIntegrator(ChainOfIntegrators4::new(m.u_max)?),
+        })
     }
 
     /// The pendulum of this scenario (for the pendulum systems).
@@ -589,16 +482,12 @@ mod tests {
             pp.pendulum().unwrap().gravity_model(),
             PendulumGravity::AsPrinted
         );
-        assert_eq!(
-            di.zonoreach.brt,
-            BrtBackendName::Grid,
-            "grid is the default"
-        );
+        assert_eq!(di.zonoreach.brt, BrtBackend::Grid, "grid is the default");
         let e = ScenarioConfig::load("double-integrator", None, &["zonoreach.brt=exact".into()])
             .unwrap();
-        assert_eq!(e.zonoreach.brt, BrtBackendName::Exact);
+        assert_eq!(e.zonoreach.brt, BrtBackend::Exact);
         let q = ScenarioConfig::load("quad-integrator", None, &[]).unwrap();
-        assert_eq!((q.x0.len(), q.zonoreach.brt), (4, BrtBackendName::Exact));
+        assert_eq!((q.x0.len(), q.zonoreach.brt), (4, BrtBackend::Exact));
         let d = ScenarioConfig::load("dubins", None, &[]).unwrap();
         assert_eq!(
             (d.zonoreach.k, d.zonoreach.n_c, d.target_radius, d.x0.len()),
@@ -631,7 +520,10 @@ mod tests {
         .unwrap();
         assert_eq!(c.zonoreach.k, 30);
         assert_eq!(c.zonoreach.n_c, 3);
-        assert_eq!(c.zonoreach.chattering, ChatteringMode::Hysteresis);
+        assert_eq!(
+            c.zonoreach.chattering,
+            zonoreach_core::policy::ChatteringMode::Hysteresis
+        );
         assert_eq!(c.x0, vec![0.4, 0.1]);
         assert_eq!(c.target_radius, 0.1, "untouched fields keep the preset");
     }

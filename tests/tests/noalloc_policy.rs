@@ -6,14 +6,13 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::experiment::policy_settings;
 use zonoreach_controller::harness::grid_brt;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::policy::BrtBackend;
 use zonoreach_core::policy::ZonoReach;
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::scenario::BrtBackendName;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
@@ -28,7 +27,7 @@ fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     let x0 = <D::State as Vector>::try_from_slice(&c.x0).unwrap();
     let goal = <D::State as Vector>::try_from_slice(&c.target).unwrap();
     let mut policy =
-        ZonoReach::<D, 128, B>::new(d.clone(), policy_settings(c), goal, c.target_radius, brt)
+        ZonoReach::<D, 128, B>::new(d.clone(), c.zonoreach, c.dt, goal, c.target_radius, brt)
             .unwrap();
     let mut plant = Plant::new(d, x0, c.dt).unwrap();
     let mut steps = 0;
@@ -75,7 +74,7 @@ fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
     // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).
     let exact = |mut c: ScenarioConfig| {
-        c.zonoreach.brt = BrtBackendName::Exact;
+        c.zonoreach.brt = BrtBackend::Exact;
         c
     };
     let c = exact(ScenarioConfig::preset(SystemKind::DoubleIntegrator));

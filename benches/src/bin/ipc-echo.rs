@@ -10,7 +10,9 @@ use std::process::ExitCode;
 use std::time::Duration;
 use zonoreach_controller::harness::{self, PolicyChoice};
 use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_core::Vector;
 use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::with_model;
 
 /// A link that runs a policy step on every received ping.
 struct Computing<'a> {
@@ -33,20 +35,14 @@ impl Link for Computing<'_> {
 
 fn policy_step(scenario: &str) -> Result<Box<dyn FnMut()>, String> {
     let cfg = ScenarioConfig::load(scenario, None, &[]).map_err(|e| e.to_string())?;
-    let x0 = [cfg.x0[0], cfg.x0[1], cfg.x0.get(2).copied().unwrap_or(0.0)];
-    if cfg.system == zonoreach_shared::scenario::SystemKind::Dubins {
-        let mut p = harness::build_3d(&cfg, PolicyChoice::ZonoReach)?;
-        let x = glam::DVec3::from_array(x0);
+    let model = cfg.model().map_err(|e| e.to_string())?;
+    with_model!(model, d => {
+        let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach)?;
+        let x = Vector::try_from_slice(&cfg.x0).ok_or("x0 of the scenario's dimension")?;
         Ok(Box::new(move || {
             let _ = std::hint::black_box(p.act(x, 0.0));
         }))
-    } else {
-        let mut p = harness::build_2d(&cfg, PolicyChoice::ZonoReach)?;
-        let x = glam::DVec2::new(x0[0], x0[1]);
-        Ok(Box::new(move || {
-            let _ = std::hint::black_box(p.act(x, 0.0));
-        }))
-    }
+    })
 }
 
 fn main() -> ExitCode {

@@ -10,8 +10,6 @@
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};
 use crate::hj::{BrtProblem, EarlyStop, GridBuffer, HjSolver, QueryError, TubeMembership};
-#[cfg(not(feature = "std"))]
-use crate::math::F64Ext as _;
 use crate::policy::{BrtBackend, PolicyError, ZonoReachSettings};
 use crate::{InputBox, LinearModel, Vector};
 
@@ -19,8 +17,10 @@ use crate::{InputBox, LinearModel, Vector};
 /// ball around x_int, the FRT's box and the state the replan started from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BrtRequest<'a, V: Vector> {
-    /// The policy's settings (dt, k, horizon factor, early stop, solver).
+    /// The policy's settings (k, horizon factor, early stop, solver).
     pub settings: &'a ZonoReachSettings,
+    /// The sampling period (s).
+    pub dt: f64,
     /// x' = A x + B u + E, linearised at x_int and the last command (eqs. 13-15).
     pub model: LinearModel<V>,
     /// The input box.
@@ -86,7 +86,7 @@ impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
 
     fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
         for n in self.nodes().iter().take(V::DIM) {
-            if *n < s.solver.scheme.min_nodes() {
+            if *n < s.scheme.min_nodes() {
                 return Err(PolicyError::InvalidSetting {
                     name: "grid",
                     allowed: "at least the scheme's stencil width of nodes per axis",
@@ -103,7 +103,7 @@ impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
             input: r.input,
             target_center: r.center,
             target_radius: r.radius,
-            horizon: s.brt_horizon_factor * s.k as f64 * s.dt,
+            horizon: s.brt_horizon_factor * s.k as f64 * r.dt,
             lo: r.lo,
             hi: r.hi,
             periodic: [false; 3],
@@ -116,7 +116,8 @@ impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
                 None
             },
         };
-        self.solve(&problem, &s.solver).map_err(PolicyError::Brt)?;
+        self.solve(&problem, &s.solver())
+            .map_err(PolicyError::Brt)?;
         Ok(())
     }
 
@@ -134,24 +135,11 @@ impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
     }
 }
 
-/// The exact backend's horizon: round(brt_horizon_factor k) steps, or `usize::MAX` when that is
-/// not a step count within the capacity `K`.
-#[must_use]
-pub fn exact_steps<const K: usize>(s: &ZonoReachSettings) -> usize {
-    let steps = (s.brt_horizon_factor * s.k as f64).round();
-    if steps.is_finite() && steps >= 0.0 && steps <= K as f64 {
-        steps as usize
-    } else {
-        usize::MAX
-    }
-}
-
 impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
     const BACKEND: BrtBackend = BrtBackend::Exact;
 
     fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
-        let steps = exact_steps::<K>(s);
-        if steps == 0 || steps > K {
+        if s.exact_steps(K).is_none() {
             return Err(PolicyError::InvalidSetting {
                 name: "brt_horizon_factor",
                 allowed: "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
@@ -165,7 +153,7 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
         // The same model (at x_int, exact ZOH with dt), the same target ball; V and grad V are
         // evaluated at each step's state.
         let s = r.settings;
-        let model = discretize(&r.model, s.dt).map_err(PolicyError::Discretize)?;
+        let model = discretize(&r.model, r.dt).map_err(PolicyError::Discretize)?;
         let rule = if s.brt_early_stop {
             HorizonRule::FirstReach
         } else {
@@ -177,7 +165,7 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
             r.input,
             r.center,
             r.radius,
-            exact_steps::<K>(s),
+            s.exact_steps(K).unwrap_or(0),
             rule,
         )
         .map_err(PolicyError::Exact)

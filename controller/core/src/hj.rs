@@ -78,6 +78,11 @@ impl<T: core::ops::DerefMut<Target = [f64]>> GridBuffer for T {}
 
 /// Spatial upwind scheme for the one-sided derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum UpwindScheme {
     /// First-order one-sided differences.
     FirstOrder,
@@ -111,6 +116,11 @@ impl UpwindScheme {
 
 /// TVD Runge–Kutta time integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum TimeIntegrator {
     /// Forward Euler.
     Rk1,

@@ -33,14 +33,15 @@ use crate::brt::{Brt, BrtRequest};
 use crate::discretize::{DiscretizeError, discretize};
 use crate::exact::ExactError;
 use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
-use crate::hj::{HjError, SolverSettings, TubeMembership, bang_bang};
+use crate::hj::{HjError, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme, bang_bang};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
 use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
 use core::fmt;
 
-/// Mitigation of bang-bang chattering (section 4.3: low-pass filter or hysteresis).
+/// Mitigation of bang-bang chattering (section 4.3: low-pass filter or hysteresis), as the
+/// policy applies it (from [`ZonoReachSettings::chattering_filter`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Chattering {
     /// The paper's behaviour: the raw bang-bang command of eq. (21).
@@ -58,8 +59,29 @@ pub enum Chattering {
     },
 }
 
+/// Which chattering filter (the setting; its gain and band are settings of their own).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum ChatteringMode {
+    /// Raw bang-bang, as in the paper.
+    Off,
+    /// Low-pass filter on the command.
+    LowPass,
+    /// Dead band on B^T grad V.
+    Hysteresis,
+}
+
 /// Which backend evaluates the BRT (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
 pub enum BrtBackend {
     /// The HJ grid solver (the paper; states of dimension 2 and 3).
     Grid,
@@ -67,19 +89,37 @@ pub enum BrtBackend {
     Exact,
 }
 
-/// The settings of the ZonoReach policy. The paper fixes k, n_c and dt (Table 1); the rest are
-/// our choices, documented with their defaults in [`ZonoReachSettings::paper`].
+impl BrtBackend {
+    /// The setting's name (`grid`, `exact`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Grid => "grid",
+            Self::Exact => "exact",
+        }
+    }
+}
+
+/// The settings of the ZonoReach policy: the `[zonoreach]` table of a scenario file, field for
+/// field (with the `serde` feature it deserialises from it). The paper fixes k and n_c (Table 1;
+/// dt is the plant's period, given to [`ZonoReach::new`]); the rest are our choices, with their
+/// defaults in [`ZonoReachSettings::paper`]. [`ZonoReachSettings::validate`] is the one check.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(deny_unknown_fields)
+)]
 pub struct ZonoReachSettings {
-    /// Sampling period dt (s).
-    pub dt: f64,
-    /// FRT horizon k (steps).
+    /// FRT horizon k (steps; Table 1).
     pub k: usize,
-    /// Control horizon n_c (steps between replans).
+    /// Control horizon n_c (steps between replans; Table 1).
     pub n_c: usize,
-    /// Radius of the intermediate target ball around x_int for the BRT (grid backend).
+    /// Radius of the BRT's target ball around x_int while the goal is not yet in the FRT (grid
+    /// backend: a ball the grid resolves).
     pub intermediate_radius: f64,
-    /// The same radius for the exact backend, which needs no grid to resolve the ball.
+    /// The same radius for the exact backend, which has no grid to resolve the ball, so it can
+    /// be smaller (closer to the paper's point x_int).
     pub exact_intermediate_radius: f64,
     /// Margin added on every side of the BRT box, as a fraction of the box's extent.
     pub box_margin: f64,
@@ -90,26 +130,34 @@ pub struct ZonoReachSettings {
     /// Stop the BRT solve as soon as the current state is in the tube (then the state lies on
     /// the tube's boundary, where eq. (9) gives the time-optimal control).
     pub brt_early_stop: bool,
-    /// The BRT backend.
+    /// The BRT backend: the HJ grid (the paper) or the grid-free exact value (`--brt`).
     pub brt: BrtBackend,
-    /// Numerical settings of the BRT (grid backend).
-    pub solver: SolverSettings,
+    /// BRT upwind scheme (grid backend).
+    pub scheme: UpwindScheme,
+    /// BRT time integrator (grid backend).
+    pub integrator: TimeIntegrator,
+    /// BRT CFL number in (0, 1] (grid backend).
+    pub cfl: f64,
     /// Chattering mitigation (off by default).
-    pub chattering: Chattering,
+    pub chattering: ChatteringMode,
+    /// Low-pass gain per step in (0, 1] (with `chattering = "low-pass"`).
+    pub low_pass_alpha: f64,
+    /// Dead band on B^T grad V (with `chattering = "hysteresis"`).
+    pub hysteresis_band: f64,
     /// Declare the target unreachable after this many consecutive replans in which the FRT's
     /// closest approach to the target grew.
     pub unreachable_patience: usize,
 }
 
 impl ZonoReachSettings {
-    /// Table 1's k, n_c, dt and our defaults for the rest: intermediate radius 0.02 (both
+    /// Table 1's k and n_c and our defaults for the rest: intermediate radius 0.02 (both
     /// backends), box margin 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early
-    /// stop on, the grid backend with WENO5 + RK3 and CFL 0.75, no chattering filter,
-    /// unreachable after 10 replans of growing distance.
+    /// stop on, the grid backend with WENO5 + RK3 and CFL 0.75, no chattering filter (low-pass
+    /// gain 0.3, hysteresis band 0.05 when chosen), unreachable after 10 replans of growing
+    /// distance.
     #[must_use]
-    pub fn paper(k: usize, n_c: usize, dt: f64) -> Self {
+    pub fn paper(k: usize, n_c: usize) -> Self {
         Self {
-            dt,
             k,
             n_c,
             intermediate_radius: 0.02,
@@ -119,10 +167,104 @@ impl ZonoReachSettings {
             brt_horizon_factor: 1.0,
             brt_early_stop: true,
             brt: BrtBackend::Grid,
-            solver: SolverSettings::default(),
-            chattering: Chattering::Off,
+            scheme: UpwindScheme::Weno5,
+            integrator: TimeIntegrator::Rk3,
+            cfl: 0.75,
+            chattering: ChatteringMode::Off,
+            low_pass_alpha: 0.3,
+            hysteresis_band: 0.05,
             unreachable_patience: 10,
         }
+    }
+
+    /// The grid solver's numerical settings.
+    #[must_use]
+    pub fn solver(&self) -> SolverSettings {
+        SolverSettings {
+            scheme: self.scheme,
+            integrator: self.integrator,
+            cfl: self.cfl,
+        }
+    }
+
+    /// The chattering filter the policy applies.
+    #[must_use]
+    pub fn chattering_filter(&self) -> Chattering {
+        match self.chattering {
+            ChatteringMode::Off => Chattering::Off,
+            ChatteringMode::LowPass => Chattering::LowPass {
+                alpha: self.low_pass_alpha,
+            },
+            ChatteringMode::Hysteresis => Chattering::Hysteresis {
+                band: self.hysteresis_band,
+            },
+        }
+    }
+
+    /// The exact backend's horizon round(brt_horizon_factor k) in steps, if it is a step count
+    /// in 1..=`capacity`.
+    #[must_use]
+    pub fn exact_steps(&self, capacity: usize) -> Option<usize> {
+        let steps = (self.brt_horizon_factor * self.k as f64).round();
+        (steps >= 1.0 && steps <= capacity as f64).then_some(steps as usize)
+    }
+
+    /// The one check of the settings, for a policy with FRT capacity `capacity` steps on a state
+    /// of dimension `dim`: the first bad setting, by its name in the `[zonoreach]` table.
+    ///
+    /// # Errors
+    /// [`PolicyError::InvalidSetting`] with the setting's name and what is allowed.
+    pub fn validate(&self, capacity: usize, dim: usize) -> Result<(), PolicyError> {
+        let bad = |name, allowed| Err(PolicyError::InvalidSetting { name, allowed });
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        if self.k == 0 || self.k > capacity {
+            return bad("k", "between 1 and the compiled FRT capacity");
+        }
+        if self.n_c == 0 {
+            return bad("n_c", "at least 1 step");
+        }
+        if !pos(self.intermediate_radius) {
+            return bad("intermediate_radius", "a finite radius > 0");
+        }
+        if !pos(self.exact_intermediate_radius) {
+            return bad("exact_intermediate_radius", "a finite radius > 0");
+        }
+        if !(self.box_margin.is_finite() && self.box_margin >= 0.0) {
+            return bad("box_margin", "a finite fraction >= 0");
+        }
+        if !pos(self.min_box_extent) {
+            return bad("min_box_extent", "a finite extent > 0");
+        }
+        if !pos(self.brt_horizon_factor) {
+            return bad("brt_horizon_factor", "a finite factor > 0");
+        }
+        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
+            return bad("cfl", "in (0, 1]");
+        }
+        if !(self.low_pass_alpha > 0.0 && self.low_pass_alpha <= 1.0) {
+            return bad("low_pass_alpha", "in (0, 1]");
+        }
+        if !(self.hysteresis_band.is_finite() && self.hysteresis_band >= 0.0) {
+            return bad("hysteresis_band", "a finite band >= 0");
+        }
+        if self.unreachable_patience == 0 {
+            return bad("unreachable_patience", "at least 1 replan");
+        }
+        if self.brt == BrtBackend::Grid && dim > 3 {
+            return bad(
+                "brt",
+                "\"exact\" (--brt exact) for a state of more than 3 dimensions: the grid \
+                 backend supports 2 and 3",
+            );
+        }
+        if self.brt == BrtBackend::Exact && self.exact_steps(capacity).is_none() {
+            return bad(
+                "brt_horizon_factor",
+                "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
+                 (exact backend)",
+            );
+        }
+        Ok(())
     }
 }
 
@@ -232,6 +374,9 @@ pub struct Unreachable {
 pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     dynamics: D,
     settings: ZonoReachSettings,
+    /// The sampling period (s).
+    dt: f64,
+    chattering: Chattering,
     goal_center: D::State,
     goal_radius: f64,
     tube: ForwardTube<D::State, K>,
@@ -260,55 +405,21 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     pub fn new(
         dynamics: D,
         settings: ZonoReachSettings,
+        dt: f64,
         goal_center: D::State,
         goal_radius: f64,
         brt: B,
     ) -> Result<Self, PolicyError> {
         let s = &settings;
         let bad = |name, allowed| Err(PolicyError::InvalidSetting { name, allowed });
-        if !(s.dt.is_finite() && s.dt > 0.0) {
+        if !(dt.is_finite() && dt > 0.0) {
             return bad("dt", "a finite time step > 0");
         }
-        if s.k == 0 || s.k > K {
-            return bad("k", "between 1 and the compiled FRT capacity");
-        }
-        if s.n_c == 0 {
-            return bad("n_c", "at least 1 step");
-        }
-        if !(s.intermediate_radius.is_finite() && s.intermediate_radius > 0.0) {
-            return bad("intermediate_radius", "a finite radius > 0");
-        }
-        if !(s.exact_intermediate_radius.is_finite() && s.exact_intermediate_radius > 0.0) {
-            return bad("exact_intermediate_radius", "a finite radius > 0");
-        }
-        if !(s.box_margin.is_finite() && s.box_margin >= 0.0) {
-            return bad("box_margin", "a finite fraction >= 0");
-        }
-        if !(s.min_box_extent.is_finite() && s.min_box_extent > 0.0) {
-            return bad("min_box_extent", "a finite extent > 0");
-        }
-        if !(s.brt_horizon_factor.is_finite() && s.brt_horizon_factor > 0.0) {
-            return bad("brt_horizon_factor", "a finite factor > 0");
-        }
-        if !(s.solver.cfl > 0.0 && s.solver.cfl <= 1.0) {
-            return bad("cfl", "in (0, 1]");
-        }
+        s.validate(K, D::State::DIM)?;
         if s.brt != B::BACKEND {
             return bad("brt", "the backend the policy is built with");
         }
         brt.check(s)?;
-        match s.chattering {
-            Chattering::LowPass { alpha } if !(alpha > 0.0 && alpha <= 1.0) => {
-                return bad("chattering.alpha", "in (0, 1]");
-            }
-            Chattering::Hysteresis { band } if !(band.is_finite() && band >= 0.0) => {
-                return bad("chattering.band", "a finite band >= 0");
-            }
-            _ => {}
-        }
-        if s.unreachable_patience == 0 {
-            return bad("unreachable_patience", "at least 1 replan");
-        }
         if !goal_center.is_finite() {
             return bad("target", "a finite state");
         }
@@ -317,7 +428,9 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         }
         Ok(Self {
             dynamics,
+            chattering: settings.chattering_filter(),
             settings,
+            dt,
             goal_center,
             goal_radius,
             tube: ForwardTube::new(),
@@ -391,7 +504,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             .dynamics
             .linearize(x, self.last_u)
             .map_err(PolicyError::Model)?;
-        let model = discretize(&lin, s.dt).map_err(PolicyError::Discretize)?;
+        let model = discretize(&lin, self.dt).map_err(PolicyError::Discretize)?;
         // Lines 4-9: FRT and the intermediate target.
         let goal = self.local_goal(x);
         self.tube
@@ -441,6 +554,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             .map_err(PolicyError::Model)?;
         self.brt.prepare(&BrtRequest {
             settings: &s,
+            dt: self.dt,
             model: brt_model,
             input,
             center: x_int,
@@ -503,7 +617,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 (u, f64::NAN, f64::NAN, ControlSource::FrtPlan)
             }
         };
-        let u = match self.settings.chattering {
+        let u = match self.chattering {
             Chattering::Off => raw,
             Chattering::LowPass { alpha } => self.last_u + alpha * (raw - self.last_u),
             Chattering::Hysteresis { band } => {

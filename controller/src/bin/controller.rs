@@ -18,7 +18,8 @@ use zonoreach_controller::report::ControllerReport;
 use zonoreach_core::Vector;
 use zonoreach_shared::ipc::{self, Mode, endpoint};
 use zonoreach_shared::report::write_json;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::with_model;
 
 /// Counting allocator with a fixed pool of 256 blocks of 64 bytes (16 KiB, static) for the
 /// small blocks iceoryx2 allocates per loan; see `zonoreach_controller::alloc`.
@@ -135,16 +136,11 @@ fn main() -> ExitCode {
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply()?;
         // The policy is built (all its buffers allocated) before the node exists.
-        let report = if cfg.system == SystemKind::Dubins {
-            let mut p = harness::build_3d(&cfg, args.policy)?;
+        let model = cfg.model().map_err(|e| e.to_string())?;
+        let report = with_model!(model, d => {
+            let mut p = harness::build(d, &cfg, args.policy)?;
             serve(p.as_mut(), &cfg, &args, &node, &icfg)
-        } else if cfg.system == SystemKind::QuadIntegrator {
-            let mut p = harness::build_4d(&cfg, args.policy)?;
-            serve(p.as_mut(), &cfg, &args, &node, &icfg)
-        } else {
-            let mut p = harness::build_2d(&cfg, args.policy)?;
-            serve(p.as_mut(), &cfg, &args, &node, &icfg)
-        };
+        });
         // Drop the ports (inside serve) and the node, then leave nothing of the run behind if
         // this was its last process.
         drop(node);

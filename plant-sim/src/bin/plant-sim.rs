@@ -26,7 +26,7 @@ use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
 use std::time::Instant;
-use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
+use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
@@ -34,8 +34,9 @@ use zonoreach_shared::ipc::{
 use zonoreach_shared::report::{
     PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
+use zonoreach_shared::with_model;
 
 struct Args {
     scenario: String,
@@ -519,22 +520,10 @@ fn main() -> ExitCode {
         let (icfg, node) = endpoint::open("plant", &args.run_id)?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply()?;
-        let m = &cfg.model;
-        let report = match cfg.system {
-            SystemKind::DoubleIntegrator => DoubleIntegrator::new(m.u_max)
-                .map_err(|e| e.to_string())
-                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => cfg
-                .pendulum()
-                .map_err(|e| e.to_string())
-                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
-            SystemKind::Dubins => DubinsCar::new(m.speed, m.u_max)
-                .map_err(|e| e.to_string())
-                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
-            SystemKind::QuadIntegrator => ChainOfIntegrators4::new(m.u_max)
-                .map_err(|e| e.to_string())
-                .and_then(|d| run(d, &cfg, &args, &node, &icfg)),
-        };
+        let report = cfg
+            .model()
+            .map_err(|e| e.to_string())
+            .and_then(|model| with_model!(model, d => run(d, &cfg, &args, &node, &icfg)));
         // Drop the node and its ports before the report, then leave nothing of the run behind
         // if this was its last process.
         drop(node);
