@@ -1,5 +1,7 @@
 //! Grid solver tests against the exact linear value (crate::exact) and structural properties.
 
+use super::kernel::{rhs, rhs_kernel};
+use super::stencil::{Eno2Stencil, Stencil, Weno5Stencil};
 use super::*;
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};

@@ -1,0 +1,196 @@
+//! The Lax–Friedrichs Hamiltonian of eq. (20) on the grid (dV/dtau at every node), its SIMD
+//! builds, the node gradients for queries, and the dispatch from the run-time (scheme,
+//! dimension) to the monomorphised kernels.
+
+use super::grid::Layout;
+use super::stencil::{Eno2Stencil, FirstOrderStencil, Stencil, Weno5Stencil};
+use super::{GridBuffer, UpwindScheme};
+
+/// Coefficients of the linear Hamiltonian (eq. 20), as plain arrays for the kernel.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Coeffs {
+    /// A (row-major).
+    pub(super) a: [[f64; 3]; 3],
+    /// E + B u_c.
+    pub(super) drift: [f64; 3],
+    pub(super) b: [f64; 3],
+    pub(super) u_r: f64,
+}
+
+impl Coeffs {
+    /// f0(x) = A x + E + B u_c.
+    #[inline(always)]
+    pub(super) fn f0(&self, x: &[f64; 3], dim: usize) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for r in 0..dim {
+            let mut s = self.drift[r];
+            for c in 0..dim {
+                s += self.a[r][c] * x[c];
+            }
+            out[r] = s;
+        }
+        out
+    }
+}
+
+/// dV/dtau at every node into `out` (unpadded): the Lax–Friedrichs Hamiltonian (module docs).
+/// Uses the AVX2 build of the same kernel where the CPU has it (identical results: Rust never
+/// contracts a * b + c into an FMA, so both builds perform the same IEEE operations).
+pub(super) fn rhs<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    match crate::simd::level() {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX-512F on this CPU, the only requirement of `rhs_avx512`.
+        crate::simd::Level::Avx512 => unsafe { rhs_avx512::<S, D>(lay, co, src, out, scratch) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `level` found AVX2 on this CPU, the only requirement of `rhs_avx2`.
+        crate::simd::Level::Avx2 => unsafe { rhs_avx2::<S, D>(lay, co, src, out, scratch) },
+        _ => rhs_kernel::<S, D>(lay, co, src, out, scratch),
+    }
+}
+
+/// [`rhs_kernel`] compiled for AVX2.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rhs_avx2<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+}
+
+/// [`rhs_kernel`] compiled for AVX-512F.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn rhs_avx512<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+}
+
+/// The per-line kernel: for each axis, one loop over the line computes both one-sided
+/// derivatives of every node into a line-sized scratch (six loops' worth of data in L1, never a
+/// grid-sized derivative array); a last loop forms the Hamiltonian (eq. 20) with the
+/// Lax–Friedrichs dissipation. Every slice of an inner loop has the loop's length, so the loops
+/// run without bounds checks and vectorise across the line.
+#[inline(always)]
+pub(super) fn rhs_kernel<S: Stencil, const D: usize>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[f64],
+    out: &mut [f64],
+    scratch: &mut [f64],
+) {
+    let last = D - 1;
+    let n = lay.n[last];
+    let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
+    let col_last = [
+        co.a[0][last] * lay.dx[last],
+        co.a[1][last] * lay.dx[last],
+        co.a[2][last] * lay.dx[last],
+    ];
+    let b_abs_ur = [
+        co.b[0].abs() * co.u_r,
+        co.b[1].abs() * co.u_r,
+        co.b[2].abs() * co.u_r,
+    ];
+    let (pm_all, rest) = scratch.split_at_mut(D * n);
+    let pp_all = &mut rest[..D * n];
+    lay.for_each_line(
+        #[inline(always)]
+        |start| {
+            let base = lay.pidx(start);
+            let ubase = lay.uidx(start);
+            let mut x0 = [0.0; 3];
+            for a in 0..D {
+                x0[a] = lay.lo[a] + start[a] as f64 * lay.dx[a];
+            }
+            let f_line = co.f0(&x0, D);
+            for a in 0..D {
+                let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
+                S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
+            }
+            let out_line = &mut out[ubase..ubase + n];
+            for j in 0..n {
+                let mut pf = 0.0;
+                let mut pb = 0.0;
+                let mut diss = 0.0;
+                for a in 0..D {
+                    let (m, p) = (pm_all[a * n + j], pp_all[a * n + j]);
+                    let f0 = f_line[a] + col_last[a] * j as f64;
+                    let avg = 0.5 * (m + p);
+                    pf += avg * f0;
+                    pb += avg * co.b[a];
+                    diss += (f0.abs() + b_abs_ur[a]) * (p - m);
+                }
+                out_line[j] = pf - co.u_r * pb.abs() + 0.5 * diss;
+            }
+        },
+    );
+}
+
+/// Node gradients (p- + p+)/2 into `grads[a]`: the same line traversal and the same one-sided
+/// derivatives as [`rhs_kernel`] (`scratch` as there).
+pub(super) fn gradients<S: Stencil, const D: usize>(
+    lay: &Layout,
+    src: &[f64],
+    grads: &mut [impl GridBuffer; 3],
+    scratch: &mut [f64],
+) {
+    let last = D - 1;
+    let n = lay.n[last];
+    let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
+    let (pm_all, rest) = scratch.split_at_mut(D * n);
+    let pp_all = &mut rest[..D * n];
+    lay.for_each_line(|start| {
+        let base = lay.pidx(start);
+        let ubase = lay.uidx(start);
+        for a in 0..D {
+            let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
+            S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
+            let g = &mut grads[a][ubase..ubase + n];
+            for j in 0..n {
+                g[j] = 0.5 * (pm[j] + pp[j]);
+            }
+        }
+    });
+}
+
+/// Code generic over the scheme and the dimension, run with the (scheme, dimension) of a solve:
+/// the one place they become types.
+pub(super) trait WithStencil {
+    /// The result.
+    type Output;
+    /// Runs with stencil `S` in dimension `D`.
+    fn run<S: Stencil, const D: usize>(self) -> Self::Output;
+}
+
+/// Runs `w` for `scheme` in dimension `dim` (2 or 3).
+pub(super) fn with_stencil<W: WithStencil>(scheme: UpwindScheme, dim: usize, w: W) -> W::Output {
+    match (scheme, dim) {
+        (UpwindScheme::FirstOrder, 2) => w.run::<FirstOrderStencil, 2>(),
+        (UpwindScheme::FirstOrder, _) => w.run::<FirstOrderStencil, 3>(),
+        (UpwindScheme::Eno2, 2) => w.run::<Eno2Stencil, 2>(),
+        (UpwindScheme::Eno2, _) => w.run::<Eno2Stencil, 3>(),
+        (UpwindScheme::Weno5, 2) => w.run::<Weno5Stencil, 2>(),
+        (UpwindScheme::Weno5, _) => w.run::<Weno5Stencil, 3>(),
+    }
+}

@@ -1,0 +1,125 @@
+//! The one-sided derivatives p-, p+ of the upwind schemes (first order, ENO2, WENO5 with the
+//! Jiang–Shu weights and hj_reachability's epsilon), node by node and along a line.
+
+use super::WENO_EPS;
+
+/// One-sided derivatives (p-, p+) at the centre of a 7-point stencil phi_{-3..3}.
+pub(super) trait Stencil {
+    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64);
+
+    /// Both one-sided derivatives along an axis of stride `s`, for the `n` nodes of a line (along
+    /// the contiguous last axis) whose node j is `src[base + j]`, into `pm[..n]` and `pp[..n]`.
+    #[inline(always)]
+    fn line(
+        src: &[f64],
+        base: usize,
+        s: usize,
+        n: usize,
+        inv_dx: f64,
+        pm: &mut [f64],
+        pp: &mut [f64],
+    ) {
+        line_per_node::<Self>(src, base, s, n, inv_dx, pm, pp);
+    }
+}
+
+/// [`Stencil::line`] node by node.
+#[inline(always)]
+fn line_per_node<S: Stencil + ?Sized>(
+    src: &[f64],
+    base: usize,
+    s: usize,
+    n: usize,
+    inv_dx: f64,
+    pm: &mut [f64],
+    pp: &mut [f64],
+) {
+    let at = |k: usize| {
+        let off = base + k * s - 3 * s;
+        &src[off..off + n]
+    };
+    let (v0, v1, v2, v3, v4, v5, v6) = (at(0), at(1), at(2), at(3), at(4), at(5), at(6));
+    let (pm, pp) = (&mut pm[..n], &mut pp[..n]);
+    for j in 0..n {
+        let st = [v0[j], v1[j], v2[j], v3[j], v4[j], v5[j], v6[j]];
+        let (m, p) = S::derivs(&st, inv_dx);
+        pm[j] = m;
+        pp[j] = p;
+    }
+}
+
+pub(super) struct FirstOrderStencil;
+pub(super) struct Eno2Stencil;
+pub(super) struct Weno5Stencil;
+
+impl Stencil for FirstOrderStencil {
+    #[inline(always)]
+    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+        ((v[3] - v[2]) * inv_dx, (v[4] - v[3]) * inv_dx)
+    }
+}
+
+#[inline(always)]
+fn min_abs(a: f64, b: f64) -> f64 {
+    if a.abs() <= b.abs() { a } else { b }
+}
+
+impl Stencil for Eno2Stencil {
+    #[inline(always)]
+    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+        // Delta_m = (phi_{m+1} - phi_m) / dx for m = -2..1.
+        let dm2 = (v[2] - v[1]) * inv_dx;
+        let dm1 = (v[3] - v[2]) * inv_dx;
+        let d0 = (v[4] - v[3]) * inv_dx;
+        let d1 = (v[5] - v[4]) * inv_dx;
+        let pm = dm1 + 0.5 * min_abs(dm1 - dm2, d0 - dm1);
+        let pp = d0 - 0.5 * min_abs(d0 - dm1, d1 - d0);
+        (pm, pp)
+    }
+}
+
+/// WENO5 reconstruction from five consecutive one-sided differences (Osher & Fedkiw, eqs.
+/// 3.28–3.39; Jiang & Shu 1996 smoothness indicators and weights 0.1, 0.6, 0.3), with the fixed
+/// epsilon 1e-6 of hj_reachability (`WENO_EPS`) so the two solvers agree node for node.
+#[inline(always)]
+fn weno5(v1: f64, v2: f64, v3: f64, v4: f64, v5: f64) -> f64 {
+    let p1 = v1 / 3.0 - 7.0 / 6.0 * v2 + 11.0 / 6.0 * v3;
+    let p2 = -v2 / 6.0 + 5.0 / 6.0 * v3 + v4 / 3.0;
+    let p3 = v3 / 3.0 + 5.0 / 6.0 * v4 - v5 / 6.0;
+    let a = v1 - 2.0 * v2 + v3;
+    let b = v1 - 4.0 * v2 + 3.0 * v3;
+    let s1 = 13.0 / 12.0 * a * a + 0.25 * b * b;
+    let a = v2 - 2.0 * v3 + v4;
+    let b = v2 - v4;
+    let s2 = 13.0 / 12.0 * a * a + 0.25 * b * b;
+    let a = v3 - 2.0 * v4 + v5;
+    let b = 3.0 * v3 - 4.0 * v4 + v5;
+    let s3 = 13.0 / 12.0 * a * a + 0.25 * b * b;
+    // Weights alpha_k = c_k / q_k with q_k = (s_k + eps)^2, normalised. Multiplying numerator
+    // and denominator by q1 q2 q3 leaves one division: w_k ~ c_k prod_{m != k} q_m.
+    let q1 = (s1 + WENO_EPS) * (s1 + WENO_EPS);
+    let q2 = (s2 + WENO_EPS) * (s2 + WENO_EPS);
+    let q3 = (s3 + WENO_EPS) * (s3 + WENO_EPS);
+    let a1 = 0.1 * (q2 * q3);
+    let a2 = 0.6 * (q1 * q3);
+    let a3 = 0.3 * (q1 * q2);
+    (a1 * p1 + a2 * p2 + a3 * p3) / (a1 + a2 + a3)
+}
+
+impl Stencil for Weno5Stencil {
+    #[inline(always)]
+    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+        let d = [
+            (v[1] - v[0]) * inv_dx,
+            (v[2] - v[1]) * inv_dx,
+            (v[3] - v[2]) * inv_dx,
+            (v[4] - v[3]) * inv_dx,
+            (v[5] - v[4]) * inv_dx,
+            (v[6] - v[5]) * inv_dx,
+        ];
+        (
+            weno5(d[0], d[1], d[2], d[3], d[4]),
+            weno5(d[5], d[4], d[3], d[2], d[1]),
+        )
+    }
+}
