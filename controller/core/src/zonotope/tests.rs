@@ -4,6 +4,7 @@
 use super::*;
 use crate::Matrix;
 use crate::testutil::Rng;
+use crate::{InputBox, Vector};
 use glam::{DMat2, DMat3, DVec2, DVec3};
 use std::prelude::rust_2024::*;
 

@@ -1,0 +1,62 @@
+//! The controller process's steady-state cycle makes no heap allocation.
+
+use super::*;
+
+/// The no-alloc claim over long runs: a target ball too small to enter keeps every scenario's
+/// controller cycling until the time limit (a longer control horizon keeps the test short).
+#[test]
+fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
+    let d = temp_dir("long");
+    for (scenario, extra) in [
+        (
+            "double-integrator",
+            vec!["time_limit=12", "zonoreach.n_c=25", "target=[60.0,0.0]"],
+        ),
+        ("pendulum", vec!["time_limit=15", "zonoreach.n_c=25"]),
+        (
+            "pendulum-as-printed",
+            vec!["time_limit=15", "zonoreach.n_c=25", "x0=[0.01,0.0]"],
+        ),
+        (
+            "dubins",
+            vec!["time_limit=12", "zonoreach.n_c=40", "target=[30.0,0.0,0.0]"],
+        ),
+    ] {
+        let id = run_id(&format!("long-{scenario}"));
+        let out = d.join(scenario);
+        let mut args = vec![
+            "run",
+            scenario,
+            "--run-id",
+            &id,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+            "--set",
+            "target_radius=0.0001",
+        ];
+        for e in &extra {
+            args.push("--set");
+            args.push(e);
+        }
+        let (ok, s, err) = zonoreach(&args);
+        assert!(ok, "{scenario}: {err}");
+        assert_eq!(s["status"], "time_limit", "{scenario}: {}", s["message"]);
+        let cycles = s["cycles_after_init"].as_u64().unwrap();
+        assert!(cycles >= 1000, "{scenario}: only {cycles} cycles");
+        assert_eq!(s["allocations_after_init"], 0, "{scenario}");
+        assert_eq!(s["pool_fallbacks_after_init"], 0, "{scenario}");
+        let pool = s["pool_allocations_after_init"].as_u64().unwrap();
+        assert!(
+            pool >= cycles && pool <= cycles + 4,
+            "{pool} pool blocks in {cycles} cycles"
+        );
+        assert!(s["pool_high_water"].as_u64().unwrap() <= 2);
+        println!(
+            "{scenario}: {cycles} cycles, 0 heap allocations, {} pool blocks (high water {})",
+            s["pool_allocations_after_init"], s["pool_high_water"]
+        );
+        assert_clean(&id);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}

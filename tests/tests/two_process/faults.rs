@@ -1,0 +1,403 @@
+//! A killed plant, SIGTERM to the launcher, rogue states and bad input: each ends as it must,
+//! with the cause, and leaves nothing behind.
+
+use super::*;
+
+#[test]
+fn killing_the_plant_stops_the_controller_with_the_cause() {
+    let run = run_id("kill-plant");
+    let d = temp_dir("kill-plant");
+    let report = d.join("c.json");
+    // A 5 s timeout: only the liveness check can end the controller quickly.
+    let controller = Proc::start(
+        "controller",
+        &[
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "5000",
+        ],
+    );
+    let plant = Proc::start(
+        "plant-sim",
+        &[
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--timeout-ms",
+            "5000",
+        ],
+    );
+    // Watch the run and kill the plant once it is under way.
+    {
+        let peer = Peer::new("observer", &run);
+        let sub = peer
+            .state_service(&run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
+    }
+    plant.signal(libc::SIGKILL);
+    let killed = Instant::now();
+    let o = controller.wait(Duration::from_secs(10));
+    let noticed = killed.elapsed();
+    let err = String::from_utf8_lossy(&o.stderr);
+    println!("controller noticed the dead plant after {noticed:?}: {err}");
+    assert!(!o.status.success());
+    assert!(err.contains("plant-sim process died"), "{err}");
+    // It did not wait for its 5 s timeout.
+    assert!(noticed < Duration::from_secs(4), "{noticed:?}");
+    assert!(!report.exists(), "a failed controller writes no report");
+    let _ = plant.wait(Duration::from_secs(5));
+    assert_clean(&run);
+
+    // Through the launcher: it reports the cause and cleans up.
+    let run2 = run_id("kill-plant-launcher");
+    let launcher = Proc::start(
+        "zonoreach",
+        &[
+            "run",
+            "double-integrator",
+            "--run-id",
+            &run2,
+            "--out",
+            d.join("out").to_str().unwrap(),
+            "--timeout-ms",
+            "5000",
+        ],
+    );
+    let mut launcher = launcher;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let plant_pid = loop {
+        if let Some(p) = find_pid("plant-sim", &run2) {
+            break p;
+        }
+        if launcher.exited() || Instant::now() > deadline {
+            let o = launcher.wait(Duration::from_secs(1));
+            panic!(
+                "the launcher ended before its plant was seen: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: kill(2) on the plant-sim process of this test's run.
+    unsafe { libc::kill(plant_pid as libc::pid_t, libc::SIGKILL) };
+    let o = launcher.wait(Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("plant-sim was killed (SIGKILL)") && err.contains("died"),
+        "{err}"
+    );
+    assert!(!d.join("out").join("summary.json").exists());
+    assert_clean(&run2);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn sigterm_to_the_launcher_stops_both_children_and_leaves_complete_files() {
+    let run = run_id("sigterm");
+    let d = temp_dir("sigterm");
+    let out = d.join("out");
+    let launcher = Proc::start(
+        "zonoreach",
+        &[
+            "run",
+            "dubins",
+            "--mode",
+            "realtime",
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    {
+        let peer = Peer::new("observer", &run);
+        let sub = peer
+            .state_service(&run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= 30);
+    }
+    let children: Vec<u32> = ["plant-sim", "controller"]
+        .iter()
+        .map(|n| find_pid(n, &run).unwrap())
+        .collect();
+    launcher.signal(libc::SIGTERM);
+    let o = launcher.wait(Duration::from_secs(15));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("interrupted by SIGTERM"), "{err}");
+    for pid in children {
+        assert!(!alive(pid), "child {pid} still running");
+    }
+    // What was written is complete: valid JSON, a CSV of whole rows, no temporary files.
+    let s = json_file(&out.join("summary.json"));
+    assert_eq!(s["status"], "interrupted");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert!(csv.ends_with('\n'));
+    let cols = csv.lines().next().unwrap().split(',').count();
+    assert!(csv.lines().all(|l| l.split(',').count() == cols));
+    assert!(csv.lines().count() > 30);
+    assert!(
+        std::fs::read_to_string(out.join("plot.svg"))
+            .unwrap()
+            .trim_end()
+            .ends_with("</svg>")
+    );
+    let stray = temporary_files(&out);
+    assert!(stray.is_empty(), "{stray:?}");
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn rogue_states_are_rejected_counted_and_answered_with_hold() {
+    let run = run_id("rogue");
+    let d = temp_dir("rogue");
+    let report = d.join("c.json");
+    // The test plays the plant.
+    let peer = Peer::new("plant", &run);
+    let publisher = peer
+        .state_service(&run)
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let sub = peer
+        .command_service(&run)
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let controller = Proc::start(
+        "controller",
+        &[
+            "pendulum",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "10000",
+        ],
+    );
+    let state_svc = peer.state_service(&run);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while state_svc.dynamic_config().number_of_subscribers() == 0
+        || peer
+            .command_service(&run)
+            .dynamic_config()
+            .number_of_publishers()
+            == 0
+    {
+        assert!(Instant::now() < deadline, "controller never connected");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let good = |seq: u64, x: [f64; 2]| PlantState {
+        header: Header::new(SystemId::Pendulum, seq, seq * 10_000_000),
+        dim: 2,
+        flags: 0,
+        x: [x[0], x[1], 0.0, 0.0],
+    };
+    let exchange = |m: PlantState| -> Command {
+        let sample = publisher.loan_uninit().unwrap();
+        sample.write_payload(m).send().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            if let Some(c) = sub.receive().unwrap() {
+                let c = *c;
+                assert!(c.u.is_finite(), "non-finite command {c:?}");
+                return c;
+            }
+            assert!(Instant::now() < deadline, "no answer to {m:?}");
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    };
+    let x0 = [core::f64::consts::PI, 0.0];
+    let c = exchange(good(0, x0));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, 0));
+    let mut bad = Vec::new();
+    let mut m = good(1, x0);
+    m.header.magic = 0xdead_beef;
+    bad.push(("magic", m));
+    let mut m = good(1, x0);
+    m.header.version = ipc::CONTRACT_VERSION + 1;
+    bad.push(("version", m));
+    let mut m = good(1, x0);
+    m.header.system = SystemId::Dubins as u16;
+    bad.push(("system", m));
+    // A repeated sequence number with another payload (an exact repeat is a retransmission).
+    bad.push(("repeated seq", good(0, [0.5, 0.5])));
+    bad.push(("nan", good(1, [f64::NAN, 0.0])));
+    bad.push(("inf", good(1, [0.0, f64::INFINITY])));
+    let mut m = good(1, x0);
+    m.dim = 3;
+    bad.push(("dim", m));
+    for (what, m) in &bad {
+        let c = exchange(*m);
+        assert_eq!(c.kind, CommandKind::Hold as u32, "{what}: {c:?}");
+        assert_eq!(c.header.seq, m.header.seq, "{what}");
+        assert_eq!(c.u, 0.0);
+    }
+    let c = exchange(good(5, x0));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, 5));
+    let c = exchange(good(3, x0));
+    assert_eq!(c.kind, CommandKind::Hold as u32, "out of order");
+    // Inside the target ball: the controller finishes.
+    let c = exchange(good(6, [0.0, 0.0]));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Finish as u32, 6));
+    let o = controller.wait(Duration::from_secs(10));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = json_file(&report);
+    assert_eq!(r["rejected_messages"], 8);
+    let by = &r["rejected_by_reason"];
+    assert_eq!(
+        (
+            &by["magic"],
+            &by["version"],
+            &by["system"],
+            &by["sequence"],
+            &by["value"]
+        ),
+        (&1.into(), &1.into(), &1.into(), &2.into(), &3.into()),
+        "{by}"
+    );
+    assert_eq!(r["status"], "reached");
+    drop(publisher);
+    drop(sub);
+    drop(state_svc);
+    drop(peer);
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn bad_input_is_refused_before_anything_starts_with_the_cause() {
+    let d = temp_dir("bad");
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    let (ok, _, err) = zonoreach(&["run", "cartpole", "--out", o]);
+    assert!(!ok && err.contains("unknown scenario"), "{err}");
+    let (ok, _, err) = zonoreach(&["run", "pendulum", "--run-id", "a/b", "--out", o]);
+    assert!(!ok && err.contains("run id"), "{err}");
+    let (ok, _, err) = zonoreach(&["run", "pendulum", "--safe-u", "5", "--out", o]);
+    assert!(!ok && err.contains("--safe-u"), "{err}");
+    let (ok, _, err) = zonoreach(&["run", "pendulum", "--out", "/proc/zonoreach-out"]);
+    assert!(!ok && err.contains("output directory"), "{err}");
+    assert!(!out.join("summary.json").exists());
+
+    // A binary not found next to the launcher.
+    let lone = d.join("lone");
+    std::fs::create_dir_all(&lone).unwrap();
+    std::fs::copy(
+        zonoreach_tests::rig::bin("zonoreach"),
+        lone.join("zonoreach"),
+    )
+    .unwrap();
+    let o2 = std::process::Command::new(lone.join("zonoreach"))
+        .args(["run", "pendulum", "--out", o])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o2.stderr);
+    assert!(
+        !o2.status.success() && err.contains("plant-sim binary was not found"),
+        "{err}"
+    );
+
+    // A run id already in use.
+    let run = run_id("in-use");
+    let plant = Proc::start(
+        "plant-sim",
+        &["pendulum", "--run-id", &run, "--timeout-ms", "20000"],
+    );
+    let cfg = endpoint::config(&run).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while endpoint::peer(&cfg, &format!("plant-{run}")) != Ok(endpoint::Peer::Alive) {
+        assert!(Instant::now() < deadline);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let (ok, _, err) = zonoreach(&["run", "pendulum", "--run-id", &run, "--out", o]);
+    assert!(!ok && err.contains("is in use"), "{err}");
+    let o3 =
+        Proc::start("plant-sim", &["pendulum", "--run-id", &run]).wait(Duration::from_secs(20));
+    assert!(String::from_utf8_lossy(&o3.stderr).contains("is in use"));
+    plant.signal(libc::SIGTERM);
+    let o4 = plant.wait(Duration::from_secs(10));
+    assert!(!o4.status.success());
+    assert_clean(&run);
+
+    // A missing peer: each side alone gives up within its timeout, naming what it waited for.
+    let run = run_id("alone");
+    let o = Proc::start(
+        "plant-sim",
+        &["pendulum", "--run-id", &run, "--timeout-ms", "300"],
+    )
+    .wait(Duration::from_secs(20));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("no controller connected"),
+        "{e}"
+    );
+    let report = d.join("alone.json");
+    let o = Proc::start(
+        "controller",
+        &[
+            "pendulum",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "300",
+        ],
+    )
+    .wait(Duration::from_secs(20));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("no valid state from the plant"),
+        "{e}"
+    );
+    assert_clean(&run);
+
+    // A mismatched peer: the plant runs another system. Both give up within their timeout,
+    // naming the cause.
+    let run = run_id("mismatch");
+    let report = d.join("c.json");
+    let plant = Proc::start(
+        "plant-sim",
+        &["dubins", "--run-id", &run, "--timeout-ms", "1000"],
+    );
+    let controller = Proc::start(
+        "controller",
+        &[
+            "pendulum",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "1000",
+        ],
+    );
+    let oc = controller.wait(Duration::from_secs(20));
+    let op = plant.wait(Duration::from_secs(20));
+    let ec = String::from_utf8_lossy(&oc.stderr);
+    let ep = String::from_utf8_lossy(&op.stderr);
+    assert!(
+        !oc.status.success() && ec.contains("wrong system id"),
+        "{ec}"
+    );
+    assert!(
+        !op.status.success() && ep.contains("wrong system id"),
+        "{ep}"
+    );
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -1,0 +1,115 @@
+//! The two-process rig with real processes: `zonoreach run` (launcher), `plant-sim` and
+//! `controller` over iceoryx2. Every test uses its own run id (so its own iceoryx2 domain and
+//! services), stops every process it starts by pid, and checks that the run left no files in
+//! `/dev/shm` or iceoryx2's directory.
+//!
+//! One test binary, by theme: [`matches_simulate`] (lockstep runs are `simulate` bit for bit),
+//! [`faults`] (dead peers, signals, rogue messages, bad input), [`realtime`] (wall-clock pacing,
+//! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle).
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use core::time::Duration;
+use iceoryx2::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+use std::time::Instant;
+use zonoreach_shared::ipc::{
+    self, Command, CommandKind, Header, PlantState, SystemId, Transport, endpoint,
+};
+use zonoreach_tests::rig::{Proc, alive, leftovers, run_id, temp_dir, temporary_files};
+
+fn json_file(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn zonoreach(args: &[&str]) -> (bool, Value, String) {
+    let o = Proc::start("zonoreach", args).wait(Duration::from_secs(120));
+    (
+        o.status.success(),
+        serde_json::from_slice(&o.stdout).unwrap_or(Value::Null),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn assert_clean(run: &str) {
+    let left = leftovers(run);
+    assert!(left.is_empty(), "run {run} left files behind: {left:?}");
+}
+
+/// The test's own iceoryx2 endpoint in a run's domain.
+struct Peer {
+    node: Option<Node<Transport>>,
+    cfg: Config,
+}
+
+impl Peer {
+    fn new(role: &str, run: &str) -> Self {
+        set_log_level(LogLevel::Error);
+        let cfg = endpoint::config(run).unwrap();
+        let node = Some(endpoint::node(&format!("{role}-{run}"), &cfg).unwrap());
+        Self { node, cfg }
+    }
+    fn node(&self) -> &Node<Transport> {
+        self.node.as_ref().unwrap()
+    }
+    fn state_service(&self, run: &str) -> endpoint::Service<PlantState> {
+        endpoint::services(self.node(), run).unwrap().0
+    }
+    fn command_service(&self, run: &str) -> endpoint::Service<Command> {
+        endpoint::services(self.node(), run).unwrap().1
+    }
+}
+
+impl Drop for Peer {
+    /// The test's node goes last: if the run's processes ended while it was alive, the run's
+    /// domain is now the test's to release.
+    fn drop(&mut self) {
+        drop(self.node.take());
+        endpoint::release_domain(&self.cfg);
+    }
+}
+
+/// The first state on `sub` that satisfies `pred` (at most 30 s; `what` names it on failure).
+fn watch(
+    sub: &iceoryx2::port::subscriber::Subscriber<Transport, PlantState, ()>,
+    what: &str,
+    pred: &dyn Fn(&PlantState) -> bool,
+) -> PlantState {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        while let Some(s) = sub.receive().unwrap() {
+            if pred(&s) {
+                return *s;
+            }
+        }
+        assert!(Instant::now() < deadline, "never saw {what}");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}
+
+/// The pid of the process named `name` whose command line contains `run`.
+fn find_pid(name: &str, run: &str) -> Option<u32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(format!("/proc/{pid}/cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        if args.first().is_some_and(|a| a.ends_with(name)) && args.iter().any(|a| a == run) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+mod allocations;
+mod faults;
+mod matches_simulate;
+mod realtime;

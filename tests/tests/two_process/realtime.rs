@@ -1,0 +1,183 @@
+//! Realtime pacing: the safe command when the controller goes silent, a new controller taking
+//! over, and runs that the controller ends.
+
+use super::*;
+
+#[test]
+fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
+    let run = run_id("kill-controller");
+    let d = temp_dir("kill-controller");
+    let (plant_report, c1, c2) = (d.join("plant.json"), d.join("c1.json"), d.join("c2.json"));
+    let max_missed = 10;
+    let plant = Proc::start(
+        "plant-sim",
+        &[
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--mode",
+            "realtime",
+            "--max-missed",
+            &max_missed.to_string(),
+            "--report",
+            plant_report.to_str().unwrap(),
+            "--timeout-ms",
+            "10000",
+        ],
+    );
+    let controller_args = |report: &Path| {
+        vec![
+            "double-integrator".to_string(),
+            "--run-id".into(),
+            run.clone(),
+            "--mode".into(),
+            "realtime".into(),
+            "--report".into(),
+            report.display().to_string(),
+        ]
+    };
+    let a1 = controller_args(&c1);
+    let first = Proc::start(
+        "controller",
+        &a1.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    let peer = Peer::new("observer", &run);
+    let sub = peer
+        .state_service(&run)
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let wait_for = |what: &str, pred: &dyn Fn(&PlantState) -> bool| watch(&sub, what, pred);
+    // Kill it once it has been commanding the plant for a while.
+    let commands = peer
+        .command_service(&run)
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let mut applied = 0;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while applied < 20 {
+        while let Some(c) = commands.receive().unwrap() {
+            if c.kind == CommandKind::Apply as u32 {
+                applied += 1;
+            }
+        }
+        assert!(Instant::now() < deadline, "the controller never got going");
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let kill_seq = wait_for("the next state", &|_| true).header.seq as usize;
+    first.signal(libc::SIGKILL);
+    let _ = first.wait(Duration::from_secs(5));
+    let safe = wait_for("the safe command after the kill", &|s| {
+        s.flags & PlantState::FLAG_SAFE_COMMAND != 0 && s.header.seq as usize > kill_seq
+    });
+    // A controller started again reconnects and the run continues to the target.
+    let a2 = controller_args(&c2);
+    let second = Proc::start(
+        "controller",
+        &a2.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    let o = plant.wait(Duration::from_secs(30));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o2 = second.wait(Duration::from_secs(10));
+    assert!(
+        o2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    drop(sub);
+    drop(commands);
+    drop(peer);
+
+    let p = json_file(&plant_report);
+    let r2 = json_file(&c2);
+    assert_eq!(p["mode"], "realtime");
+    assert_eq!(p["status"], "finished", "{p}");
+    assert_eq!(r2["status"], "reached", "{r2}\n{p}");
+    assert!(p["safe_steps"].as_u64().unwrap() >= 1);
+    let rows = p["rows"].as_array().unwrap();
+    let first_safe = rows
+        .iter()
+        .position(|r| r["safe"] == true && r["seq"].as_u64().unwrap() as usize > kill_seq)
+        .unwrap();
+    // The safe command came within the configured number of periods of the last command.
+    let Some(last_answer) = rows[..first_safe]
+        .iter()
+        .rposition(|r| r["answered"] == true || r["late"] == true)
+    else {
+        let brief: Vec<String> = rows[..first_safe + 5]
+            .iter()
+            .map(|r| format!("{}:{}{}", r["seq"], r["answered"], r["safe"]))
+            .collect();
+        panic!("no command before the safe one (kill at {kill_seq}): {brief:?}\n{r2}");
+    };
+    assert!(
+        first_safe - last_answer <= max_missed,
+        "safe command {} periods after the last command",
+        first_safe - last_answer
+    );
+    assert_eq!(rows[first_safe]["u"], 0.0);
+    assert!(safe.header.seq as usize > first_safe);
+    // Recorded: the episode, and the run went on with commands after it.
+    let episodes = p["safe_episodes"].as_array().unwrap();
+    assert!(
+        episodes.iter().all(|e| e["to_t"].is_number()),
+        "every safe episode ended when commands returned: {episodes:?}"
+    );
+    assert!(
+        rows[first_safe..]
+            .iter()
+            .any(|r| r["answered"] == true || r["late"] == true)
+    );
+    // The controller's own steady state allocated nothing on the heap.
+    assert_eq!(r2["alloc"]["allocations_after_init"], 0);
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
+    let d = temp_dir("realtime");
+    for (scenario, status) in [
+        ("pendulum", "reached"),
+        ("pendulum-as-printed", "unreachable"),
+    ] {
+        let id = run_id(&format!("rt-{scenario}"));
+        let out = d.join(scenario);
+        let (ok, s, err) = zonoreach(&[
+            "run",
+            scenario,
+            "--mode",
+            "realtime",
+            "--run-id",
+            &id,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(ok, "{err}");
+        assert_eq!(s["mode"], "realtime");
+        assert_eq!(s["status"], status, "{s}");
+        // The plant stopped on the controller's Finish (even a late one), long before the 10 s
+        // time limit of 1,000 periods (about 60 when unloaded; a loaded machine stretches the
+        // run by missed periods and safe-command episodes).
+        assert!(s["steps"].as_u64().unwrap() < 500, "{s}");
+        let ipc = &s["ipc"];
+        let periods = s["steps"].as_u64().unwrap();
+        assert_eq!(
+            ipc["commands_on_time"].as_u64().unwrap() + ipc["periods_missed"].as_u64().unwrap(),
+            periods,
+            "every period is on time or missed: {ipc}"
+        );
+        assert_eq!(s["allocations_after_init"], 0);
+        assert_eq!(s["shm_files_left"], 0);
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        assert_eq!(
+            csv.lines().count() as u64,
+            periods + 2,
+            "header + one row per state"
+        );
+        assert_clean(&id);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
