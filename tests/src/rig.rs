@@ -73,10 +73,8 @@ impl Proc {
 
     /// Sends `sig` to the process.
     pub fn signal(&self, sig: i32) {
-        if let Ok(pid) = libc::pid_t::try_from(self.pid) {
-            // SAFETY: kill(2) on a child we have not reaped yet.
-            unsafe { libc::kill(pid, sig) };
-        }
+        // A child we have not reaped yet.
+        zonoreach_shared::rt::signal(self.pid, sig);
     }
 
     /// Whether it has exited (without reaping the output).

@@ -86,8 +86,8 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
         std::thread::sleep(Duration::from_millis(5));
     };
     std::thread::sleep(Duration::from_millis(300));
-    // SAFETY: kill(2) on the plant-sim process of this test's run.
-    unsafe { libc::kill(plant_pid as libc::pid_t, libc::SIGKILL) };
+    // The plant-sim process of this test's run.
+    assert!(zonoreach_shared::rt::signal(plant_pid, libc::SIGKILL));
     let o = launcher.wait(Duration::from_secs(10));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());

@@ -98,10 +98,8 @@ fn sibling(name: &str) -> Result<PathBuf, Box<dyn Error>> {
 }
 
 fn signal(child: &Child, sig: i32) {
-    if let Ok(pid) = libc::pid_t::try_from(child.id()) {
-        // SAFETY: kill(2) on our own child's pid; it is not reaped before try_wait says so.
-        unsafe { libc::kill(pid, sig) };
-    }
+    // Our own child's pid: it is not reaped before try_wait says so.
+    zonoreach_shared::rt::signal(child.id(), sig);
 }
 
 fn wait_for(child: &mut Child, grace: Duration) -> bool {
