@@ -234,7 +234,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                 let st = *s;
                 if self.last_state == Some(st) {
                     // The plant's retransmission of the state already answered (connection
-                    // handshake, IPC-CONTRACT.md): not a fault.
+                    // handshake, shared/IPC-CONTRACT.md): not a fault.
                     continue;
                 }
                 match ipc::check_state(&st, self.system, n, self.last_seq) {

@@ -1,5 +1,6 @@
 //! The baselines through the same harness: `zonoreach simulate --policy`, `zonoreach compare`,
-//! and the paper's reference figures (section 6, Table 1, NOTES.md).
+//! and the paper's reference figures (section 6, Table 1; controller/core/DERIVATIONS.md,
+//! section 6).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]

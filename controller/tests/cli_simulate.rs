@@ -34,7 +34,7 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     assert_eq!(a["status"], "reached");
     let t = a["time_to_reach_s"].as_f64().unwrap();
     assert!(t <= 1.60 + 1e-9, "time to reach {t} s");
-    assert!(t >= 1.535, "cannot beat the time-optimal 1.5355 s: {t}");
+    assert!(t >= 1.535, "cannot beat the time-optimal 1.5354 s: {t}");
     let (ok, b, err) = simulate("double-integrator", &d2, &[]);
     assert!(ok, "{err}");
     assert_eq!(

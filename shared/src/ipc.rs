@@ -1,6 +1,6 @@
 //! The IPC contract between the plant process and the controller process (iceoryx2
-//! publish-subscribe, zero-copy). Layout, units and meaning: `docs/ipc-contract.md` in the
-//! README's words; the byte offsets are asserted at compile time below.
+//! publish-subscribe, zero-copy). Layout, units and meaning: `shared/IPC-CONTRACT.md`; the
+//! byte offsets are asserted at compile time below.
 //!
 //! Two services per run, named from the run id so two rigs on one host never collide:
 //! `zonoreach/<run-id>/state` (plant -> controller, [`PlantState`]) and
@@ -52,7 +52,7 @@ pub struct Header {
     pub sim_time_ns: u64,
 }
 
-/// Plant state k (56 bytes).
+/// Plant state k (64 bytes).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("zonoreach.PlantState.v1")]
 #[repr(C)]
@@ -252,8 +252,8 @@ pub fn check_command(c: &Command, system: SystemId) -> Result<(), Rejection> {
     Ok(())
 }
 
-/// How the plant is paced (IPC-CONTRACT.md): lockstep (it waits for the answer to each state)
-/// or realtime (absolute deadlines every dt).
+/// How the plant is paced (shared/IPC-CONTRACT.md): lockstep (it waits for the answer to each
+/// state) or realtime (absolute deadlines every dt).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {

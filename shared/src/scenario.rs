@@ -18,7 +18,8 @@ use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReachSettings};
 pub enum SystemKind {
     /// Eq. (22).
     DoubleIntegrator,
-    /// Eq. (24) with gravity at the rod's centre of mass (the default pendulum; NOTES.md).
+    /// Eq. (24) with gravity at the rod's centre of mass (the default pendulum;
+    /// controller/core/DERIVATIONS.md, section 4).
     Pendulum,
     /// Eq. (24) exactly as printed.
     PendulumAsPrinted,

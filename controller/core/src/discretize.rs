@@ -7,7 +7,8 @@
 //! A_d = e^{A dt},   B_d = Phi B,   E_d = Phi E,   Phi = integral_0^dt e^{A s} ds,
 //! ```
 //!
-//! which equals the paper's formula whenever A is invertible (NOTES.md).
+//! which equals the paper's formula whenever A is invertible (controller/core/DERIVATIONS.md,
+//! section 1).
 //!
 //! # Method
 //! Scaling and squaring on the pair (e^{A h}, Phi(h)): with h = dt / 2^s chosen so that

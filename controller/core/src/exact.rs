@@ -1,5 +1,6 @@
 //! The grid-free BRT backend (issue 8): the exact reach value of the discretised linear model
-//! and its gradient at one state, from the zonotopes themselves (NOTES.md).
+//! and its gradient at one state, from the zonotopes themselves. The derivation is in
+//! controller/core/DERIVATIONS.md, section 3.
 //!
 //! # The value
 //! For the affine model x+ = A_d x + B_d u + E_d (eq. 18, exact ZOH) with box inputs

@@ -12,7 +12,8 @@
 //! array of k generators and the tube stores k centres and k generators: O(k) memory, no
 //! allocation. Generator g_i multiplies the input applied i steps before the end, so a point with
 //! coefficients alpha is reached by the admissible inputs u_t = u_c + u_r alpha_{j-1-t},
-//! t = 0..j-1 (the "inverse problem" of section 3.1; NOTES.md).
+//! t = 0..j-1 (the "inverse problem" of the paper's section 3.1;
+//! controller/core/DERIVATIONS.md, section 2).
 //!
 //! No order reduction is applied, as in the paper ("such order reduction is not conducted");
 //! [`crate::zonotope::Zonotope::reduce`] is available for sets that do not need the input

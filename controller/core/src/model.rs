@@ -369,7 +369,8 @@ impl Dynamics for ChainOfIntegrators4 {
     }
 }
 
-/// Where gravity acts on the pendulum rod; see NOTES.md on the misprint in eq. (24).
+/// Where gravity acts on the pendulum rod; on the misprint in eq. (24) see
+/// controller/core/DERIVATIONS.md, section 4.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PendulumGravity {
     /// Eq. (24) exactly as printed: gravity torque m g l sin(theta). With Table 1's values the
@@ -708,7 +709,8 @@ mod tests {
     fn paper_parameters() {
         let printed = Pendulum::paper(PendulumGravity::AsPrinted);
         let com = Pendulum::paper(PendulumGravity::CentreOfMass);
-        // NOTES.md: at theta = pi/12 the printed model's gravity torque is 2.54 N m > 2 N m.
+        // At theta = pi/12 the printed model's gravity torque is 2.54 N m > 2 N m
+        // (controller/core/DERIVATIONS.md, section 4).
         let tau = printed.gravity_torque() * (PI / 12.0).sin();
         assert!((tau - 2.539).abs() < 1e-3, "{tau}");
         assert!(com.gravity_torque() * (PI / 12.0).sin() < 2.0);

@@ -6,9 +6,9 @@
 //!   (there u = -u_max sign(x2), which slides along the curve into the origin; u = 0 at the
 //!   origin itself).
 //! - [`min_time_to_ball`]: the minimum time to *enter the target ball* and the first arc of the
-//!   bang-bang input that achieves it. The paper's "time-optimal 1.54 s" is this time (NOTES.md:
-//!   1.5355 s from Table 1's x0; eq. 23 itself reaches the ball only at about 1.61 s, on its way
-//!   to the origin at 1.708 s).
+//!   bang-bang input that achieves it. The paper's "time-optimal 1.54 s" is this time
+//!   (1.5354 s from Table 1's x0; eq. 23 itself reaches the ball only at about 1.61 s, on its
+//!   way to the origin at 1.708 s; controller/core/DERIVATIONS.md, section 5).
 //!
 //! # Minimum time to a ball, exactly
 //! Every trajectory that enters the ball crosses its boundary first, so the minimum time to the

@@ -127,6 +127,7 @@ impl Layout {
 }
 
 /// Cell and weights of `x` in the grid `lay`: per axis the lower node index and the fraction.
+#[inline]
 pub(super) fn locate<V: Vector>(lay: &Layout, x: V) -> Result<([usize; 3], [f64; 3]), QueryError> {
     if !x.is_finite() {
         return Err(QueryError::NonFinite);

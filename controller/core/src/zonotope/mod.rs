@@ -14,8 +14,9 @@
 //! zonotope, O(p n). The closest point is a convex combination of at most n + 1 vertices; each
 //! vertex is c + sum_i s_i g_i for a sign pattern s, so the convex combination of the sign
 //! patterns is a coefficient vector alpha in [-1, 1]^p that reproduces the closest point. For the
-//! forward tube these coefficients are the admissible input sequence (NOTES.md). On polytopes GJK
-//! terminates finitely; a cap on the iterations is reported in [`Projection::converged`].
+//! forward tube these coefficients are the admissible input sequence
+//! (controller/core/DERIVATIONS.md, section 2). On polytopes GJK terminates finitely; a cap on
+//! the iterations is reported in [`Projection::converged`].
 
 use core::fmt;
 

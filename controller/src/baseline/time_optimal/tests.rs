@@ -48,12 +48,15 @@ fn brute_force_min_time(x0: DVec2, r: f64) -> f64 {
 }
 
 #[test]
-fn minimum_time_to_the_ball_is_notes_figure() {
+fn minimum_time_to_the_ball_is_1_5354_s() {
     let c = scenario();
     let x0 = DVec2::new(c.x0[0], c.x0[1]);
     let m = min_time_to_ball(x0, DVec2::ZERO, c.target_radius, 1.0);
     assert!((m.time - 1.5354).abs() < 1e-3, "min time {}", m.time);
-    assert_eq!(m.plan.first_sign, -1.0, "NOTES.md: u = -1 first");
+    assert_eq!(
+        m.plan.first_sign, -1.0,
+        "u = -1 first (controller/core/DERIVATIONS.md, section 5)"
+    );
     assert!(
         (m.plan.switch_time - 0.918).abs() < 1e-3,
         "switch {}",
@@ -66,7 +69,7 @@ fn minimum_time_to_the_ball_is_notes_figure() {
         "closed form {} vs brute force {brute}",
         m.time
     );
-    // To the origin itself (NOTES.md: 1.708 s, one switch).
+    // To the origin itself: 1.708 s, one switch (controller/core/DERIVATIONS.md, section 5).
     let p = min_time_to_point(x0, DVec2::ZERO, 1.0);
     assert!(
         (p.time - 1.708).abs() < 1e-3 && p.first_sign == -1.0,
