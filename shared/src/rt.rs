@@ -194,6 +194,18 @@ impl RtOptions {
     }
 }
 
+/// Sends signal `sig` to process `pid` (kill(2)); whether it was delivered. The caller names a
+/// process it started (a child it has not reaped, or a process of its own run), so the pid
+/// cannot have been reused by a stranger.
+pub fn signal(pid: u32, sig: i32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: kill(2) has no memory-safety preconditions; which process receives the signal is
+    // the caller's contract above.
+    unsafe { libc::kill(pid, sig) == 0 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,16 +236,4 @@ mod tests {
                 .is_err()
         );
     }
-}
-
-/// Sends signal `sig` to process `pid` (kill(2)); whether it was delivered. The caller names a
-/// process it started (a child it has not reaped, or a process of its own run), so the pid
-/// cannot have been reused by a stranger.
-pub fn signal(pid: u32, sig: i32) -> bool {
-    let Ok(pid) = libc::pid_t::try_from(pid) else {
-        return false;
-    };
-    // SAFETY: kill(2) has no memory-safety preconditions; which process receives the signal is
-    // the caller's contract above.
-    unsafe { libc::kill(pid, sig) == 0 }
 }
