@@ -295,6 +295,8 @@ pub enum PolicyError {
     },
     /// The exact backend failed.
     Exact(ExactError),
+    /// A control step came before any plan was in force.
+    NoPlan,
 }
 
 impl fmt::Display for PolicyError {
@@ -312,6 +314,11 @@ impl fmt::Display for PolicyError {
                  use the exact backend (--brt exact, zonoreach.brt = \"exact\")"
             ),
             Self::Exact(e) => write!(f, "exact backward reachable tube: {e}"),
+            Self::NoPlan => write!(
+                f,
+                "no plan is in force yet: the first plan must be made (or adopted) before the \
+                 first control step"
+            ),
         }
     }
 }
@@ -379,20 +386,224 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     chattering: Chattering,
     goal_center: D::State,
     goal_radius: f64,
-    tube: ForwardTube<D::State, K>,
-    it: IntermediateTarget<D::State, K>,
-    /// The BRT backend.
-    brt: B,
+    /// The plan in force (lines 2-10 of the last replan or the last adopted plan).
+    plan: Plan<D::State, K, B>,
+    /// Steps since the state the plan in force was made from (inline: modulo n_c).
     since_replan: usize,
+    /// Whether a plan was adopted since the last control step.
+    adopted: bool,
     steps: u64,
     last_u: f64,
     replans: usize,
     growth: usize,
     growth_start: f64,
     last_distance: f64,
-    box_lo: D::State,
-    box_hi: D::State,
-    x_int: D::State,
+}
+
+/// What a replan (lines 2-10 of Algorithm 1) produces: the FRT, the intermediate target, the
+/// BRT around it and its box, with the step of the state it was made from. The policy controls
+/// from one plan while another may be made (by a [`Planner`], on another thread) into a second
+/// `Plan` allocated at start-up; [`ZonoReach::adopt`] swaps them.
+#[derive(Debug)]
+pub struct Plan<V: Vector, const K: usize, B> {
+    tube: ForwardTube<V, K>,
+    it: IntermediateTarget<V, K>,
+    brt: B,
+    x_int: V,
+    box_lo: V,
+    box_hi: V,
+    from_step: u64,
+    id: u64,
+    valid: bool,
+}
+
+impl<V: Vector, const K: usize, B> Plan<V, K, B> {
+    /// An empty plan over the BRT backend `brt` (made, with its buffers, by the caller).
+    pub fn new(brt: B) -> Self {
+        Self {
+            tube: ForwardTube::new(),
+            it: IntermediateTarget::new(),
+            brt,
+            x_int: V::ZERO,
+            box_lo: V::ZERO,
+            box_hi: V::ZERO,
+            from_step: 0,
+            id: 0,
+            valid: false,
+        }
+    }
+
+    /// The forward tube.
+    #[must_use]
+    pub fn tube(&self) -> &ForwardTube<V, K> {
+        &self.tube
+    }
+
+    /// The BRT backend (its last solve).
+    #[must_use]
+    pub fn brt(&self) -> &B {
+        &self.brt
+    }
+
+    /// The intermediate target x_int.
+    #[must_use]
+    pub fn x_int(&self) -> V {
+        self.x_int
+    }
+
+    /// The BRT box.
+    #[must_use]
+    pub fn brt_box(&self) -> (V, V) {
+        (self.box_lo, self.box_hi)
+    }
+
+    /// The step of the state the plan was made from.
+    #[must_use]
+    pub fn from_step(&self) -> u64 {
+        self.from_step
+    }
+
+    /// The plan's id (given by whoever made it).
+    #[must_use]
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Whether the plan was made completely (a failed replan leaves it invalid).
+    #[must_use]
+    pub fn is_valid(&self) -> bool {
+        self.valid
+    }
+}
+
+/// Makes plans (lines 2-10 of Algorithm 1) for a policy, without its control state: what a
+/// planning thread owns. Its settings, model and goal are the policy's
+/// ([`ZonoReach::planner`]).
+#[derive(Debug, Clone)]
+pub struct Planner<D: Dynamics, const K: usize> {
+    dynamics: D,
+    settings: ZonoReachSettings,
+    dt: f64,
+    goal_center: D::State,
+    goal_radius: f64,
+}
+
+impl<D: Dynamics, const K: usize> Planner<D, K> {
+    /// Lines 2-10 from state `x` (step `from_step`) and the last command `u_prev`, into `plan`
+    /// (which gets `id`). Never allocates.
+    ///
+    /// # Errors
+    /// The replan's failure; `plan` is then invalid.
+    pub fn plan<B: Brt<D::State>>(
+        &self,
+        plan: &mut Plan<D::State, K, B>,
+        x: D::State,
+        u_prev: f64,
+        from_step: u64,
+        id: u64,
+    ) -> Result<(), PolicyError> {
+        if !x.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        replan(
+            &self.dynamics,
+            &self.settings,
+            self.dt,
+            (self.goal_center, self.goal_radius),
+            plan,
+            x,
+            u_prev,
+        )?;
+        plan.from_step = from_step;
+        plan.id = id;
+        Ok(())
+    }
+}
+
+/// The goal's centre with its angle components moved by whole turns next to `x`, so that
+/// distances are measured the short way round.
+fn local_goal<D: Dynamics>(dynamics: &D, goal_center: D::State, x: D::State) -> D::State {
+    let mut c = goal_center;
+    for &i in dynamics.angle_axes() {
+        c[i] += TAU * ((x[i] - c[i]) / TAU).round();
+    }
+    c
+}
+
+/// Lines 2–10 of Algorithm 1 into `plan`.
+fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
+    dynamics: &D,
+    s: &ZonoReachSettings,
+    dt: f64,
+    (goal_center, goal_radius): (D::State, f64),
+    plan: &mut Plan<D::State, K, B>,
+    x: D::State,
+    u_prev: f64,
+) -> Result<(), PolicyError> {
+    plan.valid = false;
+    let input = dynamics.input_box();
+    // Lines 2-3: local model at the current state and input, exact ZOH.
+    let lin = dynamics.linearize(x, u_prev).map_err(PolicyError::Model)?;
+    let model = discretize(&lin, dt).map_err(PolicyError::Discretize)?;
+    // Lines 4-9: FRT and the intermediate target.
+    let goal = local_goal(dynamics, goal_center, x);
+    plan.tube
+        .compute(&model, x, input, s.k)
+        .map_err(PolicyError::Frt)?;
+    plan.tube
+        .intermediate_target(goal, &mut plan.it)
+        .map_err(PolicyError::Frt)?;
+    // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
+    // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
+    // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
+    // the closest point (line 8) with a ball of `intermediate_radius` around it (grid
+    // backend) or of `exact_intermediate_radius` (exact backend).
+    let (x_int, radius) = if plan.it.distance <= goal_radius {
+        (goal, goal_radius)
+    } else {
+        (plan.it.point, plan.brt.intermediate_radius(s))
+    };
+    plan.x_int = x_int;
+    // Line 10: BRT around x_int with the model linearised at x_int, on a box holding the
+    // whole FRT, the current state and the intermediate target ball, plus a margin.
+    let mut lo = x;
+    let mut hi = x;
+    for j in 1..=plan.tube.horizon() {
+        if let Some(z) = plan.tube.frs(j) {
+            let (a, b) = z.interval_hull();
+            for i in 0..D::State::DIM {
+                lo[i] = lo[i].min(a[i]);
+                hi[i] = hi[i].max(b[i]);
+            }
+        }
+    }
+    for i in 0..D::State::DIM {
+        lo[i] = lo[i].min(x_int[i] - radius);
+        hi[i] = hi[i].max(x_int[i] + radius);
+        let extent = (hi[i] - lo[i]).max(s.min_box_extent);
+        let mid = 0.5 * (lo[i] + hi[i]);
+        let half = 0.5 * extent * (1.0 + 2.0 * s.box_margin);
+        lo[i] = mid - half;
+        hi[i] = mid + half;
+    }
+    plan.box_lo = lo;
+    plan.box_hi = hi;
+    let brt_model = dynamics
+        .linearize(x_int, u_prev)
+        .map_err(PolicyError::Model)?;
+    plan.brt.prepare(&BrtRequest {
+        settings: s,
+        dt,
+        model: brt_model,
+        input,
+        center: x_int,
+        radius,
+        lo,
+        hi,
+        state: x,
+    })?;
+    plan.valid = true;
+    Ok(())
 }
 
 impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
@@ -433,26 +644,22 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             dt,
             goal_center,
             goal_radius,
-            tube: ForwardTube::new(),
-            it: IntermediateTarget::new(),
-            brt,
+            plan: Plan::new(brt),
             since_replan: 0,
+            adopted: false,
             steps: 0,
             last_u: 0.0,
             replans: 0,
             growth: 0,
             growth_start: f64::INFINITY,
             last_distance: f64::INFINITY,
-            box_lo: D::State::ZERO,
-            box_hi: D::State::ZERO,
-            x_int: D::State::ZERO,
         })
     }
 
     /// The BRT backend (its last solve, for plots and dumps).
     #[must_use]
     pub fn brt(&self) -> &B {
-        &self.brt
+        &self.plan.brt
     }
 
     /// The settings.
@@ -464,19 +671,63 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     /// The forward tube of the last replan (for plots).
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<D::State, K> {
-        &self.tube
+        &self.plan.tube
     }
 
     /// The BRT box of the last replan.
     #[must_use]
     pub fn brt_box(&self) -> (D::State, D::State) {
-        (self.box_lo, self.box_hi)
+        self.plan.brt_box()
+    }
+
+    /// The plan in force.
+    #[must_use]
+    pub fn plan(&self) -> &Plan<D::State, K, B> {
+        &self.plan
+    }
+
+    /// A planner with this policy's model, settings and goal (for a planning thread).
+    #[must_use]
+    pub fn planner(&self) -> Planner<D, K>
+    where
+        D: Clone,
+    {
+        Planner {
+            dynamics: self.dynamics.clone(),
+            settings: self.settings,
+            dt: self.dt,
+            goal_center: self.goal_center,
+            goal_radius: self.goal_radius,
+        }
+    }
+
+    /// Control steps taken.
+    #[must_use]
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The last command (the linearisation input of the next plan).
+    #[must_use]
+    pub fn last_command(&self) -> f64 {
+        self.last_u
+    }
+
+    /// Puts `plan` in force (swapping: `plan` gets the one it replaces, to be reused) and counts
+    /// it as a replan; the next [`ZonoReach::control`] reports `replanned`. The FRT fallback's
+    /// input sequence is indexed from the plan's own step.
+    pub fn adopt(&mut self, plan: &mut Plan<D::State, K, B>) {
+        core::mem::swap(&mut self.plan, plan);
+        self.since_replan =
+            usize::try_from(self.steps.saturating_sub(self.plan.from_step)).unwrap_or(usize::MAX);
+        self.adopted = true;
+        self.after_replan();
     }
 
     /// Whether `x` lies in the goal ball (angles measured the short way round).
     #[must_use]
     pub fn reached(&self, x: D::State) -> bool {
-        (x - self.local_goal(x)).length() <= self.goal_radius
+        (x - local_goal(&self.dynamics, self.goal_center, x)).length() <= self.goal_radius
     }
 
     /// Replans done so far.
@@ -485,84 +736,19 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.replans
     }
 
-    /// The goal's centre with its angle components moved by whole turns next to `x`, so that
-    /// distances are measured the short way round.
-    fn local_goal(&self, x: D::State) -> D::State {
-        let mut c = self.goal_center;
-        for &i in self.dynamics.angle_axes() {
-            c[i] += TAU * ((x[i] - c[i]) / TAU).round();
-        }
-        c
-    }
-
-    /// Lines 2–10 of Algorithm 1.
+    /// Lines 2–10 of Algorithm 1 into the plan in force.
     fn replan(&mut self, x: D::State) -> Result<(), PolicyError> {
-        let s = self.settings;
-        let input = self.dynamics.input_box();
-        // Lines 2-3: local model at the current state and input, exact ZOH.
-        let lin = self
-            .dynamics
-            .linearize(x, self.last_u)
-            .map_err(PolicyError::Model)?;
-        let model = discretize(&lin, self.dt).map_err(PolicyError::Discretize)?;
-        // Lines 4-9: FRT and the intermediate target.
-        let goal = self.local_goal(x);
-        self.tube
-            .compute(&model, x, input, s.k)
-            .map_err(PolicyError::Frt)?;
-        self.tube
-            .intermediate_target(goal, &mut self.it)
-            .map_err(PolicyError::Frt)?;
-        // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
-        // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
-        // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
-        // the closest point (line 8) with a ball of `intermediate_radius` around it (grid
-        // backend) or of `exact_intermediate_radius` (exact backend).
-        let (x_int, radius) = if self.it.distance <= self.goal_radius {
-            (goal, self.goal_radius)
-        } else {
-            (self.it.point, self.brt.intermediate_radius(&s))
-        };
-        self.x_int = x_int;
-        // Line 10: BRT around x_int with the model linearised at x_int, on a box holding the
-        // whole FRT, the current state and the intermediate target ball, plus a margin.
-        let mut lo = x;
-        let mut hi = x;
-        for j in 1..=self.tube.horizon() {
-            if let Some(z) = self.tube.frs(j) {
-                let (a, b) = z.interval_hull();
-                for i in 0..D::State::DIM {
-                    lo[i] = lo[i].min(a[i]);
-                    hi[i] = hi[i].max(b[i]);
-                }
-            }
-        }
-        for i in 0..D::State::DIM {
-            lo[i] = lo[i].min(x_int[i] - radius);
-            hi[i] = hi[i].max(x_int[i] + radius);
-            let extent = (hi[i] - lo[i]).max(s.min_box_extent);
-            let mid = 0.5 * (lo[i] + hi[i]);
-            let half = 0.5 * extent * (1.0 + 2.0 * s.box_margin);
-            lo[i] = mid - half;
-            hi[i] = mid + half;
-        }
-        self.box_lo = lo;
-        self.box_hi = hi;
-        let brt_model = self
-            .dynamics
-            .linearize(x_int, self.last_u)
-            .map_err(PolicyError::Model)?;
-        self.brt.prepare(&BrtRequest {
-            settings: &s,
-            dt: self.dt,
-            model: brt_model,
-            input,
-            center: x_int,
-            radius,
-            lo,
-            hi,
-            state: x,
-        })?;
+        replan(
+            &self.dynamics,
+            &self.settings,
+            self.dt,
+            (self.goal_center, self.goal_radius),
+            &mut self.plan,
+            x,
+            self.last_u,
+        )?;
+        self.plan.from_step = self.steps;
+        self.plan.id = self.replans as u64 + 1;
         self.after_replan();
         Ok(())
     }
@@ -571,7 +757,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     fn after_replan(&mut self) {
         self.replans += 1;
         // Progress watch: the FRT's closest approach to the target.
-        let d = self.it.distance;
+        let d = self.plan.it.distance;
         if d > self.last_distance + 1e-12 {
             if self.growth == 0 {
                 self.growth_start = self.last_distance;
@@ -584,7 +770,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     }
 
     /// One control step at state `x`: replans every n_c steps (the first call replans), then
-    /// the command of eq. (21) from the BRT's gradient at `x`.
+    /// the command of eq. (21) from the BRT's gradient at `x` (Algorithm 1 as written: the
+    /// `inline` replan schedule).
     ///
     /// # Errors
     /// [`PolicyError`] if the state is not finite or a replan fails.
@@ -592,12 +779,33 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if !x.is_finite() {
             return Err(PolicyError::NonFiniteState);
         }
-        let replanned = self.since_replan == 0;
-        if replanned {
+        if self.since_replan == 0 {
             self.replan(x)?;
+            self.adopted = true;
         }
+        let info = self.control(x)?;
+        self.since_replan %= self.settings.n_c;
+        Ok(info)
+    }
+
+    /// Lines 12-13 only: the command of eq. (21) at `x` from the plan in force, without any
+    /// replan (a plan comes from [`ZonoReach::adopt`]). `replanned` is set on the first step
+    /// after a plan was put in force.
+    ///
+    /// # Errors
+    /// [`PolicyError::NonFiniteState`], [`PolicyError::NoPlan`] before the first plan, or the
+    /// backend's query failure.
+    pub fn control(&mut self, x: D::State) -> Result<StepInfo<D::State>, PolicyError> {
+        if !x.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        if !self.plan.valid {
+            return Err(PolicyError::NoPlan);
+        }
+        let replanned = core::mem::take(&mut self.adopted);
+        let plan = &self.plan;
         let input = self.dynamics.input_box();
-        let (raw, value, switching, source) = match self.brt.query(x)? {
+        let (raw, value, switching, source) = match plan.brt.query(x)? {
             Some(q) => {
                 let b = self.dynamics.jacobians(x, self.last_u).1;
                 let source = match q.membership {
@@ -608,7 +816,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
             }
             None => {
-                let u = self
+                let u = plan
                     .it
                     .inputs
                     .get(self.since_replan)
@@ -630,7 +838,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         };
         self.last_u = u;
         self.steps += 1;
-        self.since_replan = (self.since_replan + 1) % self.settings.n_c;
+        self.since_replan = self.since_replan.saturating_add(1);
         let unreachable =
             (self.growth >= self.settings.unreachable_patience).then_some(Unreachable {
                 replans: self.replans,
@@ -640,12 +848,12 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         Ok(StepInfo {
             u,
             replanned,
-            x_int: self.x_int,
+            x_int: plan.x_int,
             value,
             switching,
             source,
-            frs_step: self.it.step,
-            frt_distance: self.it.distance,
+            frs_step: plan.it.step,
+            frt_distance: plan.it.distance,
             unreachable,
         })
     }
