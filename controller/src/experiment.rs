@@ -3,6 +3,7 @@
 
 use crate::closed_loop::{self, InProcess, Outcome, Record, RunLog, control_loop};
 use crate::harness::{self, Feedback, PolicyChoice};
+use crate::planner::PlannerStats;
 use crate::report::SolverSummary;
 use sha2::{Digest, Sha256};
 use zonoreach_core::policy::BrtBackend;
@@ -61,6 +62,8 @@ pub struct Experiment {
     pub policy: &'static str,
     /// A baseline's solver figures (None for ZonoReach).
     pub solver: Option<SolverSummary>,
+    /// The planner schedule's figures (`replan = "planner"`).
+    pub planner: Option<PlannerStats>,
     /// Whether the policy's step allocates (measured; README).
     pub step_allocates: bool,
 }
@@ -196,6 +199,7 @@ fn run_with<D: Dynamics>(
         grid_nodes,
         policy: policy.name(),
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
+        planner: policy.planner_stats(),
         step_allocates: policy.step_allocates(),
     })
 }

@@ -13,10 +13,13 @@ use crate::baseline::{
     TerminalCost, TimeOptimal, TimeOptimalAim,
 };
 use crate::closed_loop;
+use crate::planner::{BoxedPlan, Deferred, PlanSource, PlannerStats, Threaded};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::HjSolver;
-use zonoreach_core::policy::{BrtBackend, ControlSource, PolicyError, ZonoReach};
+use zonoreach_core::policy::{
+    BrtBackend, ControlSource, Plan, PlanFrom, PolicyError, ReplanSchedule, ZonoReach,
+};
 use zonoreach_core::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Vector,
 };
@@ -57,6 +60,8 @@ pub enum ActError {
         /// The `--policy` name.
         name: &'static str,
     },
+    /// The planning thread stopped (it panicked): no plan will come.
+    PlannerStopped,
 }
 
 impl ActError {
@@ -69,6 +74,10 @@ impl ActError {
             Self::NonFiniteCommand { name } => {
                 format!("{name} produced a non-finite command at t = {t:.2} s")
             }
+            Self::PlannerStopped => format!(
+                "the planning thread stopped before t = {t:.2} s (it panicked); no plan can \
+                 come, the run ends"
+            ),
         }
     }
 }
@@ -99,6 +108,36 @@ pub trait Feedback<V: Vector> {
     fn solves(&self) -> &[(f64, SolveStatus, u32)] {
         &[]
     }
+    /// The planner schedule's figures (`replan = "planner"`); `None` otherwise.
+    fn planner_stats(&self) -> Option<PlannerStats> {
+        None
+    }
+}
+
+/// Where the plans of `replan = "planner"` are made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanningMode {
+    /// In the calling thread, at the request (simulate, tests): deterministic.
+    InProcess,
+    /// On a planning thread; `wait`: the adoption step waits for its plan (lockstep).
+    Thread {
+        /// Wait at the adoption step (lockstep) or adopt when ready (realtime).
+        wait: bool,
+    },
+}
+
+/// The planner schedule of a [`ZonoReachFeedback`].
+struct Planning<D: Dynamics, B> {
+    source: Box<dyn PlanSource<D, B>>,
+    spare: Option<BoxedPlan<D, B>>,
+    /// The adoption step of the plan in flight.
+    pending: Option<u64>,
+    wait: bool,
+    plan_from: PlanFrom,
+    /// The state the first plan was made from at start-up.
+    primed: D::State,
+    n_c: u64,
+    stats: PlannerStats,
 }
 
 /// The grid backend with its arrays on the heap (allocated once, at construction).
@@ -117,12 +156,14 @@ pub fn grid_brt<V: Vector>(nodes: usize) -> Result<GridBrt<V>, PolicyError> {
     HjSolver::with_buffers(shape, |len| vec![0.0; len].into_boxed_slice()).map_err(PolicyError::Brt)
 }
 
-/// ZonoReach (Algorithm 1) as a [`Feedback`], with the BRT backend `B`.
+/// ZonoReach (Algorithm 1) as a [`Feedback`], with the BRT backend `B`: the inline schedule, or
+/// the planner schedule (`crate::planner`).
 pub struct ZonoReachFeedback<D: Dynamics, B> {
     policy: ZonoReach<D, MAX_FRT_STEPS, B>,
     dynamics: D,
     last_frs_step: usize,
     last_unreachable: Option<zonoreach_core::policy::Unreachable>,
+    planning: Option<Planning<D, B>>,
 }
 
 impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
@@ -146,7 +187,51 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             dynamics,
             last_frs_step: 0,
             last_unreachable: None,
+            planning: None,
         })
+    }
+
+    /// The policy with the planner schedule: plans are made by `mode` into a second plan over
+    /// `spare` (a second backend, allocated now), adopted `plan_delay` steps after each request.
+    ///
+    /// # Errors
+    /// The policy's construction error or the planning thread's start, as text.
+    pub fn with_planner(
+        dynamics: D,
+        config: &ScenarioConfig,
+        brt: B,
+        spare: B,
+        mode: PlanningMode,
+    ) -> Result<Self, String>
+    where
+        D: Send + 'static,
+        D::State: Send,
+        B: Send + 'static,
+    {
+        let mut f = Self::new(dynamics, config, brt)?;
+        // The first plan, from the scenario's initial state as the plant has it (angles
+        // wrapped), at start-up: the first control step then waits for nothing.
+        let primed = f.dynamics.wrap_state(D::State::from_fn(|i| config.x0[i]));
+        f.policy.plan_now(primed).map_err(|e| e.to_string())?;
+        let planner = f.policy.planner();
+        let (source, wait): (Box<dyn PlanSource<D, B>>, bool) = match mode {
+            PlanningMode::InProcess => (Box::new(Deferred::new(planner)), true),
+            PlanningMode::Thread { wait } => (Box::new(Threaded::start(planner, || {})?), wait),
+        };
+        f.planning = Some(Planning {
+            source,
+            spare: Some(Box::new(Plan::new(spare))),
+            pending: None,
+            wait,
+            plan_from: config.zonoreach.plan_from,
+            primed,
+            n_c: config.zonoreach.n_c as u64,
+            stats: PlannerStats {
+                plan_delay: config.zonoreach.plan_delay,
+                ..PlannerStats::default()
+            },
+        });
+        Ok(f)
     }
 }
 
@@ -158,7 +243,60 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
         self.policy.reached(x)
     }
     fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
-        let info = self.policy.step(x).map_err(ActError::Policy)?;
+        let k = self.policy.steps();
+        let info = match &mut self.planning {
+            // The first plan, and the inline schedule: Algorithm 1 as written.
+            None => self.policy.step(x),
+            // The first step: from the plan made at start-up, or (a plant that did not start
+            // at the scenario's x0) a plan made now.
+            Some(p) if k == 0 && x == p.primed => self.policy.control(x),
+            Some(_) if k == 0 => self.policy.step(x),
+            Some(p) => {
+                // Adopt the plan in flight if its step has come, then request the next one
+                // (every n_c steps, one plan in flight), then control from the plan in force.
+                if let Some(at) = p.pending
+                    && k >= at
+                {
+                    if let Some((mut plan, made)) = p.source.poll(p.wait) {
+                        p.pending = None;
+                        if k > at {
+                            p.stats.plans_late += 1;
+                            p.stats.late_steps_max = p.stats.late_steps_max.max(k - at);
+                        }
+                        if made.is_ok() {
+                            self.policy.adopt(&mut plan);
+                            p.stats.plans_adopted += 1;
+                        } else {
+                            // The previous plan stays in force.
+                            p.stats.plans_failed += 1;
+                        }
+                        p.spare = Some(plan);
+                    } else if p.source.failed() {
+                        return Err(ActError::PlannerStopped);
+                    }
+                }
+                if p.pending.is_none()
+                    && k % p.n_c == 0
+                    && let Some(plan) = p.spare.take()
+                {
+                    p.stats.plans_requested += 1;
+                    let id = p.stats.plans_requested + 1;
+                    let delay = p.stats.plan_delay;
+                    let (from, u_prev, from_step) = match p.plan_from {
+                        PlanFrom::Newest => (x, self.policy.last_command(), k),
+                        PlanFrom::Predicted => {
+                            let (xp, up) =
+                                self.policy.predict(x, delay).map_err(ActError::Policy)?;
+                            (xp, up, k + delay as u64)
+                        }
+                    };
+                    p.source.request(plan, from, u_prev, from_step, id);
+                    p.pending = Some(k + delay as u64);
+                }
+                self.policy.control(x)
+            }
+        }
+        .map_err(ActError::Policy)?;
         if info.replanned {
             self.last_frs_step = info.frs_step;
         }
@@ -200,6 +338,9 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     }
     fn step_allocates(&self) -> bool {
         false
+    }
+    fn planner_stats(&self) -> Option<PlannerStats> {
+        self.planning.as_ref().map(|p| p.stats)
     }
 }
 
@@ -403,25 +544,58 @@ pub type BoxedFeedback<D> = Box<dyn Feedback<<D as Dynamics>::State>>;
 
 /// ZonoReach for `dynamics` with the system's grid, or without a grid when the scenario asks for
 /// the exact backend.
-fn zonoreach<D>(dynamics: D, config: &ScenarioConfig) -> Result<BoxedFeedback<D>, String>
+fn zonoreach<D>(
+    dynamics: D,
+    config: &ScenarioConfig,
+    mode: PlanningMode,
+) -> Result<BoxedFeedback<D>, String>
 where
-    D: Dynamics + Clone + 'static,
+    D: Dynamics + Clone + Send + 'static,
+    D::State: Send,
 {
-    Ok(match config.zonoreach.brt {
-        BrtBackend::Grid => {
-            let grid = grid_brt(config.system.grid_nodes()).map_err(|e| e.to_string())?;
-            Box::new(ZonoReachFeedback::new(dynamics, config, grid)?)
-        }
-        BrtBackend::Exact => Box::new(ZonoReachFeedback::new(
+    fn with<D, B>(
+        dynamics: D,
+        config: &ScenarioConfig,
+        mut make: impl FnMut() -> Result<B, String>,
+        mode: PlanningMode,
+    ) -> Result<BoxedFeedback<D>, String>
+    where
+        D: Dynamics + Clone + Send + 'static,
+        D::State: Send,
+        B: Brt<D::State> + Send + 'static,
+    {
+        Ok(match config.zonoreach.replan {
+            ReplanSchedule::Inline => Box::new(ZonoReachFeedback::new(dynamics, config, make()?)?),
+            ReplanSchedule::Planner => Box::new(ZonoReachFeedback::with_planner(
+                dynamics,
+                config,
+                make()?,
+                make()?,
+                mode,
+            )?),
+        })
+    }
+    match config.zonoreach.brt {
+        BrtBackend::Grid => with(
             dynamics,
             config,
-            ExactBrt::<D::State, MAX_FRT_STEPS>::new(),
-        )?),
-    })
+            || grid_brt(config.system.grid_nodes()).map_err(|e| e.to_string()),
+            mode,
+        ),
+        BrtBackend::Exact => with(
+            dynamics,
+            config,
+            || Ok(ExactBrt::<D::State, MAX_FRT_STEPS>::new()),
+            mode,
+        ),
+    }
 }
 
 /// The baselines a system has (its model type decides which exist).
-pub trait Baselines: Dynamics + Clone + 'static {
+pub trait Baselines: Dynamics + Clone + Send + 'static
+where
+    Self::State: Send,
+{
     /// The baseline `choice` for the scenario `config` (`choice` is not ZonoReach and is
     /// available for the system).
     ///
@@ -526,10 +700,29 @@ pub fn build<D: Baselines>(
     dynamics: D,
     config: &ScenarioConfig,
     choice: PolicyChoice,
-) -> Result<BoxedFeedback<D>, String> {
+) -> Result<BoxedFeedback<D>, String>
+where
+    D::State: Send,
+{
+    build_with(dynamics, config, choice, PlanningMode::InProcess)
+}
+
+/// [`build`], with the plans of `replan = "planner"` made by `mode`.
+///
+/// # Errors
+/// As [`build`].
+pub fn build_with<D: Baselines>(
+    dynamics: D,
+    config: &ScenarioConfig,
+    choice: PolicyChoice,
+    mode: PlanningMode,
+) -> Result<BoxedFeedback<D>, String>
+where
+    D::State: Send,
+{
     choice.check(config.system)?;
     match choice {
-        PolicyChoice::ZonoReach => zonoreach(dynamics, config),
+        PolicyChoice::ZonoReach => zonoreach(dynamics, config, mode),
         c => dynamics.baseline(config, c),
     }
 }

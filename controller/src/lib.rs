@@ -10,6 +10,7 @@ pub mod harness;
 pub mod latency;
 pub mod node;
 pub mod npy;
+pub mod planner;
 pub mod plot;
 pub mod report;
 

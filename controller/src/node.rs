@@ -404,6 +404,7 @@ fn report<V: Vector>(
         policy: policy.name().to_string(),
         step_allocates: policy.step_allocates(),
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
+        planner: policy.planner_stats(),
         replan_us: log.replan_us.clone(),
         step_us: log.step_us.clone(),
         trajectory_sha256: sha256_hex(&trajectory_bytes(&rows_of(records), V::DIM)),

@@ -7,6 +7,7 @@
 use crate::baseline::{SolveStats, SolveStatus};
 use crate::closed_loop::{Record, Status};
 use crate::experiment::{FrsSnapshot, Row};
+use crate::planner::PlannerStats;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use zonoreach_core::Vector;
@@ -223,6 +224,8 @@ pub struct ControllerReport {
     pub step_allocates: bool,
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,
+    /// The planner schedule's figures (`replan = "planner"`).
+    pub planner: Option<PlannerStats>,
     /// Wall time of each replan (µs).
     pub replan_us: Vec<f64>,
     /// Wall time of each step that did not replan (µs).
@@ -355,6 +358,9 @@ pub struct Summary {
     pub message: Option<String>,
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,
+    /// The planner schedule's figures (`replan = "planner"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<PlannerStats>,
     /// Whether the policy's step allocates.
     pub step_allocates: bool,
     /// The scenario that ran.

@@ -221,7 +221,11 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 10.0,
                 model: model(2.0),
-                zonoreach: zr(15, 5, 0.01),
+                // Planner: a 51^2 replan takes about 12 ms, so 2 periods (20 ms).
+                zonoreach: ZonoReachSettings {
+                    plan_delay: 2,
+                    ..zr(15, 5, 0.01)
+                },
             },
             SystemKind::Dubins => Self {
                 system,
@@ -231,7 +235,11 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 20.0,
                 model: model(1.0),
-                zonoreach: zr(40, 10, 0.05),
+                // Planner: a 21^3 replan takes 45-60 ms, so 8 periods (80 ms) of the 10.
+                zonoreach: ZonoReachSettings {
+                    plan_delay: 8,
+                    ..zr(40, 10, 0.05)
+                },
             },
             // Our choice (not in the paper): from rest at x1 = 1 to the ball of radius 0.1 around
             // the origin of the full 4-D state, |u| <= 1. dt = 0.04 with k = 30 gives 1.2 s of
@@ -249,6 +257,8 @@ impl ScenarioConfig {
                 model: model(1.0),
                 zonoreach: ZonoReachSettings {
                     brt: BrtBackend::Exact,
+                    // Planner: an exact replan takes about 15 µs, so the next period.
+                    plan_delay: 1,
                     ..zr(30, 3, 0.02)
                 },
             },

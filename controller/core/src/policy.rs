@@ -75,6 +75,36 @@ pub enum ChatteringMode {
     Hysteresis,
 }
 
+/// When plans are made (issue 13): as Algorithm 1 is written, or by a planner off the control
+/// path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum ReplanSchedule {
+    /// Algorithm 1 as written: the control step that replans waits for lines 2-10.
+    Inline,
+    /// A plan is requested every n_c steps from the newest state and adopted `plan_delay` steps
+    /// later; the control steps in between use the plan in force.
+    Planner,
+}
+
+/// Which state a planner-schedule plan is made from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum PlanFrom {
+    /// The newest state, at the request (the plan is `plan_delay` steps old when adopted).
+    Newest,
+    /// The state predicted for the adoption step ([`ZonoReach::predict`]).
+    Predicted,
+}
+
 /// Which backend evaluates the BRT (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
@@ -147,6 +177,13 @@ pub struct ZonoReachSettings {
     /// Declare the target unreachable after this many consecutive replans in which the FRT's
     /// closest approach to the target grew.
     pub unreachable_patience: usize,
+    /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
+    pub replan: ReplanSchedule,
+    /// With `replan = "planner"`: the steps from a plan's request to its adoption, 1..=n_c.
+    pub plan_delay: usize,
+    /// With `replan = "planner"`: plan from the newest state or the one predicted for the
+    /// adoption step.
+    pub plan_from: PlanFrom,
 }
 
 impl ZonoReachSettings {
@@ -174,6 +211,9 @@ impl ZonoReachSettings {
             low_pass_alpha: 0.3,
             hysteresis_band: 0.05,
             unreachable_patience: 10,
+            replan: ReplanSchedule::Inline,
+            plan_delay: n_c,
+            plan_from: PlanFrom::Predicted,
         }
     }
 
@@ -249,6 +289,15 @@ impl ZonoReachSettings {
         }
         if self.unreachable_patience == 0 {
             return bad("unreachable_patience", "at least 1 replan");
+        }
+        if self.replan == ReplanSchedule::Planner
+            && !(1..=self.n_c.min(self.k)).contains(&self.plan_delay)
+        {
+            return bad(
+                "plan_delay",
+                "between 1 and n_c (one plan in flight) and at most the FRT horizon k, with \
+                 replan = \"planner\"",
+            );
         }
         if self.brt == BrtBackend::Grid && dim > 3 {
             return bad(
@@ -713,6 +762,26 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.last_u
     }
 
+    /// Makes the first plan now, from `x` (e.g. the known initial state, at start-up, so the
+    /// first control step need not wait for a replan); the next [`ZonoReach::control`] reports
+    /// `replanned`. Only before the first control step.
+    ///
+    /// # Errors
+    /// [`PolicyError::NonFiniteState`], [`PolicyError::NoPlan`] after the first step, or the
+    /// replan's failure.
+    pub fn plan_now(&mut self, x: D::State) -> Result<(), PolicyError> {
+        if !x.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        if self.steps > 0 {
+            return Err(PolicyError::NoPlan);
+        }
+        self.replan(x)?;
+        self.adopted = true;
+        self.since_replan = 0;
+        Ok(())
+    }
+
     /// Puts `plan` in force (swapping: `plan` gets the one it replaces, to be reused) and counts
     /// it as a replan; the next [`ZonoReach::control`] reports `replanned`. The FRT fallback's
     /// input sequence is indexed from the plan's own step.
@@ -769,6 +838,59 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.last_distance = d;
     }
 
+    /// Eq. (21) at `x` from the plan in force, `age` steps after the plan's state, with `u_prev`
+    /// the last command: (raw command, V, B^T grad V, source).
+    fn raw_command(
+        &self,
+        x: D::State,
+        age: usize,
+        u_prev: f64,
+    ) -> Result<(f64, f64, f64, ControlSource), PolicyError> {
+        let input = self.dynamics.input_box();
+        Ok(match self.plan.brt.query(x)? {
+            Some(q) => {
+                let b = self.dynamics.jacobians(x, u_prev).1;
+                let source = match q.membership {
+                    TubeMembership::InTube => ControlSource::BrtInTube,
+                    TubeMembership::NotInTube => ControlSource::BrtNotInTube,
+                };
+                // Eq. (21) with B at the current state (the paper's B^T grad V).
+                (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
+            }
+            None => {
+                let u = self.plan.it.inputs.get(age).copied().unwrap_or(u_prev);
+                (u, f64::NAN, f64::NAN, ControlSource::FrtPlan)
+            }
+        })
+    }
+
+    /// The state `steps` steps after `x` as the policy expects it: eq. (16) of the model
+    /// linearised at `x` (exact ZOH), driven by the commands the plan in force gives along the
+    /// way (eq. 21, no chattering filter); and the last of those commands. What the planner
+    /// schedule plans from, so that a plan adopted `steps` later starts where the state is.
+    ///
+    /// # Errors
+    /// [`PolicyError`] from the linearisation, the discretisation or a query.
+    pub fn predict(&self, x: D::State, steps: usize) -> Result<(D::State, f64), PolicyError> {
+        if !x.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        let lin = self
+            .dynamics
+            .linearize(x, self.last_u)
+            .map_err(PolicyError::Model)?;
+        let model = discretize(&lin, self.dt).map_err(PolicyError::Discretize)?;
+        let (mut xp, mut u) = (x, self.last_u);
+        for i in 0..steps {
+            u = self.raw_command(xp, self.since_replan + i, u)?.0;
+            xp = self.dynamics.wrap_state(model.step(xp, u));
+        }
+        if !xp.is_finite() {
+            return Err(PolicyError::NonFiniteState);
+        }
+        Ok((xp, u))
+    }
+
     /// One control step at state `x`: replans every n_c steps (the first call replans), then
     /// the command of eq. (21) from the BRT's gradient at `x` (Algorithm 1 as written: the
     /// `inline` replan schedule).
@@ -803,28 +925,9 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             return Err(PolicyError::NoPlan);
         }
         let replanned = core::mem::take(&mut self.adopted);
+        let (raw, value, switching, source) =
+            self.raw_command(x, self.since_replan, self.last_u)?;
         let plan = &self.plan;
-        let input = self.dynamics.input_box();
-        let (raw, value, switching, source) = match plan.brt.query(x)? {
-            Some(q) => {
-                let b = self.dynamics.jacobians(x, self.last_u).1;
-                let source = match q.membership {
-                    TubeMembership::InTube => ControlSource::BrtInTube,
-                    TubeMembership::NotInTube => ControlSource::BrtNotInTube,
-                };
-                // Eq. (21) with B at the current state (the paper's B^T grad V).
-                (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
-            }
-            None => {
-                let u = plan
-                    .it
-                    .inputs
-                    .get(self.since_replan)
-                    .copied()
-                    .unwrap_or(self.last_u);
-                (u, f64::NAN, f64::NAN, ControlSource::FrtPlan)
-            }
-        };
         let u = match self.chattering {
             Chattering::Off => raw,
             Chattering::LowPass { alpha } => self.last_u + alpha * (raw - self.last_u),

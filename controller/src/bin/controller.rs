@@ -12,7 +12,7 @@ use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
 use zonoreach_controller::alloc::{AllocCounts, PoolAlloc};
-use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
+use zonoreach_controller::harness::{self, Feedback, PlanningMode, PolicyChoice};
 use zonoreach_controller::node::{self, Allocator, IpcPlant, Liveness};
 use zonoreach_controller::report::ControllerReport;
 use zonoreach_core::Vector;
@@ -138,7 +138,12 @@ fn main() -> ExitCode {
         // The policy is built (all its buffers allocated) before the node exists.
         let model = cfg.model().map_err(|e| e.to_string())?;
         let report = with_model!(model, d => {
-            let mut p = harness::build(d, &cfg, args.policy)?;
+            // Plans of replan = "planner" come from a planning thread started here; lockstep
+            // waits for each at its adoption step (deterministic), realtime never waits.
+            let mode = PlanningMode::Thread {
+                wait: args.mode == Mode::Lockstep,
+            };
+            let mut p = harness::build_with(d, &cfg, args.policy, mode)?;
             serve(p.as_mut(), &cfg, &args, &node, &icfg)
         });
         // Drop the ports (inside serve) and the node, then leave nothing of the run behind if

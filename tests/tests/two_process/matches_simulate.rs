@@ -12,35 +12,29 @@ fn same_as_simulate_with(scenario: &str, policy: &str, runs: usize) {
 }
 
 fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
-    let d = temp_dir(&format!("{scenario}-{policy}-{brt}"));
+    same_as_simulate_set(scenario, policy, runs, brt, &[]);
+}
+
+fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, set: &[&str]) {
+    // A short tag per override keeps the run id within its 64 characters.
+    let tag: String = set.iter().map(|s| format!("-s{}", s.len())).collect();
+    let d = temp_dir(&format!("{scenario}-{policy}-{brt}{tag}"));
     let (sim_dir, run_dir) = (d.join("sim"), d.join("run"));
-    let (ok, sim, err) = zonoreach(&[
-        "simulate",
-        scenario,
-        "--policy",
-        policy,
-        "--brt",
-        brt,
-        "--out",
-        sim_dir.to_str().unwrap(),
-        "--json",
-    ]);
+    let sets: Vec<&str> = set.iter().flat_map(|s| ["--set", s]).collect();
+    let mut args = vec!["simulate", scenario, "--policy", policy, "--brt", brt];
+    args.extend(&sets);
+    args.extend(["--out", sim_dir.to_str().unwrap(), "--json"]);
+    let (ok, sim, err) = zonoreach(&args);
     assert!(ok, "{err}");
     for attempt in 0..runs {
-        let id = run_id(&format!("{scenario}-{policy}-{brt}-{attempt}"));
-        let (ok, run, err) = zonoreach(&[
-            "run",
-            scenario,
-            "--policy",
-            policy,
-            "--brt",
-            brt,
-            "--run-id",
-            &id,
-            "--out",
-            run_dir.to_str().unwrap(),
-            "--json",
-        ]);
+        let id = run_id(&format!("{scenario}-{policy}-{brt}{tag}-{attempt}"));
+        assert!(id.len() <= 64, "run id {id} too long");
+        let mut args = vec![
+            "run", scenario, "--policy", policy, "--brt", brt, "--run-id", &id,
+        ];
+        args.extend(&sets);
+        args.extend(["--out", run_dir.to_str().unwrap(), "--json"]);
+        let (ok, run, err) = zonoreach(&args);
         assert!(ok, "{err}");
         assert_eq!(
             run["trajectory_sha256"], sim["trajectory_sha256"],
@@ -53,6 +47,10 @@ fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
         assert_eq!(run["rejected_messages"], 0);
         assert_eq!(run["policy"], policy);
         assert_eq!(run["solver"]["solves"], sim["solver"]["solves"]);
+        assert_eq!(
+            run["planner"], sim["planner"],
+            "the planner schedule's figures"
+        );
         // No heap allocation in the controller's steady-state cycle, IPC included; iceoryx2's
         // one small block per published command comes from the fixed pool, which never fills.
         // The QP/NLP solvers of the MPC baselines allocate inside their solve (measured and
@@ -127,4 +125,16 @@ fn baselines_run_as_two_processes_and_match_simulate() {
     same_as_simulate_with("double-integrator", "mpc", 1);
     same_as_simulate_with("pendulum", "nmpc", 1);
     same_as_simulate_with("dubins", "nmpc", 1);
+}
+
+#[test]
+fn planner_schedule_runs_as_two_processes_and_matches_simulate() {
+    // The controller process makes its plans on a planning thread; in lockstep each adoption
+    // step waits for its plan, so the run is `simulate`'s (plans made at the request, in one
+    // thread) bit for bit, and neither thread allocates in the steady state.
+    let planner = ["zonoreach.replan=planner"];
+    for scenario in ["double-integrator", "pendulum", "dubins"] {
+        same_as_simulate_set(scenario, "zonoreach", 1, "grid", &planner);
+    }
+    same_as_simulate_set("quad-integrator", "zonoreach", 1, "exact", &planner);
 }

@@ -182,6 +182,7 @@ fn experiment_from_report(
         trajectory_sha256: r.trajectory_sha256.clone(),
         policy: policy.name(),
         solver: r.solver.clone(),
+        planner: r.planner,
         step_allocates: r.step_allocates,
     }
 }

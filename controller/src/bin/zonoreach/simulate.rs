@@ -198,6 +198,7 @@ pub fn summary(e: &Experiment) -> Summary {
         grid_nodes_per_axis: e.grid_nodes,
         message: o.message.clone(),
         solver: e.solver.clone(),
+        planner: e.planner,
         step_allocates: e.step_allocates,
         settings: c.clone(),
         reference_min_time_s,

@@ -1,0 +1,227 @@
+//! Plans off the control path (`zonoreach.replan = "planner"`, issue 13): a plan (lines 2-10 of
+//! Algorithm 1) is requested every n_c steps from the newest state and adopted `plan_delay`
+//! steps later; the control steps in between query the plan in force.
+//!
+//! Where the plan is made is a [`PlanSource`]: [`Deferred`] makes it at once in the calling
+//! thread and hands it over at the adoption step (`zonoreach simulate`, the tests), [`Threaded`]
+//! makes it on a planning thread started with the policy (the controller process). Both get the
+//! same inputs (state, last command, step), run the same code and the control side adopts at
+//! the same step, so with waiting at the adoption step (lockstep) the two give the same
+//! trajectory bit for bit. Plans travel as boxes between two slots allocated at start-up (the
+//! one in force inside the policy, the spare here): adopting swaps their contents, so nothing
+//! is allocated after start-up and no half-written plan is ever visible (the planning thread
+//! owns the spare until it sends it back).
+
+use core::fmt;
+use serde::{Deserialize, Serialize};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::thread::JoinHandle;
+use std::time::Duration;
+use zonoreach_core::Dynamics;
+use zonoreach_core::brt::Brt;
+use zonoreach_core::policy::{Plan, Planner, PolicyError};
+use zonoreach_shared::scenario::MAX_FRT_STEPS;
+
+/// A plan of the process's FRT capacity, boxed (it moves between threads as a pointer).
+pub type BoxedPlan<D, B> = Box<Plan<<D as Dynamics>::State, MAX_FRT_STEPS, B>>;
+
+/// A finished plan and whether making it succeeded (a failed plan is not adopted).
+pub type Made<D, B> = (BoxedPlan<D, B>, Result<(), PolicyError>);
+
+/// Where plans are made.
+pub trait PlanSource<D: Dynamics, B> {
+    /// Starts making a plan from state `x` (step `step`, last command `u_prev`) into `plan`.
+    fn request(&mut self, plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64);
+    /// The finished plan: waits for it if `wait`, else `None` while it is not ready. `None` after
+    /// a wait means the planner is gone ([`PlanSource::failed`] says why).
+    fn poll(&mut self, wait: bool) -> Option<Made<D, B>>;
+    /// Whether the planner stopped (its thread ended): no plan will come.
+    fn failed(&self) -> bool {
+        false
+    }
+}
+
+/// Makes the plan at the request, in the calling thread; hands it over at the adoption step.
+pub struct Deferred<D: Dynamics, B> {
+    planner: Planner<D, MAX_FRT_STEPS>,
+    ready: Option<Made<D, B>>,
+}
+
+impl<D: Dynamics, B> Deferred<D, B> {
+    /// A source over `planner`.
+    #[must_use]
+    pub fn new(planner: Planner<D, MAX_FRT_STEPS>) -> Self {
+        Self {
+            planner,
+            ready: None,
+        }
+    }
+}
+
+impl<D: Dynamics, B: Brt<D::State>> PlanSource<D, B> for Deferred<D, B> {
+    fn request(&mut self, mut plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64) {
+        let r = self.planner.plan(&mut plan, x, u_prev, step, id);
+        self.ready = Some((plan, r));
+    }
+    fn poll(&mut self, _wait: bool) -> Option<Made<D, B>> {
+        self.ready.take()
+    }
+}
+
+/// A request to the planning thread.
+struct Request<D: Dynamics, B> {
+    plan: BoxedPlan<D, B>,
+    x: D::State,
+    u_prev: f64,
+    step: u64,
+    id: u64,
+}
+
+/// The control side's poll interval while it waits for a plan (lockstep only).
+const POLL: Duration = Duration::from_micros(20);
+
+/// Makes plans on a thread of its own, started here (at start-up) and stopped on drop. The
+/// hand-off is two bounded channels of capacity 1 (`std::sync::mpsc::sync_channel`, whose
+/// slots are allocated when the channel is made): the control side only ever `try_send`s and
+/// `try_recv`s (lock-free, never blocking); in [`PlanSource::poll`] with `wait` (lockstep, where
+/// the adoption step waits by design) it polls every 20 µs.
+pub struct Threaded<D: Dynamics, B> {
+    requests: Option<SyncSender<Request<D, B>>>,
+    replies: Receiver<Made<D, B>>,
+    thread: Option<JoinHandle<()>>,
+    gone: bool,
+}
+
+impl<D, B> Threaded<D, B>
+where
+    D: Dynamics + Send + 'static,
+    D::State: Send,
+    B: Brt<D::State> + Send + 'static,
+{
+    /// Starts the planning thread over `planner`; `setup` runs on it first (pinning, priority).
+    ///
+    /// # Errors
+    /// The thread could not be started.
+    pub fn start(
+        planner: Planner<D, MAX_FRT_STEPS>,
+        setup: impl FnOnce() + Send + 'static,
+    ) -> Result<Self, String> {
+        let (requests, inbox) = sync_channel::<Request<D, B>>(1);
+        let (outbox, replies) = sync_channel::<Made<D, B>>(1);
+        // The first blocking operation of a thread on a channel makes its waiting context (one
+        // allocation per thread, kept for the thread's life). The planning thread blocks once
+        // here, at start-up, on a channel that stays empty; the control side never blocks on a
+        // channel (it polls), so neither allocates in the steady state.
+        let (ready_tx, ready_rx) = sync_channel::<()>(1);
+        let thread = std::thread::Builder::new()
+            .name("zonoreach-planner".into())
+            .spawn(move || {
+                setup();
+                let (_never, empty) = sync_channel::<()>(1);
+                let _ = empty.recv_timeout(Duration::from_millis(1));
+                if ready_tx.try_send(()).is_err() {
+                    return;
+                }
+                while let Ok(mut r) = inbox.recv() {
+                    let made = planner.plan(&mut r.plan, r.x, r.u_prev, r.step, r.id);
+                    if outbox.send((r.plan, made)).is_err() {
+                        break;
+                    }
+                }
+            })
+            .map_err(|e| format!("cannot start the planning thread: {e}"))?;
+        loop {
+            match ready_rx.try_recv() {
+                Ok(()) => break,
+                Err(TryRecvError::Empty) => std::thread::sleep(POLL),
+                Err(TryRecvError::Disconnected) => {
+                    return Err("the planning thread ended at start-up".into());
+                }
+            }
+        }
+        Ok(Self {
+            requests: Some(requests),
+            replies,
+            thread: Some(thread),
+            gone: false,
+        })
+    }
+}
+
+impl<D: Dynamics, B> PlanSource<D, B> for Threaded<D, B> {
+    fn request(&mut self, plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64) {
+        let sent = self.requests.as_ref().is_some_and(|tx| {
+            tx.try_send(Request {
+                plan,
+                x,
+                u_prev,
+                step,
+                id,
+            })
+            .is_ok()
+        });
+        if !sent {
+            self.gone = true;
+        }
+    }
+    fn poll(&mut self, wait: bool) -> Option<Made<D, B>> {
+        loop {
+            match self.replies.try_recv() {
+                Ok(m) => return Some(m),
+                Err(TryRecvError::Empty) if wait => std::thread::sleep(POLL),
+                Err(TryRecvError::Empty) => return None,
+                Err(TryRecvError::Disconnected) => {
+                    self.gone = true;
+                    return None;
+                }
+            }
+        }
+    }
+    fn failed(&self) -> bool {
+        self.gone
+    }
+}
+
+impl<D: Dynamics, B> Drop for Threaded<D, B> {
+    fn drop(&mut self) {
+        // Closing the request channel ends the thread's loop.
+        drop(self.requests.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// What the planner schedule did, for the summary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerStats {
+    /// The steps from a request to its adoption (`zonoreach.plan_delay`).
+    pub plan_delay: usize,
+    /// Plans requested.
+    pub plans_requested: u64,
+    /// Plans put in force.
+    pub plans_adopted: u64,
+    /// Plans that were not ready at their adoption step (realtime; adopted when ready).
+    pub plans_late: u64,
+    /// The most steps a plan was late.
+    pub late_steps_max: u64,
+    /// Plans that failed (the previous plan stayed in force).
+    pub plans_failed: u64,
+}
+
+impl fmt::Display for PlannerStats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "plan delay {} steps: {} plans requested, {} adopted, {} late (at most {} steps), {} \
+             failed",
+            self.plan_delay,
+            self.plans_requested,
+            self.plans_adopted,
+            self.plans_late,
+            self.late_steps_max,
+            self.plans_failed
+        )
+    }
+}
