@@ -208,7 +208,9 @@ impl ScenarioConfig {
                 model: model(1.0),
                 zonoreach: ZonoReachSettings {
                     // Fifteen starts: mean excess over the minimum time 5.9 % with 0.005, 6.9 %
-                    // with 0.02 (README, "Exact vs grid from fifteen starts").
+                    // with 0.02 (README, "Exact vs grid from fifteen starts"). Planner: an 81^2
+                    // replan takes 26-42 ms, so plan_delay = n_c = 5 periods (50 ms; 3 and 4
+                    // reach at 1.61 s in lockstep, 5 at 1.60 s).
                     exact_intermediate_radius: 0.005,
                     ..zr(50, 5, 0.02)
                 },
@@ -221,9 +223,11 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 10.0,
                 model: model(2.0),
-                // Planner: a 51^2 replan takes about 12 ms, so 2 periods (20 ms).
+                // Planner: a 51^2 replan takes about 12 ms; 3 periods (30 ms) leave room for a
+                // loaded machine (with 2, 15 of 20 realtime runs had a late plan) and still reach
+                // at 0.56 s in lockstep (4 and 5: 0.62 and 0.60 s).
                 zonoreach: ZonoReachSettings {
-                    plan_delay: 2,
+                    plan_delay: 3,
                     ..zr(15, 5, 0.01)
                 },
             },
@@ -235,7 +239,8 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 20.0,
                 model: model(1.0),
-                // Planner: a 21^3 replan takes 45-60 ms, so 8 periods (80 ms) of the 10.
+                // Planner: a 21^3 replan takes 45-60 ms, so 8 periods (80 ms) of the 10 (6, 8 and
+                // 10 reach at 1.72, 1.72, 1.73 s in lockstep).
                 zonoreach: ZonoReachSettings {
                     plan_delay: 8,
                     ..zr(40, 10, 0.05)

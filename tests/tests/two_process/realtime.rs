@@ -181,3 +181,53 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn realtime_with_no_late_plan_and_no_missed_period_is_the_lockstep_trajectory() {
+    // The hardware-in-the-loop property of the planner schedule: when every plan was ready at
+    // its adoption step and every period got its command in time, a realtime run applied
+    // exactly what lockstep applies, so its trajectory hash is lockstep's. A plan delay of 5
+    // periods leaves the pendulum's ~12 ms replan a wide margin; whether a given run meets the
+    // condition depends on the machine's load, so the equality is asserted for every run that
+    // reports it (at most three runs), never that one must.
+    let d = temp_dir("planner-hil");
+    let set = [
+        "--set",
+        "zonoreach.replan=planner",
+        "--set",
+        "zonoreach.plan_delay=5",
+    ];
+    let out = d.join("out");
+    let out = out.to_str().unwrap();
+    let id = run_id("planner-hil-lockstep");
+    let mut args = vec!["run", "pendulum", "--run-id", &id, "--out", out, "--json"];
+    args.extend(set);
+    let (ok, lockstep, err) = zonoreach(&args);
+    assert!(ok, "{err}");
+    assert_clean(&id);
+    let mut qualified = 0;
+    for attempt in 0..3 {
+        let id = run_id(&format!("planner-hil-rt-{attempt}"));
+        let mut args = vec![
+            "run", "pendulum", "--mode", "realtime", "--run-id", &id, "--out", out, "--json",
+        ];
+        args.extend(set);
+        let (ok, rt, err) = zonoreach(&args);
+        assert!(ok, "{err}");
+        assert_clean(&id);
+        assert_eq!(rt["allocations_after_init"], 0, "{rt}");
+        let clean = rt["planner"]["plans_late"] == 0
+            && rt["missed_deadlines"] == 0
+            && rt["ipc"]["commands_late"] == 0
+            && rt["ipc"]["safe_steps"] == 0;
+        if clean {
+            qualified += 1;
+            assert_eq!(
+                rt["trajectory_sha256"], lockstep["trajectory_sha256"],
+                "a realtime run without late plans or missed periods must be the lockstep run"
+            );
+        }
+    }
+    println!("{qualified} of 3 realtime runs had no late plan and no missed period");
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -45,15 +45,35 @@ pub struct ScenarioArgs {
     /// after the --set values, and passed to the controller process as that --set).
     #[arg(long, value_enum)]
     pub brt: Option<BrtArg>,
+    /// When ZonoReach replans: shorthand for --set zonoreach.replan=inline|planner (applied
+    /// like --brt).
+    #[arg(long, value_enum)]
+    pub replan: Option<ReplanArg>,
+}
+
+/// The `--replan` flag of `simulate`, `run` and `compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReplanArg {
+    /// Algorithm 1 as written: the replanning step waits for the replan.
+    Inline,
+    /// Plans off the control path, adopted `zonoreach.plan_delay` steps after each request.
+    Planner,
 }
 
 impl ScenarioArgs {
-    /// The `--set` list with `--brt` appended, and the validated configuration.
+    /// The `--set` list with `--brt` and `--replan` appended, and the validated configuration.
     ///
     /// # Errors
     /// As [`load_config`].
     pub fn load(&self) -> Result<(Vec<String>, ScenarioConfig), Box<dyn Error>> {
-        let set = with_brt(&self.set, self.brt);
+        let mut set = with_brt(&self.set, self.brt);
+        if let Some(r) = self.replan {
+            let name = match r {
+                ReplanArg::Inline => "inline",
+                ReplanArg::Planner => "planner",
+            };
+            set.push(format!("zonoreach.replan={name}"));
+        }
         let config = load_config(&self.scenario, self.config.as_deref(), &set)?;
         Ok((set, config))
     }
