@@ -197,6 +197,9 @@ pub struct RunLog<V> {
     pub replan_us: Vec<f64>,
     /// Wall time of each step that did not replan (µs).
     pub step_us: Vec<f64>,
+    /// Wall time of each cycle that published `Apply`, from the state's receipt to the
+    /// command's publish (µs).
+    pub cycle_us: Vec<f64>,
     /// The FRS holding x_int at every replan (policies with a tube).
     pub frs: Vec<FrsRaw>,
 }
@@ -211,6 +214,7 @@ impl<V> RunLog<V> {
             seqs: Vec::with_capacity(steps),
             replan_us: Vec::with_capacity(steps),
             step_us: Vec::with_capacity(steps),
+            cycle_us: Vec::with_capacity(steps),
             frs: Vec::with_capacity(steps / n_c.max(1) + 2),
         }
     }
@@ -248,7 +252,9 @@ where
     let mut last_t = 0.0;
     let mut cycle = 0u64;
     loop {
-        let (seq, x, end) = match port.receive()? {
+        let received = port.receive()?;
+        let t_cycle = Instant::now();
+        let (seq, x, end) = match received {
             Incoming::State { seq, x } => (seq, x, false),
             Incoming::End { seq, x } => (seq, x, true),
             Incoming::Interrupted => {
@@ -297,6 +303,7 @@ where
         };
         port.publish(seq, kind, if act.unreachable { 0.0 } else { act.u })?;
         if kind == CommandKind::Apply {
+            log.cycle_us.push(t_cycle.elapsed().as_secs_f64() * 1e6);
             hooks.after_apply(cycle);
         }
         // After the publish: the log, the timing, the FRS snapshot.

@@ -62,6 +62,11 @@ pub enum ActError {
     },
     /// The planning thread stopped (it panicked): no plan will come.
     PlannerStopped,
+    /// A plan was late by more than the FRT horizon: the planning thread is stuck.
+    PlannerStuck {
+        /// Steps late.
+        late_steps: u64,
+    },
 }
 
 impl ActError {
@@ -77,6 +82,10 @@ impl ActError {
             Self::PlannerStopped => format!(
                 "the planning thread stopped before t = {t:.2} s (it panicked); no plan can \
                  come, the run ends"
+            ),
+            Self::PlannerStuck { late_steps } => format!(
+                "the planning thread is stuck: its plan is {late_steps} steps late at t = \
+                 {t:.2} s, more than the FRT horizon; the run ends"
             ),
         }
     }
@@ -115,7 +124,7 @@ pub trait Feedback<V: Vector> {
 }
 
 /// Where the plans of `replan = "planner"` are made.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlanningMode {
     /// In the calling thread, at the request (simulate, tests): deterministic.
     InProcess,
@@ -123,6 +132,9 @@ pub enum PlanningMode {
     Thread {
         /// Wait at the adoption step (lockstep) or adopt when ready (realtime).
         wait: bool,
+        /// Pinning and priority of the planning thread (`--planner-cpu`,
+        /// `--planner-rt-priority`).
+        rt: zonoreach_shared::rt::RtOptions,
     },
 }
 
@@ -136,6 +148,12 @@ struct Planning<D: Dynamics, B> {
     plan_from: PlanFrom,
     /// The state the first plan was made from at start-up.
     primed: D::State,
+    /// A plan later than this many steps (the FRT horizon) means a stuck planner.
+    stuck_after: u64,
+    /// Replan times of the plans made (µs), room for the whole run allocated at start-up.
+    replan_us: Vec<f64>,
+    /// Plan ages at the control steps: a histogram (the last bin holds every older age).
+    ages: [u64; 64],
     n_c: u64,
     stats: PlannerStats,
 }
@@ -216,7 +234,15 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
         let planner = f.policy.planner();
         let (source, wait): (Box<dyn PlanSource<D, B>>, bool) = match mode {
             PlanningMode::InProcess => (Box::new(Deferred::new(planner)), true),
-            PlanningMode::Thread { wait } => (Box::new(Threaded::start(planner, || {})?), wait),
+            PlanningMode::Thread { wait, rt } => {
+                let setup = move || {
+                    // Checked before start-up; a refusal by the system is a warning.
+                    if let Err(e) = rt.apply_to_thread() {
+                        eprintln!("controller: planning thread: {e}");
+                    }
+                };
+                (Box::new(Threaded::start(planner, setup)?), wait)
+            }
         };
         f.planning = Some(Planning {
             source,
@@ -225,6 +251,11 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             wait,
             plan_from: config.zonoreach.plan_from,
             primed,
+            stuck_after: config.zonoreach.k as u64,
+            replan_us: Vec::with_capacity(
+                (config.time_limit / config.dt).ceil() as usize / config.zonoreach.n_c + 2,
+            ),
+            ages: [0; 64],
             n_c: config.zonoreach.n_c as u64,
             stats: PlannerStats {
                 plan_delay: config.zonoreach.plan_delay,
@@ -257,8 +288,11 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                 if let Some(at) = p.pending
                     && k >= at
                 {
-                    if let Some((mut plan, made)) = p.source.poll(p.wait) {
+                    if let Some((mut plan, made, us)) = p.source.poll(p.wait) {
                         p.pending = None;
+                        if p.replan_us.len() < p.replan_us.capacity() {
+                            p.replan_us.push(us);
+                        }
                         if k > at {
                             p.stats.plans_late += 1;
                             p.stats.late_steps_max = p.stats.late_steps_max.max(k - at);
@@ -273,6 +307,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                         p.spare = Some(plan);
                     } else if p.source.failed() {
                         return Err(ActError::PlannerStopped);
+                    } else if k - at > p.stuck_after {
+                        return Err(ActError::PlannerStuck { late_steps: k - at });
                     }
                 }
                 if p.pending.is_none()
@@ -293,6 +329,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                     p.source.request(plan, from, u_prev, from_step, id);
                     p.pending = Some(k + delay as u64);
                 }
+                let age = k.saturating_sub(self.policy.plan().from_step());
+                p.ages[(age as usize).min(p.ages.len() - 1)] += 1;
                 self.policy.control(x)
             }
         }
@@ -340,7 +378,27 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
         false
     }
     fn planner_stats(&self) -> Option<PlannerStats> {
-        self.planning.as_ref().map(|p| p.stats)
+        let p = self.planning.as_ref()?;
+        let times = zonoreach_shared::stats::Percentiles::of(&mut p.replan_us.clone());
+        let total: u64 = p.ages.iter().sum();
+        let mut seen = 0;
+        let mut age_p50 = 0;
+        for (age, n) in p.ages.iter().enumerate() {
+            seen += n;
+            if 2 * seen >= total {
+                age_p50 = age as u64;
+                break;
+            }
+        }
+        let age_max = p.ages.iter().rposition(|&n| n > 0).unwrap_or(0) as u64;
+        Some(PlannerStats {
+            replan_us_p50: times.p50,
+            replan_us_p99: times.p99,
+            replan_us_max: times.max,
+            plan_age_p50: age_p50,
+            plan_age_max: age_max,
+            ..p.stats
+        })
     }
 }
 

@@ -407,6 +407,7 @@ fn report<V: Vector>(
         planner: policy.planner_stats(),
         replan_us: log.replan_us.clone(),
         step_us: log.step_us.clone(),
+        cycle_us: log.cycle_us.clone(),
         trajectory_sha256: sha256_hex(&trajectory_bytes(&rows_of(records), V::DIM)),
         alloc,
         rejected_messages: rejected.iter().sum(),

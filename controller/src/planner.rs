@@ -16,7 +16,7 @@ use core::fmt;
 use serde::{Deserialize, Serialize};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use zonoreach_core::Dynamics;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{Plan, Planner, PolicyError};
@@ -25,8 +25,9 @@ use zonoreach_shared::scenario::MAX_FRT_STEPS;
 /// A plan of the process's FRT capacity, boxed (it moves between threads as a pointer).
 pub type BoxedPlan<D, B> = Box<Plan<<D as Dynamics>::State, MAX_FRT_STEPS, B>>;
 
-/// A finished plan and whether making it succeeded (a failed plan is not adopted).
-pub type Made<D, B> = (BoxedPlan<D, B>, Result<(), PolicyError>);
+/// A finished plan, whether making it succeeded (a failed plan is not adopted) and how long
+/// making it took (µs, wall time on the thread that made it).
+pub type Made<D, B> = (BoxedPlan<D, B>, Result<(), PolicyError>, f64);
 
 /// Where plans are made.
 pub trait PlanSource<D: Dynamics, B> {
@@ -60,8 +61,9 @@ impl<D: Dynamics, B> Deferred<D, B> {
 
 impl<D: Dynamics, B: Brt<D::State>> PlanSource<D, B> for Deferred<D, B> {
     fn request(&mut self, mut plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64) {
+        let t0 = Instant::now();
         let r = self.planner.plan(&mut plan, x, u_prev, step, id);
-        self.ready = Some((plan, r));
+        self.ready = Some((plan, r, t0.elapsed().as_secs_f64() * 1e6));
     }
     fn poll(&mut self, _wait: bool) -> Option<Made<D, B>> {
         self.ready.take()
@@ -123,8 +125,10 @@ where
                     return;
                 }
                 while let Ok(mut r) = inbox.recv() {
+                    let t0 = Instant::now();
                     let made = planner.plan(&mut r.plan, r.x, r.u_prev, r.step, r.id);
-                    if outbox.send((r.plan, made)).is_err() {
+                    let us = t0.elapsed().as_secs_f64() * 1e6;
+                    if outbox.send((r.plan, made, us)).is_err() {
                         break;
                     }
                 }
@@ -193,7 +197,7 @@ impl<D: Dynamics, B> Drop for Threaded<D, B> {
 }
 
 /// What the planner schedule did, for the summary.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerStats {
     /// The steps from a request to its adoption (`zonoreach.plan_delay`).
@@ -208,6 +212,16 @@ pub struct PlannerStats {
     pub late_steps_max: u64,
     /// Plans that failed (the previous plan stayed in force).
     pub plans_failed: u64,
+    /// Time to make a plan on the planning thread (µs): median.
+    pub replan_us_p50: f64,
+    /// 99th percentile.
+    pub replan_us_p99: f64,
+    /// Maximum.
+    pub replan_us_max: f64,
+    /// The age of the plan in force at each control step (steps since its state): median.
+    pub plan_age_p50: u64,
+    /// Maximum.
+    pub plan_age_max: u64,
 }
 
 impl fmt::Display for PlannerStats {

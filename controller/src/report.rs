@@ -230,6 +230,8 @@ pub struct ControllerReport {
     pub replan_us: Vec<f64>,
     /// Wall time of each step that did not replan (µs).
     pub step_us: Vec<f64>,
+    /// Wall time of each cycle, state receipt to command publish (µs).
+    pub cycle_us: Vec<f64>,
     /// SHA-256 of the trajectory bytes (same layout as `simulate`).
     pub trajectory_sha256: String,
     /// Allocation figures.
@@ -294,6 +296,8 @@ pub struct LatencyFigures {
     pub replan: Option<Percentiles>,
     /// Non-replan step time (controller).
     pub step: Option<Percentiles>,
+    /// The control cycle, state receipt to command publish (controller).
+    pub cycle: Option<Percentiles>,
     /// State publish to command receipt (plant).
     pub ipc_round_trip: Option<Percentiles>,
 }

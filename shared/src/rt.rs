@@ -146,6 +146,32 @@ impl RtOptions {
         Ok(())
     }
 
+    /// The options as `--planner-cpu N --planner-rt-priority P` (memory locking is the
+    /// process's, not a thread's).
+    #[must_use]
+    pub fn to_planner_args(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        if let Some(c) = self.cpu {
+            v.extend(["--planner-cpu".to_string(), c.to_string()]);
+        }
+        if let Some(p) = self.priority {
+            v.extend(["--planner-rt-priority".to_string(), p.to_string()]);
+        }
+        v
+    }
+
+    /// Applies the pinning and the priority to the calling thread only (a planning thread).
+    ///
+    /// # Errors
+    /// As [`RtOptions::check`].
+    pub fn apply_to_thread(&self) -> Result<(), String> {
+        let thread = Self {
+            lock_memory: false,
+            ..*self
+        };
+        thread.apply()
+    }
+
     /// Parses `--cpu N`, `--rt-priority P` or `--lock-memory` at `arg` (with its value from
     /// `next`); returns whether `arg` was one of them.
     ///

@@ -35,12 +35,14 @@ struct Args {
     set: Vec<String>,
     timeout: Duration,
     rt: zonoreach_shared::rt::RtOptions,
+    planner_rt: zonoreach_shared::rt::RtOptions,
     policy: PolicyChoice,
 }
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
-                     [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME]";
+                     [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
+                     [--planner-cpu N] [--planner-rt-priority P]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -53,6 +55,7 @@ fn parse_args() -> Result<Args, String> {
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
         rt: zonoreach_shared::rt::RtOptions::default(),
+        planner_rt: zonoreach_shared::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
     };
     while let Some(arg) = it.next() {
@@ -73,6 +76,20 @@ fn parse_args() -> Result<Args, String> {
                 a.timeout = Duration::from_millis(ms);
             }
             "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
+            "--planner-cpu" => {
+                let v = val("--planner-cpu")?;
+                a.planner_rt.cpu = Some(
+                    v.parse()
+                        .map_err(|_| format!("--planner-cpu {v}: give a CPU index"))?,
+                );
+            }
+            "--planner-rt-priority" => {
+                let v = val("--planner-rt-priority")?;
+                a.planner_rt.priority = Some(
+                    v.parse()
+                        .map_err(|_| format!("--planner-rt-priority {v}: give a number"))?,
+                );
+            }
             "--mode" => a.mode = Mode::parse(&val("--mode")?)?,
             s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
@@ -132,6 +149,7 @@ fn main() -> ExitCode {
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
         args.rt.check()?;
+        args.planner_rt.check()?;
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply()?;
@@ -142,6 +160,7 @@ fn main() -> ExitCode {
             // waits for each at its adoption step (deterministic), realtime never waits.
             let mode = PlanningMode::Thread {
                 wait: args.mode == Mode::Lockstep,
+                rt: args.planner_rt,
             };
             let mut p = harness::build_with(d, &cfg, args.policy, mode)?;
             serve(p.as_mut(), &cfg, &args, &node, &icfg)

@@ -47,10 +47,17 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         assert_eq!(run["rejected_messages"], 0);
         assert_eq!(run["policy"], policy);
         assert_eq!(run["solver"]["solves"], sim["solver"]["solves"]);
-        assert_eq!(
-            run["planner"], sim["planner"],
-            "the planner schedule's figures"
-        );
+        // The planner schedule's counts (its replan times are wall time).
+        for k in [
+            "plans_requested",
+            "plans_adopted",
+            "plans_late",
+            "plans_failed",
+            "plan_age_p50",
+            "plan_age_max",
+        ] {
+            assert_eq!(run["planner"][k], sim["planner"][k], "planner.{k}");
+        }
         // No heap allocation in the controller's steady-state cycle, IPC included; iceoryx2's
         // one small block per published command comes from the fixed pool, which never fills.
         // The QP/NLP solvers of the MPC baselines allocate inside their solve (measured and

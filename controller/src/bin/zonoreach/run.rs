@@ -76,6 +76,13 @@ pub struct RunArgs {
     /// Lock both children's memory (mlockall).
     #[arg(long)]
     lock_memory: bool,
+    /// With `--replan planner`: pin the controller's planning thread to this CPU (`--cpu` then
+    /// means its control thread).
+    #[arg(long)]
+    planner_cpu: Option<usize>,
+    /// With `--replan planner`: run the planning thread under SCHED_FIFO at this priority.
+    #[arg(long)]
+    planner_rt_priority: Option<i32>,
     /// Realtime: the safe command (within the input box).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     safe_u: f64,
@@ -253,6 +260,12 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         lock_memory: args.lock_memory,
     };
     rt.check()?;
+    let planner_rt = zonoreach_shared::rt::RtOptions {
+        cpu: args.planner_cpu,
+        priority: args.planner_rt_priority,
+        lock_memory: false,
+    };
+    planner_rt.check()?;
     let plant_cpu = args.cpu.map(|c| {
         if zonoreach_shared::rt::check_cpu(c + 1).is_ok() {
             c + 1
@@ -335,6 +348,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         ]
         .into_iter()
         .chain(rt.to_args())
+        .chain(planner_rt.to_planner_args())
         .collect::<Vec<_>>(),
     )?;
     let mut plant = match spawn(
@@ -507,6 +521,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         latency_us: LatencyFigures {
             replan: pct(&report.replan_us),
             step: pct(&report.step_us),
+            cycle: pct(&report.cycle_us),
             ipc_round_trip: plant_report.as_ref().map(|p| p.rtt_us),
         },
         missed_deadlines: plant_report.as_ref().map(|p| p.periods_missed),
