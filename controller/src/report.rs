@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use zonoreach_core::Vector;
 use zonoreach_shared::ipc::Mode;
-use zonoreach_shared::report::RejectedByReason;
+use zonoreach_shared::report::{PlantFigures, RejectedByReason};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 
@@ -258,36 +258,6 @@ pub struct ReplanTimes {
     pub max: f64,
 }
 
-/// The plant's IPC figures in a two-process summary.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct IpcFigures {
-    /// Round trip from state publish to command receipt (µs).
-    pub rtt_us: Percentiles,
-    /// Commands that answered their state in time.
-    pub commands_on_time: u64,
-    /// Commands that answered an older state.
-    pub commands_late: u64,
-    /// Periods without the answer to their state.
-    pub periods_missed: u64,
-    /// `Hold` answers received.
-    pub holds_received: u64,
-    /// The safe command.
-    pub safe_command: f64,
-    /// Silent periods before the safe command.
-    pub max_missed: u32,
-    /// Periods under the safe command.
-    pub safe_steps: u64,
-    /// When the safe command was first applied (s).
-    pub first_safe_t: Option<f64>,
-    /// Every stretch under the safe command.
-    pub safe_episodes: Vec<zonoreach_shared::report::SafeEpisode>,
-    /// Periods published after their deadline.
-    pub deadline_overruns: u64,
-    /// Commands rejected.
-    pub rejected_commands: u64,
-}
-
 /// Tail latency of a two-process run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -321,7 +291,7 @@ pub struct RunFigures {
     /// Per reason.
     pub rejected_by_reason: RejectedByReason,
     /// The plant's IPC figures (absent if the plant wrote no report).
-    pub ipc: Option<IpcFigures>,
+    pub ipc: Option<PlantFigures>,
     /// Tail latency.
     pub latency_us: LatencyFigures,
     /// Periods the plant missed (realtime).

@@ -63,18 +63,12 @@ pub struct SafeEpisode {
     pub to_t: Option<f64>,
 }
 
-/// The plant process's report.
+/// The plant's IPC figures: its report's and, as `ipc`, the two-process summary's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlantReport {
-    /// Pacing.
-    pub mode: Mode,
-    /// How it ended.
-    pub status: PlantStatus,
-    /// Steps integrated.
-    pub steps: u64,
-    /// The period (s).
-    pub dt: f64,
+pub struct PlantFigures {
+    /// Round trip from state publish to command receipt (µs).
+    pub rtt_us: Percentiles,
     /// Commands that answered their state in time.
     pub commands_on_time: u64,
     /// Commands that answered an older state.
@@ -97,10 +91,24 @@ pub struct PlantReport {
     pub deadline_overruns: u64,
     /// Commands rejected.
     pub rejected_commands: u64,
+}
+
+/// The plant process's report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantReport {
+    /// Pacing.
+    pub mode: Mode,
+    /// How it ended.
+    pub status: PlantStatus,
+    /// Steps integrated.
+    pub steps: u64,
+    /// The period (s).
+    pub dt: f64,
+    /// The IPC figures.
+    pub ipc: PlantFigures,
     /// Commands rejected, per reason.
     pub rejected_by_reason: RejectedByReason,
-    /// Round trip from state publish to command receipt (µs).
-    pub rtt_us: Percentiles,
     /// Every period.
     pub rows: Vec<PlantRow>,
 }

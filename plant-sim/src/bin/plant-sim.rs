@@ -32,7 +32,7 @@ use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };
 use zonoreach_shared::report::{
-    PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
+    PlantFigures, PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
@@ -275,19 +275,21 @@ fn run<D: Dynamics>(
         status,
         steps: plant.steps(),
         dt: cfg.dt,
-        commands_on_time: log.on_time,
-        commands_late: log.late,
-        periods_missed: log.missed,
-        holds_received: log.holds,
-        safe_command: args.safe_u,
-        max_missed: args.max_missed,
-        safe_steps: log.safe_steps,
-        first_safe_t: log.first_safe_t,
-        safe_episodes: log.safe_episodes,
-        deadline_overruns: log.overruns,
-        rejected_commands: log.rejected.iter().sum(),
+        ipc: PlantFigures {
+            rtt_us: Percentiles::of(&mut log.rtt_us),
+            commands_on_time: log.on_time,
+            commands_late: log.late,
+            periods_missed: log.missed,
+            holds_received: log.holds,
+            safe_command: args.safe_u,
+            max_missed: args.max_missed,
+            safe_steps: log.safe_steps,
+            first_safe_t: log.first_safe_t,
+            safe_episodes: log.safe_episodes,
+            deadline_overruns: log.overruns,
+            rejected_commands: log.rejected.iter().sum(),
+        },
         rejected_by_reason: rejected_by_reason(&log.rejected),
-        rtt_us: Percentiles::of(&mut log.rtt_us),
         rows: log.rows,
     })
 }

@@ -94,7 +94,7 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
     assert_eq!(p["mode"], "realtime");
     assert_eq!(p["status"], "finished", "{p}");
     assert_eq!(r2["status"], "reached", "{r2}\n{p}");
-    assert!(p["safe_steps"].as_u64().unwrap() >= 1);
+    assert!(p["ipc"]["safe_steps"].as_u64().unwrap() >= 1);
     let rows = p["rows"].as_array().unwrap();
     let first_safe = rows
         .iter()
@@ -119,7 +119,7 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
     assert_eq!(rows[first_safe]["u"], 0.0);
     assert!(safe.header.seq as usize > first_safe);
     // Recorded: the episode, and the run went on with commands after it.
-    let episodes = p["safe_episodes"].as_array().unwrap();
+    let episodes = p["ipc"]["safe_episodes"].as_array().unwrap();
     assert!(
         episodes.iter().all(|e| e["to_t"].is_number()),
         "every safe episode ended when commands returned: {episodes:?}"

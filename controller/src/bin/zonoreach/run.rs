@@ -19,9 +19,7 @@ use zonoreach_controller::closed_loop::{Outcome, Status};
 use zonoreach_controller::experiment::{self, Experiment, Row};
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
-use zonoreach_controller::report::{
-    ControllerReport, ControllerRow, IpcFigures, LatencyFigures, RunFigures,
-};
+use zonoreach_controller::report::{ControllerReport, ControllerRow, LatencyFigures, RunFigures};
 use zonoreach_shared::report::{PlantReport, read_json};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
@@ -502,29 +500,16 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         alloc: report.alloc,
         rejected_messages: report.rejected_messages,
         rejected_by_reason: report.rejected_by_reason.clone(),
-        ipc: plant_report.as_ref().map(|p| IpcFigures {
-            rtt_us: p.rtt_us,
-            commands_on_time: p.commands_on_time,
-            commands_late: p.commands_late,
-            periods_missed: p.periods_missed,
-            holds_received: p.holds_received,
-            safe_command: p.safe_command,
-            max_missed: p.max_missed,
-            safe_steps: p.safe_steps,
-            first_safe_t: p.first_safe_t,
-            safe_episodes: p.safe_episodes.clone(),
-            deadline_overruns: p.deadline_overruns,
-            rejected_commands: p.rejected_commands,
-        }),
+        ipc: plant_report.as_ref().map(|p| p.ipc.clone()),
         // Tail latency of the run: replan time, non-replan step time (controller), IPC round
         // trip (plant: state publish to command receipt), and the deadlines the plant missed.
         latency_us: LatencyFigures {
             replan: pct(&report.replan_us),
             step: pct(&report.step_us),
             cycle: pct(&report.cycle_us),
-            ipc_round_trip: plant_report.as_ref().map(|p| p.rtt_us),
+            ipc_round_trip: plant_report.as_ref().map(|p| p.ipc.rtt_us),
         },
-        missed_deadlines: plant_report.as_ref().map(|p| p.periods_missed),
+        missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
     });
     write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
     write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
