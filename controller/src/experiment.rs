@@ -1,5 +1,6 @@
-//! The paper's experiments run in-process from a [`ScenarioConfig`]: the compiled grid and FRT
-//! sizes per system, the closed loop, and a dimension-free result for writing files.
+//! The paper's experiments run in-process from a [`ScenarioConfig`]: the system's model and
+//! policy from the registry, the one closed loop with the plant in this process, and a
+//! dimension-free result (rows, FRS polygons, the trajectory hash) for writing files.
 
 use crate::closed_loop::{self, InProcess, Outcome, Record, RunLog, control_loop};
 use crate::harness::{self, Feedback, PolicyChoice};

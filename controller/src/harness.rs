@@ -4,8 +4,8 @@
 //! [`Feedback`] is what a closed loop needs from a policy: is the state in the target, and what
 //! to do at this state. [`ZonoReachFeedback`] wraps the ZonoReach policy without changing a bit
 //! of what it does; [`BaselineFeedback`] wraps any [`Baseline`]. [`PolicyChoice`] is the
-//! `--policy` setting and [`build_2d`] / [`build_3d`] / [`build_4d`] make the boxed policy of a
-//! scenario. With the exact BRT backend (`zonoreach.brt = "exact"`) ZonoReach is built without
+//! `--policy` setting and [`build`] / [`build_with`] make the boxed policy of a scenario from its
+//! model (`ScenarioConfig::model`). With the exact BRT backend (`zonoreach.brt = "exact"`) ZonoReach is built without
 //! a grid ([`ExactBrt`] as its backend, no grid workspace).
 
 use crate::baseline::{
@@ -62,7 +62,8 @@ pub enum ActError {
     },
     /// The planning thread stopped (it panicked): no plan will come.
     PlannerStopped,
-    /// A plan was late by more than the FRT horizon: the planning thread is stuck.
+    /// The plan in force outlived the FRT horizon, or lockstep waited longer than
+    /// `planner::MAX_WAIT` for a plan: the planning thread is stuck.
     PlannerStuck {
         /// Steps late.
         late_steps: u64,
@@ -85,7 +86,9 @@ impl ActError {
             ),
             Self::PlannerStuck { late_steps } => format!(
                 "the planning thread is stuck: its plan is {late_steps} steps late at t = \
-                 {t:.2} s, more than the FRT horizon; the run ends"
+                 {t:.2} s and the plan in force has outlived its tube (or lockstep waited \
+                 {} s for it); the run ends",
+                crate::planner::MAX_WAIT.as_secs()
             ),
         }
     }
@@ -148,7 +151,7 @@ struct Planning<D: Dynamics, B> {
     plan_from: PlanFrom,
     /// The state the first plan was made from at start-up.
     primed: D::State,
-    /// A plan later than this many steps (the FRT horizon) means a stuck planner.
+    /// A plan in force older than this many steps (the FRT horizon) means a stuck planner.
     stuck_after: u64,
     /// Replan times of the plans made (µs), room for the whole run allocated at start-up.
     replan_us: Vec<f64>,
@@ -278,13 +281,15 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
         let info = match &mut self.planning {
             // The first plan, and the inline schedule: Algorithm 1 as written.
             None => self.policy.step(x),
-            // The first step: from the plan made at start-up, or (a plant that did not start
-            // at the scenario's x0) a plan made now.
-            Some(p) if k == 0 && x == p.primed => self.policy.control(x),
-            Some(_) if k == 0 => self.policy.step(x),
             Some(p) => {
+                if k == 0 && x != p.primed {
+                    // The plant did not start at the scenario's x0: the first plan, again, from
+                    // the state it did start at (before the first control step).
+                    self.policy.plan_now(x).map_err(ActError::Policy)?;
+                }
                 // Adopt the plan in flight if its step has come, then request the next one
-                // (every n_c steps, one plan in flight), then control from the plan in force.
+                // (at step 0 and every n_c steps, one plan in flight), then control from the
+                // plan in force.
                 if let Some(at) = p.pending
                     && k >= at
                 {
@@ -307,9 +312,17 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                         p.spare = Some(plan);
                     } else if p.source.failed() {
                         return Err(ActError::PlannerStopped);
-                    } else if k - at > p.stuck_after {
+                    } else if p.wait {
+                        // The bounded wait of lockstep ran out.
                         return Err(ActError::PlannerStuck { late_steps: k - at });
                     }
+                }
+                // The plan in force outlived its tube: the planner is stuck.
+                let age = k.saturating_sub(self.policy.plan().from_step());
+                if age > p.stuck_after {
+                    return Err(ActError::PlannerStuck {
+                        late_steps: p.pending.map_or(0, |at| k.saturating_sub(at)),
+                    });
                 }
                 if p.pending.is_none()
                     && k % p.n_c == 0
@@ -329,7 +342,6 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                     p.source.request(plan, from, u_prev, from_step, id);
                     p.pending = Some(k + delay as u64);
                 }
-                let age = k.saturating_sub(self.policy.plan().from_step());
                 p.ages[(age as usize).min(p.ages.len() - 1)] += 1;
                 self.policy.control(x)
             }
@@ -391,13 +403,21 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             }
         }
         let age_max = p.ages.iter().rposition(|&n| n > 0).unwrap_or(0) as u64;
+        // A plan still overdue when the run ended was late too.
+        let mut stats = p.stats;
+        if let Some(at) = p.pending
+            && self.policy.steps() > at
+        {
+            stats.plans_late += 1;
+            stats.late_steps_max = stats.late_steps_max.max(self.policy.steps() - at);
+        }
         Some(PlannerStats {
             replan_us_p50: times.p50,
             replan_us_p99: times.p99,
             replan_us_max: times.max,
             plan_age_p50: age_p50,
             plan_age_max: age_max,
-            ..p.stats
+            ..stats
         })
     }
 }

@@ -1,6 +1,8 @@
-//! The ZonoReach controller: exact zero-order-hold discretisation, fixed-capacity zonotopes and
-//! the forward reachable tube with its intermediate target, the exact linear reach value,
-//! and the local Hamilton–Jacobi BRT solver.
+//! The ZonoReach controller around the real-time algorithm of `zonoreach_core`: the one closed
+//! loop ([`closed_loop`]), the policies it runs ([`harness`]: ZonoReach and the [`baseline`]s),
+//! plans off the control path ([`planner`]), the controller process's iceoryx2 port ([`node`])
+//! and allocator ([`alloc`]), the typed reports ([`report`]), the in-process experiments
+//! ([`experiment`]), plots, the `.npy` writer and the latency tool.
 
 pub mod alloc;
 pub mod baseline;

@@ -1,6 +1,7 @@
 //! Plans off the control path (`zonoreach.replan = "planner"`, issue 13): a plan (lines 2-10 of
-//! Algorithm 1) is requested every n_c steps from the newest state and adopted `plan_delay`
-//! steps later; the control steps in between query the plan in force.
+//! Algorithm 1) is requested at step 0 and every n_c steps after, from the state predicted for
+//! its adoption step (or the newest state, `plan_from`), and adopted `plan_delay` steps later;
+//! the control steps in between query the plan in force. The first plan is made at start-up.
 //!
 //! Where the plan is made is a [`PlanSource`]: [`Deferred`] makes it at once in the calling
 //! thread and hands it over at the adoption step (`zonoreach simulate`, the tests), [`Threaded`]
@@ -33,8 +34,8 @@ pub type Made<D, B> = (BoxedPlan<D, B>, Result<(), PolicyError>, f64);
 pub trait PlanSource<D: Dynamics, B> {
     /// Starts making a plan from state `x` (step `step`, last command `u_prev`) into `plan`.
     fn request(&mut self, plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64);
-    /// The finished plan: waits for it if `wait`, else `None` while it is not ready. `None` after
-    /// a wait means the planner is gone ([`PlanSource::failed`] says why).
+    /// The finished plan: waits for it if `wait` (at most [`MAX_WAIT`]), else `None` while it is
+    /// not ready. `None` after a wait means the planner is gone ([`PlanSource::failed`]) or stuck.
     fn poll(&mut self, wait: bool) -> Option<Made<D, B>>;
     /// Whether the planner stopped (its thread ended): no plan will come.
     fn failed(&self) -> bool {
@@ -81,6 +82,9 @@ struct Request<D: Dynamics, B> {
 
 /// The control side's poll interval while it waits for a plan (lockstep only).
 const POLL: Duration = Duration::from_micros(20);
+
+/// The longest the control side waits for a plan (lockstep) before it calls the planner stuck.
+pub const MAX_WAIT: Duration = Duration::from_secs(10);
 
 /// Makes plans on a thread of its own, started here (at start-up) and stopped on drop. The
 /// hand-off is two bounded channels of capacity 1 (`std::sync::mpsc::sync_channel`, whose
@@ -169,10 +173,13 @@ impl<D: Dynamics, B> PlanSource<D, B> for Threaded<D, B> {
         }
     }
     fn poll(&mut self, wait: bool) -> Option<Made<D, B>> {
+        let deadline = wait.then(|| Instant::now() + MAX_WAIT);
         loop {
             match self.replies.try_recv() {
                 Ok(m) => return Some(m),
-                Err(TryRecvError::Empty) if wait => std::thread::sleep(POLL),
+                Err(TryRecvError::Empty) if deadline.is_some_and(|d| Instant::now() < d) => {
+                    std::thread::sleep(POLL);
+                }
                 Err(TryRecvError::Empty) => return None,
                 Err(TryRecvError::Disconnected) => {
                     self.gone = true;

@@ -1,6 +1,7 @@
 //! The controller process's report to the launcher and the run's `summary.json`, as Rust types
 //! defined once (serde). The controller writes [`ControllerReport`], the launcher reads it
-//! back (a missing, renamed or unknown field is an error naming it) and writes [`Summary`],
+//! back (an unknown or renamed field, or a missing required one, is an error naming it; an
+//! absent `Option` field reads as `None`) and writes [`Summary`],
 //! the same type `zonoreach simulate` writes; the plant's report is
 //! [`zonoreach_shared::report::PlantReport`].
 

@@ -381,7 +381,7 @@ mod tests {
 
 /// Opening, watching and cleaning up the iceoryx2 side of a process.
 //
-// `release_domain` holds the crate's one `unsafe` block (iceoryx2's removal of a domain's
+// `release_domain` holds this module's one `unsafe` block (iceoryx2's removal of a domain's
 // persistent node counter); its SAFETY comment says why no other process can be using it.
 ///
 /// Every run is its own iceoryx2 *domain*: all files iceoryx2 creates for run `R` (shared memory

@@ -1,7 +1,7 @@
 //! The reports the two processes write for the launcher (`--report FILE`, JSON), as Rust types
 //! defined once: the plant's here, the controller's in the controller crate. Reading a report
-//! with a missing, renamed or unknown field is an error naming the field (serde,
-//! `deny_unknown_fields`), never a silent default.
+//! with an unknown or renamed field, or without a required one, is an error naming the field
+//! (serde, `deny_unknown_fields`); an absent `Option` field reads as `None`.
 
 use crate::ipc::{Mode, Rejection};
 use crate::stats::Percentiles;

@@ -20,7 +20,8 @@ pub fn check_cpu(cpu: usize) -> Result<(), String> {
     Ok(())
 }
 
-/// Pins the calling thread (the process's main thread) to CPU `cpu`; warns if refused.
+/// Pins the calling thread (the process's main thread, or a planning thread) to CPU `cpu`; warns
+/// if refused.
 ///
 /// # Errors
 /// The CPU does not exist.

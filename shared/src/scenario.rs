@@ -2,7 +2,8 @@
 //! overridable key by key, validated once before a run.
 //!
 //! A scenario file has the fields of [`ScenarioConfig`] (unknown keys are rejected); any field
-//! may be omitted, and then the preset named by `--scenario` (or the file's `system`) supplies it.
+//! may be omitted, and then the preset of the scenario named on the command line supplies it (a
+//! file whose `system` names another scenario is refused).
 //! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering="low-pass"`.
 
 use core::fmt;

@@ -86,7 +86,8 @@ pub enum ChatteringMode {
 pub enum ReplanSchedule {
     /// Algorithm 1 as written: the control step that replans waits for lines 2-10.
     Inline,
-    /// A plan is requested every n_c steps from the newest state and adopted `plan_delay` steps
+    /// A plan is requested at step 0 and every n_c steps after (from the state predicted for its
+    /// adoption step, or the newest, `plan_from`) and adopted `plan_delay` steps
     /// later; the control steps in between use the plan in force.
     Planner,
 }
@@ -346,6 +347,8 @@ pub enum PolicyError {
     Exact(ExactError),
     /// A control step came before any plan was in force.
     NoPlan,
+    /// A first plan was asked for after the first control step.
+    AlreadyStarted,
 }
 
 impl fmt::Display for PolicyError {
@@ -363,6 +366,10 @@ impl fmt::Display for PolicyError {
                  use the exact backend (--brt exact, zonoreach.brt = \"exact\")"
             ),
             Self::Exact(e) => write!(f, "exact backward reachable tube: {e}"),
+            Self::AlreadyStarted => write!(
+                f,
+                "the first plan can be made only before the first control step"
+            ),
             Self::NoPlan => write!(
                 f,
                 "no plan is in force yet: the first plan must be made (or adopted) before the \
@@ -767,14 +774,14 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     /// `replanned`. Only before the first control step.
     ///
     /// # Errors
-    /// [`PolicyError::NonFiniteState`], [`PolicyError::NoPlan`] after the first step, or the
-    /// replan's failure.
+    /// [`PolicyError::NonFiniteState`], [`PolicyError::AlreadyStarted`] after the first step,
+    /// or the replan's failure.
     pub fn plan_now(&mut self, x: D::State) -> Result<(), PolicyError> {
         if !x.is_finite() {
             return Err(PolicyError::NonFiniteState);
         }
         if self.steps > 0 {
-            return Err(PolicyError::NoPlan);
+            return Err(PolicyError::AlreadyStarted);
         }
         self.replan(x)?;
         self.adopted = true;

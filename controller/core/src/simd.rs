@@ -1,5 +1,5 @@
-//! Which SIMD build of a kernel to run: the one decision behind the crate's two `unsafe` blocks
-//! (the HJ Hamiltonian kernel in `hj`, the facet supports in `zonotope`).
+//! Which SIMD build of a kernel to run: the one decision behind the crate's `unsafe`, in two
+//! places (the HJ Hamiltonian kernel in `hj::kernel`, the facet supports in `zonotope::depth`).
 //!
 //! Each kernel is one `#[inline(always)]` function compiled three times: portable, and inside
 //! `#[target_feature(enable = "avx2")]` / `"avx512f"` wrappers, which are `unsafe fn` because

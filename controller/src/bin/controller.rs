@@ -4,8 +4,9 @@
 //! allocation count) for the launcher.
 //!
 //! ```text
-//! controller <scenario> --run-id ID --report FILE [--config FILE] [--set KEY=VALUE]...
-//!            [--timeout-ms 2000]
+//! controller <scenario> --run-id ID --report FILE [--mode lockstep|realtime] [--config FILE]
+//!            [--set KEY=VALUE]... [--timeout-ms 2000] [--policy NAME] [--cpu N]
+//!            [--rt-priority P] [--lock-memory] [--planner-cpu N] [--planner-rt-priority P]
 //! ```
 
 use core::time::Duration;
@@ -153,7 +154,8 @@ fn main() -> ExitCode {
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply()?;
-        // The policy is built (all its buffers allocated) before the node exists.
+        // The policy is built (all its buffers allocated, the planning thread started) before
+        // the first state arrives.
         let model = cfg.model().map_err(|e| e.to_string())?;
         let report = with_model!(model, d => {
             // Plans of replan = "planner" come from a planning thread started here; lockstep

@@ -34,7 +34,7 @@ impl Coeffs {
 }
 
 /// dV/dtau at every node into `out` (unpadded): the Lax–Friedrichs Hamiltonian (module docs).
-/// Uses the AVX2 build of the same kernel where the CPU has it (identical results: Rust never
+/// Uses the AVX-512 or AVX2 build of the same kernel where the CPU has it (identical results: Rust never
 /// contracts a * b + c into an FMA, so both builds perform the same IEEE operations).
 pub(super) fn rhs<S: Stencil, const D: usize>(
     lay: &Layout,

@@ -37,10 +37,10 @@
 //! axis 2 in 2-D); the box is chosen per solve. All arrays live in one [`HjSolver`] workspace
 //! whose buffers the caller provides once ([`HjSolver::with_buffers`]; this crate cannot
 //! allocate);
-//! [`HjSolver::solve`] and the queries never allocate. The inner loop is one fused pass per RK
-//! stage over contiguous lines: stencil values, one-sided derivatives, Hamiltonian and dissipation
-//! for every node without intermediate derivative arrays, with the scheme chosen by
-//! monomorphisation (no per-node dispatch).
+//! [`HjSolver::solve`] and the queries never allocate. The kernel runs along contiguous lines:
+//! per axis, both one-sided derivatives of the line's nodes into a line-sized scratch, then one
+//! loop forming the Hamiltonian and the dissipation (no grid-sized derivative array), with the
+//! scheme chosen by monomorphisation (no per-node dispatch).
 //!
 //! # Gradient for queries
 //! After a solve the node gradients (p- + p+)/2 of the chosen scheme (helperOC's

@@ -41,7 +41,8 @@ pub struct HjSolver<V: Vector, S: GridBuffer> {
     pub(super) rate: S,
     pub(super) target: S,
     pub(super) grads: [S; 3],
-    /// Per-line scratch: the one-sided derivatives of one line, 2 n (last-axis nodes) doubles.
+    /// Per-line scratch: both one-sided derivatives of one line along every axis, 2 dim n_last
+    /// doubles.
     pub(super) line: S,
     pub(super) problem: Option<BrtProblem<V>>,
     pub(super) settings: SolverSettings,
