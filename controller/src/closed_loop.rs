@@ -51,8 +51,9 @@ impl<V> Record<V> {
     }
 }
 
-/// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// How a run ended (as reports and summaries write it: `reached`, `time_limit`, ...).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Status {
     /// The state entered the target ball.
     Reached,
@@ -95,36 +96,6 @@ pub struct Outcome {
     pub replan_us: Vec<f64>,
     /// A human explanation for `unreachable` and `error`.
     pub message: Option<String>,
-}
-
-/// Sign changes of the command: steps where sign(u_i) differs from sign(u_{i-1}) (signs in
-/// {-1, 0, +1}).
-#[must_use]
-pub fn switches<V>(log: &[Record<V>]) -> usize {
-    let sgn = |u: f64| {
-        if u > 0.0 {
-            1
-        } else if u < 0.0 {
-            -1
-        } else {
-            0
-        }
-    };
-    let cmds: Vec<i32> = log
-        .iter()
-        .filter(|r| r.source.is_some())
-        .map(|r| sgn(r.u))
-        .collect();
-    cmds.windows(2).filter(|w| w[0] != w[1]).count()
-}
-
-/// Integral of |u| dt over the commands applied.
-#[must_use]
-pub fn control_effort<V>(log: &[Record<V>], dt: f64) -> f64 {
-    log.iter()
-        .filter(|r| r.source.is_some())
-        .map(|r| r.u.abs() * dt)
-        .sum()
 }
 
 /// The (p50, p99, max) of a sample, nearest-rank; zeros when empty.
@@ -344,7 +315,6 @@ where
 #[derive(Debug)]
 pub struct InProcess<D: Dynamics> {
     plant: Plant<D>,
-    failed: Option<PlantError>,
     failure: Option<PlantError>,
 }
 
@@ -354,7 +324,6 @@ impl<D: Dynamics> InProcess<D> {
     pub fn new(plant: Plant<D>) -> Self {
         Self {
             plant,
-            failed: None,
             failure: None,
         }
     }
@@ -376,7 +345,7 @@ impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
     type Error = core::convert::Infallible;
 
     fn receive(&mut self) -> Result<Incoming<D::State>, Self::Error> {
-        if let Some(e) = self.failed.take() {
+        if let Some(e) = self.failure {
             return Ok(Incoming::PlantFailed(e));
         }
         Ok(Incoming::State {
@@ -389,7 +358,6 @@ impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
         if kind == CommandKind::Apply
             && let Err(e) = self.plant.step(u)
         {
-            self.failed = Some(e);
             self.failure = Some(e);
         }
         Ok(())
@@ -402,7 +370,7 @@ pub fn unreachable_message(
     patience: usize,
     un: &zonoreach_core::policy::Unreachable,
     t: f64,
-    why: Option<String>,
+    why: Option<zonoreach_core::WhyUnreachable>,
 ) -> String {
     format!(
         "target unreachable: the forward reachable tube moved away from the target for \

@@ -366,7 +366,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                 self.policy.settings().unreachable_patience,
                 un,
                 t,
-                self.dynamics.why_unreachable(x).map(|w| w.to_string()),
+                self.dynamics.why_unreachable(x),
             ),
             None => format!("target unreachable at t = {t:.2} s"),
         }

@@ -10,9 +10,7 @@
 //! the end ([`PortError::message`]).
 
 use crate::alloc::AllocCounts;
-use crate::closed_loop::{
-    CycleHooks, Incoming, Outcome, PlantPort, Record, RunLog, Status, control_loop,
-};
+use crate::closed_loop::{CycleHooks, Incoming, Outcome, PlantPort, RunLog, Status, control_loop};
 use crate::experiment::{frs_snapshots, rows_of, sha256_hex, trajectory_bytes};
 use crate::harness::Feedback;
 use crate::report::{AllocFigures, ControllerReport, ControllerRow, SolverSummary};
@@ -392,11 +390,11 @@ fn report<V: Vector>(
     outcome: Outcome,
     alloc: AllocFigures,
 ) -> ControllerReport {
-    let records: &[Record<V>] = &log.records;
+    let rows = rows_of(&log.records);
     let rejected = port.rejected();
     ControllerReport {
         mode: port.mode,
-        status: outcome.status.into(),
+        status: outcome.status,
         message: outcome.message,
         time_to_reach_s: outcome.time_to_reach,
         steps: outcome.steps,
@@ -408,15 +406,15 @@ fn report<V: Vector>(
         replan_us: log.replan_us.clone(),
         step_us: log.step_us.clone(),
         cycle_us: log.cycle_us.clone(),
-        trajectory_sha256: sha256_hex(&trajectory_bytes(&rows_of(records), V::DIM)),
+        trajectory_sha256: sha256_hex(&trajectory_bytes(&rows, V::DIM)),
         alloc,
         rejected_messages: rejected.iter().sum(),
         rejected_by_reason: rejected_by_reason(&rejected),
         rows: log
             .seqs
             .iter()
-            .zip(records)
-            .map(|(seq, r)| ControllerRow::of(*seq, r))
+            .zip(&rows)
+            .map(|(seq, r)| ControllerRow::new(*seq, r))
             .collect(),
         frs: frs_snapshots(&log.frs),
     }
@@ -425,5 +423,5 @@ fn report<V: Vector>(
 /// Whether the run ended on a termination request.
 #[must_use]
 pub fn interrupted(report: &ControllerReport) -> bool {
-    Status::from(report.status) == Status::Interrupted
+    report.status == Status::Interrupted
 }

@@ -6,56 +6,15 @@
 //! [`zonoreach_shared::report::PlantReport`].
 
 use crate::baseline::{SolveStats, SolveStatus};
-use crate::closed_loop::{Record, Status};
+use crate::closed_loop::Status;
 use crate::experiment::{FrsSnapshot, Row};
 use crate::planner::PlannerStats;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use zonoreach_core::Vector;
 use zonoreach_shared::ipc::Mode;
 use zonoreach_shared::report::{PlantFigures, RejectedByReason};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
-
-/// A run's status as reports and summaries write it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StatusName {
-    /// The state entered the target ball.
-    Reached,
-    /// The policy judged the target out of reach.
-    Unreachable,
-    /// The time limit passed first.
-    TimeLimit,
-    /// The policy or the plant failed.
-    Error,
-    /// A termination request ended the run.
-    Interrupted,
-}
-
-impl From<Status> for StatusName {
-    fn from(s: Status) -> Self {
-        match s {
-            Status::Reached => Self::Reached,
-            Status::Unreachable => Self::Unreachable,
-            Status::TimeLimit => Self::TimeLimit,
-            Status::Error => Self::Error,
-            Status::Interrupted => Self::Interrupted,
-        }
-    }
-}
-
-impl From<StatusName> for Status {
-    fn from(s: StatusName) -> Self {
-        match s {
-            StatusName::Reached => Self::Reached,
-            StatusName::Unreachable => Self::Unreachable,
-            StatusName::TimeLimit => Self::TimeLimit,
-            StatusName::Error => Self::Error,
-            StatusName::Interrupted => Self::Interrupted,
-        }
-    }
-}
 
 /// One re-solve of a baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -144,25 +103,18 @@ pub struct ControllerRow {
 }
 
 impl ControllerRow {
-    /// The row of record `r` with sequence number `seq`.
+    /// The trajectory row `r` with its state's sequence number `seq`.
     #[must_use]
-    pub fn of<V: Vector>(seq: u64, r: &Record<V>) -> Self {
-        let arr = |v: V| {
-            let mut a = [0.0; 4];
-            for i in 0..V::DIM {
-                a[i] = v[i];
-            }
-            a
-        };
+    pub fn new(seq: u64, r: &Row) -> Self {
         Self {
             seq,
             t: r.t,
-            x: arr(r.x),
+            x: r.x,
             u: r.u,
-            x_int: arr(r.x_int),
+            x_int: r.x_int,
             value: r.value.is_finite().then_some(r.value),
             replan: r.replan,
-            commanded: r.source.is_some(),
+            commanded: r.commanded,
         }
     }
 
@@ -210,7 +162,7 @@ pub struct ControllerReport {
     /// Pacing.
     pub mode: Mode,
     /// How the run ended.
-    pub status: StatusName,
+    pub status: Status,
     /// Why (unreachable, error).
     pub message: Option<String>,
     /// First time in the target ball (s).
@@ -308,7 +260,7 @@ pub struct Summary {
     /// The `--policy` name.
     pub policy: String,
     /// How the run ended.
-    pub status: StatusName,
+    pub status: Status,
     /// Whether the target was reached.
     pub reached: bool,
     /// First time in the target ball (s).

@@ -7,10 +7,11 @@ use clap::Args;
 use serde::Serialize;
 use std::error::Error;
 use std::path::PathBuf;
+use zonoreach_controller::closed_loop::Status;
+use zonoreach_controller::experiment;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::plot;
-use zonoreach_controller::report::{StatusName, Summary};
-use zonoreach_controller::{closed_loop, experiment};
+use zonoreach_controller::report::Summary;
 
 /// Arguments of `zonoreach compare`.
 #[derive(Debug, Args)]
@@ -29,7 +30,7 @@ pub struct CompareArgs {
 #[derive(Debug, Serialize)]
 struct CompareRow {
     policy: String,
-    status: StatusName,
+    status: Status,
     time_to_reach_s: Option<f64>,
     switches: usize,
     control_effort: f64,
@@ -106,7 +107,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         println!(
             "{:<16} {:<12} {:>10} {:>9} {:>8.3} {:>9} ms {:>9} ms",
             row.policy,
-            closed_loop::Status::from(row.status).name(),
+            row.status.name(),
             row.time_to_reach_s
                 .map_or("-".into(), |t| format!("{t:.2}")),
             row.switches,

@@ -174,7 +174,7 @@ fn experiment_from_report(
         config: config.clone(),
         dim: config.system.dim(),
         outcome: Outcome {
-            status: r.status.into(),
+            status: r.status,
             time_to_reach: r.time_to_reach_s,
             steps: r.steps,
             replans: r.replans,

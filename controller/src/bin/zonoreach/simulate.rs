@@ -205,7 +205,7 @@ pub fn summary(e: &Experiment) -> Summary {
     Summary {
         scenario: c.system.name().to_string(),
         policy: e.policy.to_string(),
-        status: o.status.into(),
+        status: o.status,
         reached: o.status == closed_loop::Status::Reached,
         time_to_reach_s: o.time_to_reach,
         steps: o.steps,
