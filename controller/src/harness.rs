@@ -62,8 +62,8 @@ pub enum ActError {
     },
     /// The planning thread stopped (it panicked): no plan will come.
     PlannerStopped,
-    /// The plan in force outlived the FRT horizon, or lockstep waited longer than
-    /// `planner::MAX_WAIT` for a plan: the planning thread is stuck.
+    /// A plan is later than the FRT horizon, or lockstep waited longer than
+    /// `planner::MAX_WAIT` for it: the planning thread is stuck.
     PlannerStuck {
         /// Steps late.
         late_steps: u64,
@@ -86,8 +86,8 @@ impl ActError {
             ),
             Self::PlannerStuck { late_steps } => format!(
                 "the planning thread is stuck: its plan is {late_steps} steps late at t = \
-                 {t:.2} s and the plan in force has outlived its tube (or lockstep waited \
-                 {} s for it); the run ends",
+                 {t:.2} s, later than the FRT horizon (or lockstep waited {} s for it); the run \
+                 ends",
                 crate::planner::MAX_WAIT.as_secs()
             ),
         }
@@ -151,7 +151,7 @@ struct Planning<D: Dynamics, B> {
     plan_from: PlanFrom,
     /// The state the first plan was made from at start-up.
     primed: D::State,
-    /// A plan in force older than this many steps (the FRT horizon) means a stuck planner.
+    /// A plan later than this many steps (the FRT horizon) means a stuck planner.
     stuck_after: u64,
     /// Replan times of the plans made (µs), room for the whole run allocated at start-up.
     replan_us: Vec<f64>,
@@ -312,17 +312,11 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                         p.spare = Some(plan);
                     } else if p.source.failed() {
                         return Err(ActError::PlannerStopped);
-                    } else if p.wait {
-                        // The bounded wait of lockstep ran out.
+                    } else if p.wait || k - at > p.stuck_after {
+                        // Lockstep's bounded wait ran out, or the plan is later than the FRT
+                        // horizon: the planner is stuck.
                         return Err(ActError::PlannerStuck { late_steps: k - at });
                     }
-                }
-                // The plan in force outlived its tube: the planner is stuck.
-                let age = k.saturating_sub(self.policy.plan().from_step());
-                if age > p.stuck_after {
-                    return Err(ActError::PlannerStuck {
-                        late_steps: p.pending.map_or(0, |at| k.saturating_sub(at)),
-                    });
                 }
                 if p.pending.is_none()
                     && k % p.n_c == 0
@@ -342,6 +336,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                     p.source.request(plan, from, u_prev, from_step, id);
                     p.pending = Some(k + delay as u64);
                 }
+                let age = k.saturating_sub(self.policy.plan().from_step());
                 p.ages[(age as usize).min(p.ages.len() - 1)] += 1;
                 self.policy.control(x)
             }
