@@ -1,0 +1,72 @@
+"""Repeated realtime two-process runs with the planner schedule, against one lockstep run.
+
+Prints, per scenario, the README's table row ("Real time with the grid"): runs with 0 missed
+periods, with 0 late commands, with no late plan, how many of the runs with no late plan and no
+missed period (and no late command or safe command) have the lockstep trajectory hash, and the
+runs with 0 heap allocations after init. Standard library only; uses the release binaries:
+
+    cargo build --release --workspace
+    python3 benches/realtime_runs.py --runs 20 double-integrator pendulum dubins
+
+Extra scenario settings go through --set (repeatable), e.g. --set zonoreach.plan_delay=2.
+Realtime runs depend on the machine's load: the counts are measurements, not assertions.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ZONOREACH = os.path.join(ROOT, "target", "release", "zonoreach")
+
+
+def run(scenario, mode, sets, out):
+    args = [ZONOREACH, "run", scenario, "--mode", mode, "--replan", "planner",
+            "--out", out, "--json"]
+    for s in sets:
+        args += ["--set", s]
+    done = subprocess.run(args, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        sys.exit(f"{scenario} {mode}: zonoreach run failed: {done.stderr.strip()}")
+    return json.loads(done.stdout)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    p.add_argument("--runs", type=int, default=20)
+    p.add_argument("--set", action="append", default=[], dest="sets")
+    p.add_argument("scenarios", nargs="+")
+    a = p.parse_args()
+    if not os.path.exists(ZONOREACH):
+        sys.exit(f"{ZONOREACH} is missing: run cargo build --release --workspace first")
+    print("| scenario | runs with 0 missed periods | 0 late commands | no late plan | "
+          "realtime hash = lockstep hash, of the runs with no late plan and no missed period | "
+          "heap allocations after init |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as out:
+        for sc in a.scenarios:
+            lock = run(sc, "lockstep", a.sets, out)
+            missed0 = late0 = plans0 = clean = same = alloc0 = 0
+            for _ in range(a.runs):
+                r = run(sc, "realtime", a.sets, out)
+                ipc = r["ipc"]
+                m0 = r["missed_deadlines"] == 0
+                l0 = ipc["commands_late"] == 0
+                p0 = r["planner"]["plans_late"] == 0
+                missed0 += m0
+                late0 += l0
+                plans0 += p0
+                alloc0 += r["allocations_after_init"] == 0
+                if m0 and l0 and p0 and ipc["safe_steps"] == 0:
+                    clean += 1
+                    same += r["trajectory_sha256"] == lock["trajectory_sha256"]
+            n = a.runs
+            print(f"| {sc} | {missed0} / {n} | {late0} / {n} | {plans0} / {n} | "
+                  f"{same} / {clean} | 0 in {alloc0} of {n} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
