@@ -2,8 +2,10 @@
 
 Prints, per scenario, the README's table row ("Real time with the grid"): runs with 0 missed
 periods, with 0 late commands, with no late plan, how many of the runs with no late plan and no
-missed period (and no late command or safe command) have the lockstep trajectory hash, and the
-runs with 0 heap allocations after init. Standard library only; uses the release binaries:
+missed period (and no late command or safe command) have the lockstep trajectory hash, the runs
+with 0 heap allocations after init on the process, the control thread and the planning thread,
+and the control cycle (receive -> publish): the median over the runs of each run's p99, and the
+largest maximum. Standard library only; uses the release binaries:
 
     cargo build --release --workspace
     python3 benches/realtime_runs.py --runs 20 double-integrator pendulum dubins
@@ -44,12 +46,14 @@ def main():
         sys.exit(f"{ZONOREACH} is missing: run cargo build --release --workspace first")
     print("| scenario | runs with 0 missed periods | 0 late commands | no late plan | "
           "realtime hash = lockstep hash, of the runs with no late plan and no missed period | "
-          "heap allocations after init |")
-    print("|---|---|---|---|---|---|")
+          "heap allocations after init (process, control thread, planning thread) | "
+          "control cycle p99 (median of the runs) / max (of all runs) |")
+    print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as out:
         for sc in a.scenarios:
             lock = run(sc, "lockstep", a.sets, out)
             missed0 = late0 = plans0 = clean = same = alloc0 = 0
+            p99s, maxes = [], []
             for _ in range(a.runs):
                 r = run(sc, "realtime", a.sets, out)
                 ipc = r["ipc"]
@@ -59,13 +63,20 @@ def main():
                 missed0 += m0
                 late0 += l0
                 plans0 += p0
-                alloc0 += r["allocations_after_init"] == 0
+                alloc0 += (r["allocations_after_init"] == 0
+                           and r["control_thread_allocations_after_init"] == 0
+                           and r["planner"]["planner_thread_allocations"] == 0)
+                cyc = r["latency_us"]["cycle"]
+                p99s.append(cyc["p99"])
+                maxes.append(cyc["max"])
                 if m0 and l0 and p0 and ipc["safe_steps"] == 0:
                     clean += 1
                     same += r["trajectory_sha256"] == lock["trajectory_sha256"]
             n = a.runs
+            p99s.sort()
             print(f"| {sc} | {missed0} / {n} | {late0} / {n} | {plans0} / {n} | "
-                  f"{same} / {clean} | 0 in {alloc0} of {n} |", flush=True)
+                  f"{same} / {clean} | 0, 0, 0 in {alloc0} of {n} | "
+                  f"{p99s[len(p99s) // 2]:.1f} / {max(maxes):.0f} µs |", flush=True)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 //! policy per scenario, the two-process round trip over iceoryx2 (busy-poll and blocking wait),
 //! a Unix datagram socket and UDP on 127.0.0.1 in the same run, the closed-loop cycle through two
 //! processes (the plant side publishes, the controller process computes a policy step, the
-//! plant receives), and BRT solve time against nodes per axis.
+//! plant receives), the control thread's cycle with the planning thread idle and busy, and BRT
+//! solve time against nodes per axis.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
@@ -206,5 +207,67 @@ fn bench_brt_scaling(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_policy, bench_ipc, bench_brt_scaling);
+/// The control thread's cycle under the planner schedule (`replan = "planner"`): the command
+/// of eq. (21) from the plan in force at the state (`ZonoReach::control`, what the control
+/// thread does between receive and publish), with the planning thread idle and with it busy
+/// making plans back to back (the paper's grid, on the other core), per paper scenario. The
+/// ratio of the two is the planner's interference (caches, memory bandwidth, scheduling).
+fn bench_control_cycle(c: &mut Criterion) {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use zonoreach_core::policy::{Plan, ZonoReach};
+    let mut g = c.benchmark_group("control_cycle");
+    g.sample_size(20);
+    for scenario in ["double-integrator", "pendulum", "dubins"] {
+        let set = ["zonoreach.replan=planner".to_string()];
+        let cfg = ScenarioConfig::load(scenario, None, &set).expect("preset");
+        with_model!(cfg.model().expect("preset model"), d => {
+            let x0 = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
+            let goal = Vector::try_from_slice(&cfg.target).expect("target of the state's dimension");
+            let nodes = cfg.system.grid_nodes();
+            let mut policy = ZonoReach::<_, { zonoreach_shared::scenario::MAX_FRT_STEPS }, _>::new(
+                d,
+                cfg.zonoreach,
+                cfg.dt,
+                goal,
+                cfg.target_radius,
+                grid_brt(nodes).expect("grid"),
+            )
+            .expect("policy");
+            policy.plan_now(x0).expect("first plan");
+            for busy in [false, true] {
+                let stop = Arc::new(AtomicBool::new(false));
+                let planner_thread = busy.then(|| {
+                    let planner = policy.planner();
+                    let mut plan = Box::new(Plan::new(grid_brt(nodes).expect("grid")));
+                    let stop = Arc::clone(&stop);
+                    std::thread::spawn(move || {
+                        let mut id = 1;
+                        while !stop.load(Ordering::Relaxed) {
+                            id += 1;
+                            let _ = planner.plan(&mut plan, x0, 0.0, 0, id);
+                        }
+                    })
+                });
+                let name = if busy { "planner-busy" } else { "planner-idle" };
+                g.bench_function(format!("{scenario}/{name}"), |b| {
+                    b.iter(|| policy.control(black_box(x0)).expect("control"))
+                });
+                stop.store(true, Ordering::Relaxed);
+                if let Some(t) = planner_thread {
+                    t.join().expect("the planning thread");
+                }
+            }
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_policy,
+    bench_control_cycle,
+    bench_ipc,
+    bench_brt_scaling
+);
 criterion_main!(benches);

@@ -15,7 +15,7 @@
 //! shows the pool never grows past a few blocks.
 
 use core::alloc::{GlobalAlloc, Layout};
-use core::cell::UnsafeCell;
+use core::cell::{Cell, UnsafeCell};
 use core::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::alloc::System;
 
@@ -36,6 +36,29 @@ pub struct PoolAlloc<const BLOCK: usize, const WORDS: usize> {
     pool_fallbacks: AtomicU64,
     in_use: AtomicUsize,
     high_water: AtomicUsize,
+}
+
+std::thread_local! {
+    // This thread's (heap, pool) allocations through a `PoolAlloc`. A `const` initialiser and
+    // a type without a destructor: reading it never allocates (no lazy registration), so the
+    // allocator itself may use it.
+    static THREAD_COUNTS: Cell<(u64, u64)> = const { Cell::new((0, 0)) };
+}
+
+fn count_thread(pool: bool) {
+    // `try_with`: a thread being torn down has no counter any more; its last frees are not
+    // allocations anyway.
+    let _ = THREAD_COUNTS.try_with(|c| {
+        let (h, p) = c.get();
+        c.set(if pool { (h, p + 1) } else { (h + 1, p) });
+    });
+}
+
+/// The calling thread's allocations through the process's [`PoolAlloc`] so far: (heap, pool).
+/// Zero in a process whose global allocator is not a `PoolAlloc`.
+#[must_use]
+pub fn thread_counts() -> (u64, u64) {
+    THREAD_COUNTS.try_with(Cell::get).unwrap_or((0, 0))
 }
 
 // SAFETY: the storage is only handed out block by block, each block to one owner at a time
@@ -139,6 +162,7 @@ impl<const BLOCK: usize, const WORDS: usize> PoolAlloc<BLOCK, WORDS> {
                         let n = self.in_use.fetch_add(1, Ordering::Relaxed) + 1;
                         self.high_water.fetch_max(n, Ordering::Relaxed);
                         self.pool_allocs.fetch_add(1, Ordering::Relaxed);
+                        count_thread(true);
                         return Some(self.block_ptr(w * 64 + bit));
                     }
                     Err(now) => cur = now,
@@ -173,6 +197,7 @@ unsafe impl<const BLOCK: usize, const WORDS: usize> GlobalAlloc for PoolAlloc<BL
             return p;
         }
         self.heap_allocs.fetch_add(1, Ordering::Relaxed);
+        count_thread(false);
         // SAFETY: forwarded contract.
         unsafe { System.alloc(layout) }
     }
@@ -184,6 +209,7 @@ unsafe impl<const BLOCK: usize, const WORDS: usize> GlobalAlloc for PoolAlloc<BL
             return p;
         }
         self.heap_allocs.fetch_add(1, Ordering::Relaxed);
+        count_thread(false);
         // SAFETY: forwarded contract.
         unsafe { System.alloc_zeroed(layout) }
     }
@@ -213,6 +239,7 @@ unsafe impl<const BLOCK: usize, const WORDS: usize> GlobalAlloc for PoolAlloc<BL
             return p;
         }
         self.heap_allocs.fetch_add(1, Ordering::Relaxed);
+        count_thread(false);
         // SAFETY: forwarded contract (not a pool block).
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -261,6 +288,9 @@ mod tests {
             }
             let c = a.counts();
             assert_eq!((c.pool, c.pool_fallbacks, c.pool_high_water), (64, 1, 64));
+            // This thread made every one of them (the test's own Vec is not counted: the
+            // test binary's global allocator is the system's).
+            assert_eq!(thread_counts(), (4, 64));
             // System: the inactive small one, the fallback, the big one, the realloc.
             assert_eq!(c.heap, 4);
             // All blocks are free again.

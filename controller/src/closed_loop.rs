@@ -275,6 +275,7 @@ where
         port.publish(seq, kind, if act.unreachable { 0.0 } else { act.u })?;
         if kind == CommandKind::Apply {
             log.cycle_us.push(t_cycle.elapsed().as_secs_f64() * 1e6);
+            policy.after_publish();
             hooks.after_apply(cycle);
         }
         // After the publish: the log, the timing, the FRS snapshot.

@@ -13,7 +13,7 @@ use crate::baseline::{
     TerminalCost, TimeOptimal, TimeOptimalAim,
 };
 use crate::closed_loop;
-use crate::planner::{BoxedPlan, Deferred, PlanSource, PlannerStats, Threaded};
+use crate::planner::{BoxedPlan, Deferred, Made, PlanSource, PlannerStats, Threaded};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::HjSolver;
@@ -62,11 +62,13 @@ pub enum ActError {
     },
     /// The planning thread stopped (it panicked): no plan will come.
     PlannerStopped,
-    /// A plan is later than the FRT horizon, or lockstep waited longer than
-    /// `planner::MAX_WAIT` for it: the planning thread is stuck.
+    /// A plan is later than the FRT horizon (realtime), or lockstep waited for it longer than
+    /// its source's bound (`planner::MAX_WAIT`): the planning thread is stuck.
     PlannerStuck {
-        /// Steps late.
+        /// Steps late (realtime).
         late_steps: u64,
+        /// How long lockstep waited (ms); 0 in realtime.
+        waited_ms: u64,
     },
 }
 
@@ -84,11 +86,16 @@ impl ActError {
                 "the planning thread stopped before t = {t:.2} s (it panicked); no plan can \
                  come, the run ends"
             ),
-            Self::PlannerStuck { late_steps } => format!(
+            Self::PlannerStuck {
+                waited_ms: 0,
+                late_steps,
+            } => format!(
                 "the planning thread is stuck: its plan is {late_steps} steps late at t = \
-                 {t:.2} s, later than the FRT horizon (or lockstep waited {} s for it); the run \
-                 ends",
-                crate::planner::MAX_WAIT.as_secs()
+                 {t:.2} s, later than the FRT horizon (zonoreach.k); the run ends"
+            ),
+            Self::PlannerStuck { waited_ms, .. } => format!(
+                "the planning thread is stuck: lockstep waited {waited_ms} ms for the plan due \
+                 at t = {t:.2} s; the run ends"
             ),
         }
     }
@@ -116,6 +123,10 @@ pub trait Feedback<V: Vector> {
     fn solver_stats(&self) -> Option<SolveStats>;
     /// Whether the step may allocate (measured; see the README).
     fn step_allocates(&self) -> bool;
+    /// Work for after the command was published, before the next state: off the control
+    /// path (ZonoReach's planner schedule adopts and requests plans here). A failure is
+    /// returned by the next [`Feedback::act`].
+    fn after_publish(&mut self) {}
     /// Every re-solve of a baseline: (t, solver status, iterations); empty for ZonoReach.
     fn solves(&self) -> &[(f64, SolveStatus, u32)] {
         &[]
@@ -127,7 +138,7 @@ pub trait Feedback<V: Vector> {
 }
 
 /// Where the plans of `replan = "planner"` are made.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 pub enum PlanningMode {
     /// In the calling thread, at the request (simulate, tests): deterministic.
     InProcess,
@@ -135,6 +146,9 @@ pub enum PlanningMode {
     Thread {
         /// Wait at the adoption step (lockstep) or adopt when ready (realtime).
         wait: bool,
+        /// Reads the calling thread's allocation counters (the controller process's counting
+        /// allocator: [`crate::alloc::thread_counts`]); `None` where nothing counts.
+        thread_counts: Option<fn() -> (u64, u64)>,
         /// Pinning and priority of the planning thread (`--planner-cpu`,
         /// `--planner-rt-priority`).
         rt: zonoreach_shared::rt::RtOptions,
@@ -147,6 +161,10 @@ struct Planning<D: Dynamics, B> {
     spare: Option<BoxedPlan<D, B>>,
     /// The adoption step of the plan in flight.
     pending: Option<u64>,
+    /// The request due after this step's publish.
+    request: Option<RequestAt<D::State>>,
+    /// A planner fault found after a publish, returned by the next step.
+    fault: Option<ActError>,
     wait: bool,
     plan_from: PlanFrom,
     /// The state the first plan was made from at start-up.
@@ -159,6 +177,64 @@ struct Planning<D: Dynamics, B> {
     ages: [u64; 64],
     n_c: u64,
     stats: PlannerStats,
+}
+
+impl<D: Dynamics, B: Brt<D::State>> Planning<D, B> {
+    /// Puts the plan in flight in force before step `step` if it is ready (waits for it if
+    /// `wait`); counts it late if `step` is past its adoption step. Whether it was ready.
+    fn collect(
+        &mut self,
+        policy: &mut ZonoReach<D, MAX_FRT_STEPS, B>,
+        step: u64,
+        wait: bool,
+    ) -> bool {
+        let Some(at) = self.pending else {
+            return false;
+        };
+        let Some(Made {
+            mut plan,
+            result,
+            us,
+            thread_allocations,
+        }) = self.source.poll(wait)
+        else {
+            return false;
+        };
+        self.pending = None;
+        if self.replan_us.len() < self.replan_us.capacity() {
+            self.replan_us.push(us);
+        }
+        if thread_allocations.is_some() {
+            self.stats.planner_thread_allocations = thread_allocations;
+        }
+        if step > at {
+            self.stats.plans_late += 1;
+            self.stats.late_steps_max = self.stats.late_steps_max.max(step - at);
+        }
+        match result {
+            Ok(()) => {
+                policy.adopt(&mut plan);
+                self.stats.plans_adopted += 1;
+            }
+            Err(e) => {
+                // The previous plan stays in force.
+                self.stats.plans_failed += 1;
+                self.stats.failed_by_reason.count(&e);
+            }
+        }
+        self.spare = Some(plan);
+        true
+    }
+}
+
+/// What a plan request starts from: the state of the step it was noted at and the policy's
+/// state before that step's control (see [`ZonoReach::predict`]).
+#[derive(Debug, Clone, Copy)]
+struct RequestAt<V> {
+    x: V,
+    u_prev: f64,
+    age: usize,
+    step: u64,
 }
 
 /// The grid backend with its arrays on the heap (allocated once, at construction).
@@ -229,28 +305,57 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
         D::State: Send,
         B: Send + 'static,
     {
-        let mut f = Self::new(dynamics, config, brt)?;
-        // The first plan, from the scenario's initial state as the plant has it (angles
-        // wrapped), at start-up: the first control step then waits for nothing.
-        let primed = f.dynamics.wrap_state(D::State::from_fn(|i| config.x0[i]));
-        f.policy.plan_now(primed).map_err(|e| e.to_string())?;
-        let planner = f.policy.planner();
-        let (source, wait): (Box<dyn PlanSource<D, B>>, bool) = match mode {
-            PlanningMode::InProcess => (Box::new(Deferred::new(planner)), true),
-            PlanningMode::Thread { wait, rt } => {
+        Self::with_source(dynamics, config, brt, spare, |planner| match mode {
+            PlanningMode::InProcess => Ok((Box::new(Deferred::new(planner)), true)),
+            PlanningMode::Thread {
+                wait,
+                thread_counts,
+                rt,
+            } => {
                 let setup = move || {
                     // Checked before start-up; a refusal by the system is a warning.
                     if let Err(e) = rt.apply_to_thread() {
                         eprintln!("controller: planning thread: {e}");
                     }
                 };
-                (Box::new(Threaded::start(planner, setup)?), wait)
+                Ok((
+                    Box::new(Threaded::start(planner, setup, thread_counts)?),
+                    wait,
+                ))
             }
-        };
+        })
+    }
+
+    /// The planner schedule over any [`PlanSource`]: `source` gets the policy's planner and
+    /// returns the source and whether the control side waits for each plan at its adoption
+    /// step (the tests use sources that stall or fail).
+    ///
+    /// # Errors
+    /// The policy's construction error, the first plan's failure or `source`'s, as text.
+    pub fn with_source(
+        dynamics: D,
+        config: &ScenarioConfig,
+        brt: B,
+        spare: B,
+        source: impl FnOnce(
+            zonoreach_core::policy::Planner<D, MAX_FRT_STEPS>,
+        ) -> Result<(Box<dyn PlanSource<D, B>>, bool), String>,
+    ) -> Result<Self, String> {
+        let mut f = Self::new(dynamics, config, brt)?;
+        // The first plan, from the scenario's initial state as the plant has it (angles
+        // wrapped), at start-up: the first control step then waits for nothing. Without it
+        // there is no valid plan, and the run does not start.
+        let primed = f.dynamics.wrap_state(D::State::from_fn(|i| config.x0[i]));
+        f.policy
+            .plan_now(primed)
+            .map_err(|e| format!("the first plan (from x0, at start-up) failed: {e}"))?;
+        let (source, wait) = source(f.policy.planner())?;
         f.planning = Some(Planning {
             source,
             spare: Some(Box::new(Plan::new(spare))),
             pending: None,
+            request: None,
+            fault: None,
             wait,
             plan_from: config.zonoreach.plan_from,
             primed,
@@ -282,59 +387,31 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             // The first plan, and the inline schedule: Algorithm 1 as written.
             None => self.policy.step(x),
             Some(p) => {
+                // A fault of the planner found after the last publish ends the run here, with
+                // the safe command.
+                if let Some(e) = p.fault.take() {
+                    return Err(e);
+                }
                 if k == 0 && x != p.primed {
                     // The plant did not start at the scenario's x0: the first plan, again, from
                     // the state it did start at (before the first control step).
                     self.policy.plan_now(x).map_err(ActError::Policy)?;
                 }
-                // Adopt the plan in flight if its step has come, then request the next one
-                // (at step 0 and every n_c steps, one plan in flight), then control from the
-                // plan in force.
-                if let Some(at) = p.pending
-                    && k >= at
-                {
-                    if let Some((mut plan, made, us)) = p.source.poll(p.wait) {
-                        p.pending = None;
-                        if p.replan_us.len() < p.replan_us.capacity() {
-                            p.replan_us.push(us);
-                        }
-                        if k > at {
-                            p.stats.plans_late += 1;
-                            p.stats.late_steps_max = p.stats.late_steps_max.max(k - at);
-                        }
-                        if made.is_ok() {
-                            self.policy.adopt(&mut plan);
-                            p.stats.plans_adopted += 1;
-                        } else {
-                            // The previous plan stays in force.
-                            p.stats.plans_failed += 1;
-                        }
-                        p.spare = Some(plan);
-                    } else if p.source.failed() {
-                        return Err(ActError::PlannerStopped);
-                    } else if p.wait || k - at > p.stuck_after {
-                        // Lockstep's bounded wait ran out, or the plan is later than the FRT
-                        // horizon: the planner is stuck.
-                        return Err(ActError::PlannerStuck { late_steps: k - at });
-                    }
+                // Plans are adopted and requested after the publish (`after_publish`). A plan
+                // that was not ready there (realtime) may have come since: a poll that never
+                // waits, so the plan's whole delay is its time to be made.
+                if p.pending.is_some_and(|at| at <= k) {
+                    p.collect(&mut self.policy, k, false);
                 }
-                if p.pending.is_none()
-                    && k % p.n_c == 0
-                    && let Some(plan) = p.spare.take()
-                {
-                    p.stats.plans_requested += 1;
-                    let id = p.stats.plans_requested + 1;
-                    let delay = p.stats.plan_delay;
-                    let (from, u_prev, from_step) = match p.plan_from {
-                        PlanFrom::Newest => (x, self.policy.last_command(), k),
-                        PlanFrom::Predicted => {
-                            let (xp, up) =
-                                self.policy.predict(x, delay).map_err(ActError::Policy)?;
-                            (xp, up, k + delay as u64)
-                        }
-                    };
-                    p.source.request(plan, from, u_prev, from_step, id);
-                    p.pending = Some(k + delay as u64);
+                // The note of what the request at this step starts from (the policy's state
+                // before this control step).
+                if p.pending.is_none() && k % p.n_c == 0 && p.spare.is_some() {
+                    p.request = Some(RequestAt {
+                        x,
+                        u_prev: self.policy.last_command(),
+                        age: self.policy.since_replan(),
+                        step: k,
+                    });
                 }
                 let age = k.saturating_sub(self.policy.plan().from_step());
                 p.ages[(age as usize).min(p.ages.len() - 1)] += 1;
@@ -354,6 +431,60 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             source: info.source,
             unreachable: info.unreachable.is_some(),
         })
+    }
+    fn after_publish(&mut self) {
+        let next = self.policy.steps();
+        let Some(p) = &mut self.planning else {
+            return;
+        };
+        // The request noted at the step just published: from the state predicted for its
+        // adoption step (or that step's state), made into the spare plan.
+        if let Some(r) = p.request.take()
+            && let Some(plan) = p.spare.take()
+        {
+            let delay = p.stats.plan_delay;
+            let from = match p.plan_from {
+                PlanFrom::Newest => Ok((r.x, r.u_prev, r.step)),
+                PlanFrom::Predicted => self
+                    .policy
+                    .predict(r.x, r.u_prev, r.age, delay)
+                    .map(|(xp, up)| (xp, up, r.step + delay as u64)),
+            };
+            match from {
+                Ok((from, u_prev, from_step)) => {
+                    p.stats.plans_requested += 1;
+                    let id = p.stats.plans_requested + 1;
+                    p.source.request(plan, from, u_prev, from_step, id);
+                    p.pending = Some(r.step + delay as u64);
+                }
+                Err(e) => {
+                    p.spare = Some(plan);
+                    p.fault = Some(ActError::Policy(e));
+                }
+            }
+        }
+        // Then adopt the plan in flight if the step about to come is its step (or later: a
+        // late plan), so that step is controlled by it; with plan_delay = 1 that is the plan
+        // just requested. Lockstep waits for it here.
+        if let Some(at) = p.pending
+            && next >= at
+            && !p.collect(&mut self.policy, next, p.wait)
+        {
+            if p.source.failed() {
+                p.fault = Some(ActError::PlannerStopped);
+            } else if p.wait || next - at > p.stuck_after {
+                // Lockstep's bounded wait ran out, or the plan is later than the FRT horizon:
+                // the planner is stuck.
+                p.fault = Some(ActError::PlannerStuck {
+                    late_steps: next - at,
+                    waited_ms: if p.wait {
+                        p.source.max_wait().as_millis() as u64
+                    } else {
+                        0
+                    },
+                });
+            }
+        }
     }
     fn unreachable_message(&self, x: D::State, t: f64) -> String {
         match &self.last_unreachable {

@@ -122,6 +122,10 @@ impl Liveness {
     }
 }
 
+/// Realtime: how long before a state is due on the plant's schedule the port stops sleeping
+/// and starts polling (it covers the sleep's wake-up latency).
+pub const SCHEDULE_GUARD: Duration = Duration::from_micros(500);
+
 /// The plant across iceoryx2 (the run's state and command services).
 pub struct IpcPlant<'a, V> {
     node: &'a Node<ipc::Transport>,
@@ -138,6 +142,8 @@ pub struct IpcPlant<'a, V> {
     rejected: [u64; 5],
     liveness: &'a Liveness,
     counts: fn() -> AllocCounts,
+    period: Duration,
+    schedule_start: Option<Instant>,
     _state: core::marker::PhantomData<V>,
 }
 
@@ -183,6 +189,9 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             rejected: [0; 5],
             liveness,
             counts,
+            // A period Duration cannot hold (validation keeps dt sane) only turns the sleep off.
+            period: Duration::try_from_secs_f64(cfg.dt).unwrap_or(Duration::ZERO),
+            schedule_start: None,
             _state: core::marker::PhantomData,
         })
     }
@@ -191,6 +200,35 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     #[must_use]
     pub fn rejected(&self) -> [u64; 5] {
         self.rejected
+    }
+
+    /// Realtime: records the receipt of state `seq` for the plant's schedule. The plant
+    /// publishes state k at start + k dt (absolute deadlines), so `receipt - k dt` is the
+    /// schedule's start plus this state's delay; the smallest value seen is the best estimate
+    /// of the start, and never later than it (a receipt never precedes its publish).
+    fn observe_schedule(&mut self, seq: u64) {
+        if self.mode != Mode::Realtime {
+            return;
+        }
+        let now = Instant::now();
+        let Some(start) = now.checked_sub(self.period.mul_f64(seq as f64)) else {
+            return;
+        };
+        if self.schedule_start.is_none_or(|s| start < s) {
+            self.schedule_start = Some(start);
+        }
+    }
+
+    /// Realtime: when to start polling for the state after the last one received (a guard of
+    /// [`SCHEDULE_GUARD`], at most a quarter period, before it is due); `None` before the
+    /// first state or in lockstep, where the next state follows the command at once.
+    fn next_due(&self) -> Option<Instant> {
+        let (start, last) = (self.schedule_start?, self.last_seq?);
+        if self.period.is_zero() {
+            return None;
+        }
+        let guard = SCHEDULE_GUARD.min(self.period / 4);
+        (start + self.period.mul_f64((last + 1) as f64)).checked_sub(guard)
     }
 
     /// Lists the run's nodes: is the plant still there?
@@ -225,6 +263,18 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
         let t_wait = Instant::now();
         let deadline = t_wait + self.timeout;
         let mut next_check = t_wait + Duration::from_millis(50);
+        if let Some(due) = self.next_due() {
+            // Realtime: the next state is not due before `due` on the plant's schedule; sleep
+            // through to a guard before it instead of polling (a poller on a 2-core machine
+            // takes the planning thread's core and gets preempted in its own cycle).
+            // At most 50 ms, the liveness checks' cadence.
+            let early = due
+                .saturating_duration_since(t_wait)
+                .min(Duration::from_millis(50));
+            if !early.is_zero() && self.node.wait(early).is_err() {
+                return Ok(Incoming::Interrupted);
+            }
+        }
         loop {
             // The next valid state (realtime: the newest one).
             let mut newest = None;
@@ -237,6 +287,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                 }
                 match ipc::check_state(&st, self.system, n, self.last_seq) {
                     Ok(()) => {
+                        self.observe_schedule(st.header.seq);
                         self.last_seq = Some(st.header.seq);
                         self.last_state = Some(st);
                         newest = Some(st);
@@ -306,6 +357,8 @@ pub struct Allocator {
     pub activate: fn(),
     /// Pool blocks.
     pub capacity: usize,
+    /// Reads the calling thread's own (heap, pool) counters.
+    pub thread_counts: fn() -> (u64, u64),
 }
 
 /// Allocation counting over the steady state: from the second cycle (the first one warms up
@@ -315,6 +368,8 @@ struct Counting<'a> {
     liveness: &'a Liveness,
     at_init: AllocCounts,
     at_last_apply: AllocCounts,
+    thread_at_init: (u64, u64),
+    thread_at_last_apply: (u64, u64),
     liveness_at_init: (u64, u64, u64),
     liveness_at_last_apply: (u64, u64, u64),
     steady_cycles: u64,
@@ -326,6 +381,8 @@ impl CycleHooks for Counting<'_> {
             (self.alloc.activate)();
             self.at_init = (self.alloc.counts)();
             self.at_last_apply = self.at_init;
+            self.thread_at_init = (self.alloc.thread_counts)();
+            self.thread_at_last_apply = self.thread_at_init;
             self.liveness_at_init = self.liveness.snapshot();
             self.liveness_at_last_apply = self.liveness_at_init;
         }
@@ -333,6 +390,7 @@ impl CycleHooks for Counting<'_> {
     fn after_apply(&mut self, cycle: u64) {
         if cycle >= 1 {
             self.at_last_apply = (self.alloc.counts)();
+            self.thread_at_last_apply = (self.alloc.thread_counts)();
             self.liveness_at_last_apply = self.liveness.snapshot();
             self.steady_cycles = cycle;
         }
@@ -350,6 +408,10 @@ impl Counting<'_> {
             liveness_checks_after_init: c1 - c0,
             liveness_check_allocations: (h1 - h0) + (p1 - p0),
             pool_fallbacks_after_init: now.pool_fallbacks - self.at_init.pool_fallbacks,
+            // The liveness checks run on the control thread too.
+            control_thread_allocations_after_init: (self.thread_at_last_apply.0
+                - self.thread_at_init.0)
+                .saturating_sub(h1 - h0),
             pool_high_water: now.pool_high_water,
             pool_capacity: self.alloc.capacity,
             cycles_after_init: self.steady_cycles,
@@ -375,6 +437,8 @@ pub fn run<V: Vector>(
         liveness: port.liveness,
         at_init: start,
         at_last_apply: start,
+        thread_at_init: (alloc.thread_counts)(),
+        thread_at_last_apply: (alloc.thread_counts)(),
         liveness_at_init: (0, 0, 0),
         liveness_at_last_apply: (0, 0, 0),
         steady_cycles: 0,

@@ -15,7 +15,7 @@
 
 use core::fmt;
 use serde::{Deserialize, Serialize};
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use zonoreach_core::Dynamics;
@@ -26,9 +26,18 @@ use zonoreach_shared::scenario::MAX_FRT_STEPS;
 /// A plan of the process's FRT capacity, boxed (it moves between threads as a pointer).
 pub type BoxedPlan<D, B> = Box<Plan<<D as Dynamics>::State, MAX_FRT_STEPS, B>>;
 
-/// A finished plan, whether making it succeeded (a failed plan is not adopted) and how long
-/// making it took (µs, wall time on the thread that made it).
-pub type Made<D, B> = (BoxedPlan<D, B>, Result<(), PolicyError>, f64);
+/// A finished plan.
+pub struct Made<D: Dynamics, B> {
+    /// The plan (adopted if `result` is `Ok`, else returned to the spare slot).
+    pub plan: BoxedPlan<D, B>,
+    /// Whether making it succeeded.
+    pub result: Result<(), PolicyError>,
+    /// How long making it took (µs, wall time on the thread that made it).
+    pub us: f64,
+    /// Heap allocations on the planning thread since it started, when counted (the process's
+    /// global allocator is a counting one).
+    pub thread_allocations: Option<u64>,
+}
 
 /// Where plans are made.
 pub trait PlanSource<D: Dynamics, B> {
@@ -40,6 +49,10 @@ pub trait PlanSource<D: Dynamics, B> {
     /// Whether the planner stopped (its thread ended): no plan will come.
     fn failed(&self) -> bool {
         false
+    }
+    /// The longest [`PlanSource::poll`] waits.
+    fn max_wait(&self) -> Duration {
+        MAX_WAIT
     }
 }
 
@@ -63,8 +76,13 @@ impl<D: Dynamics, B> Deferred<D, B> {
 impl<D: Dynamics, B: Brt<D::State>> PlanSource<D, B> for Deferred<D, B> {
     fn request(&mut self, mut plan: BoxedPlan<D, B>, x: D::State, u_prev: f64, step: u64, id: u64) {
         let t0 = Instant::now();
-        let r = self.planner.plan(&mut plan, x, u_prev, step, id);
-        self.ready = Some((plan, r, t0.elapsed().as_secs_f64() * 1e6));
+        let result = self.planner.plan(&mut plan, x, u_prev, step, id);
+        self.ready = Some(Made {
+            plan,
+            result,
+            us: t0.elapsed().as_secs_f64() * 1e6,
+            thread_allocations: None,
+        });
     }
     fn poll(&mut self, _wait: bool) -> Option<Made<D, B>> {
         self.ready.take()
@@ -96,6 +114,7 @@ pub struct Threaded<D: Dynamics, B> {
     replies: Receiver<Made<D, B>>,
     thread: Option<JoinHandle<()>>,
     gone: bool,
+    max_wait: Duration,
 }
 
 impl<D, B> Threaded<D, B>
@@ -104,35 +123,80 @@ where
     D::State: Send,
     B: Brt<D::State> + Send + 'static,
 {
-    /// Starts the planning thread over `planner`; `setup` runs on it first (pinning, priority).
+    /// Starts the planning thread over `planner`; `setup` runs on it first (pinning, priority);
+    /// `thread_counts` reads the thread's own allocation counters ([`crate::alloc::thread_counts`]
+    /// in a process with the counting allocator), or `None`.
     ///
     /// # Errors
     /// The thread could not be started.
     pub fn start(
         planner: Planner<D, MAX_FRT_STEPS>,
         setup: impl FnOnce() + Send + 'static,
+        thread_counts: Option<fn() -> (u64, u64)>,
     ) -> Result<Self, String> {
+        Self::start_with(
+            move |plan, x, u_prev, step, id| planner.plan(plan, x, u_prev, step, id),
+            setup,
+            thread_counts,
+        )
+    }
+
+    /// [`Threaded::start`] with any way of making a plan (`make(plan, x, u_prev, step, id)`;
+    /// the tests use a planner that stalls or panics).
+    ///
+    /// # Errors
+    /// The thread could not be started.
+    pub fn start_with<F>(
+        mut make: F,
+        setup: impl FnOnce() + Send + 'static,
+        thread_counts: Option<fn() -> (u64, u64)>,
+    ) -> Result<Self, String>
+    where
+        F: FnMut(
+                &mut Plan<D::State, MAX_FRT_STEPS, B>,
+                D::State,
+                f64,
+                u64,
+                u64,
+            ) -> Result<(), PolicyError>
+            + Send
+            + 'static,
+    {
         let (requests, inbox) = sync_channel::<Request<D, B>>(1);
         let (outbox, replies) = sync_channel::<Made<D, B>>(1);
-        // The first blocking operation of a thread on a channel makes its waiting context (one
-        // allocation per thread, kept for the thread's life). The planning thread blocks once
-        // here, at start-up, on a channel that stays empty; the control side never blocks on a
-        // channel (it polls), so neither allocates in the steady state.
+        // A thread's first blocking operation on a channel makes the thread's waiting context,
+        // and the first wait on a channel grows that channel's list of waiters: one allocation
+        // each, kept for the life of the thread and of the channel (measured: without this
+        // warm-up the planning thread allocates once, at its first request). So the planning
+        // thread waits once here, at start-up, on its request channel, which stays empty until
+        // it says it is ready; the control side never blocks on a channel (it polls), so
+        // neither thread allocates in the steady state.
         let (ready_tx, ready_rx) = sync_channel::<()>(1);
         let thread = std::thread::Builder::new()
             .name("zonoreach-planner".into())
             .spawn(move || {
                 setup();
-                let (_never, empty) = sync_channel::<()>(1);
-                let _ = empty.recv_timeout(Duration::from_millis(1));
+                if let Err(RecvTimeoutError::Disconnected) =
+                    inbox.recv_timeout(Duration::from_millis(1))
+                {
+                    return;
+                }
+                let heap = || thread_counts.map(|c| c().0);
+                let at_start = heap();
                 if ready_tx.try_send(()).is_err() {
                     return;
                 }
                 while let Ok(mut r) = inbox.recv() {
                     let t0 = Instant::now();
-                    let made = planner.plan(&mut r.plan, r.x, r.u_prev, r.step, r.id);
+                    let result = make(&mut r.plan, r.x, r.u_prev, r.step, r.id);
                     let us = t0.elapsed().as_secs_f64() * 1e6;
-                    if outbox.send((r.plan, made, us)).is_err() {
+                    let made = Made {
+                        plan: r.plan,
+                        result,
+                        us,
+                        thread_allocations: heap().zip(at_start).map(|(a, b)| a - b),
+                    };
+                    if outbox.send(made).is_err() {
                         break;
                     }
                 }
@@ -152,7 +216,17 @@ where
             replies,
             thread: Some(thread),
             gone: false,
+            max_wait: MAX_WAIT,
         })
+    }
+}
+
+impl<D: Dynamics, B> Threaded<D, B> {
+    /// The source with another bound on a lockstep wait than [`MAX_WAIT`].
+    #[must_use]
+    pub fn with_max_wait(mut self, max_wait: Duration) -> Self {
+        self.max_wait = max_wait;
+        self
     }
 }
 
@@ -173,7 +247,7 @@ impl<D: Dynamics, B> PlanSource<D, B> for Threaded<D, B> {
         }
     }
     fn poll(&mut self, wait: bool) -> Option<Made<D, B>> {
-        let deadline = wait.then(|| Instant::now() + MAX_WAIT);
+        let deadline = wait.then(|| Instant::now() + self.max_wait);
         loop {
             match self.replies.try_recv() {
                 Ok(m) => return Some(m),
@@ -190,6 +264,9 @@ impl<D: Dynamics, B> PlanSource<D, B> for Threaded<D, B> {
     }
     fn failed(&self) -> bool {
         self.gone
+    }
+    fn max_wait(&self) -> Duration {
+        self.max_wait
     }
 }
 
@@ -219,6 +296,11 @@ pub struct PlannerStats {
     pub late_steps_max: u64,
     /// Plans that failed (the previous plan stayed in force).
     pub plans_failed: u64,
+    /// Those failures by reason.
+    pub failed_by_reason: PlanFailures,
+    /// Heap allocations on the planning thread after its start-up (`None`: not counted, e.g.
+    /// plans made in the calling thread by `simulate`).
+    pub planner_thread_allocations: Option<u64>,
     /// Time to make a plan on the planning thread (µs): median.
     pub replan_us_p50: f64,
     /// 99th percentile.
@@ -229,6 +311,39 @@ pub struct PlannerStats {
     pub plan_age_p50: u64,
     /// Maximum.
     pub plan_age_max: u64,
+}
+
+/// Failed plans by reason (counted without allocating, on the control thread).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFailures {
+    /// The state planned from was not finite.
+    pub non_finite_state: u64,
+    /// Linearisation failed.
+    pub linearisation: u64,
+    /// Discretisation failed.
+    pub discretisation: u64,
+    /// The forward tube failed (e.g. a non-finite matrix, or over its capacity).
+    pub frt: u64,
+    /// The BRT failed (the grid's solve, e.g. a non-finite value, or the exact backend).
+    pub brt: u64,
+    /// Anything else.
+    pub other: u64,
+}
+
+impl PlanFailures {
+    /// Counts one failure with error `e`.
+    pub fn count(&mut self, e: &PolicyError) {
+        let slot = match e {
+            PolicyError::NonFiniteState => &mut self.non_finite_state,
+            PolicyError::Model(_) => &mut self.linearisation,
+            PolicyError::Discretize(_) => &mut self.discretisation,
+            PolicyError::Frt(_) => &mut self.frt,
+            PolicyError::Brt(_) | PolicyError::Exact(_) => &mut self.brt,
+            _ => &mut self.other,
+        };
+        *slot += 1;
+    }
 }
 
 impl fmt::Display for PlannerStats {

@@ -147,6 +147,9 @@ pub struct AllocFigures {
     pub liveness_check_allocations: u64,
     /// Pool requests that fell back to the heap.
     pub pool_fallbacks_after_init: u64,
+    /// Of `allocations_after_init`, those of the control thread (the planning thread's are
+    /// `planner.planner_thread_allocations`).
+    pub control_thread_allocations_after_init: u64,
     /// Most pool blocks in use at once.
     pub pool_high_water: usize,
     /// Pool blocks.

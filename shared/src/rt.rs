@@ -42,6 +42,43 @@ pub fn pin(cpu: usize) -> Result<(), String> {
     Ok(())
 }
 
+/// Lets the calling thread run on every online CPU (undoes an inherited pin); warns if refused.
+pub fn unpin() {
+    // SAFETY: sysconf has no preconditions.
+    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    let n = usize::try_from(online)
+        .unwrap_or(1)
+        .clamp(1, libc::CPU_SETSIZE as usize);
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < 1024.
+    let ok = unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        for cpu in 0..n {
+            libc::CPU_SET(cpu, &mut set);
+        }
+        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+    };
+    if !ok {
+        eprintln!(
+            "warning: cannot allow every CPU: {}; continuing with the inherited affinity",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
+/// Runs the calling thread under SCHED_BATCH (a normal, CPU-bound thread that is mildly
+/// disfavoured at wake-ups; also undoes an inherited SCHED_FIFO); warns if refused.
+pub fn set_batch() {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: a valid sched_param for the calling thread (pid 0).
+    let ok = unsafe { libc::sched_setscheduler(0, libc::SCHED_BATCH, &param) == 0 };
+    if !ok {
+        eprintln!(
+            "warning: cannot set SCHED_BATCH: {}; continuing with the inherited policy",
+            std::io::Error::last_os_error()
+        );
+    }
+}
+
 /// Checks a SCHED_FIFO priority against the system's range (1..=99 on Linux).
 ///
 /// # Errors
@@ -161,16 +198,25 @@ impl RtOptions {
         v
     }
 
-    /// Applies the pinning and the priority to the calling thread only (a planning thread).
+    /// Applies the options to the calling thread only, a planning thread made by a thread that
+    /// may be pinned and under SCHED_FIFO (a new thread inherits both). What is not given is
+    /// reset rather than inherited: no `cpu` allows every online CPU, no `priority` is
+    /// SCHED_BATCH (the thread is CPU-bound: it never preempts the control thread on a wake-up,
+    /// and the control thread's wake-ups preempt it).
     ///
     /// # Errors
     /// As [`RtOptions::check`].
     pub fn apply_to_thread(&self) -> Result<(), String> {
-        let thread = Self {
-            lock_memory: false,
-            ..*self
-        };
-        thread.apply()
+        self.check()?;
+        match self.cpu {
+            Some(c) => pin(c)?,
+            None => unpin(),
+        }
+        match self.priority {
+            Some(p) => set_fifo(p)?,
+            None => set_batch(),
+        }
+        Ok(())
     }
 
     /// Parses `--cpu N`, `--rt-priority P` or `--lock-memory` at `arg` (with its value from

@@ -1,5 +1,6 @@
 //! The trajectory hash of every scenario, BRT backend, chattering filter and baseline, recorded
-//! before the one-loop redesign (issue 12) and kept equal by it: a refactor changes no result.
+//! before the one-loop redesign (issue 12) and kept equal by it, and of the planner schedule
+//! (issue 13), recorded before its plans moved after the publish: a refactor changes no result.
 //!
 //! The hashes are those of `zonoreach simulate` (the in-process closed loop); the two-process
 //! tests check that `zonoreach run` in lockstep gives the same hash. A change in any row means
@@ -143,6 +144,102 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "zonoreach",
         &["zonoreach.brt=exact"],
         "3cafaefbac8f0960834e20567f7bc043a9a23456506f61f62c08f6386be67d41",
+    ),
+    // The planner schedule (issue 13), recorded at d2b955a, before plans were adopted and
+    // requested after the publish: the move changed no result.
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        "e997bdbe8589d988765d4a7246f408421589c3a3ffeccd7646b50f2f559c2e22",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.plan_from=newest",
+        ],
+        "20e119bef6f20b0ce7b6a02772239564ee53fbda5b72c8476165474762be72f8",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "a0bef6090366b617ca8b1347a5750fee881fc14f3ee219e563ebf8b3f0bc52ac",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        "35be5ed5f20fae4a4b017a930a6fcf6fff9f0ed90781db57703eabfa160e5301",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.plan_from=newest",
+        ],
+        "29549d957a019bf60ebc914be82708048827119f1aef5c7047511d7088f476d6",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "35962a67e1de347fbcc18a333ab1a003820514640a34378cd37d788a99139c9e",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        "6f1900a4df27774a6cd006c3507217e3fce73ce3699423c11ce207e0e67c52ff",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.plan_from=newest",
+        ],
+        "63a432396148bc0cd2fb9b2e8bf16c737c333487ae4d9bd33b44919f1baf28c1",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "11d62a1173a371e317033e62cea6005fcb4f7902226c29dc625c1f32fe96270d",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        "57b3f79390ebb15d83d29b8cd368074ea5fb40759361ac8e1cdf0b346089e641",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.plan_from=newest",
+        ],
+        "89cbda4275a64aeb009653b8d5cd8900ea26b1641e0e8d12f2d1ab9cc72bfdd1",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "058a976153cbdbcb68fc3d7cc48c2e9a09ac6d834d1917b406eb1c9153f170ea",
+    ),
+    (
+        "quad-integrator",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "bcd22511f275e394d463a4cf34e5d91e843c450fe0a1d77f60973ea1b3763b8f",
     ),
 ];
 

@@ -871,25 +871,42 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         })
     }
 
+    /// Steps since the state of the plan in force (the index of the FRT plan's input the next
+    /// [`ZonoReach::control`] falls back on); with [`ZonoReach::last_command`], what
+    /// [`ZonoReach::predict`] starts from.
+    #[must_use]
+    pub fn since_replan(&self) -> usize {
+        self.since_replan
+    }
+
     /// The state `steps` steps after `x` as the policy expects it: eq. (16) of the model
     /// linearised at `x` (exact ZOH), driven by the commands the plan in force gives along the
-    /// way (eq. 21, no chattering filter); and the last of those commands. What the planner
-    /// schedule plans from, so that a plan adopted `steps` later starts where the state is.
+    /// way (eq. 21, no chattering filter); and the last of those commands. `u_prev` and `age`
+    /// are [`ZonoReach::last_command`] and [`ZonoReach::since_replan`] as they were before the
+    /// control step at `x` (so the prediction can run after that step, off the control path).
+    /// What the planner schedule plans from, so that a plan adopted `steps` later starts where
+    /// the state is.
     ///
     /// # Errors
     /// [`PolicyError`] from the linearisation, the discretisation or a query.
-    pub fn predict(&self, x: D::State, steps: usize) -> Result<(D::State, f64), PolicyError> {
+    pub fn predict(
+        &self,
+        x: D::State,
+        u_prev: f64,
+        age: usize,
+        steps: usize,
+    ) -> Result<(D::State, f64), PolicyError> {
         if !x.is_finite() {
             return Err(PolicyError::NonFiniteState);
         }
         let lin = self
             .dynamics
-            .linearize(x, self.last_u)
+            .linearize(x, u_prev)
             .map_err(PolicyError::Model)?;
         let model = discretize(&lin, self.dt).map_err(PolicyError::Discretize)?;
-        let (mut xp, mut u) = (x, self.last_u);
+        let (mut xp, mut u) = (x, u_prev);
         for i in 0..steps {
-            u = self.raw_command(xp, self.since_replan + i, u)?.0;
+            u = self.raw_command(xp, age + i, u)?.0;
             xp = self.dynamics.wrap_state(model.step(xp, u));
         }
         if !xp.is_finite() {

@@ -133,6 +133,7 @@ fn serve<V: Vector>(
         counts,
         activate,
         capacity: ALLOC.capacity(),
+        thread_counts: zonoreach_controller::alloc::thread_counts,
     };
     node::run(policy, &mut port, cfg, alloc).map_err(|e| e.message(&args.scenario, &args.run_id))
 }
@@ -162,6 +163,7 @@ fn main() -> ExitCode {
             // waits for each at its adoption step (deterministic), realtime never waits.
             let mode = PlanningMode::Thread {
                 wait: args.mode == Mode::Lockstep,
+                thread_counts: Some(zonoreach_controller::alloc::thread_counts),
                 rt: args.planner_rt,
             };
             let mut p = harness::build_with(d, &cfg, args.policy, mode)?;

@@ -430,8 +430,14 @@ fn step_loop<D: Dynamics>(
                     args.timeout.as_millis()
                 ));
             }
-            let wait = if realtime {
-                (deadline - now).min(Duration::from_micros(50))
+            let wait = if realtime && answer.is_some() {
+                // Answered on time: nothing more is due before the deadline (a repeat of the
+                // answer is read at the next drain), so sleep through to it instead of polling.
+                deadline.saturating_duration_since(now)
+            } else if realtime {
+                deadline
+                    .saturating_duration_since(now)
+                    .min(Duration::from_micros(50))
             } else {
                 Duration::from_micros(10)
             };

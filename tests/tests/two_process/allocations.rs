@@ -3,7 +3,8 @@
 use super::*;
 
 /// The no-alloc claim over long runs: a target ball too small to enter keeps every scenario's
-/// controller cycling until the time limit (a longer control horizon keeps the test short).
+/// controller cycling until the time limit (a longer control horizon keeps the test short);
+/// with the planner schedule, on both the control and the planning thread.
 #[test]
 fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
     let d = temp_dir("long");
@@ -11,6 +12,15 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
         (
             "double-integrator",
             vec!["time_limit=12", "zonoreach.n_c=25", "target=[60.0,0.0]"],
+        ),
+        (
+            "double-integrator",
+            vec![
+                "time_limit=12",
+                "zonoreach.n_c=25",
+                "target=[60.0,0.0]",
+                "zonoreach.replan=planner",
+            ],
         ),
         ("pendulum", vec!["time_limit=15", "zonoreach.n_c=25"]),
         (
@@ -22,8 +32,14 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
             vec!["time_limit=12", "zonoreach.n_c=40", "target=[30.0,0.0,0.0]"],
         ),
     ] {
-        let id = run_id(&format!("long-{scenario}"));
-        let out = d.join(scenario);
+        let planner = extra.contains(&"zonoreach.replan=planner");
+        let label = if planner {
+            format!("{scenario}-planner")
+        } else {
+            scenario.to_owned()
+        };
+        let id = run_id(&format!("long-{label}"));
+        let out = d.join(&label);
         let mut args = vec![
             "run",
             scenario,
@@ -44,8 +60,16 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
         assert_eq!(s["status"], "time_limit", "{scenario}: {}", s["message"]);
         let cycles = s["cycles_after_init"].as_u64().unwrap();
         assert!(cycles >= 1000, "{scenario}: only {cycles} cycles");
-        assert_eq!(s["allocations_after_init"], 0, "{scenario}");
-        assert_eq!(s["pool_fallbacks_after_init"], 0, "{scenario}");
+        assert_eq!(s["allocations_after_init"], 0, "{label}");
+        assert_eq!(s["control_thread_allocations_after_init"], 0, "{label}");
+        if planner {
+            assert_eq!(s["planner"]["planner_thread_allocations"], 0, "{label}");
+            assert!(
+                s["planner"]["plans_adopted"].as_u64().unwrap() >= 40,
+                "{label}"
+            );
+        }
+        assert_eq!(s["pool_fallbacks_after_init"], 0, "{label}");
         let pool = s["pool_allocations_after_init"].as_u64().unwrap();
         assert!(
             pool >= cycles && pool <= cycles + 4,
@@ -53,7 +77,7 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
         );
         assert!(s["pool_high_water"].as_u64().unwrap() <= 2);
         println!(
-            "{scenario}: {cycles} cycles, 0 heap allocations, {} pool blocks (high water {})",
+            "{label}: {cycles} cycles, 0 heap allocations, {} pool blocks (high water {})",
             s["pool_allocations_after_init"], s["pool_high_water"]
         );
         assert_clean(&id);
