@@ -240,10 +240,12 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 20.0,
                 model: model(1.0),
-                // Planner: a 21^3 replan takes 45-60 ms, so 8 periods (80 ms) of the 10 (6, 8 and
-                // 10 reach at 1.72, 1.72, 1.73 s in lockstep).
+                // Planner: a 21^3 replan takes 40-50 ms at the median but up to 93 ms on this
+                // machine; with 8 periods (80 ms) 2 of 20 realtime runs had a late plan, so all
+                // 10 periods of n_c (8, 9 and 10 reach at 1.72, 1.72, 1.73 s in lockstep;
+                // inline 1.73 s).
                 zonoreach: ZonoReachSettings {
-                    plan_delay: 8,
+                    plan_delay: 10,
                     ..zr(40, 10, 0.05)
                 },
             },

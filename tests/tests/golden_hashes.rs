@@ -146,7 +146,8 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "3cafaefbac8f0960834e20567f7bc043a9a23456506f61f62c08f6386be67d41",
     ),
     // The planner schedule (issue 13), recorded at d2b955a, before plans were adopted and
-    // requested after the publish: the move changed no result.
+    // requested after the publish: the move changed no result. (The Dubins rows name the
+    // plan delay they were recorded with, 8: the preset's is 10 since.)
     (
         "double-integrator",
         "zonoreach",
@@ -194,7 +195,11 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "dubins",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.plan_delay=8",
+        ],
         "6f1900a4df27774a6cd006c3507217e3fce73ce3699423c11ce207e0e67c52ff",
     ),
     (
@@ -204,13 +209,18 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
             "zonoreach.plan_from=newest",
+            "zonoreach.plan_delay=8",
         ],
         "63a432396148bc0cd2fb9b2e8bf16c737c333487ae4d9bd33b44919f1baf28c1",
     ),
     (
         "dubins",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=exact",
+            "zonoreach.plan_delay=8",
+        ],
         "11d62a1173a371e317033e62cea6005fcb4f7902226c29dc625c1f32fe96270d",
     ),
     (
