@@ -54,8 +54,9 @@ fn count_thread(pool: bool) {
     });
 }
 
-/// The calling thread's allocations through the process's [`PoolAlloc`] so far: (heap, pool).
-/// Zero in a process whose global allocator is not a `PoolAlloc`.
+/// The calling thread's allocations through any [`PoolAlloc`] so far: (heap, pool). In the
+/// controller process, whose global allocator is one, every allocation of the thread; zero in
+/// a process whose global allocator is not a `PoolAlloc`.
 #[must_use]
 pub fn thread_counts() -> (u64, u64) {
     THREAD_COUNTS.try_with(Cell::get).unwrap_or((0, 0))

@@ -252,6 +252,10 @@ where
             if reached {
                 out.status = Status::Reached;
                 out.time_to_reach = Some(t);
+            } else if let Some(e) = policy.take_fault() {
+                // A planner fault found after the last publish.
+                out.status = Status::Error;
+                out.message = Some(e.message(t));
             }
             break;
         }

@@ -67,8 +67,8 @@ pub enum ActError {
     PlannerStuck {
         /// Steps late (realtime).
         late_steps: u64,
-        /// How long lockstep waited (ms); 0 in realtime.
-        waited_ms: u64,
+        /// How long lockstep waited (ms); `None` in realtime.
+        waited_ms: Option<u64>,
     },
 }
 
@@ -87,13 +87,16 @@ impl ActError {
                  come, the run ends"
             ),
             Self::PlannerStuck {
-                waited_ms: 0,
+                waited_ms: None,
                 late_steps,
             } => format!(
                 "the planning thread is stuck: its plan is {late_steps} steps late at t = \
                  {t:.2} s, later than the FRT horizon (zonoreach.k); the run ends"
             ),
-            Self::PlannerStuck { waited_ms, .. } => format!(
+            Self::PlannerStuck {
+                waited_ms: Some(waited_ms),
+                ..
+            } => format!(
                 "the planning thread is stuck: lockstep waited {waited_ms} ms for the plan due \
                  at t = {t:.2} s; the run ends"
             ),
@@ -125,8 +128,14 @@ pub trait Feedback<V: Vector> {
     fn step_allocates(&self) -> bool;
     /// Work for after the command was published, before the next state: off the control
     /// path (ZonoReach's planner schedule adopts and requests plans here). A failure is
-    /// returned by the next [`Feedback::act`].
+    /// returned by the next [`Feedback::act`], or by [`Feedback::take_fault`] if the run ends
+    /// first.
     fn after_publish(&mut self) {}
+    /// A failure found by [`Feedback::after_publish`] that no act returned yet (the run ended
+    /// first: the loop reports it unless the target was reached).
+    fn take_fault(&mut self) -> Option<ActError> {
+        None
+    }
     /// Every re-solve of a baseline: (t, solver status, iterations); empty for ZonoReach.
     fn solves(&self) -> &[(f64, SolveStatus, u32)] {
         &[]
@@ -432,6 +441,9 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             unreachable: info.unreachable.is_some(),
         })
     }
+    fn take_fault(&mut self) -> Option<ActError> {
+        self.planning.as_mut().and_then(|p| p.fault.take())
+    }
     fn after_publish(&mut self) {
         let next = self.policy.steps();
         let Some(p) = &mut self.planning else {
@@ -477,11 +489,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                 // the planner is stuck.
                 p.fault = Some(ActError::PlannerStuck {
                     late_steps: next - at,
-                    waited_ms: if p.wait {
-                        p.source.max_wait().as_millis() as u64
-                    } else {
-                        0
-                    },
+                    waited_ms: p.wait.then(|| p.source.max_wait().as_millis() as u64),
                 });
             }
         }

@@ -202,16 +202,18 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         self.rejected
     }
 
-    /// Realtime: records the receipt of state `seq` for the plant's schedule. The plant
+    /// Realtime: records the receipt of state `seq` for the plant's schedule (only receipts
+    /// caught by polling, within one poll interval of the state's arrival). The plant
     /// publishes state k at start + k dt (absolute deadlines), so `receipt - k dt` is the
-    /// schedule's start plus this state's delay; the smallest value seen is the best estimate
-    /// of the start, and never later than it (a receipt never precedes its publish).
+    /// schedule's start plus this state's delay (IPC and the poll interval): never earlier
+    /// than the start, and the smallest value seen is the best estimate, later than the start
+    /// by the smallest delay (tens of µs, well inside [`SCHEDULE_GUARD`]).
     fn observe_schedule(&mut self, seq: u64) {
         if self.mode != Mode::Realtime {
             return;
         }
         let now = Instant::now();
-        let Some(start) = now.checked_sub(self.period.mul_f64(seq as f64)) else {
+        let Some(start) = self.since_start(seq).and_then(|d| now.checked_sub(d)) else {
             return;
         };
         if self.schedule_start.is_none_or(|s| start < s) {
@@ -219,16 +221,24 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         }
     }
 
+    /// `seq` periods, if a `Duration` holds it.
+    fn since_start(&self, seq: u64) -> Option<Duration> {
+        Duration::try_from_secs_f64(self.period.as_secs_f64() * seq as f64).ok()
+    }
+
     /// Realtime: when to start polling for the state after the last one received (a guard of
     /// [`SCHEDULE_GUARD`], at most a quarter period, before it is due); `None` before the
-    /// first state or in lockstep, where the next state follows the command at once.
+    /// first state, in lockstep (where the next state follows the command at once) and where
+    /// the arithmetic would overflow (absurd periods or sequence numbers: then it polls).
     fn next_due(&self) -> Option<Instant> {
         let (start, last) = (self.schedule_start?, self.last_seq?);
         if self.period.is_zero() {
             return None;
         }
         let guard = SCHEDULE_GUARD.min(self.period / 4);
-        (start + self.period.mul_f64((last + 1) as f64)).checked_sub(guard)
+        start
+            .checked_add(self.since_start(last.checked_add(1)?)?)?
+            .checked_sub(guard)
     }
 
     /// Lists the run's nodes: is the plant still there?
@@ -271,10 +281,14 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
             let early = due
                 .saturating_duration_since(t_wait)
                 .min(Duration::from_millis(50));
-            if !early.is_zero() && self.node.wait(early).is_err() {
+            if !early.is_zero() && endpoint::wait(self.node, early).is_err() {
                 return Ok(Incoming::Interrupted);
             }
         }
+        // Whether a drain of the queue has come up empty in this receive: a state found after
+        // that arrived within one poll interval (its receipt times the plant's schedule), one
+        // found at once may have waited for any time (it does not).
+        let mut polled_empty = false;
         loop {
             // The next valid state (realtime: the newest one).
             let mut newest = None;
@@ -287,7 +301,9 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                 }
                 match ipc::check_state(&st, self.system, n, self.last_seq) {
                     Ok(()) => {
-                        self.observe_schedule(st.header.seq);
+                        if polled_empty {
+                            self.observe_schedule(st.header.seq);
+                        }
                         self.last_seq = Some(st.header.seq);
                         self.last_state = Some(st);
                         newest = Some(st);
@@ -311,6 +327,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     Incoming::State { seq, x }
                 });
             }
+            polled_empty = true;
             let now = Instant::now();
             if now > next_check {
                 // The node list allocates; it runs only while the plant is silent, so its
@@ -325,7 +342,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     rejected: self.rejected,
                 });
             }
-            if self.node.wait(Duration::from_micros(10)).is_err() {
+            if endpoint::wait(self.node, Duration::from_micros(10)).is_err() {
                 return Ok(Incoming::Interrupted);
             }
         }

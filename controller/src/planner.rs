@@ -270,12 +270,23 @@ impl<D: Dynamics, B> PlanSource<D, B> for Threaded<D, B> {
     }
 }
 
+/// How long dropping a [`Threaded`] waits for its thread to finish the plan it is making.
+pub const JOIN_WAIT: Duration = Duration::from_secs(1);
+
 impl<D: Dynamics, B> Drop for Threaded<D, B> {
     fn drop(&mut self) {
-        // Closing the request channel ends the thread's loop.
+        // Closing the request channel ends the thread's loop after the plan in progress. A
+        // stuck thread is not waited for past JOIN_WAIT: it is detached (the process's exit
+        // ends it), so a stuck planner cannot keep the controller from writing its report.
         drop(self.requests.take());
         if let Some(t) = self.thread.take() {
-            let _ = t.join();
+            let deadline = Instant::now() + JOIN_WAIT;
+            while !t.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            if t.is_finished() {
+                let _ = t.join();
+            }
         }
     }
 }

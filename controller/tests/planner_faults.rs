@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 use zonoreach_controller::closed_loop::{InProcess, Outcome, RunLog, Status, control_loop};
 use zonoreach_controller::harness::{Feedback, ZonoReachFeedback};
-use zonoreach_controller::planner::{BoxedPlan, Made, PlanSource, Threaded};
+use zonoreach_controller::planner::{BoxedPlan, MAX_WAIT, Made, PlanSource, Threaded};
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::model::DoubleIntegrator;
 use zonoreach_core::policy::{Planner, PolicyError};
@@ -32,10 +32,12 @@ fn model(cfg: &ScenarioConfig) -> DoubleIntegrator {
     DoubleIntegrator::new(cfg.model.u_max).expect("the scenario's model")
 }
 
-/// The policy over a planning thread that runs `make` for each request.
+/// The policy over a planning thread that runs `make` for each request; lockstep (`wait`)
+/// waits at most `max_wait` for a plan.
 fn threaded<F>(
     cfg: &ScenarioConfig,
     wait: bool,
+    max_wait: Duration,
     make: impl FnOnce(Planner<DoubleIntegrator, MAX_FRT_STEPS>) -> F,
 ) -> Policy
 where
@@ -50,8 +52,7 @@ where
         + 'static,
 {
     ZonoReachFeedback::with_source(model(cfg), cfg, Brt::new(), Brt::new(), |planner| {
-        let t = Threaded::start_with(make(planner), || {}, None)?
-            .with_max_wait(Duration::from_millis(200));
+        let t = Threaded::start_with(make(planner), || {}, None)?.with_max_wait(max_wait);
         Ok((Box::new(t) as Box<dyn PlanSource<_, _>>, wait))
     })
     .expect("the policy starts")
@@ -71,7 +72,7 @@ fn a_planning_thread_that_stalls_ends_a_lockstep_run_naming_the_planner() {
     let cfg = config();
     let release = Arc::new(AtomicBool::new(false));
     let held = Arc::clone(&release);
-    let mut policy = threaded(&cfg, true, move |planner| {
+    let mut policy = threaded(&cfg, true, Duration::from_millis(200), move |planner| {
         let mut n = 0;
         move |plan: &mut _, x, u, step, id| {
             n += 1;
@@ -83,7 +84,6 @@ fn a_planning_thread_that_stalls_ends_a_lockstep_run_naming_the_planner() {
         }
     });
     let out = run(&mut policy, &cfg);
-    release.store(true, Ordering::Relaxed);
     assert_eq!(out.status, Status::Error, "{out:?}");
     let msg = out.message.clone().unwrap_or_default();
     assert!(
@@ -93,12 +93,24 @@ fn a_planning_thread_that_stalls_ends_a_lockstep_run_naming_the_planner() {
     // The first request was adopted, the second one never came.
     let stats = policy.planner_stats().expect("planner figures");
     assert_eq!((stats.plans_requested, stats.plans_adopted), (2, 1));
+    // Dropping the policy does not wait for the stuck thread past its bound (the controller
+    // must still write its report).
+    let t0 = std::time::Instant::now();
+    drop(policy);
+    let took = t0.elapsed();
+    release.store(true, Ordering::Relaxed);
+    assert!(
+        took < zonoreach_controller::planner::JOIN_WAIT + Duration::from_secs(5),
+        "drop took {took:?}"
+    );
 }
 
 #[test]
 fn a_planning_thread_that_panics_ends_the_run_naming_the_planner() {
     let cfg = config();
-    let mut policy = threaded(&cfg, true, |planner| {
+    // The thread's end is seen at once (its channel closes), however long its unwinding and
+    // backtrace take: no bound of the wait is involved.
+    let mut policy = threaded(&cfg, true, MAX_WAIT, |planner| {
         let mut n = 0;
         move |plan: &mut _, x, u, step, id| {
             n += 1;
@@ -118,7 +130,7 @@ fn failed_plans_keep_the_previous_plan_and_are_counted_by_reason() {
     let cfg = config();
     let failed = Arc::new(AtomicU64::new(0));
     let seen = Arc::clone(&failed);
-    let mut policy = threaded(&cfg, true, move |planner| {
+    let mut policy = threaded(&cfg, true, MAX_WAIT, move |planner| {
         let mut n = 0;
         move |plan: &mut _, x, u, step, id| {
             n += 1;

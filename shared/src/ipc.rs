@@ -389,9 +389,12 @@ mod tests {
 /// [`prefix`]`(R)` = `zr_<R>_`, so a run's leftovers can be found and removed without touching
 /// any other iceoryx2 user on the host, and two rigs on one host never see each other.
 pub mod endpoint {
+    use core::sync::atomic::{AtomicBool, Ordering};
+    use core::time::Duration;
     use iceoryx2::node::NodeView;
     use iceoryx2::prelude::*;
     use std::path::{Path as StdPath, PathBuf};
+    use std::sync::{Arc, OnceLock};
 
     /// The iceoryx2 file prefix of run `run_id`: `zr_<run_id>_`.
     #[must_use]
@@ -523,8 +526,9 @@ pub mod endpoint {
         }
     }
 
-    /// A node named `name` in the domain of `cfg` that turns SIGINT/SIGTERM into `node.wait`
-    /// errors (so the process can drop its ports and node before it exits).
+    /// A node named `name` in the domain of `cfg`, with the process's termination flag
+    /// registered ([`wait`]): SIGINT, SIGTERM and SIGHUP end the process's waits, so it can
+    /// write its report and drop its ports and node before it exits.
     ///
     /// # Errors
     /// The iceoryx2 error, as text.
@@ -532,12 +536,57 @@ pub mod endpoint {
         let name: NodeName = name
             .try_into()
             .map_err(|e| format!("node name {name}: {e:?}"))?;
-        NodeBuilder::new()
+        let node = NodeBuilder::new()
             .name(&name)
             .config(cfg)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
-            .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))
+            .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))?;
+        // After the node, whose handlers (iceoryx2 catches SIGINT and SIGTERM, and also
+        // SIGCONT, SIGURG, SIGTSTP, SIGUSR1, ... only to interrupt its sleep) are then chained
+        // behind ours.
+        termination_flag();
+        Ok(node)
+    }
+
+    /// The process's termination flag, set by SIGINT, SIGTERM or SIGHUP and by nothing else
+    /// (registered on first use).
+    fn termination_flag() -> &'static AtomicBool {
+        static FLAG: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+        FLAG.get_or_init(|| {
+            let flag = Arc::new(AtomicBool::new(false));
+            for sig in [
+                signal_hook::consts::SIGINT,
+                signal_hook::consts::SIGTERM,
+                signal_hook::consts::SIGHUP,
+            ] {
+                if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&flag)) {
+                    eprintln!("warning: cannot handle signal {sig}: {e}");
+                }
+            }
+            flag
+        })
+    }
+
+    /// A wait ended by a termination request (SIGINT, SIGTERM, SIGHUP).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct Terminated;
+
+    /// Sleeps for `d` on `node`; ends early, with [`Terminated`], only for a termination
+    /// request. Any other signal (SIGCONT after the process was stopped and continued, SIGURG,
+    /// SIGCHLD, ...) only cuts the sleep short, which then ends normally. (iceoryx2's own
+    /// `Node::wait` reports every interrupted sleep as an error, and keeps only the last
+    /// signal, so a SIGCONT right after a SIGTERM would hide it: the flag does not.)
+    ///
+    /// # Errors
+    /// [`Terminated`].
+    pub fn wait(node: &Node<ipc::Service>, d: Duration) -> Result<(), Terminated> {
+        let r = node.wait(d);
+        let flag = termination_flag().load(Ordering::Relaxed);
+        if flag || matches!(r, Err(iceoryx2::node::NodeWaitFailure::TerminationRequest)) {
+            return Err(Terminated);
+        }
+        Ok(())
     }
 
     /// An opened publish-subscribe service of the contract.

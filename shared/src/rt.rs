@@ -2,6 +2,16 @@
 //! (no privilege, RT throttling) is a warning, not an error; a request that cannot be valid (a
 //! CPU that does not exist, a priority out of range) is an error before anything starts.
 
+/// Restores the default action of SIGPIPE (the Rust runtime ignores it, so a write to a closed
+/// pipe is an error and `println!` panics): a write to a closed stdout then ends the process
+/// quietly, as it ends `yes` or `cat` in `... | head -1`.
+pub fn die_on_broken_pipe() {
+    // SAFETY: installing the default disposition for SIGPIPE has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// Checks that CPU `cpu` exists.
 ///
 /// # Errors
@@ -27,6 +37,9 @@ pub fn check_cpu(cpu: usize) -> Result<(), String> {
 /// The CPU does not exist.
 pub fn pin(cpu: usize) -> Result<(), String> {
     check_cpu(cpu)?;
+    if let Some(m) = current_mask() {
+        let _ = ORIGINAL_MASK.set(m);
+    }
     // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < 1024.
     let ok = unsafe {
         let mut set: libc::cpu_set_t = core::mem::zeroed();
@@ -42,24 +55,31 @@ pub fn pin(cpu: usize) -> Result<(), String> {
     Ok(())
 }
 
-/// Lets the calling thread run on every online CPU (undoes an inherited pin); warns if refused.
-pub fn unpin() {
-    // SAFETY: sysconf has no preconditions.
-    let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
-    let n = usize::try_from(online)
-        .unwrap_or(1)
-        .clamp(1, libc::CPU_SETSIZE as usize);
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes inside it for cpu < 1024.
-    let ok = unsafe {
+/// The CPU mask of the thread that first called [`pin`], from before it pinned itself: what
+/// [`unpin`] restores (the process's mask, e.g. a `taskset` of the whole process).
+static ORIGINAL_MASK: std::sync::OnceLock<libc::cpu_set_t> = std::sync::OnceLock::new();
+
+fn current_mask() -> Option<libc::cpu_set_t> {
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; sched_getaffinity writes at most its size.
+    unsafe {
         let mut set: libc::cpu_set_t = core::mem::zeroed();
-        for cpu in 0..n {
-            libc::CPU_SET(cpu, &mut set);
-        }
-        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0
+        (libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) == 0)
+            .then_some(set)
+    }
+}
+
+/// Undoes an inherited pin: the calling thread gets the CPU mask the process had before any
+/// thread of it was pinned ([`pin`]); nothing to do if none was. Warns if refused.
+pub fn unpin() {
+    let Some(set) = ORIGINAL_MASK.get() else {
+        return;
     };
+    // SAFETY: a valid cpu_set_t read by sched_getaffinity.
+    let ok =
+        unsafe { libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), set) == 0 };
     if !ok {
         eprintln!(
-            "warning: cannot allow every CPU: {}; continuing with the inherited affinity",
+            "warning: cannot restore the CPU mask: {}; continuing with the inherited affinity",
             std::io::Error::last_os_error()
         );
     }
@@ -200,7 +220,8 @@ impl RtOptions {
 
     /// Applies the options to the calling thread only, a planning thread made by a thread that
     /// may be pinned and under SCHED_FIFO (a new thread inherits both). What is not given is
-    /// reset rather than inherited: no `cpu` allows every online CPU, no `priority` is
+    /// reset rather than inherited: no `cpu` restores the process's CPU mask from before the
+    /// pin ([`unpin`]), no `priority` is
     /// SCHED_BATCH (the thread is CPU-bound: it never preempts the control thread on a wake-up,
     /// and the control thread's wake-ups preempt it).
     ///

@@ -251,6 +251,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &["zonoreach.replan=planner", "zonoreach.brt=exact"],
         "bcd22511f275e394d463a4cf34e5d91e843c450fe0a1d77f60973ea1b3763b8f",
     ),
+    // The Dubins preset's plan delay of 10, recorded when it changed from 8.
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        "f26e5ca15524ba09358011a656478c1618c3c410704d08c13dfdaceea0262659",
+    ),
 ];
 
 fn config(scenario: &str, overrides: &[&str]) -> ScenarioConfig {

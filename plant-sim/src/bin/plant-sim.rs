@@ -259,7 +259,7 @@ fn run<D: Dynamics>(
                 args.run_id
             ));
         }
-        node.wait(Duration::from_millis(1))
+        endpoint::wait(node, Duration::from_millis(1))
             .map_err(|_| "terminated while waiting for the controller".to_string())?;
     }
     let status = step_loop(&rig, &mut plant, cfg, args, &mut log, max_steps)?;
@@ -441,7 +441,7 @@ fn step_loop<D: Dynamics>(
             } else {
                 Duration::from_micros(10)
             };
-            if rig.node.wait(wait).is_err() {
+            if endpoint::wait(rig.node, wait).is_err() {
                 let (u, safe) = if realtime {
                     (held, safe_last)
                 } else {

@@ -61,7 +61,6 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
         let cycles = s["cycles_after_init"].as_u64().unwrap();
         assert!(cycles >= 1000, "{scenario}: only {cycles} cycles");
         assert_eq!(s["allocations_after_init"], 0, "{label}");
-        assert_eq!(s["control_thread_allocations_after_init"], 0, "{label}");
         if planner {
             assert_eq!(s["planner"]["planner_thread_allocations"], 0, "{label}");
             assert!(

@@ -401,3 +401,128 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Sends `sig` to `pid` (a child of the launcher under test).
+fn kill(pid: u32, sig: i32) {
+    // SAFETY: kill has no memory preconditions; the pid is a live child of this test's launcher.
+    let r = unsafe { libc::kill(pid as libc::pid_t, sig) };
+    assert_eq!(r, 0, "kill({pid}, {sig})");
+}
+
+#[test]
+fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run() {
+    // Only a termination request (SIGINT, SIGTERM, SIGHUP) may end a run: a process stopped
+    // and continued (a debugger, Ctrl-Z and fg), or a lone SIGCONT, SIGURG or SIGUSR1 (which
+    // iceoryx2 catches), must not. In lockstep the run is then still `simulate`'s bit for bit.
+    let d = temp_dir("harmless-signals");
+    // Long enough that both processes are still running when the last signal is sent.
+    for (mode, limit) in [("lockstep", "time_limit=10"), ("realtime", "time_limit=3")] {
+        let set = ["--set", limit, "--set", "target=[40.0,0.0,0.0]"];
+        let run = run_id(&format!("harmless-{mode}"));
+        let out = d.join(mode);
+        let mut args = vec![
+            "run",
+            "dubins",
+            "--mode",
+            mode,
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend(set);
+        let launcher = Proc::start("zonoreach", &args);
+        {
+            let peer = Peer::new("observer", &run);
+            let sub = peer
+                .state_service(&run)
+                .subscriber_builder()
+                .create()
+                .unwrap();
+            watch(&sub, "the run under way", &|s| s.header.seq >= 20);
+        }
+        let plant = find_pid("plant-sim", &run).unwrap();
+        let controller = find_pid("controller", &run).unwrap();
+        for pid in [plant, controller] {
+            kill(pid, libc::SIGSTOP);
+            std::thread::sleep(Duration::from_millis(200));
+            kill(pid, libc::SIGCONT);
+            for sig in [libc::SIGCONT, libc::SIGURG, libc::SIGUSR1, libc::SIGCHLD] {
+                std::thread::sleep(Duration::from_millis(20));
+                kill(pid, sig);
+            }
+        }
+        let o = launcher.wait(Duration::from_secs(60));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{mode}: {err}");
+        let s: Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(s["status"], "time_limit", "{mode}: {s}");
+        assert!(!err.contains("terminated by a signal"), "{mode}: {err}");
+        if mode == "lockstep" {
+            let mut sim = vec![
+                "simulate",
+                "dubins",
+                "--out",
+                out.to_str().unwrap(),
+                "--json",
+            ];
+            sim.extend(set);
+            let (ok, sim, e) = zonoreach(&sim);
+            assert!(ok, "{e}");
+            assert_eq!(s["trajectory_sha256"], sim["trajectory_sha256"]);
+        } else {
+            // The stopped controller let the plant hold, then apply the safe command.
+            assert!(s["ipc"]["periods_missed"].as_u64().unwrap() >= 10, "{s}");
+        }
+        assert_clean(&run);
+    }
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn sighup_to_the_launcher_stops_both_children_like_sigterm() {
+    let run = run_id("sighup");
+    let d = temp_dir("sighup");
+    let out = d.join("out");
+    let launcher = Proc::start(
+        "zonoreach",
+        &[
+            "run",
+            "dubins",
+            "--mode",
+            "realtime",
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    {
+        let peer = Peer::new("observer", &run);
+        let sub = peer
+            .state_service(&run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
+    }
+    let children: Vec<u32> = ["plant-sim", "controller"]
+        .iter()
+        .map(|n| find_pid(n, &run).unwrap())
+        .collect();
+    launcher.signal(libc::SIGHUP);
+    let o = launcher.wait(Duration::from_secs(15));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("interrupted by SIGHUP"), "{err}");
+    for pid in children {
+        assert!(!alive(pid), "child {pid} still running");
+    }
+    assert_eq!(
+        json_file(&out.join("summary.json"))["status"],
+        "interrupted"
+    );
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -64,9 +64,9 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         // reported, README).
         if run["step_allocates"] == false {
             assert_eq!(run["allocations_after_init"], 0, "{run}");
-            // Per thread too: the control thread, and the planning thread over its whole
-            // life after start-up (counted only in the controller process).
-            assert_eq!(run["control_thread_allocations_after_init"], 0, "{run}");
+            // The planning thread over its whole life after start-up, which the process's
+            // figure (the steady-state window) does not cover (counted only in the
+            // controller process).
             if !run["planner"].is_null() {
                 assert_eq!(run["planner"]["planner_thread_allocations"], 0, "{run}");
                 assert!(sim["planner"]["planner_thread_allocations"].is_null());

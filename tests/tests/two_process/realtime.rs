@@ -216,7 +216,6 @@ fn realtime_with_no_late_plan_and_no_missed_period_is_the_lockstep_trajectory() 
         assert!(ok, "{err}");
         assert_clean(&id);
         assert_eq!(rt["allocations_after_init"], 0, "{rt}");
-        assert_eq!(rt["control_thread_allocations_after_init"], 0, "{rt}");
         assert_eq!(rt["planner"]["planner_thread_allocations"], 0, "{rt}");
         let clean = rt["planner"]["plans_late"] == 0
             && rt["missed_deadlines"] == 0

@@ -53,6 +53,9 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // `zonoreach run ... --json | head -1`: a closed stdout ends the process quietly, as it
+    // does any other producer of a pipe (the files are written before anything is printed).
+    zonoreach_shared::rt::die_on_broken_pipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Brt(args) => brt::run(args),

@@ -2,7 +2,7 @@
 //! next to this binary) as children that talk over iceoryx2, supervises them, and writes the same
 //! trajectory.csv, summary.json and plot.svg as `zonoreach simulate`, plus the IPC figures.
 //!
-//! The launcher owns its children: when one fails it stops the other; on SIGINT or SIGTERM it
+//! The launcher owns its children: when one fails it stops the other; on SIGINT, SIGTERM or SIGHUP it
 //! stops both (SIGINT, then SIGTERM, then SIGKILL, each after a grace period), writes what the
 //! controller reported so far (complete files, written atomically) and exits non-zero. After
 //! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
@@ -227,7 +227,7 @@ fn merge_realtime(e: &mut Experiment, controller: &ControllerReport, plant: &Pla
 /// # Errors
 /// Bad configuration, missing binaries, a run id in use, an unwritable output directory (all
 /// before anything starts), a child process that failed (with its message), or an interruption
-/// by SIGINT/SIGTERM (after the children are stopped and the results so far written).
+/// by SIGINT/SIGTERM/SIGHUP (after the children are stopped and the results so far written).
 #[allow(clippy::too_many_lines)]
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     use std::sync::Arc;
@@ -236,9 +236,13 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
 
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
-    // Catch SIGINT/SIGTERM from the start, so that no child is ever left behind.
+    // Catch SIGINT/SIGTERM/SIGHUP from the start, so that no child is ever left behind.
     let term = Arc::new(AtomicUsize::new(0));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+    for sig in [
+        signal_hook::consts::SIGINT,
+        signal_hook::consts::SIGTERM,
+        signal_hook::consts::SIGHUP,
+    ] {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
     let (set, config) = args.scenario.load()?;
@@ -381,10 +385,10 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let failure = loop {
         let sig = term.load(Ordering::Relaxed);
         if sig != 0 {
-            interrupted = Some(if sig == libc::SIGINT as usize {
-                "SIGINT"
-            } else {
-                "SIGTERM"
+            interrupted = Some(match sig as i32 {
+                libc::SIGINT => "SIGINT",
+                libc::SIGHUP => "SIGHUP",
+                _ => "SIGTERM",
             });
             stop(&mut plant, grace);
             stop(&mut controller, grace);
@@ -552,6 +556,18 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if let Some(sig) = interrupted {
         return Err(format!(
             "interrupted by {sig}: both processes stopped; the results so far are in {}",
+            dir.display()
+        )
+        .into());
+    }
+    if e.outcome.status == Status::Error {
+        // As `simulate`: a run that ended in an error fails, with the cause, after its files.
+        return Err(format!(
+            "{}; the results so far are in {}",
+            e.outcome
+                .message
+                .as_deref()
+                .unwrap_or("the run ended with an error"),
             dir.display()
         )
         .into());
