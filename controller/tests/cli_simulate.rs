@@ -213,3 +213,90 @@ fn bad_input_fails_before_any_work_and_leaves_nothing() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("output directory"));
 }
+
+/// The three result files of a directory (missing ones as empty).
+fn result_files(dir: &std::path::Path) -> Vec<Vec<u8>> {
+    ["trajectory.csv", "plot.svg", "summary.json"]
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap_or_default())
+        .collect()
+}
+
+/// Names starting with a dot in `dir` (temporaries), but `keep`.
+fn temporaries(dir: &std::path::Path, keep: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with('.') && n != keep)
+        .collect()
+}
+
+/// After a complete result, a second run whose files cannot be written leaves the first
+/// result as it was (no mix of old and new files), no temporary file, and names the file.
+fn second_run_fails_cleanly(d: &std::path::Path, keep: &str) {
+    let longer = [
+        "--set",
+        "target=[60.0,0.0]",
+        "--set",
+        "target_radius=0.0001",
+    ];
+    let before = result_files(d);
+    let dir = d.to_path_buf();
+    let (ok, _, err) = simulate("double-integrator", &dir, &longer);
+    assert!(!ok, "the write must fail");
+    assert!(
+        err.contains("cannot write") && err.contains(&d.display().to_string()),
+        "{err}"
+    );
+    assert!(err.contains("no file of this result was written"), "{err}");
+    assert_eq!(
+        result_files(d),
+        before,
+        "the previous result must be intact"
+    );
+    let stray = temporaries(d, keep);
+    assert!(stray.is_empty(), "{stray:?}");
+}
+
+#[test]
+fn a_failed_write_keeps_the_previous_result_whole() {
+    // Injected: a directory where plot.svg's temporary file must go.
+    let d = out_dir("write-fail");
+    let (ok, _, err) = simulate("double-integrator", &d, &[]);
+    assert!(ok, "{err}");
+    std::fs::create_dir(d.join(".plot.svg.tmp")).unwrap();
+    second_run_fails_cleanly(&d, ".plot.svg.tmp");
+    std::fs::remove_dir_all(&d).unwrap();
+
+    // A real full disk: a 128 KiB tmpfs (the first result takes about 40 KiB, the second
+    // would need about 170 KiB), where the machine lets the test mount one (root).
+    let m = out_dir("full-disk");
+    std::fs::create_dir_all(&m).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=128k", "tmpfs"])
+        .arg(&m)
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !mounted {
+        println!(
+            "no tmpfs mount here (not root?): the full-disk case is covered by the injected failure only"
+        );
+        std::fs::remove_dir_all(&m).unwrap();
+        return;
+    }
+    let (ok, _, err) = simulate("double-integrator", &m, &[]);
+    let result = std::panic::catch_unwind(|| {
+        assert!(ok, "{err}");
+        second_run_fails_cleanly(&m, "");
+    });
+    let unmounted = Command::new("umount").arg(&m).status();
+    assert!(
+        unmounted.is_ok_and(|s| s.success()),
+        "umount {}",
+        m.display()
+    );
+    std::fs::remove_dir_all(&m).unwrap();
+    if let Err(p) = result {
+        std::panic::resume_unwind(p);
+    }
+}

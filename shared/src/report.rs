@@ -120,8 +120,24 @@ pub struct PlantReport {
 pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), String> {
     let text = serde_json::to_string(value).map_err(|e| format!("report {path}: {e}"))?;
     let tmp = format!("{path}.tmp");
-    std::fs::write(&tmp, text).map_err(|e| format!("cannot write --report {path}: {e}"))?;
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write --report {path}: {e}"))
+    let written = std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|e| {
+        // Nothing half-written is left behind.
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot write --report {path}: {e}")
+    })
+}
+
+/// Checks, before a run starts, that [`write_json`] will be able to write `path`: writes and
+/// removes its temporary file.
+///
+/// # Errors
+/// A message naming the file and the cause.
+pub fn check_writable(path: &str) -> Result<(), String> {
+    let tmp = format!("{path}.tmp");
+    std::fs::write(&tmp, b"")
+        .and_then(|()| std::fs::remove_file(&tmp))
+        .map_err(|e| format!("cannot write --report {path}: {e} (checked before the run)"))
 }
 
 /// Reads a report written by [`write_json`].

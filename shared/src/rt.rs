@@ -2,6 +2,35 @@
 //! (no privilege, RT throttling) is a warning, not an error; a request that cannot be valid (a
 //! CPU that does not exist, a priority out of range) is an error before anything starts.
 
+/// Asks the kernel to send SIGTERM to the calling process when its parent dies (Linux
+/// `PR_SET_PDEATHSIG`: a launcher killed by SIGKILL takes its children with it; SIGTERM ends
+/// their run like any termination request). Returns the parent's pid, to compare with
+/// [`parent_gone`] later; the parent may already have died before the call, which
+/// [`parent_gone`] then reports too.
+#[must_use]
+pub fn die_with_parent() -> i32 {
+    // SAFETY: getppid and prctl(PR_SET_PDEATHSIG) have no memory preconditions.
+    unsafe {
+        let parent = libc::getppid();
+        libc::prctl(
+            libc::PR_SET_PDEATHSIG,
+            libc::SIGTERM as libc::c_ulong,
+            0,
+            0,
+            0,
+        );
+        parent
+    }
+}
+
+/// Whether the parent whose pid [`die_with_parent`] returned is gone (the process was
+/// re-parented).
+#[must_use]
+pub fn parent_gone(parent: i32) -> bool {
+    // SAFETY: getppid has no preconditions.
+    unsafe { libc::getppid() != parent }
+}
+
 /// Restores the default action of SIGPIPE (the Rust runtime ignores it, so a write to a closed
 /// pipe is an error and `println!` panics): a write to a closed stdout then ends the process
 /// quietly, as it ends `yes` or `cat` in `... | head -1`.

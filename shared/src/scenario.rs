@@ -360,6 +360,37 @@ impl ScenarioConfig {
         pos("target_radius", self.target_radius)?;
         pos("dt", self.dt)?;
         pos("time_limit", self.time_limit)?;
+        // Sizes derived from settings are bounded: the run's logs are allocated up front.
+        if self.dt > MAX_DT {
+            return Err(err(
+                "dt",
+                format!(
+                    "{} s is longer than the longest sampling period, {MAX_DT} s",
+                    self.dt
+                ),
+            ));
+        }
+        let steps = self.time_limit / self.dt;
+        if steps > MAX_RUN_STEPS as f64 {
+            return Err(err(
+                "time_limit",
+                format!(
+                    "time_limit / dt = {} / {} = {steps:.3e} steps; a run has at most \
+                     {MAX_RUN_STEPS} (raise dt or lower time_limit)",
+                    self.time_limit, self.dt
+                ),
+            ));
+        }
+        if self.zonoreach.n_c > self.zonoreach.k {
+            return Err(err(
+                "zonoreach.n_c",
+                format!(
+                    "{} is longer than the FRT horizon zonoreach.k = {}: a plan would be used \
+                     past the tube it was made from",
+                    self.zonoreach.n_c, self.zonoreach.k
+                ),
+            ));
+        }
         pos("model.u_max", self.model.u_max)?;
         self.model_error_to_config()?;
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
@@ -428,6 +459,13 @@ impl ScenarioConfig {
     }
 }
 
+/// The most steps a run may have (`time_limit / dt`): its logs are allocated before the first
+/// step (about 100 bytes a step).
+pub const MAX_RUN_STEPS: u64 = 1_000_000;
+
+/// The longest sampling period (s).
+pub const MAX_DT: f64 = 60.0;
+
 /// The FRT capacity compiled into the controller (steps).
 pub const MAX_FRT_STEPS: usize = 128;
 
@@ -436,6 +474,10 @@ fn parse_value(text: &str) -> Result<toml::Value, String> {
     let doc = format!("v = {text}");
     match doc.parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").ok_or_else(|| "empty value".to_string()),
+        // 1e400: a number, too large for an f64 (not a bare word).
+        Err(_) if text.parse::<f64>().is_ok_and(f64::is_infinite) => Err(format!(
+            "{text} is out of the range of a 64-bit float (about 1.8e308); give a finite number"
+        )),
         Err(_)
             if !text.is_empty()
                 && text
@@ -521,6 +563,59 @@ mod tests {
         assert_eq!(
             from_file,
             ScenarioConfig::preset(SystemKind::DoubleIntegrator)
+        );
+    }
+
+    #[test]
+    fn a_number_too_large_for_an_f64_and_a_negative_damping_say_so() {
+        let e = ScenarioConfig::load("pendulum", None, &["time_limit=1e400".into()])
+            .expect_err("out of range")
+            .to_string();
+        assert!(e.contains("out of the range of a 64-bit float"), "{e}");
+        let e = ScenarioConfig::load("pendulum", None, &["model.damping=-5".into()])
+            .expect_err("negative")
+            .to_string();
+        assert!(e.contains("must be zero or positive"), "{e}");
+        assert!(ScenarioConfig::load("pendulum", None, &["model.damping=0".into()]).is_ok());
+    }
+
+    #[test]
+    fn sizes_derived_from_settings_are_bounded_and_named() {
+        let bad = |set: &[&str], field: &str, says: &str| {
+            let set: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
+            let e = ScenarioConfig::load("double-integrator", None, &set)
+                .expect_err("must be refused")
+                .to_string();
+            assert!(e.contains(field) && e.contains(says), "{set:?}: {e}");
+        };
+        // ~1e301 steps; 1e6 + 1 steps; a period of 1e300 s; n_c past the FRT horizon.
+        bad(&["dt=1e-300"], "time_limit", "at most 1000000");
+        bad(
+            &["dt=1e-5", "time_limit=10.00001"],
+            "time_limit",
+            "at most 1000000",
+        );
+        bad(&["dt=1e300"], "dt", "longest sampling period");
+        bad(
+            &["zonoreach.n_c=1000000000"],
+            "zonoreach.n_c",
+            "FRT horizon",
+        );
+        bad(&["zonoreach.n_c=51"], "zonoreach.n_c", "zonoreach.k = 50");
+        // The bounds themselves are allowed.
+        let ok = [
+            "dt=1e-5".to_owned(),
+            "time_limit=10".to_owned(),
+            "zonoreach.n_c=50".to_owned(),
+        ];
+        assert!(ScenarioConfig::load("double-integrator", None, &ok).is_ok());
+        assert!(
+            ScenarioConfig::load(
+                "double-integrator",
+                None,
+                &["dt=60".into(), "time_limit=60".into()]
+            )
+            .is_ok()
         );
     }
 

@@ -26,6 +26,13 @@ pub enum ModelError {
         /// The value given.
         value: f64,
     },
+    /// A parameter that must be zero or positive is negative.
+    Negative {
+        /// Which parameter.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// The input interval [lo, hi] is empty or inverted (lo >= hi) or not finite.
     InvalidInputBox {
         /// Lower bound given.
@@ -43,6 +50,9 @@ impl fmt::Display for ModelError {
                     f,
                     "{what} is not finite (NaN or infinite); give a finite number"
                 )
+            }
+            Self::Negative { what, value } => {
+                write!(f, "{what} = {value} must be zero or positive")
             }
             Self::NotPositive { what, value } => {
                 write!(f, "{what} = {value} must be strictly positive")
@@ -480,7 +490,7 @@ fn check_nonnegative(what: &'static str, value: f64) -> Result<f64, ModelError> 
         return Err(ModelError::NonFinite { what });
     }
     if value < 0.0 {
-        return Err(ModelError::NotPositive { what, value });
+        return Err(ModelError::Negative { what, value });
     }
     Ok(value)
 }

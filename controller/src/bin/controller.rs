@@ -59,7 +59,12 @@ fn parse_args() -> Result<Args, String> {
         planner_rt: zonoreach_shared::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
     };
+    let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
+        // Every option but --set once: a second value would silently win.
+        if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
+            return Err(format!("{arg} is given twice; give it once"));
+        }
         if a.rt.parse_arg(&arg, &mut || it.next())? {
             continue;
         }
@@ -141,6 +146,8 @@ fn serve<V: Vector>(
 fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
+    // Dies with the launcher (its SIGTERM ends the run; see below for the report).
+    let parent = zonoreach_shared::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
         let text = match &args.config {
             Some(p) => Some(
@@ -150,6 +157,15 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
+        zonoreach_shared::report::check_writable(&args.report)?;
+        if args.mode == Mode::Realtime && cfg.dt * 1e3 >= args.timeout.as_millis() as f64 {
+            return Err(format!(
+                "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every \
+                 dt, so the wait for one would time out; raise --timeout-ms or lower dt",
+                cfg.dt,
+                args.timeout.as_millis()
+            ));
+        }
         args.rt.check()?;
         args.planner_rt.check()?;
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
@@ -174,6 +190,10 @@ fn main() -> ExitCode {
         drop(node);
         endpoint::release_domain(&icfg);
         let report = report?;
+        if node::interrupted(&report) && zonoreach_shared::rt::parent_gone(parent) {
+            // The launcher died: nobody will read the report, which would be left behind.
+            return Err("the parent process (the launcher) died; the run ended, no report".into());
+        }
         write_json(&args.report, &report)?;
         if node::interrupted(&report) {
             return Err("terminated by a signal; report written".into());

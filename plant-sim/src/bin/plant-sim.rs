@@ -69,7 +69,12 @@ fn parse_args() -> Result<Args, String> {
         safe_u: 0.0,
         report: None,
     };
+    let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
+        // Every option but --set once: a second value would silently win.
+        if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
+            return Err(format!("{arg} is given twice; give it once"));
+        }
         if a.rt.parse_arg(&arg, &mut || it.next())? {
             continue;
         }
@@ -508,6 +513,8 @@ fn step_loop<D: Dynamics>(
 fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
+    // Dies with the launcher (its SIGTERM ends the run; see below for the report).
+    let parent = zonoreach_shared::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
         let text = match &args.config {
             Some(p) => Some(
@@ -524,6 +531,17 @@ fn main() -> ExitCode {
                 args.safe_u
             ));
         }
+        if let Some(path) = &args.report {
+            zonoreach_shared::report::check_writable(path)?;
+        }
+        if args.mode == Mode::Realtime && cfg.dt * 1e3 >= args.timeout.as_millis() as f64 {
+            return Err(format!(
+                "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every \
+                 dt, so the wait for one would time out; raise --timeout-ms or lower dt",
+                cfg.dt,
+                args.timeout.as_millis()
+            ));
+        }
         args.rt.check()?;
         let (icfg, node) = endpoint::open("plant", &args.run_id)?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
@@ -537,6 +555,10 @@ fn main() -> ExitCode {
         drop(node);
         endpoint::release_domain(&icfg);
         let report = report?;
+        if report.status == PlantStatus::Interrupted && zonoreach_shared::rt::parent_gone(parent) {
+            // The launcher died: nobody will read the report, which would be left behind.
+            return Err("the parent process (the launcher) died; the run ended, no report".into());
+        }
         if let Some(path) = &args.report {
             write_json(path, &report)?;
         }

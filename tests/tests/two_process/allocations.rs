@@ -22,10 +22,10 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
                 "zonoreach.replan=planner",
             ],
         ),
-        ("pendulum", vec!["time_limit=15", "zonoreach.n_c=25"]),
+        ("pendulum", vec!["time_limit=15", "zonoreach.n_c=15"]),
         (
             "pendulum-as-printed",
-            vec!["time_limit=15", "zonoreach.n_c=25", "x0=[0.01,0.0]"],
+            vec!["time_limit=15", "zonoreach.n_c=15", "x0=[0.01,0.0]"],
         ),
         (
             "dubins",

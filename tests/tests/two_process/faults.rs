@@ -291,7 +291,53 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     assert!(!ok && err.contains("--safe-u"), "{err}");
     let (ok, _, err) = zonoreach(&["run", "pendulum", "--out", "/proc/zonoreach-out"]);
     assert!(!ok && err.contains("output directory"), "{err}");
+    // A period the peer's timeout cannot wait for, refused at once naming both.
+    let t0 = Instant::now();
+    let (ok, _, err) = zonoreach(&[
+        "run", "pendulum", "--mode", "realtime", "--set", "dt=3", "--out", o,
+    ]);
+    assert!(
+        !ok && err.contains("dt = 3 s") && err.contains("--timeout-ms 2000"),
+        "{err}"
+    );
+    assert!(
+        t0.elapsed() < Duration::from_secs(2),
+        "refused only after {:?}",
+        t0.elapsed()
+    );
+    // Sizes derived from settings are bounded (the run's logs are allocated up front).
+    let (ok, _, err) = zonoreach(&["run", "pendulum", "--set", "dt=1e-300", "--out", o]);
+    assert!(!ok && err.contains("at most 1000000"), "{err}");
     assert!(!out.join("summary.json").exists());
+    // An option given twice (the second value would silently win).
+    for bin in ["controller", "plant-sim"] {
+        let o = Proc::start(bin, &["pendulum", "--run-id", "a", "--run-id", "b"])
+            .wait(Duration::from_secs(20));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("--run-id is given twice"),
+            "{bin}: {err}"
+        );
+    }
+    // A report that cannot be written is refused before the run, by either child.
+    for (bin, extra) in [
+        ("controller", vec!["--report"]),
+        ("plant-sim", vec!["--report"]),
+    ] {
+        let run = run_id(&format!("no-report-{bin}"));
+        let mut args = vec!["pendulum", "--run-id", &run];
+        args.extend(extra);
+        args.push("/proc/zonoreach-no-such-dir/report.json");
+        let o = Proc::start(bin, &args).wait(Duration::from_secs(20));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success()
+                && err.contains("cannot write --report")
+                && err.contains("before the run"),
+            "{bin}: {err}"
+        );
+        assert_clean(&run);
+    }
 
     // A binary not found next to the launcher.
     let lone = d.join("lone");
@@ -523,6 +569,60 @@ fn sighup_to_the_launcher_stops_both_children_like_sigterm() {
         json_file(&out.join("summary.json"))["status"],
         "interrupted"
     );
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
+    let run = run_id("launcher-kill");
+    let d = temp_dir("launcher-kill");
+    let out = d.join("out");
+    let launcher = Proc::start(
+        "zonoreach",
+        &[
+            "run",
+            "dubins",
+            "--mode",
+            "realtime",
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    {
+        let peer = Peer::new("observer", &run);
+        let sub = peer
+            .state_service(&run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
+    }
+    let children: Vec<u32> = ["plant-sim", "controller"]
+        .iter()
+        .map(|n| find_pid(n, &run).unwrap())
+        .collect();
+    launcher.signal(libc::SIGKILL);
+    let _ = launcher.wait(Duration::from_secs(5));
+    // The kernel's parent-death signal (SIGTERM) ends both children's runs at once.
+    let t0 = Instant::now();
+    while children.iter().any(|&p| alive(p)) && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for pid in &children {
+        assert!(!alive(*pid), "child {pid} outlived the launcher");
+    }
+    println!(
+        "both children gone {:?} after the launcher's SIGKILL",
+        t0.elapsed()
+    );
+    // Neither left its report behind for a launcher that will never read it.
+    if out.exists() {
+        let stray = temporary_files(&out);
+        assert!(stray.is_empty(), "{stray:?}");
+    }
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }

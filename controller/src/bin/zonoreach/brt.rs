@@ -147,6 +147,17 @@ impl std::ops::Deref for Coords {
     }
 }
 
+/// Removes a temporary file when dropped, unless disarmed (`.0 = None`).
+struct TmpGuard(Option<PathBuf>);
+
+impl Drop for TmpGuard {
+    fn drop(&mut self) {
+        if let Some(p) = self.0.take() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
 fn parse_vec(s: &str) -> Result<Vec<f64>, String> {
     s.split(',')
         .map(|t| {
@@ -344,12 +355,22 @@ fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
         },
         cfl: args.cfl,
     };
-    // Open the dump file before solving so an unwritable path fails before any work.
-    let dump = match &args.dump {
-        Some(path) => Some(
-            std::fs::File::create(path)
-                .map_err(|e| format!("cannot write --dump {}: {e}", path.display()))?,
-        ),
+    // Open the dump's temporary file before solving so an unwritable path fails before any
+    // work; it is renamed into place once complete (a failed write leaves nothing).
+    let dump_tmp = args.dump.as_ref().map(|p| {
+        let mut t = p.clone().into_os_string();
+        t.push(".tmp");
+        PathBuf::from(t)
+    });
+    // Whatever ends this function early (a solver error) removes the temporary file too.
+    let mut guard = TmpGuard(dump_tmp.clone());
+    let dump = match &dump_tmp {
+        Some(tmp) => Some(std::fs::File::create(tmp).map_err(|e| {
+            format!(
+                "cannot write --dump {}: {e}",
+                args.dump.as_ref().map_or(tmp.display(), |p| p.display())
+            )
+        })?),
         None => None,
     };
     let mut solver = grid_brt::<V>(args.nodes)?;
@@ -371,11 +392,20 @@ fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
         }
     }
     let shape: Vec<usize> = solver.nodes()[..n].to_vec();
-    if let (Some(file), Some(path)) = (dump, &args.dump) {
+    if let (Some(file), Some(path), Some(tmp)) = (dump, &args.dump, &dump_tmp) {
         let mut w = BufWriter::new(file);
-        npy::write_f64(&mut w, &shape, |f| solver.for_each_value(f))
+        let written = npy::write_f64(&mut w, &shape, |f| solver.for_each_value(f))
             .and_then(|()| std::io::Write::flush(&mut w))
-            .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            .and_then(|()| w.get_ref().sync_all())
+            .and_then(|()| std::fs::rename(tmp, path));
+        if let Err(e) = written {
+            return Err(format!(
+                "cannot write --dump {}: {e}; nothing was written",
+                path.display()
+            )
+            .into());
+        }
+        guard.0 = None;
     }
     Ok(json!({
         "nodes": shape,

@@ -2,7 +2,7 @@
 //! through the same harness; one table, `compare.json` (every run's summary) and `compare.svg`
 //! (all trajectories and control signals).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_atomic};
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_set};
 use clap::Args;
 use serde::Serialize;
 use std::error::Error;
@@ -92,9 +92,14 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         runs: summaries,
     };
     let refs: Vec<_> = runs.iter().collect();
-    write_atomic(&dir, "compare.svg", plot::render_compare(&refs).as_bytes())?;
     let text = serde_json::to_string_pretty(&doc)?;
-    write_atomic(&dir, "compare.json", format!("{text}\n").as_bytes())?;
+    write_set(
+        &dir,
+        &[
+            ("compare.svg", plot::render_compare(&refs).as_bytes()),
+            ("compare.json", format!("{text}\n").as_bytes()),
+        ],
+    )?;
     if args.json {
         println!("{text}");
         return Ok(());

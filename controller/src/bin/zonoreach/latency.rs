@@ -111,7 +111,14 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     }
     if let Some(c) = args.cpu {
         zonoreach_shared::rt::check_cpu(c)?;
-        zonoreach_shared::rt::check_cpu(c + 1)?;
+        if zonoreach_shared::rt::check_cpu(c + 1).is_err() {
+            return Err(format!(
+                "--cpu {c}: the echo process takes the next CPU, {}, which this machine does \
+                 not have; give a lower --cpu",
+                c + 1
+            )
+            .into());
+        }
     }
     let id = format!("lat-{}", std::process::id());
     let exe = std::env::current_exe()?;

@@ -8,7 +8,7 @@
 //! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
 //! child leaves its shared memory behind) and reports what remains (`shm_files_left`).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, trajectory_csv, write_atomic};
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, trajectory_csv, write_set};
 use clap::Args;
 use std::collections::HashMap;
 use std::error::Error;
@@ -145,6 +145,15 @@ fn ended(s: std::process::ExitStatus) -> String {
     }
 }
 
+/// ": what the child said", or nothing if it said nothing.
+fn detail(stderr: String) -> String {
+    if stderr.is_empty() {
+        String::new()
+    } else {
+        format!(": {stderr}")
+    }
+}
+
 /// The child's stderr as "; controller: ..." if it has exited, else "".
 fn stderr_of_if_done(child: &mut Child) -> String {
     if matches!(child.try_wait(), Ok(Some(_))) {
@@ -246,6 +255,14 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
     let (set, config) = args.scenario.load()?;
+    if args.mode == Mode::Realtime && config.dt * 1e3 >= args.timeout_ms as f64 {
+        return Err(format!(
+            "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every dt, \
+             so the wait for one would time out; raise --timeout-ms or lower dt",
+            config.dt, args.timeout_ms
+        )
+        .into());
+    }
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
     if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
@@ -402,19 +419,19 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                     break None;
                 }
                 break Some(format!(
-                    "controller {}: {}; plant-sim {}: {}",
+                    "controller {}{}; plant-sim {}{}",
                     ended(cs),
-                    stderr_of(&mut controller),
+                    detail(stderr_of(&mut controller)),
                     ended(ps),
-                    stderr_of(&mut plant)
+                    detail(stderr_of(&mut plant))
                 ));
             }
             (Some(cs), None) if !cs.success() => {
                 stop(&mut plant, grace);
                 break Some(format!(
-                    "controller {}: {}",
+                    "controller {}{}",
                     ended(cs),
-                    stderr_of(&mut controller)
+                    detail(stderr_of(&mut controller))
                 ));
             }
             (None, Some(ps)) if !ps.success() => {
@@ -423,9 +440,9 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 let c_msg = stderr_of_if_done(&mut controller);
                 stop(&mut controller, grace);
                 break Some(format!(
-                    "plant-sim {}: {}{c_msg}",
+                    "plant-sim {}{}{c_msg}",
                     ended(ps),
-                    stderr_of(&mut plant)
+                    detail(stderr_of(&mut plant))
                 ));
             }
             _ => std::thread::sleep(Duration::from_millis(2)),
@@ -450,8 +467,13 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if failure.is_none() {
         for (who, c) in [("controller", &mut controller), ("plant-sim", &mut plant)] {
             let e = stderr_of(c);
-            if !e.is_empty() {
-                eprintln!("{who}: {e}");
+            for line in e.lines() {
+                // The children prefix their own messages ("plant-sim: note: ..."): once.
+                if line.starts_with(&format!("{who}:")) {
+                    eprintln!("{line}");
+                } else {
+                    eprintln!("{who}: {line}");
+                }
             }
         }
     }
@@ -515,10 +537,15 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         },
         missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
     });
-    write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
-    write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
     let text = serde_json::to_string_pretty(&s)?;
-    write_atomic(&dir, "summary.json", format!("{text}\n").as_bytes())?;
+    write_set(
+        &dir,
+        &[
+            ("trajectory.csv", trajectory_csv(&e).as_bytes()),
+            ("plot.svg", plot::render(&e).as_bytes()),
+            ("summary.json", format!("{text}\n").as_bytes()),
+        ],
+    )?;
     if args.json {
         println!("{text}");
     } else {

@@ -128,15 +128,42 @@ pub fn prepare_out_dir(dir: &Path) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// Writes `bytes` to `dir/name` atomically (a temporary file renamed into place), so a reader
-/// never sees a half-written result.
-pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<(), Box<dyn Error>> {
-    let tmp = dir.join(format!(".{name}.tmp"));
-    let mut f =
-        std::fs::File::create(&tmp).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    f.write_all(bytes)?;
-    f.sync_all()?;
-    std::fs::rename(&tmp, dir.join(name)).map_err(|e| format!("cannot write {name}: {e}"))?;
+/// Writes one result set into `dir`: every file to a temporary name first (`.name.tmp`,
+/// synced), then each renamed into place, so the directory holds either the old complete set or
+/// the new one. If a file cannot be written (a full disk), every temporary is removed, nothing
+/// of the new set is in place, and the error names the file.
+pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), Box<dyn Error>> {
+    let tmp = |name: &str| dir.join(format!(".{name}.tmp"));
+    let remove_all = || {
+        for (name, _) in files {
+            let _ = std::fs::remove_file(tmp(name));
+        }
+    };
+    for (name, bytes) in files {
+        let written = std::fs::File::create(tmp(name)).and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        });
+        if let Err(e) = written {
+            remove_all();
+            return Err(format!(
+                "cannot write {}: {e}; no file of this result was written (the directory keeps \
+                 its previous files, if any)",
+                dir.join(name).display()
+            )
+            .into());
+        }
+    }
+    for (name, _) in files {
+        if let Err(e) = std::fs::rename(tmp(name), dir.join(name)) {
+            remove_all();
+            return Err(format!(
+                "cannot put {} in place: {e}; the directory's result files are incomplete",
+                dir.join(name).display()
+            )
+            .into());
+        }
+    }
     Ok(())
 }
 
@@ -242,10 +269,15 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     policy.check(config.system)?;
     let e = experiment::simulate_policy(&config, policy)?;
     let s = summary(&e);
-    write_atomic(&dir, "trajectory.csv", trajectory_csv(&e).as_bytes())?;
-    write_atomic(&dir, "plot.svg", plot::render(&e).as_bytes())?;
     let text = serde_json::to_string_pretty(&s)?;
-    write_atomic(&dir, "summary.json", format!("{text}\n").as_bytes())?;
+    write_set(
+        &dir,
+        &[
+            ("trajectory.csv", trajectory_csv(&e).as_bytes()),
+            ("plot.svg", plot::render(&e).as_bytes()),
+            ("summary.json", format!("{text}\n").as_bytes()),
+        ],
+    )?;
     if args.json {
         println!("{text}");
     } else {
