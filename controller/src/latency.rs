@@ -505,6 +505,12 @@ pub fn ping_pong(
     histogram: &mut Histogram,
 ) -> io::Result<()> {
     for i in 0..warmup + iterations {
+        if zonoreach_shared::ipc::endpoint::termination_requested() {
+            return Err(io::Error::new(
+                ErrorKind::Interrupted,
+                "a termination request (SIGINT, SIGTERM, SIGHUP) stopped the measurement",
+            ));
+        }
         let t0 = Instant::now();
         link.send(i)?;
         loop {
@@ -535,14 +541,25 @@ pub fn ping_pong(
 /// The transport's error.
 pub fn echo(link: &mut dyn Link, idle: Duration) -> io::Result<u64> {
     let mut n = 0;
+    let mut quiet_since = Instant::now();
     loop {
-        match link.recv(idle)? {
+        if zonoreach_shared::ipc::endpoint::termination_requested() {
+            return Err(io::Error::new(
+                ErrorKind::Interrupted,
+                "a termination request stopped the echo",
+            ));
+        }
+        // Short receives, so a termination request (or the parent's death) is seen within
+        // 50 ms even while the link is silent.
+        match link.recv(idle.min(Duration::from_millis(50)))? {
             Some(u64::MAX) => return Ok(n),
             Some(seq) => {
                 link.send(seq)?;
                 n += 1;
+                quiet_since = Instant::now();
             }
-            None => return Ok(n),
+            None if quiet_since.elapsed() >= idle => return Ok(n),
+            None => {}
         }
     }
 }

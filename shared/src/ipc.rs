@@ -568,6 +568,14 @@ pub mod endpoint {
         })
     }
 
+    /// Whether a termination request (SIGINT, SIGTERM, SIGHUP) has come. The first call
+    /// registers the process's termination flag (as [`node`] does): call it at start-up in a
+    /// process without a node, so those signals no longer kill it outright.
+    #[must_use]
+    pub fn termination_requested() -> bool {
+        termination_flag().load(Ordering::Relaxed)
+    }
+
     /// A wait ended by a termination request (SIGINT, SIGTERM, SIGHUP).
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
     pub struct Terminated;

@@ -365,7 +365,7 @@ impl ScenarioConfig {
             return Err(err(
                 "dt",
                 format!(
-                    "{} s is longer than the longest sampling period, {MAX_DT} s",
+                    "{:e} s is longer than the longest sampling period, {MAX_DT} s",
                     self.dt
                 ),
             ));

@@ -65,6 +65,22 @@ fn open_socket(t: Transport, w: Wait, bind: Option<&str>) -> std::io::Result<Soc
 /// Bad arguments or the transport's error.
 pub fn echo(args: &EchoArgs) -> Result<(), Box<dyn Error>> {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    // Dies with `zonoreach latency` (SIGTERM ends the echo loop); then it removes the domain
+    // its parent can no longer remove.
+    let parent = zonoreach_shared::rt::die_with_parent();
+    let _ = endpoint::termination_requested();
+    let r = echo_loop(args);
+    if zonoreach_shared::rt::parent_gone(parent)
+        && Transport::parse(&args.transport).ok() == Some(Transport::Iceoryx2)
+    {
+        if let Ok(cfg) = endpoint::config(&args.peer) {
+            endpoint::release_domain(&cfg);
+        }
+    }
+    r
+}
+
+fn echo_loop(args: &EchoArgs) -> Result<(), Box<dyn Error>> {
     let t = Transport::parse(&args.transport)?;
     let w = Wait::parse(&args.wait)?;
     if let Some(c) = args.cpu {
@@ -104,6 +120,9 @@ impl Drop for Echo {
 /// Bad arguments (before anything starts), or the transport's error.
 pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    // SIGINT, SIGTERM and SIGHUP stop the measurement; the echo process and the run's files
+    // are then removed like at a normal end.
+    let _ = endpoint::termination_requested();
     let t = Transport::parse(&args.transport)?;
     let w = Wait::parse(&args.wait)?;
     if args.iterations == 0 {
@@ -167,21 +186,33 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     if let Some(c) = args.cpu {
         zonoreach_shared::rt::pin(c)?;
     }
-    latency::handshake(link, Duration::from_secs(10))?;
     let mut h = Histogram::new();
     let timeout = Duration::from_secs(2);
-    latency::ping_pong(link, args.warmup.min(1000), 0, timeout, &mut h)?;
-    ALLOC.activate();
-    let before = ALLOC.counts();
-    latency::ping_pong(link, args.warmup, args.iterations, timeout, &mut h)?;
+    let mut before = ALLOC.counts();
+    let measured = latency::handshake(link, Duration::from_secs(10))
+        .and_then(|()| latency::ping_pong(link, args.warmup.min(1000), 0, timeout, &mut h))
+        .and_then(|()| {
+            ALLOC.activate();
+            before = ALLOC.counts();
+            latency::ping_pong(link, args.warmup, args.iterations, timeout, &mut h)
+        });
     let after = ALLOC.counts();
+    // Stop the echo process (politely, then by drop), and remove the run's files, however
+    // the measurement ended.
     let _ = link.send(u64::MAX);
-    let _ = child.0.wait();
+    let deadline = std::time::Instant::now() + Duration::from_millis(500);
+    while !matches!(child.0.try_wait(), Ok(Some(_))) && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(child);
     drop(iox);
     drop(sock);
     if t == Transport::Iceoryx2 {
         endpoint::release_domain(&endpoint::config(&id)?);
     }
+    let _ = std::fs::remove_file(&uds_ping);
+    let _ = std::fs::remove_file(&uds_echo);
+    measured?;
     let q = |p: f64| h.quantile_us(p);
     let doc = json!({
         "transport": t.name(),
