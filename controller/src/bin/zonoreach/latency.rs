@@ -72,10 +72,9 @@ pub fn echo(args: &EchoArgs) -> Result<(), Box<dyn Error>> {
     let r = echo_loop(args);
     if zonoreach_shared::rt::parent_gone(parent)
         && Transport::parse(&args.transport).ok() == Some(Transport::Iceoryx2)
+        && let Ok(cfg) = endpoint::config(&args.peer)
     {
-        if let Ok(cfg) = endpoint::config(&args.peer) {
-            endpoint::release_domain(&cfg);
-        }
+        endpoint::release_domain(&cfg);
     }
     r
 }
