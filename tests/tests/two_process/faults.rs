@@ -626,3 +626,30 @@ fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
+    // The grid box overflows at the first replan: status `error`, the cause in the summary and
+    // in the launcher's message, and a non-zero exit, as `simulate` does.
+    let run = run_id("controller-fails");
+    let d = temp_dir("controller-fails");
+    let out = d.join("out");
+    let (ok, s, err) = zonoreach(&[
+        "run",
+        "double-integrator",
+        "--run-id",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+        "--set",
+        "zonoreach.box_margin=1e308",
+    ]);
+    assert!(!ok, "exit 0 for a failed run: {err}");
+    assert!(err.contains("grid box on axis 0"), "{err}");
+    assert_eq!(s["status"], "error", "{s}");
+    assert!(s["message"].as_str().unwrap().contains("grid box"), "{s}");
+    assert_eq!(json_file(&out.join("summary.json"))["status"], "error");
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
