@@ -412,6 +412,23 @@ impl ScenarioConfig {
         Ok(())
     }
 
+    /// Realtime pacing: a state comes every dt, so a peer that waits `timeout_ms` for one must
+    /// wait longer than dt.
+    ///
+    /// # Errors
+    /// A message naming dt and `--timeout-ms`.
+    pub fn check_realtime_timeout(&self, timeout_ms: u64) -> Result<(), String> {
+        if self.dt * 1e3 >= timeout_ms as f64 {
+            return Err(format!(
+                "dt = {} s is not shorter than --timeout-ms {timeout_ms}: in realtime a state \
+                 comes every dt, so the wait for one would time out; raise --timeout-ms or lower \
+                 dt",
+                self.dt
+            ));
+        }
+        Ok(())
+    }
+
     fn model_error_to_config(&self) -> Result<(), ConfigError> {
         self.model()
             .map(|_| ())

@@ -158,13 +158,8 @@ fn main() -> ExitCode {
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
         zonoreach_shared::report::check_writable(&args.report)?;
-        if args.mode == Mode::Realtime && cfg.dt * 1e3 >= args.timeout.as_millis() as f64 {
-            return Err(format!(
-                "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every \
-                 dt, so the wait for one would time out; raise --timeout-ms or lower dt",
-                cfg.dt,
-                args.timeout.as_millis()
-            ));
+        if args.mode == Mode::Realtime {
+            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)?;
         }
         args.rt.check()?;
         args.planner_rt.check()?;

@@ -534,13 +534,8 @@ fn main() -> ExitCode {
         if let Some(path) = &args.report {
             zonoreach_shared::report::check_writable(path)?;
         }
-        if args.mode == Mode::Realtime && cfg.dt * 1e3 >= args.timeout.as_millis() as f64 {
-            return Err(format!(
-                "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every \
-                 dt, so the wait for one would time out; raise --timeout-ms or lower dt",
-                cfg.dt,
-                args.timeout.as_millis()
-            ));
+        if args.mode == Mode::Realtime {
+            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)?;
         }
         args.rt.check()?;
         let (icfg, node) = endpoint::open("plant", &args.run_id)?;

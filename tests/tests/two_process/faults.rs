@@ -3,6 +3,26 @@
 
 use super::*;
 
+/// Starts `zonoreach run` with `args` and returns it once the run is under way (an observer saw
+/// state `seq`), with the pids of its plant-sim and controller.
+fn launch_under_way(run: &str, args: &[&str], seq: u64) -> (Proc, Vec<u32>) {
+    let launcher = Proc::start("zonoreach", args);
+    {
+        let peer = Peer::new("observer", run);
+        let sub = peer
+            .state_service(run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= seq);
+    }
+    let children = ["plant-sim", "controller"]
+        .iter()
+        .map(|n| find_pid(n, run).unwrap())
+        .collect();
+    (launcher, children)
+}
+
 #[test]
 fn killing_the_plant_stops_the_controller_with_the_cause() {
     let run = run_id("kill-plant");
@@ -105,32 +125,17 @@ fn sigterm_to_the_launcher_stops_both_children_and_leaves_complete_files() {
     let run = run_id("sigterm");
     let d = temp_dir("sigterm");
     let out = d.join("out");
-    let launcher = Proc::start(
-        "zonoreach",
-        &[
-            "run",
-            "dubins",
-            "--mode",
-            "realtime",
-            "--run-id",
-            &run,
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    {
-        let peer = Peer::new("observer", &run);
-        let sub = peer
-            .state_service(&run)
-            .subscriber_builder()
-            .create()
-            .unwrap();
-        watch(&sub, "the run under way", &|s| s.header.seq >= 30);
-    }
-    let children: Vec<u32> = ["plant-sim", "controller"]
-        .iter()
-        .map(|n| find_pid(n, &run).unwrap())
-        .collect();
+    let args = [
+        "run",
+        "dubins",
+        "--mode",
+        "realtime",
+        "--run-id",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (launcher, children) = launch_under_way(&run, &args, 30);
     launcher.signal(libc::SIGTERM);
     let o = launcher.wait(Duration::from_secs(15));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -478,19 +483,8 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
             "--json",
         ];
         args.extend(set);
-        let launcher = Proc::start("zonoreach", &args);
-        {
-            let peer = Peer::new("observer", &run);
-            let sub = peer
-                .state_service(&run)
-                .subscriber_builder()
-                .create()
-                .unwrap();
-            watch(&sub, "the run under way", &|s| s.header.seq >= 20);
-        }
-        let plant = find_pid("plant-sim", &run).unwrap();
-        let controller = find_pid("controller", &run).unwrap();
-        for pid in [plant, controller] {
+        let (launcher, children) = launch_under_way(&run, &args, 20);
+        for &pid in &children {
             kill(pid, libc::SIGSTOP);
             std::thread::sleep(Duration::from_millis(200));
             kill(pid, libc::SIGCONT);
@@ -531,32 +525,17 @@ fn sighup_to_the_launcher_stops_both_children_like_sigterm() {
     let run = run_id("sighup");
     let d = temp_dir("sighup");
     let out = d.join("out");
-    let launcher = Proc::start(
-        "zonoreach",
-        &[
-            "run",
-            "dubins",
-            "--mode",
-            "realtime",
-            "--run-id",
-            &run,
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    {
-        let peer = Peer::new("observer", &run);
-        let sub = peer
-            .state_service(&run)
-            .subscriber_builder()
-            .create()
-            .unwrap();
-        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
-    }
-    let children: Vec<u32> = ["plant-sim", "controller"]
-        .iter()
-        .map(|n| find_pid(n, &run).unwrap())
-        .collect();
+    let args = [
+        "run",
+        "dubins",
+        "--mode",
+        "realtime",
+        "--run-id",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (launcher, children) = launch_under_way(&run, &args, 20);
     launcher.signal(libc::SIGHUP);
     let o = launcher.wait(Duration::from_secs(15));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -578,32 +557,17 @@ fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
     let run = run_id("launcher-kill");
     let d = temp_dir("launcher-kill");
     let out = d.join("out");
-    let launcher = Proc::start(
-        "zonoreach",
-        &[
-            "run",
-            "dubins",
-            "--mode",
-            "realtime",
-            "--run-id",
-            &run,
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    );
-    {
-        let peer = Peer::new("observer", &run);
-        let sub = peer
-            .state_service(&run)
-            .subscriber_builder()
-            .create()
-            .unwrap();
-        watch(&sub, "the run under way", &|s| s.header.seq >= 20);
-    }
-    let children: Vec<u32> = ["plant-sim", "controller"]
-        .iter()
-        .map(|n| find_pid(n, &run).unwrap())
-        .collect();
+    let args = [
+        "run",
+        "dubins",
+        "--mode",
+        "realtime",
+        "--run-id",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let (launcher, children) = launch_under_way(&run, &args, 20);
     launcher.signal(libc::SIGKILL);
     let _ = launcher.wait(Duration::from_secs(5));
     // The kernel's parent-death signal (SIGTERM) ends both children's runs at once.
@@ -642,6 +606,9 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "--out",
         out.to_str().unwrap(),
         "--json",
+        // A loaded machine (tests run in parallel) must not turn this into a timeout.
+        "--timeout-ms",
+        "20000",
         "--set",
         "zonoreach.box_margin=1e308",
     ]);

@@ -8,7 +8,7 @@
 //! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
 //! child leaves its shared memory behind) and reports what remains (`shm_files_left`).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, trajectory_csv, write_set};
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_result};
 use clap::Args;
 use std::collections::HashMap;
 use std::error::Error;
@@ -18,7 +18,6 @@ use std::time::{Duration, Instant};
 use zonoreach_controller::closed_loop::{Outcome, Status};
 use zonoreach_controller::experiment::{self, Experiment, Row};
 use zonoreach_controller::harness::PolicyChoice;
-use zonoreach_controller::plot;
 use zonoreach_controller::report::{ControllerReport, ControllerRow, LatencyFigures, RunFigures};
 use zonoreach_shared::report::{PlantReport, read_json};
 use zonoreach_shared::scenario::ScenarioConfig;
@@ -255,13 +254,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
     let (set, config) = args.scenario.load()?;
-    if args.mode == Mode::Realtime && config.dt * 1e3 >= args.timeout_ms as f64 {
-        return Err(format!(
-            "dt = {} s is not shorter than --timeout-ms {}: in realtime a state comes every dt, \
-             so the wait for one would time out; raise --timeout-ms or lower dt",
-            config.dt, args.timeout_ms
-        )
-        .into());
+    if args.mode == Mode::Realtime {
+        config.check_realtime_timeout(args.timeout_ms)?;
     }
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
@@ -537,15 +531,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         },
         missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
     });
-    let text = serde_json::to_string_pretty(&s)?;
-    write_set(
-        &dir,
-        &[
-            ("trajectory.csv", trajectory_csv(&e).as_bytes()),
-            ("plot.svg", plot::render(&e).as_bytes()),
-            ("summary.json", format!("{text}\n").as_bytes()),
-        ],
-    )?;
+    let text = write_result(&dir, &e, &s)?;
     if args.json {
         println!("{text}");
     } else {

@@ -167,6 +167,21 @@ pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), Box<dyn Erro
     Ok(())
 }
 
+/// Writes an experiment's result set (trajectory.csv, plot.svg, summary.json) with
+/// [`write_set`]; returns the summary's JSON text.
+pub fn write_result(dir: &Path, e: &Experiment, s: &Summary) -> Result<String, Box<dyn Error>> {
+    let text = serde_json::to_string_pretty(s)?;
+    write_set(
+        dir,
+        &[
+            ("trajectory.csv", trajectory_csv(e).as_bytes()),
+            ("plot.svg", plot::render(e).as_bytes()),
+            ("summary.json", format!("{text}\n").as_bytes()),
+        ],
+    )?;
+    Ok(text)
+}
+
 /// The trajectory as CSV: t, state, command, x_int, V, replan.
 pub fn trajectory_csv(e: &Experiment) -> String {
     let n = e.dim;
@@ -269,15 +284,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     policy.check(config.system)?;
     let e = experiment::simulate_policy(&config, policy)?;
     let s = summary(&e);
-    let text = serde_json::to_string_pretty(&s)?;
-    write_set(
-        &dir,
-        &[
-            ("trajectory.csv", trajectory_csv(&e).as_bytes()),
-            ("plot.svg", plot::render(&e).as_bytes()),
-            ("summary.json", format!("{text}\n").as_bytes()),
-        ],
-    )?;
+    let text = write_result(&dir, &e, &s)?;
     if args.json {
         println!("{text}");
     } else {
