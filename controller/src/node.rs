@@ -241,6 +241,20 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             .checked_sub(guard)
     }
 
+    /// After the run's last command: waits (polling every millisecond, at most the port's
+    /// timeout and at most 1 s: a plant that stays, e.g. a test's publisher, is not waited
+    /// for) until the plant's node is gone, or a termination request comes.
+    fn wait_for_plant_to_leave(&self) {
+        let deadline = Instant::now() + self.timeout.min(Duration::from_secs(1));
+        while Instant::now() < deadline
+            && endpoint::peer(self.icfg, &self.plant_name) == Ok(endpoint::Peer::Alive)
+        {
+            if endpoint::wait(self.node, Duration::from_millis(1)).is_err() {
+                return;
+            }
+        }
+    }
+
     /// Lists the run's nodes: is the plant still there?
     fn check_plant(&self) -> Result<(), PortError> {
         let before = (self.counts)();
@@ -461,6 +475,13 @@ pub fn run<V: Vector>(
         steady_cycles: 0,
     };
     let outcome = control_loop(policy, port, cfg.dt, cfg.time_limit, &mut log, &mut hooks)?;
+    if outcome.status != Status::Interrupted {
+        // The run ended with a `Finish` (or the plant's `End`): keep the ports until the plant
+        // has read it and left. A sample lives in its publisher's shared memory, so a
+        // controller that exits at once (a failure at the first state) could take its last
+        // command with it before the plant read it.
+        port.wait_for_plant_to_leave();
+    }
     Ok(report(policy, port, &log, outcome, hooks.figures()))
 }
 
