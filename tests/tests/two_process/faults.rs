@@ -121,47 +121,49 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
 }
 
 #[test]
-fn sigterm_to_the_launcher_stops_both_children_and_leaves_complete_files() {
-    let run = run_id("sigterm");
-    let d = temp_dir("sigterm");
-    let out = d.join("out");
-    let args = [
-        "run",
-        "dubins",
-        "--mode",
-        "realtime",
-        "--run-id",
-        &run,
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    let (launcher, children) = launch_under_way(&run, &args, 30);
-    launcher.signal(libc::SIGTERM);
-    let o = launcher.wait(Duration::from_secs(15));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
-    assert!(err.contains("interrupted by SIGTERM"), "{err}");
-    for pid in children {
-        assert!(!alive(pid), "child {pid} still running");
+fn sigterm_or_sighup_to_the_launcher_stops_both_children_and_leaves_complete_files() {
+    for (sig, name) in [(libc::SIGTERM, "SIGTERM"), (libc::SIGHUP, "SIGHUP")] {
+        let run = run_id(&format!("launcher-{name}"));
+        let d = temp_dir(&format!("launcher-{name}"));
+        let out = d.join("out");
+        let args = [
+            "run",
+            "dubins",
+            "--mode",
+            "realtime",
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let (launcher, children) = launch_under_way(&run, &args, 30);
+        launcher.signal(sig);
+        let o = launcher.wait(Duration::from_secs(15));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success());
+        assert!(err.contains(&format!("interrupted by {name}")), "{err}");
+        for pid in children {
+            assert!(!alive(pid), "{name}: child {pid} still running");
+        }
+        // What was written is complete: valid JSON, a CSV of whole rows, no temporary files.
+        let s = json_file(&out.join("summary.json"));
+        assert_eq!(s["status"], "interrupted");
+        let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+        assert!(csv.ends_with('\n'));
+        let cols = csv.lines().next().unwrap().split(',').count();
+        assert!(csv.lines().all(|l| l.split(',').count() == cols));
+        assert!(csv.lines().count() > 30);
+        assert!(
+            std::fs::read_to_string(out.join("plot.svg"))
+                .unwrap()
+                .trim_end()
+                .ends_with("</svg>")
+        );
+        let stray = temporary_files(&out);
+        assert!(stray.is_empty(), "{stray:?}");
+        assert_clean(&run);
+        std::fs::remove_dir_all(&d).unwrap();
     }
-    // What was written is complete: valid JSON, a CSV of whole rows, no temporary files.
-    let s = json_file(&out.join("summary.json"));
-    assert_eq!(s["status"], "interrupted");
-    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
-    assert!(csv.ends_with('\n'));
-    let cols = csv.lines().next().unwrap().split(',').count();
-    assert!(csv.lines().all(|l| l.split(',').count() == cols));
-    assert!(csv.lines().count() > 30);
-    assert!(
-        std::fs::read_to_string(out.join("plot.svg"))
-            .unwrap()
-            .trim_end()
-            .ends_with("</svg>")
-    );
-    let stray = temporary_files(&out);
-    assert!(stray.is_empty(), "{stray:?}");
-    assert_clean(&run);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -296,8 +298,8 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     assert!(!ok && err.contains("--safe-u"), "{err}");
     let (ok, _, err) = zonoreach(&["run", "pendulum", "--out", "/proc/zonoreach-out"]);
     assert!(!ok && err.contains("output directory"), "{err}");
-    // A period the peer's timeout cannot wait for, refused at once naming both.
-    let t0 = Instant::now();
+    // A period the peer's timeout cannot wait for, refused before any child starts (the
+    // launcher names its children's pids when it starts them), naming both.
     let (ok, _, err) = zonoreach(&[
         "run", "pendulum", "--mode", "realtime", "--set", "dt=3", "--out", o,
     ]);
@@ -306,9 +308,8 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
         "{err}"
     );
     assert!(
-        t0.elapsed() < Duration::from_secs(2),
-        "refused only after {:?}",
-        t0.elapsed()
+        !err.contains("plant-sim pid"),
+        "children were started: {err}"
     );
     // Sizes derived from settings are bounded (the run's logs are allocated up front).
     let (ok, _, err) = zonoreach(&["run", "pendulum", "--set", "dt=1e-300", "--out", o]);
@@ -453,13 +454,6 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     std::fs::remove_dir_all(&d).unwrap();
 }
 
-/// Sends `sig` to `pid` (a child of the launcher under test).
-fn kill(pid: u32, sig: i32) {
-    // SAFETY: kill has no memory preconditions; the pid is a live child of this test's launcher.
-    let r = unsafe { libc::kill(pid as libc::pid_t, sig) };
-    assert_eq!(r, 0, "kill({pid}, {sig})");
-}
-
 #[test]
 fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run() {
     // Only a termination request (SIGINT, SIGTERM, SIGHUP) may end a run: a process stopped
@@ -485,12 +479,15 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
         args.extend(set);
         let (launcher, children) = launch_under_way(&run, &args, 20);
         for &pid in &children {
-            kill(pid, libc::SIGSTOP);
+            assert!(zonoreach_shared::rt::signal(pid, libc::SIGSTOP));
             std::thread::sleep(Duration::from_millis(200));
-            kill(pid, libc::SIGCONT);
+            assert!(zonoreach_shared::rt::signal(pid, libc::SIGCONT));
             for sig in [libc::SIGCONT, libc::SIGURG, libc::SIGUSR1, libc::SIGCHLD] {
                 std::thread::sleep(Duration::from_millis(20));
-                kill(pid, sig);
+                assert!(
+                    zonoreach_shared::rt::signal(pid, sig),
+                    "signal {sig} to {pid}"
+                );
             }
         }
         let o = launcher.wait(Duration::from_secs(60));
@@ -517,38 +514,6 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
         }
         assert_clean(&run);
     }
-    std::fs::remove_dir_all(&d).unwrap();
-}
-
-#[test]
-fn sighup_to_the_launcher_stops_both_children_like_sigterm() {
-    let run = run_id("sighup");
-    let d = temp_dir("sighup");
-    let out = d.join("out");
-    let args = [
-        "run",
-        "dubins",
-        "--mode",
-        "realtime",
-        "--run-id",
-        &run,
-        "--out",
-        out.to_str().unwrap(),
-    ];
-    let (launcher, children) = launch_under_way(&run, &args, 20);
-    launcher.signal(libc::SIGHUP);
-    let o = launcher.wait(Duration::from_secs(15));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success());
-    assert!(err.contains("interrupted by SIGHUP"), "{err}");
-    for pid in children {
-        assert!(!alive(pid), "child {pid} still running");
-    }
-    assert_eq!(
-        json_file(&out.join("summary.json"))["status"],
-        "interrupted"
-    );
-    assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }
 
