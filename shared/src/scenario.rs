@@ -346,6 +346,12 @@ impl ScenarioConfig {
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(err(name, "must be finite"));
             }
+            if let Some(x) = v.iter().find(|x| x.abs() > MAX_STATE_ABS) {
+                return Err(err(
+                    name,
+                    format!("entry {x:e} is larger than {MAX_STATE_ABS:e} in magnitude"),
+                ));
+            }
             Ok(())
         };
         vec_ok("x0", &self.x0)?;
@@ -358,6 +364,12 @@ impl ScenarioConfig {
             }
         };
         pos("target_radius", self.target_radius)?;
+        if self.target_radius > MAX_STATE_ABS {
+            return Err(err(
+                "target_radius",
+                format!("{:e} is larger than {MAX_STATE_ABS:e}", self.target_radius),
+            ));
+        }
         pos("dt", self.dt)?;
         pos("time_limit", self.time_limit)?;
         // Sizes derived from settings are bounded: the run's logs are allocated up front.
@@ -392,7 +404,45 @@ impl ScenarioConfig {
             ));
         }
         pos("model.u_max", self.model.u_max)?;
+        let m = &self.model;
+        for (name, v) in [
+            ("model.u_max", m.u_max),
+            ("model.mass", m.mass),
+            ("model.length", m.length),
+            ("model.damping", m.damping),
+            ("model.gravity", m.gravity),
+            ("model.speed", m.speed),
+        ] {
+            if v.abs() > MAX_PARAMETER {
+                return Err(err(
+                    name,
+                    format!("{v:e} is larger than {MAX_PARAMETER:e} in magnitude"),
+                ));
+            }
+        }
         self.model_error_to_config()?;
+        if matches!(
+            self.system,
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted
+        ) {
+            let rate = self
+                .pendulum()
+                .map_err(|e| err("model", e.to_string()))?
+                .fastest_rate();
+            if rate * self.dt > MAX_RATE_DT {
+                return Err(err(
+                    "dt",
+                    format!(
+                        "{} s is too long for this pendulum: its fastest rate (from model.mass, \
+                         length, damping and gravity) is {rate:.4e} 1/s, and dt times it must \
+                         be at most {MAX_RATE_DT} (the plant integrates one RK4 step per dt); \
+                         use dt <= {:.3e} s",
+                        self.dt,
+                        MAX_RATE_DT / rate
+                    ),
+                ));
+            }
+        }
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
             return Err(match e {
                 PolicyError::InvalidSetting { name, allowed } => {
@@ -482,6 +532,18 @@ pub const MAX_RUN_STEPS: u64 = 1_000_000;
 
 /// The longest sampling period (s).
 pub const MAX_DT: f64 = 60.0;
+
+/// The largest magnitude of an entry of `x0` or `target`, and of `target_radius` (state units):
+/// far beyond any experiment, small enough that the FRT's extents and their squares stay finite.
+pub const MAX_STATE_ABS: f64 = 1e6;
+
+/// The largest magnitude of a physical parameter under `[model]`.
+pub const MAX_PARAMETER: f64 = 1e6;
+
+/// The largest dt times the model's fastest rate (its Jacobian's largest |eigenvalue|): the
+/// plant's one RK4 step per dt is unstable beyond about 2.8, and the linearisation at a state
+/// is used for k steps. Checked for the pendulum; the other systems' Jacobians are nilpotent.
+pub const MAX_RATE_DT: f64 = 1.0;
 
 /// The FRT capacity compiled into the controller (steps).
 pub const MAX_FRT_STEPS: usize = 128;
@@ -657,6 +719,40 @@ mod tests {
         );
         assert_eq!(c.x0, vec![0.4, 0.1]);
         assert_eq!(c.target_radius, 0.1, "untouched fields keep the preset");
+    }
+
+    #[test]
+    fn settings_that_would_fail_inside_the_loop_are_refused_with_their_limit() {
+        // Each of these passed the validation once and then failed at the first replan (a grid
+        // box of 1e308, 1e8 CFL steps, e^(A dt) overflowing) or in the plant (RK4 unstable).
+        let e = |scenario: &str, o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            ScenarioConfig::load(scenario, None, &o)
+                .unwrap_err()
+                .to_string()
+        };
+        let di = "double-integrator";
+        assert!(e(di, &["zonoreach.box_margin=1e308"]).contains("[0, 100]"));
+        assert!(e(di, &["zonoreach.brt_horizon_factor=1e6"]).contains("(0, 10]"));
+        assert!(e(di, &["zonoreach.cfl=1e-10"]).contains("[0.05, 1]"));
+        assert!(e(di, &["zonoreach.min_box_extent=1e300"]).contains("(0, 1e6]"));
+        assert!(e(di, &["zonoreach.intermediate_radius=1e300"]).contains("(0, 1e6]"));
+        assert!(e(di, &["zonoreach.hysteresis_band=1e300"]).contains("[0, 1e6]"));
+        assert!(e(di, &["x0=[1.7e308, 1e308]"]).contains("x0: entry 1.7e308"));
+        assert!(e(di, &["target=[0, -2e6]"]).contains("target"));
+        assert!(e(di, &["target_radius=1e7"]).contains("target_radius"));
+        assert!(e(di, &["model.u_max=1e7"]).contains("model.u_max"));
+        // The pendulum's fastest rate at Table 1's values: 3.9117 1/s, so dt <= 0.2556 s.
+        let p = "pendulum";
+        let g = e(p, &["model.gravity=5e5"]);
+        assert!(g.starts_with("dt:") && g.contains("fastest rate"), "{g}");
+        assert!(e(p, &["model.length=1.7e-5"]).contains("fastest rate"));
+        assert!(e(p, &["model.mass=5.7e-11"]).contains("fastest rate"));
+        assert!(e(p, &["dt=0.3"]).contains("use dt <= 2.556e-1 s"));
+        assert!(ScenarioConfig::load(p, None, &["dt=0.25".into()]).is_ok());
+        let c = ScenarioConfig::preset(SystemKind::Pendulum);
+        let rate = c.pendulum().unwrap().fastest_rate();
+        assert!((rate - (0.15 + (0.15f64.powi(2) + 4.0 * 14.715).sqrt()) / 2.0).abs() < 1e-12);
     }
 
     #[test]

@@ -483,6 +483,18 @@ impl Pendulum {
     pub fn gravity_torque(&self) -> f64 {
         self.mass * self.gravity * self.length * self.model.lever_fraction()
     }
+
+    /// The largest |eigenvalue| of the Jacobian df/dx over all states (1/s):
+    /// (c + sqrt(c^2 + 4 a)) / 2 with a = m g l_g / I and c = b / I, reached upright
+    /// (cos theta = 1; at other angles the eigenvalues are smaller or a complex pair of modulus
+    /// sqrt(a |cos theta|)). A sampling period dt is usable only if dt times this rate is small:
+    /// the plant's one RK4 step per dt is unstable beyond about 2.8 on the real axis.
+    #[must_use]
+    pub fn fastest_rate(&self) -> f64 {
+        let a = self.gravity_torque() / self.inertia();
+        let c = self.damping / self.inertia();
+        0.5 * (c + (c * c + 4.0 * a).sqrt())
+    }
 }
 
 fn check_nonnegative(what: &'static str, value: f64) -> Result<f64, ModelError> {

@@ -40,6 +40,24 @@ use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
 use core::fmt;
 
+/// The longest length a setting may give, in state units (radii, the smallest BRT box extent,
+/// the hysteresis band): far beyond any experiment, and small enough that squares and sums of
+/// such lengths stay finite.
+pub const MAX_LENGTH: f64 = 1e6;
+
+/// The largest `box_margin` (the BRT box is the FRT's extent grown by this fraction): beyond it
+/// the grid's spacing is so coarse that no node is near the tube.
+pub const MAX_BOX_MARGIN: f64 = 100.0;
+
+/// The largest `brt_horizon_factor`: the local BRT's horizon is at most ten FRT horizons (it
+/// needs to cover the tube, k steps). Together with [`MIN_CFL`] this bounds the grid solver's
+/// CFL step count well below its limit (`hj::MAX_STEPS`).
+pub const MAX_BRT_HORIZON_FACTOR: f64 = 10.0;
+
+/// The smallest CFL number: below it a solve takes more than 15 times the steps of the default
+/// 0.75 for no accuracy the scheme can use.
+pub const MIN_CFL: f64 = 0.05;
+
 /// Mitigation of bang-bang chattering (section 4.3: low-pass filter or hysteresis), as the
 /// policy applies it (from [`ZonoReachSettings::chattering_filter`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,29 +282,30 @@ impl ZonoReachSettings {
         if self.n_c == 0 {
             return bad("n_c", "at least 1 step");
         }
-        if !pos(self.intermediate_radius) {
-            return bad("intermediate_radius", "a finite radius > 0");
+        let length = |v: f64| pos(v) && v <= MAX_LENGTH;
+        if !length(self.intermediate_radius) {
+            return bad("intermediate_radius", "a radius in (0, 1e6]");
         }
-        if !pos(self.exact_intermediate_radius) {
-            return bad("exact_intermediate_radius", "a finite radius > 0");
+        if !length(self.exact_intermediate_radius) {
+            return bad("exact_intermediate_radius", "a radius in (0, 1e6]");
         }
-        if !(self.box_margin.is_finite() && self.box_margin >= 0.0) {
-            return bad("box_margin", "a finite fraction >= 0");
+        if !(self.box_margin >= 0.0 && self.box_margin <= MAX_BOX_MARGIN) {
+            return bad("box_margin", "a fraction in [0, 100]");
         }
-        if !pos(self.min_box_extent) {
-            return bad("min_box_extent", "a finite extent > 0");
+        if !length(self.min_box_extent) {
+            return bad("min_box_extent", "an extent in (0, 1e6]");
         }
-        if !pos(self.brt_horizon_factor) {
-            return bad("brt_horizon_factor", "a finite factor > 0");
+        if !(pos(self.brt_horizon_factor) && self.brt_horizon_factor <= MAX_BRT_HORIZON_FACTOR) {
+            return bad("brt_horizon_factor", "a factor in (0, 10]");
         }
-        if !(self.cfl > 0.0 && self.cfl <= 1.0) {
-            return bad("cfl", "in (0, 1]");
+        if !(self.cfl >= MIN_CFL && self.cfl <= 1.0) {
+            return bad("cfl", "in [0.05, 1]");
         }
         if !(self.low_pass_alpha > 0.0 && self.low_pass_alpha <= 1.0) {
             return bad("low_pass_alpha", "in (0, 1]");
         }
-        if !(self.hysteresis_band.is_finite() && self.hysteresis_band >= 0.0) {
-            return bad("hysteresis_band", "a finite band >= 0");
+        if !(self.hysteresis_band >= 0.0 && self.hysteresis_band <= MAX_LENGTH) {
+            return bad("hysteresis_band", "a band in [0, 1e6]");
         }
         if self.unreachable_patience == 0 {
             return bad("unreachable_patience", "at least 1 replan");

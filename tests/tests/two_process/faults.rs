@@ -301,7 +301,14 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     // A period the peer's timeout cannot wait for, refused before any child starts (the
     // launcher names its children's pids when it starts them), naming both.
     let (ok, _, err) = zonoreach(&[
-        "run", "pendulum", "--mode", "realtime", "--set", "dt=3", "--out", o,
+        "run",
+        "double-integrator",
+        "--mode",
+        "realtime",
+        "--set",
+        "dt=3",
+        "--out",
+        o,
     ]);
     assert!(
         !ok && err.contains("dt = 3 s") && err.contains("--timeout-ms 2000"),
@@ -558,8 +565,11 @@ fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
 
 #[test]
 fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
-    // The grid box overflows at the first replan: status `error`, the cause in the summary and
-    // in the launcher's message, and a non-zero exit, as `simulate` does.
+    // Every setting is in its validated range, but together they ask the grid solver for more
+    // CFL steps than its limit at the first replan (a 2560 s BRT horizon on a box that the
+    // 4e5 target ball makes as tall in velocity as it is wide in position): status `error`,
+    // the cause in the summary and in the launcher's message, and a non-zero exit, as
+    // `simulate` does.
     let run = run_id("controller-fails");
     let d = temp_dir("controller-fails");
     let out = d.join("out");
@@ -575,12 +585,34 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "--timeout-ms",
         "20000",
         "--set",
-        "zonoreach.box_margin=1e308",
+        "dt=2",
+        "--set",
+        "time_limit=20",
+        "--set",
+        "zonoreach.k=128",
+        "--set",
+        "zonoreach.n_c=1",
+        "--set",
+        "zonoreach.brt_horizon_factor=10",
+        "--set",
+        "zonoreach.cfl=0.05",
+        "--set",
+        "zonoreach.intermediate_radius=4e5",
+        "--set",
+        "target_radius=4e5",
+        "--set",
+        "x0=[1e6,0]",
     ]);
     assert!(!ok, "exit 0 for a failed run: {err}");
-    assert!(err.contains("grid box on axis 0"), "{err}");
+    assert!(err.contains("CFL condition needs"), "{err}");
     assert_eq!(s["status"], "error", "{s}");
-    assert!(s["message"].as_str().unwrap().contains("grid box"), "{s}");
+    assert!(
+        s["message"]
+            .as_str()
+            .unwrap()
+            .contains("CFL condition needs"),
+        "{s}"
+    );
     assert_eq!(json_file(&out.join("summary.json"))["status"], "error");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
