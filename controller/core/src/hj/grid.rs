@@ -3,6 +3,7 @@
 //! (lines along the contiguous last axis, [`Layout::for_each_line`]) and the location of a
 //! point in it.
 
+use super::real::Real;
 use super::{GHOST, QueryError};
 use crate::Vector;
 #[cfg(not(feature = "std"))]
@@ -79,7 +80,8 @@ impl Layout {
     }
 
     /// Fills the ghost cells of `v` along every axis (extrapolation away from zero, or wrap).
-    pub(super) fn fill_ghosts(&self, v: &mut [f64]) {
+    pub(super) fn fill_ghosts<T: Real>(&self, v: &mut [T]) {
+        let (zero, one) = (T::ZERO, T::from_f64(1.0));
         for axis in 0..self.dim {
             let n = self.n[axis];
             let s = self.stride[axis];
@@ -112,12 +114,13 @@ impl Layout {
                         }
                     } else {
                         let e0 = v[first];
-                        let g0 = (e0 - v[first + s]).abs() * if e0 < 0.0 { -1.0 } else { 1.0 };
+                        let g0 = (e0 - v[first + s]).abs() * if e0 < zero { -one } else { one };
                         let e1 = v[last];
-                        let g1 = (e1 - v[last - s]).abs() * if e1 < 0.0 { -1.0 } else { 1.0 };
+                        let g1 = (e1 - v[last - s]).abs() * if e1 < zero { -one } else { one };
                         for k in 1..=GHOST {
-                            v[first - k * s] = e0 + k as f64 * g0;
-                            v[last + k * s] = e1 + k as f64 * g1;
+                            let k_t = T::from_f64(k as f64);
+                            v[first - k * s] = e0 + k_t * g0;
+                            v[last + k * s] = e1 + k_t * g1;
                         }
                     }
                 }

@@ -3,6 +3,7 @@
 //! dimension) to the monomorphised kernels.
 
 use super::grid::Layout;
+use super::real::Real;
 use super::stencil::{Eno2Stencil, FirstOrderStencil, Stencil, Weno5Stencil};
 use super::{GridBuffer, UpwindScheme};
 
@@ -36,21 +37,21 @@ impl Coeffs {
 /// dV/dtau at every node into `out` (unpadded): the Lax–Friedrichs Hamiltonian (module docs).
 /// Uses the AVX-512 or AVX2 build of the same kernel where the CPU has it (identical results: Rust never
 /// contracts a * b + c into an FMA, so both builds perform the same IEEE operations).
-pub(super) fn rhs<S: Stencil, const D: usize>(
+pub(super) fn rhs<S: Stencil, const D: usize, T: Real>(
     lay: &Layout,
     co: &Coeffs,
-    src: &[f64],
-    out: &mut [f64],
-    scratch: &mut [f64],
+    src: &[T],
+    out: &mut [T],
+    scratch: &mut [T],
 ) {
     match crate::simd::level() {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `level` found AVX-512F on this CPU, the only requirement of `rhs_avx512`.
-        crate::simd::Level::Avx512 => unsafe { rhs_avx512::<S, D>(lay, co, src, out, scratch) },
+        crate::simd::Level::Avx512 => unsafe { rhs_avx512::<S, D, T>(lay, co, src, out, scratch) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `level` found AVX2 on this CPU, the only requirement of `rhs_avx2`.
-        crate::simd::Level::Avx2 => unsafe { rhs_avx2::<S, D>(lay, co, src, out, scratch) },
-        _ => rhs_kernel::<S, D>(lay, co, src, out, scratch),
+        crate::simd::Level::Avx2 => unsafe { rhs_avx2::<S, D, T>(lay, co, src, out, scratch) },
+        _ => rhs_kernel::<S, D, T>(lay, co, src, out, scratch),
     }
 }
 
@@ -60,14 +61,14 @@ pub(super) fn rhs<S: Stencil, const D: usize>(
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn rhs_avx2<S: Stencil, const D: usize>(
+unsafe fn rhs_avx2<S: Stencil, const D: usize, T: Real>(
     lay: &Layout,
     co: &Coeffs,
-    src: &[f64],
-    out: &mut [f64],
-    scratch: &mut [f64],
+    src: &[T],
+    out: &mut [T],
+    scratch: &mut [T],
 ) {
-    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+    rhs_kernel::<S, D, T>(lay, co, src, out, scratch);
 }
 
 /// [`rhs_kernel`] compiled for AVX-512F.
@@ -76,14 +77,14 @@ unsafe fn rhs_avx2<S: Stencil, const D: usize>(
 /// The CPU must support AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn rhs_avx512<S: Stencil, const D: usize>(
+unsafe fn rhs_avx512<S: Stencil, const D: usize, T: Real>(
     lay: &Layout,
     co: &Coeffs,
-    src: &[f64],
-    out: &mut [f64],
-    scratch: &mut [f64],
+    src: &[T],
+    out: &mut [T],
+    scratch: &mut [T],
 ) {
-    rhs_kernel::<S, D>(lay, co, src, out, scratch);
+    rhs_kernel::<S, D, T>(lay, co, src, out, scratch);
 }
 
 /// The per-line kernel: for each axis, one loop over the line computes both one-sided
@@ -92,26 +93,31 @@ unsafe fn rhs_avx512<S: Stencil, const D: usize>(
 /// Lax–Friedrichs dissipation. Every slice of an inner loop has the loop's length, so the loops
 /// run without bounds checks and vectorise across the line.
 #[inline(always)]
-pub(super) fn rhs_kernel<S: Stencil, const D: usize>(
+pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real>(
     lay: &Layout,
     co: &Coeffs,
-    src: &[f64],
-    out: &mut [f64],
-    scratch: &mut [f64],
+    src: &[T],
+    out: &mut [T],
+    scratch: &mut [T],
 ) {
     let last = D - 1;
     let n = lay.n[last];
-    let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
+    let c = T::from_f64;
+    // The coefficients enter T here, each computed in f64 first (so the f64 build's arithmetic
+    // is unchanged).
+    let inv_dx = [c(1.0 / lay.dx[0]), c(1.0 / lay.dx[1]), c(1.0 / lay.dx[2])];
     let col_last = [
-        co.a[0][last] * lay.dx[last],
-        co.a[1][last] * lay.dx[last],
-        co.a[2][last] * lay.dx[last],
+        c(co.a[0][last] * lay.dx[last]),
+        c(co.a[1][last] * lay.dx[last]),
+        c(co.a[2][last] * lay.dx[last]),
     ];
     let b_abs_ur = [
-        co.b[0].abs() * co.u_r,
-        co.b[1].abs() * co.u_r,
-        co.b[2].abs() * co.u_r,
+        c(co.b[0].abs() * co.u_r),
+        c(co.b[1].abs() * co.u_r),
+        c(co.b[2].abs() * co.u_r),
     ];
+    let b = [c(co.b[0]), c(co.b[1]), c(co.b[2])];
+    let (u_r, half) = (c(co.u_r), c(0.5));
     let (pm_all, rest) = scratch.split_at_mut(D * n);
     let pp_all = &mut rest[..D * n];
     lay.for_each_line(
@@ -123,25 +129,25 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize>(
             for a in 0..D {
                 x0[a] = lay.lo[a] + start[a] as f64 * lay.dx[a];
             }
-            let f_line = co.f0(&x0, D);
+            let f_line = co.f0(&x0, D).map(c);
             for a in 0..D {
                 let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
                 S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
             }
             let out_line = &mut out[ubase..ubase + n];
             for j in 0..n {
-                let mut pf = 0.0;
-                let mut pb = 0.0;
-                let mut diss = 0.0;
+                let mut pf = T::ZERO;
+                let mut pb = T::ZERO;
+                let mut diss = T::ZERO;
                 for a in 0..D {
                     let (m, p) = (pm_all[a * n + j], pp_all[a * n + j]);
-                    let f0 = f_line[a] + col_last[a] * j as f64;
-                    let avg = 0.5 * (m + p);
+                    let f0 = f_line[a] + col_last[a] * c(j as f64);
+                    let avg = half * (m + p);
                     pf += avg * f0;
-                    pb += avg * co.b[a];
+                    pb += avg * b[a];
                     diss += (f0.abs() + b_abs_ur[a]) * (p - m);
                 }
-                out_line[j] = pf - co.u_r * pb.abs() + 0.5 * diss;
+                out_line[j] = pf - u_r * pb.abs() + half * diss;
             }
         },
     );
@@ -149,15 +155,17 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize>(
 
 /// Node gradients (p- + p+)/2 into `grads[a]`: the same line traversal and the same one-sided
 /// derivatives as [`rhs_kernel`] (`scratch` as there).
-pub(super) fn gradients<S: Stencil, const D: usize>(
+pub(super) fn gradients<S: Stencil, const D: usize, T: Real>(
     lay: &Layout,
-    src: &[f64],
-    grads: &mut [impl GridBuffer; 3],
-    scratch: &mut [f64],
+    src: &[T],
+    grads: &mut [impl GridBuffer<T>; 3],
+    scratch: &mut [T],
 ) {
     let last = D - 1;
     let n = lay.n[last];
-    let inv_dx = [1.0 / lay.dx[0], 1.0 / lay.dx[1], 1.0 / lay.dx[2]];
+    let c = T::from_f64;
+    let inv_dx = [c(1.0 / lay.dx[0]), c(1.0 / lay.dx[1]), c(1.0 / lay.dx[2])];
+    let half = c(0.5);
     let (pm_all, rest) = scratch.split_at_mut(D * n);
     let pp_all = &mut rest[..D * n];
     lay.for_each_line(|start| {
@@ -168,7 +176,7 @@ pub(super) fn gradients<S: Stencil, const D: usize>(
             S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
             let g = &mut grads[a][ubase..ubase + n];
             for j in 0..n {
-                g[j] = 0.5 * (pm[j] + pp[j]);
+                g[j] = half * (pm[j] + pp[j]);
             }
         }
     });

@@ -67,12 +67,12 @@ pub const MAX_STEPS: usize = 1_000_000;
 /// ([`HjSolver::with_buffers`]), sized for the shape asked for.
 pub const MAX_NODES: usize = 41 * 41 * 41;
 
-/// Storage for one of the solver's arrays: anything that derefs to a mutable slice of f64, e.g.
-/// `Box<[f64]>` in a process or `&'static mut [f64]` from a `static` array on a microcontroller.
-/// The solver never resizes it.
-pub trait GridBuffer: core::ops::DerefMut<Target = [f64]> {}
+/// Storage for one of the solver's arrays: anything that derefs to a mutable slice of the
+/// solver's real type `T` ([`Real`]: f64 by default, or f32), e.g. `Box<[f64]>` in a process or
+/// `&'static mut [f32]` from a `static` array on a microcontroller. The solver never resizes it.
+pub trait GridBuffer<T: Real = f64>: core::ops::DerefMut<Target = [T]> {}
 
-impl<T: core::ops::DerefMut<Target = [f64]>> GridBuffer for T {}
+impl<T: Real, B: core::ops::DerefMut<Target = [T]>> GridBuffer<T> for B {}
 
 /// Spatial upwind scheme for the one-sided derivatives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -417,9 +417,11 @@ mod grid;
 mod integrate;
 mod kernel;
 mod query;
+mod real;
 mod solve;
 mod stencil;
 
+pub use real::{Precision, Real};
 pub use solve::HjSolver;
 
 /// The bang-bang control of eq. (21) for a box input: argmin over u in U of (B.p) u, i.e.

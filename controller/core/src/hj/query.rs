@@ -2,10 +2,11 @@
 //! multilinear interpolation of the stored node gradients, and eq. (21)'s command.
 
 use super::grid;
+use super::real::Real;
 use super::{BrtQuery, GridBuffer, HjSolver, QueryError, TubeMembership, bang_bang};
 use crate::Vector;
 
-impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
+impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
     /// Cell and weights of a point: per axis the lower node index and the fraction in [0, 1].
     fn locate(&self, x: V) -> Result<([usize; 3], [f64; 3]), QueryError> {
         if self.problem.is_none() {
@@ -41,7 +42,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
                     w *= 1.0 - t[a];
                 }
             }
-            v += w * self.value[lay.pidx(i)];
+            v += w * self.value[lay.pidx(i)].to_f64();
         }
         Ok(v)
     }
@@ -69,10 +70,10 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
                     w *= 1.0 - t[a];
                 }
             }
-            v += w * self.value[lay.pidx(i)];
+            v += w * self.value[lay.pidx(i)].to_f64();
             let u = lay.uidx(i);
             for a in 0..V::DIM {
-                g[a] += w * self.grads[a][u];
+                g[a] += w * self.grads[a][u].to_f64();
             }
         }
         let control = bang_bang(p.model.b, g, p.input);

@@ -3,6 +3,7 @@
 
 use super::grid::Layout;
 use super::kernel::{Coeffs, WithStencil, gradients, with_stencil};
+use super::real::Real;
 use super::stencil::Stencil;
 use super::{
     BrtProblem, GridBuffer, HjError, MAX_NODES, MAX_STEPS, SolveReport, SolverSettings,
@@ -13,7 +14,9 @@ use crate::math::F64Ext as _;
 use crate::{Matrix, Vector};
 
 /// The solver workspace for a grid of `n0 x n1 (x n2)` nodes (one node on axis 2 in 2-D, at
-/// most [`MAX_NODES`] in all), with state type `V` (2-D or 3-D) and arrays of type `S`.
+/// most [`MAX_NODES`] in all), with state type `V` (2-D or 3-D), arrays of type `S` and the real
+/// type `T` of the arrays and the kernel (f64 by default, or f32; `hj::real` says where values
+/// cross between `T` and f64).
 ///
 /// # Memory
 /// Given once to [`HjSolver::with_buffers`], which asks for each array by length: three padded
@@ -33,7 +36,7 @@ use crate::{Matrix, Vector};
 /// | 101^2 | 604 440 | | |
 /// | 201^2 | 2 327 640 | | |
 #[derive(Debug)]
-pub struct HjSolver<V: Vector, S: GridBuffer> {
+pub struct HjSolver<V: Vector, S: GridBuffer<T>, T: Real = f64> {
     pub(super) lay: Layout,
     pub(super) value: S,
     pub(super) stage1: S,
@@ -46,9 +49,10 @@ pub struct HjSolver<V: Vector, S: GridBuffer> {
     pub(super) line: S,
     pub(super) problem: Option<BrtProblem<V>>,
     pub(super) settings: SolverSettings,
+    pub(super) real: core::marker::PhantomData<T>,
 }
 
-impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
+impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
     /// A solver for a grid of `nodes` per axis (`nodes[2] = 1` in 2-D) whose arrays come from
     /// `buffer(len)`, called once per array with the doubles it needs (the only memory the
     /// solver ever uses; zeroed or not, every entry is written before it is read).
@@ -95,6 +99,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
             line: z(2 * dim * lay.n[dim - 1])?,
             problem: None,
             settings: SolverSettings::default(),
+            real: core::marker::PhantomData,
         })
     }
 
@@ -111,7 +116,13 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
     /// Bytes of the workspace's arrays.
     #[must_use]
     pub fn workspace_bytes(&self) -> usize {
-        8 * Self::workspace_len(self.lay.n)
+        core::mem::size_of::<T>() * Self::workspace_len(self.lay.n)
+    }
+
+    /// The precision of the arrays and the kernel.
+    #[must_use]
+    pub fn precision(&self) -> super::Precision {
+        T::PRECISION
     }
 
     /// Nodes per axis.
@@ -143,7 +154,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
             i[0] < n[0] && i[1] < n[1] && i[2] < n[2],
             "node {i:?} out of range"
         );
-        self.value[self.lay.pidx(i)]
+        self.value[self.lay.pidx(i)].to_f64()
     }
 
     /// The node gradient (p- + p+)/2 at node `i` after the last solve.
@@ -158,7 +169,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
             "node {i:?} out of range"
         );
         let u = self.lay.uidx(i);
-        V::from_fn(|a| self.grads[a][u])
+        V::from_fn(|a| self.grads[a][u].to_f64())
     }
 
     /// Calls `f` with every node value in C order (axis 0 slowest), e.g. to write a .npy file.
@@ -167,7 +178,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
         for i0 in 0..n[0] {
             for i1 in 0..n[1] {
                 for i2 in 0..n[2] {
-                    f(self.value[self.lay.pidx([i0, i1, i2])]);
+                    f(self.value[self.lay.pidx([i0, i1, i2])].to_f64());
                 }
             }
         }
@@ -257,7 +268,7 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
                     }
                     d2 += d * d;
                 }
-                let l = d2.sqrt() - problem.target_radius;
+                let l = T::from_f64(d2.sqrt() - problem.target_radius);
                 self.target[lay.uidx(i)] = l;
                 self.value[lay.pidx(i)] = l;
             }
@@ -364,8 +375,8 @@ impl<V: Vector, Buf: GridBuffer> HjSolver<V, Buf> {
 }
 
 /// The time loop of one solve and the final node gradients, for one (scheme, dimension).
-struct Integrate<'a, V: Vector, Buf: GridBuffer> {
-    solver: &'a mut HjSolver<V, Buf>,
+struct Integrate<'a, V: Vector, Buf: GridBuffer<T>, T: Real> {
+    solver: &'a mut HjSolver<V, Buf, T>,
     problem: &'a BrtProblem<V>,
     co: &'a Coeffs,
     integrator: TimeIntegrator,
@@ -374,7 +385,7 @@ struct Integrate<'a, V: Vector, Buf: GridBuffer> {
     report: &'a mut SolveReport,
 }
 
-impl<V: Vector, Buf: GridBuffer> WithStencil for Integrate<'_, V, Buf> {
+impl<V: Vector, Buf: GridBuffer<T>, T: Real> WithStencil for Integrate<'_, V, Buf, T> {
     type Output = Result<(), HjError>;
 
     fn run<S: Stencil, const D: usize>(self) -> Result<(), HjError> {
@@ -387,8 +398,9 @@ impl<V: Vector, Buf: GridBuffer> WithStencil for Integrate<'_, V, Buf> {
             dt,
             report,
         } = self;
+        let dt_t = T::from_f64(dt);
         for step in 0..steps {
-            solver.step::<S, D>(co, dt, integrator);
+            solver.step::<S, D>(co, dt_t, integrator);
             report.steps = step + 1;
             report.time = if step + 1 == steps {
                 problem.horizon
@@ -410,7 +422,7 @@ impl<V: Vector, Buf: GridBuffer> WithStencil for Integrate<'_, V, Buf> {
             }
         }
         let lay = solver.lay;
-        gradients::<S, D>(&lay, &solver.value, &mut solver.grads, &mut solver.line);
+        gradients::<S, D, T>(&lay, &solver.value, &mut solver.grads, &mut solver.line);
         Ok(())
     }
 }

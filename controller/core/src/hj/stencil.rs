@@ -2,37 +2,38 @@
 //! Jiang–Shu weights and hj_reachability's epsilon), node by node and along a line.
 
 use super::WENO_EPS;
+use super::real::Real;
 
 /// One-sided derivatives (p-, p+) at the centre of a 7-point stencil phi_{-3..3}.
 pub(super) trait Stencil {
-    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64);
+    fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T);
 
     /// Both one-sided derivatives along an axis of stride `s`, for the `n` nodes of a line (along
     /// the contiguous last axis) whose node j is `src[base + j]`, into `pm[..n]` and `pp[..n]`.
     #[inline(always)]
-    fn line(
-        src: &[f64],
+    fn line<T: Real>(
+        src: &[T],
         base: usize,
         s: usize,
         n: usize,
-        inv_dx: f64,
-        pm: &mut [f64],
-        pp: &mut [f64],
+        inv_dx: T,
+        pm: &mut [T],
+        pp: &mut [T],
     ) {
-        line_per_node::<Self>(src, base, s, n, inv_dx, pm, pp);
+        line_per_node::<Self, T>(src, base, s, n, inv_dx, pm, pp);
     }
 }
 
 /// [`Stencil::line`] node by node.
 #[inline(always)]
-fn line_per_node<S: Stencil + ?Sized>(
-    src: &[f64],
+fn line_per_node<S: Stencil + ?Sized, T: Real>(
+    src: &[T],
     base: usize,
     s: usize,
     n: usize,
-    inv_dx: f64,
-    pm: &mut [f64],
-    pp: &mut [f64],
+    inv_dx: T,
+    pm: &mut [T],
+    pp: &mut [T],
 ) {
     let at = |k: usize| {
         let off = base + k * s - 3 * s;
@@ -54,26 +55,27 @@ pub(super) struct Weno5Stencil;
 
 impl Stencil for FirstOrderStencil {
     #[inline(always)]
-    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+    fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
         ((v[3] - v[2]) * inv_dx, (v[4] - v[3]) * inv_dx)
     }
 }
 
 #[inline(always)]
-fn min_abs(a: f64, b: f64) -> f64 {
+fn min_abs<T: Real>(a: T, b: T) -> T {
     if a.abs() <= b.abs() { a } else { b }
 }
 
 impl Stencil for Eno2Stencil {
     #[inline(always)]
-    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+    fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
+        let half = T::from_f64(0.5);
         // Delta_m = (phi_{m+1} - phi_m) / dx for m = -2..1.
         let dm2 = (v[2] - v[1]) * inv_dx;
         let dm1 = (v[3] - v[2]) * inv_dx;
         let d0 = (v[4] - v[3]) * inv_dx;
         let d1 = (v[5] - v[4]) * inv_dx;
-        let pm = dm1 + 0.5 * min_abs(dm1 - dm2, d0 - dm1);
-        let pp = d0 - 0.5 * min_abs(d0 - dm1, d1 - d0);
+        let pm = dm1 + half * min_abs(dm1 - dm2, d0 - dm1);
+        let pp = d0 - half * min_abs(d0 - dm1, d1 - d0);
         (pm, pp)
     }
 }
@@ -82,33 +84,35 @@ impl Stencil for Eno2Stencil {
 /// 3.28–3.39; Jiang & Shu 1996 smoothness indicators and weights 0.1, 0.6, 0.3), with the fixed
 /// epsilon 1e-6 of hj_reachability (`WENO_EPS`) so the two solvers agree node for node.
 #[inline(always)]
-fn weno5(v1: f64, v2: f64, v3: f64, v4: f64, v5: f64) -> f64 {
-    let p1 = v1 / 3.0 - 7.0 / 6.0 * v2 + 11.0 / 6.0 * v3;
-    let p2 = -v2 / 6.0 + 5.0 / 6.0 * v3 + v4 / 3.0;
-    let p3 = v3 / 3.0 + 5.0 / 6.0 * v4 - v5 / 6.0;
-    let a = v1 - 2.0 * v2 + v3;
-    let b = v1 - 4.0 * v2 + 3.0 * v3;
-    let s1 = 13.0 / 12.0 * a * a + 0.25 * b * b;
-    let a = v2 - 2.0 * v3 + v4;
+fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
+    let c = T::from_f64;
+    let p1 = v1 / c(3.0) - c(7.0 / 6.0) * v2 + c(11.0 / 6.0) * v3;
+    let p2 = -v2 / c(6.0) + c(5.0 / 6.0) * v3 + v4 / c(3.0);
+    let p3 = v3 / c(3.0) + c(5.0 / 6.0) * v4 - v5 / c(6.0);
+    let a = v1 - c(2.0) * v2 + v3;
+    let b = v1 - c(4.0) * v2 + c(3.0) * v3;
+    let s1 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
+    let a = v2 - c(2.0) * v3 + v4;
     let b = v2 - v4;
-    let s2 = 13.0 / 12.0 * a * a + 0.25 * b * b;
-    let a = v3 - 2.0 * v4 + v5;
-    let b = 3.0 * v3 - 4.0 * v4 + v5;
-    let s3 = 13.0 / 12.0 * a * a + 0.25 * b * b;
+    let s2 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
+    let a = v3 - c(2.0) * v4 + v5;
+    let b = c(3.0) * v3 - c(4.0) * v4 + v5;
+    let s3 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
     // Weights alpha_k = c_k / q_k with q_k = (s_k + eps)^2, normalised. Multiplying numerator
     // and denominator by q1 q2 q3 leaves one division: w_k ~ c_k prod_{m != k} q_m.
-    let q1 = (s1 + WENO_EPS) * (s1 + WENO_EPS);
-    let q2 = (s2 + WENO_EPS) * (s2 + WENO_EPS);
-    let q3 = (s3 + WENO_EPS) * (s3 + WENO_EPS);
-    let a1 = 0.1 * (q2 * q3);
-    let a2 = 0.6 * (q1 * q3);
-    let a3 = 0.3 * (q1 * q2);
+    let eps = c(WENO_EPS);
+    let q1 = (s1 + eps) * (s1 + eps);
+    let q2 = (s2 + eps) * (s2 + eps);
+    let q3 = (s3 + eps) * (s3 + eps);
+    let a1 = c(0.1) * (q2 * q3);
+    let a2 = c(0.6) * (q1 * q3);
+    let a3 = c(0.3) * (q1 * q2);
     (a1 * p1 + a2 * p2 + a3 * p3) / (a1 + a2 + a3)
 }
 
 impl Stencil for Weno5Stencil {
     #[inline(always)]
-    fn derivs(v: &[f64; 7], inv_dx: f64) -> (f64, f64) {
+    fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
         let d = [
             (v[1] - v[0]) * inv_dx,
             (v[2] - v[1]) * inv_dx,

@@ -11,7 +11,12 @@ use std::prelude::rust_2024::*;
 
 /// A solver for `nodes` with its arrays on the heap (the test's allocator; the crate has none).
 fn grid<V: Vector>(nodes: [usize; 3]) -> Result<HjSolver<V, Box<[f64]>>, HjError> {
-    HjSolver::with_buffers(nodes, |len| vec![0.0; len].into_boxed_slice())
+    grid_t::<V, f64>(nodes)
+}
+
+/// [`grid`] in the real type `T`.
+fn grid_t<V: Vector, T: Real>(nodes: [usize; 3]) -> Result<HjSolver<V, Box<[T]>, T>, HjError> {
+    HjSolver::with_buffers(nodes, |len| vec![T::ZERO; len].into_boxed_slice())
 }
 
 fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
@@ -525,22 +530,31 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
         p: &BrtProblem<V>,
         settings: &SolverSettings,
     ) {
-        let mut s = grid::<V>(nodes).unwrap();
+        check_t::<V, S, D, f64>(nodes, p, settings, |v| v.to_bits());
+        check_t::<V, S, D, f32>(nodes, p, settings, |v| u64::from(v.to_bits()));
+    }
+    fn check_t<V: Vector, S: Stencil, const D: usize, T: Real>(
+        nodes: [usize; 3],
+        p: &BrtProblem<V>,
+        settings: &SolverSettings,
+        bits: impl Fn(T) -> u64,
+    ) {
+        let mut s = grid_t::<V, T>(nodes).unwrap();
         s.solve(p, settings).unwrap();
         let co = s.coeffs(p);
         let n = s.lay.nodes();
-        let mut scratch = std::vec![0.0; s.line.len()];
-        let mut portable = std::vec![0.0; n];
-        let mut dispatched = std::vec![1.0; n];
-        rhs_kernel::<S, D>(&s.lay, &co, &s.value, &mut portable, &mut scratch);
-        rhs::<S, D>(&s.lay, &co, &s.value, &mut dispatched, &mut scratch);
+        let mut scratch = std::vec![T::ZERO; s.line.len()];
+        let mut portable = std::vec![T::ZERO; n];
+        let mut dispatched = std::vec![T::from_f64(1.0); n];
+        rhs_kernel::<S, D, T>(&s.lay, &co, &s.value, &mut portable, &mut scratch);
+        rhs::<S, D, T>(&s.lay, &co, &s.value, &mut dispatched, &mut scratch);
         assert!(
             portable
                 .iter()
                 .zip(&dispatched)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+                .all(|(a, b)| bits(*a) == bits(*b))
         );
-        assert!(portable.iter().any(|&v| v != 0.0));
+        assert!(portable.iter().any(|&v| v != T::ZERO));
     }
     let car = DubinsCar::default();
     let x0 = DVec3::new(-2.0, 0.5, 0.5);
