@@ -16,7 +16,7 @@ use crate::closed_loop;
 use crate::planner::{BoxedPlan, Deferred, Made, PlanSource, PlannerStats, Threaded};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
-use zonoreach_core::hj::HjSolver;
+use zonoreach_core::hj::{HjSolver, Precision, Real};
 use zonoreach_core::policy::{
     BrtBackend, ControlSource, Plan, PlanFrom, PolicyError, ReplanSchedule, ZonoReach,
 };
@@ -246,20 +246,30 @@ struct RequestAt<V> {
     step: u64,
 }
 
-/// The grid backend with its arrays on the heap (allocated once, at construction).
-pub type GridBrt<V> = HjSolver<V, Box<[f64]>>;
+/// The grid backend with its arrays on the heap (allocated once, at construction), in the real
+/// type `T` (f64 by default, or f32).
+pub type GridBrt<V, T = f64> = HjSolver<V, Box<[T]>, T>;
 
-/// The grid backend for `nodes` per axis on every axis of `V`.
+/// The f64 grid backend for `nodes` per axis on every axis of `V`.
 ///
 /// # Errors
 /// [`PolicyError::GridDimension`] for a state of more than 3 dimensions, or the grid's shape
 /// error ([`PolicyError::Brt`]).
 pub fn grid_brt<V: Vector>(nodes: usize) -> Result<GridBrt<V>, PolicyError> {
+    grid_brt_in::<V, f64>(nodes)
+}
+
+/// [`grid_brt`] in the real type `T`.
+///
+/// # Errors
+/// As [`grid_brt`].
+pub fn grid_brt_in<V: Vector, T: Real>(nodes: usize) -> Result<GridBrt<V, T>, PolicyError> {
     if V::DIM > 3 {
         return Err(PolicyError::GridDimension { dim: V::DIM });
     }
     let shape = [nodes, nodes, if V::DIM == 3 { nodes } else { 1 }];
-    HjSolver::with_buffers(shape, |len| vec![0.0; len].into_boxed_slice()).map_err(PolicyError::Brt)
+    HjSolver::with_buffers(shape, |len| vec![T::ZERO; len].into_boxed_slice())
+        .map_err(PolicyError::Brt)
 }
 
 /// ZonoReach (Algorithm 1) as a [`Feedback`], with the BRT backend `B`: the inline schedule, or
@@ -787,14 +797,21 @@ where
             )?),
         })
     }
-    match config.zonoreach.brt {
-        BrtBackend::Grid => with(
+    let nodes = config.system.grid_nodes();
+    match (config.zonoreach.brt, config.zonoreach.precision) {
+        (BrtBackend::Grid, Precision::F64) => with(
             dynamics,
             config,
-            || grid_brt(config.system.grid_nodes()).map_err(|e| e.to_string()),
+            || grid_brt_in::<D::State, f64>(nodes).map_err(|e| e.to_string()),
             mode,
         ),
-        BrtBackend::Exact => with(
+        (BrtBackend::Grid, Precision::F32) => with(
+            dynamics,
+            config,
+            || grid_brt_in::<D::State, f32>(nodes).map_err(|e| e.to_string()),
+            mode,
+        ),
+        (BrtBackend::Exact, _) => with(
             dynamics,
             config,
             || Ok(ExactBrt::<D::State, MAX_FRT_STEPS>::new()),

@@ -9,7 +9,7 @@
 
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};
-use crate::hj::{BrtProblem, EarlyStop, GridBuffer, HjSolver, QueryError, TubeMembership};
+use crate::hj::{BrtProblem, EarlyStop, GridBuffer, HjSolver, QueryError, Real, TubeMembership};
 use crate::policy::{BrtBackend, PolicyError, ZonoReachSettings};
 use crate::{InputBox, LinearModel, Vector};
 
@@ -81,10 +81,16 @@ pub trait Brt<V: Vector> {
     fn query(&self, x: V) -> Result<Option<BrtValue<V>>, PolicyError>;
 }
 
-impl<V: Vector, S: GridBuffer> Brt<V> for HjSolver<V, S> {
+impl<V: Vector, S: GridBuffer<T>, T: Real> Brt<V> for HjSolver<V, S, T> {
     const BACKEND: BrtBackend = BrtBackend::Grid;
 
     fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
+        if s.precision != T::PRECISION {
+            return Err(PolicyError::InvalidSetting {
+                name: "precision",
+                allowed: "the precision of the grid solver the policy is built with",
+            });
+        }
         for n in self.nodes().iter().take(V::DIM) {
             if *n < s.scheme.min_nodes() {
                 return Err(PolicyError::InvalidSetting {

@@ -33,7 +33,9 @@ use crate::brt::{Brt, BrtRequest};
 use crate::discretize::{DiscretizeError, discretize};
 use crate::exact::ExactError;
 use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
-use crate::hj::{HjError, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme, bang_bang};
+use crate::hj::{
+    HjError, Precision, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme, bang_bang,
+};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
 use crate::{Dynamics, ModelError, Vector};
@@ -187,6 +189,9 @@ pub struct ZonoReachSettings {
     pub integrator: TimeIntegrator,
     /// BRT CFL number in (0, 1] (grid backend).
     pub cfl: f64,
+    /// The grid solver's real type, `"f64"` or `"f32"` (grid backend): its arrays and kernel;
+    /// geometry, the CFL step and the queries stay f64 (`hj::Real`).
+    pub precision: Precision,
     /// Chattering mitigation (off by default).
     pub chattering: ChatteringMode,
     /// Low-pass gain per step in (0, 1] (with `chattering = "low-pass"`).
@@ -226,6 +231,7 @@ impl ZonoReachSettings {
             scheme: UpwindScheme::Weno5,
             integrator: TimeIntegrator::Rk3,
             cfl: 0.75,
+            precision: Precision::F64,
             chattering: ChatteringMode::Off,
             low_pass_alpha: 0.3,
             hysteresis_band: 0.05,

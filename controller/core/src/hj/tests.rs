@@ -579,6 +579,63 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
 }
 
 #[test]
+fn f32_agrees_with_f64_within_1e_4_near_the_target() {
+    // The criterion for single precision: max |V_f32 - V_f64| <= 1e-4 over the nodes
+    // within 0.5 of the target centre, same problem, same scheme. The scheme's own error
+    // against the exact value is about 1e-2 (module tests above), so f32 rounding is two
+    // orders of magnitude below it. Also the node gradients (the command's input), to 1e-3.
+    fn check<V: Vector>(nodes: [usize; 3], p: &BrtProblem<V>) -> (f64, f64) {
+        let settings = SolverSettings::default();
+        let mut s64 = grid_t::<V, f64>(nodes).unwrap();
+        let mut s32 = grid_t::<V, f32>(nodes).unwrap();
+        let r64 = s64.solve(p, &settings).unwrap();
+        let r32 = s32.solve(p, &settings).unwrap();
+        assert_eq!(r64.steps, r32.steps, "same CFL steps (computed in f64)");
+        assert_eq!(s32.precision(), Precision::F32);
+        let (mut dv, mut dg) = (0.0_f64, 0.0_f64);
+        let mut count = 0;
+        for i0 in 0..nodes[0] {
+            for i1 in 0..nodes[1] {
+                for i2 in 0..nodes[2] {
+                    let i = [i0, i1, i2];
+                    let x = s64.node_position(i);
+                    if (x - p.target_center).length() > 0.5 {
+                        continue;
+                    }
+                    count += 1;
+                    dv = dv.max((s64.node_value(i) - s32.node_value(i)).abs());
+                    let g = s64.node_gradient(i) - s32.node_gradient(i);
+                    for a in 0..V::DIM {
+                        dg = dg.max(g[a].abs());
+                    }
+                }
+            }
+        }
+        assert!(count > 100, "{count}");
+        (dv, dg)
+    }
+    let (dv, dg) = check::<DVec2>([101, 101, 1], &di_problem(0.5));
+    eprintln!("double integrator 101^2: max |dV| {dv:.2e}, max |d grad V| {dg:.2e}");
+    assert!(dv <= 1e-4 && dg <= 1e-3, "{dv} {dg}");
+    let car = DubinsCar::default();
+    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    let p3 = BrtProblem {
+        model: car.linearize(x0, 0.0).unwrap(),
+        input: car.input_box(),
+        target_center: x0,
+        target_radius: 0.1,
+        horizon: 0.4,
+        lo: x0 - DVec3::splat(0.5),
+        hi: x0 + DVec3::splat(0.5),
+        periodic: [false; 3],
+        early_stop: None,
+    };
+    let (dv, dg) = check::<DVec3>([21, 21, 21], &p3);
+    eprintln!("Dubins 21^3: max |dV| {dv:.2e}, max |d grad V| {dg:.2e}");
+    assert!(dv <= 1e-4 && dg <= 1e-3, "{dv} {dg}");
+}
+
+#[test]
 fn workspace_bytes_match_the_documented_table() {
     assert_eq!(
         grid::<DVec2>([21, 21, 1]).unwrap().workspace_bytes(),
@@ -595,6 +652,11 @@ fn workspace_bytes_match_the_documented_table() {
     assert_eq!(
         grid::<DVec3>([21, 21, 21]).unwrap().workspace_bytes(),
         843_840
+    );
+    assert_eq!(
+        grid_t::<DVec2, f32>([101, 101, 1]).unwrap().workspace_bytes(),
+        604_440 / 2,
+        "f32 arrays: half the bytes"
     );
     assert_eq!(
         grid::<DVec3>([41, 41, 41]).unwrap().workspace_bytes(),
