@@ -5,7 +5,7 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
 use std::hint::black_box;
-use zonoreach_controller::harness::grid_brt;
+use zonoreach_controller::harness::{grid_brt, grid_brt_in};
 use zonoreach_core::discretize::DiscreteModel;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
@@ -108,25 +108,34 @@ fn bench_brt(c: &mut Criterion) {
     let mut g = c.benchmark_group("brt_solve");
     g.sample_size(10);
     let di = zonoreach_benches::di_brt_problem();
-    let mut s51 = grid_brt::<DVec2>(51).expect("2-D");
-    g.bench_function("double-integrator/51x51/weno5-rk3", |b| {
-        b.iter(|| s51.solve(black_box(&di), &settings).expect("solves"))
-    });
-    let mut s101 = grid_brt::<DVec2>(101).expect("2-D");
-    g.bench_function("double-integrator/101x101/weno5-rk3", |b| {
-        b.iter(|| s101.solve(black_box(&di), &settings).expect("solves"))
-    });
     let du = zonoreach_benches::dubins_brt_problem();
-    let mut s21 = grid_brt::<DVec3>(21).expect("3-D");
-    g.bench_function("dubins/21^3/weno5-rk3", |b| {
-        b.iter(|| s21.solve(black_box(&du), &settings).expect("solves"))
-    });
-    let mut s41 = grid_brt::<DVec3>(41).expect("3-D");
-    g.bench_function("dubins/41^3/weno5-rk3", |b| {
-        b.iter(|| s41.solve(black_box(&du), &settings).expect("solves"))
-    });
+    // f64 under the names these benchmarks had before the solver became generic; f32 with a
+    // suffix.
+    macro_rules! solves {
+        ($t:ty, $suffix:literal) => {
+            for n in [51, 101] {
+                let mut s = grid_brt_in::<DVec2, $t>(n).expect("2-D");
+                g.bench_function(
+                    format!("double-integrator/{n}x{n}/weno5-rk3{}", $suffix),
+                    |b| b.iter(|| s.solve(black_box(&di), &settings).expect("solves")),
+                );
+            }
+            for n in [21, 41] {
+                let mut s = grid_brt_in::<DVec3, $t>(n).expect("3-D");
+                g.bench_function(format!("dubins/{n}^3/weno5-rk3{}", $suffix), |b| {
+                    b.iter(|| s.solve(black_box(&du), &settings).expect("solves"))
+                });
+            }
+        };
+    }
+    solves!(f64, "");
+    solves!(f32, "-f32");
     g.finish();
 
+    let mut s101 = grid_brt::<DVec2>(101).expect("2-D");
+    s101.solve(&di, &settings).expect("solves");
+    let mut s41 = grid_brt::<DVec3>(41).expect("3-D");
+    s41.solve(&du, &settings).expect("solves");
     let mut g = c.benchmark_group("brt_query");
     let x2 = DVec2::new(0.5, 0.25);
     g.bench_function("double-integrator/101x101", |b| {

@@ -43,18 +43,22 @@ fn policy_steps<V: zonoreach_core::Vector>(
 fn bench_policy(c: &mut Criterion) {
     let mut g = c.benchmark_group("policy_step");
     g.sample_size(10);
-    for scenario in ["double-integrator", "pendulum", "dubins"] {
-        let cfg = ScenarioConfig::load(scenario, None, &[]).expect("preset");
-        with_model!(cfg.model().expect("preset model"), d => {
-            let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
-            let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
-            g.bench_function(format!("{scenario}/replan"), |b| {
-                b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+    // The default precision (f64) under the plain names, f32 with a suffix.
+    for (precision, suffix) in [("f64", ""), ("f32", "-f32")] {
+        for scenario in ["double-integrator", "pendulum", "dubins"] {
+            let set = [format!("zonoreach.precision={precision}")];
+            let cfg = ScenarioConfig::load(scenario, None, &set).expect("preset");
+            with_model!(cfg.model().expect("preset model"), d => {
+                let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
+                let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
+                g.bench_function(format!("{scenario}{suffix}/replan"), |b| {
+                    b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+                });
+                g.bench_function(format!("{scenario}{suffix}/step"), |b| {
+                    b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
+                });
             });
-            g.bench_function(format!("{scenario}/step"), |b| {
-                b.iter_custom(|n| policy_steps(p.as_mut(), x, false, n))
-            });
-        });
+        }
     }
     // The grid with the exact backend's smaller intermediate ball (why the two backends have
     // their own radius, README).

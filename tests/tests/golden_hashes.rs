@@ -1,6 +1,9 @@
 //! The trajectory hash of every scenario, BRT backend, chattering filter and baseline, recorded
 //! before the one-loop redesign (issue 12) and kept equal by it, and of the planner schedule
 //! (issue 13), recorded before its plans moved after the publish: a refactor changes no result.
+//! Every grid row is pinned to `zonoreach.precision=f64` (the hashes recorded before the solver
+//! became generic over its real type, issue 15, and kept equal by it) and has an f32 twin
+//! (`zonoreach.precision=f32`, single precision), recorded when f32 was added.
 //!
 //! The hashes are those of `zonoreach simulate` (the in-process closed loop); the two-process
 //! tests check that `zonoreach run` in lockstep gives the same hash. A change in any row means
@@ -16,8 +19,14 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "double-integrator",
         "zonoreach",
-        &["zonoreach.brt=grid"],
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
         "a80ad66382d57408228c141ea865b7bf1212d60ec9840e733d4440d2508c1b02",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f32"],
+        "210dfc7aa4aee6a629284d3fa190c0fedfc4758c7a1fa1cd48926ded5cb4510f",
     ),
     (
         "double-integrator",
@@ -28,8 +37,22 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "double-integrator",
         "zonoreach",
-        &["zonoreach.brt=grid", "zonoreach.chattering=hysteresis"],
+        &[
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+            "zonoreach.chattering=hysteresis",
+        ],
         "4f4409d9242382acae405762780a0bf9aad8f042519e8a566a47d60b4d1db464",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.chattering=hysteresis",
+        ],
+        "4eac7506ac3f5e73fb6faeff51e70d00e7a1ea3389893ee3f5e31864421f3abb",
     ),
     (
         "double-integrator",
@@ -40,8 +63,22 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "double-integrator",
         "zonoreach",
-        &["zonoreach.brt=grid", "zonoreach.chattering=low-pass"],
+        &[
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+            "zonoreach.chattering=low-pass",
+        ],
         "3ea7b29a1f23a859c316574056010913785a68ebfb48e5fa99b0bd67413ba2d2",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.chattering=low-pass",
+        ],
+        "a1d8471535f06bdd750193918a53f7dc96e2f6301ec07f4af72ad427f9ad802a",
     ),
     (
         "double-integrator",
@@ -76,8 +113,14 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "pendulum",
         "zonoreach",
-        &["zonoreach.brt=grid"],
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
         "96dd49a9689459122b67b43a004d9923af8486f4923c4a54a17ff9fa76113835",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f32"],
+        "2bb6063b960da01f9235b1c43f1d4a63a4899947308dea33f0221b742a31cce8",
     ),
     (
         "pendulum",
@@ -100,8 +143,14 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "pendulum-as-printed",
         "zonoreach",
-        &["zonoreach.brt=grid"],
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
         "e8d168fcd87d9bea0df07811f0b0836474899f71bcd6550ce970ee4bd0f3c4da",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f32"],
+        "ab5bdd4434f18a4873ea10f1706ac574d9123cdc01cc0c129453f26b1f3d3f9b",
     ),
     (
         "pendulum-as-printed",
@@ -124,8 +173,14 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "dubins",
         "zonoreach",
-        &["zonoreach.brt=grid"],
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
         "87863d9a149a7bd1a38ae31263876457241bdfd7b4eb949ac383ddb9cf9c8548",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f32"],
+        "315e10b150b116018a92f5f104bbaa4ddf6f290aee9cd44c881389b7602e4d83",
     ),
     (
         "dubins",
@@ -151,7 +206,11 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "double-integrator",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
         "e997bdbe8589d988765d4a7246f408421589c3a3ffeccd7646b50f2f559c2e22",
     ),
     (
@@ -160,9 +219,31 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "1dc34bc637dc5b91ca3a064d514575f044466f17fe1d6ab49c973a17a15fa91c",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
         "20e119bef6f20b0ce7b6a02772239564ee53fbda5b72c8476165474762be72f8",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.plan_from=newest",
+        ],
+        "3489f89c4aa11f3a78784e4b891915d752ace108db720769e89fae8e59607d66",
     ),
     (
         "double-integrator",
@@ -173,7 +254,11 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "pendulum",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
         "35be5ed5f20fae4a4b017a930a6fcf6fff9f0ed90781db57703eabfa160e5301",
     ),
     (
@@ -182,9 +267,31 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "86ef8459442b5c500acc49c28d2be5100695f783b60aa107f895a68c4a1d838d",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
         "29549d957a019bf60ebc914be82708048827119f1aef5c7047511d7088f476d6",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.plan_from=newest",
+        ],
+        "e8631628ffa8dce461cf52d2c1f71666d83c243ad93afe8622239ec39945f561",
     ),
     (
         "pendulum",
@@ -198,6 +305,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
             "zonoreach.plan_delay=8",
         ],
         "6f1900a4df27774a6cd006c3507217e3fce73ce3699423c11ce207e0e67c52ff",
@@ -208,10 +316,34 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.plan_delay=8",
+        ],
+        "07911282d7a3e4c81c16d76fbd8119eaa72dca867545a4ac8c9b68b74a8d99eb",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
         "63a432396148bc0cd2fb9b2e8bf16c737c333487ae4d9bd33b44919f1baf28c1",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.plan_from=newest",
+            "zonoreach.plan_delay=8",
+        ],
+        "56b85ac9a00b1ffbcf743305cb50eabfdb8d16bc94bb9b9c68947df39d14c4f2",
     ),
     (
         "dubins",
@@ -226,7 +358,11 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "pendulum-as-printed",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
         "57b3f79390ebb15d83d29b8cd368074ea5fb40759361ac8e1cdf0b346089e641",
     ),
     (
@@ -235,9 +371,31 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &[
             "zonoreach.replan=planner",
             "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "4af31b47864119080a6299a0d26f5c70bf644d4489c3c0f2f5e712cb64db0b1f",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
         "89cbda4275a64aeb009653b8d5cd8900ea26b1641e0e8d12f2d1ab9cc72bfdd1",
+    ),
+    (
+        "pendulum-as-printed",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "zonoreach.plan_from=newest",
+        ],
+        "3b2d3f579c8c606eb0de724a5e30623258fd0f56e62c3c0e76ad302f37eb4132",
     ),
     (
         "pendulum-as-printed",
@@ -255,8 +413,22 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "dubins",
         "zonoreach",
-        &["zonoreach.replan=planner", "zonoreach.brt=grid"],
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
         "f26e5ca15524ba09358011a656478c1618c3c410704d08c13dfdaceea0262659",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.replan=planner",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "2473cd9c86c68268308becef3dcfc6186d8052985b5556a6672c2ef6c13bc57c",
     ),
 ];
 

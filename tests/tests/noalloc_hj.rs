@@ -1,10 +1,11 @@
-//! No heap allocation during a BRT solve or its queries (after the workspace is created).
+//! No heap allocation during a BRT solve or its queries (after the workspace is created), in
+//! both precisions.
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::harness::grid_brt;
+use zonoreach_controller::harness::{grid_brt, grid_brt_in};
 use zonoreach_core::hj::{BrtProblem, EarlyStop, SolverSettings, TimeIntegrator, UpwindScheme};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
 use zonoreach_tests::{CountingAlloc, count_allocations};
@@ -44,6 +45,8 @@ fn solve_and_queries_allocate_nothing() {
     };
     let mut s2 = grid_brt::<DVec2>(51).unwrap();
     let mut s3 = grid_brt::<DVec3>(21).unwrap();
+    let mut s2_32 = grid_brt_in::<DVec2, f32>(51).unwrap();
+    let mut s3_32 = grid_brt_in::<DVec3, f32>(21).unwrap();
     let (sum, n) = count_allocations(|| {
         let mut sum = 0.0;
         for scheme in [
@@ -63,6 +66,10 @@ fn solve_and_queries_allocate_nothing() {
                 };
                 sum += s2.solve(&p2, &st).unwrap().steps as f64;
                 sum += s3.solve(&p3, &st).unwrap().steps as f64;
+                sum += s2_32.solve(&p2, &st).unwrap().steps as f64;
+                sum += s3_32.solve(&p3, &st).unwrap().steps as f64;
+                sum += s2_32.query(DVec2::new(0.3, 0.2)).unwrap().control;
+                sum += s3_32.query(x0).unwrap().value;
                 for i in 0..100 {
                     let t = f64::from(i) * 0.01;
                     sum += s2.query(DVec2::new(0.3 - t, 0.2)).unwrap().control;

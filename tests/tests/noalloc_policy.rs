@@ -6,9 +6,10 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::harness::grid_brt;
+use zonoreach_controller::harness::grid_brt_in;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
+use zonoreach_core::hj::Real;
 use zonoreach_core::policy::BrtBackend;
 use zonoreach_core::policy::ZonoReach;
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
@@ -50,23 +51,41 @@ fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     (n, steps, reached)
 }
 
+fn every_grid_scenario<T: Real>() {
+    let preset = |system| {
+        let mut c = ScenarioConfig::preset(system);
+        c.zonoreach.precision = T::PRECISION;
+        c
+    };
+    let p = T::PRECISION.name();
+    let c = preset(SystemKind::DoubleIntegrator);
+    let (n, steps, reached) = run(
+        DoubleIntegrator::default(),
+        &c,
+        grid_brt_in::<_, T>(81).unwrap(),
+    );
+    assert!(reached && steps > 100);
+    assert_eq!(
+        n, 0,
+        "double integrator ({p}): {n} allocations in {steps} steps"
+    );
+    for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
+        let c = preset(system);
+        let (n, steps, _) = run(c.pendulum().unwrap(), &c, grid_brt_in::<_, T>(51).unwrap());
+        assert!(steps > 30);
+        assert_eq!(n, 0, "{system:?} ({p}): {n} allocations in {steps} steps");
+    }
+    let c = preset(SystemKind::Dubins);
+    let (n, steps, reached) = run(DubinsCar::default(), &c, grid_brt_in::<_, T>(21).unwrap());
+    assert!(reached && steps > 100);
+    assert_eq!(n, 0, "Dubins ({p}): {n} allocations in {steps} steps");
+    let _ = (DVec2::ZERO, DVec3::ZERO);
+}
+
 #[test]
 fn a_whole_run_of_every_scenario_allocates_nothing() {
-    let c = ScenarioConfig::preset(SystemKind::DoubleIntegrator);
-    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, grid_brt(81).unwrap());
-    assert!(reached && steps > 100);
-    assert_eq!(n, 0, "double integrator: {n} allocations in {steps} steps");
-    for system in [SystemKind::Pendulum, SystemKind::PendulumAsPrinted] {
-        let c = ScenarioConfig::preset(system);
-        let (n, steps, _) = run(c.pendulum().unwrap(), &c, grid_brt(51).unwrap());
-        assert!(steps > 30);
-        assert_eq!(n, 0, "{system:?}: {n} allocations in {steps} steps");
-    }
-    let c = ScenarioConfig::preset(SystemKind::Dubins);
-    let (n, steps, reached) = run(DubinsCar::default(), &c, grid_brt(21).unwrap());
-    assert!(reached && steps > 100);
-    assert_eq!(n, 0, "Dubins: {n} allocations in {steps} steps");
-    let _ = (DVec2::ZERO, DVec3::ZERO);
+    every_grid_scenario::<f64>();
+    every_grid_scenario::<f32>();
 }
 
 #[test]

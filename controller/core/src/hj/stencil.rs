@@ -101,9 +101,21 @@ fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     // Weights alpha_k = c_k / q_k with q_k = (s_k + eps)^2, normalised. Multiplying numerator
     // and denominator by q1 q2 q3 leaves one division: w_k ~ c_k prod_{m != k} q_m.
     let eps = c(WENO_EPS);
-    let q1 = (s1 + eps) * (s1 + eps);
-    let q2 = (s2 + eps) * (s2 + eps);
-    let q3 = (s3 + eps) * (s3 + eps);
+    let (t1, t2, t3) = (s1 + eps, s2 + eps, s3 + eps);
+    // The products are fourth powers of the indicators: in f32 they overflow once the
+    // indicators pass about 4e9 (|grad V| of a few 1e4), so f32 first divides the three by
+    // their largest (the weights are unchanged; one division more). f64 overflows only past
+    // 1e77 and keeps the plain form (a compile-time branch; its results are those of before).
+    let (t1, t2, t3) = if T::PRECISION == super::Precision::F32 {
+        let big = if t1 > t2 { t1 } else { t2 };
+        let inv = c(1.0) / if big > t3 { big } else { t3 };
+        (t1 * inv, t2 * inv, t3 * inv)
+    } else {
+        (t1, t2, t3)
+    };
+    let q1 = t1 * t1;
+    let q2 = t2 * t2;
+    let q3 = t3 * t3;
     let a1 = c(0.1) * (q2 * q3);
     let a2 = c(0.6) * (q1 * q3);
     let a3 = c(0.3) * (q1 * q2);

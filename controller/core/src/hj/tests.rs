@@ -654,7 +654,9 @@ fn workspace_bytes_match_the_documented_table() {
         843_840
     );
     assert_eq!(
-        grid_t::<DVec2, f32>([101, 101, 1]).unwrap().workspace_bytes(),
+        grid_t::<DVec2, f32>([101, 101, 1])
+            .unwrap()
+            .workspace_bytes(),
         604_440 / 2,
         "f32 arrays: half the bytes"
     );

@@ -8,8 +8,9 @@ use std::error::Error;
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
-use zonoreach_controller::harness::grid_brt;
+use zonoreach_controller::harness::grid_brt_in;
 use zonoreach_controller::npy;
+use zonoreach_core::hj::Real;
 use zonoreach_core::hj::{
     BrtProblem, EarlyStop, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme,
 };
@@ -51,6 +52,15 @@ pub enum IntegratorArg {
     Rk2,
     /// TVD RK3.
     Rk3,
+}
+
+/// The grid solver's real type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PrecisionArg {
+    /// Double precision.
+    F64,
+    /// Single precision (the policy's default, `zonoreach.precision`).
+    F32,
 }
 
 /// Arguments of `zonoreach brt`.
@@ -109,6 +119,10 @@ pub struct BrtArgs {
     /// CFL number in (0, 1].
     #[arg(long, default_value_t = 0.75)]
     cfl: f64,
+    /// The real type of the grid's arrays and kernel (the box, the CFL step and the queries are
+    /// f64 either way).
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
+    precision: PrecisionArg,
     /// A periodic axis (repeatable): it spans one period hi - lo.
     #[arg(long)]
     periodic: Vec<usize>,
@@ -121,7 +135,8 @@ pub struct BrtArgs {
     /// A state to query (repeatable): value, gradient and control of eq. (21).
     #[arg(long, allow_hyphen_values = true)]
     query: Vec<Coords>,
-    /// Write the final value array as NumPy .npy (C order, float64, axis 0 = state 0).
+    /// Write the final value array as NumPy .npy (C order, float64 whatever --precision,
+    /// axis 0 = state 0).
     #[arg(long)]
     dump: Option<PathBuf>,
     /// Print the summary as JSON.
@@ -305,7 +320,7 @@ fn state_dim(args: &BrtArgs) -> Result<usize, String> {
     Ok(n)
 }
 
-fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
+fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
     let n = V::DIM;
     need_dim("--target", &args.target, n)?;
     need_dim("--lo", &args.lo, n)?;
@@ -373,7 +388,7 @@ fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
         })?),
         None => None,
     };
-    let mut solver = grid_brt::<V>(args.nodes)?;
+    let mut solver = grid_brt_in::<V, T>(args.nodes)?;
     let t0 = Instant::now();
     let report = solver.solve(&problem, &settings)?;
     let solve_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -414,6 +429,7 @@ fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
         "scheme": settings.scheme.name(),
         "integrator": settings.integrator.name(),
         "cfl": settings.cfl,
+        "precision": solver.precision().name(),
         "horizon": args.horizon,
         "steps": report.steps,
         "dt": report.dt,
@@ -432,20 +448,22 @@ fn run_grid<V: Vector>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
 pub fn run(args: &BrtArgs) -> Result<(), Box<dyn Error>> {
     let n = state_dim(args)?;
     let nodes = args.nodes;
-    let summary = if n == 2 {
-        run_grid::<DVec2>(args)
-    } else {
-        run_grid::<DVec3>(args)
+    let summary = match (n, args.precision) {
+        (2, PrecisionArg::F64) => run_grid::<DVec2, f64>(args),
+        (2, PrecisionArg::F32) => run_grid::<DVec2, f32>(args),
+        (_, PrecisionArg::F64) => run_grid::<DVec3, f64>(args),
+        (_, PrecisionArg::F32) => run_grid::<DVec3, f32>(args),
     }?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
-            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {} steps of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
+            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {}, {} steps of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
             nodes,
             summary["scheme"].as_str().unwrap_or(""),
             summary["integrator"].as_str().unwrap_or(""),
             args.cfl,
+            summary["precision"].as_str().unwrap_or(""),
             summary["steps"],
             summary["dt"].as_f64().unwrap_or(f64::NAN),
             summary["time_reached"],
