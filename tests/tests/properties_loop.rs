@@ -3,7 +3,9 @@
 //! chattering filter, and every numeric setting drawn log-uniformly over the whole range the
 //! validation accepts (sign included where it may be negative). A configuration the validation
 //! accepts must not then fail inside the loop: no panic, no `error` status, a finite trajectory.
-//! Combinations the validation refuses are counted (they must be refused with a message).
+//! Combinations the validation refuses are counted (they must be refused with a message). The
+//! grid's precision stays at its default, f64 (f32's range is narrower: README, "Single
+//! precision").
 //!
 //! The run is cut to its first few steps (time_limit lowered to a few dt, which keeps a valid
 //! configuration valid): the property is "the loop starts and replans", not arrival.
