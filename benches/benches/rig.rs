@@ -11,8 +11,8 @@ use std::hint::black_box;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use zonoreach_controller::harness::grid_brt;
 use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
+use zonoreach_controller::harness::{grid_brt, grid_brt_in};
 use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_core::hj::SolverSettings;
 use zonoreach_core::{DoubleIntegrator, Vector};
@@ -43,8 +43,8 @@ fn policy_steps<V: zonoreach_core::Vector>(
 fn bench_policy(c: &mut Criterion) {
     let mut g = c.benchmark_group("policy_step");
     g.sample_size(10);
-    // The default precision (f64) under the plain names, f32 with a suffix.
-    for (precision, suffix) in [("f64", ""), ("f32", "-f32")] {
+    // The default precision (f32) under the plain names, f64 with a suffix.
+    for (precision, suffix) in [("f32", ""), ("f64", "-f64")] {
         for scenario in ["double-integrator", "pendulum", "dubins"] {
             let set = [format!("zonoreach.precision={precision}")];
             let cfg = ScenarioConfig::load(scenario, None, &set).expect("preset");
@@ -61,8 +61,11 @@ fn bench_policy(c: &mut Criterion) {
         }
     }
     // The grid with the exact backend's smaller intermediate ball (why the two backends have
-    // their own radius, README).
-    let set = ["zonoreach.intermediate_radius=0.005".to_string()];
+    // their own radius, README), in f64 as when the README's figures were measured.
+    let set = [
+        "zonoreach.intermediate_radius=0.005".to_string(),
+        "zonoreach.precision=f64".to_string(),
+    ];
     let cfg = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
     let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
     let d = DoubleIntegrator::new(cfg.model.u_max).expect("preset");
@@ -235,7 +238,7 @@ fn bench_control_cycle(c: &mut Criterion) {
                 cfg.dt,
                 goal,
                 cfg.target_radius,
-                grid_brt(nodes).expect("grid"),
+                grid_brt_in::<_, f32>(nodes).expect("grid"),
             )
             .expect("policy");
             policy.plan_now(x0).expect("first plan");
@@ -243,7 +246,8 @@ fn bench_control_cycle(c: &mut Criterion) {
                 let stop = Arc::new(AtomicBool::new(false));
                 let planner_thread = busy.then(|| {
                     let planner = policy.planner();
-                    let mut plan = Box::new(Plan::new(grid_brt(nodes).expect("grid")));
+                    let mut plan =
+                        Box::new(Plan::new(grid_brt_in::<_, f32>(nodes).expect("grid")));
                     let stop = Arc::clone(&stop);
                     std::thread::spawn(move || {
                         let mut id = 1;

@@ -442,6 +442,21 @@ impl ScenarioConfig {
                     ),
                 ));
             }
+            let growth = rate * self.zonoreach.k as f64 * self.dt;
+            if growth > MAX_RATE_HORIZON {
+                return Err(err(
+                    "zonoreach.k",
+                    format!(
+                        "{} steps of dt = {} s are too long a look-ahead for this pendulum: its \
+                         fastest rate is {rate:.4e} 1/s, and the FRT horizon k dt times it is \
+                         {growth:.3e}, more than {MAX_RATE_HORIZON} (the tube, the BRT box and \
+                         the values on it would grow by e^{growth:.0}); use k <= {}",
+                        self.zonoreach.k,
+                        self.dt,
+                        (MAX_RATE_HORIZON / (rate * self.dt)).floor()
+                    ),
+                ));
+            }
         }
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
             return Err(match e {
@@ -544,6 +559,11 @@ pub const MAX_PARAMETER: f64 = 1e6;
 /// plant's one RK4 step per dt is unstable beyond about 2.8, and the linearisation at a state
 /// is used for k steps. Checked for the pendulum; the other systems' Jacobians are nilpotent.
 pub const MAX_RATE_DT: f64 = 1.0;
+
+/// The largest FRT horizon k dt times the model's fastest rate: the linearised tube grows by up
+/// to e^(rate k dt) over the horizon, and with it the BRT box and the values on the grid (at 20,
+/// 5e8 times the start's spread; an f32 grid overflows near e^80). Checked for the pendulum.
+pub const MAX_RATE_HORIZON: f64 = 20.0;
 
 /// The FRT capacity compiled into the controller (steps).
 pub const MAX_FRT_STEPS: usize = 128;
@@ -750,6 +770,16 @@ mod tests {
         assert!(e(p, &["model.mass=5.7e-11"]).contains("fastest rate"));
         assert!(e(p, &["dt=0.3"]).contains("use dt <= 2.556e-1 s"));
         assert!(ScenarioConfig::load(p, None, &["dt=0.25".into()]).is_ok());
+        // The look-ahead: rate k dt <= 20, i.e. k <= 511 at dt = 0.01 (k is capped at 128 by the
+        // FRT capacity anyway), k <= 20 at dt = 0.25.
+        let k = e(p, &["dt=0.25", "zonoreach.k=21", "zonoreach.n_c=5"]);
+        assert!(
+            k.starts_with("zonoreach.k:") && k.contains("use k <= 20"),
+            "{k}"
+        );
+        assert!(
+            ScenarioConfig::load(p, None, &["dt=0.25".into(), "zonoreach.k=20".into()]).is_ok()
+        );
         let c = ScenarioConfig::preset(SystemKind::Pendulum);
         let rate = c.pendulum().unwrap().fastest_rate();
         assert!((rate - (0.15 + (0.15f64.powi(2) + 4.0 * 14.715).sqrt()) / 2.0).abs() < 1e-12);

@@ -3,9 +3,8 @@
 //! chattering filter, and every numeric setting drawn log-uniformly over the whole range the
 //! validation accepts (sign included where it may be negative). A configuration the validation
 //! accepts must not then fail inside the loop: no panic, no `error` status, a finite trajectory.
-//! Combinations the validation refuses are counted (they must be refused with a message). The
-//! grid's precision stays at its default, f64 (f32's range is narrower: README, "Single
-//! precision").
+//! Combinations the validation refuses are counted (they must be refused with a message). Both
+//! grid precisions are drawn.
 //!
 //! The run is cut to its first few steps (time_limit lowered to a few dt, which keeps a valid
 //! configuration valid): the property is "the loop starts and replans", not arrival.
@@ -83,7 +82,7 @@ fn settings() -> impl Strategy<Value = (&'static str, Vec<String>)> {
             prop_oneof![Just("off"), Just("hysteresis"), Just("low-pass")],
             prop_oneof![Just("inline"), Just("planner")],
             prop_oneof![Just("predicted"), Just("newest")],
-            any::<bool>(),
+            (prop_oneof![Just("f64"), Just("f32")], any::<bool>()),
             log_uniform(-6.0, 6.0),
             // Which groups of settings to change: all at once rarely passes the validation.
             (any::<bool>(), any::<bool>(), any::<bool>()),
@@ -93,7 +92,8 @@ fn settings() -> impl Strategy<Value = (&'static str, Vec<String>)> {
                 let (dt, k, nc_frac, delay_frac) = t;
                 let n_c = 1 + ((k - 1) as f64 * nc_frac) as usize;
                 let delay = 1 + ((n_c - 1) as f64 * delay_frac) as usize;
-                let (chat, replan, from, early_stop, radius, (set_model, set_policy, set_dt)) = md;
+                let (chat, replan, from, (precision, early_stop), radius, sets) = md;
+                let (set_model, set_policy, set_dt) = sets;
                 let mut set = vec![
                     format!("zonoreach.brt={brt}"),
                     format!("zonoreach.k={k}"),
@@ -103,6 +103,7 @@ fn settings() -> impl Strategy<Value = (&'static str, Vec<String>)> {
                     format!("zonoreach.replan={replan}"),
                     format!("zonoreach.plan_from={from}"),
                     format!("zonoreach.brt_early_stop={early_stop}"),
+                    format!("zonoreach.precision={precision}"),
                     format!("target_radius={radius:e}"),
                 ];
                 if set_x0 {

@@ -189,8 +189,9 @@ pub struct ZonoReachSettings {
     pub integrator: TimeIntegrator,
     /// BRT CFL number in (0, 1] (grid backend).
     pub cfl: f64,
-    /// The grid solver's real type, `"f64"` or `"f32"` (grid backend): its arrays and kernel;
-    /// geometry, the CFL step and the queries stay f64 (`hj::Real`).
+    /// The grid solver's real type, `"f32"` (the default: the same closed-loop results as f64,
+    /// faster plans; README, "Single precision") or `"f64"` (grid backend): its arrays and
+    /// kernel; geometry, the CFL step and the queries stay f64 (`hj::Real`).
     pub precision: Precision,
     /// Chattering mitigation (off by default).
     pub chattering: ChatteringMode,
@@ -231,7 +232,7 @@ impl ZonoReachSettings {
             scheme: UpwindScheme::Weno5,
             integrator: TimeIntegrator::Rk3,
             cfl: 0.75,
-            precision: Precision::F64,
+            precision: Precision::F32,
             chattering: ChatteringMode::Off,
             low_pass_alpha: 0.3,
             hysteresis_band: 0.05,
