@@ -35,6 +35,22 @@ fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
     }
 }
 
+/// The Dubins car linearised at `x0`, target r = 0.1 there, box x0 +- `half`, no early stop.
+fn dubins_problem(x0: DVec3, half: f64, horizon: f64) -> BrtProblem<DVec3> {
+    let car = DubinsCar::default();
+    BrtProblem {
+        model: car.linearize(x0, 0.0).unwrap(),
+        input: car.input_box(),
+        target_center: x0,
+        target_radius: 0.1,
+        horizon,
+        lo: x0 - DVec3::splat(half),
+        hi: x0 + DVec3::splat(half),
+        periodic: [false; 3],
+        early_stop: None,
+    }
+}
+
 /// Exact value of the discretised problem with a fine ZOH step (reference for the grid): the
 /// exact BRT backend itself over the whole horizon.
 struct Reference<V: Vector> {
@@ -556,19 +572,7 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
         );
         assert!(portable.iter().any(|&v| v != T::ZERO));
     }
-    let car = DubinsCar::default();
-    let x0 = DVec3::new(-2.0, 0.5, 0.5);
-    let p3 = BrtProblem {
-        model: car.linearize(x0, 0.0).unwrap(),
-        input: car.input_box(),
-        target_center: x0,
-        target_radius: 0.1,
-        horizon: 0.1,
-        lo: x0 - DVec3::splat(0.4),
-        hi: x0 + DVec3::splat(0.4),
-        periodic: [false; 3],
-        early_stop: None,
-    };
+    let p3 = dubins_problem(DVec3::new(-2.0, 0.5, 0.5), 0.4, 0.1);
     check::<DVec3, Weno5Stencil, 3>([13, 15, 17], &p3, &SolverSettings::default());
     let eno = SolverSettings {
         scheme: UpwindScheme::Eno2,
@@ -617,20 +621,8 @@ fn f32_agrees_with_f64_within_1e_4_near_the_target() {
     let (dv, dg) = check::<DVec2>([101, 101, 1], &di_problem(0.5));
     eprintln!("double integrator 101^2: max |dV| {dv:.2e}, max |d grad V| {dg:.2e}");
     assert!(dv <= 1e-4 && dg <= 1e-3, "{dv} {dg}");
-    let car = DubinsCar::default();
     let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
-    let p3 = BrtProblem {
-        model: car.linearize(x0, 0.0).unwrap(),
-        input: car.input_box(),
-        target_center: x0,
-        target_radius: 0.1,
-        horizon: 0.4,
-        lo: x0 - DVec3::splat(0.5),
-        hi: x0 + DVec3::splat(0.5),
-        periodic: [false; 3],
-        early_stop: None,
-    };
-    let (dv, dg) = check::<DVec3>([21, 21, 21], &p3);
+    let (dv, dg) = check::<DVec3>([21, 21, 21], &dubins_problem(x0, 0.5, 0.4));
     eprintln!("Dubins 21^3: max |dV| {dv:.2e}, max |d grad V| {dg:.2e}");
     assert!(dv <= 1e-4 && dg <= 1e-3, "{dv} {dg}");
 }
