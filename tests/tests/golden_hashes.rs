@@ -26,7 +26,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "double-integrator",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "210dfc7aa4aee6a629284d3fa190c0fedfc4758c7a1fa1cd48926ded5cb4510f",
+        "929c669a5e898ef8eb5cbb05143838238d766c0d4b65f439553f539090431389",
     ),
     (
         "double-integrator",
@@ -52,7 +52,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=hysteresis",
         ],
-        "4eac7506ac3f5e73fb6faeff51e70d00e7a1ea3389893ee3f5e31864421f3abb",
+        "fcc2a4df9254c0caa55dbb960f5cf240d05d804a128aeb4df3b8792bfcf4ded3",
     ),
     (
         "double-integrator",
@@ -78,7 +78,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=low-pass",
         ],
-        "a1d8471535f06bdd750193918a53f7dc96e2f6301ec07f4af72ad427f9ad802a",
+        "a0015a946777dd8038f90e545acb65f6ccabb8bc1e723d59c8c45fbcdb09b717",
     ),
     (
         "double-integrator",
@@ -120,7 +120,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "2bb6063b960da01f9235b1c43f1d4a63a4899947308dea33f0221b742a31cce8",
+        "645206f8fbf3002c86d256c7e5428ea50c2eb17d1d250ec163598f79e64d147a",
     ),
     (
         "pendulum",
@@ -150,7 +150,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum-as-printed",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "ab5bdd4434f18a4873ea10f1706ac574d9123cdc01cc0c129453f26b1f3d3f9b",
+        "07079b523dba95de61f44752d3fea014db489b76b0ae82338284f917f3aba074",
     ),
     (
         "pendulum-as-printed",
@@ -180,7 +180,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "dubins",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "315e10b150b116018a92f5f104bbaa4ddf6f290aee9cd44c881389b7602e4d83",
+        "627101546f086e56e64e5b00ff8c0861b8db52ed29de25d99bce3514193ffc06",
     ),
     (
         "dubins",
@@ -221,7 +221,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "1dc34bc637dc5b91ca3a064d514575f044466f17fe1d6ab49c973a17a15fa91c",
+        "c1aa8ba29d8093a6a73752169634a07843b0d87570c777cd6fd9d4eaf6f10248",
     ),
     (
         "double-integrator",
@@ -243,7 +243,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "3489f89c4aa11f3a78784e4b891915d752ace108db720769e89fae8e59607d66",
+        "70bc054bc1a8dd69b5f6c95f5b5ec05ec8d8e63dedd1ea50551ce4edbf8aea86",
     ),
     (
         "double-integrator",
@@ -269,7 +269,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "86ef8459442b5c500acc49c28d2be5100695f783b60aa107f895a68c4a1d838d",
+        "abc52b003b11d9f713ad53af4931d08506d16ccf2fd2610b085c2588680c4799",
     ),
     (
         "pendulum",
@@ -291,7 +291,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "e8631628ffa8dce461cf52d2c1f71666d83c243ad93afe8622239ec39945f561",
+        "54069241832cc49a20f8d1c837b599d05d9b1c6e3e3349f28ee98a6c1b41045f",
     ),
     (
         "pendulum",
@@ -319,7 +319,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_delay=8",
         ],
-        "07911282d7a3e4c81c16d76fbd8119eaa72dca867545a4ac8c9b68b74a8d99eb",
+        "727814130466c38182508ad86641f2aa60c37ba6f5d14856af88f10f80e63f63",
     ),
     (
         "dubins",
@@ -343,7 +343,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
-        "56b85ac9a00b1ffbcf743305cb50eabfdb8d16bc94bb9b9c68947df39d14c4f2",
+        "19130bbd73e1ec6aa37866ed00f2b366675b4132ad4bfcb32c221fafb203723c",
     ),
     (
         "dubins",
@@ -373,7 +373,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "4af31b47864119080a6299a0d26f5c70bf644d4489c3c0f2f5e712cb64db0b1f",
+        "ee3982da09ba199c6dc72b8faf3236b39be1d44cad212d1c2e774e8ce0e93396",
     ),
     (
         "pendulum-as-printed",
@@ -395,7 +395,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "3b2d3f579c8c606eb0de724a5e30623258fd0f56e62c3c0e76ad302f37eb4132",
+        "208fbf3827e081e7534a814ba281ae34be0ebd7fe663688ed3ff4b7e00aea146",
     ),
     (
         "pendulum-as-printed",
@@ -428,7 +428,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "2473cd9c86c68268308becef3dcfc6186d8052985b5556a6672c2ef6c13bc57c",
+        "a7144d3ce37315f4803d618a9795a93d8860087d64461bc24539b724c933055a",
     ),
 ];
 

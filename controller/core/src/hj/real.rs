@@ -77,6 +77,9 @@ pub trait Real:
     fn min(self, other: Self) -> Self;
     /// Neither NaN nor infinite.
     fn is_finite(self) -> bool;
+    /// 2^-e for a positive finite `self` = m 2^e with m in [1, 2) (so `self` times it is in
+    /// [1, 2)): exact, from the exponent bits, no division. Clamped to the normal range.
+    fn pow2_inverse(self) -> Self;
 }
 
 mod sealed {
@@ -108,6 +111,11 @@ impl Real for f64 {
     fn is_finite(self) -> bool {
         f64::is_finite(self)
     }
+    #[inline(always)]
+    fn pow2_inverse(self) -> Self {
+        let e = ((self.to_bits() >> 52) & 0x7ff).clamp(1, 2045);
+        f64::from_bits((2046 - e) << 52)
+    }
 }
 
 impl Real for f32 {
@@ -133,5 +141,10 @@ impl Real for f32 {
     #[inline(always)]
     fn is_finite(self) -> bool {
         f32::is_finite(self)
+    }
+    #[inline(always)]
+    fn pow2_inverse(self) -> Self {
+        let e = ((self.to_bits() >> 23) & 0xff).clamp(1, 253);
+        f32::from_bits((254 - e) << 23)
     }
 }
