@@ -98,6 +98,20 @@ pub enum Model {
     QuadIntegrator(ChainOfIntegrators4),
 }
 
+impl Model {
+    /// The largest |eigenvalue| of the model's Jacobian df/dx over all states (1/s): what
+    /// [`MAX_RATE_DT`] and [`MAX_RATE_HORIZON`] bound. The pendulum's
+    /// ([`Pendulum::fastest_rate`]); 0 for the double integrator, the Dubins car and the chain of
+    /// integrators, whose Jacobians are nilpotent at every state.
+    #[must_use]
+    pub fn fastest_rate(&self) -> f64 {
+        match self {
+            Self::Pendulum(p) => p.fastest_rate(),
+            Self::DoubleIntegrator(_) | Self::Dubins(_) | Self::QuadIntegrator(_) => 0.0,
+        }
+    }
+}
+
 /// Runs `$body` with `$d` bound to the concrete model inside a [`Model`] (one monomorphised
 /// copy per system): `with_model!(config.model()?, d => run(d, &config))`.
 #[macro_export]
@@ -420,43 +434,38 @@ impl ScenarioConfig {
                 ));
             }
         }
-        self.model_error_to_config()?;
-        if matches!(
-            self.system,
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted
-        ) {
-            let rate = self
-                .pendulum()
-                .map_err(|e| err("model", e.to_string()))?
-                .fastest_rate();
-            if rate * self.dt > MAX_RATE_DT {
-                return Err(err(
-                    "dt",
-                    format!(
-                        "{} s is too long for this pendulum: its fastest rate (from model.mass, \
-                         length, damping and gravity) is {rate:.4e} 1/s, and dt times it must \
-                         be at most {MAX_RATE_DT} (the plant integrates one RK4 step per dt); \
-                         use dt <= {:.3e} s",
-                        self.dt,
-                        MAX_RATE_DT / rate
-                    ),
-                ));
-            }
-            let growth = rate * self.zonoreach.k as f64 * self.dt;
-            if growth > MAX_RATE_HORIZON {
-                return Err(err(
-                    "zonoreach.k",
-                    format!(
-                        "{} steps of dt = {} s are too long a look-ahead for this pendulum: its \
-                         fastest rate is {rate:.4e} 1/s, and the FRT horizon k dt times it is \
-                         {growth:.3e}, more than {MAX_RATE_HORIZON} (the tube, the BRT box and \
-                         the values on it would grow by e^{growth:.0}); use k <= {}",
-                        self.zonoreach.k,
-                        self.dt,
-                        (MAX_RATE_HORIZON / (rate * self.dt)).floor()
-                    ),
-                ));
-            }
+        let rate = self
+            .model()
+            .map_err(|e| err("model", e.to_string()))?
+            .fastest_rate();
+        let system = self.system.name();
+        if rate * self.dt > MAX_RATE_DT {
+            return Err(err(
+                "dt",
+                format!(
+                    "{} s is too long for this {system}: its fastest rate (from its [model] \
+                     parameters) is {rate:.4e} 1/s, and dt times it must be at most \
+                     {MAX_RATE_DT} (the plant integrates one RK4 step per dt); use dt <= \
+                     {:.3e} s",
+                    self.dt,
+                    MAX_RATE_DT / rate
+                ),
+            ));
+        }
+        let growth = rate * self.zonoreach.k as f64 * self.dt;
+        if growth > MAX_RATE_HORIZON {
+            return Err(err(
+                "zonoreach.k",
+                format!(
+                    "{} steps of dt = {} s are too long a look-ahead for this {system}: its \
+                     fastest rate is {rate:.4e} 1/s, and the FRT horizon k dt times it is \
+                     {growth:.3e}, more than {MAX_RATE_HORIZON} (the tube, the BRT box and the \
+                     values on it would grow by e^{growth:.0}); use k <= {}",
+                    self.zonoreach.k,
+                    self.dt,
+                    (MAX_RATE_HORIZON / (rate * self.dt)).floor()
+                ),
+            ));
         }
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
             return Err(match e {
@@ -492,12 +501,6 @@ impl ScenarioConfig {
             ));
         }
         Ok(())
-    }
-
-    fn model_error_to_config(&self) -> Result<(), ConfigError> {
-        self.model()
-            .map(|_| ())
-            .map_err(|e| err("model", e.to_string()))
     }
 
     /// The system's model with this scenario's parameters: the one place a [`SystemKind`]
@@ -557,12 +560,12 @@ pub const MAX_PARAMETER: f64 = 1e6;
 
 /// The largest dt times the model's fastest rate (its Jacobian's largest |eigenvalue|): the
 /// plant's one RK4 step per dt is unstable beyond about 2.8, and the linearisation at a state
-/// is used for k steps. Checked for the pendulum; the other systems' Jacobians are nilpotent.
+/// is used for k steps ([`Model::fastest_rate`]; 0 for the systems with nilpotent Jacobians).
 pub const MAX_RATE_DT: f64 = 1.0;
 
 /// The largest FRT horizon k dt times the model's fastest rate: the linearised tube grows by up
 /// to e^(rate k dt) over the horizon, and with it the BRT box and the values on the grid (at 20,
-/// 5e8 times the start's spread; an f32 grid overflows near e^80). Checked for the pendulum.
+/// 5e8 times the start's spread; an f32 grid overflows near e^80) ([`Model::fastest_rate`]).
 pub const MAX_RATE_HORIZON: f64 = 20.0;
 
 /// The FRT capacity compiled into the controller (steps).

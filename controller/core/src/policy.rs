@@ -52,8 +52,10 @@ pub const MAX_LENGTH: f64 = 1e6;
 pub const MAX_BOX_MARGIN: f64 = 100.0;
 
 /// The largest `brt_horizon_factor`: the local BRT's horizon is at most ten FRT horizons (it
-/// needs to cover the tube, k steps). Together with [`MIN_CFL`] this bounds the grid solver's
-/// CFL step count well below its limit (`hj::MAX_STEPS`).
+/// needs to cover the tube, k steps). With [`MIN_CFL`] it keeps the grid solver's CFL step count
+/// far from its limit (`hj::MAX_STEPS`) at the paper's scales; the count also depends on the
+/// box each replan computes, so a combination of large settings can still reach the limit, a
+/// typed error before any solve work (README, "Limits of the settings").
 pub const MAX_BRT_HORIZON_FACTOR: f64 = 10.0;
 
 /// The smallest CFL number: below it a solve takes more than 15 times the steps of the default

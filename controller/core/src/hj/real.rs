@@ -11,15 +11,14 @@
 use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
 /// The floating-point type of the grid solver's arrays and kernel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
     serde(rename_all = "kebab-case")
 )]
 pub enum Precision {
-    /// Double precision (the default).
-    #[default]
+    /// Double precision.
     F64,
     /// Single precision: twice the SIMD lanes of f64.
     F32,
@@ -32,16 +31,6 @@ impl Precision {
         match self {
             Self::F64 => "f64",
             Self::F32 => "f32",
-        }
-    }
-
-    /// The precision named `name` (`"f64"` or `"f32"`).
-    #[must_use]
-    pub fn from_name(name: &str) -> Option<Self> {
-        match name {
-            "f64" => Some(Self::F64),
-            "f32" => Some(Self::F32),
-            _ => None,
         }
     }
 }

@@ -103,10 +103,10 @@ fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     let eps = c(WENO_EPS);
     let (t1, t2, t3) = (s1 + eps, s2 + eps, s3 + eps);
     // The products are fourth powers of the indicators: in f32 they overflow once the
-    // indicators pass about 4e9 (|grad V| of a few 1e4), so f32 first scales the three by the
-    // power of two nearest below the inverse of their largest (exact, integer work on the
-    // exponent; the weights are unchanged). f64 overflows only past
-    // 1e77 and keeps the plain form (a compile-time branch; its results are those of before).
+    // indicators pass about 4e9 (|grad V| of a few 1e4), so f32 first scales the three by 2^-e,
+    // e the exponent of their largest (which lands in [1, 2); exact, integer work on the
+    // exponent; the weights are unchanged). f64 overflows only past 1e77 and keeps the plain
+    // form (a compile-time branch; its results are those of before).
     let (t1, t2, t3) = if T::PRECISION == super::Precision::F32 {
         let big = if t1 > t2 { t1 } else { t2 };
         let big = if big > t3 { big } else { t3 };
