@@ -19,10 +19,18 @@ pub(super) struct Layout {
     pub(super) lo: [f64; 3],
     pub(super) dx: [f64; 3],
     pub(super) periodic: [bool; 3],
+    /// The kernel's lines: the nodes along the last axis rounded up to a whole number of
+    /// `lanes` (one 64-byte vector of the real type), so that every inner loop runs whole
+    /// vectors, never a scalar remainder (see `kernel`).
+    pub(super) line: usize,
+    /// Values per 64-byte vector: 8 (f64) or 16 (f32).
+    pub(super) lanes: usize,
 }
 
 impl Layout {
-    pub(super) fn new(dim: usize, n: [usize; 3]) -> Self {
+    /// The layout of an `n` grid in `dim` dimensions, for a real type of `lanes` values per
+    /// 64 bytes.
+    pub(super) fn new(dim: usize, n: [usize; 3], lanes: usize) -> Self {
         let pad = [GHOST, GHOST, if dim == 3 { GHOST } else { 0 }];
         let size = [n[0] + 2 * pad[0], n[1] + 2 * pad[1], n[2] + 2 * pad[2]];
         Self {
@@ -33,11 +41,21 @@ impl Layout {
             lo: [0.0; 3],
             dx: [1.0; 3],
             periodic: [false; 3],
+            line: n[dim - 1].div_ceil(lanes) * lanes,
+            lanes,
         }
     }
 
-    pub(super) fn padded_len(&self) -> usize {
+    /// The padded grid's values, without the slack.
+    pub(super) fn grid_len(&self) -> usize {
         (self.n[0] + 2 * self.pad[0]) * self.stride[0]
+    }
+
+    /// A padded array's length: the padded grid and then one vector of slack, which the
+    /// kernel's whole-vector lines read past the last node (the values it computes from them
+    /// are never used; the solver keeps the slack at 0 so they are ordinary numbers).
+    pub(super) fn padded_len(&self) -> usize {
+        self.grid_len() + self.lanes
     }
 
     pub(super) fn nodes(&self) -> usize {

@@ -51,7 +51,7 @@ pub(super) fn rhs<S: Stencil, const D: usize, T: Real>(
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `level` found AVX2 on this CPU, the only requirement of `rhs_avx2`.
         crate::simd::Level::Avx2 => unsafe { rhs_avx2::<S, D, T>(lay, co, src, out, scratch) },
-        _ => rhs_kernel::<S, D, T>(lay, co, src, out, scratch),
+        _ => rhs_lanes::<S, D, T>(lay, co, src, out, scratch),
     }
 }
 
@@ -68,7 +68,7 @@ unsafe fn rhs_avx2<S: Stencil, const D: usize, T: Real>(
     out: &mut [T],
     scratch: &mut [T],
 ) {
-    rhs_kernel::<S, D, T>(lay, co, src, out, scratch);
+    rhs_lanes::<S, D, T>(lay, co, src, out, scratch);
 }
 
 /// [`rhs_kernel`] compiled for AVX-512F.
@@ -84,16 +84,38 @@ unsafe fn rhs_avx512<S: Stencil, const D: usize, T: Real>(
     out: &mut [T],
     scratch: &mut [T],
 ) {
-    rhs_kernel::<S, D, T>(lay, co, src, out, scratch);
+    rhs_lanes::<S, D, T>(lay, co, src, out, scratch);
+}
+
+/// [`rhs_kernel`] with its chunk `L` = the lanes of `T` (a constant: one branch is compiled).
+#[inline(always)]
+pub(super) fn rhs_lanes<S: Stencil, const D: usize, T: Real>(
+    lay: &Layout,
+    co: &Coeffs,
+    src: &[T],
+    out: &mut [T],
+    scratch: &mut [T],
+) {
+    if T::LANES == 16 {
+        rhs_kernel::<S, D, T, 16>(lay, co, src, out, scratch);
+    } else {
+        rhs_kernel::<S, D, T, 8>(lay, co, src, out, scratch);
+    }
 }
 
 /// The per-line kernel: for each axis, one loop over the line computes both one-sided
 /// derivatives of every node into a line-sized scratch (six loops' worth of data in L1, never a
 /// grid-sized derivative array); a last loop forms the Hamiltonian (eq. 20) with the
-/// Lax–Friedrichs dissipation. Every slice of an inner loop has the loop's length, so the loops
-/// run without bounds checks and vectorise across the line.
+/// Lax–Friedrichs dissipation.
+///
+/// Every loop runs over `lay.line` entries, the line's nodes rounded up to whole 64-byte
+/// vectors, in chunks of exactly one vector: the compiler vectorises each chunk completely and
+/// there is no scalar remainder (with 21 or 41 nodes a line, the remainder's scalar iterations
+/// once cost as much as the vector ones). The entries past the last node read ghost cells, the
+/// next line's values and the arrays' slack; they are computed and discarded, and the result at
+/// every node is the same as a node-by-node loop's, bit for bit.
 #[inline(always)]
-pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real>(
+pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real, const L: usize>(
     lay: &Layout,
     co: &Coeffs,
     src: &[T],
@@ -102,6 +124,7 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real>(
 ) {
     let last = D - 1;
     let n = lay.n[last];
+    let line = lay.line;
     let c = T::from_f64;
     // The coefficients enter T here, each computed in f64 first (so the f64 build's arithmetic
     // is unchanged).
@@ -118,8 +141,15 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real>(
     ];
     let b = [c(co.b[0]), c(co.b[1]), c(co.b[2])];
     let (u_r, half) = (c(co.u_r), c(0.5));
-    let (pm_all, rest) = scratch.split_at_mut(D * n);
-    let pp_all = &mut rest[..D * n];
+    let (pm_all, rest) = scratch.split_at_mut(D * line);
+    let (pp_all, rest) = rest.split_at_mut(D * line);
+    let (h, rest) = rest.split_at_mut(line);
+    // The node index along the line as a T, once per call (an integer-to-float conversion in
+    // the loop would not vectorise everywhere).
+    let jf = &mut rest[..line];
+    for (j, v) in jf.iter_mut().enumerate() {
+        *v = c(j as f64);
+    }
     lay.for_each_line(
         #[inline(always)]
         |start| {
@@ -131,24 +161,38 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real>(
             }
             let f_line = co.f0(&x0, D).map(c);
             for a in 0..D {
-                let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
-                S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
+                let (pm, pp) = (
+                    &mut pm_all[a * line..(a + 1) * line],
+                    &mut pp_all[a * line..(a + 1) * line],
+                );
+                S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp);
             }
-            let out_line = &mut out[ubase..ubase + n];
-            for j in 0..n {
-                let mut pf = T::ZERO;
-                let mut pb = T::ZERO;
-                let mut diss = T::ZERO;
+            for c0 in (0..line).step_by(L) {
+                let chunk = |v: &[T], a: usize| -> [T; L] {
+                    let o = a * line + c0;
+                    <[T; L]>::try_from(&v[o..o + L]).unwrap_or([T::ZERO; L])
+                };
+                let jf = chunk(jf, 0);
+                let h = &mut h[c0..c0 + L];
+                let mut pf = [T::ZERO; L];
+                let mut pb = [T::ZERO; L];
+                let mut diss = [T::ZERO; L];
                 for a in 0..D {
-                    let (m, p) = (pm_all[a * n + j], pp_all[a * n + j]);
-                    let f0 = f_line[a] + col_last[a] * c(j as f64);
-                    let avg = half * (m + p);
-                    pf += avg * f0;
-                    pb += avg * b[a];
-                    diss += (f0.abs() + b_abs_ur[a]) * (p - m);
+                    let (pm, pp) = (chunk(pm_all, a), chunk(pp_all, a));
+                    for l in 0..L {
+                        let (m, p) = (pm[l], pp[l]);
+                        let f0 = f_line[a] + col_last[a] * jf[l];
+                        let avg = half * (m + p);
+                        pf[l] += avg * f0;
+                        pb[l] += avg * b[a];
+                        diss[l] += (f0.abs() + b_abs_ur[a]) * (p - m);
+                    }
                 }
-                out_line[j] = pf - u_r * pb.abs() + half * diss;
+                for l in 0..L {
+                    h[l] = pf[l] - u_r * pb[l].abs() + half * diss[l];
+                }
             }
+            out[ubase..ubase + n].copy_from_slice(&h[..n]);
         },
     );
 }
@@ -161,19 +205,36 @@ pub(super) fn gradients<S: Stencil, const D: usize, T: Real>(
     grads: &mut [impl GridBuffer<T>; 3],
     scratch: &mut [T],
 ) {
+    if T::LANES == 16 {
+        gradients_lanes::<S, D, T, 16>(lay, src, grads, scratch);
+    } else {
+        gradients_lanes::<S, D, T, 8>(lay, src, grads, scratch);
+    }
+}
+
+fn gradients_lanes<S: Stencil, const D: usize, T: Real, const L: usize>(
+    lay: &Layout,
+    src: &[T],
+    grads: &mut [impl GridBuffer<T>; 3],
+    scratch: &mut [T],
+) {
     let last = D - 1;
     let n = lay.n[last];
+    let line = lay.line;
     let c = T::from_f64;
     let inv_dx = [c(1.0 / lay.dx[0]), c(1.0 / lay.dx[1]), c(1.0 / lay.dx[2])];
     let half = c(0.5);
-    let (pm_all, rest) = scratch.split_at_mut(D * n);
-    let pp_all = &mut rest[..D * n];
+    let (pm_all, rest) = scratch.split_at_mut(D * line);
+    let pp_all = &mut rest[..D * line];
     lay.for_each_line(|start| {
         let base = lay.pidx(start);
         let ubase = lay.uidx(start);
         for a in 0..D {
-            let (pm, pp) = (&mut pm_all[a * n..a * n + n], &mut pp_all[a * n..a * n + n]);
-            S::line(src, base, lay.stride[a], n, inv_dx[a], pm, pp);
+            let (pm, pp) = (
+                &mut pm_all[a * line..(a + 1) * line],
+                &mut pp_all[a * line..(a + 1) * line],
+            );
+            S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp);
             let g = &mut grads[a][ubase..ubase + n];
             for j in 0..n {
                 g[j] = half * (pm[j] + pp[j]);

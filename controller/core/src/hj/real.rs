@@ -56,6 +56,8 @@ pub trait Real:
     const PRECISION: Precision;
     /// 0.
     const ZERO: Self;
+    /// Values in a 64-byte vector (an AVX-512 register): 8 or 16.
+    const LANES: usize;
     /// From f64, rounded to nearest (the identity for f64).
     fn from_f64(x: f64) -> Self;
     /// To f64, exactly.
@@ -80,6 +82,7 @@ mod sealed {
 impl Real for f64 {
     const PRECISION: Precision = Precision::F64;
     const ZERO: Self = 0.0;
+    const LANES: usize = 8;
     #[inline(always)]
     fn from_f64(x: f64) -> Self {
         x
@@ -110,6 +113,7 @@ impl Real for f64 {
 impl Real for f32 {
     const PRECISION: Precision = Precision::F32;
     const ZERO: Self = 0.0;
+    const LANES: usize = 16;
     #[inline(always)]
     #[allow(clippy::cast_possible_truncation)]
     fn from_f64(x: f64) -> Self {

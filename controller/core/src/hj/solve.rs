@@ -13,6 +13,11 @@ use super::{
 use crate::math::F64Ext as _;
 use crate::{Matrix, Vector};
 
+/// Line scratch arrays per axis: both one-sided derivatives.
+const LINE_ARRAYS_PER_AXIS: usize = 2;
+/// Line scratch arrays besides: the Hamiltonian and the node index as a real.
+const LINE_ARRAYS_EXTRA: usize = 2;
+
 /// The solver workspace for a grid of `n0 x n1 (x n2)` nodes (one node on axis 2 in 2-D, at
 /// most [`MAX_NODES`] in all), with state type `V` (2-D or 3-D), arrays of type `S` and the real
 /// type `T` of the arrays and the kernel (f64 by default, or f32; `hj::real` says where values
@@ -75,7 +80,7 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         if nodes[..dim].iter().any(|&n| n < 2) || total.is_none_or(|t| t > MAX_NODES) {
             return Err(HjError::GridShape { nodes });
         }
-        let lay = Layout::new(dim, nodes);
+        let lay = Layout::new(dim, nodes, T::LANES);
         let p = lay.padded_len();
         let n = lay.nodes();
         let mut z = |len: usize| {
@@ -88,15 +93,24 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
             }
             Ok(b)
         };
+        // The padded arrays zeroed once: the kernel's whole-vector lines also read ghost-cell
+        // corners and the slack, which no solve writes (their results are discarded; zero
+        // keeps them ordinary numbers, never a NaN or a slow subnormal from the caller's memory).
+        let mut zeroed = |len: usize| {
+            z(len).map(|mut b| {
+                b[..len].fill(T::ZERO);
+                b
+            })
+        };
         Ok(Self {
             lay,
-            value: z(p)?,
-            stage1: z(p)?,
-            stage2: z(p)?,
+            value: zeroed(p)?,
+            stage1: zeroed(p)?,
+            stage2: zeroed(p)?,
             rate: z(n)?,
             target: z(n)?,
             grads: [z(n)?, z(n)?, if dim == 3 { z(n)? } else { z(0)? }],
-            line: z(2 * dim * lay.n[dim - 1])?,
+            line: z(LINE_ARRAYS_PER_AXIS * dim * lay.line + LINE_ARRAYS_EXTRA * lay.line)?,
             problem: None,
             settings: SolverSettings::default(),
             real: core::marker::PhantomData,
@@ -107,10 +121,10 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
     #[must_use]
     pub fn workspace_len(nodes: [usize; 3]) -> usize {
         let dim = V::DIM;
-        let lay = Layout::new(dim, nodes);
+        let lay = Layout::new(dim, nodes, T::LANES);
         let p = lay.padded_len();
         let n = lay.nodes();
-        3 * p + 2 * n + dim * n + 2 * dim * lay.n[dim - 1]
+        3 * p + 2 * n + dim * n + LINE_ARRAYS_PER_AXIS * dim * lay.line + LINE_ARRAYS_EXTRA * lay.line
     }
 
     /// Bytes of the workspace's arrays.

@@ -1,6 +1,6 @@
 //! Grid solver tests against the exact linear value (crate::exact) and structural properties.
 
-use super::kernel::{rhs, rhs_kernel};
+use super::kernel::{rhs, rhs_lanes};
 use super::stencil::{Eno2Stencil, Stencil, Weno5Stencil};
 use super::*;
 use crate::discretize::discretize;
@@ -562,7 +562,7 @@ fn vector_builds_match_the_portable_kernel_bit_for_bit() {
         let mut scratch = std::vec![T::ZERO; s.line.len()];
         let mut portable = std::vec![T::ZERO; n];
         let mut dispatched = std::vec![T::from_f64(1.0); n];
-        rhs_kernel::<S, D, T>(&s.lay, &co, &s.value, &mut portable, &mut scratch);
+        rhs_lanes::<S, D, T>(&s.lay, &co, &s.value, &mut portable, &mut scratch);
         rhs::<S, D, T>(&s.lay, &co, &s.value, &mut dispatched, &mut scratch);
         assert!(
             portable
