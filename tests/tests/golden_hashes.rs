@@ -5,6 +5,12 @@
 //! became generic over its real type, issue 15, and kept equal by it) and has an f32 twin
 //! (`zonoreach.precision=f32`, single precision), recorded when f32 was added.
 //!
+//! The grid rows were re-recorded once since, when WENO5 went from six divisions to one (issue
+//! 15: the same expression in exact arithmetic, a few ulps apart). The hash covers the value V
+//! at the current state, and only V moved: `python3 benches/compare_builds.py OLD NEW` on the
+//! two builds' `zonoreach` binaries found t, x, u, x_int and the replan flags identical in
+//! every grid row, and max |dV| 9e-16 (f64) and 3.3e-7 (f32).
+//!
 //! The hashes are those of `zonoreach simulate` (the in-process closed loop); the two-process
 //! tests check that `zonoreach run` in lockstep gives the same hash. A change in any row means
 //! a change in what the controller computes: if it is meant, re-record the row with
@@ -20,13 +26,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "double-integrator",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "a80ad66382d57408228c141ea865b7bf1212d60ec9840e733d4440d2508c1b02",
+        "53aaa32335b8bfdeb2cdf429bdb4d997e2e999bf43453f87b4a126605beb9c4f",
     ),
     (
         "double-integrator",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "929c669a5e898ef8eb5cbb05143838238d766c0d4b65f439553f539090431389",
+        "36876bf09e006ab3e069829eac1114888930bf52a96520b6afd3ddef7667b539",
     ),
     (
         "double-integrator",
@@ -42,7 +48,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.chattering=hysteresis",
         ],
-        "4f4409d9242382acae405762780a0bf9aad8f042519e8a566a47d60b4d1db464",
+        "f20ce2bf7c4a5815c2bcfc93f9bdd8301d02a3db87a88983863aa1012ffdf422",
     ),
     (
         "double-integrator",
@@ -52,7 +58,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=hysteresis",
         ],
-        "fcc2a4df9254c0caa55dbb960f5cf240d05d804a128aeb4df3b8792bfcf4ded3",
+        "41794f77f4a320296de201b2201113c3d2d3c8a6866b53d5191b3871a4e384c5",
     ),
     (
         "double-integrator",
@@ -68,7 +74,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.chattering=low-pass",
         ],
-        "3ea7b29a1f23a859c316574056010913785a68ebfb48e5fa99b0bd67413ba2d2",
+        "76fa8d75ea5eac254d875b8e5cddfe2232ef517b9b7f0a6e8036c60df3b323a1",
     ),
     (
         "double-integrator",
@@ -78,7 +84,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=low-pass",
         ],
-        "a0015a946777dd8038f90e545acb65f6ccabb8bc1e723d59c8c45fbcdb09b717",
+        "e2747b839be7ca938eb71f441380babf4a7c55420f70238732b6bedad5d4e8dc",
     ),
     (
         "double-integrator",
@@ -114,13 +120,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "96dd49a9689459122b67b43a004d9923af8486f4923c4a54a17ff9fa76113835",
+        "58173a1b06151c424b9b66f8db80f7f6e9440e8e048caa696df765e5ba97fadf",
     ),
     (
         "pendulum",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "645206f8fbf3002c86d256c7e5428ea50c2eb17d1d250ec163598f79e64d147a",
+        "e1edad4a2625aae613a6e816e2df9b97af4ef9e344c8cb8dbd1f9a0a37dd3964",
     ),
     (
         "pendulum",
@@ -144,13 +150,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum-as-printed",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "e8d168fcd87d9bea0df07811f0b0836474899f71bcd6550ce970ee4bd0f3c4da",
+        "e29c537d2ef0eee23a7aac873a5d1ba31aa8cdcb5cd56d1a973516f61e1805bd",
     ),
     (
         "pendulum-as-printed",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "07079b523dba95de61f44752d3fea014db489b76b0ae82338284f917f3aba074",
+        "783ab310248de7a4ad8fe022b7b9724fab47e01a49e6fc06c5cd634b1a9fd2cf",
     ),
     (
         "pendulum-as-printed",
@@ -174,13 +180,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "dubins",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "87863d9a149a7bd1a38ae31263876457241bdfd7b4eb949ac383ddb9cf9c8548",
+        "ab38f2001cc8de6a99a43cd02dcdd1c158f8686bc37bf3e38e95c9d5b15a41a9",
     ),
     (
         "dubins",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "627101546f086e56e64e5b00ff8c0861b8db52ed29de25d99bce3514193ffc06",
+        "d19b2336e20f2dd0cb4608c5ba26ef55bdb3c3e0f23eaa1573cfed9f9e00c7c5",
     ),
     (
         "dubins",
@@ -211,7 +217,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "e997bdbe8589d988765d4a7246f408421589c3a3ffeccd7646b50f2f559c2e22",
+        "cab593264f60facd835261215ea822765b80752175d49ccdd005c0ee8ddb2437",
     ),
     (
         "double-integrator",
@@ -221,7 +227,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "c1aa8ba29d8093a6a73752169634a07843b0d87570c777cd6fd9d4eaf6f10248",
+        "3255c602c7d3d5a4e0d2091b1214a59f481ae2040e4bb9736848f10a352d827b",
     ),
     (
         "double-integrator",
@@ -232,7 +238,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
-        "20e119bef6f20b0ce7b6a02772239564ee53fbda5b72c8476165474762be72f8",
+        "4eea4f4d5125bb29647e89e838591085ca2cf3f5dbf909a94e342918c2e00971",
     ),
     (
         "double-integrator",
@@ -243,7 +249,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "70bc054bc1a8dd69b5f6c95f5b5ec05ec8d8e63dedd1ea50551ce4edbf8aea86",
+        "439f9c6517be141604c35bb8a71b9b8808214c77f60a85d1f352af3cf925754f",
     ),
     (
         "double-integrator",
@@ -259,7 +265,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "35be5ed5f20fae4a4b017a930a6fcf6fff9f0ed90781db57703eabfa160e5301",
+        "d81f3a812803c25b2fd5483de8028c866707e26e5496fbd10d3032cc5a14c4b4",
     ),
     (
         "pendulum",
@@ -269,7 +275,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "abc52b003b11d9f713ad53af4931d08506d16ccf2fd2610b085c2588680c4799",
+        "cd12fa00a822f8487c02cf8ee5c85982eb2a8fc22f81dd08f333a599abbccc9c",
     ),
     (
         "pendulum",
@@ -280,7 +286,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
-        "29549d957a019bf60ebc914be82708048827119f1aef5c7047511d7088f476d6",
+        "df0f51dc65d48cdbf34f70ec3c7cc84d50df986dcec381ba86ac407fc5fdfdd4",
     ),
     (
         "pendulum",
@@ -291,7 +297,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "54069241832cc49a20f8d1c837b599d05d9b1c6e3e3349f28ee98a6c1b41045f",
+        "cc12786568c6a3d02e831470ebbd1b8785a49a5936d1eb8b12d4114d323c2133",
     ),
     (
         "pendulum",
@@ -308,7 +314,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_delay=8",
         ],
-        "6f1900a4df27774a6cd006c3507217e3fce73ce3699423c11ce207e0e67c52ff",
+        "3557da5e3989e3a104c7cfd6b10541569fb20e274d6b0dbd154a0b6928bfbd88",
     ),
     (
         "dubins",
@@ -319,7 +325,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_delay=8",
         ],
-        "727814130466c38182508ad86641f2aa60c37ba6f5d14856af88f10f80e63f63",
+        "79bbecb1694914e2a4a159562bcae3c53dbb7955a5d7de35cfbe12f30364b13c",
     ),
     (
         "dubins",
@@ -331,7 +337,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
-        "63a432396148bc0cd2fb9b2e8bf16c737c333487ae4d9bd33b44919f1baf28c1",
+        "7890cd12c25649183b434b34e52bf00f1d6ff8802373c32ccc90a3c35660efaf",
     ),
     (
         "dubins",
@@ -343,7 +349,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
-        "19130bbd73e1ec6aa37866ed00f2b366675b4132ad4bfcb32c221fafb203723c",
+        "89a4059de4bdbed3f373f588f1100b325ea59a9ec915894f320d0711c83fab89",
     ),
     (
         "dubins",
@@ -363,7 +369,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "57b3f79390ebb15d83d29b8cd368074ea5fb40759361ac8e1cdf0b346089e641",
+        "d46f86e5452c1f8e39785197dd217f968523fbb93673a03f224d23f954524cd0",
     ),
     (
         "pendulum-as-printed",
@@ -373,7 +379,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "ee3982da09ba199c6dc72b8faf3236b39be1d44cad212d1c2e774e8ce0e93396",
+        "91caa5ef89dd4456039e9fe63d28b2227b44a481ebd1265663f95b178d80583b",
     ),
     (
         "pendulum-as-printed",
@@ -395,7 +401,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "208fbf3827e081e7534a814ba281ae34be0ebd7fe663688ed3ff4b7e00aea146",
+        "3b2d3f579c8c606eb0de724a5e30623258fd0f56e62c3c0e76ad302f37eb4132",
     ),
     (
         "pendulum-as-printed",
@@ -418,7 +424,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "f26e5ca15524ba09358011a656478c1618c3c410704d08c13dfdaceea0262659",
+        "ed6c1734ab23fc9c5d19e7ddb4dfce33e82b8a5ef0d302c7f5f213aa5f8c6b81",
     ),
     (
         "dubins",
@@ -428,7 +434,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "a7144d3ce37315f4803d618a9795a93d8860087d64461bc24539b724c933055a",
+        "5a10a1fdf6cfd4ba4a1fd61c5cf7cdabbf39772da7b363747aa79f4923586acf",
     ),
 ];
 

@@ -24,22 +24,24 @@ const LINE_ARRAYS_EXTRA: usize = 2;
 /// cross between `T` and f64).
 ///
 /// # Memory
-/// Given once to [`HjSolver::with_buffers`], which asks for each array by length: three padded
-/// arrays (the value and two RK stages, each (n0 + 6)(n1 + 6)(n2 + 6) doubles in 3-D,
-/// (n0 + 6)(n1 + 6) in 2-D), two node arrays (dV/dtau and the target function), n node arrays of
-/// gradients and a line scratch of 2 n n_last doubles. [`HjSolver::workspace_bytes`] gives the
-/// total (printed as `workspace_bytes` by `zonoreach brt --json`), e.g.:
+/// Given once to [`HjSolver::with_buffers`], which asks for each array by length (in values of
+/// `T`): three padded arrays (the value and two RK stages, each (n0 + 6)(n1 + 6)(n2 + 6) values
+/// in 3-D, (n0 + 6)(n1 + 6) in 2-D, plus one 64-byte vector of slack), two node arrays (dV/dtau
+/// and the target function), n node arrays of gradients and a line scratch of (2 n + 2) L
+/// values, L the last axis's nodes rounded up to whole 64-byte vectors (8 f64 or 16 f32).
+/// [`HjSolver::workspace_bytes`] gives the total (printed as `workspace_bytes` by
+/// `zonoreach brt --json`), e.g.:
 ///
-/// | 2-D nodes | bytes | 3-D nodes | bytes |
-/// |---|---|---|---|
-/// | 21^2 | 32 280 | 11^3 | 171 680 |
-/// | 31^2 | 64 600 | 21^3 | 843 840 |
-/// | 41^2 | 108 120 | 31^3 | 2 408 800 |
-/// | 51^2 | 162 840 | 41^3 | 5 250 560 |
-/// | 61^2 | 228 760 | | |
-/// | 81^2 | 394 200 | | |
-/// | 101^2 | 604 440 | | |
-/// | 201^2 | 2 327 640 | | |
+/// | 2-D nodes | f64 bytes | f32 bytes | 3-D nodes | f64 bytes | f32 bytes |
+/// |---|---|---|---|---|---|
+/// | 21^2 | 32 952 | 16 764 | 11^3 | 172 368 | 86 280 |
+/// | 31^2 | 65 336 | 32 764 | 21^3 | 844 560 | 422 632 |
+/// | 41^2 | 109 304 | 54 748 | 31^3 | 2 409 552 | 1 204 872 |
+/// | 51^2 | 164 088 | 82 332 | 41^3 | 5 251 856 | 2 626 024 |
+/// | 61^2 | 230 072 | 115 132 | | | |
+/// | 81^2 | 396 024 | 198 300 | | | |
+/// | 101^2 | 606 392 | 303 484 | | | |
+/// | 201^2 | 2 331 384 | 1 165 788 | | | |
 #[derive(Debug)]
 pub struct HjSolver<V: Vector, S: GridBuffer<T>, T: Real = f64> {
     pub(super) lay: Layout,
@@ -117,14 +119,18 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         })
     }
 
-    /// The doubles [`HjSolver::with_buffers`] asks for, in all, for a grid of `nodes`.
+    /// The values of `T` [`HjSolver::with_buffers`] asks for, in all, for a grid of `nodes`.
     #[must_use]
     pub fn workspace_len(nodes: [usize; 3]) -> usize {
         let dim = V::DIM;
         let lay = Layout::new(dim, nodes, T::LANES);
         let p = lay.padded_len();
         let n = lay.nodes();
-        3 * p + 2 * n + dim * n + LINE_ARRAYS_PER_AXIS * dim * lay.line + LINE_ARRAYS_EXTRA * lay.line
+        3 * p
+            + 2 * n
+            + dim * n
+            + LINE_ARRAYS_PER_AXIS * dim * lay.line
+            + LINE_ARRAYS_EXTRA * lay.line
     }
 
     /// Bytes of the workspace's arrays.
@@ -254,6 +260,19 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         problem: &BrtProblem<V>,
         settings: &SolverSettings,
     ) -> Result<SolveReport, HjError> {
+        self.solve_by(problem, settings, |integrate| {
+            with_stencil(settings.scheme, V::DIM, integrate)
+        })
+    }
+
+    /// [`HjSolver::solve`] with the time loop run by `run` (which chooses the stencil type: the
+    /// tests run a reference stencil through it).
+    pub(super) fn solve_by(
+        &mut self,
+        problem: &BrtProblem<V>,
+        settings: &SolverSettings,
+        run: impl FnOnce(Integrate<'_, V, Buf, T>) -> Result<(), HjError>,
+    ) -> Result<SolveReport, HjError> {
         self.problem = None;
         self.validate(problem, settings)?;
         let dim = V::DIM;
@@ -328,19 +347,15 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
             time: 0.0,
             stopped_early: false,
         };
-        with_stencil(
-            settings.scheme,
-            dim,
-            Integrate {
-                solver: self,
-                problem,
-                co: &co,
-                integrator: settings.integrator,
-                steps,
-                dt,
-                report: &mut report,
-            },
-        )?;
+        run(Integrate {
+            solver: self,
+            problem,
+            co: &co,
+            integrator: settings.integrator,
+            steps,
+            dt,
+            report: &mut report,
+        })?;
         self.problem = Some(*problem);
         self.settings = *settings;
         Ok(report)
@@ -389,7 +404,7 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
 }
 
 /// The time loop of one solve and the final node gradients, for one (scheme, dimension).
-struct Integrate<'a, V: Vector, Buf: GridBuffer<T>, T: Real> {
+pub(super) struct Integrate<'a, V: Vector, Buf: GridBuffer<T>, T: Real> {
     solver: &'a mut HjSolver<V, Buf, T>,
     problem: &'a BrtProblem<V>,
     co: &'a Coeffs,

@@ -121,11 +121,11 @@ fn weno5_indicators<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> (T, T, T) {
 /// 3.28–3.39; Jiang & Shu 1996 smoothness indicators and linear weights 0.1, 0.6, 0.3), with one
 /// division.
 ///
-/// The textbook form (`weno5_plain`, kept in the tests as the reference) divides five times: the
+/// The textbook form (`weno5_plain`, kept in the tests as the reference) divides six times: its
 /// candidates p1 = v1/3 - 7 v2/6 + 11 v3/6, p2 = -v2/6 + 5 v3/6 + v4/3, p3 = v3/3 + 5 v4/6 - v5/6
-/// have thirds and sixths (a division by 3 or 6 is not a multiplication by a rounded 1/3), and
-/// the weights w_k = alpha_k / sum alpha. Division is the slowest vector instruction (an AVX-512
-/// f64 division costs as much as about 30 multiplications), so the plain form was bound by its
+/// have five thirds and sixths (a division by 3 or 6 is not a multiplication by a rounded 1/3),
+/// and the weights one more. Division is the slowest vector instruction (an AVX-512 f64 division
+/// occupies its unit about as long as 30 multiplications), so the textbook form was bound by its
 /// divisions. Here every candidate is scaled by 6 (integer coefficients: 6 p1 = 2 v1 - 7 v2 +
 /// 11 v3, ...) and every alpha_k = c_k / q_k (q_k the squared indicator) by 10 q1 q2 q3 (integer
 /// linear weights 1 : 6 : 3 over products of the other two q), so that
@@ -137,7 +137,7 @@ fn weno5_indicators<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> (T, T, T) {
 /// textbook form by a few units in the last place of the differences' magnitude (test
 /// `weno5_one_division_matches_the_textbook_form`).
 #[inline(always)]
-fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
+pub(super) fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     let c = T::from_f64;
     let (t1, t2, t3) = weno5_indicators(v1, v2, v3, v4, v5);
     let q1 = t1 * t1;
@@ -169,20 +169,38 @@ pub(super) fn weno5_plain<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     (a1 * p1 + a2 * p2 + a3 * p3) / (a1 + a2 + a3)
 }
 
+/// Both one-sided WENO5 derivatives at the centre of `v` with the reconstruction `weno`.
+#[inline(always)]
+fn weno5_pair<T: Real>(v: &[T; 7], inv_dx: T, weno: impl Fn(T, T, T, T, T) -> T) -> (T, T) {
+    let d = [
+        (v[1] - v[0]) * inv_dx,
+        (v[2] - v[1]) * inv_dx,
+        (v[3] - v[2]) * inv_dx,
+        (v[4] - v[3]) * inv_dx,
+        (v[5] - v[4]) * inv_dx,
+        (v[6] - v[5]) * inv_dx,
+    ];
+    (
+        weno(d[0], d[1], d[2], d[3], d[4]),
+        weno(d[5], d[4], d[3], d[2], d[1]),
+    )
+}
+
 impl Stencil for Weno5Stencil {
     #[inline(always)]
     fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
-        let d = [
-            (v[1] - v[0]) * inv_dx,
-            (v[2] - v[1]) * inv_dx,
-            (v[3] - v[2]) * inv_dx,
-            (v[4] - v[3]) * inv_dx,
-            (v[5] - v[4]) * inv_dx,
-            (v[6] - v[5]) * inv_dx,
-        ];
-        (
-            weno5(d[0], d[1], d[2], d[3], d[4]),
-            weno5(d[5], d[4], d[3], d[2], d[1]),
-        )
+        weno5_pair(v, inv_dx, weno5)
+    }
+}
+
+/// WENO5 with the textbook reconstruction [`weno5_plain`]: the reference of the tests.
+#[cfg(test)]
+pub(super) struct Weno5PlainStencil;
+
+#[cfg(test)]
+impl Stencil for Weno5PlainStencil {
+    #[inline(always)]
+    fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
+        weno5_pair(v, inv_dx, weno5_plain)
     }
 }

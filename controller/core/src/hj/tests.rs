@@ -1,7 +1,7 @@
 //! Grid solver tests against the exact linear value (crate::exact) and structural properties.
 
-use super::kernel::{rhs, rhs_lanes};
-use super::stencil::{Eno2Stencil, Stencil, Weno5Stencil};
+use super::kernel::{WithStencil as _, rhs, rhs_lanes};
+use super::stencil::{Eno2Stencil, Stencil, Weno5PlainStencil, Weno5Stencil, weno5, weno5_plain};
 use super::*;
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};
@@ -629,33 +629,15 @@ fn f32_agrees_with_f64_within_1e_4_near_the_target() {
 
 #[test]
 fn workspace_bytes_match_the_documented_table() {
-    assert_eq!(
-        grid::<DVec2>([21, 21, 1]).unwrap().workspace_bytes(),
-        32_280
-    );
-    assert_eq!(
-        grid::<DVec2>([101, 101, 1]).unwrap().workspace_bytes(),
-        604_440
-    );
-    assert_eq!(
-        grid::<DVec2>([201, 201, 1]).unwrap().workspace_bytes(),
-        2_327_640
-    );
-    assert_eq!(
-        grid::<DVec3>([21, 21, 21]).unwrap().workspace_bytes(),
-        843_840
-    );
-    assert_eq!(
-        grid_t::<DVec2, f32>([101, 101, 1])
-            .unwrap()
-            .workspace_bytes(),
-        604_440 / 2,
-        "f32 arrays: half the bytes"
-    );
-    assert_eq!(
-        grid::<DVec3>([41, 41, 41]).unwrap().workspace_bytes(),
-        5_250_560
-    );
+    let b2 = |n: usize| grid::<DVec2>([n, n, 1]).unwrap().workspace_bytes();
+    let b2_32 = |n: usize| grid_t::<DVec2, f32>([n, n, 1]).unwrap().workspace_bytes();
+    let b3 = |n: usize| grid::<DVec3>([n, n, n]).unwrap().workspace_bytes();
+    let b3_32 = |n: usize| grid_t::<DVec3, f32>([n, n, n]).unwrap().workspace_bytes();
+    assert_eq!((b2(21), b2_32(21)), (32_952, 16_764));
+    assert_eq!((b2(101), b2_32(101)), (606_392, 303_484));
+    assert_eq!((b2(201), b2_32(201)), (2_331_384, 1_165_788));
+    assert_eq!((b3(21), b3_32(21)), (844_560, 422_632));
+    assert_eq!((b3(41), b3_32(41)), (5_251_856, 2_626_024));
 }
 
 #[test]
@@ -702,4 +684,103 @@ fn exact_backend_control_agrees_with_the_weno5_grid() {
     );
     assert!(total > 2000, "{total}");
     assert!(frac >= 0.97, "agreement {frac}");
+}
+
+/// |weno5 - weno5_plain| / (eps M) over draws of five differences, M = max |v_k|: the one-division
+/// form against the textbook one.
+fn weno5_ulps<T: Real>(v: [f64; 5], eps: f64) -> f64 {
+    let t = v.map(T::from_f64);
+    let m = t.iter().fold(0.0_f64, |m, x| m.max(x.to_f64().abs()));
+    let fast = weno5(t[0], t[1], t[2], t[3], t[4]).to_f64();
+    let plain = weno5_plain(t[0], t[1], t[2], t[3], t[4]).to_f64();
+    if m == 0.0 {
+        0.0
+    } else {
+        (fast - plain).abs() / (eps * m)
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 4096,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Issue 15, point 2: the one-division WENO5 (candidates scaled by 6, weights by 10 q1 q2 q3)
+    /// against the textbook form, in both precisions, over smooth, kinked and random stencils at
+    /// scales from 1e-4 to 1e4. The two are the same expression in exact arithmetic; each rounds
+    /// a convex combination of three candidates whose terms are at most (2 + 7 + 11) M / 6 in
+    /// magnitude, so they differ by a few units of eps M: at most 16.
+    #[test]
+    fn weno5_one_division_matches_the_textbook_form(
+        v in proptest::array::uniform5(-1.0_f64..1.0),
+        kind in 0..3_usize,
+        scale in -4.0_f64..4.0,
+    ) {
+        let scale = 10f64.powf(scale);
+        let v = match kind {
+            // Smooth: differences of a quadratic (a + b k + c k^2).
+            0 => core::array::from_fn(|k| (v[0] + v[1] * k as f64 + 0.1 * v[2] * (k * k) as f64) * scale),
+            // A kink: one slope, then another.
+            1 => core::array::from_fn(|k| if k < 2 + (v[3] > 0.0) as usize { v[0] } else { v[1] } * scale),
+            _ => v.map(|x| x * scale),
+        };
+        let u64_ = weno5_ulps::<f64>(v, f64::EPSILON);
+        let u32_ = weno5_ulps::<f32>(v, f64::from(f32::EPSILON));
+        proptest::prop_assert!(u64_ <= 16.0 && u32_ <= 16.0, "{v:?}: {u64_} {u32_} ulps");
+    }
+}
+
+#[test]
+fn one_division_weno5_solves_agree_with_the_textbook_kernel() {
+    // The whole solve with the production WENO5 against the same solve with the textbook
+    // reconstruction (issue 15, point 2), in both precisions: max |dV| over every node, relative
+    // to max |V|, within 1e-13 (f64; measured 3e-15 and 4e-15) and 2e-5 (f32; 1.3e-6 and 2.4e-6), far below the scheme's 1e-2 and the 1e-4
+    // asked of f32 against f64. The per-stencil difference is a few ulps (the property test
+    // above); it is carried through the time steps without growth.
+    fn check<V: Vector, T: Real, const D: usize>(nodes: [usize; 3], p: &BrtProblem<V>) -> f64 {
+        let settings = SolverSettings::default();
+        let mut fast = grid_t::<V, T>(nodes).unwrap();
+        let mut plain = grid_t::<V, T>(nodes).unwrap();
+        let r1 = fast.solve(p, &settings).unwrap();
+        let r2 = plain
+            .solve_by(p, &settings, |run| run.run::<Weno5PlainStencil, D>())
+            .unwrap();
+        assert_eq!(r1.steps, r2.steps);
+        let (mut dv, mut vmax) = (0.0_f64, 0.0_f64);
+        let mut differ = 0;
+        let mut i = [0usize; 3];
+        for i0 in 0..nodes[0] {
+            for i1 in 0..nodes[1] {
+                for i2 in 0..nodes[2] {
+                    i = [i0, i1, i2];
+                    let (a, b) = (fast.node_value(i), plain.node_value(i));
+                    differ += usize::from(a != b);
+                    dv = dv.max((a - b).abs());
+                    vmax = vmax.max(a.abs());
+                }
+            }
+        }
+        assert!(
+            i[0] > 0 && differ > 0,
+            "the two kernels differ somewhere (else this tests nothing)"
+        );
+        dv / vmax
+    }
+    let x0 = DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6);
+    let dubins = dubins_problem(x0, 0.5, 0.4);
+    let di = di_problem(0.5);
+    let rel = [
+        check::<DVec2, f64, 2>([101, 101, 1], &di),
+        check::<DVec3, f64, 3>([21, 21, 21], &dubins),
+    ];
+    eprintln!("f64: max |dV| / max |V| = {:.2e} {:.2e}", rel[0], rel[1]);
+    assert!(rel.iter().all(|&r| r <= 1e-13), "{rel:?}");
+    let rel = [
+        check::<DVec2, f32, 2>([101, 101, 1], &di),
+        check::<DVec3, f32, 3>([21, 21, 21], &dubins),
+    ];
+    eprintln!("f32: max |dV| / max |V| = {:.2e} {:.2e}", rel[0], rel[1]);
+    assert!(rel.iter().all(|&r| r <= 2e-5), "{rel:?}");
 }
