@@ -1,4 +1,4 @@
-"""Cross-check `zonoreach brt` against hj_reachability (JAX) on the issue's two problems.
+"""Cross-check `zonoreach brt` against hj_reachability (JAX): double integrator, pendulum, Dubins.
 
 Not part of the test suite (it needs JAX). Usage:
 
@@ -10,8 +10,9 @@ Not part of the test suite (it needs JAX). Usage:
 For each problem and each precision (JAX float64 against `zonoreach brt --precision f64`, JAX
 float32 against `--precision f32`, in one run) it solves with hj_reachability ("very_high"
 accuracy: WENO5 + TVD-RK3, CFL 0.75, backwards_reachable_tube), times the median of 3 solves
-after a compile run, runs the same problem with `zonoreach brt --dump`, and prints the node-wise
-differences and both solve times. JAX's precision is process-wide (x64 on or off), so the script
+after a compile run, runs the same problem with `zonoreach brt --repeat 3 --dump` (median of 3
+solves), and prints the node-wise differences (where the largest is, and the largest within 0.5
+of the target) and both solve times. JAX's precision is process-wide (x64 on or off), so the script
 runs itself once per precision; it prints the dtype JAX solved in.
 """
 import json
@@ -36,12 +37,15 @@ import hj_reachability as hj  # noqa: E402
 
 
 class Linear(hj.ControlAndDisturbanceAffineDynamics):
-    """x' = A x + B u + E, u in [-1, 1], no disturbance."""
+    """x' = A x + B u + E, u in [u_min, u_max], no disturbance."""
 
-    def __init__(self, a, b, e):
-        self.a, self.b, self.e = jnp.asarray(a), jnp.asarray(b).reshape(-1, 1), jnp.asarray(e)
-        zero = hj.sets.Box(jnp.zeros(1), jnp.zeros(1))
-        super().__init__("min", "max", hj.sets.Box(-jnp.ones(1), jnp.ones(1)), zero)
+    def __init__(self, a, b, e, u_min, u_max, dtype):
+        self.a = jnp.asarray(a, dtype)
+        self.b = jnp.asarray(b, dtype).reshape(-1, 1)
+        self.e = jnp.asarray(e, dtype)
+        zero = hj.sets.Box(jnp.zeros(1, dtype), jnp.zeros(1, dtype))
+        box = hj.sets.Box(jnp.full(1, u_min, dtype), jnp.full(1, u_max, dtype))
+        super().__init__("min", "max", box, zero)
 
     def open_loop_dynamics(self, state, time):
         return self.a @ state + self.e
@@ -54,13 +58,22 @@ class Linear(hj.ControlAndDisturbanceAffineDynamics):
 
 
 def problems():
-    yield "double integrator", [[0, 1], [0, 0]], [0, 1], [0, 0], [0, 0], [-1, -1], [1, 1], 101, 0.5
+    """(name, the model's `zonoreach brt` arguments, target centre, lo, hi, nodes, horizon).
+
+    hj_reachability solves with the linear model `zonoreach brt` reports in its JSON (`model`),
+    so both solve the same A, B, E and input box; the pendulum's is its linearisation at Table
+    1's x0 = (pi/12, 0) (eq. 24, gravity at the centre of mass), with the policy's horizon
+    k dt = 0.15 s.
+    """
+    fmt = lambda v: ",".join(repr(float(x)) for x in v)
+    yield ("double integrator", ["--a", "0,1;0,0", "--b", "0,1", "--u-min=-1", "--u-max", "1"],
+           [0, 0], [-1, -1], [1, 1], 101, 0.5)
+    yield ("pendulum", ["--system", "pendulum", "--at=" + fmt([math.pi / 12, 0])],
+           [0, 0], [-0.5, -1], [0.5, 1], 101, 0.15)
     th = math.pi / 6
     x0 = [-2.0, 0.5, th]
-    a = [[0, 0, -math.sin(th)], [0, 0, math.cos(th)], [0, 0, 0]]
-    e = list(np.array([math.cos(th), math.sin(th), 0.0]) - np.array(a) @ np.array(x0))
     lo, hi = [v - 0.5 for v in x0], [v + 0.5 for v in x0]
-    yield "linearised Dubins", a, [0, 0, 1], e, x0, lo, hi, 41, 0.4
+    yield ("linearised Dubins", ["--system", "dubins", "--at=" + fmt(x0)], x0, lo, hi, 41, 0.4)
 
 
 def main(zonoreach):
@@ -73,42 +86,44 @@ def main(zonoreach):
                            check=True)
         return
     dtype = np.float64 if PRECISION == "f64" else np.float32
-    for precision in (PRECISION,):
-        for name, a, b, e, c, lo, hi, n, horizon in problems():
-            grid = hj.Grid.from_lattice_parameters_and_boundary_conditions(
-                hj.sets.Box(np.array(lo, dtype), np.array(hi, dtype)), (n,) * len(lo))
-            target = (jnp.linalg.norm(grid.states - jnp.asarray(c, dtype), axis=-1)
-                      - jnp.asarray(0.1, dtype))
-            dyn = Linear(np.array(a, dtype), np.array(b, dtype), np.array(e, dtype))
-            solve = lambda: hj.step(settings, dyn, grid, 0.0, target, -horizon,
-                                    progress_bar=False)
+    fmt = lambda v: ",".join(repr(float(x)) for x in v)
+    for name, model_args, c, lo, hi, n, horizon in problems():
+        with tempfile.TemporaryDirectory() as d:
+            dump = os.path.join(d, "v.npy")
+            out = subprocess.run(
+                [zonoreach, "brt", *model_args, "--target=" + fmt(c), "--radius", "0.1",
+                 "--lo=" + fmt(lo), "--hi=" + fmt(hi), "--nodes", str(n),
+                 "--horizon", str(horizon), "--precision", PRECISION, "--repeat", "3",
+                 "--dump", dump, "--json"],
+                check=True, capture_output=True, text=True)
+            ours = np.load(dump)
+        summary = json.loads(out.stdout)
+        m = summary["model"]
+        grid = hj.Grid.from_lattice_parameters_and_boundary_conditions(
+            hj.sets.Box(np.array(lo, dtype), np.array(hi, dtype)), (n,) * len(lo))
+        target = (jnp.linalg.norm(grid.states - jnp.asarray(c, dtype), axis=-1)
+                  - jnp.asarray(0.1, dtype))
+        dyn = Linear(m["a"], m["b"], m["e"], m["u_min"], m["u_max"], dtype)
+        solve = lambda: hj.step(settings, dyn, grid, 0.0, target, -horizon, progress_bar=False)
+        ref = solve().block_until_ready()
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
             ref = solve().block_until_ready()
-            times = []
-            for _ in range(3):
-                t0 = time.perf_counter()
-                ref = solve().block_until_ready()
-                times.append(time.perf_counter() - t0)
-            got = ref.dtype
-            ref = np.asarray(ref, np.float64)
-            fmt = lambda v: ",".join(repr(float(x)) for x in v)
-            with tempfile.TemporaryDirectory() as d:
-                dump = os.path.join(d, "v.npy")
-                out = subprocess.run(
-                    [zonoreach, "brt", "--a", ";".join(fmt(r) for r in a), "--b", fmt(b),
-                     "--e=" + fmt(e), "--u-min=-1", "--u-max", "1", "--target=" + fmt(c),
-                     "--radius", "0.1", "--lo=" + fmt(lo), "--hi=" + fmt(hi), "--nodes", str(n),
-                     "--horizon", str(horizon), "--precision", precision, "--dump", dump,
-                     "--json"],
-                    check=True, capture_output=True, text=True)
-                ours = np.load(dump)
-            summary = json.loads(out.stdout)
-            diff = np.abs(ours - ref)
-            hj_ms = 1e3 * statistics.median(times)
-            print(f"{precision} (JAX {got}) {name}, {n} nodes per axis: max |zonoreach - "
-                  f"hj_reachability| = {diff.max():.2e}, mean {diff.mean():.2e}; tube nodes "
-                  f"{int((ours <= 0).sum())} vs {int((ref <= 0).sum())}; solve "
-                  f"{summary['solve_ms']:.1f} ms vs hj_reachability median {hj_ms:.1f} ms "
-                  f"({hj_ms / summary['solve_ms']:.1f}x)")
+            times.append(time.perf_counter() - t0)
+        got = ref.dtype
+        ref = np.asarray(ref, np.float64)
+        diff = np.abs(ours - ref)
+        worst = np.unravel_index(np.argmax(diff), diff.shape)
+        at = [lo[a] + worst[a] * (hi[a] - lo[a]) / (n - 1) for a in range(len(lo))]
+        near = np.linalg.norm(np.asarray(grid.states, np.float64) - np.asarray(c), axis=-1) <= 0.5
+        hj_ms = 1e3 * statistics.median(times)
+        print(f"{PRECISION} (JAX {got}) {name}, {n} nodes per axis: max |zonoreach - "
+              f"hj_reachability| = {diff.max():.2e} at x = {fmt(round(v, 3) for v in at)}, "
+              f"within 0.5 of the target {diff[near].max():.2e}, mean {diff.mean():.2e}; "
+              f"tube nodes {int((ours <= 0).sum())} vs {int((ref <= 0).sum())}; solve median "
+              f"of 3 {summary['solve_ms']:.1f} ms vs hj_reachability {hj_ms:.1f} ms "
+              f"({hj_ms / summary['solve_ms']:.1f}x)")
 
 
 if __name__ == "__main__":

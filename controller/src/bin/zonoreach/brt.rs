@@ -119,6 +119,10 @@ pub struct BrtArgs {
     /// CFL number in (0, 1].
     #[arg(long, default_value_t = 0.75)]
     cfl: f64,
+    /// Solve this many times (1 to 1000) and report the median as `solve_ms` (every time in
+    /// `solve_ms_all`); the values are those of the last solve (every solve gives the same).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
     /// The real type of the grid's arrays and kernel (the box, the CFL step and the queries are
     /// f64 either way).
     #[arg(long, value_enum, default_value_t = PrecisionArg::F64)]
@@ -389,9 +393,17 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         None => None,
     };
     let mut solver = grid_brt_in::<V, T>(args.nodes)?;
-    let t0 = Instant::now();
-    let report = solver.solve(&problem, &settings)?;
-    let solve_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let mut times = Vec::with_capacity(args.repeat as usize);
+    let mut report = None;
+    for _ in 0..args.repeat {
+        let t0 = Instant::now();
+        report = Some(solver.solve(&problem, &settings)?);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let report = report.ok_or("--repeat must be at least 1")?;
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let solve_ms = sorted[sorted.len() / 2];
     let mut queries = Vec::new();
     for q in &args.query {
         let x: V = vec_of(q);
@@ -436,6 +448,16 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         "time_reached": report.time,
         "stopped_early": report.stopped_early,
         "solve_ms": solve_ms,
+        "solve_ms_all": times,
+        "model": {
+            "a": (0..n)
+                .map(|r| (0..n).map(|c| problem.model.a.get(r, c)).collect::<Vec<_>>())
+                .collect::<Vec<_>>(),
+            "b": (0..n).map(|r| problem.model.b[r]).collect::<Vec<_>>(),
+            "e": (0..n).map(|r| problem.model.e[r]).collect::<Vec<_>>(),
+            "u_min": problem.input.lo(),
+            "u_max": problem.input.hi(),
+        },
         "workspace_bytes": solver.workspace_bytes(),
         "queries": queries,
     }))
