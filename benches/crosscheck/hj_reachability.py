@@ -9,11 +9,19 @@ Not part of the test suite (it needs JAX). Usage:
 
 For each problem and each precision (JAX float64 against `zonoreach brt --precision f64`, JAX
 float32 against `--precision f32`, in one run) it solves with hj_reachability ("very_high"
-accuracy: WENO5 + TVD-RK3, CFL 0.75, backwards_reachable_tube), times the median of 3 solves
-after a compile run, runs the same problem with `zonoreach brt --repeat 3 --dump` (median of 3
-solves), and prints the node-wise differences (where the largest is, and the largest within 0.5
-of the target) and both solve times. JAX's precision is process-wide (x64 on or off), so the script
-runs itself once per precision; it prints the dtype JAX solved in.
+accuracy: WENO5 + TVD-RK3, CFL 0.75, global Lax-Friedrichs) and with `zonoreach brt --repeat 3
+--dump`, and prints the node-wise differences (where the largest is, and the largest within 0.5
+of the target) and both solve times (medians of 3 solves, JAX's after a compile run).
+
+The tube is the paper's eq. (7): V <- min(V, l) after every time step, which hj_reachability
+expresses as the value postprocessor `min(v, l)`; that is the comparison of record. The script
+also solves hj_reachability's own tube formulation (the Hamiltonian postprocessor
+`backwards_reachable_tube`, dV/dt = min(0, H)): the same tube in exact arithmetic, a different
+discrete scheme, whose gap it prints on a second line ("formulation gap"); on the Dubins box it is
+about 1e-2 at the box's corners, ten times the solvers' difference.
+
+JAX's precision is process-wide (x64 on or off), so the script runs itself once per precision; it
+prints the dtype JAX solved in.
 """
 import json
 import math
@@ -77,8 +85,6 @@ def problems():
 
 
 def main(zonoreach):
-    settings = hj.SolverSettings.with_accuracy(
-        "very_high", hamiltonian_postprocessor=hj.solver.backwards_reachable_tube)
     if PRECISION not in ("f64", "f32"):
         for p in ("f64", "f32"):
             env = dict(os.environ, ZR_CROSSCHECK_PRECISION=p)
@@ -104,26 +110,43 @@ def main(zonoreach):
         target = (jnp.linalg.norm(grid.states - jnp.asarray(c, dtype), axis=-1)
                   - jnp.asarray(0.1, dtype))
         dyn = Linear(m["a"], m["b"], m["e"], m["u_min"], m["u_max"], dtype)
-        solve = lambda: hj.step(settings, dyn, grid, 0.0, target, -horizon, progress_bar=False)
-        ref = solve().block_until_ready()
-        times = []
-        for _ in range(3):
-            t0 = time.perf_counter()
-            ref = solve().block_until_ready()
-            times.append(time.perf_counter() - t0)
-        got = ref.dtype
-        ref = np.asarray(ref, np.float64)
-        diff = np.abs(ours - ref)
-        worst = np.unravel_index(np.argmax(diff), diff.shape)
-        at = [lo[a] + worst[a] * (hi[a] - lo[a]) / (n - 1) for a in range(len(lo))]
+        # The paper's eq. (7): V <- min(V, l) after every step.
+        eq7 = hj.SolverSettings.with_accuracy(
+            "very_high", value_postprocessor=lambda t, v: jnp.minimum(v, target))
+        # hj_reachability's own BRT: dV/dt = min(0, H).
+        clamp = hj.SolverSettings.with_accuracy(
+            "very_high", hamiltonian_postprocessor=hj.solver.backwards_reachable_tube)
+        ref, hj_ms, got = solve_timed(eq7, dyn, grid, target, horizon)
+        alt, _, _ = solve_timed(clamp, dyn, grid, target, horizon)
         near = np.linalg.norm(np.asarray(grid.states, np.float64) - np.asarray(c), axis=-1) <= 0.5
-        hj_ms = 1e3 * statistics.median(times)
         print(f"{PRECISION} (JAX {got}) {name}, {n} nodes per axis: max |zonoreach - "
-              f"hj_reachability| = {diff.max():.2e} at x = {fmt(round(v, 3) for v in at)}, "
-              f"within 0.5 of the target {diff[near].max():.2e}, mean {diff.mean():.2e}; "
-              f"tube nodes {int((ours <= 0).sum())} vs {int((ref <= 0).sum())}; solve median "
-              f"of 3 {summary['solve_ms']:.1f} ms vs hj_reachability {hj_ms:.1f} ms "
+              f"hj_reachability| = {gap(ours, ref, near, lo, hi, n)}; tube nodes "
+              f"{int((ours <= 0).sum())} vs {int((ref <= 0).sum())}; solve median of 3 "
+              f"{summary['solve_ms']:.1f} ms vs hj_reachability {hj_ms:.1f} ms "
               f"({hj_ms / summary['solve_ms']:.1f}x)")
+        print(f"    formulation gap (hj_reachability's min(0, H) tube against eq. 7's): "
+              f"zonoreach {gap(ours, alt, near, lo, hi, n)}; hj_reachability's own "
+              f"{gap(ref, alt, near, lo, hi, n)}")
+
+
+def solve_timed(settings, dyn, grid, target, horizon):
+    """The final values (as float64), the median of 3 timed solves in ms, and JAX's dtype."""
+    solve = lambda: hj.step(settings, dyn, grid, 0.0, target, -horizon, progress_bar=False)
+    ref = solve().block_until_ready()
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        ref = solve().block_until_ready()
+        times.append(time.perf_counter() - t0)
+    return np.asarray(ref, np.float64), 1e3 * statistics.median(times), ref.dtype
+
+
+def gap(a, b, near, lo, hi, n):
+    """max |a - b| with where it is, and the max within 0.5 of the target."""
+    diff = np.abs(a - b)
+    worst = np.unravel_index(np.argmax(diff), diff.shape)
+    at = ",".join(f"{lo[k] + worst[k] * (hi[k] - lo[k]) / (n - 1):.3f}" for k in range(len(lo)))
+    return f"{diff.max():.2e} at x = ({at}), within 0.5 of the target {diff[near].max():.2e}"
 
 
 if __name__ == "__main__":
