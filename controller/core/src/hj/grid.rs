@@ -51,11 +51,11 @@ impl Layout {
         (self.n[0] + 2 * self.pad[0]) * self.stride[0]
     }
 
-    /// A padded array's length: the padded grid and then one vector of slack, which the
+    /// A padded array's length: the padded grid and then two vectors of slack, which the
     /// kernel's whole-vector lines read past the last node (the values it computes from them
     /// are never used; the solver keeps the slack at 0 so they are ordinary numbers).
     pub(super) fn padded_len(&self) -> usize {
-        self.grid_len() + self.lanes
+        self.grid_len() + 2 * self.lanes
     }
 
     pub(super) fn nodes(&self) -> usize {

@@ -146,7 +146,7 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real, const L: usize>(
     let (h, rest) = rest.split_at_mut(line);
     // The node index along the line as a T, once per call (an integer-to-float conversion in
     // the loop would not vectorise everywhere).
-    let jf = &mut rest[..line];
+    let (jf, work) = rest.split_at_mut(line);
     for (j, v) in jf.iter_mut().enumerate() {
         *v = c(j as f64);
     }
@@ -165,7 +165,7 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real, const L: usize>(
                     &mut pm_all[a * line..(a + 1) * line],
                     &mut pp_all[a * line..(a + 1) * line],
                 );
-                S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp);
+                S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp, work);
             }
             for c0 in (0..line).step_by(L) {
                 let chunk = |v: &[T], a: usize| -> [T; L] {
@@ -225,7 +225,7 @@ fn gradients_lanes<S: Stencil, const D: usize, T: Real, const L: usize>(
     let inv_dx = [c(1.0 / lay.dx[0]), c(1.0 / lay.dx[1]), c(1.0 / lay.dx[2])];
     let half = c(0.5);
     let (pm_all, rest) = scratch.split_at_mut(D * line);
-    let pp_all = &mut rest[..D * line];
+    let (pp_all, work) = rest.split_at_mut(D * line);
     lay.for_each_line(|start| {
         let base = lay.pidx(start);
         let ubase = lay.uidx(start);
@@ -234,7 +234,7 @@ fn gradients_lanes<S: Stencil, const D: usize, T: Real, const L: usize>(
                 &mut pm_all[a * line..(a + 1) * line],
                 &mut pp_all[a * line..(a + 1) * line],
             );
-            S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp);
+            S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp, work);
             let g = &mut grads[a][ubase..ubase + n];
             for j in 0..n {
                 g[j] = half * (pm[j] + pp[j]);

@@ -4,7 +4,7 @@
 use super::grid::Layout;
 use super::kernel::{Coeffs, WithStencil, gradients, with_stencil};
 use super::real::Real;
-use super::stencil::Stencil;
+use super::stencil::{LINE_WORK_ARRAYS, Stencil};
 use super::{
     BrtProblem, GridBuffer, HjError, MAX_NODES, MAX_STEPS, SolveReport, SolverSettings,
     TimeIntegrator,
@@ -17,6 +17,13 @@ use crate::{Matrix, Vector};
 const LINE_ARRAYS_PER_AXIS: usize = 2;
 /// Line scratch arrays besides: the Hamiltonian and the node index as a real.
 const LINE_ARRAYS_EXTRA: usize = 2;
+
+/// The line scratch's length: the one-sided derivatives along every axis, the extra arrays, and
+/// the stencil's work arrays (`len + L` each).
+fn line_scratch_len(dim: usize, lay: &Layout) -> usize {
+    (LINE_ARRAYS_PER_AXIS * dim + LINE_ARRAYS_EXTRA) * lay.line
+        + LINE_WORK_ARRAYS * (lay.line + lay.lanes)
+}
 
 /// The solver workspace for a grid of `n0 x n1 (x n2)` nodes (one node on axis 2 in 2-D, at
 /// most [`MAX_NODES`] in all), with state type `V` (2-D or 3-D), arrays of type `S` and the real
@@ -112,7 +119,7 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
             rate: z(n)?,
             target: z(n)?,
             grads: [z(n)?, z(n)?, if dim == 3 { z(n)? } else { z(0)? }],
-            line: z(LINE_ARRAYS_PER_AXIS * dim * lay.line + LINE_ARRAYS_EXTRA * lay.line)?,
+            line: z(line_scratch_len(dim, &lay))?,
             problem: None,
             settings: SolverSettings::default(),
             real: core::marker::PhantomData,

@@ -11,6 +11,10 @@ pub(super) trait Stencil {
     /// Both one-sided derivatives along an axis of stride `s`, for the `len` entries of a line
     /// (along the contiguous last axis) whose entry j is `src[base + j]`, into `pm[..len]` and
     /// `pp[..len]`; `len` is a multiple of `L`, the loop's chunk (one 64-byte vector of `T`).
+    /// `work` is scratch of [`LINE_WORK_ARRAYS`] (`len` + `L`) entries; `src` must hold `2 L`
+    /// entries past the last line's ghost cells. Gives exactly the values of [`Stencil::derivs`]
+    /// node by node, which a scheme may compute in another order (WENO5 along the contiguous
+    /// axis shares its weights between neighbouring nodes).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn line<T: Real, const L: usize>(
@@ -21,10 +25,16 @@ pub(super) trait Stencil {
         inv_dx: T,
         pm: &mut [T],
         pp: &mut [T],
+        work: &mut [T],
     ) {
+        let _ = work;
         line_per_node::<Self, T, L>(src, base, s, len, inv_dx, pm, pp);
     }
 }
+
+/// Arrays of `len + L` entries [`Stencil::line`] needs as `work`.
+pub(super) const LINE_WORK_ARRAYS: usize = 3;
+const SHARED: bool = true;
 
 /// [`Stencil::line`] node by node, in chunks of `L` entries.
 #[inline(always)]
@@ -88,25 +98,31 @@ impl Stencil for Eno2Stencil {
 /// The Jiang–Shu smoothness indicators of a WENO5 stencil's three candidate sub-stencils, each
 /// plus epsilon (Osher & Fedkiw, eqs. 3.32–3.34; the fixed epsilon 1e-6 of hj_reachability,
 /// `WENO_EPS`, so the two solvers agree node for node).
+///
+/// Written mirror-symmetrically: the indicators of (v5, ..., v1) are those of (v1, ..., v5) in
+/// reverse order, bit for bit (IEEE addition and multiplication commute, and v4 - v2 is exactly
+/// -(v2 - v4)). Then the right-biased reconstruction at node i and the left-biased one at node
+/// i + 1, whose five differences are each other's mirror image, have the same indicators, and
+/// [`weno5_line_shared`] computes them once per interface.
 #[inline(always)]
 fn weno5_indicators<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> (T, T, T) {
     let c = T::from_f64;
-    let a = v1 - c(2.0) * v2 + v3;
-    let b = v1 - c(4.0) * v2 + c(3.0) * v3;
+    let a = (v1 + v3) - c(2.0) * v2;
+    let b = (v1 + c(3.0) * v3) - c(4.0) * v2;
     let s1 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
-    let a = v2 - c(2.0) * v3 + v4;
+    let a = (v2 + v4) - c(2.0) * v3;
     let b = v2 - v4;
     let s2 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
-    let a = v3 - c(2.0) * v4 + v5;
-    let b = c(3.0) * v3 - c(4.0) * v4 + v5;
+    let a = (v5 + v3) - c(2.0) * v4;
+    let b = (v5 + c(3.0) * v3) - c(4.0) * v4;
     let s3 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
     let eps = c(WENO_EPS);
     let (t1, t2, t3) = (s1 + eps, s2 + eps, s3 + eps);
     // The weights below use fourth powers of the indicators: in f32 they overflow once the
     // indicators pass about 4e9 (|grad V| of a few 1e4), so f32 first scales the three by 2^-e,
     // e the exponent of their largest (which lands in [1, 2); exact, integer work on the
-    // exponent; the weights are unchanged). f64 overflows only past 1e77 and keeps the plain
-    // form (a compile-time branch).
+    // exponent; the weights are unchanged; the largest of three is the same in either order).
+    // f64 overflows only past 1e77 and keeps the plain form (a compile-time branch).
     if T::PRECISION == super::Precision::F32 {
         let big = if t1 > t2 { t1 } else { t2 };
         let big = if big > t3 { big } else { t3 };
@@ -115,6 +131,30 @@ fn weno5_indicators<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> (T, T, T) {
     } else {
         (t1, t2, t3)
     }
+}
+
+/// The products of squared indicators the weights are made of, for indicators (t1, t2, t3):
+/// (q2 q3, q1 q3, q1 q2) with q_k = t_k^2. Mirrored indicators (t3, t2, t1) give
+/// (q1 q2, q1 q3, q2 q3) with the same bits (multiplication commutes).
+#[inline(always)]
+fn weno5_products<T: Real>((t1, t2, t3): (T, T, T)) -> (T, T, T) {
+    let q1 = t1 * t1;
+    let q2 = t2 * t2;
+    let q3 = t3 * t3;
+    (q2 * q3, q1 * q3, q1 * q2)
+}
+
+/// The reconstruction from the differences and the weights' products ([`weno5_products`]).
+#[inline(always)]
+fn weno5_combine<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T, (p23, p13, p12): (T, T, T)) -> T {
+    let c = T::from_f64;
+    let a1 = p23;
+    let a2 = c(6.0) * p13;
+    let a3 = c(3.0) * p12;
+    let n1 = c(2.0) * v1 - c(7.0) * v2 + c(11.0) * v3;
+    let n2 = c(5.0) * v3 - v2 + c(2.0) * v4;
+    let n3 = c(2.0) * v3 + c(5.0) * v4 - v5;
+    (a1 * n1 + a2 * n2 + a3 * n3) / (c(6.0) * (a1 + a2 + a3))
 }
 
 /// WENO5 reconstruction from five consecutive one-sided differences (Osher & Fedkiw, eqs.
@@ -138,18 +178,8 @@ fn weno5_indicators<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> (T, T, T) {
 /// `weno5_one_division_matches_the_textbook_form`).
 #[inline(always)]
 pub(super) fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
-    let c = T::from_f64;
-    let (t1, t2, t3) = weno5_indicators(v1, v2, v3, v4, v5);
-    let q1 = t1 * t1;
-    let q2 = t2 * t2;
-    let q3 = t3 * t3;
-    let a1 = q2 * q3;
-    let a2 = c(6.0) * (q1 * q3);
-    let a3 = c(3.0) * (q1 * q2);
-    let n1 = c(2.0) * v1 - c(7.0) * v2 + c(11.0) * v3;
-    let n2 = c(5.0) * v3 - v2 + c(2.0) * v4;
-    let n3 = c(2.0) * v3 + c(5.0) * v4 - v5;
-    (a1 * n1 + a2 * n2 + a3 * n3) / (c(6.0) * (a1 + a2 + a3))
+    let w = weno5_products(weno5_indicators(v1, v2, v3, v4, v5));
+    weno5_combine(v1, v2, v3, v4, v5, w)
 }
 
 /// The textbook WENO5 (five divisions): the reference [`weno5`] is tested against.
@@ -159,7 +189,25 @@ pub(super) fn weno5_plain<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     let p1 = v1 / c(3.0) - c(7.0 / 6.0) * v2 + c(11.0 / 6.0) * v3;
     let p2 = -v2 / c(6.0) + c(5.0 / 6.0) * v3 + v4 / c(3.0);
     let p3 = v3 / c(3.0) + c(5.0 / 6.0) * v4 - v5 / c(6.0);
-    let (t1, t2, t3) = weno5_indicators(v1, v2, v3, v4, v5);
+    let a = v1 - c(2.0) * v2 + v3;
+    let b = v1 - c(4.0) * v2 + c(3.0) * v3;
+    let s1 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
+    let a = v2 - c(2.0) * v3 + v4;
+    let b = v2 - v4;
+    let s2 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
+    let a = v3 - c(2.0) * v4 + v5;
+    let b = c(3.0) * v3 - c(4.0) * v4 + v5;
+    let s3 = c(13.0 / 12.0) * a * a + c(0.25) * b * b;
+    let eps = c(WENO_EPS);
+    let (t1, t2, t3) = (s1 + eps, s2 + eps, s3 + eps);
+    let (t1, t2, t3) = if T::PRECISION == super::Precision::F32 {
+        let big = if t1 > t2 { t1 } else { t2 };
+        let big = if big > t3 { big } else { t3 };
+        let inv = big.pow2_inverse();
+        (t1 * inv, t2 * inv, t3 * inv)
+    } else {
+        (t1, t2, t3)
+    };
     let q1 = t1 * t1;
     let q2 = t2 * t2;
     let q3 = t3 * t3;
@@ -190,6 +238,88 @@ impl Stencil for Weno5Stencil {
     #[inline(always)]
     fn derivs<T: Real>(v: &[T; 7], inv_dx: T) -> (T, T) {
         weno5_pair(v, inv_dx, weno5)
+    }
+
+    #[inline(always)]
+    fn line<T: Real, const L: usize>(
+        src: &[T],
+        base: usize,
+        s: usize,
+        len: usize,
+        inv_dx: T,
+        pm: &mut [T],
+        pp: &mut [T],
+        work: &mut [T],
+    ) {
+        if s == 1 && SHARED {
+            weno5_line_shared::<T, L>(src, base, len, inv_dx, pm, pp, work);
+        } else {
+            line_per_node::<Self, T, L>(src, base, s, len, inv_dx, pm, pp);
+        }
+    }
+}
+
+/// WENO5 along the contiguous axis with the weights computed once per interface.
+///
+/// With D_g = (phi_{g+1} - phi_g) / dx the difference across the interface g + 1/2, node j's
+/// left-biased reconstruction uses D_{j-3}, ..., D_{j+1} and its right-biased one D_{j+2}, ...,
+/// D_{j-2}; their smoothness indicators depend only on the five differences centred on one
+/// interface: D_{j-1}'s for p-(j), D_j's for p+(j). So p+(j) and p-(j + 1) share them (mirrored,
+/// the same bits: [`weno5_indicators`]), and one pass computes the weights' products of every
+/// interface of the line into `work` (interface g + 1/2 at entry g + 1, g = -1, ..., len - 1);
+/// a second forms both reconstructions of each node from the products of its two interfaces.
+/// About a third less arithmetic per node on this axis, the same values as [`weno5`] node by
+/// node (test `shared_weno5_lines_match_the_per_node_stencil_bit_for_bit`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn weno5_line_shared<T: Real, const L: usize>(
+    src: &[T],
+    base: usize,
+    len: usize,
+    inv_dx: T,
+    pm: &mut [T],
+    pp: &mut [T],
+    work: &mut [T],
+) {
+    let cap = len + L;
+    let (w23, rest) = work.split_at_mut(cap);
+    let (w13, rest) = rest.split_at_mut(cap);
+    let w12 = &mut rest[..cap];
+    // L consecutive values from phi_{m0} on (phi_m is src[base + m], m from -3).
+    let at = |w: &[T], off: usize| -> [T; L] {
+        <[T; L]>::try_from(&w[off..off + L]).unwrap_or([T::ZERO; L])
+    };
+    // Interfaces: entry e holds interface g = e - 1 (its difference D_{e-1}), from
+    // D_{e-3}, ..., D_{e+1}, i.e. phi_{e-3}, ..., phi_{e+2}.
+    for e0 in (0..cap).step_by(L) {
+        let v: [[T; L]; 6] = core::array::from_fn(|k| at(src, base + e0 + k - 3));
+        let (o23, o13, o12) = (
+            &mut w23[e0..e0 + L],
+            &mut w13[e0..e0 + L],
+            &mut w12[e0..e0 + L],
+        );
+        for l in 0..L {
+            let d = |k: usize| (v[k + 1][l] - v[k][l]) * inv_dx;
+            let (p23, p13, p12) = weno5_products(weno5_indicators(d(0), d(1), d(2), d(3), d(4)));
+            o23[l] = p23;
+            o13[l] = p13;
+            o12[l] = p12;
+        }
+    }
+    // Nodes: p-(j) from interface j - 1/2 (entry j), p+(j) from j + 1/2 (entry j + 1),
+    // mirrored: (q2 q3, q1 q3, q1 q2) of (t3, t2, t1) is (p12, p13, p23). Node j's
+    // differences D_{j-3}, ..., D_{j+2} come from phi_{j-3}, ..., phi_{j+3}.
+    for c0 in (0..len).step_by(L) {
+        let v: [[T; L]; 7] = core::array::from_fn(|k| at(src, base + c0 + k - 3));
+        let (m23, m13, m12) = (at(w23, c0), at(w13, c0), at(w12, c0));
+        let (p23, p13, p12) = (at(w23, c0 + 1), at(w13, c0 + 1), at(w12, c0 + 1));
+        let (pm, pp) = (&mut pm[c0..c0 + L], &mut pp[c0..c0 + L]);
+        for l in 0..L {
+            let d = |k: usize| (v[k + 1][l] - v[k][l]) * inv_dx;
+            let (dm3, dm2, dm1, d0, d1, d2) = (d(0), d(1), d(2), d(3), d(4), d(5));
+            pm[l] = weno5_combine(dm3, dm2, dm1, d0, d1, (m23[l], m13[l], m12[l]));
+            pp[l] = weno5_combine(d2, d1, d0, dm1, dm2, (p12[l], p13[l], p23[l]));
+        }
     }
 }
 
