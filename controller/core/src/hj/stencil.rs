@@ -34,12 +34,11 @@ pub(super) trait Stencil {
 
 /// Arrays of `len + L` entries [`Stencil::line`] needs as `work`.
 pub(super) const LINE_WORK_ARRAYS: usize = 3;
-const SHARED: bool = true;
 
 /// [`Stencil::line`] node by node, in chunks of `L` entries.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn line_per_node<S: Stencil + ?Sized, T: Real, const L: usize>(
+pub(super) fn line_per_node<S: Stencil + ?Sized, T: Real, const L: usize>(
     src: &[T],
     base: usize,
     s: usize,
@@ -251,7 +250,7 @@ impl Stencil for Weno5Stencil {
         pp: &mut [T],
         work: &mut [T],
     ) {
-        if s == 1 && SHARED {
+        if s == 1 {
             weno5_line_shared::<T, L>(src, base, len, inv_dx, pm, pp, work);
         } else {
             line_per_node::<Self, T, L>(src, base, s, len, inv_dx, pm, pp);
@@ -292,34 +291,50 @@ fn weno5_line_shared<T: Real, const L: usize>(
     // Interfaces: entry e holds interface g = e - 1 (its difference D_{e-1}), from
     // D_{e-3}, ..., D_{e+1}, i.e. phi_{e-3}, ..., phi_{e+2}.
     for e0 in (0..cap).step_by(L) {
-        let v: [[T; L]; 6] = core::array::from_fn(|k| at(src, base + e0 + k - 3));
-        let (o23, o13, o12) = (
-            &mut w23[e0..e0 + L],
-            &mut w13[e0..e0 + L],
-            &mut w12[e0..e0 + L],
-        );
+        let o = base + e0 - 3;
+        let (v0, v1, v2) = (at(src, o), at(src, o + 1), at(src, o + 2));
+        let (v3, v4, v5) = (at(src, o + 3), at(src, o + 4), at(src, o + 5));
+        let mut o23 = [T::ZERO; L];
+        let mut o13 = [T::ZERO; L];
+        let mut o12 = [T::ZERO; L];
         for l in 0..L {
-            let d = |k: usize| (v[k + 1][l] - v[k][l]) * inv_dx;
-            let (p23, p13, p12) = weno5_products(weno5_indicators(d(0), d(1), d(2), d(3), d(4)));
+            let d0 = (v1[l] - v0[l]) * inv_dx;
+            let d1 = (v2[l] - v1[l]) * inv_dx;
+            let d2 = (v3[l] - v2[l]) * inv_dx;
+            let d3 = (v4[l] - v3[l]) * inv_dx;
+            let d4 = (v5[l] - v4[l]) * inv_dx;
+            let (p23, p13, p12) = weno5_products(weno5_indicators(d0, d1, d2, d3, d4));
             o23[l] = p23;
             o13[l] = p13;
             o12[l] = p12;
         }
+        w23[e0..e0 + L].copy_from_slice(&o23);
+        w13[e0..e0 + L].copy_from_slice(&o13);
+        w12[e0..e0 + L].copy_from_slice(&o12);
     }
     // Nodes: p-(j) from interface j - 1/2 (entry j), p+(j) from j + 1/2 (entry j + 1),
     // mirrored: (q2 q3, q1 q3, q1 q2) of (t3, t2, t1) is (p12, p13, p23). Node j's
     // differences D_{j-3}, ..., D_{j+2} come from phi_{j-3}, ..., phi_{j+3}.
     for c0 in (0..len).step_by(L) {
-        let v: [[T; L]; 7] = core::array::from_fn(|k| at(src, base + c0 + k - 3));
+        let o = base + c0 - 3;
+        let (v0, v1, v2, v3) = (at(src, o), at(src, o + 1), at(src, o + 2), at(src, o + 3));
+        let (v4, v5, v6) = (at(src, o + 4), at(src, o + 5), at(src, o + 6));
         let (m23, m13, m12) = (at(w23, c0), at(w13, c0), at(w12, c0));
         let (p23, p13, p12) = (at(w23, c0 + 1), at(w13, c0 + 1), at(w12, c0 + 1));
-        let (pm, pp) = (&mut pm[c0..c0 + L], &mut pp[c0..c0 + L]);
+        let mut om = [T::ZERO; L];
+        let mut op = [T::ZERO; L];
         for l in 0..L {
-            let d = |k: usize| (v[k + 1][l] - v[k][l]) * inv_dx;
-            let (dm3, dm2, dm1, d0, d1, d2) = (d(0), d(1), d(2), d(3), d(4), d(5));
-            pm[l] = weno5_combine(dm3, dm2, dm1, d0, d1, (m23[l], m13[l], m12[l]));
-            pp[l] = weno5_combine(d2, d1, d0, dm1, dm2, (p12[l], p13[l], p23[l]));
+            let dm3 = (v1[l] - v0[l]) * inv_dx;
+            let dm2 = (v2[l] - v1[l]) * inv_dx;
+            let dm1 = (v3[l] - v2[l]) * inv_dx;
+            let d0 = (v4[l] - v3[l]) * inv_dx;
+            let d1 = (v5[l] - v4[l]) * inv_dx;
+            let d2 = (v6[l] - v5[l]) * inv_dx;
+            om[l] = weno5_combine(dm3, dm2, dm1, d0, d1, (m23[l], m13[l], m12[l]));
+            op[l] = weno5_combine(d2, d1, d0, dm1, dm2, (p12[l], p13[l], p23[l]));
         }
+        pm[c0..c0 + L].copy_from_slice(&om);
+        pp[c0..c0 + L].copy_from_slice(&op);
     }
 }
 
