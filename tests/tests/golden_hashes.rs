@@ -5,11 +5,12 @@
 //! became generic over its real type, issue 15, and kept equal by it) and has an f32 twin
 //! (`zonoreach.precision=f32`, single precision), recorded when f32 was added.
 //!
-//! The grid rows were re-recorded once since, when WENO5 went from six divisions to one (issue
-//! 15: the same expression in exact arithmetic, a few ulps apart). The hash covers the value V
-//! at the current state, and only V moved: `python3 benches/compare_builds.py OLD NEW` on the
-//! two builds' `zonoreach` binaries found t, x, u, x_int and the replan flags identical in
-//! every grid row, and max |dV| 9e-16 (f64) and 3.3e-7 (f32).
+//! The grid rows were re-recorded since, when WENO5 went from six divisions to one and its
+//! smoothness indicators were written mirror-symmetrically to be shared between neighbouring
+//! nodes (issue 15: the same expressions in exact arithmetic, a few ulps apart). The hash covers
+//! the value V at the current state, and only V moved: `python3 benches/compare_builds.py OLD
+//! NEW` on the `zonoreach` binaries of ca34070 and of the change found t, x, u, x_int and the
+//! replan flags identical in all 51 rows, and max |dV| 6.6e-16 (f64) and 6.6e-7 (f32).
 //!
 //! The hashes are those of `zonoreach simulate` (the in-process closed loop); the two-process
 //! tests check that `zonoreach run` in lockstep gives the same hash. A change in any row means
@@ -26,13 +27,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "double-integrator",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "53aaa32335b8bfdeb2cdf429bdb4d997e2e999bf43453f87b4a126605beb9c4f",
+        "532b617d813a11792b3c035b3ca20b60ef4661411fde9efa3a35a53a9da7ca79",
     ),
     (
         "double-integrator",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "36876bf09e006ab3e069829eac1114888930bf52a96520b6afd3ddef7667b539",
+        "0a5f7398db3dc35c71391a5de202ab2ce6b3f23c882c30e9dd2ffec657ddba3f",
     ),
     (
         "double-integrator",
@@ -48,7 +49,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.chattering=hysteresis",
         ],
-        "f20ce2bf7c4a5815c2bcfc93f9bdd8301d02a3db87a88983863aa1012ffdf422",
+        "9618b384302148af20bf71c3a2bb92e9c71646286e85976d27ce3d384bc24953",
     ),
     (
         "double-integrator",
@@ -58,7 +59,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=hysteresis",
         ],
-        "41794f77f4a320296de201b2201113c3d2d3c8a6866b53d5191b3871a4e384c5",
+        "7e70de0166cbd3bc09f07f5e13eae834da903a1143a9784ffae138d9b9cb93a3",
     ),
     (
         "double-integrator",
@@ -74,7 +75,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.chattering=low-pass",
         ],
-        "76fa8d75ea5eac254d875b8e5cddfe2232ef517b9b7f0a6e8036c60df3b323a1",
+        "89cf8b8b3e986980f66e63e78d56097ca7fe62b4fcf6618a22db8f4df32be50b",
     ),
     (
         "double-integrator",
@@ -84,7 +85,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.chattering=low-pass",
         ],
-        "e2747b839be7ca938eb71f441380babf4a7c55420f70238732b6bedad5d4e8dc",
+        "fafcb62ee592c1c79e3204245eaf846bbe79c5851757cf6338fc7e5a71380300",
     ),
     (
         "double-integrator",
@@ -120,13 +121,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "58173a1b06151c424b9b66f8db80f7f6e9440e8e048caa696df765e5ba97fadf",
+        "b21613c4e1ccf8f1a76ab94c63019466651756abb0268d5a716bf7d4fdec4bfc",
     ),
     (
         "pendulum",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "e1edad4a2625aae613a6e816e2df9b97af4ef9e344c8cb8dbd1f9a0a37dd3964",
+        "08f77f2b79c4fe808ae6996a4530235b4e90e9040f3a6f0d7642d77ea381575d",
     ),
     (
         "pendulum",
@@ -150,13 +151,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "pendulum-as-printed",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "e29c537d2ef0eee23a7aac873a5d1ba31aa8cdcb5cd56d1a973516f61e1805bd",
+        "434a898da99df21b5f938b157d5aa04942d31d6890d554185bd2bea07005024c",
     ),
     (
         "pendulum-as-printed",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "783ab310248de7a4ad8fe022b7b9724fab47e01a49e6fc06c5cd634b1a9fd2cf",
+        "403f7c77feaad6b1665f00f87c8f52f8f09f0046d78699a0e1234287c306e597",
     ),
     (
         "pendulum-as-printed",
@@ -180,13 +181,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "dubins",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "ab38f2001cc8de6a99a43cd02dcdd1c158f8686bc37bf3e38e95c9d5b15a41a9",
+        "2ad06dc9111c7ad99d743601303418e8d5daff86de56f425a7edeed73efa8a9c",
     ),
     (
         "dubins",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f32"],
-        "d19b2336e20f2dd0cb4608c5ba26ef55bdb3c3e0f23eaa1573cfed9f9e00c7c5",
+        "e5daa75437dcd3a44eb4c2aa486510964049d280ef038684a526654c218ff69e",
     ),
     (
         "dubins",
@@ -217,7 +218,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "cab593264f60facd835261215ea822765b80752175d49ccdd005c0ee8ddb2437",
+        "ea7929044203922325a6394238922b3d1ece8ba4e1a7ccacc0973e390dccea79",
     ),
     (
         "double-integrator",
@@ -227,7 +228,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "3255c602c7d3d5a4e0d2091b1214a59f481ae2040e4bb9736848f10a352d827b",
+        "486dbbe8cb68156a6f3cefd835b23276a8c863f1dfa3363d9a9bc7af8271abca",
     ),
     (
         "double-integrator",
@@ -238,7 +239,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
-        "4eea4f4d5125bb29647e89e838591085ca2cf3f5dbf909a94e342918c2e00971",
+        "65597d7f732db9f57bf1c0573472402f0f4b09a6d3efdebd9c5cf5b261871544",
     ),
     (
         "double-integrator",
@@ -249,7 +250,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "439f9c6517be141604c35bb8a71b9b8808214c77f60a85d1f352af3cf925754f",
+        "adac77af92a3d55cfabf49d4e0a70324b6c7bf971a3a2cfa9c21576daa58039b",
     ),
     (
         "double-integrator",
@@ -265,7 +266,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "d81f3a812803c25b2fd5483de8028c866707e26e5496fbd10d3032cc5a14c4b4",
+        "c13bf1cfe3746ac092c9a58176c360fd0e3a7c255d5bcaef0d37ca7603bb9a01",
     ),
     (
         "pendulum",
@@ -275,7 +276,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "cd12fa00a822f8487c02cf8ee5c85982eb2a8fc22f81dd08f333a599abbccc9c",
+        "9c719782633865fda765b3915af284a070cf1dac3b0a93adb7078ac466614d7a",
     ),
     (
         "pendulum",
@@ -286,7 +287,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_from=newest",
         ],
-        "df0f51dc65d48cdbf34f70ec3c7cc84d50df986dcec381ba86ac407fc5fdfdd4",
+        "1fb1496c4f39a353ef0276a6fa29411de1d8caa2b4147346df06cd7518367ca7",
     ),
     (
         "pendulum",
@@ -297,7 +298,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "cc12786568c6a3d02e831470ebbd1b8785a49a5936d1eb8b12d4114d323c2133",
+        "d6619742ffd01feeda9de39fcbeb7154754576f099560b90d192095315fac29c",
     ),
     (
         "pendulum",
@@ -314,7 +315,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f64",
             "zonoreach.plan_delay=8",
         ],
-        "3557da5e3989e3a104c7cfd6b10541569fb20e274d6b0dbd154a0b6928bfbd88",
+        "e28f5ce4189977ad3b2d9d6335e7acc668c830f6be3915e61d31970787556a88",
     ),
     (
         "dubins",
@@ -325,7 +326,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_delay=8",
         ],
-        "79bbecb1694914e2a4a159562bcae3c53dbb7955a5d7de35cfbe12f30364b13c",
+        "6e871502d685ae586f93debfda54da355a1d4d996b2400d6c1e3afe0e163258e",
     ),
     (
         "dubins",
@@ -337,7 +338,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
-        "7890cd12c25649183b434b34e52bf00f1d6ff8802373c32ccc90a3c35660efaf",
+        "bd27783d2f6b7c4489678d33c023d8e013bb04e9c67964be00be28d619631d1e",
     ),
     (
         "dubins",
@@ -349,7 +350,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.plan_from=newest",
             "zonoreach.plan_delay=8",
         ],
-        "89a4059de4bdbed3f373f588f1100b325ea59a9ec915894f320d0711c83fab89",
+        "68a4ff63b7cacb2bea27ab28f3a3fcc027a857ab83d67136f7146bea63938b97",
     ),
     (
         "dubins",
@@ -369,7 +370,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "d46f86e5452c1f8e39785197dd217f968523fbb93673a03f224d23f954524cd0",
+        "bb89d010db8e88ff9f5112a483b828ec5cf82e90f7a04f80997654465093002c",
     ),
     (
         "pendulum-as-printed",
@@ -379,7 +380,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "91caa5ef89dd4456039e9fe63d28b2227b44a481ebd1265663f95b178d80583b",
+        "cc74d14bd4884da308f7640fcffc8268c066168b195997f6476f0fbde6290505",
     ),
     (
         "pendulum-as-printed",
@@ -401,7 +402,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.precision=f32",
             "zonoreach.plan_from=newest",
         ],
-        "3b2d3f579c8c606eb0de724a5e30623258fd0f56e62c3c0e76ad302f37eb4132",
+        "4a2e8a9bc889fb72a39e34f0914b91b05eb7a49bdc97ae9031fe053e02c18482",
     ),
     (
         "pendulum-as-printed",
@@ -424,7 +425,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f64",
         ],
-        "ed6c1734ab23fc9c5d19e7ddb4dfce33e82b8a5ef0d302c7f5f213aa5f8c6b81",
+        "80ac60bce7ca084d2f7579f7e34e46aee79f4716938dfa23bcee51e20e162703",
     ),
     (
         "dubins",
@@ -434,7 +435,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "5a10a1fdf6cfd4ba4a1fd61c5cf7cdabbf39772da7b363747aa79f4923586acf",
+        "3bd999bbf12b5ee87677e6d8157fe2ac18ce2898e4f0f33042d9125111912c72",
     ),
 ];
 

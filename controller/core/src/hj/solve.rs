@@ -33,22 +33,23 @@ fn line_scratch_len(dim: usize, lay: &Layout) -> usize {
 /// # Memory
 /// Given once to [`HjSolver::with_buffers`], which asks for each array by length (in values of
 /// `T`): three padded arrays (the value and two RK stages, each (n0 + 6)(n1 + 6)(n2 + 6) values
-/// in 3-D, (n0 + 6)(n1 + 6) in 2-D, plus one 64-byte vector of slack), two node arrays (dV/dtau
-/// and the target function), n node arrays of gradients and a line scratch of (2 n + 2) L
-/// values, L the last axis's nodes rounded up to whole 64-byte vectors (8 f64 or 16 f32).
+/// in 3-D, (n0 + 6)(n1 + 6) in 2-D, plus two 64-byte vectors of slack), two node arrays (dV/dtau
+/// and the target function), n node arrays of gradients and a line scratch of (2 n + 2) L +
+/// 3 (L + v) values, L the last axis's nodes rounded up to whole 64-byte vectors of v values
+/// (8 f64 or 16 f32).
 /// [`HjSolver::workspace_bytes`] gives the total (printed as `workspace_bytes` by
 /// `zonoreach brt --json`), e.g.:
 ///
 /// | 2-D nodes | f64 bytes | f32 bytes | 3-D nodes | f64 bytes | f32 bytes |
 /// |---|---|---|---|---|---|
-/// | 21^2 | 32 952 | 16 764 | 11^3 | 172 368 | 86 280 |
-/// | 31^2 | 65 336 | 32 764 | 21^3 | 844 560 | 422 632 |
-/// | 41^2 | 109 304 | 54 748 | 31^3 | 2 409 552 | 1 204 872 |
-/// | 51^2 | 164 088 | 82 332 | 41^3 | 5 251 856 | 2 626 024 |
-/// | 61^2 | 230 072 | 115 132 | | | |
-/// | 81^2 | 396 024 | 198 300 | | | |
-/// | 101^2 | 606 392 | 303 484 | | | |
-/// | 201^2 | 2 331 384 | 1 165 788 | | | |
+/// | 21^2 | 33 912 | 17 532 | 11^3 | 173 136 | 86 856 |
+/// | 31^2 | 66 488 | 33 532 | 21^3 | 845 520 | 423 400 |
+/// | 41^2 | 110 840 | 55 708 | 31^3 | 2 410 704 | 1 205 640 |
+/// | 51^2 | 165 816 | 83 484 | 41^3 | 5 253 392 | 2 626 984 |
+/// | 61^2 | 231 992 | 116 284 | | | |
+/// | 81^2 | 398 520 | 199 836 | | | |
+/// | 101^2 | 609 272 | 305 212 | | | |
+/// | 201^2 | 2 336 760 | 1 168 668 | | | |
 #[derive(Debug)]
 pub struct HjSolver<V: Vector, S: GridBuffer<T>, T: Real = f64> {
     pub(super) lay: Layout,
@@ -133,11 +134,7 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         let lay = Layout::new(dim, nodes, T::LANES);
         let p = lay.padded_len();
         let n = lay.nodes();
-        3 * p
-            + 2 * n
-            + dim * n
-            + LINE_ARRAYS_PER_AXIS * dim * lay.line
-            + LINE_ARRAYS_EXTRA * lay.line
+        3 * p + 2 * n + dim * n + line_scratch_len(dim, &lay)
     }
 
     /// Bytes of the workspace's arrays.

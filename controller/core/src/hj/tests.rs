@@ -1,7 +1,10 @@
 //! Grid solver tests against the exact linear value (crate::exact) and structural properties.
 
 use super::kernel::{WithStencil as _, rhs, rhs_lanes};
-use super::stencil::{Eno2Stencil, Stencil, Weno5PlainStencil, Weno5Stencil, weno5, weno5_plain};
+use super::stencil::{
+    Eno2Stencil, LINE_WORK_ARRAYS, Stencil, Weno5PlainStencil, Weno5Stencil, line_per_node, weno5,
+    weno5_plain,
+};
 use super::*;
 use crate::discretize::discretize;
 use crate::exact::{ExactBrt, HorizonRule};
@@ -633,11 +636,11 @@ fn workspace_bytes_match_the_documented_table() {
     let b2_32 = |n: usize| grid_t::<DVec2, f32>([n, n, 1]).unwrap().workspace_bytes();
     let b3 = |n: usize| grid::<DVec3>([n, n, n]).unwrap().workspace_bytes();
     let b3_32 = |n: usize| grid_t::<DVec3, f32>([n, n, n]).unwrap().workspace_bytes();
-    assert_eq!((b2(21), b2_32(21)), (32_952, 16_764));
-    assert_eq!((b2(101), b2_32(101)), (606_392, 303_484));
-    assert_eq!((b2(201), b2_32(201)), (2_331_384, 1_165_788));
-    assert_eq!((b3(21), b3_32(21)), (844_560, 422_632));
-    assert_eq!((b3(41), b3_32(41)), (5_251_856, 2_626_024));
+    assert_eq!((b2(21), b2_32(21)), (33912, 17532));
+    assert_eq!((b2(101), b2_32(101)), (609272, 305212));
+    assert_eq!((b2(201), b2_32(201)), (2336760, 1168668));
+    assert_eq!((b3(21), b3_32(21)), (845520, 423400));
+    assert_eq!((b3(41), b3_32(41)), (5253392, 2626984));
 }
 
 #[test]
@@ -783,4 +786,57 @@ fn one_division_weno5_solves_agree_with_the_textbook_kernel() {
     ];
     eprintln!("f32: max |dV| / max |V| = {:.2e} {:.2e}", rel[0], rel[1]);
     assert!(rel.iter().all(|&r| r <= 2e-5), "{rel:?}");
+}
+
+/// The WENO5 line with weights shared per interface (contiguous axis) against the per-node
+/// stencil on `values` (line of `chunks` vectors, three ghost values before, slack after).
+fn shared_line_matches<T: Real, const L: usize>(values: &[f64], chunks: usize, scale: f64) -> bool {
+    let len = chunks * L;
+    let base = 3;
+    let src: Vec<T> = values[..base + len + 2 * L + 3]
+        .iter()
+        .map(|&v| T::from_f64(v * scale))
+        .collect();
+    let inv_dx = T::from_f64(12.5);
+    let (mut pm1, mut pp1) = (vec![T::ZERO; len], vec![T::ZERO; len]);
+    let one = T::from_f64(1.0);
+    let (mut pm2, mut pp2) = (vec![one; len], vec![one; len]);
+    let mut work = vec![T::ZERO; LINE_WORK_ARRAYS * (len + L)];
+    Weno5Stencil::line::<T, L>(&src, base, 1, len, inv_dx, &mut pm1, &mut pp1, &mut work);
+    line_per_node::<Weno5Stencil, T, L>(&src, base, 1, len, inv_dx, &mut pm2, &mut pp2);
+    let same = |a: &[T], b: &[T]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| x.to_f64().to_bits() == y.to_f64().to_bits())
+    };
+    same(&pm1, &pm2) && same(&pp1, &pp2)
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 512,
+        rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha,
+        ..proptest::prelude::ProptestConfig::default()
+    })]
+
+    /// Issue 15, point 2: the per-interface WENO5 along the contiguous axis gives the per-node
+    /// stencil's values bit for bit (both precisions, 1-3 vectors a line, values from 1e-4 to
+    /// 1e4 in magnitude, random or a kinked ramp), since its indicators are written
+    /// mirror-symmetrically.
+    #[test]
+    fn shared_weno5_lines_match_the_per_node_stencil_bit_for_bit(
+        values in proptest::collection::vec(-1.0_f64..1.0, 3 + 3 * 16 + 2 * 16 + 3),
+        chunks in 1..=3_usize,
+        scale in -4.0_f64..4.0,
+        kinked in proptest::bool::ANY,
+    ) {
+        let values: Vec<f64> = if kinked {
+            values.iter().enumerate().map(|(k, v)| (k as f64 - 20.0).abs() * 0.1 + 1e-3 * v).collect()
+        } else {
+            values
+        };
+        let scale = 10f64.powf(scale);
+        proptest::prop_assert!(shared_line_matches::<f64, 8>(&values, chunks, scale));
+        proptest::prop_assert!(shared_line_matches::<f32, 16>(&values, chunks, scale));
+    }
 }
