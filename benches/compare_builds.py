@@ -8,7 +8,7 @@ to move V by rounding only (e.g. a reordered kernel), before re-recording the go
 
     python3 benches/compare_builds.py OLD/zonoreach NEW/zonoreach [--grid-only]
 
-Exit status 1 if any trajectory differs outside V.
+Exit status 1 if any trajectory differs outside V, or V is NaN in one build only.
 """
 import csv
 import math
@@ -40,10 +40,12 @@ def simulate(binary, scenario, policy, sets, out):
 
 
 def value_gap(a, b):
-    """|a - b|, 0 where both are NaN (policies without a value function)."""
+    """|a - b|, 0 where both are NaN (policies without a value function), inf where one is."""
     a, b = float(a), float(b)
     if math.isnan(a) and math.isnan(b):
         return 0.0
+    if math.isnan(a) or math.isnan(b):
+        return math.inf
     return abs(a - b)
 
 
@@ -63,7 +65,7 @@ def main():
                 all(ra[k] == rb[k] for k in ra if k != "value") for ra, rb in zip(a, b)
             )
             dv = max((value_gap(ra["value"], rb["value"]) for ra, rb in zip(a, b)), default=0.0)
-            bad += not same
+            bad += not same or math.isinf(dv)
             label = " ".join([scenario, policy] + sets)
             print(f"{label}: {len(a)}/{len(b)} rows, same outside V: {same}, max |dV| {dv:.2e}")
     sys.exit(1 if bad else 0)

@@ -5,7 +5,10 @@ Not part of the test suite (it needs JAX). Usage:
     python3 -m venv /tmp/hjvenv && /tmp/hjvenv/bin/pip install jax==0.10.2 jaxlib==0.10.2 \
         hj_reachability==0.7.0 numpy==2.4.6
     cargo build --release -p zonoreach-controller --bin zonoreach
-    /tmp/hjvenv/bin/python benches/crosscheck/hj_reachability.py target/release/zonoreach
+    taskset -c 0 /tmp/hjvenv/bin/python benches/crosscheck/hj_reachability.py target/release/zonoreach
+
+(`taskset -c 0` pins both solvers to one core, as the README's figures are; without it JAX uses
+every core in 3-D.)
 
 For each problem and each precision (JAX float64 against `zonoreach brt --precision f64`, JAX
 float32 against `--precision f32`, in one run) it solves with hj_reachability ("very_high"
@@ -18,7 +21,7 @@ expresses as the value postprocessor `min(v, l)`; that is the comparison of reco
 also solves hj_reachability's own tube formulation (the Hamiltonian postprocessor
 `backwards_reachable_tube`, dV/dt = min(0, H)): the same tube in exact arithmetic, a different
 discrete scheme, whose gap it prints on a second line ("formulation gap"); on the Dubins box it is
-about 1e-2 at the box's corners, ten times the solvers' difference.
+about 1.7e-2 at a corner of the box, about 80 times the solvers' difference there.
 
 JAX's precision is process-wide (x64 on or off), so the script runs itself once per precision; it
 prints the dtype JAX solved in.

@@ -288,7 +288,7 @@ impl fmt::Display for HjError {
             ),
             Self::BufferTooSmall { needed, got } => write!(
                 f,
-                "a grid buffer of {got} doubles is too small: this grid needs {needed}"
+                "a grid buffer of {got} values is too small: this grid needs {needed}"
             ),
             Self::NonFiniteModel => {
                 write!(f, "the linear model (A, B, E) has a NaN or infinite entry")

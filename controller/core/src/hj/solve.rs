@@ -59,8 +59,8 @@ pub struct HjSolver<V: Vector, S: GridBuffer<T>, T: Real = f64> {
     pub(super) rate: S,
     pub(super) target: S,
     pub(super) grads: [S; 3],
-    /// Per-line scratch: both one-sided derivatives of one line along every axis, 2 dim n_last
-    /// doubles.
+    /// Per-line scratch: both one-sided derivatives of one line along every axis, the
+    /// Hamiltonian, the node index and the stencil's work arrays (`line_scratch_len` values).
     pub(super) line: S,
     pub(super) problem: Option<BrtProblem<V>>,
     pub(super) settings: SolverSettings,
@@ -69,8 +69,9 @@ pub struct HjSolver<V: Vector, S: GridBuffer<T>, T: Real = f64> {
 
 impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
     /// A solver for a grid of `nodes` per axis (`nodes[2] = 1` in 2-D) whose arrays come from
-    /// `buffer(len)`, called once per array with the doubles it needs (the only memory the
-    /// solver ever uses; zeroed or not, every entry is written before it is read).
+    /// `buffer(len)`, called once per array with the values of `T` it needs (the only memory the
+    /// solver ever uses; zeroed or not: the padded arrays are zeroed here, every other entry is
+    /// written before it is read).
     ///
     /// # Errors
     /// [`HjError::UnsupportedShape`] unless V is 2-D with `nodes[2] = 1` or 3-D;

@@ -181,7 +181,7 @@ pub(super) fn weno5<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     weno5_combine(v1, v2, v3, v4, v5, w)
 }
 
-/// The textbook WENO5 (five divisions): the reference [`weno5`] is tested against.
+/// The textbook WENO5 (six divisions): the reference [`weno5`] is tested against.
 #[cfg(test)]
 pub(super) fn weno5_plain<T: Real>(v1: T, v2: T, v3: T, v4: T, v5: T) -> T {
     let c = T::from_f64;
@@ -267,8 +267,8 @@ impl Stencil for Weno5Stencil {
 /// the same bits: [`weno5_indicators`]), and one pass computes the weights' products of every
 /// interface of the line into `work` (interface g + 1/2 at entry g + 1, g = -1, ..., len - 1);
 /// a second forms both reconstructions of each node from the products of its two interfaces.
-/// About a third less arithmetic per node on this axis, the same values as [`weno5`] node by
-/// node (test `shared_weno5_lines_match_the_per_node_stencil_bit_for_bit`).
+/// About a fifth less arithmetic per node on this axis (one vector of interfaces a line is
+/// computed and not used), the same values as [`weno5`] node by node (test `shared_weno5_lines_match_the_per_node_stencil_bit_for_bit`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn weno5_line_shared<T: Real, const L: usize>(

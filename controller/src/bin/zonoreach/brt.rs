@@ -119,8 +119,9 @@ pub struct BrtArgs {
     /// CFL number in (0, 1].
     #[arg(long, default_value_t = 0.75)]
     cfl: f64,
-    /// Solve this many times (1 to 1000) and report the median as `solve_ms` (every time in
-    /// `solve_ms_all`); the values are those of the last solve (every solve gives the same).
+    /// Solve this many times (1 to 1000) and report the median as `solve_ms` (for an even
+    /// count the upper of the two middle times; every time in `solve_ms_all`); the values are
+    /// those of the last solve (every solve gives the same).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     repeat: u32,
     /// The real type of the grid's arrays and kernel (the box, the CFL step and the queries are
