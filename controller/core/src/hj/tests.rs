@@ -840,3 +840,37 @@ proptest::proptest! {
         proptest::prop_assert!(shared_line_matches::<f32, 16>(&values, chunks, scale));
     }
 }
+
+#[test]
+fn the_smallest_weno5_grids_solve_in_both_precisions() {
+    // Five nodes an axis (WENO5's minimum) leave the whole-vector lines mostly padding (5 of 8
+    // or 16 lanes) and the widest reads nearest the arrays' ends; every read is a checked slice,
+    // so an undersized slack would panic here. The values must be finite and, the tube being
+    // V <- min(V, l), at most l(x) = |x - c| - r at every node (f32: to its rounding of l).
+    fn check<V: Vector, T: Real>(nodes: [usize; 3], p: &BrtProblem<V>) {
+        let mut s = grid_t::<V, T>(nodes).unwrap();
+        s.solve(p, &SolverSettings::default()).unwrap();
+        for i0 in 0..nodes[0] {
+            for i1 in 0..nodes[1] {
+                for i2 in 0..nodes[2] {
+                    let i = [i0, i1, i2];
+                    let v = s.node_value(i);
+                    let l = (s.node_position(i) - p.target_center).length() - p.target_radius;
+                    assert!(v.is_finite(), "{nodes:?} {:?} {i:?}", T::PRECISION);
+                    assert!(
+                        v <= l + 1e-6 * (1.0 + l.abs()),
+                        "{nodes:?} {i:?}: V {v} > l {l}"
+                    );
+                }
+            }
+        }
+    }
+    let di = di_problem(0.2);
+    let dubins = dubins_problem(DVec3::new(-2.0, 0.5, 0.5), 0.5, 0.1);
+    for n in [5, 6, 9, 17] {
+        check::<DVec2, f64>([n, n, 1], &di);
+        check::<DVec2, f32>([n, n, 1], &di);
+        check::<DVec3, f64>([n, n, n], &dubins);
+        check::<DVec3, f32>([n, n, n], &dubins);
+    }
+}
