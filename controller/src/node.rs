@@ -58,7 +58,7 @@ pub enum PortError {
         /// The last state received.
         last: Option<u64>,
         /// States rejected so far, per [`Rejection::index`].
-        rejected: [u64; 5],
+        rejected: [u64; ipc::REJECTIONS],
     },
 }
 
@@ -135,11 +135,11 @@ pub struct IpcPlant<'a, V> {
     system: SystemId,
     mode: Mode,
     timeout: Duration,
-    dt: f64,
     plant_name: String,
     last_seq: Option<u64>,
     last_state: Option<PlantState>,
-    rejected: [u64; 5],
+    rules: ipc::StateRules,
+    rejected: [u64; ipc::REJECTIONS],
     liveness: &'a Liveness,
     counts: fn() -> AllocCounts,
     period: Duration,
@@ -182,11 +182,16 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             system: SystemId::of(cfg.system),
             mode,
             timeout,
-            dt: cfg.dt,
             plant_name: format!("plant-{run_id}"),
             last_seq: None,
             last_state: None,
-            rejected: [0; 5],
+            rules: ipc::StateRules {
+                system: SystemId::of(cfg.system),
+                dim: V::DIM,
+                dt_ns: ipc::dt_ns(cfg.dt),
+                mode,
+            },
+            rejected: [0; ipc::REJECTIONS],
             liveness,
             counts,
             // A period Duration cannot hold (validation keeps dt sane) only turns the sleep off.
@@ -198,7 +203,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
 
     /// States rejected so far, per [`Rejection::index`].
     #[must_use]
-    pub fn rejected(&self) -> [u64; 5] {
+    pub fn rejected(&self) -> [u64; ipc::REJECTIONS] {
         self.rejected
     }
 
@@ -283,7 +288,6 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
     type Error = PortError;
 
     fn receive(&mut self) -> Result<Incoming<V>, PortError> {
-        let n = V::DIM;
         let t_wait = Instant::now();
         let deadline = t_wait + self.timeout;
         let mut next_check = t_wait + Duration::from_millis(50);
@@ -313,7 +317,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     // handshake, shared/IPC-CONTRACT.md): not a fault.
                     continue;
                 }
-                match ipc::check_state(&st, self.system, n, self.last_seq) {
+                match ipc::check_state(&st, &self.rules, self.last_seq) {
                     Ok(()) => {
                         if polled_empty {
                             self.observe_schedule(st.header.seq);
@@ -368,7 +372,8 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
         if !u.is_finite() {
             return Err(PortError::NonFiniteCommand { seq });
         }
-        let t_ns = (seq as f64 * self.dt * 1e9).round() as u64;
+        // The time of the state it answers (0 for a refused state whose seq is past u64's ns).
+        let t_ns = ipc::sim_time_ns(seq, self.rules.dt_ns).unwrap_or(0);
         let msg = Command {
             header: Header::new(self.system, seq, t_ns),
             kind: kind as u32,

@@ -48,7 +48,8 @@ pub struct Header {
     /// Sequence number: the plant's step index k for a state; for a command, the k of the
     /// state it answers.
     pub seq: u64,
-    /// Simulated time of the state, k * dt, in nanoseconds.
+    /// Simulated time of state k in nanoseconds: exactly k * round(dt * 1e9) ([`sim_time_ns`]),
+    /// on a state and on the command that answers it.
     pub sim_time_ns: u64,
 }
 
@@ -74,6 +75,22 @@ impl PlantState {
     /// The plant stopped (realtime mode: time limit reached or terminated): this is the last
     /// state of the run and needs no answer.
     pub const FLAG_END: u32 = 2;
+    /// Every flag this contract defines; a state with another bit set is rejected.
+    pub const FLAGS_KNOWN: u32 = Self::FLAG_SAFE_COMMAND | Self::FLAG_END;
+}
+
+/// round(dt * 1e9): the time step in nanoseconds that every `sim_time_ns` is a multiple of.
+#[must_use]
+#[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+pub fn dt_ns(dt: f64) -> u64 {
+    (dt * 1e9).round() as u64
+}
+
+/// The `sim_time_ns` of state `seq`: seq * dt_ns in integers (one formula for every peer, so
+/// that both sides compute the same bits; None past u64).
+#[must_use]
+pub fn sim_time_ns(seq: u64, dt_ns: u64) -> Option<u64> {
+    seq.checked_mul(dt_ns)
 }
 
 /// What a command asks of the plant.
@@ -156,20 +173,30 @@ pub enum Rejection {
     Version,
     /// Another system.
     System,
-    /// A sequence number not after the last accepted one (out of order or repeated).
+    /// A sequence number not after the last accepted one (out of order or repeated), or in
+    /// lockstep not exactly one after it (state 0 first).
     Sequence,
     /// A NaN or infinite value, or a bad dimension or kind.
     Value,
+    /// A `sim_time_ns` other than seq * round(dt * 1e9).
+    Time,
+    /// Nonzero padding (state entries past `dim`, the command's `reserved`) or an unknown flag.
+    Reserved,
 }
+
+/// The number of [`Rejection`] reasons (the length of per-reason counters).
+pub const REJECTIONS: usize = Rejection::ALL.len();
 
 impl Rejection {
     /// Every rejection, in the order of [`Rejection::index`].
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 7] = [
         Self::Magic,
         Self::Version,
         Self::System,
         Self::Sequence,
         Self::Value,
+        Self::Time,
+        Self::Reserved,
     ];
 
     /// Position in [`Rejection::ALL`] (for per-reason counters).
@@ -187,6 +214,8 @@ impl Rejection {
             Self::System => "system",
             Self::Sequence => "sequence",
             Self::Value => "value",
+            Self::Time => "time",
+            Self::Reserved => "reserved",
         }
     }
 
@@ -197,8 +226,10 @@ impl Rejection {
             Self::Magic => "wrong magic",
             Self::Version => "wrong contract version",
             Self::System => "wrong system id",
-            Self::Sequence => "out-of-order or repeated sequence number",
+            Self::Sequence => "out-of-order, repeated or (lockstep) skipped sequence number",
             Self::Value => "non-finite or malformed value",
+            Self::Time => "sim_time_ns not seq * round(dt * 1e9)",
+            Self::Reserved => "nonzero padding or reserved field, or an unknown flag",
         }
     }
 }
@@ -220,34 +251,68 @@ pub fn check_header(h: &Header, system: SystemId) -> Result<(), Rejection> {
     Ok(())
 }
 
-/// Checks a state message: header, sequence strictly after `last_seq`, dimension and finiteness.
+/// What a receiver expects of the states it checks ([`check_state`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateRules {
+    /// The run's system.
+    pub system: SystemId,
+    /// The state dimension.
+    pub dim: usize,
+    /// [`dt_ns`] of the run's dt.
+    pub dt_ns: u64,
+    /// The pacing: in lockstep every state is exactly one after the last accepted one (state 0
+    /// first), so a lost state cannot pass unnoticed.
+    pub mode: Mode,
+}
+
+/// Checks a state message: header, sequence (strictly after `last_seq`; in lockstep exactly
+/// one after it, 0 first), `sim_time_ns`, dimension, finiteness, zero padding and known flags.
 ///
 /// # Errors
 /// The first [`Rejection`] that applies.
 pub fn check_state(
     s: &PlantState,
-    system: SystemId,
-    dim: usize,
+    rules: &StateRules,
     last_seq: Option<u64>,
 ) -> Result<(), Rejection> {
-    check_header(&s.header, system)?;
-    if last_seq.is_some_and(|l| s.header.seq <= l) {
+    check_header(&s.header, rules.system)?;
+    let seq = s.header.seq;
+    let in_order = match (rules.mode, last_seq) {
+        (Mode::Lockstep, None) => seq == 0,
+        (Mode::Lockstep, Some(l)) => l.checked_add(1) == Some(seq),
+        (Mode::Realtime, l) => l.is_none_or(|l| seq > l),
+    };
+    if !in_order {
         return Err(Rejection::Sequence);
     }
-    if s.dim as usize != dim || s.x[..dim].iter().any(|v| !v.is_finite()) {
+    if sim_time_ns(seq, rules.dt_ns) != Some(s.header.sim_time_ns) {
+        return Err(Rejection::Time);
+    }
+    let dim = rules.dim;
+    if s.dim as usize != dim || dim > MAX_STATE_DIM || s.x[..dim].iter().any(|v| !v.is_finite()) {
         return Err(Rejection::Value);
+    }
+    if s.x[dim..].iter().any(|v| v.to_bits() != 0) || s.flags & !PlantState::FLAGS_KNOWN != 0 {
+        return Err(Rejection::Reserved);
     }
     Ok(())
 }
 
-/// Checks a command: header, finite input, known kind.
+/// Checks a command: header, `sim_time_ns` (that of the state it answers), finite input, known
+/// kind, zero `reserved`.
 ///
 /// # Errors
 /// The first [`Rejection`] that applies.
-pub fn check_command(c: &Command, system: SystemId) -> Result<(), Rejection> {
+pub fn check_command(c: &Command, system: SystemId, dt_ns: u64) -> Result<(), Rejection> {
     check_header(&c.header, system)?;
+    if sim_time_ns(c.header.seq, dt_ns) != Some(c.header.sim_time_ns) {
+        return Err(Rejection::Time);
+    }
     if !c.u.is_finite() || c.kind > CommandKind::Hold as u32 {
         return Err(Rejection::Value);
+    }
+    if c.reserved != 0 {
+        return Err(Rejection::Reserved);
     }
     Ok(())
 }
@@ -321,49 +386,132 @@ mod tests {
         }
     }
 
+    const RT: StateRules = StateRules {
+        system: SystemId::Dubins,
+        dim: 3,
+        dt_ns: 10_000_000,
+        mode: Mode::Realtime,
+    };
+    const LOCKSTEP: StateRules = StateRules {
+        mode: Mode::Lockstep,
+        ..RT
+    };
+
     #[test]
     fn validation_rejects_each_fault() {
-        assert_eq!(check_state(&state(3), SystemId::Dubins, 3, Some(2)), Ok(()));
+        assert_eq!(check_state(&state(3), &RT, Some(2)), Ok(()));
         let mut s = state(3);
         s.header.magic = 0;
-        assert_eq!(
-            check_state(&s, SystemId::Dubins, 3, None),
-            Err(Rejection::Magic)
-        );
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Magic));
         let mut s = state(3);
         s.header.version = 9;
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Version));
+        let pendulum = StateRules {
+            system: SystemId::Pendulum,
+            ..RT
+        };
         assert_eq!(
-            check_state(&s, SystemId::Dubins, 3, None),
-            Err(Rejection::Version)
-        );
-        assert_eq!(
-            check_state(&state(3), SystemId::Pendulum, 3, None),
+            check_state(&state(3), &pendulum, None),
             Err(Rejection::System)
         );
         assert_eq!(
-            check_state(&state(3), SystemId::Dubins, 3, Some(3)),
+            check_state(&state(3), &RT, Some(3)),
             Err(Rejection::Sequence)
         );
         assert_eq!(
-            check_state(&state(2), SystemId::Dubins, 3, Some(3)),
+            check_state(&state(2), &RT, Some(3)),
             Err(Rejection::Sequence)
         );
         let mut s = state(4);
         s.x[1] = f64::NAN;
-        assert_eq!(
-            check_state(&s, SystemId::Dubins, 3, None),
-            Err(Rejection::Value)
-        );
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Value));
         let mut s = state(4);
         s.x[2] = f64::INFINITY;
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Value));
+        let two = StateRules { dim: 2, ..RT };
+        assert_eq!(check_state(&state(4), &two, None), Err(Rejection::Value));
+    }
+
+    #[test]
+    fn lockstep_needs_every_state_in_turn_from_zero() {
+        // A state 1000 after the last one used to be accepted and end the run at once
+        // (time_limit); in lockstep only k + 1 follows k, and the first state is 0.
+        assert_eq!(check_state(&state(0), &LOCKSTEP, None), Ok(()));
+        assert_eq!(check_state(&state(8), &LOCKSTEP, Some(7)), Ok(()));
         assert_eq!(
-            check_state(&s, SystemId::Dubins, 3, None),
-            Err(Rejection::Value)
+            check_state(&state(1007), &LOCKSTEP, Some(7)),
+            Err(Rejection::Sequence)
         );
         assert_eq!(
-            check_state(&state(4), SystemId::Dubins, 2, None),
-            Err(Rejection::Value)
+            check_state(&state(3), &LOCKSTEP, None),
+            Err(Rejection::Sequence)
         );
+        assert_eq!(
+            check_state(&state(7), &LOCKSTEP, Some(7)),
+            Err(Rejection::Sequence)
+        );
+        // Realtime takes the newest state: a gap is allowed (counted by the controller).
+        assert_eq!(check_state(&state(1007), &RT, Some(7)), Ok(()));
+    }
+
+    #[test]
+    fn sim_time_is_one_formula_on_states_and_commands() {
+        assert_eq!(dt_ns(0.01), 10_000_000);
+        assert_eq!(dt_ns(0.05), 50_000_000);
+        assert_eq!(sim_time_ns(3, 10_000_000), Some(30_000_000));
+        assert_eq!(sim_time_ns(u64::MAX, 2), None);
+        let mut s = state(3);
+        s.header.sim_time_ns += 1;
+        assert_eq!(check_state(&s, &RT, Some(2)), Err(Rejection::Time));
+        // The same state at another dt (a plant at dt = 0.05 against a controller at 0.01).
+        let other = StateRules {
+            dt_ns: dt_ns(0.05),
+            ..RT
+        };
+        assert_eq!(
+            check_state(&state(3), &other, Some(2)),
+            Err(Rejection::Time)
+        );
+        let c = Command {
+            header: Header::new(SystemId::Dubins, 3, 30_000_000),
+            kind: CommandKind::Apply as u32,
+            reserved: 0,
+            u: 0.5,
+        };
+        assert_eq!(check_command(&c, SystemId::Dubins, 10_000_000), Ok(()));
+        assert_eq!(
+            check_command(&c, SystemId::Dubins, 20_000_000),
+            Err(Rejection::Time)
+        );
+    }
+
+    #[test]
+    fn padding_reserved_fields_and_unknown_flags_are_rejected() {
+        let mut s = state(3);
+        s.x[3] = f64::NAN;
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Reserved));
+        let mut s = state(3);
+        s.x[3] = -0.0;
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Reserved));
+        let mut s = state(3);
+        s.flags = PlantState::FLAG_END | 4;
+        assert_eq!(check_state(&s, &RT, None), Err(Rejection::Reserved));
+        let mut s = state(3);
+        s.flags = PlantState::FLAGS_KNOWN;
+        assert_eq!(check_state(&s, &RT, None), Ok(()));
+        let c = Command {
+            header: Header::new(SystemId::Dubins, 3, 30_000_000),
+            kind: CommandKind::Apply as u32,
+            reserved: 1,
+            u: 0.5,
+        };
+        assert_eq!(
+            check_command(&c, SystemId::Dubins, 10_000_000),
+            Err(Rejection::Reserved)
+        );
+        // Every reason has its own key and name.
+        let keys: std::collections::BTreeSet<_> = Rejection::ALL.iter().map(|r| r.key()).collect();
+        assert_eq!(keys.len(), REJECTIONS);
     }
 
     #[test]

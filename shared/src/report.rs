@@ -14,7 +14,7 @@ pub type RejectedByReason = BTreeMap<String, u64>;
 
 /// The per-reason map of the counters indexed by [`Rejection::index`].
 #[must_use]
-pub fn rejected_by_reason(counts: &[u64; 5]) -> RejectedByReason {
+pub fn rejected_by_reason(counts: &[u64; crate::ipc::REJECTIONS]) -> RejectedByReason {
     Rejection::ALL
         .iter()
         .map(|r| (r.key().to_string(), counts[r.index()]))

@@ -60,14 +60,20 @@ fn arbitrary_bytes_as_a_state_are_classified_and_never_accepted_non_finite() {
         x: [0.1, -0.2, 0.0, 0.0],
     };
     let accepted = Cell::new(0u32);
-    let by_reason: [Cell<u32>; 5] = Default::default();
+    let by_reason: [Cell<u32>; ipc::REJECTIONS] = Default::default();
+    let rules = ipc::StateRules {
+        system,
+        dim: 2,
+        dt_ns: 10_000_000,
+        mode: ipc::Mode::Realtime,
+    };
     runner(4096)
         .run(
             &(message_bytes(valid), any::<Option<u8>>()),
             |(bytes, last)| {
                 let s: PlantState = from_bytes(&bytes);
                 let last = last.map(u64::from);
-                match ipc::check_state(&s, system, 2, last) {
+                match ipc::check_state(&s, &rules, last) {
                     Ok(()) => {
                         accepted.set(accepted.get() + 1);
                         prop_assert_eq!(s.header.magic, MAGIC);
@@ -76,6 +82,9 @@ fn arbitrary_bytes_as_a_state_are_classified_and_never_accepted_non_finite() {
                         prop_assert_eq!(s.dim, 2);
                         prop_assert!(s.x[..2].iter().all(|v| v.is_finite()));
                         prop_assert!(last.is_none_or(|l| s.header.seq > l));
+                        prop_assert_eq!(s.header.sim_time_ns, s.header.seq * 10_000_000);
+                        prop_assert!(s.x[2..].iter().all(|v| v.to_bits() == 0));
+                        prop_assert_eq!(s.flags & !PlantState::FLAGS_KNOWN, 0);
                     }
                     Err(r) => {
                         by_reason[r.index()].set(by_reason[r.index()].get() + 1);
@@ -85,12 +94,18 @@ fn arbitrary_bytes_as_a_state_are_classified_and_never_accepted_non_finite() {
                             && s.header.system == system as u16;
                         if header_ok {
                             prop_assert!(
-                                matches!(r, Rejection::Sequence | Rejection::Value),
+                                !matches!(
+                                    r,
+                                    Rejection::Magic | Rejection::Version | Rejection::System
+                                ),
                                 "{r:?}"
                             );
                         } else {
                             prop_assert!(
-                                !matches!(r, Rejection::Sequence | Rejection::Value),
+                                matches!(
+                                    r,
+                                    Rejection::Magic | Rejection::Version | Rejection::System
+                                ),
                                 "{r:?}"
                             );
                         }
@@ -119,7 +134,7 @@ fn arbitrary_bytes_as_a_command_are_classified_and_never_accepted_non_finite() {
     runner(4096)
         .run(&message_bytes(valid), |bytes| {
             let c: Command = from_bytes(&bytes);
-            if ipc::check_command(&c, system).is_ok() {
+            if ipc::check_command(&c, system, 10_000_000).is_ok() {
                 accepted.set(accepted.get() + 1);
                 prop_assert!(c.u.is_finite());
                 prop_assert!(c.kind <= CommandKind::Hold as u32);

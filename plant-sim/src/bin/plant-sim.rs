@@ -141,7 +141,7 @@ struct Log {
     first_safe_t: Option<f64>,
     safe_episodes: Vec<SafeEpisode>,
     overruns: u64,
-    rejected: [u64; 5],
+    rejected: [u64; ipc::REJECTIONS],
 }
 
 impl Log {
@@ -157,7 +157,7 @@ impl Log {
             first_safe_t: None,
             safe_episodes: Vec::new(),
             overruns: 0,
-            rejected: [0; 5],
+            rejected: [0; ipc::REJECTIONS],
         }
     }
     fn reject(&mut self, r: Rejection) {
@@ -197,6 +197,8 @@ struct Rig<'a> {
     publisher: endpoint::Publisher<PlantState>,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, Command, ()>,
     system: SystemId,
+    /// `ipc::dt_ns` of the run's dt: every `sim_time_ns` is k times it.
+    dt_ns: u64,
     controller_name: String,
 }
 
@@ -214,7 +216,7 @@ impl Rig<'_> {
                 return Ok(None);
             };
             let c = *s;
-            match ipc::check_command(&c, self.system) {
+            match ipc::check_command(&c, self.system, self.dt_ns) {
                 Ok(()) if c.kind == CommandKind::Hold as u32 => log.holds += 1,
                 Ok(()) => return Ok(Some(c)),
                 Err(r) => log.reject(r),
@@ -245,6 +247,7 @@ fn run<D: Dynamics>(
             .create()
             .map_err(|e| format!("command subscriber: {e:?}"))?,
         system,
+        dt_ns: ipc::dt_ns(cfg.dt),
         controller_name: format!("controller-{}", args.run_id),
     };
     let x0 = D::State::from_fn(|i| cfg.x0[i]);
@@ -317,11 +320,15 @@ fn step_loop<D: Dynamics>(
     max_steps: u64,
 ) -> Result<PlantStatus, String> {
     let realtime = args.mode == Mode::Realtime;
-    let dt_ns = (cfg.dt * 1e9).round() as u64;
+    let dt_ns = rig.dt_ns;
     let n = D::State::DIM;
     let msg = |k: u64, x: D::State, flags: u32| {
         let mut m = PlantState {
-            header: Header::new(rig.system, k, k * dt_ns),
+            header: Header::new(
+                rig.system,
+                k,
+                ipc::sim_time_ns(k, dt_ns).unwrap_or(u64::MAX),
+            ),
             dim: n as u32,
             flags,
             x: [0.0; ipc::MAX_STATE_DIM],

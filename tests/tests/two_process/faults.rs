@@ -247,23 +247,38 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
     let mut m = good(1, x0);
     m.dim = 3;
     bad.push(("dim", m));
+    // Skipped states: lockstep needs state 1 after state 0.
+    bad.push(("skipped seq", good(1000, x0)));
+    let mut m = good(1, x0);
+    m.header.sim_time_ns += 1;
+    bad.push(("time", m));
+    let mut m = good(1, x0);
+    m.x[3] = f64::NAN;
+    bad.push(("padding", m));
+    let mut m = good(1, x0);
+    m.flags = 8;
+    bad.push(("unknown flag", m));
     for (what, m) in &bad {
         let c = exchange(*m);
         assert_eq!(c.kind, CommandKind::Hold as u32, "{what}: {c:?}");
         assert_eq!(c.header.seq, m.header.seq, "{what}");
         assert_eq!(c.u, 0.0);
     }
-    let c = exchange(good(5, x0));
-    assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, 5));
-    let c = exchange(good(3, x0));
+    let c = exchange(good(1, x0));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, 1));
+    assert_eq!(
+        c.header.sim_time_ns, 10_000_000,
+        "the answer carries its state's time"
+    );
+    let c = exchange(good(0, x0));
     assert_eq!(c.kind, CommandKind::Hold as u32, "out of order");
     // Inside the target ball: the controller finishes.
-    let c = exchange(good(6, [0.0, 0.0]));
-    assert_eq!((c.kind, c.header.seq), (CommandKind::Finish as u32, 6));
+    let c = exchange(good(2, [0.0, 0.0]));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Finish as u32, 2));
     let o = controller.wait(Duration::from_secs(10));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = json_file(&report);
-    assert_eq!(r["rejected_messages"], 8);
+    assert_eq!(r["rejected_messages"], 12);
     let by = &r["rejected_by_reason"];
     assert_eq!(
         (
@@ -271,9 +286,19 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
             &by["version"],
             &by["system"],
             &by["sequence"],
-            &by["value"]
+            &by["value"],
+            &by["time"],
+            &by["reserved"]
         ),
-        (&1.into(), &1.into(), &1.into(), &2.into(), &3.into()),
+        (
+            &1.into(),
+            &1.into(),
+            &1.into(),
+            &3.into(),
+            &3.into(),
+            &1.into(),
+            &2.into()
+        ),
         "{by}"
     );
     assert_eq!(r["status"], "reached");
