@@ -788,12 +788,46 @@ pub mod endpoint {
         Ok(())
     }
 
+    /// The contract's settings of both services (shared/IPC-CONTRACT.md, "Services"), set
+    /// explicitly by whichever side creates a service and checked by both after opening it
+    /// (iceoryx2's own open accepts any service that supports *at least* what is asked).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub struct ServiceSettings {
+        /// Samples a late subscriber receives on connecting.
+        pub history_size: usize,
+        /// Samples a subscriber's queue holds.
+        pub subscriber_max_buffer_size: usize,
+        /// A full queue drops its oldest sample (the newest state always arrives).
+        pub safe_overflow: bool,
+        /// Samples a subscriber may hold at once.
+        pub subscriber_max_borrowed_samples: usize,
+        /// Publishers of the service.
+        pub max_publishers: usize,
+        /// Subscribers of the service.
+        pub max_subscribers: usize,
+        /// Nodes that may open the service.
+        pub max_nodes: usize,
+    }
+
+    /// The contract's service settings (iceoryx2 0.10's defaults, written out).
+    pub const SERVICE_SETTINGS: ServiceSettings = ServiceSettings {
+        history_size: 0,
+        subscriber_max_buffer_size: 2,
+        safe_overflow: true,
+        subscriber_max_borrowed_samples: 2,
+        max_publishers: 2,
+        max_subscribers: 8,
+        max_nodes: 20,
+    };
+
     /// Opens (or creates) the run's two services, `zonoreach/<run-id>/state` and
-    /// `zonoreach/<run-id>/command`, with the contract's message types.
+    /// `zonoreach/<run-id>/command`, with the contract's message types and
+    /// [`SERVICE_SETTINGS`].
     ///
     /// # Errors
     /// A message naming the service; if it exists with another message type, the peer speaks
-    /// another contract version, and the message says so.
+    /// another contract version, and the message says so; if it exists with other settings or
+    /// another payload layout, the message names the setting and both values.
     pub fn services(
         node: &Node<ipc::Service>,
         run_id: &str,
@@ -809,17 +843,109 @@ pub mod endpoint {
                 super::CONTRACT_VERSION
             )
         };
+        let c = SERVICE_SETTINGS;
         let state = node
             .service_builder(&name(&state_name)?)
             .publish_subscribe::<super::PlantState>()
+            .history_size(c.history_size)
+            .subscriber_max_buffer_size(c.subscriber_max_buffer_size)
+            .enable_safe_overflow(c.safe_overflow)
+            .subscriber_max_borrowed_samples(c.subscriber_max_borrowed_samples)
+            .max_publishers(c.max_publishers)
+            .max_subscribers(c.max_subscribers)
+            .max_nodes(c.max_nodes)
             .open_or_create()
             .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
+        check_service(&state_name, state.static_config())?;
         let command = node
             .service_builder(&name(&command_name)?)
             .publish_subscribe::<super::Command>()
+            .history_size(c.history_size)
+            .subscriber_max_buffer_size(c.subscriber_max_buffer_size)
+            .enable_safe_overflow(c.safe_overflow)
+            .subscriber_max_borrowed_samples(c.subscriber_max_borrowed_samples)
+            .max_publishers(c.max_publishers)
+            .max_subscribers(c.max_subscribers)
+            .max_nodes(c.max_nodes)
             .open_or_create()
             .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
+        check_service(&command_name, command.static_config())?;
         Ok((state, command))
+    }
+
+    /// The settings and the payload layout of an opened service against the contract's.
+    fn check_service(
+        name: &str,
+        ps: &iceoryx2::service::static_config::publish_subscribe::StaticConfig,
+    ) -> Result<(), String> {
+        let c = SERVICE_SETTINGS;
+        let got = ServiceSettings {
+            history_size: ps.history_size(),
+            subscriber_max_buffer_size: ps.subscriber_max_buffer_size(),
+            safe_overflow: ps.has_safe_overflow(),
+            subscriber_max_borrowed_samples: ps.subscriber_max_borrowed_samples(),
+            max_publishers: ps.max_publishers(),
+            max_subscribers: ps.max_subscribers(),
+            max_nodes: ps.max_nodes(),
+        };
+        let fields: [(&str, String, String); 7] = [
+            (
+                "history_size",
+                got.history_size.to_string(),
+                c.history_size.to_string(),
+            ),
+            (
+                "subscriber_max_buffer_size",
+                got.subscriber_max_buffer_size.to_string(),
+                c.subscriber_max_buffer_size.to_string(),
+            ),
+            (
+                "safe_overflow",
+                got.safe_overflow.to_string(),
+                c.safe_overflow.to_string(),
+            ),
+            (
+                "subscriber_max_borrowed_samples",
+                got.subscriber_max_borrowed_samples.to_string(),
+                c.subscriber_max_borrowed_samples.to_string(),
+            ),
+            (
+                "max_publishers",
+                got.max_publishers.to_string(),
+                c.max_publishers.to_string(),
+            ),
+            (
+                "max_subscribers",
+                got.max_subscribers.to_string(),
+                c.max_subscribers.to_string(),
+            ),
+            (
+                "max_nodes",
+                got.max_nodes.to_string(),
+                c.max_nodes.to_string(),
+            ),
+        ];
+        for (field, got, want) in fields {
+            if got != want {
+                return Err(format!(
+                    "service {name} was created with {field} = {got}; the contract's is {want} \
+                     (shared/IPC-CONTRACT.md, \"Services\"): set every service setting as the \
+                     contract lists it, remove the run's files and start again"
+                ));
+            }
+        }
+        let payload = ps.message_type_details().payload;
+        let user_header = ps.message_type_details().user_header;
+        if payload.alignment() != 8 || user_header.size() != 0 {
+            return Err(format!(
+                "service {name} was created with payload alignment {} and user header size {}; \
+                 the contract's are 8 and 0 (a `repr(C)` struct with u64 and f64 fields, user \
+                 header `()`)",
+                payload.alignment(),
+                user_header.size()
+            ));
+        }
+        Ok(())
     }
 
     /// Opens this process's node `role-<run_id>` after cleaning up dead nodes of the run; fails

@@ -1,0 +1,68 @@
+//! The run's services carry the contract's settings, and a service created with other settings
+//! (by a foreign plant, say) is refused with the setting and both values named.
+
+use iceoryx2::prelude::*;
+use zonoreach_shared::ipc::{self, PlantState, endpoint};
+
+/// A run id no other test uses (this process's pid and a tag).
+fn run_id(tag: &str) -> String {
+    format!("svc-{tag}-{}", std::process::id())
+}
+
+#[test]
+fn services_are_created_with_the_contract_settings() {
+    set_log_level(LogLevel::Error);
+    let run = run_id("ok");
+    let cfg = endpoint::config(&run).unwrap();
+    let node = endpoint::node(&format!("plant-{run}"), &cfg).unwrap();
+    let (state, command) = endpoint::services(&node, &run).unwrap();
+    let c = endpoint::SERVICE_SETTINGS;
+    for ps in [state.static_config(), command.static_config()] {
+        assert_eq!(ps.history_size(), c.history_size);
+        assert_eq!(
+            ps.subscriber_max_buffer_size(),
+            c.subscriber_max_buffer_size
+        );
+        assert_eq!(ps.has_safe_overflow(), c.safe_overflow);
+        assert_eq!(ps.max_publishers(), c.max_publishers);
+        assert_eq!(ps.max_subscribers(), c.max_subscribers);
+        assert_eq!(ps.max_nodes(), c.max_nodes);
+    }
+    // The second side opens what the first created.
+    assert!(endpoint::services(&node, &run).is_ok());
+    drop((state, command, node));
+    assert!(
+        endpoint::release_domain(&cfg),
+        "{:?}",
+        endpoint::leftover_files(&cfg)
+    );
+}
+
+#[test]
+fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
+    set_log_level(LogLevel::Error);
+    let run = run_id("other");
+    let cfg = endpoint::config(&run).unwrap();
+    let node = endpoint::node(&format!("plant-{run}"), &cfg).unwrap();
+    let (state_name, _) = ipc::service_names(&run).unwrap();
+    let name: ServiceName = state_name.as_str().try_into().unwrap();
+    // A peer that creates the state service with three publishers: iceoryx2 alone would let
+    // the contract's side open it (it supports at least the two asked for).
+    let foreign = node
+        .service_builder(&name)
+        .publish_subscribe::<PlantState>()
+        .max_publishers(3)
+        .create()
+        .unwrap();
+    let err = endpoint::services(&node, &run).err().expect("refused");
+    assert!(
+        err.contains("max_publishers = 3") && err.contains("is 2"),
+        "{err}"
+    );
+    drop((foreign, node));
+    assert!(
+        endpoint::release_domain(&cfg),
+        "{:?}",
+        endpoint::leftover_files(&cfg)
+    );
+}
