@@ -54,7 +54,9 @@ fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
         .max_publishers(3)
         .create()
         .unwrap();
-    let err = endpoint::services(&node, &run).err().expect("refused");
+    let Err(err) = endpoint::services(&node, &run) else {
+        panic!("a service with three publishers was accepted");
+    };
     assert!(
         err.contains("max_publishers = 3") && err.contains("is 2"),
         "{err}"
