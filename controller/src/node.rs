@@ -55,6 +55,8 @@ pub enum PortError {
     Timeout {
         /// The timeout (ms).
         ms: u64,
+        /// Whether no state had been accepted yet (the start-up wait).
+        startup: bool,
         /// The last state received.
         last: Option<u64>,
         /// States rejected so far, per [`Rejection::index`].
@@ -82,7 +84,12 @@ impl PortError {
             Self::NodeList(e) => format!(
                 "cannot list the iceoryx2 nodes of run {run_id} to check on the plant: {e:?}"
             ),
-            Self::Timeout { ms, last, rejected } => {
+            Self::Timeout {
+                ms,
+                startup,
+                last,
+                rejected,
+            } => {
                 let total: u64 = rejected.iter().sum();
                 let why = if total > 0 {
                     let parts: Vec<String> = Rejection::ALL
@@ -99,9 +106,14 @@ impl PortError {
                 } else {
                     String::new()
                 };
+                let which = if startup {
+                    "--startup-timeout-ms"
+                } else {
+                    "--timeout-ms"
+                };
                 format!(
-                    "no valid state from the plant for {ms} ms (last state {last:?}); is \
-                     plant-sim running with run id {run_id}?{why}"
+                    "no valid state from the plant for {ms} ms ({which}; last state {last:?}); \
+                     is plant-sim running with run id {run_id}?{why}"
                 )
             }
         }
@@ -134,7 +146,7 @@ pub struct IpcPlant<'a, V> {
     publisher: endpoint::Publisher<Command>,
     system: SystemId,
     mode: Mode,
-    timeout: Duration,
+    timeouts: ipc::Timeouts,
     plant_name: String,
     last_seq: Option<u64>,
     last_state: Option<PlantState>,
@@ -161,7 +173,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         run_id: &str,
         cfg: &ScenarioConfig,
         mode: Mode,
-        timeout: Duration,
+        timeouts: ipc::Timeouts,
         liveness: &'a Liveness,
         counts: fn() -> AllocCounts,
     ) -> Result<Self, String> {
@@ -181,7 +193,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             publisher,
             system: SystemId::of(cfg.system),
             mode,
-            timeout,
+            timeouts,
             plant_name: format!("plant-{run_id}"),
             last_seq: None,
             last_state: None,
@@ -246,11 +258,11 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             .checked_sub(guard)
     }
 
-    /// After the run's last command: waits (polling every millisecond, at most the port's
+    /// After the run's last command: waits (polling every millisecond, at most the port's silence
     /// timeout and at most 1 s: a plant that stays, e.g. a test's publisher, is not waited
     /// for) until the plant's node is gone, or a termination request comes.
     fn wait_for_plant_to_leave(&self) {
-        let deadline = Instant::now() + self.timeout.min(Duration::from_secs(1));
+        let deadline = Instant::now() + self.timeouts.silence.min(Duration::from_secs(1));
         while Instant::now() < deadline
             && endpoint::peer(self.icfg, &self.plant_name) == Ok(endpoint::Peer::Alive)
         {
@@ -289,7 +301,14 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
 
     fn receive(&mut self) -> Result<Incoming<V>, PortError> {
         let t_wait = Instant::now();
-        let deadline = t_wait + self.timeout;
+        // The start-up wait until the first state is accepted, then the silence timeout.
+        let startup = self.last_seq.is_none();
+        let limit = if startup {
+            self.timeouts.startup
+        } else {
+            self.timeouts.silence
+        };
+        let deadline = t_wait + limit;
         let mut next_check = t_wait + Duration::from_millis(50);
         if let Some(due) = self.next_due() {
             // Realtime: the next state is not due before `due` on the plant's schedule; sleep
@@ -355,7 +374,8 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
             }
             if now > deadline {
                 return Err(PortError::Timeout {
-                    ms: self.timeout.as_millis() as u64,
+                    ms: limit.as_millis() as u64,
+                    startup,
                     last: self.last_seq,
                     rejected: self.rejected,
                 });

@@ -79,6 +79,20 @@ impl PlantState {
     pub const FLAGS_KNOWN: u32 = Self::FLAG_SAFE_COMMAND | Self::FLAG_END;
 }
 
+/// The default start-up wait (ms): how long each side waits for its peer's first message (the
+/// plant for a subscriber and the answer to state 0, the controller for state 0), apart from
+/// the in-run silence timeout (`--timeout-ms`, default 2000 ms).
+pub const STARTUP_TIMEOUT_MS: u64 = 30_000;
+
+/// How long a side waits for its peer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Timeouts {
+    /// Until the peer's first message (`--startup-timeout-ms`).
+    pub startup: core::time::Duration,
+    /// Between messages once the run is under way (`--timeout-ms`).
+    pub silence: core::time::Duration,
+}
+
 /// round(dt * 1e9): the time step in nanoseconds that every `sim_time_ns` is a multiple of.
 #[must_use]
 #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]

@@ -35,6 +35,7 @@ struct Args {
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    startup_timeout: Duration,
     rt: zonoreach_shared::rt::RtOptions,
     planner_rt: zonoreach_shared::rt::RtOptions,
     policy: PolicyChoice,
@@ -42,7 +43,7 @@ struct Args {
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
-                     [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
+                     [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
                      [--planner-cpu N] [--planner-rt-priority P]";
 
 fn parse_args() -> Result<Args, String> {
@@ -55,6 +56,7 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
         rt: zonoreach_shared::rt::RtOptions::default(),
         planner_rt: zonoreach_shared::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
@@ -80,6 +82,13 @@ fn parse_args() -> Result<Args, String> {
                     .parse()
                     .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
                 a.timeout = Duration::from_millis(ms);
+            }
+            "--startup-timeout-ms" => {
+                let v = val("--startup-timeout-ms")?;
+                let ms: u64 = v.parse().map_err(|_| {
+                    format!("--startup-timeout-ms {v} is not a number of milliseconds")
+                })?;
+                a.startup_timeout = Duration::from_millis(ms);
             }
             "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
             "--planner-cpu" => {
@@ -130,7 +139,10 @@ fn serve<V: Vector>(
         &args.run_id,
         cfg,
         args.mode,
-        args.timeout,
+        ipc::Timeouts {
+            startup: args.startup_timeout,
+            silence: args.timeout,
+        },
         &liveness,
         counts,
     )?;

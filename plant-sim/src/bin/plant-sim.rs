@@ -4,7 +4,8 @@
 //!
 //! ```text
 //! plant-sim <scenario> --run-id ID [--mode lockstep|realtime] [--config FILE]
-//!           [--set KEY=VALUE]... [--timeout-ms 2000] [--max-missed 10] [--safe-u 0]
+//!           [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
+//!           [--max-missed 10] [--safe-u 0]
 //!           [--report FILE]
 //! ```
 //!
@@ -45,6 +46,7 @@ struct Args {
     config: Option<String>,
     set: Vec<String>,
     timeout: Duration,
+    startup_timeout: Duration,
     rt: zonoreach_shared::rt::RtOptions,
     max_missed: u32,
     safe_u: f64,
@@ -52,7 +54,7 @@ struct Args {
 }
 
 const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
-                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
+                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
                      [--safe-u U] [--report FILE]";
 
 fn parse_args() -> Result<Args, String> {
@@ -64,6 +66,7 @@ fn parse_args() -> Result<Args, String> {
         config: None,
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
+        startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
         rt: zonoreach_shared::rt::RtOptions::default(),
         max_missed: 10,
         safe_u: 0.0,
@@ -84,6 +87,13 @@ fn parse_args() -> Result<Args, String> {
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--report" => a.report = Some(val("--report")?),
+            "--startup-timeout-ms" => {
+                let v = val("--startup-timeout-ms")?;
+                let ms: u64 = v.parse().map_err(|_| {
+                    format!("--startup-timeout-ms {v} is not a number of milliseconds")
+                })?;
+                a.startup_timeout = Duration::from_millis(ms);
+            }
             "--timeout-ms" => {
                 let v = val("--timeout-ms")?;
                 let ms: u64 = v
@@ -255,14 +265,14 @@ fn run<D: Dynamics>(
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
-    // Wait for a controller to connect (a subscriber on the state service).
-    let deadline = Instant::now() + args.timeout;
+    // Wait for a controller to connect (a subscriber on the state service): the start-up wait.
+    let deadline = Instant::now() + args.startup_timeout;
     while state_svc.dynamic_config().number_of_subscribers() == 0 {
         if Instant::now() > deadline {
             return Err(format!(
-                "no controller connected to {state_name} within {} ms; start `controller {} \
-                 --run-id {}`",
-                args.timeout.as_millis(),
+                "no controller connected to {state_name} within {} ms (--startup-timeout-ms); \
+                 start `controller {} --run-id {}`",
+                args.startup_timeout.as_millis(),
                 args.scenario,
                 args.run_id
             ));
@@ -358,10 +368,17 @@ fn step_loop<D: Dynamics>(
             log.row(k, cfg.dt, x, 0.0, false, Got::Nothing);
             return Ok(PlantStatus::TimeLimit);
         }
+        // Lockstep: the first answer may take the controller's start-up (and its first plan),
+        // so state 0 waits the start-up wait, every later state the in-run silence timeout.
+        let answer_wait = if k == 0 {
+            args.startup_timeout
+        } else {
+            args.timeout
+        };
         let deadline = if realtime {
             start + period * (k as u32 + 1)
         } else {
-            t_pub + args.timeout
+            t_pub + answer_wait
         };
         if realtime && t_pub > deadline {
             log.overruns += 1;
@@ -438,8 +455,13 @@ fn step_loop<D: Dynamics>(
                     String::new()
                 };
                 return Err(format!(
-                    "controller did not answer state {k} within {} ms{why}",
-                    args.timeout.as_millis()
+                    "controller did not answer state {k} within {} ms ({}){why}",
+                    answer_wait.as_millis(),
+                    if k == 0 {
+                        "--startup-timeout-ms"
+                    } else {
+                        "--timeout-ms"
+                    }
                 ));
             }
             let wait = if realtime && answer.is_some() {

@@ -421,7 +421,15 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let run = run_id("alone");
     let o = Proc::start(
         "plant-sim",
-        &["pendulum", "--run-id", &run, "--timeout-ms", "300"],
+        &[
+            "pendulum",
+            "--run-id",
+            &run,
+            "--timeout-ms",
+            "300",
+            "--startup-timeout-ms",
+            "300",
+        ],
     )
     .wait(Duration::from_secs(20));
     let e = String::from_utf8_lossy(&o.stderr);
@@ -440,12 +448,16 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
             report.to_str().unwrap(),
             "--timeout-ms",
             "300",
+            "--startup-timeout-ms",
+            "300",
         ],
     )
     .wait(Duration::from_secs(20));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !o.status.success() && e.contains("no valid state from the plant"),
+        !o.status.success()
+            && e.contains("no valid state from the plant")
+            && e.contains("--startup-timeout-ms"),
         "{e}"
     );
     assert_clean(&run);
@@ -456,7 +468,15 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let report = d.join("c.json");
     let plant = Proc::start(
         "plant-sim",
-        &["dubins", "--run-id", &run, "--timeout-ms", "1000"],
+        &[
+            "dubins",
+            "--run-id",
+            &run,
+            "--timeout-ms",
+            "1000",
+            "--startup-timeout-ms",
+            "1000",
+        ],
     );
     let controller = Proc::start(
         "controller",
@@ -467,6 +487,8 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
             "--report",
             report.to_str().unwrap(),
             "--timeout-ms",
+            "1000",
+            "--startup-timeout-ms",
             "1000",
         ],
     );
@@ -639,6 +661,54 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "{s}"
     );
     assert_eq!(json_file(&out.join("summary.json"))["status"], "error");
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
+    // The start-up wait (--startup-timeout-ms, 30 s by default) is apart from the in-run
+    // silence timeout: a controller with --timeout-ms 1000 waits for a plant started 2.5 s
+    // later, and the run then completes.
+    let run = run_id("late-plant");
+    let d = temp_dir("late-plant");
+    let report = d.join("c.json");
+    let controller = Proc::start(
+        "controller",
+        &[
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--report",
+            report.to_str().unwrap(),
+            "--timeout-ms",
+            "1000",
+        ],
+    );
+    std::thread::sleep(Duration::from_millis(2500));
+    let plant = Proc::start(
+        "plant-sim",
+        &[
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--timeout-ms",
+            "1000",
+        ],
+    );
+    let oc = controller.wait(Duration::from_secs(60));
+    let op = plant.wait(Duration::from_secs(20));
+    assert!(
+        oc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&oc.stderr)
+    );
+    assert!(
+        op.status.success(),
+        "{}",
+        String::from_utf8_lossy(&op.stderr)
+    );
+    assert_eq!(json_file(&report)["status"], "reached");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -52,9 +52,14 @@ pub struct RunArgs {
     /// (default run-<pid>).
     #[arg(long)]
     run_id: Option<String>,
-    /// How long either process waits for its peer before giving up (ms).
+    /// How long either process waits for a silent peer once the run is under way before giving
+    /// up (ms).
     #[arg(long, default_value_t = 2000)]
     timeout_ms: u64,
+    /// How long either process waits for its peer's first message (ms): the plant for the
+    /// controller and its first answer, the controller for state 0.
+    #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS)]
+    startup_timeout_ms: u64,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
     /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
     #[arg(long, default_value = "zonoreach")]
@@ -340,6 +345,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     }
     common.push("--timeout-ms".into());
     common.push(args.timeout_ms.to_string());
+    common.push("--startup-timeout-ms".into());
+    common.push(args.startup_timeout_ms.to_string());
 
     let spawn = |bin: &Path, extra: &[String]| {
         Command::new(bin)
@@ -429,8 +436,9 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 ));
             }
             (None, Some(ps)) if !ps.success() => {
-                // Give the controller a moment to notice and say why, then stop it.
-                wait_for(&mut controller, Duration::from_millis(300));
+                // Give the controller a moment to notice and say why, then stop it (it notices
+                // a dead plant within about 100 ms; 1 s leaves room on a loaded machine).
+                wait_for(&mut controller, Duration::from_millis(1000));
                 let c_msg = stderr_of_if_done(&mut controller);
                 stop(&mut controller, grace);
                 break Some(format!(
