@@ -152,6 +152,7 @@ pub struct IpcPlant<'a, V> {
     last_state: Option<PlantState>,
     rules: ipc::StateRules,
     rejected: [u64; ipc::REJECTIONS],
+    states_lost: u64,
     liveness: &'a Liveness,
     counts: fn() -> AllocCounts,
     period: Duration,
@@ -204,6 +205,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
                 mode,
             },
             rejected: [0; ipc::REJECTIONS],
+            states_lost: 0,
             liveness,
             counts,
             // A period Duration cannot hold (validation keeps dt sane) only turns the sleep off.
@@ -217,6 +219,12 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     #[must_use]
     pub fn rejected(&self) -> [u64; ipc::REJECTIONS] {
         self.rejected
+    }
+
+    /// Realtime: states never received so far (gaps in the accepted sequence numbers).
+    #[must_use]
+    pub fn states_lost(&self) -> u64 {
+        self.states_lost
     }
 
     /// Realtime: records the receipt of state `seq` for the plant's schedule (only receipts
@@ -340,6 +348,11 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     Ok(()) => {
                         if polled_empty {
                             self.observe_schedule(st.header.seq);
+                        }
+                        // Realtime accepts a gap (lockstep refuses one): the states between
+                        // were never received.
+                        if let Some(l) = self.last_seq {
+                            self.states_lost += st.header.seq - l - 1;
                         }
                         self.last_seq = Some(st.header.seq);
                         self.last_state = Some(st);
@@ -537,6 +550,7 @@ fn report<V: Vector>(
         alloc,
         rejected_messages: rejected.iter().sum(),
         rejected_by_reason: rejected_by_reason(&rejected),
+        states_lost: port.states_lost(),
         rows: log
             .seqs
             .iter()

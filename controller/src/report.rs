@@ -196,6 +196,10 @@ pub struct ControllerReport {
     pub rejected_messages: u64,
     /// States rejected, per reason.
     pub rejected_by_reason: RejectedByReason,
+    /// Realtime: states never received (gaps in the accepted sequence numbers: lost to a full
+    /// subscriber queue, i.e. more than two states in one of the controller's cycles). Always
+    /// 0 in lockstep, where a gap is refused.
+    pub states_lost: u64,
     /// The trajectory.
     pub rows: Vec<ControllerRow>,
     /// The FRS holding x_int at every replan.
@@ -246,6 +250,8 @@ pub struct RunFigures {
     pub rejected_messages: u64,
     /// Per reason.
     pub rejected_by_reason: RejectedByReason,
+    /// Realtime: states the controller never received (gaps in the sequence numbers).
+    pub states_lost: u64,
     /// The plant's IPC figures (absent if the plant wrote no report).
     pub ipc: Option<PlantFigures>,
     /// Tail latency.

@@ -166,59 +166,68 @@ fn sigterm_or_sighup_to_the_launcher_stops_both_children_and_leaves_complete_fil
     }
 }
 
-#[test]
-fn rogue_states_are_rejected_counted_and_answered_with_hold() {
-    let run = run_id("rogue");
-    let d = temp_dir("rogue");
-    let report = d.join("c.json");
-    // The test plays the plant.
-    let peer = Peer::new("plant", &run);
-    let publisher = peer
-        .state_service(&run)
-        .publisher_builder()
-        .create()
-        .unwrap();
-    let sub = peer
-        .command_service(&run)
-        .subscriber_builder()
-        .create()
-        .unwrap();
-    let controller = Proc::start(
-        "controller",
-        &[
+/// The test as the plant of a controller started by hand: its state publisher, command
+/// subscriber and the controller process.
+struct HandPlant {
+    publisher: iceoryx2::port::publisher::Publisher<Transport, PlantState, ()>,
+    sub: iceoryx2::port::subscriber::Subscriber<Transport, Command, ()>,
+    controller: Proc,
+    // Last: the test's node outlives its ports.
+    peer: Peer,
+}
+
+impl HandPlant {
+    /// A pendulum controller of run `run` (dt 0.01 s) with `extra` options, connected.
+    fn start(run: &str, report: &std::path::Path, extra: &[&str]) -> Self {
+        let peer = Peer::new("plant", run);
+        let publisher = peer
+            .state_service(run)
+            .publisher_builder()
+            .create()
+            .unwrap();
+        let sub = peer
+            .command_service(run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let mut args = vec![
             "pendulum",
             "--run-id",
-            &run,
+            run,
             "--report",
             report.to_str().unwrap(),
             "--timeout-ms",
             "10000",
-        ],
-    );
-    let state_svc = peer.state_service(&run);
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while state_svc.dynamic_config().number_of_subscribers() == 0
-        || peer
-            .command_service(&run)
-            .dynamic_config()
-            .number_of_publishers()
-            == 0
-    {
-        assert!(Instant::now() < deadline, "controller never connected");
-        std::thread::sleep(Duration::from_millis(2));
+        ];
+        args.extend_from_slice(extra);
+        let controller = Proc::start("controller", &args);
+        let state_svc = peer.state_service(run);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while state_svc.dynamic_config().number_of_subscribers() == 0
+            || peer
+                .command_service(run)
+                .dynamic_config()
+                .number_of_publishers()
+                == 0
+        {
+            assert!(Instant::now() < deadline, "controller never connected");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        Self {
+            publisher,
+            sub,
+            controller,
+            peer,
+        }
     }
-    let good = |seq: u64, x: [f64; 2]| PlantState {
-        header: Header::new(SystemId::Pendulum, seq, seq * 10_000_000),
-        dim: 2,
-        flags: 0,
-        x: [x[0], x[1], 0.0, 0.0],
-    };
-    let exchange = |m: PlantState| -> Command {
-        let sample = publisher.loan_uninit().unwrap();
+
+    /// Publishes `m` and returns the controller's answer.
+    fn exchange(&self, m: PlantState) -> Command {
+        let sample = self.publisher.loan_uninit().unwrap();
         sample.write_payload(m).send().unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
-            if let Some(c) = sub.receive().unwrap() {
+            if let Some(c) = self.sub.receive().unwrap() {
                 let c = *c;
                 assert!(c.u.is_finite(), "non-finite command {c:?}");
                 return c;
@@ -226,7 +235,34 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
             assert!(Instant::now() < deadline, "no answer to {m:?}");
             std::thread::sleep(Duration::from_micros(50));
         }
-    };
+    }
+
+    /// Waits for the controller, then drops the test's ports and node.
+    fn finish(self) -> std::process::Output {
+        let o = self.controller.wait(Duration::from_secs(10));
+        drop((self.publisher, self.sub, self.peer));
+        o
+    }
+}
+
+/// A valid pendulum state `seq` (dt 0.01 s).
+fn pendulum_state(seq: u64, x: [f64; 2]) -> PlantState {
+    PlantState {
+        header: Header::new(SystemId::Pendulum, seq, seq * 10_000_000),
+        dim: 2,
+        flags: 0,
+        x: [x[0], x[1], 0.0, 0.0],
+    }
+}
+
+#[test]
+fn rogue_states_are_rejected_counted_and_answered_with_hold() {
+    let run = run_id("rogue");
+    let d = temp_dir("rogue");
+    let report = d.join("c.json");
+    let hand = HandPlant::start(&run, &report, &[]);
+    let good = pendulum_state;
+    let exchange = |m: PlantState| hand.exchange(m);
     let x0 = [core::f64::consts::PI, 0.0];
     let c = exchange(good(0, x0));
     assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, 0));
@@ -275,7 +311,7 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
     // Inside the target ball: the controller finishes.
     let c = exchange(good(2, [0.0, 0.0]));
     assert_eq!((c.kind, c.header.seq), (CommandKind::Finish as u32, 2));
-    let o = controller.wait(Duration::from_secs(10));
+    let o = hand.finish();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = json_file(&report);
     assert_eq!(r["rejected_messages"], 12);
@@ -302,10 +338,7 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
         "{by}"
     );
     assert_eq!(r["status"], "reached");
-    drop(publisher);
-    drop(sub);
-    drop(state_svc);
-    drop(peer);
+    assert_eq!(r["states_lost"], 0, "lockstep loses no state");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -709,6 +742,30 @@ fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
         String::from_utf8_lossy(&op.stderr)
     );
     assert_eq!(json_file(&report)["status"], "reached");
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn realtime_counts_the_states_it_never_received() {
+    // Realtime takes the newest state, so a gap in the sequence numbers is accepted (lockstep
+    // refuses it) and counted as states lost.
+    let run = run_id("lost");
+    let d = temp_dir("lost");
+    let report = d.join("c.json");
+    let hand = HandPlant::start(&run, &report, &["--mode", "realtime"]);
+    let x0 = [core::f64::consts::PI, 0.0];
+    for seq in [0, 1, 4, 5, 9] {
+        let c = hand.exchange(pendulum_state(seq, x0));
+        assert_eq!((c.kind, c.header.seq), (CommandKind::Apply as u32, seq));
+    }
+    let c = hand.exchange(pendulum_state(10, [0.0, 0.0]));
+    assert_eq!((c.kind, c.header.seq), (CommandKind::Finish as u32, 10));
+    let o = hand.finish();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = json_file(&report);
+    assert_eq!(r["states_lost"], 2 + 3, "{r}");
+    assert_eq!(r["rejected_messages"], 0);
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }

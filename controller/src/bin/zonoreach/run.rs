@@ -528,6 +528,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         alloc: report.alloc,
         rejected_messages: report.rejected_messages,
         rejected_by_reason: report.rejected_by_reason.clone(),
+        states_lost: report.states_lost,
         ipc: plant_report.as_ref().map(|p| p.ipc.clone()),
         // Tail latency of the run: replan time, non-replan step time (controller), IPC round
         // trip (plant: state publish to command receipt), and the deadlines the plant missed.
