@@ -99,7 +99,7 @@ impl PortError {
                         .collect();
                     format!(
                         "; {total} states were rejected ({}): is the plant running scenario \
-                         {scenario} with contract v{}?",
+                         {scenario}, with the same dt, and contract v{}?",
                         parts.join(", "),
                         ipc::CONTRACT_VERSION
                     )
@@ -153,6 +153,8 @@ pub struct IpcPlant<'a, V> {
     rules: ipc::StateRules,
     rejected: [u64; ipc::REJECTIONS],
     states_lost: u64,
+    /// Whether any state (valid or not) has arrived: the start-up wait ends then.
+    heard: bool,
     liveness: &'a Liveness,
     counts: fn() -> AllocCounts,
     period: Duration,
@@ -206,6 +208,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             },
             rejected: [0; ipc::REJECTIONS],
             states_lost: 0,
+            heard: false,
             liveness,
             counts,
             // A period Duration cannot hold (validation keeps dt sane) only turns the sleep off.
@@ -225,6 +228,28 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     #[must_use]
     pub fn states_lost(&self) -> u64 {
         self.states_lost
+    }
+
+    /// Publishes a command for state `seq` at `t_ns` (never a non-finite one).
+    fn publish_at(
+        &mut self,
+        seq: u64,
+        t_ns: u64,
+        kind: CommandKind,
+        u: f64,
+    ) -> Result<(), PortError> {
+        // Never publish a non-finite command (the policy's output is finite by construction;
+        // this is the last line of defence).
+        if !u.is_finite() {
+            return Err(PortError::NonFiniteCommand { seq });
+        }
+        let msg = Command {
+            header: Header::new(self.system, seq, t_ns),
+            kind: kind as u32,
+            reserved: 0,
+            u,
+        };
+        endpoint::publish(&self.publisher, msg).map_err(PortError::Publish)
     }
 
     /// Realtime: records the receipt of state `seq` for the plant's schedule (only receipts
@@ -309,8 +334,9 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
 
     fn receive(&mut self) -> Result<Incoming<V>, PortError> {
         let t_wait = Instant::now();
-        // The start-up wait until the first state is accepted, then the silence timeout.
-        let startup = self.last_seq.is_none();
+        // The start-up wait until the plant is heard from (any state, valid or not), then the
+        // silence timeout.
+        let startup = !self.heard;
         let limit = if startup {
             self.timeouts.startup
         } else {
@@ -339,6 +365,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
             let mut newest = None;
             while let Some(s) = self.subscriber.receive().map_err(PortError::Receive)? {
                 let st = *s;
+                self.heard = true;
                 if self.last_state == Some(st) {
                     // The plant's retransmission of the state already answered (connection
                     // handshake, shared/IPC-CONTRACT.md): not a fault.
@@ -363,8 +390,14 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     }
                     Err(r) => {
                         self.rejected[r.index()] += 1;
-                        // Tell the sender which state was refused; u = 0 is not applied.
-                        self.publish(st.header.seq, CommandKind::Hold, 0.0)?;
+                        // Tell the sender which state was refused (its seq and sim_time_ns
+                        // echoed); u = 0 is not applied.
+                        self.publish_at(
+                            st.header.seq,
+                            st.header.sim_time_ns,
+                            CommandKind::Hold,
+                            0.0,
+                        )?;
                     }
                 }
             }
@@ -400,20 +433,10 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
     }
 
     fn publish(&mut self, seq: u64, kind: CommandKind, u: f64) -> Result<(), PortError> {
-        // Never publish a non-finite command (the policy's output is finite by construction;
-        // this is the last line of defence).
-        if !u.is_finite() {
-            return Err(PortError::NonFiniteCommand { seq });
-        }
-        // The time of the state it answers (0 for a refused state whose seq is past u64's ns).
+        // The time of the state it answers (0 if seq * dt_ns is past u64, which no accepted
+        // state is).
         let t_ns = ipc::sim_time_ns(seq, self.rules.dt_ns).unwrap_or(0);
-        let msg = Command {
-            header: Header::new(self.system, seq, t_ns),
-            kind: kind as u32,
-            reserved: 0,
-            u,
-        };
-        endpoint::publish(&self.publisher, msg).map_err(PortError::Publish)
+        self.publish_at(seq, t_ns, kind, u)
     }
 }
 

@@ -196,9 +196,9 @@ pub struct ControllerReport {
     pub rejected_messages: u64,
     /// States rejected, per reason.
     pub rejected_by_reason: RejectedByReason,
-    /// Realtime: states never received (gaps in the accepted sequence numbers: lost to a full
-    /// subscriber queue, i.e. more than two states in one of the controller's cycles). Always
-    /// 0 in lockstep, where a gap is refused.
+    /// Realtime: gaps in the accepted sequence numbers (states lost to a full subscriber queue,
+    /// i.e. more than two states in one of the controller's cycles, or received and refused,
+    /// which `rejected_by_reason` also counts). Always 0 in lockstep, where a gap is refused.
     pub states_lost: u64,
     /// The trajectory.
     pub rows: Vec<ControllerRow>,

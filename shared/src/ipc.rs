@@ -60,10 +60,10 @@ pub struct Header {
 pub struct PlantState {
     /// Header; `seq` = k.
     pub header: Header,
-    /// State dimension n (<= 4); entries past n are 0.
+    /// State dimension n (<= 4); entries of `x` past n are +0.0 (all bits zero, checked).
     pub dim: u32,
     /// Bit flags: [`PlantState::FLAG_SAFE_COMMAND`] when the plant applied its safe command
-    /// in the step that led here.
+    /// in the step that led here, [`PlantState::FLAG_END`] on the last state; no other bit.
     pub flags: u32,
     /// The state x_k (SI units of the system: m, rad, m/s, rad/s).
     pub x: [f64; MAX_STATE_DIM],
@@ -79,9 +79,10 @@ impl PlantState {
     pub const FLAGS_KNOWN: u32 = Self::FLAG_SAFE_COMMAND | Self::FLAG_END;
 }
 
-/// The default start-up wait (ms): how long each side waits for its peer's first message (the
-/// plant for a subscriber and the answer to state 0, the controller for state 0), apart from
-/// the in-run silence timeout (`--timeout-ms`, default 2000 ms).
+/// The default start-up wait (ms): how long each side waits to hear from its peer (the plant:
+/// for a subscriber, and in lockstep for the first command, an answer, a hold or a refused one;
+/// the controller: for the first state, valid or not), apart from the in-run silence timeout
+/// (`--timeout-ms`, default 2000 ms).
 pub const STARTUP_TIMEOUT_MS: u64 = 30_000;
 
 /// How long a side waits for its peer.
@@ -312,14 +313,15 @@ pub fn check_state(
     Ok(())
 }
 
-/// Checks a command: header, `sim_time_ns` (that of the state it answers), finite input, known
-/// kind, zero `reserved`.
+/// Checks a command: header, `sim_time_ns` (that of the state it answers; a `hold` echoes the
+/// refused state's, whatever it was), finite input, known kind, zero `reserved`.
 ///
 /// # Errors
 /// The first [`Rejection`] that applies.
 pub fn check_command(c: &Command, system: SystemId, dt_ns: u64) -> Result<(), Rejection> {
     check_header(&c.header, system)?;
-    if sim_time_ns(c.header.seq, dt_ns) != Some(c.header.sim_time_ns) {
+    let hold = c.kind == CommandKind::Hold as u32;
+    if !hold && sim_time_ns(c.header.seq, dt_ns) != Some(c.header.sim_time_ns) {
         return Err(Rejection::Time);
     }
     if !c.u.is_finite() || c.kind > CommandKind::Hold as u32 {

@@ -13,7 +13,17 @@ fn run_id(tag: &str) -> String {
 fn services_are_created_with_the_contract_settings() {
     set_log_level(LogLevel::Error);
     let run = run_id("ok");
-    let cfg = endpoint::config(&run).unwrap();
+    // An iceoryx2 config whose defaults are not the contract's (a plant writer's config file,
+    // say): the services still get the contract's settings, since they are set explicitly.
+    let mut cfg = endpoint::config(&run).unwrap();
+    let d = &mut cfg.defaults.publish_subscribe;
+    d.max_publishers = 5;
+    d.max_subscribers = 3;
+    d.max_nodes = 7;
+    d.subscriber_max_buffer_size = 6;
+    d.subscriber_max_borrowed_samples = 4;
+    d.publisher_history_size = 3;
+    d.enable_safe_overflow = false;
     let node = endpoint::node(&format!("plant-{run}"), &cfg).unwrap();
     let (state, command) = endpoint::services(&node, &run).unwrap();
     let c = endpoint::SERVICE_SETTINGS;
@@ -24,6 +34,10 @@ fn services_are_created_with_the_contract_settings() {
             c.subscriber_max_buffer_size
         );
         assert_eq!(ps.has_safe_overflow(), c.safe_overflow);
+        assert_eq!(
+            ps.subscriber_max_borrowed_samples(),
+            c.subscriber_max_borrowed_samples
+        );
         assert_eq!(ps.max_publishers(), c.max_publishers);
         assert_eq!(ps.max_subscribers(), c.max_subscribers);
         assert_eq!(ps.max_nodes(), c.max_nodes);

@@ -5,7 +5,8 @@
 //!
 //! ```text
 //! controller <scenario> --run-id ID --report FILE [--mode lockstep|realtime] [--config FILE]
-//!            [--set KEY=VALUE]... [--timeout-ms 2000] [--policy NAME] [--cpu N]
+//!            [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
+//!            [--policy NAME] [--cpu N]
 //!            [--rt-priority P] [--lock-memory] [--planner-cpu N] [--planner-rt-priority P]
 //! ```
 

@@ -9,7 +9,8 @@
 //!           [--report FILE]
 //! ```
 //!
-//! - `lockstep`: after publishing state k it waits (bounded by `--timeout-ms`) for the command
+//! - `lockstep`: after publishing state k it waits (bounded by `--timeout-ms`; state 0 by
+//!   `--startup-timeout-ms` until the controller is heard from) for the command
 //!   that answers k, then steps. Deterministic: bit-identical to `zonoreach simulate`. It ends
 //!   when the controller sends `Finish`; it fails if the controller dies or stays silent.
 //! - `realtime`: state k is published at the absolute deadline start + k dt; the plant then
@@ -315,8 +316,9 @@ fn run<D: Dynamics>(
 /// The plant's one stepping loop: publish state k, wait for its answer, step. The pacing only
 /// changes how long it waits and what a missing answer means:
 ///
-/// - lockstep: the answer to k is awaited (bounded by `--timeout-ms`, with liveness checks of
-///   the controller's node); a command for another state is rejected;
+/// - lockstep: the answer to k is awaited (bounded by `--timeout-ms`; state 0's by
+///   `--startup-timeout-ms` until the controller is heard from; with liveness checks of the
+///   controller's node); a command for another state is rejected;
 /// - realtime: the wait ends at the absolute deadline start + (k + 1) dt; then the plant steps
 ///   with the answer to k, else the newest late command, else holds the last one, and after
 ///   `--max-missed` silent periods applies `--safe-u`. At the time limit the last state carries
@@ -369,13 +371,16 @@ fn step_loop<D: Dynamics>(
             return Ok(PlantStatus::TimeLimit);
         }
         // Lockstep: the first answer may take the controller's start-up (and its first plan),
-        // so state 0 waits the start-up wait, every later state the in-run silence timeout.
-        let answer_wait = if k == 0 {
+        // so state 0 waits the start-up wait until the controller is heard from (a hold or a
+        // rejected command: it is there), every later state the in-run silence timeout.
+        let heard_before = log.holds + log.rejected_total();
+        let mut startup_wait = k == 0;
+        let answer_wait = if startup_wait {
             args.startup_timeout
         } else {
             args.timeout
         };
-        let deadline = if realtime {
+        let mut deadline = if realtime {
             start + period * (k as u32 + 1)
         } else {
             t_pub + answer_wait
@@ -421,6 +426,10 @@ fn step_loop<D: Dynamics>(
                 }
             }
             let now = Instant::now();
+            if !realtime && startup_wait && log.holds + log.rejected_total() > heard_before {
+                startup_wait = false;
+                deadline = deadline.min(now + args.timeout);
+            }
             if !realtime {
                 if log.on_time == 0 && now > next_resend {
                     // Until the first answer, another subscriber (an observer) may have started
@@ -456,8 +465,12 @@ fn step_loop<D: Dynamics>(
                 };
                 return Err(format!(
                     "controller did not answer state {k} within {} ms ({}){why}",
-                    answer_wait.as_millis(),
-                    if k == 0 {
+                    if startup_wait {
+                        answer_wait.as_millis()
+                    } else {
+                        args.timeout.as_millis()
+                    },
+                    if startup_wait {
                         "--startup-timeout-ms"
                     } else {
                         "--timeout-ms"

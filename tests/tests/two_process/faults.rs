@@ -298,6 +298,10 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
         let c = exchange(*m);
         assert_eq!(c.kind, CommandKind::Hold as u32, "{what}: {c:?}");
         assert_eq!(c.header.seq, m.header.seq, "{what}");
+        assert_eq!(
+            c.header.sim_time_ns, m.header.sim_time_ns,
+            "{what}: the time echoed"
+        );
         assert_eq!(c.u, 0.0);
     }
     let c = exchange(good(1, x0));
@@ -718,6 +722,17 @@ fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
             "1000",
         ],
     );
+    // From the moment the controller waits (its state subscriber is there), 2.5 times its
+    // --timeout-ms before the plant starts.
+    {
+        let peer = Peer::new("observer", &run);
+        let state = peer.state_service(&run);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while state.dynamic_config().number_of_subscribers() == 0 {
+            assert!(Instant::now() < deadline, "the controller never subscribed");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
     std::thread::sleep(Duration::from_millis(2500));
     let plant = Proc::start(
         "plant-sim",
@@ -726,7 +741,7 @@ fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
             "--run-id",
             &run,
             "--timeout-ms",
-            "1000",
+            "5000",
         ],
     );
     let oc = controller.wait(Duration::from_secs(60));
