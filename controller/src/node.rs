@@ -366,7 +366,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
             while let Some(s) = self.subscriber.receive().map_err(PortError::Receive)? {
                 let st = *s;
                 self.heard = true;
-                if self.last_state == Some(st) {
+                if self.last_state.is_some_and(|l| l.same_bytes(&st)) {
                     // The plant's retransmission of the state already answered (connection
                     // handshake, shared/IPC-CONTRACT.md): not a fault.
                     continue;

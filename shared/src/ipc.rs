@@ -77,6 +77,20 @@ impl PlantState {
     pub const FLAG_END: u32 = 2;
     /// Every flag this contract defines; a state with another bit set is rejected.
     pub const FLAGS_KNOWN: u32 = Self::FLAG_SAFE_COMMAND | Self::FLAG_END;
+
+    /// Whether `other` has the same bytes (the contract's "exact repeat": floats by their bits,
+    /// so -0.0 differs from 0.0 and a NaN equals the same NaN).
+    #[must_use]
+    pub fn same_bytes(&self, other: &Self) -> bool {
+        self.header == other.header
+            && self.dim == other.dim
+            && self.flags == other.flags
+            && self
+                .x
+                .iter()
+                .zip(&other.x)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
 }
 
 /// The default start-up wait (ms): how long each side waits to hear from its peer (the plant:
@@ -84,6 +98,28 @@ impl PlantState {
 /// the controller: for the first state, valid or not), apart from the in-run silence timeout
 /// (`--timeout-ms`, default 2000 ms).
 pub const STARTUP_TIMEOUT_MS: u64 = 30_000;
+
+/// The longest `--timeout-ms` or `--startup-timeout-ms` (one day): a longer wait is refused,
+/// not left to overflow a deadline.
+pub const MAX_TIMEOUT_MS: u64 = 86_400_000;
+
+/// Parses the value `v` of the milliseconds option `flag` (`--timeout-ms`,
+/// `--startup-timeout-ms`).
+///
+/// # Errors
+/// A message naming the option unless `v` is a whole number of milliseconds up to
+/// [`MAX_TIMEOUT_MS`].
+pub fn parse_timeout_ms(flag: &str, v: &str) -> Result<core::time::Duration, String> {
+    let ms: u64 = v
+        .parse()
+        .map_err(|_| format!("{flag} {v} is not a number of milliseconds"))?;
+    if ms > MAX_TIMEOUT_MS {
+        return Err(format!(
+            "{flag} {v} is more than a day ({MAX_TIMEOUT_MS} ms); give at most that"
+        ));
+    }
+    Ok(core::time::Duration::from_millis(ms))
+}
 
 /// How long a side waits for its peer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -528,6 +564,31 @@ mod tests {
         // Every reason has its own key and name.
         let keys: std::collections::BTreeSet<_> = Rejection::ALL.iter().map(|r| r.key()).collect();
         assert_eq!(keys.len(), REJECTIONS);
+    }
+
+    #[test]
+    fn an_exact_repeat_is_the_same_bytes_and_timeouts_are_bounded() {
+        let s = state(3);
+        assert!(s.same_bytes(&state(3)));
+        let mut t = state(3);
+        t.x[3] = -0.0;
+        assert!(
+            t == s && !t.same_bytes(&s),
+            "-0.0 == 0.0 as floats, not as bytes"
+        );
+        let mut nan = state(3);
+        nan.x[0] = f64::NAN;
+        assert!(nan.same_bytes(&nan) && nan != nan);
+        assert_eq!(
+            parse_timeout_ms("--timeout-ms", "2000"),
+            Ok(core::time::Duration::from_millis(2000))
+        );
+        let e = parse_timeout_ms("--startup-timeout-ms", "99999999999").unwrap_err();
+        assert!(
+            e.contains("--startup-timeout-ms") && e.contains("more than a day"),
+            "{e}"
+        );
+        assert!(parse_timeout_ms("--timeout-ms", "2 s").is_err());
     }
 
     #[test]

@@ -78,18 +78,11 @@ fn parse_args() -> Result<Args, String> {
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--timeout-ms" => {
-                let v = val("--timeout-ms")?;
-                let ms: u64 = v
-                    .parse()
-                    .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
-                a.timeout = Duration::from_millis(ms);
+                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)?;
             }
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
-                let ms: u64 = v.parse().map_err(|_| {
-                    format!("--startup-timeout-ms {v} is not a number of milliseconds")
-                })?;
-                a.startup_timeout = Duration::from_millis(ms);
+                a.startup_timeout = ipc::parse_timeout_ms("--startup-timeout-ms", &v)?;
             }
             "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
             "--planner-cpu" => {

@@ -90,17 +90,10 @@ fn parse_args() -> Result<Args, String> {
             "--report" => a.report = Some(val("--report")?),
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
-                let ms: u64 = v.parse().map_err(|_| {
-                    format!("--startup-timeout-ms {v} is not a number of milliseconds")
-                })?;
-                a.startup_timeout = Duration::from_millis(ms);
+                a.startup_timeout = ipc::parse_timeout_ms("--startup-timeout-ms", &v)?;
             }
             "--timeout-ms" => {
-                let v = val("--timeout-ms")?;
-                let ms: u64 = v
-                    .parse()
-                    .map_err(|_| format!("--timeout-ms {v} is not a number of milliseconds"))?;
-                a.timeout = Duration::from_millis(ms);
+                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)?;
             }
             "--max-missed" => {
                 let v = val("--max-missed")?;

@@ -54,11 +54,13 @@ pub struct RunArgs {
     run_id: Option<String>,
     /// How long either process waits for a silent peer once the run is under way before giving
     /// up (ms).
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000,
+          value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
     timeout_ms: u64,
-    /// How long either process waits for its peer's first message (ms): the plant for the
-    /// controller and its first answer, the controller for state 0.
-    #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS)]
+    /// How long either process waits to hear from its peer (ms): the plant for a subscriber
+    /// and, in lockstep, its first command; the controller for the first state.
+    #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS,
+          value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
     startup_timeout_ms: u64,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
     /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
