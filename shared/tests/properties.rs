@@ -88,27 +88,25 @@ fn arbitrary_bytes_as_a_state_are_classified_and_never_accepted_non_finite() {
                     }
                     Err(r) => {
                         by_reason[r.index()].set(by_reason[r.index()].get() + 1);
-                        // The reason is the first rule broken, in the contract's order.
-                        let header_ok = s.header.magic == MAGIC
-                            && s.header.version == CONTRACT_VERSION
-                            && s.header.system == system as u16;
-                        if header_ok {
-                            prop_assert!(
-                                !matches!(
-                                    r,
-                                    Rejection::Magic | Rejection::Version | Rejection::System
-                                ),
-                                "{r:?}"
-                            );
+                        // The reason is the first rule broken, in the contract's order
+                        // (shared/IPC-CONTRACT.md, "Protocol", item 2), judged here apart.
+                        let h = &s.header;
+                        let first_broken = if h.magic != MAGIC {
+                            Rejection::Magic
+                        } else if h.version != CONTRACT_VERSION {
+                            Rejection::Version
+                        } else if h.system != system as u16 {
+                            Rejection::System
+                        } else if last.is_some_and(|l| h.seq <= l) {
+                            Rejection::Sequence
+                        } else if h.seq.checked_mul(10_000_000) != Some(h.sim_time_ns) {
+                            Rejection::Time
+                        } else if s.dim != 2 || !s.x[..2].iter().all(|v| v.is_finite()) {
+                            Rejection::Value
                         } else {
-                            prop_assert!(
-                                matches!(
-                                    r,
-                                    Rejection::Magic | Rejection::Version | Rejection::System
-                                ),
-                                "{r:?}"
-                            );
-                        }
+                            Rejection::Reserved
+                        };
+                        prop_assert_eq!(r, first_broken);
                     }
                 }
                 Ok(())
@@ -139,6 +137,11 @@ fn arbitrary_bytes_as_a_command_are_classified_and_never_accepted_non_finite() {
                 prop_assert!(c.u.is_finite());
                 prop_assert!(c.kind <= CommandKind::Hold as u32);
                 prop_assert_eq!(c.header.magic, MAGIC);
+                prop_assert_eq!(c.reserved, 0);
+                prop_assert!(
+                    c.kind == CommandKind::Hold as u32
+                        || c.header.seq.checked_mul(10_000_000) == Some(c.header.sim_time_ns)
+                );
             }
             Ok(())
         })
