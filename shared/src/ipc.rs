@@ -910,20 +910,25 @@ pub mod endpoint {
         run_id: &str,
     ) -> Result<(Service<super::PlantState>, Service<super::Command>), String> {
         let (state_name, command_name) = super::service_names(run_id)?;
-        let name = |s: &str| -> Result<ServiceName, String> {
-            s.try_into().map_err(|e| format!("service name {s}: {e:?}"))
-        };
-        let incompatible = |s: &str, e: String| {
-            format!(
-                "cannot open service {s}: {e}; if it exists with another message type, the peer \
-                 speaks another contract version (this is zonoreach.*.v{})",
-                super::CONTRACT_VERSION
-            )
-        };
+        Ok((
+            open_service(node, &state_name)?,
+            open_service(node, &command_name)?,
+        ))
+    }
+
+    /// Opens or creates the service `name` with payload `T` and [`SERVICE_SETTINGS`], then
+    /// checks what it got ([`check_service`]).
+    fn open_service<T: core::fmt::Debug + ZeroCopySend>(
+        node: &Node<ipc::Service>,
+        name: &str,
+    ) -> Result<Service<T>, String> {
+        let service_name: ServiceName = name
+            .try_into()
+            .map_err(|e| format!("service name {name}: {e:?}"))?;
         let c = SERVICE_SETTINGS;
-        let state = node
-            .service_builder(&name(&state_name)?)
-            .publish_subscribe::<super::PlantState>()
+        let service = node
+            .service_builder(&service_name)
+            .publish_subscribe::<T>()
             .history_size(c.history_size)
             .subscriber_max_buffer_size(c.subscriber_max_buffer_size)
             .enable_safe_overflow(c.safe_overflow)
@@ -932,22 +937,15 @@ pub mod endpoint {
             .max_subscribers(c.max_subscribers)
             .max_nodes(c.max_nodes)
             .open_or_create()
-            .map_err(|e| incompatible(&state_name, format!("{e:?}")))?;
-        check_service(&state_name, state.static_config())?;
-        let command = node
-            .service_builder(&name(&command_name)?)
-            .publish_subscribe::<super::Command>()
-            .history_size(c.history_size)
-            .subscriber_max_buffer_size(c.subscriber_max_buffer_size)
-            .enable_safe_overflow(c.safe_overflow)
-            .subscriber_max_borrowed_samples(c.subscriber_max_borrowed_samples)
-            .max_publishers(c.max_publishers)
-            .max_subscribers(c.max_subscribers)
-            .max_nodes(c.max_nodes)
-            .open_or_create()
-            .map_err(|e| incompatible(&command_name, format!("{e:?}")))?;
-        check_service(&command_name, command.static_config())?;
-        Ok((state, command))
+            .map_err(|e| {
+                format!(
+                    "cannot open service {name}: {e:?}; if it exists with another message type, \
+                     the peer speaks another contract version (this is zonoreach.*.v{})",
+                    super::CONTRACT_VERSION
+                )
+            })?;
+        check_service(name, service.static_config())?;
+        Ok(service)
     }
 
     /// The settings and the payload layout of an opened service against the contract's.
@@ -965,52 +963,30 @@ pub mod endpoint {
             max_subscribers: ps.max_subscribers(),
             max_nodes: ps.max_nodes(),
         };
-        let fields: [(&str, String, String); 7] = [
-            (
-                "history_size",
-                got.history_size.to_string(),
-                c.history_size.to_string(),
-            ),
-            (
-                "subscriber_max_buffer_size",
-                got.subscriber_max_buffer_size.to_string(),
-                c.subscriber_max_buffer_size.to_string(),
-            ),
-            (
-                "safe_overflow",
-                got.safe_overflow.to_string(),
-                c.safe_overflow.to_string(),
-            ),
-            (
-                "subscriber_max_borrowed_samples",
-                got.subscriber_max_borrowed_samples.to_string(),
-                c.subscriber_max_borrowed_samples.to_string(),
-            ),
-            (
-                "max_publishers",
-                got.max_publishers.to_string(),
-                c.max_publishers.to_string(),
-            ),
-            (
-                "max_subscribers",
-                got.max_subscribers.to_string(),
-                c.max_subscribers.to_string(),
-            ),
-            (
-                "max_nodes",
-                got.max_nodes.to_string(),
-                c.max_nodes.to_string(),
-            ),
-        ];
-        for (field, got, want) in fields {
-            if got != want {
-                return Err(format!(
-                    "service {name} was created with {field} = {got}; the contract's is {want} \
-                     (shared/IPC-CONTRACT.md, \"Services\"): set every service setting as the \
-                     contract lists it, remove the run's files and start again"
-                ));
-            }
+        // Each setting against the contract's, the first that differs named with both values.
+        macro_rules! same {
+            ($($field:ident),*) => {$(
+                if got.$field != c.$field {
+                    return Err(format!(
+                        "service {name} was created with {} = {}; the contract's is {} \
+                         (shared/IPC-CONTRACT.md, \"Services\"): set every service setting as \
+                         the contract lists it, remove the run's files and start again",
+                        stringify!($field),
+                        got.$field,
+                        c.$field
+                    ));
+                }
+            )*};
         }
+        same!(
+            history_size,
+            subscriber_max_buffer_size,
+            safe_overflow,
+            subscriber_max_borrowed_samples,
+            max_publishers,
+            max_subscribers,
+            max_nodes
+        );
         let payload = ps.message_type_details().payload;
         let user_header = ps.message_type_details().user_header;
         if payload.alignment() != 8 || user_header.size() != 0 {
