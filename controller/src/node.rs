@@ -28,7 +28,7 @@ use zonoreach_shared::report::rejected_by_reason;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// Why the controller's port onto the plant failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PortError {
     /// iceoryx2 could not receive from the state service.
     Receive(ReceiveError),
@@ -51,6 +51,20 @@ pub enum PortError {
     },
     /// The run's node list could not be read (this says nothing about the plant).
     NodeList(NodeListFailure),
+    /// The handshake failed: the plant describes another run, or its description breaks the
+    /// contract.
+    Handshake(ipc::HandshakeError),
+    /// A state of another contract version arrived before the handshake (a version-1 plant
+    /// sends no description and starts with state 0).
+    PeerVersion {
+        /// The version in its header.
+        version: u16,
+    },
+    /// No run description from the plant within the start-up wait.
+    NoDescription {
+        /// The wait (ms).
+        ms: u64,
+    },
     /// No valid state within the timeout.
     Timeout {
         /// The timeout (ms).
@@ -83,6 +97,19 @@ impl PortError {
             }
             Self::NodeList(e) => format!(
                 "cannot list the iceoryx2 nodes of run {run_id} to check on the plant: {e:?}"
+            ),
+            Self::Handshake(e) => e.to_string(),
+            Self::PeerVersion { version } => format!(
+                "the plant speaks contract version {version}: its first state came without a run \
+                 description; this controller speaks version {}, which begins with the \
+                 run-description handshake (IPC-CONTRACT.md, \"Handshake\"): update the plant",
+                ipc::CONTRACT_VERSION
+            ),
+            Self::NoDescription { ms } => format!(
+                "no run description from the plant on zonoreach/{run_id}/plant-description within \
+                 {ms} ms (--startup-timeout-ms); is plant-sim {scenario} running with run id \
+                 {run_id}, contract version {}?",
+                ipc::CONTRACT_VERSION
             ),
             Self::Timeout {
                 ms,
@@ -144,6 +171,9 @@ pub struct IpcPlant<'a, V> {
     icfg: &'a Config,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, PlantState, ()>,
     publisher: endpoint::Publisher<Command>,
+    descriptions: endpoint::Descriptions,
+    /// Whether the handshake is done (it runs in the first receive).
+    shaken: bool,
     system: SystemId,
     mode: Mode,
     timeouts: ipc::Timeouts,
@@ -180,6 +210,10 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         liveness: &'a Liveness,
         counts: fn() -> AllocCounts,
     ) -> Result<Self, String> {
+        // The handshake's ports first: a plant that sees a command publisher without them
+        // takes this for a version-1 controller.
+        let mine = ipc::RunDescription::of(cfg, mode, ipc::Role::Controller)?;
+        let descriptions = endpoint::Descriptions::open(node, run_id, mine)?;
         let (state_svc, command_svc) = endpoint::services(node, run_id)?;
         let subscriber = state_svc
             .subscriber_builder()
@@ -194,6 +228,8 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             icfg,
             subscriber,
             publisher,
+            descriptions,
+            shaken: false,
             system: SystemId::of(cfg.system),
             mode,
             timeouts,
@@ -305,6 +341,52 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         }
     }
 
+    /// The handshake (shared/IPC-CONTRACT.md, "Handshake"), within the start-up wait: publishes
+    /// this side's description at once and every 50 ms until the plant's arrives, then judges
+    /// it. States that arrive before are not answered: a version-1 plant's (its first state
+    /// comes without a description) ends the run by name, a version-2 plant's belongs to a run
+    /// under way that this controller joins (realtime). Returns false on a termination
+    /// request.
+    fn handshake(&mut self) -> Result<bool, PortError> {
+        let start = Instant::now();
+        let deadline = start + self.timeouts.startup;
+        let mut next_send = start;
+        let mut next_check = start + Duration::from_millis(50);
+        loop {
+            let now = Instant::now();
+            if now >= next_send {
+                self.descriptions.publish().map_err(PortError::Publish)?;
+                next_send = now + Duration::from_millis(50);
+            }
+            if let Some(theirs) = self.descriptions.receive().map_err(PortError::Receive)? {
+                zonoreach_shared::handshake::judge(self.descriptions.mine(), &theirs)
+                    .map_err(PortError::Handshake)?;
+                self.shaken = true;
+                self.heard = true;
+                return Ok(true);
+            }
+            while let Some(s) = self.subscriber.receive().map_err(PortError::Receive)? {
+                if s.header.magic == ipc::MAGIC && s.header.version != ipc::CONTRACT_VERSION {
+                    return Err(PortError::PeerVersion {
+                        version: s.header.version,
+                    });
+                }
+            }
+            if now > next_check {
+                next_check = now + Duration::from_millis(50);
+                self.check_plant()?;
+            }
+            if now > deadline {
+                return Err(PortError::NoDescription {
+                    ms: self.timeouts.startup.as_millis() as u64,
+                });
+            }
+            if endpoint::wait(self.node, Duration::from_micros(100)).is_err() {
+                return Ok(false);
+            }
+        }
+    }
+
     /// Lists the run's nodes: is the plant still there?
     fn check_plant(&self) -> Result<(), PortError> {
         let before = (self.counts)();
@@ -333,6 +415,9 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
     type Error = PortError;
 
     fn receive(&mut self) -> Result<Incoming<V>, PortError> {
+        if !self.shaken && !self.handshake()? {
+            return Ok(Incoming::Interrupted);
+        }
         let t_wait = Instant::now();
         // The start-up wait until the plant is heard from (any state, valid or not), then the
         // silence timeout.

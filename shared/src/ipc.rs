@@ -2,9 +2,11 @@
 //! publish-subscribe, zero-copy). Layout, units and meaning: `shared/IPC-CONTRACT.md`; the
 //! byte offsets are asserted at compile time below.
 //!
-//! Two services per run, named from the run id so two rigs on one host never collide:
-//! `zonoreach/<run-id>/state` (plant -> controller, [`PlantState`]) and
-//! `zonoreach/<run-id>/command` (controller -> plant, [`Command`]).
+//! Four services per run, named from the run id so two rigs on one host never collide:
+//! `zonoreach/<run-id>/state` (plant -> controller, [`PlantState`]),
+//! `zonoreach/<run-id>/command` (controller -> plant, [`Command`]), and the handshake's
+//! `zonoreach/<run-id>/plant-description` and `zonoreach/<run-id>/controller-description`
+//! ([`RunDescription`], each side's view of the run, compared by both before state 0).
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -13,8 +15,10 @@ pub type Transport = iceoryx2::service::ipc::Service;
 
 /// "ZRCH" little-endian: the first four bytes of every message.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"ZRCH");
-/// Contract version; bumped on any layout or meaning change.
-pub const CONTRACT_VERSION: u16 = 1;
+/// Contract version; bumped on any layout or meaning change. Version 2 added the run
+/// description handshake ([`RunDescription`]); the state and command layouts (and their type
+/// names, `*.v1`) are those of version 1.
+pub const CONTRACT_VERSION: u16 = 2;
 /// Largest state dimension a message carries.
 pub const MAX_STATE_DIM: usize = 4;
 
@@ -424,6 +428,20 @@ pub fn service_names(run_id: &str) -> Result<(String, String), String> {
         format!("zonoreach/{run_id}/command"),
     ))
 }
+
+/// The handshake's service names of a run: (plant's description, controller's description).
+///
+/// # Errors
+/// As [`service_names`].
+pub fn description_service_names(run_id: &str) -> Result<(String, String), String> {
+    service_names(run_id)?;
+    Ok((
+        format!("zonoreach/{run_id}/plant-description"),
+        format!("zonoreach/{run_id}/controller-description"),
+    ))
+}
+
+pub use crate::handshake::{HandshakeError, Role, RunDescription};
 
 #[cfg(test)]
 mod tests {
@@ -999,6 +1017,106 @@ pub mod endpoint {
             ));
         }
         Ok(())
+    }
+
+    /// One side's ports of the handshake (shared/IPC-CONTRACT.md, "Handshake"): a publisher of
+    /// its own description on its service and a subscriber to the peer's.
+    pub struct Descriptions {
+        mine: super::RunDescription,
+        publisher: Publisher<super::RunDescription>,
+        subscriber:
+            iceoryx2::port::subscriber::Subscriber<super::Transport, super::RunDescription, ()>,
+        peer_service: Service<super::RunDescription>,
+    }
+
+    impl Descriptions {
+        /// Opens (or creates) both description services of run `run_id` with
+        /// [`SERVICE_SETTINGS`] and makes this side's ports; `mine.role` says which side this
+        /// is. A controller opens them before its command publisher, so a plant that sees a
+        /// command publisher and no controller-description publisher knows it faces a
+        /// version-1 controller.
+        ///
+        /// # Errors
+        /// A message naming the service or port.
+        pub fn open(
+            node: &Node<ipc::Service>,
+            run_id: &str,
+            mine: super::RunDescription,
+        ) -> Result<Self, String> {
+            let (plant_name, controller_name) = super::description_service_names(run_id)?;
+            let plant_svc = open_service::<super::RunDescription>(node, &plant_name)?;
+            let controller_svc = open_service::<super::RunDescription>(node, &controller_name)?;
+            let (own, peer) = if mine.role == super::Role::Plant as u32 {
+                (plant_svc, controller_svc)
+            } else {
+                (controller_svc, plant_svc)
+            };
+            let publisher = own
+                .publisher_builder()
+                .create()
+                .map_err(|e| format!("cannot create the run-description publisher: {e:?}"))?;
+            let subscriber = peer
+                .subscriber_builder()
+                .create()
+                .map_err(|e| format!("cannot create the run-description subscriber: {e:?}"))?;
+            Ok(Self {
+                mine,
+                publisher,
+                subscriber,
+                peer_service: peer,
+            })
+        }
+
+        /// This side's description.
+        #[must_use]
+        pub fn mine(&self) -> &super::RunDescription {
+            &self.mine
+        }
+
+        /// Publishes this side's description.
+        ///
+        /// # Errors
+        /// iceoryx2's loan or send error.
+        pub fn publish(&self) -> Result<(), PublishError> {
+            publish(&self.publisher, self.mine)
+        }
+
+        /// The peer's next description, if one is waiting.
+        ///
+        /// # Errors
+        /// iceoryx2's receive error.
+        pub fn receive(
+            &self,
+        ) -> Result<Option<super::RunDescription>, iceoryx2::port::ReceiveError> {
+            Ok(self.subscriber.receive()?.map(|s| *s))
+        }
+
+        /// Publishers on the peer's description service (a version-1 peer has none).
+        #[must_use]
+        pub fn peer_publishers(&self) -> usize {
+            self.peer_service.dynamic_config().number_of_publishers()
+        }
+
+        /// The plant's side of the exchange: answers every controller description waiting with
+        /// its own and judges each ([`crate::handshake::judge`]). Returns how many it answered.
+        ///
+        /// # Errors
+        /// The first [`super::HandshakeError`] of a description it answered, or iceoryx2's
+        /// failure, as text.
+        pub fn answer(&self) -> Result<usize, String> {
+            let mut answered = 0;
+            while let Some(theirs) = self
+                .receive()
+                .map_err(|e| format!("iceoryx2 could not receive a run description: {e:?}"))?
+            {
+                // The answer goes out whatever the verdict: the controller names the same
+                // difference from it.
+                self.publish().map_err(|e| e.to_string())?;
+                answered += 1;
+                crate::handshake::judge(&self.mine, &theirs).map_err(|e| e.to_string())?;
+            }
+            Ok(answered)
+        }
     }
 
     /// Opens this process's node `role-<run_id>` after cleaning up dead nodes of the run; fails

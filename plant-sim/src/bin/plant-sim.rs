@@ -200,6 +200,8 @@ struct Rig<'a> {
     cfg: &'a Config,
     publisher: endpoint::Publisher<PlantState>,
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, Command, ()>,
+    /// The handshake's ports: every controller description is answered, also during the run.
+    descriptions: endpoint::Descriptions,
     system: SystemId,
     /// `ipc::dt_ns` of the run's dt: every `sim_time_ns` is k times it.
     dt_ns: u64,
@@ -210,7 +212,27 @@ impl Rig<'_> {
     fn publish(&self, msg: PlantState) -> Result<(), String> {
         endpoint::publish(&self.publisher, msg).map_err(|e| e.to_string())
     }
+    /// Answers the controller's descriptions (a realtime controller started again sends a new
+    /// one); a mismatch ends the run, after the controller has had the answer.
+    fn answer_descriptions(&self) -> Result<usize, String> {
+        self.descriptions.answer().inspect_err(|_| self.linger())
+    }
+
+    /// After a failed handshake: keeps the ports (and the answer in them) until the controller
+    /// has left, at most 1 s.
+    fn linger(&self) {
+        let deadline = Instant::now() + Duration::from_secs(1);
+        while Instant::now() < deadline
+            && endpoint::peer(self.cfg, &self.controller_name) == Ok(endpoint::Peer::Alive)
+        {
+            if endpoint::wait(self.node, Duration::from_millis(1)).is_err() {
+                return;
+            }
+        }
+    }
+
     fn receive(&self, log: &mut Log) -> Result<Option<Command>, String> {
+        self.answer_descriptions()?;
         loop {
             let Some(s) = self
                 .subscriber
@@ -237,8 +259,9 @@ fn run<D: Dynamics>(
     icfg: &Config,
 ) -> Result<PlantReport, String> {
     let system = SystemId::of(cfg.system);
+    let mine = ipc::RunDescription::of(cfg, args.mode, ipc::Role::Plant)?;
+    let descriptions = endpoint::Descriptions::open(node, &args.run_id, mine)?;
     let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
-    let (state_name, _) = ipc::service_names(&args.run_id)?;
     let rig = Rig {
         node,
         cfg: icfg,
@@ -250,6 +273,7 @@ fn run<D: Dynamics>(
             .subscriber_builder()
             .create()
             .map_err(|e| format!("command subscriber: {e:?}"))?,
+        descriptions,
         system,
         dt_ns: ipc::dt_ns(cfg.dt),
         controller_name: format!("controller-{}", args.run_id),
@@ -259,13 +283,34 @@ fn run<D: Dynamics>(
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
-    // Wait for a controller to connect (a subscriber on the state service): the start-up wait.
+    // The handshake, bounded by the start-up wait: the controller's description, answered with
+    // ours and compared.
     let deadline = Instant::now() + args.startup_timeout;
-    while state_svc.dynamic_config().number_of_subscribers() == 0 {
-        if Instant::now() > deadline {
+    let mut v1_since: Option<Instant> = None;
+    while rig.answer_descriptions()? == 0 {
+        let now = Instant::now();
+        // A command publisher without a description publisher (a version-2 controller makes
+        // its description publisher first): a controller of contract version 1.
+        if command_svc.dynamic_config().number_of_publishers() > 0
+            && rig.descriptions.peer_publishers() == 0
+        {
+            if now.duration_since(*v1_since.get_or_insert(now)) > Duration::from_millis(500) {
+                return Err(format!(
+                    "a controller publishes commands but no run description: it speaks contract \
+                     version 1, this plant version {} (IPC-CONTRACT.md, \"Handshake\"); use a \
+                     controller of version {}",
+                    ipc::CONTRACT_VERSION,
+                    ipc::CONTRACT_VERSION
+                ));
+            }
+        } else {
+            v1_since = None;
+        }
+        if now > deadline {
             return Err(format!(
-                "no controller connected to {state_name} within {} ms (--startup-timeout-ms); \
-                 start `controller {} --run-id {}`",
+                "no controller sent its run description on zonoreach/{}/controller-description \
+                 within {} ms (--startup-timeout-ms); start `controller {} --run-id {}`",
+                args.run_id,
                 args.startup_timeout.as_millis(),
                 args.scenario,
                 args.run_id

@@ -171,6 +171,7 @@ fn sigterm_or_sighup_to_the_launcher_stops_both_children_and_leaves_complete_fil
 struct HandPlant {
     publisher: iceoryx2::port::publisher::Publisher<Transport, PlantState, ()>,
     sub: iceoryx2::port::subscriber::Subscriber<Transport, Command, ()>,
+    descriptions: endpoint::Descriptions,
     controller: Proc,
     // Last: the test's node outlives its ports.
     peer: Peer,
@@ -201,21 +202,16 @@ impl HandPlant {
         ];
         args.extend_from_slice(extra);
         let controller = Proc::start("controller", &args);
-        let state_svc = peer.state_service(run);
-        let deadline = Instant::now() + Duration::from_secs(30);
-        while state_svc.dynamic_config().number_of_subscribers() == 0
-            || peer
-                .command_service(run)
-                .dynamic_config()
-                .number_of_publishers()
-                == 0
-        {
-            assert!(Instant::now() < deadline, "controller never connected");
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        let mode = if extra.contains(&"realtime") {
+            Mode::Realtime
+        } else {
+            Mode::Lockstep
+        };
+        let descriptions = peer.handshake_as_plant(run, "pendulum", mode);
         Self {
             publisher,
             sub,
+            descriptions,
             controller,
             peer,
         }
@@ -240,7 +236,7 @@ impl HandPlant {
     /// Waits for the controller, then drops the test's ports and node.
     fn finish(self) -> std::process::Output {
         let o = self.controller.wait(Duration::from_secs(10));
-        drop((self.publisher, self.sub, self.peer));
+        drop((self.publisher, self.sub, self.descriptions, self.peer));
         o
     }
 }
@@ -471,7 +467,7 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     .wait(Duration::from_secs(20));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !o.status.success() && e.contains("no controller connected"),
+        !o.status.success() && e.contains("no controller sent its run description"),
         "{e}"
     );
     let report = d.join("alone.json");
@@ -493,53 +489,180 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
         !o.status.success()
-            && e.contains("no valid state from the plant")
+            && e.contains("no run description from the plant")
             && e.contains("--startup-timeout-ms"),
         "{e}"
     );
     assert_clean(&run);
 
-    // A mismatched peer: the plant runs another system. Both give up within their timeout,
-    // naming the cause.
-    let run = run_id("mismatch");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Starts plant-sim and controller of run `run` with their own arguments (after the scenario
+/// and the run id) and returns both outputs, each with its stderr.
+fn pair(run: &str, plant: &[&str], controller: &[&str], report: &Path) -> [(bool, String); 2] {
+    let mut pa = vec!["--run-id", run, "--timeout-ms", "2000"];
+    pa.splice(0..0, plant.iter().copied());
+    let mut ca = vec![
+        "--run-id",
+        run,
+        "--report",
+        report.to_str().unwrap(),
+        "--timeout-ms",
+        "2000",
+    ];
+    ca.splice(0..0, controller.iter().copied());
+    let p = Proc::start("plant-sim", &pa);
+    let c = Proc::start("controller", &ca);
+    [
+        c.wait(Duration::from_secs(30)),
+        p.wait(Duration::from_secs(30)),
+    ]
+    .map(|o| {
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    })
+}
+
+#[test]
+fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_field() {
+    // Contract v2's handshake: the field that differs first and both values, on both sides,
+    // before state 0 (so no wrong run is reported as reached).
+    let d = temp_dir("handshake");
     let report = d.join("c.json");
-    let plant = Proc::start(
-        "plant-sim",
-        &[
-            "dubins",
-            "--run-id",
-            &run,
-            "--timeout-ms",
-            "1000",
-            "--startup-timeout-ms",
-            "1000",
-        ],
+    let cases: [(&str, &[&str], &[&str], &str); 4] = [
+        (
+            "dt",
+            &["double-integrator", "--set", "dt=0.01"],
+            &["double-integrator", "--set", "dt=0.05"],
+            "run description mismatch: dt: plant 0.01, controller 0.05",
+        ),
+        (
+            "system",
+            &["dubins"],
+            &["pendulum"],
+            "run description mismatch: system: plant 4, controller 2",
+        ),
+        (
+            "mass",
+            &["pendulum", "--set", "model.mass=2"],
+            &["pendulum"],
+            "run description mismatch: mass: plant 2.0, controller 1.0",
+        ),
+        (
+            "x0",
+            &["double-integrator", "--set", "x0=[0.5, 0.3]"],
+            &["double-integrator"],
+            "run description mismatch: x0[1]: plant 0.3, controller 0.25",
+        ),
+    ];
+    for (what, plant, controller, want) in cases {
+        let run = run_id(&format!("hs-{what}"));
+        let [(c_ok, ec), (p_ok, ep)] = pair(&run, plant, controller, &report);
+        assert!(!c_ok && ec.contains(want), "{what}: controller: {ec}");
+        assert!(!p_ok && ep.contains(want), "{what}: plant: {ep}");
+        assert!(
+            !report.exists(),
+            "{what}: a failed handshake writes no report"
+        );
+        assert_clean(&run);
+    }
+    // The pacing is part of the run: a realtime plant and a lockstep controller.
+    let run = run_id("hs-mode");
+    let [(c_ok, ec), (p_ok, ep)] = pair(
+        &run,
+        &["double-integrator", "--mode", "realtime"],
+        &["double-integrator"],
+        &report,
     );
-    let controller = Proc::start(
+    let want = "run description mismatch: mode: plant 2, controller 1";
+    assert!(!c_ok && ec.contains(want), "{ec}");
+    assert!(!p_ok && ep.contains(want), "{ep}");
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn peers_of_contract_version_1_are_refused_by_name() {
+    // A version-1 plant sends no description and starts with state 0 (version 1 in its
+    // header): the controller refuses it by name at once, not after its start-up wait.
+    let d = temp_dir("v1-peers");
+    let report = d.join("c.json");
+    let run = run_id("v1-plant");
+    let mut controller = Proc::start(
         "controller",
         &[
-            "pendulum",
+            "double-integrator",
             "--run-id",
             &run,
             "--report",
             report.to_str().unwrap(),
-            "--timeout-ms",
-            "1000",
-            "--startup-timeout-ms",
-            "1000",
         ],
     );
-    let oc = controller.wait(Duration::from_secs(20));
-    let op = plant.wait(Duration::from_secs(20));
-    let ec = String::from_utf8_lossy(&oc.stderr);
-    let ep = String::from_utf8_lossy(&op.stderr);
+    {
+        let peer = Peer::new("plant", &run);
+        let publisher = peer
+            .state_service(&run)
+            .publisher_builder()
+            .create()
+            .unwrap();
+        let mut s0 = PlantState {
+            header: Header::new(SystemId::DoubleIntegrator, 0, 0),
+            dim: 2,
+            flags: 0,
+            x: [0.5, 0.25, 0.0, 0.0],
+        };
+        s0.header.version = 1;
+        let t0 = Instant::now();
+        while !controller.exited() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the controller kept waiting"
+            );
+            let sample = publisher.loan_uninit().unwrap();
+            sample.write_payload(s0).send().unwrap();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    let o = controller.wait(Duration::from_secs(5));
+    let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !oc.status.success() && ec.contains("wrong system id"),
-        "{ec}"
+        !o.status.success() && e.contains("the plant speaks contract version 1"),
+        "{e}"
     );
+    assert_clean(&run);
+
+    // A version-1 controller publishes commands and no description: plant-sim refuses it.
+    let run = run_id("v1-controller");
+    let mut plant = Proc::start("plant-sim", &["double-integrator", "--run-id", &run]);
+    {
+        let peer = Peer::new("controller", &run);
+        let _publisher = peer
+            .command_service(&run)
+            .publisher_builder()
+            .create()
+            .unwrap();
+        let _subscriber = peer
+            .state_service(&run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let t0 = Instant::now();
+        while !plant.exited() {
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the plant kept waiting"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let o = plant.wait(Duration::from_secs(5));
+    let e = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !op.status.success() && ep.contains("wrong system id"),
-        "{ep}"
+        !o.status.success() && e.contains("it speaks contract version 1"),
+        "{e}"
     );
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();

@@ -16,8 +16,10 @@ use serde_json::Value;
 use std::path::Path;
 use std::time::Instant;
 use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, PlantState, SystemId, Transport, endpoint,
+    self, Command, CommandKind, Header, Mode, PlantState, Role, RunDescription, SystemId,
+    Transport, endpoint,
 };
+use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_tests::rig::{Proc, alive, leftovers, run_id, temp_dir, temporary_files};
 
 fn json_file(p: &Path) -> Value {
@@ -59,6 +61,23 @@ impl Peer {
     }
     fn command_service(&self, run: &str) -> endpoint::Service<Command> {
         endpoint::services(self.node(), run).unwrap().1
+    }
+    /// The plant's side of the handshake with the controller of run `run`, for `scenario`'s
+    /// preset at `mode`: waits (at most 30 s) for the controller's description and answers it.
+    /// The ports keep answering later descriptions; keep them until the run ends.
+    fn handshake_as_plant(&self, run: &str, scenario: &str, mode: Mode) -> endpoint::Descriptions {
+        let cfg = ScenarioConfig::load(scenario, None, &[]).unwrap();
+        let mine = RunDescription::of(&cfg, mode, Role::Plant).unwrap();
+        let d = endpoint::Descriptions::open(self.node(), run, mine).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while d.answer().unwrap() == 0 {
+            assert!(
+                Instant::now() < deadline,
+                "the controller never sent its description"
+            );
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        d
     }
 }
 
