@@ -504,7 +504,8 @@ mod tests {
     fn malformed_descriptions_name_the_field() {
         let good = describe("dubins", &[], Mode::Lockstep, Role::Plant);
         let mine = describe("dubins", &[], Mode::Lockstep, Role::Controller);
-        let cases: [(fn(&mut RunDescription), Field); 8] = [
+        type Spoil = fn(&mut RunDescription);
+        let cases: [(Spoil, Field); 8] = [
             (|d| d.header.magic = 7, Field::Magic),
             (|d| d.role = 2, Field::Role),
             (|d| d.header.seq = 1, Field::Seq),
