@@ -756,6 +756,10 @@ def terminated() -> bool:
     return bool(_terminated)
 
 
+def signal_name() -> str:
+    return f"terminated by a signal ({signal.Signals(_terminated[0]).name})"
+
+
 def die_with_parent() -> None:
     """prctl(PR_SET_PDEATHSIG, SIGTERM), as plant-sim does: the run ends with its launcher."""
     try:
@@ -1031,6 +1035,16 @@ class Rig:
                     "contract lists it, remove the run's files and start again"
                 )
         details = sc.message_type_details
+        want = (
+            iox2.TypeDetail.new()
+            .type_variant(iox2.TypeVariant.FixedSize)
+            .type_name(iox2.TypeName.new(payload.type_name()))
+            .size(ctypes.sizeof(payload))
+            .alignment(ctypes.alignment(payload))
+        )
+        if details.payload == want and details.user_header == iox2.TypeDetail.new():
+            return
+        # TypeDetail has no getters in the Python binding: its text form names the values.
         p_name, p_size, p_align = type_detail_numbers(details.payload)
         _, h_size, _ = type_detail_numbers(details.user_header)
         if p_align != 8 or h_size != 0:
@@ -1039,11 +1053,11 @@ class Rig:
                 f"size {h_size}; the contract's are 8 and 0 (a `repr(C)` struct with u64 and f64 "
                 "fields, user header `()`)"
             )
-        if p_name != payload.type_name() or p_size != ctypes.sizeof(payload):
-            raise PlantError(
-                f"service {name} carries {p_name} of {p_size} bytes; the contract's is "
-                f"{payload.type_name()} of {ctypes.sizeof(payload)} bytes"
-            )
+        raise PlantError(
+            f"service {name} carries {p_name} of {p_size} bytes (user header {details.user_header}"
+            f"); the contract's is {payload.type_name()} of {ctypes.sizeof(payload)} bytes, "
+            "user header `()`"
+        )
 
     def subscribers(self, key: str) -> int:
         return self.services[key].dynamic_config.number_of_subscribers
@@ -1288,7 +1302,7 @@ class Run:
                     f"`controller {self.args.scenario} --run-id {self.args.run_id}`"
                 )
             if terminated():
-                raise PlantError("terminated while waiting for the controller")
+                raise PlantError(f"{signal_name()} while waiting for the controller")
             sleep_ns(1 * MS)
 
     def wait_subscriber(self) -> None:
@@ -1302,7 +1316,7 @@ class Run:
                     f"`controller {self.args.scenario} --run-id {self.args.run_id}`"
                 )
             if terminated():
-                raise PlantError("terminated while waiting for the controller")
+                raise PlantError(f"{signal_name()} while waiting for the controller")
             sleep_ns(1 * MS)
 
     # ----- commands ---------------------------------------------------------------------------
@@ -1537,7 +1551,7 @@ def main(argv: list[str]) -> int:
             file=sys.stderr,
         )
     if error is None and status == "interrupted":
-        error = f"terminated by a signal ({signal.Signals(_terminated[0]).name})"
+        error = signal_name()
     if error is not None:
         print(f"{PROG}: error: {error}", file=sys.stderr)
         return 2

@@ -936,7 +936,7 @@ pub mod endpoint {
 
     /// Opens or creates the service `name` with payload `T` and [`SERVICE_SETTINGS`], then
     /// checks what it got ([`check_service`]).
-    fn open_service<T: core::fmt::Debug + ZeroCopySend>(
+    pub(crate) fn open_service<T: core::fmt::Debug + ZeroCopySend>(
         node: &Node<ipc::Service>,
         name: &str,
     ) -> Result<Service<T>, String> {
@@ -1104,14 +1104,28 @@ pub mod endpoint {
         /// The first [`super::HandshakeError`] of a description it answered, or iceoryx2's
         /// failure, as text.
         pub fn answer(&self) -> Result<usize, String> {
+            self.answer_with(&mut |_| Ok(()))
+        }
+
+        /// [`Descriptions::answer`], with every description received and published passed to
+        /// `seen` (the recorder) as it goes.
+        ///
+        /// # Errors
+        /// As [`Descriptions::answer`], and `seen`'s error.
+        pub fn answer_with(
+            &self,
+            seen: &mut dyn FnMut(&super::RunDescription) -> Result<(), String>,
+        ) -> Result<usize, String> {
             let mut answered = 0;
             while let Some(theirs) = self
                 .receive()
                 .map_err(|e| format!("iceoryx2 could not receive a run description: {e:?}"))?
             {
+                seen(&theirs)?;
                 // The answer goes out whatever the verdict: the controller names the same
                 // difference from it.
                 self.publish().map_err(|e| e.to_string())?;
+                seen(&self.mine)?;
                 answered += 1;
                 crate::handshake::judge(&self.mine, &theirs).map_err(|e| e.to_string())?;
             }

@@ -6,6 +6,7 @@
 
 pub mod handshake;
 pub mod ipc;
+pub mod record;
 pub mod report;
 pub mod rt;
 pub mod scenario;

@@ -36,6 +36,7 @@ use zonoreach_shared::ipc::{
 use zonoreach_shared::report::{
     PlantFigures, PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
+use zonoreach_shared::record::{self, Recording};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 use zonoreach_shared::with_model;
@@ -52,11 +53,12 @@ struct Args {
     max_missed: u32,
     safe_u: f64,
     report: Option<String>,
+    record: Option<std::path::PathBuf>,
 }
 
 const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
                      [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
-                     [--safe-u U] [--report FILE]";
+                     [--safe-u U] [--report FILE] [--record DIR]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -72,6 +74,7 @@ fn parse_args() -> Result<Args, String> {
         max_missed: 10,
         safe_u: 0.0,
         report: None,
+        record: None,
     };
     let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
@@ -88,6 +91,7 @@ fn parse_args() -> Result<Args, String> {
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--report" => a.report = Some(val("--report")?),
+            "--record" => a.record = Some(val("--record")?.into()),
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
                 a.startup_timeout = ipc::parse_timeout_ms("--startup-timeout-ms", &v)?;
@@ -202,6 +206,8 @@ struct Rig<'a> {
     subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Transport, Command, ()>,
     /// The handshake's ports: every controller description is answered, also during the run.
     descriptions: endpoint::Descriptions,
+    /// `--record`: every message published and received, in iceoryx2's record format.
+    recording: core::cell::RefCell<Option<Recording>>,
     system: SystemId,
     /// `ipc::dt_ns` of the run's dt: every `sim_time_ns` is k times it.
     dt_ns: u64,
@@ -210,12 +216,22 @@ struct Rig<'a> {
 
 impl Rig<'_> {
     fn publish(&self, msg: PlantState) -> Result<(), String> {
-        endpoint::publish(&self.publisher, msg).map_err(|e| e.to_string())
+        endpoint::publish(&self.publisher, msg).map_err(|e| e.to_string())?;
+        self.record(|r| r.state(&msg))
+    }
+    /// Writes to the recording, if there is one.
+    fn record(&self, f: impl FnOnce(&mut Recording) -> Result<(), String>) -> Result<(), String> {
+        match self.recording.borrow_mut().as_mut() {
+            Some(r) => f(r),
+            None => Ok(()),
+        }
     }
     /// Answers the controller's descriptions (a realtime controller started again sends a new
     /// one); a mismatch ends the run, after the controller has had the answer.
     fn answer_descriptions(&self) -> Result<usize, String> {
-        self.descriptions.answer().inspect_err(|_| self.linger())
+        self.descriptions
+            .answer_with(&mut |d| self.record(|r| r.description(d)))
+            .inspect_err(|_| self.linger())
     }
 
     /// After a failed handshake: keeps the ports (and the answer in them) until the controller
@@ -242,6 +258,7 @@ impl Rig<'_> {
                 return Ok(None);
             };
             let c = *s;
+            self.record(|r| r.command(&c))?;
             match ipc::check_command(&c, self.system, self.dt_ns) {
                 Ok(()) if c.kind == CommandKind::Hold as u32 => log.holds += 1,
                 Ok(()) => return Ok(Some(c)),
@@ -262,6 +279,10 @@ fn run<D: Dynamics>(
     let mine = ipc::RunDescription::of(cfg, args.mode, ipc::Role::Plant)?;
     let descriptions = endpoint::Descriptions::open(node, &args.run_id, mine)?;
     let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
+    let recording = match &args.record {
+        Some(dir) => Some(Recording::create(dir, record::services(node, &args.run_id)?)?),
+        None => None,
+    };
     let rig = Rig {
         node,
         cfg: icfg,
@@ -274,6 +295,7 @@ fn run<D: Dynamics>(
             .create()
             .map_err(|e| format!("command subscriber: {e:?}"))?,
         descriptions,
+        recording: core::cell::RefCell::new(recording),
         system,
         dt_ns: ipc::dt_ns(cfg.dt),
         controller_name: format!("controller-{}", args.run_id),
@@ -613,6 +635,9 @@ fn main() -> ExitCode {
         }
         if let Some(path) = &args.report {
             zonoreach_shared::report::check_writable(path)?;
+        }
+        if let Some(dir) = &args.record {
+            zonoreach_shared::record::check_new_dir(dir)?;
         }
         if args.mode == Mode::Realtime {
             cfg.check_realtime_timeout(args.timeout.as_millis() as u64)?;

@@ -57,8 +57,9 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 2000,
           value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
     timeout_ms: u64,
-    /// How long either process waits to hear from its peer (ms): the plant for a subscriber
-    /// and, in lockstep, its first command; the controller for the first state.
+    /// How long either process waits to hear from its peer (ms): the plant for the controller's
+    /// description, then in lockstep for its first command; the controller for the plant's
+    /// description.
     #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS,
           value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
     startup_timeout_ms: u64,
@@ -90,6 +91,11 @@ pub struct RunArgs {
     /// Realtime: the safe command (within the input box).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     safe_u: f64,
+    /// Record every message of the run (states, commands, both run descriptions) into this new
+    /// directory, in iceoryx2's record format, from the plant's side (`zonoreach replay`
+    /// replays it against a controller).
+    #[arg(long)]
+    record: Option<PathBuf>,
 }
 
 fn sibling(name: &str) -> Result<PathBuf, Box<dyn Error>> {
@@ -300,6 +306,9 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if args.max_missed == 0 {
         return Err("--max-missed must be at least 1".into());
     }
+    if let Some(d) = &args.record {
+        zonoreach_shared::record::check_new_dir(d)?;
+    }
     let dir = args
         .out
         .clone()
@@ -384,6 +393,11 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             args.safe_u.to_string(),
         ]
         .into_iter()
+        .chain(
+            args.record
+                .iter()
+                .flat_map(|d| ["--record".to_string(), d.display().to_string()]),
+        )
         .chain(plant_rt.to_args())
         .collect::<Vec<_>>(),
     ) {
