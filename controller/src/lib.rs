@@ -1,7 +1,7 @@
 //! The ZonoReach controller around the real-time algorithm of `zonoreach_core`: the one closed
 //! loop ([`closed_loop`]), the policies it runs ([`harness`]: ZonoReach and the [`baseline`]s),
 //! plans off the control path ([`planner`]), the controller process's iceoryx2 port ([`node`])
-//! and allocator ([`alloc`]), the typed reports ([`report`]), the in-process experiments
+//! and allocator ([`alloc`]), the typed reports ([`report`]), replays of recorded runs ([`replay`]), the in-process experiments
 //! ([`experiment`]), plots, the `.npy` writer and the latency tool.
 
 pub mod alloc;
@@ -14,6 +14,7 @@ pub mod node;
 pub mod npy;
 pub mod planner;
 pub mod plot;
+pub mod replay;
 pub mod report;
 
 #[cfg(test)]

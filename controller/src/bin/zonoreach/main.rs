@@ -5,12 +5,14 @@
 //! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
 //! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
 //! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
+//! zonoreach replay SCENARIO DIR this build's controller against a recording of a run
 //! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
 //! ```
 
 mod brt;
 mod compare;
 mod latency;
+mod replay;
 mod run;
 mod simulate;
 
@@ -44,6 +46,9 @@ enum Command {
     /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
     /// compare.json, compare.svg).
     Compare(compare::CompareArgs),
+    /// Replay a recording (`run --record DIR`) against this build's controller and compare its
+    /// commands with the recorded ones: "identical over N steps" or the first divergence.
+    Replay(replay::ReplayArgs),
     /// Measure the two-process round-trip latency of a transport (ping-pong, fixed-bucket
     /// histogram): p50, p90, p99, p99.9, max.
     Latency(latency::LatencyArgs),
@@ -62,6 +67,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Latency(args) => latency::run(args),
         Command::LatencyEcho(args) => latency::echo(args),
     };
