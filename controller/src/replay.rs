@@ -108,7 +108,10 @@ impl ReplayReport {
             d.seq,
             d.x,
             show(&d.recorded, "nothing (the recording ends here)"),
-            show(&d.replayed, "nothing (the replayed controller ended the run)")
+            show(
+                &d.replayed,
+                "nothing (the replayed controller ended the run)"
+            )
         )
     }
 }
@@ -122,9 +125,11 @@ impl ReplayReport {
 /// no controller description.
 pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, String> {
     let Some(recorded) = rec.controller_descriptions.first().map(|t| t.msg) else {
-        return Err("the recording has no controller description (controller-description.iox2 \
+        return Err(
+            "the recording has no controller description (controller-description.iox2 \
                     is empty): the run never got past its handshake"
-            .into());
+                .into(),
+        );
     };
     let mode = if recorded.mode == Mode::Realtime.code() {
         Mode::Realtime
@@ -176,7 +181,9 @@ fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String
     }
     if let Some(last) = rec.states.last()
         && last.msg.flags & PlantState::FLAG_END != 0
-        && answers.last().is_none_or(|c| c.header.seq < last.msg.header.seq)
+        && answers
+            .last()
+            .is_none_or(|c| c.header.seq < last.msg.header.seq)
     {
         states.push(last.msg);
     }

@@ -17,10 +17,10 @@
 
 use crate::ipc::{Command, Header, MAX_STATE_DIM, PlantState, RunDescription};
 use core::time::Duration;
+use iceoryx2::prelude::SemanticString;
 use iceoryx2_userland_record_and_replay::prelude::{
     DataRepresentation, FilePath, RawRecord, RecorderBuilder, ReplayerOpener, ServiceTypes,
 };
-use iceoryx2::prelude::SemanticString;
 use iceoryx2_userland_record_and_replay::recorder::Recorder;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -68,7 +68,10 @@ impl Stream {
     #[must_use]
     pub fn payload(self) -> (&'static str, usize) {
         match self {
-            Self::State => ("zonoreach.PlantState.v1", core::mem::size_of::<PlantState>()),
+            Self::State => (
+                "zonoreach.PlantState.v1",
+                core::mem::size_of::<PlantState>(),
+            ),
             Self::Command => ("zonoreach.Command.v1", core::mem::size_of::<Command>()),
             Self::PlantDescription | Self::ControllerDescription => (
                 "zonoreach.RunDescription.v2",
@@ -239,6 +242,103 @@ pub fn services(
         of::<RunDescription>(node, &plant)?,
         of::<RunDescription>(node, &controller)?,
     ])
+}
+
+/// What a recorder ([`record_run`]) wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RecordSummary {
+    /// Records per stream, in the order of [`Stream::ALL`].
+    pub records: [u64; 4],
+    /// States it never received (gaps in their sequence numbers: its queue of two overflowed),
+    /// so the recording is incomplete; 0 for a complete one.
+    pub states_missed: u64,
+}
+
+/// The recorder's poll interval: well under a lockstep round trip, so that its queue of two
+/// per service never overflows.
+pub const RECORDER_POLL: Duration = Duration::from_micros(50);
+
+/// Records run `run_id` into the new directory `dir` as a subscriber of its own (node
+/// `recorder-<run_id>`, apart from the plant and the controller): calls `ready` once it is
+/// subscribed to all four services, then records every message it receives, polling every
+/// [`RECORDER_POLL`], until a termination request (SIGINT, SIGTERM, SIGHUP) or until the run's
+/// plant and controller have both left after the run started. Used by `controller --record`,
+/// which runs it in a child process so that nothing of it is on the controller's path.
+///
+/// # Errors
+/// A message naming the directory, file or service.
+pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<RecordSummary, String> {
+    use crate::ipc::endpoint;
+    check_new_dir(dir)?;
+    let cfg = endpoint::config(run_id)?;
+    let node = endpoint::node(&format!("recorder-{run_id}"), &cfg)?;
+    let mut recording = Recording::create(dir, services(&node, run_id)?)?;
+    let (state, command) = crate::ipc::service_names(run_id)?;
+    let (plant, controller) = crate::ipc::description_service_names(run_id)?;
+    let sub = |e: iceoryx2::port::subscriber::SubscriberCreateError| {
+        format!("the recorder cannot subscribe: {e:?}")
+    };
+    let states = endpoint::open_service::<PlantState>(&node, &state)?
+        .subscriber_builder()
+        .create()
+        .map_err(sub)?;
+    let commands = endpoint::open_service::<Command>(&node, &command)?
+        .subscriber_builder()
+        .create()
+        .map_err(sub)?;
+    let plant_desc = endpoint::open_service::<RunDescription>(&node, &plant)?
+        .subscriber_builder()
+        .create()
+        .map_err(sub)?;
+    let controller_desc = endpoint::open_service::<RunDescription>(&node, &controller)?
+        .subscriber_builder()
+        .create()
+        .map_err(sub)?;
+    ready();
+    let recv = |e: iceoryx2::port::ReceiveError| format!("the recorder cannot receive: {e:?}");
+    let mut last_seq: Option<u64> = None;
+    let mut missed = 0;
+    let mut started = false;
+    let mut next_check = Instant::now();
+    loop {
+        let terminated = endpoint::wait(&node, RECORDER_POLL).is_err();
+        while let Some(d) = plant_desc.receive().map_err(recv)? {
+            recording.description(&d)?;
+        }
+        while let Some(d) = controller_desc.receive().map_err(recv)? {
+            recording.description(&d)?;
+            started = true;
+        }
+        while let Some(s) = states.receive().map_err(recv)? {
+            let seq = s.header.seq;
+            if let Some(l) = last_seq
+                && seq > l + 1
+            {
+                missed += seq - l - 1;
+            }
+            last_seq = Some(last_seq.map_or(seq, |l| l.max(seq)));
+            recording.state(&s)?;
+        }
+        while let Some(c) = commands.receive().map_err(recv)? {
+            recording.command(&c)?;
+        }
+        if terminated {
+            break;
+        }
+        if started && Instant::now() > next_check {
+            next_check = Instant::now() + Duration::from_millis(50);
+            let gone = |role: &str| {
+                endpoint::peer(&cfg, &format!("{role}-{run_id}")) != Ok(endpoint::Peer::Alive)
+            };
+            if gone("plant") && gone("controller") {
+                break;
+            }
+        }
+    }
+    Ok(RecordSummary {
+        records: recording.records(),
+        states_missed: missed,
+    })
 }
 
 fn header_bytes(h: &Header, out: &mut Vec<u8>) {
@@ -464,7 +564,8 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
     let payload = &header[payload_at..];
     let want_name = format!("type_name = \"{type_name}\"");
     let want_size = format!("size = {size}");
-    if !payload.lines().take(5).any(|l| l == want_name) || !payload.lines().take(5).any(|l| l == want_size)
+    if !payload.lines().take(5).any(|l| l == want_name)
+        || !payload.lines().take(5).any(|l| l == want_size)
     {
         return Err(err(
             payload_at,
@@ -502,7 +603,10 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
                 return Err(err(
                     pos,
                     Some(record),
-                    format!("expected a line starting '{prefix}', found '{}'", short(line)),
+                    format!(
+                        "expected a line starting '{prefix}', found '{}'",
+                        short(line)
+                    ),
                 ));
             };
             if i == 0 {
@@ -561,7 +665,10 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
 
 fn short(s: &str) -> String {
     if s.len() > 40 {
-        format!("{}...", &s[..s.char_indices().nth(40).map_or(s.len(), |(i, _)| i)])
+        format!(
+            "{}...",
+            &s[..s.char_indices().nth(40).map_or(s.len(), |(i, _)| i)]
+        )
     } else {
         s.to_string()
     }
@@ -581,7 +688,8 @@ fn read_stream<T>(
         record: None,
         what,
     };
-    let text = std::fs::read_to_string(&file).map_err(|e| fail(0, format!("cannot read it: {e}")))?;
+    let text =
+        std::fs::read_to_string(&file).map_err(|e| fail(0, format!("cannot read it: {e}")))?;
     let n = check_layout(&file, &text, stream)?;
     let fp = FilePath::new(file.to_string_lossy().as_bytes())
         .map_err(|e| fail(0, format!("not a path iceoryx2 takes: {e:?}")))?;
@@ -590,10 +698,12 @@ fn read_stream<T>(
         .open()
         .map_err(|e| fail(0, format!("iceoryx2 cannot open it: {e:?}")))?;
     let mut out = Vec::with_capacity(n as usize);
-    while let Some(r) = replayer
-        .next_record()
-        .map_err(|e| fail(0, format!("iceoryx2 cannot read record {}: {e:?}", out.len())))?
-    {
+    while let Some(r) = replayer.next_record().map_err(|e| {
+        fail(
+            0,
+            format!("iceoryx2 cannot read record {}: {e:?}", out.len()),
+        )
+    })? {
         let Some(msg) = parse(&r.payload) else {
             return Err(RecordError {
                 file: file.clone(),
@@ -610,7 +720,10 @@ fn read_stream<T>(
     if out.len() as u64 != n {
         return Err(fail(
             0,
-            format!("iceoryx2 read {} records of the {n} the file holds", out.len()),
+            format!(
+                "iceoryx2 read {} records of the {n} the file holds",
+                out.len()
+            ),
         ));
     }
     Ok(out)
@@ -665,8 +778,8 @@ mod tests {
         assert_eq!(&b[32..], &(-0.25f64).to_le_bytes());
         assert_eq!(parse_command(&b), Some(c));
         let cfg = crate::scenario::ScenarioConfig::load("pendulum", None, &[]).unwrap();
-        let d = RunDescription::of(&cfg, crate::ipc::Mode::Realtime, crate::ipc::Role::Plant)
-            .unwrap();
+        let d =
+            RunDescription::of(&cfg, crate::ipc::Mode::Realtime, crate::ipc::Role::Plant).unwrap();
         let b = description_bytes(&d);
         assert_eq!(b.len(), 144);
         assert_eq!(&b[48..56], &d.dt.to_le_bytes(), "dt at offset 48");

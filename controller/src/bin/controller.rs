@@ -8,7 +8,13 @@
 //!            [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
 //!            [--policy NAME] [--cpu N]
 //!            [--rt-priority P] [--lock-memory] [--planner-cpu N] [--planner-rt-priority P]
+//!            [--record DIR]
 //! ```
+//!
+//! `--record DIR` records the run (both message streams and both run descriptions, in
+//! iceoryx2's record format) from a recorder of its own: this binary started again as a child
+//! process (`controller --recorder RUN_ID DIR`, a third subscriber with its own node), so that
+//! nothing of the recording runs on the controller's threads or allocates in its process.
 
 use core::time::Duration;
 use iceoryx2::prelude::*;
@@ -40,12 +46,13 @@ struct Args {
     rt: zonoreach_shared::rt::RtOptions,
     planner_rt: zonoreach_shared::rt::RtOptions,
     policy: PolicyChoice,
+    record: Option<std::path::PathBuf>,
 }
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
                      [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
-                     [--planner-cpu N] [--planner-rt-priority P]";
+                     [--planner-cpu N] [--planner-rt-priority P] [--record DIR]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -61,6 +68,7 @@ fn parse_args() -> Result<Args, String> {
         rt: zonoreach_shared::rt::RtOptions::default(),
         planner_rt: zonoreach_shared::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
+        record: None,
     };
     let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
@@ -75,6 +83,7 @@ fn parse_args() -> Result<Args, String> {
         match arg.as_str() {
             "--run-id" => a.run_id = val("--run-id")?,
             "--report" => a.report = val("--report")?,
+            "--record" => a.record = Some(val("--record")?.into()),
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--timeout-ms" => {
@@ -149,9 +158,113 @@ fn serve<V: Vector>(
     node::run(policy, &mut port, cfg, alloc).map_err(|e| e.message(&args.scenario, &args.run_id))
 }
 
+/// The recorder child of `--record`: started, and waited for until it is subscribed.
+struct RecorderChild(std::process::Child);
+
+impl RecorderChild {
+    /// Starts `controller --recorder RUN_ID DIR` and waits (at most 10 s) for its "ready".
+    fn start(run_id: &str, dir: &std::path::Path) -> Result<Self, String> {
+        use std::io::BufRead;
+        let exe = std::env::current_exe()
+            .map_err(|e| format!("--record: cannot find this binary to start the recorder: {e}"))?;
+        let mut child = std::process::Command::new(exe)
+            .arg("--recorder")
+            .arg(run_id)
+            .arg(dir)
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("--record: cannot start the recorder: {e}"))?;
+        let Some(out) = child.stdout.take() else {
+            return Err("--record: the recorder has no stdout".into());
+        };
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            let _ = std::io::BufReader::new(out).read_line(&mut line);
+            let _ = tx.send(line);
+        });
+        match rx.recv_timeout(Duration::from_secs(10)) {
+            Ok(l) if l.trim() == "ready" => Ok(Self(child)),
+            _ => {
+                let _ = child.kill();
+                let status = child.wait();
+                Err(format!(
+                    "--record: the recorder did not start ({status:?}; its error is above)"
+                ))
+            }
+        }
+    }
+
+    /// Ends the recording (SIGTERM: it drains what is queued and closes its files) and waits.
+    fn stop(mut self) -> Result<(), String> {
+        zonoreach_shared::rt::signal(self.0.id(), libc::SIGTERM);
+        let status = self
+            .0
+            .wait()
+            .map_err(|e| format!("--record: cannot wait for the recorder: {e}"))?;
+        if status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "--record: the recorder failed ({status}); its error is above"
+            ))
+        }
+    }
+}
+
+/// `controller --recorder RUN_ID DIR`: the recorder child of `--record`.
+fn recorder_main(run_id: &str, dir: &std::path::Path) -> ExitCode {
+    use std::io::Write;
+    let _ = zonoreach_shared::rt::die_with_parent();
+    let r = zonoreach_shared::record::record_run(run_id, dir, || {
+        println!("ready");
+        let _ = std::io::stdout().flush();
+    });
+    let cfg = endpoint::config(run_id);
+    if let Ok(cfg) = &cfg {
+        endpoint::release_domain(cfg);
+    }
+    match r {
+        Ok(s) => {
+            eprintln!(
+                "controller: recorded {} states, {} commands and {} + {} run descriptions into {}{}",
+                s.records[0],
+                s.records[1],
+                s.records[2],
+                s.records[3],
+                dir.display(),
+                if s.states_missed > 0 {
+                    format!(
+                        "; INCOMPLETE: the recorder missed {} states (its queue overflowed)",
+                        s.states_missed
+                    )
+                } else {
+                    String::new()
+                }
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("controller --recorder: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
+    let argv: Vec<String> = std::env::args().collect();
+    if argv.get(1).map(String::as_str) == Some("--recorder") {
+        return match (argv.get(2), argv.get(3)) {
+            (Some(id), Some(dir)) => recorder_main(id, std::path::Path::new(dir)),
+            _ => {
+                eprintln!("usage: controller --recorder RUN_ID DIR");
+                ExitCode::from(2)
+            }
+        };
+    }
     // Dies with the launcher (its SIGTERM ends the run; see below for the report).
     let parent = zonoreach_shared::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
@@ -169,7 +282,15 @@ fn main() -> ExitCode {
         }
         args.rt.check()?;
         args.planner_rt.check()?;
+        if let Some(dir) = &args.record {
+            zonoreach_shared::record::check_new_dir(dir)?;
+        }
         let (icfg, node) = endpoint::open("controller", &args.run_id)?;
+        // The recorder subscribes before this side's ports exist, so it sees the handshake.
+        let recorder = match &args.record {
+            Some(dir) => Some(RecorderChild::start(&args.run_id, dir)?),
+            None => None,
+        };
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply()?;
         // The policy is built (all its buffers allocated, the planning thread started) before
@@ -189,8 +310,10 @@ fn main() -> ExitCode {
         // Drop the ports (inside serve) and the node, then leave nothing of the run behind if
         // this was its last process.
         drop(node);
+        let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
         endpoint::release_domain(&icfg);
         let report = report?;
+        recorded?;
         if node::interrupted(&report) && zonoreach_shared::rt::parent_gone(parent) {
             // The launcher died: nobody will read the report, which would be left behind.
             return Err("the parent process (the launcher) died; the run ended, no report".into());

@@ -33,10 +33,10 @@ use zonoreach_plant_sim::Plant;
 use zonoreach_shared::ipc::{
     self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
 };
+use zonoreach_shared::record::{self, Recording};
 use zonoreach_shared::report::{
     PlantFigures, PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
-use zonoreach_shared::record::{self, Recording};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 use zonoreach_shared::with_model;
@@ -280,7 +280,10 @@ fn run<D: Dynamics>(
     let descriptions = endpoint::Descriptions::open(node, &args.run_id, mine)?;
     let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
     let recording = match &args.record {
-        Some(dir) => Some(Recording::create(dir, record::services(node, &args.run_id)?)?),
+        Some(dir) => Some(Recording::create(
+            dir,
+            record::services(node, &args.run_id)?,
+        )?),
         None => None,
     };
     let rig = Rig {
