@@ -217,6 +217,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         let (state_svc, command_svc) = endpoint::services(node, run_id)?;
         let subscriber = state_svc
             .subscriber_builder()
+            .buffer_size(endpoint::PEER_QUEUE)
             .create()
             .map_err(|e| format!("cannot create the state subscriber: {e:?}"))?;
         let publisher = command_svc

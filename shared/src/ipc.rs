@@ -904,10 +904,20 @@ pub mod endpoint {
         pub max_nodes: usize,
     }
 
-    /// The contract's service settings (iceoryx2 0.10's defaults, written out).
+    /// The queue of the controller's and the plant's subscribers: two samples, the oldest
+    /// dropped when full, so a receiver that drains it gets the newest (realtime).
+    pub const PEER_QUEUE: usize = 2;
+
+    /// The queue of a recorder's subscribers ([`SERVICE_SETTINGS`]'s largest): deep enough
+    /// that a recorder descheduled for a few milliseconds loses nothing of a lockstep run.
+    pub const RECORDER_QUEUE: usize = 64;
+
+    /// The contract's service settings. Contract version 1 used iceoryx2 0.10's defaults;
+    /// version 2 raises the subscribers' largest queue to [`RECORDER_QUEUE`] for recorders,
+    /// and the peers ask for [`PEER_QUEUE`].
     pub const SERVICE_SETTINGS: ServiceSettings = ServiceSettings {
         history_size: 0,
-        subscriber_max_buffer_size: 2,
+        subscriber_max_buffer_size: RECORDER_QUEUE,
         safe_overflow: true,
         subscriber_max_borrowed_samples: 2,
         max_publishers: 2,
@@ -955,15 +965,62 @@ pub mod endpoint {
             .max_subscribers(c.max_subscribers)
             .max_nodes(c.max_nodes)
             .open_or_create()
-            .map_err(|e| {
-                format!(
-                    "cannot open service {name}: {e:?}; if it exists with another message type, \
-                     the peer speaks another contract version (this is zonoreach.*.v{})",
-                    super::CONTRACT_VERSION
-                )
-            })?;
+            .map_err(|e| format!("cannot open service {name}: {e:?}{}", open_hint(&e)))?;
         check_service(name, service.static_config())?;
         Ok(service)
+    }
+
+    /// What an open failure of a contract service means, for its message.
+    fn open_hint(
+        e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
+    ) -> String {
+        use iceoryx2::service::builder::publish_subscribe::{
+            PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
+        };
+        let E::PublishSubscribeOpenError(o) = e else {
+            return String::new();
+        };
+        let smaller = |setting: &str, ours: String| {
+            format!(
+                "; it exists with another {setting} than the contract's {ours} (a peer of \
+                 contract version 1, or one that does not set the settings of \
+                 IPC-CONTRACT.md, \"Services\"): stop it, remove the run's files and start \
+                 again"
+            )
+        };
+        let c = SERVICE_SETTINGS;
+        match o {
+            O::IncompatibleTypes => format!(
+                "; it exists with another message type or layout: the peer speaks another \
+                 contract version (this is version {}) or registered another type name, size \
+                 or alignment",
+                super::CONTRACT_VERSION
+            ),
+            O::DoesNotSupportRequestedMinBufferSize => smaller(
+                "subscriber_max_buffer_size",
+                c.subscriber_max_buffer_size.to_string(),
+            ),
+            O::DoesNotSupportRequestedMinHistorySize => {
+                smaller("history_size", c.history_size.to_string())
+            }
+            O::DoesNotSupportRequestedMinSubscriberBorrowedSamples => smaller(
+                "subscriber_max_borrowed_samples",
+                c.subscriber_max_borrowed_samples.to_string(),
+            ),
+            O::DoesNotSupportRequestedAmountOfPublishers => {
+                smaller("max_publishers", c.max_publishers.to_string())
+            }
+            O::DoesNotSupportRequestedAmountOfSubscribers => {
+                smaller("max_subscribers", c.max_subscribers.to_string())
+            }
+            O::DoesNotSupportRequestedAmountOfNodes => {
+                smaller("max_nodes", c.max_nodes.to_string())
+            }
+            O::IncompatibleOverflowBehavior => {
+                smaller("enable_safe_overflow", c.safe_overflow.to_string())
+            }
+            _ => String::new(),
+        }
     }
 
     /// The settings and the payload layout of an opened service against the contract's.
@@ -1057,6 +1114,7 @@ pub mod endpoint {
                 .map_err(|e| format!("cannot create the run-description publisher: {e:?}"))?;
             let subscriber = peer
                 .subscriber_builder()
+                .buffer_size(PEER_QUEUE)
                 .create()
                 .map_err(|e| format!("cannot create the run-description subscriber: {e:?}"))?;
             Ok(Self {

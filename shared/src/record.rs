@@ -226,11 +226,11 @@ pub fn services(
         let svc = crate::ipc::endpoint::open_service::<T>(node, name)?;
         let m = svc.static_config().message_type_details();
         Ok((
-            svc.name().clone(),
+            *svc.name(),
             ServiceTypes {
-                payload: m.payload.clone(),
-                user_header: m.user_header.clone(),
-                system_header: m.header.clone(),
+                payload: m.payload,
+                user_header: m.user_header,
+                system_header: m.header,
             },
         ))
     }
@@ -249,13 +249,13 @@ pub fn services(
 pub struct RecordSummary {
     /// Records per stream, in the order of [`Stream::ALL`].
     pub records: [u64; 4],
-    /// States it never received (gaps in their sequence numbers: its queue of two overflowed),
+    /// States it never received (gaps in their sequence numbers: its queue overflowed),
     /// so the recording is incomplete; 0 for a complete one.
     pub states_missed: u64,
 }
 
-/// The recorder's poll interval: well under a lockstep round trip, so that its queue of two
-/// per service never overflows.
+/// The recorder's poll interval: its queue of [`crate::ipc::endpoint::RECORDER_QUEUE`] per
+/// service holds several milliseconds of a lockstep run.
 pub const RECORDER_POLL: Duration = Duration::from_micros(50);
 
 /// Records run `run_id` into the new directory `dir` as a subscriber of its own (node
@@ -280,18 +280,22 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
     };
     let states = endpoint::open_service::<PlantState>(&node, &state)?
         .subscriber_builder()
+        .buffer_size(endpoint::RECORDER_QUEUE)
         .create()
         .map_err(sub)?;
     let commands = endpoint::open_service::<Command>(&node, &command)?
         .subscriber_builder()
+        .buffer_size(endpoint::RECORDER_QUEUE)
         .create()
         .map_err(sub)?;
     let plant_desc = endpoint::open_service::<RunDescription>(&node, &plant)?
         .subscriber_builder()
+        .buffer_size(endpoint::RECORDER_QUEUE)
         .create()
         .map_err(sub)?;
     let controller_desc = endpoint::open_service::<RunDescription>(&node, &controller)?
         .subscriber_builder()
+        .buffer_size(endpoint::RECORDER_QUEUE)
         .create()
         .map_err(sub)?;
     ready();
@@ -584,6 +588,7 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
         ("payload:  ", size),
     ];
     let mut record = 0u64;
+    let mut last_time = 0u64;
     while pos < text.len() {
         for (i, (prefix, bytes)) in fields.iter().enumerate() {
             let rest = &text[pos..];
@@ -610,13 +615,25 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
                 ));
             };
             if i == 0 {
-                if value.is_empty() || !value.bytes().all(|b| b.is_ascii_digit()) {
+                let Some(t) = value
+                    .parse::<u64>()
+                    .ok()
+                    .filter(|_| value.bytes().all(|b| b.is_ascii_digit()))
+                else {
                     return Err(err(
                         pos,
                         Some(record),
                         format!("the time '{}' is not a whole number of ms", short(value)),
                     ));
+                };
+                if t < last_time {
+                    return Err(err(
+                        pos,
+                        Some(record),
+                        format!("the time {t} ms is before the previous record's {last_time} ms"),
+                    ));
                 }
+                last_time = t;
             } else {
                 let tokens: Vec<&str> = value.split_whitespace().collect();
                 if tokens.len() != *bytes

@@ -65,6 +65,7 @@ fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
     let foreign = node
         .service_builder(&name)
         .publish_subscribe::<PlantState>()
+        .subscriber_max_buffer_size(endpoint::SERVICE_SETTINGS.subscriber_max_buffer_size)
         .max_publishers(3)
         .create()
         .unwrap();
@@ -75,7 +76,21 @@ fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
         err.contains("max_publishers = 3") && err.contains("is 2"),
         "{err}"
     );
-    drop((foreign, node));
+    drop(foreign);
+    // A service of contract version 1's settings (iceoryx2's defaults: subscriber queues of at
+    // most 2) cannot give a recorder its queue: iceoryx2 refuses to open it, and the message
+    // says what to do.
+    let v1 = node
+        .service_builder(&name)
+        .publish_subscribe::<PlantState>()
+        .create()
+        .unwrap();
+    let Err(err) = endpoint::services(&node, &run) else {
+        panic!("a service with queues of 2 was accepted");
+    };
+    println!("{err}");
+    assert!(err.contains("subscriber_max_buffer_size"), "{err}");
+    drop((v1, node));
     assert!(
         endpoint::release_domain(&cfg),
         "{:?}",

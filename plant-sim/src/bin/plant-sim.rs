@@ -295,6 +295,7 @@ fn run<D: Dynamics>(
             .map_err(|e| format!("state publisher: {e:?}"))?,
         subscriber: command_svc
             .subscriber_builder()
+            .buffer_size(endpoint::PEER_QUEUE)
             .create()
             .map_err(|e| format!("command subscriber: {e:?}"))?,
         descriptions,

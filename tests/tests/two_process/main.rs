@@ -5,7 +5,8 @@
 //!
 //! One test binary, by theme: [`matches_simulate`] (lockstep runs are `simulate` bit for bit),
 //! [`faults`] (dead peers, signals, rogue messages, bad input), [`realtime`] (wall-clock pacing,
-//! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle).
+//! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle),
+//! [`record_replay`] (recordings and their replay).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
@@ -132,3 +133,4 @@ mod allocations;
 mod faults;
 mod matches_simulate;
 mod realtime;
+mod record_replay;
