@@ -63,11 +63,18 @@ MAX_STATE_ABS = 1e6
 MAX_PARAMETER = 1e6
 MAX_RATE_DT = 1.0
 
+# The queue this plant's subscribers ask for (ipc::endpoint::PEER_QUEUE), and the largest queue
+# of a subscriber, which contract version 2 raised for recorders (ipc::endpoint::RECORDER_QUEUE;
+# contract version 1 used iceoryx2's default, 2).
+PEER_QUEUE = 2
+RECORDER_QUEUE = 64
+
 # The settings of every service of the contract (ipc::endpoint::SERVICE_SETTINGS), in the order
-# in which they are compared after opening.
+# in which they are compared after opening (contract version 2; version 1's
+# subscriber_max_buffer_size is 2).
 SERVICE_SETTINGS = (
     ("history_size", 0),
-    ("subscriber_max_buffer_size", 2),
+    ("subscriber_max_buffer_size", RECORDER_QUEUE),
     ("safe_overflow", True),
     ("subscriber_max_borrowed_samples", 2),
     ("max_publishers", 2),
@@ -973,13 +980,18 @@ class Rig:
             )
         try:
             self.state_pub = self._port(self.services["state"].publisher_builder().create())
-            self.command_sub = self._port(self.services["command"].subscriber_builder().create())
+            self.command_sub = self._port(
+                self.services["command"].subscriber_builder().buffer_size(PEER_QUEUE).create()
+            )
             if self.args.contract >= 2:
                 self.plant_desc_pub = self._port(
                     self.services["plant-description"].publisher_builder().create()
                 )
                 self.controller_desc_sub = self._port(
-                    self.services["controller-description"].subscriber_builder().create()
+                    self.services["controller-description"]
+                    .subscriber_builder()
+                    .buffer_size(PEER_QUEUE)
+                    .create()
                 )
         except Exception as e:  # noqa: BLE001
             raise PlantError(f"cannot create an iceoryx2 port: {e!r}") from None
@@ -994,7 +1006,11 @@ class Rig:
             sn = iox2.ServiceName.new(name)
         except Exception as e:  # noqa: BLE001
             raise PlantError(f"service name {name}: {e}") from None
-        s = dict(SERVICE_SETTINGS)
+        settings = [
+            (f, 2 if f == "subscriber_max_buffer_size" and self.args.contract == 1 else v)
+            for f, v in SERVICE_SETTINGS
+        ]
+        s = dict(settings)
         try:
             svc = (
                 self.node.service_builder(sn)
@@ -1025,7 +1041,7 @@ class Rig:
             "max_subscribers": sc.max_subscribers,
             "max_nodes": sc.max_nodes,
         }
-        for field, want in SERVICE_SETTINGS:
+        for field, want in settings:
             if got[field] != want:
                 g = str(got[field]).lower() if isinstance(want, bool) else got[field]
                 w = str(want).lower() if isinstance(want, bool) else want
@@ -1280,15 +1296,17 @@ class Run:
                 self.say("run descriptions agree; the run starts")
                 return
             now = time.monotonic_ns()
-            if self.rig.subscribers("state") > 0 and self.rig.publishers(
+            # A command publisher without a description publisher (a version-2 controller makes
+            # its description publisher first; a recorder only subscribes): version 1.
+            if self.rig.publishers("command") > 0 and self.rig.publishers(
                 "controller-description"
             ) == 0:
                 if v1_since is None:
                     v1_since = now
                 elif now - v1_since >= 500 * MS:
                     raise PlantError(
-                        f"the controller speaks contract version 1: it subscribed to "
-                        f"{base}/state but has published no run description on "
+                        f"the controller speaks contract version 1: it publishes on "
+                        f"{base}/command but has published no run description on "
                         f"{base}/controller-description for 500 ms; this plant speaks "
                         "contract version 2, and a version 2 controller is needed (or run "
                         "this plant with --contract 1)"

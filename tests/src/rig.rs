@@ -57,7 +57,16 @@ impl Proc {
     /// If it cannot start.
     #[must_use]
     pub fn start(name: &str, args: &[&str]) -> Self {
-        let child = Command::new(bin(name))
+        Self::start_program(&bin(name), args)
+    }
+
+    /// Starts `program` with `args`, stdout discarded, stderr captured.
+    ///
+    /// # Panics
+    /// If it cannot start.
+    #[must_use]
+    pub fn start_program(program: &Path, args: &[&str]) -> Self {
+        let child = Command::new(program)
             .args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())

@@ -6,7 +6,8 @@
 //! One test binary, by theme: [`matches_simulate`] (lockstep runs are `simulate` bit for bit),
 //! [`faults`] (dead peers, signals, rogue messages, bad input), [`realtime`] (wall-clock pacing,
 //! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle),
-//! [`record_replay`] (recordings and their replay).
+//! [`record_replay`] (recordings and their replay), [`python_plant`] (a plant in Python
+//! against the Rust controller).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
@@ -132,5 +133,6 @@ fn find_pid(name: &str, run: &str) -> Option<u32> {
 mod allocations;
 mod faults;
 mod matches_simulate;
+mod python_plant;
 mod realtime;
 mod record_replay;
