@@ -3,7 +3,9 @@
 //! [`ControllerReport`]. The binary (`bin/controller.rs`) parses arguments, builds the policy
 //! and opens the node; everything else is here.
 //!
-//! The port's receive is where waiting happens: timed polls of `node.wait(10 µs)` between
+//! The port's first receive does the handshake (contract v2, [`IpcPlant`]'s `handshake`): this
+//! side's run description published every 50 ms until the plant's arrives, then judged. The
+//! port's receive is where waiting happens: timed polls of `node.wait(10 µs)` between
 //! receives (a termination request ends the wait), a liveness check of the plant's node after
 //! 50 ms of silence and every 50 ms after, and the run's timeout. Rejected states are counted and
 //! answered with `Hold`. Its errors are small `Copy` values ([`PortError`]), formatted once, at

@@ -6,8 +6,13 @@
 //! plant-sim <scenario> --run-id ID [--mode lockstep|realtime] [--config FILE]
 //!           [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
 //!           [--max-missed 10] [--safe-u 0]
-//!           [--report FILE]
+//!           [--report FILE] [--record DIR]
 //! ```
+//!
+//! First the handshake (contract v2): it waits, bounded by `--startup-timeout-ms`, for the
+//! controller's run description on `zonoreach/<run-id>/controller-description`, answers it with
+//! its own and compares them; a difference ends the run naming the field and both values. It
+//! answers every later description too (a realtime controller started again).
 //!
 //! - `lockstep`: after publishing state k it waits (bounded by `--timeout-ms`; state 0 by
 //!   `--startup-timeout-ms` until the controller is heard from) for the command
@@ -23,6 +28,8 @@
 //!
 //! Either way it writes a JSON report (`--report`): what it applied, on-time / late / missed
 //! commands, safe-command periods and the round trip from state publish to command receipt.
+//! `--record DIR` records every state it publishes, every command it receives and both run
+//! descriptions into a new directory, in iceoryx2's record format (`zonoreach replay`).
 
 use core::time::Duration;
 use iceoryx2::prelude::*;
