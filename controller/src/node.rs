@@ -176,6 +176,9 @@ pub struct IpcPlant<'a, V> {
     descriptions: endpoint::Descriptions,
     /// Whether the handshake is done (it runs in the first receive).
     shaken: bool,
+    /// The newest version-2 state that arrived during the handshake: the plant publishes state
+    /// 0 right after its answer, so it may come in the same poll (the first receive takes it).
+    pending: Option<PlantState>,
     system: SystemId,
     mode: Mode,
     timeouts: ipc::Timeouts,
@@ -233,6 +236,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             publisher,
             descriptions,
             shaken: false,
+            pending: None,
             system: SystemId::of(cfg.system),
             mode,
             timeouts,
@@ -346,10 +350,11 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
 
     /// The handshake (shared/IPC-CONTRACT.md, "Handshake"), within the start-up wait: publishes
     /// this side's description at once and every 50 ms until the plant's arrives, then judges
-    /// it. States that arrive before are not answered: a version-1 plant's (its first state
-    /// comes without a description) ends the run by name, a version-2 plant's belongs to a run
-    /// under way that this controller joins (realtime). Returns false on a termination
-    /// request.
+    /// it. A state that arrives meanwhile is not answered yet: a version-1 plant's (its first
+    /// state comes without a description) ends the run by name; the newest version-2 one is
+    /// kept for the first receive (state 0 right after the plant's answer, or in realtime the
+    /// newest state of a run under way that this controller joins). Returns false on a
+    /// termination request.
     fn handshake(&mut self) -> Result<bool, PortError> {
         let start = Instant::now();
         let deadline = start + self.timeouts.startup;
@@ -374,6 +379,10 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
                         version: s.header.version,
                     });
                 }
+                // Kept, not answered yet: in realtime the first receive answers the newest
+                // state anyway; in lockstep this is state 0, published right after the
+                // plant's answer.
+                self.pending = Some(*s);
             }
             if now > next_check {
                 next_check = now + Duration::from_millis(50);
@@ -449,10 +458,17 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
         // found at once may have waited for any time (it does not).
         let mut polled_empty = false;
         loop {
-            // The next valid state (realtime: the newest one).
+            // The next valid state (realtime: the newest one); a state kept from the handshake
+            // first.
             let mut newest = None;
-            while let Some(s) = self.subscriber.receive().map_err(PortError::Receive)? {
-                let st = *s;
+            loop {
+                let st = match self.pending.take() {
+                    Some(p) => p,
+                    None => match self.subscriber.receive().map_err(PortError::Receive)? {
+                        Some(s) => *s,
+                        None => break,
+                    },
+                };
                 self.heard = true;
                 if self.last_state.is_some_and(|l| l.same_bytes(&st)) {
                     // The plant's retransmission of the state already answered (connection

@@ -12,11 +12,18 @@
 //! as `zonoreach simulate` makes them), so a run with `zonoreach.replan = "planner"` replays
 //! identically as long as no plan of the recorded run was late (a late plan is adopted at a
 //! later step, which only the recorded run's wall clock decided).
+//!
+//! The plant's side of a lockstep recording is replayed too ([`replay_plant`], unless
+//! `--controller-only`): the plant library re-simulates the run from x0 under the recorded
+//! commands, and every recorded state is compared with the re-simulated one by its bits
+//! ("record A == resim(A)"). A realtime recording's plant side is not: which command the plant
+//! applied in each period was decided by its clock.
 
 use crate::closed_loop::{Incoming, PlantPort, RunLog, control_loop};
 use crate::harness::Feedback;
 use serde::Serialize;
-use zonoreach_core::Vector;
+use zonoreach_core::{Dynamics, Vector};
+use zonoreach_plant_sim::Plant;
 use zonoreach_shared::handshake::Role;
 use zonoreach_shared::ipc::{Command, CommandKind, Mode, PlantState, RunDescription};
 use zonoreach_shared::record::Recorded;
@@ -67,6 +74,28 @@ pub struct Divergence {
     pub x: Vec<f64>,
 }
 
+/// The first recorded state that the re-simulated plant does not reproduce.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlantDivergence {
+    /// The state's sequence number.
+    pub seq: u64,
+    /// The recorded state.
+    pub recorded: Vec<f64>,
+    /// The re-simulated state.
+    pub resimulated: Vec<f64>,
+}
+
+/// The plant's side of a lockstep recording, re-simulated ([`replay_plant`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlantReplay {
+    /// States compared.
+    pub steps_compared: usize,
+    /// Every recorded state was the re-simulated one, bit for bit.
+    pub identical: bool,
+    /// The first state that differs.
+    pub divergence: Option<PlantDivergence>,
+}
+
 /// What a replay found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ReplayReport {
@@ -80,16 +109,47 @@ pub struct ReplayReport {
     pub steps_compared: usize,
     /// `hold`s in the recording (answers to refused states, which the policy never saw).
     pub holds_skipped: usize,
-    /// Every compared command was the recorded one, and both ended at the same step.
+    /// Every compared command was the recorded one, and both ended at the same step (and,
+    /// where the plant's side was replayed, every state was the re-simulated one).
     pub identical: bool,
-    /// The first step where they part.
+    /// The first step where the controller and the recording part.
     pub divergence: Option<Divergence>,
+    /// The plant's side (lockstep recordings, unless `--controller-only`).
+    pub plant: Option<PlantReplay>,
+    /// The recording ends where the run did: with a `finish`, or a state with the end flag.
+    /// False for a run that was interrupted, or a recording cut at a record boundary (which no
+    /// single file shows).
+    pub recording_complete: bool,
 }
 
 impl ReplayReport {
-    /// One line: "identical over N steps" or the first divergence.
+    /// "controller: identical over N steps" or its first divergence, and the plant's line.
     #[must_use]
     pub fn summary(&self) -> String {
+        let plant = match &self.plant {
+            None if self.mode == Mode::Realtime => {
+                "; plant: not re-simulated (realtime: its clock chose the command of each period)"
+                    .to_string()
+            }
+            None => String::new(),
+            Some(p) => match &p.divergence {
+                None => format!("; plant: identical over {} states", p.steps_compared),
+                Some(d) => format!(
+                    "; plant: the re-simulated state {} is {:?}, the recorded one {:?}",
+                    d.seq, d.resimulated, d.recorded
+                ),
+            },
+        };
+        let end = if self.recording_complete {
+            ""
+        } else {
+            "; NOTE: the recording ends before the run did (no finish, no end state): the run \
+             was interrupted, or the files were cut at a record boundary"
+        };
+        format!("controller: {}{plant}{end}", self.controller_summary())
+    }
+
+    fn controller_summary(&self) -> String {
         let Some(d) = &self.divergence else {
             return format!(
                 "identical over {} steps ({} policy, {} recording)",
@@ -137,13 +197,11 @@ pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, Stri
         Mode::Lockstep
     };
     let mine = RunDescription::of(cfg, mode, Role::Controller)?;
-    for ((field, r), (_, m)) in recorded.compared().into_iter().zip(mine.compared()) {
-        if !r.same(m) {
-            return Err(format!(
-                "the recording is of another run: {field}: recorded {r}, this replay {m}; give \
-                 the scenario and the --set / --config values the run had"
-            ));
-        }
+    if let Some((field, r, m)) = zonoreach_shared::handshake::first_difference(&recorded, &mine) {
+        return Err(format!(
+            "the recording is of another run: {field}: recorded {r}, this replay {m}; give the \
+             scenario and the --set / --config values the run had"
+        ));
     }
     Ok(mode)
 }
@@ -152,18 +210,22 @@ pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, Stri
 /// and the recorded answers.
 ///
 /// # Errors
-/// A message if a recorded answer's state is not in the recording.
+/// A message if a recorded answer's state is not in the recording, or if the recording holds
+/// no answer and no end state (the run never got past its handshake).
 fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String> {
-    let answers: Vec<Command> = rec
+    // The answers with their record numbers in command.iox2 (holds left out).
+    let numbered: Vec<(usize, Command)> = rec
         .commands
         .iter()
         .map(|t| t.msg)
-        .filter(|c| c.kind != CommandKind::Hold as u32)
+        .enumerate()
+        .filter(|(_, c)| c.kind != CommandKind::Hold as u32)
         .collect();
+    let answers: Vec<Command> = numbered.iter().map(|(_, c)| *c).collect();
     let holds = rec.commands.len() - answers.len();
     let mut states = Vec::with_capacity(answers.len() + 1);
     let mut from = 0;
-    for (i, c) in answers.iter().enumerate() {
+    for (i, c) in numbered {
         // States are recorded in order: search on from the last one found.
         let seq = c.header.seq;
         let Some(k) = rec.states[from..]
@@ -172,8 +234,8 @@ fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String
             .map(|k| k + from)
         else {
             return Err(format!(
-                "recorded answer {i} is for state {seq}, which is not in state.iox2 after the \
-                 states answered before it: the recording is incomplete or out of order"
+                "command.iox2 record {i} answers state {seq}, which is not in state.iox2 after \
+                 the states answered before it: the recording is incomplete or out of order"
             ));
         };
         states.push(rec.states[k].msg);
@@ -186,6 +248,14 @@ fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String
             .is_none_or(|c| c.header.seq < last.msg.header.seq)
     {
         states.push(last.msg);
+    }
+    if states.is_empty() {
+        return Err(format!(
+            "the recording holds no answered state ({} states, {} commands): the run never got \
+             past its handshake, so there is nothing to replay",
+            rec.states.len(),
+            rec.commands.len()
+        ));
     }
     Ok((states, answers, holds))
 }
@@ -256,6 +326,12 @@ pub fn replay<V: Vector>(
     mode: Mode,
 ) -> Result<ReplayReport, String> {
     let (states, answers, holds) = feed(rec)?;
+    let recording_complete = answers
+        .last()
+        .is_some_and(|c| c.kind == CommandKind::Finish as u32)
+        || states
+            .last()
+            .is_some_and(|s| s.flags & PlantState::FLAG_END != 0);
     let mut port = Replay::<V> {
         states: &states,
         answers: &answers,
@@ -287,5 +363,54 @@ pub fn replay<V: Vector>(
         holds_skipped: holds,
         identical: divergence.is_none(),
         divergence,
+        plant: None,
+        recording_complete,
+    })
+}
+
+/// Re-simulates the plant's side of a lockstep recording: the plant of `dynamics` from the
+/// scenario's x0 (wrapped, as [`check_scenario`] checked against the recording), each recorded
+/// `apply` applied in turn, every recorded state compared with the plant's by its bits, until
+/// the recorded `finish` (or the first difference).
+///
+/// # Errors
+/// A message if the recording is inconsistent or the plant refuses a recorded command.
+pub fn replay_plant<D: Dynamics>(
+    dynamics: D,
+    rec: &Recorded,
+    cfg: &ScenarioConfig,
+) -> Result<PlantReplay, String> {
+    let (states, answers, _) = feed(rec)?;
+    let x0 = D::State::from_fn(|i| cfg.x0.get(i).copied().unwrap_or(0.0));
+    let mut plant = Plant::new(dynamics, x0, cfg.dt).map_err(|e| e.to_string())?;
+    let n = D::State::DIM;
+    let mut compared = 0;
+    for (k, s) in states.iter().enumerate() {
+        let x = plant.state();
+        if (0..n).any(|i| x[i].to_bits() != s.x[i].to_bits()) || s.header.seq != k as u64 {
+            return Ok(PlantReplay {
+                steps_compared: compared,
+                identical: false,
+                divergence: Some(PlantDivergence {
+                    seq: s.header.seq,
+                    recorded: s.x[..n].to_vec(),
+                    resimulated: (0..n).map(|i| x[i]).collect(),
+                }),
+            });
+        }
+        compared += 1;
+        match answers.get(k) {
+            Some(c) if c.kind == CommandKind::Apply as u32 => {
+                plant.step(c.u).map_err(|e| {
+                    format!("the plant refuses the recorded command {k} ({}): {e}", c.u)
+                })?;
+            }
+            _ => break,
+        }
+    }
+    Ok(PlantReplay {
+        steps_compared: compared,
+        identical: true,
+        divergence: None,
     })
 }

@@ -63,9 +63,9 @@ MAX_STATE_ABS = 1e6
 MAX_PARAMETER = 1e6
 MAX_RATE_DT = 1.0
 
-# The queue this plant's subscribers ask for (ipc::endpoint::PEER_QUEUE), and the largest queue
-# of a subscriber, which contract version 2 raised for recorders (ipc::endpoint::RECORDER_QUEUE;
-# contract version 1 used iceoryx2's default, 2).
+# The queue of the description subscriber (ipc::endpoint::PEER_QUEUE), and the largest queue of a
+# subscriber, which contract version 2 raised for recorders and the plant's command subscriber
+# (ipc::endpoint::RECORDER_QUEUE; contract version 1 used iceoryx2's default, 2).
 PEER_QUEUE = 2
 RECORDER_QUEUE = 64
 
@@ -221,6 +221,19 @@ def sim_time_ns(seq: int, dt_ns: int) -> int | None:
     """seq * dt_ns in integers; None past u64 (`ipc::sim_time_ns`)."""
     v = seq * dt_ns
     return v if v <= U64_MAX else None
+
+
+def rust_repr(v) -> str:
+    """A value as Rust's `{:?}` prints it: integers as they are, floats in the shortest form
+    that reads back exactly, with Rust's exponent spelling (1e-7, 1e16; Python writes 1e-07,
+    1e+16)."""
+    if isinstance(v, float):
+        r = repr(v)
+        if "e" in r:
+            mantissa, exp = r.split("e")
+            return f"{mantissa}e{int(exp)}"
+        return r
+    return str(v)
 
 
 def f64_bits(v: float) -> int:
@@ -981,7 +994,11 @@ class Rig:
         try:
             self.state_pub = self._port(self.services["state"].publisher_builder().create())
             self.command_sub = self._port(
-                self.services["command"].subscriber_builder().buffer_size(PEER_QUEUE).create()
+                # Commands are drained at every wait: a deep queue loses none.
+                self.services["command"]
+                .subscriber_builder()
+                .buffer_size(RECORDER_QUEUE if self.args.contract >= 2 else 2)
+                .create()
             )
             if self.args.contract >= 2:
                 self.plant_desc_pub = self._port(
@@ -1215,43 +1232,44 @@ class Run:
         return out
 
     def check_description(self, d: RunDescription) -> None:
-        """Validates the controller's description, then compares it with ours."""
+        """Judges the controller's description as Rust's `handshake::judge` does: the rules
+        first (magic, role, seq, sim_time_ns, reserved, dim 1-4, finite floats, x0 padding),
+        then the comparison field by field, the version first; the same messages."""
 
-        def bad(field: str, why: str) -> PlantError:
+        def bad(field: str, value) -> PlantError:
             return PlantError(
-                f"malformed controller description on zonoreach/{self.args.run_id}/"
-                f"controller-description: {field}: {why}"
+                f"the controller's run description has {field} = {rust_repr(value)}, which "
+                'contract version 2 does not allow (IPC-CONTRACT.md, "Run description")'
             )
 
         h = d.header
         if h.magic != MAGIC:
-            raise bad("magic", f"{h.magic:#010x}, the contract's is {MAGIC:#010x}")
-        if h.version != 2:
-            raise bad(
-                "version",
-                f"{h.version}; this plant speaks contract version 2 (a controller of that "
-                "version is needed)",
-            )
+            raise bad("magic", h.magic)
         if d.role != ROLE_CONTROLLER:
-            raise bad("role", f"{d.role}, a controller's is {ROLE_CONTROLLER}")
+            raise bad("role", d.role)
+        if h.seq != 0:
+            raise bad("seq", h.seq)
+        if h.sim_time_ns != 0:
+            raise bad("sim_time_ns", h.sim_time_ns)
         if d.reserved != 0:
-            raise bad("reserved", f"{d.reserved}, must be 0")
-        floats = [("dt", d.dt), ("u_min", d.u_min), ("u_max", d.u_max)]
-        floats += [(f"params[{i}]", d.params[i]) for i in range(5)]
-        floats += [(f"x0[{i}]", d.x0[i]) for i in range(MAX_STATE_DIM)]
-        for field, v in floats:
-            if not math.isfinite(v):
-                raise bad(field, f"{v!r}, must be finite")
-        for i in range(min(d.dim, MAX_STATE_DIM), MAX_STATE_DIM):
+            raise bad("reserved", d.reserved)
+        if not 1 <= d.dim <= MAX_STATE_DIM:
+            raise bad("dim", d.dim)
+        for field, v, is_float in self.description_fields(d):
+            if is_float and not math.isfinite(v):
+                raise bad(field, v)
+        for i in range(d.dim, MAX_STATE_DIM):
             if f64_bits(d.x0[i]) != 0:
-                raise bad(f"x0[{i}]", f"{d.x0[i]!r} past dim {d.dim}, must be +0.0")
+                raise bad(f"x0[{i}]", d.x0[i])
         mine = self.description_fields(self.own)
         theirs = self.description_fields(d)
         for (field, p, is_float), (_, c, _) in zip(mine, theirs):
             same = f64_bits(p) == f64_bits(c) if is_float else p == c
             if not same:
                 raise PlantError(
-                    f"run description mismatch: {field}: plant {p!r}, controller {c!r}"
+                    f"run description mismatch: {field}: plant {rust_repr(p)}, controller "
+                    f"{rust_repr(c)}; the plant and the controller must run the same scenario "
+                    "with the same settings (compare their --set, --config and --mode)"
                 )
 
     def answer_descriptions(self) -> bool:
@@ -1303,7 +1321,10 @@ class Run:
             ) == 0:
                 if v1_since is None:
                     v1_since = now
-                elif now - v1_since >= 500 * MS:
+                elif (
+                    now - v1_since >= 500 * MS
+                    and self.rig.domain.peer(self.rig.controller_name) == Domain.ALIVE
+                ):
                     raise PlantError(
                         f"the controller speaks contract version 1: it publishes on "
                         f"{base}/command but has published no run description on "

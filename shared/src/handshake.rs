@@ -355,16 +355,25 @@ pub fn check_description(d: &RunDescription, from: Role) -> Result<(), Handshake
 /// # Errors
 /// [`HandshakeError::Mismatch`] naming the first field that differs and both values.
 pub fn compare(plant: &RunDescription, controller: &RunDescription) -> Result<(), HandshakeError> {
-    for ((field, p), (_, c)) in plant.compared().into_iter().zip(controller.compared()) {
-        if !p.same(c) {
-            return Err(HandshakeError::Mismatch {
-                field,
-                plant: p,
-                controller: c,
-            });
-        }
+    match first_difference(plant, controller) {
+        Some((field, p, c)) => Err(HandshakeError::Mismatch {
+            field,
+            plant: p,
+            controller: c,
+        }),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// The first field of [`RunDescription::compared`] in which `a` and `b` differ (by bits), with
+/// `a`'s and `b`'s values.
+#[must_use]
+pub fn first_difference(a: &RunDescription, b: &RunDescription) -> Option<(Field, Value, Value)> {
+    a.compared()
+        .into_iter()
+        .zip(b.compared())
+        .find(|((_, x), (_, y))| !x.same(*y))
+        .map(|((field, x), (_, y))| (field, x, y))
 }
 
 /// Judges a peer's description against this side's (`mine`): the rules first
@@ -497,7 +506,13 @@ mod tests {
         let mut c = describe("double-integrator", &[], Mode::Lockstep, Role::Controller);
         let p = describe("double-integrator", &[], Mode::Lockstep, Role::Plant);
         c.params[0] = -0.0;
-        assert!(judge(&p, &c).is_err());
+        assert!(matches!(
+            judge(&p, &c),
+            Err(HandshakeError::Mismatch {
+                field: Field::Param(0),
+                ..
+            })
+        ));
     }
 
     #[test]

@@ -98,9 +98,9 @@ impl PlantState {
 }
 
 /// The default start-up wait (ms): how long each side waits to hear from its peer (the plant:
-/// for a subscriber, and in lockstep for the first command, an answer, a hold or a refused one;
-/// the controller: for the first state, valid or not), apart from the in-run silence timeout
-/// (`--timeout-ms`, default 2000 ms).
+/// for the controller's run description, then in lockstep for the first command, an answer, a
+/// hold or a refused one; the controller: for the plant's run description), apart from the
+/// in-run silence timeout (`--timeout-ms`, default 2000 ms).
 pub const STARTUP_TIMEOUT_MS: u64 = 30_000;
 
 /// The longest `--timeout-ms` or `--startup-timeout-ms` (one day): a longer wait is refused,
@@ -904,12 +904,14 @@ pub mod endpoint {
         pub max_nodes: usize,
     }
 
-    /// The queue of the controller's and the plant's subscribers: two samples, the oldest
-    /// dropped when full, so a receiver that drains it gets the newest (realtime).
+    /// The queue of the controller's state subscriber (and of both sides' description
+    /// subscribers): two samples, the oldest dropped when full, so a controller that drains it
+    /// answers the newest state (realtime).
     pub const PEER_QUEUE: usize = 2;
 
-    /// The queue of a recorder's subscribers ([`SERVICE_SETTINGS`]'s largest): deep enough
-    /// that a recorder descheduled for a few milliseconds loses nothing of a lockstep run.
+    /// The deepest queue ([`SERVICE_SETTINGS`]'s largest), of a recorder's subscribers and the
+    /// plant's command subscriber: deep enough that one descheduled for a few milliseconds
+    /// loses nothing.
     pub const RECORDER_QUEUE: usize = 64;
 
     /// The contract's service settings. Contract version 1 used iceoryx2 0.10's defaults;

@@ -208,40 +208,71 @@ impl Recording {
     }
 }
 
+type Node = iceoryx2::prelude::Node<crate::ipc::Transport>;
+type Named = (iceoryx2::prelude::ServiceName, ServiceTypes);
+
+/// Opens (or creates) the service `name` with the contract's settings, checked; the service
+/// and its name and type details for a recorder.
+fn recorded<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    node: &Node,
+    name: &str,
+) -> Result<(crate::ipc::endpoint::Service<T>, Named), String> {
+    use iceoryx2::prelude::PortFactory as _;
+    let svc = crate::ipc::endpoint::open_service::<T>(node, name)?;
+    let m = svc.static_config().message_type_details();
+    let types = ServiceTypes {
+        payload: m.payload,
+        user_header: m.user_header,
+        system_header: m.header,
+    };
+    let named = (*svc.name(), types);
+    Ok((svc, named))
+}
+
+/// Run `run_id`'s four services (state, command, plant description, controller description:
+/// the order of [`Stream::ALL`]), opened for a recorder.
+#[allow(clippy::type_complexity)]
+fn open_all(
+    node: &Node,
+    run_id: &str,
+) -> Result<
+    (
+        (crate::ipc::endpoint::Service<PlantState>, Named),
+        (crate::ipc::endpoint::Service<Command>, Named),
+        (crate::ipc::endpoint::Service<RunDescription>, Named),
+        (crate::ipc::endpoint::Service<RunDescription>, Named),
+    ),
+    String,
+> {
+    let (state, command) = crate::ipc::service_names(run_id)?;
+    let (plant, controller) = crate::ipc::description_service_names(run_id)?;
+    Ok((
+        recorded(node, &state)?,
+        recorded(node, &command)?,
+        recorded(node, &plant)?,
+        recorded(node, &controller)?,
+    ))
+}
+
 /// The names and iceoryx2 type details of run `run_id`'s four services, in the order of
 /// [`Stream::ALL`], for [`Recording::create`] (each service opened, or created, with the
 /// contract's settings and checked).
 ///
 /// # Errors
 /// A message naming the service.
-pub fn services(
-    node: &iceoryx2::prelude::Node<crate::ipc::Transport>,
-    run_id: &str,
-) -> Result<[(iceoryx2::prelude::ServiceName, ServiceTypes); 4], String> {
-    use iceoryx2::prelude::PortFactory as _;
-    fn of<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
-        node: &iceoryx2::prelude::Node<crate::ipc::Transport>,
-        name: &str,
-    ) -> Result<(iceoryx2::prelude::ServiceName, ServiceTypes), String> {
-        let svc = crate::ipc::endpoint::open_service::<T>(node, name)?;
-        let m = svc.static_config().message_type_details();
-        Ok((
-            *svc.name(),
-            ServiceTypes {
-                payload: m.payload,
-                user_header: m.user_header,
-                system_header: m.header,
-            },
-        ))
-    }
-    let (state, command) = crate::ipc::service_names(run_id)?;
-    let (plant, controller) = crate::ipc::description_service_names(run_id)?;
-    Ok([
-        of::<PlantState>(node, &state)?,
-        of::<Command>(node, &command)?,
-        of::<RunDescription>(node, &plant)?,
-        of::<RunDescription>(node, &controller)?,
-    ])
+pub fn services(node: &Node, run_id: &str) -> Result<[Named; 4], String> {
+    let (s, c, p, d) = open_all(node, run_id)?;
+    Ok([s.1, c.1, p.1, d.1])
+}
+
+/// A recorder's subscriber on `svc`, with the deepest queue.
+fn subscriber<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    svc: &crate::ipc::endpoint::Service<T>,
+) -> Result<iceoryx2::port::subscriber::Subscriber<crate::ipc::Transport, T, ()>, String> {
+    svc.subscriber_builder()
+        .buffer_size(crate::ipc::endpoint::RECORDER_QUEUE)
+        .create()
+        .map_err(|e| format!("the recorder cannot subscribe: {e:?}"))
 }
 
 /// What a recorder ([`record_run`]) wrote.
@@ -252,6 +283,10 @@ pub struct RecordSummary {
     /// States it never received (gaps in their sequence numbers: its queue overflowed),
     /// so the recording is incomplete; 0 for a complete one.
     pub states_missed: u64,
+    /// Lockstep: answers it never received (gaps in the answered sequence numbers, which
+    /// follow the states one by one); 0 for a complete recording and in realtime (where the
+    /// controller skips states, so a gap says nothing).
+    pub commands_missed: u64,
 }
 
 /// The recorder's poll interval: its queue of [`crate::ipc::endpoint::RECORDER_QUEUE`] per
@@ -272,36 +307,19 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
     check_new_dir(dir)?;
     let cfg = endpoint::config(run_id)?;
     let node = endpoint::node(&format!("recorder-{run_id}"), &cfg)?;
-    let mut recording = Recording::create(dir, services(&node, run_id)?)?;
-    let (state, command) = crate::ipc::service_names(run_id)?;
-    let (plant, controller) = crate::ipc::description_service_names(run_id)?;
-    let sub = |e: iceoryx2::port::subscriber::SubscriberCreateError| {
-        format!("the recorder cannot subscribe: {e:?}")
-    };
-    let states = endpoint::open_service::<PlantState>(&node, &state)?
-        .subscriber_builder()
-        .buffer_size(endpoint::RECORDER_QUEUE)
-        .create()
-        .map_err(sub)?;
-    let commands = endpoint::open_service::<Command>(&node, &command)?
-        .subscriber_builder()
-        .buffer_size(endpoint::RECORDER_QUEUE)
-        .create()
-        .map_err(sub)?;
-    let plant_desc = endpoint::open_service::<RunDescription>(&node, &plant)?
-        .subscriber_builder()
-        .buffer_size(endpoint::RECORDER_QUEUE)
-        .create()
-        .map_err(sub)?;
-    let controller_desc = endpoint::open_service::<RunDescription>(&node, &controller)?
-        .subscriber_builder()
-        .buffer_size(endpoint::RECORDER_QUEUE)
-        .create()
-        .map_err(sub)?;
+    let (s, c, p, d) = open_all(&node, run_id)?;
+    let mut recording = Recording::create(dir, [s.1, c.1, p.1, d.1])?;
+    let states = subscriber(&s.0)?;
+    let commands = subscriber(&c.0)?;
+    let plant_desc = subscriber(&p.0)?;
+    let controller_desc = subscriber(&d.0)?;
     ready();
     let recv = |e: iceoryx2::port::ReceiveError| format!("the recorder cannot receive: {e:?}");
     let mut last_seq: Option<u64> = None;
     let mut missed = 0;
+    let mut last_answer: Option<u64> = None;
+    let mut answers_missed = 0;
+    let mut lockstep = false;
     let mut started = false;
     let mut next_check = Instant::now();
     loop {
@@ -312,6 +330,7 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
         while let Some(d) = controller_desc.receive().map_err(recv)? {
             recording.description(&d)?;
             started = true;
+            lockstep = d.mode == crate::ipc::Mode::Lockstep.code();
         }
         while let Some(s) = states.receive().map_err(recv)? {
             let seq = s.header.seq;
@@ -325,6 +344,15 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
         }
         while let Some(c) = commands.receive().map_err(recv)? {
             recording.command(&c)?;
+            if lockstep && c.kind != crate::ipc::CommandKind::Hold as u32 {
+                let seq = c.header.seq;
+                if let Some(l) = last_answer
+                    && seq > l + 1
+                {
+                    answers_missed += seq - l - 1;
+                }
+                last_answer = Some(last_answer.map_or(seq, |l| l.max(seq)));
+            }
         }
         if terminated {
             break;
@@ -342,6 +370,7 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
     Ok(RecordSummary {
         records: recording.records(),
         states_missed: missed,
+        commands_missed: answers_missed,
     })
 }
 
@@ -680,6 +709,14 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
     Ok(record)
 }
 
+/// The offset of the start of the line holding byte `at`.
+fn line_start(bytes: &[u8], at: usize) -> usize {
+    bytes[..at]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1)
+}
+
 fn short(s: &str) -> String {
     if s.len() > 40 {
         format!(
@@ -705,9 +742,20 @@ fn read_stream<T>(
         record: None,
         what,
     };
-    let text =
-        std::fs::read_to_string(&file).map_err(|e| fail(0, format!("cannot read it: {e}")))?;
-    let n = check_layout(&file, &text, stream)?;
+    let bytes = std::fs::read(&file).map_err(|e| fail(0, format!("cannot read it: {e}")))?;
+    let text = std::str::from_utf8(&bytes).map_err(|e| {
+        let at = e.valid_up_to();
+        RecordError {
+            file: file.clone(),
+            offset: line_start(&bytes, at) as u64,
+            record: None,
+            what: format!(
+                "byte {at} is not text (a human-readable record file is ASCII): the file is \
+                 corrupted"
+            ),
+        }
+    })?;
+    let n = check_layout(&file, text, stream)?;
     let fp = FilePath::new(file.to_string_lossy().as_bytes())
         .map_err(|e| fail(0, format!("not a path iceoryx2 takes: {e:?}")))?;
     let mut replayer = ReplayerOpener::new(&fp)

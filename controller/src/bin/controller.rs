@@ -158,8 +158,12 @@ fn serve<V: Vector>(
     node::run(policy, &mut port, cfg, alloc).map_err(|e| e.message(&args.scenario, &args.run_id))
 }
 
-/// The recorder child of `--record`: started, and waited for until it is subscribed.
-struct RecorderChild(std::process::Child);
+/// The recorder child of `--record`: started, and waited for until it is subscribed; stopped
+/// by [`RecorderChild::stop`], or when dropped (an early error), never left running.
+struct RecorderChild(Option<std::process::Child>);
+
+/// How long the recorder may take to drain, close its files and exit after SIGTERM.
+const RECORDER_GRACE: Duration = Duration::from_secs(5);
 
 impl RecorderChild {
     /// Starts `controller --recorder RUN_ID DIR` and waits (at most 10 s) for its "ready".
@@ -175,7 +179,9 @@ impl RecorderChild {
             .stdout(std::process::Stdio::piped())
             .spawn()
             .map_err(|e| format!("--record: cannot start the recorder: {e}"))?;
-        let Some(out) = child.stdout.take() else {
+        let out = child.stdout.take();
+        let mut me = Self(Some(child));
+        let Some(out) = out else {
             return Err("--record: the recorder has no stdout".into());
         };
         let (tx, rx) = std::sync::mpsc::channel();
@@ -185,31 +191,55 @@ impl RecorderChild {
             let _ = tx.send(line);
         });
         match rx.recv_timeout(Duration::from_secs(10)) {
-            Ok(l) if l.trim() == "ready" => Ok(Self(child)),
+            Ok(l) if l.trim() == "ready" => Ok(me),
             _ => {
-                let _ = child.kill();
-                let status = child.wait();
+                let status = me.end();
                 Err(format!(
-                    "--record: the recorder did not start ({status:?}; its error is above)"
+                    "--record: the recorder did not start ({}; its error is above)",
+                    status.map_or("still running, killed".to_string(), |s| s.to_string())
                 ))
             }
         }
     }
 
-    /// Ends the recording (SIGTERM: it drains what is queued and closes its files) and waits.
-    fn stop(mut self) -> Result<(), String> {
-        zonoreach_shared::rt::signal(self.0.id(), libc::SIGTERM);
-        let status = self
-            .0
-            .wait()
-            .map_err(|e| format!("--record: cannot wait for the recorder: {e}"))?;
-        if status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "--record: the recorder failed ({status}); its error is above"
-            ))
+    /// SIGTERM (it drains what is queued, closes its files and exits), then a wait of at most
+    /// [`RECORDER_GRACE`], then SIGKILL. Its exit status, if it exited by itself.
+    fn end(&mut self) -> Option<std::process::ExitStatus> {
+        let mut child = self.0.take()?;
+        zonoreach_shared::rt::signal(child.id(), libc::SIGTERM);
+        let deadline = std::time::Instant::now() + RECORDER_GRACE;
+        loop {
+            if let Ok(Some(status)) = child.try_wait() {
+                return Some(status);
+            }
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+                let _ = child.wait();
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
+    }
+
+    /// Ends the recording and says whether it is complete.
+    fn stop(mut self) -> Result<(), String> {
+        match self.end() {
+            Some(status) if status.success() => Ok(()),
+            Some(status) => Err(format!(
+                "--record: the recorder failed ({status}); its error is above"
+            )),
+            None => Err(format!(
+                "--record: the recorder did not end within {} s of SIGTERM; killed, its \
+                 files may be incomplete",
+                RECORDER_GRACE.as_secs()
+            )),
+        }
+    }
+}
+
+impl Drop for RecorderChild {
+    fn drop(&mut self) {
+        self.end();
     }
 }
 
@@ -234,10 +264,11 @@ fn recorder_main(run_id: &str, dir: &std::path::Path) -> ExitCode {
                 s.records[2],
                 s.records[3],
                 dir.display(),
-                if s.states_missed > 0 {
+                if s.states_missed + s.commands_missed > 0 {
                     format!(
-                        "; INCOMPLETE: the recorder missed {} states (its queue overflowed)",
-                        s.states_missed
+                        "; INCOMPLETE: the recorder missed {} states and {} commands (its queue \
+                         overflowed)",
+                        s.states_missed, s.commands_missed
                     )
                 } else {
                     String::new()
@@ -313,12 +344,13 @@ fn main() -> ExitCode {
         let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
         endpoint::release_domain(&icfg);
         let report = report?;
-        recorded?;
         if node::interrupted(&report) && zonoreach_shared::rt::parent_gone(parent) {
             // The launcher died: nobody will read the report, which would be left behind.
             return Err("the parent process (the launcher) died; the run ended, no report".into());
         }
+        // The run's report first: a recording that failed does not take the run with it.
         write_json(&args.report, &report)?;
+        recorded?;
         if node::interrupted(&report) {
             return Err("terminated by a signal; report written".into());
         }

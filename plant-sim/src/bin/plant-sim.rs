@@ -302,7 +302,9 @@ fn run<D: Dynamics>(
             .map_err(|e| format!("state publisher: {e:?}"))?,
         subscriber: command_svc
             .subscriber_builder()
-            .buffer_size(endpoint::PEER_QUEUE)
+            // The plant drains its commands at every wait: a deep queue loses none (and so
+            // neither does its recording) when it is descheduled across periods.
+            .buffer_size(endpoint::RECORDER_QUEUE)
             .create()
             .map_err(|e| format!("command subscriber: {e:?}"))?,
         descriptions,
@@ -327,7 +329,10 @@ fn run<D: Dynamics>(
         if command_svc.dynamic_config().number_of_publishers() > 0
             && rig.descriptions.peer_publishers() == 0
         {
-            if now.duration_since(*v1_since.get_or_insert(now)) > Duration::from_millis(500) {
+            // ... from the controller's node (not, say, `iox2 service replay` onto the run).
+            if now.duration_since(*v1_since.get_or_insert(now)) > Duration::from_millis(500)
+                && endpoint::peer(icfg, &rig.controller_name) == Ok(endpoint::Peer::Alive)
+            {
                 return Err(format!(
                     "a controller publishes commands but no run description: it speaks contract \
                      version 1, this plant version {} (IPC-CONTRACT.md, \"Handshake\"); use a \

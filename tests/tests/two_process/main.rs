@@ -66,7 +66,8 @@ impl Peer {
     }
     /// The plant's side of the handshake with the controller of run `run`, for `scenario`'s
     /// preset at `mode`: waits (at most 30 s) for the controller's description and answers it.
-    /// The ports keep answering later descriptions; keep them until the run ends.
+    /// Keep the ports until the run ends (the controller's resends stay in their queue; call
+    /// `answer` again to answer them).
     fn handshake_as_plant(&self, run: &str, scenario: &str, mode: Mode) -> endpoint::Descriptions {
         let cfg = ScenarioConfig::load(scenario, None, &[]).unwrap();
         let mine = RunDescription::of(&cfg, mode, Role::Plant).unwrap();

@@ -25,11 +25,25 @@ fn python() -> &'static Path {
             .to_path_buf();
         let venv = target.join("python-plant-venv");
         let py = venv.join("bin").join("python");
+        // The pinned version (requirements.txt: iceoryx2==X), installed: a changed pin is
+        // installed again.
+        let req =
+            std::fs::read_to_string(repo().join("plant-sim/python/requirements.txt")).unwrap();
+        let pin = req
+            .lines()
+            .find_map(|l| l.trim().strip_prefix("iceoryx2=="))
+            .expect("requirements.txt pins iceoryx2==<version>")
+            .to_string();
         let works = |py: &Path| {
             std::process::Command::new(py)
-                .args(["-c", "import iceoryx2"])
+                .args([
+                    "-c",
+                    "import importlib.metadata as m, iceoryx2; print(m.version('iceoryx2'))",
+                ])
                 .output()
-                .is_ok_and(|o| o.status.success())
+                .is_ok_and(|o| {
+                    o.status.success() && String::from_utf8_lossy(&o.stdout).trim() == pin
+                })
         };
         if !works(&py) {
             let run = |cmd: &mut std::process::Command, what: &str| {
@@ -200,8 +214,8 @@ fn the_python_plant_and_the_rust_controller_refuse_each_others_mismatches_by_nam
     assert!(!op.status.success() && ep.contains(want), "{ep}");
     assert!(!report.exists());
     assert_clean(&run);
-    // A plant of contract version 1 (the Python plant's --contract 1): the controller refuses
-    // it by name as soon as its first state arrives.
+    // A plant of contract version 1 (the Python plant's --contract 1) that made the services
+    // with version 1's settings: the controller cannot open them and says why.
     let run = run_id("py-v1");
     let plant = python_plant(&[
         "double-integrator",

@@ -86,11 +86,12 @@ fn a_recording_of_every_scenario_replays_identically() {
             CommandKind::Finish as u32,
             "{tag}"
         );
-        assert_eq!(
-            (r.plant_descriptions.len(), r.controller_descriptions.len()),
-            (1, 1),
-            "{tag}"
-        );
+        // One description each, or a few equal ones (the controller resends every 50 ms until
+        // the plant's answer arrives, and each resend is answered).
+        for descs in [&r.plant_descriptions, &r.controller_descriptions] {
+            assert!(!descs.is_empty(), "{tag}");
+            assert!(descs.iter().all(|d| d.msg == descs[0].msg), "{tag}");
+        }
         let mut rp = vec![];
         if let Some(i) = extra.iter().position(|a| *a == "--policy") {
             rp.extend_from_slice(&extra[i..i + 2]);
@@ -105,6 +106,9 @@ fn a_recording_of_every_scenario_replays_identically() {
             commands.len() as u64,
             "{tag}"
         );
+        // The plant's side: re-simulated under the recorded commands, every state the same.
+        assert_eq!(j["plant"]["identical"], true, "{tag}");
+        assert_eq!(j["plant"]["steps_compared"], states.len(), "{tag}");
     }
     std::fs::remove_dir_all(&d).unwrap();
 }
@@ -395,5 +399,54 @@ fn a_truncated_or_corrupted_recording_is_refused_naming_the_file_record_and_offs
     let e = damaged("command-cut", "command.iox2", &commands[..at + 20]);
     assert_eq!((e.offset as usize, e.record), (at, Some(10)));
     assert!(e.what.contains("truncated"), "{e}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_recorded_state_the_plant_does_not_reproduce_is_named_unless_controller_only() {
+    // One bit of state 20's position changed in the recording: the re-simulated plant parts
+    // from it exactly there. `--controller-only` replays only the controller's side.
+    let d = temp_dir("rec-plant");
+    let rec = d.join("rec");
+    record_run(
+        &run_id("rec-plant"),
+        "double-integrator",
+        &rec,
+        &d.join("run"),
+        &[],
+    );
+    let r = record::read(&rec).unwrap();
+    let state = std::fs::read_to_string(rec.join("state.iox2")).unwrap();
+    let records: Vec<usize> = state.match_indices("payload:  ").map(|(i, _)| i).collect();
+    // The record of state 20 (state 0 may have been published more than once).
+    let k = r
+        .states
+        .iter()
+        .position(|s| s.msg.header.seq == 20)
+        .unwrap();
+    // x[0] is bytes 32..40 of the payload, little-endian: flip the lowest bit of byte 32.
+    let at = records[k] + 10 + 32 * 3;
+    let byte = u8::from_str_radix(&state[at..at + 2], 16).unwrap() ^ 1;
+    let text = format!("{}{byte:02x}{}", &state[..at], &state[at + 2..]);
+    std::fs::write(rec.join("state.iox2"), text).unwrap();
+    let (_, j, err) = replay("double-integrator", &rec, &d.join("replay"), &[]);
+    assert_eq!(j["plant"]["identical"], false, "{err}");
+    assert_eq!(j["plant"]["divergence"]["seq"], 20);
+    assert_eq!(j["plant"]["steps_compared"], 20);
+    assert_eq!(j["identical"], false);
+    let recorded = j["plant"]["divergence"]["recorded"][0].as_f64().unwrap();
+    let resimulated = j["plant"]["divergence"]["resimulated"][0].as_f64().unwrap();
+    assert_eq!(
+        recorded.to_bits() ^ resimulated.to_bits(),
+        1,
+        "one bit apart"
+    );
+    let (_, j, _) = replay(
+        "double-integrator",
+        &rec,
+        &d.join("replay"),
+        &["--controller-only"],
+    );
+    assert!(j["plant"].is_null());
     std::fs::remove_dir_all(&d).unwrap();
 }

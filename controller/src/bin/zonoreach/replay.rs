@@ -1,5 +1,7 @@
-//! `zonoreach replay <scenario> <recording>`: this build's controller against a recording's
-//! states, its commands compared with the recorded ones (`zonoreach_controller::replay`).
+//! `zonoreach replay <scenario> <recording> [--controller-only]`: this build's controller
+//! against a recording's states, its commands compared with the recorded ones, and (lockstep,
+//! unless `--controller-only`) the plant re-simulated under the recorded commands, its states
+//! compared with the recorded ones (`zonoreach_controller::replay`).
 
 use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
 use clap::Args;
@@ -7,6 +9,7 @@ use std::error::Error;
 use std::path::PathBuf;
 use zonoreach_controller::harness::{self, PolicyChoice};
 use zonoreach_controller::replay;
+use zonoreach_shared::ipc::Mode;
 use zonoreach_shared::with_model;
 
 /// Arguments of `zonoreach replay`.
@@ -25,6 +28,11 @@ pub struct ReplayArgs {
     /// Also print replay.json to stdout.
     #[arg(long)]
     json: bool,
+    /// Replay only the controller's side. Without it, the plant's side of a lockstep recording
+    /// is replayed too: the plant re-simulated under the recorded commands, every recorded state
+    /// compared with it by its bits.
+    #[arg(long)]
+    controller_only: bool,
 }
 
 /// Runs `zonoreach replay`: prints "identical over N steps" or the first divergence and writes
@@ -49,7 +57,13 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
     let model = config.model().map_err(|e| e.to_string())?;
     let report = with_model!(model, d => {
         let mut p = harness::build(d, &config, policy)?;
-        replay::replay(p.as_mut(), &rec, &config, mode)?
+        let mut r = replay::replay(p.as_mut(), &rec, &config, mode)?;
+        if mode == Mode::Lockstep && !args.controller_only {
+            let plant = replay::replay_plant(d, &rec, &config)?;
+            r.identical &= plant.identical;
+            r.plant = Some(plant);
+        }
+        r
     });
     let text = serde_json::to_string_pretty(&report)?;
     write_set(&dir, &[("replay.json", format!("{text}\n").as_bytes())])?;
