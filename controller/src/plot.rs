@@ -1,106 +1,122 @@
-//! SVG plots of a closed-loop run, in the manner of the paper's Figs. 2–4: the trajectory in the
-//! phase plane (x–y for the Dubins car, with heading arrows), the target set, the FRS holding
-//! the intermediate target at a few replans, the intermediate targets, and the control against
-//! time. Plain SVG, no dependencies.
+//! Plots of closed-loop runs in the layout of the paper's Figs. 2–4, drawn with plotters (SVG,
+//! and PNG with `--png`): on the left the trajectory in the state plane (the x–y plane with
+//! heading marks for the Dubins car) with the target set, the FRS holding the intermediate
+//! target at a few replans and the intermediate targets; on the right the control against time
+//! (zero-order hold). [`render_compare`] draws every policy of a scenario in one figure, with one
+//! legend.
+//!
+//! Text is measured and, in PNGs, drawn with DejaVu Sans, which ships with the crate
+//! (`controller/assets/`, Bitstream Vera licence), so a PNG renders the same on a machine
+//! without system fonts; an SVG names the family and leaves the glyphs to its viewer.
 
 use crate::experiment::{Experiment, FrsSnapshot};
-use std::fmt::Write;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
-const W: f64 = 1100.0;
-const H: f64 = 500.0;
+/// The size of every figure (pixels).
+pub const SIZE: (u32, u32) = (1200, 520);
 
-struct Panel {
-    x0: f64,
-    y0: f64,
-    w: f64,
-    h: f64,
-    xr: (f64, f64),
-    yr: (f64, f64),
+const FONT: &str = "sans-serif";
+const BLUE: RGBColor = RGBColor(8, 81, 156);
+const TARGET: RGBColor = RGBColor(49, 163, 84);
+const FRS: RGBColor = RGBColor(49, 130, 189);
+const HEADING: RGBColor = RGBColor(84, 39, 143);
+const X_INT: RGBColor = RGBColor(253, 141, 60);
+const CONTROL: RGBColor = RGBColor(165, 15, 21);
+const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
+const GRID_BOLD: RGBColor = RGBColor(214, 214, 214);
+const COLOURS: [RGBColor; 7] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(23, 190, 207),
+];
+
+/// Registers the shipped font (once) for measuring and drawing text.
+fn fonts() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
+        // The font is the crate's own: a failure is a bug, and text would only be missing.
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, bytes);
+        let _ = plotters::style::register_font(FONT, FontStyle::Bold, bytes);
+    });
 }
 
-impl Panel {
-    fn px(&self, x: f64) -> f64 {
-        self.x0 + (x - self.xr.0) / (self.xr.1 - self.xr.0) * self.w
-    }
-    fn py(&self, y: f64) -> f64 {
-        self.y0 + self.h - (y - self.yr.0) / (self.yr.1 - self.yr.0) * self.h
-    }
-    fn frame(&self, out: &mut String, xlabel: &str, ylabel: &str, title: &str) {
-        let _ = write!(
-            out,
-            r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="#333"/>"##,
-            self.x0, self.y0, self.w, self.h
-        );
-        for i in 0..=5 {
-            let f = i as f64 / 5.0;
-            let xv = self.xr.0 + f * (self.xr.1 - self.xr.0);
-            let yv = self.yr.0 + f * (self.yr.1 - self.yr.0);
-            let (x, y) = (self.px(xv), self.py(yv));
-            let _ = write!(
-                out,
-                r##"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="#333"/><text x="{x:.1}" y="{:.1}" font-size="11" text-anchor="middle">{}</text>"##,
-                self.y0 + self.h,
-                self.y0 + self.h + 5.0,
-                self.y0 + self.h + 18.0,
-                tick(xv)
-            );
-            let _ = write!(
-                out,
-                r##"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" stroke="#333"/><text x="{:.1}" y="{:.1}" font-size="11" text-anchor="end">{}</text>"##,
-                self.x0 - 5.0,
-                self.x0,
-                self.x0 - 8.0,
-                y + 4.0,
-                tick(yv)
-            );
-        }
-        let _ = write!(
-            out,
-            r##"<text x="{:.1}" y="{:.1}" font-size="13" text-anchor="middle">{xlabel}</text><text x="{:.1}" y="{:.1}" font-size="13" text-anchor="middle" transform="rotate(-90 {:.1} {:.1})">{ylabel}</text><text x="{:.1}" y="{:.1}" font-size="14" text-anchor="middle" font-weight="bold">{title}</text>"##,
-            self.x0 + self.w / 2.0,
-            self.y0 + self.h + 38.0,
-            self.x0 - 45.0,
-            self.y0 + self.h / 2.0,
-            self.x0 - 45.0,
-            self.y0 + self.h / 2.0,
-            self.x0 + self.w / 2.0,
-            self.y0 - 10.0
-        );
+/// A drawing error, as text.
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("cannot draw the plot: {e:?}")
+}
+
+/// Axis labels with units of the state-plane panel: (x, y).
+fn state_labels(system: &str) -> (&'static str, &'static str) {
+    match system {
+        "dubins" => ("x (m)", "y (m)"),
+        "double-integrator" => ("position x1 (m)", "velocity x2 (m/s)"),
+        "quad-integrator" => ("position x1 (m)", "velocity x2 (m/s)"),
+        _ => ("angle theta (rad)", "angular velocity omega (rad/s)"),
     }
 }
 
-fn tick(v: f64) -> String {
-    if v.abs() < 1e-12 {
-        "0".into()
-    } else {
-        format!("{v:.3}")
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
+/// The control axis label with units.
+fn control_label(system: &str) -> &'static str {
+    match system {
+        "dubins" => "turn rate u (rad/s)",
+        "double-integrator" => "acceleration u (m/s²)",
+        "quad-integrator" => "snap u (m/s⁴)",
+        _ => "torque u (N m)",
     }
 }
 
-fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+/// The range of `vals` with 5 % of margin on each side (a unit range around a constant).
+fn range(vals: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite()) {
         lo = lo.min(v);
         hi = hi.max(v);
     }
     if !lo.is_finite() {
-        return (-1.0, 1.0);
+        return -1.0..1.0;
     }
-    let pad = ((hi - lo) * 0.06).max(1e-3);
-    (lo - pad, hi + pad)
+    let pad = ((hi - lo) * 0.05).max(1e-3);
+    (lo - pad)..(hi + pad)
 }
 
-/// Axis labels (x, y) of the phase-plane panel for a scenario.
-fn labels(system: &str) -> (&'static str, &'static str) {
-    match system {
-        "dubins" => ("x (m)", "y (m)"),
-        "double-integrator" => ("x1 (position)", "x2 (velocity)"),
-        _ => ("theta (rad)", "omega (rad/s)"),
+/// A tick label: plotters' round tick values printed without float noise, and never "-0".
+fn tick(v: &f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
     }
 }
+
+/// Widens one of the ranges so that a unit is as long on both axes in a plot area of `w` by
+/// `h` pixels (the x-y plane of the Dubins car, where a circle must look like one).
+fn equal_aspect(
+    xr: std::ops::Range<f64>,
+    yr: std::ops::Range<f64>,
+    w: f64,
+    h: f64,
+) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (dx, dy) = (xr.end - xr.start, yr.end - yr.start);
+    if dx / w > dy / h {
+        let grow = (dx / w * h - dy) / 2.0;
+        (xr, (yr.start - grow)..(yr.end + grow))
+    } else {
+        let grow = (dy / h * w - dx) / 2.0;
+        ((xr.start - grow)..(xr.end + grow), yr)
+    }
+}
+
+/// The plot area of a state-plane panel (pixels, approximately: the panel less its margins,
+/// caption and label areas).
+const PLANE_AREA: (f64, f64) = (548.0, 420.0);
 
 /// Up to `k` snapshots evenly spread over the run.
 fn pick(frs: &[FrsSnapshot], k: usize) -> Vec<&FrsSnapshot> {
@@ -112,260 +128,517 @@ fn pick(frs: &[FrsSnapshot], k: usize) -> Vec<&FrsSnapshot> {
         .collect()
 }
 
-/// Renders the run as an SVG document.
-#[must_use]
-pub fn render(e: &Experiment) -> String {
+/// The corner of the panel (x range `xr`, y range `yr`) whose quarter-size box holds the fewest
+/// of `points`: where the legend hides the least data.
+fn emptiest_corner(
+    points: &[(f64, f64)],
+    xr: &std::ops::Range<f64>,
+    yr: &std::ops::Range<f64>,
+) -> SeriesLabelPosition {
+    let (w, h) = (xr.end - xr.start, yr.end - yr.start);
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let count = |right: bool, upper: bool| {
+        points
+            .iter()
+            .filter(|(x, y)| {
+                let fx = (x - xr.start) / w;
+                let fy = (y - yr.start) / h;
+                (if right { fx > 0.55 } else { fx < 0.45 })
+                    && (if upper { fy > 0.6 } else { fy < 0.4 })
+            })
+            .count()
+    };
+    corners
+        .into_iter()
+        .min_by_key(|&(_, right, upper)| count(right, upper))
+        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+}
+
+/// The target ball's boundary in the state plane (a circle of the projection).
+fn circle(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
+    (0..=72)
+        .map(|i| {
+            let a = f64::from(i) / 72.0 * std::f64::consts::TAU;
+            (c[0] + r * a.cos(), c[1] + r * a.sin())
+        })
+        .collect()
+}
+
+/// The control as a staircase (zero-order hold): (t, u) corners.
+fn staircase(e: &Experiment) -> Vec<(f64, f64)> {
+    let mut pts = Vec::new();
+    for (i, row) in e.rows.iter().enumerate().filter(|(_, r)| r.commanded) {
+        let t1 = e.rows.get(i + 1).map_or(row.t + e.config.dt, |n| n.t);
+        pts.push((row.t, row.u));
+        pts.push((t1, row.u));
+    }
+    pts
+}
+
+fn time_to_reach(e: &Experiment) -> String {
+    e.outcome.time_to_reach.map_or_else(
+        || e.outcome.status.name().to_string(),
+        |t| format!("reached at {t:.2} s"),
+    )
+}
+
+/// The control panel: every run's staircase from t = 0, the input box marked.
+fn control_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    runs: &[(&Experiment, RGBColor)],
+    caption: &str,
+) -> Result<(), String> {
+    let Some((first, _)) = runs.first() else {
+        return Ok(());
+    };
+    let system = first.config.system.name();
+    let u_max = first.config.model.u_max;
+    let t_end = runs
+        .iter()
+        .filter_map(|(e, _)| e.rows.last().map(|r| r.t + e.config.dt))
+        .fold(first.config.dt, f64::max);
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(0.0..t_end, (-1.2 * u_max)..(1.2 * u_max))
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .x_desc("time t (s)")
+        .y_desc(control_label(system))
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    for bound in [-u_max, u_max] {
+        chart
+            .draw_series(LineSeries::new(
+                [(0.0, bound), (t_end, bound)],
+                BLACK.mix(0.35).stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    for (e, colour) in runs {
+        chart
+            .draw_series(LineSeries::new(staircase(e), colour.stroke_width(2)))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// One run: the state plane with its overlays, and the control.
+fn draw_run<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    e: &Experiment,
+) -> Result<(), String> {
+    fonts();
+    root.fill(&WHITE).map_err(err)?;
+    let (left, right) = root.split_horizontally(SIZE.0 * 53 / 100);
     let system = e.config.system.name();
-    let (xl, yl) = labels(system);
+    let (xl, yl) = state_labels(system);
     let rows = &e.rows;
     let frs = pick(&e.frs, 4);
     let c = [e.config.target[0], e.config.target[1]];
     let r = e.config.target_radius;
-    let xs = rows
+    let ball = circle(c, r);
+    let traj: Vec<(f64, f64)> = rows.iter().map(|q| (q.x[0], q.x[1])).collect();
+    let x_int: Vec<(f64, f64)> = rows
         .iter()
-        .map(|r| r.x[0])
-        .chain(rows.iter().filter(|r| r.commanded).map(|r| r.x_int[0]));
-    let ys = rows
-        .iter()
-        .map(|r| r.x[1])
-        .chain(rows.iter().filter(|r| r.commanded).map(|r| r.x_int[1]));
-    let fx = frs.iter().flat_map(|f| f.polygon.iter().map(|p| p[0]));
-    let fy = frs.iter().flat_map(|f| f.polygon.iter().map(|p| p[1]));
-    let xr = range(xs.chain(fx).chain([c[0] - r, c[0] + r]));
-    let yr = range(ys.chain(fy).chain([c[1] - r, c[1] + r]));
-    let left = Panel {
-        x0: 80.0,
-        y0: 50.0,
-        w: 430.0,
-        h: 380.0,
-        xr,
-        yr,
-    };
-    let t_end = rows.last().map_or(1.0, |r| r.t).max(e.config.dt);
-    let u_max = e.config.model.u_max;
-    let right = Panel {
-        x0: 620.0,
-        y0: 50.0,
-        w: 440.0,
-        h: 380.0,
-        xr: (0.0, t_end),
-        yr: (-1.15 * u_max, 1.15 * u_max),
-    };
-    let mut s = String::new();
-    let _ = write!(
-        s,
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##
-    );
-    // FRS snapshots.
-    for f in &frs {
-        let pts: Vec<String> = f
-            .polygon
-            .iter()
-            .map(|p| format!("{:.2},{:.2}", left.px(p[0]), left.py(p[1])))
-            .collect();
-        let _ = write!(
-            s,
-            r##"<polygon points="{}" fill="#9ecae1" fill-opacity="0.35" stroke="#3182bd" stroke-width="0.8"/>"##,
-            pts.join(" ")
-        );
-    }
-    // Target set (a disc of radius r in this projection).
-    let _ = write!(
-        s,
-        r##"<ellipse cx="{:.2}" cy="{:.2}" rx="{:.2}" ry="{:.2}" fill="#a1d99b" fill-opacity="0.5" stroke="#31a354"/>"##,
-        left.px(c[0]),
-        left.py(c[1]),
-        (left.px(c[0] + r) - left.px(c[0])).abs(),
-        (left.py(c[1] + r) - left.py(c[1])).abs()
-    );
-    // Trajectory.
-    let pts: Vec<String> = rows
-        .iter()
-        .map(|r| format!("{:.2},{:.2}", left.px(r.x[0]), left.py(r.x[1])))
+        .filter(|q| q.replan)
+        .map(|q| (q.x_int[0], q.x_int[1]))
         .collect();
-    let _ = write!(
-        s,
-        r##"<polyline points="{}" fill="none" stroke="#08519c" stroke-width="1.8"/>"##,
-        pts.join(" ")
-    );
-    // Heading arrows for the Dubins car.
+    let poly: Vec<(f64, f64)> = frs
+        .iter()
+        .flat_map(|f| f.polygon.iter().map(|p| (p[0], p[1])))
+        .collect();
+    let all = || traj.iter().chain(&x_int).chain(&poly).chain(&ball);
+    let (mut xr, mut yr) = (range(all().map(|p| p.0)), range(all().map(|p| p.1)));
     if e.dim == 3 {
+        (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
+    }
+    let mut chart = ChartBuilder::on(&left)
+        .caption(
+            format!("{system}: trajectory, {}", time_to_reach(e)),
+            (FONT, 18),
+        )
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(xr.clone(), yr.clone())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .x_desc(xl)
+        .y_desc(yl)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    // The FRS holding x_int at up to four replans (one legend entry).
+    for (i, f) in frs.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = f.polygon.iter().map(|p| (p[0], p[1])).collect();
+        let s = chart
+            .draw_series(std::iter::once(Polygon::new(
+                pts.clone(),
+                FRS.mix(0.22).filled(),
+            )))
+            .map_err(err)?;
+        if i == 0 {
+            s.label(format!("FRS holding x_int ({} replans)", frs.len()))
+                .legend(|(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], FRS.mix(0.4).filled())
+                });
+        }
+        let mut closed = pts;
+        if let Some(p) = closed.first().copied() {
+            closed.push(p);
+        }
+        chart
+            .draw_series(LineSeries::new(closed, FRS.stroke_width(1)))
+            .map_err(err)?;
+    }
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            ball.clone(),
+            TARGET.mix(0.3).filled(),
+        )))
+        .map_err(err)?
+        .label(format!("target set (radius {r})"))
+        .legend(|(x, y)| Circle::new((x + 7, y), 5, TARGET.mix(0.5).filled()));
+    chart
+        .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
+        .map_err(err)?;
+    chart
+        .draw_series(LineSeries::new(traj.clone(), BLUE.stroke_width(2)))
+        .map_err(err)?
+        .label("trajectory (dot: x0)")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], BLUE.stroke_width(2)));
+    if let Some(&p0) = traj.first() {
+        chart
+            .draw_series(std::iter::once(Circle::new(p0, 5, BLUE.filled())))
+            .map_err(err)?;
+    }
+    if e.dim == 3 {
+        // Headings of the Dubins car, about fifteen along the path.
+        let len = 0.04 * (xr.end - xr.start);
         let step = (rows.len() / 15).max(1);
-        let len = 0.04 * (xr.1 - xr.0);
-        for row in rows.iter().step_by(step) {
-            let (x, y) = (left.px(row.x[0]), left.py(row.x[1]));
-            let (x2, y2) = (
-                left.px(row.x[0] + len * row.x[2].cos()),
-                left.py(row.x[1] + len * row.x[2].sin()),
-            );
-            let _ = write!(
-                s,
-                r##"<line x1="{x:.2}" y1="{y:.2}" x2="{x2:.2}" y2="{y2:.2}" stroke="#e6550d" stroke-width="1.5"/><circle cx="{x2:.2}" cy="{y2:.2}" r="2" fill="#e6550d"/>"##
-            );
+        let marks: Vec<_> = rows.iter().step_by(step).collect();
+        for q in &marks {
+            let tip = (q.x[0] + len * q.x[2].cos(), q.x[1] + len * q.x[2].sin());
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    [(q.x[0], q.x[1]), tip],
+                    HEADING.stroke_width(2),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Circle::new(tip, 3, HEADING.filled())))
+                .map_err(err)?;
         }
     }
-    // Intermediate targets at replans.
-    for row in rows.iter().filter(|r| r.replan) {
-        let _ = write!(
-            s,
-            r##"<circle cx="{:.2}" cy="{:.2}" r="2.5" fill="#fd8d3c"/>"##,
-            left.px(row.x_int[0]),
-            left.py(row.x_int[1])
-        );
+    chart
+        .draw_series(x_int.iter().map(|&p| Circle::new(p, 3, X_INT.filled())))
+        .map_err(err)?
+        .label("intermediate targets x_int")
+        .legend(|(x, y)| Circle::new((x + 7, y), 3, X_INT.filled()));
+    if e.dim == 3 {
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(err)?
+            .label("heading (mark every 1/15 of the run)")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], HEADING.stroke_width(2)));
     }
-    if let Some(first) = rows.first() {
-        let _ = write!(
-            s,
-            r##"<circle cx="{:.2}" cy="{:.2}" r="4" fill="#08519c"/>"##,
-            left.px(first.x[0]),
-            left.py(first.x[1])
-        );
-    }
-    left.frame(
-        &mut s,
-        xl,
-        yl,
-        &format!("{system}: trajectory ({})", e.outcome.status.name()),
-    );
-    // Legend.
-    let items: [(&str, &str); 4] = [
-        ("#08519c", "trajectory (dot: x0)"),
-        ("#31a354", "target set"),
-        ("#3182bd", "FRS holding x_int (4 replans)"),
-        ("#fd8d3c", "intermediate targets x_int"),
-    ];
-    for (i, (col, text)) in items.iter().enumerate() {
-        let y = left.y0 + 14.0 + 16.0 * i as f64;
-        let _ = write!(
-            s,
-            r##"<rect x="{:.1}" y="{:.1}" width="10" height="10" fill="{col}"/><text x="{:.1}" y="{:.1}" font-size="11">{text}</text>"##,
-            left.x0 + 8.0,
-            y - 9.0,
-            left.x0 + 22.0,
-            y
-        );
-    }
-    // Control against time (zero-order hold).
-    let mut pts = Vec::new();
-    for (i, row) in rows.iter().enumerate().filter(|(_, r)| r.commanded) {
-        let t1 = rows.get(i + 1).map_or(row.t + e.config.dt, |n| n.t);
-        pts.push(format!("{:.2},{:.2}", right.px(row.t), right.py(row.u)));
-        pts.push(format!("{:.2},{:.2}", right.px(t1), right.py(row.u)));
-    }
-    let _ = write!(
-        s,
-        r##"<polyline points="{}" fill="none" stroke="#a50f15" stroke-width="1.2"/>"##,
-        pts.join(" ")
-    );
-    let reach = e
-        .outcome
-        .time_to_reach
-        .map_or("not reached".to_string(), |t| {
-            format!("reached at {t:.2} s")
-        });
-    right.frame(
-        &mut s,
-        "t (s)",
-        "u",
-        &format!("control u = -u_max sign(B^T grad V), {reach}"),
-    );
-    s.push_str("</svg>\n");
-    s
+    let mut data = traj;
+    data.extend(&poly);
+    data.extend(circle(c, r));
+    chart
+        .configure_series_labels()
+        .position(emptiest_corner(&data, &xr, &yr))
+        .background_style(WHITE.mix(0.85))
+        .border_style(GRID_BOLD)
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(err)?;
+    control_panel(
+        &right,
+        &[(e, CONTROL)],
+        "control u = -u_max sign(B^T grad V) (eq. 21)",
+    )?;
+    root.present().map_err(err)
 }
 
-const COLOURS: [&str; 7] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf",
-];
-
-/// Renders several runs of one scenario (one per policy) as an SVG document: the trajectories
-/// in the phase plane (x–y for the Dubins car) with the target ball, and the control signals
-/// against time, as in the paper's Figs. 2 and 3.
-#[must_use]
-pub fn render_compare(runs: &[&Experiment]) -> String {
-    let mut out = String::new();
+/// Every policy of a scenario: trajectories in the state plane with the target, and controls.
+fn draw_compare<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    runs: &[&Experiment],
+) -> Result<(), String> {
+    fonts();
+    root.fill(&WHITE).map_err(err)?;
     let Some(first) = runs.first() else {
-        return out;
+        return root.present().map_err(err);
     };
+    let (left, right) = root.split_horizontally(SIZE.0 * 53 / 100);
     let system = first.config.system.name();
-    let (xl, yl) = labels(system);
+    let (xl, yl) = state_labels(system);
     let c = [first.config.target[0], first.config.target[1]];
     let r = first.config.target_radius;
-    let all = || runs.iter().flat_map(|e| e.rows.iter());
-    let phase = Panel {
-        x0: 70.0,
-        y0: 40.0,
-        w: 440.0,
-        h: 380.0,
-        xr: range(all().map(|q| q.x[0]).chain([c[0] - r, c[0] + r])),
-        yr: range(all().map(|q| q.x[1]).chain([c[1] - r, c[1] + r])),
-    };
-    let u_max = first.config.model.u_max;
-    let control = Panel {
-        x0: 620.0,
-        y0: 40.0,
-        w: 440.0,
-        h: 380.0,
-        xr: range(all().map(|q| q.t)),
-        yr: (-1.15 * u_max, 1.15 * u_max),
-    };
-    let _ = write!(
-        out,
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif"><rect width="100%" height="100%" fill="white"/>"##
+    let ball = circle(c, r);
+    let coloured: Vec<(&Experiment, RGBColor)> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (*e, COLOURS[i % COLOURS.len()]))
+        .collect();
+    let pts: Vec<(f64, f64)> = runs
+        .iter()
+        .flat_map(|e| e.rows.iter().map(|q| (q.x[0], q.x[1])))
+        .collect();
+    let (mut xr, mut yr) = (
+        range(pts.iter().chain(&ball).map(|p| p.0)),
+        range(pts.iter().chain(&ball).map(|p| p.1)),
     );
-    phase.frame(
-        &mut out,
-        xl,
-        yl,
-        &format!("{system}: trajectories of every policy"),
-    );
-    control.frame(&mut out, "t (s)", "u", "control");
-    let rx = (phase.px(c[0] + r) - phase.px(c[0])).abs();
-    let ry = (phase.py(c[1] + r) - phase.py(c[1])).abs();
-    let _ = write!(
-        out,
-        r##"<ellipse cx="{:.1}" cy="{:.1}" rx="{rx:.1}" ry="{ry:.1}" fill="#2ca02c" fill-opacity="0.2" stroke="#2ca02c"/>"##,
-        phase.px(c[0]),
-        phase.py(c[1])
-    );
-    for (i, e) in runs.iter().enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
-        let pts: Vec<String> = e
-            .rows
-            .iter()
-            .map(|q| format!("{:.1},{:.1}", phase.px(q.x[0]), phase.py(q.x[1])))
-            .collect();
-        let _ = write!(
-            out,
-            r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.6"/>"##,
-            pts.join(" ")
-        );
-        // The control as a staircase (zero-order hold).
-        let mut steps = Vec::new();
-        let cmds: Vec<_> = e.rows.iter().filter(|q| q.commanded).collect();
-        for (j, q) in cmds.iter().enumerate() {
-            let t1 = cmds.get(j + 1).map_or(q.t + e.config.dt, |n| n.t);
-            steps.push(format!("{:.1},{:.1}", control.px(q.t), control.py(q.u)));
-            steps.push(format!("{:.1},{:.1}", control.px(t1), control.py(q.u)));
-        }
-        let _ = write!(
-            out,
-            r##"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.2"/>"##,
-            steps.join(" ")
-        );
-        let reach = e
-            .outcome
-            .time_to_reach
-            .map_or(e.outcome.status.name().to_string(), |t| format!("{t:.2} s"));
-        let (lx, ly) = (80.0 + (i % 4) as f64 * 250.0, 450.0 + (i / 4) as f64 * 20.0);
-        let _ = write!(
-            out,
-            r##"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{colour}" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-size="12">{} ({reach})</text>"##,
-            lx + 20.0,
-            lx + 26.0,
-            ly + 4.0,
-            e.policy,
+    if first.dim == 3 {
+        (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
+    }
+    let mut chart = ChartBuilder::on(&left)
+        .caption(format!("{system}: every policy"), (FONT, 18))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(xr.clone(), yr.clone())
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .x_desc(xl)
+        .y_desc(yl)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    chart
+        .draw_series(std::iter::once(Polygon::new(
+            ball.clone(),
+            TARGET.mix(0.3).filled(),
+        )))
+        .map_err(err)?
+        .label(format!("target set (radius {r})"))
+        .legend(|(x, y)| Circle::new((x + 7, y), 5, TARGET.mix(0.5).filled()));
+    chart
+        .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
+        .map_err(err)?;
+    for (e, colour) in &coloured {
+        let colour = *colour;
+        chart
+            .draw_series(LineSeries::new(
+                e.rows.iter().map(|q| (q.x[0], q.x[1])),
+                colour.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!("{} ({})", e.policy, time_to_reach(e)))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 14, y)], colour.stroke_width(3)));
+    }
+    let mut data = pts.clone();
+    data.extend(circle(c, r));
+    chart
+        .configure_series_labels()
+        .position(emptiest_corner(&data, &xr, &yr))
+        .background_style(WHITE.mix(0.85))
+        .border_style(GRID_BOLD)
+        .label_font((FONT, 13))
+        .draw()
+        .map_err(err)?;
+    control_panel(
+        &right,
+        &coloured,
+        "control of every policy (zero-order hold)",
+    )?;
+    root.present().map_err(err)
+}
+
+/// Renders the run as an SVG document.
+///
+/// # Errors
+/// plotters' error, as text (none is expected: the drawing is into a string).
+pub fn render(e: &Experiment) -> Result<String, String> {
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
+        draw_run(&root, e)?;
+    }
+    Ok(s)
+}
+
+/// Renders the run as an RGB pixel buffer of [`SIZE`] (3 bytes a pixel).
+///
+/// # Errors
+/// plotters' error, as text.
+pub fn render_pixels(e: &Experiment) -> Result<Vec<u8>, String> {
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        draw_run(&root, e)?;
+    }
+    Ok(buf)
+}
+
+/// The run as PNG bytes.
+///
+/// # Errors
+/// plotters' or the encoder's error, as text.
+pub fn render_png(e: &Experiment) -> Result<Vec<u8>, String> {
+    png(render_pixels(e)?)
+}
+
+/// Encodes an RGB buffer of [`SIZE`] as PNG.
+fn png(pixels: Vec<u8>) -> Result<Vec<u8>, String> {
+    let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, pixels)
+        .ok_or_else(|| "the pixel buffer is not of the figure's size".to_string())?;
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageOutputFormat::Png)
+        .map_err(|e| format!("cannot encode the PNG: {e}"))?;
+    Ok(out.into_inner())
+}
+
+/// Renders several runs of one scenario (one per policy) as an SVG document, as in the paper's
+/// Figs. 2 and 3.
+///
+/// # Errors
+/// plotters' error, as text.
+pub fn render_compare(runs: &[&Experiment]) -> Result<String, String> {
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
+        draw_compare(&root, runs)?;
+    }
+    Ok(s)
+}
+
+/// [`render_compare`] as an RGB pixel buffer of [`SIZE`].
+///
+/// # Errors
+/// plotters' error, as text.
+pub fn render_compare_pixels(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
+    let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
+        draw_compare(&root, runs)?;
+    }
+    Ok(buf)
+}
+
+/// [`render_compare`] as PNG bytes.
+///
+/// # Errors
+/// plotters' or the encoder's error, as text.
+pub fn render_compare_png(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
+    png(render_compare_pixels(runs)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::simulate_policy;
+    use crate::harness::PolicyChoice;
+    use zonoreach_shared::scenario::ScenarioConfig;
+
+    fn run(name: &str, policy: PolicyChoice) -> Experiment {
+        let cfg = ScenarioConfig::load(name, None, &[]).unwrap();
+        simulate_policy(&cfg, policy).unwrap()
+    }
+
+    /// Pixels of `c` (within 24 of each channel: lines are anti-aliased).
+    fn count(buf: &[u8], c: RGBColor) -> usize {
+        buf.chunks(3)
+            .filter(|p| {
+                p.iter()
+                    .zip([c.0, c.1, c.2])
+                    .all(|(a, b)| a.abs_diff(b) <= 24)
+            })
+            .count()
+    }
+
+    fn check_pixels(buf: &[u8], what: &str) {
+        assert_eq!(buf.len(), (SIZE.0 * SIZE.1 * 3) as usize, "{what}");
+        let ink = buf.chunks(3).filter(|p| p != &[255, 255, 255]).count();
+        let share = ink as f64 / f64::from(SIZE.0 * SIZE.1);
+        // Not blank, not a filled rectangle: axes, grid, labels and data take a few per cent.
+        assert!(
+            (0.02..0.6).contains(&share),
+            "{what}: {share} of the pixels inked"
         );
     }
-    out.push_str("</svg>\n");
-    out
+
+    fn check_png(png: &[u8], what: &str) {
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{what}");
+        let w = u32::from_be_bytes(png[16..20].try_into().unwrap());
+        let h = u32::from_be_bytes(png[20..24].try_into().unwrap());
+        assert_eq!((w, h), SIZE, "{what}");
+    }
+
+    #[test]
+    fn every_figure_renders_to_a_png_of_its_size_with_its_data_on_it() {
+        let di = run("double-integrator", PolicyChoice::ZonoReach);
+        let dubins = run("dubins", PolicyChoice::ZonoReach);
+        for (e, what) in [(&di, "double integrator"), (&dubins, "Dubins car")] {
+            let buf = render_pixels(e).unwrap();
+            check_pixels(&buf, what);
+            // The trajectory, the control staircase and the x0 dot are drawn in their colours.
+            assert!(count(&buf, BLUE) > 60, "{what}: trajectory");
+            assert!(count(&buf, CONTROL) > 200, "{what}: control");
+            check_png(&render_png(e).unwrap(), what);
+            let svg = render(e).unwrap();
+            assert!(
+                svg.starts_with("<svg") && svg.contains("time t (s)"),
+                "{what}"
+            );
+        }
+        assert!(
+            count(&render_pixels(&dubins).unwrap(), HEADING) > 50,
+            "Dubins headings"
+        );
+        let tuned = run("double-integrator", PolicyChoice::TimeOptimal);
+        let runs = [&di, &tuned];
+        let buf = render_compare_pixels(&runs).unwrap();
+        check_pixels(&buf, "compare");
+        assert!(count(&buf, COLOURS[0]) > 200 && count(&buf, COLOURS[1]) > 200);
+        check_png(&render_compare_png(&runs).unwrap(), "compare");
+        let svg = render_compare(&runs).unwrap();
+        assert!(svg.contains("zonoreach (reached at") && svg.contains("time-optimal"));
+    }
+
+    #[test]
+    fn ticks_are_round_and_never_minus_zero() {
+        assert_eq!(tick(&-0.0), "0");
+        assert_eq!(tick(&-1e-9), "0");
+        assert_eq!(tick(&0.30000000000000004), "0.3");
+        assert_eq!(tick(&-1.5), "-1.5");
+        assert_eq!(tick(&2.0), "2");
+    }
+
+    #[test]
+    fn equal_aspect_makes_a_unit_as_long_on_both_axes() {
+        let (x, y) = equal_aspect(0.0..2.0, 0.0..1.0, 400.0, 400.0);
+        assert_eq!((x.end - x.start, y.end - y.start), (2.0, 2.0));
+        assert_eq!(y.start, -0.5);
+        let (x, y) = equal_aspect(0.0..1.0, 0.0..3.0, 600.0, 300.0);
+        assert!(((x.end - x.start) / 600.0 - (y.end - y.start) / 300.0).abs() < 1e-12);
+    }
 }

@@ -120,7 +120,13 @@ fn compare_runs_every_policy_of_the_scenario() {
     assert!(doc["table"][0]["replan_us_p99"].as_f64().unwrap() > 0.0);
     let svg = std::fs::read_to_string(d.join("compare.svg")).unwrap();
     assert!(svg.trim_end().ends_with("</svg>"));
-    assert_eq!(svg.matches("<polyline").count(), 2 * names.len());
+    // One legend entry per policy, with its time to reach.
+    for n in &names {
+        assert!(
+            svg.contains(&format!("\n{n} (")),
+            "{n} is not in the legend"
+        );
+    }
     assert!(d.join("compare.json").is_file());
     std::fs::remove_dir_all(&d).unwrap();
 }

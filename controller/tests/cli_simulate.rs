@@ -35,12 +35,16 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     let t = a["time_to_reach_s"].as_f64().unwrap();
     assert!(t <= 1.60 + 1e-9, "time to reach {t} s");
     assert!(t >= 1.535, "cannot beat the time-optimal 1.5354 s: {t}");
-    let (ok, b, err) = simulate("double-integrator", &d2, &[]);
+    let (ok, b, err) = simulate("double-integrator", &d2, &["--png"]);
     assert!(ok, "{err}");
     assert_eq!(
         a["trajectory_sha256"], b["trajectory_sha256"],
         "two runs must be bit-identical"
     );
+    // --png: the figure as PNG too (its drawing is checked in the plot module's tests).
+    let png = std::fs::read(d2.join("plot.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(!d1.join("plot.png").exists(), "no PNG without --png");
     // The files are complete and consistent with the summary.
     let csv = std::fs::read_to_string(d1.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
@@ -53,7 +57,8 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     assert!(
         svg.starts_with("<svg")
             && svg.trim_end().ends_with("</svg>")
-            && svg.contains("x2 (velocity)")
+            && svg.contains("velocity x2 (m/s)")
+            && svg.contains("time t (s)")
     );
     let on_disk: Value =
         serde_json::from_str(&std::fs::read_to_string(d1.join("summary.json")).unwrap()).unwrap();

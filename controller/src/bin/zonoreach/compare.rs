@@ -24,6 +24,9 @@ pub struct CompareArgs {
     /// Print compare.json to stdout instead of the table.
     #[arg(long)]
     json: bool,
+    /// Also write the figure as PNG (compare.png).
+    #[arg(long)]
+    png: bool,
 }
 
 /// One line of the comparison table.
@@ -93,13 +96,21 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     };
     let refs: Vec<_> = runs.iter().collect();
     let text = serde_json::to_string_pretty(&doc)?;
-    write_set(
-        &dir,
-        &[
-            ("compare.svg", plot::render_compare(&refs).as_bytes()),
-            ("compare.json", format!("{text}\n").as_bytes()),
-        ],
-    )?;
+    let svg = plot::render_compare(&refs)?;
+    let json = format!("{text}\n");
+    let png = if args.png {
+        Some(plot::render_compare_png(&refs)?)
+    } else {
+        None
+    };
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("compare.svg", svg.as_bytes()),
+        ("compare.json", json.as_bytes()),
+    ];
+    if let Some(p) = &png {
+        files.push(("compare.png", p));
+    }
+    write_set(&dir, &files)?;
     if args.json {
         println!("{text}");
         return Ok(());

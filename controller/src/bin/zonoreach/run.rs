@@ -48,6 +48,9 @@ pub struct RunArgs {
     /// Also print summary.json to stdout.
     #[arg(long)]
     json: bool,
+    /// Also write the plot as PNG (plot.png).
+    #[arg(long)]
+    png: bool,
     /// Run id: names the iceoryx2 services, so two rigs on one host never collide
     /// (default run-<pid>).
     #[arg(long)]
@@ -556,7 +559,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         },
         missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
     });
-    let text = write_result(&dir, &e, &s)?;
+    let text = write_result(&dir, &e, &s, args.png)?;
     if args.json {
         println!("{text}");
     } else {

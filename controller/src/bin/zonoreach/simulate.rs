@@ -23,6 +23,9 @@ pub struct SimulateArgs {
     /// Also print summary.json to stdout.
     #[arg(long)]
     json: bool,
+    /// Also write the plot as PNG (plot.png).
+    #[arg(long)]
+    png: bool,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
     /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
     #[arg(long, default_value = "zonoreach")]
@@ -167,18 +170,32 @@ pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), Box<dyn Erro
     Ok(())
 }
 
-/// Writes an experiment's result set (trajectory.csv, plot.svg, summary.json) with
-/// [`write_set`]; returns the summary's JSON text.
-pub fn write_result(dir: &Path, e: &Experiment, s: &Summary) -> Result<String, Box<dyn Error>> {
+/// Writes an experiment's result set (trajectory.csv, plot.svg, with `png` also plot.png,
+/// summary.json) with [`write_set`]; returns the summary's JSON text.
+pub fn write_result(
+    dir: &Path,
+    e: &Experiment,
+    s: &Summary,
+    png: bool,
+) -> Result<String, Box<dyn Error>> {
     let text = serde_json::to_string_pretty(s)?;
-    write_set(
-        dir,
-        &[
-            ("trajectory.csv", trajectory_csv(e).as_bytes()),
-            ("plot.svg", plot::render(e).as_bytes()),
-            ("summary.json", format!("{text}\n").as_bytes()),
-        ],
-    )?;
+    let csv = trajectory_csv(e);
+    let svg = plot::render(e)?;
+    let summary = format!("{text}\n");
+    let png_bytes = if png {
+        Some(plot::render_png(e)?)
+    } else {
+        None
+    };
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("trajectory.csv", csv.as_bytes()),
+        ("plot.svg", svg.as_bytes()),
+        ("summary.json", summary.as_bytes()),
+    ];
+    if let Some(p) = &png_bytes {
+        files.push(("plot.png", p));
+    }
+    write_set(dir, &files)?;
     Ok(text)
 }
 
@@ -284,7 +301,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     policy.check(config.system)?;
     let e = experiment::simulate_policy(&config, policy)?;
     let s = summary(&e);
-    let text = write_result(&dir, &e, &s)?;
+    let text = write_result(&dir, &e, &s, args.png)?;
     if args.json {
         println!("{text}");
     } else {
