@@ -301,9 +301,17 @@ pub struct Summary {
     pub step_allocates: bool,
     /// The scenario that ran.
     pub settings: ScenarioConfig,
-    /// Double integrator: the minimum time into the target ball from x0 (s).
+    /// The minimum time into the target ball from x0 (s), where the project knows it: the
+    /// double integrator's closed form (eq. 23), the pendulum's and the Dubins car's smallest
+    /// whole number of periods (`baseline::min_time`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_min_time_s: Option<f64>,
+    /// How `reference_min_time_s` was found: `closed form (eq. 23)` or `direct search at dt`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_min_time_method: Option<String>,
+    /// time_to_reach_s - reference_min_time_s (s), when both exist.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub excess_over_min_time_s: Option<f64>,
     /// Pendulum: `centre-of-mass` or `as-printed`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pendulum_model: Option<String>,

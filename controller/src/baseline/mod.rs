@@ -20,15 +20,17 @@
 //! allocator of the `zonoreach-tests` crate.
 
 pub mod linear_mpc;
+pub mod min_time;
 pub mod nmpc;
 pub mod time_optimal;
 
 use crate::closed_loop::{InProcess, RunLog, control_loop};
 use crate::harness::{Act, ActError, Feedback};
 use core::fmt;
+use glam::{DVec2, DVec3};
 use zonoreach_core::discretize::DiscretizeError;
 use zonoreach_core::policy::ControlSource;
-use zonoreach_core::{Dynamics, ModelError, Vector};
+use zonoreach_core::{DubinsCar, Dynamics, ModelError, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_shared::scenario::SystemKind;
 
@@ -440,6 +442,62 @@ pub(crate) fn state_error<D: Dynamics>(d: &D, x: D::State, target: D::State) -> 
         e[i] = zonoreach_core::wrap_angle(e[i]);
     }
     e
+}
+
+/// The minimum time to the target set of `cfg`'s scenario for the pendulum (centre of mass)
+/// and the Dubins car, by [`min_time::min_time`] at the scenario's dt (the Dubins scan starts at
+/// [`min_time::lower_bound`]); `None` for the other systems: the double integrator's reference
+/// is the closed form (eq. 23, `time_optimal`), the printed pendulum cannot reach the target
+/// (DERIVATIONS.md, section 4), and the chain of integrators has none yet.
+///
+/// # Errors
+/// The model's or the search's error, as text (a target no sequence of up to the time limit, at
+/// most 400 periods, reaches).
+pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTime>, String> {
+    let max_steps = ((cfg.time_limit / cfg.dt).ceil() as usize).min(400);
+    let c = &cfg.target;
+    let found = match cfg.system {
+        SystemKind::Pendulum => {
+            let d = cfg.pendulum().map_err(|e| e.to_string())?;
+            let x0 = DVec2::new(cfg.x0[0], cfg.x0[1]);
+            let b = d.input_box();
+            min_time::min_time(
+                &d,
+                x0,
+                DVec2::new(c[0], c[1]),
+                cfg.target_radius,
+                b.lo(),
+                b.hi(),
+                cfg.dt,
+                1,
+                max_steps,
+            )
+        }
+        SystemKind::Dubins => {
+            let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max).map_err(|e| e.to_string())?;
+            let from = min_time::lower_bound(
+                [cfg.x0[0], cfg.x0[1]],
+                [c[0], c[1]],
+                cfg.target_radius,
+                cfg.model.speed,
+                cfg.dt,
+            );
+            let b = d.input_box();
+            min_time::min_time(
+                &d,
+                DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]),
+                DVec3::new(c[0], c[1], c[2]),
+                cfg.target_radius,
+                b.lo(),
+                b.hi(),
+                cfg.dt,
+                from,
+                max_steps,
+            )
+        }
+        _ => return Ok(None),
+    };
+    found.map(Some).map_err(|e| e.to_string())
 }
 
 /// A closed-loop run of a baseline against the plant library (RK4 of the true model at dt).

@@ -219,7 +219,7 @@ fn cost<D: Dynamics>(c: &CostData<D>, u: &[f64]) -> f64 {
 }
 
 /// The Jacobians (dx+/dx, dx+/du) of one classic RK4 step (the chain rule through the stages).
-fn rk4_jacobians<D: Dynamics>(
+pub(crate) fn rk4_jacobians<D: Dynamics>(
     d: &D,
     x: D::State,
     u: f64,

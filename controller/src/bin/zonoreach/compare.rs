@@ -40,6 +40,8 @@ struct CompareRow {
     replan_us_p50: f64,
     replan_us_p99: f64,
     replans: usize,
+    /// time_to_reach_s - the reference minimum time (s), when both exist.
+    excess_over_min_time_s: Option<f64>,
 }
 
 /// `compare.json`.
@@ -50,6 +52,12 @@ struct CompareDoc {
     runs: Vec<Summary>,
     #[serde(skip_serializing_if = "Option::is_none")]
     reference_min_time_s: Option<f64>,
+}
+
+/// The reference's method, as the first run's summary states it.
+fn summaries_method(runs: &[Summary]) -> Option<&str> {
+    runs.first()
+        .and_then(|s| s.reference_min_time_method.as_deref())
 }
 
 fn ms(us: f64) -> String {
@@ -86,6 +94,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
             replan_us_p50: s.replan_us.p50,
             replan_us_p99: s.replan_us.p99,
             replans: s.replans,
+            excess_over_min_time_s: s.excess_over_min_time_s,
         })
         .collect();
     let doc = CompareDoc {
@@ -116,24 +125,26 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         return Ok(());
     }
     println!(
-        "{:<16} {:<12} {:>10} {:>9} {:>8} {:>12} {:>12}",
-        "policy", "status", "reach (s)", "switches", "effort", "replan p50", "replan p99"
+        "{:<16} {:<12} {:>10} {:>8} {:>9} {:>8} {:>12} {:>12}",
+        "policy", "status", "reach (s)", "excess", "switches", "effort", "replan p50", "replan p99"
     );
     for row in &doc.table {
         println!(
-            "{:<16} {:<12} {:>10} {:>9} {:>8.3} {:>9} ms {:>9} ms",
+            "{:<16} {:<12} {:>10} {:>8} {:>9} {:>8.3} {:>9} ms {:>9} ms",
             row.policy,
             row.status.name(),
             row.time_to_reach_s
                 .map_or("-".into(), |t| format!("{t:.2}")),
+            row.excess_over_min_time_s
+                .map_or("-".into(), |t| format!("{t:+.2}")),
             row.switches,
             row.control_effort,
             ms(row.replan_us_p50),
             ms(row.replan_us_p99),
         );
     }
-    if let Some(t) = doc.reference_min_time_s {
-        println!("minimum time into the target ball (time-optimal, analytic): {t:.4} s");
+    if let (Some(t), Some(how)) = (doc.reference_min_time_s, summaries_method(&doc.runs)) {
+        println!("minimum time into the target set: {t:.4} s ({how}); excess = reach - it");
     }
     println!("results in {}", dir.display());
     Ok(())

@@ -225,6 +225,33 @@ pub fn trajectory_csv(e: &Experiment) -> String {
     s
 }
 
+/// The minimum time into the target set from x0 and how it was found: the double integrator's
+/// closed form (eq. 23), the pendulum's and the Dubins car's direct search at dt
+/// (`baseline::reference_min_time`); none for the other systems, or if the search fails.
+fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
+    if c.system == SystemKind::DoubleIntegrator {
+        let t = min_time_to_ball(
+            DVec2::new(c.x0[0], c.x0[1]),
+            DVec2::new(c.target[0], c.target[1]),
+            c.target_radius,
+            c.model.u_max,
+        )
+        .time;
+        return (Some(t), Some("closed form (eq. 23)".into()));
+    }
+    match zonoreach_controller::baseline::reference_min_time(c) {
+        Ok(Some(m)) => (
+            Some(m.time_s),
+            Some(format!(
+                "direct search at dt: the smallest number of periods ({}) after which some \
+                 admissible input sequence puts the state in the target set",
+                m.steps
+            )),
+        ),
+        _ => (None, None),
+    }
+}
+
 /// summary.json of a run.
 pub fn summary(e: &Experiment) -> Summary {
     let o = &e.outcome;
@@ -247,15 +274,7 @@ pub fn summary(e: &Experiment) -> Summary {
     let c = &e.config;
     // The reference of every double-integrator run: the minimum time into the target ball from
     // x0 (time-optimal control, eq. 23).
-    let reference_min_time_s = (c.system == SystemKind::DoubleIntegrator).then(|| {
-        min_time_to_ball(
-            DVec2::new(c.x0[0], c.x0[1]),
-            DVec2::new(c.target[0], c.target[1]),
-            c.target_radius,
-            c.model.u_max,
-        )
-        .time
-    });
+    let (reference_min_time_s, reference_min_time_method) = reference(c);
     let pendulum_model = match c.system {
         SystemKind::Pendulum => Some("centre-of-mass".to_string()),
         SystemKind::PendulumAsPrinted => Some("as-printed".to_string()),
@@ -281,6 +300,11 @@ pub fn summary(e: &Experiment) -> Summary {
         step_allocates: e.step_allocates,
         settings: c.clone(),
         reference_min_time_s,
+        reference_min_time_method,
+        excess_over_min_time_s: o
+            .time_to_reach
+            .zip(reference_min_time_s)
+            .map(|(t, r)| t - r),
         pendulum_model,
         run: None,
     }
