@@ -671,18 +671,24 @@ pub enum PolicyChoice {
     Nmpc,
     /// NMPC with horizon 100; pendulum.
     Nmpc100,
+    /// Linear MPC with the weight sweep's best weights (`zonoreach tune`); double integrator.
+    MpcTuned,
+    /// NMPC with the weight sweep's best weights (`zonoreach tune`); pendulum and Dubins car.
+    NmpcTuned,
 }
 
 impl PolicyChoice {
     /// Every choice, in the order `compare` lists them.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 9] = [
         Self::ZonoReach,
         Self::TimeOptimal,
         Self::Mpc,
         Self::MpcQDiag,
         Self::MpcNoTerminal,
+        Self::MpcTuned,
         Self::Nmpc,
         Self::Nmpc100,
+        Self::NmpcTuned,
     ];
 
     /// The `--policy` name.
@@ -696,6 +702,8 @@ impl PolicyChoice {
             Self::MpcNoTerminal => "mpc-no-terminal",
             Self::Nmpc => "nmpc",
             Self::Nmpc100 => "nmpc-100",
+            Self::MpcTuned => "mpc-tuned",
+            Self::NmpcTuned => "nmpc-tuned",
         }
     }
 
@@ -720,10 +728,12 @@ impl PolicyChoice {
     pub fn available(self, system: SystemKind) -> bool {
         match self {
             Self::ZonoReach => true,
-            Self::TimeOptimal | Self::Mpc | Self::MpcQDiag | Self::MpcNoTerminal => {
-                system == SystemKind::DoubleIntegrator
-            }
-            Self::Nmpc => matches!(
+            Self::TimeOptimal
+            | Self::Mpc
+            | Self::MpcQDiag
+            | Self::MpcNoTerminal
+            | Self::MpcTuned => system == SystemKind::DoubleIntegrator,
+            Self::Nmpc | Self::NmpcTuned => matches!(
                 system,
                 SystemKind::Pendulum | SystemKind::PendulumAsPrinted | SystemKind::Dubins
             ),
@@ -866,6 +876,7 @@ impl Baselines for DoubleIntegrator {
                 return Ok(boxed(b, self, config, choice, false));
             }
             PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
+            PolicyChoice::MpcTuned => crate::baseline::tune::tuned_mpc(),
             PolicyChoice::MpcNoTerminal => MpcSettings {
                 terminal: TerminalCost::None,
                 ..MpcSettings::paper()
@@ -883,13 +894,12 @@ impl Baselines for Pendulum {
         config: &ScenarioConfig,
         choice: PolicyChoice,
     ) -> Result<BoxedFeedback<Self>, String> {
-        let horizon = if choice == PolicyChoice::Nmpc100 {
-            100
-        } else {
-            15
+        let settings = match choice {
+            PolicyChoice::Nmpc100 => NmpcSettings::pendulum(100),
+            PolicyChoice::NmpcTuned => crate::baseline::tune::tuned_pendulum(),
+            _ => NmpcSettings::pendulum(15),
         };
-        let b =
-            Nmpc::pendulum(config, NmpcSettings::pendulum(horizon)).map_err(|e| e.to_string())?;
+        let b = Nmpc::pendulum(config, settings).map_err(|e| e.to_string())?;
         Ok(boxed(b, self, config, choice, true))
     }
 }
@@ -900,7 +910,12 @@ impl Baselines for DubinsCar {
         config: &ScenarioConfig,
         choice: PolicyChoice,
     ) -> Result<BoxedFeedback<Self>, String> {
-        let b = Nmpc::dubins(config, NmpcSettings::dubins()).map_err(|e| e.to_string())?;
+        let settings = if choice == PolicyChoice::NmpcTuned {
+            crate::baseline::tune::tuned_dubins()
+        } else {
+            NmpcSettings::dubins()
+        };
+        let b = Nmpc::dubins(config, settings).map_err(|e| e.to_string())?;
         Ok(boxed(b, self, config, choice, true))
     }
 }

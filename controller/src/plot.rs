@@ -14,7 +14,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 /// The size of every figure (pixels).
-pub const SIZE: (u32, u32) = (1200, 520);
+pub const SIZE: (u32, u32) = (1200, 570);
+
+/// The height of the legend strip under the two panels (pixels).
+const LEGEND_STRIP: u32 = 50;
 
 const FONT: &str = "sans-serif";
 const BLUE: RGBColor = RGBColor(8, 81, 156);
@@ -128,35 +131,49 @@ fn pick(frs: &[FrsSnapshot], k: usize) -> Vec<&FrsSnapshot> {
         .collect()
 }
 
-/// The corner of the panel (x range `xr`, y range `yr`) whose quarter-size box holds the fewest
-/// of `points`: where the legend hides the least data.
-fn emptiest_corner(
-    points: &[(f64, f64)],
-    xr: &std::ops::Range<f64>,
-    yr: &std::ops::Range<f64>,
-) -> SeriesLabelPosition {
-    let (w, h) = (xr.end - xr.start, yr.end - yr.start);
-    let corners = [
-        (SeriesLabelPosition::UpperRight, true, true),
-        (SeriesLabelPosition::UpperLeft, false, true),
-        (SeriesLabelPosition::LowerRight, true, false),
-        (SeriesLabelPosition::LowerLeft, false, false),
-    ];
-    let count = |right: bool, upper: bool| {
-        points
-            .iter()
-            .filter(|(x, y)| {
-                let fx = (x - xr.start) / w;
-                let fy = (y - yr.start) / h;
-                (if right { fx > 0.55 } else { fx < 0.45 })
-                    && (if upper { fy > 0.6 } else { fy < 0.4 })
-            })
-            .count()
-    };
-    corners
-        .into_iter()
-        .min_by_key(|&(_, right, upper)| count(right, upper))
-        .map_or(SeriesLabelPosition::UpperRight, |c| c.0)
+/// How a legend entry is marked.
+#[derive(Clone, Copy)]
+enum Mark {
+    /// A line (a trajectory, a control signal).
+    Line,
+    /// A dot (points).
+    Dot,
+    /// A filled patch (a set).
+    Patch,
+}
+
+/// The figure's one legend, in a strip under both panels, where it hides no data: the entries
+/// in rows, each a mark and its label.
+fn legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    items: &[(String, RGBColor, Mark)],
+) -> Result<(), String> {
+    let (w, _) = area.dim_in_pixel();
+    let (mut x, mut y) = (80_i32, 12_i32);
+    for (label, colour, mark) in items {
+        // About 7 pixels a character at 13 px: enough room, never an overlap.
+        let width = 34 + 7 * i32::try_from(label.chars().count()).unwrap_or(100);
+        if x + width > i32::try_from(w).unwrap_or(1200) - 20 {
+            x = 80;
+            y += 20;
+        }
+        match mark {
+            Mark::Line => area.draw(&PathElement::new(
+                [(x, y), (x + 22, y)],
+                colour.stroke_width(3),
+            )),
+            Mark::Dot => area.draw(&Circle::new((x + 11, y), 4, colour.filled())),
+            Mark::Patch => area.draw(&Rectangle::new(
+                [(x + 2, y - 6), (x + 20, y + 6)],
+                colour.mix(0.45).filled(),
+            )),
+        }
+        .map_err(err)?;
+        area.draw(&Text::new(label.clone(), (x + 28, y - 7), (FONT, 13)))
+            .map_err(err)?;
+        x += width + 14;
+    }
+    Ok(())
 }
 
 /// The target ball's boundary in the state plane (a circle of the projection).
@@ -244,7 +261,8 @@ fn draw_run<DB: DrawingBackend>(
 ) -> Result<(), String> {
     fonts();
     root.fill(&WHITE).map_err(err)?;
-    let (left, right) = root.split_horizontally(SIZE.0 * 53 / 100);
+    let (panels, strip) = root.split_vertically(SIZE.1 - LEGEND_STRIP);
+    let (left, right) = panels.split_horizontally(SIZE.0 * 53 / 100);
     let system = e.config.system.name();
     let (xl, yl) = state_labels(system);
     let rows = &e.rows;
@@ -289,20 +307,22 @@ fn draw_run<DB: DrawingBackend>(
         .axis_desc_style((FONT, 15))
         .draw()
         .map_err(err)?;
+    let mut items: Vec<(String, RGBColor, Mark)> = Vec::new();
     // The FRS holding x_int at up to four replans (one legend entry).
     for (i, f) in frs.iter().enumerate() {
         let pts: Vec<(f64, f64)> = f.polygon.iter().map(|p| (p[0], p[1])).collect();
-        let s = chart
+        chart
             .draw_series(std::iter::once(Polygon::new(
                 pts.clone(),
                 FRS.mix(0.22).filled(),
             )))
             .map_err(err)?;
         if i == 0 {
-            s.label(format!("FRS holding x_int ({} replans)", frs.len()))
-                .legend(|(x, y)| {
-                    Rectangle::new([(x, y - 5), (x + 14, y + 5)], FRS.mix(0.4).filled())
-                });
+            items.push((
+                format!("FRS holding x_int ({} replans)", frs.len()),
+                FRS,
+                Mark::Patch,
+            ));
         }
         let mut closed = pts;
         if let Some(p) = closed.first().copied() {
@@ -317,17 +337,15 @@ fn draw_run<DB: DrawingBackend>(
             ball.clone(),
             TARGET.mix(0.3).filled(),
         )))
-        .map_err(err)?
-        .label(format!("target set (radius {r})"))
-        .legend(|(x, y)| Circle::new((x + 7, y), 5, TARGET.mix(0.5).filled()));
+        .map_err(err)?;
+    items.push((format!("target set (radius {r})"), TARGET, Mark::Patch));
     chart
         .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
         .map_err(err)?;
     chart
         .draw_series(LineSeries::new(traj.clone(), BLUE.stroke_width(2)))
-        .map_err(err)?
-        .label("trajectory (dot: x0)")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], BLUE.stroke_width(2)));
+        .map_err(err)?;
+    items.push(("trajectory (dot: x0)".into(), BLUE, Mark::Line));
     if let Some(&p0) = traj.first() {
         chart
             .draw_series(std::iter::once(Circle::new(p0, 5, BLUE.filled())))
@@ -353,32 +371,26 @@ fn draw_run<DB: DrawingBackend>(
     }
     chart
         .draw_series(x_int.iter().map(|&p| Circle::new(p, 3, X_INT.filled())))
-        .map_err(err)?
-        .label("intermediate targets x_int")
-        .legend(|(x, y)| Circle::new((x + 7, y), 3, X_INT.filled()));
-    if e.dim == 3 {
-        chart
-            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-            .map_err(err)?
-            .label("heading (mark every 1/15 of the run)")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 14, y)], HEADING.stroke_width(2)));
-    }
-    let mut data = traj;
-    data.extend(&poly);
-    data.extend(circle(c, r));
-    chart
-        .configure_series_labels()
-        .position(emptiest_corner(&data, &xr, &yr))
-        .background_style(WHITE.mix(0.85))
-        .border_style(GRID_BOLD)
-        .label_font((FONT, 13))
-        .draw()
         .map_err(err)?;
+    items.push((
+        "intermediate targets x_int (replans)".into(),
+        X_INT,
+        Mark::Dot,
+    ));
+    if e.dim == 3 {
+        items.push((
+            "heading (a mark every 1/15 of the run)".into(),
+            HEADING,
+            Mark::Line,
+        ));
+    }
     control_panel(
         &right,
         &[(e, CONTROL)],
         "control u = -u_max sign(B^T grad V) (eq. 21)",
     )?;
+    items.push(("control u".into(), CONTROL, Mark::Line));
+    legend(&strip, &items)?;
     root.present().map_err(err)
 }
 
@@ -392,7 +404,8 @@ fn draw_compare<DB: DrawingBackend>(
     let Some(first) = runs.first() else {
         return root.present().map_err(err);
     };
-    let (left, right) = root.split_horizontally(SIZE.0 * 53 / 100);
+    let (panels, strip) = root.split_vertically(SIZE.1 - LEGEND_STRIP);
+    let (left, right) = panels.split_horizontally(SIZE.0 * 53 / 100);
     let system = first.config.system.name();
     let (xl, yl) = state_labels(system);
     let c = [first.config.target[0], first.config.target[1]];
@@ -438,9 +451,9 @@ fn draw_compare<DB: DrawingBackend>(
             ball.clone(),
             TARGET.mix(0.3).filled(),
         )))
-        .map_err(err)?
-        .label(format!("target set (radius {r})"))
-        .legend(|(x, y)| Circle::new((x + 7, y), 5, TARGET.mix(0.5).filled()));
+        .map_err(err)?;
+    let mut items: Vec<(String, RGBColor, Mark)> =
+        vec![(format!("target set (radius {r})"), TARGET, Mark::Patch)];
     chart
         .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
         .map_err(err)?;
@@ -451,25 +464,19 @@ fn draw_compare<DB: DrawingBackend>(
                 e.rows.iter().map(|q| (q.x[0], q.x[1])),
                 colour.stroke_width(2),
             ))
-            .map_err(err)?
-            .label(format!("{} ({})", e.policy, time_to_reach(e)))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 14, y)], colour.stroke_width(3)));
+            .map_err(err)?;
+        items.push((
+            format!("{} ({})", e.policy, time_to_reach(e)),
+            colour,
+            Mark::Line,
+        ));
     }
-    let mut data = pts.clone();
-    data.extend(circle(c, r));
-    chart
-        .configure_series_labels()
-        .position(emptiest_corner(&data, &xr, &yr))
-        .background_style(WHITE.mix(0.85))
-        .border_style(GRID_BOLD)
-        .label_font((FONT, 13))
-        .draw()
-        .map_err(err)?;
     control_panel(
         &right,
         &coloured,
         "control of every policy (zero-order hold)",
     )?;
+    legend(&strip, &items)?;
     root.present().map_err(err)
 }
 

@@ -114,9 +114,16 @@ fn compare_runs_every_policy_of_the_scenario() {
             "time-optimal",
             "mpc",
             "mpc-q-diag",
-            "mpc-no-terminal"
+            "mpc-no-terminal",
+            "mpc-tuned"
         ]
     );
+    // The minimum time and every policy's excess over it.
+    assert!((doc["reference_min_time_s"].as_f64().unwrap() - 1.5354).abs() < 1e-4);
+    for row in doc["table"].as_array().unwrap() {
+        let excess = row["excess_over_min_time_s"].as_f64().unwrap();
+        assert!(excess >= -1e-9, "{row}: faster than the minimum time");
+    }
     assert!(doc["table"][0]["replan_us_p99"].as_f64().unwrap() > 0.0);
     let svg = std::fs::read_to_string(d.join("compare.svg")).unwrap();
     assert!(svg.trim_end().ends_with("</svg>"));

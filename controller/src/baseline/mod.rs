@@ -23,6 +23,7 @@ pub mod linear_mpc;
 pub mod min_time;
 pub mod nmpc;
 pub mod time_optimal;
+pub mod tune;
 
 use crate::closed_loop::{InProcess, RunLog, control_loop};
 use crate::harness::{Act, ActError, Feedback};

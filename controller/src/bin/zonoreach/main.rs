@@ -6,6 +6,7 @@
 //! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
 //! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
 //! zonoreach replay SCENARIO DIR this build's controller against a recording of a run
+//! zonoreach tune SCENARIO       the baseline's weight sweep, ranked by time to reach
 //! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
 //! ```
 
@@ -15,6 +16,7 @@ mod latency;
 mod replay;
 mod run;
 mod simulate;
+mod tune;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -49,6 +51,9 @@ enum Command {
     /// Replay a recording (`run --record DIR`) against this build's controller and compare its
     /// commands with the recorded ones: "identical over N steps" or the first divergence.
     Replay(replay::ReplayArgs),
+    /// Sweep the weights of the scenario's MPC or NMPC baseline and rank them by time to reach
+    /// (the `mpc-tuned` and `nmpc-tuned` policies come from it).
+    Tune(tune::TuneArgs),
     /// Measure the two-process round-trip latency of a transport (ping-pong, fixed-bucket
     /// histogram): p50, p90, p99, p99.9, max.
     Latency(latency::LatencyArgs),
@@ -68,6 +73,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Tune(args) => tune::run(args),
         Command::Latency(args) => latency::run(args),
         Command::LatencyEcho(args) => latency::echo(args),
     };

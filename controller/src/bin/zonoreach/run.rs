@@ -66,8 +66,9 @@ pub struct RunArgs {
     #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS,
           value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
     startup_timeout_ms: u64,
-    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
-    /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
+    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
+    /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
+    /// nmpc-100 for the pendulum).
     #[arg(long, default_value = "zonoreach")]
     policy: String,
     /// Realtime: consecutive periods without a command after which the plant applies the safe

@@ -26,8 +26,9 @@ pub struct SimulateArgs {
     /// Also write the plot as PNG (plot.png).
     #[arg(long)]
     png: bool,
-    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal for
-    /// the double integrator; nmpc for the pendulum and Dubins car; nmpc-100 for the pendulum).
+    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
+    /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
+    /// nmpc-100 for the pendulum).
     #[arg(long, default_value = "zonoreach")]
     policy: String,
 }
