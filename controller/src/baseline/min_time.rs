@@ -300,7 +300,13 @@ mod presets {
         };
         let p = get("pendulum");
         let d = get("dubins");
-        println!("pendulum {} s, dubins {} s", p.time_s, d.time_s);
+        // The chain of four integrators (dt = 40 ms): below ZonoReach's 4.52 s (exact backend).
+        let q = get("quad-integrator");
+        println!(
+            "pendulum {} s, dubins {} s, quad-integrator {} s",
+            p.time_s, d.time_s, q.time_s
+        );
+        assert!(q.time_s > 1.0 && q.time_s < 4.52, "quad {}", q.time_s);
         assert!((0.48..=0.50).contains(&p.time_s), "pendulum {}", p.time_s);
         assert!((1.68..=1.70).contains(&d.time_s), "dubins {}", d.time_s);
         // The bound that starts the Dubins scan is below the minimum found, and from 1 the scan

@@ -445,11 +445,11 @@ pub(crate) fn state_error<D: Dynamics>(d: &D, x: D::State, target: D::State) -> 
     e
 }
 
-/// The minimum time to the target set of `cfg`'s scenario for the pendulum (centre of mass)
-/// and the Dubins car, by [`min_time::min_time`] at the scenario's dt (the Dubins scan starts at
-/// [`min_time::lower_bound`]); `None` for the other systems: the double integrator's reference
-/// is the closed form (eq. 23, `time_optimal`), the printed pendulum cannot reach the target
-/// (DERIVATIONS.md, section 4), and the chain of integrators has none yet.
+/// The minimum time to the target set of `cfg`'s scenario for the pendulum (centre of mass),
+/// the Dubins car and the chain of four integrators, by [`min_time::min_time`] at the
+/// scenario's dt (the Dubins scan starts at [`min_time::lower_bound`]); `None` for the double
+/// integrator, whose reference is the closed form (eq. 23, `time_optimal`), and the printed
+/// pendulum, which cannot reach the target (DERIVATIONS.md, section 4).
 ///
 /// # Errors
 /// The model's or the search's error, as text (a target no sequence of up to the time limit, at
@@ -496,7 +496,23 @@ pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTi
                 max_steps,
             )
         }
-        _ => return Ok(None),
+        SystemKind::QuadIntegrator => {
+            let d = zonoreach_core::ChainOfIntegrators4::new(cfg.model.u_max)
+                .map_err(|e| e.to_string())?;
+            let v = |x: &[f64]| glam::DVec4::new(x[0], x[1], x[2], x[3]);
+            min_time::min_time(
+                &d,
+                v(&cfg.x0),
+                v(c),
+                cfg.target_radius,
+                -cfg.model.u_max,
+                cfg.model.u_max,
+                cfg.dt,
+                1,
+                max_steps,
+            )
+        }
+        SystemKind::DoubleIntegrator | SystemKind::PendulumAsPrinted => return Ok(None),
     };
     found.map(Some).map_err(|e| e.to_string())
 }
