@@ -254,6 +254,43 @@ fn control_panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The state-plane chart of both figures: caption, the ranges, the mesh with its labels.
+fn plane_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    (xl, yl): (&str, &str),
+    xr: std::ops::Range<f64>,
+    yr: std::ops::Range<f64>,
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(xr, yr)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .x_desc(xl)
+        .y_desc(yl)
+        .x_label_formatter(&tick)
+        .y_label_formatter(&tick)
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    Ok(chart)
+}
+
 /// One run: the state plane with its overlays, and the control.
 fn draw_run<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -285,28 +322,8 @@ fn draw_run<DB: DrawingBackend>(
     if e.dim == 3 {
         (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
     }
-    let mut chart = ChartBuilder::on(&left)
-        .caption(
-            format!("{system}: trajectory, {}", time_to_reach(e)),
-            (FONT, 18),
-        )
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(xr.clone(), yr.clone())
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .x_desc(xl)
-        .y_desc(yl)
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 15))
-        .draw()
-        .map_err(err)?;
+    let caption = format!("{system}: trajectory, {}", time_to_reach(e));
+    let mut chart = plane_chart(&left, &caption, (xl, yl), xr.clone(), yr)?;
     let mut items: Vec<(String, RGBColor, Mark)> = Vec::new();
     // The FRS holding x_int at up to four replans (one legend entry).
     for (i, f) in frs.iter().enumerate() {
@@ -427,25 +444,8 @@ fn draw_compare<DB: DrawingBackend>(
     if first.dim == 3 {
         (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
     }
-    let mut chart = ChartBuilder::on(&left)
-        .caption(format!("{system}: every policy"), (FONT, 18))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(xr.clone(), yr.clone())
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .x_desc(xl)
-        .y_desc(yl)
-        .x_label_formatter(&tick)
-        .y_label_formatter(&tick)
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 15))
-        .draw()
-        .map_err(err)?;
+    let caption = format!("{system}: every policy");
+    let mut chart = plane_chart(&left, &caption, (xl, yl), xr, yr)?;
     chart
         .draw_series(std::iter::once(Polygon::new(
             ball.clone(),
