@@ -355,7 +355,7 @@ impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
         }
         Ok(Incoming::State {
             seq: self.plant.steps(),
-            x: self.plant.state(),
+            x: self.plant.measured(),
         })
     }
 

@@ -10,7 +10,7 @@ use sha2::{Digest, Sha256};
 use zonoreach_core::policy::BrtBackend;
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_shared::with_model;
 
 /// One row of a trajectory, for any state dimension (n <= 4).
@@ -67,6 +67,34 @@ pub struct Experiment {
     pub planner: Option<PlannerStats>,
     /// Whether the policy's step allocates (measured; README).
     pub step_allocates: bool,
+    /// The plant's true state at the end (the last row holds the published one, which differs
+    /// under sensor noise).
+    pub true_final_state: Vec<f64>,
+}
+
+/// The distance from `x` to the centre of the target of `config`, angles the short way round:
+/// what the target ball's radius bounds.
+#[must_use]
+pub fn target_distance(config: &ScenarioConfig, x: &[f64]) -> f64 {
+    let angles: &[usize] = match config.system {
+        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => &[0],
+        SystemKind::Dubins => &[2],
+        _ => &[],
+    };
+    x.iter()
+        .zip(&config.target)
+        .enumerate()
+        .map(|(i, (a, b))| {
+            let d = a - b;
+            let d = if angles.contains(&i) {
+                zonoreach_core::model::wrap_angle(d)
+            } else {
+                d
+            };
+            d * d
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Vertices of a zonotope projected on axes 0 and 1 (centre c, generators g), in order.
@@ -168,14 +196,14 @@ pub fn frs_snapshots(frs: &[closed_loop::FrsRaw]) -> Vec<FrsSnapshot> {
         .collect()
 }
 
-fn run_with<D: Dynamics>(
+fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     dynamics: D,
     policy: &mut dyn Feedback<D::State>,
     config: &ScenarioConfig,
     grid_nodes: usize,
 ) -> Result<Experiment, String> {
-    let x0 = D::State::from_fn(|i| config.x0[i]);
-    let plant = Plant::new(dynamics, x0, config.dt).map_err(|e| e.to_string())?;
+    let _ = dynamics; // the controller's model; the plant runs its own (`[plant.mismatch]`)
+    let plant = Plant::<D>::for_scenario(config)?;
     let mut port = InProcess::new(plant);
     let mut log = RunLog::for_run(config.time_limit, config.dt, config.zonoreach.n_c);
     let outcome = match control_loop(
@@ -202,6 +230,10 @@ fn run_with<D: Dynamics>(
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
         step_allocates: policy.step_allocates(),
+        true_final_state: {
+            let x = port.plant().state();
+            (0..D::State::DIM).map(|i| x[i]).collect()
+        },
     })
 }
 

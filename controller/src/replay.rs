@@ -375,18 +375,19 @@ pub fn replay<V: Vector>(
 ///
 /// # Errors
 /// A message if the recording is inconsistent or the plant refuses a recorded command.
-pub fn replay_plant<D: Dynamics>(
-    dynamics: D,
+pub fn replay_plant<D: Dynamics + zonoreach_shared::scenario::FromModel>(
+    _dynamics: D,
     rec: &Recorded,
     cfg: &ScenarioConfig,
 ) -> Result<PlantReplay, String> {
     let (states, answers, _) = feed(rec)?;
-    let x0 = D::State::from_fn(|i| cfg.x0.get(i).copied().unwrap_or(0.0));
-    let mut plant = Plant::new(dynamics, x0, cfg.dt).map_err(|e| e.to_string())?;
+    // The scenario's plant, with its `[plant]` disturbance, noise and seed: the published states
+    // are compared.
+    let mut plant = Plant::<D>::for_scenario(cfg)?;
     let n = D::State::DIM;
     let mut compared = 0;
     for (k, s) in states.iter().enumerate() {
-        let x = plant.state();
+        let x = plant.measured();
         if (0..n).any(|i| x[i].to_bits() != s.x[i].to_bits()) || s.header.seq != k as u64 {
             return Ok(PlantReplay {
                 steps_compared: compared,

@@ -315,6 +315,15 @@ pub struct Summary {
     /// Pendulum: `centre-of-mass` or `as-printed`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pendulum_model: Option<String>,
+    /// The seed of the plant's random draws, when the `[plant]` table is not nominal (also under
+    /// `settings.plant.seed`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant_seed: Option<u64>,
+    /// With a non-nominal plant: the true final state's distance from the target centre (the
+    /// controller judged `reached` on the published, noisy, state; at most `target_radius`
+    /// when the truth agrees).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub true_final_distance: Option<f64>,
     /// Two-process runs: mode, run id, allocations, IPC figures.
     #[serde(default, skip_serializing_if = "Option::is_none", flatten)]
     pub run: Option<RunFigures>,

@@ -2,8 +2,20 @@
 //! under zero-order hold of the command (the input is constant over each step), angles wrapped
 //! to [-pi, pi) after every step. The in-process simulation (`zonoreach simulate`) and the plant
 //! process run exactly this code.
+//!
+//! A plant may differ from the controller's model ([`Plant::with_uncertainty`], the scenario's
+//! `[plant]` table): an additive disturbance held over each step, sensor noise on the state it
+//! publishes ([`Plant::measured`]; [`Plant::state`] stays the true state), a scaled model and
+//! actuator gain. Every random draw comes from one ChaCha8 generator seeded by `plant.seed`, in
+//! a fixed order per step (the disturbance's components, then the noise's), so a seed fixes the
+//! run bit for bit wherever the plant runs.
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use zonoreach_core::{Dynamics, Vector};
+use zonoreach_shared::scenario::{FromModel, ScenarioConfig};
+use zonoreach_shared::uncertainty::{DisturbanceOn, DisturbancePattern, NoiseKind, PlantConfig};
 
 /// A plant: the system, its state and the simulated time.
 #[derive(Debug, Clone)]
@@ -12,6 +24,27 @@ pub struct Plant<D: Dynamics> {
     state: D::State,
     dt: f64,
     steps: u64,
+    uncertainty: Option<Uncertainty<D::State>>,
+}
+
+/// The plant's departures from the model, with the generator of its draws.
+#[derive(Debug, Clone)]
+struct Uncertainty<V> {
+    rng: ChaCha8Rng,
+    on: DisturbanceOn,
+    pattern: DisturbancePattern,
+    /// The box on the state derivative (`on = state`); on the input, entry 0.
+    lo: V,
+    hi: V,
+    noise: NoiseKind,
+    level: V,
+    gain: f64,
+    target: V,
+    /// The state as published: the true state plus this step's noise.
+    measured: V,
+    /// The disturbance applied over the last step, on the state derivative (on the input:
+    /// entry 0 is the input's w).
+    last_w: V,
 }
 
 /// Why a plant step was refused.
@@ -73,13 +106,92 @@ impl<D: Dynamics> Plant<D> {
             state,
             dt,
             steps: 0,
+            uncertainty: None,
         })
     }
 
-    /// The current state.
+    /// A plant at `x0` whose departures from the model are `config` (the scenario's
+    /// `[plant]` table, validated for this state's dimension): `dynamics` is the plant's own
+    /// (mismatched) model, the disturbance is drawn and the noise added per `config`, aimed
+    /// against `target` by the worst-case pattern. With a nominal `config` this is [`Plant::new`]
+    /// exactly.
+    ///
+    /// # Errors
+    /// As [`Plant::new`].
+    pub fn with_uncertainty(
+        dynamics: D,
+        x0: D::State,
+        dt: f64,
+        config: &PlantConfig,
+        target: D::State,
+    ) -> Result<Self, PlantError> {
+        let mut p = Self::new(dynamics, x0, dt)?;
+        if config.is_nominal() {
+            return Ok(p);
+        }
+        let entries = |v: &[f64]| D::State::from_fn(|i| v.get(i).copied().unwrap_or(0.0));
+        let d = &config.disturbance;
+        let mut u = Uncertainty {
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            on: d.on,
+            pattern: d.pattern,
+            lo: entries(&d.lo),
+            hi: entries(&d.hi),
+            noise: config.noise.kind,
+            level: entries(&config.noise.level),
+            gain: config.mismatch.gain,
+            target,
+            measured: p.state,
+            last_w: D::State::ZERO,
+        };
+        u.measured = u.measure(&p.dynamics, p.state);
+        p.uncertainty = Some(u);
+        Ok(p)
+    }
+
+    /// The plant of a scenario: its own model ([`ScenarioConfig::plant_model`], the
+    /// `[model]` table scaled by `[plant.mismatch]`), x0, dt, and the `[plant]` table's
+    /// disturbance and noise, the worst case aimed against the scenario's target.
+    ///
+    /// # Errors
+    /// A message for a bad model or x0.
+    pub fn for_scenario(config: &ScenarioConfig) -> Result<Self, String>
+    where
+        D: FromModel,
+    {
+        let model = config.plant_model().map_err(|e| e.to_string())?;
+        let d = D::from_model(model).ok_or("internal: the plant's model is of another system")?;
+        let v = |x: &[f64]| D::State::from_fn(|i| x.get(i).copied().unwrap_or(0.0));
+        Self::with_uncertainty(
+            d,
+            v(&config.x0),
+            config.dt,
+            &config.plant,
+            v(&config.target),
+        )
+        .map_err(|e| e.to_string())
+    }
+
+    /// The true state.
     #[must_use]
     pub fn state(&self) -> D::State {
         self.state
+    }
+
+    /// The state as published to the controller: the true state plus this step's sensor noise
+    /// (angles wrapped); the true state when there is no noise.
+    #[must_use]
+    pub fn measured(&self) -> D::State {
+        self.uncertainty.as_ref().map_or(self.state, |u| u.measured)
+    }
+
+    /// The disturbance applied over the last step, on the state derivative (a disturbance on
+    /// the input: its value in entry 0); zero for a nominal plant.
+    #[must_use]
+    pub fn last_disturbance(&self) -> D::State {
+        self.uncertainty
+            .as_ref()
+            .map_or(D::State::ZERO, |u| u.last_w)
     }
 
     /// Simulated time: steps * dt (s).
@@ -117,16 +229,96 @@ impl<D: Dynamics> Plant<D> {
         }
         let b = self.dynamics.input_box();
         let u = u.clamp(b.lo(), b.hi());
-        let x = self
-            .dynamics
-            .wrap_state(rk4_step(&self.dynamics, self.state, u, self.dt));
+        let x = match self.uncertainty.as_mut() {
+            None => rk4_step(&self.dynamics, self.state, u, self.dt),
+            Some(unc) => unc.step(&self.dynamics, self.state, u, self.dt),
+        };
+        let x = self.dynamics.wrap_state(x);
         if !x.is_finite() {
             return Err(PlantError::NonFiniteState);
         }
         self.state = x;
         self.steps += 1;
+        if let Some(unc) = self.uncertainty.as_mut() {
+            unc.measured = unc.measure(&self.dynamics, x);
+        }
         Ok(x)
     }
+}
+
+impl<V: Vector> Uncertainty<V> {
+    /// One RK4 step of the disturbed, mismatched plant (the disturbance drawn first and held
+    /// over the step).
+    fn step<D: Dynamics<State = V>>(&mut self, d: &D, x: V, u: f64, dt: f64) -> V {
+        let u = self.gain * u;
+        let mut e = x - self.target;
+        for &i in d.angle_axes() {
+            e[i] = zonoreach_core::model::wrap_angle(e[i]);
+        }
+        match self.on {
+            DisturbanceOn::None => rk4_step(d, x, u, dt),
+            DisturbanceOn::State => {
+                let w = V::from_fn(|i| match self.pattern {
+                    DisturbancePattern::Uniform => {
+                        let t: f64 = self.rng.random();
+                        self.lo[i] + (self.hi[i] - self.lo[i]) * t
+                    }
+                    DisturbancePattern::WorstCase => {
+                        if e[i] >= 0.0 {
+                            self.hi[i]
+                        } else {
+                            self.lo[i]
+                        }
+                    }
+                });
+                self.last_w = w;
+                rk4_with(|x| d.f(x, u) + w, x, dt)
+            }
+            DisturbanceOn::Input => {
+                let w = match self.pattern {
+                    DisturbancePattern::Uniform => {
+                        let t: f64 = self.rng.random();
+                        self.lo[0] + (self.hi[0] - self.lo[0]) * t
+                    }
+                    DisturbancePattern::WorstCase => {
+                        if e.dot(d.jacobians(x, u).1) >= 0.0 {
+                            self.hi[0]
+                        } else {
+                            self.lo[0]
+                        }
+                    }
+                };
+                self.last_w = V::from_fn(|i| if i == 0 { w } else { 0.0 });
+                rk4_step(d, x, u + w, dt)
+            }
+        }
+    }
+
+    /// The published state for true state `x`: noise drawn per component, angles wrapped.
+    fn measure<D: Dynamics<State = V>>(&mut self, d: &D, x: V) -> V {
+        let noise = match self.noise {
+            NoiseKind::None => return x,
+            NoiseKind::Uniform => V::from_fn(|i| {
+                let t: f64 = self.rng.random();
+                self.level[i] * (2.0 * t - 1.0)
+            }),
+            NoiseKind::Gaussian => V::from_fn(|i| {
+                let z: f64 = self.rng.sample(StandardNormal);
+                self.level[i] * z
+            }),
+        };
+        d.wrap_state(x + noise)
+    }
+}
+
+/// One classic RK4 step of x' = f(x) over [0, dt].
+#[inline]
+fn rk4_with<V: Vector>(f: impl Fn(V) -> V, x: V, dt: f64) -> V {
+    let k1 = f(x);
+    let k2 = f(x + k1 * (0.5 * dt));
+    let k3 = f(x + k2 * (0.5 * dt));
+    let k4 = f(x + k3 * dt);
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
 }
 
 #[cfg(test)]

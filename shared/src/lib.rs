@@ -11,3 +11,4 @@ pub mod report;
 pub mod rt;
 pub mod scenario;
 pub mod stats;
+pub mod uncertainty;

@@ -111,6 +111,10 @@ pub struct PlantReport {
     pub rejected_by_reason: RejectedByReason,
     /// Every period.
     pub rows: Vec<PlantRow>,
+    /// The true state at the end (the rows hold the published states, which differ under
+    /// `[plant.noise]`).
+    #[serde(default)]
+    pub true_final_state: Vec<f64>,
 }
 
 /// Writes `value` as JSON to `path` atomically (a temporary file, then a rename).

@@ -13,6 +13,8 @@ use zonoreach_core::model::{
 };
 use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReachSettings};
 
+pub use crate::uncertainty::PlantConfig;
+
 /// The plant of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -112,6 +114,29 @@ impl Model {
     }
 }
 
+/// A concrete model type recovered from a [`Model`] of its system (what builds the plant's own,
+/// mismatched, model with the controller's model's type).
+pub trait FromModel: Sized {
+    /// `Some` if `m` is this type's system.
+    fn from_model(m: Model) -> Option<Self>;
+}
+
+macro_rules! from_model {
+    ($($variant:ident => $ty:ty),*) => {$(
+        impl FromModel for $ty {
+            fn from_model(m: Model) -> Option<Self> {
+                match m {
+                    Model::$variant(d) => Some(d),
+                    _ => None,
+                }
+            }
+        }
+    )*};
+}
+
+from_model!(DoubleIntegrator => DoubleIntegrator, Pendulum => Pendulum, Dubins => DubinsCar,
+    QuadIntegrator => ChainOfIntegrators4);
+
 /// Runs `$body` with `$d` bound to the concrete model inside a [`Model`] (one monomorphised
 /// copy per system): `with_model!(config.model()?, d => run(d, &config))`.
 #[macro_export]
@@ -165,6 +190,10 @@ pub struct ScenarioConfig {
     pub model: ModelConfig,
     /// Policy settings (the core's own type: one list of fields, one validation).
     pub zonoreach: ZonoReachSettings,
+    /// What makes the plant differ from the model: disturbance, sensor noise, mismatch and the
+    /// seed of the plant's draws (all off by default; read by the plant only).
+    #[serde(default)]
+    pub plant: PlantConfig,
 }
 
 /// A configuration error naming the field.
@@ -229,6 +258,7 @@ impl ScenarioConfig {
                     exact_intermediate_radius: 0.005,
                     ..zr(50, 5, 0.02)
                 },
+                plant: PlantConfig::default(),
             },
             SystemKind::Pendulum | SystemKind::PendulumAsPrinted => Self {
                 system,
@@ -245,6 +275,7 @@ impl ScenarioConfig {
                     plan_delay: 3,
                     ..zr(15, 5, 0.01)
                 },
+                plant: PlantConfig::default(),
             },
             SystemKind::Dubins => Self {
                 system,
@@ -262,6 +293,7 @@ impl ScenarioConfig {
                     plan_delay: 10,
                     ..zr(40, 10, 0.05)
                 },
+                plant: PlantConfig::default(),
             },
             // Our choice (not in the paper): from rest at x1 = 1 to the ball of radius 0.1 around
             // the origin of the full 4-D state, |u| <= 1. dt = 0.04 with k = 30 gives 1.2 s of
@@ -283,6 +315,7 @@ impl ScenarioConfig {
                     plan_delay: 1,
                     ..zr(30, 3, 0.02)
                 },
+                plant: PlantConfig::default(),
             },
         }
     }
@@ -333,6 +366,7 @@ impl ScenarioConfig {
                 .map_err(|m| err(key, format!("cannot read the value '{value}': {m}")))?;
             set_path(&mut table, key, value)?;
         }
+        crate::uncertainty::check_seed(&table).map_err(|m| err("plant.seed", m))?;
         let config: Self = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| err("", format!("configuration: {e}")))?;
@@ -467,6 +501,26 @@ impl ScenarioConfig {
                 ),
             ));
         }
+        self.plant
+            .validate(n)
+            .map_err(|(field, message)| err(&field, message))?;
+        if !self.plant.mismatch.is_nominal() {
+            let rate = self
+                .plant_model()
+                .map_err(|e| err("plant.mismatch", e.to_string()))?
+                .fastest_rate();
+            if rate * self.dt > MAX_RATE_DT {
+                return Err(err(
+                    "plant.mismatch",
+                    format!(
+                        "the scaled plant's fastest rate is {rate:.4e} 1/s, and dt = {} s times \
+                         it is more than {MAX_RATE_DT} (one RK4 step per dt is unstable); scale \
+                         the parameters less or lower dt",
+                        self.dt
+                    ),
+                ));
+            }
+        }
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
             return Err(match e {
                 PolicyError::InvalidSetting { name, allowed } => {
@@ -521,6 +575,22 @@ impl ScenarioConfig {
             SystemKind::Dubins => Model::Dubins(DubinsCar::new(m.speed, m.u_max)?),
             SystemKind::QuadIntegrator => Model::QuadIntegrator(ChainOfIntegrators4::new(m.u_max)?),
         })
+    }
+
+    /// The plant's model: [`ScenarioConfig::model`] with the parameters scaled by
+    /// `[plant.mismatch]` (the actuator gain is the plant's, not the model's). The same as
+    /// `model()` when there is no mismatch.
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn plant_model(&self) -> Result<Model, ModelError> {
+        let f = &self.plant.mismatch;
+        let mut scaled = self.clone();
+        scaled.model.mass *= f.mass;
+        scaled.model.length *= f.length;
+        scaled.model.damping *= f.damping;
+        scaled.model.speed *= f.speed;
+        scaled.model()
     }
 
     /// The pendulum of this scenario (for the pendulum systems).

@@ -275,7 +275,7 @@ impl Rig<'_> {
     }
 }
 
-fn run<D: Dynamics>(
+fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     d: D,
     cfg: &ScenarioConfig,
     args: &Args,
@@ -313,8 +313,8 @@ fn run<D: Dynamics>(
         dt_ns: ipc::dt_ns(cfg.dt),
         controller_name: format!("controller-{}", args.run_id),
     };
-    let x0 = D::State::from_fn(|i| cfg.x0[i]);
-    let mut plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
+    let _ = d; // the controller's model; the plant runs its own (`[plant.mismatch]`)
+    let mut plant = Plant::<D>::for_scenario(cfg)?;
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
@@ -386,6 +386,10 @@ fn run<D: Dynamics>(
         },
         rejected_by_reason: rejected_by_reason(&log.rejected),
         rows: log.rows,
+        true_final_state: {
+            let x = plant.state();
+            (0..D::State::DIM).map(|i| x[i]).collect()
+        },
     })
 }
 
@@ -433,7 +437,8 @@ fn step_loop<D: Dynamics>(
     let mut safe_last = false;
     loop {
         let k = plant.steps();
-        let x = plant.state();
+        // The published state: the true state plus the `[plant.noise]`.
+        let x = plant.measured();
         let end = realtime && k >= max_steps;
         let flags = if safe_last {
             PlantState::FLAG_SAFE_COMMAND

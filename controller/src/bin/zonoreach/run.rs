@@ -213,6 +213,11 @@ fn experiment_from_report(
         policy: policy.name(),
         solver: r.solver.clone(),
         planner: r.planner,
+        true_final_state: r
+            .rows
+            .last()
+            .map(|row| row.x[..config.system.dim()].to_vec())
+            .unwrap_or_default(),
         step_allocates: r.step_allocates,
     }
 }
@@ -525,6 +530,12 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         };
     };
     let mut e = experiment_from_report(&config, policy, &report);
+    if let Some(p) = plant_report
+        .as_ref()
+        .filter(|p| !p.true_final_state.is_empty())
+    {
+        e.true_final_state.clone_from(&p.true_final_state);
+    }
     if args.mode == Mode::Realtime
         && let Some(p) = &plant_report
     {

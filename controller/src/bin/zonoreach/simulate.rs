@@ -307,6 +307,9 @@ pub fn summary(e: &Experiment) -> Summary {
             .zip(reference_min_time_s)
             .map(|(t, r)| t - r),
         pendulum_model,
+        plant_seed: (!c.plant.is_nominal()).then_some(c.plant.seed),
+        true_final_distance: (!c.plant.is_nominal())
+            .then(|| experiment::target_distance(c, &e.true_final_state)),
         run: None,
     }
 }
