@@ -23,6 +23,7 @@ extern crate std;
 
 pub mod brt;
 pub mod discretize;
+pub mod disturbance;
 pub mod exact;
 pub mod frt;
 pub mod hj;

@@ -211,6 +211,78 @@ pub struct ZonoReachSettings {
     /// With `replan = "planner"`: plan from the newest state or the one predicted for the
     /// adoption step.
     pub plan_from: PlanFrom,
+    /// The robust variant: plan against the additive disturbance box
+    /// [`disturbance_lo`](Self::disturbance_lo)..[`disturbance_hi`](Self::disturbance_hi) on the
+    /// state derivative (x' = f(x, u) + w, w held over each period): the FRT carries the
+    /// disturbance's reachable set, the intermediate target and the "goal in FRT" test use its
+    /// worst case, and the BRT is the game with the disturbance as the opponent
+    /// (ARCHITECTURE.md, "The robust variant"). Off by default.
+    pub robust: bool,
+    /// The disturbance box's lower corner (n entries; `[]` when not robust).
+    pub disturbance_lo: Entries,
+    /// The disturbance box's upper corner.
+    pub disturbance_hi: Entries,
+}
+
+/// Up to four numbers, one per state component, `Copy` and allocation-free: a corner of the
+/// robust variant's disturbance box. In a scenario file it is a list (`[0.0, -0.1]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(try_from = "heapless::Vec<f64, 4>", into = "heapless::Vec<f64, 4>")
+)]
+pub struct Entries {
+    values: [f64; 4],
+    len: usize,
+}
+
+impl Entries {
+    /// No entries.
+    pub const EMPTY: Self = Self {
+        values: [0.0; 4],
+        len: 0,
+    };
+
+    /// The entries of `v` (at most 4; `None` for more).
+    #[must_use]
+    pub fn new(v: &[f64]) -> Option<Self> {
+        if v.len() > 4 {
+            return None;
+        }
+        let mut values = [0.0; 4];
+        values[..v.len()].copy_from_slice(v);
+        Some(Self {
+            values,
+            len: v.len(),
+        })
+    }
+
+    /// The entries.
+    #[must_use]
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+
+    /// The entries as a state vector (missing entries 0).
+    #[must_use]
+    pub fn vector<V: Vector>(&self) -> V {
+        V::from_fn(|i| if i < self.len { self.values[i] } else { 0.0 })
+    }
+}
+
+impl TryFrom<heapless::Vec<f64, 4>> for Entries {
+    type Error = &'static str;
+    fn try_from(v: heapless::Vec<f64, 4>) -> Result<Self, Self::Error> {
+        Self::new(&v).ok_or("at most 4 entries")
+    }
+}
+
+impl From<Entries> for heapless::Vec<f64, 4> {
+    fn from(e: Entries) -> Self {
+        // Cannot fail: at most 4 entries.
+        heapless::Vec::from_slice(e.as_slice()).unwrap_or_default()
+    }
 }
 
 impl ZonoReachSettings {
@@ -242,7 +314,17 @@ impl ZonoReachSettings {
             replan: ReplanSchedule::Inline,
             plan_delay: n_c,
             plan_from: PlanFrom::Predicted,
+            robust: false,
+            disturbance_lo: Entries::EMPTY,
+            disturbance_hi: Entries::EMPTY,
         }
+    }
+
+    /// The robust variant's disturbance box (lo, hi) on the state derivative, when `robust`.
+    #[must_use]
+    pub fn disturbance<V: Vector>(&self) -> Option<(V, V)> {
+        self.robust
+            .then(|| (self.disturbance_lo.vector(), self.disturbance_hi.vector()))
     }
 
     /// The grid solver's numerical settings.
@@ -328,6 +410,39 @@ impl ZonoReachSettings {
                  replan = \"planner\"",
             );
         }
+        let (lo, hi) = (self.disturbance_lo.as_slice(), self.disturbance_hi.as_slice());
+        if self.robust {
+            if lo.len() != dim {
+                return bad(
+                    "disturbance_lo",
+                    "one entry per state component, with robust = true",
+                );
+            }
+            if hi.len() != dim {
+                return bad(
+                    "disturbance_hi",
+                    "one entry per state component, with robust = true",
+                );
+            }
+            if lo.iter().chain(hi).any(|v| !(v.is_finite() && v.abs() <= MAX_LENGTH)) {
+                return bad(
+                    "disturbance_lo",
+                    "finite entries of magnitude at most 1e6 (and disturbance_hi too)",
+                );
+            }
+            if lo.iter().zip(hi).any(|(a, b)| a > b) {
+                return bad(
+                    "disturbance_lo",
+                    "a box: every entry at most disturbance_hi's (the disturbance set is not a \
+                     valid box)",
+                );
+            }
+        } else if !(lo.is_empty() && hi.is_empty()) {
+            return bad(
+                "robust",
+                "true when disturbance_lo / disturbance_hi are given (or leave them [])",
+            );
+        }
         if self.brt == BrtBackend::Grid && dim > 3 {
             return bad(
                 "brt",
@@ -377,6 +492,23 @@ pub enum PolicyError {
     NoPlan,
     /// A first plan was asked for after the first control step.
     AlreadyStarted,
+    /// The robust variant's goal is empty: the disturbance's reachable set is wider than the
+    /// goal ball at every step of the FRT.
+    RobustGoalEmpty {
+        /// The goal ball's radius.
+        goal_radius: f64,
+        /// The smallest radius of the disturbance's reachable set over the FRT's steps.
+        disturbance_radius: f64,
+    },
+    /// The robust variant's disturbance overpowers the input on the input's own channel.
+    DisturbanceExceedsInput {
+        /// The state component the input drives.
+        axis: usize,
+        /// The disturbance's half-width there, in input units (|w| / |B|).
+        disturbance: f64,
+        /// The input box's half-width.
+        input: f64,
+    },
 }
 
 impl fmt::Display for PolicyError {
@@ -397,6 +529,28 @@ impl fmt::Display for PolicyError {
             Self::AlreadyStarted => write!(
                 f,
                 "the first plan can be made only before the first control step"
+            ),
+            Self::RobustGoalEmpty {
+                goal_radius,
+                disturbance_radius,
+            } => write!(
+                f,
+                "the robust goal is empty: the goal ball of radius {goal_radius} shrunk by the \
+                 disturbance's reachable set (zonoreach.disturbance_lo..disturbance_hi \
+                 propagated through the FRT; radius at least {disturbance_radius:.4e} at every \
+                 step) leaves nothing; use a smaller disturbance box, a shorter horizon k, or a \
+                 larger target_radius"
+            ),
+            Self::DisturbanceExceedsInput {
+                axis,
+                disturbance,
+                input,
+            } => write!(
+                f,
+                "the robust disturbance box overpowers the input: on state component {axis}, \
+                 which the input drives, it reaches {disturbance:.4e} in input units against \
+                 the input box's half-width {input:.4e}; use a smaller \
+                 zonoreach.disturbance_lo..disturbance_hi"
             ),
             Self::NoPlan => write!(
                 f,

@@ -1,0 +1,334 @@
+//! The robust variant's disturbance tube: the reachable set of an additive disturbance along the
+//! forward tube (eq. 17 with a disturbance term).
+//!
+//! With x' = A x + B u + E + w, w in the box W = c_w + diag(r_w) [-1, 1]^n held over each
+//! period, the exact zero-order hold gives x+ = A_d x + B_d u + E_d + Phi w (Phi = the integral
+//! of e^{A s} over one period, as in B_d = Phi B), so the reachable set j steps ahead is
+//!
+//! ```text
+//! FRS_j^W = FRS_j (+) D_j,   D_j = sum_{i<j} A_d^i Phi W,   D_0 = {0}       (Minkowski sums)
+//! ```
+//!
+//! D_j is a zonotope with centre sum_{i<j} A_d^i Phi c_w and one generator A_d^i Phi r_k e_k per
+//! step i and disturbed component k: j m generators (m = the components with r_k > 0). The tube
+//! keeps at most `G` generators per step: D_{j+1} = D_j (+) A_d^j Phi W is formed from the reduced
+//! D_j, and when the m new generators would not fit, D_j is first reduced (Girard's method,
+//! [`Zonotope::reduce`], to order floor((G - n) / n)), which over-approximates it; the number of
+//! reductions of the last compute is [`DisturbanceTube::reductions`] (its cost is measured in the
+//! tests against the unreduced set and in the benchmarks).
+//!
+//! For each step the tube also keeps R_j = sum of the generators' Euclidean lengths, a radius of
+//! a ball around the centre that holds D_j: what the robust goal test and the exact backend's
+//! Pontryagin difference use (a state whose nominal successor lies within r - R_j of
+//! c - c_{D_j} lands in the ball (c, r) whatever the disturbance; ARCHITECTURE.md, "The robust
+//! variant").
+
+use crate::discretize::exp_and_phi;
+use crate::frt::FrtError;
+use crate::zonotope::{ReductionMethod, ZonoRef, Zonotope};
+use crate::{LinearModel, Vector};
+
+/// Generators kept per step of the disturbance tube in the policy: order 11 in 2-D, 7 in 3-D, 5
+/// in 4-D after a reduction. A box on both components of the double integrator, 40 steps (80
+/// generators): 12 kept over-approximate by up to 21 % of the set's size, 16 by 16 %, 24 by
+/// 8.2 %, 32 by 2.8 % (`cargo test -p zonoreach-core --release reduction_over -- --nocapture`
+/// prints this one's); a box on the input's channel alone adds one generator a step and stays
+/// exact for 24 steps.
+pub const DISTURBANCE_GENERATORS: usize = 24;
+
+/// D_1..D_k of a disturbance box along a tube, each with at most `G` generators (module docs).
+/// Create once; [`DisturbanceTube::compute`] at every replan; nothing is allocated.
+#[derive(Debug, Clone)]
+pub struct DisturbanceTube<V: Vector, const K: usize, const G: usize> {
+    k: usize,
+    centers: [V; K],
+    generators: [[V; G]; K],
+    counts: [usize; K],
+    radii: [f64; K],
+    reductions: usize,
+}
+
+impl<V: Vector, const K: usize, const G: usize> Default for DisturbanceTube<V, K, G> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
+    /// An empty tube.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            k: 0,
+            centers: [V::ZERO; K],
+            generators: [[V::ZERO; G]; K],
+            counts: [0; K],
+            radii: [0.0; K],
+            reductions: 0,
+        }
+    }
+
+    /// The steps of the last compute (0 before the first).
+    #[must_use]
+    pub fn horizon(&self) -> usize {
+        self.k
+    }
+
+    /// Reductions made by the last compute (0: D_j is exact at every step).
+    #[must_use]
+    pub fn reductions(&self) -> usize {
+        self.reductions
+    }
+
+    /// D_1..D_k for the model `model` (its A; exact hold over `dt`) and the box [`lo`, `hi`] on
+    /// the state derivative.
+    ///
+    /// # Errors
+    /// [`FrtError::ZeroHorizon`], [`FrtError::HorizonAboveCapacity`], [`FrtError::NonFinite`]
+    /// (a bad box or model, or a set that overflows).
+    pub fn compute(
+        &mut self,
+        model: &LinearModel<V>,
+        dt: f64,
+        lo: V,
+        hi: V,
+        k: usize,
+    ) -> Result<(), FrtError> {
+        self.k = 0;
+        if k == 0 {
+            return Err(FrtError::ZeroHorizon);
+        }
+        if k > K {
+            return Err(FrtError::HorizonAboveCapacity { k, capacity: K });
+        }
+        let n = V::DIM;
+        if !(lo.is_finite() && hi.is_finite()) || (0..n).any(|i| lo[i] > hi[i]) {
+            return Err(FrtError::NonFinite {
+                what: "disturbance box",
+            });
+        }
+        let (ad, phi) = exp_and_phi::<V>(model.a, dt).map_err(|_| FrtError::NonFinite {
+            what: "discrete model (A_d, Phi)",
+        })?;
+        let cw = (lo + hi) * 0.5;
+        let rw = (hi - lo) * 0.5;
+        // The per-step generators Phi r_k e_k (k with r_k > 0) and centre Phi c_w.
+        // D_{j+1} = D_j (+) A_d^j Phi W: the newest term is added in front, the accumulated set
+        // is never mapped again, so a reduction boxes its smallest generators once and a later
+        // one re-boxes a box exactly (no wrapping effect compounds over the steps).
+        let order = ((G.saturating_sub(n)) / n).max(1);
+        let mut z: Zonotope<V, G> = Zonotope::point(V::ZERO).map_err(FrtError::Zonotope)?;
+        self.reductions = 0;
+        let m = (0..n).filter(|&i| rw[i] > 0.0).count();
+        let mut power = phi; // A_d^j Phi
+        let mut center = V::ZERO;
+        for j in 0..k {
+            center += power * cw;
+            if z.generators().len() + m > G {
+                z.reduce(ReductionMethod::Girard, order)
+                    .map_err(FrtError::Zonotope)?;
+                self.reductions += 1;
+            }
+            for i in (0..n).filter(|&i| rw[i] > 0.0) {
+                z.push_generators(&[power * V::unit(i) * rw[i]])
+                    .map_err(FrtError::Zonotope)?;
+            }
+            power = ad * power;
+            let gens = z.generators();
+            self.centers[j] = center;
+            self.counts[j] = gens.len();
+            self.generators[j][..gens.len()].copy_from_slice(gens);
+            self.radii[j] = gens.iter().map(|g| g.length()).sum();
+        }
+        if !(self.centers[k - 1].is_finite() && self.radii[k - 1].is_finite()) {
+            return Err(FrtError::NonFinite {
+                what: "disturbance reachable set",
+            });
+        }
+        self.k = k;
+        Ok(())
+    }
+
+    /// D_j for 1 <= j <= k (`None` outside that range).
+    #[must_use]
+    pub fn set(&self, j: usize) -> Option<ZonoRef<'_, V>> {
+        (1..=self.k)
+            .contains(&j)
+            .then(|| ZonoRef::new(self.centers[j - 1], &self.generators[j - 1][..self.counts[j - 1]]))
+    }
+
+    /// D_j's centre (zero for j = 0 or past the horizon).
+    #[must_use]
+    pub fn center(&self, j: usize) -> V {
+        self.set(j).map_or(V::ZERO, |z| z.center)
+    }
+
+    /// R_j: the sum of D_j's generator lengths, a bound on |d - centre| over d in D_j (0 for
+    /// j = 0 or past the horizon).
+    #[must_use]
+    pub fn radius(&self, j: usize) -> f64 {
+        if (1..=self.k).contains(&j) {
+            self.radii[j - 1]
+        } else {
+            0.0
+        }
+    }
+
+    /// The smallest R_j over the steps.
+    #[must_use]
+    pub fn min_radius(&self) -> f64 {
+        self.radii[..self.k]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The interval hull of D_j as (lo, hi) offsets (zero outside 1..=k).
+    #[must_use]
+    pub fn hull(&self, j: usize) -> (V, V) {
+        self.set(j).map_or((V::ZERO, V::ZERO), |z| z.interval_hull())
+    }
+}
+
+/// The robust variant's matched part: when the input drives exactly one state component `i`
+/// (B = b e_i) and the disturbance box is non-degenerate only there (lo = hi = 0 elsewhere), the
+/// disturbance enters as an input disturbance v = w_i / b, and the game min over u max over w
+/// of p.(B u + w) is that of the nominal problem with the input box shrunk to
+/// [u_lo + v_hi, u_hi + v_lo] (the control answers the disturbance through feedback).
+/// Returns (i, v_lo, v_hi) for such a box, `None` otherwise.
+#[must_use]
+pub fn matched_part<V: Vector>(b: V, lo: V, hi: V) -> Option<(usize, f64, f64)> {
+    let n = V::DIM;
+    let nonzero: heapless::Vec<usize, 4> = (0..n).filter(|&i| b[i] != 0.0).collect();
+    let &[i] = nonzero.as_slice() else {
+        return None;
+    };
+    if (0..n).any(|j| j != i && (lo[j] != 0.0 || hi[j] != 0.0)) {
+        return None;
+    }
+    let (a, c) = (lo[i] / b[i], hi[i] / b[i]);
+    Some((i, a.min(c), a.max(c)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretize::discretize;
+    use crate::frt::ForwardTube;
+    use crate::testutil::Rng;
+    use crate::{DoubleIntegrator, DubinsCar, Dynamics};
+    use glam::{DVec2, DVec3};
+    use std::prelude::rust_2024::*;
+
+    /// Disturbed trajectories of the discrete model (inputs in U and disturbances in W drawn per
+    /// step, corners and interiors) stay in FRS_j (+) D_j at every step.
+    fn sampled_runs_stay_inside<D: Dynamics>(d: &D, x0: D::State, lo: D::State, hi: D::State)
+    where
+        D::State: Vector,
+    {
+        let dt = 0.01;
+        let lin = d.linearize(x0, 0.0).unwrap();
+        let model = discretize(&lin, dt).unwrap();
+        let (_, phi) = exp_and_phi::<D::State>(lin.a, dt).unwrap();
+        let input = d.input_box();
+        let k = 40;
+        let mut tube = ForwardTube::<D::State, 64>::new();
+        tube.compute(&model, x0, input, k).unwrap();
+        let mut dist = DisturbanceTube::<D::State, 64, DISTURBANCE_GENERATORS>::new();
+        dist.compute(&lin, dt, lo, hi, k).unwrap();
+        let mut rng = Rng::new(11);
+        let mut gens = [D::State::ZERO; 64 + DISTURBANCE_GENERATORS];
+        for run in 0..200 {
+            let mut x = x0;
+            for j in 1..=k {
+                let pick = |rng: &mut Rng, a: f64, b: f64| {
+                    let t = 0.5 * (rng.uniform() + 1.0);
+                    if run % 2 == 0 {
+                        if t < 0.5 { a } else { b }
+                    } else {
+                        a + (b - a) * t
+                    }
+                };
+                let u = pick(&mut rng, input.lo(), input.hi());
+                let w = D::State::from_fn(|i| pick(&mut rng, lo[i], hi[i]));
+                x = model.step(x, u) + phi * w;
+                let frs = tube.frs(j).unwrap();
+                let dj = dist.set(j).unwrap();
+                let (a, b) = (frs.generators.len(), dj.generators.len());
+                gens[..a].copy_from_slice(frs.generators);
+                gens[a..a + b].copy_from_slice(dj.generators);
+                let outer = ZonoRef::new(frs.center + dj.center, &gens[..a + b]);
+                let depth = outer.signed_distance(x).unwrap();
+                assert!(depth <= 1e-9, "run {run} step {j}: outside by {depth}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_robust_tube_holds_sampled_disturbed_trajectories() {
+        sampled_runs_stay_inside(
+            &DoubleIntegrator::default(),
+            DVec2::new(0.5, 0.25),
+            DVec2::new(0.0, -0.1),
+            DVec2::new(0.0, 0.1),
+        );
+        // Unmatched, asymmetric, on every component (reductions happen: 3 new generators a step,
+        // 24 kept).
+        sampled_runs_stay_inside(
+            &DubinsCar::default(),
+            DVec3::new(-2.0, 0.5, 0.5),
+            DVec3::new(-0.05, -0.02, -0.1),
+            DVec3::new(0.03, 0.02, 0.1),
+        );
+    }
+
+    #[test]
+    fn reduction_over_approximates_by_a_measured_amount() {
+        // The double integrator with a box on both components: 2 generators a step, so 40 steps
+        // need 80 and the policy's tube reduces; the unreduced one (capacity 128) is exact.
+        let lin = DoubleIntegrator::default()
+            .linearize(DVec2::ZERO, 0.0)
+            .unwrap();
+        let (lo, hi) = (DVec2::new(-0.02, -0.1), DVec2::new(0.02, 0.1));
+        let mut reduced = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
+        reduced.compute(&lin, 0.01, lo, hi, 40).unwrap();
+        let mut exact = DisturbanceTube::<DVec2, 64, 128>::new();
+        exact.compute(&lin, 0.01, lo, hi, 40).unwrap();
+        assert_eq!(exact.reductions(), 0);
+        assert!(reduced.reductions() > 20, "{}", reduced.reductions());
+        let mut rng = Rng::new(5);
+        // The excess of the reduced set's support over the exact one, relative to the exact
+        // set's size (its largest support, i.e. a Hausdorff distance over the set's radius).
+        let mut worst = 0.0_f64;
+        for j in 1..=40 {
+            let (r, e) = (reduced.set(j).unwrap(), exact.set(j).unwrap());
+            let dirs: Vec<DVec2> = (0..256)
+                .map(|i| {
+                    let a = i as f64 * core::f64::consts::TAU / 256.0;
+                    DVec2::new(a.cos(), a.sin())
+                })
+                .chain((0..64).map(|_| rng.vector::<DVec2>(1.0).normalize()))
+                .collect();
+            let size = dirs.iter().map(|d| e.support(*d)).fold(0.0, f64::max);
+            for d in &dirs {
+                // Contains the exact set, in every direction.
+                assert!(r.support(*d) >= e.support(*d) - 1e-12);
+                worst = worst.max((r.support(*d) - e.support(*d)) / size);
+            }
+        }
+        std::println!(
+            "disturbance tube: {} reductions in 40 steps; reduced support exceeds the exact by at \
+             most {:.2} % of the set's size",
+            reduced.reductions(),
+            100.0 * worst
+        );
+        assert!(worst < 0.10, "relative excess {worst}");
+        // Matched boxes are found; unmatched are not.
+        let b = DVec2::new(0.0, 1.0);
+        assert_eq!(
+            matched_part(b, DVec2::new(0.0, -0.1), DVec2::new(0.0, 0.2)),
+            Some((1, -0.1, 0.2))
+        );
+        assert_eq!(matched_part(b, lo, hi), None);
+    }
+}
