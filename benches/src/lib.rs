@@ -19,6 +19,7 @@ pub fn di_brt_problem() -> BrtProblem<DVec2> {
         lo: DVec2::splat(-1.0),
         hi: DVec2::splat(1.0),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: None,
     }
 }
@@ -38,6 +39,7 @@ pub fn dubins_brt_problem() -> BrtProblem<DVec3> {
         lo: x0 - DVec3::splat(0.5),
         hi: x0 + DVec3::splat(0.5),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: None,
     }
 }

@@ -30,12 +30,15 @@ fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     let mut policy =
         ZonoReach::<D, 128, B>::new(d.clone(), c.zonoreach, c.dt, goal, c.target_radius, brt)
             .unwrap();
-    let mut plant = Plant::new(d, x0, c.dt).unwrap();
+    // The scenario's plant, with its `[plant]` disturbance and noise (the controller sees the
+    // published state).
+    let target = <D::State as Vector>::try_from_slice(&c.target).unwrap();
+    let mut plant = Plant::with_uncertainty(d, x0, c.dt, &c.plant, target).unwrap();
     let mut steps = 0;
     let mut reached = false;
     let (_, n) = count_allocations(|| {
         while steps < 300 {
-            let x = plant.state();
+            let x = plant.measured();
             if policy.reached(x) {
                 reached = true;
                 break;
@@ -118,4 +121,53 @@ fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     );
     assert!(steps > 100);
     assert_eq!(n, 0, "quad integrator: {n} allocations in {steps} steps");
+}
+
+#[test]
+fn a_whole_robust_run_allocates_nothing() {
+    // The robust variant against a disturbed, noisy plant: every replan also computes the
+    // disturbance tube (with reductions: 24 generators a step kept), the worst-case intermediate
+    // target and the game (grid) or the shrunk input box (exact).
+    let robust = |brt: BrtBackend| {
+        ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &[
+                format!("zonoreach.brt={}", brt.name()),
+                "zonoreach.robust=true".into(),
+                "zonoreach.disturbance_lo=[0.0,-0.1]".into(),
+                "zonoreach.disturbance_hi=[0.0,0.1]".into(),
+                "plant.disturbance.on=state".into(),
+                "plant.disturbance.lo=[0.0,-0.1]".into(),
+                "plant.disturbance.hi=[0.0,0.1]".into(),
+                "plant.noise.kind=uniform".into(),
+                "plant.noise.level=[0.001,0.001]".into(),
+                "plant.seed=7".into(),
+            ],
+        )
+        .unwrap()
+    };
+    let c = robust(BrtBackend::Grid);
+    let (n, steps, reached) = run(
+        DoubleIntegrator::default(),
+        &c,
+        grid_brt_in::<_, f32>(81).unwrap(),
+    );
+    assert!(reached && steps > 100, "{steps} steps, reached {reached}");
+    assert_eq!(n, 0, "robust, grid: {n} allocations in {steps} steps");
+    let c = robust(BrtBackend::Exact);
+    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, ExactBrt::<_, 128>::new());
+    assert!(reached && steps > 100, "{steps} steps, reached {reached}");
+    assert_eq!(n, 0, "robust, exact: {n} allocations in {steps} steps");
+    // A disturbance on the position as well (no matched part: the exact backend's Pontryagin
+    // difference, the tube's reductions: two generators a step).
+    let mut c = robust(BrtBackend::Exact);
+    c.zonoreach.disturbance_lo = zonoreach_core::policy::Entries::new(&[-0.01, -0.1]).unwrap();
+    c.zonoreach.disturbance_hi = zonoreach_core::policy::Entries::new(&[0.01, 0.1]).unwrap();
+    let (n, steps, _) = run(DoubleIntegrator::default(), &c, ExactBrt::<_, 128>::new());
+    assert!(steps > 50, "{steps} steps");
+    assert_eq!(
+        n, 0,
+        "robust, exact, unmatched: {n} allocations in {steps} steps"
+    );
 }

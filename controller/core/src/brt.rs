@@ -35,6 +35,9 @@ pub struct BrtRequest<'a, V: Vector> {
     pub hi: V,
     /// The state at the replan (the grid's early stop watches it).
     pub state: V,
+    /// The robust variant's disturbance box (lo, hi) on the state derivative: the BRT is the
+    /// game with the disturbance as the opponent. `None`: nominal.
+    pub disturbance: Option<(V, V)>,
 }
 
 /// V and grad V at a state.
@@ -113,6 +116,7 @@ impl<V: Vector, S: GridBuffer<T>, T: Real> Brt<V> for HjSolver<V, S, T> {
             lo: r.lo,
             hi: r.hi,
             periodic: [false; 3],
+            disturbance: r.disturbance,
             early_stop: if s.brt_early_stop {
                 Some(EarlyStop {
                     state: r.state,
@@ -165,16 +169,31 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
         } else {
             HorizonRule::Full
         };
-        ExactBrt::prepare(
-            self,
-            &model,
-            r.input,
-            r.center,
-            r.radius,
-            s.exact_steps(K).unwrap_or(0),
-            rule,
-        )
-        .map_err(PolicyError::Exact)
+        let steps = s.exact_steps(K).unwrap_or(0);
+        let Some((lo, hi)) = r.disturbance else {
+            return ExactBrt::prepare(self, &model, r.input, r.center, r.radius, steps, rule)
+                .map_err(PolicyError::Exact);
+        };
+        // The robust value (ARCHITECTURE.md, "The robust variant"): a disturbance on the input's
+        // own channel is answered by feedback, the game of the nominal problem with the input
+        // box shrunk (exact); any other box through the Pontryagin difference of the target ball
+        // by the disturbance's reachable set at each step (the open-loop guarantee, an
+        // over-approximation of the game's value).
+        if let Some((_, v_lo, v_hi)) = crate::disturbance::matched_part(r.model.b, lo, hi) {
+            let shrunk = InputBox::new(r.input.lo() + v_hi, r.input.hi() + v_lo).map_err(|_| {
+                PolicyError::DisturbanceExceedsInput {
+                    axis: crate::disturbance::matched_part(r.model.b, lo, hi).map_or(0, |m| m.0),
+                    disturbance: 0.5 * (v_hi - v_lo),
+                    input: r.input.radius(),
+                }
+            })?;
+            return ExactBrt::prepare(self, &model, shrunk, r.center, r.radius, steps, rule)
+                .map_err(PolicyError::Exact);
+        }
+        ExactBrt::prepare(self, &model, r.input, r.center, r.radius, steps, rule)
+            .map_err(PolicyError::Exact)?;
+        self.disturb(&r.model, r.dt, lo, hi)
+            .map_err(PolicyError::Exact)
     }
 
     fn query(&self, x: V) -> Result<Option<BrtValue<V>>, PolicyError> {

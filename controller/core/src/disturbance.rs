@@ -152,9 +152,12 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
     /// D_j for 1 <= j <= k (`None` outside that range).
     #[must_use]
     pub fn set(&self, j: usize) -> Option<ZonoRef<'_, V>> {
-        (1..=self.k)
-            .contains(&j)
-            .then(|| ZonoRef::new(self.centers[j - 1], &self.generators[j - 1][..self.counts[j - 1]]))
+        (1..=self.k).contains(&j).then(|| {
+            ZonoRef::new(
+                self.centers[j - 1],
+                &self.generators[j - 1][..self.counts[j - 1]],
+            )
+        })
     }
 
     /// D_j's centre (zero for j = 0 or past the horizon).
@@ -186,7 +189,8 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
     /// The interval hull of D_j as (lo, hi) offsets (zero outside 1..=k).
     #[must_use]
     pub fn hull(&self, j: usize) -> (V, V) {
-        self.set(j).map_or((V::ZERO, V::ZERO), |z| z.interval_hull())
+        self.set(j)
+            .map_or((V::ZERO, V::ZERO), |z| z.interval_hull())
     }
 }
 

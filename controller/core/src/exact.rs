@@ -175,6 +175,11 @@ pub struct ExactBrt<V: Vector, const K: usize> {
     steps: usize,
     rule: HorizonRule,
     prepared: bool,
+    /// The robust variant's Pontryagin difference ([`ExactBrt::disturb`]): at step j the target
+    /// centre moves by -shift[j - 1] and the distance grows by inflate[j - 1].
+    robust: bool,
+    shift: [V; K],
+    inflate: [f64; K],
 }
 
 impl<V: Vector, const K: usize> Default for ExactBrt<V, K> {
@@ -195,6 +200,9 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
             steps: 0,
             rule: HorizonRule::Full,
             prepared: false,
+            robust: false,
+            shift: [V::ZERO; K],
+            inflate: [0.0; K],
         }
     }
 
@@ -221,6 +229,7 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
         rule: HorizonRule,
     ) -> Result<(), ExactError> {
         self.prepared = false;
+        self.robust = false;
         if !center.is_finite() {
             return Err(ExactError::NonFinite {
                 what: "target centre",
@@ -246,6 +255,45 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
         Ok(())
     }
 
+    /// Makes the prepared problem robust against the disturbance box [`lo`, `hi`] on the state
+    /// derivative of `model` (the continuous model the discrete one came from, held over `dt`):
+    /// V(x) = min over j of dist(x_int - c_{D_j}, FRS_j(x)) + R_j - r, with D_j the disturbance's
+    /// reachable set after j steps ([`crate::disturbance::DisturbanceTube`]). V(x) <= 0 means an
+    /// input sequence puts the state in the target ball at some step whatever the disturbance
+    /// does (the Pontryagin difference of the ball by D_j holds the ball of radius r - R_j
+    /// around x_int - c_{D_j}): a sound under-approximation of the robust BRT of the linear
+    /// model, and an over-approximation of the game's value, which lets the input answer the
+    /// disturbance (ARCHITECTURE.md, "The robust variant").
+    ///
+    /// # Errors
+    /// [`ExactError::NotPrepared`] before [`ExactBrt::prepare`], [`ExactError::NonFinite`] for a
+    /// bad box or model (the backend is then not prepared).
+    pub fn disturb(
+        &mut self,
+        model: &crate::LinearModel<V>,
+        dt: f64,
+        lo: V,
+        hi: V,
+    ) -> Result<(), ExactError> {
+        if !self.prepared {
+            return Err(ExactError::NotPrepared);
+        }
+        self.prepared = false;
+        let mut d = crate::disturbance::DisturbanceTube::<
+            V,
+            K,
+            { crate::disturbance::DISTURBANCE_GENERATORS },
+        >::new();
+        d.compute(model, dt, lo, hi, self.steps)?;
+        for j in 1..=self.steps {
+            self.shift[j - 1] = d.center(j);
+            self.inflate[j - 1] = d.radius(j);
+        }
+        self.robust = true;
+        self.prepared = true;
+        Ok(())
+    }
+
     /// V and grad V at `x` (module docs).
     ///
     /// # Errors
@@ -267,6 +315,18 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
         let mut best_d = d0;
         let mut best_dir = if d0 > 0.0 { e / d0 } else { V::ZERO };
         let mut best_y = x;
+        // The robust variant's Pontryagin difference at step j: the target centre and the
+        // distance's inflation (the nominal problem: the centre and 0).
+        let at = |j: usize| {
+            if self.robust {
+                (self.center - self.shift[j - 1], self.inflate[j - 1])
+            } else {
+                (self.center, 0.0)
+            }
+        };
+        let mut best_raw = d0;
+        let mut best_zc = self.center;
+        let mut best_inflate = 0.0;
         if d0 > 0.0 && !(first_reach && d0 <= r) {
             // Pass 1 (first-reach rule): the first j within r. Pass 2 (full rule, or no step
             // reaches): the j of least distance. A step is skipped without GJK when the
@@ -285,34 +345,39 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
                     let Some(frs0) = self.tube.frs(j) else {
                         return Err(ExactError::NotPrepared);
                     };
+                    let (zc, inflate) = at(j);
                     gen_scale += frs0.generators[j - 1].norm_l1();
                     let y = self.powers[j - 1] * x + frs0.center;
-                    let z = ZonoRef::new(self.center, frs0.generators);
-                    let lower = bound_dir.dot(y - self.center)
+                    let z = ZonoRef::new(zc, frs0.generators);
+                    let lower = bound_dir.dot(y - zc)
                         - frs0
                             .generators
                             .iter()
                             .map(|g| bound_dir.dot(*g).abs())
                             .sum::<f64>();
                     let cut = if reach_pass { r } else { best_d };
-                    if lower > cut * (1.0 + 1e-12) {
+                    if lower + inflate > cut * (1.0 + 1e-12) {
                         continue;
                     }
-                    let scale = (y - self.center).length() + gen_scale;
+                    let scale = (y - zc).length() + gen_scale;
                     let q = z.distance_query(y, warm, Some(scale))?;
                     warm = if q.inside { None } else { Some(-q.direction) };
                     if !q.inside {
                         bound_dir = q.direction;
                     }
-                    if q.distance < best_d && (!reach_pass || q.distance <= r) {
+                    let dq = q.distance + inflate;
+                    if dq < best_d && (!reach_pass || dq <= r) {
                         best_j = j;
-                        best_d = q.distance;
+                        best_d = dq;
+                        best_raw = q.distance;
                         best_dir = q.direction;
                         best_y = y;
+                        best_zc = zc;
+                        best_inflate = inflate;
                     }
-                    // Nothing later can beat 0 (ties go to the earliest j); the first-reach
-                    // pass stops at the first step within r.
-                    if q.inside || (reach_pass && q.distance <= r) {
+                    // Nothing later can beat 0 (ties go to the earliest j; the inflation never
+                    // shrinks with j); the first-reach pass stops at the first step within r.
+                    if q.inside || (reach_pass && dq <= r) {
                         break;
                     }
                 }
@@ -321,11 +386,11 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
                 }
             }
         }
-        let inside = best_d == 0.0;
+        let inside = best_raw == 0.0;
         let (signed, dir) = if inside && best_j > 0 {
             let frs0 = self.tube.frs(best_j).ok_or(ExactError::NotPrepared)?;
-            let (depth, normal) = ZonoRef::new(self.center, frs0.generators).depth_normal(best_y);
-            (-depth, normal)
+            let (depth, normal) = ZonoRef::new(best_zc, frs0.generators).depth_normal(best_y);
+            (best_inflate - depth, normal)
         } else {
             (best_d, best_dir)
         };

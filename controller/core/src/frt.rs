@@ -343,6 +343,76 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
     }
 }
 
+impl<V: Vector, const K: usize> ForwardTube<V, K> {
+    /// The robust variant's intermediate target (module docs of
+    /// [`crate::disturbance`]): for each FRS_j the distance d_j from the goal centre shifted by
+    /// the disturbance's centre, c - c_{D_j}, to the nominal FRS_j, and the worst case
+    /// s_j = d_j + R_j (R_j bounds the disturbance's spread around its centre), an upper bound
+    /// on the distance from the goal centre at which the state lands at step j whatever the
+    /// disturbance. The step of least s_j wins (the earliest on ties); x_int is its closest
+    /// nominal point plus c_{D_j}, `distance` is s_j (so "goal in the FRT", distance <= the goal
+    /// radius, means robustly inside), `inputs` reach the nominal point. Every FRS is projected
+    /// (no lower-bound skip: the bound moves with j).
+    ///
+    /// # Errors
+    /// As [`ForwardTube::intermediate_target`]; [`FrtError::NotComputed`] also when
+    /// `disturbance` holds fewer steps than the tube.
+    pub fn robust_intermediate_target<const G: usize>(
+        &mut self,
+        target: V,
+        disturbance: &crate::disturbance::DisturbanceTube<V, K, G>,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<(), FrtError> {
+        let Some(input) = self.input.filter(|_| self.k > 0) else {
+            return Err(FrtError::NotComputed);
+        };
+        if disturbance.horizon() < self.k {
+            return Err(FrtError::NotComputed);
+        }
+        if !target.is_finite() {
+            return Err(FrtError::NonFinite { what: "target" });
+        }
+        out.target_in_frt = false;
+        out.inputs.clear();
+        out.projections = 0;
+        let k = self.k;
+        let mut best: Option<(usize, DistanceQuery<V>, f64)> = None;
+        let mut warm = None;
+        let mut gen_scale = 0.0;
+        for j in 1..=k {
+            gen_scale += self.generators[j - 1].norm_l1();
+            let shifted = target - disturbance.center(j);
+            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+            let scale = (self.centers[j - 1] - shifted).length() + gen_scale;
+            let q = z.distance_query(shifted, warm, Some(scale))?;
+            out.projections += 1;
+            warm = if q.inside { None } else { Some(-q.direction) };
+            let score = q.distance + disturbance.radius(j);
+            if best.is_none_or(|(_, _, s)| score < s) {
+                best = Some((j, q, score));
+            }
+        }
+        let Some((j, q, score)) = best else {
+            return Err(FrtError::NotComputed);
+        };
+        let shifted = target - disturbance.center(j);
+        let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        let nominal = if q.inside { shifted } else { point };
+        out.point = nominal + disturbance.center(j);
+        out.distance = score;
+        out.step = j;
+        out.target_in_frt = q.inside;
+        for t in 0..j {
+            // Cannot fail: j <= k <= K.
+            let _ = out
+                .inputs
+                .push(input.from_coefficient(self.alpha[j - 1 - t]));
+        }
+        Ok(())
+    }
+}
+
 /// Relative slack (times the problem's length scale) of the lower-bound skip in
 /// [`ForwardTube::intermediate_target`]: GJK's containment tolerance, 1e-11, times 10.
 const CUT_REL_TOL: f64 = 1e-10;

@@ -31,6 +31,7 @@
 
 use crate::brt::{Brt, BrtRequest};
 use crate::discretize::{DiscretizeError, discretize};
+use crate::disturbance::{DISTURBANCE_GENERATORS, DisturbanceTube};
 use crate::exact::ExactError;
 use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
 use crate::hj::{
@@ -410,7 +411,10 @@ impl ZonoReachSettings {
                  replan = \"planner\"",
             );
         }
-        let (lo, hi) = (self.disturbance_lo.as_slice(), self.disturbance_hi.as_slice());
+        let (lo, hi) = (
+            self.disturbance_lo.as_slice(),
+            self.disturbance_hi.as_slice(),
+        );
         if self.robust {
             if lo.len() != dim {
                 return bad(
@@ -424,7 +428,11 @@ impl ZonoReachSettings {
                     "one entry per state component, with robust = true",
                 );
             }
-            if lo.iter().chain(hi).any(|v| !(v.is_finite() && v.abs() <= MAX_LENGTH)) {
+            if lo
+                .iter()
+                .chain(hi)
+                .any(|v| !(v.is_finite() && v.abs() <= MAX_LENGTH))
+            {
                 return bad(
                     "disturbance_lo",
                     "finite entries of magnitude at most 1e6 (and disturbance_hi too)",
@@ -645,6 +653,8 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
 #[derive(Debug)]
 pub struct Plan<V: Vector, const K: usize, B> {
     tube: ForwardTube<V, K>,
+    /// The robust variant's disturbance tube (unused otherwise).
+    disturbance: DisturbanceTube<V, K, DISTURBANCE_GENERATORS>,
     it: IntermediateTarget<V, K>,
     brt: B,
     x_int: V,
@@ -660,6 +670,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
     pub fn new(brt: B) -> Self {
         Self {
             tube: ForwardTube::new(),
+            disturbance: DisturbanceTube::new(),
             it: IntermediateTarget::new(),
             brt,
             x_int: V::ZERO,
@@ -675,6 +686,13 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<V, K> {
         &self.tube
+    }
+
+    /// The robust variant's disturbance tube D_1..D_k (empty when not robust): the robust FRT
+    /// is FRS_j (+) D_j.
+    #[must_use]
+    pub fn disturbance(&self) -> &DisturbanceTube<V, K, DISTURBANCE_GENERATORS> {
+        &self.disturbance
     }
 
     /// The BRT backend (its last solve).
@@ -768,6 +786,29 @@ fn local_goal<D: Dynamics>(dynamics: &D, goal_center: D::State, x: D::State) -> 
     c
 }
 
+/// The robust variant's disturbance against the input: on the one state component the input
+/// drives (B = b e_i), the box's half-width in input units must be below the input box's, or
+/// the disturbance can cancel any command.
+fn check_disturbance<V: Vector>(
+    lin: &crate::LinearModel<V>,
+    input: crate::InputBox,
+    lo: V,
+    hi: V,
+) -> Result<(), PolicyError> {
+    let driven: heapless::Vec<usize, 4> = (0..V::DIM).filter(|&i| lin.b[i] != 0.0).collect();
+    if let &[i] = driven.as_slice() {
+        let w = 0.5 * (hi[i] - lo[i]) / lin.b[i].abs();
+        if w >= input.radius() {
+            return Err(PolicyError::DisturbanceExceedsInput {
+                axis: i,
+                disturbance: w,
+                input: input.radius(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Lines 2–10 of Algorithm 1 into `plan`.
 fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     dynamics: &D,
@@ -788,9 +829,29 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     plan.tube
         .compute(&model, x, input, s.k)
         .map_err(PolicyError::Frt)?;
-    plan.tube
-        .intermediate_target(goal, &mut plan.it)
-        .map_err(PolicyError::Frt)?;
+    let disturbance = s.disturbance::<D::State>();
+    if let Some((w_lo, w_hi)) = disturbance {
+        // The robust variant: the disturbance's reachable set along the tube (the robust FRT
+        // is FRS_j (+) D_j), and the intermediate target of the worst case.
+        check_disturbance(&lin, input, w_lo, w_hi)?;
+        plan.disturbance
+            .compute(&lin, dt, w_lo, w_hi, s.k)
+            .map_err(PolicyError::Frt)?;
+        let spread = plan.disturbance.min_radius();
+        if spread >= goal_radius {
+            return Err(PolicyError::RobustGoalEmpty {
+                goal_radius,
+                disturbance_radius: spread,
+            });
+        }
+        plan.tube
+            .robust_intermediate_target(goal, &plan.disturbance, &mut plan.it)
+            .map_err(PolicyError::Frt)?;
+    } else {
+        plan.tube
+            .intermediate_target(goal, &mut plan.it)
+            .map_err(PolicyError::Frt)?;
+    }
     // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
     // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
     // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
@@ -808,7 +869,13 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     let mut hi = x;
     for j in 1..=plan.tube.horizon() {
         if let Some(z) = plan.tube.frs(j) {
-            let (a, b) = z.interval_hull();
+            let (mut a, mut b) = z.interval_hull();
+            if disturbance.is_some() {
+                // The robust FRT: FRS_j (+) D_j.
+                let (da, db) = plan.disturbance.hull(j);
+                a += da;
+                b += db;
+            }
             for i in 0..D::State::DIM {
                 lo[i] = lo[i].min(a[i]);
                 hi[i] = hi[i].max(b[i]);
@@ -839,6 +906,7 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
         lo,
         hi,
         state: x,
+        disturbance,
     })?;
     plan.valid = true;
     Ok(())

@@ -16,6 +16,10 @@ pub(super) struct Coeffs {
     pub(super) drift: [f64; 3],
     pub(super) b: [f64; 3],
     pub(super) u_r: f64,
+    /// Whether the disturbance term is on (the robust variant's game).
+    pub(super) robust: bool,
+    /// The disturbance box's half-widths r_i (its centre is in `drift`).
+    pub(super) w_r: [f64; 3],
 }
 
 impl Coeffs {
@@ -140,7 +144,8 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real, const L: usize>(
         c(co.b[2].abs() * co.u_r),
     ];
     let b = [c(co.b[0]), c(co.b[1]), c(co.b[2])];
-    let (u_r, half) = (c(co.u_r), c(0.5));
+    let w_r = [c(co.w_r[0]), c(co.w_r[1]), c(co.w_r[2])];
+    let u_r = c(co.u_r);
     let (pm_all, rest) = scratch.split_at_mut(D * line);
     let (pp_all, rest) = rest.split_at_mut(D * line);
     let (h, rest) = rest.split_at_mut(line);
@@ -167,34 +172,76 @@ pub(super) fn rhs_kernel<S: Stencil, const D: usize, T: Real, const L: usize>(
                 );
                 S::line::<T, L>(src, base, lay.stride[a], line, inv_dx[a], pm, pp, work);
             }
-            for c0 in (0..line).step_by(L) {
-                let chunk = |v: &[T], a: usize| -> [T; L] {
-                    let o = a * line + c0;
-                    <[T; L]>::try_from(&v[o..o + L]).unwrap_or([T::ZERO; L])
-                };
-                let jf = chunk(jf, 0);
-                let h = &mut h[c0..c0 + L];
-                let mut pf = [T::ZERO; L];
-                let mut pb = [T::ZERO; L];
-                let mut diss = [T::ZERO; L];
-                for a in 0..D {
-                    let (pm, pp) = (chunk(pm_all, a), chunk(pp_all, a));
-                    for l in 0..L {
-                        let (m, p) = (pm[l], pp[l]);
-                        let f0 = f_line[a] + col_last[a] * jf[l];
-                        let avg = half * (m + p);
-                        pf[l] += avg * f0;
-                        pb[l] += avg * b[a];
-                        diss[l] += (f0.abs() + b_abs_ur[a]) * (p - m);
-                    }
-                }
-                for l in 0..L {
-                    h[l] = pf[l] - u_r * pb[l].abs() + half * diss[l];
-                }
+            // The nominal Hamiltonian, or the game's (the robust variant: + sum_a r_a |p_a| and
+            // r_a in the dissipation); two copies of one loop so that the nominal one keeps its
+            // arithmetic, and its bits, unchanged.
+            if co.robust {
+                hamiltonian_chunks::<D, T, L, true>(
+                    line, &f_line, &col_last, &b, &b_abs_ur, &w_r, u_r, jf, pm_all, pp_all, h,
+                );
+            } else {
+                hamiltonian_chunks::<D, T, L, false>(
+                    line, &f_line, &col_last, &b, &b_abs_ur, &w_r, u_r, jf, pm_all, pp_all, h,
+                );
             }
             out[ubase..ubase + n].copy_from_slice(&h[..n]);
         },
     );
+}
+
+/// The Hamiltonian (eq. 20) with the Lax–Friedrichs dissipation over one line's chunks, from
+/// the one-sided derivatives in `pm_all` / `pp_all`; with `W`, the robust game's disturbance term.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn hamiltonian_chunks<const D: usize, T: Real, const L: usize, const W: bool>(
+    line: usize,
+    f_line: &[T; 3],
+    col_last: &[T; 3],
+    b: &[T; 3],
+    b_abs_ur: &[T; 3],
+    w_r: &[T; 3],
+    u_r: T,
+    jf: &[T],
+    pm_all: &[T],
+    pp_all: &[T],
+    h: &mut [T],
+) {
+    let half = T::from_f64(0.5);
+    for c0 in (0..line).step_by(L) {
+        let chunk = |v: &[T], a: usize| -> [T; L] {
+            let o = a * line + c0;
+            <[T; L]>::try_from(&v[o..o + L]).unwrap_or([T::ZERO; L])
+        };
+        let jf = chunk(jf, 0);
+        let h = &mut h[c0..c0 + L];
+        let mut pf = [T::ZERO; L];
+        let mut pb = [T::ZERO; L];
+        let mut pw = [T::ZERO; L];
+        let mut diss = [T::ZERO; L];
+        for a in 0..D {
+            let (pm, pp) = (chunk(pm_all, a), chunk(pp_all, a));
+            for l in 0..L {
+                let (m, p) = (pm[l], pp[l]);
+                let f0 = f_line[a] + col_last[a] * jf[l];
+                let avg = half * (m + p);
+                pf[l] += avg * f0;
+                pb[l] += avg * b[a];
+                if W {
+                    pw[l] += w_r[a] * avg.abs();
+                    diss[l] += (f0.abs() + b_abs_ur[a] + w_r[a]) * (p - m);
+                } else {
+                    diss[l] += (f0.abs() + b_abs_ur[a]) * (p - m);
+                }
+            }
+        }
+        for l in 0..L {
+            h[l] = if W {
+                pf[l] - u_r * pb[l].abs() + pw[l] + half * diss[l]
+            } else {
+                pf[l] - u_r * pb[l].abs() + half * diss[l]
+            };
+        }
+    }
 }
 
 /// Node gradients (p- + p+)/2 into `grads[a]`: the same line traversal and the same one-sided

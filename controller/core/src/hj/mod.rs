@@ -192,6 +192,11 @@ pub struct BrtProblem<V: Vector> {
     pub periodic: [bool; 3],
     /// Optional early stop.
     pub early_stop: Option<EarlyStop<V>>,
+    /// The robust variant's disturbance box (lo, hi) on the state derivative: the Hamiltonian
+    /// becomes the game's, min over u and max over w of p.(A x + B u + E + w) (eq. 20 with the
+    /// disturbance as the opponent; the max over a box in closed form, p.c_w + sum_i r_i |p_i|),
+    /// and the Lax-Friedrichs dissipation bound gains r_i. `None`: the nominal problem.
+    pub disturbance: Option<(V, V)>,
 }
 
 /// Why a BRT solve was refused or stopped.
@@ -264,6 +269,11 @@ pub enum HjError {
         /// The limit.
         limit: usize,
     },
+    /// The disturbance box is not finite or has lo > hi on an axis.
+    InvalidDisturbance {
+        /// The axis.
+        axis: usize,
+    },
     /// The solve produced a non-finite value; it stopped there.
     NonFiniteValue {
         /// The node (per-axis indices; unused axes 0).
@@ -294,6 +304,10 @@ impl fmt::Display for HjError {
                 write!(f, "the linear model (A, B, E) has a NaN or infinite entry")
             }
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
+            Self::InvalidDisturbance { axis } => write!(
+                f,
+                "the disturbance box on axis {axis} is not a box: give finite bounds with lo <= hi"
+            ),
             Self::InvalidBox { axis, lo, hi } => write!(
                 f,
                 "grid box on axis {axis} is [{lo}, {hi}]; give finite bounds with lo < hi"

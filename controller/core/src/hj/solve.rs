@@ -229,6 +229,12 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         if !(s.cfl > 0.0 && s.cfl <= 1.0) {
             return Err(HjError::InvalidCfl { cfl: s.cfl });
         }
+        if let Some((lo, hi)) = p.disturbance
+            && let Some(axis) =
+                (0..V::DIM).find(|&a| !(lo[a].is_finite() && hi[a].is_finite() && lo[a] <= hi[a]))
+        {
+            return Err(HjError::InvalidDisturbance { axis });
+        }
         for axis in 0..V::DIM {
             let (lo, hi) = (p.lo[axis], p.hi[axis]);
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
@@ -327,7 +333,8 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
             let f0 = co.f0(&x, dim);
             let mut r = 0.0;
             for a in 0..dim {
-                r += (f0[a].abs() + co.b[a].abs() * co.u_r) / lay.dx[a];
+                let w = if co.robust { co.w_r[a] } else { 0.0 };
+                r += (f0[a].abs() + co.b[a].abs() * co.u_r + w) / lay.dx[a];
             }
             rate_max = rate_max.max(r);
         }
@@ -370,7 +377,16 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
         let mut a = [[0.0; 3]; 3];
         let mut drift = [0.0; 3];
         let mut b = [0.0; 3];
-        let d = p.model.e + p.model.b * p.input.center();
+        let mut w_r = [0.0; 3];
+        let mut d = p.model.e + p.model.b * p.input.center();
+        // The game's disturbance: its centre joins the drift, its half-widths the Hamiltonian
+        // (only when robust, so the nominal coefficients keep their bits).
+        if let Some((lo, hi)) = p.disturbance {
+            d += (lo + hi) * 0.5;
+            for r in 0..V::DIM {
+                w_r[r] = 0.5 * (hi[r] - lo[r]);
+            }
+        }
         for r in 0..V::DIM {
             for c in 0..V::DIM {
                 a[r][c] = p.model.a.get(r, c);
@@ -383,6 +399,8 @@ impl<V: Vector, Buf: GridBuffer<T>, T: Real> HjSolver<V, Buf, T> {
             drift,
             b,
             u_r: p.input.radius(),
+            robust: p.disturbance.is_some(),
+            w_r,
         }
     }
 

@@ -34,6 +34,7 @@ fn di_problem(horizon: f64) -> BrtProblem<DVec2> {
         lo: DVec2::splat(-1.0),
         hi: DVec2::splat(1.0),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: None,
     }
 }
@@ -50,6 +51,7 @@ fn dubins_problem(x0: DVec3, half: f64, horizon: f64) -> BrtProblem<DVec3> {
         lo: x0 - DVec3::splat(half),
         hi: x0 + DVec3::splat(half),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: None,
     }
 }
@@ -246,6 +248,7 @@ fn dubins_linearised_3d_against_the_exact_value() {
         lo: x0 - DVec3::new(0.5, 0.5, 0.5),
         hi: x0 + DVec3::new(0.5, 0.5, 0.5),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: None,
     };
     let mut r = Reference::new(&p, 0.002);
@@ -873,4 +876,108 @@ fn the_smallest_weno5_grids_solve_in_both_precisions() {
         check::<DVec3, f64>([n, n, n], &dubins);
         check::<DVec3, f32>([n, n, n], &dubins);
     }
+}
+
+/// The robust game on the double integrator against its exact value. A disturbance on the
+/// acceleration, |w| <= 0.3, is on the input's own channel: min over u max over w of
+/// p2 (u + w) = -(1 - 0.3) |p2|, so the game's value is the nominal exact value with the input
+/// box shrunk to [-0.7, 0.7] (ARCHITECTURE.md, "The robust variant"). The grid solves the game
+/// with the disturbance term in the Hamiltonian and the dissipation, from the full box; its
+/// error against that value falls with the grid as the nominal solver's does.
+#[test]
+fn the_robust_game_converges_to_the_exact_robust_value() {
+    let w = 0.3;
+    let mut p = di_problem(0.5);
+    p.disturbance = Some((DVec2::new(0.0, -w), DVec2::new(0.0, w)));
+    let mut shrunk = p;
+    shrunk.disturbance = None;
+    shrunk.input = InputBox::symmetric(1.0 - w).unwrap();
+    let mut r = Reference::new(&shrunk, 0.002);
+    let mut pts = std::vec::Vec::new();
+    for i in 0..51 {
+        for j in 0..51 {
+            let x = DVec2::new(-1.0 + 0.04 * i as f64, -1.0 + 0.04 * j as f64);
+            if x.length() <= 0.5 {
+                pts.push((x, r.value(x)));
+            }
+        }
+    }
+    let errors = |n: usize| {
+        let mut s = grid::<DVec2>([n, n, 1]).unwrap();
+        s.solve(&p, &SolverSettings::default()).unwrap();
+        let mut max: f64 = 0.0;
+        let mut sum = 0.0;
+        for &(x, v) in &pts {
+            let e = (s.interpolate_value(x).unwrap() - v).abs();
+            max = max.max(e);
+            sum += e;
+        }
+        (max, sum / pts.len() as f64)
+    };
+    let (m51, a51) = errors(51);
+    let (m101, a101) = errors(101);
+    let (m201, a201) = errors(201);
+    eprintln!(
+        "robust game (|w| <= {w} on the acceleration) vs the exact value with u in [-0.7, 0.7], \
+         {} nodes within 0.5: max error 51: {m51:.2e}, 101: {m101:.2e}, 201: {m201:.2e}; mean \
+         51: {a51:.2e}, 101: {a101:.2e}, 201: {a201:.2e}",
+        pts.len()
+    );
+    assert!(
+        a101 < a51 && a201 < a101,
+        "mean error must fall with the grid"
+    );
+    assert!(m201 < m51, "max error must fall with the grid");
+    assert!(a101 < 5e-3 && m101 < 4e-2, "101: {a101:.2e} / {m101:.2e}");
+}
+
+/// A disturbance the input cannot answer on its own channel (on the position too): the exact
+/// backend's robust value (the Pontryagin difference, an open-loop guarantee) over-approximates
+/// the game's value, which the grid solves (feedback answers the disturbance), and both lie
+/// above the nominal value.
+#[test]
+fn the_pontryagin_value_bounds_the_game_from_above() {
+    let (lo, hi) = (DVec2::new(-0.05, -0.2), DVec2::new(0.05, 0.2));
+    let mut p = di_problem(0.5);
+    p.disturbance = Some((lo, hi));
+    let mut s = grid::<DVec2>([101, 101, 1]).unwrap();
+    s.solve(&p, &SolverSettings::default()).unwrap();
+    let mut nominal = grid::<DVec2>([101, 101, 1]).unwrap();
+    nominal
+        .solve(&di_problem(0.5), &SolverSettings::default())
+        .unwrap();
+    let k = 250;
+    let model = discretize(&p.model, 0.5 / k as f64).unwrap();
+    let mut exact: Box<ExactBrt<DVec2, 512>> = Box::new(ExactBrt::new());
+    exact
+        .prepare(&model, p.input, DVec2::ZERO, 0.1, k, HorizonRule::Full)
+        .unwrap();
+    exact.disturb(&p.model, 0.5 / k as f64, lo, hi).unwrap();
+    let (mut checked, mut above_nominal) = (0, 0);
+    let mut worst_gap = f64::INFINITY;
+    for i in 0..51 {
+        for j in 0..51 {
+            let x = DVec2::new(-1.0 + 0.04 * i as f64, -1.0 + 0.04 * j as f64);
+            if x.length() > 0.5 {
+                continue;
+            }
+            let game = s.interpolate_value(x).unwrap();
+            let pontryagin = exact.query(x).unwrap().value;
+            // The grid's own error is about 2e-2 at most (the nominal test): allow it.
+            worst_gap = worst_gap.min(pontryagin - game);
+            assert!(pontryagin >= game - 3e-2, "{x:?}: {pontryagin} < {game}");
+            if game >= nominal.interpolate_value(x).unwrap() - 1e-9 {
+                above_nominal += 1;
+            }
+            checked += 1;
+        }
+    }
+    eprintln!(
+        "Pontryagin value - game value over {checked} nodes: at least {worst_gap:.2e}; game >= \
+         nominal at {above_nominal}"
+    );
+    assert!(
+        above_nominal * 100 >= checked * 99,
+        "{above_nominal} of {checked}"
+    );
 }

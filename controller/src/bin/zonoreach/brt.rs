@@ -131,6 +131,13 @@ pub struct BrtArgs {
     /// A periodic axis (repeatable): it spans one period hi - lo.
     #[arg(long)]
     periodic: Vec<usize>,
+    /// The robust game: the disturbance box's lower corner on the state derivative
+    /// (x' = A x + B u + E + w), comma-separated; with --disturbance-hi.
+    #[arg(long, allow_hyphen_values = true, requires = "disturbance_hi")]
+    disturbance_lo: Option<Coords>,
+    /// The disturbance box's upper corner.
+    #[arg(long, allow_hyphen_values = true, requires = "disturbance_lo")]
+    disturbance_hi: Option<Coords>,
     /// Stop early once the value at this state is <= --stop-threshold.
     #[arg(long, allow_hyphen_values = true)]
     stop_at: Option<Coords>,
@@ -361,6 +368,22 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         hi: vec_of(&args.hi),
         periodic,
         early_stop,
+        disturbance: match (&args.disturbance_lo, &args.disturbance_hi) {
+            (Some(lo), Some(hi)) => {
+                need_dim("--disturbance-lo", lo, n)?;
+                need_dim("--disturbance-hi", hi, n)?;
+                if let Some(i) = (0..n).find(|&i| !(lo[i] <= hi[i])) {
+                    return Err(format!(
+                        "--disturbance-lo / --disturbance-hi: not a box, lo[{i}] = {} is not at \
+                         most hi[{i}] = {}",
+                        lo[i], hi[i]
+                    )
+                    .into());
+                }
+                Some((vec_of::<V>(lo), vec_of::<V>(hi)))
+            }
+            _ => None,
+        },
     };
     let settings = SolverSettings {
         scheme: match args.scheme {
