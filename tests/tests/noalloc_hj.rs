@@ -25,6 +25,7 @@ fn solve_and_queries_allocate_nothing() {
         lo: DVec2::splat(-1.0),
         hi: DVec2::splat(1.0),
         periodic: [false; 3],
+        disturbance: None,
         early_stop: Some(EarlyStop {
             state: DVec2::new(0.9, 0.9),
             threshold: -1.0,
@@ -41,6 +42,7 @@ fn solve_and_queries_allocate_nothing() {
         lo: x0 - DVec3::splat(0.4),
         hi: x0 + DVec3::splat(0.4),
         periodic: [false, false, true],
+        disturbance: None,
         early_stop: None,
     };
     let mut s2 = grid_brt::<DVec2>(51).unwrap();
