@@ -39,6 +39,36 @@ fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &Scenario
     });
 }
 
+/// The robust variant's exact replan beside the nominal one: a box on the input's channel
+/// (matched: the shrunk input box) and one on every component (the Pontryagin difference, the
+/// disturbance tube with its reductions).
+fn bench_robust(c: &mut Criterion) {
+    for (name, lo, hi) in [
+        ("double-integrator-robust", "[0.0,-0.1]", "[0.0,0.1]"),
+        (
+            "double-integrator-robust-unmatched",
+            "[-0.01,-0.1]",
+            "[0.01,0.1]",
+        ),
+    ] {
+        let set = [
+            "zonoreach.robust=true".to_string(),
+            format!("zonoreach.disturbance_lo={lo}"),
+            format!("zonoreach.disturbance_hi={hi}"),
+        ];
+        let config = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
+        let d = DoubleIntegrator::new(config.model.u_max).expect("valid");
+        bench_one(c, name, d, &config);
+    }
+    let set = [
+        "zonoreach.robust=true".to_string(),
+        "zonoreach.disturbance_lo=[0.0,0.0,-0.1]".to_string(),
+        "zonoreach.disturbance_hi=[0.0,0.0,0.1]".to_string(),
+    ];
+    let config = ScenarioConfig::load("dubins", None, &set).expect("valid");
+    bench_one(c, "dubins-robust", DubinsCar::default(), &config);
+}
+
 fn bench_exact_replan(c: &mut Criterion) {
     for kind in [
         SystemKind::DoubleIntegrator,
@@ -113,5 +143,5 @@ fn bench_inside(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench_exact_replan, bench_inside);
+criterion_group!(benches, bench_exact_replan, bench_robust, bench_inside);
 criterion_main!(benches);

@@ -73,6 +73,28 @@ fn bench_policy(c: &mut Criterion) {
     g.bench_function("double-integrator_intermediate-radius-0.005/replan", |b| {
         b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
     });
+    // The robust variant (the grid's game, the disturbance tube, the worst-case intermediate
+    // target) beside the nominal replans above: a disturbance box on the input's channel
+    // (|w| <= 0.1 on the acceleration; the pendulum's torque, the Dubins turn rate), f32.
+    for (scenario, lo, hi) in [
+        ("double-integrator", "[0.0,-0.1]", "[0.0,0.1]"),
+        ("pendulum", "[0.0,-0.2]", "[0.0,0.2]"),
+        ("dubins", "[0.0,0.0,-0.1]", "[0.0,0.0,0.1]"),
+    ] {
+        let set = [
+            "zonoreach.robust=true".to_string(),
+            format!("zonoreach.disturbance_lo={lo}"),
+            format!("zonoreach.disturbance_hi={hi}"),
+        ];
+        let cfg = ScenarioConfig::load(scenario, None, &set).expect("valid");
+        with_model!(cfg.model().expect("preset model"), d => {
+            let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
+            let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
+            g.bench_function(format!("{scenario}-robust/replan"), |b| {
+                b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
+            });
+        });
+    }
     g.finish();
 }
 

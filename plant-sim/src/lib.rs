@@ -374,4 +374,104 @@ mod tests {
         assert_eq!(p.steps(), 1);
         assert!(Plant::new(DoubleIntegrator::default(), DVec2::ZERO, 0.0).is_err());
     }
+
+    fn config(set: &[&str]) -> PlantConfig {
+        let set: Vec<String> = set.iter().map(|s| (*s).to_string()).collect();
+        zonoreach_shared::scenario::ScenarioConfig::load("double-integrator", None, &set)
+            .unwrap()
+            .plant
+    }
+
+    #[test]
+    fn a_nominal_plant_table_is_the_plant_itself() {
+        let c = config(&[]);
+        let d = DoubleIntegrator::default();
+        let mut a = Plant::new(d, DVec2::new(0.5, 0.25), 0.01).unwrap();
+        let mut b =
+            Plant::with_uncertainty(d, DVec2::new(0.5, 0.25), 0.01, &c, DVec2::ZERO).unwrap();
+        for i in 0..100 {
+            let u = if i % 7 < 3 { 1.0 } else { -1.0 };
+            assert_eq!(a.step(u).unwrap(), b.step(u).unwrap());
+            assert_eq!(b.measured(), b.state());
+        }
+    }
+
+    #[test]
+    fn draws_stay_in_their_sets_and_a_seed_fixes_the_run() {
+        let set = [
+            "plant.disturbance.on=state",
+            "plant.disturbance.lo=[-0.01,-0.1]",
+            "plant.disturbance.hi=[0.02,0.1]",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.003,0.004]",
+            "plant.seed=9",
+        ];
+        let run = |set: &[&str]| {
+            let c = config(set);
+            let mut p = Plant::with_uncertainty(
+                DoubleIntegrator::default(),
+                DVec2::new(0.5, 0.25),
+                0.01,
+                &c,
+                DVec2::ZERO,
+            )
+            .unwrap();
+            let mut out = Vec::new();
+            for _ in 0..200 {
+                p.step(-0.5).unwrap();
+                let w = p.last_disturbance();
+                assert!(
+                    (-0.01..=0.02).contains(&w.x) && (-0.1..=0.1).contains(&w.y),
+                    "{w:?}"
+                );
+                let e = p.measured() - p.state();
+                assert!(e.x.abs() <= 0.003 && e.y.abs() <= 0.004, "{e:?}");
+                out.push((p.state(), p.measured()));
+            }
+            out
+        };
+        let a = run(&set);
+        assert_eq!(a, run(&set), "one seed, one run");
+        let mut other = set;
+        other[5] = "plant.seed=10";
+        assert_ne!(a, run(&other), "another seed, other draws");
+        // The draws are not all at a corner or the centre.
+        assert!(a.windows(2).any(|w| w[0].1 - w[0].0 != w[1].1 - w[1].0));
+    }
+
+    #[test]
+    fn the_worst_case_pushes_away_from_the_target() {
+        let c = config(&[
+            "plant.disturbance.on=input",
+            "plant.disturbance.lo=[-0.2]",
+            "plant.disturbance.hi=[0.2]",
+            "plant.disturbance.pattern=worst-case",
+        ]);
+        // Moving away (v > 0 at x > 0): the disturbance pushes along the velocity, +0.2.
+        let mut p = Plant::with_uncertainty(
+            DoubleIntegrator::default(),
+            DVec2::new(0.5, 0.25),
+            0.01,
+            &c,
+            DVec2::ZERO,
+        )
+        .unwrap();
+        p.step(0.0).unwrap();
+        assert_eq!(p.last_disturbance().x, 0.2);
+        // The exact double integrator under u + w = 0.2 over one step.
+        let want = DVec2::new(0.5 + 0.25 * 0.01 + 0.1 * 1e-4, 0.25 + 0.002);
+        assert!((p.state() - want).length() < 1e-15, "{:?}", p.state());
+        // The actuator gain scales the command before the disturbance is added.
+        let g = config(&["plant.mismatch.gain=0.5"]);
+        let mut q = Plant::with_uncertainty(
+            DoubleIntegrator::default(),
+            DVec2::ZERO,
+            0.1,
+            &g,
+            DVec2::ZERO,
+        )
+        .unwrap();
+        q.step(1.0).unwrap();
+        assert!((q.state().y - 0.05).abs() < 1e-15);
+    }
 }

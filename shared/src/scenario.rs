@@ -907,4 +907,71 @@ mod tests {
         assert_eq!(q.field, "zonoreach.brt");
         assert!(q.to_string().contains("exact"), "{q}");
     }
+
+    #[test]
+    fn bad_uncertainty_and_robust_settings_name_the_field() {
+        let e = |o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            ScenarioConfig::load("double-integrator", None, &o)
+                .unwrap_err()
+                .to_string()
+        };
+        let state = "plant.disturbance.on=state";
+        assert!(
+            e(&[
+                state,
+                "plant.disturbance.lo=[0,1]",
+                "plant.disturbance.hi=[0,-1]"
+            ])
+            .starts_with("plant.disturbance: is not a box")
+        );
+        assert!(
+            e(&[
+                state,
+                "plant.disturbance.lo=[0]",
+                "plant.disturbance.hi=[0]"
+            ])
+            .starts_with("plant.disturbance.lo: has 1 entries")
+        );
+        assert!(e(&["plant.disturbance.lo=[0,1]"]).starts_with("plant.disturbance.on"));
+        assert!(
+            e(&["plant.noise.kind=gaussian", "plant.noise.level=[-1,0]"])
+                .starts_with("plant.noise.level: entry -1")
+        );
+        assert!(
+            e(&["plant.noise.kind=uniform", "plant.noise.level=[inf,0]"])
+                .starts_with("plant.noise.level")
+        );
+        assert!(e(&["plant.seed=-3"]).starts_with("plant.seed: -3 is not an unsigned integer"));
+        assert!(e(&["plant.seed=1.5"]).starts_with("plant.seed"));
+        assert!(e(&["plant.mismatch.gain=0"]).starts_with("plant.mismatch.gain"));
+        assert!(e(&["plant.mismatch.mass=-1"]).starts_with("plant.mismatch.mass"));
+        assert!(e(&["plant.bogus=1"]).contains("bogus"));
+        assert!(e(&["zonoreach.robust=true"]).starts_with("zonoreach.disturbance_lo"));
+        assert!(
+            e(&[
+                "zonoreach.robust=true",
+                "zonoreach.disturbance_lo=[0,0.1]",
+                "zonoreach.disturbance_hi=[0,-0.1]"
+            ])
+            .contains("not a valid box")
+        );
+        assert!(e(&["zonoreach.disturbance_hi=[0,0.1]"]).starts_with("zonoreach.robust"));
+        // A pendulum mismatch that makes the plant's RK4 step unstable is refused up front.
+        let p = ScenarioConfig::load("pendulum", None, &["plant.mismatch.length=1e-6".into()])
+            .unwrap_err();
+        assert_eq!(p.field, "plant.mismatch");
+        let ok = ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &[
+                state.into(),
+                "plant.disturbance.lo=[0,-0.1]".into(),
+                "plant.disturbance.hi=[0,0.1]".into(),
+                "plant.seed=9223372036854775807".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(ok.plant.seed, i64::MAX as u64);
+    }
 }

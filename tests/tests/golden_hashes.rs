@@ -21,8 +21,78 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes).
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The last rows (issue 18,
+/// recorded when they were added) pin the plant's seeded draws (disturbance, noise, mismatch)
+/// and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "plant.disturbance.on=state",
+            "plant.disturbance.lo=[0.0,-0.1]",
+            "plant.disturbance.hi=[0.0,0.1]",
+            "plant.seed=3",
+            "zonoreach.robust=true",
+            "zonoreach.disturbance_lo=[0.0,-0.1]",
+            "zonoreach.disturbance_hi=[0.0,0.1]",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "31e6ca810377f86161806192588e5a4d5c9b2138f789fff55d9feb5003c3898a",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "plant.disturbance.on=state",
+            "plant.disturbance.lo=[0.0,-0.1]",
+            "plant.disturbance.hi=[0.0,0.1]",
+            "plant.seed=3",
+            "zonoreach.robust=true",
+            "zonoreach.disturbance_lo=[0.0,-0.1]",
+            "zonoreach.disturbance_hi=[0.0,0.1]",
+            "zonoreach.brt=exact",
+        ],
+        "c7c663f4921ed107a1c206f457d2224983d799680863f7e56adf65c31a63ee6d",
+    ),
+    (
+        "double-integrator",
+        "mpc",
+        &[
+            "plant.disturbance.on=state",
+            "plant.disturbance.lo=[0.0,-0.1]",
+            "plant.disturbance.hi=[0.0,0.1]",
+            "plant.disturbance.pattern=worst-case",
+            "plant.seed=3",
+        ],
+        "573aaf4a7646ad4d7ba5ba1773fce70f00ebdb64e044493bd7f683a53934a635",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "plant.noise.kind=gaussian",
+            "plant.noise.level=[0.002,0.01]",
+            "plant.mismatch.mass=1.1",
+            "plant.mismatch.length=1.1",
+            "plant.seed=5",
+            "zonoreach.precision=f32",
+        ],
+        "00e9d091963f69115c66b80965147633c92225e64d22a5911d243151f52ec9f8",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=0.9",
+            "plant.seed=2",
+            "zonoreach.brt=exact",
+        ],
+        "68ec2e3bdc17b5faec29c5e6b9729d8cd4ab7388fa12832e27d69a44e2cfeda5",
+    ),
     (
         "double-integrator",
         "zonoreach",

@@ -152,3 +152,33 @@ fn planner_schedule_runs_as_two_processes_and_matches_simulate() {
     }
     same_as_simulate_set("quad-integrator", "zonoreach", 1, "exact", &planner);
 }
+
+#[test]
+fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
+    // The plant's seeded disturbance and noise are drawn in the plant process, the same draws in
+    // the same order as in `simulate`; the robust controller sees only the published state.
+    let disturbed = [
+        "plant.disturbance.on=state",
+        "plant.disturbance.lo=[0.0,-0.1]",
+        "plant.disturbance.hi=[0.0,0.1]",
+        "plant.noise.kind=gaussian",
+        "plant.noise.level=[0.001,0.002]",
+        "plant.seed=11",
+        "zonoreach.robust=true",
+        "zonoreach.disturbance_lo=[0.0,-0.1]",
+        "zonoreach.disturbance_hi=[0.0,0.1]",
+    ];
+    same_as_simulate_set("double-integrator", "zonoreach", 1, "grid", &disturbed);
+    same_as_simulate_set("double-integrator", "zonoreach", 1, "exact", &disturbed);
+    let mismatched = [
+        "plant.noise.kind=uniform",
+        "plant.noise.level=[0.005,0.005,0.01]",
+        "plant.mismatch.speed=1.1",
+        "plant.disturbance.on=input",
+        "plant.disturbance.lo=[-0.05]",
+        "plant.disturbance.hi=[0.05]",
+        "plant.disturbance.pattern=worst-case",
+        "plant.seed=3",
+    ];
+    same_as_simulate_set("dubins", "nmpc", 1, "grid", &mismatched);
+}
