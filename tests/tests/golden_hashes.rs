@@ -39,7 +39,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "31e6ca810377f86161806192588e5a4d5c9b2138f789fff55d9feb5003c3898a",
+        "94d30c810035063ac11cc03baff37b94a3a5e7736aec201d77130b291384c8ef",
     ),
     (
         "double-integrator",
@@ -54,7 +54,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.disturbance_hi=[0.0,0.1]",
             "zonoreach.brt=exact",
         ],
-        "c7c663f4921ed107a1c206f457d2224983d799680863f7e56adf65c31a63ee6d",
+        "eed690ef2b52316488cb81a534e2ad32a380f9f13a82e88dbbb9433c4d2757ec",
     ),
     (
         "double-integrator",

@@ -335,4 +335,54 @@ mod tests {
         );
         assert_eq!(matched_part(b, lo, hi), None);
     }
+
+    #[test]
+    fn the_robust_intermediate_target_is_the_nominal_one_shifted_and_scored() {
+        use crate::frt::IntermediateTarget;
+        let d = DoubleIntegrator::default();
+        let x0 = DVec2::new(0.5, 0.25);
+        let lin = d.linearize(x0, 0.0).unwrap();
+        let model = discretize(&lin, 0.01).unwrap();
+        let mut tube = ForwardTube::<DVec2, 64>::new();
+        tube.compute(&model, x0, d.input_box(), 50).unwrap();
+        let goal = DVec2::ZERO;
+        let mut nominal = IntermediateTarget::new();
+        tube.intermediate_target(goal, &mut nominal).unwrap();
+        // A zero box: the nominal target, and the worst case is the nominal distance.
+        let mut zero = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
+        zero.compute(&lin, 0.01, DVec2::ZERO, DVec2::ZERO, 50)
+            .unwrap();
+        let mut r0 = IntermediateTarget::new();
+        tube.robust_intermediate_target(goal, &zero, &mut r0)
+            .unwrap();
+        assert!((r0.point - nominal.point).length() < 1e-9);
+        assert!((r0.distance - nominal.distance).abs() < 1e-9);
+        assert!((r0.robust_distance - nominal.distance).abs() < 1e-9);
+        // An asymmetric box: x_int is the nominal point plus c_{D_j}, its inputs reach the
+        // nominal point, and the worst case is min_j (d_j + R_j) >= the nominal distance.
+        let (lo, hi) = (DVec2::new(0.0, -0.05), DVec2::new(0.0, 0.15));
+        let mut dist = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
+        dist.compute(&lin, 0.01, lo, hi, 50).unwrap();
+        let mut r = IntermediateTarget::new();
+        tube.robust_intermediate_target(goal, &dist, &mut r)
+            .unwrap();
+        let landed = crate::frt::simulate_inputs(&model, x0, &r.inputs);
+        assert_eq!(r.inputs.len(), r.step);
+        assert!((landed + dist.center(r.step) - r.point).length() < 1e-9);
+        let brute = (1..=50)
+            .map(|j| {
+                let z = tube.frs(j).unwrap();
+                z.distance_query(goal - dist.center(j), None, None)
+                    .unwrap()
+                    .distance
+                    + dist.radius(j)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            (r.robust_distance - brute).abs() < 1e-9,
+            "{} {brute}",
+            r.robust_distance
+        );
+        assert!(r.robust_distance >= r.distance);
+    }
 }

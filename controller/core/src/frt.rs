@@ -112,6 +112,9 @@ pub struct IntermediateTarget<V, const K: usize> {
     pub step: usize,
     /// ||x_int - x_target|| (0 when the target is in the tube).
     pub distance: f64,
+    /// The robust variant's worst-case distance, min over j of d_j + R_j
+    /// ([`ForwardTube::robust_intermediate_target`]); `distance` in the nominal tube.
+    pub robust_distance: f64,
     /// Whether the target lies in the tube (Algorithm 1, line 5).
     pub target_in_frt: bool,
     /// The admissible input sequence u_0..u_{j-1} (each in U) that takes the discrete model from
@@ -130,6 +133,7 @@ impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
             point: V::ZERO,
             step: 0,
             distance: f64::INFINITY,
+            robust_distance: f64::INFINITY,
             target_in_frt: false,
             inputs: HVec::new(),
             projections: 0,
@@ -331,6 +335,7 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         } else {
             (point - target).length()
         };
+        out.robust_distance = out.distance;
         out.step = j;
         out.target_in_frt = q.inside;
         for t in 0..j {
@@ -344,15 +349,17 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
 }
 
 impl<V: Vector, const K: usize> ForwardTube<V, K> {
-    /// The robust variant's intermediate target (module docs of
-    /// [`crate::disturbance`]): for each FRS_j the distance d_j from the goal centre shifted by
-    /// the disturbance's centre, c - c_{D_j}, to the nominal FRS_j, and the worst case
-    /// s_j = d_j + R_j (R_j bounds the disturbance's spread around its centre), an upper bound
-    /// on the distance from the goal centre at which the state lands at step j whatever the
-    /// disturbance. The step of least s_j wins (the earliest on ties); x_int is its closest
-    /// nominal point plus c_{D_j}, `distance` is s_j (so "goal in the FRT", distance <= the goal
-    /// radius, means robustly inside), `inputs` reach the nominal point. Every FRS is projected
-    /// (no lower-bound skip: the bound moves with j).
+    /// The robust variant's intermediate target (module docs of [`crate::disturbance`]). For
+    /// each FRS_j: d_j, the distance from the goal centre shifted by the disturbance's centre,
+    /// c - c_{D_j}, to the nominal FRS_j, and s_j = d_j + R_j (R_j bounds the disturbance's spread
+    /// around its centre), an upper bound on the distance from c at which the state lands at step
+    /// j whatever the disturbance. x_int is the closest point of the step of least d_j (the
+    /// earliest on ties) plus c_{D_j}, with `distance` = d_j and `inputs` reaching the nominal
+    /// point, as in the nominal tube; `robust_distance` = min over j of s_j, so that "the goal
+    /// is in the FRT" (`robust_distance` <= the goal radius) means robustly inside. (Choosing
+    /// x_int by s_j instead would favour the first steps, where R_j is small: an open-loop worst
+    /// case that the replanning feedback does not face; on the pendulum it stalled the run.)
+    /// Every FRS is projected (no lower-bound skip: the shift moves with j).
     ///
     /// # Errors
     /// As [`ForwardTube::intermediate_target`]; [`FrtError::NotComputed`] also when
@@ -376,7 +383,8 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.inputs.clear();
         out.projections = 0;
         let k = self.k;
-        let mut best: Option<(usize, DistanceQuery<V>, f64)> = None;
+        let mut best: Option<(usize, DistanceQuery<V>)> = None;
+        let mut robust = f64::INFINITY;
         let mut warm = None;
         let mut gen_scale = 0.0;
         for j in 1..=k {
@@ -387,12 +395,12 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
             let q = z.distance_query(shifted, warm, Some(scale))?;
             out.projections += 1;
             warm = if q.inside { None } else { Some(-q.direction) };
-            let score = q.distance + disturbance.radius(j);
-            if best.is_none_or(|(_, _, s)| score < s) {
-                best = Some((j, q, score));
+            robust = robust.min(q.distance + disturbance.radius(j));
+            if best.is_none_or(|(_, b)| q.distance < b.distance) {
+                best = Some((j, q));
             }
         }
-        let Some((j, q, score)) = best else {
+        let Some((j, q)) = best else {
             return Err(FrtError::NotComputed);
         };
         let shifted = target - disturbance.center(j);
@@ -400,7 +408,8 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         let point = z.coefficients(&q, &mut self.alpha[..j]);
         let nominal = if q.inside { shifted } else { point };
         out.point = nominal + disturbance.center(j);
-        out.distance = score;
+        out.distance = if q.inside { 0.0 } else { q.distance };
+        out.robust_distance = robust;
         out.step = j;
         out.target_in_frt = q.inside;
         for t in 0..j {

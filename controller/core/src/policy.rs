@@ -857,7 +857,13 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
     // the closest point (line 8) with a ball of `intermediate_radius` around it (grid
     // backend) or of `exact_intermediate_radius` (exact backend).
-    let (x_int, radius) = if plan.it.distance <= goal_radius {
+    // The robust variant: the goal is in the FRT when the worst case lands in it.
+    let goal_in_frt = if disturbance.is_some() {
+        plan.it.robust_distance <= goal_radius
+    } else {
+        plan.it.distance <= goal_radius
+    };
+    let (x_int, radius) = if goal_in_frt {
         (goal, goal_radius)
     } else {
         (plan.it.point, plan.brt.intermediate_radius(s))
