@@ -72,6 +72,36 @@ pub struct Experiment {
     pub true_final_state: Vec<f64>,
 }
 
+impl Experiment {
+    /// The sign changes of the applied command (a command of 0 is its own sign) and the control
+    /// effort, the sum of |u| dt over the applied commands: the `switches` and `control_effort`
+    /// of a summary and of a sweep's row.
+    #[must_use]
+    pub fn control_figures(&self) -> (usize, f64) {
+        let applied: Vec<f64> = self
+            .rows
+            .iter()
+            .filter(|r| r.commanded)
+            .map(|r| r.u)
+            .collect();
+        let sgn = |u: f64| {
+            if u > 0.0 {
+                1
+            } else if u < 0.0 {
+                -1
+            } else {
+                0
+            }
+        };
+        let switches = applied
+            .windows(2)
+            .filter(|w| sgn(w[0]) != sgn(w[1]))
+            .count();
+        let effort: f64 = applied.iter().map(|u| u.abs() * self.config.dt).sum();
+        (switches, effort)
+    }
+}
+
 /// The distance from `x` to the centre of the target of `config`, angles the short way round:
 /// what the target ball's radius bounds.
 #[must_use]

@@ -2,7 +2,8 @@
 //! loop ([`closed_loop`]), the policies it runs ([`harness`]: ZonoReach and the [`baseline`]s),
 //! plans off the control path ([`planner`]), the controller process's iceoryx2 port ([`node`])
 //! and allocator ([`alloc`]), the typed reports ([`report`]), replays of recorded runs ([`replay`]), the in-process experiments
-//! ([`experiment`]), plots, the `.npy` writer and the latency tool.
+//! ([`experiment`]) and sweeps of many of them in parallel ([`sweep`]), plots, the `.npy` writer
+//! and the latency tool.
 
 pub mod alloc;
 pub mod baseline;
@@ -16,6 +17,7 @@ pub mod planner;
 pub mod plot;
 pub mod replay;
 pub mod report;
+pub mod sweep;
 
 #[cfg(test)]
 pub(crate) mod testutil;

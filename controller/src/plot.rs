@@ -19,16 +19,16 @@ pub const SIZE: (u32, u32) = (1200, 570);
 /// The height of the legend strip under the two panels (pixels).
 const LEGEND_STRIP: u32 = 50;
 
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 const BLUE: RGBColor = RGBColor(8, 81, 156);
-const TARGET: RGBColor = RGBColor(49, 163, 84);
+pub(crate) const TARGET: RGBColor = RGBColor(49, 163, 84);
 const FRS: RGBColor = RGBColor(49, 130, 189);
 const HEADING: RGBColor = RGBColor(84, 39, 143);
 const X_INT: RGBColor = RGBColor(253, 141, 60);
 const CONTROL: RGBColor = RGBColor(165, 15, 21);
-const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
-const GRID_BOLD: RGBColor = RGBColor(214, 214, 214);
-const COLOURS: [RGBColor; 7] = [
+pub(crate) const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
+pub(crate) const GRID_BOLD: RGBColor = RGBColor(214, 214, 214);
+pub(crate) const COLOURS: [RGBColor; 7] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -39,7 +39,7 @@ const COLOURS: [RGBColor; 7] = [
 ];
 
 /// Registers the shipped font (once) for measuring and drawing text.
-fn fonts() {
+pub(crate) fn fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
@@ -50,12 +50,12 @@ fn fonts() {
 }
 
 /// A drawing error, as text.
-fn err<E: std::fmt::Debug>(e: E) -> String {
+pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
     format!("cannot draw the plot: {e:?}")
 }
 
 /// Axis labels with units of the state-plane panel: (x, y).
-fn state_labels(system: &str) -> (&'static str, &'static str) {
+pub(crate) fn state_labels(system: &str) -> (&'static str, &'static str) {
     match system {
         "dubins" => ("x (m)", "y (m)"),
         "double-integrator" => ("position x1 (m)", "velocity x2 (m/s)"),
@@ -89,7 +89,7 @@ fn range(vals: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
 }
 
 /// A tick label: plotters' round tick values printed without float noise, and never "-0".
-fn tick(v: &f64) -> String {
+pub(crate) fn tick(v: &f64) -> String {
     let s = format!("{v:.6}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {

@@ -948,7 +948,7 @@ fn the_pontryagin_value_bounds_the_game_from_above() {
         .unwrap();
     let k = 250;
     let model = discretize(&p.model, 0.5 / k as f64).unwrap();
-    let mut exact: Box<ExactBrt<DVec2, 512>> = Box::new(ExactBrt::new());
+    let mut exact: Box<ExactBrt<DVec2, 512>> = Box::default();
     exact
         .prepare(&model, p.input, DVec2::ZERO, 0.1, k, HorizonRule::Full)
         .unwrap();

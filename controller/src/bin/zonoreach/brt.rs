@@ -372,7 +372,9 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
             (Some(lo), Some(hi)) => {
                 need_dim("--disturbance-lo", lo, n)?;
                 need_dim("--disturbance-hi", hi, n)?;
-                if let Some(i) = (0..n).find(|&i| !(lo[i] <= hi[i])) {
+                if let Some(i) =
+                    (0..n).find(|&i| lo[i].partial_cmp(&hi[i]).is_none_or(|o| o.is_gt()))
+                {
                     return Err(format!(
                         "--disturbance-lo / --disturbance-hi: not a box, lo[{i}] = {} is not at \
                          most hi[{i}] = {}",

@@ -5,6 +5,7 @@
 //! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
 //! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
 //! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
+//! zonoreach sweep SCENARIO      many runs (starts x seeds x policies) in parallel, with reports
 //! zonoreach replay SCENARIO DIR this build's controller against a recording of a run
 //! zonoreach tune SCENARIO       the baseline's weight sweep, ranked by time to reach
 //! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
@@ -16,6 +17,7 @@ mod latency;
 mod replay;
 mod run;
 mod simulate;
+mod sweep;
 mod tune;
 
 use clap::{Parser, Subcommand};
@@ -48,6 +50,9 @@ enum Command {
     /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
     /// compare.json, compare.svg).
     Compare(compare::CompareArgs),
+    /// Run many closed loops in parallel (starts x plant seeds x policies) and report them
+    /// (table, sweep.csv, sweep.json, sweep.svg in out/SCENARIO/sweep/).
+    Sweep(sweep::SweepArgs),
     /// Replay a recording (`run --record DIR`) against this build's controller and compare its
     /// commands with the recorded ones: "identical over N steps" or the first divergence.
     Replay(replay::ReplayArgs),
@@ -72,6 +77,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(args),
         Command::Run(args) => run::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Sweep(args) => sweep::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Tune(args) => tune::run(args),
         Command::Latency(args) => latency::run(args),

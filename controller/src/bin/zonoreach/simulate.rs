@@ -257,21 +257,7 @@ fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
 pub fn summary(e: &Experiment) -> Summary {
     let o = &e.outcome;
     let (p50, p99, max) = closed_loop::percentiles(&o.replan_us);
-    let applied: Vec<f64> = e.rows.iter().filter(|r| r.commanded).map(|r| r.u).collect();
-    let sgn = |u: f64| {
-        if u > 0.0 {
-            1
-        } else if u < 0.0 {
-            -1
-        } else {
-            0
-        }
-    };
-    let switches = applied
-        .windows(2)
-        .filter(|w| sgn(w[0]) != sgn(w[1]))
-        .count();
-    let effort: f64 = applied.iter().map(|u| u.abs() * e.config.dt).sum();
+    let (switches, effort) = e.control_figures();
     let c = &e.config;
     // The reference of every double-integrator run: the minimum time into the target ball from
     // x0 (time-optimal control, eq. 23).

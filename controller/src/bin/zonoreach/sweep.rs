@@ -1,0 +1,162 @@
+//! `zonoreach sweep <scenario>`: many closed-loop runs (starts x seeds x policies) in parallel,
+//! with `sweep.csv`, `sweep.json`, `sweep.svg` and a table.
+
+use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::error::Error;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use zonoreach_controller::sweep::{
+    self, SweepError, SweepInput, SweepPlan, SweepReport, SweepResult, figure,
+};
+
+/// Arguments of `zonoreach sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output directory (default out/<scenario>/sweep/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print sweep.json to stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the figure as PNG (sweep.png).
+    #[arg(long)]
+    png: bool,
+    /// The starts: x0 (the scenario's), grid:LO,HI,N;LO,HI,N (N values from LO to HI per axis,
+    /// the product, first axis slowest), values:a,b,c;d,e (lists per axis, the product), or
+    /// random:N:LO,HI;LO,HI (N uniform draws in the box, seeded by --start-seed).
+    #[arg(
+        long,
+        default_value = "x0",
+        value_name = "SPEC",
+        allow_hyphen_values = true
+    )]
+    starts: String,
+    /// The seed of the random starts (ChaCha8).
+    #[arg(long, default_value_t = 0, value_name = "S")]
+    start_seed: u64,
+    /// The plant seeds (plant.seed): N (0..N-1), A..B (A to B-1) or a list 3,7,11.
+    #[arg(
+        long,
+        default_value = "1",
+        value_name = "SPEC",
+        allow_hyphen_values = true
+    )]
+    seeds: String,
+    /// A policy, optionally with its own overrides: NAME[@key=value]..., e.g.
+    /// zonoreach@zonoreach.brt=exact (repeatable; the whole value is the policy's label).
+    #[arg(long = "policy", value_name = "SPEC", default_value = "zonoreach")]
+    policies: Vec<String>,
+    /// Do not find each start's minimum time (min_time_s, the excess figures stay empty): the
+    /// pendulum's and the Dubins car's direct search costs about a second per start.
+    #[arg(long)]
+    no_min_time: bool,
+    /// Threads of the pool (default: every core).
+    #[arg(long, value_name = "N")]
+    threads: Option<usize>,
+    /// After the sweep, run it again on one thread, check that every row is identical (bit for
+    /// bit) and report both throughputs and the speed-up.
+    #[arg(long)]
+    compare_one_thread: bool,
+}
+
+/// A progress bar on stderr when it is a terminal, hidden otherwise.
+fn progress(runs: usize, what: &str) -> ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(runs as u64);
+    if let Ok(style) = ProgressStyle::with_template(
+        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta})",
+    ) {
+        bar.set_style(style);
+    }
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn run_on(plan: &SweepPlan, threads: Option<usize>, what: &str) -> Result<SweepResult, SweepError> {
+    let pool = sweep::pool(threads)?;
+    let bar = progress(plan.steps(), what);
+    let result = plan.run(&pool, &|| bar.inc(1));
+    bar.finish_and_clear();
+    Ok(result)
+}
+
+/// Runs `zonoreach sweep`.
+///
+/// # Errors
+/// A bad flag (naming it), an unwritable output directory, before any run; with
+/// `--compare-one-thread`, rows that differ (after the files are written).
+pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
+    let (set, _) = args.scenario.load()?;
+    let file = match &args.scenario.config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
+    let plan = SweepPlan::new(&SweepInput {
+        scenario: &args.scenario.scenario,
+        file: file.as_deref(),
+        set: &set,
+        starts: &args.starts,
+        start_seed: args.start_seed,
+        seeds: &args.seeds,
+        policies: &args.policies,
+        min_time: !args.no_min_time,
+    })?;
+    // Checked before any run: 0 threads is a flag error, not a failed sweep.
+    sweep::pool(args.threads)?;
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out")
+            .join(&args.scenario.scenario)
+            .join("sweep")
+    });
+    prepare_out_dir(&dir)?;
+    let result = run_on(&plan, args.threads, "sweep")?;
+    let config_file = args
+        .scenario
+        .config
+        .as_ref()
+        .map(|p| p.display().to_string());
+    let mut report = SweepReport::new(&plan, &result, config_file);
+    if args.compare_one_thread {
+        let one = run_on(&plan, Some(1), "one thread")?;
+        report.set_one_thread(&result, &one);
+    }
+    let json = serde_json::to_string_pretty(&report)?;
+    let csv = sweep::csv(&plan, &result.rows);
+    let svg = figure::render(&plan, &result.rows, &report.per_policy)?;
+    let json_file = format!("{json}\n");
+    let png = if args.png {
+        Some(figure::render_png(&plan, &result.rows, &report.per_policy)?)
+    } else {
+        None
+    };
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("sweep.csv", csv.as_bytes()),
+        ("sweep.json", json_file.as_bytes()),
+        ("sweep.svg", svg.as_bytes()),
+    ];
+    if let Some(p) = &png {
+        files.push(("sweep.png", p));
+    }
+    write_set(&dir, &files)?;
+    if args.json {
+        println!("{json}");
+    } else {
+        print!("{}", report.table());
+        println!("results in {}", dir.display());
+    }
+    if let Some(o) = &report.one_thread
+        && let Some(d) = &o.first_difference
+    {
+        return Err(SweepError::NotIdentical(d.clone()).into());
+    }
+    Ok(())
+}
