@@ -73,7 +73,7 @@ fn bench_policy(c: &mut Criterion) {
     g.bench_function("double-integrator_intermediate-radius-0.005/replan", |b| {
         b.iter_custom(|n| policy_steps(p.as_mut(), x, true, n))
     });
-    // The robust variant (the grid's game, the disturbance tube, the worst-case intermediate
+    // The robust variant (the grid's game, the disturbance tube, the robust intermediate
     // target) beside the nominal replans above: a disturbance box on the input's channel
     // (|w| <= 0.1 on the acceleration; the pendulum's torque, the Dubins turn rate), f32.
     for (scenario, lo, hi) in [

@@ -113,7 +113,7 @@ impl<D: Dynamics> Plant<D> {
     /// A plant at `x0` whose departures from the model are `config` (the scenario's
     /// `[plant]` table, validated for this state's dimension): `dynamics` is the plant's own
     /// (mismatched) model, the disturbance is drawn and the noise added per `config`, aimed
-    /// against `target` by the worst-case pattern. With a nominal `config` this is [`Plant::new`]
+    /// against `target` by the deterministic patterns. With a nominal `config` this is [`Plant::new`]
     /// exactly.
     ///
     /// # Errors
@@ -258,34 +258,43 @@ impl<V: Vector> Uncertainty<V> {
         match self.on {
             DisturbanceOn::None => rk4_step(d, x, u, dt),
             DisturbanceOn::State => {
+                let b = d.jacobians(x, u).1;
                 let w = V::from_fn(|i| match self.pattern {
                     DisturbancePattern::Uniform => {
                         let t: f64 = self.rng.random();
                         self.lo[i] + (self.hi[i] - self.lo[i]) * t
                     }
-                    DisturbancePattern::WorstCase => {
-                        if e[i] >= 0.0 {
-                            self.hi[i]
-                        } else {
+                    DisturbancePattern::AgainstCommand if b[i] * u != 0.0 => {
+                        if b[i] * u > 0.0 {
                             self.lo[i]
+                        } else {
+                            self.hi[i]
                         }
+                    }
+                    DisturbancePattern::AwayFromTarget | DisturbancePattern::AgainstCommand => {
+                        if e[i] >= 0.0 { self.hi[i] } else { self.lo[i] }
                     }
                 });
                 self.last_w = w;
                 rk4_with(|x| d.f(x, u) + w, x, dt)
             }
             DisturbanceOn::Input => {
+                let away = |x: V| {
+                    if e.dot(d.jacobians(x, u).1) >= 0.0 {
+                        self.hi[0]
+                    } else {
+                        self.lo[0]
+                    }
+                };
                 let w = match self.pattern {
                     DisturbancePattern::Uniform => {
                         let t: f64 = self.rng.random();
                         self.lo[0] + (self.hi[0] - self.lo[0]) * t
                     }
-                    DisturbancePattern::WorstCase => {
-                        if e.dot(d.jacobians(x, u).1) >= 0.0 {
-                            self.hi[0]
-                        } else {
-                            self.lo[0]
-                        }
+                    DisturbancePattern::AgainstCommand if u > 0.0 => self.lo[0],
+                    DisturbancePattern::AgainstCommand if u < 0.0 => self.hi[0],
+                    DisturbancePattern::AwayFromTarget | DisturbancePattern::AgainstCommand => {
+                        away(x)
                     }
                 };
                 self.last_w = V::from_fn(|i| if i == 0 { w } else { 0.0 });
@@ -440,12 +449,12 @@ mod tests {
     }
 
     #[test]
-    fn the_worst_case_pushes_away_from_the_target() {
+    fn the_deterministic_patterns_pick_their_corners() {
         let c = config(&[
             "plant.disturbance.on=input",
             "plant.disturbance.lo=[-0.2]",
             "plant.disturbance.hi=[0.2]",
-            "plant.disturbance.pattern=worst-case",
+            "plant.disturbance.pattern=away-from-target",
         ]);
         // Moving away (v > 0 at x > 0): the disturbance pushes along the velocity, +0.2.
         let mut p = Plant::with_uncertainty(
@@ -461,6 +470,41 @@ mod tests {
         // The exact double integrator under u + w = 0.2 over one step.
         let want = DVec2::new(0.5 + 0.25 * 0.01 + 0.1 * 1e-4, 0.25 + 0.002);
         assert!((p.state() - want).length() < 1e-15, "{:?}", p.state());
+        // Against the command: opposes the input's sign, on the input and on the state's
+        // driven component; away from the target elsewhere and at u = 0.
+        for on in ["input", "state"] {
+            let (lo, hi) = if on == "input" {
+                ("[-0.2]", "[0.3]")
+            } else {
+                ("[-0.01,-0.2]", "[0.02,0.3]")
+            };
+            let c = config(&[
+                &format!("plant.disturbance.on={on}"),
+                &format!("plant.disturbance.lo={lo}"),
+                &format!("plant.disturbance.hi={hi}"),
+                "plant.disturbance.pattern=against-command",
+            ]);
+            let mut p = Plant::with_uncertainty(
+                DoubleIntegrator::default(),
+                DVec2::new(0.5, -0.25),
+                0.01,
+                &c,
+                DVec2::ZERO,
+            )
+            .unwrap();
+            let w = |p: &Plant<DoubleIntegrator>| {
+                let w = p.last_disturbance();
+                if on == "input" { w.x } else { w.y }
+            };
+            p.step(1.0).unwrap();
+            assert_eq!(w(&p), -0.2, "{on}: against u > 0");
+            p.step(-1.0).unwrap();
+            assert_eq!(w(&p), 0.3, "{on}: against u < 0");
+            if on == "state" {
+                // The position component, undriven: away from the target (x > 0: hi).
+                assert_eq!(p.last_disturbance().x, 0.02);
+            }
+        }
         // The actuator gain scales the command before the disturbance is added.
         let g = config(&["plant.mismatch.gain=0.5"]);
         let mut q = Plant::with_uncertainty(

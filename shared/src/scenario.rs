@@ -504,6 +504,30 @@ impl ScenarioConfig {
         self.plant
             .validate(n)
             .map_err(|(field, message)| err(&field, message))?;
+        // A mismatch factor of a parameter this system does not have would do nothing.
+        let f = &self.plant.mismatch;
+        let has: &[&str] = match self.system {
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => &["mass", "length", "damping"],
+            SystemKind::Dubins => &["speed"],
+            SystemKind::DoubleIntegrator | SystemKind::QuadIntegrator => &[],
+        };
+        for (name, v) in [
+            ("mass", f.mass),
+            ("length", f.length),
+            ("damping", f.damping),
+            ("speed", f.speed),
+        ] {
+            if v != 1.0 && !has.contains(&name) {
+                return Err(err(
+                    &format!("plant.mismatch.{name}"),
+                    format!(
+                        "the {} has no {name}; its mismatch factors are {}gain",
+                        self.system.name(),
+                        has.iter().map(|h| format!("{h}, ")).collect::<String>()
+                    ),
+                ));
+            }
+        }
         if !self.plant.mismatch.is_nominal() {
             let rate = self
                 .plant_model()
@@ -947,6 +971,22 @@ mod tests {
         assert!(e(&["plant.mismatch.gain=0"]).starts_with("plant.mismatch.gain"));
         assert!(e(&["plant.mismatch.mass=-1"]).starts_with("plant.mismatch.mass"));
         assert!(e(&["plant.bogus=1"]).contains("bogus"));
+        assert!(
+            e(&["plant.mismatch.speed=1.1"])
+                .starts_with("plant.mismatch.speed: the double-integrator has no speed")
+        );
+        assert!(
+            e(&["plant.disturbance.pattern=against-command"])
+                .starts_with("plant.disturbance.pattern")
+        );
+        assert!(
+            e(&[
+                "zonoreach.robust=true",
+                "zonoreach.disturbance_lo=[0,0]",
+                "zonoreach.disturbance_hi=[0,inf]"
+            ])
+            .starts_with("zonoreach.disturbance_hi")
+        );
         assert!(e(&["zonoreach.robust=true"]).starts_with("zonoreach.disturbance_lo"));
         assert!(
             e(&[

@@ -28,12 +28,17 @@ pub enum DisturbancePattern {
     /// Independent uniform draws per component and step from the seeded generator.
     #[default]
     Uniform,
-    /// The greedy worst case, no randomness: the corner of the box that moves the state fastest
-    /// away from the target centre, i.e. that maximises (x - target) . (E w) (angles the short
-    /// way round; E = I on the state, E = df/du on the input). On the double integrator with a
-    /// box on the acceleration it is bang-bang along the velocity's sign while the state is
-    /// past the target, and along the position error's otherwise.
-    WorstCase,
+    /// No randomness: the corner of the box that makes the state's distance from the target
+    /// centre grow fastest, i.e. that maximises (x - target) . (E w) (angles the short way round;
+    /// E = I on the state, E = df/du on the input). Greedy for the Euclidean error, not the
+    /// worst case for reaching: on the double integrator with a box on the acceleration it is
+    /// w = hi sign(v), which also speeds an approach.
+    AwayFromTarget,
+    /// No randomness: bang-bang against the command, the corner opposing the applied input on
+    /// every component the input drives (w_i = lo_i where (df/du)_i u > 0, hi_i where < 0: the
+    /// input box shrinks by the disturbance, the worst case for a bang-bang controller), and
+    /// `away-from-target` on the other components and when u = 0.
+    AgainstCommand,
 }
 
 /// The disturbance of `[plant.disturbance]`.
@@ -46,7 +51,7 @@ pub struct DisturbanceConfig {
     pub lo: Vec<f64>,
     /// The box's upper corner.
     pub hi: Vec<f64>,
-    /// `uniform` or `worst-case`.
+    /// `uniform`, `away-from-target` or `against-command`.
     pub pattern: DisturbancePattern,
 }
 
@@ -158,6 +163,12 @@ impl PlantConfig {
                 return bad(
                     "disturbance.on",
                     "is \"none\" but lo / hi are given; set on = \"state\" or \"input\"".into(),
+                );
+            }
+            None if d.pattern != DisturbancePattern::Uniform => {
+                return bad(
+                    "disturbance.pattern",
+                    "is set but on = \"none\"; set on = \"state\" or \"input\"".into(),
                 );
             }
             None => {}

@@ -39,7 +39,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "94d30c810035063ac11cc03baff37b94a3a5e7736aec201d77130b291384c8ef",
+        "52658f132367b27c1d180f4ae796792d67b5c517c0c695ba43d7229fdf4c9d7a",
     ),
     (
         "double-integrator",
@@ -54,7 +54,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.disturbance_hi=[0.0,0.1]",
             "zonoreach.brt=exact",
         ],
-        "eed690ef2b52316488cb81a534e2ad32a380f9f13a82e88dbbb9433c4d2757ec",
+        "10d0395ba367796734f9c677a22ff2463acd6a916a974b7210cadc9c253dd78e",
     ),
     (
         "double-integrator",
@@ -63,7 +63,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "plant.disturbance.on=state",
             "plant.disturbance.lo=[0.0,-0.1]",
             "plant.disturbance.hi=[0.0,0.1]",
-            "plant.disturbance.pattern=worst-case",
+            "plant.disturbance.pattern=away-from-target",
             "plant.seed=3",
         ],
         "573aaf4a7646ad4d7ba5ba1773fce70f00ebdb64e044493bd7f683a53934a635",

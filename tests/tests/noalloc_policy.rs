@@ -126,7 +126,7 @@ fn a_whole_run_with_the_exact_backend_allocates_nothing() {
 #[test]
 fn a_whole_robust_run_allocates_nothing() {
     // The robust variant against a disturbed, noisy plant: every replan also computes the
-    // disturbance tube (with reductions: 24 generators a step kept), the worst-case intermediate
+    // disturbance tube (with reductions: 24 generators a step kept), the robust intermediate
     // target and the game (grid) or the shrunk input box (exact).
     let robust = |brt: BrtBackend| {
         ScenarioConfig::load(

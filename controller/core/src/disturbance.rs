@@ -17,8 +17,9 @@
 //! reductions of the last compute is [`DisturbanceTube::reductions`] (its cost is measured in the
 //! tests against the unreduced set and in the benchmarks).
 //!
-//! For each step the tube also keeps R_j = sum of the generators' Euclidean lengths, a radius of
-//! a ball around the centre that holds D_j: what the robust goal test and the exact backend's
+//! For each step the tube keeps D_j's centre, its interval hull (exact: Girard's reduction keeps
+//! the hull) and R_j, the smaller of the sum of the generators' lengths and the hull's
+//! half-diagonal, a radius of a ball around the centre that holds D_j: what the robust goal test and the exact backend's
 //! Pontryagin difference use (a state whose nominal successor lies within r - R_j of
 //! c - c_{D_j} lands in the ball (c, r) whatever the disturbance; ARCHITECTURE.md, "The robust
 //! variant").
@@ -36,15 +37,21 @@ use crate::{LinearModel, Vector};
 /// exact for 24 steps.
 pub const DISTURBANCE_GENERATORS: usize = 24;
 
-/// D_1..D_k of a disturbance box along a tube, each with at most `G` generators (module docs).
-/// Create once; [`DisturbanceTube::compute`] at every replan; nothing is allocated.
+/// D_1..D_k of a disturbance box along a tube, each with at most `G` generators (module docs):
+/// each step's centre, interval hull and radius R_j, and D_k itself. Create once;
+/// [`DisturbanceTube::compute`] at every replan; nothing is allocated.
+/// `size_of` is about K (2 n + 1) 8 + G n 8 bytes (5 KiB for n = 2, K = 128, G = 24).
 #[derive(Debug, Clone)]
 pub struct DisturbanceTube<V: Vector, const K: usize, const G: usize> {
     k: usize,
+    /// centers[j - 1]: D_j's centre.
     centers: [V; K],
-    generators: [[V; G]; K],
-    counts: [usize; K],
+    /// half[j - 1]: the half-widths of D_j's interval hull (exact: a reduction keeps the hull).
+    half: [V; K],
+    /// radii[j - 1]: R_j.
     radii: [f64; K],
+    /// D_k itself, with at most G generators.
+    last: Zonotope<V, G>,
     reductions: usize,
 }
 
@@ -61,9 +68,9 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         Self {
             k: 0,
             centers: [V::ZERO; K],
-            generators: [[V::ZERO; G]; K],
-            counts: [0; K],
+            half: [V::ZERO; K],
             radii: [0.0; K],
+            last: Zonotope::origin(),
             reductions: 0,
         }
     }
@@ -117,7 +124,7 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         // is never mapped again, so a reduction boxes its smallest generators once and a later
         // one re-boxes a box exactly (no wrapping effect compounds over the steps).
         let order = ((G.saturating_sub(n)) / n).max(1);
-        let mut z: Zonotope<V, G> = Zonotope::point(V::ZERO).map_err(FrtError::Zonotope)?;
+        let mut z: Zonotope<V, G> = Zonotope::origin();
         self.reductions = 0;
         let m = (0..n).filter(|&i| rw[i] > 0.0).count();
         let mut power = phi; // A_d^j Phi
@@ -136,10 +143,15 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
             power = ad * power;
             let gens = z.generators();
             self.centers[j] = center;
-            self.counts[j] = gens.len();
-            self.generators[j][..gens.len()].copy_from_slice(gens);
-            self.radii[j] = gens.iter().map(|g| g.length()).sum();
+            let half = gens.iter().fold(V::ZERO, |h, g| h + g.abs());
+            self.half[j] = half;
+            // Two bounds on |d - centre| over D_j: the sum of the generators' lengths, and the
+            // half-diagonal of the interval hull (never above sqrt(n) times the other); the
+            // smaller.
+            let lengths: f64 = gens.iter().map(|g| g.length()).sum();
+            self.radii[j] = lengths.min(half.length());
         }
+        self.last = z;
         if !(self.centers[k - 1].is_finite() && self.radii[k - 1].is_finite()) {
             return Err(FrtError::NonFinite {
                 what: "disturbance reachable set",
@@ -149,25 +161,26 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         Ok(())
     }
 
-    /// D_j for 1 <= j <= k (`None` outside that range).
+    /// D_k, the last step's set, with its (reduced) generators (`None` before a compute). The
+    /// policy needs only each step's centre, hull and radius; compute with a shorter horizon
+    /// for an earlier D_j.
     #[must_use]
-    pub fn set(&self, j: usize) -> Option<ZonoRef<'_, V>> {
-        (1..=self.k).contains(&j).then(|| {
-            ZonoRef::new(
-                self.centers[j - 1],
-                &self.generators[j - 1][..self.counts[j - 1]],
-            )
-        })
+    pub fn last_set(&self) -> Option<ZonoRef<'_, V>> {
+        (self.k > 0).then(|| ZonoRef::new(self.centers[self.k - 1], self.last.generators()))
     }
 
     /// D_j's centre (zero for j = 0 or past the horizon).
     #[must_use]
     pub fn center(&self, j: usize) -> V {
-        self.set(j).map_or(V::ZERO, |z| z.center)
+        if (1..=self.k).contains(&j) {
+            self.centers[j - 1]
+        } else {
+            V::ZERO
+        }
     }
 
-    /// R_j: the sum of D_j's generator lengths, a bound on |d - centre| over d in D_j (0 for
-    /// j = 0 or past the horizon).
+    /// R_j: a bound on |d - centre| over d in D_j, the smaller of the sum of its generators'
+    /// lengths and its interval hull's half-diagonal (0 for j = 0 or past the horizon).
     #[must_use]
     pub fn radius(&self, j: usize) -> f64 {
         if (1..=self.k).contains(&j) {
@@ -189,13 +202,17 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
     /// The interval hull of D_j as (lo, hi) offsets (zero outside 1..=k).
     #[must_use]
     pub fn hull(&self, j: usize) -> (V, V) {
-        self.set(j)
-            .map_or((V::ZERO, V::ZERO), |z| z.interval_hull())
+        if (1..=self.k).contains(&j) {
+            let (c, h) = (self.centers[j - 1], self.half[j - 1]);
+            (c - h, c + h)
+        } else {
+            (V::ZERO, V::ZERO)
+        }
     }
 }
 
 /// The robust variant's matched part: when the input drives exactly one state component `i`
-/// (B = b e_i) and the disturbance box is non-degenerate only there (lo = hi = 0 elsewhere), the
+/// (B = b e_i) and the disturbance box is zero elsewhere (lo = hi = 0 on every other component), the
 /// disturbance enters as an input disturbance v = w_i / b, and the game min over u max over w
 /// of p.(B u + w) is that of the nominal problem with the input box shrunk to
 /// [u_lo + v_hi, u_hi + v_lo] (the control answers the disturbance through feedback).
@@ -238,8 +255,14 @@ mod tests {
         let k = 40;
         let mut tube = ForwardTube::<D::State, 64>::new();
         tube.compute(&model, x0, input, k).unwrap();
-        let mut dist = DisturbanceTube::<D::State, 64, DISTURBANCE_GENERATORS>::new();
-        dist.compute(&lin, dt, lo, hi, k).unwrap();
+        // D_j for every j (the tube keeps the last step's set).
+        let sets: Vec<DisturbanceTube<D::State, 64, DISTURBANCE_GENERATORS>> = (1..=k)
+            .map(|j| {
+                let mut t = DisturbanceTube::new();
+                t.compute(&lin, dt, lo, hi, j).unwrap();
+                t
+            })
+            .collect();
         let mut rng = Rng::new(11);
         let mut gens = [D::State::ZERO; 64 + DISTURBANCE_GENERATORS];
         for run in 0..200 {
@@ -257,7 +280,7 @@ mod tests {
                 let w = D::State::from_fn(|i| pick(&mut rng, lo[i], hi[i]));
                 x = model.step(x, u) + phi * w;
                 let frs = tube.frs(j).unwrap();
-                let dj = dist.set(j).unwrap();
+                let dj = sets[j - 1].last_set().unwrap();
                 let (a, b) = (frs.generators.len(), dj.generators.len());
                 gens[..a].copy_from_slice(frs.generators);
                 gens[a..a + b].copy_from_slice(dj.generators);
@@ -294,18 +317,30 @@ mod tests {
             .linearize(DVec2::ZERO, 0.0)
             .unwrap();
         let (lo, hi) = (DVec2::new(-0.02, -0.1), DVec2::new(0.02, 0.1));
-        let mut reduced = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
-        reduced.compute(&lin, 0.01, lo, hi, 40).unwrap();
-        let mut exact = DisturbanceTube::<DVec2, 64, 128>::new();
-        exact.compute(&lin, 0.01, lo, hi, 40).unwrap();
+        let tube = |j: usize| {
+            let mut r = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
+            r.compute(&lin, 0.01, lo, hi, j).unwrap();
+            let mut e = DisturbanceTube::<DVec2, 64, 128>::new();
+            e.compute(&lin, 0.01, lo, hi, j).unwrap();
+            (r, e)
+        };
+        let (reduced, exact) = tube(40);
         assert_eq!(exact.reductions(), 0);
         assert!(reduced.reductions() > 20, "{}", reduced.reductions());
+        for j in [1, 10, 40] {
+            // The hull and the centre are exact; the radius is a bound on the exact set.
+            let (r, e) = tube(j);
+            assert!((r.hull(j).1 - e.hull(j).1).length() < 1e-15);
+            let far = e.last_set().unwrap().support_point(DVec2::new(1.0, 0.3));
+            assert!((far - e.center(j)).length() <= r.radius(j) + 1e-15);
+        }
         let mut rng = Rng::new(5);
         // The excess of the reduced set's support over the exact one, relative to the exact
         // set's size (its largest support, i.e. a Hausdorff distance over the set's radius).
         let mut worst = 0.0_f64;
         for j in 1..=40 {
-            let (r, e) = (reduced.set(j).unwrap(), exact.set(j).unwrap());
+            let (rt, et) = tube(j);
+            let (r, e) = (rt.last_set().unwrap(), et.last_set().unwrap());
             let dirs: Vec<DVec2> = (0..256)
                 .map(|i| {
                     let a = i as f64 * core::f64::consts::TAU / 256.0;

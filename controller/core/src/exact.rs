@@ -50,8 +50,9 @@
 //! already exceeds the cut-off (r in the first-reach pass, the best distance so far otherwise)
 //! is skipped in O(j n) without GJK. A facet enumeration (C(j, n-1) facets) is needed only when
 //! the distance is exactly 0. Nothing is
-//! allocated; `size_of::<ExactBrt<V, K>>()` is about K (n^2 + 2 n + 1) * 8 bytes (16 KiB for
-//! n = 2 and K = 128, 34 KiB for n = 4).
+//! allocated; `size_of::<ExactBrt<V, K>>()` is about K (n^2 + 5 n + 3) * 8 bytes with the
+//! robust variant's per-step shifts and its disturbance tube (24 KiB for n = 2 and K = 128,
+//! 46 KiB for n = 4).
 
 use crate::discretize::DiscreteModel;
 use crate::frt::{ForwardTube, FrtError};
@@ -180,6 +181,9 @@ pub struct ExactBrt<V: Vector, const K: usize> {
     robust: bool,
     shift: [V; K],
     inflate: [f64; K],
+    /// The robust variant's disturbance tube, computed at each robust prepare.
+    disturbance:
+        crate::disturbance::DisturbanceTube<V, K, { crate::disturbance::DISTURBANCE_GENERATORS }>,
 }
 
 impl<V: Vector, const K: usize> Default for ExactBrt<V, K> {
@@ -203,6 +207,7 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
             robust: false,
             shift: [V::ZERO; K],
             inflate: [0.0; K],
+            disturbance: crate::disturbance::DisturbanceTube::new(),
         }
     }
 
@@ -279,11 +284,7 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
             return Err(ExactError::NotPrepared);
         }
         self.prepared = false;
-        let mut d = crate::disturbance::DisturbanceTube::<
-            V,
-            K,
-            { crate::disturbance::DISTURBANCE_GENERATORS },
-        >::new();
+        let d = &mut self.disturbance;
         d.compute(model, dt, lo, hi, self.steps)?;
         for j in 1..=self.steps {
             self.shift[j - 1] = d.center(j);

@@ -112,7 +112,8 @@ pub struct IntermediateTarget<V, const K: usize> {
     pub step: usize,
     /// ||x_int - x_target|| (0 when the target is in the tube).
     pub distance: f64,
-    /// The robust variant's worst-case distance, min over j of d_j + R_j
+    /// The robust variant's bound on the distance under any disturbance, min over j of
+    /// d_j + R_j
     /// ([`ForwardTube::robust_intermediate_target`]); `distance` in the nominal tube.
     pub robust_distance: f64,
     /// Whether the target lies in the tube (Algorithm 1, line 5).

@@ -215,8 +215,8 @@ pub struct ZonoReachSettings {
     /// The robust variant: plan against the additive disturbance box
     /// [`disturbance_lo`](Self::disturbance_lo)..[`disturbance_hi`](Self::disturbance_hi) on the
     /// state derivative (x' = f(x, u) + w, w held over each period): the FRT carries the
-    /// disturbance's reachable set, the intermediate target and the "goal in FRT" test use its
-    /// worst case, and the BRT is the game with the disturbance as the opponent
+    /// disturbance's reachable set, the intermediate target aims at the goal shifted by the
+    /// disturbance's centre and the "goal in FRT" test uses its worst case, and the BRT is the game with the disturbance as the opponent
     /// (ARCHITECTURE.md, "The robust variant"). Off by default.
     pub robust: bool,
     /// The disturbance box's lower corner (n entries; `[]` when not robust).
@@ -428,15 +428,12 @@ impl ZonoReachSettings {
                     "one entry per state component, with robust = true",
                 );
             }
-            if lo
-                .iter()
-                .chain(hi)
-                .any(|v| !(v.is_finite() && v.abs() <= MAX_LENGTH))
-            {
-                return bad(
-                    "disturbance_lo",
-                    "finite entries of magnitude at most 1e6 (and disturbance_hi too)",
-                );
+            let finite = |v: &[f64]| v.iter().all(|x| x.is_finite() && x.abs() <= MAX_LENGTH);
+            if !finite(lo) {
+                return bad("disturbance_lo", "finite entries of magnitude at most 1e6");
+            }
+            if !finite(hi) {
+                return bad("disturbance_hi", "finite entries of magnitude at most 1e6");
             }
             if lo.iter().zip(hi).any(|(a, b)| a > b) {
                 return bad(
@@ -832,7 +829,8 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     let disturbance = s.disturbance::<D::State>();
     if let Some((w_lo, w_hi)) = disturbance {
         // The robust variant: the disturbance's reachable set along the tube (the robust FRT
-        // is FRS_j (+) D_j), and the intermediate target of the worst case.
+        // is FRS_j (+) D_j), and the robust intermediate target. Checked at every replan, as
+        // the model is linearised anew (on the pendulum a run can stop mid-way).
         check_disturbance(&lin, input, w_lo, w_hi)?;
         plan.disturbance
             .compute(&lin, dt, w_lo, w_hi, s.k)

@@ -177,7 +177,7 @@ fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
         "plant.disturbance.on=input",
         "plant.disturbance.lo=[-0.05]",
         "plant.disturbance.hi=[0.05]",
-        "plant.disturbance.pattern=worst-case",
+        "plant.disturbance.pattern=away-from-target",
         "plant.seed=3",
     ];
     same_as_simulate_set("dubins", "nmpc", 1, "grid", &mismatched);

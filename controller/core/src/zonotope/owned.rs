@@ -14,6 +14,15 @@ pub struct Zonotope<V: Vector, const P: usize> {
 }
 
 impl<V: Vector, const P: usize> Zonotope<V, P> {
+    /// The origin, no generators.
+    #[must_use]
+    pub fn origin() -> Self {
+        Self {
+            center: V::ZERO,
+            generators: HVec::new(),
+        }
+    }
+
     /// The single point `center` (no generators).
     ///
     /// # Errors
