@@ -413,10 +413,11 @@ impl SeedsSpec {
     }
 }
 
-/// One `--policy` value: a policy name and its own overrides, `name@key=value@key=value`.
+/// One `--policy` value: a policy name and its own overrides, `name@key=value@key=value`,
+/// optionally named: `LABEL:name@...` (a label of letters, digits, `-` and `_`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicySpec {
-    /// The whole spec, the policy's label in every output.
+    /// The label given before a `:`, else the whole spec: the policy's name in every output.
     pub label: String,
     /// The policy.
     pub choice: PolicyChoice,
@@ -434,8 +435,18 @@ impl PolicySpec {
             spec: spec.to_string(),
             message,
         };
-        let label = spec.trim();
-        let mut parts = label.split('@');
+        let whole = spec.trim();
+        let (label, body) = match whole.split_once(':') {
+            Some((l, rest))
+                if !l.is_empty()
+                    && l.chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') =>
+            {
+                (l, rest)
+            }
+            _ => (whole, whole),
+        };
+        let mut parts = body.split('@');
         let name = parts.next().unwrap_or("").trim();
         let choice = PolicyChoice::parse(name).map_err(bad)?;
         let mut overrides = Vec::new();
@@ -1429,6 +1440,12 @@ mod tests {
             strings(&["zonoreach.brt=exact", "zonoreach.k=60"])
         );
         assert_eq!(p.label, "zonoreach@zonoreach.brt=exact@zonoreach.k=60");
+        let named =
+            PolicySpec::parse("exact-k60:zonoreach@zonoreach.brt=exact@zonoreach.k=60").unwrap();
+        assert_eq!(
+            (named.label.as_str(), named.overrides),
+            ("exact-k60", p.overrides.clone())
+        );
         for (spec, what) in [
             ("nope", "unknown policy 'nope'"),
             ("zonoreach@k", "'k' is not an override"),

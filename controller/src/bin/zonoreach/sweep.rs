@@ -46,8 +46,9 @@ pub struct SweepArgs {
         allow_hyphen_values = true
     )]
     seeds: String,
-    /// A policy, optionally with its own overrides: NAME[@key=value]..., e.g.
-    /// zonoreach@zonoreach.brt=exact (repeatable; the whole value is the policy's label).
+    /// A policy, optionally with its own overrides and a label: [LABEL:]NAME[@key=value]...,
+    /// e.g. exact:zonoreach@zonoreach.brt=exact (repeatable; the label, or else the whole
+    /// value, names the policy in every output).
     #[arg(long = "policy", value_name = "SPEC", default_value = "zonoreach")]
     policies: Vec<String>,
     /// Do not find each start's minimum time (min_time_s, the excess figures stay empty): the
