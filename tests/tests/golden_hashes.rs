@@ -39,7 +39,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "52658f132367b27c1d180f4ae796792d67b5c517c0c695ba43d7229fdf4c9d7a",
+        "029da6c849c937bdea4034a0ab2165541c5b88e77a3f5659e752d49e0a3bfddd",
     ),
     (
         "double-integrator",
@@ -54,7 +54,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.disturbance_hi=[0.0,0.1]",
             "zonoreach.brt=exact",
         ],
-        "10d0395ba367796734f9c677a22ff2463acd6a916a974b7210cadc9c253dd78e",
+        "e8f2cdcf97d60eb70dc8a893ae3c4865e1c9b774513ffdbe3d1184bc69ac8820",
     ),
     (
         "double-integrator",

@@ -10,23 +10,24 @@
 //! ```
 //!
 //! D_j is a zonotope with centre sum_{i<j} A_d^i Phi c_w and one generator A_d^i Phi r_k e_k per
-//! step i and disturbed component k: j m generators (m = the components with r_k > 0). The tube
-//! keeps at most `G` generators per step: D_{j+1} = D_j (+) A_d^j Phi W is formed from the reduced
-//! D_j, and when the m new generators would not fit, D_j is first reduced (Girard's method,
-//! [`Zonotope::reduce`], to order floor((G - n) / n)), which over-approximates it; the number of
-//! reductions of the last compute is [`DisturbanceTube::reductions`] (its cost is measured in the
-//! tests against the unreduced set and in the benchmarks).
+//! step i and disturbed component k: j m generators (m = the components with r_k > 0). As
+//! generators ([`DisturbanceTube::set_into`], for the robust FRT FRS_j (+) D_j in figures and
+//! tests) it is held with at most `G`: D_{i+1} = D_i (+) A_d^i Phi W is formed from the reduced
+//! D_i, and when the m new generators would not fit, D_i is first reduced (Girard's method,
+//! [`Zonotope::reduce`], to order floor((G - n) / n)), which over-approximates it (the cost is
+//! measured in the tests against the unreduced set).
 //!
-//! For each step the tube keeps D_j's centre, its interval hull (exact: Girard's reduction keeps
-//! the hull) and R_j, the smaller of the sum of the generators' lengths and the hull's
-//! half-diagonal, a radius of a ball around the centre that holds D_j: what the robust goal test and the exact backend's
-//! Pontryagin difference use (a state whose nominal successor lies within r - R_j of
+//! What the policy uses needs no generator and is exact: per step D_j's centre, its interval
+//! hull's half-widths (summed term by term: sum_{i<j} |A_d^i Phi r_k e_k|) and R_j, the hull's
+//! half-diagonal, the radius of a ball around the centre that holds the hull and so D_j (never
+//! more than the sum of the generators' lengths, by the triangle inequality): what the robust
+//! goal test and the exact backend's Pontryagin difference use (a state whose nominal successor lies within r - R_j of
 //! c - c_{D_j} lands in the ball (c, r) whatever the disturbance; ARCHITECTURE.md, "The robust
 //! variant").
 
 use crate::discretize::exp_and_phi;
 use crate::frt::FrtError;
-use crate::zonotope::{ReductionMethod, ZonoRef, Zonotope};
+use crate::zonotope::{ReductionMethod, Zonotope};
 use crate::{LinearModel, Vector};
 
 /// Generators kept per step of the disturbance tube in the policy: order 11 in 2-D, 7 in 3-D, 5
@@ -37,10 +38,11 @@ use crate::{LinearModel, Vector};
 /// exact for 24 steps.
 pub const DISTURBANCE_GENERATORS: usize = 24;
 
-/// D_1..D_k of a disturbance box along a tube, each with at most `G` generators (module docs):
-/// each step's centre, interval hull and radius R_j, and D_k itself. Create once;
-/// [`DisturbanceTube::compute`] at every replan; nothing is allocated.
-/// `size_of` is about K (2 n + 1) 8 + G n 8 bytes (5 KiB for n = 2, K = 128, G = 24).
+/// D_1..D_k of a disturbance box along a tube (module docs): each step's centre, interval hull
+/// and radius R_j, exact; D_j as at most `G` generators on demand
+/// ([`DisturbanceTube::set_into`]). Create once; [`DisturbanceTube::compute`] at every replan
+/// (O(k n^2)); nothing is allocated. `size_of` is about K (2 n + 1) 8 bytes (5 KiB for n = 2,
+/// K = 128).
 #[derive(Debug, Clone)]
 pub struct DisturbanceTube<V: Vector, const K: usize, const G: usize> {
     k: usize,
@@ -50,9 +52,8 @@ pub struct DisturbanceTube<V: Vector, const K: usize, const G: usize> {
     half: [V; K],
     /// radii[j - 1]: R_j.
     radii: [f64; K],
-    /// D_k itself, with at most G generators.
-    last: Zonotope<V, G>,
-    reductions: usize,
+    /// A_d, Phi and the box's centre and half-widths, for [`DisturbanceTube::set_into`].
+    step: (V::Matrix, V::Matrix, V, V),
 }
 
 impl<V: Vector, const K: usize, const G: usize> Default for DisturbanceTube<V, K, G> {
@@ -70,8 +71,12 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
             centers: [V::ZERO; K],
             half: [V::ZERO; K],
             radii: [0.0; K],
-            last: Zonotope::origin(),
-            reductions: 0,
+            step: (
+                <V::Matrix as crate::Matrix<V>>::IDENTITY,
+                <V::Matrix as crate::Matrix<V>>::IDENTITY,
+                V::ZERO,
+                V::ZERO,
+            ),
         }
     }
 
@@ -79,12 +84,6 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
     #[must_use]
     pub fn horizon(&self) -> usize {
         self.k
-    }
-
-    /// Reductions made by the last compute (0: D_j is exact at every step).
-    #[must_use]
-    pub fn reductions(&self) -> usize {
-        self.reductions
     }
 
     /// D_1..D_k for the model `model` (its A; exact hold over `dt`) and the box [`lo`, `hi`] on
@@ -119,39 +118,22 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         })?;
         let cw = (lo + hi) * 0.5;
         let rw = (hi - lo) * 0.5;
-        // The per-step generators Phi r_k e_k (k with r_k > 0) and centre Phi c_w.
-        // D_{j+1} = D_j (+) A_d^j Phi W: the newest term is added in front, the accumulated set
-        // is never mapped again, so a reduction boxes its smallest generators once and a later
-        // one re-boxes a box exactly (no wrapping effect compounds over the steps).
-        let order = ((G.saturating_sub(n)) / n).max(1);
-        let mut z: Zonotope<V, G> = Zonotope::origin();
-        self.reductions = 0;
-        let m = (0..n).filter(|&i| rw[i] > 0.0).count();
+        // D_{j+1} = D_j (+) A_d^j Phi W, summarised: the centre and the interval hull's
+        // half-widths grow by the new term's (exact; no generator is stored).
         let mut power = phi; // A_d^j Phi
         let mut center = V::ZERO;
+        let mut half = V::ZERO;
         for j in 0..k {
             center += power * cw;
-            if z.generators().len() + m > G {
-                z.reduce(ReductionMethod::Girard, order)
-                    .map_err(FrtError::Zonotope)?;
-                self.reductions += 1;
-            }
             for i in (0..n).filter(|&i| rw[i] > 0.0) {
-                z.push_generators(&[power * V::unit(i) * rw[i]])
-                    .map_err(FrtError::Zonotope)?;
+                half += (power * V::unit(i) * rw[i]).abs();
             }
             power = ad * power;
-            let gens = z.generators();
             self.centers[j] = center;
-            let half = gens.iter().fold(V::ZERO, |h, g| h + g.abs());
             self.half[j] = half;
-            // Two bounds on |d - centre| over D_j: the sum of the generators' lengths, and the
-            // half-diagonal of the interval hull (never above sqrt(n) times the other); the
-            // smaller.
-            let lengths: f64 = gens.iter().map(|g| g.length()).sum();
-            self.radii[j] = lengths.min(half.length());
+            self.radii[j] = half.length();
         }
-        self.last = z;
+        self.step = (ad, phi, cw, rw);
         if !(self.centers[k - 1].is_finite() && self.radii[k - 1].is_finite()) {
             return Err(FrtError::NonFinite {
                 what: "disturbance reachable set",
@@ -161,12 +143,42 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         Ok(())
     }
 
-    /// D_k, the last step's set, with its (reduced) generators (`None` before a compute). The
-    /// policy needs only each step's centre, hull and radius; compute with a shorter horizon
-    /// for an earlier D_j.
-    #[must_use]
-    pub fn last_set(&self) -> Option<ZonoRef<'_, V>> {
-        (self.k > 0).then(|| ZonoRef::new(self.centers[self.k - 1], self.last.generators()))
+    /// D_j as a zonotope with at most `G` generators into `out` (1 <= j <= k), reduced where
+    /// the capacity needs it (module docs); returns the number of reductions. The robust FRT
+    /// FRS_j (+) D_j as generators, for figures and tests: the policy itself needs only the
+    /// centres, hulls and radii, which are exact.
+    ///
+    /// # Errors
+    /// [`FrtError::NotComputed`] for j outside 1..=k; a zonotope failure (cannot happen with
+    /// `G` >= 2 n).
+    pub fn set_into(&self, j: usize, out: &mut Zonotope<V, G>) -> Result<usize, FrtError> {
+        if !(1..=self.k).contains(&j) {
+            return Err(FrtError::NotComputed);
+        }
+        let (ad, phi, _, rw) = self.step;
+        let n = V::DIM;
+        let order = ((G.saturating_sub(n)) / n).max(1);
+        let m = (0..n).filter(|&i| rw[i] > 0.0).count();
+        // D_{i+1} = D_i (+) A_d^i Phi W: the newest term is added in front, the accumulated set
+        // is never mapped again, so a reduction boxes its smallest generators once and a later
+        // one re-boxes a box exactly (no wrapping effect compounds over the steps).
+        *out = Zonotope::origin();
+        let mut reductions = 0;
+        let mut power = phi;
+        for _ in 0..j {
+            if out.generators().len() + m > G {
+                out.reduce(ReductionMethod::Girard, order)
+                    .map_err(FrtError::Zonotope)?;
+                reductions += 1;
+            }
+            for i in (0..n).filter(|&i| rw[i] > 0.0) {
+                out.push_generators(&[power * V::unit(i) * rw[i]])
+                    .map_err(FrtError::Zonotope)?;
+            }
+            power = ad * power;
+        }
+        out.translate(self.centers[j - 1]);
+        Ok(reductions)
     }
 
     /// D_j's centre (zero for j = 0 or past the horizon).
@@ -179,8 +191,8 @@ impl<V: Vector, const K: usize, const G: usize> DisturbanceTube<V, K, G> {
         }
     }
 
-    /// R_j: a bound on |d - centre| over d in D_j, the smaller of the sum of its generators'
-    /// lengths and its interval hull's half-diagonal (0 for j = 0 or past the horizon).
+    /// R_j: a bound on |d - centre| over d in D_j, its interval hull's half-diagonal (0 for
+    /// j = 0 or past the horizon).
     #[must_use]
     pub fn radius(&self, j: usize) -> f64 {
         if (1..=self.k).contains(&j) {
@@ -237,6 +249,7 @@ mod tests {
     use crate::discretize::discretize;
     use crate::frt::ForwardTube;
     use crate::testutil::Rng;
+    use crate::zonotope::ZonoRef;
     use crate::{DoubleIntegrator, DubinsCar, Dynamics};
     use glam::{DVec2, DVec3};
     use std::prelude::rust_2024::*;
@@ -255,12 +268,13 @@ mod tests {
         let k = 40;
         let mut tube = ForwardTube::<D::State, 64>::new();
         tube.compute(&model, x0, input, k).unwrap();
-        // D_j for every j (the tube keeps the last step's set).
-        let sets: Vec<DisturbanceTube<D::State, 64, DISTURBANCE_GENERATORS>> = (1..=k)
+        let mut dist = DisturbanceTube::<D::State, 64, DISTURBANCE_GENERATORS>::new();
+        dist.compute(&lin, dt, lo, hi, k).unwrap();
+        let sets: Vec<Zonotope<D::State, DISTURBANCE_GENERATORS>> = (1..=k)
             .map(|j| {
-                let mut t = DisturbanceTube::new();
-                t.compute(&lin, dt, lo, hi, j).unwrap();
-                t
+                let mut z = Zonotope::origin();
+                dist.set_into(j, &mut z).unwrap();
+                z
             })
             .collect();
         let mut rng = Rng::new(11);
@@ -280,7 +294,7 @@ mod tests {
                 let w = D::State::from_fn(|i| pick(&mut rng, lo[i], hi[i]));
                 x = model.step(x, u) + phi * w;
                 let frs = tube.frs(j).unwrap();
-                let dj = sets[j - 1].last_set().unwrap();
+                let dj = sets[j - 1].as_ref();
                 let (a, b) = (frs.generators.len(), dj.generators.len());
                 gens[..a].copy_from_slice(frs.generators);
                 gens[a..a + b].copy_from_slice(dj.generators);
@@ -317,30 +331,46 @@ mod tests {
             .linearize(DVec2::ZERO, 0.0)
             .unwrap();
         let (lo, hi) = (DVec2::new(-0.02, -0.1), DVec2::new(0.02, 0.1));
-        let tube = |j: usize| {
-            let mut r = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
-            r.compute(&lin, 0.01, lo, hi, j).unwrap();
-            let mut e = DisturbanceTube::<DVec2, 64, 128>::new();
-            e.compute(&lin, 0.01, lo, hi, j).unwrap();
-            (r, e)
+        let mut tube = DisturbanceTube::<DVec2, 64, DISTURBANCE_GENERATORS>::new();
+        tube.compute(&lin, 0.01, lo, hi, 40).unwrap();
+        let mut wide = DisturbanceTube::<DVec2, 64, 128>::new();
+        wide.compute(&lin, 0.01, lo, hi, 40).unwrap();
+        let sets = |j: usize| {
+            let mut r = Zonotope::<DVec2, DISTURBANCE_GENERATORS>::origin();
+            let reductions = tube.set_into(j, &mut r).unwrap();
+            let mut e = Zonotope::<DVec2, 128>::origin();
+            assert_eq!(
+                wide.set_into(j, &mut e).unwrap(),
+                0,
+                "128 generators: exact"
+            );
+            (r, e, reductions)
         };
-        let (reduced, exact) = tube(40);
-        assert_eq!(exact.reductions(), 0);
-        assert!(reduced.reductions() > 20, "{}", reduced.reductions());
+        let (_, _, reductions) = sets(40);
+        assert!(reductions > 20, "{reductions}");
         for j in [1, 10, 40] {
-            // The hull and the centre are exact; the radius is a bound on the exact set.
-            let (r, e) = tube(j);
-            assert!((r.hull(j).1 - e.hull(j).1).length() < 1e-15);
-            let far = e.last_set().unwrap().support_point(DVec2::new(1.0, 0.3));
-            assert!((far - e.center(j)).length() <= r.radius(j) + 1e-15);
+            // The centre and the hull are exact whatever the reduction; R_j bounds the set.
+            let (r, e, _) = sets(j);
+            let (hr, he) = (r.interval_hull(), e.interval_hull());
+            assert!((hr.1 - he.1).length() < 1e-15 && (hr.0 - he.0).length() < 1e-15);
+            assert!((tube.hull(j).1 - he.1).length() < 1e-15);
+            assert!((e.center() - tube.center(j)).length() < 1e-15);
+            for d in [
+                DVec2::new(1.0, 0.3),
+                DVec2::new(-0.2, 1.0),
+                DVec2::new(0.7, -0.7),
+            ] {
+                let far = e.support_point(d);
+                assert!((far - tube.center(j)).length() <= tube.radius(j) + 1e-15);
+            }
         }
         let mut rng = Rng::new(5);
         // The excess of the reduced set's support over the exact one, relative to the exact
         // set's size (its largest support, i.e. a Hausdorff distance over the set's radius).
         let mut worst = 0.0_f64;
         for j in 1..=40 {
-            let (rt, et) = tube(j);
-            let (r, e) = (rt.last_set().unwrap(), et.last_set().unwrap());
+            let (rz, ez, _) = sets(j);
+            let (r, e) = (rz.as_ref(), ez.as_ref());
             let dirs: Vec<DVec2> = (0..256)
                 .map(|i| {
                     let a = i as f64 * core::f64::consts::TAU / 256.0;
@@ -358,7 +388,7 @@ mod tests {
         std::println!(
             "disturbance tube: {} reductions in 40 steps; reduced support exceeds the exact by at \
              most {:.2} % of the set's size",
-            reduced.reductions(),
+            reductions,
             100.0 * worst
         );
         assert!(worst < 0.10, "relative excess {worst}");

@@ -360,7 +360,8 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
     /// is in the FRT" (`robust_distance` <= the goal radius) means robustly inside. (Choosing
     /// x_int by s_j instead would favour the first steps, where R_j is small: an open-loop worst
     /// case that the replanning feedback does not face; on the pendulum it stalled the run.)
-    /// Every FRS is projected (no lower-bound skip: the shift moves with j).
+    /// A step is projected only if the last separating hyperplane's lower bound on d_j leaves
+    /// it able to improve the least d_j or the least s_j.
     ///
     /// # Errors
     /// As [`ForwardTube::intermediate_target`]; [`FrtError::NotComputed`] also when
@@ -384,26 +385,51 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.inputs.clear();
         out.projections = 0;
         let k = self.k;
-        let mut best: Option<(usize, DistanceQuery<V>)> = None;
-        let mut robust = f64::INFINITY;
-        let mut warm = None;
-        let mut gen_scale = 0.0;
-        for j in 1..=k {
-            gen_scale += self.generators[j - 1].norm_l1();
+        // FRS_k first, as in the nominal search: far from the goal it is usually the closest,
+        // and its separating hyperplane then rules out most earlier steps without GJK (a step
+        // is skipped when the lower bound on its d_j leaves it able to improve neither the least
+        // d_j nor the least s_j).
+        let total_scale: f64 = self.generators[..k].iter().map(|g| g.norm_l1()).sum();
+        let project = |j: usize, warm: Option<V>, scale: f64| {
             let shifted = target - disturbance.center(j);
             let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
-            let scale = (self.centers[j - 1] - shifted).length() + gen_scale;
-            let q = z.distance_query(shifted, warm, Some(scale))?;
+            let scale = (self.centers[j - 1] - shifted).length() + scale;
+            z.distance_query(shifted, warm, Some(scale))
+        };
+        let qk = project(k, None, total_scale)?;
+        out.projections = 1;
+        let mut best: (usize, DistanceQuery<V>) = (k, qk);
+        let mut robust = qk.distance + disturbance.radius(k);
+        let mut bound_dir = if qk.inside { None } else { Some(qk.direction) };
+        let mut warm = bound_dir.map(|d| -d);
+        let mut gen_scale = 0.0;
+        for j in 1..k {
+            gen_scale += self.generators[j - 1].norm_l1();
+            let shifted = target - disturbance.center(j);
+            if let Some(d) = bound_dir {
+                let lower = d.dot(shifted - self.centers[j - 1])
+                    - self.generators[..j]
+                        .iter()
+                        .map(|g| d.dot(*g).abs())
+                        .sum::<f64>();
+                let scale = (self.centers[j - 1] - shifted).length() + gen_scale;
+                let slack = CUT_REL_TOL * scale;
+                if lower > best.1.distance + slack && lower + disturbance.radius(j) > robust + slack
+                {
+                    continue;
+                }
+            }
+            let q = project(j, warm, gen_scale)?;
             out.projections += 1;
             warm = if q.inside { None } else { Some(-q.direction) };
+            bound_dir = if q.inside { None } else { Some(q.direction) };
             robust = robust.min(q.distance + disturbance.radius(j));
-            if best.is_none_or(|(_, b)| q.distance < b.distance) {
-                best = Some((j, q));
+            // Strictly better, or equal to FRS_k's: the earliest j wins ties.
+            if q.distance < best.1.distance || (q.distance == best.1.distance && best.0 == k) {
+                best = (j, q);
             }
         }
-        let Some((j, q)) = best else {
-            return Err(FrtError::NotComputed);
-        };
+        let (j, q) = best;
         let shifted = target - disturbance.center(j);
         let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
         let point = z.coefficients(&q, &mut self.alpha[..j]);

@@ -23,6 +23,11 @@ impl<V: Vector, const P: usize> Zonotope<V, P> {
         }
     }
 
+    /// Moves the zonotope by `by`.
+    pub fn translate(&mut self, by: V) {
+        self.center += by;
+    }
+
     /// The single point `center` (no generators).
     ///
     /// # Errors
