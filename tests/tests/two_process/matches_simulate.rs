@@ -16,8 +16,15 @@ fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
 }
 
 fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, set: &[&str]) {
-    // A short tag per override keeps the run id within its 64 characters.
-    let tag: String = set.iter().map(|s| format!("-s{}", s.len())).collect();
+    // A short tag per override keeps the run id within its 64 characters; many overrides: their
+    // count and a hash of them.
+    let mut tag: String = set.iter().map(|s| format!("-s{}", s.len())).collect();
+    if tag.len() > 16 {
+        use std::hash::{Hash, Hasher};
+        let mut h = std::hash::DefaultHasher::new();
+        set.hash(&mut h);
+        tag = format!("-n{}h{:08x}", set.len(), h.finish() as u32);
+    }
     let d = temp_dir(&format!("{scenario}-{policy}-{brt}{tag}"));
     let (sim_dir, run_dir) = (d.join("sim"), d.join("run"));
     let sets: Vec<&str> = set.iter().flat_map(|s| ["--set", s]).collect();
