@@ -27,6 +27,7 @@ pub mod disturbance;
 pub mod exact;
 pub mod frt;
 pub mod hj;
+pub mod identify;
 pub mod linalg;
 mod math;
 pub mod model;

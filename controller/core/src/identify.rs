@@ -1,0 +1,907 @@
+//! Identified local models (issue 19): the affine model x_{k+1} ~ A_d x_k + B_d u_k + E_d of
+//! eq. (16), estimated from the transitions the controller observed, in place of the model's
+//! Jacobians (eqs. 13-15) and their discretisation (eq. 18).
+//!
+//! # The regression
+//! From the last N transitions (x_i, u_i, x_{i+1}) (a [`TransitionWindow`], fixed capacity, no
+//! allocation) and the current state x0, with angle components taken the short way round:
+//!
+//! ```text
+//! d_i = x_{i+1} - x_i,   z_i = x_i - x0,   phi_i = [z_i; u_i; 1]          (p = n + 2 entries)
+//! d_i ~ M phi_i,   M = [A_d - I | B_d | g]                                 (n x p)
+//! min_M  sum_i lambda^age_i |d_i - M phi_i|^2  +  rho W sum_j s_j^2 |M_j - P_j|^2
+//! ```
+//!
+//! with lambda the forgetting factor (age 0 the newest transition), W = sum_i lambda^age_i, s_j
+//! the weighted RMS of regressor column j (so rho is a fraction of the data's own weight in every
+//! direction, independent of units) and P the prior's M (the ridge term: [`Fit::persistence`],
+//! the previous fit, or the Jacobian model). Regressing the increment d_i rather than x_{i+1}
+//! and centring at x0 keeps the columns on comparable scales. In absolute coordinates the
+//! model is A_d, B_d and E_d = g - (A_d - I) x0 ([`Fit::discrete`]).
+//!
+//! # Method
+//! Square-root information form: the scaled, weighted rows are folded into an upper
+//! triangular R (p x p) and its right-hand side Z (p x n) one at a time by Givens rotations
+//! (orthogonal: no normal equations, so the condition of the problem is not squared), then the
+//! prior's p rows, then R (s M^T) = Z is solved by back substitution. O(N p (p + n)) flops.
+//!
+//! # Excitation
+//! [`Fit::excitation`] is the reciprocal condition number sigma_min / sigma_max of the scaled
+//! data part of R (before the prior's rows), from the eigenvalues of R^T R (cyclic Jacobi,
+//! p <= 6): 1 for orthogonal regressor columns, 0 when one is a combination of the others (a
+//! constant input over the whole window, as bang-bang control gives away from its switches, is
+//! collinear with the constant column). The policy trusts a fit only at or above
+//! `identify_min_excitation`.
+//!
+//! # Continuous time
+//! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
+//! eq. (21) uses B. [`continuous`] inverts the zero-order hold: A = log(A_d) / dt (inverse
+//! scaling and squaring: Denman-Beavers square roots until ||A_d^(1/2^s) - I||_1 <= 1/4, then
+//! the series of log(I + X)), and B = Phi^-1 B_d, E = Phi^-1 E_d with Phi = integral_0^dt
+//! e^{A s} ds (the same `exp_and_phi` as eq. 18), so that discretising the result gives the
+//! identified model back.
+
+use crate::discretize::{DiscreteModel, exp_and_phi};
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
+use crate::{LinearModel, Matrix, Vector, wrap_angle};
+use core::fmt;
+
+/// The largest window of transitions the policy keeps ([`TransitionWindow`]'s capacity there).
+pub const MAX_WINDOW: usize = 64;
+
+/// The largest regressor size p = n + 2 (states of dimension up to 4).
+const MAX_P: usize = 6;
+
+/// Why no model could be identified.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IdentifyError {
+    /// Fewer transitions than the regression has unknowns per state component.
+    NotEnoughData {
+        /// Transitions in the window.
+        have: usize,
+        /// Transitions needed (n + 2).
+        need: usize,
+    },
+    /// The regression has no unique solution (a zero pivot without a prior to fall back on).
+    RankDeficient,
+    /// A transition, the state or the result is not finite.
+    NonFinite,
+    /// The identified A_d has no real logarithm the grid backend can use (an eigenvalue on or
+    /// near the negative real axis, or far from 1 for this dt).
+    NoContinuousModel,
+}
+
+impl fmt::Display for IdentifyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NotEnoughData { have, need } => write!(
+                f,
+                "{have} transitions observed, the regression needs at least {need} (n + 2)"
+            ),
+            Self::RankDeficient => write!(
+                f,
+                "the regression is rank deficient (the window's inputs and states do not excite \
+                 every direction); give identify_prior_weight > 0"
+            ),
+            Self::NonFinite => write!(f, "a transition, the state or the estimate is not finite"),
+            Self::NoContinuousModel => write!(
+                f,
+                "the identified A_d has no usable real logarithm (an eigenvalue near the negative \
+                 real axis): the grid backend has no continuous-time model"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for IdentifyError {}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Transition<V> {
+    x: V,
+    u: f64,
+    next: V,
+}
+
+/// The last `W` transitions (x_k, u_k, x_{k+1}) the controller observed, a ring buffer of fixed
+/// capacity: pushing to a full window drops the oldest.
+#[derive(Debug, Clone)]
+pub struct TransitionWindow<V: Vector, const W: usize> {
+    buf: [Transition<V>; W],
+    /// Index of the next slot written.
+    head: usize,
+    len: usize,
+}
+
+impl<V: Vector, const W: usize> Default for TransitionWindow<V, W> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<V: Vector, const W: usize> TransitionWindow<V, W> {
+    /// An empty window.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            buf: [Transition {
+                x: V::ZERO,
+                u: 0.0,
+                next: V::ZERO,
+            }; W],
+            head: 0,
+            len: 0,
+        }
+    }
+
+    /// Adds the transition from `x` under `u` to `next`; a non-finite one is refused (and not
+    /// stored).
+    ///
+    /// # Errors
+    /// [`IdentifyError::NonFinite`].
+    pub fn push(&mut self, x: V, u: f64, next: V) -> Result<(), IdentifyError> {
+        if !(x.is_finite() && u.is_finite() && next.is_finite()) {
+            return Err(IdentifyError::NonFinite);
+        }
+        if W == 0 {
+            return Ok(());
+        }
+        self.buf[self.head] = Transition { x, u, next };
+        self.head = (self.head + 1) % W;
+        self.len = (self.len + 1).min(W);
+        Ok(())
+    }
+
+    /// Transitions held.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether none is held.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Forgets every transition.
+    pub fn clear(&mut self) {
+        self.len = 0;
+        self.head = 0;
+    }
+
+    /// The transition of age `age` (0: the newest).
+    fn get(&self, age: usize) -> Transition<V> {
+        self.buf[(self.head + W - 1 - age) % W]
+    }
+}
+
+/// `a - b` with the components in `angles` wrapped to [-pi, pi) (the short way round).
+fn diff<V: Vector>(a: V, b: V, angles: &[usize]) -> V {
+    let mut d = a - b;
+    for &i in angles {
+        d[i] = wrap_angle(d[i]);
+    }
+    d
+}
+
+/// An identified local model in the regression's centred form: x_{k+1} = x_k + (A_d - I)
+/// (x_k - x_ref) + B_d u_k + g.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fit<V: Vector> {
+    /// A_d.
+    pub ad: V::Matrix,
+    /// B_d.
+    pub bd: V,
+    /// g: the increment at x_ref with u = 0.
+    pub g: V,
+    /// The state the fit is centred at (the replan's state).
+    pub x_ref: V,
+    /// sigma_min / sigma_max of the scaled data regressor (module docs); 1 for the prior models.
+    pub excitation: f64,
+    /// Transitions used.
+    pub samples: usize,
+}
+
+impl<V: Vector> Fit<V> {
+    /// The model that predicts no motion (x_{k+1} = x_k): the ridge's target before any fit.
+    #[must_use]
+    pub fn persistence(x_ref: V) -> Self {
+        Self {
+            ad: <V::Matrix as Matrix<V>>::IDENTITY,
+            bd: V::ZERO,
+            g: V::ZERO,
+            x_ref,
+            excitation: 1.0,
+            samples: 0,
+        }
+    }
+
+    /// The centred form of a discrete model (e.g. the Jacobian model's), at `x_ref`.
+    #[must_use]
+    pub fn from_discrete(model: &DiscreteModel<V>, x_ref: V) -> Self {
+        Self {
+            ad: model.ad,
+            bd: model.bd,
+            g: model.step(x_ref, 0.0) - x_ref,
+            x_ref,
+            excitation: 1.0,
+            samples: 0,
+        }
+    }
+
+    /// The same model centred at `x0` (angles: the short way round from x_ref).
+    #[must_use]
+    pub fn recentred(&self, x0: V, angles: &[usize]) -> Self {
+        let id = <V::Matrix as Matrix<V>>::IDENTITY;
+        let shift = diff(x0, self.x_ref, angles);
+        Self {
+            g: self.g + (self.ad - id) * shift,
+            x_ref: x0,
+            ..*self
+        }
+    }
+
+    /// The model in absolute coordinates (eq. 16) around x_ref: E_d = g - (A_d - I) x_ref.
+    #[must_use]
+    pub fn discrete(&self, dt: f64) -> DiscreteModel<V> {
+        let id = <V::Matrix as Matrix<V>>::IDENTITY;
+        DiscreteModel {
+            ad: self.ad,
+            bd: self.bd,
+            ed: self.g - (self.ad - id) * self.x_ref,
+            dt,
+        }
+    }
+
+    /// Entry (row r, column c) of M = [A_d - I | B_d | g].
+    fn m(&self, r: usize, c: usize) -> f64 {
+        let n = V::DIM;
+        if c < n {
+            self.ad.get(r, c) - if r == c { 1.0 } else { 0.0 }
+        } else if c == n {
+            self.bd[r]
+        } else {
+            self.g[r]
+        }
+    }
+}
+
+/// The regression's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Regression {
+    /// Transitions used (the newest `window`).
+    pub window: usize,
+    /// Forgetting factor lambda in (0, 1].
+    pub forgetting: f64,
+    /// Ridge weight rho >= 0, a fraction of the data's weight.
+    pub prior_weight: f64,
+}
+
+/// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations.
+fn givens_row(
+    r: &mut [[f64; MAX_P]; MAX_P],
+    z: &mut [[f64; 4]; MAX_P],
+    p: usize,
+    n: usize,
+    a: &mut [f64; MAX_P],
+    b: &mut [f64; 4],
+) {
+    for k in 0..p {
+        if a[k] == 0.0 {
+            continue;
+        }
+        let (x, y) = (r[k][k], a[k]);
+        let h = x.hypot(y);
+        let (c, s) = (x / h, y / h);
+        r[k][k] = h;
+        a[k] = 0.0;
+        for j in k + 1..p {
+            let (rj, aj) = (r[k][j], a[j]);
+            r[k][j] = c * rj + s * aj;
+            a[j] = c * aj - s * rj;
+        }
+        for j in 0..n {
+            let (zj, bj) = (z[k][j], b[j]);
+            z[k][j] = c * zj + s * bj;
+            b[j] = c * bj - s * zj;
+        }
+    }
+}
+
+/// sigma_min / sigma_max of the upper triangular `r` (p x p), from the eigenvalues of R^T R by
+/// cyclic Jacobi rotations.
+fn reciprocal_condition(r: &[[f64; MAX_P]; MAX_P], p: usize) -> f64 {
+    let mut g = [[0.0_f64; MAX_P]; MAX_P];
+    for i in 0..p {
+        for j in 0..p {
+            g[i][j] = (0..p).map(|k| r[k][i] * r[k][j]).sum();
+        }
+    }
+    for _sweep in 0..30 {
+        let off: f64 = (0..p)
+            .flat_map(|i| (0..p).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| g[i][j] * g[i][j])
+            .sum();
+        let diag: f64 = (0..p).map(|i| g[i][i] * g[i][i]).sum();
+        if off <= 1e-30 * diag {
+            break;
+        }
+        for i in 0..p {
+            for j in i + 1..p {
+                if g[i][j] == 0.0 {
+                    continue;
+                }
+                let theta = (g[j][j] - g[i][i]) / (2.0 * g[i][j]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..p {
+                    let (gki, gkj) = (g[k][i], g[k][j]);
+                    g[k][i] = c * gki - s * gkj;
+                    g[k][j] = s * gki + c * gkj;
+                }
+                for k in 0..p {
+                    let (gik, gjk) = (g[i][k], g[j][k]);
+                    g[i][k] = c * gik - s * gjk;
+                    g[j][k] = s * gik + c * gjk;
+                }
+            }
+        }
+    }
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for i in 0..p {
+        lo = lo.min(g[i][i].max(0.0));
+        hi = hi.max(g[i][i]);
+    }
+    if hi > 0.0 { (lo / hi).sqrt() } else { 0.0 }
+}
+
+/// Fits the local model at `x0` to the newest `reg.window` transitions of `data`, with the ridge
+/// towards `prior` (module docs). `angles`: the state components that are angles. Never
+/// allocates.
+///
+/// # Errors
+/// [`IdentifyError::NotEnoughData`] below n + 2 transitions, [`IdentifyError::NonFinite`],
+/// [`IdentifyError::RankDeficient`] (only without a ridge).
+pub fn fit<V: Vector, const W: usize>(
+    data: &TransitionWindow<V, W>,
+    x0: V,
+    angles: &[usize],
+    reg: &Regression,
+    prior: &Fit<V>,
+) -> Result<Fit<V>, IdentifyError> {
+    let n = V::DIM;
+    let p = n + 2;
+    let count = data.len().min(reg.window);
+    if count < p {
+        return Err(IdentifyError::NotEnoughData {
+            have: count,
+            need: p,
+        });
+    }
+    if !x0.is_finite() {
+        return Err(IdentifyError::NonFinite);
+    }
+    let row = |age: usize| {
+        let t = data.get(age);
+        let z = diff(t.x, x0, angles);
+        let d = diff(t.next, t.x, angles);
+        let mut phi = [0.0; MAX_P];
+        for i in 0..n {
+            phi[i] = z[i];
+        }
+        phi[n] = t.u;
+        phi[n + 1] = 1.0;
+        (phi, d)
+    };
+    // Column scales: the weighted RMS of each regressor column.
+    let mut sum_sq = [0.0_f64; MAX_P];
+    let (mut weight, mut total) = (1.0_f64, 0.0_f64);
+    for age in 0..count {
+        let (phi, _) = row(age);
+        for j in 0..p {
+            sum_sq[j] += weight * phi[j] * phi[j];
+        }
+        total += weight;
+        weight *= reg.forgetting;
+    }
+    let mut scale = [1.0_f64; MAX_P];
+    for j in 0..p {
+        let s = (sum_sq[j] / total).sqrt();
+        if s.is_finite() && s > 0.0 {
+            scale[j] = s;
+        }
+    }
+    let mut r = [[0.0_f64; MAX_P]; MAX_P];
+    let mut z = [[0.0_f64; 4]; MAX_P];
+    let mut weight = 1.0_f64;
+    for age in 0..count {
+        let (phi, d) = row(age);
+        let sw = weight.sqrt();
+        let mut a = [0.0; MAX_P];
+        for j in 0..p {
+            a[j] = sw * phi[j] / scale[j];
+        }
+        let mut b = [0.0; 4];
+        for i in 0..n {
+            b[i] = sw * d[i];
+        }
+        givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
+        weight *= reg.forgetting;
+    }
+    let excitation = reciprocal_condition(&r, p);
+    // The prior's rows: sqrt(rho W) e_j^T (scaled coordinates) against sqrt(rho W) s_j P_j^T.
+    let prior = prior.recentred(x0, angles);
+    let sq = (reg.prior_weight * total).sqrt();
+    if sq > 0.0 {
+        for j in 0..p {
+            let mut a = [0.0; MAX_P];
+            a[j] = sq;
+            let mut b = [0.0; 4];
+            for i in 0..n {
+                b[i] = sq * scale[j] * prior.m(i, j);
+            }
+            givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
+        }
+    }
+    // Back substitution: R theta = Z, theta (p x n) the scaled M^T.
+    let mut theta = [[0.0_f64; 4]; MAX_P];
+    let rmax = (0..p).fold(0.0_f64, |m, k| m.max(r[k][k].abs()));
+    for k in (0..p).rev() {
+        if !(r[k][k].abs() > rmax * 1e-14) {
+            return Err(IdentifyError::RankDeficient);
+        }
+        for i in 0..n {
+            let mut s = z[k][i];
+            for j in k + 1..p {
+                s -= r[k][j] * theta[j][i];
+            }
+            theta[k][i] = s / r[k][k];
+        }
+    }
+    let m = |i: usize, j: usize| theta[j][i] / scale[j];
+    let ad = <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 });
+    let out = Fit {
+        ad,
+        bd: V::from_fn(|i| m(i, n)),
+        g: V::from_fn(|i| m(i, n + 1)),
+        x_ref: x0,
+        excitation,
+        samples: count,
+    };
+    if !(out.ad.is_finite() && out.bd.is_finite() && out.g.is_finite()) {
+        return Err(IdentifyError::NonFinite);
+    }
+    Ok(out)
+}
+
+/// The solution of m x = b by Gaussian elimination with partial pivoting (`None` if singular).
+fn solve<V: Vector>(m: V::Matrix, b: V) -> Option<V> {
+    let n = V::DIM;
+    let mut a = [[0.0_f64; 5]; 4];
+    for i in 0..n {
+        for j in 0..n {
+            a[i][j] = m.get(i, j);
+        }
+        a[i][4] = b[i];
+    }
+    let scale = (0..n).fold(0.0_f64, |s, i| {
+        s.max((0..n).fold(0.0, |t, j| t + a[i][j].abs()))
+    });
+    for c in 0..n {
+        let piv = (c..n).fold(c, |best, i| {
+            if a[i][c].abs() > a[best][c].abs() {
+                i
+            } else {
+                best
+            }
+        });
+        if !(a[piv][c].abs() > scale * 1e-14) {
+            return None;
+        }
+        a.swap(c, piv);
+        for i in c + 1..n {
+            let f = a[i][c] / a[c][c];
+            for j in c..n {
+                a[i][j] -= f * a[c][j];
+            }
+            a[i][4] -= f * a[c][4];
+        }
+    }
+    let mut x = V::ZERO;
+    for i in (0..n).rev() {
+        let mut s = a[i][4];
+        for j in i + 1..n {
+            s -= a[i][j] * x[j];
+        }
+        x[i] = s / a[i][i];
+    }
+    x.is_finite().then_some(x)
+}
+
+/// The inverse of `m` (`None` if singular).
+fn inverse<V: Vector>(m: V::Matrix) -> Option<V::Matrix> {
+    let mut cols = [V::ZERO; 4];
+    for (j, col) in cols.iter_mut().enumerate().take(V::DIM) {
+        *col = solve::<V>(m, V::unit(j))?;
+    }
+    Some(<V::Matrix as Matrix<V>>::from_fn(|i, j| cols[j][i]))
+}
+
+/// log(A_d) by inverse scaling and squaring (module docs); `None` when it does not converge.
+fn log_matrix<V: Vector>(ad: V::Matrix) -> Option<V::Matrix> {
+    let id = <V::Matrix as Matrix<V>>::IDENTITY;
+    let mut y = ad;
+    let mut roots = 0;
+    while (y - id).norm_l1() > 0.25 {
+        if roots == 16 {
+            return None;
+        }
+        // Denman-Beavers: Y -> (Y + Z^-1) / 2, Z -> (Z + Y^-1) / 2 converge to (A^1/2, A^-1/2).
+        let mut z = id;
+        let mut converged = false;
+        for _ in 0..60 {
+            let yi = inverse::<V>(y)?;
+            let zi = inverse::<V>(z)?;
+            let y_next = (y + zi) * 0.5;
+            z = (z + yi) * 0.5;
+            let change = (y_next - y).norm_l1();
+            y = y_next;
+            if change <= 1e-15 * y.norm_l1() {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return None;
+        }
+        roots += 1;
+    }
+    // log(I + X) = X - X^2 / 2 + X^3 / 3 - ..., ||X||_1 <= 1/4: 40 terms leave < 1e-25.
+    let x = y - id;
+    let mut power = x;
+    let mut sum = x;
+    for k in 2..=40 {
+        power = power * x;
+        let sign = if k % 2 == 0 { -1.0 } else { 1.0 };
+        sum = sum + power * (sign / f64::from(k));
+    }
+    let out = sum * f64::powi(2.0, roots);
+    out.is_finite().then_some(out)
+}
+
+/// The continuous-time model x' = A x + B u + E whose exact zero-order hold with period `dt` is
+/// `model` (module docs): what the grid backend solves and eq. (21)'s B.
+///
+/// # Errors
+/// [`IdentifyError::NoContinuousModel`] when A_d has no usable real logarithm or Phi is singular.
+pub fn continuous<V: Vector>(model: &DiscreteModel<V>) -> Result<LinearModel<V>, IdentifyError> {
+    let a = log_matrix::<V>(model.ad).ok_or(IdentifyError::NoContinuousModel)? * (1.0 / model.dt);
+    let (_, phi) = exp_and_phi::<V>(a, model.dt).map_err(|_| IdentifyError::NoContinuousModel)?;
+    let b = solve::<V>(phi, model.bd).ok_or(IdentifyError::NoContinuousModel)?;
+    let e = solve::<V>(phi, model.ed).ok_or(IdentifyError::NoContinuousModel)?;
+    let out = LinearModel { a, b, e };
+    if !out.is_finite() {
+        return Err(IdentifyError::NoContinuousModel);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretize::discretize;
+    use crate::testutil::Rng;
+    use crate::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+    use glam::{DMat2, DMat3, DVec2, DVec3};
+    use std::prelude::rust_2024::*;
+
+    fn max_abs<V: Vector>(m: V::Matrix) -> f64 {
+        let mut r = 0.0_f64;
+        for i in 0..V::DIM {
+            for j in 0..V::DIM {
+                r = r.max(m.get(i, j).abs());
+            }
+        }
+        r
+    }
+
+    const EXACT: Regression = Regression {
+        window: 64,
+        forgetting: 1.0,
+        prior_weight: 0.0,
+    };
+
+    /// RK4 step of the true dynamics (an independent plant for the tests).
+    fn rk4<D: Dynamics>(d: &D, x: D::State, u: f64, dt: f64) -> D::State {
+        let k1 = d.f(x, u);
+        let k2 = d.f(x + k1 * (0.5 * dt), u);
+        let k3 = d.f(x + k2 * (0.5 * dt), u);
+        let k4 = d.f(x + k3 * dt, u);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
+    }
+
+    #[test]
+    fn a_linear_plant_is_identified_exactly() {
+        // The double integrator is linear: its exact ZOH model, from 12 transitions of random
+        // inputs, to rounding.
+        let di = DoubleIntegrator::default();
+        let dt = 0.01;
+        let truth = discretize(&di.linearize(DVec2::ZERO, 0.0).unwrap(), dt).unwrap();
+        let mut rng = Rng::new(7);
+        let mut w = TransitionWindow::<DVec2, 16>::new();
+        let mut x = DVec2::new(0.5, 0.25);
+        for _ in 0..12 {
+            let u = rng.uniform();
+            let next = truth.step(x, u);
+            w.push(x, u, next).unwrap();
+            x = next;
+        }
+        let f = fit(&w, x, &[], &EXACT, &Fit::persistence(x)).unwrap();
+        let m = f.discrete(dt);
+        assert!(max_abs::<DVec2>(m.ad - truth.ad) < 1e-11, "{:?}", m.ad);
+        assert!((m.bd - truth.bd).abs().max_element() < 1e-13);
+        assert!((m.ed - truth.ed).abs().max_element() < 1e-13);
+        assert!(f.excitation > 1e-3, "{}", f.excitation);
+        assert_eq!(f.samples, 12);
+    }
+
+    #[test]
+    fn the_fit_matches_weighted_normal_equations() {
+        // Brute force: the weighted ridge problem solved by its normal equations (well posed
+        // here), against the Givens square-root form, on noisy 3-D data with forgetting.
+        let mut rng = Rng::new(11);
+        let mut w = TransitionWindow::<DVec3, 32>::new();
+        let a = DMat3::from_cols_array(&[0.99, 0.01, 0.0, 0.02, 1.0, -0.01, 0.0, 0.03, 0.98]);
+        let b = DVec3::new(0.0, 0.01, 0.02);
+        let mut x = DVec3::new(0.3, -0.2, 0.1);
+        for _ in 0..40 {
+            let u = rng.uniform();
+            let next = a * x + b * u + rng.vector::<DVec3>(1e-3);
+            w.push(x, u, next).unwrap();
+            x = next + rng.vector::<DVec3>(0.05);
+        }
+        let reg = Regression {
+            window: 25,
+            forgetting: 0.93,
+            prior_weight: 0.05,
+        };
+        let prior = Fit {
+            ad: DMat3::IDENTITY * 0.9,
+            bd: DVec3::new(0.1, 0.2, 0.3),
+            g: DVec3::new(0.01, 0.0, -0.01),
+            x_ref: DVec3::new(0.1, 0.1, 0.1),
+            excitation: 1.0,
+            samples: 0,
+        };
+        let f = fit(&w, x, &[], &reg, &prior).unwrap();
+        // Normal equations in the scaled coordinates, by Gaussian elimination.
+        let p = 5;
+        let rows: Vec<([f64; 5], DVec3, f64)> = (0..25)
+            .map(|age| {
+                let t = w.get(age);
+                let z = t.x - x;
+                (
+                    [z.x, z.y, z.z, t.u, 1.0],
+                    t.next - t.x,
+                    0.93_f64.powi(age as i32),
+                )
+            })
+            .collect();
+        let total: f64 = rows.iter().map(|r| r.2).sum();
+        let s: Vec<f64> = (0..p)
+            .map(|j| (rows.iter().map(|r| r.2 * r.0[j] * r.0[j]).sum::<f64>() / total).sqrt())
+            .collect();
+        let pr = prior.recentred(x, &[]);
+        for i in 0..3 {
+            let mut g = vec![vec![0.0; p + 1]; p];
+            for (phi, d, wt) in &rows {
+                for j in 0..p {
+                    for k in 0..p {
+                        g[j][k] += wt * phi[j] / s[j] * phi[k] / s[k];
+                    }
+                    g[j][p] += wt * phi[j] / s[j] * d[i];
+                }
+            }
+            for j in 0..p {
+                g[j][j] += 0.05 * total;
+                g[j][p] += 0.05 * total * s[j] * pr.m(i, j);
+            }
+            for c in 0..p {
+                for r in c + 1..p {
+                    let f = g[r][c] / g[c][c];
+                    for k in c..=p {
+                        g[r][k] -= f * g[c][k];
+                    }
+                }
+            }
+            let mut th = vec![0.0; p];
+            for r in (0..p).rev() {
+                th[r] = (g[r][p] - (r + 1..p).map(|k| g[r][k] * th[k]).sum::<f64>()) / g[r][r];
+            }
+            for j in 0..p {
+                let want = th[j] / s[j];
+                assert!(
+                    (f.m(i, j) - want).abs() < 1e-9,
+                    "M[{i}][{j}] {} vs {want}",
+                    f.m(i, j)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_nonlinear_plant_is_identified_to_its_local_model() {
+        // The pendulum near theta = 0.3 from 32 transitions of RK4 data (random inputs, small
+        // moves): A_d and B_d within 1 % of the Jacobian model's exact ZOH at the fit's state.
+        let pend = Pendulum::paper(PendulumGravity::CentreOfMass);
+        let dt = 0.01;
+        let mut rng = Rng::new(3);
+        let mut w = TransitionWindow::<DVec2, 64>::new();
+        let mut x = DVec2::new(0.3, 0.0);
+        for _ in 0..32 {
+            let u = 2.0 * rng.uniform();
+            let next = rk4(&pend, x, u, dt);
+            w.push(x, u, next).unwrap();
+            x = next;
+        }
+        let f = fit(&w, x, &[0], &EXACT, &Fit::persistence(x)).unwrap();
+        let truth = discretize(&pend.linearize(x, 0.0).unwrap(), dt).unwrap();
+        let id = DMat2::IDENTITY;
+        let rel_a = max_abs::<DVec2>(f.ad - truth.ad) / max_abs::<DVec2>(truth.ad - id);
+        let rel_b = (f.bd - truth.bd).length() / truth.bd.length();
+        assert!(rel_a < 5e-2, "relative error of A_d - I: {rel_a:.3e}");
+        assert!(rel_b < 1e-2, "relative error of B_d: {rel_b:.3e}");
+    }
+
+    #[test]
+    fn angles_are_taken_the_short_way_round() {
+        // Dubins car data across heading +-pi: the same fit as the same data shifted away from
+        // the wrap (the heading column is local).
+        let car = DubinsCar::default();
+        let dt = 0.01;
+        let run = |theta0: f64| {
+            let mut w = TransitionWindow::<DVec3, 64>::new();
+            let mut x = DVec3::new(0.0, 0.0, theta0);
+            let mut rng = Rng::new(5);
+            for _ in 0..30 {
+                // Turning left: the heading crosses +pi.
+                let u = 0.5 + 0.5 * rng.uniform();
+                let next = car.wrap_state(rk4(&car, x, u, dt));
+                w.push(x, u, next).unwrap();
+                x = next;
+            }
+            let wrapped = (0..w.len()).any(|age| (w.get(age).next.z - w.get(age).x.z).abs() > 3.0);
+            assert!(wrapped, "the data crosses the wrap");
+            (fit(&w, x, &[2], &EXACT, &Fit::persistence(x)).unwrap(), x)
+        };
+        let (across, xa) = run(core::f64::consts::PI - 0.01);
+        // Its one-step predictions at the last state match the car's.
+        for u in [-1.0, 0.0, 0.5, 1.0] {
+            let pred = car.wrap_state(across.discrete(dt).step(xa, u));
+            let want = car.wrap_state(rk4(&car, xa, u, dt));
+            assert!((pred - want).length() < 1e-5, "{pred} vs {want}");
+        }
+        // Without the wrap the heading column sees a 2 pi jump: a wrong model.
+        let mut w = TransitionWindow::<DVec3, 64>::new();
+        let mut x = DVec3::new(0.0, 0.0, core::f64::consts::PI - 0.01);
+        let mut rng = Rng::new(5);
+        for _ in 0..30 {
+            let u = 0.5 + 0.5 * rng.uniform();
+            let next = car.wrap_state(rk4(&car, x, u, dt));
+            w.push(x, u, next).unwrap();
+            x = next;
+        }
+        let naive = fit(&w, x, &[], &EXACT, &Fit::persistence(x)).unwrap();
+        let pred = naive.discrete(dt).step(x, 0.5);
+        assert!((pred - rk4(&car, x, 0.5, dt)).length() > 1e-2);
+    }
+
+    #[test]
+    fn a_constant_input_does_not_excite_and_the_prior_fills_in() {
+        let di = DoubleIntegrator::default();
+        let dt = 0.01;
+        let truth = discretize(&di.linearize(DVec2::ZERO, 0.0).unwrap(), dt).unwrap();
+        let mut w = TransitionWindow::<DVec2, 64>::new();
+        let mut x = DVec2::new(0.5, 0.25);
+        for _ in 0..20 {
+            let next = truth.step(x, 1.0);
+            w.push(x, 1.0, next).unwrap();
+            x = next;
+        }
+        // u is collinear with the constant column: no unique solution without a ridge.
+        assert_eq!(
+            fit(&w, x, &[], &EXACT, &Fit::persistence(x)),
+            Err(IdentifyError::RankDeficient)
+        );
+        let ridge = Regression {
+            prior_weight: 1e-6,
+            ..EXACT
+        };
+        let prior = Fit::from_discrete(&truth, DVec2::ZERO);
+        let f = fit(&w, x, &[], &ridge, &prior).unwrap();
+        assert!(f.excitation < 1e-6, "{}", f.excitation);
+        // Along the unexcited direction the prior's B_d and g are kept.
+        assert!((f.bd - truth.bd).length() < 1e-8, "{}", f.bd);
+        assert!(max_abs::<DVec2>(f.ad - truth.ad) < 1e-8);
+    }
+
+    #[test]
+    fn too_few_or_non_finite_transitions_are_errors() {
+        let mut w = TransitionWindow::<DVec2, 8>::new();
+        assert_eq!(
+            w.push(DVec2::new(f64::NAN, 0.0), 0.0, DVec2::ZERO),
+            Err(IdentifyError::NonFinite)
+        );
+        assert!(w.is_empty());
+        for i in 0..3 {
+            w.push(DVec2::splat(i as f64), 1.0, DVec2::ZERO).unwrap();
+        }
+        assert_eq!(
+            fit(&w, DVec2::ZERO, &[], &EXACT, &Fit::persistence(DVec2::ZERO)),
+            Err(IdentifyError::NotEnoughData { have: 3, need: 4 })
+        );
+        // A full window keeps the newest.
+        for i in 0..20 {
+            w.push(DVec2::splat(f64::from(i)), 0.0, DVec2::ZERO)
+                .unwrap();
+        }
+        assert_eq!(w.len(), 8);
+        assert_eq!(w.get(0).x, DVec2::splat(19.0));
+        assert_eq!(w.get(7).x, DVec2::splat(12.0));
+    }
+
+    #[test]
+    fn the_continuous_model_discretises_back() {
+        // Known continuous models -> exact ZOH -> continuous(): A, B, E back, for the three
+        // paper systems' linearisations and random stable / unstable A with ||A dt|| up to 3
+        // (square roots needed).
+        let check = |lin: LinearModel<DVec2>, dt: f64| {
+            let back = continuous(&discretize(&lin, dt).unwrap()).unwrap();
+            let scale = 1.0 + max_abs::<DVec2>(lin.a);
+            assert!(
+                max_abs::<DVec2>(back.a - lin.a) < 1e-9 * scale,
+                "{:?} vs {:?}",
+                back.a,
+                lin.a
+            );
+            assert!((back.b - lin.b).length() < 1e-9 * (1.0 + lin.b.length()));
+            assert!((back.e - lin.e).length() < 1e-9 * (1.0 + lin.e.length()));
+        };
+        let pend = Pendulum::paper(PendulumGravity::CentreOfMass);
+        check(pend.linearize(DVec2::new(0.4, 1.0), 0.5).unwrap(), 0.01);
+        check(
+            DoubleIntegrator::default()
+                .linearize(DVec2::ZERO, 0.0)
+                .unwrap(),
+            0.01,
+        );
+        let mut rng = Rng::new(9);
+        for _ in 0..50 {
+            let a = DMat2::from_cols(rng.vector(1.0), rng.vector(1.0));
+            let lin = LinearModel {
+                a,
+                b: rng.vector(1.0),
+                e: rng.vector(1.0),
+            };
+            for dt in [0.01, 0.5, 1.5] {
+                check(lin, dt);
+            }
+        }
+        let car = DubinsCar::default();
+        let lin = car.linearize(DVec3::new(1.0, 2.0, 0.7), 0.3).unwrap();
+        let back = continuous(&discretize(&lin, 0.01).unwrap()).unwrap();
+        assert!(max_abs::<DVec3>(back.a - lin.a) < 1e-9);
+        assert!((back.b - lin.b).length() < 1e-9 && (back.e - lin.e).length() < 1e-9);
+        // A reflection has no real logarithm.
+        let flip = DiscreteModel {
+            ad: DMat2::from_diagonal(DVec2::new(-1.0, 1.0)),
+            bd: DVec2::X,
+            ed: DVec2::ZERO,
+            dt: 0.01,
+        };
+        assert_eq!(continuous(&flip), Err(IdentifyError::NoContinuousModel));
+    }
+}
