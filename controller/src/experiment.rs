@@ -3,14 +3,16 @@
 //! dimension-free result (rows, FRS polygons, the trajectory hash) for writing files.
 
 use crate::closed_loop::{self, InProcess, Outcome, Record, RunLog, control_loop};
-use crate::harness::{self, Feedback, PolicyChoice};
+use crate::harness::{self, Feedback, FitRow, PolicyChoice};
 use crate::planner::PlannerStats;
-use crate::report::SolverSummary;
+use crate::report::{IdentifyAccuracy, IdentifyFigures, SolverSummary};
 use sha2::{Digest, Sha256};
+use zonoreach_core::discretize::discretize;
 use zonoreach_core::policy::BrtBackend;
-use zonoreach_core::{Dynamics, Vector};
+use zonoreach_core::{Dynamics, Matrix, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_shared::stats::Percentiles;
 use zonoreach_shared::with_model;
 
 /// One row of a trajectory, for any state dimension (n <= 4).
@@ -65,6 +67,8 @@ pub struct Experiment {
     pub solver: Option<SolverSummary>,
     /// The planner schedule's figures (`replan = "planner"`).
     pub planner: Option<PlannerStats>,
+    /// The identified model's figures, with their accuracy against the scenario's model.
+    pub identify: Option<IdentifyFigures>,
     /// Whether the policy's step allocates (measured; README).
     pub step_allocates: bool,
     /// The plant's true state at the end (the last row holds the published one, which differs
@@ -232,7 +236,8 @@ fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     config: &ScenarioConfig,
     grid_nodes: usize,
 ) -> Result<Experiment, String> {
-    let _ = dynamics; // the controller's model; the plant runs its own (`[plant.mismatch]`)
+    // `dynamics` is the scenario's model: the identified models' reference here (the plant
+    // runs its own, `[plant.mismatch]`; an identified policy is not given it).
     let plant = Plant::<D>::for_scenario(config)?;
     let mut port = InProcess::new(plant);
     let mut log = RunLog::for_run(config.time_limit, config.dt, config.zonoreach.n_c);
@@ -259,11 +264,52 @@ fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
         policy: policy.name(),
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
+        identify: policy.identification().map(|(stats, fits)| {
+            let excitations: Vec<f64> = fits.iter().map(|f| f.excitation).collect();
+            IdentifyFigures::of(
+                stats,
+                &excitations,
+                config.dt,
+                accuracy(&dynamics, fits, config.dt),
+            )
+        }),
         step_allocates: policy.step_allocates(),
         true_final_state: {
             let x = port.plant().state();
             (0..D::State::DIM).map(|i| x[i]).collect()
         },
+    })
+}
+
+/// The relative errors of the trusted fits against `model`'s Jacobian discretisation at the
+/// same state and input (`None` without a trusted fit, or where the model fails there).
+fn accuracy<D: Dynamics>(
+    model: &D,
+    fits: &[FitRow<D::State>],
+    dt: f64,
+) -> Option<IdentifyAccuracy> {
+    let frob = |m: <D::State as Vector>::Matrix| {
+        let n = D::State::DIM;
+        (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| m.get(i, j).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let id = <<D::State as Vector>::Matrix as Matrix<D::State>>::IDENTITY;
+    let (mut a, mut ai, mut b) = (Vec::new(), Vec::new(), Vec::new());
+    for f in fits.iter().filter(|f| f.trusted) {
+        let lin = model.linearize(f.x, f.u_prev).ok()?;
+        let truth = discretize(&lin, dt).ok()?;
+        let err = frob(f.ad - truth.ad);
+        a.push(err / frob(truth.ad));
+        ai.push(err / frob(truth.ad - id));
+        b.push((f.bd - truth.bd).length() / truth.bd.length());
+    }
+    (!a.is_empty()).then(|| IdentifyAccuracy {
+        a_d: Percentiles::of(&mut a),
+        a_d_minus_i: Percentiles::of(&mut ai),
+        b_d: Percentiles::of(&mut b),
     })
 }
 

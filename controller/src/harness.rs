@@ -18,10 +18,11 @@ use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::{HjSolver, Precision, Real};
 use zonoreach_core::policy::{
-    BrtBackend, ControlSource, Plan, PlanFrom, PolicyError, ReplanSchedule, ZonoReach,
+    BrtBackend, ControlSource, IdentifyPrior, IdentifyStats, ModelSource, Plan, PlanFrom,
+    PolicyError, ReplanSchedule, ZonoReach,
 };
 use zonoreach_core::{
-    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Vector,
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Unknown, Vector,
 };
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
@@ -144,6 +145,29 @@ pub trait Feedback<V: Vector> {
     fn planner_stats(&self) -> Option<PlannerStats> {
         None
     }
+    /// The identified model's counts and every replan's fit (`zonoreach.model =
+    /// "identified"`); `None` otherwise.
+    fn identification(&self) -> Option<(IdentifyStats, &[FitRow<V>])> {
+        None
+    }
+}
+
+/// One replan's identified model, as the run logs it (the accuracy figures compare it with the
+/// model's Jacobian discretisation at the same state and input, where the model is known).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitRow<V: Vector> {
+    /// The replan's state (the fit's centre).
+    pub x: V,
+    /// The command before the replan (the Jacobian model's linearisation input).
+    pub u_prev: f64,
+    /// The identified A_d.
+    pub ad: V::Matrix,
+    /// The identified B_d.
+    pub bd: V,
+    /// The fit's excitation.
+    pub excitation: f64,
+    /// Whether it was the replan's own fit (false: the previous one kept).
+    pub trusted: bool,
 }
 
 /// Where the plans of `replan = "planner"` are made.
@@ -280,6 +304,9 @@ pub struct ZonoReachFeedback<D: Dynamics, B> {
     last_frs_step: usize,
     last_unreachable: Option<zonoreach_core::policy::Unreachable>,
     planning: Option<Planning<D, B>>,
+    /// Every replan's identified model (capacity for the run's replans, reserved at start-up;
+    /// empty with the Jacobian model).
+    fits: Vec<FitRow<D::State>>,
 }
 
 impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
@@ -298,12 +325,18 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             brt,
         )
         .map_err(|e| e.to_string())?;
+        let identified = config.zonoreach.model == ModelSource::Identified;
         Ok(Self {
             policy,
             dynamics,
             last_frs_step: 0,
             last_unreachable: None,
             planning: None,
+            fits: Vec::with_capacity(if identified {
+                (config.time_limit / config.dt).ceil() as usize / config.zonoreach.n_c + 2
+            } else {
+                0
+            }),
         })
     }
 
@@ -402,6 +435,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     }
     fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
         let k = self.policy.steps();
+        let u_prev = self.policy.last_command();
         let info = match &mut self.planning {
             // The first plan, and the inline schedule: Algorithm 1 as written.
             None => self.policy.step(x),
@@ -440,6 +474,18 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
         .map_err(ActError::Policy)?;
         if info.replanned {
             self.last_frs_step = info.frs_step;
+            if let Some(l) = self.policy.plan().local_model()
+                && self.fits.len() < self.fits.capacity()
+            {
+                self.fits.push(FitRow {
+                    x: l.fit.x_ref,
+                    u_prev,
+                    ad: l.discrete.ad,
+                    bd: l.discrete.bd,
+                    excitation: l.fit.excitation,
+                    trusted: l.trusted,
+                });
+            }
         }
         self.last_unreachable = info.unreachable;
         Ok(Act {
@@ -532,6 +578,10 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     }
     fn step_allocates(&self) -> bool {
         false
+    }
+    fn identification(&self) -> Option<(IdentifyStats, &[FitRow<D::State>])> {
+        (self.policy.settings().model == ModelSource::Identified)
+            .then(|| (self.policy.identify_stats(), self.fits.as_slice()))
     }
     fn planner_stats(&self) -> Option<PlannerStats> {
         let p = self.planning.as_ref()?;
@@ -777,6 +827,27 @@ pub type BoxedFeedback<D> = Box<dyn Feedback<<D as Dynamics>::State>>;
 /// ZonoReach for `dynamics` with the system's grid, or without a grid when the scenario asks for
 /// the exact backend.
 fn zonoreach<D>(
+    dynamics: D,
+    config: &ScenarioConfig,
+    mode: PlanningMode,
+) -> Result<BoxedFeedback<D>, String>
+where
+    D: Dynamics + Clone + Send + 'static,
+    D::State: Send,
+{
+    if config.zonoreach.model == ModelSource::Identified
+        && config.zonoreach.identify_prior == IdentifyPrior::None
+    {
+        // Identified models with no prior (issue 19): the policy is given only what
+        // `Unknown::like` keeps (name, input box, angle components); calling the model's f
+        // or Jacobians would panic. Boxed as a feedback on the same state type.
+        return zonoreach_inner(Unknown::like(&dynamics), config, mode);
+    }
+    zonoreach_inner(dynamics, config, mode)
+}
+
+/// [`zonoreach`] for the policy's model `dynamics` (the scenario's, or [`Unknown`]).
+fn zonoreach_inner<D>(
     dynamics: D,
     config: &ScenarioConfig,
     mode: PlanningMode,

@@ -15,7 +15,9 @@ use crate::alloc::AllocCounts;
 use crate::closed_loop::{CycleHooks, Incoming, Outcome, PlantPort, RunLog, Status, control_loop};
 use crate::experiment::{frs_snapshots, rows_of, sha256_hex, trajectory_bytes};
 use crate::harness::Feedback;
-use crate::report::{AllocFigures, ControllerReport, ControllerRow, SolverSummary};
+use crate::report::{
+    AllocFigures, ControllerReport, ControllerRow, IdentifyFigures, SolverSummary,
+};
 use core::cell::Cell;
 use core::time::Duration;
 use iceoryx2::node::NodeListFailure;
@@ -647,7 +649,7 @@ pub fn run<V: Vector>(
         // command with it before the plant read it.
         port.wait_for_plant_to_leave();
     }
-    Ok(report(policy, port, &log, outcome, hooks.figures()))
+    Ok(report(policy, port, &log, outcome, hooks.figures(), cfg.dt))
 }
 
 fn report<V: Vector>(
@@ -656,6 +658,7 @@ fn report<V: Vector>(
     log: &RunLog<V>,
     outcome: Outcome,
     alloc: AllocFigures,
+    dt: f64,
 ) -> ControllerReport {
     let rows = rows_of(&log.records);
     let rejected = port.rejected();
@@ -670,6 +673,10 @@ fn report<V: Vector>(
         step_allocates: policy.step_allocates(),
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
+        identify: policy.identification().map(|(stats, fits)| {
+            let excitations: Vec<f64> = fits.iter().map(|f| f.excitation).collect();
+            IdentifyFigures::of(stats, &excitations, dt, None)
+        }),
         replan_us: log.replan_us.clone(),
         step_us: log.step_us.clone(),
         cycle_us: log.cycle_us.clone(),

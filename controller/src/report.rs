@@ -16,6 +16,72 @@ use zonoreach_shared::report::{PlantFigures, RejectedByReason};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 
+/// The identified model's figures (`zonoreach.model = "identified"`, issue 19).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyFigures {
+    /// Replans with their own fit (excitation at or above `identify_min_excitation`).
+    pub trusted_fits: usize,
+    /// Replans that kept the previous trusted fit (excitation below the minimum, or no
+    /// solution).
+    pub fallbacks: usize,
+    /// Replans due before any trusted fit: the start-up excitation went on for n_c steps.
+    pub startup_extensions: usize,
+    /// Steps of start-up excitation applied.
+    pub excitation_steps: usize,
+    /// Their time (s): the start-up phase's length.
+    pub startup_time_s: f64,
+    /// The excitation (sigma_min / sigma_max of the scaled regressor) of the replans' models:
+    /// p50 and the least and largest.
+    pub excitation: Percentiles,
+    /// The least excitation of every fit made (trusted or not).
+    pub excitation_min: f64,
+    /// Against the scenario's model (its Jacobians at each replan's state and input, exact
+    /// ZOH): `simulate` only (the controller process is not given the model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accuracy: Option<IdentifyAccuracy>,
+}
+
+/// The identified models' relative errors against the Jacobian discretisation, over the
+/// replans' own (trusted) fits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IdentifyAccuracy {
+    /// ||A_d - A_d,J||_F / ||A_d,J||_F.
+    pub a_d: Percentiles,
+    /// ||A_d - A_d,J||_F / ||A_d,J - I||_F: the error in what A_d adds to the identity (the
+    /// dynamics' part; A_d itself is within dt of I).
+    pub a_d_minus_i: Percentiles,
+    /// ||B_d - B_d,J|| / ||B_d,J||.
+    pub b_d: Percentiles,
+}
+
+impl IdentifyFigures {
+    /// The figures of a run's counts and fits; `accuracy` from the caller, who has the model.
+    #[must_use]
+    pub fn of(
+        stats: zonoreach_core::policy::IdentifyStats,
+        excitations: &[f64],
+        dt: f64,
+        accuracy: Option<IdentifyAccuracy>,
+    ) -> Self {
+        Self {
+            trusted_fits: stats.trusted,
+            fallbacks: stats.fallbacks,
+            startup_extensions: stats.startup_extensions,
+            excitation_steps: stats.excitation_steps,
+            startup_time_s: stats.excitation_steps as f64 * dt,
+            excitation: Percentiles::of(&mut excitations.to_vec()),
+            excitation_min: if stats.excitation_max > 0.0 {
+                stats.excitation_min
+            } else {
+                0.0
+            },
+            accuracy,
+        }
+    }
+}
+
 /// One re-solve of a baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -182,6 +248,8 @@ pub struct ControllerReport {
     pub solver: Option<SolverSummary>,
     /// The planner schedule's figures (`replan = "planner"`).
     pub planner: Option<PlannerStats>,
+    /// The identified model's figures (`zonoreach.model = "identified"`).
+    pub identify: Option<IdentifyFigures>,
     /// Wall time of each replan (µs).
     pub replan_us: Vec<f64>,
     /// Wall time of each step that did not replan (µs).
@@ -297,6 +365,9 @@ pub struct Summary {
     /// The planner schedule's figures (`replan = "planner"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerStats>,
+    /// The identified model's figures (`zonoreach.model = "identified"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identify: Option<IdentifyFigures>,
     /// Whether the policy's step allocates.
     pub step_allocates: bool,
     /// The scenario that ran.

@@ -256,6 +256,7 @@ impl ScenarioConfig {
                     // replan takes 26-42 ms, so plan_delay = n_c = 5 periods (50 ms; 3 and 4
                     // reach at 1.61 s in lockstep, 5 at 1.60 s).
                     exact_intermediate_radius: 0.005,
+                    startup_steps: 4,
                     ..zr(50, 5, 0.02)
                 },
                 plant: PlantConfig::default(),
@@ -273,6 +274,7 @@ impl ScenarioConfig {
                 // at 0.56 s in lockstep (4 and 5: 0.62 and 0.60 s).
                 zonoreach: ZonoReachSettings {
                     plan_delay: 3,
+                    startup_steps: 4,
                     ..zr(15, 5, 0.01)
                 },
                 plant: PlantConfig::default(),
@@ -291,6 +293,7 @@ impl ScenarioConfig {
                 // inline 1.73 s).
                 zonoreach: ZonoReachSettings {
                     plan_delay: 10,
+                    startup_steps: 5,
                     ..zr(40, 10, 0.05)
                 },
                 plant: PlantConfig::default(),
@@ -313,6 +316,7 @@ impl ScenarioConfig {
                     brt: BrtBackend::Exact,
                     // Planner: an exact replan takes about 15 µs, so the next period.
                     plan_delay: 1,
+                    startup_steps: 6,
                     ..zr(30, 3, 0.02)
                 },
                 plant: PlantConfig::default(),

@@ -7,7 +7,7 @@
 //! ([`ExactBrt`], any dimension up to 4). The policy is generic over it
 //! (`ZonoReach<D, K, B: Brt>`), so neither carries the other's buffers.
 
-use crate::discretize::discretize;
+use crate::discretize::{DiscreteModel, discretize};
 use crate::exact::{ExactBrt, HorizonRule};
 use crate::hj::{BrtProblem, EarlyStop, GridBuffer, HjSolver, QueryError, Real, TubeMembership};
 use crate::policy::{BrtBackend, PolicyError, ZonoReachSettings};
@@ -21,8 +21,12 @@ pub struct BrtRequest<'a, V: Vector> {
     pub settings: &'a ZonoReachSettings,
     /// The sampling period (s).
     pub dt: f64,
-    /// x' = A x + B u + E, linearised at x_int and the last command (eqs. 13-15).
+    /// x' = A x + B u + E, linearised at x_int and the last command (eqs. 13-15), or the
+    /// continuous form of an identified model.
     pub model: LinearModel<V>,
+    /// An identified model's discrete form (issue 19): the exact backend uses it as it is
+    /// (`None`: it discretises `model`, eq. 18).
+    pub discrete: Option<DiscreteModel<V>>,
     /// The input box.
     pub input: InputBox,
     /// The BRT's target centre: x_int (or the goal itself once the goal is in the FRT).
@@ -163,7 +167,10 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
         // The same model (at x_int, exact ZOH with dt), the same target ball; V and grad V are
         // evaluated at each step's state.
         let s = r.settings;
-        let model = discretize(&r.model, r.dt).map_err(PolicyError::Discretize)?;
+        let model = match r.discrete {
+            Some(m) => m,
+            None => discretize(&r.model, r.dt).map_err(PolicyError::Discretize)?,
+        };
         let rule = if s.brt_early_stop {
             HorizonRule::FirstReach
         } else {

@@ -26,12 +26,18 @@
 //! prior's p rows, then R (s M^T) = Z is solved by back substitution. O(N p (p + n)) flops.
 //!
 //! # Excitation
-//! [`Fit::excitation`] is the reciprocal condition number sigma_min / sigma_max of the scaled
-//! data part of R (before the prior's rows), from the eigenvalues of R^T R (cyclic Jacobi,
-//! p <= 6): 1 for orthogonal regressor columns, 0 when one is a combination of the others (a
-//! constant input over the whole window, as bang-bang control gives away from its switches, is
-//! collinear with the constant column). The policy trusts a fit only at or above
-//! `identify_min_excitation`.
+//! [`Fit::excitation`] is the input's: with the columns ordered [z; 1; u], the last pivot of
+//! the scaled data part of R (before the prior's rows) over the u column's norm, the sine of
+//! the angle between the input's column and the span of the states' and the constant's. It is
+//! 1 for an input uncorrelated with the states and 0 when the input over the window is a
+//! combination of them: a constant input, as bang-bang control gives away from its switches,
+//! is collinear with the constant column, and B_d is then not determined by the data. The
+//! policy trusts a fit only at or above `identify_min_excitation` (its previous fit otherwise).
+//! The states' own directions need not all be excited (the Dubins car's x and y move together
+//! along any one path, and do not enter its dynamics): there the ridge keeps the prior's
+//! columns. [`Fit::conditioning`] is the reciprocal condition number sigma_min / sigma_max of
+//! the whole scaled data part of R, from the eigenvalues of R^T R (cyclic Jacobi, p <= 6), as
+//! a report.
 //!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
@@ -197,8 +203,11 @@ pub struct Fit<V: Vector> {
     pub g: V,
     /// The state the fit is centred at (the replan's state).
     pub x_ref: V,
-    /// sigma_min / sigma_max of the scaled data regressor (module docs); 1 for the prior models.
+    /// The input's excitation (module docs): the part of the input's scaled column that the
+    /// states and the constant do not explain, in [0, 1]; 1 for the prior models.
     pub excitation: f64,
+    /// sigma_min / sigma_max of the whole scaled data regressor; 1 for the prior models.
+    pub conditioning: f64,
     /// Transitions used.
     pub samples: usize,
 }
@@ -213,6 +222,7 @@ impl<V: Vector> Fit<V> {
             g: V::ZERO,
             x_ref,
             excitation: 1.0,
+            conditioning: 1.0,
             samples: 0,
         }
     }
@@ -226,6 +236,7 @@ impl<V: Vector> Fit<V> {
             g: model.step(x_ref, 0.0) - x_ref,
             x_ref,
             excitation: 1.0,
+            conditioning: 1.0,
             samples: 0,
         }
     }
@@ -375,6 +386,12 @@ pub fn fit<V: Vector, const W: usize>(
     let n = V::DIM;
     let p = n + 2;
     let count = data.len().min(reg.window);
+    // Internal column j (order [z; 1; u]) as a column of M = [A_d - I | B_d | g].
+    let column = |j: usize| match j {
+        j if j < n => j,
+        j if j == n => n + 1,
+        _ => n,
+    };
     if count < p {
         return Err(IdentifyError::NotEnoughData {
             have: count,
@@ -392,8 +409,9 @@ pub fn fit<V: Vector, const W: usize>(
         for i in 0..n {
             phi[i] = z[i];
         }
-        phi[n] = t.u;
-        phi[n + 1] = 1.0;
+        // Internal order [z; 1; u]: the input last, so its pivot measures the excitation.
+        phi[n] = 1.0;
+        phi[n + 1] = t.u;
         (phi, d)
     };
     // Column scales: the weighted RMS of each regressor column.
@@ -431,7 +449,9 @@ pub fn fit<V: Vector, const W: usize>(
         givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
         weight *= reg.forgetting;
     }
-    let excitation = reciprocal_condition(&r, p);
+    let conditioning = reciprocal_condition(&r, p);
+    // The input's column (scaled to norm sqrt(W)) orthogonal to the states' and the constant's.
+    let excitation = (r[n + 1][n + 1].abs() / total.sqrt()).min(1.0);
     // The prior's rows: sqrt(rho W) e_j^T (scaled coordinates) against sqrt(rho W) s_j P_j^T.
     let prior = prior.recentred(x0, angles);
     let sq = (reg.prior_weight * total).sqrt();
@@ -441,7 +461,7 @@ pub fn fit<V: Vector, const W: usize>(
             a[j] = sq;
             let mut b = [0.0; 4];
             for i in 0..n {
-                b[i] = sq * scale[j] * prior.m(i, j);
+                b[i] = sq * scale[j] * prior.m(i, column(j));
             }
             givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
         }
@@ -465,10 +485,11 @@ pub fn fit<V: Vector, const W: usize>(
     let ad = <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 });
     let out = Fit {
         ad,
-        bd: V::from_fn(|i| m(i, n)),
-        g: V::from_fn(|i| m(i, n + 1)),
+        bd: V::from_fn(|i| m(i, n + 1)),
+        g: V::from_fn(|i| m(i, n)),
         x_ref: x0,
         excitation,
+        conditioning,
         samples: count,
     };
     if !(out.ad.is_finite() && out.bd.is_finite() && out.g.is_finite()) {
@@ -674,6 +695,7 @@ mod tests {
             g: DVec3::new(0.01, 0.0, -0.01),
             x_ref: DVec3::new(0.1, 0.1, 0.1),
             excitation: 1.0,
+            conditioning: 1.0,
             samples: 0,
         };
         let f = fit(&w, x, &[], &reg, &prior).unwrap();

@@ -41,5 +41,5 @@ pub(crate) mod testutil;
 pub use linalg::{Matrix, Vector};
 pub use model::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError,
-    Pendulum, PendulumGravity, WhyUnreachable, wrap_angle,
+    Pendulum, PendulumGravity, Unknown, WhyUnreachable, wrap_angle,
 };

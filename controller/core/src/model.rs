@@ -277,6 +277,67 @@ pub trait Dynamics {
     }
 }
 
+/// A plant known only by the shape of its state, its input box and which components are
+/// angles: what a controller with identified models (`zonoreach.model = "identified"`, issue
+/// 19) is given. Its vector field and Jacobians are unknown; calling them is a bug in the
+/// caller and panics, so a run that completes with this model never used the plant's equations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unknown<V> {
+    name: &'static str,
+    input: InputBox,
+    angles: &'static [usize],
+    state: core::marker::PhantomData<fn() -> V>,
+}
+
+impl<V: Vector> Unknown<V> {
+    /// A plant named `name` with input box `input` and angle components `angles`.
+    #[must_use]
+    pub fn new(name: &'static str, input: InputBox, angles: &'static [usize]) -> Self {
+        Self {
+            name,
+            input,
+            angles,
+            state: core::marker::PhantomData,
+        }
+    }
+
+    /// What a controller may know of `model` without its equations: name, input box, angles.
+    #[must_use]
+    pub fn like<D: Dynamics<State = V>>(model: &D) -> Self {
+        Self::new(model.name(), model.input_box(), model.angle_axes())
+    }
+}
+
+impl<V: Vector> Dynamics for Unknown<V> {
+    type State = V;
+
+    fn name(&self) -> &'static str {
+        self.name
+    }
+
+    fn f(&self, _x: V, _u: f64) -> V {
+        panic!(
+            "the plant's vector field was evaluated for a controller that is not given it \
+             (zonoreach.model = \"identified\"): a bug"
+        )
+    }
+
+    fn jacobians(&self, _x: V, _u: f64) -> (V::Matrix, V) {
+        panic!(
+            "the plant's Jacobians were evaluated for a controller that is not given them \
+             (zonoreach.model = \"identified\"): a bug"
+        )
+    }
+
+    fn input_box(&self) -> InputBox {
+        self.input
+    }
+
+    fn angle_axes(&self) -> &'static [usize] {
+        self.angles
+    }
+}
+
 /// The double integrator of eq. (22): x1' = x2, x2' = u, |u| <= u_max.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DoubleIntegrator {

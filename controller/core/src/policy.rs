@@ -30,6 +30,7 @@
 //! round(brt_horizon_factor k) steps. The command is eq. (21) with the same B as the grid's.
 
 use crate::brt::{Brt, BrtRequest};
+use crate::discretize::DiscreteModel;
 use crate::discretize::{DiscretizeError, discretize};
 use crate::disturbance::{DISTURBANCE_GENERATORS, DisturbanceTube};
 use crate::exact::ExactError;
@@ -37,6 +38,7 @@ use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
 use crate::hj::{
     HjError, Precision, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme, bang_bang,
 };
+use crate::identify::{Fit, MAX_WINDOW, Regression, TransitionWindow};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
 use crate::{Dynamics, ModelError, Vector};
@@ -127,6 +129,37 @@ pub enum PlanFrom {
     Newest,
     /// The state predicted for the adoption step ([`ZonoReach::predict`]).
     Predicted,
+}
+
+/// Where a replan's local linear model comes from (issue 19).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum ModelSource {
+    /// The model's Jacobians at the current state and at x_int (eqs. 13-15), discretised
+    /// (eq. 18): the paper's "perfect access to local linear models".
+    Jacobian,
+    /// Estimated at each replan from the transitions the controller observed
+    /// ([`crate::identify`]): the model's equations are not used.
+    Identified,
+}
+
+/// What the identified model's ridge pulls towards (issue 19).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum IdentifyPrior {
+    /// No model knowledge: the previous trusted fit (continuity along directions the window
+    /// does not excite), or "no motion" before the first.
+    None,
+    /// The Jacobian model at the replan's state (uses the model's equations).
+    Jacobian,
 }
 
 /// Which backend evaluates the BRT (module docs).
@@ -223,6 +256,26 @@ pub struct ZonoReachSettings {
     pub disturbance_lo: Entries,
     /// The disturbance box's upper corner.
     pub disturbance_hi: Entries,
+    /// The replan's local model: `"jacobian"` (the default, the paper) or `"identified"`
+    /// (estimated from the observed transitions, [`crate::identify`]; inline replans only).
+    pub model: ModelSource,
+    /// With `identified`: the transitions the regression uses (the newest), n + 2..=64.
+    pub identify_window: usize,
+    /// With `identified`: the forgetting factor lambda in (0, 1] (weight lambda^age).
+    pub identify_forgetting: f64,
+    /// With `identified`: what the ridge pulls towards.
+    pub identify_prior: IdentifyPrior,
+    /// With `identified`: the ridge weight rho >= 0, a fraction of the data's own weight in
+    /// every direction.
+    pub identify_prior_weight: f64,
+    /// With `identified`: the least excitation (sigma_min / sigma_max of the scaled
+    /// regressor, in [0, 1]) at which a fit is trusted; below it the previous trusted fit is
+    /// kept (a counted fallback), or before the first one the start-up excitation goes on.
+    pub identify_min_excitation: f64,
+    /// With `identified`: the start-up phase, in steps, before the first fit: the excitation
+    /// sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
+    /// near its start). At least n + 2.
+    pub startup_steps: usize,
 }
 
 /// Up to four numbers, one per state component, `Copy` and allocation-free: a corner of the
@@ -318,6 +371,23 @@ impl ZonoReachSettings {
             robust: false,
             disturbance_lo: Entries::EMPTY,
             disturbance_hi: Entries::EMPTY,
+            model: ModelSource::Jacobian,
+            identify_window: 32,
+            identify_forgetting: 1.0,
+            identify_prior: IdentifyPrior::None,
+            identify_prior_weight: 1e-3,
+            identify_min_excitation: 1e-3,
+            startup_steps: 6,
+        }
+    }
+
+    /// The identified model's regression settings.
+    #[must_use]
+    pub fn regression(&self) -> Regression {
+        Regression {
+            window: self.identify_window,
+            forgetting: self.identify_forgetting,
+            prior_weight: self.identify_prior_weight,
         }
     }
 
@@ -447,6 +517,42 @@ impl ZonoReachSettings {
                 "robust",
                 "true when disturbance_lo / disturbance_hi are given (or leave them [])",
             );
+        }
+        if self.model == ModelSource::Identified {
+            let need = dim + 2;
+            if !(need..=MAX_WINDOW).contains(&self.identify_window) {
+                return bad(
+                    "identify_window",
+                    "at least n + 2 transitions (the regression's unknowns per state component: \
+                     n state columns, the input and the offset) and at most 64",
+                );
+            }
+            if !(self.identify_forgetting > 0.0 && self.identify_forgetting <= 1.0) {
+                return bad("identify_forgetting", "a forgetting factor in (0, 1]");
+            }
+            if !(self.identify_prior_weight >= 0.0 && self.identify_prior_weight <= MAX_LENGTH) {
+                return bad("identify_prior_weight", "a finite weight in [0, 1e6]");
+            }
+            if !(0.0..=1.0).contains(&self.identify_min_excitation) {
+                return bad(
+                    "identify_min_excitation",
+                    "a reciprocal condition number in [0, 1]",
+                );
+            }
+            if !(need..=100_000).contains(&self.startup_steps) {
+                return bad(
+                    "startup_steps",
+                    "at least n + 2 steps (the first fit needs n + 2 transitions) and at most \
+                     100000",
+                );
+            }
+            if self.replan == ReplanSchedule::Planner {
+                return bad(
+                    "model",
+                    "\"jacobian\" with replan = \"planner\": identified models are made on the \
+                     control path (replan = \"inline\")",
+                );
+            }
         }
         if self.brt == BrtBackend::Grid && dim > 3 {
             return bad(
@@ -580,6 +686,8 @@ pub enum ControlSource {
     FrtPlan,
     /// A baseline's command (time-optimal law, MPC, NMPC; `crate::harness`).
     Baseline,
+    /// The identified model's start-up excitation: no model yet (`startup_steps`).
+    Excitation,
 }
 
 /// What one step did.
@@ -641,6 +749,75 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     growth: usize,
     growth_start: f64,
     last_distance: f64,
+    /// The identified model's data and state (issue 19; unused with the Jacobian model).
+    identify: Identification<D::State>,
+}
+
+/// The identified model's side of the policy: the observed transitions, the last trusted fit,
+/// the counts.
+#[derive(Debug, Clone)]
+struct Identification<V: Vector> {
+    observed: TransitionWindow<V, MAX_WINDOW>,
+    last_x: Option<V>,
+    fit: Option<Fit<V>>,
+    stats: IdentifyStats,
+}
+
+/// What the identified model did over a run (issue 19): the summary's `identify` figures.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdentifyStats {
+    /// Replans with a fresh fit (excitation at or above the minimum).
+    pub trusted: usize,
+    /// Replans whose fit was not trusted (excitation below the minimum, or no solution): the
+    /// previous trusted fit, moved to the current state, was used.
+    pub fallbacks: usize,
+    /// Replans due before any trusted fit existed: the start-up excitation went on.
+    pub startup_extensions: usize,
+    /// Steps of start-up excitation applied (`startup_steps` plus the extensions' n_c each).
+    pub excitation_steps: usize,
+    /// The least excitation of the fits made (1 before any).
+    pub excitation_min: f64,
+    /// The largest.
+    pub excitation_max: f64,
+    /// The last fit's.
+    pub excitation_last: f64,
+}
+
+impl Default for IdentifyStats {
+    fn default() -> Self {
+        Self {
+            trusted: 0,
+            fallbacks: 0,
+            startup_extensions: 0,
+            excitation_steps: 0,
+            excitation_min: 1.0,
+            excitation_max: 0.0,
+            excitation_last: f64::NAN,
+        }
+    }
+}
+
+/// An identified replan's model (issue 19): the fit, its discrete form (the FRT's and the exact
+/// backend's, eq. 16) and its continuous form (the grid backend's, and eq. 21's B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalModel<V: Vector> {
+    /// The fit, centred at the replan's state.
+    pub fit: Fit<V>,
+    /// x_{k+1} = A_d x_k + B_d u_k + E_d.
+    pub discrete: DiscreteModel<V>,
+    /// x' = A x + B u + E whose exact ZOH is `discrete`.
+    pub continuous: crate::LinearModel<V>,
+    /// Whether the fit is this replan's own (false: the previous trusted fit, a fallback).
+    pub trusted: bool,
+}
+
+/// The start-up excitation's coefficient at step `i` (`startup_steps`): u_c + u_r times the
+/// Thue-Morse sequence in +-1 (+1 where i has an even number of one bits): +1 -1 -1 +1 -1 +1 +1
+/// -1 ... Each block of 2^m steps sums to zero (the state returns near its start) and the
+/// sequence is not periodic (a periodic one can be an exact combination of the states it drives:
+/// a repeated doublet on the Dubins car is).
+fn excitation(i: usize) -> f64 {
+    if i.count_ones() % 2 == 0 { 1.0 } else { -1.0 }
 }
 
 /// What a replan (lines 2-10 of Algorithm 1) produces: the FRT, the intermediate target, the
@@ -660,6 +837,8 @@ pub struct Plan<V: Vector, const K: usize, B> {
     from_step: u64,
     id: u64,
     valid: bool,
+    /// The identified model the plan was made with (`None`: the Jacobian model).
+    local: Option<LocalModel<V>>,
 }
 
 impl<V: Vector, const K: usize, B> Plan<V, K, B> {
@@ -676,7 +855,14 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
             from_step: 0,
             id: 0,
             valid: false,
+            local: None,
         }
+    }
+
+    /// The identified model the plan was made with (`None` with the Jacobian model).
+    #[must_use]
+    pub fn local_model(&self) -> Option<&LocalModel<V>> {
+        self.local.as_ref()
     }
 
     /// The forward tube.
@@ -764,8 +950,8 @@ impl<D: Dynamics, const K: usize> Planner<D, K> {
             self.dt,
             (self.goal_center, self.goal_radius),
             plan,
-            x,
-            u_prev,
+            (x, u_prev),
+            None,
         )?;
         plan.from_step = from_step;
         plan.id = id;
@@ -813,14 +999,21 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     dt: f64,
     (goal_center, goal_radius): (D::State, f64),
     plan: &mut Plan<D::State, K, B>,
-    x: D::State,
-    u_prev: f64,
+    (x, u_prev): (D::State, f64),
+    local: Option<&LocalModel<D::State>>,
 ) -> Result<(), PolicyError> {
     plan.valid = false;
+    plan.local = local.copied();
     let input = dynamics.input_box();
-    // Lines 2-3: local model at the current state and input, exact ZOH.
-    let lin = dynamics.linearize(x, u_prev).map_err(PolicyError::Model)?;
-    let model = discretize(&lin, dt).map_err(PolicyError::Discretize)?;
+    // Lines 2-3: local model at the current state and input, exact ZOH; or the identified
+    // model (issue 19), discrete as identified and its continuous counterpart.
+    let (lin, model) = match local {
+        Some(l) => (l.continuous, l.discrete),
+        None => {
+            let lin = dynamics.linearize(x, u_prev).map_err(PolicyError::Model)?;
+            (lin, discretize(&lin, dt).map_err(PolicyError::Discretize)?)
+        }
+    };
     // Lines 4-9: FRT and the intermediate target.
     let goal = local_goal(dynamics, goal_center, x);
     plan.tube
@@ -897,13 +1090,19 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     }
     plan.box_lo = lo;
     plan.box_hi = hi;
-    let brt_model = dynamics
-        .linearize(x_int, u_prev)
-        .map_err(PolicyError::Model)?;
+    // An identified model is local to the data around x: it is the BRT's model too (there is
+    // no model at x_int to linearise).
+    let brt_model = match local {
+        Some(l) => l.continuous,
+        None => dynamics
+            .linearize(x_int, u_prev)
+            .map_err(PolicyError::Model)?,
+    };
     plan.brt.prepare(&BrtRequest {
         settings: s,
         dt,
         model: brt_model,
+        discrete: local.map(|l| l.discrete),
         input,
         center: x_int,
         radius,
@@ -963,7 +1162,19 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             growth: 0,
             growth_start: f64::INFINITY,
             last_distance: f64::INFINITY,
+            identify: Identification {
+                observed: TransitionWindow::new(),
+                last_x: None,
+                fit: None,
+                stats: IdentifyStats::default(),
+            },
         })
+    }
+
+    /// What the identified model did so far (all zero with the Jacobian model).
+    #[must_use]
+    pub fn identify_stats(&self) -> IdentifyStats {
+        self.identify.stats
     }
 
     /// The BRT backend (its last solve, for plots and dumps).
@@ -1037,6 +1248,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if self.steps > 0 {
             return Err(PolicyError::AlreadyStarted);
         }
+        if self.settings.model == ModelSource::Identified {
+            return Err(PolicyError::InvalidSetting {
+                name: "model",
+                allowed: "\"jacobian\" for a plan before the first step: an identified model \
+                          needs observed transitions",
+            });
+        }
         self.replan(x)?;
         self.adopted = true;
         self.since_replan = 0;
@@ -1074,8 +1292,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             self.dt,
             (self.goal_center, self.goal_radius),
             &mut self.plan,
-            x,
-            self.last_u,
+            (x, self.last_u),
+            None,
         )?;
         self.plan.from_step = self.steps;
         self.plan.id = self.replans as u64 + 1;
@@ -1110,7 +1328,10 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let input = self.dynamics.input_box();
         Ok(match self.plan.brt.query(x)? {
             Some(q) => {
-                let b = self.dynamics.jacobians(x, u_prev).1;
+                let b = match &self.plan.local {
+                    Some(l) => l.continuous.b,
+                    None => self.dynamics.jacobians(x, u_prev).1,
+                };
                 let source = match q.membership {
                     TubeMembership::InTube => ControlSource::BrtInTube,
                     TubeMembership::NotInTube => ControlSource::BrtNotInTube,
@@ -1153,11 +1374,19 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if !x.is_finite() {
             return Err(PolicyError::NonFiniteState);
         }
-        let lin = self
-            .dynamics
-            .linearize(x, u_prev)
-            .map_err(PolicyError::Model)?;
-        let model = discretize(&lin, self.dt).map_err(PolicyError::Discretize)?;
+        let model = match &self.plan.local {
+            Some(l) => l
+                .fit
+                .recentred(x, self.dynamics.angle_axes())
+                .discrete(self.dt),
+            None => {
+                let lin = self
+                    .dynamics
+                    .linearize(x, u_prev)
+                    .map_err(PolicyError::Model)?;
+                discretize(&lin, self.dt).map_err(PolicyError::Discretize)?
+            }
+        };
         let (mut xp, mut u) = (x, u_prev);
         for i in 0..steps {
             u = self.raw_command(xp, age + i, u)?.0;
@@ -1179,6 +1408,9 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if !x.is_finite() {
             return Err(PolicyError::NonFiniteState);
         }
+        if self.settings.model == ModelSource::Identified {
+            return self.step_identified(x);
+        }
         if self.since_replan == 0 {
             self.replan(x)?;
             self.adopted = true;
@@ -1186,6 +1418,129 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let info = self.control(x)?;
         self.since_replan %= self.settings.n_c;
         Ok(info)
+    }
+
+    /// [`ZonoReach::step`] with identified models (issue 19): the transition into `x` is
+    /// observed; the start-up excitation until `startup_steps` transitions exist (and on until a
+    /// first fit is trusted); at each replan the model is fitted to the window, or the previous
+    /// trusted fit is kept. The model's equations are not used (unless `identify_prior =
+    /// "jacobian"`).
+    fn step_identified(&mut self, x: D::State) -> Result<StepInfo<D::State>, PolicyError> {
+        let id = &mut self.identify;
+        if let Some(prev) = id.last_x {
+            // Both states are finite (checked at their steps) and so is the command.
+            let _ = id.observed.push(prev, self.last_u, x);
+        }
+        id.last_x = Some(x);
+        if self.since_replan == 0 {
+            match self.identify(x)? {
+                Some(local) => {
+                    replan(
+                        &self.dynamics,
+                        &self.settings,
+                        self.dt,
+                        (self.goal_center, self.goal_radius),
+                        &mut self.plan,
+                        (x, self.last_u),
+                        Some(&local),
+                    )?;
+                    self.plan.from_step = self.steps;
+                    self.plan.id = self.replans as u64 + 1;
+                    self.after_replan();
+                    self.adopted = true;
+                }
+                None => return Ok(self.excite(x)),
+            }
+        }
+        let info = self.control(x)?;
+        self.since_replan %= self.settings.n_c;
+        Ok(info)
+    }
+
+    /// The model of a replan at `x` with identified models: `None` while the start-up
+    /// excitation goes on.
+    fn identify(&mut self, x: D::State) -> Result<Option<LocalModel<D::State>>, PolicyError> {
+        let s = &self.settings;
+        let angles = self.dynamics.angle_axes();
+        let id = &mut self.identify;
+        if id.stats.excitation_steps < s.startup_steps {
+            return Ok(None);
+        }
+        let prior = match s.identify_prior {
+            IdentifyPrior::Jacobian => {
+                let lin = self
+                    .dynamics
+                    .linearize(x, self.last_u)
+                    .map_err(PolicyError::Model)?;
+                Fit::from_discrete(
+                    &discretize(&lin, self.dt).map_err(PolicyError::Discretize)?,
+                    x,
+                )
+            }
+            IdentifyPrior::None => id.fit.unwrap_or_else(|| Fit::persistence(x)),
+        };
+        let fresh = crate::identify::fit(&id.observed, x, angles, &s.regression(), &prior);
+        if let Ok(f) = &fresh {
+            let st = &mut id.stats;
+            st.excitation_min = st.excitation_min.min(f.excitation);
+            st.excitation_max = st.excitation_max.max(f.excitation);
+            st.excitation_last = f.excitation;
+        }
+        let local = |fit: Fit<D::State>, trusted: bool| {
+            let discrete = fit.discrete(self.dt);
+            crate::identify::continuous(&discrete)
+                .ok()
+                .map(|continuous| LocalModel {
+                    fit,
+                    discrete,
+                    continuous,
+                    trusted,
+                })
+        };
+        let trusted = fresh
+            .ok()
+            .filter(|f| f.excitation >= s.identify_min_excitation)
+            .and_then(|f| local(f, true));
+        if let Some(m) = trusted {
+            id.fit = Some(m.fit);
+            id.stats.trusted += 1;
+            return Ok(Some(m));
+        }
+        // The fallback: the previous trusted fit, moved to x (its continuous form exists: only
+        // the offset changed).
+        match id.fit.and_then(|f| local(f.recentred(x, angles), false)) {
+            Some(m) => {
+                id.stats.fallbacks += 1;
+                Ok(Some(m))
+            }
+            None => {
+                id.stats.startup_extensions += 1;
+                Ok(None)
+            }
+        }
+    }
+
+    /// One step of the start-up excitation at `x`: no plan, the doublet's next command.
+    fn excite(&mut self, x: D::State) -> StepInfo<D::State> {
+        let st = &mut self.identify.stats;
+        let u = self
+            .dynamics
+            .input_box()
+            .from_coefficient(excitation(st.excitation_steps));
+        st.excitation_steps += 1;
+        self.last_u = u;
+        self.steps += 1;
+        StepInfo {
+            u,
+            replanned: false,
+            x_int: x,
+            value: f64::NAN,
+            switching: f64::NAN,
+            source: ControlSource::Excitation,
+            frs_step: 0,
+            frt_distance: f64::NAN,
+            unreachable: None,
+        }
     }
 
     /// Lines 12-13 only: the command of eq. (21) at `x` from the plan in force, without any

@@ -213,6 +213,7 @@ fn experiment_from_report(
         policy: policy.name(),
         solver: r.solver.clone(),
         planner: r.planner,
+        identify: r.identify.clone(),
         true_final_state: r
             .rows
             .last()

@@ -284,6 +284,7 @@ pub fn summary(e: &Experiment) -> Summary {
         message: o.message.clone(),
         solver: e.solver.clone(),
         planner: e.planner,
+        identify: e.identify.clone(),
         step_allocates: e.step_allocates,
         settings: c.clone(),
         reference_min_time_s,
