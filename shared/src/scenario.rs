@@ -937,6 +937,53 @@ mod tests {
     }
 
     #[test]
+    fn bad_identification_settings_name_the_field() {
+        let e = |o: &str| {
+            let o = vec!["zonoreach.model=identified".to_string(), o.to_string()];
+            ScenarioConfig::load("dubins", None, &o)
+                .unwrap_err()
+                .to_string()
+        };
+        // The Dubins car has n = 3: the regression has 5 unknowns per component.
+        assert!(
+            e("zonoreach.identify_window=4")
+                .starts_with("zonoreach.identify_window: must be at least n + 2")
+        );
+        assert!(e("zonoreach.identify_window=65").starts_with("zonoreach.identify_window"));
+        for bad in ["0", "1.5", "nan", "-0.5"] {
+            assert!(
+                e(&format!("zonoreach.identify_forgetting={bad}")).starts_with(
+                    "zonoreach.identify_forgetting: must be a forgetting factor in (0, 1]"
+                ),
+                "{bad}"
+            );
+        }
+        assert!(
+            e("zonoreach.identify_prior_weight=-1").starts_with("zonoreach.identify_prior_weight")
+        );
+        assert!(
+            e("zonoreach.identify_prior_weight=inf").starts_with("zonoreach.identify_prior_weight")
+        );
+        assert!(
+            e("zonoreach.identify_min_excitation=2")
+                .starts_with("zonoreach.identify_min_excitation")
+        );
+        assert!(
+            e("zonoreach.startup_steps=4")
+                .starts_with("zonoreach.startup_steps: must be at least n + 2")
+        );
+        assert!(
+            e("zonoreach.replan=planner")
+                .starts_with("zonoreach.model: must be \"jacobian\" with replan = \"planner\"")
+        );
+        assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
+        assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
+        // The Jacobian model ignores the identification settings; the same window is fine there.
+        let ok = vec!["zonoreach.identify_window=4".to_string()];
+        assert!(ScenarioConfig::load("dubins", None, &ok).is_ok());
+    }
+
+    #[test]
     fn bad_uncertainty_and_robust_settings_name_the_field() {
         let e = |o: &[&str]| {
             let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();

@@ -927,3 +927,152 @@ mod tests {
         assert_eq!(continuous(&flip), Err(IdentifyError::NoContinuousModel));
     }
 }
+
+#[cfg(test)]
+mod closed_loop_tests {
+    //! The identified policy against plants whose equations it is never given.
+    use crate::discretize::discretize;
+    use crate::exact::ExactBrt;
+    use crate::policy::{BrtBackend, ModelSource, ZonoReach, ZonoReachSettings};
+    use crate::{Dynamics, InputBox, Matrix, Unknown};
+    use glam::{DMat2, DVec2};
+
+    /// A damped spring-mass plant with an actuator gain: none of the crate's models.
+    #[derive(Debug, Clone, Copy)]
+    struct SpringMass;
+
+    impl Dynamics for SpringMass {
+        type State = DVec2;
+        fn name(&self) -> &'static str {
+            "spring-mass"
+        }
+        fn f(&self, x: DVec2, u: f64) -> DVec2 {
+            DVec2::new(x.y, -2.0 * x.x - 0.4 * x.y + 1.5 * u)
+        }
+        fn jacobians(&self, _x: DVec2, _u: f64) -> (DMat2, DVec2) {
+            (
+                DMat2::from_cols(DVec2::new(0.0, -2.0), DVec2::new(1.0, -0.4)),
+                DVec2::new(0.0, 1.5),
+            )
+        }
+        fn input_box(&self) -> InputBox {
+            InputBox::symmetric(1.0).unwrap()
+        }
+    }
+
+    fn rk4<D: Dynamics>(d: &D, x: D::State, u: f64, dt: f64) -> D::State {
+        let k1 = d.f(x, u);
+        let k2 = d.f(x + k1 * (0.5 * dt), u);
+        let k3 = d.f(x + k2 * (0.5 * dt), u);
+        let k4 = d.f(x + k3 * dt, u);
+        x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
+    }
+
+    /// Runs `policy` on `plant` from x0 for at most `steps`; the time to reach.
+    fn run<D: Dynamics<State = DVec2>>(
+        policy: &mut ZonoReach<D, 64, ExactBrt<DVec2, 64>>,
+        plant: &SpringMass,
+        x0: DVec2,
+        dt: f64,
+    ) -> Option<f64> {
+        let mut x = x0;
+        for k in 0..600 {
+            if policy.reached(x) {
+                return Some(k as f64 * dt);
+            }
+            let info = policy.step(x).unwrap();
+            assert!(info.u.is_finite() && plant.input_box().contains(info.u));
+            x = rk4(plant, x, info.u, dt);
+        }
+        None
+    }
+
+    #[test]
+    fn an_identified_policy_drives_a_plant_it_does_not_know() {
+        // The policy's model is `Unknown`: its f and Jacobians panic, so completing the run
+        // shows the identified path never used a model. The same policy with the plant's
+        // Jacobians is the reference: within 10 % of its time to reach, the start-up's four
+        // steps included.
+        let dt = 0.01;
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            exact_intermediate_radius: 0.005,
+            startup_steps: 4,
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        let (x0, goal, radius) = (DVec2::new(0.6, 0.0), DVec2::ZERO, 0.05);
+        let plant = SpringMass;
+        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
+        let identified = ZonoReachSettings {
+            model: ModelSource::Identified,
+            ..settings
+        };
+        let mut p = ZonoReach::new(blind, identified, dt, goal, radius, ExactBrt::new()).unwrap();
+        let t_id = run(&mut p, &plant, x0, dt).expect("the identified policy reaches");
+        // The plant is linear: the last plan's model is its exact ZOH (to the ridge's 1e-3 pull
+        // where the window is poorly excited, and rounding).
+        let truth = discretize(&plant.linearize(DVec2::ZERO, 0.0).unwrap(), dt).unwrap();
+        let local = p.plan().local_model().expect("an identified plan");
+        let err = (0..2)
+            .flat_map(|i| (0..2).map(move |j| (i, j)))
+            .map(|(i, j)| (local.discrete.ad.get(i, j) - truth.ad.get(i, j)).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "A_d error {err:.3e}");
+        assert!((local.discrete.bd - truth.bd).length() < 1e-6 * truth.bd.length());
+        let stats = p.identify_stats();
+        assert_eq!(stats.excitation_steps, 4);
+        assert!(stats.trusted > 0);
+        let mut p = ZonoReach::new(plant, settings, dt, goal, radius, ExactBrt::new()).unwrap();
+        let t_jac = run(&mut p, &plant, x0, dt).expect("the Jacobian policy reaches");
+        std::eprintln!("spring-mass: identified {t_id:.2} s, Jacobian {t_jac:.2} s");
+        assert!(
+            t_id <= 1.1 * t_jac,
+            "identified {t_id} s vs Jacobian {t_jac} s"
+        );
+    }
+
+    #[test]
+    fn a_rank_deficient_regression_is_a_counted_fallback() {
+        // Without a ridge, a window of constant input (bang-bang between switches) has no
+        // unique solution: the previous fit is kept and counted, every command stays finite
+        // and in the box (`run` asserts it), and the run still reaches.
+        let plant = SpringMass;
+        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            model: ModelSource::Identified,
+            identify_prior_weight: 0.0,
+            identify_window: 8,
+            startup_steps: 4,
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        let mut p =
+            ZonoReach::new(blind, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap();
+        assert!(run(&mut p, &plant, DVec2::new(0.6, 0.0), 0.01).is_some());
+        let stats = p.identify_stats();
+        assert!(stats.fallbacks > 0, "{stats:?}");
+        assert!(stats.trusted > 0, "{stats:?}");
+    }
+
+    #[test]
+    #[should_panic(expected = "not given")]
+    fn the_jacobian_path_on_an_unknown_model_panics() {
+        // The guard itself: the Jacobian policy on `Unknown` calls its Jacobians at once.
+        let plant = SpringMass;
+        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        let mut p = ZonoReach::<_, 64, _>::new(
+            blind,
+            settings,
+            0.01,
+            DVec2::ZERO,
+            0.05,
+            ExactBrt::<DVec2, 64>::new(),
+        )
+        .unwrap();
+        let _ = p.step(DVec2::new(0.6, 0.0));
+    }
+}

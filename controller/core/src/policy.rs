@@ -536,7 +536,7 @@ impl ZonoReachSettings {
             if !(0.0..=1.0).contains(&self.identify_min_excitation) {
                 return bad(
                     "identify_min_excitation",
-                    "a reciprocal condition number in [0, 1]",
+                    "an excitation (the sine of the input's angle to the states' span) in [0, 1]",
                 );
             }
             if !(need..=100_000).contains(&self.startup_steps) {
