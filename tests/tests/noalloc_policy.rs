@@ -25,11 +25,20 @@ fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     c: &ScenarioConfig,
     brt: B,
 ) -> (u64, usize, bool) {
+    run_on(d.clone(), d, c, brt)
+}
+
+/// [`run`] with the policy given `model` (e.g. `Unknown`) and the plant `d`.
+fn run_on<M: Dynamics<State = D::State>, D: Dynamics, B: Brt<D::State>>(
+    model: M,
+    d: D,
+    c: &ScenarioConfig,
+    brt: B,
+) -> (u64, usize, bool) {
     let x0 = <D::State as Vector>::try_from_slice(&c.x0).unwrap();
     let goal = <D::State as Vector>::try_from_slice(&c.target).unwrap();
     let mut policy =
-        ZonoReach::<D, 128, B>::new(d.clone(), c.zonoreach, c.dt, goal, c.target_radius, brt)
-            .unwrap();
+        ZonoReach::<M, 128, B>::new(model, c.zonoreach, c.dt, goal, c.target_radius, brt).unwrap();
     // The scenario's plant, with its `[plant]` disturbance and noise (the controller sees the
     // published state).
     let target = <D::State as Vector>::try_from_slice(&c.target).unwrap();
@@ -170,4 +179,85 @@ fn a_whole_robust_run_allocates_nothing() {
         n, 0,
         "robust, exact, unmatched: {n} allocations in {steps} steps"
     );
+}
+
+#[test]
+fn a_whole_identified_run_allocates_nothing() {
+    // Identified models (issue 19), on the model the controller is given (`Unknown`: no f, no
+    // Jacobians): every step records a transition, every replan fits the window (Givens, the
+    // excitation's eigenvalues), takes the continuous model's logarithm and plans with it; the
+    // start-up excitation first. Both backends, three scenarios, and the pendulum under sensor
+    // noise and mismatch.
+    let identified = |system: &str, extra: &[&str]| {
+        let mut o = vec!["zonoreach.model=identified".to_string()];
+        o.extend(extra.iter().map(|s| s.to_string()));
+        ScenarioConfig::load(system, None, &o).unwrap()
+    };
+    for brt in [BrtBackend::Grid, BrtBackend::Exact] {
+        let b = format!("zonoreach.brt={}", brt.name());
+        let c = identified("double-integrator", &[&b]);
+        let blind = zonoreach_core::Unknown::like(&DoubleIntegrator::default());
+        let (n, steps, reached) = match brt {
+            BrtBackend::Grid => run_on(
+                blind,
+                DoubleIntegrator::default(),
+                &c,
+                grid_brt_in::<_, f32>(81).unwrap(),
+            ),
+            BrtBackend::Exact => run_on(
+                blind,
+                DoubleIntegrator::default(),
+                &c,
+                ExactBrt::<_, 128>::new(),
+            ),
+        };
+        assert!(
+            reached && steps > 100,
+            "{brt:?}: {steps} steps, reached {reached}"
+        );
+        assert_eq!(
+            n, 0,
+            "identified DI ({brt:?}): {n} allocations in {steps} steps"
+        );
+        let c = identified(
+            "pendulum",
+            &[
+                &b,
+                "plant.noise.kind=gaussian",
+                "plant.noise.level=[0.002,0.01]",
+                "plant.mismatch.mass=1.1",
+                "plant.seed=3",
+            ],
+        );
+        let pend = c.pendulum().unwrap();
+        let blind = zonoreach_core::Unknown::like(&pend);
+        let (n, steps, _) = match brt {
+            BrtBackend::Grid => run_on(blind, pend, &c, grid_brt_in::<_, f32>(51).unwrap()),
+            BrtBackend::Exact => run_on(blind, pend, &c, ExactBrt::<_, 128>::new()),
+        };
+        assert!(steps > 30, "{steps}");
+        assert_eq!(
+            n, 0,
+            "identified pendulum ({brt:?}): {n} allocations in {steps} steps"
+        );
+        let c = identified("dubins", &[&b]);
+        let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
+        let (n, steps, reached) = match brt {
+            BrtBackend::Grid => run_on(
+                blind,
+                DubinsCar::default(),
+                &c,
+                grid_brt_in::<_, f32>(21).unwrap(),
+            ),
+            BrtBackend::Exact => run_on(blind, DubinsCar::default(), &c, ExactBrt::<_, 128>::new()),
+        };
+        assert!(
+            reached && steps > 100,
+            "{brt:?}: {steps} steps, reached {reached}"
+        );
+        assert_eq!(
+            n, 0,
+            "identified Dubins ({brt:?}): {n} allocations in {steps} steps"
+        );
+    }
 }
