@@ -54,6 +54,22 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         assert_eq!(run["rejected_messages"], 0);
         assert_eq!(run["policy"], policy);
         assert_eq!(run["solver"]["solves"], sim["solver"]["solves"]);
+        // The identified models' counts (`zonoreach.model = identified`); their accuracy
+        // against the model only in-process, where the model is known.
+        for k in [
+            "trusted_fits",
+            "fallbacks",
+            "startup_extensions",
+            "excitation_steps",
+            "excitation",
+        ] {
+            assert_eq!(run["identify"][k], sim["identify"][k], "identify.{k}");
+        }
+        assert!(run["identify"]["accuracy"].is_null());
+        if !sim["identify"].is_null() {
+            assert!(sim["identify"]["trusted_fits"].as_u64().unwrap() > 0);
+            assert!(!sim["identify"]["accuracy"].is_null());
+        }
         // The planner schedule's counts (its replan times are wall time).
         for k in [
             "plans_requested",
@@ -188,4 +204,29 @@ fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
         "plant.seed=3",
     ];
     same_as_simulate_set("dubins", "nmpc", 1, "grid", &mismatched);
+}
+
+#[test]
+fn identified_models_run_as_two_processes_and_match_simulate() {
+    // `zonoreach.model = identified`: the controller process is given no equations (the
+    // harness builds the policy on `Unknown`); it fits its models to the states it receives.
+    // The same bits as in-process, for the three paper scenarios and a noisy, mismatched
+    // pendulum; the identification counts agree too.
+    let identified = ["zonoreach.model=identified"];
+    for (scenario, brt) in [
+        ("double-integrator", "exact"),
+        ("pendulum", "grid"),
+        ("dubins", "exact"),
+    ] {
+        same_as_simulate_set(scenario, "zonoreach", 1, brt, &identified);
+    }
+    let noisy = [
+        "zonoreach.model=identified",
+        "plant.noise.kind=gaussian",
+        "plant.noise.level=[0.002,0.01]",
+        "plant.mismatch.mass=1.1",
+        "plant.mismatch.length=1.1",
+        "plant.seed=5",
+    ];
+    same_as_simulate_set("pendulum", "zonoreach", 1, "exact", &noisy);
 }
