@@ -21,10 +21,58 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The last rows (issue 18,
-/// recorded when they were added) pin the plant's seeded draws (disturbance, noise, mismatch)
-/// and the robust variant.
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first six rows (issue
+/// 19, recorded when they were added) pin the identified models; the next five (issue 18) the
+/// plant's seeded draws (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "8b39de77d9a9b819d473f7b811eeab2a6d6b98a28d80c9a3cff3e98910f800b6",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &["zonoreach.model=identified", "zonoreach.brt=exact"],
+        "0268fdf434be1003c13bc2450d8462fe203ebce684493d57fcc2fa1eebbb5201",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "99af33ee6b2c7649dc61801c404539080e324bad7dd02d85575d13e87aeb5856",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &["zonoreach.model=identified", "zonoreach.brt=exact"],
+        "7eb8e4acb7fe9c02cac6c23a90b4ade0ac853e50adcc9701b39dbfb7bbe98d63",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+        ],
+        "2896ba1acb41c67b2672de7a3068368756da6ebc6928317d9c32e6a4ff3f0e99",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &["zonoreach.model=identified", "zonoreach.brt=exact"],
+        "fb67616bc7e2823474451b9936cd7e0ce9930b293d9c2838af374c233726ce02",
+    ),
     (
         "double-integrator",
         "zonoreach",
