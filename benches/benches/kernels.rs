@@ -1,4 +1,5 @@
-//! Criterion benchmarks of the ZonoReach kernels: discretisation, FRT + intermediate target.
+//! Criterion benchmarks of the ZonoReach kernels: discretisation, FRT + intermediate target,
+//! the identified model's fit (issue 19).
 //!
 //! Inputs are prepared outside the timed closures and passed through `black_box`.
 
@@ -10,6 +11,8 @@ use zonoreach_core::discretize::DiscreteModel;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
 use zonoreach_core::hj::SolverSettings;
+use zonoreach_core::identify::{Fit, MAX_WINDOW, Regression, TransitionWindow, continuous, fit};
+use zonoreach_core::policy::ZonoReachSettings;
 use zonoreach_core::zonotope::{ReductionMethod, Zonotope};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
 
@@ -189,11 +192,89 @@ fn bench_frt_reduced(c: &mut Criterion) {
     g.finish();
 }
 
+/// A window of 32 transitions of `model` (RK4 at DT, Thue-Morse inputs after a turn of the
+/// start-up, as the policy sees them) ending at the returned state.
+fn window<D: Dynamics>(
+    model: &D,
+    x0: D::State,
+) -> (TransitionWindow<D::State, MAX_WINDOW>, D::State) {
+    let mut w = TransitionWindow::new();
+    let mut x = x0;
+    let u_max = model.input_box().hi();
+    for i in 0..32_u32 {
+        let u = if (i / 3).count_ones() % 2 == 0 {
+            u_max
+        } else {
+            -u_max
+        };
+        let k1 = model.f(x, u);
+        let k2 = model.f(x + k1 * (0.5 * DT), u);
+        let k3 = model.f(x + k2 * (0.5 * DT), u);
+        let k4 = model.f(x + k3 * DT, u);
+        let next = model.wrap_state(x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (DT / 6.0));
+        w.push(x, u, next).expect("finite");
+        x = next;
+    }
+    (w, x)
+}
+
+fn bench_identify(c: &mut Criterion) {
+    // Issue 19: the identified model of one replan, per scenario, at the presets' settings
+    // (window 32, lambda 1, ridge 1e-3 towards the previous fit): the fit alone (Givens
+    // square-root form, excitation, the conditioning's Jacobi eigenvalues), and with the
+    // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves).
+    let mut g = c.benchmark_group("identify");
+    let reg = ZonoReachSettings::paper(50, 5).regression();
+    fn pair<D: Dynamics>(
+        g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+        name: &str,
+        model: &D,
+        x0: D::State,
+        reg: &Regression,
+    ) {
+        let (w, x) = window(model, x0);
+        let angles = model.angle_axes();
+        let prior = Fit::persistence(x);
+        g.bench_function(format!("{name}/fit"), |b| {
+            b.iter(|| fit(black_box(&w), black_box(x), angles, reg, &prior).expect("fits"))
+        });
+        g.bench_function(format!("{name}/fit+continuous"), |b| {
+            b.iter(|| {
+                let f = fit(black_box(&w), black_box(x), angles, reg, &prior).expect("fits");
+                continuous(&f.discrete(DT)).expect("a logarithm")
+            })
+        });
+    }
+    pair(
+        &mut g,
+        "double-integrator",
+        &DoubleIntegrator::default(),
+        DVec2::new(0.5, 0.25),
+        &reg,
+    );
+    pair(
+        &mut g,
+        "pendulum",
+        &Pendulum::paper(PendulumGravity::CentreOfMass),
+        DVec2::new(core::f64::consts::PI / 12.0, 0.0),
+        &reg,
+    );
+    pair(
+        &mut g,
+        "dubins",
+        &DubinsCar::default(),
+        DVec3::new(-2.0, 0.5, core::f64::consts::FRAC_PI_6),
+        &reg,
+    );
+    g.finish();
+}
+
 criterion_group!(
     benches,
     bench_discretize,
     bench_frt,
     bench_frt_reduced,
-    bench_brt
+    bench_brt,
+    bench_identify
 );
 criterion_main!(benches);

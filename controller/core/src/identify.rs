@@ -35,9 +35,8 @@
 //! policy trusts a fit only at or above `identify_min_excitation` (its previous fit otherwise).
 //! The states' own directions need not all be excited (the Dubins car's x and y move together
 //! along any one path, and do not enter its dynamics): there the ridge keeps the prior's
-//! columns. [`Fit::conditioning`] is the reciprocal condition number sigma_min / sigma_max of
-//! the whole scaled data part of R, from the eigenvalues of R^T R (cyclic Jacobi, p <= 6), as
-//! a report.
+//! columns. (The whole regressor's condition number would say "ill-conditioned" for the
+//! Dubins car at every replan, for directions that do not matter.)
 //!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
@@ -206,8 +205,6 @@ pub struct Fit<V: Vector> {
     /// The input's excitation (module docs): the part of the input's scaled column that the
     /// states and the constant do not explain, in [0, 1]; 1 for the prior models.
     pub excitation: f64,
-    /// sigma_min / sigma_max of the whole scaled data regressor; 1 for the prior models.
-    pub conditioning: f64,
     /// Transitions used.
     pub samples: usize,
 }
@@ -222,7 +219,6 @@ impl<V: Vector> Fit<V> {
             g: V::ZERO,
             x_ref,
             excitation: 1.0,
-            conditioning: 1.0,
             samples: 0,
         }
     }
@@ -236,7 +232,6 @@ impl<V: Vector> Fit<V> {
             g: model.step(x_ref, 0.0) - x_ref,
             x_ref,
             excitation: 1.0,
-            conditioning: 1.0,
             samples: 0,
         }
     }
@@ -303,7 +298,9 @@ fn givens_row(
             continue;
         }
         let (x, y) = (r[k][k], a[k]);
-        let h = x.hypot(y);
+        // The rows are scaled (entries of order 1): no overflow to guard against, so the plain
+        // root rather than `hypot` (several times slower).
+        let h = (x * x + y * y).sqrt();
         let (c, s) = (x / h, y / h);
         r[k][k] = h;
         a[k] = 0.0;
@@ -318,55 +315,6 @@ fn givens_row(
             b[j] = c * bj - s * zj;
         }
     }
-}
-
-/// sigma_min / sigma_max of the upper triangular `r` (p x p), from the eigenvalues of R^T R by
-/// cyclic Jacobi rotations.
-fn reciprocal_condition(r: &[[f64; MAX_P]; MAX_P], p: usize) -> f64 {
-    let mut g = [[0.0_f64; MAX_P]; MAX_P];
-    for i in 0..p {
-        for j in 0..p {
-            g[i][j] = (0..p).map(|k| r[k][i] * r[k][j]).sum();
-        }
-    }
-    for _sweep in 0..30 {
-        let off: f64 = (0..p)
-            .flat_map(|i| (0..p).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| g[i][j] * g[i][j])
-            .sum();
-        let diag: f64 = (0..p).map(|i| g[i][i] * g[i][i]).sum();
-        if off <= 1e-30 * diag {
-            break;
-        }
-        for i in 0..p {
-            for j in i + 1..p {
-                if g[i][j] == 0.0 {
-                    continue;
-                }
-                let theta = (g[j][j] - g[i][i]) / (2.0 * g[i][j]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..p {
-                    let (gki, gkj) = (g[k][i], g[k][j]);
-                    g[k][i] = c * gki - s * gkj;
-                    g[k][j] = s * gki + c * gkj;
-                }
-                for k in 0..p {
-                    let (gik, gjk) = (g[i][k], g[j][k]);
-                    g[i][k] = c * gik - s * gjk;
-                    g[j][k] = s * gik + c * gjk;
-                }
-            }
-        }
-    }
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-    for i in 0..p {
-        lo = lo.min(g[i][i].max(0.0));
-        hi = hi.max(g[i][i]);
-    }
-    if hi > 0.0 { (lo / hi).sqrt() } else { 0.0 }
 }
 
 /// Fits the local model at `x0` to the newest `reg.window` transitions of `data`, with the ridge
@@ -414,11 +362,14 @@ pub fn fit<V: Vector, const W: usize>(
         phi[n + 1] = t.u;
         (phi, d)
     };
-    // Column scales: the weighted RMS of each regressor column.
+    // The rows once (angles wrapped), then the column scales: the weighted RMS of each column.
+    let mut rows = [([0.0_f64; MAX_P], V::ZERO); W];
+    for (age, slot) in rows.iter_mut().enumerate().take(count) {
+        *slot = row(age);
+    }
     let mut sum_sq = [0.0_f64; MAX_P];
     let (mut weight, mut total) = (1.0_f64, 0.0_f64);
-    for age in 0..count {
-        let (phi, _) = row(age);
+    for (phi, _) in &rows[..count] {
         for j in 0..p {
             sum_sq[j] += weight * phi[j] * phi[j];
         }
@@ -435,8 +386,7 @@ pub fn fit<V: Vector, const W: usize>(
     let mut r = [[0.0_f64; MAX_P]; MAX_P];
     let mut z = [[0.0_f64; 4]; MAX_P];
     let mut weight = 1.0_f64;
-    for age in 0..count {
-        let (phi, d) = row(age);
+    for (phi, d) in &rows[..count] {
         let sw = weight.sqrt();
         let mut a = [0.0; MAX_P];
         for j in 0..p {
@@ -449,7 +399,6 @@ pub fn fit<V: Vector, const W: usize>(
         givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
         weight *= reg.forgetting;
     }
-    let conditioning = reciprocal_condition(&r, p);
     // The input's column (scaled to norm sqrt(W)) orthogonal to the states' and the constant's.
     let excitation = (r[n + 1][n + 1].abs() / total.sqrt()).min(1.0);
     // The prior's rows: sqrt(rho W) e_j^T (scaled coordinates) against sqrt(rho W) s_j P_j^T.
@@ -470,7 +419,8 @@ pub fn fit<V: Vector, const W: usize>(
     let mut theta = [[0.0_f64; 4]; MAX_P];
     let rmax = (0..p).fold(0.0_f64, |m, k| m.max(r[k][k].abs()));
     for k in (0..p).rev() {
-        if !(r[k][k].abs() > rmax * 1e-14) {
+        // (A NaN pivot is rank deficient too.)
+        if r[k][k].abs().partial_cmp(&(rmax * 1e-14)) != Some(core::cmp::Ordering::Greater) {
             return Err(IdentifyError::RankDeficient);
         }
         for i in 0..n {
@@ -489,7 +439,6 @@ pub fn fit<V: Vector, const W: usize>(
         g: V::from_fn(|i| m(i, n)),
         x_ref: x0,
         excitation,
-        conditioning,
         samples: count,
     };
     if !(out.ad.is_finite() && out.bd.is_finite() && out.g.is_finite()) {
@@ -519,7 +468,7 @@ fn solve<V: Vector>(m: V::Matrix, b: V) -> Option<V> {
                 best
             }
         });
-        if !(a[piv][c].abs() > scale * 1e-14) {
+        if a[piv][c].abs().partial_cmp(&(scale * 1e-14)) != Some(core::cmp::Ordering::Greater) {
             return None;
         }
         a.swap(c, piv);
@@ -695,7 +644,6 @@ mod tests {
             g: DVec3::new(0.01, 0.0, -0.01),
             x_ref: DVec3::new(0.1, 0.1, 0.1),
             excitation: 1.0,
-            conditioning: 1.0,
             samples: 0,
         };
         let f = fit(&w, x, &[], &reg, &prior).unwrap();

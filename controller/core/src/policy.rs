@@ -817,7 +817,11 @@ pub struct LocalModel<V: Vector> {
 /// sequence is not periodic (a periodic one can be an exact combination of the states it drives:
 /// a repeated doublet on the Dubins car is).
 fn excitation(i: usize) -> f64 {
-    if i.count_ones() % 2 == 0 { 1.0 } else { -1.0 }
+    if i.count_ones().is_multiple_of(2) {
+        1.0
+    } else {
+        -1.0
+    }
 }
 
 /// What a replan (lines 2-10 of Algorithm 1) produces: the FRT, the intermediate target, the
