@@ -194,7 +194,52 @@ pub struct ScenarioConfig {
     /// seed of the plant's draws (all off by default; read by the plant only).
     #[serde(default)]
     pub plant: PlantConfig,
+    /// A moving target (issue 19): the path of the target ball's centre. Absent (the default):
+    /// the ball stays at `target`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_path: Option<TargetPathConfig>,
 }
+
+/// How the target's centre moves (`[target_path]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TargetPathKind {
+    /// c(t) = target + velocity t.
+    ConstantVelocity,
+    /// Linear between `points[i]` at `times[i]`, held before the first and after the last.
+    Waypoints,
+}
+
+/// `[target_path]`: the moving target's centre c(t) in the state space (one entry per state
+/// component). For a consistent chase the centre's velocity entries should be the rate of its
+/// position entries (the double integrator: `velocity = [s, 0]` with `target = [p0, s]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetPathConfig {
+    /// `constant-velocity` or `waypoints`.
+    pub kind: TargetPathKind,
+    /// `constant-velocity`: dc/dt (state units per second), n entries.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub velocity: Vec<f64>,
+    /// `waypoints`: the times (s), strictly increasing, the first at or before 0.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub times: Vec<f64>,
+    /// `waypoints`: the centres at those times, n entries each; `target` must be the centre at
+    /// t = 0.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<Vec<f64>>,
+}
+
+/// The scenarios `load` knows: the systems' presets, then the moving-target presets.
+pub const SCENARIOS: [&str; 7] = [
+    "double-integrator",
+    "pendulum",
+    "pendulum-as-printed",
+    "dubins",
+    "quad-integrator",
+    "double-integrator-chase",
+    "dubins-chase",
+];
 
 /// A configuration error naming the field.
 #[derive(Debug, Clone, PartialEq)]
@@ -259,6 +304,7 @@ impl ScenarioConfig {
                     ..zr(50, 5, 0.02)
                 },
                 plant: PlantConfig::default(),
+                target_path: None,
             },
             SystemKind::Pendulum | SystemKind::PendulumAsPrinted => Self {
                 system,
@@ -276,6 +322,7 @@ impl ScenarioConfig {
                     ..zr(15, 5, 0.01)
                 },
                 plant: PlantConfig::default(),
+                target_path: None,
             },
             SystemKind::Dubins => Self {
                 system,
@@ -294,6 +341,7 @@ impl ScenarioConfig {
                     ..zr(40, 10, 0.05)
                 },
                 plant: PlantConfig::default(),
+                target_path: None,
             },
             // Our choice (not in the paper): from rest at x1 = 1 to the ball of radius 0.1 around
             // the origin of the full 4-D state, |u| <= 1. dt = 0.04 with k = 30 gives 1.2 s of
@@ -316,8 +364,240 @@ impl ScenarioConfig {
                     ..zr(30, 3, 0.02)
                 },
                 plant: PlantConfig::default(),
+                target_path: None,
             },
         }
+    }
+
+    /// The preset of a scenario name ([`SCENARIOS`]): a system's ([`ScenarioConfig::preset`])
+    /// or a moving-target preset (issue 19): `double-integrator-chase`, the double integrator
+    /// from rest chasing a ball whose centre moves at constant velocity (its position at 0.2 m/s,
+    /// the velocity entry constant at 0.2 m/s, consistent); `dubins-chase`, the Dubins car
+    /// catching up with a ball that moves along the x axis on waypoints (0.3 m/s for 5 s, then
+    /// held), its heading entry constant at 0.
+    #[must_use]
+    pub fn preset_named(name: &str) -> Option<Self> {
+        if let Some(system) = SystemKind::from_name(name) {
+            return Some(Self::preset(system));
+        }
+        match name {
+            "double-integrator-chase" => Some(Self {
+                x0: vec![0.0, 0.0],
+                target: vec![0.5, 0.2],
+                target_path: Some(TargetPathConfig {
+                    kind: TargetPathKind::ConstantVelocity,
+                    velocity: vec![0.2, 0.0],
+                    times: Vec::new(),
+                    points: Vec::new(),
+                }),
+                ..Self::preset(SystemKind::DoubleIntegrator)
+            }),
+            "dubins-chase" => Some(Self {
+                x0: vec![-2.0, 0.5, core::f64::consts::FRAC_PI_6],
+                target: vec![0.5, 0.0, 0.0],
+                target_path: Some(TargetPathConfig {
+                    kind: TargetPathKind::Waypoints,
+                    velocity: Vec::new(),
+                    times: vec![0.0, 5.0],
+                    points: vec![vec![0.5, 0.0, 0.0], vec![2.0, 0.0, 0.0]],
+                }),
+                ..Self::preset(SystemKind::Dubins)
+            }),
+            _ => None,
+        }
+    }
+
+    /// The target's centre at time `t` (s): `target`, or the path's centre
+    /// ([`ScenarioConfig::target_path`]); `None` for a path that does not validate.
+    #[must_use]
+    pub fn target_at(&self, t: f64) -> Option<Vec<f64>> {
+        match &self.target_path {
+            None => Some(self.target.clone()),
+            Some(p) => match p.kind {
+                TargetPathKind::ConstantVelocity => Some(
+                    self.target
+                        .iter()
+                        .zip(&p.velocity)
+                        .map(|(c, v)| c + v * t)
+                        .collect(),
+                ),
+                TargetPathKind::Waypoints => {
+                    let first = p.points.first()?;
+                    if t <= p.times[0] {
+                        return Some(first.clone());
+                    }
+                    for i in 1..p.times.len().min(p.points.len()) {
+                        if t < p.times[i] {
+                            let s = (t - p.times[i - 1]) / (p.times[i] - p.times[i - 1]);
+                            let (a, b) = (&p.points[i - 1], &p.points[i]);
+                            return Some(a.iter().zip(b).map(|(a, b)| a + (b - a) * s).collect());
+                        }
+                    }
+                    p.points.last().cloned()
+                }
+            },
+        }
+    }
+
+    /// The moving target's path as the core's type (`None`: a static target).
+    ///
+    /// # Errors
+    /// A [`ConfigError`] naming the field (what [`ScenarioConfig::validate`] refuses).
+    pub fn target_path<V: zonoreach_core::Vector>(
+        &self,
+    ) -> Result<Option<zonoreach_core::target::TargetPath<V>>, ConfigError> {
+        use zonoreach_core::target::TargetPath;
+        let Some(p) = &self.target_path else {
+            return Ok(None);
+        };
+        let v = |x: &[f64]| V::from_fn(|i| x.get(i).copied().unwrap_or(f64::NAN));
+        let path = match p.kind {
+            TargetPathKind::ConstantVelocity => {
+                TargetPath::constant_velocity(v(&self.target), v(&p.velocity))
+                    .map_err(|e| err("target_path.velocity", e.to_string()))?
+            }
+            TargetPathKind::Waypoints => {
+                let points: Vec<V> = p.points.iter().map(|x| v(x)).collect();
+                TargetPath::waypoints(&p.times, &points)
+                    .map_err(|e| err("target_path.times", e.to_string()))?
+            }
+        };
+        Ok(Some(path))
+    }
+
+    fn validate_target_path(&self) -> Result<(), ConfigError> {
+        use zonoreach_core::target::MAX_WAYPOINTS;
+        let Some(p) = &self.target_path else {
+            return Ok(());
+        };
+        let n = self.system.dim();
+        let finite_entries = |name: &str, v: &[f64], len: usize| -> Result<(), ConfigError> {
+            if v.len() != len {
+                return Err(err(
+                    name,
+                    format!(
+                        "has {} entries; the {} state has {len}",
+                        v.len(),
+                        self.system.name()
+                    ),
+                ));
+            }
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(err(name, format!("entry {x} is not finite")));
+            }
+            if let Some(x) = v.iter().find(|x| x.abs() > MAX_STATE_ABS) {
+                return Err(err(
+                    name,
+                    format!("entry {x:e} is larger than {MAX_STATE_ABS:e} in magnitude"),
+                ));
+            }
+            Ok(())
+        };
+        let unused = |name: &str, empty: bool| -> Result<(), ConfigError> {
+            if empty {
+                Ok(())
+            } else {
+                Err(err(
+                    name,
+                    format!("is not a key of target_path.kind = \"{}\"", kind_name(p.kind)),
+                ))
+            }
+        };
+        match p.kind {
+            TargetPathKind::ConstantVelocity => {
+                unused("target_path.times", p.times.is_empty())?;
+                unused("target_path.points", p.points.is_empty())?;
+                finite_entries("target_path.velocity", &p.velocity, n)?;
+                // The centre stays within the state bound over the whole run.
+                if let Some(far) = self.target_at(self.time_limit)
+                    && far.iter().any(|x| x.abs() > MAX_STATE_ABS)
+                {
+                    return Err(err(
+                        "target_path.velocity",
+                        format!(
+                            "takes the centre beyond {MAX_STATE_ABS:e} in magnitude by \
+                             time_limit = {} s",
+                            self.time_limit
+                        ),
+                    ));
+                }
+            }
+            TargetPathKind::Waypoints => {
+                unused("target_path.velocity", p.velocity.is_empty())?;
+                let m = p.times.len();
+                if m == 0 || m > MAX_WAYPOINTS {
+                    return Err(err(
+                        "target_path.times",
+                        format!("has {m} entries; a path has 1 to {MAX_WAYPOINTS} waypoints"),
+                    ));
+                }
+                if let Some(t) = p.times.iter().find(|t| !t.is_finite()) {
+                    return Err(err(
+                        "target_path.times",
+                        format!("entry {t} is not finite"),
+                    ));
+                }
+                if let Some(w) = p.times.windows(2).find(|w| w[1] <= w[0]) {
+                    return Err(err(
+                        "target_path.times",
+                        format!(
+                            "are not strictly increasing ({} then {}); give the waypoints in \
+                             time order",
+                            w[0], w[1]
+                        ),
+                    ));
+                }
+                if p.times[0] > 0.0 {
+                    return Err(err(
+                        "target_path.times",
+                        format!(
+                            "starts at {} s; the first waypoint must be at or before t = 0",
+                            p.times[0]
+                        ),
+                    ));
+                }
+                if p.points.len() != m {
+                    return Err(err(
+                        "target_path.points",
+                        format!(
+                            "has {} points; target_path.times has {m} times",
+                            p.points.len()
+                        ),
+                    ));
+                }
+                for (i, pt) in p.points.iter().enumerate() {
+                    finite_entries(&format!("target_path.points[{i}]"), pt, n)?;
+                }
+                let c0 = self.target_at(0.0).unwrap_or_default();
+                if c0 != self.target {
+                    return Err(err(
+                        "target",
+                        format!(
+                            "is {:?}, but the waypoint path's centre at t = 0 is {c0:?}; with \
+                             target_path.kind = \"waypoints\" target must be that centre",
+                            self.target
+                        ),
+                    ));
+                }
+            }
+        }
+        if self.zonoreach.robust {
+            return Err(err(
+                "target_path",
+                "the robust variant (zonoreach.robust = true) takes a static target; remove \
+                 [target_path] or set zonoreach.robust = false",
+            ));
+        }
+        if self.plant.disturbance.on != crate::uncertainty::DisturbanceOn::None
+            && self.plant.disturbance.pattern != crate::uncertainty::DisturbancePattern::Uniform
+        {
+            return Err(err(
+                "target_path",
+                "plant.disturbance.pattern aims at a static target; with a moving target use \
+                 pattern = \"uniform\"",
+            ));
+        }
+        Ok(())
     }
 
     /// The preset for `scenario`, then the TOML text `file` merged over it (fields present in
@@ -332,27 +612,28 @@ impl ScenarioConfig {
         file: Option<&str>,
         overrides: &[String],
     ) -> Result<Self, ConfigError> {
-        let system = SystemKind::from_name(scenario).ok_or_else(|| {
+        let preset = Self::preset_named(scenario).ok_or_else(|| {
             err(
                 "scenario",
                 format!(
-                    "unknown scenario '{scenario}'; use double-integrator, pendulum, \
-                     pendulum-as-printed, dubins or quad-integrator"
+                    "unknown scenario '{scenario}'; use {}",
+                    SCENARIOS.join(", ")
                 ),
             )
         })?;
-        let mut table = toml::Table::try_from(Self::preset(system))
-            .map_err(|e| err("", format!("internal: {e}")))?;
+        let system = preset.system.name();
+        let mut table =
+            toml::Table::try_from(preset).map_err(|e| err("", format!("internal: {e}")))?;
         if let Some(text) = file {
             let t: toml::Table = text
                 .parse()
                 .map_err(|e: toml::de::Error| err("", format!("config file: {e}")))?;
             if let Some(toml::Value::String(s)) = t.get("system")
-                && s != scenario
+                && s != system
             {
                 return Err(err(
                     "system",
-                    format!("the file is for '{s}' but the scenario is '{scenario}'"),
+                    format!("the file is for '{s}' but the scenario '{scenario}' is '{system}'"),
                 ));
             }
             merge(&mut table, t);
@@ -404,6 +685,7 @@ impl ScenarioConfig {
         };
         vec_ok("x0", &self.x0)?;
         vec_ok("target", &self.target)?;
+        self.validate_target_path()?;
         let pos = |name: &str, v: f64| -> Result<(), ConfigError> {
             if v.is_finite() && v > 0.0 {
                 Ok(())
@@ -664,6 +946,13 @@ pub const MAX_RATE_HORIZON: f64 = 20.0;
 
 /// The FRT capacity compiled into the controller (steps).
 pub const MAX_FRT_STEPS: usize = 128;
+
+fn kind_name(k: TargetPathKind) -> &'static str {
+    match k {
+        TargetPathKind::ConstantVelocity => "constant-velocity",
+        TargetPathKind::Waypoints => "waypoints",
+    }
+}
 
 fn parse_value(text: &str) -> Result<toml::Value, String> {
     // A bare word that is not a TOML literal is taken as a string (e.g. chattering=low-pass).

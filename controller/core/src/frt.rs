@@ -118,6 +118,9 @@ pub struct IntermediateTarget<V, const K: usize> {
     pub robust_distance: f64,
     /// Whether the target lies in the tube (Algorithm 1, line 5).
     pub target_in_frt: bool,
+    /// The goal centre FRS_`step` was compared with: the target (a static target), or the
+    /// moving target's centre at that step ([`ForwardTube::moving_intermediate_target`]).
+    pub goal: V,
     /// The admissible input sequence u_0..u_{j-1} (each in U) that takes the discrete model from
     /// x0 to x_int in j steps.
     pub inputs: HVec<f64, K>,
@@ -136,6 +139,7 @@ impl<V: Vector, const K: usize> IntermediateTarget<V, K> {
             distance: f64::INFINITY,
             robust_distance: f64::INFINITY,
             target_in_frt: false,
+            goal: V::ZERO,
             inputs: HVec::new(),
             projections: 0,
         }
@@ -339,6 +343,7 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.robust_distance = out.distance;
         out.step = j;
         out.target_in_frt = q.inside;
+        out.goal = target;
         for t in 0..j {
             // Cannot fail: j <= k <= K.
             let _ = out
@@ -439,6 +444,85 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.robust_distance = robust;
         out.step = j;
         out.target_in_frt = q.inside;
+        out.goal = target;
+        for t in 0..j {
+            // Cannot fail: j <= k <= K.
+            let _ = out
+                .inputs
+                .push(input.from_coefficient(self.alpha[j - 1 - t]));
+        }
+        Ok(())
+    }
+}
+
+impl<V: Vector, const K: usize> ForwardTube<V, K> {
+    /// Eq. (19) for a moving target (issue 19): FRS_j is compared with the ball of `radius`
+    /// around `goal(j)`, the target's centre at the time of step j (t + j dt). The first step
+    /// whose FRS meets its ball is the intercept: `step` = j*, `goal` = `goal(j*)`,
+    /// `target_in_frt` set and `distance` = dist(goal(j*), FRS_j*) (<= `radius`). When no FRS
+    /// meets its ball, x_int is the point of the tube closest to its own step's centre: the step
+    /// of least dist(goal(j), FRS_j) (the earliest on ties), `goal` that step's centre. Every
+    /// step is projected in order, FRS_1 first (the per-step centres leave no common separating
+    /// hyperplane to skip steps with); the search stops at the intercept. `inputs` reach the
+    /// closest point of FRS_`step`, as in [`ForwardTube::intermediate_target`], which the static
+    /// target keeps (its arithmetic unchanged).
+    ///
+    /// # Errors
+    /// [`FrtError::NotComputed`] before [`ForwardTube::compute`], [`FrtError::NonFinite`] for a
+    /// non-finite centre or radius, or the zonotope query's failure.
+    pub fn moving_intermediate_target(
+        &mut self,
+        goal: impl Fn(usize) -> V,
+        radius: f64,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<(), FrtError> {
+        let Some(input) = self.input.filter(|_| self.k > 0) else {
+            return Err(FrtError::NotComputed);
+        };
+        if !radius.is_finite() {
+            return Err(FrtError::NonFinite { what: "target" });
+        }
+        out.distance = f64::INFINITY;
+        out.target_in_frt = false;
+        out.step = 0;
+        out.inputs.clear();
+        out.projections = 0;
+        let k = self.k;
+        let mut best: Option<(usize, V, DistanceQuery<V>, f64)> = None;
+        let mut warm = None;
+        let mut gen_scale = 0.0;
+        for j in 1..=k {
+            let c = goal(j);
+            if !c.is_finite() {
+                return Err(FrtError::NonFinite { what: "target" });
+            }
+            gen_scale += self.generators[j - 1].norm_l1();
+            let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+            let scale = (self.centers[j - 1] - c).length() + gen_scale;
+            let q = z.distance_query(c, warm, Some(scale))?;
+            out.projections += 1;
+            warm = if q.inside { None } else { Some(-q.direction) };
+            let d = if q.inside { 0.0 } else { q.distance };
+            if d <= radius {
+                // Line 5 for the moving ball: the earliest step that meets it.
+                best = Some((j, c, q, d));
+                out.target_in_frt = true;
+                break;
+            }
+            if best.as_ref().is_none_or(|b| d < b.3) {
+                best = Some((j, c, q, d));
+            }
+        }
+        let Some((j, c, q, d)) = best else {
+            return Err(FrtError::NotComputed);
+        };
+        let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        out.point = if q.inside { c } else { point };
+        out.distance = d;
+        out.robust_distance = d;
+        out.step = j;
+        out.goal = c;
         for t in 0..j {
             // Cannot fail: j <= k <= K.
             let _ = out

@@ -32,6 +32,7 @@ mod math;
 pub mod model;
 pub mod policy;
 mod simd;
+pub mod target;
 pub mod zonotope;
 
 #[cfg(test)]

@@ -39,6 +39,7 @@ use crate::hj::{
 };
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
+use crate::target::TargetPath;
 use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
 use core::fmt;
@@ -629,6 +630,8 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     chattering: Chattering,
     goal_center: D::State,
     goal_radius: f64,
+    /// The moving target's path (issue 19); `None`: the static ball around `goal_center`.
+    path: Option<TargetPath<D::State>>,
     /// The plan in force (lines 2-10 of the last replan or the last adopted plan).
     plan: Plan<D::State, K, B>,
     /// Steps since the state the plan in force was made from (inline: modulo n_c).
@@ -739,6 +742,7 @@ pub struct Planner<D: Dynamics, const K: usize> {
     dt: f64,
     goal_center: D::State,
     goal_radius: f64,
+    path: Option<TargetPath<D::State>>,
 }
 
 impl<D: Dynamics, const K: usize> Planner<D, K> {
@@ -762,7 +766,12 @@ impl<D: Dynamics, const K: usize> Planner<D, K> {
             &self.dynamics,
             &self.settings,
             self.dt,
-            (self.goal_center, self.goal_radius),
+            Goal {
+                center: self.goal_center,
+                radius: self.goal_radius,
+                path: self.path,
+                t: from_step as f64 * self.dt,
+            },
             plan,
             x,
             u_prev,
@@ -806,12 +815,27 @@ fn check_disturbance<V: Vector>(
     Ok(())
 }
 
+/// The goal of a replan: the static ball (`center`, `radius`), or the moving ball of `path`
+/// seen from time `t` (s), the time of the state the plan is made from.
+#[derive(Debug, Clone, Copy)]
+struct Goal<V> {
+    center: V,
+    radius: f64,
+    path: Option<TargetPath<V>>,
+    t: f64,
+}
+
 /// Lines 2–10 of Algorithm 1 into `plan`.
 fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     dynamics: &D,
     s: &ZonoReachSettings,
     dt: f64,
-    (goal_center, goal_radius): (D::State, f64),
+    Goal {
+        center: goal_center,
+        radius: goal_radius,
+        path,
+        t: t_plan,
+    }: Goal<D::State>,
     plan: &mut Plan<D::State, K, B>,
     x: D::State,
     u_prev: f64,
@@ -845,6 +869,17 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
         plan.tube
             .robust_intermediate_target(goal, &plan.disturbance, &mut plan.it)
             .map_err(PolicyError::Frt)?;
+    } else if let Some(path) = path {
+        // A moving target (issue 19): FRS_j (eq. 17) is compared with the ball around the
+        // target's centre at the time of step j, t + j dt (the per-step eq. 19), each centre's
+        // angles taken the short way round from x. (Robust + moving is refused at construction.)
+        plan.tube
+            .moving_intermediate_target(
+                |j| local_goal(dynamics, path.center_at(t_plan + j as f64 * dt), x),
+                goal_radius,
+                &mut plan.it,
+            )
+            .map_err(PolicyError::Frt)?;
     } else {
         plan.tube
             .intermediate_target(goal, &mut plan.it)
@@ -861,7 +896,11 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     } else {
         plan.it.distance <= goal_radius
     };
-    let (x_int, radius) = if goal_in_frt {
+    // A moving target met by FRS_j*: the BRT's target is the ball at the intercept point,
+    // the target's centre at t + j* dt.
+    let (x_int, radius) = if goal_in_frt && path.is_some() {
+        (plan.it.goal, goal_radius)
+    } else if goal_in_frt {
         (goal, goal_radius)
     } else {
         (plan.it.point, plan.brt.intermediate_radius(s))
@@ -954,6 +993,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             dt,
             goal_center,
             goal_radius,
+            path: None,
             plan: Plan::new(brt),
             since_replan: 0,
             adopted: false,
@@ -1008,6 +1048,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             dt: self.dt,
             goal_center: self.goal_center,
             goal_radius: self.goal_radius,
+            path: self.path,
         }
     }
 
@@ -1054,10 +1095,57 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.after_replan();
     }
 
-    /// Whether `x` lies in the goal ball (angles measured the short way round).
+    /// Whether `x` lies in the goal ball (angles measured the short way round); a moving ball
+    /// at the time of the next control step, `steps() * dt` ([`ZonoReach::reached_at`]).
     #[must_use]
     pub fn reached(&self, x: D::State) -> bool {
-        (x - local_goal(&self.dynamics, self.goal_center, x)).length() <= self.goal_radius
+        self.reached_at(x, self.steps as f64 * self.dt)
+    }
+
+    /// Whether `x` lies in the goal ball at time `t` (s): the static ball, or the moving ball
+    /// around the path's centre at `t`.
+    #[must_use]
+    pub fn reached_at(&self, x: D::State, t: f64) -> bool {
+        let c = self.goal_center_at(t);
+        (x - local_goal(&self.dynamics, c, x)).length() <= self.goal_radius
+    }
+
+    /// The target's centre at time `t` (s): the static centre, or the path's.
+    #[must_use]
+    pub fn goal_center_at(&self, t: f64) -> D::State {
+        match &self.path {
+            None => self.goal_center,
+            Some(p) => p.center_at(t),
+        }
+    }
+
+    /// Makes the target move on `path` (issue 19) before the first plan: the FRT compares FRS_j
+    /// with the ball at `path.center_at(t + j dt)`, the BRT aims at the intercept point, and
+    /// [`ZonoReach::reached_at`] tests the ball at the given time. The static centre given to
+    /// [`ZonoReach::new`] is then unused.
+    ///
+    /// # Errors
+    /// [`PolicyError::InvalidSetting`] for the robust variant (its intermediate target takes a
+    /// static goal), or after the first plan ([`PolicyError::AlreadyStarted`]).
+    pub fn with_target_path(mut self, path: TargetPath<D::State>) -> Result<Self, PolicyError> {
+        if self.settings.robust {
+            return Err(PolicyError::InvalidSetting {
+                name: "robust",
+                allowed: "false with a moving target (target_path): the robust intermediate \
+                          target takes a static goal",
+            });
+        }
+        if self.replans > 0 || self.steps > 0 {
+            return Err(PolicyError::AlreadyStarted);
+        }
+        self.path = Some(path);
+        Ok(self)
+    }
+
+    /// The moving target's path, if any.
+    #[must_use]
+    pub fn target_path(&self) -> Option<&TargetPath<D::State>> {
+        self.path.as_ref()
     }
 
     /// Replans done so far.
@@ -1072,7 +1160,12 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             &self.dynamics,
             &self.settings,
             self.dt,
-            (self.goal_center, self.goal_radius),
+            Goal {
+                center: self.goal_center,
+                radius: self.goal_radius,
+                path: self.path,
+                t: self.steps as f64 * self.dt,
+            },
             &mut self.plan,
             x,
             self.last_u,
