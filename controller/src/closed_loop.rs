@@ -241,8 +241,8 @@ where
         out.steps = seq;
         let t = seq as f64 * dt;
         last_t = t;
-        if end || policy.reached(x) || t > time_limit + 1e-9 {
-            let reached = policy.reached(x);
+        if end || policy.reached(x, t) || t > time_limit + 1e-9 {
+            let reached = policy.reached(x, t);
             if !end {
                 port.publish(seq, CommandKind::Finish, 0.0)?;
             }

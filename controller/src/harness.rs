@@ -108,8 +108,9 @@ impl ActError {
 pub trait Feedback<V: Vector> {
     /// The `--policy` name.
     fn name(&self) -> &'static str;
-    /// Whether `x` is inside the target ball (the loop ends there).
-    fn reached(&self, x: V) -> bool;
+    /// Whether `x` is inside the target ball at time `t` (s) (the loop ends there; a moving
+    /// target's ball is where its path is at `t`).
+    fn reached(&self, x: V, t: f64) -> bool;
     /// The decision at state `x` and time `t` (s).
     ///
     /// # Errors
@@ -298,6 +299,13 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             brt,
         )
         .map_err(|e| e.to_string())?;
+        // A moving target (issue 19): the path the FRT, the BRT target and `reached` follow.
+        let policy = match config.target_path::<D::State>().map_err(|e| e.to_string())? {
+            None => policy,
+            Some(path) => policy
+                .with_target_path(path)
+                .map_err(|e| e.to_string())?,
+        };
         Ok(Self {
             policy,
             dynamics,
@@ -397,8 +405,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     fn name(&self) -> &'static str {
         "zonoreach"
     }
-    fn reached(&self, x: D::State) -> bool {
-        self.policy.reached(x)
+    fn reached(&self, x: D::State, t: f64) -> bool {
+        self.policy.reached_at(x, t)
     }
     fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
         let k = self.policy.steps();
@@ -606,7 +614,8 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
     fn name(&self) -> &'static str {
         self.name
     }
-    fn reached(&self, x: D::State) -> bool {
+    fn reached(&self, x: D::State, _t: f64) -> bool {
+        // A static target: the baselines refuse a moving one (`build_with`).
         let mut e = x - self.target;
         for &i in self.dynamics.angle_axes() {
             e[i] = zonoreach_core::wrap_angle(e[i]);
@@ -965,6 +974,14 @@ where
     D::State: Send,
 {
     choice.check(config.system)?;
+    if config.target_path.is_some() && choice != PolicyChoice::ZonoReach {
+        return Err(format!(
+            "--policy {}: the baselines aim at a static target; this scenario's target moves \
+             ([target_path]), which only ZonoReach follows (use --policy zonoreach, or remove \
+             [target_path])",
+            choice.name()
+        ));
+    }
     match choice {
         PolicyChoice::ZonoReach => zonoreach(dynamics, config, mode),
         c => dynamics.baseline(config, c),

@@ -599,6 +599,12 @@ impl SweepResult {
 /// printed pendulum) or the search fails. The same reference as `zonoreach simulate`'s summary.
 #[must_use]
 pub fn reference_min_time_s(c: &ScenarioConfig) -> Option<f64> {
+    if c.target_path.is_some() {
+        return crate::baseline::intercept::reference(c)
+            .ok()
+            .flatten()
+            .map(|(t, _)| t);
+    }
     if c.system == SystemKind::DoubleIntegrator {
         return Some(
             crate::baseline::time_optimal::min_time_to_ball(

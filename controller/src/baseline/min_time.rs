@@ -128,6 +128,28 @@ pub fn min_time<D: Dynamics>(
     from: usize,
     max_steps: usize,
 ) -> Result<MinTime, MinTimeError> {
+    min_time_to(d, x0, |_| target, radius, lo, hi, dt, from, max_steps)
+}
+
+/// [`min_time`] to a moving ball: after N periods the state must be in the ball of `radius`
+/// around `target(N)` (a moving target's centre at N dt; issue 19). `from` must be a proven
+/// lower bound.
+///
+/// # Errors
+/// As [`min_time`].
+#[allow(clippy::too_many_arguments)]
+pub fn min_time_to<D: Dynamics>(
+    d: &D,
+    x0: D::State,
+    target_at: impl Fn(usize) -> D::State,
+    radius: f64,
+    lo: f64,
+    hi: f64,
+    dt: f64,
+    from: usize,
+    max_steps: usize,
+) -> Result<MinTime, MinTimeError> {
+    let target = target_at(0);
     if !(dt.is_finite() && dt > 0.0) {
         return Err(MinTimeError::Invalid("dt must be finite and > 0"));
     }
@@ -152,6 +174,7 @@ pub fn min_time<D: Dynamics>(
     let mut last_distance = f64::INFINITY;
     let mut xs = Vec::with_capacity(max_steps + 1);
     for n in from.max(1)..=max_steps {
+        let target = target_at(n);
         let lower = vec![lo; n];
         let upper = vec![hi; n];
         let bounds = Rectangle::new(Some(&lower), Some(&upper));

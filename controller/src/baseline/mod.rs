@@ -19,6 +19,7 @@
 //! The allocation column is measured in `tests/tests/baseline_alloc.rs` with the counting
 //! allocator of the `zonoreach-tests` crate.
 
+pub mod intercept;
 pub mod linear_mpc;
 pub mod min_time;
 pub mod nmpc;
@@ -564,7 +565,7 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Recordin
     fn name(&self) -> &'static str {
         "baseline"
     }
-    fn reached(&self, x: D::State) -> bool {
+    fn reached(&self, x: D::State, _t: f64) -> bool {
         state_error(&self.dynamics, x, self.target).length() <= self.radius
     }
     fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {

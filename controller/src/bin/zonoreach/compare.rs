@@ -80,6 +80,10 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     prepare_out_dir(&dir)?;
     let mut runs = Vec::new();
     for choice in PolicyChoice::for_system(config.system) {
+        // A moving target: ZonoReach only (the baselines aim at a static target).
+        if config.target_path.is_some() && choice != PolicyChoice::ZonoReach {
+            continue;
+        }
         runs.push(experiment::simulate_policy(&config, choice)?);
     }
     let summaries: Vec<Summary> = runs.iter().map(summary).collect();

@@ -230,6 +230,13 @@ pub fn trajectory_csv(e: &Experiment) -> String {
 /// closed form (eq. 23), the pendulum's and the Dubins car's direct search at dt
 /// (`baseline::reference_min_time`); none for the other systems, or if the search fails.
 fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
+    // A moving target: the minimum intercept time (`baseline::intercept`).
+    if c.target_path.is_some() {
+        return match zonoreach_controller::baseline::intercept::reference(c) {
+            Ok(Some((t, how))) => (Some(t), Some(how)),
+            _ => (None, None),
+        };
+    }
     if c.system == SystemKind::DoubleIntegrator {
         let t = min_time_to_ball(
             DVec2::new(c.x0[0], c.x0[1]),
