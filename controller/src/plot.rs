@@ -186,6 +186,50 @@ fn circle(c: [f64; 2], r: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The target's centre on axes 0 and 1 at the end of the run and its path over the run's
+/// times (one point per row; empty for a static target): a moving target's ball is drawn where
+/// it was when the run ended.
+fn target_and_path(e: &Experiment) -> ([f64; 2], Vec<(f64, f64)>) {
+    let c2 = |c: Vec<f64>| [c[0], c[1]];
+    if e.config.target_path.is_none() {
+        return (c2(e.config.target.clone()), Vec::new());
+    }
+    let at = |t: f64| c2(e.config.target_at(t).unwrap_or_else(|| e.config.target.clone()));
+    let path: Vec<(f64, f64)> = e
+        .rows
+        .iter()
+        .map(|q| {
+            let c = at(q.t);
+            (c[0], c[1])
+        })
+        .collect();
+    let end = e.rows.last().map_or(0.0, |q| q.t);
+    (at(end), path)
+}
+
+/// The moving target's path (a line, a dot at its start) with its legend entry.
+fn draw_path<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    path: &[(f64, f64)],
+    items: &mut Vec<(String, RGBColor, Mark)>,
+) -> Result<(), String> {
+    if path.is_empty() {
+        return Ok(());
+    }
+    chart
+        .draw_series(LineSeries::new(path.iter().copied(), TARGET.stroke_width(2)))
+        .map_err(err)?;
+    chart
+        .draw_series(std::iter::once(Circle::new(path[0], 4, TARGET.filled())))
+        .map_err(err)?;
+    items.push((
+        "target centre's path (dot: t = 0; ball: at the end)".into(),
+        TARGET,
+        Mark::Line,
+    ));
+    Ok(())
+}
+
 /// The control as a staircase (zero-order hold): (t, u) corners.
 fn staircase(e: &Experiment) -> Vec<(f64, f64)> {
     let mut pts = Vec::new();
@@ -304,7 +348,7 @@ fn draw_run<DB: DrawingBackend>(
     let (xl, yl) = state_labels(system);
     let rows = &e.rows;
     let frs = pick(&e.frs, 4);
-    let c = [e.config.target[0], e.config.target[1]];
+    let (c, path) = target_and_path(e);
     let r = e.config.target_radius;
     let ball = circle(c, r);
     let traj: Vec<(f64, f64)> = rows.iter().map(|q| (q.x[0], q.x[1])).collect();
@@ -317,7 +361,13 @@ fn draw_run<DB: DrawingBackend>(
         .iter()
         .flat_map(|f| f.polygon.iter().map(|p| (p[0], p[1])))
         .collect();
-    let all = || traj.iter().chain(&x_int).chain(&poly).chain(&ball);
+    let all = || {
+        traj.iter()
+            .chain(&x_int)
+            .chain(&poly)
+            .chain(&ball)
+            .chain(&path)
+    };
     let (mut xr, mut yr) = (range(all().map(|p| p.0)), range(all().map(|p| p.1)));
     if e.dim == 3 {
         (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
@@ -359,6 +409,7 @@ fn draw_run<DB: DrawingBackend>(
     chart
         .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
         .map_err(err)?;
+    draw_path(&mut chart, &path, &mut items)?;
     chart
         .draw_series(LineSeries::new(traj.clone(), BLUE.stroke_width(2)))
         .map_err(err)?;
@@ -425,7 +476,7 @@ fn draw_compare<DB: DrawingBackend>(
     let (left, right) = panels.split_horizontally(SIZE.0 * 53 / 100);
     let system = first.config.system.name();
     let (xl, yl) = state_labels(system);
-    let c = [first.config.target[0], first.config.target[1]];
+    let (c, path) = target_and_path(first);
     let r = first.config.target_radius;
     let ball = circle(c, r);
     let coloured: Vec<(&Experiment, RGBColor)> = runs
@@ -438,8 +489,8 @@ fn draw_compare<DB: DrawingBackend>(
         .flat_map(|e| e.rows.iter().map(|q| (q.x[0], q.x[1])))
         .collect();
     let (mut xr, mut yr) = (
-        range(pts.iter().chain(&ball).map(|p| p.0)),
-        range(pts.iter().chain(&ball).map(|p| p.1)),
+        range(pts.iter().chain(&ball).chain(&path).map(|p| p.0)),
+        range(pts.iter().chain(&ball).chain(&path).map(|p| p.1)),
     );
     if first.dim == 3 {
         (xr, yr) = equal_aspect(xr, yr, PLANE_AREA.0, PLANE_AREA.1);
@@ -457,6 +508,7 @@ fn draw_compare<DB: DrawingBackend>(
     chart
         .draw_series(LineSeries::new(ball, TARGET.stroke_width(1)))
         .map_err(err)?;
+    draw_path(&mut chart, &path, &mut items)?;
     for (e, colour) in &coloured {
         let colour = *colour;
         chart

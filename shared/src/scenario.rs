@@ -1042,6 +1042,59 @@ mod tests {
     }
 
     #[test]
+    fn the_chase_presets_load_and_bad_target_paths_name_the_field() {
+        for name in SCENARIOS {
+            let c = ScenarioConfig::load(name, None, &[]).unwrap();
+            assert_eq!(c.target_path.is_some(), name.ends_with("-chase"), "{name}");
+        }
+        let di = ScenarioConfig::load("double-integrator-chase", None, &[]).unwrap();
+        assert_eq!(di.target_at(1.0).unwrap(), vec![0.7, 0.2]);
+        let du = ScenarioConfig::load("dubins-chase", None, &[]).unwrap();
+        assert_eq!(du.target_at(9.0).unwrap(), vec![2.0, 0.0, 0.0]);
+        let field = |scenario: &str, o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+            ScenarioConfig::load(scenario, None, &o).unwrap_err()
+        };
+        let di = "double-integrator-chase";
+        let du = "dubins-chase";
+        assert_eq!(field(di, &["target_path.velocity=[nan,0]"]).field, "target_path.velocity");
+        assert_eq!(field(di, &["target_path.velocity=[1]"]).field, "target_path.velocity");
+        assert_eq!(field(di, &["target_path.velocity=[1e300,0]"]).field, "target_path.velocity");
+        assert_eq!(field(di, &["target_path.times=[0.0]"]).field, "target_path.times");
+        let e = field(du, &["target_path.times=[0.0,-1.0]"]);
+        assert_eq!(e.field, "target_path.times");
+        assert!(e.message.contains("strictly increasing"), "{e}");
+        assert_eq!(field(du, &["target_path.times=[0.0,inf]"]).field, "target_path.times");
+        assert_eq!(field(du, &["target_path.times=[1.0,2.0]"]).field, "target_path.times");
+        assert_eq!(field(du, &["target_path.times=[0.0,1.0,2.0]"]).field, "target_path.points");
+        assert_eq!(
+            field(du, &["target_path.points=[[0.5,0,0],[nan,0,0]]"]).field,
+            "target_path.points[1]"
+        );
+        assert_eq!(
+            field(du, &["target_path.points=[[0.5,0,0],[1,0]]"]).field,
+            "target_path.points[1]"
+        );
+        assert_eq!(field(du, &["target=[0,0,0]"]).field, "target");
+        assert_eq!(field(du, &["target_path.kind=bogus"]).field, "");
+        assert_eq!(field(di, &["zonoreach.robust=true"]).field, "target_path");
+        // A path on a static preset, from the command line.
+        let c = ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &[
+                "target_path.kind=constant-velocity".into(),
+                "target_path.velocity=[0.1,0]".into(),
+            ],
+        )
+        .unwrap();
+        assert!(c.target_path.is_some());
+        // A file for the chase preset's system is accepted.
+        let c = ScenarioConfig::load(di, Some("system = \"double-integrator\"\n"), &[]).unwrap();
+        assert_eq!(c.x0, vec![0.0, 0.0]);
+    }
+
+    #[test]
     fn the_example_file_is_the_default() {
         let text = include_str!("../scenarios/double-integrator.toml");
         let from_file = ScenarioConfig::load("double-integrator", Some(text), &[]).unwrap();

@@ -507,6 +507,37 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         ],
         "3bd999bbf12b5ee87677e6d8157fe2ac18ce2898e4f0f33042d9125111912c72",
     ),
+    // Moving targets (issue 19), recorded when the chase presets were added.
+    (
+        "double-integrator-chase",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
+        "TODO",
+    ),
+    (
+        "double-integrator-chase",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "TODO",
+    ),
+    (
+        "dubins-chase",
+        "zonoreach",
+        &["zonoreach.brt=grid", "zonoreach.precision=f64"],
+        "TODO",
+    ),
+    (
+        "dubins-chase",
+        "zonoreach",
+        &["zonoreach.brt=exact"],
+        "TODO",
+    ),
+    (
+        "dubins-chase",
+        "zonoreach",
+        &["zonoreach.replan=planner", "zonoreach.brt=exact"],
+        "TODO",
+    ),
 ];
 
 fn config(scenario: &str, overrides: &[&str]) -> ScenarioConfig {

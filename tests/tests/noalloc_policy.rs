@@ -30,6 +30,10 @@ fn run<D: Dynamics + Clone, B: Brt<D::State>>(
     let mut policy =
         ZonoReach::<D, 128, B>::new(d.clone(), c.zonoreach, c.dt, goal, c.target_radius, brt)
             .unwrap();
+    // A moving target (issue 19): the policy follows the path.
+    if let Some(path) = c.target_path::<D::State>().unwrap() {
+        policy = policy.with_target_path(path).unwrap();
+    }
     // The scenario's plant, with its `[plant]` disturbance and noise (the controller sees the
     // published state).
     let target = <D::State as Vector>::try_from_slice(&c.target).unwrap();
@@ -89,6 +93,25 @@ fn every_grid_scenario<T: Real>() {
 fn a_whole_run_of_every_scenario_allocates_nothing() {
     every_grid_scenario::<f64>();
     every_grid_scenario::<f32>();
+}
+
+#[test]
+fn a_whole_run_with_a_moving_target_allocates_nothing() {
+    // The per-step goal c(t + j dt) of the FRT search, the intercept ball of the BRT and the
+    // termination test at the current time: both chase presets, each backend once.
+    let chase = |name: &str, brt: BrtBackend| {
+        let mut c = ScenarioConfig::preset_named(name).unwrap();
+        c.zonoreach.brt = brt;
+        c
+    };
+    let c = chase("double-integrator-chase", BrtBackend::Grid);
+    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, grid_brt_in::<_, f64>(81).unwrap());
+    assert!(reached && steps > 100, "{steps}");
+    assert_eq!(n, 0, "double integrator chase: {n} allocations in {steps} steps");
+    let c = chase("dubins-chase", BrtBackend::Exact);
+    let (n, steps, _) = run(DubinsCar::default(), &c, ExactBrt::<_, 128>::new());
+    assert!(steps > 100, "{steps}");
+    assert_eq!(n, 0, "Dubins chase: {n} allocations in {steps} steps");
 }
 
 #[test]

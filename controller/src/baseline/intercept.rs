@@ -102,6 +102,27 @@ pub fn double_integrator_intercept(
     }
 }
 
+/// A proven lower bound on the Dubins car's intercept time (s), at whole periods: the first
+/// N dt at which the position could be within r of the centre's, having moved at most V N dt.
+///
+/// # Errors
+/// A path that does not validate.
+pub fn dubins_lower_bound(cfg: &ScenarioConfig) -> Result<f64, String> {
+    let max_steps = (cfg.time_limit / cfg.dt).ceil() as usize;
+    let mut n = 0;
+    while n < max_steps {
+        let c = cfg
+            .target_at(n as f64 * cfg.dt)
+            .ok_or("the target path does not validate")?;
+        let gap = (cfg.x0[0] - c[0]).hypot(cfg.x0[1] - c[1]) - cfg.target_radius;
+        if gap <= cfg.model.speed * n as f64 * cfg.dt {
+            break;
+        }
+        n += 1;
+    }
+    Ok(n as f64 * cfg.dt)
+}
+
 /// The intercept reference of a moving-target scenario: (time (s), how it was found); `None`
 /// for a static target or a system without one (the pendulums, the chain of integrators).
 ///
@@ -142,15 +163,7 @@ pub fn reference(cfg: &ScenarioConfig) -> Result<Option<(f64, String)>, String> 
             let max_steps = ((cfg.time_limit / cfg.dt).ceil() as usize).min(800);
             // A proven lower bound: the position must be within r of c(N dt) after moving at
             // most V N dt.
-            let mut from = 1;
-            while from < max_steps {
-                let c = at(from as f64 * cfg.dt)?;
-                let gap = (cfg.x0[0] - c[0]).hypot(cfg.x0[1] - c[1]) - cfg.target_radius;
-                if gap <= cfg.model.speed * from as f64 * cfg.dt {
-                    break;
-                }
-                from += 1;
-            }
+            let from = ((dubins_lower_bound(cfg)? / cfg.dt).round() as usize).max(1);
             let center = |n: usize| {
                 let c = cfg.target_at(n as f64 * cfg.dt).unwrap_or_default();
                 DVec3::new(c[0], c[1], c[2])
