@@ -209,7 +209,7 @@ fn target_and_path(e: &Experiment) -> ([f64; 2], Vec<(f64, f64)>) {
 
 /// The moving target's path (a line, a dot at its start) with its legend entry.
 fn draw_path<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
     path: &[(f64, f64)],
     items: &mut Vec<(String, RGBColor, Mark)>,
 ) -> Result<(), String> {

@@ -512,31 +512,31 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         "double-integrator-chase",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "TODO",
+        "17193c4dfa7511fa17c379e72f350de3b71bca1d744a29f8a95e50fa3ac13813",
     ),
     (
         "double-integrator-chase",
         "zonoreach",
         &["zonoreach.brt=exact"],
-        "TODO",
+        "18531fa74d5cdf2318f468baa493de22c73833db6adfab8c5b2b6701194f1800",
     ),
     (
         "dubins-chase",
         "zonoreach",
         &["zonoreach.brt=grid", "zonoreach.precision=f64"],
-        "TODO",
+        "f23620ffd65ae5584cc0bf94a9da7401d0b28eb1efaccb40657a607fcb9b4bf0",
     ),
     (
         "dubins-chase",
         "zonoreach",
         &["zonoreach.brt=exact"],
-        "TODO",
+        "b2b843d3112e5be635ab96fe164b7e3dce2c859fe4e119f96c8061ea8d075c5d",
     ),
     (
         "dubins-chase",
         "zonoreach",
         &["zonoreach.replan=planner", "zonoreach.brt=exact"],
-        "TODO",
+        "4a6d4dd9b258a9a742917233f71be8ba57849158049768f81ad9113b2a404866",
     ),
 ];
 

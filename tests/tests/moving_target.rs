@@ -41,7 +41,10 @@ fn the_chase_presets_intercept_between_the_reference_and_a_stated_factor_of_it()
             at_t.target = config.target_at(t).unwrap();
             let n = config.x0.len();
             assert!(target_distance(&at_t, &last.x[..n]) <= config.target_radius);
-            assert!(target_distance(&config, &last.x[..n]) > config.target_radius);
+            // Where the balls at 0 and t do not overlap, it is outside the first.
+            if target_distance(&config, &at_t.target) > 2.0 * config.target_radius {
+                assert!(target_distance(&config, &last.x[..n]) > config.target_radius);
+            }
             let (reference, method) = intercept::reference(&config).unwrap().unwrap();
             // Not before what is possible: the double integrator's reference is the continuous
             // minimum (a lower bound of any sampled run); the Dubins car's is a direct search
