@@ -652,6 +652,37 @@ mod tests {
     }
 
     #[test]
+    fn a_moving_target_is_met_at_its_first_step_or_approached_step_by_step() {
+        let model = di_model();
+        let u = DoubleIntegrator::default().input_box();
+        let x0 = DVec2::new(0.5, 0.25);
+        let mut tube = ForwardTube::<DVec2, 64>::new();
+        tube.compute(&model, x0, u, 50).unwrap();
+        // A fixed centre through the per-step search: the static search's answer (eq. 19).
+        let (mut a, mut b) = (IntermediateTarget::new(), IntermediateTarget::new());
+        let far = DVec2::new(-1.0, 0.0);
+        tube.intermediate_target(far, &mut a).unwrap();
+        tube.moving_intermediate_target(|_| far, 1e-3, &mut b).unwrap();
+        assert!(!b.target_in_frt);
+        assert!((a.distance - b.distance).abs() < 1e-9, "{} {}", a.distance, b.distance);
+        assert!((a.point - b.point).length() < 1e-6);
+        check_inputs_land(&model, x0, u, &b);
+        // A centre that passes through the tube: met at the first step whose FRS comes within
+        // the radius of the centre at that step (which lies outside the earlier ones' balls).
+        let path = |j: usize| DVec2::new(0.9 - 0.01 * j as f64, 0.25);
+        let r = 0.02;
+        tube.moving_intermediate_target(path, r, &mut b).unwrap();
+        assert!(b.target_in_frt);
+        assert_eq!(b.goal, path(b.step));
+        assert!(b.distance <= r);
+        assert!(b.step > 1);
+        for j in 1..b.step {
+            let q = tube.frs(j).unwrap().distance_query(path(j), None, None).unwrap();
+            assert!(q.distance > r, "step {j} met already");
+        }
+    }
+
+    #[test]
     fn random_linearisations_land_on_x_int() {
         let mut rng = Rng::new(21);
         let car = DubinsCar::default();

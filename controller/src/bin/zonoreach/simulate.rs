@@ -301,8 +301,13 @@ pub fn summary(e: &Experiment) -> Summary {
             .map(|(t, r)| t - r),
         pendulum_model,
         plant_seed: (!c.plant.is_nominal()).then_some(c.plant.seed),
-        true_final_distance: (!c.plant.is_nominal())
-            .then(|| experiment::target_distance(c, &e.true_final_state)),
+        true_final_distance: (!c.plant.is_nominal()).then(|| {
+            // A moving target: the distance from the ball where it is at the end.
+            let end = e.rows.last().map_or(0.0, |r| r.t);
+            let mut at_end = c.clone();
+            at_end.target = c.target_at(end).unwrap_or_else(|| c.target.clone());
+            experiment::target_distance(&at_end, &e.true_final_state)
+        }),
         run: None,
     }
 }

@@ -26,6 +26,11 @@ pub struct TuneArgs {
 /// Bad configuration, a system without a baseline, an unwritable output directory.
 pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
     let (_, config) = args.scenario.load()?;
+    if config.target_path.is_some() {
+        return Err("the MPC and NMPC baselines aim at a static target; this scenario's target \
+                    moves ([target_path]): there is nothing to tune"
+            .into());
+    }
     let dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("out")
             .join(&args.scenario.scenario)
