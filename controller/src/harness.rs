@@ -300,11 +300,12 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
         )
         .map_err(|e| e.to_string())?;
         // A moving target (issue 19): the path the FRT, the BRT target and `reached` follow.
-        let policy = match config.target_path::<D::State>().map_err(|e| e.to_string())? {
+        let policy = match config
+            .target_path::<D::State>()
+            .map_err(|e| e.to_string())?
+        {
             None => policy,
-            Some(path) => policy
-                .with_target_path(path)
-                .map_err(|e| e.to_string())?,
+            Some(path) => policy.with_target_path(path).map_err(|e| e.to_string())?,
         };
         Ok(Self {
             policy,

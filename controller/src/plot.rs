@@ -194,7 +194,11 @@ fn target_and_path(e: &Experiment) -> ([f64; 2], Vec<(f64, f64)>) {
     if e.config.target_path.is_none() {
         return (c2(e.config.target.clone()), Vec::new());
     }
-    let at = |t: f64| c2(e.config.target_at(t).unwrap_or_else(|| e.config.target.clone()));
+    let at = |t: f64| {
+        c2(e.config
+            .target_at(t)
+            .unwrap_or_else(|| e.config.target.clone()))
+    };
     let path: Vec<(f64, f64)> = e
         .rows
         .iter()
@@ -209,7 +213,11 @@ fn target_and_path(e: &Experiment) -> ([f64; 2], Vec<(f64, f64)>) {
 
 /// The moving target's path (a line, a dot at its start) with its legend entry.
 fn draw_path<DB: DrawingBackend>(
-    chart: &mut ChartContext<'_, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
     path: &[(f64, f64)],
     items: &mut Vec<(String, RGBColor, Mark)>,
 ) -> Result<(), String> {
@@ -217,7 +225,10 @@ fn draw_path<DB: DrawingBackend>(
         return Ok(());
     }
     chart
-        .draw_series(LineSeries::new(path.iter().copied(), TARGET.stroke_width(2)))
+        .draw_series(LineSeries::new(
+            path.iter().copied(),
+            TARGET.stroke_width(2),
+        ))
         .map_err(err)?;
     chart
         .draw_series(std::iter::once(Circle::new(path[0], 4, TARGET.filled())))

@@ -499,7 +499,10 @@ impl ScenarioConfig {
             } else {
                 Err(err(
                     name,
-                    format!("is not a key of target_path.kind = \"{}\"", kind_name(p.kind)),
+                    format!(
+                        "is not a key of target_path.kind = \"{}\"",
+                        kind_name(p.kind)
+                    ),
                 ))
             }
         };
@@ -532,10 +535,7 @@ impl ScenarioConfig {
                     ));
                 }
                 if let Some(t) = p.times.iter().find(|t| !t.is_finite()) {
-                    return Err(err(
-                        "target_path.times",
-                        format!("entry {t} is not finite"),
-                    ));
+                    return Err(err("target_path.times", format!("entry {t} is not finite")));
                 }
                 if let Some(w) = p.times.windows(2).find(|w| w[1] <= w[0]) {
                     return Err(err(
@@ -1057,16 +1057,37 @@ mod tests {
         };
         let di = "double-integrator-chase";
         let du = "dubins-chase";
-        assert_eq!(field(di, &["target_path.velocity=[nan,0]"]).field, "target_path.velocity");
-        assert_eq!(field(di, &["target_path.velocity=[1]"]).field, "target_path.velocity");
-        assert_eq!(field(di, &["target_path.velocity=[1e300,0]"]).field, "target_path.velocity");
-        assert_eq!(field(di, &["target_path.times=[0.0]"]).field, "target_path.times");
+        assert_eq!(
+            field(di, &["target_path.velocity=[nan,0]"]).field,
+            "target_path.velocity"
+        );
+        assert_eq!(
+            field(di, &["target_path.velocity=[1]"]).field,
+            "target_path.velocity"
+        );
+        assert_eq!(
+            field(di, &["target_path.velocity=[1e300,0]"]).field,
+            "target_path.velocity"
+        );
+        assert_eq!(
+            field(di, &["target_path.times=[0.0]"]).field,
+            "target_path.times"
+        );
         let e = field(du, &["target_path.times=[0.0,-1.0]"]);
         assert_eq!(e.field, "target_path.times");
         assert!(e.message.contains("strictly increasing"), "{e}");
-        assert_eq!(field(du, &["target_path.times=[0.0,inf]"]).field, "target_path.times");
-        assert_eq!(field(du, &["target_path.times=[1.0,2.0]"]).field, "target_path.times");
-        assert_eq!(field(du, &["target_path.times=[0.0,1.0,2.0]"]).field, "target_path.points");
+        assert_eq!(
+            field(du, &["target_path.times=[0.0,inf]"]).field,
+            "target_path.times"
+        );
+        assert_eq!(
+            field(du, &["target_path.times=[1.0,2.0]"]).field,
+            "target_path.times"
+        );
+        assert_eq!(
+            field(du, &["target_path.times=[0.0,1.0,2.0]"]).field,
+            "target_path.points"
+        );
         assert_eq!(
             field(du, &["target_path.points=[[0.5,0,0],[nan,0,0]]"]).field,
             "target_path.points[1]"

@@ -58,7 +58,10 @@ fn the_chase_presets_intercept_between_the_reference_and_a_stated_factor_of_it()
                 "| {scenario} | {brt} | {t:.2} | {reference:.3} | {:.3} | {method} |",
                 t / reference
             );
-            assert!(t >= floor - 1e-9, "{scenario} {brt}: {t} s before {floor} s");
+            assert!(
+                t >= floor - 1e-9,
+                "{scenario} {brt}: {t} s before {floor} s"
+            );
             assert!(
                 t <= FACTOR * reference,
                 "{scenario} {brt}: {t} s, more than {FACTOR} x {reference} s"

@@ -106,9 +106,16 @@ fn a_whole_run_with_a_moving_target_allocates_nothing() {
     };
     let mut c = chase("double-integrator-chase", BrtBackend::Grid);
     c.zonoreach.precision = <f64 as Real>::PRECISION;
-    let (n, steps, reached) = run(DoubleIntegrator::default(), &c, grid_brt_in::<_, f64>(81).unwrap());
+    let (n, steps, reached) = run(
+        DoubleIntegrator::default(),
+        &c,
+        grid_brt_in::<_, f64>(81).unwrap(),
+    );
     assert!(reached && steps > 100, "{steps}");
-    assert_eq!(n, 0, "double integrator chase: {n} allocations in {steps} steps");
+    assert_eq!(
+        n, 0,
+        "double integrator chase: {n} allocations in {steps} steps"
+    );
     let c = chase("dubins-chase", BrtBackend::Exact);
     let (n, steps, _) = run(DubinsCar::default(), &c, ExactBrt::<_, 128>::new());
     assert!(steps > 100, "{steps}");

@@ -662,9 +662,15 @@ mod tests {
         let (mut a, mut b) = (IntermediateTarget::new(), IntermediateTarget::new());
         let far = DVec2::new(-1.0, 0.0);
         tube.intermediate_target(far, &mut a).unwrap();
-        tube.moving_intermediate_target(|_| far, 1e-3, &mut b).unwrap();
+        tube.moving_intermediate_target(|_| far, 1e-3, &mut b)
+            .unwrap();
         assert!(!b.target_in_frt);
-        assert!((a.distance - b.distance).abs() < 1e-9, "{} {}", a.distance, b.distance);
+        assert!(
+            (a.distance - b.distance).abs() < 1e-9,
+            "{} {}",
+            a.distance,
+            b.distance
+        );
         assert!((a.point - b.point).length() < 1e-6);
         check_inputs_land(&model, x0, u, &b);
         // A centre that passes through the tube: met at the first step whose FRS comes within
@@ -677,7 +683,11 @@ mod tests {
         assert!(b.distance <= r);
         assert!(b.step > 1);
         for j in 1..b.step {
-            let q = tube.frs(j).unwrap().distance_query(path(j), None, None).unwrap();
+            let q = tube
+                .frs(j)
+                .unwrap()
+                .distance_query(path(j), None, None)
+                .unwrap();
             assert!(q.distance > r, "step {j} met already");
         }
     }

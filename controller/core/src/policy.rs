@@ -18,6 +18,14 @@
 //! Everything the paper leaves open is a field of [`ZonoReachSettings`] (see its docs for the
 //! defaults and why). [`ZonoReach::step`] allocates nothing.
 //!
+//! # Moving targets
+//! With a [`TargetPath`] ([`ZonoReach::with_target_path`], issue 19) lines 5-9 compare FRS_j
+//! (eq. 17) with the ball around the centre at t + j dt
+//! ([`ForwardTube::moving_intermediate_target`], eq. 19 per step); at the first step j* that
+//! meets it, line 10's BRT aims at the ball at the intercept point c(t + j* dt); line 1's test
+//! is [`ZonoReach::reached_at`], the ball at the state's time. Without one, the arithmetic is
+//! the static target's, unchanged.
+//!
 //! # BRT backends
 //! [`BrtBackend::Grid`] is the paper's: the HJ grid solver on a box around x_int (n <= 3).
 //! [`BrtBackend::Exact`] (issue 8) solves nothing on a grid: at each step it evaluates V and

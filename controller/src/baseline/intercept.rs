@@ -25,8 +25,8 @@
 //! is an upper bound on the discrete minimum.
 
 use super::min_time;
-use zonoreach_core::DubinsCar;
 use glam::{DVec2, DVec3};
+use zonoreach_core::DubinsCar;
 use zonoreach_core::Dynamics;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
@@ -202,14 +202,8 @@ mod tests {
     fn a_static_target_gives_the_closed_form_minimum_time() {
         // From rest at 1 to the origin's ball: with a point target (r -> 0) the time is 2 s;
         // the support-function reference with a small ball is just under it.
-        let t = double_integrator_intercept(
-            DVec2::new(1.0, 0.0),
-            1.0,
-            1e-3,
-            |_| DVec2::ZERO,
-            5.0,
-        )
-        .unwrap();
+        let t = double_integrator_intercept(DVec2::new(1.0, 0.0), 1.0, 1e-3, |_| DVec2::ZERO, 5.0)
+            .unwrap();
         assert!((t - 2.0).abs() < 5e-3, "{t}");
         let closed = crate::baseline::time_optimal::min_time_to_ball(
             DVec2::new(0.5, 0.25),

@@ -27,9 +27,11 @@ pub struct TuneArgs {
 pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
     let (_, config) = args.scenario.load()?;
     if config.target_path.is_some() {
-        return Err("the MPC and NMPC baselines aim at a static target; this scenario's target \
+        return Err(
+            "the MPC and NMPC baselines aim at a static target; this scenario's target \
                     moves ([target_path]): there is nothing to tune"
-            .into());
+                .into(),
+        );
     }
     let dir = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("out")
