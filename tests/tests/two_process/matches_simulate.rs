@@ -134,6 +134,14 @@ fn dubins_two_processes_match_simulate() {
 }
 
 #[test]
+fn moving_targets_run_as_two_processes_and_match_simulate() {
+    // The path is the controller's (the handshake carries no target): both presets, one run
+    // each, one per backend.
+    same_as_simulate_brt("double-integrator-chase", "zonoreach", 1, "grid");
+    same_as_simulate_brt("dubins-chase", "zonoreach", 1, "exact");
+}
+
+#[test]
 fn exact_backend_runs_as_two_processes_and_matches_simulate() {
     same_as_simulate_brt("double-integrator", "zonoreach", 1, "exact");
     same_as_simulate_brt("dubins", "zonoreach", 1, "exact");
