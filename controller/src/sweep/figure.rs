@@ -364,7 +364,7 @@ fn map_panel<DB: DrawingBackend>(
                 .map_err(err)?;
         }
     }
-    // The target ball, where it lies inside the panel.
+    // The target ball, where it lies inside the panel (a moving target's: where it is at t = 0).
     let c = &plan.policies[p].config.target;
     let r = plan.policies[p].config.target_radius;
     if xr.start <= c[0] - r && c[0] + r <= xr.end && yr.start <= c[1] - r && c[1] + r <= yr.end {

@@ -37,7 +37,8 @@ pub struct SimulateArgs {
 #[derive(Debug, Args)]
 pub struct ScenarioArgs {
     /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
-    /// quad-integrator (exact backend only).
+    /// quad-integrator (exact backend only), double-integrator-chase and dubins-chase (moving
+    /// targets).
     pub scenario: String,
     /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
     #[arg(long)]
