@@ -50,14 +50,26 @@ fn abs_linear_integral(a: f64, b: f64, t: f64) -> f64 {
     }
 }
 
+/// The [`DIRECTIONS`] unit directions, evenly spaced in angle.
+fn directions() -> Vec<DVec2> {
+    (0..DIRECTIONS)
+        .map(|i| {
+            let th = core::f64::consts::TAU * i as f64 / DIRECTIONS as f64;
+            DVec2::new(th.cos(), th.sin())
+        })
+        .collect()
+}
+
 /// dist(c, R_T) for the double integrator from `x0` with |u| <= `u_max` (sampled directions).
 #[must_use]
 pub fn double_integrator_distance(x0: DVec2, u_max: f64, t: f64, c: DVec2) -> f64 {
+    distance_over(&directions(), x0, u_max, t, c)
+}
+
+fn distance_over(dirs: &[DVec2], x0: DVec2, u_max: f64, t: f64, c: DVec2) -> f64 {
+    let free = DVec2::new(x0.x + x0.y * t, x0.y);
     let mut worst: f64 = 0.0;
-    for i in 0..DIRECTIONS {
-        let th = core::f64::consts::TAU * i as f64 / DIRECTIONS as f64;
-        let l = DVec2::new(th.cos(), th.sin());
-        let free = DVec2::new(x0.x + x0.y * t, x0.y);
+    for &l in dirs {
         let h = l.dot(free) + u_max * abs_linear_integral(l.x, l.y, t);
         worst = worst.max(l.dot(c) - h);
     }
@@ -74,7 +86,8 @@ pub fn double_integrator_intercept(
     center: impl Fn(f64) -> DVec2,
     t_max: f64,
 ) -> Option<f64> {
-    let inside = |t: f64| double_integrator_distance(x0, u_max, t, center(t)) <= radius;
+    let dirs = directions();
+    let inside = |t: f64| distance_over(&dirs, x0, u_max, t, center(t)) <= radius;
     if inside(0.0) {
         return Some(0.0);
     }
