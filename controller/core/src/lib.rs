@@ -27,6 +27,7 @@ pub mod disturbance;
 pub mod exact;
 pub mod frt;
 pub mod hj;
+pub mod identify;
 pub mod linalg;
 mod math;
 pub mod model;
@@ -41,5 +42,5 @@ pub(crate) mod testutil;
 pub use linalg::{Matrix, Vector};
 pub use model::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError,
-    Pendulum, PendulumGravity, WhyUnreachable, wrap_angle,
+    Pendulum, PendulumGravity, Unknown, WhyUnreachable, wrap_angle,
 };
