@@ -37,7 +37,8 @@ pub struct SimulateArgs {
 #[derive(Debug, Args)]
 pub struct ScenarioArgs {
     /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
-    /// quad-integrator (exact backend only).
+    /// quad-integrator (exact backend only), double-integrator-chase and dubins-chase (moving
+    /// targets).
     pub scenario: String,
     /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
     #[arg(long)]
@@ -230,6 +231,13 @@ pub fn trajectory_csv(e: &Experiment) -> String {
 /// closed form (eq. 23), the pendulum's and the Dubins car's direct search at dt
 /// (`baseline::reference_min_time`); none for the other systems, or if the search fails.
 fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
+    // A moving target: the minimum intercept time (`baseline::intercept`).
+    if c.target_path.is_some() {
+        return match zonoreach_controller::baseline::intercept::reference(c) {
+            Ok(Some((t, how))) => (Some(t), Some(how)),
+            _ => (None, None),
+        };
+    }
     if c.system == SystemKind::DoubleIntegrator {
         let t = min_time_to_ball(
             DVec2::new(c.x0[0], c.x0[1]),
@@ -295,8 +303,13 @@ pub fn summary(e: &Experiment) -> Summary {
             .map(|(t, r)| t - r),
         pendulum_model,
         plant_seed: (!c.plant.is_nominal()).then_some(c.plant.seed),
-        true_final_distance: (!c.plant.is_nominal())
-            .then(|| experiment::target_distance(c, &e.true_final_state)),
+        true_final_distance: (!c.plant.is_nominal()).then(|| {
+            // A moving target: the distance from the ball where it is at the end.
+            let end = e.rows.last().map_or(0.0, |r| r.t);
+            let mut at_end = c.clone();
+            at_end.target = c.target_at(end).unwrap_or_else(|| c.target.clone());
+            experiment::target_distance(&at_end, &e.true_final_state)
+        }),
         run: None,
     }
 }
