@@ -33,13 +33,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "8b39de77d9a9b819d473f7b811eeab2a6d6b98a28d80c9a3cff3e98910f800b6",
+        "6f021ab0de2fba02e75725002f58814f82af3a10d01be01044704dad2bafb948",
     ),
     (
         "double-integrator",
         "zonoreach",
         &["zonoreach.model=identified", "zonoreach.brt=exact"],
-        "0268fdf434be1003c13bc2450d8462fe203ebce684493d57fcc2fa1eebbb5201",
+        "b9079d3182cb985c013e70d0a6640debebec6b3f27dbe00dc68543988e96aaea",
     ),
     (
         "pendulum",
