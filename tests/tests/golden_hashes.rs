@@ -49,13 +49,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "99af33ee6b2c7649dc61801c404539080e324bad7dd02d85575d13e87aeb5856",
+        "2ba8d296752da88cd56d4f488863ff279f7f0273eb0d1bbfabe5a577f9e78693",
     ),
     (
         "pendulum",
         "zonoreach",
         &["zonoreach.model=identified", "zonoreach.brt=exact"],
-        "7eb8e4acb7fe9c02cac6c23a90b4ade0ac853e50adcc9701b39dbfb7bbe98d63",
+        "a87c0a22504a63515b86bdc6eeed44c56bb705bc694a7a43bd6644b4c00dbde5",
     ),
     (
         "dubins",
@@ -65,13 +65,13 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
             "zonoreach.brt=grid",
             "zonoreach.precision=f32",
         ],
-        "2896ba1acb41c67b2672de7a3068368756da6ebc6928317d9c32e6a4ff3f0e99",
+        "dacde73640160aeb2827b8f4f0c790f35c048ab1fa9198be102ba55931c5adec",
     ),
     (
         "dubins",
         "zonoreach",
         &["zonoreach.model=identified", "zonoreach.brt=exact"],
-        "fb67616bc7e2823474451b9936cd7e0ce9930b293d9c2838af374c233726ce02",
+        "8cb0eaa9fa6416cd972aa9d70c9f294543a9eb5aaa646ecad6234ffd0f692b76",
     ),
     (
         "double-integrator",
