@@ -27,6 +27,9 @@ pub struct IdentifyFigures {
     pub fallbacks: usize,
     /// Replans due before any trusted fit: the start-up excitation went on for n_c steps.
     pub startup_extensions: usize,
+    /// Replans before any trusted fit planned with the Jacobian prior's model
+    /// (`identify_prior = "jacobian"`, which has no start-up excitation).
+    pub prior_models: usize,
     /// Steps of start-up excitation applied.
     pub excitation_steps: usize,
     /// Their time (s): the start-up phase's length.
@@ -69,6 +72,7 @@ impl IdentifyFigures {
             trusted_fits: stats.trusted,
             fallbacks: stats.fallbacks,
             startup_extensions: stats.startup_extensions,
+            prior_models: stats.prior_models,
             excitation_steps: stats.excitation_steps,
             startup_time_s: stats.excitation_steps as f64 * dt,
             excitation: Percentiles::of(&mut excitations.to_vec()),

@@ -980,6 +980,29 @@ mod closed_loop_tests {
     }
 
     #[test]
+    fn a_jacobian_prior_replaces_the_start_up() {
+        // With `identify_prior = "jacobian"` the first plans use the prior's model: no start-up
+        // excitation, and the first replan at step 0.
+        let plant = SpringMass;
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            model: ModelSource::Identified,
+            identify_prior: crate::policy::IdentifyPrior::Jacobian,
+            startup_steps: 4,
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        let mut p =
+            ZonoReach::new(plant, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap();
+        let info = p.step(DVec2::new(0.6, 0.0)).unwrap();
+        assert!(info.replanned);
+        assert_eq!(p.identify_stats().prior_models, 1);
+        assert!(run(&mut p, &plant, DVec2::new(0.6, 0.0), 0.01).is_some());
+        let stats = p.identify_stats();
+        assert_eq!(stats.excitation_steps, 0);
+        assert!(stats.trusted > 0, "{stats:?}");
+    }
+
+    #[test]
     fn a_rank_deficient_regression_is_a_counted_fallback() {
         // Without a ridge, a window of constant input (bang-bang between switches) has no
         // unique solution: the previous fit is kept and counted, every command stays finite

@@ -281,8 +281,9 @@ pub struct ZonoReachSettings {
     /// regressor, in [0, 1]) at which a fit is trusted; below it the previous trusted fit is
     /// kept (a counted fallback), or before the first one the start-up excitation goes on.
     pub identify_min_excitation: f64,
-    /// With `identified`: the start-up phase, in steps, before the first fit: the excitation
-    /// sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
+    /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
+    /// fit (with `identify_prior = "jacobian"` the prior's model plans until a fit is trusted,
+    /// and there is no start-up): the excitation sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
     /// near its start). At least n + 2.
     pub startup_steps: usize,
 }
@@ -784,6 +785,9 @@ pub struct IdentifyStats {
     pub fallbacks: usize,
     /// Replans due before any trusted fit existed: the start-up excitation went on.
     pub startup_extensions: usize,
+    /// Replans before any trusted fit that used the prior's model (`identify_prior =
+    /// "jacobian"`: no start-up excitation).
+    pub prior_models: usize,
     /// Steps of start-up excitation applied (`startup_steps` plus the extensions' n_c each).
     pub excitation_steps: usize,
     /// The least excitation of the fits made (1 before any).
@@ -800,6 +804,7 @@ impl Default for IdentifyStats {
             trusted: 0,
             fallbacks: 0,
             startup_extensions: 0,
+            prior_models: 0,
             excitation_steps: 0,
             excitation_min: 1.0,
             excitation_max: 0.0,
@@ -1573,7 +1578,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let s = &self.settings;
         let angles = self.dynamics.angle_axes();
         let id = &mut self.identify;
-        if id.stats.excitation_steps < s.startup_steps {
+        let with_prior = s.identify_prior == IdentifyPrior::Jacobian;
+        if !with_prior && id.stats.excitation_steps < s.startup_steps {
             return Ok(None);
         }
         let prior = match s.identify_prior {
@@ -1618,16 +1624,18 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         }
         // The fallback: the previous trusted fit, moved to x (its continuous form exists: only
         // the offset changed).
-        match id.fit.and_then(|f| local(f.recentred(x, angles), false)) {
-            Some(m) => {
-                id.stats.fallbacks += 1;
-                Ok(Some(m))
-            }
-            None => {
-                id.stats.startup_extensions += 1;
-                Ok(None)
-            }
+        if let Some(m) = id.fit.and_then(|f| local(f.recentred(x, angles), false)) {
+            id.stats.fallbacks += 1;
+            return Ok(Some(m));
         }
+        // No trusted fit yet: the Jacobian prior's own model when there is one (no start-up
+        // excitation), else the excitation goes on.
+        if with_prior && let Some(m) = local(prior, false) {
+            id.stats.prior_models += 1;
+            return Ok(Some(m));
+        }
+        id.stats.startup_extensions += 1;
+        Ok(None)
     }
 
     /// One step of the start-up excitation at `x`: no plan, the doublet's next command.
