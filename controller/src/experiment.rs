@@ -265,7 +265,11 @@ fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
         identify: policy.identification().map(|(stats, fits)| {
-            let excitations: Vec<f64> = fits.iter().map(|f| f.excitation).collect();
+            let excitations: Vec<f64> = fits
+                .iter()
+                .filter(|f| f.trusted)
+                .map(|f| f.excitation)
+                .collect();
             IdentifyFigures::of(
                 stats,
                 &excitations,

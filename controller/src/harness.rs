@@ -308,6 +308,9 @@ pub struct ZonoReachFeedback<D: Dynamics, B> {
     /// Every replan's identified model (capacity for the run's replans, reserved at start-up;
     /// empty with the Jacobian model).
     fits: Vec<FitRow<D::State>>,
+    /// The last state's time and the period (the identified model skips a gap).
+    last_t: Option<f64>,
+    dt: f64,
 }
 
 impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
@@ -341,6 +344,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             last_frs_step: 0,
             last_unreachable: None,
             planning: None,
+            last_t: None,
+            dt: config.dt,
             fits: Vec::with_capacity(if identified {
                 (config.time_limit / config.dt).ceil() as usize / config.zonoreach.n_c + 2
             } else {
@@ -442,9 +447,18 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     fn reached(&self, x: D::State, t: f64) -> bool {
         self.policy.reached_at(x, t)
     }
-    fn act(&mut self, x: D::State, _t: f64) -> Result<Act<D::State>, ActError> {
+    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, ActError> {
         let k = self.policy.steps();
         let u_prev = self.policy.last_command();
+        // A state after a gap (realtime: states lost) is not one period from the last one:
+        // the identified model must not take the pair as a transition.
+        if self
+            .last_t
+            .is_some_and(|last| (t - last - self.dt).abs() > 0.5 * self.dt)
+        {
+            self.policy.forget_transition();
+        }
+        self.last_t = Some(t);
         let info = match &mut self.planning {
             // The first plan, and the inline schedule: Algorithm 1 as written.
             None => self.policy.step(x),

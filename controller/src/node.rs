@@ -674,7 +674,11 @@ fn report<V: Vector>(
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
         identify: policy.identification().map(|(stats, fits)| {
-            let excitations: Vec<f64> = fits.iter().map(|f| f.excitation).collect();
+            let excitations: Vec<f64> = fits
+                .iter()
+                .filter(|f| f.trusted)
+                .map(|f| f.excitation)
+                .collect();
             IdentifyFigures::of(stats, &excitations, dt, None)
         }),
         replan_us: log.replan_us.clone(),

@@ -25,7 +25,7 @@ pub struct IdentifyFigures {
     /// Replans that kept the previous trusted fit (excitation below the minimum, or no
     /// solution).
     pub fallbacks: usize,
-    /// Replans due before any trusted fit: the start-up excitation went on for n_c steps.
+    /// Fits tried before any was trusted: each one more step of the start-up excitation.
     pub startup_extensions: usize,
     /// Replans before any trusted fit planned with the Jacobian prior's model
     /// (`identify_prior = "jacobian"`, which has no start-up excitation).
@@ -34,10 +34,10 @@ pub struct IdentifyFigures {
     pub excitation_steps: usize,
     /// Their time (s): the start-up phase's length.
     pub startup_time_s: f64,
-    /// The excitation (sigma_min / sigma_max of the scaled regressor) of the replans' models:
-    /// p50 and the least and largest.
+    /// The excitation (the sine of the angle between the input's scaled column and the span of
+    /// the states' and the constant's) of the replans' own, trusted, fits: percentiles.
     pub excitation: Percentiles,
-    /// The least excitation of every fit made (trusted or not).
+    /// The least excitation of every fit made (trusted or not); 0 when none was made.
     pub excitation_min: f64,
     /// Against the scenario's model (its Jacobians at each replan's state and input, exact
     /// ZOH): `simulate` only (the controller process is not given the model).

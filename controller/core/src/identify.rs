@@ -519,7 +519,7 @@ fn log_matrix<V: Vector>(ad: V::Matrix) -> Option<V::Matrix> {
             z = (z + yi) * 0.5;
             let change = (y_next - y).norm_l1();
             y = y_next;
-            if change <= 1e-15 * y.norm_l1() {
+            if change <= 1e-13 * y.norm_l1() {
                 converged = true;
                 break;
             }
@@ -1000,6 +1000,92 @@ mod closed_loop_tests {
         let stats = p.identify_stats();
         assert_eq!(stats.excitation_steps, 0);
         assert!(stats.trusted > 0, "{stats:?}");
+    }
+
+    #[test]
+    fn the_robust_check_sees_an_identified_input_channel() {
+        // An identified B is not exactly sparse; the robust variant's check that the
+        // disturbance does not overpower the input still finds the driven component (here 1,
+        // B = 1.5 there: a box of half-width 2 is 1.33 in input units) at the first replan.
+        let plant = SpringMass;
+        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            model: ModelSource::Identified,
+            startup_steps: 4,
+            robust: true,
+            disturbance_lo: crate::policy::Entries::new(&[0.0, -2.0]).unwrap(),
+            disturbance_hi: crate::policy::Entries::new(&[0.0, 2.0]).unwrap(),
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        let mut p = ZonoReach::<_, 64, _>::new(
+            blind,
+            settings,
+            0.01,
+            DVec2::ZERO,
+            0.05,
+            ExactBrt::<DVec2, 64>::new(),
+        )
+        .unwrap();
+        let mut x = DVec2::new(0.6, 0.0);
+        let mut failed = None;
+        for k in 0..6 {
+            match p.step(x) {
+                Ok(info) => x = rk4(&plant, x, info.u, 0.01),
+                Err(e) => {
+                    failed = Some((k, e));
+                    break;
+                }
+            }
+        }
+        match failed {
+            Some((4, crate::policy::PolicyError::DisturbanceExceedsInput { axis: 1, .. })) => {}
+            other => panic!("expected the check at step 4, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_forgotten_state_records_no_transition() {
+        // `forget_transition` before every step: no transition is ever recorded, so no fit
+        // is possible and the start-up goes on (one extension per step after the first 4);
+        // without it the fifth step replans with a trusted fit.
+        let plant = SpringMass;
+        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
+        let settings = ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            model: ModelSource::Identified,
+            startup_steps: 4,
+            ..ZonoReachSettings::paper(50, 5)
+        };
+        for forget in [true, false] {
+            let mut p = ZonoReach::<_, 64, _>::new(
+                blind,
+                settings,
+                0.01,
+                DVec2::ZERO,
+                0.05,
+                ExactBrt::<DVec2, 64>::new(),
+            )
+            .unwrap();
+            let mut x = DVec2::new(0.6, 0.0);
+            for _ in 0..10 {
+                if forget {
+                    p.forget_transition();
+                }
+                let info = p.step(x).unwrap();
+                x = rk4(&plant, x, info.u, 0.01);
+            }
+            let stats = p.identify_stats();
+            if forget {
+                assert_eq!(
+                    (stats.trusted, stats.startup_extensions),
+                    (0, 6),
+                    "{stats:?}"
+                );
+            } else {
+                assert_eq!((stats.trusted, stats.excitation_steps), (2, 4), "{stats:?}");
+            }
+        }
     }
 
     #[test]

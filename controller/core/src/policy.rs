@@ -277,9 +277,11 @@ pub struct ZonoReachSettings {
     /// With `identified`: the ridge weight rho >= 0, a fraction of the data's own weight in
     /// every direction.
     pub identify_prior_weight: f64,
-    /// With `identified`: the least excitation (sigma_min / sigma_max of the scaled
-    /// regressor, in [0, 1]) at which a fit is trusted; below it the previous trusted fit is
-    /// kept (a counted fallback), or before the first one the start-up excitation goes on.
+    /// With `identified`: the least excitation (the sine of the angle between the input's
+    /// scaled column and the span of the states' and the constant's, in [0, 1];
+    /// [`crate::identify::Fit::excitation`]) at which a fit is trusted; below it the previous
+    /// trusted fit is kept (a counted fallback), or before the first one the start-up
+    /// excitation goes on.
     pub identify_min_excitation: f64,
     /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
     /// fit (with `identify_prior = "jacobian"` the prior's model plans until a fit is trusted,
@@ -783,12 +785,13 @@ pub struct IdentifyStats {
     /// Replans whose fit was not trusted (excitation below the minimum, or no solution): the
     /// previous trusted fit, moved to the current state, was used.
     pub fallbacks: usize,
-    /// Replans due before any trusted fit existed: the start-up excitation went on.
+    /// Fits tried after the start-up before any was trusted: each is one more step of the
+    /// start-up excitation (the fit is tried again at the next step).
     pub startup_extensions: usize,
     /// Replans before any trusted fit that used the prior's model (`identify_prior =
     /// "jacobian"`: no start-up excitation).
     pub prior_models: usize,
-    /// Steps of start-up excitation applied (`startup_steps` plus the extensions' n_c each).
+    /// Steps of start-up excitation applied (`startup_steps` plus one per extension).
     pub excitation_steps: usize,
     /// The least excitation of the fits made (1 before any).
     pub excitation_min: f64,
@@ -1004,7 +1007,13 @@ fn check_disturbance<V: Vector>(
     lo: V,
     hi: V,
 ) -> Result<(), PolicyError> {
-    let driven: heapless::Vec<usize, 4> = (0..V::DIM).filter(|&i| lin.b[i] != 0.0).collect();
+    // An identified B is never exactly sparse (its first fits are off by up to a percent):
+    // entries below 1 % of its largest count as 0 (a Jacobian B's zeros are exact, so its
+    // check is unchanged).
+    let largest = (0..V::DIM).fold(0.0_f64, |m, i| m.max(lin.b[i].abs()));
+    let driven: heapless::Vec<usize, 4> = (0..V::DIM)
+        .filter(|&i| lin.b[i].abs() > 1e-2 * largest)
+        .collect();
     if let &[i] = driven.as_slice() {
         let w = 0.5 * (hi[i] - lo[i]) / lin.b[i].abs();
         if w >= input.radius() {
@@ -1226,6 +1235,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 stats: IdentifyStats::default(),
             },
         })
+    }
+
+    /// Forgets the last observed state, so that the next step records no transition: for a
+    /// caller that knows the step since it was not one period under the last command (a lost
+    /// state in a realtime run).
+    pub fn forget_transition(&mut self) {
+        self.identify.last_x = None;
     }
 
     /// What the identified model did so far (all zero with the Jacobian model).
@@ -1638,7 +1654,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         Ok(None)
     }
 
-    /// One step of the start-up excitation at `x`: no plan, the doublet's next command.
+    /// One step of the start-up excitation at `x`: no plan, the Thue-Morse sequence's next
+    /// command.
     fn excite(&mut self, x: D::State) -> StepInfo<D::State> {
         let st = &mut self.identify.stats;
         let u = self
