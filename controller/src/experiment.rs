@@ -265,17 +265,7 @@ fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
         identify: policy.identification().map(|(stats, fits)| {
-            let excitations: Vec<f64> = fits
-                .iter()
-                .filter(|f| f.trusted)
-                .map(|f| f.excitation)
-                .collect();
-            IdentifyFigures::of(
-                stats,
-                &excitations,
-                config.dt,
-                accuracy(&dynamics, fits, config.dt),
-            )
+            IdentifyFigures::of(stats, fits, config.dt, accuracy(&dynamics, fits, config.dt))
         }),
         step_allocates: policy.step_allocates(),
         true_final_state: {

@@ -673,14 +673,9 @@ fn report<V: Vector>(
         step_allocates: policy.step_allocates(),
         solver: SolverSummary::of(policy.solver_stats(), policy.solves()),
         planner: policy.planner_stats(),
-        identify: policy.identification().map(|(stats, fits)| {
-            let excitations: Vec<f64> = fits
-                .iter()
-                .filter(|f| f.trusted)
-                .map(|f| f.excitation)
-                .collect();
-            IdentifyFigures::of(stats, &excitations, dt, None)
-        }),
+        identify: policy
+            .identification()
+            .map(|(stats, fits)| IdentifyFigures::of(stats, fits, dt, None)),
         replan_us: log.replan_us.clone(),
         step_us: log.step_us.clone(),
         cycle_us: log.cycle_us.clone(),

@@ -62,9 +62,9 @@ pub struct IdentifyAccuracy {
 impl IdentifyFigures {
     /// The figures of a run's counts and fits; `accuracy` from the caller, who has the model.
     #[must_use]
-    pub fn of(
+    pub fn of<V: zonoreach_core::Vector>(
         stats: zonoreach_core::policy::IdentifyStats,
-        excitations: &[f64],
+        fits: &[crate::harness::FitRow<V>],
         dt: f64,
         accuracy: Option<IdentifyAccuracy>,
     ) -> Self {
@@ -75,7 +75,13 @@ impl IdentifyFigures {
             prior_models: stats.prior_models,
             excitation_steps: stats.excitation_steps,
             startup_time_s: stats.excitation_steps as f64 * dt,
-            excitation: Percentiles::of(&mut excitations.to_vec()),
+            excitation: Percentiles::of(
+                &mut fits
+                    .iter()
+                    .filter(|f| f.trusted)
+                    .map(|f| f.excitation)
+                    .collect::<Vec<f64>>(),
+            ),
             excitation_min: if stats.excitation_max > 0.0 {
                 stats.excitation_min
             } else {
