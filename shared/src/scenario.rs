@@ -1339,6 +1339,18 @@ mod tests {
             e("zonoreach.replan=planner")
                 .starts_with("zonoreach.model: must be \"jacobian\" with replan = \"planner\"")
         );
+        assert!(
+            e("zonoreach.identify_noise=[0.01,0.01]")
+                .starts_with("zonoreach.identify_noise: must be one standard deviation per state")
+        );
+        assert!(
+            e("zonoreach.identify_noise=[0.01,-0.01,0.02]")
+                .starts_with("zonoreach.identify_noise: must be finite standard deviations")
+        );
+        assert!(
+            e("zonoreach.identify_noise_weight=-1")
+                .starts_with("zonoreach.identify_noise_weight: must be a finite weight")
+        );
         assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
         assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
         // The Jacobian model ignores the identification settings; the same window is fine there.

@@ -21,10 +21,40 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first six rows (issue
-/// 19, recorded when they were added) pin the identified models; the next five (issue 18) the
-/// plant's seeded draws (disturbance, noise, mismatch) and the robust variant.
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eight rows (issue
+/// 19, recorded when they were added) pin the identified models, the last two of them told the
+/// sensor noise (`identify_noise`); the next five (issue 18) the plant's seeded draws
+/// (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "plant.noise.kind=gaussian",
+            "plant.noise.level=[0.002,0.01]",
+            "plant.mismatch.mass=1.1",
+            "plant.mismatch.length=1.1",
+            "zonoreach.identify_noise=[0.002,0.01]",
+        ],
+        "b04de7cf6fb5b101af847bfcdcb647e1351e258da22e462120eb390b22ec95cd",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=exact",
+            "zonoreach.identify_prior=jacobian",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=1.1",
+            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+        ],
+        "10dc6e4e9fc11f71e3782617382e8258124eef3a9edd985fb85c65cd8d579496",
+    ),
     (
         "double-integrator",
         "zonoreach",

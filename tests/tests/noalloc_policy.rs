@@ -218,7 +218,7 @@ fn a_whole_identified_run_allocates_nothing() {
     // Jacobians): every step records a transition, every replan fits the window (Givens, the
     // excitation's eigenvalues), takes the continuous model's logarithm and plans with it; the
     // start-up excitation first. Both backends, three scenarios, and the pendulum under sensor
-    // noise and mismatch.
+    // noise and mismatch (the fit told the noise: its compensation and noise ridge).
     let identified = |system: &str, extra: &[&str]| {
         let mut o = vec!["zonoreach.model=identified".to_string()];
         o.extend(extra.iter().map(|s| s.to_string()));
@@ -258,6 +258,7 @@ fn a_whole_identified_run_allocates_nothing() {
                 "plant.noise.level=[0.002,0.01]",
                 "plant.mismatch.mass=1.1",
                 "plant.seed=3",
+                "zonoreach.identify_noise=[0.002,0.01]",
             ],
         );
         let pend = c.pendulum().unwrap();

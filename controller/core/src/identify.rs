@@ -282,6 +282,14 @@ pub struct Regression {
     pub forgetting: f64,
     /// Ridge weight rho >= 0, a fraction of the data's weight.
     pub prior_weight: f64,
+    /// The measured states' noise: standard deviation sigma_i >= 0 per state component (zeros:
+    /// noise-free data, the plain least squares). With noise the fit is bias-compensated
+    /// (module docs, "Sensor noise").
+    pub noise_sd: [f64; 4],
+    /// With noise: the noise ridge's weight mu >= 0 (module docs, "Sensor noise"): a state
+    /// column follows the data where its RMS variation over the window is well above
+    /// sqrt(mu) sigma_j, the prior below.
+    pub noise_weight: f64,
 }
 
 /// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations.
@@ -415,14 +423,55 @@ pub fn fit<V: Vector, const W: usize>(
             givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
         }
     }
-    // Back substitution: R theta = Z, theta (p x n) the scaled M^T.
-    let mut theta = [[0.0_f64; 4]; MAX_P];
+    // Sensor noise, part 1 (module docs): the noise ridge, sqrt(mu W) sigma_j (e_j / s_j) against
+    // sqrt(mu W) sigma_j P_j for each state column j.
+    if reg.noise_weight > 0.0 {
+        for j in 0..n {
+            let sd = reg.noise_sd[j];
+            if sd > 0.0 {
+                let c = (reg.noise_weight * total).sqrt() * sd;
+                let mut a = [0.0; MAX_P];
+                a[j] = c / scale[j];
+                let mut b = [0.0; 4];
+                for i in 0..n {
+                    b[i] = c * prior.m(i, j);
+                }
+                givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
+            }
+        }
+    }
     let rmax = (0..p).fold(0.0_f64, |m, k| m.max(r[k][k].abs()));
-    for k in (0..p).rev() {
+    for k in 0..p {
         // (A NaN pivot is rank deficient too.)
         if r[k][k].abs().partial_cmp(&(rmax * 1e-14)) != Some(core::cmp::Ordering::Greater) {
             return Err(IdentifyError::RankDeficient);
         }
+    }
+    // Sensor noise, part 2 (module docs): the normal equations R^T R theta = R^T Z + C, with C's row
+    // j < n equal to W sigma_j^2 (row j of A_p^T) / s_j in scaled coordinates; R^T Y = C by
+    // forward substitution, then Z + Y in place of Z.
+    if reg.noise_sd[..n].iter().any(|&sd| sd > 0.0) {
+        let mut c = [[0.0_f64; 4]; MAX_P];
+        for (j, cj) in c.iter_mut().enumerate().take(n) {
+            let var = reg.noise_sd[j] * reg.noise_sd[j];
+            for i in 0..n {
+                cj[i] = total * var * prior.ad.get(i, j) / scale[j];
+            }
+        }
+        for k in 0..p {
+            for i in 0..n {
+                let mut s = c[k][i];
+                for j in 0..k {
+                    s -= r[j][k] * c[j][i];
+                }
+                c[k][i] = s / r[k][k];
+                z[k][i] += c[k][i];
+            }
+        }
+    }
+    // Back substitution: R theta = Z, theta (p x n) the scaled M^T.
+    let mut theta = [[0.0_f64; 4]; MAX_P];
+    for k in (0..p).rev() {
         for i in 0..n {
             let mut s = z[k][i];
             for j in k + 1..p {
@@ -582,6 +631,8 @@ mod tests {
         window: 64,
         forgetting: 1.0,
         prior_weight: 0.0,
+        noise_sd: [0.0; 4],
+        noise_weight: 0.0,
     };
 
     /// RK4 step of the true dynamics (an independent plant for the tests).
@@ -619,6 +670,62 @@ mod tests {
     }
 
     #[test]
+    fn sensor_noise_is_compensated() {
+        // The double integrator under random +-1 inputs, measured with uniform noise (0.002 on
+        // the position, 0.01 on the velocity; windows of 64): over 300 windows the plain fit's
+        // A_d is attenuated (errors in variables: the velocity's diagonal about 0.91), the
+        // compensated one's mean is the true A_d to the mean's own spread (about 1e-3).
+        let di = DoubleIntegrator::default();
+        let dt = 0.01;
+        let truth = discretize(&di.linearize(DVec2::ZERO, 0.0).unwrap(), dt).unwrap();
+        let half = [0.002, 0.01];
+        let sd = [half[0] / 3f64.sqrt(), half[1] / 3f64.sqrt(), 0.0, 0.0];
+        let compensated = Regression {
+            noise_sd: sd,
+            ..EXACT
+        };
+        // A prior far from the truth, and a noise ridge that outweighs any data.
+        let prior = Fit {
+            ad: DMat2::from_cols_array(&[0.9, 0.05, 0.02, 0.8]),
+            ..Fit::persistence(DVec2::ZERO)
+        };
+        let ridge = Regression {
+            noise_weight: 1e8,
+            ..compensated
+        };
+        let mut rng = Rng::new(5);
+        let (mut plain, mut comp) = (DMat2::ZERO, DMat2::ZERO);
+        let runs = 300;
+        for _ in 0..runs {
+            let mut w = TransitionWindow::<DVec2, 64>::new();
+            let mut x = DVec2::new(rng.uniform(), rng.uniform());
+            let noisy = |x: DVec2, rng: &mut Rng| {
+                x + DVec2::new(rng.uniform() * half[0], rng.uniform() * half[1])
+            };
+            let mut y = noisy(x, &mut rng);
+            for _ in 0..64 {
+                let u = rng.uniform().signum();
+                x = truth.step(x, u);
+                let next = noisy(x, &mut rng);
+                w.push(y, u, next).unwrap();
+                y = next;
+            }
+            plain += fit(&w, y, &[], &EXACT, &Fit::persistence(y)).unwrap().ad;
+            comp += fit(&w, y, &[], &compensated, &Fit::persistence(y))
+                .unwrap()
+                .ad;
+            let held = fit(&w, y, &[], &ridge, &prior).unwrap();
+            assert!(max_abs::<DVec2>(held.ad - prior.ad) < 1e-4, "{:?}", held.ad);
+        }
+        let (plain, comp) = (plain * (1.0 / runs as f64), comp * (1.0 / runs as f64));
+        assert!(plain.y_axis.y < 0.95, "plain {plain:?}");
+        assert!(
+            max_abs::<DVec2>(comp - truth.ad) < 5e-3,
+            "compensated {comp:?}"
+        );
+    }
+
+    #[test]
     fn the_fit_matches_weighted_normal_equations() {
         // Brute force: the weighted ridge problem solved by its normal equations (well posed
         // here), against the Givens square-root form, on noisy 3-D data with forgetting.
@@ -637,6 +744,8 @@ mod tests {
             window: 25,
             forgetting: 0.93,
             prior_weight: 0.05,
+            noise_sd: [0.0; 4],
+            noise_weight: 0.0,
         };
         let prior = Fit {
             ad: DMat3::IDENTITY * 0.9,
@@ -788,6 +897,8 @@ mod tests {
         );
         let ridge = Regression {
             prior_weight: 1e-6,
+            noise_sd: [0.0; 4],
+            noise_weight: 0.0,
             ..EXACT
         };
         let prior = Fit::from_discrete(&truth, DVec2::ZERO);

@@ -283,6 +283,16 @@ pub struct ZonoReachSettings {
     /// trusted fit is kept (a counted fallback), or before the first one the start-up
     /// excitation goes on.
     pub identify_min_excitation: f64,
+    /// With `identified`: the standard deviation of the sensor noise on each measured state
+    /// component (n entries, `[]` for none, the default). Given, the fit compensates the bias
+    /// the noisy regressors put on A_d and takes the prior's columns where the data's signal is
+    /// below the noise ([`crate::identify`], "Sensor noise").
+    pub identify_noise: Entries,
+    /// With `identified` and `identify_noise`: the noise ridge's weight mu >= 0 (default 64): a
+    /// state column of the fit follows the data where its RMS variation over the window is
+    /// well above sqrt(mu) times its noise's standard deviation, and the prior below
+    /// ([`crate::identify`], "Sensor noise").
+    pub identify_noise_weight: f64,
     /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
     /// fit (with `identify_prior = "jacobian"` the prior's model plans until a fit is trusted,
     /// and there is no start-up): the excitation sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
@@ -389,6 +399,8 @@ impl ZonoReachSettings {
             identify_prior: IdentifyPrior::None,
             identify_prior_weight: 1e-3,
             identify_min_excitation: 1e-3,
+            identify_noise: Entries::EMPTY,
+            identify_noise_weight: 64.0,
             startup_steps: 6,
         }
     }
@@ -400,6 +412,13 @@ impl ZonoReachSettings {
             window: self.identify_window,
             forgetting: self.identify_forgetting,
             prior_weight: self.identify_prior_weight,
+            noise_sd: {
+                let mut sd = [0.0; 4];
+                let given = self.identify_noise.as_slice();
+                sd[..given.len()].copy_from_slice(given);
+                sd
+            },
+            noise_weight: self.identify_noise_weight,
         }
     }
 
@@ -550,6 +569,23 @@ impl ZonoReachSettings {
                     "identify_min_excitation",
                     "an excitation (the sine of the input's angle to the states' span) in [0, 1]",
                 );
+            }
+            let noise = self.identify_noise.as_slice();
+            if !(noise.is_empty() || noise.len() == dim) {
+                return bad(
+                    "identify_noise",
+                    "one standard deviation per state component (or [] for noise-free \
+                     measurements)",
+                );
+            }
+            if !noise.iter().all(|&sd| (0.0..=MAX_LENGTH).contains(&sd)) {
+                return bad(
+                    "identify_noise",
+                    "finite standard deviations in [0, 1e6] (a noise level cannot be negative)",
+                );
+            }
+            if !(0.0..=MAX_LENGTH).contains(&self.identify_noise_weight) {
+                return bad("identify_noise_weight", "a finite weight in [0, 1e6]");
             }
             if !(need..=100_000).contains(&self.startup_steps) {
                 return bad(
@@ -797,8 +833,6 @@ pub struct IdentifyStats {
     pub excitation_min: f64,
     /// The largest.
     pub excitation_max: f64,
-    /// The last fit's.
-    pub excitation_last: f64,
 }
 
 impl Default for IdentifyStats {
@@ -811,7 +845,6 @@ impl Default for IdentifyStats {
             excitation_steps: 0,
             excitation_min: 1.0,
             excitation_max: 0.0,
-            excitation_last: f64::NAN,
         }
     }
 }
@@ -1616,7 +1649,6 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             let st = &mut id.stats;
             st.excitation_min = st.excitation_min.min(f.excitation);
             st.excitation_max = st.excitation_max.max(f.excitation);
-            st.excitation_last = f.excitation;
         }
         let local = |fit: Fit<D::State>, trusted: bool| {
             let discrete = fit.discrete(self.dt);
