@@ -222,7 +222,8 @@ fn bench_identify(c: &mut Criterion) {
     // Issue 19: the identified model of one replan, per scenario, at the presets' settings
     // (window 32, lambda 1, ridge 1e-3 towards the previous fit): the fit alone (Givens
     // square-root form, excitation, the conditioning's Jacobi eigenvalues), and with the
-    // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves).
+    // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves),
+    // and with the sensor noise's compensation (`identify_noise`).
     let mut g = c.benchmark_group("identify");
     let reg = ZonoReachSettings::paper(50, 5).regression();
     fn pair<D: Dynamics>(
@@ -237,6 +238,15 @@ fn bench_identify(c: &mut Criterion) {
         let prior = Fit::persistence(x);
         g.bench_function(format!("{name}/fit"), |b| {
             b.iter(|| fit(black_box(&w), black_box(x), angles, reg, &prior).expect("fits"))
+        });
+        // Told the sensor noise: the noise ridge's n rows and the compensation's forward
+        // substitution on top.
+        let noisy = Regression {
+            noise_sd: [0.01; 4],
+            ..*reg
+        };
+        g.bench_function(format!("{name}/fit+noise"), |b| {
+            b.iter(|| fit(black_box(&w), black_box(x), angles, &noisy, &prior).expect("fits"))
         });
         g.bench_function(format!("{name}/fit+continuous"), |b| {
             b.iter(|| {

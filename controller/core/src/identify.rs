@@ -38,6 +38,30 @@
 //! columns. (The whole regressor's condition number would say "ill-conditioned" for the
 //! Dubins car at every replan, for directions that do not matter.)
 //!
+//! # Sensor noise
+//! When the measured states are y_i = x_i + e_i with white noise of covariance
+//! S = diag(sigma^2) (`Regression::noise_sd`, the setting `identify_noise`), the plain fit is
+//! biased (errors in variables): e_i enters both the regressor z_i and, with the opposite sign,
+//! the increment d_i, so E[Phi^T Lambda Phi] = G0 + W S and E[Phi^T Lambda D] = G0 M^T - W S
+//! (S padded with zeros for the input and constant columns; G0 the noise-free Gram matrix).
+//! A_d is pulled towards zero, and all the way to zero in any state direction the window does
+//! not move in beyond the noise (the noisy Dubins car's plain fits, in development: A_d's
+//! position diagonal near 0.5 instead of 1, "the position decays"). The fit is then
+//!
+//! ```text
+//! (Phi^T Lambda Phi + R + mu W S) M^T = Phi^T Lambda D + R P^T + mu W S P^T + W S A_p^T
+//! ```
+//!
+//! with R the ridge above and P the prior's M (A_p its A_d): the last term compensates the
+//! bias (in expectation the data's part of the solution is the noise-free one), and the noise
+//! ridge mu W S (`noise_weight`, the setting `identify_noise_weight`, 64 by default) pulls each
+//! state column towards the prior's where the column's RMS variation over the window is not
+//! well above sqrt(mu) sigma_j: there the compensated estimate would be the difference of two
+//! noise terms of equal mean (in a direction with no signal at all the two cancel to
+//! M^T = P^T for any mu). In square-root form the noise ridge is n more Givens rows, and the
+//! compensation C = W S A_p^T (p x n, rows j < n: W sigma_j^2 A_p[:, j]^T / s_j in scaled
+//! coordinates) enters the right-hand side as R^T Y = C (forward substitution), Z + Y.
+//!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
 //! eq. (21) uses B. [`continuous`] inverts the zero-order hold: A = log(A_d) / dt (inverse

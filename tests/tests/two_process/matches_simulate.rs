@@ -219,7 +219,8 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
     // `zonoreach.model = identified`: the controller process is given no equations (the
     // harness builds the policy on `Unknown`); it fits its models to the states it receives.
     // The same bits as in-process, for the three paper scenarios and a noisy, mismatched
-    // pendulum; the identification counts agree too.
+    // pendulum whose controller is told the noise (`identify_noise`); the identification counts
+    // agree too.
     let identified = ["zonoreach.model=identified"];
     for (scenario, brt) in [
         ("double-integrator", "exact"),
@@ -235,6 +236,7 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
         "plant.mismatch.mass=1.1",
         "plant.mismatch.length=1.1",
         "plant.seed=5",
+        "zonoreach.identify_noise=[0.002,0.01]",
     ];
     same_as_simulate_set("pendulum", "zonoreach", 1, "exact", &noisy);
 }
