@@ -1347,10 +1347,18 @@ mod tests {
             e("zonoreach.identify_noise=[0.01,-0.01,0.02]")
                 .starts_with("zonoreach.identify_noise: must be finite standard deviations")
         );
-        assert!(
-            e("zonoreach.identify_noise_weight=-1")
-                .starts_with("zonoreach.identify_noise_weight: must be a finite weight")
-        );
+        for bad in ["-1", "nan", "inf"] {
+            assert!(
+                e(&format!("zonoreach.identify_noise_weight={bad}"))
+                    .starts_with("zonoreach.identify_noise_weight: must be a finite weight"),
+                "{bad}"
+            );
+            assert!(
+                e(&format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"))
+                    .starts_with("zonoreach.identify_noise: must be finite standard deviations"),
+                "{bad}"
+            );
+        }
         assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
         assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
         // The Jacobian model ignores the identification settings; the same window is fine there.

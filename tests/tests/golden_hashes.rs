@@ -22,7 +22,7 @@ use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eight rows (issue
-/// 19, recorded when they were added) pin the identified models, the last two of them told the
+/// 19, recorded when they were added) pin the identified models, the first two of them told the
 /// sensor noise (`identify_noise`); the next five (issue 18) the plant's seeded draws
 /// (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[

@@ -52,14 +52,23 @@
 //! (Phi^T Lambda Phi + R + mu W S) M^T = Phi^T Lambda D + R P^T + mu W S P^T + W S A_p^T
 //! ```
 //!
-//! with R the ridge above and P the prior's M (A_p its A_d): the last term compensates the
-//! bias (in expectation the data's part of the solution is the noise-free one), and the noise
-//! ridge mu W S (`noise_weight`, the setting `identify_noise_weight`, 64 by default) pulls each
-//! state column towards the prior's where the column's RMS variation over the window is not
-//! well above sqrt(mu) sigma_j: there the compensated estimate would be the difference of two
-//! noise terms of equal mean (in a direction with no signal at all the two cancel to
-//! M^T = P^T for any mu). In square-root form the noise ridge is n more Givens rows, and the
-//! compensation C = W S A_p^T (p x n, rows j < n: W sigma_j^2 A_p[:, j]^T / s_j in scaled
+//! with R the ridge above and P the prior's M (A_p its A_d). In expectation (A_p^T = I + the
+//! state block of P^T) this is
+//!
+//! ```text
+//! (G0 + R + (1 + mu) W S) M^T = G0 M^T + R P^T + (1 + mu) W S P^T
+//! ```
+//!
+//! the bias-compensated least-squares estimate (whose Gram matrix would be G0 alone) with a
+//! ridge (1 + mu) W S towards the prior: the noise no longer pulls A_d towards zero, and each
+//! state column follows the data where its RMS variation over the window is well above
+//! sqrt(1 + mu) sigma_j, the prior's column below (where the plain compensated estimate would
+//! be the difference of two noise terms of equal mean and swing wildly). It is unbiased only
+//! where the data's variation dominates, or where the prior is right. `noise_weight` mu is the
+//! setting `identify_noise_weight` (64 by default). The expectations take the regressors'
+//! noise independent of the inputs; in closed loop u_k is computed from the noisy x_k, which
+//! biases B_d a little more. In square-root form the noise ridge is n more Givens rows, and
+//! the compensation C = W S A_p^T (p x n, rows j < n: W sigma_j^2 A_p[:, j]^T / s_j in scaled
 //! coordinates) enters the right-hand side as R^T Y = C (forward substitution), Z + Y.
 //!
 //! # Continuous time
@@ -306,13 +315,13 @@ pub struct Regression {
     pub forgetting: f64,
     /// Ridge weight rho >= 0, a fraction of the data's weight.
     pub prior_weight: f64,
-    /// The measured states' noise: standard deviation sigma_i >= 0 per state component (zeros:
-    /// noise-free data, the plain least squares). With noise the fit is bias-compensated
+    /// The measured states' noise: standard deviation sigma_i per state component (zeros, or
+    /// anything not above 0: noise-free data, the plain least squares). With noise the fit is bias-compensated
     /// (module docs, "Sensor noise").
     pub noise_sd: [f64; 4],
     /// With noise: the noise ridge's weight mu >= 0 (module docs, "Sensor noise"): a state
     /// column follows the data where its RMS variation over the window is well above
-    /// sqrt(mu) sigma_j, the prior below.
+    /// sqrt(1 + mu) sigma_j, the prior below.
     pub noise_weight: f64,
 }
 
@@ -330,8 +339,9 @@ fn givens_row(
             continue;
         }
         let (x, y) = (r[k][k], a[k]);
-        // The rows are scaled (entries of order 1): no overflow to guard against, so the plain
-        // root rather than `hypot` (several times slower).
+        // The data rows are scaled (entries of order 1), the ridge rows' entries are sqrt(W)
+        // times a weight and a noise-to-RMS ratio (far below 1e150): no overflow to guard
+        // against, so the plain root rather than `hypot` (several times slower).
         let h = (x * x + y * y).sqrt();
         let (c, s) = (x / h, y / h);
         r[k][k] = h;
@@ -477,7 +487,9 @@ pub fn fit<V: Vector, const W: usize>(
     if reg.noise_sd[..n].iter().any(|&sd| sd > 0.0) {
         let mut c = [[0.0_f64; 4]; MAX_P];
         for (j, cj) in c.iter_mut().enumerate().take(n) {
-            let var = reg.noise_sd[j] * reg.noise_sd[j];
+            // (Only positive deviations count, as in the noise ridge.)
+            let sd = reg.noise_sd[j];
+            let var = if sd > 0.0 { sd * sd } else { 0.0 };
             for i in 0..n {
                 cj[i] = total * var * prior.ad.get(i, j) / scale[j];
             }
@@ -698,7 +710,8 @@ mod tests {
         // The double integrator under random +-1 inputs, measured with uniform noise (0.002 on
         // the position, 0.01 on the velocity; windows of 64): over 300 windows the plain fit's
         // A_d is attenuated (errors in variables: the velocity's diagonal about 0.91), the
-        // compensated one's mean is the true A_d to the mean's own spread (about 1e-3).
+        // compensated one's mean is within 5e-3 of the true A_d (`-- --nocapture` prints both
+        // means). (A noise ridge that outweighs the data returns the prior's A_d.)
         let di = DoubleIntegrator::default();
         let dt = 0.01;
         let truth = discretize(&di.linearize(DVec2::ZERO, 0.0).unwrap(), dt).unwrap();
@@ -742,6 +755,7 @@ mod tests {
             assert!(max_abs::<DVec2>(held.ad - prior.ad) < 1e-4, "{:?}", held.ad);
         }
         let (plain, comp) = (plain * (1.0 / runs as f64), comp * (1.0 / runs as f64));
+        std::println!("mean A_d over {runs} windows: plain {plain:?}, compensated {comp:?}");
         assert!(plain.y_axis.y < 0.95, "plain {plain:?}");
         assert!(
             max_abs::<DVec2>(comp - truth.ad) < 5e-3,
@@ -752,7 +766,8 @@ mod tests {
     #[test]
     fn the_fit_matches_weighted_normal_equations() {
         // Brute force: the weighted ridge problem solved by its normal equations (well posed
-        // here), against the Givens square-root form, on noisy 3-D data with forgetting.
+        // here), against the Givens square-root form, on noisy 3-D data with forgetting; plain,
+        // and told a sensor noise (the module docs' "Sensor noise" equations).
         let mut rng = Rng::new(11);
         let mut w = TransitionWindow::<DVec3, 32>::new();
         let a = DMat3::from_cols_array(&[0.99, 0.01, 0.0, 0.02, 1.0, -0.01, 0.0, 0.03, 0.98]);
@@ -764,12 +779,19 @@ mod tests {
             w.push(x, u, next).unwrap();
             x = next + rng.vector::<DVec3>(0.05);
         }
-        let reg = Regression {
+        let plain = Regression {
             window: 25,
             forgetting: 0.93,
             prior_weight: 0.05,
             noise_sd: [0.0; 4],
             noise_weight: 0.0,
+        };
+        // Told a sensor noise: the noise ridge and the compensation, in the same equations.
+        let (sd, mu) = ([0.01, 0.02, 0.005], 3.0);
+        let noisy = Regression {
+            noise_sd: [sd[0], sd[1], sd[2], 0.0],
+            noise_weight: mu,
+            ..plain
         };
         let prior = Fit {
             ad: DMat3::IDENTITY * 0.9,
@@ -779,58 +801,66 @@ mod tests {
             excitation: 1.0,
             samples: 0,
         };
-        let f = fit(&w, x, &[], &reg, &prior).unwrap();
-        // Normal equations in the scaled coordinates, by Gaussian elimination.
-        let p = 5;
-        let rows: Vec<([f64; 5], DVec3, f64)> = (0..25)
-            .map(|age| {
-                let t = w.get(age);
-                let z = t.x - x;
-                (
-                    [z.x, z.y, z.z, t.u, 1.0],
-                    t.next - t.x,
-                    0.93_f64.powi(age as i32),
-                )
-            })
-            .collect();
-        let total: f64 = rows.iter().map(|r| r.2).sum();
-        let s: Vec<f64> = (0..p)
-            .map(|j| (rows.iter().map(|r| r.2 * r.0[j] * r.0[j]).sum::<f64>() / total).sqrt())
-            .collect();
-        let pr = prior.recentred(x, &[]);
-        for i in 0..3 {
-            let mut g = vec![vec![0.0; p + 1]; p];
-            for (phi, d, wt) in &rows {
+        for reg in [plain, noisy] {
+            let f = fit(&w, x, &[], &reg, &prior).unwrap();
+            // Normal equations in the scaled coordinates, by Gaussian elimination.
+            let p = 5;
+            let rows: Vec<([f64; 5], DVec3, f64)> = (0..25)
+                .map(|age| {
+                    let t = w.get(age);
+                    let z = t.x - x;
+                    (
+                        [z.x, z.y, z.z, t.u, 1.0],
+                        t.next - t.x,
+                        0.93_f64.powi(age as i32),
+                    )
+                })
+                .collect();
+            let total: f64 = rows.iter().map(|r| r.2).sum();
+            let s: Vec<f64> = (0..p)
+                .map(|j| (rows.iter().map(|r| r.2 * r.0[j] * r.0[j]).sum::<f64>() / total).sqrt())
+                .collect();
+            let pr = prior.recentred(x, &[]);
+            for i in 0..3 {
+                let mut g = vec![vec![0.0; p + 1]; p];
+                for (phi, d, wt) in &rows {
+                    for j in 0..p {
+                        for k in 0..p {
+                            g[j][k] += wt * phi[j] / s[j] * phi[k] / s[k];
+                        }
+                        g[j][p] += wt * phi[j] / s[j] * d[i];
+                    }
+                }
                 for j in 0..p {
-                    for k in 0..p {
-                        g[j][k] += wt * phi[j] / s[j] * phi[k] / s[k];
-                    }
-                    g[j][p] += wt * phi[j] / s[j] * d[i];
-                }
-            }
-            for j in 0..p {
-                g[j][j] += 0.05 * total;
-                g[j][p] += 0.05 * total * s[j] * pr.m(i, j);
-            }
-            for c in 0..p {
-                for r in c + 1..p {
-                    let f = g[r][c] / g[c][c];
-                    for k in c..=p {
-                        g[r][k] -= f * g[c][k];
+                    g[j][j] += 0.05 * total;
+                    g[j][p] += 0.05 * total * s[j] * pr.m(i, j);
+                    if reg.noise_weight > 0.0 && j < 3 {
+                        let var = sd[j] * sd[j];
+                        g[j][j] += mu * total * var / (s[j] * s[j]);
+                        g[j][p] += mu * total * var * pr.m(i, j) / s[j];
+                        g[j][p] += total * var * pr.ad.col(j)[i] / s[j];
                     }
                 }
-            }
-            let mut th = vec![0.0; p];
-            for r in (0..p).rev() {
-                th[r] = (g[r][p] - (r + 1..p).map(|k| g[r][k] * th[k]).sum::<f64>()) / g[r][r];
-            }
-            for j in 0..p {
-                let want = th[j] / s[j];
-                assert!(
-                    (f.m(i, j) - want).abs() < 1e-9,
-                    "M[{i}][{j}] {} vs {want}",
-                    f.m(i, j)
-                );
+                for c in 0..p {
+                    for r in c + 1..p {
+                        let f = g[r][c] / g[c][c];
+                        for k in c..=p {
+                            g[r][k] -= f * g[c][k];
+                        }
+                    }
+                }
+                let mut th = vec![0.0; p];
+                for r in (0..p).rev() {
+                    th[r] = (g[r][p] - (r + 1..p).map(|k| g[r][k] * th[k]).sum::<f64>()) / g[r][r];
+                }
+                for j in 0..p {
+                    let want = th[j] / s[j];
+                    assert!(
+                        (f.m(i, j) - want).abs() < 1e-9,
+                        "M[{i}][{j}] {} vs {want}",
+                        f.m(i, j)
+                    );
+                }
             }
         }
     }

@@ -290,7 +290,7 @@ pub struct ZonoReachSettings {
     pub identify_noise: Entries,
     /// With `identified` and `identify_noise`: the noise ridge's weight mu >= 0 (default 64): a
     /// state column of the fit follows the data where its RMS variation over the window is
-    /// well above sqrt(mu) times its noise's standard deviation, and the prior below
+    /// well above sqrt(1 + mu) times its noise's standard deviation, and the prior below
     /// ([`crate::identify`], "Sensor noise").
     pub identify_noise_weight: f64,
     /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
