@@ -216,7 +216,7 @@ fn a_whole_robust_run_allocates_nothing() {
 fn a_whole_identified_run_allocates_nothing() {
     // Identified models (issue 19), on the model the controller is given (`Unknown`: no f, no
     // Jacobians): every step records a transition, every replan fits the window (Givens, the
-    // excitation's eigenvalues), takes the continuous model's logarithm and plans with it; the
+    // excitation's pivot), takes the continuous model's logarithm and plans with it; the
     // start-up excitation first. Both backends, three scenarios, and the pendulum under sensor
     // noise and mismatch (the fit told the noise: its compensation and noise ridge).
     let identified = |system: &str, extra: &[&str]| {

@@ -316,8 +316,8 @@ pub struct Regression {
     /// Ridge weight rho >= 0, a fraction of the data's weight.
     pub prior_weight: f64,
     /// The measured states' noise: standard deviation sigma_i per state component (zeros, or
-    /// anything not above 0: noise-free data, the plain least squares). With noise the fit is bias-compensated
-    /// (module docs, "Sensor noise").
+    /// anything not above 0: noise-free data, the plain least squares). With noise the fit is
+    /// bias-compensated (module docs, "Sensor noise").
     pub noise_sd: [f64; 4],
     /// With noise: the noise ridge's weight mu >= 0 (module docs, "Sensor noise"): a state
     /// column follows the data where its RMS variation over the window is well above
@@ -481,9 +481,9 @@ pub fn fit<V: Vector, const W: usize>(
             return Err(IdentifyError::RankDeficient);
         }
     }
-    // Sensor noise, part 2 (module docs): the normal equations R^T R theta = R^T Z + C, with C's row
-    // j < n equal to W sigma_j^2 (row j of A_p^T) / s_j in scaled coordinates; R^T Y = C by
-    // forward substitution, then Z + Y in place of Z.
+    // Sensor noise, part 2 (module docs): the normal equations R^T R theta = R^T Z + C, with
+    // C's row j < n equal to W sigma_j^2 (row j of A_p^T) / s_j in scaled coordinates;
+    // R^T Y = C by forward substitution, then Z + Y in place of Z.
     if reg.noise_sd[..n].iter().any(|&sd| sd > 0.0) {
         let mut c = [[0.0_f64; 4]; MAX_P];
         for (j, cj) in c.iter_mut().enumerate().take(n) {
@@ -1081,6 +1081,24 @@ mod closed_loop_tests {
         x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
     }
 
+    /// The identified settings most of these tests share: the exact backend, four start-up
+    /// steps, the paper's k and n_c.
+    fn identified() -> ZonoReachSettings {
+        ZonoReachSettings {
+            brt: BrtBackend::Exact,
+            model: ModelSource::Identified,
+            startup_steps: 4,
+            ..ZonoReachSettings::paper(50, 5)
+        }
+    }
+
+    /// A policy with `settings` on the spring-mass plant's `Unknown` twin (no f, no
+    /// Jacobians): goal 0, radius 0.05, dt 0.01, the exact backend.
+    fn blind(settings: ZonoReachSettings) -> ZonoReach<Unknown<DVec2>, 64, ExactBrt<DVec2, 64>> {
+        let unknown = Unknown::<DVec2>::new("spring-mass", SpringMass.input_box(), &[]);
+        ZonoReach::new(unknown, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap()
+    }
+
     /// Runs `policy` on `plant` from x0 for at most `steps`; the time to reach.
     fn run<D: Dynamics<State = DVec2>>(
         policy: &mut ZonoReach<D, 64, ExactBrt<DVec2, 64>>,
@@ -1150,11 +1168,8 @@ mod closed_loop_tests {
         // excitation, and the first replan at step 0.
         let plant = SpringMass;
         let settings = ZonoReachSettings {
-            brt: BrtBackend::Exact,
-            model: ModelSource::Identified,
             identify_prior: crate::policy::IdentifyPrior::Jacobian,
-            startup_steps: 4,
-            ..ZonoReachSettings::paper(50, 5)
+            ..identified()
         };
         let mut p =
             ZonoReach::new(plant, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap();
@@ -1173,25 +1188,12 @@ mod closed_loop_tests {
         // disturbance does not overpower the input still finds the driven component (here 1,
         // B = 1.5 there: a box of half-width 2 is 1.33 in input units) at the first replan.
         let plant = SpringMass;
-        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
-        let settings = ZonoReachSettings {
-            brt: BrtBackend::Exact,
-            model: ModelSource::Identified,
-            startup_steps: 4,
+        let mut p = blind(ZonoReachSettings {
             robust: true,
             disturbance_lo: crate::policy::Entries::new(&[0.0, -2.0]).unwrap(),
             disturbance_hi: crate::policy::Entries::new(&[0.0, 2.0]).unwrap(),
-            ..ZonoReachSettings::paper(50, 5)
-        };
-        let mut p = ZonoReach::<_, 64, _>::new(
-            blind,
-            settings,
-            0.01,
-            DVec2::ZERO,
-            0.05,
-            ExactBrt::<DVec2, 64>::new(),
-        )
-        .unwrap();
+            ..identified()
+        });
         let mut x = DVec2::new(0.6, 0.0);
         let mut failed = None;
         for k in 0..6 {
@@ -1215,23 +1217,8 @@ mod closed_loop_tests {
         // is possible and the start-up goes on (one extension per step after the first 4);
         // without it the fifth step replans with a trusted fit.
         let plant = SpringMass;
-        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
-        let settings = ZonoReachSettings {
-            brt: BrtBackend::Exact,
-            model: ModelSource::Identified,
-            startup_steps: 4,
-            ..ZonoReachSettings::paper(50, 5)
-        };
         for forget in [true, false] {
-            let mut p = ZonoReach::<_, 64, _>::new(
-                blind,
-                settings,
-                0.01,
-                DVec2::ZERO,
-                0.05,
-                ExactBrt::<DVec2, 64>::new(),
-            )
-            .unwrap();
+            let mut p = blind(identified());
             let mut x = DVec2::new(0.6, 0.0);
             for _ in 0..10 {
                 if forget {
@@ -1259,17 +1246,11 @@ mod closed_loop_tests {
         // unique solution: the previous fit is kept and counted, every command stays finite
         // and in the box (`run` asserts it), and the run still reaches.
         let plant = SpringMass;
-        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
-        let settings = ZonoReachSettings {
-            brt: BrtBackend::Exact,
-            model: ModelSource::Identified,
+        let mut p = blind(ZonoReachSettings {
             identify_prior_weight: 0.0,
             identify_window: 8,
-            startup_steps: 4,
-            ..ZonoReachSettings::paper(50, 5)
-        };
-        let mut p =
-            ZonoReach::new(blind, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap();
+            ..identified()
+        });
         assert!(run(&mut p, &plant, DVec2::new(0.6, 0.0), 0.01).is_some());
         let stats = p.identify_stats();
         assert!(stats.fallbacks > 0, "{stats:?}");
@@ -1280,21 +1261,10 @@ mod closed_loop_tests {
     #[should_panic(expected = "not given")]
     fn the_jacobian_path_on_an_unknown_model_panics() {
         // The guard itself: the Jacobian policy on `Unknown` calls its Jacobians at once.
-        let plant = SpringMass;
-        let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
-        let settings = ZonoReachSettings {
+        let mut p = blind(ZonoReachSettings {
             brt: BrtBackend::Exact,
             ..ZonoReachSettings::paper(50, 5)
-        };
-        let mut p = ZonoReach::<_, 64, _>::new(
-            blind,
-            settings,
-            0.01,
-            DVec2::ZERO,
-            0.05,
-            ExactBrt::<DVec2, 64>::new(),
-        )
-        .unwrap();
+        });
         let _ = p.step(DVec2::new(0.6, 0.0));
     }
 }

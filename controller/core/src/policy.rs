@@ -343,7 +343,14 @@ impl Entries {
     /// The entries as a state vector (missing entries 0).
     #[must_use]
     pub fn vector<V: Vector>(&self) -> V {
-        V::from_fn(|i| if i < self.len { self.values[i] } else { 0.0 })
+        let p = self.padded();
+        V::from_fn(|i| p[i])
+    }
+
+    /// The four entries, the missing ones 0.
+    #[must_use]
+    pub fn padded(&self) -> [f64; 4] {
+        core::array::from_fn(|i| if i < self.len { self.values[i] } else { 0.0 })
     }
 }
 
@@ -412,12 +419,7 @@ impl ZonoReachSettings {
             window: self.identify_window,
             forgetting: self.identify_forgetting,
             prior_weight: self.identify_prior_weight,
-            noise_sd: {
-                let mut sd = [0.0; 4];
-                let given = self.identify_noise.as_slice();
-                sd[..given.len()].copy_from_slice(given);
-                sd
-            },
+            noise_sd: self.identify_noise.padded(),
             noise_weight: self.identify_noise_weight,
         }
     }
