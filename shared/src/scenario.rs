@@ -1061,45 +1061,30 @@ mod tests {
         };
         let di = "double-integrator-chase";
         let du = "dubins-chase";
-        assert_eq!(
-            field(di, &["target_path.velocity=[nan,0]"]).field,
-            "target_path.velocity"
-        );
-        assert_eq!(
-            field(di, &["target_path.velocity=[1]"]).field,
-            "target_path.velocity"
-        );
-        assert_eq!(
-            field(di, &["target_path.velocity=[1e300,0]"]).field,
-            "target_path.velocity"
-        );
-        assert_eq!(
-            field(di, &["target_path.times=[0.0]"]).field,
-            "target_path.times"
-        );
         let e = field(du, &["target_path.times=[0.0,-1.0]"]);
         assert_eq!(e.field, "target_path.times");
         assert!(e.message.contains("strictly increasing"), "{e}");
-        assert_eq!(
-            field(du, &["target_path.times=[0.0,inf]"]).field,
-            "target_path.times"
-        );
-        assert_eq!(
-            field(du, &["target_path.times=[1.0,2.0]"]).field,
-            "target_path.times"
-        );
-        assert_eq!(
-            field(du, &["target_path.times=[0.0,1.0,2.0]"]).field,
-            "target_path.points"
-        );
-        assert_eq!(
-            field(du, &["target_path.points=[[0.5,0,0],[nan,0,0]]"]).field,
-            "target_path.points[1]"
-        );
-        assert_eq!(
-            field(du, &["target_path.points=[[0.5,0,0],[1,0]]"]).field,
-            "target_path.points[1]"
-        );
+        for (scenario, set, want) in [
+            (di, "target_path.velocity=[nan,0]", "target_path.velocity"),
+            (di, "target_path.velocity=[1]", "target_path.velocity"),
+            (di, "target_path.velocity=[1e300,0]", "target_path.velocity"),
+            (di, "target_path.times=[0.0]", "target_path.times"),
+            (du, "target_path.times=[0.0,inf]", "target_path.times"),
+            (du, "target_path.times=[1.0,2.0]", "target_path.times"),
+            (du, "target_path.times=[0.0,1.0,2.0]", "target_path.points"),
+            (
+                du,
+                "target_path.points=[[0.5,0,0],[nan,0,0]]",
+                "target_path.points[1]",
+            ),
+            (
+                du,
+                "target_path.points=[[0.5,0,0],[1,0]]",
+                "target_path.points[1]",
+            ),
+        ] {
+            assert_eq!(field(scenario, &[set]).field, want, "{set}");
+        }
         assert_eq!(field(du, &["target=[0,0,0]"]).field, "target");
         assert_eq!(field(du, &["target_path.kind=bogus"]).field, "");
         assert_eq!(field(di, &["zonoreach.robust=true"]).field, "target_path");
@@ -1308,56 +1293,61 @@ mod tests {
                 .to_string()
         };
         // The Dubins car has n = 3: the regression has 5 unknowns per component.
-        assert!(
-            e("zonoreach.identify_window=4")
-                .starts_with("zonoreach.identify_window: must be at least n + 2")
-        );
-        assert!(e("zonoreach.identify_window=65").starts_with("zonoreach.identify_window"));
+        let forgetting = "zonoreach.identify_forgetting: must be a forgetting factor in (0, 1]";
+        let noise_count = "zonoreach.identify_noise: must be one standard deviation per state";
+        let noise_sd = "zonoreach.identify_noise: must be finite standard deviations";
+        let noise_weight = "zonoreach.identify_noise_weight: must be a finite weight";
+        let mut cases = vec![
+            (
+                "zonoreach.identify_window=4".to_string(),
+                "zonoreach.identify_window: must be at least n + 2",
+            ),
+            (
+                "zonoreach.identify_window=65".into(),
+                "zonoreach.identify_window",
+            ),
+            (
+                "zonoreach.identify_prior_weight=-1".into(),
+                "zonoreach.identify_prior_weight",
+            ),
+            (
+                "zonoreach.identify_prior_weight=inf".into(),
+                "zonoreach.identify_prior_weight",
+            ),
+            (
+                "zonoreach.identify_min_excitation=2".into(),
+                "zonoreach.identify_min_excitation",
+            ),
+            (
+                "zonoreach.startup_steps=4".into(),
+                "zonoreach.startup_steps: must be at least n + 2",
+            ),
+            (
+                "zonoreach.replan=planner".into(),
+                "zonoreach.model: must be \"jacobian\" with replan = \"planner\"",
+            ),
+            ("zonoreach.identify_noise=[0.01,0.01]".into(), noise_count),
+            (
+                "zonoreach.identify_noise=[0.01,-0.01,0.02]".into(),
+                noise_sd,
+            ),
+        ];
         for bad in ["0", "1.5", "nan", "-0.5"] {
-            assert!(
-                e(&format!("zonoreach.identify_forgetting={bad}")).starts_with(
-                    "zonoreach.identify_forgetting: must be a forgetting factor in (0, 1]"
-                ),
-                "{bad}"
-            );
+            cases.push((format!("zonoreach.identify_forgetting={bad}"), forgetting));
         }
-        assert!(
-            e("zonoreach.identify_prior_weight=-1").starts_with("zonoreach.identify_prior_weight")
-        );
-        assert!(
-            e("zonoreach.identify_prior_weight=inf").starts_with("zonoreach.identify_prior_weight")
-        );
-        assert!(
-            e("zonoreach.identify_min_excitation=2")
-                .starts_with("zonoreach.identify_min_excitation")
-        );
-        assert!(
-            e("zonoreach.startup_steps=4")
-                .starts_with("zonoreach.startup_steps: must be at least n + 2")
-        );
-        assert!(
-            e("zonoreach.replan=planner")
-                .starts_with("zonoreach.model: must be \"jacobian\" with replan = \"planner\"")
-        );
-        assert!(
-            e("zonoreach.identify_noise=[0.01,0.01]")
-                .starts_with("zonoreach.identify_noise: must be one standard deviation per state")
-        );
-        assert!(
-            e("zonoreach.identify_noise=[0.01,-0.01,0.02]")
-                .starts_with("zonoreach.identify_noise: must be finite standard deviations")
-        );
         for bad in ["-1", "nan", "inf"] {
-            assert!(
-                e(&format!("zonoreach.identify_noise_weight={bad}"))
-                    .starts_with("zonoreach.identify_noise_weight: must be a finite weight"),
-                "{bad}"
-            );
-            assert!(
-                e(&format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"))
-                    .starts_with("zonoreach.identify_noise: must be finite standard deviations"),
-                "{bad}"
-            );
+            cases.push((
+                format!("zonoreach.identify_noise_weight={bad}"),
+                noise_weight,
+            ));
+            cases.push((
+                format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"),
+                noise_sd,
+            ));
+        }
+        for (set, want) in &cases {
+            let got = e(set);
+            assert!(got.starts_with(want), "{set}: {got}");
         }
         assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
         assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
