@@ -801,26 +801,26 @@ mod tests {
             excitation: 1.0,
             samples: 0,
         };
+        // Normal equations in the scaled coordinates, by Gaussian elimination.
+        let p = 5;
+        let rows: Vec<([f64; 5], DVec3, f64)> = (0..25)
+            .map(|age| {
+                let t = w.get(age);
+                let z = t.x - x;
+                (
+                    [z.x, z.y, z.z, t.u, 1.0],
+                    t.next - t.x,
+                    0.93_f64.powi(age as i32),
+                )
+            })
+            .collect();
+        let total: f64 = rows.iter().map(|r| r.2).sum();
+        let s: Vec<f64> = (0..p)
+            .map(|j| (rows.iter().map(|r| r.2 * r.0[j] * r.0[j]).sum::<f64>() / total).sqrt())
+            .collect();
+        let pr = prior.recentred(x, &[]);
         for reg in [plain, noisy] {
             let f = fit(&w, x, &[], &reg, &prior).unwrap();
-            // Normal equations in the scaled coordinates, by Gaussian elimination.
-            let p = 5;
-            let rows: Vec<([f64; 5], DVec3, f64)> = (0..25)
-                .map(|age| {
-                    let t = w.get(age);
-                    let z = t.x - x;
-                    (
-                        [z.x, z.y, z.z, t.u, 1.0],
-                        t.next - t.x,
-                        0.93_f64.powi(age as i32),
-                    )
-                })
-                .collect();
-            let total: f64 = rows.iter().map(|r| r.2).sum();
-            let s: Vec<f64> = (0..p)
-                .map(|j| (rows.iter().map(|r| r.2 * r.0[j] * r.0[j]).sum::<f64>() / total).sqrt())
-                .collect();
-            let pr = prior.recentred(x, &[]);
             for i in 0..3 {
                 let mut g = vec![vec![0.0; p + 1]; p];
                 for (phi, d, wt) in &rows {
