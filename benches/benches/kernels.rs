@@ -11,7 +11,9 @@ use zonoreach_core::discretize::DiscreteModel;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
 use zonoreach_core::hj::SolverSettings;
-use zonoreach_core::identify::{Fit, MAX_WINDOW, Regression, TransitionWindow, continuous, fit};
+use zonoreach_core::identify::{
+    Fit, MAX_WINDOW, Regression, TransitionWindow, continuous, fit, refine_output_error,
+};
 use zonoreach_core::policy::ZonoReachSettings;
 use zonoreach_core::zonotope::{ReductionMethod, Zonotope};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
@@ -223,7 +225,8 @@ fn bench_identify(c: &mut Criterion) {
     // (window 32, lambda 1, ridge 1e-3 towards the previous fit): the fit alone (Givens
     // square-root form, the excitation's pivot, back substitution), and with the
     // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves),
-    // and with the sensor noise's compensation (`identify_noise`).
+    // with the sensor noise's compensation (`identify_noise`), and with the output-error
+    // refinement on top of that (`identify_output_error`).
     let mut g = c.benchmark_group("identify");
     let reg = ZonoReachSettings::paper(50, 5).regression();
     fn pair<D: Dynamics>(
@@ -247,6 +250,18 @@ fn bench_identify(c: &mut Criterion) {
         };
         g.bench_function(format!("{name}/fit+noise"), |b| {
             b.iter(|| fit(black_box(&w), black_box(x), angles, &noisy, &prior).expect("fits"))
+        });
+        // With the output-error refinement (`identify_output_error = 3`): three Gauss-Newton
+        // steps on the window's simulated run, each folding (N + 1) n rows of n p + n entries.
+        let refined = Regression {
+            output_error_iterations: 3,
+            ..noisy
+        };
+        g.bench_function(format!("{name}/fit+noise+output-error"), |b| {
+            b.iter(|| {
+                let f = fit(black_box(&w), black_box(x), angles, &refined, &prior).expect("fits");
+                refine_output_error(black_box(&w), x, angles, &refined, &f).expect("refines")
+            })
         });
         g.bench_function(format!("{name}/fit+continuous"), |b| {
             b.iter(|| {

@@ -1297,7 +1297,12 @@ mod tests {
         let noise_count = "zonoreach.identify_noise: must be one standard deviation per state";
         let noise_sd = "zonoreach.identify_noise: must be finite standard deviations";
         let noise_weight = "zonoreach.identify_noise_weight: must be a finite weight";
+        let oe_ridge = "zonoreach.identify_output_error_ridge: must be a finite weight";
         let mut cases = vec![
+            (
+                "zonoreach.identify_output_error=21".to_string(),
+                "zonoreach.identify_output_error: must be 0 (no output-error refinement) to 20",
+            ),
             (
                 "zonoreach.identify_window=4".to_string(),
                 "zonoreach.identify_window: must be at least n + 2",
@@ -1343,6 +1348,10 @@ mod tests {
             cases.push((
                 format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"),
                 noise_sd,
+            ));
+            cases.push((
+                format!("zonoreach.identify_output_error_ridge={bad}"),
+                oe_ridge,
             ));
         }
         for (set, want) in &cases {

@@ -217,8 +217,9 @@ fn a_whole_identified_run_allocates_nothing() {
     // Identified models (issue 19), on the model the controller is given (`Unknown`: no f, no
     // Jacobians): every step records a transition, every replan fits the window (Givens, the
     // excitation's pivot), takes the continuous model's logarithm and plans with it; the
-    // start-up excitation first. Both backends, three scenarios, and the pendulum under sensor
-    // noise and mismatch (the fit told the noise: its compensation and noise ridge).
+    // start-up excitation first. Both backends, three scenarios, the pendulum under sensor
+    // noise and mismatch (the fit told the noise: its compensation and noise ridge), and the
+    // noisy Dubins car with the output-error refinement.
     let identified = |system: &str, extra: &[&str]| {
         let mut o = vec!["zonoreach.model=identified".to_string()];
         o.extend(extra.iter().map(|s| s.to_string()));
@@ -271,6 +272,34 @@ fn a_whole_identified_run_allocates_nothing() {
         assert_eq!(
             n, 0,
             "identified pendulum ({brt:?}): {n} allocations in {steps} steps"
+        );
+        // The Dubins car under its sensor noise with the output-error refinement (Gauss-Newton
+        // on the window's simulated run, its Givens rows).
+        let c = identified(
+            "dubins",
+            &[
+                &b,
+                "plant.noise.kind=uniform",
+                "plant.noise.level=[0.01,0.01,0.02]",
+                "plant.seed=1",
+                "zonoreach.identify_noise=[0.0058,0.0058,0.0115]",
+                "zonoreach.identify_output_error=3",
+            ],
+        );
+        let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
+        let (n, steps, _) = match brt {
+            BrtBackend::Grid => run_on(
+                blind,
+                DubinsCar::default(),
+                &c,
+                grid_brt_in::<_, f32>(21).unwrap(),
+            ),
+            BrtBackend::Exact => run_on(blind, DubinsCar::default(), &c, ExactBrt::<_, 128>::new()),
+        };
+        assert!(steps > 100, "{steps}");
+        assert_eq!(
+            n, 0,
+            "identified Dubins, output error ({brt:?}): {n} allocations in {steps} steps"
         );
         let c = identified("dubins", &[&b]);
         let blind = zonoreach_core::Unknown::like(&DubinsCar::default());

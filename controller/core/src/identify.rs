@@ -71,6 +71,35 @@
 //! the compensation C = W S A_p^T (p x n, rows j < n: W sigma_j^2 A_p[:, j]^T / s_j in scaled
 //! coordinates) enters the right-hand side as R^T Y = C (forward substitution), Z + Y.
 //!
+//! # Output error
+//! The one-step rows above compare each increment with the model's prediction from the
+//! *measured* state, so with sensor noise every row carries two noise samples against one
+//! step's motion: couplings of the order of dt a step (the pendulum's angle from its velocity,
+//! the Dubins car's position from its heading) stay buried in the noise over any window. The
+//! model's prediction over the whole run is more sensitive: a heading error of delta moves the
+//! simulated position by about k dt V delta after k steps, against the same sensor noise. With
+//! `output_error_iterations` > 0 the equation-error fit is refined ([`refine_output_error`]) on
+//! the newest chained run of L transitions (each starting where the previous ended; y_0 .. y_L
+//! the measured states, u_k the inputs) by Gauss-Newton on
+//!
+//! ```text
+//! min over M, delta   sum_k lambda^(L - k) sum_i (y_k,i - xh_k,i)^2 / sigma_i^2
+//!                   + r L sum_ij s_j^2 M_ij^2 / sigma_i^2
+//! xh_0 = y_0 + delta,   xh_{k+1} = xh_k + M [xh_k - x0; u_k; 1]
+//! ```
+//!
+//! (the output error of the model's own simulation from a fitted first state; sigma_i = 1 for
+//! a component without a noise level; s_j the RMS of regressor column j over the run; the
+//! ridge r, `output_error_ridge`, pulls towards M = 0, "no motion", the same weight in every
+//! direction relative to the data's scale). The sensitivities S_k = d xh_k / d(M, delta)
+//! follow S_{k+1} = S_k + M_z S_k + d(M phi_k)/dM (M_z the state columns), and each step
+//! solves the least-squares problem [J; ridge rows] d = [r; -ridge rows theta] in square-root
+//! form (Givens rotations, as the equation-error fit). Cost O(L n (n + n p) n p) a step: several
+//! times the equation-error fit's (README, "Cost and allocation"). No noise model is needed for
+//! its consistency: the simulated trajectory carries no measurement noise, so the noisy
+//! regressors' bias (errors in variables) does not arise. Fewer than p + 2 chained transitions
+//! (the first fits after the start-up): the equation-error fit is used as it is.
+//!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
 //! eq. (21) uses B. [`continuous`] inverts the zero-order hold: A = log(A_d) / dt (inverse
@@ -90,6 +119,9 @@ pub const MAX_WINDOW: usize = 64;
 
 /// The largest regressor size p = n + 2 (states of dimension up to 4).
 const MAX_P: usize = 6;
+
+/// The output-error refinement's largest parameter count n p + n (n = 4, p = 6).
+const MAX_OE: usize = 4 * MAX_P + 4;
 
 /// Why no model could be identified.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -323,6 +355,11 @@ pub struct Regression {
     /// column follows the data where its RMS variation over the window is well above
     /// sqrt(1 + mu) sigma_j, the prior below.
     pub noise_weight: f64,
+    /// Gauss-Newton steps of the output-error refinement ([`refine_output_error`], module docs
+    /// "Output error"); 0: none, the equation-error fit alone.
+    pub output_error_iterations: usize,
+    /// The output-error refinement's ridge weight r >= 0 towards "no motion" (M = 0).
+    pub output_error_ridge: f64,
 }
 
 /// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations.
@@ -356,6 +393,36 @@ fn givens_row(
             z[k][j] = c * zj + s * bj;
             b[j] = c * bj - s * zj;
         }
+    }
+}
+
+/// Folds the row (`a`, `b`) into the triangular system (`r`, `q`) of the output-error step by
+/// Givens rotations (one right-hand side; the rows' entries are scaled by 1 / sigma: no overflow
+/// to guard against, as in [`givens_row`]).
+fn givens_fold(
+    r: &mut [[f64; MAX_OE]; MAX_OE],
+    q: &mut [f64; MAX_OE],
+    np: usize,
+    a: &mut [f64; MAX_OE],
+    mut b: f64,
+) {
+    for k in 0..np {
+        if a[k] == 0.0 {
+            continue;
+        }
+        let (x, y) = (r[k][k], a[k]);
+        let h = (x * x + y * y).sqrt();
+        let (c, s) = (x / h, y / h);
+        r[k][k] = h;
+        a[k] = 0.0;
+        for j in k + 1..np {
+            let (rj, aj) = (r[k][j], a[j]);
+            r[k][j] = c * rj + s * aj;
+            a[j] = c * aj - s * rj;
+        }
+        let qk = q[k];
+        q[k] = c * qk + s * b;
+        b = c * b - s * qk;
     }
 }
 
@@ -532,6 +599,197 @@ pub fn fit<V: Vector, const W: usize>(
     Ok(out)
 }
 
+/// Refines `init` (the equation-error [`fit`] at `x0`) by `reg.output_error_iterations`
+/// Gauss-Newton steps on the output error of the newest chained run of transitions in the
+/// newest `reg.window` of `data` (module docs, "Output error"). The result keeps `init`'s
+/// excitation. Never allocates.
+///
+/// # Errors
+/// [`IdentifyError::NotEnoughData`] below p + 2 chained transitions (keep `init` then),
+/// [`IdentifyError::NonFinite`], [`IdentifyError::RankDeficient`] (the Gauss-Newton system
+/// not positive definite: only without a ridge).
+pub fn refine_output_error<V: Vector, const W: usize>(
+    data: &TransitionWindow<V, W>,
+    x0: V,
+    angles: &[usize],
+    reg: &Regression,
+    init: &Fit<V>,
+) -> Result<Fit<V>, IdentifyError> {
+    refine(data, x0, angles, reg, init).map(|(fit, _)| fit)
+}
+
+/// [`refine_output_error`] and the fitted first state's offset delta (xh_0 = y_0 + delta).
+fn refine<V: Vector, const W: usize>(
+    data: &TransitionWindow<V, W>,
+    x0: V,
+    angles: &[usize],
+    reg: &Regression,
+    init: &Fit<V>,
+) -> Result<(Fit<V>, V), IdentifyError> {
+    let n = V::DIM;
+    let p = n + 2;
+    let np = n * p + n;
+    let count = data.len().min(reg.window);
+    // The newest chained run: transition `age` ends where the newer one (age - 1) starts.
+    let mut len = count.min(1);
+    while len < count && data.get(len).next == data.get(len - 1).x {
+        len += 1;
+    }
+    if len < p + 2 {
+        return Err(IdentifyError::NotEnoughData {
+            have: len,
+            need: p + 2,
+        });
+    }
+    if !x0.is_finite() {
+        return Err(IdentifyError::NonFinite);
+    }
+    // Measured state k (0 the run's oldest, len the newest) and input k.
+    let y = |k: usize| {
+        if k < len {
+            data.get(len - 1 - k).x
+        } else {
+            data.get(0).next
+        }
+    };
+    let input = |k: usize| data.get(len - 1 - k).u;
+    // The regressor [x - x0; u; 1] in M's column order.
+    let regressor = |x: V, u: f64| {
+        let z = diff(x, x0, angles);
+        let mut phi = [0.0_f64; MAX_P];
+        for j in 0..n {
+            phi[j] = z[j];
+        }
+        phi[n] = u;
+        phi[n + 1] = 1.0;
+        phi
+    };
+    let inv_var = |i: usize| {
+        let sd = reg.noise_sd[i];
+        if sd > 0.0 { 1.0 / (sd * sd) } else { 1.0 }
+    };
+    // The ridge's column scales: the RMS of each regressor column over the measured run.
+    let mut scale = [0.0_f64; MAX_P];
+    for k in 0..len {
+        let phi = regressor(y(k), input(k));
+        for j in 0..p {
+            scale[j] += phi[j] * phi[j];
+        }
+    }
+    for s in &mut scale[..p] {
+        // (A column that is 0 throughout, e.g. no input: unit scale.)
+        let rms = (*s / len as f64).sqrt();
+        *s = if rms.is_finite() && rms > 0.0 {
+            rms
+        } else {
+            1.0
+        };
+    }
+    // theta = (M row by row, delta).
+    let init = init.recentred(x0, angles);
+    let mut theta = [0.0_f64; MAX_OE];
+    for i in 0..n {
+        for j in 0..p {
+            theta[i * p + j] = init.m(i, j);
+        }
+    }
+    for _ in 0..reg.output_error_iterations {
+        // The Gauss-Newton step's least-squares problem [J; ridge] d = [r; -ridge theta], its
+        // rows folded into a triangular R d = q by Givens rotations (the square-root form, as
+        // in `fit`: the normal equations would square the condition number, and the position
+        // and velocity columns of a short run are nearly collinear).
+        let mut rt = [[0.0_f64; MAX_OE]; MAX_OE];
+        let mut q = [0.0_f64; MAX_OE];
+        let mut xh = y(0);
+        for i in 0..n {
+            xh[i] += theta[n * p + i];
+        }
+        let mut sens = [[0.0_f64; MAX_OE]; 4];
+        for i in 0..n {
+            sens[i][n * p + i] = 1.0;
+        }
+        let mut weight = reg.forgetting.powi(len as i32);
+        for k in 0..=len {
+            let r = diff(y(k), xh, angles);
+            for i in 0..n {
+                let sw = (weight * inv_var(i)).sqrt();
+                let mut row = [0.0_f64; MAX_OE];
+                for a in 0..np {
+                    row[a] = sw * sens[i][a];
+                }
+                givens_fold(&mut rt, &mut q, np, &mut row, sw * r[i]);
+            }
+            if k == len {
+                break;
+            }
+            weight /= reg.forgetting;
+            // xh_{k+1} = xh_k + M phi_k; S_{k+1} = S_k + M_z S_k + d(M phi_k)/dM.
+            let phi = regressor(xh, input(k));
+            let mut next_sens = sens;
+            for i in 0..n {
+                let mut step = 0.0;
+                for j in 0..p {
+                    step += theta[i * p + j] * phi[j];
+                }
+                for a in 0..np {
+                    let mut s = 0.0;
+                    for l in 0..n {
+                        s += theta[i * p + l] * sens[l][a];
+                    }
+                    next_sens[i][a] += s;
+                }
+                for j in 0..p {
+                    next_sens[i][i * p + j] += phi[j];
+                }
+                xh[i] += step;
+            }
+            sens = next_sens;
+        }
+        // The ridge towards M = 0: rows sqrt(c) e_a against -sqrt(c) theta_a.
+        for i in 0..n {
+            for j in 0..p {
+                let a = i * p + j;
+                let c = (reg.output_error_ridge * len as f64 * inv_var(i)).sqrt() * scale[j];
+                if c > 0.0 {
+                    let mut row = [0.0_f64; MAX_OE];
+                    row[a] = c;
+                    givens_fold(&mut rt, &mut q, np, &mut row, -c * theta[a]);
+                }
+            }
+        }
+        let rmax = (0..np).fold(0.0_f64, |m, a| m.max(rt[a][a].abs()));
+        for a in 0..np {
+            // (A NaN pivot is rank deficient too.)
+            if rt[a][a].abs().partial_cmp(&(rmax * 1e-14)) != Some(core::cmp::Ordering::Greater) {
+                return Err(IdentifyError::RankDeficient);
+            }
+        }
+        for a in (0..np).rev() {
+            let mut v = q[a];
+            for b in a + 1..np {
+                v -= rt[a][b] * q[b];
+            }
+            q[a] = v / rt[a][a];
+        }
+        for a in 0..np {
+            theta[a] += q[a];
+        }
+        if !theta[..np].iter().all(|v| v.is_finite()) {
+            return Err(IdentifyError::NonFinite);
+        }
+    }
+    let m = |i: usize, j: usize| theta[i * p + j];
+    let fit = Fit {
+        ad: <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 }),
+        bd: V::from_fn(|i| m(i, n)),
+        g: V::from_fn(|i| m(i, n + 1)),
+        x_ref: x0,
+        excitation: init.excitation,
+        samples: len,
+    };
+    Ok((fit, V::from_fn(|i| theta[n * p + i])))
+}
+
 /// The solution of m x = b by Gaussian elimination with partial pivoting (`None` if singular).
 fn solve<V: Vector>(m: V::Matrix, b: V) -> Option<V> {
     let n = V::DIM;
@@ -669,6 +927,8 @@ mod tests {
         prior_weight: 0.0,
         noise_sd: [0.0; 4],
         noise_weight: 0.0,
+        output_error_iterations: 0,
+        output_error_ridge: 0.0,
     };
 
     /// RK4 step of the true dynamics (an independent plant for the tests).
@@ -703,6 +963,193 @@ mod tests {
         assert!((m.ed - truth.ed).abs().max_element() < 1e-13);
         assert!(f.excitation > 1e-3, "{}", f.excitation);
         assert_eq!(f.samples, 12);
+    }
+
+    /// `n` transitions of the exact ZOH double integrator (dt 0.01) from (0.5, 0.25) under
+    /// random inputs in [-1, 1), measured with uniform noise of half-widths `half`.
+    fn noisy_double_integrator(
+        rng: &mut Rng,
+        n: usize,
+        half: [f64; 2],
+    ) -> (TransitionWindow<DVec2, 64>, DVec2, DiscreteModel<DVec2>) {
+        let truth = discretize(
+            &DoubleIntegrator::default()
+                .linearize(DVec2::ZERO, 0.0)
+                .unwrap(),
+            0.01,
+        )
+        .unwrap();
+        let mut w = TransitionWindow::<DVec2, 64>::new();
+        let mut x = DVec2::new(0.5, 0.25);
+        let noisy = |x: DVec2, rng: &mut Rng| {
+            x + DVec2::new(rng.uniform() * half[0], rng.uniform() * half[1])
+        };
+        let mut y = noisy(x, rng);
+        for _ in 0..n {
+            let u = rng.uniform();
+            x = truth.step(x, u);
+            let next = noisy(x, rng);
+            w.push(y, u, next).unwrap();
+            y = next;
+        }
+        (w, y, truth)
+    }
+
+    #[test]
+    fn the_output_error_fit_converges_to_a_linear_plant() {
+        // Noise-free, no ridge: Gauss-Newton from a model far off (A_d's coupling twice the
+        // truth and a diagonal entry of 1.05, B_d 30 % low, an offset) reaches the exact ZOH
+        // model to rounding; from the exact model it stays there. A wrong sensitivity
+        // recursion would stop short of it. (From "no motion", M = 0, the simulated run does
+        // not move and the state columns cannot be told from the constant's: rank deficient
+        // without a ridge. The policy starts from the equation-error fit.)
+        let (w, x, truth) = noisy_double_integrator(&mut Rng::new(7), 24, [0.0, 0.0]);
+        let reg = Regression {
+            output_error_iterations: 12,
+            ..EXACT
+        };
+        let far = Fit {
+            ad: DMat2::from_cols_array(&[1.05, 0.0, 0.02, 1.0]),
+            bd: truth.bd * 0.7,
+            g: DVec2::new(0.01, -0.02),
+            ..Fit::from_discrete(&truth, x)
+        };
+        assert_eq!(
+            refine_output_error(&w, x, &[], &reg, &Fit::persistence(x)),
+            Err(IdentifyError::RankDeficient)
+        );
+        for init in [far, Fit::from_discrete(&truth, x)] {
+            let f = refine_output_error(&w, x, &[], &reg, &init).unwrap();
+            let m = f.discrete(0.01);
+            assert!(max_abs::<DVec2>(m.ad - truth.ad) < 1e-9, "{:?}", m.ad);
+            assert!((m.bd - truth.bd).abs().max_element() < 1e-9, "{:?}", m.bd);
+            assert!((m.ed - truth.ed).abs().max_element() < 1e-9, "{:?}", m.ed);
+            assert_eq!(f.samples, 24);
+        }
+        // An overwhelming ridge returns "no motion" (M = 0).
+        let held = Regression {
+            output_error_ridge: 1e12,
+            ..reg
+        };
+        let f = refine_output_error(&w, x, &[], &held, &Fit::from_discrete(&truth, x)).unwrap();
+        assert!(
+            max_abs::<DVec2>(f.ad - DMat2::IDENTITY) < 1e-6,
+            "{:?}",
+            f.ad
+        );
+        assert!(f.bd.abs().max_element() < 1e-6 && f.g.abs().max_element() < 1e-6);
+    }
+
+    #[test]
+    fn the_output_error_fit_is_a_least_squares_minimum() {
+        // Brute force: the output error (module docs, "Output error"), simulated here
+        // independently from the fit's M and first-state offset, on noisy double-integrator data
+        // (32 transitions, with the default ridge, then none): moving any one parameter either
+        // way by a small step does not lower it (to 1e-10 of it), and it is below the
+        // equation-error fit's. Gauss-Newton converges linearly on noisy data (the residuals
+        // are not small): 60 steps here, where the policy's 3 are a refinement of the
+        // equation-error fit. (A sensitivity recursion without the M_z S_k term stops where
+        // one step lowers the cost by 3e-5 of it: checked by mutation in development.)
+        let half = [0.002, 0.01];
+        let sd = [half[0] / 3f64.sqrt(), half[1] / 3f64.sqrt()];
+        let (w, x0, _) = noisy_double_integrator(&mut Rng::new(21), 32, half);
+        for ridge in [3.0, 0.0] {
+            let reg = Regression {
+                window: 32,
+                noise_sd: [sd[0], sd[1], 0.0, 0.0],
+                output_error_iterations: 60,
+                output_error_ridge: ridge,
+                ..EXACT
+            };
+            // theta: M = [A_d - I | B_d | g] row by row, then delta.
+            let cost = |t: &[f64; 10]| {
+                let y = |k: usize| {
+                    if k < 32 {
+                        w.get(31 - k).x
+                    } else {
+                        w.get(0).next
+                    }
+                };
+                let mut xh = y(0) + DVec2::new(t[8], t[9]);
+                let mut c = 0.0;
+                let (mut s2, mut count) = ([0.0_f64; 4], 0.0);
+                for k in 0..=32 {
+                    let r = y(k) - xh;
+                    c += (r.x / sd[0]).powi(2) + (r.y / sd[1]).powi(2);
+                    if k == 32 {
+                        break;
+                    }
+                    let (z, u) = (y(k) - x0, w.get(31 - k).u);
+                    for (j, v) in [z.x, z.y, u, 1.0].iter().enumerate() {
+                        s2[j] += v * v;
+                    }
+                    count += 1.0;
+                    let zh = xh - x0;
+                    let phi = [zh.x, zh.y, u, 1.0];
+                    let step = |row: usize| (0..4).map(|j| t[row * 4 + j] * phi[j]).sum::<f64>();
+                    xh += DVec2::new(step(0), step(1));
+                }
+                for i in 0..2 {
+                    for j in 0..4 {
+                        let scale2 = s2[j] / count;
+                        c += ridge * 32.0 * scale2 / (sd[i] * sd[i]) * t[i * 4 + j].powi(2);
+                    }
+                }
+                c
+            };
+            let theta = |f: &Fit<DVec2>, delta: DVec2| {
+                let mut t = [0.0; 10];
+                for i in 0..2 {
+                    for j in 0..4 {
+                        t[i * 4 + j] = f.m(i, j);
+                    }
+                }
+                t[8] = delta.x;
+                t[9] = delta.y;
+                t
+            };
+            let ee = fit(&w, x0, &[], &reg, &Fit::persistence(x0)).unwrap();
+            let (oe, delta) = refine(&w, x0, &[], &reg, &ee).unwrap();
+            let best = theta(&oe, delta);
+            let c0 = cost(&best);
+            assert!(c0 < cost(&theta(&ee, DVec2::ZERO)), "ridge {ridge}");
+            for a in 0..10 {
+                for sign in [-1.0, 1.0] {
+                    let mut t = best;
+                    t[a] += sign * 1e-4 * best[a].abs().max(1e-3);
+                    let c = cost(&t);
+                    assert!(
+                        c >= c0 * (1.0 - 1e-10),
+                        "ridge {ridge}, parameter {a}: {c} < {c0}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_output_error_fit_needs_a_chained_run() {
+        // Below p + 2 = 6 chained transitions it refuses (the policy then keeps the
+        // equation-error fit); a break in the chain (a state the controller forgot) starts the
+        // run after it.
+        let reg = Regression {
+            output_error_iterations: 3,
+            output_error_ridge: 3.0,
+            ..EXACT
+        };
+        let (mut w, x, _) = noisy_double_integrator(&mut Rng::new(3), 5, [0.0, 0.0]);
+        let f = fit(&w, x, &[], &EXACT, &Fit::persistence(x)).unwrap();
+        assert_eq!(
+            refine_output_error(&w, x, &[], &reg, &f),
+            Err(IdentifyError::NotEnoughData { have: 5, need: 6 })
+        );
+        // A transition that does not start where the last one ended: a run of 1.
+        w.push(x + DVec2::X, 0.5, x + DVec2::Y).unwrap();
+        assert_eq!(
+            refine_output_error(&w, x, &[], &reg, &f),
+            Err(IdentifyError::NotEnoughData { have: 1, need: 6 })
+        );
+        assert!(refine_output_error(&w, DVec2::NAN, &[], &reg, &f).is_err());
     }
 
     #[test]
@@ -785,6 +1232,8 @@ mod tests {
             prior_weight: 0.05,
             noise_sd: [0.0; 4],
             noise_weight: 0.0,
+            output_error_iterations: 0,
+            output_error_ridge: 0.0,
         };
         // Told a sensor noise: the noise ridge and the compensation, in the same equations.
         let (sd, mu) = ([0.01, 0.02, 0.005], 3.0);

@@ -46,7 +46,7 @@ use crate::frt::{ForwardTube, FrtError, IntermediateTarget};
 use crate::hj::{
     HjError, Precision, SolverSettings, TimeIntegrator, TubeMembership, UpwindScheme, bang_bang,
 };
-use crate::identify::{Fit, MAX_WINDOW, Regression, TransitionWindow};
+use crate::identify::{Fit, IdentifyError, MAX_WINDOW, Regression, TransitionWindow};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
 use crate::target::TargetPath;
@@ -293,6 +293,14 @@ pub struct ZonoReachSettings {
     /// well above sqrt(1 + mu) times its noise's standard deviation, and the prior below
     /// ([`crate::identify`], "Sensor noise").
     pub identify_noise_weight: f64,
+    /// With `identified`: Gauss-Newton steps of the output-error refinement of each fit, 0..=20
+    /// (0, the default: none). It fits the model's own simulation of the window to the measured
+    /// states, which reads couplings of the order of dt a step through the sensor noise
+    /// ([`crate::identify`], "Output error").
+    pub identify_output_error: usize,
+    /// With `identified` and `identify_output_error`: the refinement's ridge weight r >= 0
+    /// towards "no motion" (default 3).
+    pub identify_output_error_ridge: f64,
     /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
     /// fit (with `identify_prior = "jacobian"` the prior's model plans until a fit is trusted,
     /// and there is no start-up): the excitation sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
@@ -408,6 +416,8 @@ impl ZonoReachSettings {
             identify_min_excitation: 1e-3,
             identify_noise: Entries::EMPTY,
             identify_noise_weight: 64.0,
+            identify_output_error: 0,
+            identify_output_error_ridge: 3.0,
             startup_steps: 6,
         }
     }
@@ -421,6 +431,8 @@ impl ZonoReachSettings {
             prior_weight: self.identify_prior_weight,
             noise_sd: self.identify_noise.padded(),
             noise_weight: self.identify_noise_weight,
+            output_error_iterations: self.identify_output_error,
+            output_error_ridge: self.identify_output_error_ridge,
         }
     }
 
@@ -588,6 +600,15 @@ impl ZonoReachSettings {
             }
             if !(0.0..=MAX_LENGTH).contains(&self.identify_noise_weight) {
                 return bad("identify_noise_weight", "a finite weight in [0, 1e6]");
+            }
+            if self.identify_output_error > 20 {
+                return bad(
+                    "identify_output_error",
+                    "0 (no output-error refinement) to 20 Gauss-Newton steps",
+                );
+            }
+            if !(0.0..=MAX_LENGTH).contains(&self.identify_output_error_ridge) {
+                return bad("identify_output_error_ridge", "a finite weight in [0, 1e6]");
             }
             if !(need..=100_000).contains(&self.startup_steps) {
                 return bad(
@@ -1646,7 +1667,17 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             }
             IdentifyPrior::None => id.fit.unwrap_or_else(|| Fit::persistence(x)),
         };
-        let fresh = crate::identify::fit(&id.observed, x, angles, &s.regression(), &prior);
+        let reg = s.regression();
+        let fresh = match crate::identify::fit(&id.observed, x, angles, &reg, &prior) {
+            Ok(f) if reg.output_error_iterations > 0 => {
+                match crate::identify::refine_output_error(&id.observed, x, angles, &reg, &f) {
+                    // Too short a chained run (the first fits): the equation-error fit.
+                    Err(IdentifyError::NotEnoughData { .. }) => Ok(f),
+                    refined => refined,
+                }
+            }
+            other => other,
+        };
         if let Ok(f) = &fresh {
             let st = &mut id.stats;
             st.excitation_min = st.excitation_min.min(f.excitation);

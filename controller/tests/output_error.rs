@@ -1,0 +1,60 @@
+//! Issue 19: the output-error refinement of the identified fits (`identify_output_error`) in
+//! closed loop, on the Dubins car under the uncertainty issue's sensor noise and speed mismatch,
+//! with no model (the controller is told only the noise's standard deviations).
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use zonoreach_controller::closed_loop::Status;
+use zonoreach_controller::experiment::simulate;
+use zonoreach_shared::scenario::ScenarioConfig;
+
+/// Seeds 0-9 on the exact backend: the runs that reach, and the median over runs of each run's
+/// p50 relative error of A_d against the model's exact ZOH at the same state and input.
+fn noisy_dubins(output_error: usize) -> (usize, f64) {
+    let mut reached = 0;
+    let mut errors = Vec::new();
+    for seed in 0..10 {
+        let set: Vec<String> = [
+            "zonoreach.model=identified",
+            "zonoreach.brt=exact",
+            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=1.1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([
+            format!("plant.seed={seed}"),
+            format!("zonoreach.identify_output_error={output_error}"),
+        ])
+        .collect();
+        let e = simulate(&ScenarioConfig::load("dubins", None, &set).unwrap()).unwrap();
+        reached += usize::from(e.outcome.status == Status::Reached);
+        let accuracy = e.identify.unwrap().accuracy.unwrap();
+        errors.push(accuracy.a_d.p50);
+    }
+    errors.sort_by(f64::total_cmp);
+    (reached, (errors[4] + errors[5]) / 2.0)
+}
+
+#[test]
+fn the_output_error_refinement_makes_the_noisy_dubins_cars_fits_more_accurate() {
+    // Measured: 2 of 10 reach with the equation-error fit alone (A_d's error 4.1 %), 7 with
+    // three Gauss-Newton steps (1.6 %); README, "The output-error refinement".
+    let (ee_reached, ee) = noisy_dubins(0);
+    let (oe_reached, oe) = noisy_dubins(3);
+    eprintln!(
+        "noisy Dubins, exact, no model: equation error {ee_reached}/10 reach, A_d error {ee:.3}; \
+         output error {oe_reached}/10, {oe:.3}"
+    );
+    assert!(
+        oe < 0.6 * ee,
+        "A_d error: output error {oe}, equation error {ee}"
+    );
+    assert!(
+        oe_reached >= ee_reached + 3,
+        "reached: output error {oe_reached}, equation error {ee_reached}"
+    );
+}
