@@ -74,13 +74,12 @@
 //! # Output error
 //! The one-step rows above compare each increment with the model's prediction from the
 //! *measured* state, so with sensor noise every row carries two noise samples against one
-//! step's motion: couplings of the order of dt a step (the pendulum's angle from its velocity,
-//! the Dubins car's position from its heading) stay buried in the noise over any window. The
-//! model's prediction over the whole run is more sensitive: a heading error of delta moves the
-//! simulated position by about k dt V delta after k steps, against the same sensor noise. With
-//! `output_error_iterations` > 0 the equation-error fit is refined ([`refine_output_error`]) on
-//! the newest chained run of L transitions (each starting where the previous ended; y_0 .. y_L
-//! the measured states, u_k the inputs) by Gauss-Newton on
+//! step's motion. The model's prediction over a whole run weighs the parameters differently: a
+//! heading error of delta moves the Dubins car's simulated position by about k dt V delta after
+//! k steps, against the same sensor noise. With `output_error_iterations` > 0 the
+//! equation-error fit is refined ([`refine_output_error`]) on the newest chained run of L
+//! transitions (each starting where the previous ended; y_0 .. y_L the measured states, u_k the
+//! inputs) by Gauss-Newton on
 //!
 //! ```text
 //! min over M, delta   sum_k lambda^(L - k) sum_i (y_k,i - xh_k,i)^2 / sigma_i^2
@@ -90,15 +89,22 @@
 //!
 //! (the output error of the model's own simulation from a fitted first state; sigma_i = 1 for
 //! a component without a noise level; s_j the RMS of regressor column j over the run; the
-//! ridge r, `output_error_ridge`, pulls towards M = 0, "no motion", the same weight in every
-//! direction relative to the data's scale). The sensitivities S_k = d xh_k / d(M, delta)
+//! ridge r, `output_error_ridge`, pulls towards M = 0, "no motion", with the same weight in
+//! every direction relative to the data's scale). The sensitivities S_k = d xh_k / d(M, delta)
 //! follow S_{k+1} = S_k + M_z S_k + d(M phi_k)/dM (M_z the state columns), and each step
 //! solves the least-squares problem [J; ridge rows] d = [r; -ridge rows theta] in square-root
-//! form (Givens rotations, as the equation-error fit). Cost O(L n (n + n p) n p) a step: several
-//! times the equation-error fit's (README, "Cost and allocation"). No noise model is needed for
-//! its consistency: the simulated trajectory carries no measurement noise, so the noisy
-//! regressors' bias (errors in variables) does not arise. Fewer than p + 2 chained transitions
-//! (the first fits after the start-up): the equation-error fit is used as it is.
+//! form (Givens rotations, as the equation-error fit: the normal equations would square the
+//! condition number). Cost O(L n (n p + n)^2) a step, for three steps 18-29 times the
+//! equation-error fit's (README, "Cost and allocation"). Gauss-Newton converges only linearly
+//! here (the residuals are the noise, not small): a few steps refine the equation-error fit
+//! rather than reach the optimum. Fewer than p + 2 chained transitions (the first fits after
+//! the start-up): the equation-error fit as it is.
+//!
+//! Measured (README, "The output-error refinement"): on the noisy Dubins car the refined fits
+//! are the more accurate in closed loop, and more runs reach; the ridge's weight does not
+//! follow the output error's curvature along the input's and the constant's columns (small for
+//! a switching input), so on noise-free data and on the pendulum it pulls B_d far from the
+//! truth. Off by default.
 //!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
