@@ -41,7 +41,7 @@ fn noisy_dubins(output_error: usize) -> (usize, f64) {
 
 #[test]
 fn the_output_error_refinement_makes_the_noisy_dubins_cars_fits_more_accurate() {
-X
+    // Measured: 2 of 10 reach with the equation-error fit alone (A_d's error 4.1 %), 7 with
     // three Gauss-Newton steps (1.5 %); README, "The output-error refinement".
     let (ee_reached, ee) = noisy_dubins(0);
     let (oe_reached, oe) = noisy_dubins(3);
