@@ -252,7 +252,8 @@ fn bench_identify(c: &mut Criterion) {
             b.iter(|| fit(black_box(&w), black_box(x), angles, &noisy, &prior).expect("fits"))
         });
         // With the output-error refinement (`identify_output_error = 3`): three Gauss-Newton
-        // steps on the window's simulated run, each folding (N + 1) n rows of n p + n entries.
+        // steps on the window's simulated run, each folding (N + 1) n data rows and n p ridge
+        // rows of n p + n entries (and one pass more for the last iterate's cost).
         let refined = Regression {
             output_error_iterations: 3,
             ..noisy

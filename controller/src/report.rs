@@ -39,6 +39,10 @@ pub struct IdentifyFigures {
     pub excitation: Percentiles,
     /// The least excitation of every fit made (trusted or not); 0 when none was made.
     pub excitation_min: f64,
+    /// Fits refined by the output-error steps (`identify_output_error`; 0 without).
+    pub refined_fits: usize,
+    /// Output-error refinements that failed, where the equation-error fit was used as it is.
+    pub refine_failures: usize,
     /// Against the scenario's model (its Jacobians at each replan's state and input, exact
     /// ZOH): `simulate` only (the controller process is not given the model).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -87,6 +91,8 @@ impl IdentifyFigures {
             } else {
                 0.0
             },
+            refined_fits: stats.refined,
+            refine_failures: stats.refine_failures,
             accuracy,
         }
     }

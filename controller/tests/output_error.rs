@@ -32,8 +32,11 @@ fn noisy_dubins(output_error: usize) -> (usize, f64) {
         .collect();
         let e = simulate(&ScenarioConfig::load("dubins", None, &set).unwrap()).unwrap();
         reached += usize::from(e.outcome.status == Status::Reached);
-        let accuracy = e.identify.unwrap().accuracy.unwrap();
-        errors.push(accuracy.a_d.p50);
+        let identify = e.identify.unwrap();
+        // Refined at the replans after the first few, none failing.
+        assert_eq!(identify.refined_fits > 0, output_error > 0, "seed {seed}");
+        assert_eq!(identify.refine_failures, 0, "seed {seed}");
+        errors.push(identify.accuracy.unwrap().a_d.p50);
     }
     errors.sort_by(f64::total_cmp);
     (reached, (errors[4] + errors[5]) / 2.0)

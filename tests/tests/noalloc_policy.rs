@@ -227,6 +227,21 @@ fn a_whole_identified_run_allocates_nothing() {
     };
     for brt in [BrtBackend::Grid, BrtBackend::Exact] {
         let b = format!("zonoreach.brt={}", brt.name());
+        // The Dubins car on the model it is given (no f, no Jacobians), on this backend.
+        let dubins = |c: &ScenarioConfig| {
+            let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
+            match brt {
+                BrtBackend::Grid => run_on(
+                    blind,
+                    DubinsCar::default(),
+                    c,
+                    grid_brt_in::<_, f32>(21).unwrap(),
+                ),
+                BrtBackend::Exact => {
+                    run_on(blind, DubinsCar::default(), c, ExactBrt::<_, 128>::new())
+                }
+            }
+        };
         let c = identified("double-integrator", &[&b]);
         let blind = zonoreach_core::Unknown::like(&DoubleIntegrator::default());
         let (n, steps, reached) = match brt {
@@ -286,32 +301,13 @@ fn a_whole_identified_run_allocates_nothing() {
                 "zonoreach.identify_output_error=3",
             ],
         );
-        let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
-        let (n, steps, _) = match brt {
-            BrtBackend::Grid => run_on(
-                blind,
-                DubinsCar::default(),
-                &c,
-                grid_brt_in::<_, f32>(21).unwrap(),
-            ),
-            BrtBackend::Exact => run_on(blind, DubinsCar::default(), &c, ExactBrt::<_, 128>::new()),
-        };
+        let (n, steps, _) = dubins(&c);
         assert!(steps > 100, "{steps}");
         assert_eq!(
             n, 0,
             "identified Dubins, output error ({brt:?}): {n} allocations in {steps} steps"
         );
-        let c = identified("dubins", &[&b]);
-        let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
-        let (n, steps, reached) = match brt {
-            BrtBackend::Grid => run_on(
-                blind,
-                DubinsCar::default(),
-                &c,
-                grid_brt_in::<_, f32>(21).unwrap(),
-            ),
-            BrtBackend::Exact => run_on(blind, DubinsCar::default(), &c, ExactBrt::<_, 128>::new()),
-        };
+        let (n, steps, reached) = dubins(&identified("dubins", &[&b]));
         assert!(
             reached && steps > 100,
             "{brt:?}: {steps} steps, reached {reached}"

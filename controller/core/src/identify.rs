@@ -75,8 +75,8 @@
 //! The one-step rows above compare each increment with the model's prediction from the
 //! *measured* state, so with sensor noise every row carries two noise samples against one
 //! step's motion. The model's prediction over a whole run weighs the parameters differently: a
-//! heading error of delta moves the Dubins car's simulated position by about k dt V delta after
-//! k steps, against the same sensor noise. With `output_error_iterations` > 0 the
+//! heading error of e moves the Dubins car's simulated position by about k dt V e after k
+//! steps, against the same sensor noise. With `output_error_iterations` > 0 the
 //! equation-error fit is refined ([`refine_output_error`]) on the newest chained run of L
 //! transitions (each starting where the previous ended; y_0 .. y_L the measured states, u_k the
 //! inputs) by Gauss-Newton on
@@ -94,11 +94,13 @@
 //! follow S_{k+1} = S_k + M_z S_k + d(M phi_k)/dM (M_z the state columns), and each step
 //! solves the least-squares problem [J; ridge rows] d = [r; -ridge rows theta] in square-root
 //! form (Givens rotations, as the equation-error fit: the normal equations would square the
-//! condition number). Cost O(L n (n p + n)^2) a step, for three steps 18-29 times the
+//! condition number). Cost O(L n (n p + n)^2) a step, for three steps 21-31 times the
 //! equation-error fit's (README, "Cost and allocation"). Gauss-Newton converges only linearly
 //! here (the residuals are the noise, not small): a few steps refine the equation-error fit
-//! rather than reach the optimum. Fewer than p + 2 chained transitions (the first fits after
-//! the start-up): the equation-error fit as it is.
+//! rather than reach the optimum, and the iterate of least cost is kept (the start included:
+//! a step may raise the cost). Fewer than p + 2 chained transitions (the first fits after the
+//! start-up), or a refinement that fails: the equation-error fit as it is (the latter counted,
+//! `refine_failures` in the summary).
 //!
 //! Measured (README, "The output-error refinement"): on the noisy Dubins car the refined fits
 //! are the more accurate in closed loop, and more runs reach; the ridge's weight does not
@@ -368,14 +370,16 @@ pub struct Regression {
     pub output_error_ridge: f64,
 }
 
-/// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations.
-fn givens_row(
-    r: &mut [[f64; MAX_P]; MAX_P],
-    z: &mut [[f64; 4]; MAX_P],
+/// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations: the
+/// first `p` entries of `a`, the first `n` right-hand sides (the equation-error fit: p
+/// unknowns and n state components; the output-error step: n p + n unknowns and one).
+fn givens_row<const P: usize, const R: usize>(
+    r: &mut [[f64; P]; P],
+    z: &mut [[f64; R]; P],
     p: usize,
     n: usize,
-    a: &mut [f64; MAX_P],
-    b: &mut [f64; 4],
+    a: &mut [f64; P],
+    b: &mut [f64; R],
 ) {
     for k in 0..p {
         if a[k] == 0.0 {
@@ -383,8 +387,9 @@ fn givens_row(
         }
         let (x, y) = (r[k][k], a[k]);
         // The data rows are scaled (entries of order 1), the ridge rows' entries are sqrt(W)
-        // times a weight and a noise-to-RMS ratio (far below 1e150): no overflow to guard
-        // against, so the plain root rather than `hypot` (several times slower).
+        // times a weight and a noise-to-RMS ratio, the output-error rows' a window's
+        // sensitivities over sigma (all far below 1e150): no overflow to guard against, so the
+        // plain root rather than `hypot` (several times slower).
         let h = (x * x + y * y).sqrt();
         let (c, s) = (x / h, y / h);
         r[k][k] = h;
@@ -399,36 +404,6 @@ fn givens_row(
             z[k][j] = c * zj + s * bj;
             b[j] = c * bj - s * zj;
         }
-    }
-}
-
-/// Folds the row (`a`, `b`) into the triangular system (`r`, `q`) of the output-error step by
-/// Givens rotations (one right-hand side; the rows' entries are scaled by 1 / sigma: no overflow
-/// to guard against, as in [`givens_row`]).
-fn givens_fold(
-    r: &mut [[f64; MAX_OE]; MAX_OE],
-    q: &mut [f64; MAX_OE],
-    np: usize,
-    a: &mut [f64; MAX_OE],
-    mut b: f64,
-) {
-    for k in 0..np {
-        if a[k] == 0.0 {
-            continue;
-        }
-        let (x, y) = (r[k][k], a[k]);
-        let h = (x * x + y * y).sqrt();
-        let (c, s) = (x / h, y / h);
-        r[k][k] = h;
-        a[k] = 0.0;
-        for j in k + 1..np {
-            let (rj, aj) = (r[k][j], a[j]);
-            r[k][j] = c * rj + s * aj;
-            a[j] = c * aj - s * rj;
-        }
-        let qk = q[k];
-        q[k] = c * qk + s * b;
-        b = c * b - s * qk;
     }
 }
 
@@ -612,8 +587,9 @@ pub fn fit<V: Vector, const W: usize>(
 ///
 /// # Errors
 /// [`IdentifyError::NotEnoughData`] below p + 2 chained transitions (keep `init` then),
-/// [`IdentifyError::NonFinite`], [`IdentifyError::RankDeficient`] (the Gauss-Newton system
-/// not positive definite: only without a ridge).
+/// [`IdentifyError::NonFinite`] (a non-finite x0, or a simulated run that overflows),
+/// [`IdentifyError::RankDeficient`] (a Gauss-Newton step's least-squares problem without a
+/// unique solution: without a ridge, e.g. from "no motion").
 pub fn refine_output_error<V: Vector, const W: usize>(
     data: &TransitionWindow<V, W>,
     x0: V,
@@ -699,13 +675,22 @@ fn refine<V: Vector, const W: usize>(
             theta[i * p + j] = init.m(i, j);
         }
     }
-    for _ in 0..reg.output_error_iterations {
-        // The Gauss-Newton step's least-squares problem [J; ridge] d = [r; -ridge theta], its
-        // rows folded into a triangular R d = q by Givens rotations (the square-root form, as
-        // in `fit`: the normal equations would square the condition number, and the position
-        // and velocity columns of a short run are nearly collinear).
+    // The ridge rows' weights c_ij = sqrt(r L / sigma_i^2) s_j.
+    let ridge =
+        |i: usize, j: usize| (reg.output_error_ridge * len as f64 * inv_var(i)).sqrt() * scale[j];
+    let iterations = reg.output_error_iterations;
+    // Gauss-Newton does not always lower the cost on noisy data: the iterate of least cost is
+    // kept (the start included), each pass simulating the run at the current parameters.
+    let (mut best, mut best_cost) = (theta, f64::INFINITY);
+    for pass in 0..=iterations {
+        let step = pass < iterations;
+        // The step's least-squares problem [J; ridge] d = [r; -ridge theta], its rows folded
+        // into a triangular R d = q by Givens rotations (the square-root form, as in `fit`:
+        // the normal equations would square the condition number, and the position and
+        // velocity columns of a short run are nearly collinear).
         let mut rt = [[0.0_f64; MAX_OE]; MAX_OE];
-        let mut q = [0.0_f64; MAX_OE];
+        let mut q = [[0.0_f64; 1]; MAX_OE];
+        let mut cost = 0.0;
         let mut xh = y(0);
         for i in 0..n {
             xh[i] += theta[n * p + i];
@@ -714,76 +699,93 @@ fn refine<V: Vector, const W: usize>(
         for i in 0..n {
             sens[i][n * p + i] = 1.0;
         }
-        let mut weight = reg.forgetting.powi(len as i32);
         for k in 0..=len {
+            if !xh.is_finite() {
+                return Err(IdentifyError::NonFinite);
+            }
             let r = diff(y(k), xh, angles);
+            // lambda^(L - k): the newest state weighs 1.
+            let weight = reg.forgetting.powi((len - k) as i32);
             for i in 0..n {
-                let sw = (weight * inv_var(i)).sqrt();
-                let mut row = [0.0_f64; MAX_OE];
-                for a in 0..np {
-                    row[a] = sw * sens[i][a];
+                cost += weight * inv_var(i) * r[i] * r[i];
+                if step {
+                    let sw = (weight * inv_var(i)).sqrt();
+                    let mut row = [0.0_f64; MAX_OE];
+                    for a in 0..np {
+                        row[a] = sw * sens[i][a];
+                    }
+                    givens_row(&mut rt, &mut q, np, 1, &mut row, &mut [sw * r[i]]);
                 }
-                givens_fold(&mut rt, &mut q, np, &mut row, sw * r[i]);
             }
             if k == len {
                 break;
             }
-            weight /= reg.forgetting;
             // xh_{k+1} = xh_k + M phi_k; S_{k+1} = S_k + M_z S_k + d(M phi_k)/dM.
             let phi = regressor(xh, input(k));
             let mut next_sens = sens;
             for i in 0..n {
-                let mut step = 0.0;
+                let mut inc = 0.0;
                 for j in 0..p {
-                    step += theta[i * p + j] * phi[j];
+                    inc += theta[i * p + j] * phi[j];
                 }
-                for a in 0..np {
-                    let mut s = 0.0;
-                    for l in 0..n {
-                        s += theta[i * p + l] * sens[l][a];
+                if step {
+                    for a in 0..np {
+                        let mut s = 0.0;
+                        for l in 0..n {
+                            s += theta[i * p + l] * sens[l][a];
+                        }
+                        next_sens[i][a] += s;
                     }
-                    next_sens[i][a] += s;
+                    for j in 0..p {
+                        next_sens[i][i * p + j] += phi[j];
+                    }
                 }
-                for j in 0..p {
-                    next_sens[i][i * p + j] += phi[j];
-                }
-                xh[i] += step;
+                xh[i] += inc;
             }
             sens = next_sens;
         }
-        // The ridge towards M = 0: rows sqrt(c) e_a against -sqrt(c) theta_a.
+        // The ridge towards M = 0: rows c e_a against -c theta_a.
         for i in 0..n {
             for j in 0..p {
-                let a = i * p + j;
-                let c = (reg.output_error_ridge * len as f64 * inv_var(i)).sqrt() * scale[j];
-                if c > 0.0 {
+                let (a, c) = (i * p + j, ridge(i, j));
+                cost += c * c * theta[a] * theta[a];
+                if step && c > 0.0 {
                     let mut row = [0.0_f64; MAX_OE];
                     row[a] = c;
-                    givens_fold(&mut rt, &mut q, np, &mut row, -c * theta[a]);
+                    givens_row(&mut rt, &mut q, np, 1, &mut row, &mut [-c * theta[a]]);
                 }
             }
         }
+        if cost < best_cost {
+            (best, best_cost) = (theta, cost);
+        }
+        if !step {
+            break;
+        }
         let rmax = (0..np).fold(0.0_f64, |m, a| m.max(rt[a][a].abs()));
+        if !rmax.is_finite() {
+            return Err(IdentifyError::NonFinite);
+        }
         for a in 0..np {
-            // (A NaN pivot is rank deficient too.)
-            if rt[a][a].abs().partial_cmp(&(rmax * 1e-14)) != Some(core::cmp::Ordering::Greater) {
+            if rt[a][a].abs() <= rmax * 1e-14 {
                 return Err(IdentifyError::RankDeficient);
             }
         }
         for a in (0..np).rev() {
-            let mut v = q[a];
+            let mut v = q[a][0];
             for b in a + 1..np {
-                v -= rt[a][b] * q[b];
+                v -= rt[a][b] * q[b][0];
             }
-            q[a] = v / rt[a][a];
+            q[a][0] = v / rt[a][a];
         }
         for a in 0..np {
-            theta[a] += q[a];
+            theta[a] += q[a][0];
         }
         if !theta[..np].iter().all(|v| v.is_finite()) {
             return Err(IdentifyError::NonFinite);
         }
     }
+    let theta = best;
     let m = |i: usize, j: usize| theta[i * p + j];
     let fit = Fit {
         ad: <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 }),
@@ -1005,10 +1007,10 @@ mod tests {
     fn the_output_error_fit_converges_to_a_linear_plant() {
         // Noise-free, no ridge: Gauss-Newton from a model far off (A_d's coupling twice the
         // truth and a diagonal entry of 1.05, B_d 30 % low, an offset) reaches the exact ZOH
-        // model to rounding; from the exact model it stays there. A wrong sensitivity
-        // recursion would stop short of it. (From "no motion", M = 0, the simulated run does
-        // not move and the state columns cannot be told from the constant's: rank deficient
-        // without a ridge. The policy starts from the equation-error fit.)
+        // model to rounding; from the exact model it stays there. (From "no motion", M = 0,
+        // the simulated run does not move and the state columns cannot be told from the
+        // constant's: rank deficient without a ridge. The policy starts from the
+        // equation-error fit.) The sensitivities' correctness is the next test's.
         let (w, x, truth) = noisy_double_integrator(&mut Rng::new(7), 24, [0.0, 0.0]);
         let reg = Regression {
             output_error_iterations: 12,
@@ -1050,7 +1052,8 @@ mod tests {
     fn the_output_error_fit_is_a_least_squares_minimum() {
         // Brute force: the output error (module docs, "Output error"), simulated here
         // independently from the fit's M and first-state offset, on noisy double-integrator data
-        // (32 transitions, with the default ridge, then none): moving any one parameter either
+        // (32 transitions, with the default ridge, without, and with forgetting 0.95 a step
+        // weighting the older states' residuals): moving any one parameter either
         // way by a small step does not lower it (to 1e-10 of it), and it is below the
         // equation-error fit's. Gauss-Newton converges linearly on noisy data (the residuals
         // are not small): 60 steps here, where the policy's 3 are a refinement of the
@@ -1059,9 +1062,10 @@ mod tests {
         let half = [0.002, 0.01];
         let sd = [half[0] / 3f64.sqrt(), half[1] / 3f64.sqrt()];
         let (w, x0, _) = noisy_double_integrator(&mut Rng::new(21), 32, half);
-        for ridge in [3.0, 0.0] {
+        for (ridge, lambda) in [(3.0, 1.0), (0.0, 1.0), (3.0, 0.95)] {
             let reg = Regression {
                 window: 32,
+                forgetting: lambda,
                 noise_sd: [sd[0], sd[1], 0.0, 0.0],
                 output_error_iterations: 60,
                 output_error_ridge: ridge,
@@ -1081,7 +1085,8 @@ mod tests {
                 let (mut s2, mut count) = ([0.0_f64; 4], 0.0);
                 for k in 0..=32 {
                     let r = y(k) - xh;
-                    c += (r.x / sd[0]).powi(2) + (r.y / sd[1]).powi(2);
+                    let weight = lambda.powi(32 - k as i32);
+                    c += weight * ((r.x / sd[0]).powi(2) + (r.y / sd[1]).powi(2));
                     if k == 32 {
                         break;
                     }
@@ -1118,7 +1123,10 @@ mod tests {
             let (oe, delta) = refine(&w, x0, &[], &reg, &ee).unwrap();
             let best = theta(&oe, delta);
             let c0 = cost(&best);
-            assert!(c0 < cost(&theta(&ee, DVec2::ZERO)), "ridge {ridge}");
+            assert!(
+                c0 < cost(&theta(&ee, DVec2::ZERO)),
+                "ridge {ridge}, lambda {lambda}"
+            );
             for a in 0..10 {
                 for sign in [-1.0, 1.0] {
                     let mut t = best;
@@ -1155,7 +1163,24 @@ mod tests {
             refine_output_error(&w, x, &[], &reg, &f),
             Err(IdentifyError::NotEnoughData { have: 1, need: 6 })
         );
-        assert!(refine_output_error(&w, DVec2::NAN, &[], &reg, &f).is_err());
+        // Eight more chained transitions after the break: the run is those 8 and the one
+        // that starts the chain (9), not the window's 14.
+        let mut x = x + DVec2::Y;
+        for k in 0..8 {
+            let next = x + DVec2::new(0.01 * x.y, 0.01 * (k as f64 - 3.5));
+            w.push(x, 1.0, next).unwrap();
+            x = next;
+        }
+        assert_eq!(w.len(), 14);
+        let f = fit(&w, x, &[], &EXACT, &Fit::persistence(x)).unwrap();
+        assert_eq!(
+            refine_output_error(&w, x, &[], &reg, &f).unwrap().samples,
+            9
+        );
+        assert_eq!(
+            refine_output_error(&w, DVec2::NAN, &[], &reg, &f),
+            Err(IdentifyError::NonFinite)
+        );
     }
 
     #[test]

@@ -856,6 +856,10 @@ pub struct IdentifyStats {
     pub excitation_min: f64,
     /// The largest.
     pub excitation_max: f64,
+    /// Fits refined by the output-error steps (`identify_output_error`).
+    pub refined: usize,
+    /// Refinements that failed (the equation-error fit was used as it is).
+    pub refine_failures: usize,
 }
 
 impl Default for IdentifyStats {
@@ -868,6 +872,8 @@ impl Default for IdentifyStats {
             excitation_steps: 0,
             excitation_min: 1.0,
             excitation_max: 0.0,
+            refined: 0,
+            refine_failures: 0,
         }
     }
 }
@@ -1671,9 +1677,18 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let fresh = match crate::identify::fit(&id.observed, x, angles, &reg, &prior) {
             Ok(f) if reg.output_error_iterations > 0 => {
                 match crate::identify::refine_output_error(&id.observed, x, angles, &reg, &f) {
+                    Ok(refined) => {
+                        id.stats.refined += 1;
+                        Ok(refined)
+                    }
                     // Too short a chained run (the first fits): the equation-error fit.
                     Err(IdentifyError::NotEnoughData { .. }) => Ok(f),
-                    refined => refined,
+                    // A refinement that fails (rank deficient without a ridge, or a simulated
+                    // run that overflows): the equation-error fit, counted.
+                    Err(_) => {
+                        id.stats.refine_failures += 1;
+                        Ok(f)
+                    }
                 }
             }
             other => other,

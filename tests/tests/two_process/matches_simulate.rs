@@ -62,6 +62,8 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
             "startup_extensions",
             "excitation_steps",
             "excitation",
+            "refined_fits",
+            "refine_failures",
         ] {
             assert_eq!(run["identify"][k], sim["identify"][k], "identify.{k}");
         }
