@@ -1058,7 +1058,7 @@ mod tests {
         // equation-error fit's. Gauss-Newton converges linearly on noisy data (the residuals
         // are not small): 60 steps here, where the policy's 3 are a refinement of the
         // equation-error fit. (A sensitivity recursion without the M_z S_k term stops where
-        // one step lowers the cost by 3e-5 of it: checked by mutation in development.)
+        // one step lowers the cost by 6e-6 of it: checked by mutation in development.)
         let half = [0.002, 0.01];
         let sd = [half[0] / 3f64.sqrt(), half[1] / 3f64.sqrt()];
         let (w, x0, _) = noisy_double_integrator(&mut Rng::new(21), 32, half);

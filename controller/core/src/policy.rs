@@ -295,8 +295,8 @@ pub struct ZonoReachSettings {
     pub identify_noise_weight: f64,
     /// With `identified`: Gauss-Newton steps of the output-error refinement of each fit, 0..=20
     /// (0, the default: none). It fits the model's own simulation of the window to the measured
-    /// states, which reads couplings of the order of dt a step through the sensor noise
-    /// ([`crate::identify`], "Output error").
+    /// states; for noisy data only ([`crate::identify`], "Output error": it helps the noisy
+    /// Dubins car and loses the pendulum).
     pub identify_output_error: usize,
     /// With `identified` and `identify_output_error`: the refinement's ridge weight r >= 0
     /// towards "no motion" (default 3).
