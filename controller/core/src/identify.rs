@@ -1142,6 +1142,73 @@ mod tests {
     }
 
     #[test]
+    fn the_output_error_ridge_tilts_the_dubins_heading_column_along_the_path() {
+        // The mechanism behind the released refinement's Dubins car figures (README, "The
+        // output-error refinement"). Noise-free: the car (speed 1.1, as under the mismatch) from
+        // heading 0.55 under blocks of 10 steps of u = +-1 ending with `last` (the switching
+        // seen in closed loop), 32 transitions, the regression told the Dubins sensor noise
+        // (so each residual and ridge row is weighted as in the noisy runs). The true heading
+        // column of A_d is v dt (-sin, cos) of the heading, across the path. The ridge pulls
+        // the offset g, the increment at x0 (the velocity), towards "no motion"; the simulated
+        // run then lags, and the regressors collinear with the time to go make up the speed:
+        // the position diagonal, and, inside the last block, where the heading ramps towards
+        // x0's, the heading column along the path with the sign of -last: 0.063, almost 6
+        // times the true coupling across the path, of which it gets about half. So the refined
+        // model's heading mostly speeds or slows the car, and the sign flips with every block
+        // (the refined fits of the noisy seed 20 alternate so, and its commands with them), and
+        // its B_d's heading entry is about 27 % low. The equation-error fit keeps the
+        // prior's heading column (here 0: a window's heading spread is below its noise ridge).
+        let car = DubinsCar::new(1.1, 1.0).unwrap();
+        let dt = 0.01;
+        let reg = Regression {
+            window: 32,
+            forgetting: 1.0,
+            prior_weight: 1e-3,
+            noise_sd: [
+                0.01 / 3f64.sqrt(),
+                0.01 / 3f64.sqrt(),
+                0.02 / 3f64.sqrt(),
+                0.0,
+            ],
+            noise_weight: 64.0,
+            output_error_iterations: 3,
+            output_error_ridge: 3.0,
+        };
+        for last in [1.0, -1.0] {
+            let mut w = TransitionWindow::<DVec3, 64>::new();
+            let mut x = DVec3::new(-1.8, 0.6, 0.55);
+            for k in 0..32 {
+                let u = if ((31 - k) / 10) % 2 == 0 {
+                    last
+                } else {
+                    -last
+                };
+                let next = rk4(&car, x, u, dt);
+                w.push(x, u, next).unwrap();
+                x = next;
+            }
+            let ee = fit(&w, x, &[2], &reg, &Fit::persistence(x)).unwrap();
+            let oe = refine_output_error(&w, x, &[2], &reg, &ee).unwrap();
+            let (along_dir, vdt) = (DVec2::new(x[2].cos(), x[2].sin()), 1.1 * dt);
+            let parts = |f: &Fit<DVec3>| {
+                let c = DVec2::new(f.ad.get(0, 2), f.ad.get(1, 2));
+                (c.dot(along_dir), along_dir.perp_dot(c))
+            };
+            let ((ee_along, ee_across), (along, across)) = (parts(&ee), parts(&oe));
+            println!(
+                "last {last:+}: heading column along / across the path: refined {along:.4} / \
+                 {across:.4}, equation error {ee_along:.4} / {ee_across:.4}, truth 0 / {vdt:.4}; \
+                 B_d heading {:.5} (truth {dt})",
+                oe.bd[2]
+            );
+            assert!(along * last < 0.0 && along.abs() > 3.0 * vdt, "{along}");
+            assert!(across.abs() < 0.75 * vdt, "{across}");
+            assert!(oe.bd[2] < 0.8 * dt, "{}", oe.bd[2]);
+            assert!(ee_along.abs().max(ee_across.abs()) < 0.2 * vdt);
+        }
+    }
+
+    #[test]
     fn the_output_error_fit_needs_a_chained_run() {
         // Below p + 2 = 6 chained transitions it refuses (the policy then keeps the
         // equation-error fit); a break in the chain (a state the controller forgot) starts the
