@@ -1710,6 +1710,45 @@ mod closed_loop_tests {
     }
 
     #[test]
+    fn the_hysteresis_filter_holds_no_start_up_command() {
+        // The hysteresis filter holds the last command while |B^T grad V| is inside its band;
+        // the start-up excitation's last symbol (+1 here: +1 -1 -1 +1) is no decision, so the
+        // first planned command is the plain one, as without the filter, and only planned
+        // commands are held after it. A band of 1e3 holds every planned command.
+        let plant = SpringMass;
+        let plain = identified();
+        let held = ZonoReachSettings {
+            chattering: crate::policy::ChatteringMode::Hysteresis,
+            hysteresis_band: 1e3,
+            ..plain
+        };
+        let (mut a, mut b) = (blind(plain), blind(held));
+        let dt = 0.01;
+        let mut x = DVec2::new(0.6, 0.0);
+        let mut last_excitation = 0.0;
+        for _ in 0..4 {
+            let (ua, ub) = (a.step(x).unwrap().u, b.step(x).unwrap().u);
+            assert_eq!(ua, ub);
+            last_excitation = ua;
+            x = rk4(&plant, x, ua, dt);
+        }
+        let (first_a, first_b) = (a.step(x).unwrap(), b.step(x).unwrap());
+        assert!(first_a.replanned && first_b.replanned);
+        // The plain first command differs from the excitation's last symbol (so that a held
+        // start-up command would show), and the filtered one is the plain one.
+        assert_eq!(last_excitation, 1.0);
+        assert_eq!(first_a.u, -1.0);
+        assert_eq!(first_b.u, first_a.u);
+        // From then on the filter holds the planned command.
+        x = rk4(&plant, x, first_b.u, dt);
+        for _ in 0..20 {
+            let info = b.step(x).unwrap();
+            assert_eq!(info.u, first_b.u);
+            x = rk4(&plant, x, info.u, dt);
+        }
+    }
+
+    #[test]
     fn a_jacobian_prior_replaces_the_start_up() {
         // With `identify_prior = "jacobian"` the first plans use the prior's model: no start-up
         // excitation, and the first replan at step 0.

@@ -85,8 +85,9 @@ pub enum Chattering {
         /// Filter gain per step.
         alpha: f64,
     },
-    /// Keep the previous command while |B^T grad V| < band (a dead band around the switching
-    /// surface); switch only outside it.
+    /// Keep the previous planned command while |B^T grad V| < band (a dead band around the
+    /// switching surface); switch only outside it. The identified models' start-up excitation
+    /// commands are not held: the first planned command is the raw one.
     Hysteresis {
         /// Half-width of the dead band on B^T grad V.
         band: f64,
@@ -818,6 +819,9 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     adopted: bool,
     steps: u64,
     last_u: f64,
+    /// Whether `last_u` is a planned command (eq. 21), which the hysteresis filter may hold;
+    /// false before the first control step and after a start-up excitation step.
+    last_u_planned: bool,
     replans: usize,
     growth: usize,
     growth_start: f64,
@@ -1286,6 +1290,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             adopted: false,
             steps: 0,
             last_u: 0.0,
+            last_u_planned: false,
             replans: 0,
             growth: 0,
             growth_start: f64::INFINITY,
@@ -1744,6 +1749,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             .from_coefficient(excitation(st.excitation_steps));
         st.excitation_steps += 1;
         self.last_u = u;
+        self.last_u_planned = false;
         self.steps += 1;
         StepInfo {
             u,
@@ -1780,7 +1786,9 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             Chattering::Off => raw,
             Chattering::LowPass { alpha } => self.last_u + alpha * (raw - self.last_u),
             Chattering::Hysteresis { band } => {
-                if self.steps > 0 && switching.is_finite() && switching.abs() < band {
+                // Only a planned command is held: the start-up excitation's last symbol is
+                // not a decision (it would turn the car whichever way the sequence ended).
+                if self.last_u_planned && switching.is_finite() && switching.abs() < band {
                     self.last_u
                 } else {
                     raw
@@ -1788,6 +1796,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             }
         };
         self.last_u = u;
+        self.last_u_planned = true;
         self.steps += 1;
         self.since_replan = self.since_replan.saturating_add(1);
         let unreachable =
