@@ -21,11 +21,29 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eight rows (issue
-/// 19, recorded when they were added) pin the identified models, the first two of them told the
-/// sensor noise (`identify_noise`); the next five (issue 18) the plant's seeded draws
-/// (disturbance, noise, mismatch) and the robust variant.
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first nine rows (issue
+/// 19, recorded when they were added) pin the identified models: the first, recorded when the
+/// hysteresis filter was made to hold only planned commands, a noisy Dubins car with the
+/// output-error refinement and that filter; the next two told the sensor noise
+/// (`identify_noise`); the next five (issue 18) the plant's seeded draws (disturbance, noise,
+/// mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=exact",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=1.1",
+            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+            "zonoreach.identify_output_error=3",
+            "zonoreach.chattering=hysteresis",
+            "zonoreach.hysteresis_band=0.2",
+        ],
+        "8abdc7980dadebee11376f0d1067e80b7835aeb244809929aefa6cd40cab82b8",
+    ),
     (
         "pendulum",
         "zonoreach",

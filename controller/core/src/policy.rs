@@ -1787,7 +1787,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             Chattering::LowPass { alpha } => self.last_u + alpha * (raw - self.last_u),
             Chattering::Hysteresis { band } => {
                 // Only a planned command is held: the start-up excitation's last symbol is
-                // not a decision (it would turn the car whichever way the sequence ended).
+                // not a decision (it would steer whichever way the sequence ended).
                 if self.last_u_planned && switching.is_finite() && switching.abs() < band {
                     self.last_u
                 } else {
