@@ -113,7 +113,12 @@ impl Drop for Echo {
 
 /// The pinger's end and the echo process for transport `t`, waiting mode `w`.
 fn rig(t: Transport, w: Wait, scenario: Option<&str>) -> (Box<dyn Link>, Echo) {
-    let id = format!("bench-{}-{}-{}", std::process::id(), t.name(), w.name());
+    // One name per rig: a later rig with the same transport and wait (the closed-loop group
+    // after the round trips) must not open the service an earlier, killed echo left behind
+    // (iceoryx2 then reports `HangsInCreation`).
+    static RIGS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = RIGS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let id = format!("bench-{}-{n}-{}-{}", std::process::id(), t.name(), w.name());
     let dir = std::env::temp_dir();
     let ping = dir.join(format!("zr-{id}-ping.sock"));
     let echo = dir.join(format!("zr-{id}-echo.sock"));
