@@ -24,9 +24,9 @@ use zonoreach_shared::scenario::ScenarioConfig;
 /// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first nine rows (issue
 /// 19, recorded when they were added) pin the identified models: the first, recorded when the
 /// hysteresis filter was made to hold only planned commands, a noisy Dubins car with the
-/// output-error refinement and that filter; the next two told the sensor noise
-/// (`identify_noise`); the next five (issue 18) the plant's seeded draws (disturbance, noise,
-/// mismatch) and the robust variant.
+/// output-error refinement and that filter; of the eight after it, the first two are told the
+/// sensor noise (`identify_noise`). The next five (issue 18) pin the plant's seeded draws
+/// (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "dubins",

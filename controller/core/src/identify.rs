@@ -1711,10 +1711,10 @@ mod closed_loop_tests {
 
     #[test]
     fn the_hysteresis_filter_holds_no_start_up_command() {
-        // The hysteresis filter holds the last planned command while |B^T grad V| is inside its band;
-        // the start-up excitation's last symbol (+1 here: +1 -1 -1 +1) is no decision, so the
-        // first planned command is the plain one, as without the filter, and only planned
-        // commands are held after it. A band of 1e3 holds every planned command.
+        // The hysteresis filter holds the last planned command while |B^T grad V| is inside
+        // its band; the start-up excitation's last symbol (+1 here: +1 -1 -1 +1) is no
+        // decision, so the first planned command is the plain one, as without the filter, and
+        // only planned commands are held after it. A band of 1e3 holds every planned command.
         let plant = SpringMass;
         let plain = identified();
         let held = ZonoReachSettings {
