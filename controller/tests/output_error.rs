@@ -61,3 +61,48 @@ fn the_output_error_refinement_makes_the_noisy_dubins_cars_fits_more_accurate() 
         "reached: output error {oe_reached}, equation error {ee_reached}"
     );
 }
+
+/// Seeds 0-9 on the grid backend with the output-error refinement, from the preset's start and
+/// its mirror image: the runs that reach, of 20.
+fn noisy_dubins_both_starts(extra: &[&str]) -> usize {
+    let mut reached = 0;
+    for x0 in [
+        "[-2,0.5,0.5235987755982989]",
+        "[-2,-0.5,-0.5235987755982989]",
+    ] {
+        for seed in 0..10 {
+            let set: Vec<String> = [
+                "zonoreach.model=identified",
+                "zonoreach.brt=grid",
+                "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+                "zonoreach.identify_output_error=3",
+                "plant.noise.kind=uniform",
+                "plant.noise.level=[0.01,0.01,0.02]",
+                "plant.mismatch.speed=1.1",
+            ]
+            .iter()
+            .chain(extra)
+            .map(|s| s.to_string())
+            .chain([format!("plant.seed={seed}"), format!("x0={x0}")])
+            .collect();
+            let e = simulate(&ScenarioConfig::load("dubins", None, &set).unwrap()).unwrap();
+            reached += usize::from(e.outcome.status == Status::Reached);
+        }
+    }
+    reached
+}
+
+#[test]
+fn held_state_columns_and_a_longer_start_up_make_more_noisy_dubins_runs_reach() {
+    // Measured: 15 of 20 reach with the refinement alone, 19 with A_d's state columns held at
+    // the identity for the first 46 transitions after an 8-step start-up (README, "Held state
+    // columns"): the first fits then cannot turn the car the wrong way on noise in A_d.
+    let refined = noisy_dubins_both_starts(&[]);
+    let held = noisy_dubins_both_starts(&[
+        "zonoreach.identify_state_after=46",
+        "zonoreach.startup_steps=8",
+    ]);
+    eprintln!("noisy Dubins, grid, no model, both starts: refined {refined}/20, held {held}/20");
+    assert!(held >= 18, "held: {held} of 20 reach");
+    assert!(held >= refined + 3, "held {held}, refined alone {refined}");
+}

@@ -1331,6 +1331,11 @@ mod tests {
                 "zonoreach.replan=planner".into(),
                 "zonoreach.model: must be \"jacobian\" with replan = \"planner\"",
             ),
+            (
+                "zonoreach.identify_state_after=65".into(),
+                "zonoreach.identify_state_after: must be 0 (fit the state columns from the first \
+                 fit) to 64",
+            ),
             ("zonoreach.identify_noise=[0.01,0.01]".into(), noise_count),
             (
                 "zonoreach.identify_noise=[0.01,-0.01,0.02]".into(),

@@ -21,13 +21,50 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first nine rows (issue
-/// 19, recorded when they were added) pin the identified models: the first, recorded when the
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (issue
+/// 19, recorded when they were added) pin the identified models: the first two, recorded when
+/// held state columns were added (`identify_state_after`), a noisy Dubins car on the grid
+/// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
+/// third, recorded when the
 /// hysteresis filter was made to hold only planned commands, a noisy Dubins car with the
 /// output-error refinement and that filter; of the eight after it, the first two are told the
 /// sensor noise (`identify_noise`). The next five (issue 18) pin the plant's seeded draws
 /// (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=1.1",
+            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+            "zonoreach.identify_output_error=3",
+            "zonoreach.identify_state_after=46",
+            "zonoreach.startup_steps=8",
+        ],
+        "55e34bac4f849069aede6c52eb483dc404fafcc256d499e1eed9e38e9d59d564",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.model=identified",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f32",
+            "plant.noise.kind=uniform",
+            "plant.noise.level=[0.01,0.01,0.02]",
+            "plant.mismatch.speed=1.1",
+            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+            "zonoreach.identify_output_error=3",
+            "zonoreach.identify_state_after=46",
+            "zonoreach.startup_steps=8",
+        ],
+        "0a3e94cb8acd4ea270c99f132d94fff0fa6d8b276c98683bacb73ca01cd61961",
+    ),
     (
         "dubins",
         "zonoreach",

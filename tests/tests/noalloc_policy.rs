@@ -289,7 +289,7 @@ fn a_whole_identified_run_allocates_nothing() {
             "identified pendulum ({brt:?}): {n} allocations in {steps} steps"
         );
         // The Dubins car under its sensor noise with the output-error refinement (Gauss-Newton
-        // on the window's simulated run, its Givens rows).
+        // on the window's simulated run, its Givens rows) and held state columns at first.
         let c = identified(
             "dubins",
             &[
@@ -299,6 +299,8 @@ fn a_whole_identified_run_allocates_nothing() {
                 "plant.seed=1",
                 "zonoreach.identify_noise=[0.0058,0.0058,0.0115]",
                 "zonoreach.identify_output_error=3",
+                "zonoreach.identify_state_after=46",
+                "zonoreach.startup_steps=8",
             ],
         );
         let (n, steps, _) = dubins(&c);

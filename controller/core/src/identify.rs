@@ -108,6 +108,26 @@
 //! a switching input), so on noise-free data and on the pendulum it pulls B_d far from the
 //! truth. Off by default.
 //!
+//! # Held state columns
+//! From n + 2 transitions (the start-up's) the fit has as many equations per component as
+//! unknowns, and under sensor noise the state columns of A_d are then mostly noise. With
+//! `hold_state_below` = T ([`Regression`], the setting `identify_state_after`), while the
+//! window holds fewer than T transitions the fit keeps the prior's state columns (the
+//! identity with no model: no coupling between the states) and fits only B_d and g, by the
+//! same weighted ridge least squares on the increments less the prior's state part:
+//!
+//! ```text
+//! d_i - (A_p - I) z_i ~ B_d u_i + g          (rows [u_i; 1]; no noise ridge or compensation:
+//!                                             the regressors are noise-free)
+//! ```
+//!
+//! and the output-error refinement then moves B_d, g and the first state only. A model with
+//! A_d = I still has the offset's motion and the input's effect on every component; what it
+//! lacks is how a state's change feeds into the others, which the later fits add from a
+//! longer window. Measured (README, "Held state columns"): on the noisy Dubins car the
+//! first fit's A_d decides which way the car first turns (a coin toss from five noisy
+//! transitions), and holding it helps the no-model runs most.
+//!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
 //! eq. (21) uses B. [`continuous`] inverts the zero-order hold: A = log(A_d) / dt (inverse
@@ -368,6 +388,9 @@ pub struct Regression {
     pub output_error_iterations: usize,
     /// The output-error refinement's ridge weight r >= 0 towards "no motion" (M = 0).
     pub output_error_ridge: f64,
+    /// While the window holds fewer transitions than this, the fit keeps the prior's state
+    /// columns of A_d and fits only B_d and g (module docs, "Held state columns"); 0: never.
+    pub hold_state_below: usize,
 }
 
 /// Folds the row (`a`, `b`) into the triangular system (`r`, `z`) by Givens rotations: the
@@ -439,10 +462,20 @@ pub fn fit<V: Vector, const W: usize>(
     if !x0.is_finite() {
         return Err(IdentifyError::NonFinite);
     }
+    let prior = prior.recentred(x0, angles);
+    // Held state columns: the increments less the prior's state part, on [1; u] alone.
+    let hold = data.len() < reg.hold_state_below;
     let row = |age: usize| {
         let t = data.get(age);
         let z = diff(t.x, x0, angles);
-        let d = diff(t.next, t.x, angles);
+        let mut d = diff(t.next, t.x, angles);
+        if hold {
+            for i in 0..n {
+                for j in 0..n {
+                    d[i] -= prior.m(i, j) * z[j];
+                }
+            }
+        }
         let mut phi = [0.0; MAX_P];
         for i in 0..n {
             phi[i] = z[i];
@@ -479,7 +512,7 @@ pub fn fit<V: Vector, const W: usize>(
     for (phi, d) in &rows[..count] {
         let sw = weight.sqrt();
         let mut a = [0.0; MAX_P];
-        for j in 0..p {
+        for j in usize::from(hold) * n..p {
             a[j] = sw * phi[j] / scale[j];
         }
         let mut b = [0.0; 4];
@@ -489,13 +522,22 @@ pub fn fit<V: Vector, const W: usize>(
         givens_row(&mut r, &mut z, p, n, &mut a, &mut b);
         weight *= reg.forgetting;
     }
+    if hold {
+        // The state columns' rows of R are untouched (their entries were 0): theta_j = the
+        // prior's, exactly, and the [1; u] rows below are solved without them.
+        for j in 0..n {
+            r[j][j] = 1.0;
+            for i in 0..n {
+                z[j][i] = scale[j] * prior.m(i, j);
+            }
+        }
+    }
     // The input's column (scaled to norm sqrt(W)) orthogonal to the states' and the constant's.
     let excitation = (r[n + 1][n + 1].abs() / total.sqrt()).min(1.0);
     // The prior's rows: sqrt(rho W) e_j^T (scaled coordinates) against sqrt(rho W) s_j P_j^T.
-    let prior = prior.recentred(x0, angles);
     let sq = (reg.prior_weight * total).sqrt();
     if sq > 0.0 {
-        for j in 0..p {
+        for j in usize::from(hold) * n..p {
             let mut a = [0.0; MAX_P];
             a[j] = sq;
             let mut b = [0.0; 4];
@@ -507,7 +549,7 @@ pub fn fit<V: Vector, const W: usize>(
     }
     // Sensor noise, part 1 (module docs): the noise ridge, sqrt(mu W) sigma_j (e_j / s_j) against
     // sqrt(mu W) sigma_j P_j for each state column j.
-    if reg.noise_weight > 0.0 {
+    if reg.noise_weight > 0.0 && !hold {
         for j in 0..n {
             let sd = reg.noise_sd[j];
             if sd > 0.0 {
@@ -532,7 +574,7 @@ pub fn fit<V: Vector, const W: usize>(
     // Sensor noise, part 2 (module docs): the normal equations R^T R theta = R^T Z + C, with
     // C's row j < n equal to W sigma_j^2 (row j of A_p^T) / s_j in scaled coordinates;
     // R^T Y = C by forward substitution, then Z + Y in place of Z.
-    if reg.noise_sd[..n].iter().any(|&sd| sd > 0.0) {
+    if reg.noise_sd[..n].iter().any(|&sd| sd > 0.0) && !hold {
         let mut c = [[0.0_f64; 4]; MAX_P];
         for (j, cj) in c.iter_mut().enumerate().take(n) {
             // (Only positive deviations count, as in the noise ridge.)
@@ -611,6 +653,9 @@ fn refine<V: Vector, const W: usize>(
     let n = V::DIM;
     let p = n + 2;
     let np = n * p + n;
+    // Held state columns: their parameters keep `init`'s values (a unit row, d_a = 0).
+    let hold = data.len() < reg.hold_state_below;
+    let pinned = |a: usize| hold && a < n * p && a % p < n;
     let count = data.len().min(reg.window);
     // The newest chained run: transition `age` ends where the newer one (age - 1) starts.
     let mut len = count.min(1);
@@ -711,7 +756,7 @@ fn refine<V: Vector, const W: usize>(
                 if step {
                     let sw = (weight * inv_var(i)).sqrt();
                     let mut row = [0.0_f64; MAX_OE];
-                    for a in 0..np {
+                    for a in (0..np).filter(|&a| !pinned(a)) {
                         row[a] = sw * sens[i][a];
                     }
                     givens_row(&mut rt, &mut q, np, 1, &mut row, &mut [sw * r[i]]);
@@ -748,6 +793,14 @@ fn refine<V: Vector, const W: usize>(
         for i in 0..n {
             for j in 0..p {
                 let (a, c) = (i * p + j, ridge(i, j));
+                if pinned(a) {
+                    if step {
+                        let mut row = [0.0_f64; MAX_OE];
+                        row[a] = 1.0;
+                        givens_row(&mut rt, &mut q, np, 1, &mut row, &mut [0.0]);
+                    }
+                    continue;
+                }
                 cost += c * c * theta[a] * theta[a];
                 if step && c > 0.0 {
                     let mut row = [0.0_f64; MAX_OE];
@@ -937,6 +990,7 @@ mod tests {
         noise_weight: 0.0,
         output_error_iterations: 0,
         output_error_ridge: 0.0,
+        hold_state_below: 0,
     };
 
     /// RK4 step of the true dynamics (an independent plant for the tests).
@@ -1173,6 +1227,7 @@ mod tests {
             noise_weight: 64.0,
             output_error_iterations: 3,
             output_error_ridge: 3.0,
+            hold_state_below: 0,
         };
         for last in [1.0, -1.0] {
             let mut w = TransitionWindow::<DVec3, 64>::new();
@@ -1309,6 +1364,110 @@ mod tests {
     }
 
     #[test]
+    fn held_state_columns_keep_the_priors_and_fit_the_rest_by_least_squares() {
+        // Ten noisy transitions of a coupled 3-D system, told a sensor noise, with a prior:
+        // below `hold_state_below` the fit's A_d is the prior's exactly, and B_d and g are the
+        // weighted ridge least squares of the increments less the prior's state part on
+        // [u; 1] (brute force: 2 x 2 normal equations per component); from the threshold on,
+        // the ordinary fit bit for bit; the output-error refinement keeps the held columns.
+        let mut rng = Rng::new(5);
+        let mut w = TransitionWindow::<DVec3, 32>::new();
+        let a = DMat3::from_cols_array(&[0.99, 0.01, 0.0, 0.02, 1.0, -0.01, 0.0, 0.03, 0.98]);
+        let b = DVec3::new(0.0, 0.01, 0.02);
+        let mut x = DVec3::new(0.3, -0.2, 0.1);
+        for _ in 0..10 {
+            let u = if rng.uniform() > 0.0 { 1.0 } else { -1.0 };
+            let next = a * x + b * u + DVec3::splat(0.01) + rng.vector::<DVec3>(2e-3);
+            w.push(x, u, next).unwrap();
+            x = next;
+        }
+        let held = Regression {
+            window: 32,
+            forgetting: 0.9,
+            prior_weight: 0.05,
+            noise_sd: [2e-3, 2e-3, 2e-3, 0.0],
+            noise_weight: 64.0,
+            output_error_iterations: 3,
+            output_error_ridge: 3.0,
+            hold_state_below: 11,
+        };
+        let prior = Fit {
+            ad: DMat3::from_cols_array(&[1.0, 0.05, 0.0, 0.0, 0.97, 0.0, 0.02, 0.0, 1.0]),
+            bd: DVec3::new(0.1, 0.2, 0.3),
+            g: DVec3::new(0.01, 0.0, -0.01),
+            x_ref: DVec3::new(0.1, 0.1, 0.1),
+            excitation: 1.0,
+            samples: 0,
+        };
+        let f = fit(&w, x, &[], &held, &prior).unwrap();
+        let pr = prior.recentred(x, &[]);
+        assert_eq!(f.ad.to_cols_array(), pr.ad.to_cols_array());
+        // The reference: weights 0.9^age, the ridge rho W s_j^2 (theta_j - P_j)^2 on the [u; 1]
+        // columns, s_j their weighted RMS.
+        let rows: Vec<(f64, f64, DVec3, DVec3)> = (0..10)
+            .map(|age| {
+                let t = w.get(age);
+                (0.9_f64.powi(age as i32), t.u, t.x - x, t.next - t.x)
+            })
+            .collect();
+        let total: f64 = rows.iter().map(|r| r.0).sum();
+        let su2 = rows.iter().map(|r| r.0 * r.1 * r.1).sum::<f64>() / total;
+        let ridge = [0.05 * total * su2, 0.05 * total];
+        for i in 0..3 {
+            let (mut m, mut v) = ([[0.0_f64; 2]; 2], [0.0_f64; 2]);
+            for &(wt, u, z, d) in &rows {
+                let phi = [u, 1.0];
+                let target = d[i] - (pr.ad - DMat3::IDENTITY).row(i).dot(z);
+                for r in 0..2 {
+                    v[r] += wt * phi[r] * target;
+                    for c in 0..2 {
+                        m[r][c] += wt * phi[r] * phi[c];
+                    }
+                }
+            }
+            let p = [pr.bd[i], pr.g[i]];
+            for r in 0..2 {
+                m[r][r] += ridge[r];
+                v[r] += ridge[r] * p[r];
+            }
+            let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
+            let bd = (v[0] * m[1][1] - m[0][1] * v[1]) / det;
+            let g = (m[0][0] * v[1] - m[1][0] * v[0]) / det;
+            assert!((f.bd[i] - bd).abs() < 1e-12, "B_d[{i}] {} vs {bd}", f.bd[i]);
+            assert!((f.g[i] - g).abs() < 1e-12, "g[{i}] {} vs {g}", f.g[i]);
+        }
+        // The refinement moves B_d and g (the output error, not the increments' equations),
+        // never A_d.
+        let r = refine_output_error(&w, x, &[], &held, &f).unwrap();
+        assert_eq!(r.ad.to_cols_array(), f.ad.to_cols_array());
+        assert!(
+            (r.bd - f.bd).abs().max_element() > 1e-9,
+            "{:?} {:?}",
+            r.bd,
+            f.bd
+        );
+        // At the threshold: the ordinary fit and refinement.
+        let at = Regression {
+            hold_state_below: 10,
+            ..held
+        };
+        let never = Regression {
+            hold_state_below: 0,
+            ..held
+        };
+        let (fa, fn_) = (
+            fit(&w, x, &[], &at, &prior).unwrap(),
+            fit(&w, x, &[], &never, &prior).unwrap(),
+        );
+        assert_eq!(fa, fn_);
+        assert_ne!(fa.ad.to_cols_array(), pr.ad.to_cols_array());
+        assert_eq!(
+            refine_output_error(&w, x, &[], &at, &fa).unwrap(),
+            refine_output_error(&w, x, &[], &never, &fn_).unwrap()
+        );
+    }
+
+    #[test]
     fn the_fit_matches_weighted_normal_equations() {
         // Brute force: the weighted ridge problem solved by its normal equations (well posed
         // here), against the Givens square-root form, on noisy 3-D data with forgetting; plain,
@@ -1332,6 +1491,7 @@ mod tests {
             noise_weight: 0.0,
             output_error_iterations: 0,
             output_error_ridge: 0.0,
+            hold_state_below: 0,
         };
         // Told a sensor noise: the noise ridge and the compensation, in the same equations.
         let (sd, mu) = ([0.01, 0.02, 0.005], 3.0);

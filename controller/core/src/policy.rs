@@ -302,6 +302,12 @@ pub struct ZonoReachSettings {
     /// With `identified` and `identify_output_error`: the refinement's ridge weight r >= 0
     /// towards "no motion" (default 3).
     pub identify_output_error_ridge: f64,
+    /// With `identified`: the fits keep the prior's state columns of A_d (the identity with
+    /// no model: no coupling between the states) and fit only B_d and the offset until this
+    /// many transitions have been observed, 0..=64 (0, the default: from the first fit).
+    /// For noisy data: a few noisy transitions do not determine the state columns
+    /// ([`crate::identify`], "Held state columns").
+    pub identify_state_after: usize,
     /// With `identified` and no Jacobian prior: the start-up phase, in steps, before the first
     /// fit (with `identify_prior = "jacobian"` the prior's model plans until a fit is trusted,
     /// and there is no start-up): the excitation sequence u_c + u_r (+1, -1, -1, +1, -1, +1, +1, -1, ...) (Thue-Morse: the state returns
@@ -419,6 +425,7 @@ impl ZonoReachSettings {
             identify_noise_weight: 64.0,
             identify_output_error: 0,
             identify_output_error_ridge: 3.0,
+            identify_state_after: 0,
             startup_steps: 6,
         }
     }
@@ -434,6 +441,7 @@ impl ZonoReachSettings {
             noise_weight: self.identify_noise_weight,
             output_error_iterations: self.identify_output_error,
             output_error_ridge: self.identify_output_error_ridge,
+            hold_state_below: self.identify_state_after,
         }
     }
 
@@ -610,6 +618,13 @@ impl ZonoReachSettings {
             }
             if !(0.0..=MAX_LENGTH).contains(&self.identify_output_error_ridge) {
                 return bad("identify_output_error_ridge", "a finite weight in [0, 1e6]");
+            }
+            if self.identify_state_after > crate::identify::MAX_WINDOW {
+                return bad(
+                    "identify_state_after",
+                    "0 (fit the state columns from the first fit) to 64 transitions (the \
+                     policy keeps at most 64)",
+                );
             }
             if !(need..=100_000).contains(&self.startup_steps) {
                 return bad(

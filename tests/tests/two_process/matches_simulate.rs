@@ -221,8 +221,8 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
     // `zonoreach.model = identified`: the controller process is given no equations (the
     // harness builds the policy on `Unknown`); it fits its models to the states it receives.
     // The same bits as in-process, for the three paper scenarios and a noisy, mismatched
-    // pendulum whose controller is told the noise (`identify_noise`); the identification counts
-    // agree too.
+    // pendulum whose controller is told the noise (`identify_noise`) and a noisy Dubins car with
+    // the output-error refinement and held state columns; the identification counts agree too.
     let identified = ["zonoreach.model=identified"];
     for (scenario, brt) in [
         ("double-integrator", "exact"),
@@ -241,4 +241,17 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
         "zonoreach.identify_noise=[0.002,0.01]",
     ];
     same_as_simulate_set("pendulum", "zonoreach", 1, "exact", &noisy);
+    // The noisy Dubins car with the output-error refinement and held state columns.
+    let held = [
+        "zonoreach.model=identified",
+        "plant.noise.kind=uniform",
+        "plant.noise.level=[0.01,0.01,0.02]",
+        "plant.mismatch.speed=1.1",
+        "plant.seed=3",
+        "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+        "zonoreach.identify_output_error=3",
+        "zonoreach.identify_state_after=46",
+        "zonoreach.startup_steps=8",
+    ];
+    same_as_simulate_set("dubins", "zonoreach", 1, "grid", &held);
 }
