@@ -121,7 +121,9 @@
 //!                                             the regressors are noise-free)
 //! ```
 //!
-//! and the output-error refinement then moves B_d, g and the first state only. A model with
+//! and the output-error refinement then moves B_d, g and the first state only. The
+//! excitation of a held fit is the input's column against the constant's alone (the states
+//! are not regressors then). A model with
 //! A_d = I still has the offset's motion and the input's effect on every component; what it
 //! lacks is how a state's change feeds into the others, which the later fits add from a
 //! longer window. Measured (README, "Held state columns"): on the noisy Dubins car the
@@ -297,7 +299,8 @@ pub struct Fit<V: Vector> {
     /// The state the fit is centred at (the replan's state).
     pub x_ref: V,
     /// The input's excitation (module docs): the part of the input's scaled column that the
-    /// states and the constant do not explain, in [0, 1]; 1 for the prior models.
+    /// states and the constant do not explain, in [0, 1] (a held fit, "Held state columns":
+    /// the constant alone); 1 for the prior models.
     pub excitation: f64,
     /// Transitions used.
     pub samples: usize,
@@ -608,7 +611,12 @@ pub fn fit<V: Vector, const W: usize>(
         }
     }
     let m = |i: usize, j: usize| theta[j][i] / scale[j];
-    let ad = <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 });
+    // (Held: the prior's columns as they are, not through the scaling's rounding.)
+    let ad = if hold {
+        prior.ad
+    } else {
+        <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 })
+    };
     let out = Fit {
         ad,
         bd: V::from_fn(|i| m(i, n + 1)),
@@ -1377,7 +1385,7 @@ mod tests {
         let b = DVec3::new(0.0, 0.01, 0.02);
         let mut x = DVec3::new(0.3, -0.2, 0.1);
         for _ in 0..10 {
-            let u = if rng.uniform() > 0.0 { 1.0 } else { -1.0 };
+            let u = rng.uniform();
             let next = a * x + b * u + DVec3::splat(0.01) + rng.vector::<DVec3>(2e-3);
             w.push(x, u, next).unwrap();
             x = next;

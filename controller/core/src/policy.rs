@@ -279,7 +279,8 @@ pub struct ZonoReachSettings {
     /// every direction.
     pub identify_prior_weight: f64,
     /// With `identified`: the least excitation (the sine of the angle between the input's
-    /// scaled column and the span of the states' and the constant's, in [0, 1];
+    /// scaled column and the span of the states' and the constant's, of the constant's alone
+    /// while the state columns are held, in [0, 1];
     /// [`crate::identify::Fit::excitation`]) at which a fit is trusted; below it the previous
     /// trusted fit is kept (a counted fallback), or before the first one the start-up
     /// excitation goes on.
@@ -619,7 +620,7 @@ impl ZonoReachSettings {
             if !(0.0..=MAX_LENGTH).contains(&self.identify_output_error_ridge) {
                 return bad("identify_output_error_ridge", "a finite weight in [0, 1e6]");
             }
-            if self.identify_state_after > crate::identify::MAX_WINDOW {
+            if self.identify_state_after > MAX_WINDOW {
                 return bad(
                     "identify_state_after",
                     "0 (fit the state columns from the first fit) to 64 transitions (the \
