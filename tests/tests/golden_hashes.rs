@@ -25,10 +25,9 @@ use zonoreach_shared::scenario::ScenarioConfig;
 /// 19, recorded when they were added) pin the identified models: the first two, recorded when
 /// held state columns were added (`identify_state_after`), a noisy Dubins car on the grid
 /// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
-/// third, recorded when the
-/// hysteresis filter was made to hold only planned commands, a noisy Dubins car with the
-/// output-error refinement and that filter; of the eight after it, the first two are told the
-/// sensor noise (`identify_noise`). The next five (issue 18) pin the plant's seeded draws
+/// third, recorded when the hysteresis filter was made to hold only planned commands, a noisy
+/// Dubins car with the output-error refinement and that filter; of the eight after it, the
+/// first two are told the sensor noise (`identify_noise`). The next five (issue 18) pin the plant's seeded draws
 /// (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (

@@ -123,10 +123,9 @@
 //!
 //! and the output-error refinement then moves B_d, g and the first state only. The
 //! excitation of a held fit is the input's column against the constant's alone (the states
-//! are not regressors then). A model with
-//! A_d = I still has the offset's motion and the input's effect on every component; what it
-//! lacks is how a state's change feeds into the others, which the later fits add from a
-//! longer window. Measured (README, "Held state columns"): on the noisy Dubins car the
+//! are not regressors then). A model with A_d = I still has the offset's motion and the
+//! input's effect on every component; what it lacks is how a state's change feeds into the
+//! others, which the later fits add from a longer window. Measured (README, "Held state columns"): on the noisy Dubins car the
 //! first plan decides most runs, and from five noisy transitions it was a coin toss; with 8
 //! start-up steps and T = 46, 91-95 % of the no-model runs reach from either start (56-72 %
 //! without). The pendulum, whose fall needs gravity's coupling at once, is lost with it.
@@ -527,13 +526,11 @@ pub fn fit<V: Vector, const W: usize>(
         weight *= reg.forgetting;
     }
     if hold {
-        // The state columns' rows of R are untouched (their entries were 0): theta_j = the
-        // prior's, exactly, and the [1; u] rows below are solved without them.
+        // The state columns' rows of R are untouched (their entries were 0): unit pivots, so
+        // that the rank check and the back substitution pass; the [1; u] rows are solved
+        // without them, and A_d is the prior's as it is (below).
         for j in 0..n {
             r[j][j] = 1.0;
-            for i in 0..n {
-                z[j][i] = scale[j] * prior.m(i, j);
-            }
         }
     }
     // The input's column (scaled to norm sqrt(W)) orthogonal to the states' and the constant's.
