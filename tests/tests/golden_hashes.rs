@@ -27,8 +27,8 @@ use zonoreach_shared::scenario::ScenarioConfig;
 /// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
 /// third, recorded when the hysteresis filter was made to hold only planned commands, a noisy
 /// Dubins car with the output-error refinement and that filter; of the eight after it, the
-/// first two are told the sensor noise (`identify_noise`). The next five (issue 18) pin the plant's seeded draws
-/// (disturbance, noise, mismatch) and the robust variant.
+/// first two are told the sensor noise (`identify_noise`). The next five (issue 18) pin the
+/// plant's seeded draws (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
         "dubins",

@@ -125,10 +125,11 @@
 //! excitation of a held fit is the input's column against the constant's alone (the states
 //! are not regressors then). A model with A_d = I still has the offset's motion and the
 //! input's effect on every component; what it lacks is how a state's change feeds into the
-//! others, which the later fits add from a longer window. Measured (README, "Held state columns"): on the noisy Dubins car the
-//! first plan decides most runs, and from five noisy transitions it was a coin toss; with 8
-//! start-up steps and T = 46, 91-95 % of the no-model runs reach from either start (56-72 %
-//! without). The pendulum, whose fall needs gravity's coupling at once, is lost with it.
+//! others, which the later fits add from a longer window. Measured (README, "Held state
+//! columns"): on the noisy Dubins car the first plan decides most runs, and from five noisy
+//! transitions it was a coin toss; with 8 start-up steps and T = 46, 91-95 % of the no-model
+//! runs reach from either start (56-72 % without). The pendulum, whose fall needs gravity's
+//! coupling at once, is lost with it.
 //!
 //! # Continuous time
 //! The grid backend solves the HJ PDE of the continuous model x' = A x + B u + E (eq. 7), and
