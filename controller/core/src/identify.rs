@@ -847,8 +847,15 @@ fn refine<V: Vector, const W: usize>(
     }
     let theta = best;
     let m = |i: usize, j: usize| theta[i * p + j];
+    // (Held: `init`'s state columns as they are, as in `fit`: their steps are 0, and
+    // (a - 1) + 1 need not round back to a, for a prior's diagonal entry outside [0.5, 2].)
+    let ad = if hold {
+        init.ad
+    } else {
+        <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 })
+    };
     let fit = Fit {
-        ad: <V::Matrix as Matrix<V>>::from_fn(|i, j| m(i, j) + if i == j { 1.0 } else { 0.0 }),
+        ad,
         bd: V::from_fn(|i| m(i, n)),
         g: V::from_fn(|i| m(i, n + 1)),
         x_ref: x0,
@@ -1376,7 +1383,8 @@ mod tests {
         // below `hold_state_below` the fit's A_d is the prior's exactly, and B_d and g are the
         // weighted ridge least squares of the increments less the prior's state part on
         // [u; 1] (brute force: 2 x 2 normal equations per component); from the threshold on,
-        // the ordinary fit bit for bit; the output-error refinement keeps the held columns.
+        // the ordinary fit bit for bit; the output-error refinement keeps the held columns (bit
+        // for bit: the prior's diagonal entry 0.3 does not survive (0.3 - 1) + 1).
         let mut rng = Rng::new(5);
         let mut w = TransitionWindow::<DVec3, 32>::new();
         let a = DMat3::from_cols_array(&[0.99, 0.01, 0.0, 0.02, 1.0, -0.01, 0.0, 0.03, 0.98]);
@@ -1399,7 +1407,7 @@ mod tests {
             hold_state_below: 11,
         };
         let prior = Fit {
-            ad: DMat3::from_cols_array(&[1.0, 0.05, 0.0, 0.0, 0.97, 0.0, 0.02, 0.0, 1.0]),
+            ad: DMat3::from_cols_array(&[1.0, 0.05, 0.0, 0.0, 0.97, 0.0, 0.02, 0.0, 0.3]),
             bd: DVec3::new(0.1, 0.2, 0.3),
             g: DVec3::new(0.01, 0.0, -0.01),
             x_ref: DVec3::new(0.1, 0.1, 0.1),
