@@ -19,7 +19,6 @@ pub mod figure;
 use crate::closed_loop::Status;
 use crate::experiment::{self, simulate_policy};
 use crate::harness::PolicyChoice;
-use glam::DVec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -593,10 +592,11 @@ impl SweepResult {
     }
 }
 
-/// The minimum time into the target set from `c.x0`: the double integrator's closed form
-/// (`time_optimal::min_time_to_ball`, continuous time), the direct search at dt of
-/// [`crate::baseline::reference_min_time`] for the other systems; `None` where there is none (the
-/// printed pendulum) or the search fails. The same reference as `zonoreach simulate`'s summary.
+/// The minimum time into the target set from `c.x0`: the closed forms of the double integrator
+/// and the Dubins car ([`crate::baseline::closed_form_reference`], continuous time), the direct
+/// search at dt of [`crate::baseline::reference_min_time`] for the other systems; `None` where
+/// there is none (the printed pendulum) or the search fails. The same reference as `zonoreach
+/// simulate`'s summary.
 #[must_use]
 pub fn reference_min_time_s(c: &ScenarioConfig) -> Option<f64> {
     if c.target_path.is_some() {
@@ -605,16 +605,8 @@ pub fn reference_min_time_s(c: &ScenarioConfig) -> Option<f64> {
             .flatten()
             .map(|(t, _)| t);
     }
-    if c.system == SystemKind::DoubleIntegrator {
-        return Some(
-            crate::baseline::time_optimal::min_time_to_ball(
-                DVec2::new(c.x0[0], c.x0[1]),
-                DVec2::new(c.target[0], c.target[1]),
-                c.target_radius,
-                c.model.u_max,
-            )
-            .time,
-        );
+    if matches!(c.system, SystemKind::DoubleIntegrator | SystemKind::Dubins) {
+        return crate::baseline::closed_form_reference(c).map(|(t, _)| t);
     }
     crate::baseline::reference_min_time(c)
         .ok()

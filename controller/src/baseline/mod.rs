@@ -19,6 +19,7 @@
 //! The allocation column is measured in `tests/tests/baseline_alloc.rs` with the counting
 //! allocator of the `zonoreach-tests` crate.
 
+pub mod dubins;
 pub mod intercept;
 pub mod linear_mpc;
 pub mod min_time;
@@ -446,9 +447,52 @@ pub(crate) fn state_error<D: Dynamics>(d: &D, x: D::State, target: D::State) -> 
     e
 }
 
+/// The minimum time into the static target ball from `cfg.x0` where it has a closed form, in
+/// continuous time, and how it was found: the double integrator (eq. 23,
+/// [`time_optimal::min_time_to_ball`]) and the Dubins car (the shortest Dubins paths to the
+/// ball's boundary, [`dubins::min_time_to_ball`]). `None` for the other systems, a moving
+/// target, or a Dubins time above the time limit (not reachable within the run).
+#[must_use]
+pub fn closed_form_reference(cfg: &ScenarioConfig) -> Option<(f64, &'static str)> {
+    if cfg.target_path.is_some() {
+        return None;
+    }
+    let (x, c) = (&cfg.x0, &cfg.target);
+    match cfg.system {
+        SystemKind::DoubleIntegrator => Some((
+            time_optimal::min_time_to_ball(
+                DVec2::new(x[0], x[1]),
+                DVec2::new(c[0], c[1]),
+                cfg.target_radius,
+                cfg.model.u_max,
+            )
+            .time,
+            "closed form (eq. 23)",
+        )),
+        SystemKind::Dubins => dubins::min_time_to_ball(
+            DVec3::new(x[0], x[1], x[2]),
+            DVec3::new(c[0], c[1], c[2]),
+            cfg.target_radius,
+            cfg.model.speed,
+            cfg.model.u_max,
+        )
+        .ok()
+        .filter(|m| m.time_s <= cfg.time_limit)
+        .map(|m| {
+            (
+                m.time_s,
+                "closed form: the shortest Dubins paths to the target ball's boundary \
+                 (continuous time)",
+            )
+        }),
+        _ => None,
+    }
+}
+
 /// The minimum time to the target set of `cfg`'s scenario for the pendulum (centre of mass),
 /// the Dubins car and the chain of four integrators, by [`min_time::min_time`] at the
-/// scenario's dt (the Dubins scan starts at [`min_time::lower_bound`]); `None` for the double
+/// scenario's dt (the Dubins scan starts a period under the closed form's continuous minimum,
+/// [`dubins::min_time_to_ball`], a lower bound); `None` for the double
 /// integrator, whose reference is the closed form (eq. 23, `time_optimal`), and the printed
 /// pendulum, which cannot reach the target (DERIVATIONS.md, section 4).
 ///
@@ -477,17 +521,21 @@ pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTi
         }
         SystemKind::Dubins => {
             let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max).map_err(|e| e.to_string())?;
-            let from = min_time::lower_bound(
-                [cfg.x0[0], cfg.x0[1]],
-                [c[0], c[1]],
+            let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
+            let from = dubins::min_time_to_ball(
+                x0,
+                DVec3::new(c[0], c[1], c[2]),
                 cfg.target_radius,
                 cfg.model.speed,
-                cfg.dt,
-            );
+                cfg.model.u_max,
+            )
+            .map_or(1, |m| {
+                ((m.time_s / cfg.dt).floor() as usize).saturating_sub(1)
+            });
             let b = d.input_box();
             min_time::min_time(
                 &d,
-                DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]),
+                x0,
                 DVec3::new(c[0], c[1], c[2]),
                 cfg.target_radius,
                 b.lo(),

@@ -1,11 +1,9 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
 use clap::{Args, ValueEnum};
-use glam::DVec2;
 use std::error::Error;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
 use zonoreach_controller::experiment::{self, Experiment};
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_controller::report::{ReplanTimes, Summary, TRAJECTORY_HASH_ORDER};
@@ -227,9 +225,10 @@ pub fn trajectory_csv(e: &Experiment) -> String {
     s
 }
 
-/// The minimum time into the target set from x0 and how it was found: the double integrator's
-/// closed form (eq. 23), the pendulum's and the Dubins car's direct search at dt
-/// (`baseline::reference_min_time`); none for the other systems, or if the search fails.
+/// The minimum time into the target set from x0 and how it was found: the closed forms of the
+/// double integrator (eq. 23) and the Dubins car (shortest Dubins paths), the pendulum's direct
+/// search at dt (`baseline::reference_min_time`); none for the other systems, or if the search
+/// fails.
 fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
     // A moving target: the minimum intercept time (`baseline::intercept`).
     if c.target_path.is_some() {
@@ -238,15 +237,11 @@ fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
             _ => (None, None),
         };
     }
-    if c.system == SystemKind::DoubleIntegrator {
-        let t = min_time_to_ball(
-            DVec2::new(c.x0[0], c.x0[1]),
-            DVec2::new(c.target[0], c.target[1]),
-            c.target_radius,
-            c.model.u_max,
-        )
-        .time;
-        return (Some(t), Some("closed form (eq. 23)".into()));
+    if matches!(c.system, SystemKind::DoubleIntegrator | SystemKind::Dubins) {
+        return match zonoreach_controller::baseline::closed_form_reference(c) {
+            Some((t, how)) => (Some(t), Some(how.into())),
+            None => (None, None),
+        };
     }
     match zonoreach_controller::baseline::reference_min_time(c) {
         Ok(Some(m)) => (
