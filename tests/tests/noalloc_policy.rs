@@ -132,6 +132,41 @@ fn a_whole_run_with_a_moving_target_allocates_nothing() {
 }
 
 #[test]
+fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
+    // The adaptive FRT horizon (tubes at 1, 2, 4, ... periods per step, each discretised at its
+    // step), the last-set intermediate target and the plan-following approach, on both backends,
+    // from a start that moves away from the target.
+    let adaptive = |mut c: ScenarioConfig, brt| {
+        c.zonoreach.brt = brt;
+        c.zonoreach.frt_stretch = 16;
+        c.zonoreach.target_set = zonoreach_core::policy::TargetSet::Last;
+        c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+        c.x0 = vec![-1.0, -1.0];
+        c
+    };
+    let base = ScenarioConfig::preset(SystemKind::DoubleIntegrator);
+    let c = adaptive(base.clone(), BrtBackend::Exact);
+    let (n, steps, _) = run(DoubleIntegrator::default(), &c, ExactBrt::<_, 128>::new());
+    assert!(steps > 100, "{steps}");
+    assert_eq!(
+        n, 0,
+        "double integrator, exact: {n} allocations in {steps} steps"
+    );
+    let mut c = adaptive(base, BrtBackend::Grid);
+    c.zonoreach.precision = f64::PRECISION;
+    let (n, steps, _) = run(
+        DoubleIntegrator::default(),
+        &c,
+        grid_brt_in::<_, f64>(81).unwrap(),
+    );
+    assert!(steps > 100, "{steps}");
+    assert_eq!(
+        n, 0,
+        "double integrator, grid: {n} allocations in {steps} steps"
+    );
+}
+
+#[test]
 fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
     // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).

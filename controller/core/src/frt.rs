@@ -355,6 +355,56 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
 }
 
 impl<V: Vector, const K: usize> ForwardTube<V, K> {
+    /// The closest point of one set, FRS_`j` (1 <= j <= k), to `target`, written into `out` as
+    /// an intermediate target (eq. 19 restricted to that set): the point, its distance, the
+    /// input sequence that reaches it, `target_in_frt` if the set holds the target.
+    ///
+    /// # Errors
+    /// [`FrtError::NotComputed`] before the first tube or for j outside 1..=k,
+    /// [`FrtError::NonFinite`] for a non-finite target.
+    pub fn set_target(
+        &mut self,
+        j: usize,
+        target: V,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<(), FrtError> {
+        let Some(input) = self.input.filter(|_| (1..=self.k).contains(&j)) else {
+            return Err(FrtError::NotComputed);
+        };
+        if !target.is_finite() {
+            return Err(FrtError::NonFinite { what: "target" });
+        }
+        let scale: f64 = (self.centers[j - 1] - target).length()
+            + self.generators[..j]
+                .iter()
+                .map(|g| g.norm_l1())
+                .sum::<f64>();
+        let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
+        let q = z.distance_query(target, None, Some(scale))?;
+        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        out.point = if q.inside { target } else { point };
+        out.distance = if q.inside {
+            0.0
+        } else {
+            (point - target).length()
+        };
+        out.robust_distance = out.distance;
+        out.step = j;
+        out.target_in_frt = q.inside;
+        out.goal = target;
+        out.projections = 1;
+        out.inputs.clear();
+        for t in 0..j {
+            // Cannot fail: j <= k <= K.
+            let _ = out
+                .inputs
+                .push(input.from_coefficient(self.alpha[j - 1 - t]));
+        }
+        Ok(())
+    }
+}
+
+impl<V: Vector, const K: usize> ForwardTube<V, K> {
     /// The robust variant's intermediate target (module docs of [`crate::disturbance`]). For
     /// each FRS_j: d_j, the distance from the goal centre shifted by the disturbance's centre,
     /// c - c_{D_j}, to the nominal FRS_j, and s_j = d_j + R_j (R_j bounds the disturbance's spread

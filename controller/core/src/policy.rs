@@ -70,6 +70,9 @@ pub const MAX_BOX_MARGIN: f64 = 100.0;
 /// typed error before any solve work (README, "Limits of the settings").
 pub const MAX_BRT_HORIZON_FACTOR: f64 = 10.0;
 
+/// The largest `frt_stretch`: the FRT's step is at most 64 plant periods.
+pub const MAX_FRT_STRETCH: usize = 64;
+
 /// The smallest CFL number: below it a solve takes more than 15 times the steps of the default
 /// 0.75 for no accuracy the scheme can use.
 pub const MIN_CFL: f64 = 0.05;
@@ -197,6 +200,35 @@ impl BrtBackend {
     }
 }
 
+/// Which sets of the FRT the intermediate target is chosen from while the target is not in the
+/// tube ([`ZonoReachSettings::target_set`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum TargetSet {
+    /// Every set: the point of the tube closest to the target (eq. 19).
+    Closest,
+    /// The last set FRS_k.
+    Last,
+}
+
+/// How the policy steers while the target is not in the FRT ([`ZonoReachSettings::approach`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum Approach {
+    /// Eq. (21) from the BRT around the intermediate target.
+    Brt,
+    /// The intermediate target's input sequence.
+    Plan,
+}
+
 /// The settings of the ZonoReach policy: the `[zonoreach]` table of a scenario file, field for
 /// field (with the `serde` feature it deserialises from it). The paper fixes k and n_c (Table 1;
 /// dt is the plant's period, given to [`ZonoReach::new`]); the rest are our choices, with their
@@ -248,6 +280,24 @@ pub struct ZonoReachSettings {
     /// Declare the target unreachable after this many consecutive replans in which the FRT's
     /// closest approach to the target grew.
     pub unreachable_patience: usize,
+    /// The adaptive FRT horizon: the largest stretch s (1, 2, 4, ... up to this, at most 64) of
+    /// the FRT's step. A replan computes the tube with steps of dt, then of 2 dt, 4 dt, ...
+    /// (each input held over s periods, exact ZOH at s dt, eq. 18), until the target is in the
+    /// tube (Algorithm 1, line 5), and keeps the first stretch that holds it, or else the one
+    /// of least closest approach; the BRT is solved at the same step. 1 (the default) is the
+    /// paper's tube of k steps of dt. Jacobian models only, and not with `robust`.
+    pub frt_stretch: usize,
+    /// Where the intermediate target lies while the target is not in the FRT: `closest`, the
+    /// point of the whole tube closest to the target (eq. 19, the paper), or `last`, the point
+    /// of the tube's last set FRS_k closest to it (where the whole horizon's inputs can take the
+    /// state; a state moving away from the target then aims at the best it can do at the
+    /// horizon, not at a point of the first sets beside itself).
+    pub target_set: TargetSet,
+    /// How the policy steers while the target is not in the FRT: `brt`, eq. (21) from the BRT
+    /// around x_int (the paper), or `plan`, the input sequence of the intermediate target (the
+    /// FRS point's coefficients: an admissible sequence that takes the local model to x_int),
+    /// held open loop until the next replan. Once the target is in the FRT both use the BRT.
+    pub approach: Approach,
     /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
     pub replan: ReplanSchedule,
     /// With `replan = "planner"`: the steps from a plan's request to its adoption, 1..=n_c.
@@ -410,6 +460,9 @@ impl ZonoReachSettings {
             low_pass_alpha: 0.3,
             hysteresis_band: 0.05,
             unreachable_patience: 10,
+            frt_stretch: 1,
+            target_set: TargetSet::Closest,
+            approach: Approach::Brt,
             replan: ReplanSchedule::Inline,
             plan_delay: n_c,
             plan_from: PlanFrom::Predicted,
@@ -526,6 +579,25 @@ impl ZonoReachSettings {
         }
         if self.unreachable_patience == 0 {
             return bad("unreachable_patience", "at least 1 replan");
+        }
+        if !(1..=MAX_FRT_STRETCH).contains(&self.frt_stretch) {
+            return bad(
+                "frt_stretch",
+                "a stretch of the FRT's step between 1 and 64",
+            );
+        }
+        if self.frt_stretch > 1 && self.robust {
+            return bad(
+                "frt_stretch",
+                "1 with robust = true (the disturbance tube is made at the plant's period)",
+            );
+        }
+        if self.frt_stretch > 1 && self.model == ModelSource::Identified {
+            return bad(
+                "frt_stretch",
+                "1 with model = \"identified\" (an identified model is discrete at the plant's \
+                 period)",
+            );
         }
         if self.replan == ReplanSchedule::Planner
             && !(1..=self.n_c.min(self.k)).contains(&self.plan_delay)
@@ -944,6 +1016,10 @@ pub struct Plan<V: Vector, const K: usize, B> {
     valid: bool,
     /// The identified model the plan was made with (`None`: the Jacobian model).
     local: Option<LocalModel<V>>,
+    /// The stretch of the tube's step (plant periods per FRT step; `frt_stretch`).
+    stretch: usize,
+    /// Whether the goal was in the FRT (Algorithm 1, line 5).
+    goal_in_frt: bool,
 }
 
 impl<V: Vector, const K: usize, B> Plan<V, K, B> {
@@ -961,7 +1037,15 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
             id: 0,
             valid: false,
             local: None,
+            stretch: 1,
+            goal_in_frt: false,
         }
+    }
+
+    /// Plant periods per step of the plan's tube and BRT (1 but with `frt_stretch`).
+    #[must_use]
+    pub fn stretch(&self) -> usize {
+        self.stretch
     }
 
     /// The identified model the plan was made with (`None` with the Jacobian model).
@@ -1119,6 +1203,122 @@ struct Goal<V> {
     t: f64,
 }
 
+/// What a nominal tube and its intermediate target are computed from.
+struct Frt<'a, D: Dynamics> {
+    dynamics: &'a D,
+    k: usize,
+    target_set: TargetSet,
+    x: D::State,
+    goal: D::State,
+    goal_radius: f64,
+    path: Option<TargetPath<D::State>>,
+    t_plan: f64,
+}
+
+/// Lines 4-9 of Algorithm 1 for the nominal tube of `model` with steps of `h` seconds: FRS_1..k
+/// (eq. 17) and the intermediate target (eq. 19) against the static goal, or against the moving
+/// goal's ball at each step's time.
+fn nominal_frt<D: Dynamics, const K: usize, B>(
+    f: &Frt<'_, D>,
+    model: &crate::discretize::DiscreteModel<D::State>,
+    h: f64,
+    plan: &mut Plan<D::State, K, B>,
+) -> Result<(), PolicyError> {
+    plan.tube
+        .compute(model, f.x, f.dynamics.input_box(), f.k)
+        .map_err(PolicyError::Frt)?;
+    if let Some(path) = f.path {
+        // A moving target: FRS_j (eq. 17) is compared with the ball around the target's centre
+        // at the time of step j, t + j h (the per-step eq. 19), each centre's angles taken the
+        // short way round from x. (Robust + moving is refused at construction.)
+        plan.tube
+            .moving_intermediate_target(
+                |j| local_goal(f.dynamics, path.center_at(f.t_plan + j as f64 * h), f.x),
+                f.goal_radius,
+                &mut plan.it,
+            )
+            .map_err(PolicyError::Frt)
+    } else {
+        plan.tube
+            .intermediate_target(f.goal, &mut plan.it)
+            .map_err(PolicyError::Frt)
+    }?;
+    if f.target_set == TargetSet::Last && plan.it.distance > f.goal_radius {
+        let goal = match f.path {
+            Some(path) => local_goal(f.dynamics, path.center_at(f.t_plan + f.k as f64 * h), f.x),
+            None => f.goal,
+        };
+        plan.tube
+            .set_target(f.k, goal, &mut plan.it)
+            .map_err(PolicyError::Frt)?;
+    }
+    Ok(())
+}
+
+/// The largest growth of a stretched tube's generators over its horizon, |g_(k-1)| / |g_0|:
+/// e^20, the bound the scenario puts on the paper's tube (k dt times the model's fastest rate).
+const MAX_STRETCHED_GROWTH: f64 = 4.85e8;
+
+/// |g_(k-1)| / |g_0| of `tube` (the spread of its last set against its first).
+fn tube_growth<V: Vector, const K: usize>(tube: &ForwardTube<V, K>) -> f64 {
+    match tube.frs(tube.horizon()) {
+        Some(z) if !z.generators.is_empty() => {
+            let first = z.generators[0].length();
+            let last = z.generators[z.generators.len() - 1].length();
+            if first > 0.0 { last / first } else { 1.0 }
+        }
+        _ => 1.0,
+    }
+}
+
+/// The adaptive FRT horizon (`frt_stretch`): the nominal tube with steps of s dt for
+/// s = 1, 2, 4, ... up to `max_stretch`, stopping at the first s whose tube holds the goal
+/// (Algorithm 1, line 5); else the s of least closest approach (the smallest on ties), among
+/// the tubes whose generators grow by at most [`MAX_STRETCHED_GROWTH`]. Leaves
+/// that tube and its intermediate target in `plan` and returns s. `model` is the tube's model
+/// at the plant's period `dt`, `lin` the continuous model it came from.
+fn stretched_frt<D: Dynamics, const K: usize, B>(
+    f: &Frt<'_, D>,
+    max_stretch: usize,
+    lin: &crate::LinearModel<D::State>,
+    (model, dt): (&crate::discretize::DiscreteModel<D::State>, f64),
+    plan: &mut Plan<D::State, K, B>,
+) -> Result<usize, PolicyError> {
+    nominal_frt(f, model, dt, plan)?;
+    let (mut best, mut best_distance) = (1, plan.it.distance);
+    // The stretch of the tube in `plan` now.
+    let mut computed = 1;
+    while plan.it.distance > f.goal_radius && 2 * computed <= max_stretch {
+        computed *= 2;
+        let h = dt * computed as f64;
+        let m = discretize(lin, h).map_err(PolicyError::Discretize)?;
+        match nominal_frt(f, &m, h, plan) {
+            Ok(()) if tube_growth(&plan.tube) <= MAX_STRETCHED_GROWTH => {}
+            // A tube that grows too fast or overflows at this stretch (an unstable model over
+            // a long horizon): the stretches before it decide.
+            Ok(()) | Err(PolicyError::Frt(crate::frt::FrtError::NonFinite { .. })) => break,
+            Err(e) => return Err(e),
+        }
+        if plan.it.distance <= f.goal_radius {
+            return Ok(computed);
+        }
+        if plan.it.distance < best_distance {
+            (best, best_distance) = (computed, plan.it.distance);
+        }
+    }
+    if computed != best {
+        // The last tube tried is not the one kept: compute that one again.
+        let h = dt * best as f64;
+        if best == 1 {
+            nominal_frt(f, model, h, plan)?;
+        } else {
+            let m = discretize(lin, h).map_err(PolicyError::Discretize)?;
+            nominal_frt(f, &m, h, plan)?;
+        }
+    }
+    Ok(best)
+}
+
 /// Lines 2–10 of Algorithm 1 into `plan`.
 fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     dynamics: &D,
@@ -1148,14 +1348,15 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     };
     // Lines 4-9: FRT and the intermediate target.
     let goal = local_goal(dynamics, goal_center, x);
-    plan.tube
-        .compute(&model, x, input, s.k)
-        .map_err(PolicyError::Frt)?;
     let disturbance = s.disturbance::<D::State>();
+    plan.stretch = 1;
     if let Some((w_lo, w_hi)) = disturbance {
         // The robust variant: the disturbance's reachable set along the tube (the robust FRT
         // is FRS_j (+) D_j), and the robust intermediate target. Checked at every replan, as
         // the model is linearised anew (on the pendulum a run can stop mid-way).
+        plan.tube
+            .compute(&model, x, input, s.k)
+            .map_err(PolicyError::Frt)?;
         check_disturbance(&lin, input, w_lo, w_hi)?;
         plan.disturbance
             .compute(&lin, dt, w_lo, w_hi, s.k)
@@ -1170,22 +1371,23 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
         plan.tube
             .robust_intermediate_target(goal, &plan.disturbance, &mut plan.it)
             .map_err(PolicyError::Frt)?;
-    } else if let Some(path) = path {
-        // A moving target (issue 19): FRS_j (eq. 17) is compared with the ball around the
-        // target's centre at the time of step j, t + j dt (the per-step eq. 19), each centre's
-        // angles taken the short way round from x. (Robust + moving is refused at construction.)
-        plan.tube
-            .moving_intermediate_target(
-                |j| local_goal(dynamics, path.center_at(t_plan + j as f64 * dt), x),
-                goal_radius,
-                &mut plan.it,
-            )
-            .map_err(PolicyError::Frt)?;
     } else {
-        plan.tube
-            .intermediate_target(goal, &mut plan.it)
-            .map_err(PolicyError::Frt)?;
+        let frt = Frt {
+            dynamics,
+            k: s.k,
+            target_set: s.target_set,
+            x,
+            goal,
+            goal_radius,
+            path,
+            t_plan,
+        };
+        let stretch = stretched_frt(&frt, s.frt_stretch, &lin, (&model, dt), plan)?;
+        plan.stretch = stretch;
     }
+    // The plan's step: the plant's period, stretched with `frt_stretch` (the BRT is solved at
+    // the tube's step).
+    let dt = dt * plan.stretch as f64;
     // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
     // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
     // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
@@ -1197,6 +1399,7 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     } else {
         plan.it.distance <= goal_radius
     };
+    plan.goal_in_frt = goal_in_frt;
     // A moving target met by FRS_j*: the BRT's target is the ball at the intercept point,
     // the target's centre at t + j* dt.
     let (x_int, radius) = if goal_in_frt && path.is_some() {
@@ -1535,6 +1738,18 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         u_prev: f64,
     ) -> Result<(f64, f64, f64, ControlSource), PolicyError> {
         let input = self.dynamics.input_box();
+        let planned = |u_prev| {
+            // The plan's inputs are per tube step, `stretch` periods each.
+            self.plan
+                .it
+                .inputs
+                .get(age / self.plan.stretch)
+                .copied()
+                .unwrap_or(u_prev)
+        };
+        if self.settings.approach == Approach::Plan && !self.plan.goal_in_frt {
+            return Ok((planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan));
+        }
         Ok(match self.plan.brt.query(x)? {
             Some(q) => {
                 let b = match &self.plan.local {
@@ -1548,10 +1763,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 // Eq. (21) with B at the current state (the paper's B^T grad V).
                 (bang_bang(b, q.grad, input), q.value, b.dot(q.grad), source)
             }
-            None => {
-                let u = self.plan.it.inputs.get(age).copied().unwrap_or(u_prev);
-                (u, f64::NAN, f64::NAN, ControlSource::FrtPlan)
-            }
+            None => (planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan),
         })
     }
 

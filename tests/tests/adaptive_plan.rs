@@ -1,0 +1,122 @@
+//! The adaptive FRT horizon (`zonoreach.frt_stretch`) on the double integrator, against its
+//! closed-form minimum time (eq. 23): from starts that move away from the target, where the
+//! paper's 50-step tube cannot hold the target, the stretched tube holds it, the BRT aims at the
+//! target itself, and the run reaches within a few percent of the minimum on both backends.
+
+// A test fails by panicking; unwrap is how these tests say "this must work".
+#![allow(clippy::unwrap_used)]
+
+use glam::DVec2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
+use zonoreach_controller::closed_loop::Status;
+use zonoreach_controller::experiment::simulate_policy;
+use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_shared::scenario::ScenarioConfig;
+
+fn run(x0: [f64; 2], overrides: &[&str]) -> (Status, Option<f64>) {
+    let mut o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+    o.push(format!("x0=[{},{}]", x0[0], x0[1]));
+    let c = ScenarioConfig::load("double-integrator", None, &o).unwrap();
+    let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
+    (e.outcome.status, e.outcome.time_to_reach)
+}
+
+fn min_time(x0: [f64; 2]) -> f64 {
+    min_time_to_ball(DVec2::from(x0), DVec2::ZERO, 0.1, 1.0).time
+}
+
+#[test]
+fn moving_away_the_paper_tube_gives_up_and_the_stretched_tube_reaches() {
+    // x0 = [-1, -1]: 1 behind the target and moving away at 1; the minimum is 3.32 s.
+    let x0 = [-1.0, -1.0];
+    let t_min = min_time(x0);
+    assert!((t_min - 3.32).abs() < 0.01, "{t_min}");
+    let (status, _) = run(x0, &["zonoreach.brt=exact"]);
+    assert_eq!(status, Status::Unreachable);
+    for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
+        let (status, t) = run(x0, &[brt, "zonoreach.frt_stretch=16"]);
+        assert_eq!(status, Status::Reached, "{brt}");
+        let t = t.unwrap();
+        assert!(
+            t >= t_min - 1e-9 && t <= 1.03 * t_min,
+            "{brt}: {t} s, minimum {t_min} s"
+        );
+    }
+}
+
+#[test]
+fn stretched_runs_from_random_starts_reach_near_the_minimum() {
+    // Twelve seeded starts in [-1.5, 1.5]^2, the exact backend: every one reaches, and the mean
+    // excess over the minimum (starts at least 0.2 s away) is under 3 %.
+    let mut rng = ChaCha8Rng::seed_from_u64(33);
+    let mut excess = Vec::new();
+    for _ in 0..12 {
+        let x0 = [rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)];
+        let t_min = min_time(x0);
+        let (status, t) = run(x0, &["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
+        assert_eq!(status, Status::Reached, "{x0:?}");
+        let t = t.unwrap();
+        assert!(
+            t >= t_min - 1e-9,
+            "{x0:?}: {t} s under the minimum {t_min} s"
+        );
+        if t_min >= 0.2 {
+            excess.push((t - t_min) / t_min);
+        }
+    }
+    let mean = excess.iter().sum::<f64>() / excess.len() as f64;
+    assert!(mean < 0.03, "mean excess {mean}");
+}
+
+#[test]
+fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
+    // frt_stretch = 1 (the default) with the other new settings at their defaults computes what
+    // the paper's settings compute: the same trajectory hash as without the keys.
+    let hash = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
+        simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap())
+            .unwrap()
+            .trajectory_sha256
+    };
+    let plain = hash(&["zonoreach.brt=exact"]);
+    let explicit = hash(&[
+        "zonoreach.brt=exact",
+        "zonoreach.frt_stretch=1",
+        "zonoreach.target_set=closest",
+        "zonoreach.approach=brt",
+    ]);
+    assert_eq!(plain, explicit);
+    assert_ne!(
+        plain,
+        hash(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"])
+    );
+}
+
+#[test]
+fn bad_adaptive_settings_are_refused_by_name() {
+    for (o, name) in [
+        ("zonoreach.frt_stretch=0", "frt_stretch"),
+        ("zonoreach.frt_stretch=65", "frt_stretch"),
+        ("zonoreach.target_set=middle", "target_set"),
+        ("zonoreach.approach=guess", "approach"),
+    ] {
+        let err = ScenarioConfig::load("double-integrator", None, &[o.to_owned()])
+            .err()
+            .unwrap_or_else(|| panic!("{o} accepted"));
+        assert!(err.to_string().contains(name), "{o}: {err}");
+    }
+    let err = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &[
+            "zonoreach.frt_stretch=4".to_owned(),
+            "zonoreach.model=identified".to_owned(),
+        ],
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("frt_stretch"), "{err}");
+}
