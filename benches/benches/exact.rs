@@ -5,6 +5,9 @@
 //!
 //! `n_c = 1` makes every `step` a replan at the same state.
 //!
+//! `exact_replan/<scenario>-away-stretch<s>`: the adaptive FRT horizon's replan
+//! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target.
+//!
 //! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
 //! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
 //! facets): a point inside FRS_j of the chain of four integrators (dt = 0.04, p = j generators)
@@ -105,6 +108,31 @@ fn bench_exact_replan(c: &mut Criterion) {
     }
 }
 
+/// The adaptive FRT horizon's replan (`frt_stretch = 16`) beside the paper's, from a start the
+/// paper's tube cannot hold the target from: x0 = [-1, -1] on the double integrator (the stretched
+/// tubes of 1, 2, 4 and 8 periods per step are made before the one of 16 holds it) and the Dubins
+/// car facing away (no stretch holds it: all five tubes, then the kept one again).
+fn bench_stretch(c: &mut Criterion) {
+    for (scenario, x0) in [
+        ("double-integrator", "[-1.0,-1.0]"),
+        ("dubins", "[2.0,0.0,0.0]"),
+    ] {
+        for stretch in [1, 16] {
+            let set = [
+                format!("x0={x0}"),
+                format!("zonoreach.frt_stretch={stretch}"),
+            ];
+            let config = ScenarioConfig::load(scenario, None, &set).expect("valid");
+            let name = format!("{scenario}-away-stretch{stretch}");
+            if scenario == "dubins" {
+                bench_one(c, &name, DubinsCar::default(), &config);
+            } else {
+                bench_one(c, &name, DoubleIntegrator::default(), &config);
+            }
+        }
+    }
+}
+
 fn bench_inside(c: &mut Criterion) {
     use zonoreach_core::discretize::discretize;
     use zonoreach_core::frt::ForwardTube;
@@ -143,5 +171,11 @@ fn bench_inside(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench_exact_replan, bench_robust, bench_inside);
+criterion_group!(
+    benches,
+    bench_exact_replan,
+    bench_robust,
+    bench_stretch,
+    bench_inside
+);
 criterion_main!(benches);
