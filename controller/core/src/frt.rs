@@ -332,8 +332,23 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
                 .sum();
         }
         let (j, q) = best;
+        self.write_target(j, &q, target, input, out);
+        Ok(())
+    }
+
+    /// Writes the closest point of FRS_`j` to `target` from its distance query `q` into `out`:
+    /// the point (the target itself when inside), the distance, the step, and the input
+    /// sequence from the point's coefficients (eq. 19's inverse problem).
+    fn write_target(
+        &mut self,
+        j: usize,
+        q: &DistanceQuery<V>,
+        target: V,
+        input: InputBox,
+        out: &mut IntermediateTarget<V, K>,
+    ) {
         let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
-        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        let point = z.coefficients(q, &mut self.alpha[..j]);
         out.point = if q.inside { target } else { point };
         out.distance = if q.inside {
             0.0
@@ -344,13 +359,13 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
         out.step = j;
         out.target_in_frt = q.inside;
         out.goal = target;
+        out.inputs.clear();
         for t in 0..j {
             // Cannot fail: j <= k <= K.
             let _ = out
                 .inputs
                 .push(input.from_coefficient(self.alpha[j - 1 - t]));
         }
-        Ok(())
     }
 }
 
@@ -381,25 +396,8 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
                 .sum::<f64>();
         let z = ZonoRef::new(self.centers[j - 1], &self.generators[..j]);
         let q = z.distance_query(target, None, Some(scale))?;
-        let point = z.coefficients(&q, &mut self.alpha[..j]);
-        out.point = if q.inside { target } else { point };
-        out.distance = if q.inside {
-            0.0
-        } else {
-            (point - target).length()
-        };
-        out.robust_distance = out.distance;
-        out.step = j;
-        out.target_in_frt = q.inside;
-        out.goal = target;
         out.projections = 1;
-        out.inputs.clear();
-        for t in 0..j {
-            // Cannot fail: j <= k <= K.
-            let _ = out
-                .inputs
-                .push(input.from_coefficient(self.alpha[j - 1 - t]));
-        }
+        self.write_target(j, &q, target, input, out);
         Ok(())
     }
 }
