@@ -71,6 +71,40 @@ fn stretched_runs_from_random_starts_reach_near_the_minimum() {
 }
 
 #[test]
+fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
+    // x0 = [-0.35, -0.6]: falling away faster than the torque can catch; the minimum (1.32 s)
+    // swings down and back up. The tube linearised at the state cannot hold that (the paper's
+    // settings give up; stretched, the run times out); linearised along rollouts it does.
+    let pendulum = |o: &[&str]| {
+        let mut o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        o.push("x0=[-0.35,-0.6]".to_owned());
+        let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
+        let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
+        (c, e.outcome.status, e.outcome.time_to_reach)
+    };
+    let (c, status, _) = pendulum(&["zonoreach.brt=exact"]);
+    assert_eq!(status, Status::Unreachable);
+    let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
+    assert!((t_min - 1.32).abs() < 0.011, "{t_min}");
+    let (_, status, _) = pendulum(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
+    assert_ne!(status, Status::Reached);
+    for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
+        let (_, status, t) = pendulum(&[
+            brt,
+            "zonoreach.frt_model=rollout",
+            "zonoreach.frt_stretch=16",
+            "zonoreach.approach=plan",
+        ]);
+        assert_eq!(status, Status::Reached, "{brt}");
+        let t = t.unwrap();
+        assert!(
+            t >= t_min - 1e-9 && t <= 1.3 * t_min,
+            "{brt}: {t} s, minimum {t_min} s"
+        );
+    }
+}
+
+#[test]
 fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
     // frt_stretch = 1 (the default) with the other new settings at their defaults computes what
     // the paper's settings compute: the same trajectory hash as without the keys.
@@ -87,6 +121,7 @@ fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
         "zonoreach.frt_stretch=1",
         "zonoreach.target_set=closest",
         "zonoreach.approach=brt",
+        "zonoreach.frt_model=local",
     ]);
     assert_eq!(plain, explicit);
     assert_ne!(
@@ -102,6 +137,7 @@ fn bad_adaptive_settings_are_refused_by_name() {
         ("zonoreach.frt_stretch=65", "frt_stretch"),
         ("zonoreach.target_set=middle", "target_set"),
         ("zonoreach.approach=guess", "approach"),
+        ("zonoreach.frt_model=global", "frt_model"),
     ] {
         let err = ScenarioConfig::load("double-integrator", None, &[o.to_owned()])
             .err()
@@ -119,4 +155,14 @@ fn bad_adaptive_settings_are_refused_by_name() {
     .err()
     .unwrap();
     assert!(err.to_string().contains("frt_stretch"), "{err}");
+    for other in ["zonoreach.model=identified", "zonoreach.robust=true"] {
+        let err = ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &["zonoreach.frt_model=rollout".to_owned(), other.to_owned()],
+        )
+        .err()
+        .unwrap_or_else(|| panic!("rollout with {other} accepted"));
+        assert!(err.to_string().contains("frt_model"), "{other}: {err}");
+    }
 }

@@ -167,6 +167,22 @@ fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
 }
 
 #[test]
+fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
+    // The tube linearised along rollouts (four nominals, the warm start among them, at 1, 2,
+    // 4, ... periods per step), following the plan, on the pendulum's swing-round start.
+    let mut c = ScenarioConfig::preset(SystemKind::Pendulum);
+    c.zonoreach.brt = BrtBackend::Exact;
+    c.zonoreach.frt_model = zonoreach_core::policy::FrtModel::Rollout;
+    c.zonoreach.frt_stretch = 16;
+    c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+    c.x0 = vec![-0.35, -0.6];
+    let p = zonoreach_core::Pendulum::paper(zonoreach_core::PendulumGravity::CentreOfMass);
+    let (n, steps, _) = run(p, &c, ExactBrt::<_, 128>::new());
+    assert!(steps > 100, "{steps}");
+    assert_eq!(n, 0, "pendulum, rollout: {n} allocations in {steps} steps");
+}
+
+#[test]
 fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
     // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).

@@ -32,6 +32,7 @@ pub mod linalg;
 mod math;
 pub mod model;
 pub mod policy;
+pub mod rollout;
 mod simd;
 pub mod target;
 pub mod zonotope;

@@ -49,6 +49,7 @@ use crate::hj::{
 use crate::identify::{Fit, IdentifyError, MAX_WINDOW, Regression, TransitionWindow};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
+use crate::rollout::{RolloutError, RolloutTube};
 use crate::target::TargetPath;
 use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
@@ -229,6 +230,20 @@ pub enum Approach {
     Plan,
 }
 
+/// The model a replan's forward tube is made from ([`ZonoReachSettings::frt_model`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum FrtModel {
+    /// The plant linearised once, at the current state (Algorithm 1, lines 2-3).
+    Local,
+    /// The plant linearised along nominal rollouts ([`crate::rollout`]).
+    Rollout,
+}
+
 /// The settings of the ZonoReach policy: the `[zonoreach]` table of a scenario file, field for
 /// field (with the `serde` feature it deserialises from it). The paper fixes k and n_c (Table 1;
 /// dt is the plant's period, given to [`ZonoReach::new`]); the rest are our choices, with their
@@ -298,6 +313,13 @@ pub struct ZonoReachSettings {
     /// FRS point's coefficients: an admissible sequence that takes the local model to x_int),
     /// held open loop until the next replan. Once the target is in the FRT both use the BRT.
     pub approach: Approach,
+    /// The forward tube's model: `local`, the plant linearised at the current state (the
+    /// paper), or `rollout`, the plant linearised anew at every step of a nominal rollout
+    /// (holding the lowest, the middle or the highest input), the tube of that time-varying
+    /// model with every input in U; a replan keeps the nominal whose tube holds the target
+    /// soonest, or else comes closest to it (with `frt_stretch`, over every stretch too).
+    /// Jacobian models only, a static target, not with `robust`.
+    pub frt_model: FrtModel,
     /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
     pub replan: ReplanSchedule,
     /// With `replan = "planner"`: the steps from a plan's request to its adoption, 1..=n_c.
@@ -463,6 +485,7 @@ impl ZonoReachSettings {
             frt_stretch: 1,
             target_set: TargetSet::Closest,
             approach: Approach::Brt,
+            frt_model: FrtModel::Local,
             replan: ReplanSchedule::Inline,
             plan_delay: n_c,
             plan_from: PlanFrom::Predicted,
@@ -597,6 +620,15 @@ impl ZonoReachSettings {
                 "frt_stretch",
                 "1 with model = \"identified\" (an identified model is discrete at the plant's \
                  period)",
+            );
+        }
+        if self.frt_model == FrtModel::Rollout
+            && (self.robust || self.model == ModelSource::Identified)
+        {
+            return bad(
+                "frt_model",
+                "\"local\" with robust = true or model = \"identified\" (the rollout tube \
+                 linearises the Jacobian model along its nominal)",
             );
         }
         if self.replan == ReplanSchedule::Planner
@@ -750,6 +782,8 @@ pub enum PolicyError {
     Discretize(DiscretizeError),
     /// The forward tube failed.
     Frt(FrtError),
+    /// The forward tube along a nominal rollout failed.
+    Rollout(RolloutError),
     /// The BRT solve failed.
     Brt(HjError),
     /// The grid backend cannot run a state of this dimension.
@@ -790,6 +824,7 @@ impl fmt::Display for PolicyError {
             Self::Model(e) => write!(f, "linearisation: {e}"),
             Self::Discretize(e) => write!(f, "discretisation: {e}"),
             Self::Frt(e) => write!(f, "forward reachable tube: {e}"),
+            Self::Rollout(e) => write!(f, "forward reachable tube along a rollout: {e}"),
             Self::Brt(e) => write!(f, "backward reachable tube: {e}"),
             Self::GridDimension { dim } => write!(
                 f,
@@ -1004,6 +1039,8 @@ fn excitation(i: usize) -> f64 {
 #[derive(Debug)]
 pub struct Plan<V: Vector, const K: usize, B> {
     tube: ForwardTube<V, K>,
+    /// The rollout tube's buffers (`frt_model = "rollout"`; unused otherwise).
+    rollout: RolloutTube<V, K>,
     /// The robust variant's disturbance tube (unused otherwise).
     disturbance: DisturbanceTube<V, K, DISTURBANCE_GENERATORS>,
     it: IntermediateTarget<V, K>,
@@ -1027,6 +1064,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
     pub fn new(brt: B) -> Self {
         Self {
             tube: ForwardTube::new(),
+            rollout: RolloutTube::new(),
             disturbance: DisturbanceTube::new(),
             it: IntermediateTarget::new(),
             brt,
@@ -1145,7 +1183,7 @@ impl<D: Dynamics, const K: usize> Planner<D, K> {
                 t: from_step as f64 * self.dt,
             },
             plan,
-            (x, u_prev),
+            (x, u_prev, from_step),
             None,
         )?;
         plan.from_step = from_step;
@@ -1319,6 +1357,142 @@ fn stretched_frt<D: Dynamics, const K: usize, B>(
     Ok(best)
 }
 
+/// Which of a replan's rollout tubes is kept: one that holds the goal, at the earliest time
+/// (`arrival`, in plant periods), else the closest approach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RolloutChoice {
+    stretch: usize,
+    nominal: usize,
+    holds: bool,
+    arrival: usize,
+    distance: f64,
+}
+
+impl RolloutChoice {
+    fn better_than(&self, other: &Self) -> bool {
+        match (self.holds, other.holds) {
+            (true, false) => true,
+            (false, true) => false,
+            // The warm start (nominal 0) holding the goal keeps the plan in force.
+            (true, true) => {
+                other.nominal != 0 && (self.nominal == 0 || self.arrival < other.arrival)
+            }
+            (false, false) => self.distance < other.distance,
+        }
+    }
+}
+
+/// An earlier plan's input sequence, per plant period from the new plan's state: the rollout
+/// tube's warm-start nominal (the plan carried on, its last input held past its end).
+struct Warm<const K: usize> {
+    inputs: [f64; K],
+    len: usize,
+    stretch: usize,
+    shift: usize,
+}
+
+impl<const K: usize> Warm<K> {
+    fn of<V: Vector, B>(plan: &Plan<V, K, B>, from_step: u64) -> Option<Self> {
+        let len = plan.it.inputs.len();
+        let shift = usize::try_from(from_step - plan.from_step).ok()?;
+        if len == 0 || plan.local.is_some() || shift >= len * plan.stretch {
+            return None;
+        }
+        let mut inputs = [0.0; K];
+        inputs[..len].copy_from_slice(&plan.it.inputs);
+        Some(Self {
+            inputs,
+            len,
+            stretch: plan.stretch,
+            shift,
+        })
+    }
+
+    /// The nominal input of tube step t at `stretch` periods a step.
+    fn at(&self, t: usize, stretch: usize) -> f64 {
+        self.inputs[((self.shift + t * stretch) / self.stretch).min(self.len - 1)]
+    }
+}
+
+/// Lines 4-9 of Algorithm 1 with the rollout tube (`frt_model = "rollout"`): for the stretches
+/// s = 1, 2, 4, ... up to `max_stretch` (stopping at the first whose tubes hold the goal) and
+/// the nominals holding the middle, the lowest and the highest input, the tube of k steps of
+/// s dt along the nominal ([`crate::rollout`]), among those whose generators grow by at most
+/// [`MAX_STRETCHED_GROWTH`]. Keeps the tube that holds the goal soonest, else the one of least
+/// closest approach (the first on ties), its intermediate target in `plan`; returns its s.
+fn rollout_frt<D: Dynamics, const K: usize, B>(
+    f: &Frt<'_, D>,
+    max_stretch: usize,
+    dt: f64,
+    warm: Option<&Warm<K>>,
+    plan: &mut Plan<D::State, K, B>,
+) -> Result<usize, PolicyError> {
+    let input = f.dynamics.input_box();
+    // Nominal 0 is the warm start; the others hold one input.
+    let held = [input.center(), input.lo(), input.hi()];
+    let run = |stretch: usize, nominal: usize, plan: &mut Plan<D::State, K, B>| {
+        let mut inputs = [0.0; K];
+        for (t, u) in inputs[..f.k].iter_mut().enumerate() {
+            *u = match (nominal, warm) {
+                (0, Some(w)) => w.at(t, stretch),
+                _ => held[nominal.saturating_sub(1)],
+            };
+        }
+        plan.rollout
+            .target(
+                f.dynamics,
+                (f.x, dt * stretch as f64),
+                &inputs[..f.k],
+                f.goal,
+                f.target_set == TargetSet::Last,
+                &mut plan.it,
+            )
+            .map_err(PolicyError::Rollout)
+    };
+    let first = if warm.is_some() { 0 } else { 1 };
+    let mut best: Option<RolloutChoice> = None;
+    let mut last = None;
+    let mut stretch = 1;
+    while stretch <= max_stretch {
+        let mut any = false;
+        for nominal in first..=held.len() {
+            let a = match run(stretch, nominal, plan) {
+                Ok(a) => a,
+                Err(PolicyError::Rollout(RolloutError::NonFinite { .. })) => continue,
+                Err(e) => return Err(e),
+            };
+            last = Some((stretch, nominal));
+            if a.growth > MAX_STRETCHED_GROWTH && stretch > 1 {
+                continue;
+            }
+            any = true;
+            let c = RolloutChoice {
+                stretch,
+                nominal,
+                holds: a.distance <= f.goal_radius,
+                arrival: a.step * stretch,
+                distance: a.distance,
+            };
+            if best.is_none_or(|b| c.better_than(&b)) {
+                best = Some(c);
+            }
+        }
+        if !any || best.is_some_and(|b| b.holds) {
+            break;
+        }
+        stretch *= 2;
+    }
+    let Some(best) = best else {
+        return Err(PolicyError::Rollout(RolloutError::NonFinite {
+            what: "every rollout tube",
+        }));
+    };
+    if last != Some((best.stretch, best.nominal)) {
+        run(best.stretch, best.nominal, plan)?;
+    }
+    Ok(best.stretch)
+}
+
 /// Lines 2–10 of Algorithm 1 into `plan`.
 fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     dynamics: &D,
@@ -1331,9 +1505,13 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
         t: t_plan,
     }: Goal<D::State>,
     plan: &mut Plan<D::State, K, B>,
-    (x, u_prev): (D::State, f64),
+    (x, u_prev, from_step): (D::State, f64, u64),
     local: Option<&LocalModel<D::State>>,
 ) -> Result<(), PolicyError> {
+    // The plan this buffer held: the rollout tube's warm start.
+    let warm = (plan.valid && plan.from_step <= from_step)
+        .then(|| Warm::of(plan, from_step))
+        .flatten();
     plan.valid = false;
     plan.local = local.copied();
     let input = dynamics.input_box();
@@ -1382,8 +1560,10 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
             path,
             t_plan,
         };
-        let stretch = stretched_frt(&frt, s.frt_stretch, &lin, (&model, dt), plan)?;
-        plan.stretch = stretch;
+        plan.stretch = match s.frt_model {
+            FrtModel::Local => stretched_frt(&frt, s.frt_stretch, &lin, (&model, dt), plan)?,
+            FrtModel::Rollout => rollout_frt(&frt, s.frt_stretch, dt, warm.as_ref(), plan)?,
+        };
     }
     // The plan's step: the plant's period, stretched with `frt_stretch` (the BRT is solved at
     // the tube's step).
@@ -1414,9 +1594,19 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     // whole FRT, the current state and the intermediate target ball, plus a margin.
     let mut lo = x;
     let mut hi = x;
-    for j in 1..=plan.tube.horizon() {
-        if let Some(z) = plan.tube.frs(j) {
-            let (mut a, mut b) = z.interval_hull();
+    let rollout = s.frt_model == FrtModel::Rollout;
+    let horizon = if rollout {
+        plan.rollout.horizon()
+    } else {
+        plan.tube.horizon()
+    };
+    for j in 1..=horizon {
+        let hull = if rollout {
+            plan.rollout.hull(j)
+        } else {
+            plan.tube.frs(j).map(|z| z.interval_hull())
+        };
+        if let Some((mut a, mut b)) = hull {
             if disturbance.is_some() {
                 // The robust FRT: FRS_j (+) D_j.
                 let (da, db) = plan.disturbance.hull(j);
@@ -1672,6 +1862,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                           target takes a static goal",
             });
         }
+        if self.settings.frt_model == FrtModel::Rollout {
+            return Err(PolicyError::InvalidSetting {
+                name: "frt_model",
+                allowed: "\"local\" with a moving target (target_path): the rollout tube \
+                          takes a static goal",
+            });
+        }
         if self.replans > 0 || self.steps > 0 {
             return Err(PolicyError::AlreadyStarted);
         }
@@ -1704,7 +1901,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 t: self.steps as f64 * self.dt,
             },
             &mut self.plan,
-            (x, self.last_u),
+            (x, self.last_u, self.steps),
             None,
         )?;
         self.plan.from_step = self.steps;
@@ -1751,6 +1948,14 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             return Ok((planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan));
         }
         Ok(match self.plan.brt.query(x)? {
+            // Following the plan, the BRT takes over where it holds the state (V <= 0).
+            Some(q)
+                if self.settings.approach == Approach::Plan
+                    && self.settings.frt_model == FrtModel::Rollout
+                    && q.membership == TubeMembership::NotInTube =>
+            {
+                (planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan)
+            }
             Some(q) => {
                 let b = match &self.plan.local {
                     Some(l) => l.continuous.b,
@@ -1867,7 +2072,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                             t: self.steps as f64 * self.dt,
                         },
                         &mut self.plan,
-                        (x, self.last_u),
+                        (x, self.last_u, self.steps),
                         Some(&local),
                     )?;
                     self.plan.from_step = self.steps;

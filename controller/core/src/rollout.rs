@@ -1,0 +1,240 @@
+//! The forward tube along a nominal rollout: eq. (17) with the model linearised anew at every
+//! step of a nominal trajectory instead of once at the current state (the `frt_model = "rollout"`
+//! setting; controller/core/DERIVATIONS.md, section 7).
+//!
+//! With a nominal input sequence ū_0..ū_(k-1) and x̄_0 = x0, step t linearises the plant at
+//! (x̄_t, ū_t) (eq. 13), discretises it exactly with step h (eq. 18) into (A_t, B_t, E_t), and
+//!
+//! ```text
+//! x̄_(t+1) = A_t x̄_t + B_t ū_t + E_t,
+//! c_(t+1) = A_t c_t + B_t u_c + E_t,                   c_0 = x0,
+//! G_(t+1) = [A_t G_t, B_t u_r],                        G_0 = [],
+//! FRS_(t+1) = { c_(t+1) + G_(t+1) alpha : |alpha|_inf <= 1 }.
+//! ```
+//!
+//! This is the reachable set of the linear time-varying model along the rollout (the first-order
+//! model of the plant around it) with every input in U = [u_c - u_r, u_c + u_r]; the nominal
+//! inputs only choose where the plant is linearised. Generator t of FRS_j multiplies input t, so
+//! a point with coefficients alpha is reached by u_t = u_c + u_r alpha_t. A time-invariant model
+//! gives the tube of [`crate::frt::ForwardTube`] whatever the nominal.
+//!
+//! The generators of FRS_j change with j (every earlier one is multiplied by A_j), so the tube is
+//! not stored: [`RolloutTube::target`] sweeps j = 1..k once with one set's k generators, keeps
+//! the closest point's input sequence, and stores each set's interval hull for the BRT's box.
+//! Cost O(k^2 n^2) per tube against the time-invariant tube's O(k n^2).
+
+use crate::discretize::{DiscretizeError, discretize};
+use crate::frt::IntermediateTarget;
+use crate::model::{Dynamics, ModelError};
+use crate::zonotope::{ZonoRef, ZonotopeError};
+use crate::{InputBox, Vector};
+use core::fmt;
+
+/// Why a rollout tube could not be computed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RolloutError {
+    /// The horizon is 0 or above the compiled capacity `K`, or the nominal sequence is shorter
+    /// than the horizon.
+    Horizon {
+        /// The horizon asked for.
+        k: usize,
+        /// The compiled capacity.
+        capacity: usize,
+        /// The nominal inputs given.
+        nominal: usize,
+    },
+    /// The start, the goal, or a propagated set is NaN or infinite.
+    NonFinite {
+        /// Which value.
+        what: &'static str,
+    },
+    /// A linearisation along the rollout failed.
+    Model(ModelError),
+    /// A discretisation along the rollout failed.
+    Discretize(DiscretizeError),
+    /// A zonotope operation failed (cannot happen with the tube's own buffers).
+    Zonotope(ZonotopeError),
+}
+
+impl fmt::Display for RolloutError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Horizon {
+                k,
+                capacity,
+                nominal,
+            } => write!(
+                f,
+                "rollout tube horizon k = {k} with {nominal} nominal inputs: k must be in \
+                 1..={capacity} (the compiled capacity) with at least k nominal inputs"
+            ),
+            Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
+            Self::Model(e) => write!(f, "linearisation along the rollout failed: {e}"),
+            Self::Discretize(e) => write!(f, "discretisation along the rollout failed: {e}"),
+            Self::Zonotope(e) => write!(f, "zonotope operation failed: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for RolloutError {}
+
+/// The closest approach of a rollout tube to a goal, in the terms the policy compares tubes by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Approach {
+    /// The least distance from the goal over FRS_1..k (0 when a set holds it).
+    pub distance: f64,
+    /// The first set at that distance (1..=k).
+    pub step: usize,
+    /// |g_0| / |g_(k-1)| of the last set: the oldest input's generator against the newest's
+    /// (the tube's growth over its horizon, as the time-invariant tube's |A^(k-1) B| / |B|).
+    pub growth: f64,
+}
+
+/// Working buffers for one rollout tube: one set's generators, every set's interval hull.
+#[derive(Debug, Clone)]
+pub struct RolloutTube<V: Vector, const K: usize> {
+    k: usize,
+    generators: [V; K],
+    alpha: [f64; K],
+    lo: [V; K],
+    hi: [V; K],
+}
+
+impl<V: Vector, const K: usize> Default for RolloutTube<V, K> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<V: Vector, const K: usize> RolloutTube<V, K> {
+    /// Empty buffers for horizons up to `K`.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            k: 0,
+            generators: [V::ZERO; K],
+            alpha: [0.0; K],
+            lo: [V::ZERO; K],
+            hi: [V::ZERO; K],
+        }
+    }
+
+    /// The horizon of the last tube (0 before the first).
+    #[must_use]
+    pub fn horizon(&self) -> usize {
+        self.k
+    }
+
+    /// The interval hull of FRS_`j` of the last tube, 1 <= j <= k.
+    #[must_use]
+    pub fn hull(&self, j: usize) -> Option<(V, V)> {
+        (1..=self.k)
+            .contains(&j)
+            .then(|| (self.lo[j - 1], self.hi[j - 1]))
+    }
+
+    /// The tube of `dynamics` from `x0` along `nominal` (k = `nominal.len()` inputs, steps of
+    /// `h` s), and its intermediate target against `goal` (eq. 19): the closest point of the
+    /// tube, the first set that holds the goal if one does, or (`last_only`) the closest point
+    /// of FRS_k. Writes the point, distance, step and input sequence into `out`.
+    ///
+    /// # Errors
+    /// [`RolloutError`] for a bad horizon, a non-finite start, goal or set, or a failed
+    /// linearisation.
+    pub fn target<D: Dynamics<State = V>>(
+        &mut self,
+        dynamics: &D,
+        (x0, h): (V, f64),
+        nominal: &[f64],
+        goal: V,
+        last_only: bool,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<Approach, RolloutError> {
+        let k = nominal.len();
+        if k == 0 || k > K {
+            return Err(RolloutError::Horizon {
+                k,
+                capacity: K,
+                nominal: nominal.len(),
+            });
+        }
+        if !(x0.is_finite() && goal.is_finite()) {
+            return Err(RolloutError::NonFinite {
+                what: "rollout start or goal",
+            });
+        }
+        let input: InputBox = dynamics.input_box();
+        self.k = 0;
+        out.distance = f64::INFINITY;
+        out.step = 0;
+        out.inputs.clear();
+        out.projections = 0;
+        out.goal = goal;
+        let (mut xn, mut c) = (x0, x0);
+        let mut warm = None;
+        for (t, &un) in nominal.iter().enumerate() {
+            let lin = dynamics.linearize(xn, un).map_err(RolloutError::Model)?;
+            let m = discretize(&lin, h).map_err(RolloutError::Discretize)?;
+            for g in &mut self.generators[..t] {
+                *g = m.ad * *g;
+            }
+            self.generators[t] = m.bd * input.radius();
+            xn = m.step(xn, un);
+            c = m.step(c, input.center());
+            let j = t + 1;
+            let z = ZonoRef::new(c, &self.generators[..j]);
+            if !(c.is_finite() && self.generators[t].is_finite() && self.generators[0].is_finite())
+            {
+                return Err(RolloutError::NonFinite {
+                    what: "propagated rollout set",
+                });
+            }
+            (self.lo[t], self.hi[t]) = z.interval_hull();
+            self.k = j;
+            if last_only && j < k {
+                continue;
+            }
+            let scale = (c - goal).length()
+                + self.generators[..j]
+                    .iter()
+                    .map(|g| g.norm_l1())
+                    .sum::<f64>();
+            let q = z
+                .distance_query(goal, warm, Some(scale))
+                .map_err(RolloutError::Zonotope)?;
+            out.projections += 1;
+            warm = if q.inside { None } else { Some(-q.direction) };
+            let d = if q.inside { 0.0 } else { q.distance };
+            if d < out.distance {
+                let point = z.coefficients(&q, &mut self.alpha[..j]);
+                out.point = if q.inside { goal } else { point };
+                out.distance = if q.inside {
+                    0.0
+                } else {
+                    (point - goal).length()
+                };
+                out.robust_distance = out.distance;
+                out.step = j;
+                out.target_in_frt = q.inside;
+                out.inputs.clear();
+                for &a in &self.alpha[..j] {
+                    // Cannot fail: j <= K.
+                    let _ = out.inputs.push(input.from_coefficient(a));
+                }
+            }
+            if q.inside {
+                break;
+            }
+        }
+        let first = self.generators[0].length();
+        let last = self.generators[self.k - 1].length();
+        Ok(Approach {
+            distance: out.distance,
+            step: out.step,
+            growth: if last > 0.0 { first / last } else { 1.0 },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,136 @@
+use super::*;
+use crate::frt::ForwardTube;
+use crate::testutil::Rng;
+use crate::{DoubleIntegrator, DubinsCar, Pendulum, PendulumGravity};
+use glam::{DVec2, DVec3};
+use std::prelude::rust_2024::*;
+
+/// The time-varying model along `nominal` driven by `inputs`: where the tube's inputs land.
+fn drive<D: Dynamics>(d: &D, x0: D::State, h: f64, nominal: &[f64], inputs: &[f64]) -> D::State {
+    let (mut xn, mut x) = (x0, x0);
+    for (&un, &u) in nominal.iter().zip(inputs) {
+        let m = discretize(&d.linearize(xn, un).unwrap(), h).unwrap();
+        xn = m.step(xn, un);
+        x = m.step(x, u);
+    }
+    x
+}
+
+#[test]
+fn a_linear_model_gives_the_time_invariant_tube_whatever_the_nominal() {
+    let d = DoubleIntegrator::default();
+    let x0 = DVec2::new(0.5, 0.25);
+    let mut lti = ForwardTube::<DVec2, 64>::new();
+    let m = discretize(&d.linearize(x0, 0.0).unwrap(), 0.01).unwrap();
+    lti.compute(&m, x0, d.input_box(), 50).unwrap();
+    let mut want = IntermediateTarget::new();
+    lti.intermediate_target(DVec2::ZERO, &mut want).unwrap();
+    let mut rng = Rng::new(5);
+    let mut tube = RolloutTube::<DVec2, 64>::new();
+    for _ in 0..5 {
+        let nominal: Vec<f64> = (0..50).map(|_| rng.uniform()).collect();
+        let mut got = IntermediateTarget::new();
+        let a = tube
+            .target(&d, (x0, 0.01), &nominal, DVec2::ZERO, false, &mut got)
+            .unwrap();
+        assert_eq!(a.step, want.step);
+        assert!((a.distance - want.distance).abs() < 1e-9, "{a:?} {want:?}");
+        assert!((got.point - want.point).length() < 1e-9);
+        for j in 1..=50 {
+            let (lo, hi) = tube.hull(j).unwrap();
+            let (wlo, whi) = lti.frs(j).unwrap().interval_hull();
+            assert!((lo - wlo).length() < 1e-12 && (hi - whi).length() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn the_inputs_of_x_int_land_on_it_through_the_time_varying_model() {
+    let car = DubinsCar::default();
+    let mut rng = Rng::new(9);
+    let mut tube = RolloutTube::<DVec3, 64>::new();
+    for case in 0..40 {
+        let x0: DVec3 = rng.vector(3.0);
+        let goal: DVec3 = rng.vector(3.0);
+        let u = car.input_box();
+        let nominal: Vec<f64> = (0..40).map(|_| u.from_coefficient(rng.uniform())).collect();
+        let mut it = IntermediateTarget::new();
+        let a = tube
+            .target(&car, (x0, 0.05), &nominal, goal, case % 2 == 0, &mut it)
+            .unwrap();
+        assert_eq!(it.inputs.len(), a.step);
+        assert!(it.inputs.iter().all(|&v| u.contains(v)));
+        let x = drive(&car, x0, 0.05, &nominal, &it.inputs);
+        assert!(
+            (x - it.point).length() < 1e-9,
+            "case {case}: {x:?} vs {:?}",
+            it.point
+        );
+        // No set is closer than x_int (brute force over random inputs of the same sets).
+        for _ in 0..20 {
+            let j = 1 + (rng.uniform().abs() * 39.0) as usize;
+            let j = if case % 2 == 0 { 40 } else { j };
+            let inputs: Vec<f64> = (0..j).map(|_| u.from_coefficient(rng.uniform())).collect();
+            let y = drive(&car, x0, 0.05, &nominal[..j], &inputs);
+            assert!(
+                (y - goal).length() >= a.distance - 1e-9,
+                "case {case}, FRS_{j} is closer"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_goal_in_the_tube_is_met_at_its_first_set() {
+    let p = Pendulum::paper(PendulumGravity::CentreOfMass);
+    let x0 = DVec2::new(0.05, 0.0);
+    let mut tube = RolloutTube::<DVec2, 32>::new();
+    let mut it = IntermediateTarget::new();
+    let a = tube
+        .target(&p, (x0, 0.02), &[0.0; 30], DVec2::ZERO, false, &mut it)
+        .unwrap();
+    assert_eq!(a.distance, 0.0);
+    assert!(it.target_in_frt && it.point == DVec2::ZERO);
+    let x = drive(&p, x0, 0.02, &[0.0; 30], &it.inputs);
+    assert!(x.length() < 1e-9, "{x:?}");
+    // The set before does not hold it.
+    let mut before = IntermediateTarget::new();
+    tube.target(
+        &p,
+        (x0, 0.02),
+        &vec![0.0; a.step - 1],
+        DVec2::ZERO,
+        true,
+        &mut before,
+    )
+    .unwrap();
+    assert!(before.distance > 0.0);
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let d = DoubleIntegrator::default();
+    let mut tube = RolloutTube::<DVec2, 8>::new();
+    let mut it = IntermediateTarget::new();
+    let e = tube.target(
+        &d,
+        (DVec2::ZERO, 0.01),
+        &[0.0; 9],
+        DVec2::ONE,
+        false,
+        &mut it,
+    );
+    assert!(matches!(
+        e,
+        Err(RolloutError::Horizon {
+            k: 9,
+            capacity: 8,
+            ..
+        })
+    ));
+    let e = tube.target(&d, (DVec2::ZERO, 0.01), &[], DVec2::ONE, false, &mut it);
+    assert!(matches!(e, Err(RolloutError::Horizon { k: 0, .. })));
+    let e = tube.target(&d, (DVec2::NAN, 0.01), &[0.0], DVec2::ONE, false, &mut it);
+    assert!(matches!(e, Err(RolloutError::NonFinite { .. })));
+    assert!(tube.hull(1).is_none());
+}
