@@ -6,7 +6,8 @@
 //! `n_c = 1` makes every `step` a replan at the same state.
 //!
 //! `exact_replan/<scenario>-away-stretch<s>`: the adaptive FRT horizon's replan
-//! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target.
+//! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target;
+//! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.frt_model`).
 //!
 //! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
 //! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
@@ -111,19 +112,25 @@ fn bench_exact_replan(c: &mut Criterion) {
 /// The adaptive FRT horizon's replan (`frt_stretch = 16`) beside the paper's, from a start the
 /// paper's tube cannot hold the target from: x0 = [-1, -1] on the double integrator (the stretched
 /// tubes of 1, 2, 4 and 8 periods per step are made before the one of 16 holds it) and the Dubins
-/// car facing away (no stretch holds it: all five tubes, then the kept one again).
+/// car facing away (no stretch holds it: all five tubes, then the kept one again). The same with
+/// the rollout tube (`frt_model = "rollout"`: four nominals at each stretch, the plan before's
+/// warm start among them, as every replan at the same state has one).
 fn bench_stretch(c: &mut Criterion) {
     for (scenario, x0) in [
         ("double-integrator", "[-1.0,-1.0]"),
         ("dubins", "[2.0,0.0,0.0]"),
     ] {
-        for stretch in [1, 16] {
+        for (stretch, model) in [(1, "local"), (16, "local"), (1, "rollout"), (16, "rollout")] {
             let set = [
                 format!("x0={x0}"),
                 format!("zonoreach.frt_stretch={stretch}"),
+                format!("zonoreach.frt_model={model}"),
             ];
             let config = ScenarioConfig::load(scenario, None, &set).expect("valid");
-            let name = format!("{scenario}-away-stretch{stretch}");
+            let name = match model {
+                "local" => format!("{scenario}-away-stretch{stretch}"),
+                _ => format!("{scenario}-away-rollout-stretch{stretch}"),
+            };
             if scenario == "dubins" {
                 bench_one(c, &name, DubinsCar::default(), &config);
             } else {

@@ -32,11 +32,16 @@ for sc in double-integrator pendulum dubins; do
   P+=(--policy last:zonoreach@zonoreach.target_set=last)
   P+=(--policy plan:zonoreach@zonoreach.approach=plan)
   P+=(--policy "stretch16-last-plan:zonoreach@zonoreach.frt_stretch=16@zonoreach.target_set=last@zonoreach.approach=plan")
+  R=frt_model=rollout@zonoreach.frt_stretch=16
+  P+=(--policy "rollout16:zonoreach@zonoreach.$R")
+  P+=(--policy "rollout16-plan:zonoreach@zonoreach.$R@zonoreach.approach=plan")
+  P+=(--policy "rollout16-plan-patient:zonoreach@zonoreach.$R@zonoreach.approach=plan@zonoreach.unreachable_patience=1000000")
   G=(--policy paper:zonoreach --policy "k$((k * 2)):zonoreach@zonoreach.k=$((k * 2))")
   G+=(--policy nc10:zonoreach@zonoreach.n_c=10)
   for s in 4 16; do G+=(--policy "stretch$s:zonoreach@zonoreach.frt_stretch=$s"); done
   G+=(--policy last:zonoreach@zonoreach.target_set=last)
   G+=(--policy plan:zonoreach@zonoreach.approach=plan)
+  G+=(--policy "rollout16-plan:zonoreach@zonoreach.$R@zonoreach.approach=plan")
   echo "== $sc, exact backend"
   "$Z" sweep "$sc" --starts "${STARTS[$sc]}" --brt exact "${P[@]}" --out "$OUT/$sc-exact"
   echo "== $sc, grid backend"

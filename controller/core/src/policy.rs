@@ -1092,7 +1092,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
         self.local.as_ref()
     }
 
-    /// The forward tube.
+    /// The forward tube (empty with `frt_model = "rollout"`, whose sets are not stored).
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<V, K> {
         &self.tube
@@ -1738,7 +1738,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         &self.settings
     }
 
-    /// The forward tube of the last replan (for plots).
+    /// The forward tube of the last replan (for plots; empty with `frt_model = "rollout"`,
+    /// whose sets are not stored).
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<D::State, K> {
         &self.plan.tube
