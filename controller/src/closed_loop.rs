@@ -57,8 +57,12 @@ impl<V> Record<V> {
 pub enum Status {
     /// The state entered the target ball.
     Reached,
-    /// The policy judged the target out of reach.
+    /// Proven out of reach: the policy gave up, and the scenario's minimum time from the state
+    /// (a closed form) exceeds the time left.
     Unreachable,
+    /// The policy gave up (ZonoReach's progress watch: the tube's closest approach to the target
+    /// grew for `unreachable_patience` replans), without a proof that the target is out of reach.
+    GaveUp,
     /// The time limit passed first.
     TimeLimit,
     /// The policy or the plant failed.
@@ -68,12 +72,13 @@ pub enum Status {
 }
 
 impl Status {
-    /// `reached`, `unreachable`, `time_limit`, `error` or `interrupted`.
+    /// `reached`, `unreachable`, `gave_up`, `time_limit`, `error` or `interrupted`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Self::Reached => "reached",
             Self::Unreachable => "unreachable",
+            Self::GaveUp => "gave_up",
             Self::TimeLimit => "time_limit",
             Self::Error => "error",
             Self::Interrupted => "interrupted",
@@ -94,7 +99,7 @@ pub struct Outcome {
     pub replans: usize,
     /// Wall time of each replan step (µs): the policy step that replanned.
     pub replan_us: Vec<f64>,
-    /// A human explanation for `unreachable` and `error`.
+    /// A human explanation for `unreachable`, `gave_up` and `error`.
     pub message: Option<String>,
 }
 
@@ -305,8 +310,11 @@ where
         last_x_int = Some(act.x_int);
         cycle += 1;
         if act.unreachable {
-            out.status = Status::Unreachable;
-            out.message = Some(policy.unreachable_message(x, t));
+            let gave_up = policy.unreachable_message(x, t);
+            (out.status, out.message) = match policy.out_of_reach(x, t, time_limit - t) {
+                Some(proof) => (Status::Unreachable, Some(format!("{proof}; {gave_up}"))),
+                None => (Status::GaveUp, Some(gave_up)),
+            };
             break;
         }
     }
@@ -369,7 +377,7 @@ impl<D: Dynamics> PlantPort<D::State> for InProcess<D> {
     }
 }
 
-/// The human explanation of an `unreachable` verdict.
+/// The human explanation of ZonoReach giving up (the progress watch).
 #[must_use]
 pub fn unreachable_message(
     patience: usize,
@@ -378,8 +386,10 @@ pub fn unreachable_message(
     why: Option<zonoreach_core::WhyUnreachable>,
 ) -> String {
     format!(
-        "target unreachable: the forward reachable tube moved away from the target for \
-         {patience} consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
+        "gave up: the forward reachable tube moved away from the target for {patience} \
+         consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s, \
+         which does not prove the target out of reach (zonoreach.unreachable_patience sets the \
+         count){}",
         un.first_distance,
         un.last_distance,
         un.replans,

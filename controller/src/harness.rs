@@ -117,8 +117,13 @@ pub trait Feedback<V: Vector> {
     /// # Errors
     /// An [`ActError`]: the run ends with status `error`.
     fn act(&mut self, x: V, t: f64) -> Result<Act<V>, ActError>;
-    /// Why the target is unreachable, after [`Act::unreachable`] (allocates; end of run only).
+    /// Why the policy gave up, after [`Act::unreachable`] (allocates; end of run only).
     fn unreachable_message(&self, x: V, t: f64) -> String;
+    /// After [`Act::unreachable`] at `x` and time `t`: a proof that the target is out of reach
+    /// within the `time_left` seconds, if the scenario has one (allocates; end of run only).
+    fn out_of_reach(&self, _x: V, _t: f64, _time_left: f64) -> Option<String> {
+        None
+    }
     /// Replans (ZonoReach) or re-solves (baselines) so far.
     fn replans(&self) -> usize;
     /// The FRS of the last replan on axes 0 and 1: writes the generators into `gens` and
@@ -297,6 +302,9 @@ pub fn grid_brt_in<V: Vector, T: Real>(nodes: usize) -> Result<GridBrt<V, T>, Po
         .map_err(PolicyError::Brt)
 }
 
+/// How far the closed-form minimum time must exceed the time left for a proof of `unreachable`.
+const PROOF_MARGIN_S: f64 = 0.01;
+
 /// ZonoReach (Algorithm 1) as a [`Feedback`], with the BRT backend `B`: the inline schedule, or
 /// the planner schedule (`crate::planner`).
 pub struct ZonoReachFeedback<D: Dynamics, B> {
@@ -311,6 +319,10 @@ pub struct ZonoReachFeedback<D: Dynamics, B> {
     /// The last state's time and the period (the identified model skips a gap).
     last_t: Option<f64>,
     dt: f64,
+    /// The scenario, where it has a closed-form minimum time ([`out_of_reach`]'s proof).
+    ///
+    /// [`out_of_reach`]: Feedback::out_of_reach
+    reference: Option<Box<ScenarioConfig>>,
 }
 
 impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
@@ -346,6 +358,9 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             planning: None,
             last_t: None,
             dt: config.dt,
+            reference: crate::baseline::closed_form_reference(config)
+                .is_some()
+                .then(|| Box::new(config.clone())),
             fits: Vec::with_capacity(if identified {
                 (config.time_limit / config.dt).ceil() as usize / config.zonoreach.n_c + 2
             } else {
@@ -583,6 +598,21 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             ),
             None => format!("target unreachable at t = {t:.2} s"),
         }
+    }
+    fn out_of_reach(&self, x: D::State, t: f64, time_left: f64) -> Option<String> {
+        // The scenario's minimum time from x, in closed form (no time limit on it).
+        let mut c = ScenarioConfig::clone(self.reference.as_deref()?);
+        c.x0 = (0..D::State::DIM).map(|i| x[i]).collect();
+        c.time_limit = f64::INFINITY;
+        let (t_min, method) = crate::baseline::closed_form_reference(&c)?;
+        // The margin covers the Dubins minimum's search over the ball's boundary (within 2e-3 s
+        // of a grid four times finer; the double integrator's is exact).
+        (t_min > time_left + PROOF_MARGIN_S).then(|| {
+            format!(
+                "target unreachable within the time limit: the minimum time from the state at \
+                 t = {t:.2} s is {t_min:.3} s, more than the {time_left:.3} s left ({method})"
+            )
+        })
     }
     fn replans(&self) -> usize {
         self.policy.replans()

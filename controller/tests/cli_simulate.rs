@@ -4,6 +4,8 @@
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -15,15 +17,15 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 fn simulate(scenario: &str, dir: &PathBuf, extra: &[&str]) -> (bool, Value, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
-        .args(["simulate", scenario, "--json", "--out"])
-        .arg(dir)
-        .args(extra)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    let v = serde_json::from_slice(&out.stdout).unwrap_or(Value::Null);
-    (out.status.success(), v, stderr)
+    let mut args = vec![
+        "simulate",
+        scenario,
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    common::zonoreach(&args)
 }
 
 #[test]
@@ -110,11 +112,79 @@ fn pendulum_reaches_within_0_60_s_without_overshoot() {
 }
 
 #[test]
-fn pendulum_as_printed_is_reported_unreachable_with_the_reason() {
+fn the_exit_status_says_whether_the_run_reached() {
+    // 0 reached; 1 ended without reaching (the results written); 2 an error.
+    let code = |extra: &[&str]| {
+        let d = out_dir("exit");
+        let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+            .args([
+                "simulate",
+                "double-integrator",
+                "--brt",
+                "exact",
+                "--json",
+                "--out",
+            ])
+            .arg(&d)
+            .args(extra)
+            .output()
+            .unwrap();
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap_or(Value::Null);
+        let _ = std::fs::remove_dir_all(&d);
+        (o.status.code(), v["status"].as_str().map(str::to_owned))
+    };
+    assert_eq!(code(&[]), (Some(0), Some("reached".into())));
+    // Moving away from [-1, -1]: the progress watch gives up at 0.5 s (minimum 3.32 s).
+    assert_eq!(
+        code(&["--set", "x0=[-1,-1]"]),
+        (Some(1), Some("gave_up".into()))
+    );
+    // The same with 1 s allowed: the closed-form minimum from where it gave up (3.5 s) is more
+    // than the 0.5 s left, a proof.
+    assert_eq!(
+        code(&["--set", "x0=[-1,-1]", "--set", "time_limit=1"]),
+        (Some(1), Some("unreachable".into()))
+    );
+    assert_eq!(
+        code(&["--set", "x0=[0.5,0.25]", "--set", "time_limit=0.5"]),
+        (Some(1), Some("time_limit".into()))
+    );
+    assert_eq!(code(&["--set", "zonoreach.k=0"]), (Some(2), None));
+}
+
+#[test]
+fn a_proven_unreachable_run_says_why() {
+    let d = out_dir("proof");
+    let (ok, v, err) = simulate(
+        "double-integrator",
+        &d,
+        &[
+            "--brt",
+            "exact",
+            "--set",
+            "x0=[-1,-1]",
+            "--set",
+            "time_limit=1",
+        ],
+    );
+    assert!(ok, "{err}");
+    assert_eq!(v["status"], "unreachable");
+    let m = v["message"].as_str().unwrap();
+    assert!(
+        m.contains("unreachable within the time limit")
+            && m.contains("minimum time from the state at t = 0.50 s is 3.519 s")
+            && m.contains("gave up"),
+        "{m}"
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn pendulum_as_printed_gives_up_with_the_reason() {
     let d = out_dir("printed");
     let (ok, v, err) = simulate("pendulum-as-printed", &d, &[]);
     assert!(ok, "{err}");
-    assert_eq!(v["status"], "unreachable");
+    assert_eq!(v["status"], "gave_up");
     assert_eq!(v["reached"], false);
     assert_eq!(v["pendulum_model"], "as-printed");
     let m = v["message"].as_str().unwrap();

@@ -109,7 +109,7 @@ fn every_scenario_runs_with_both_backends() {
             if reachable {
                 assert_eq!(s, Status::Reached, "{scenario} {brt}");
             } else {
-                assert_eq!(s, Status::Unreachable, "{scenario} {brt}");
+                assert_eq!(s, Status::GaveUp, "{scenario} {brt}");
             }
         }
     }

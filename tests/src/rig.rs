@@ -121,6 +121,17 @@ impl Drop for Proc {
     }
 }
 
+/// Whether `zonoreach` exited as it should: 0, or 1 with a summary whose status is not
+/// `reached` (`simulate` and `run` exit 1 for a run that ended without reaching the target).
+#[must_use]
+pub fn completed(status: std::process::ExitStatus, summary: &serde_json::Value) -> bool {
+    match status.code() {
+        Some(0) => true,
+        Some(1) => summary["status"].as_str().is_some_and(|s| s != "reached"),
+        _ => false,
+    }
+}
+
 /// Whether a process with this pid exists (and is not a zombie).
 #[must_use]
 pub fn alive(pid: u32) -> bool {

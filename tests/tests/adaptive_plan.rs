@@ -34,7 +34,7 @@ fn moving_away_the_paper_tube_gives_up_and_the_stretched_tube_reaches() {
     let t_min = min_time(x0);
     assert!((t_min - 3.32).abs() < 0.01, "{t_min}");
     let (status, _) = run(x0, &["zonoreach.brt=exact"]);
-    assert_eq!(status, Status::Unreachable);
+    assert_eq!(status, Status::GaveUp);
     for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
         let (status, t) = run(x0, &[brt, "zonoreach.frt_stretch=16"]);
         assert_eq!(status, Status::Reached, "{brt}");
@@ -83,7 +83,7 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
         (c, e.outcome.status, e.outcome.time_to_reach)
     };
     let (c, status, _) = pendulum(&["zonoreach.brt=exact"]);
-    assert_eq!(status, Status::Unreachable);
+    assert_eq!(status, Status::GaveUp);
     let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
     assert!((t_min - 1.32).abs() < 0.011, "{t_min}");
     let (_, status, _) = pendulum(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);

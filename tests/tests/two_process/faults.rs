@@ -706,8 +706,9 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
         }
         let o = launcher.wait(Duration::from_secs(60));
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(o.status.success(), "{mode}: {err}");
         let s: Value = serde_json::from_slice(&o.stdout).unwrap();
+        // Exit status 1: the run completed without reaching the target.
+        assert_eq!(o.status.code(), Some(1), "{mode}: {err}");
         assert_eq!(s["status"], "time_limit", "{mode}: {s}");
         assert!(!err.contains("terminated by a signal"), "{mode}: {err}");
         if mode == "lockstep" {

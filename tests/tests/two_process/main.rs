@@ -22,7 +22,7 @@ use zonoreach_shared::ipc::{
     Transport, endpoint,
 };
 use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_tests::rig::{Proc, alive, leftovers, run_id, temp_dir, temporary_files};
+use zonoreach_tests::rig::{Proc, alive, completed, leftovers, run_id, temp_dir, temporary_files};
 
 fn json_file(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -30,9 +30,10 @@ fn json_file(p: &Path) -> Value {
 
 fn zonoreach(args: &[&str]) -> (bool, Value, String) {
     let o = Proc::start("zonoreach", args).wait(Duration::from_secs(120));
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(Value::Null);
     (
-        o.status.success(),
-        serde_json::from_slice(&o.stdout).unwrap_or(Value::Null),
+        completed(o.status, &v),
+        v,
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
 }

@@ -138,10 +138,7 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
 #[test]
 fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
     let d = temp_dir("realtime");
-    for (scenario, status) in [
-        ("pendulum", "reached"),
-        ("pendulum-as-printed", "unreachable"),
-    ] {
+    for (scenario, status) in [("pendulum", "reached"), ("pendulum-as-printed", "gave_up")] {
         let id = run_id(&format!("rt-{scenario}"));
         let out = d.join(scenario);
         let (ok, s, err) = zonoreach(&[

@@ -10,6 +10,10 @@
 //! zonoreach tune SCENARIO       the baseline's weight sweep, ranked by time to reach
 //! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
 //! ```
+//!
+//! Exit status: 0 when the command did its work (for `simulate` and `run`: the run reached the
+//! target); 1 when `simulate` or `run` completed, results written, without reaching the target
+//! (`unreachable`, `gave_up`, `time_limit`); 2 for an error (bad input, a failed run).
 
 mod brt;
 mod compare;
@@ -67,6 +71,18 @@ enum Command {
     LatencyEcho(latency::EchoArgs),
 }
 
+/// A `simulate` or `run` that completed without reaching the target: exit status 1.
+#[derive(Debug)]
+pub(crate) struct NotReached(pub(crate) String);
+
+impl std::fmt::Display for NotReached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NotReached {}
+
 fn main() -> ExitCode {
     // `zonoreach run ... --json | head -1`: a closed stdout ends the process quietly, as it
     // does any other producer of a pipe (the files are written before anything is printed).
@@ -85,6 +101,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<NotReached>() => {
+            eprintln!("zonoreach: {e}");
+            ExitCode::from(1)
+        }
         Err(e) => {
             eprintln!("zonoreach: error: {e}");
             ExitCode::from(2)

@@ -626,5 +626,5 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         )
         .into());
     }
-    Ok(())
+    crate::simulate::not_reached(e.outcome.status, &dir)
 }

@@ -1,5 +1,6 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
+use crate::NotReached;
 use clap::{Args, ValueEnum};
 use std::error::Error;
 use std::io::Write;
@@ -351,5 +352,20 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             .unwrap_or_else(|| "the run failed".into())
             .into());
     }
-    Ok(())
+    not_reached(e.outcome.status, &dir)
+}
+
+/// `Err(NotReached)` (exit status 1) unless `status` is `reached`.
+///
+/// # Errors
+/// [`NotReached`] naming the status and where the results are.
+pub fn not_reached(status: closed_loop::Status, dir: &Path) -> Result<(), Box<dyn Error>> {
+    if status == closed_loop::Status::Reached {
+        return Ok(());
+    }
+    Err(Box::new(NotReached(format!(
+        "the run did not reach the target ({}); the results are in {}",
+        status.name(),
+        dir.display()
+    ))))
 }
