@@ -39,7 +39,7 @@ pub struct Act<V> {
     pub replanned: bool,
     /// How the command came about.
     pub source: ControlSource,
-    /// The run must end after this step's row is logged (the target is unreachable).
+    /// The run must end after this step's row is logged (the policy gives up).
     pub unreachable: bool,
 }
 

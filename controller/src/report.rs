@@ -248,7 +248,7 @@ pub struct ControllerReport {
     pub mode: Mode,
     /// How the run ended.
     pub status: Status,
-    /// Why (unreachable, error).
+    /// Why (gave_up, unreachable, error).
     pub message: Option<String>,
     /// First time in the target ball (s).
     pub time_to_reach_s: Option<f64>,
@@ -374,7 +374,7 @@ pub struct Summary {
     pub trajectory_hash_order: String,
     /// BRT grid nodes per axis (0 with the exact backend or a baseline without a grid).
     pub grid_nodes_per_axis: usize,
-    /// Why the run ended as it did (unreachable, error, interrupted).
+    /// Why the run ended as it did (gave_up, unreachable, error, interrupted).
     pub message: Option<String>,
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,

@@ -15,6 +15,7 @@
 //! `sweep.csv` (one row per run) and [`figure::render`] is `sweep.svg`.
 
 pub mod figure;
+pub mod study;
 
 use crate::closed_loop::Status;
 use crate::experiment::{self, simulate_policy};
@@ -532,6 +533,9 @@ pub struct SweepPlan {
     pub target_radius: f64,
     /// Whether each start's minimum time is found.
     pub min_time: bool,
+    /// The excess figures leave out the starts whose minimum time is below this (s; 0, the
+    /// default of [`SweepPlan::new`]: every start with a minimum time).
+    pub excess_floor_s: f64,
 }
 
 /// One run of a sweep.
@@ -567,7 +571,7 @@ pub struct SweepRow {
     pub steps: u64,
     /// SHA-256 of the trajectory (none for a run that could not start).
     pub trajectory_sha256: Option<String>,
-    /// The run's message (`unreachable`, `error`).
+    /// The run's message (`gave_up`, `unreachable`, `error`).
     pub message: Option<String>,
 }
 
@@ -707,6 +711,7 @@ impl SweepPlan {
             policies,
             reference_configs,
             min_time: input.min_time,
+            excess_floor_s: 0.0,
         })
     }
 
@@ -954,13 +959,14 @@ pub struct PolicyStats {
     pub runs: usize,
     /// Runs that reached the target.
     pub reached: usize,
-    /// Runs per status (`reached`, `time_limit`, `unreachable`, `error`, ...).
+    /// Runs per status (`reached`, `time_limit`, `gave_up`, `unreachable`, `error`, ...).
     pub statuses: BTreeMap<&'static str, usize>,
     /// reached / runs.
     pub success_rate: f64,
     /// Time to reach over the reached runs; none if no run reached.
     pub time_to_reach_s: Option<TimeStats>,
-    /// Reached runs whose start has a known minimum time (> 0): the runs of the excess figures.
+    /// Reached runs whose start has a known minimum time (> 0, at least the plan's excess
+    /// floor): the runs of the excess figures.
     pub with_min_time: usize,
     /// Mean of time_to_reach - min_time over those runs (s).
     pub mean_excess_s: Option<f64>,
@@ -983,9 +989,10 @@ fn mean(v: &[f64]) -> Option<f64> {
 }
 
 impl PolicyStats {
-    /// The figures of the rows of policy `label` (`target_radius` for the true-state check).
+    /// The figures of the rows of policy `label` (`target_radius` for the true-state check;
+    /// the excess figures over the starts whose minimum time is at least `excess_floor_s`).
     #[must_use]
-    pub fn of(label: &str, rows: &[&SweepRow], target_radius: f64) -> Self {
+    pub fn of(label: &str, rows: &[&SweepRow], target_radius: f64, excess_floor_s: f64) -> Self {
         let reached: Vec<&SweepRow> = rows
             .iter()
             .copied()
@@ -1007,7 +1014,7 @@ impl PolicyStats {
         let with_min: Vec<(f64, f64)> = reached
             .iter()
             .filter_map(|r| r.time_to_reach_s.zip(r.min_time_s))
-            .filter(|&(_, m)| m > 0.0)
+            .filter(|&(_, m)| m > 0.0 && m >= excess_floor_s)
             .collect();
         let excess: Vec<f64> = with_min.iter().map(|(t, m)| t - m).collect();
         let pct: Vec<f64> = with_min.iter().map(|(t, m)| (t - m) / m * 100.0).collect();
@@ -1123,6 +1130,8 @@ pub struct SweepReport {
     pub target_radius: f64,
     /// How `min_time_s` is found.
     pub min_time_method: &'static str,
+    /// The excess figures leave out the starts whose minimum time is below this (s).
+    pub excess_floor_s: f64,
     /// Per policy, in `--policy` order.
     pub per_policy: Vec<PolicyStats>,
 }
@@ -1138,7 +1147,12 @@ impl SweepReport {
             .map(|(p, pol)| {
                 let rows: Vec<&SweepRow> =
                     result.rows.iter().filter(|r| r.policy_index == p).collect();
-                PolicyStats::of(&pol.spec.label, &rows, pol.config.target_radius)
+                PolicyStats::of(
+                    &pol.spec.label,
+                    &rows,
+                    pol.config.target_radius,
+                    plan.excess_floor_s,
+                )
             })
             .collect();
         Self {
@@ -1170,6 +1184,7 @@ impl SweepReport {
             runs_per_second: result.runs_per_second(),
             one_thread: None,
             target_radius: plan.target_radius,
+            excess_floor_s: plan.excess_floor_s,
             min_time_method: match plan.system {
                 _ if !plan.min_time => "not computed (--no-min-time)",
                 SystemKind::DoubleIntegrator => {

@@ -16,7 +16,7 @@ fn out_dir(name: &str) -> PathBuf {
     d
 }
 
-fn simulate(scenario: &str, dir: &PathBuf, extra: &[&str]) -> (bool, Value, String) {
+fn simulate(scenario: &str, dir: &std::path::Path, extra: &[&str]) -> (bool, Value, String) {
     let mut args = vec![
         "simulate",
         scenario,

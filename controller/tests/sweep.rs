@@ -304,3 +304,61 @@ fn progress_counts_every_step_and_no_min_time_leaves_the_excess_empty() {
         }
     }
 }
+
+#[test]
+fn the_horizon_study_is_a_sweep_mode() {
+    let dir = std::env::temp_dir().join(format!("zonoreach-sweep-{}-study", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, doc, err) = common::zonoreach(&[
+        "sweep",
+        "double-integrator",
+        "--study",
+        "horizon",
+        "--brt",
+        "exact",
+        "--starts",
+        "values:-1,0.5;-1,0.25",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    // One policy per setting (the paper's first), the excess over starts of at least 0.2 s.
+    assert_eq!(doc["counts"]["policies"], 21);
+    assert_eq!(doc["counts"]["runs"], 21 * 4);
+    assert_eq!(doc["policies"][0]["label"], "paper");
+    assert_eq!(doc["excess_floor_s"], 0.2);
+    let stats = |label: &str| {
+        doc["per_policy"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["policy"] == label)
+            .unwrap()
+            .clone()
+    };
+    // From [-1, -1] the paper's tube gives up; the stretched tube reaches from all four.
+    assert_eq!(stats("paper")["statuses"]["gave_up"], 1);
+    assert_eq!(stats("stretch16")["reached"], 4);
+    let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
+    assert!(svg.contains("success rate") && svg.contains("mean excess over the minimum time"));
+    // --study replaces --policy; a negative floor is refused.
+    let (ok, _, err) = common::zonoreach(&[
+        "sweep",
+        "pendulum",
+        "--study",
+        "horizon",
+        "--policy",
+        "zonoreach",
+    ]);
+    assert!(!ok && err.contains("--study"), "{err}");
+    let (ok, _, err) = common::zonoreach(&[
+        "sweep",
+        "pendulum",
+        "--study",
+        "horizon",
+        "--excess-floor=-1",
+    ]);
+    assert!(!ok && err.contains("--excess-floor"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -904,12 +904,14 @@ pub struct StepInfo<V> {
     pub frs_step: usize,
     /// The FRT's closest approach to the target at the last replan (0 if inside).
     pub frt_distance: f64,
-    /// Set when the target is judged unreachable (the FRT moved away for
-    /// `unreachable_patience` replans in a row): a human explanation.
+    /// Set when the policy gives up (the progress watch: the FRT moved away for
+    /// `unreachable_patience` replans in a row), with the figures that explain it. Not a proof
+    /// that the target is out of reach.
     pub unreachable: Option<Unreachable>,
 }
 
-/// The verdict that the target is out of reach.
+/// The progress watch's verdict: the policy gives up (the FRT's closest approach grew for
+/// `unreachable_patience` replans in a row). It proves nothing about the target.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Unreachable {
     /// Replans done.

@@ -1,4 +1,5 @@
-//! `sweep.svg`: per policy the success rate (bars) and the distribution of the time to reach
+//! `sweep.svg`: per policy the success rate and the mean excess over the minimum time (bars),
+//! and the distribution of the time to reach
 //! (the share of runs in the target by time t, one step curve per policy, whose plateau is the
 //! success rate); for a 2-D system with more than one start, a map of the starts per policy
 //! coloured by the time to reach (the median over seeds, a seed that did not reach counting as
@@ -21,6 +22,9 @@ const MAP_ROW: u32 = 330;
 const MAP_COLS: usize = 4;
 /// The height of the colour bar strip.
 const BAR_STRIP: u32 = 56;
+/// Bars carry their figure as text up to this many policies (more would overlap; the table and
+/// sweep.json have the figures).
+const MAX_BAR_LABELS: usize = 10;
 /// Legend rows are this tall.
 const LEGEND_ROW: u32 = 20;
 
@@ -151,10 +155,78 @@ fn bars<DB: DrawingBackend>(
                 colour(i).filled(),
             )))
             .map_err(err)?;
+        if n > MAX_BAR_LABELS {
+            continue;
+        }
         chart
             .draw_series(std::iter::once(Text::new(
                 format!("{h:.1} % of {}", s.runs),
                 (x - 0.3, h + 7.0),
+                (FONT, 12),
+            )))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// The mean excess of the time to reach over the minimum time per policy (bars; none drawn for
+/// a policy without a reached run that has a minimum time).
+fn excess_bars<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    stats: &[PolicyStats],
+) -> Result<(), String> {
+    let n = stats.len();
+    let top = stats
+        .iter()
+        .filter_map(|s| s.mean_excess_pct)
+        .fold(1.0_f64, f64::max)
+        * 1.2;
+    let mut chart = ChartBuilder::on(area)
+        .caption("mean excess over the minimum time", (FONT, 18))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .x_labels(n.max(1))
+        .x_label_formatter(&|v: &f64| {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
+                format!("#{}", i as usize + 1)
+            } else {
+                String::new()
+            }
+        })
+        .y_label_formatter(&tick)
+        .x_desc("policy (legend below)")
+        .y_desc("reached runs: mean excess (%)")
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 15))
+        .draw()
+        .map_err(err)?;
+    for (i, s) in stats.iter().enumerate() {
+        let x = i as f64;
+        let Some(h) = s.mean_excess_pct else {
+            continue;
+        };
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x - 0.35, 0.0), (x + 0.35, h)],
+                colour(i).filled(),
+            )))
+            .map_err(err)?;
+        if n > MAX_BAR_LABELS {
+            continue;
+        }
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!("{h:.1} %"),
+                (x - 0.3, h + top * 0.04),
                 (FONT, 12),
             )))
             .map_err(err)?;
@@ -435,8 +507,10 @@ fn draw<DB: DrawingBackend>(
     root.fill(&WHITE).map_err(err)?;
     let labels: Vec<String> = plan.policies.iter().map(|p| p.spec.label.clone()).collect();
     let (top, rest) = root.split_vertically(TOP);
-    let (left, right) = top.split_horizontally(WIDTH * 42 / 100);
+    let (left, right) = top.split_horizontally(WIDTH * 30 / 100);
+    let (middle, right) = right.split_horizontally(WIDTH * 30 / 100);
     bars(&left, stats)?;
+    excess_bars(&middle, stats)?;
     distribution(&right, plan, rows)?;
     let legend_h = 10 + LEGEND_ROW * legend_rows(&labels).len() as u32;
     let (legend, maps) = rest.split_vertically(legend_h);

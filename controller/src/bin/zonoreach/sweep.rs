@@ -7,6 +7,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::error::Error;
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use zonoreach_controller::sweep::study::{self, Study};
 use zonoreach_controller::sweep::{
     self, SweepError, SweepInput, SweepPlan, SweepReport, SweepResult, figure,
 };
@@ -62,6 +63,15 @@ pub struct SweepArgs {
     /// bit) and report both throughputs and the speed-up.
     #[arg(long)]
     compare_one_thread: bool,
+    /// A built-in study instead of --policy: `horizon`, one policy per horizon setting changed
+    /// alone, then the adaptive plan's (a subset with the grid backend); the starts default to
+    /// the study's grid of the scenario, and --excess-floor to 0.2 s.
+    #[arg(long, value_enum, conflicts_with = "policies")]
+    study: Option<Study>,
+    /// Leave the starts whose minimum time is below S seconds out of the excess figures
+    /// (default 0, every start with a minimum time; 0.2 with --study).
+    #[arg(long, value_name = "S")]
+    excess_floor: Option<f64>,
 }
 
 /// A progress bar on stderr when it is a terminal, hidden otherwise.
@@ -93,7 +103,26 @@ fn run_on(plan: &SweepPlan, threads: Option<usize>, what: &str) -> Result<SweepR
 /// A bad flag (naming it), an unwritable output directory, before any run; with
 /// `--compare-one-thread`, rows that differ (after the files are written).
 pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
-    let (set, _) = args.scenario.load()?;
+    let (set, config) = args.scenario.load()?;
+    // A study's policies and starts (the default `--starts x0` gives way to its grid).
+    let (policies, starts) = match args.study {
+        Some(s) => (
+            study::policies(s, config.zonoreach.k, config.zonoreach.brt),
+            match study::starts(config.system) {
+                Some(grid) if args.starts == "x0" => grid.to_owned(),
+                _ => args.starts.clone(),
+            },
+        ),
+        None => (args.policies.clone(), args.starts.clone()),
+    };
+    let floor = args.excess_floor.unwrap_or(if args.study.is_some() {
+        study::EXCESS_FLOOR_S
+    } else {
+        0.0
+    });
+    if !(floor.is_finite() && floor >= 0.0) {
+        return Err(format!("--excess-floor {floor}: a time of at least 0 s").into());
+    }
     let file = match &args.scenario.config {
         Some(p) => Some(
             std::fs::read_to_string(p)
@@ -101,16 +130,17 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
         ),
         None => None,
     };
-    let plan = SweepPlan::new(&SweepInput {
+    let mut plan = SweepPlan::new(&SweepInput {
         scenario: &args.scenario.scenario,
         file: file.as_deref(),
         set: &set,
-        starts: &args.starts,
+        starts: &starts,
         start_seed: args.start_seed,
         seeds: &args.seeds,
-        policies: &args.policies,
+        policies: &policies,
         min_time: !args.no_min_time,
     })?;
+    plan.excess_floor_s = floor;
     // Checked before any run: 0 threads is a flag error, not a failed sweep.
     sweep::pool(args.threads)?;
     let dir = args.out.clone().unwrap_or_else(|| {

@@ -1,0 +1,127 @@
+//! `zonoreach sweep --study horizon`: the horizon study's policies and starts, built in.
+//!
+//! One policy per horizon setting changed alone from the scenario's (the FRT horizon k halved
+//! and doubled, the control horizon n_c, the BRT horizon factor, the intermediate-target
+//! radius), then the adaptive plan's settings (`frt_stretch`, `target_set`, `approach`,
+//! `frt_model`). The grid backend's runs are about a hundred times slower than the exact
+//! backend's, so with `zonoreach.brt = "grid"` the study runs a subset. The starts default to
+//! the study's grid of the scenario, and the excess figures count the starts whose minimum time
+//! is at least [`EXCESS_FLOOR_S`].
+
+use zonoreach_core::policy::BrtBackend;
+use zonoreach_shared::scenario::SystemKind;
+
+/// A built-in study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Study {
+    /// The horizon study: every horizon setting alone, then the adaptive plan's.
+    Horizon,
+}
+
+/// The excess figures of a study leave out the starts this close to the target (s): their
+/// relative excess measures a step or two, not the plan.
+pub const EXCESS_FLOOR_S: f64 = 0.2;
+
+/// The study's starts of `system` (a `--starts` value), if it has a grid.
+#[must_use]
+pub fn starts(system: SystemKind) -> Option<&'static str> {
+    match system {
+        SystemKind::DoubleIntegrator => Some("grid:-1,1,20;-1,1,20"),
+        SystemKind::Pendulum => Some("grid:-0.35,0.35,8;-0.6,0.6,5"),
+        SystemKind::Dubins => Some("grid:-3,3,5;-3,3,5;-3.1416,1.5708,4"),
+        _ => None,
+    }
+}
+
+/// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
+/// `brt` (the grid's subset).
+#[must_use]
+pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
+    let Study::Horizon = study;
+    let one = |label: &str, sets: &[String]| {
+        let mut p = format!("{label}:zonoreach");
+        for s in sets {
+            p.push_str("@zonoreach.");
+            p.push_str(s);
+        }
+        p
+    };
+    let rollout = ["frt_model=rollout".to_owned(), "frt_stretch=16".to_owned()];
+    let rollout_plan = [rollout.as_slice(), &["approach=plan".to_owned()]].concat();
+    let mut p = vec![one("paper", &[])];
+    if brt == BrtBackend::Grid {
+        p.push(one(&format!("k{}", 2 * k), &[format!("k={}", 2 * k)]));
+        p.push(one("nc10", &["n_c=10".to_owned()]));
+        for s in [4, 16] {
+            p.push(one(&format!("stretch{s}"), &[format!("frt_stretch={s}")]));
+        }
+        p.push(one("last", &["target_set=last".to_owned()]));
+        p.push(one("plan", &["approach=plan".to_owned()]));
+        p.push(one("rollout16-plan", &rollout_plan));
+        return p;
+    }
+    for kk in [k / 2, 2 * k] {
+        p.push(one(&format!("k{kk}"), &[format!("k={kk}")]));
+    }
+    for nc in [1, 2, 10, k.min(20)] {
+        p.push(one(&format!("nc{nc}"), &[format!("n_c={nc}")]));
+    }
+    p.push(one("brtf05", &["brt_horizon_factor=0.5".to_owned()]));
+    p.push(one("brtf2", &["brt_horizon_factor=2".to_owned()]));
+    for (label, r) in [("ir001", "0.01"), ("ir005", "0.05")] {
+        let sets = [
+            format!("intermediate_radius={r}"),
+            format!("exact_intermediate_radius={r}"),
+        ];
+        p.push(one(label, &sets));
+    }
+    for s in [2, 4, 16, 64] {
+        p.push(one(&format!("stretch{s}"), &[format!("frt_stretch={s}")]));
+    }
+    p.push(one("last", &["target_set=last".to_owned()]));
+    p.push(one("plan", &["approach=plan".to_owned()]));
+    let adaptive = ["frt_stretch=16", "target_set=last", "approach=plan"].map(str::to_owned);
+    p.push(one("stretch16-last-plan", &adaptive));
+    p.push(one("rollout16", &rollout));
+    p.push(one("rollout16-plan", &rollout_plan));
+    let patient = [
+        rollout_plan.as_slice(),
+        &["unreachable_patience=1000000".to_owned()],
+    ]
+    .concat();
+    p.push(one("rollout16-plan-patient", &patient));
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_exact_study_changes_one_setting_at_a_time_and_the_grid_runs_a_subset() {
+        let exact = policies(Study::Horizon, 50, BrtBackend::Exact);
+        assert_eq!(exact.len(), 21);
+        assert_eq!(exact[0], "paper:zonoreach");
+        assert!(exact.contains(&"k25:zonoreach@zonoreach.k=25".to_owned()));
+        assert!(exact.contains(&"nc20:zonoreach@zonoreach.n_c=20".to_owned()));
+        let grid = policies(Study::Horizon, 50, BrtBackend::Grid);
+        assert_eq!(grid.len(), 8);
+        for g in &grid {
+            let label = g.split(':').next().unwrap_or_default();
+            assert!(
+                exact.iter().any(|e| e.starts_with(&format!("{label}:"))),
+                "{g}"
+            );
+        }
+        // n_c never exceeds k (the pendulum's k is 15).
+        let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact);
+        assert!(pendulum.contains(&"nc15:zonoreach@zonoreach.n_c=15".to_owned()));
+        // Labels carry no '.', which a policy label may not contain.
+        for p in exact.iter().chain(&grid) {
+            assert!(
+                !p.split(':').next().unwrap_or_default().contains('.'),
+                "{p}"
+            );
+        }
+    }
+}
