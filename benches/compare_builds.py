@@ -34,7 +34,10 @@ def simulate(binary, scenario, policy, sets, out):
         args += ["--policy", policy]
     for s in sets:
         args += ["--set", s]
-    subprocess.run(args, check=True, stdout=subprocess.DEVNULL)
+    # Exit status 1: the run completed without reaching the target (its rows are compared too).
+    done = subprocess.run(args, check=False, stdout=subprocess.DEVNULL)
+    if done.returncode not in (0, 1):
+        raise subprocess.CalledProcessError(done.returncode, args)
     with open(pathlib.Path(out) / "trajectory.csv", newline="") as f:
         return list(csv.DictReader(f))
 

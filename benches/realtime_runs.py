@@ -36,7 +36,8 @@ def run(scenario, mode, sets, out, rt_priority=None):
     for s in sets:
         args += ["--set", s]
     done = subprocess.run(args, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
+    # Exit status 1: the run completed without reaching the target (its summary still counts).
+    if done.returncode not in (0, 1):
         sys.exit(f"{scenario} {mode}: zonoreach run failed: {done.stderr.strip()}")
     return json.loads(done.stdout)
 

@@ -313,7 +313,13 @@ where
             let gave_up = policy.unreachable_message(x, t);
             (out.status, out.message) = match policy.out_of_reach(x, t, time_limit - t) {
                 Some(proof) => (Status::Unreachable, Some(format!("{proof}; {gave_up}"))),
-                None => (Status::GaveUp, Some(gave_up)),
+                None => (
+                    Status::GaveUp,
+                    Some(format!(
+                        "{gave_up}; this does not prove the target out of reach \
+                         (zonoreach.unreachable_patience sets the count)"
+                    )),
+                ),
             };
             break;
         }
@@ -387,9 +393,7 @@ pub fn unreachable_message(
 ) -> String {
     format!(
         "gave up: the forward reachable tube moved away from the target for {patience} \
-         consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s, \
-         which does not prove the target out of reach (zonoreach.unreachable_patience sets the \
-         count){}",
+         consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
         un.first_distance,
         un.last_distance,
         un.replans,

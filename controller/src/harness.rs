@@ -358,9 +358,14 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             planning: None,
             last_t: None,
             dt: config.dt,
-            reference: crate::baseline::closed_form_reference(config)
-                .is_some()
-                .then(|| Box::new(config.clone())),
+            // A proof needs the closed form (double integrator, Dubins car) of the plant as
+            // modelled: a static target and a nominal plant (no disturbance, noise or mismatch).
+            reference: (matches!(
+                config.system,
+                SystemKind::DoubleIntegrator | SystemKind::Dubins
+            ) && config.target_path.is_none()
+                && config.plant.is_nominal())
+            .then(|| Box::new(config.clone())),
             fits: Vec::with_capacity(if identified {
                 (config.time_limit / config.dt).ceil() as usize / config.zonoreach.n_c + 2
             } else {
@@ -596,7 +601,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
                 t,
                 self.dynamics.why_unreachable(x),
             ),
-            None => format!("target unreachable at t = {t:.2} s"),
+            None => format!("gave up at t = {t:.2} s"),
         }
     }
     fn out_of_reach(&self, x: D::State, t: f64, time_left: f64) -> Option<String> {

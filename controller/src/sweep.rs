@@ -1262,6 +1262,12 @@ impl SweepReport {
             self.min_time_wall_s,
             self.runs_wall_s,
         ));
+        if self.excess_floor_s > 0.0 {
+            s.push_str(&format!(
+                "mean excess over the reached runs whose minimum time is at least {} s\n",
+                self.excess_floor_s
+            ));
+        }
         if let Some(o) = &self.one_thread {
             s.push_str(&format!(
                 "one thread: runs {:.2} s, {:.1} runs/s; speed-up {:.2}x; rows {}\n",

@@ -154,7 +154,7 @@ pub fn sim_time_ns(seq: u64, dt_ns: u64) -> Option<u64> {
 pub enum CommandKind {
     /// Apply `u` for one step.
     Apply = 0,
-    /// The run is over (target reached, unreachable or time limit): stop.
+    /// The run is over (target reached, the policy gave up, or time limit): stop.
     Finish = 1,
     /// The controller rejected the state whose `seq` this echoes (`u` is 0). Not an answer:
     /// in lockstep the plant keeps waiting for the command that answers k, in realtime it keeps

@@ -122,7 +122,8 @@ impl Drop for Proc {
 }
 
 /// Whether `zonoreach` exited as it should: 0, or 1 with a summary whose status is not
-/// `reached` (`simulate` and `run` exit 1 for a run that ended without reaching the target).
+/// `reached` (`simulate` and `run` exit 1 for a run that ended without reaching the target;
+/// `summary` is their `--json` output).
 #[must_use]
 pub fn completed(status: std::process::ExitStatus, summary: &serde_json::Value) -> bool {
     match status.code() {

@@ -74,7 +74,8 @@ fn stretched_runs_from_random_starts_reach_near_the_minimum() {
 fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
     // x0 = [-0.35, -0.6]: falling away faster than the torque can catch; the minimum (1.32 s)
     // swings down and back up. The tube linearised at the state cannot hold that (the paper's
-    // settings give up; stretched, the run times out); linearised along rollouts it does.
+    // settings give up; stretched, the run gives up or times out); linearised along rollouts
+    // it does.
     let pendulum = |o: &[&str]| {
         let mut o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
         o.push("x0=[-0.35,-0.6]".to_owned());
@@ -87,7 +88,10 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
     let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
     assert!((t_min - 1.32).abs() < 0.011, "{t_min}");
     let (_, status, _) = pendulum(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
-    assert_ne!(status, Status::Reached);
+    assert!(
+        matches!(status, Status::GaveUp | Status::TimeLimit),
+        "{status:?}"
+    );
     for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
         let (_, status, t) = pendulum(&[
             brt,

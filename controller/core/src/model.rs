@@ -182,7 +182,7 @@ pub fn wrap_angle(theta: f64) -> f64 {
 }
 
 /// A physical reason why a target may be out of reach, as a model knows it
-/// ([`Dynamics::why_unreachable`]); its `Display` is the sentence of the `unreachable` message.
+/// ([`Dynamics::why_unreachable`]); its `Display` is the sentence of the `gave_up` message.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WhyUnreachable {
     /// The pendulum's gravity torque at the state exceeds the torque limit.
@@ -247,7 +247,7 @@ pub trait Dynamics {
     }
 
     /// A physical reason why the target may be out of reach from `x`, if the model knows one
-    /// (e.g. gravity torque above the torque limit); used in the `unreachable` message.
+    /// (e.g. gravity torque above the torque limit); used in the `gave_up` message.
     fn why_unreachable(&self, _x: Self::State) -> Option<WhyUnreachable> {
         None
     }

@@ -292,7 +292,7 @@ pub struct ZonoReachSettings {
     pub low_pass_alpha: f64,
     /// Dead band on B^T grad V (with `chattering = "hysteresis"`).
     pub hysteresis_band: f64,
-    /// Declare the target unreachable after this many consecutive replans in which the FRT's
+    /// Give up (status `gave_up`) after this many consecutive replans in which the FRT's
     /// closest approach to the target grew.
     pub unreachable_patience: usize,
     /// The adaptive FRT horizon: the largest stretch s (1, 2, 4, ... up to this, at most 64) of
@@ -311,13 +311,15 @@ pub struct ZonoReachSettings {
     /// How the policy steers while the target is not in the FRT: `brt`, eq. (21) from the BRT
     /// around x_int (the paper), or `plan`, the input sequence of the intermediate target (the
     /// FRS point's coefficients: an admissible sequence that takes the local model to x_int),
-    /// held open loop until the next replan. Once the target is in the FRT both use the BRT.
+    /// held open loop until the next replan. Once the target is in the FRT both use the BRT
+    /// (with `frt_model = "rollout"`, `plan` uses it only where it holds the state, V <= 0).
     pub approach: Approach,
     /// The forward tube's model: `local`, the plant linearised at the current state (the
-    /// paper), or `rollout`, the plant linearised anew at every step of a nominal rollout
-    /// (holding the lowest, the middle or the highest input), the tube of that time-varying
-    /// model with every input in U; a replan keeps the nominal whose tube holds the target
-    /// soonest, or else comes closest to it (with `frt_stretch`, over every stretch too).
+    /// paper), or `rollout`, the plant linearised anew at every step of a nominal rollout (the
+    /// plan this plan buffer held carried on, or the lowest, the middle or the highest input
+    /// held), the tube of that time-varying model with every input in U; a replan keeps the
+    /// nominal whose tube comes within the goal ball soonest (the carried-on plan first), or
+    /// else comes closest to it (with `frt_stretch`, over every stretch too).
     /// Jacobian models only, a static target, not with `robust`.
     pub frt_model: FrtModel,
     /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
@@ -460,7 +462,7 @@ impl ZonoReachSettings {
     /// Table 1's k and n_c and our defaults for the rest: intermediate radius 0.02 (both
     /// backends), box margin 25 %, minimum box extent 0.1, BRT horizon = FRT horizon, early
     /// stop on, the grid backend with WENO5 + RK3 and CFL 0.75, no chattering filter (low-pass
-    /// gain 0.3, hysteresis band 0.05 when chosen), unreachable after 10 replans of growing
+    /// gain 0.3, hysteresis band 0.05 when chosen), giving up after 10 replans of growing
     /// distance.
     #[must_use]
     pub fn paper(k: usize, n_c: usize) -> Self {
@@ -1385,7 +1387,9 @@ impl RolloutChoice {
 }
 
 /// An earlier plan's input sequence, per plant period from the new plan's state: the rollout
-/// tube's warm-start nominal (the plan carried on, its last input held past its end).
+/// tube's warm-start nominal (the plan carried on, its last input held past its end). It is
+/// the plan the buffer being written held: inline, the plan before; with the planner schedule,
+/// the one before that (the spare plan), or none when the new state is past its end.
 struct Warm<const K: usize> {
     inputs: [f64; K],
     len: usize,
@@ -1458,12 +1462,13 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
     while stretch <= max_stretch {
         let mut any = false;
         for nominal in first..=held.len() {
+            // What `plan` holds now (a failed tube leaves it part-written).
+            last = Some((stretch, nominal));
             let a = match run(stretch, nominal, plan) {
                 Ok(a) => a,
                 Err(PolicyError::Rollout(RolloutError::NonFinite { .. })) => continue,
                 Err(e) => return Err(e),
             };
-            last = Some((stretch, nominal));
             if a.growth > MAX_STRETCHED_GROWTH && stretch > 1 {
                 continue;
             }
@@ -2254,3 +2259,6 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         })
     }
 }
+
+#[cfg(test)]
+mod tests;

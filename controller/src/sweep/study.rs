@@ -9,7 +9,7 @@
 //! is at least [`EXCESS_FLOOR_S`].
 
 use zonoreach_core::policy::BrtBackend;
-use zonoreach_shared::scenario::SystemKind;
+use zonoreach_shared::scenario::{MAX_FRT_STEPS, SystemKind};
 
 /// A built-in study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -50,7 +50,9 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
     let rollout_plan = [rollout.as_slice(), &["approach=plan".to_owned()]].concat();
     let mut p = vec![one("paper", &[])];
     if brt == BrtBackend::Grid {
-        p.push(one(&format!("k{}", 2 * k), &[format!("k={}", 2 * k)]));
+        if 2 * k <= MAX_FRT_STEPS {
+            p.push(one(&format!("k{}", 2 * k), &[format!("k={}", 2 * k)]));
+        }
         p.push(one("nc10", &["n_c=10".to_owned()]));
         for s in [4, 16] {
             p.push(one(&format!("stretch{s}"), &[format!("frt_stretch={s}")]));
@@ -60,11 +62,18 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
         p.push(one("rollout16-plan", &rollout_plan));
         return p;
     }
+    // Within the settings' limits (1 <= n_c <= k <= the capacity), each value once.
     for kk in [k / 2, 2 * k] {
-        p.push(one(&format!("k{kk}"), &[format!("k={kk}")]));
+        if (1..=MAX_FRT_STEPS).contains(&kk) && kk != k {
+            p.push(one(&format!("k{kk}"), &[format!("k={kk}")]));
+        }
     }
-    for nc in [1, 2, 10, k.min(20)] {
-        p.push(one(&format!("nc{nc}"), &[format!("n_c={nc}")]));
+    let mut ncs = [1, 2, 10, k.min(20)].map(|nc| nc.min(k));
+    ncs.sort_unstable();
+    for (i, &nc) in ncs.iter().enumerate() {
+        if i == 0 || ncs[i - 1] != nc {
+            p.push(one(&format!("nc{nc}"), &[format!("n_c={nc}")]));
+        }
     }
     p.push(one("brtf05", &["brt_horizon_factor=0.5".to_owned()]));
     p.push(one("brtf2", &["brt_horizon_factor=2".to_owned()]));
@@ -116,6 +125,19 @@ mod tests {
         // n_c never exceeds k (the pendulum's k is 15).
         let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact);
         assert!(pendulum.contains(&"nc15:zonoreach@zonoreach.n_c=15".to_owned()));
+        // Small and large k: no duplicate label, no setting out of its range.
+        for k in [1, 2, 10, 100] {
+            let p = policies(Study::Horizon, k, BrtBackend::Exact);
+            let labels: Vec<&str> = p.iter().map(|s| s.split(':').next().unwrap()).collect();
+            let mut unique = labels.clone();
+            unique.sort_unstable();
+            unique.dedup();
+            assert_eq!(unique.len(), labels.len(), "k = {k}: {labels:?}");
+            assert!(
+                !labels.contains(&"k0") && !labels.contains(&"k200"),
+                "{labels:?}"
+            );
+        }
         // Labels carry no '.', which a policy label may not contain.
         for p in exact.iter().chain(&grid) {
             assert!(

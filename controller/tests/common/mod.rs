@@ -5,7 +5,8 @@ use std::process::Command;
 
 /// Runs the `zonoreach` binary: (completed, stdout parsed as JSON or `Null`, stderr), where
 /// completed is exit status 0, or 1 with a JSON summary whose status is not `reached` (a run that
-/// ended without reaching the target, as `simulate` and `run` report it).
+/// ended without reaching the target, as `simulate` and `run` report it; a run that did not
+/// reach counts as completed only with `--json`, whose summary says so).
 pub fn zonoreach(args: &[&str]) -> (bool, Value, String) {
     let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
         .args(args)

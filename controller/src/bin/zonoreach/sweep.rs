@@ -28,14 +28,10 @@ pub struct SweepArgs {
     png: bool,
     /// The starts: x0 (the scenario's), grid:LO,HI,N;LO,HI,N (N values from LO to HI per axis,
     /// the product, first axis slowest), values:a,b,c;d,e (lists per axis, the product), or
-    /// random:N:LO,HI;LO,HI (N uniform draws in the box, seeded by --start-seed).
-    #[arg(
-        long,
-        default_value = "x0",
-        value_name = "SPEC",
-        allow_hyphen_values = true
-    )]
-    starts: String,
+    /// random:N:LO,HI;LO,HI (N uniform draws in the box, seeded by --start-seed). Default x0,
+    /// or the study's grid with --study.
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    starts: Option<String>,
     /// The seed of the random starts (ChaCha8).
     #[arg(long, default_value_t = 0, value_name = "S")]
     start_seed: u64,
@@ -104,16 +100,20 @@ fn run_on(plan: &SweepPlan, threads: Option<usize>, what: &str) -> Result<SweepR
 /// `--compare-one-thread`, rows that differ (after the files are written).
 pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     let (set, config) = args.scenario.load()?;
-    // A study's policies and starts (the default `--starts x0` gives way to its grid).
+    // A study's policies, and its starts unless --starts is given.
     let (policies, starts) = match args.study {
         Some(s) => (
             study::policies(s, config.zonoreach.k, config.zonoreach.brt),
-            match study::starts(config.system) {
-                Some(grid) if args.starts == "x0" => grid.to_owned(),
-                _ => args.starts.clone(),
+            match (&args.starts, study::starts(config.system)) {
+                (Some(given), _) => given.clone(),
+                (None, Some(grid)) => grid.to_owned(),
+                (None, None) => "x0".to_owned(),
             },
         ),
-        None => (args.policies.clone(), args.starts.clone()),
+        None => (
+            args.policies.clone(),
+            args.starts.clone().unwrap_or_else(|| "x0".to_owned()),
+        ),
     };
     let floor = args.excess_floor.unwrap_or(if args.study.is_some() {
         study::EXCESS_FLOOR_S
