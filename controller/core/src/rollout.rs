@@ -166,6 +166,8 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
         let input: InputBox = dynamics.input_box();
         self.k = 0;
         out.distance = f64::INFINITY;
+        out.robust_distance = f64::INFINITY;
+        out.target_in_frt = false;
         out.step = 0;
         out.inputs.clear();
         out.projections = 0;
@@ -183,13 +185,14 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
             c = m.step(c, input.center());
             let j = t + 1;
             let z = ZonoRef::new(c, &self.generators[..j]);
-            if !(c.is_finite() && self.generators[t].is_finite() && self.generators[0].is_finite())
-            {
+            // The hull is finite exactly when the centre and every generator are.
+            let (lo, hi) = z.interval_hull();
+            if !(lo.is_finite() && hi.is_finite()) {
                 return Err(RolloutError::NonFinite {
                     what: "propagated rollout set",
                 });
             }
-            (self.lo[t], self.hi[t]) = z.interval_hull();
+            (self.lo[t], self.hi[t]) = (lo, hi);
             self.k = j;
             if last_only && j < k {
                 continue;
