@@ -7,7 +7,8 @@
 //!
 //! `exact_replan/<scenario>-away-stretch<s>`: the adaptive FRT horizon's replan
 //! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target;
-//! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.frt_model`).
+//! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.frt_model`),
+//! `.../dubins-away-rollout-ttg-stretch16` ranked by the time to go (`zonoreach.target_metric`).
 //!
 //! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
 //! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
@@ -114,22 +115,37 @@ fn bench_exact_replan(c: &mut Criterion) {
 /// tubes of 1, 2, 4 and 8 periods per step are made before the one of 16 holds it) and the Dubins
 /// car facing away (no stretch holds it: all five tubes, then the kept one again). The same with
 /// the rollout tube (`frt_model = "rollout"`: four nominals at each stretch, the plan before's
-/// warm start among them, as every replan at the same state has one).
+/// warm start among them, as every replan at the same state has one), and on the Dubins car
+/// ranked by the time to go (`target_metric = "time-to-go"`).
 fn bench_stretch(c: &mut Criterion) {
     for (scenario, x0) in [
         ("double-integrator", "[-1.0,-1.0]"),
         ("dubins", "[2.0,0.0,0.0]"),
     ] {
-        for (stretch, model) in [(1, "local"), (16, "local"), (1, "rollout"), (16, "rollout")] {
-            let set = [
+        let ttg = scenario == "dubins";
+        for (stretch, model) in [
+            (1, "local"),
+            (16, "local"),
+            (1, "rollout"),
+            (16, "rollout"),
+            (16, "rollout-ttg"),
+        ] {
+            if model == "rollout-ttg" && !ttg {
+                continue;
+            }
+            let mut set = vec![
                 format!("x0={x0}"),
                 format!("zonoreach.frt_stretch={stretch}"),
-                format!("zonoreach.frt_model={model}"),
+                format!("zonoreach.frt_model={}", &model[..model.len().min(7)]),
             ];
+            if model == "rollout-ttg" {
+                set.push("zonoreach.target_metric=time-to-go".to_owned());
+                set.push("zonoreach.approach=plan".to_owned());
+            }
             let config = ScenarioConfig::load(scenario, None, &set).expect("valid");
             let name = match model {
                 "local" => format!("{scenario}-away-stretch{stretch}"),
-                _ => format!("{scenario}-away-rollout-stretch{stretch}"),
+                _ => format!("{scenario}-away-{model}-stretch{stretch}"),
             };
             if scenario == "dubins" {
                 bench_one(c, &name, DubinsCar::default(), &config);

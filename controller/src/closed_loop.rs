@@ -391,9 +391,17 @@ pub fn unreachable_message(
     t: f64,
     why: Option<zonoreach_core::WhyUnreachable>,
 ) -> String {
+    let (what, figure) = if un.by_time_to_go {
+        ("the estimated arrival grew", "estimated arrival")
+    } else {
+        (
+            "the forward reachable tube moved away from the target",
+            "closest approach",
+        )
+    };
     format!(
-        "gave up: the forward reachable tube moved away from the target for {patience} \
-         consecutive replans (closest approach {:.3} -> {:.3}) after {} replans at t = {t:.2} s{}",
+        "gave up: {what} for {patience} consecutive replans ({figure} {:.3} -> {:.3}) after {} \
+         replans at t = {t:.2} s{}",
         un.first_distance,
         un.last_distance,
         un.replans,

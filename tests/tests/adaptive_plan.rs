@@ -170,3 +170,74 @@ fn bad_adaptive_settings_are_refused_by_name() {
         assert!(err.to_string().contains("frt_model"), "{other}: {err}");
     }
 }
+
+#[test]
+fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
+    // Poses facing away from the target pose, where the tube linearised at the state only
+    // moves further away (the paper's settings give up). Ranked by the Dubins time to go along
+    // rollouts, the car turns round and reaches within 10 % of the closed-form minimum on both
+    // backends.
+    let guided = [
+        "zonoreach.frt_model=rollout",
+        "zonoreach.frt_stretch=16",
+        "zonoreach.approach=plan",
+        "zonoreach.target_metric=time-to-go",
+    ];
+    for (x0, backends) in [
+        ("x0=[3,0,0]", &["exact", "grid"][..]),
+        ("x0=[-1.5,1.5,-3.1416]", &["exact"][..]),
+        ("x0=[0,3,-1.5708]", &["exact"][..]),
+    ] {
+        let load = |o: &[&str]| {
+            let mut o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+            o.push(x0.to_owned());
+            ScenarioConfig::load("dubins", None, &o).unwrap()
+        };
+        let paper = load(&["zonoreach.brt=exact"]);
+        let t_min = zonoreach_controller::sweep::reference_min_time_s(&paper).unwrap();
+        let e = simulate_policy(&paper, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
+        if x0 == "x0=[3,0,0]" {
+            assert_eq!(e.outcome.status, Status::GaveUp, "{x0}");
+        }
+        for brt in backends {
+            let mut o = guided.to_vec();
+            let b = format!("zonoreach.brt={brt}");
+            o.push(&b);
+            let c = load(&o);
+            let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
+            assert_eq!(e.outcome.status, Status::Reached, "{x0} {brt}");
+            let t = e.outcome.time_to_reach.unwrap();
+            assert!(
+                t >= t_min - 1e-9 && t <= 1.1 * t_min,
+                "{x0} {brt}: {t} s, minimum {t_min} s"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_time_to_go_metric_is_refused_where_it_has_no_meaning() {
+    // With the tube linearised at the state (it ranks rollout states), and on a system with no
+    // closed-form time to go.
+    let err = ScenarioConfig::load(
+        "dubins",
+        None,
+        &["zonoreach.target_metric=time-to-go".to_owned()],
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("target_metric"), "{err}");
+    let c = ScenarioConfig::load(
+        "pendulum",
+        None,
+        &[
+            "zonoreach.frt_model=rollout".to_owned(),
+            "zonoreach.target_metric=time-to-go".to_owned(),
+        ],
+    )
+    .unwrap();
+    let err = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap())
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("target_metric"), "{err}");
+}

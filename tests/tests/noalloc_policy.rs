@@ -183,6 +183,26 @@ fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
 }
 
 #[test]
+fn a_whole_run_ranked_by_time_to_go_allocates_nothing() {
+    // The Dubins car facing away, its rollout states ranked by the closed-form time to go.
+    let mut c = ScenarioConfig::preset(SystemKind::Dubins);
+    c.zonoreach.brt = BrtBackend::Exact;
+    c.zonoreach.frt_model = zonoreach_core::policy::FrtModel::Rollout;
+    c.zonoreach.frt_stretch = 16;
+    c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+    c.zonoreach.target_metric = zonoreach_core::policy::TargetMetric::TimeToGo;
+    c.x0 = vec![3.0, 0.0, 0.0];
+    let (n, steps, _) = run(
+        zonoreach_core::DubinsCar::default(),
+        &c,
+        ExactBrt::<_, 128>::new(),
+    );
+    // The first 300 steps of the turn (30 replans), the car still on its way (8.2 s).
+    assert_eq!(steps, 300);
+    assert_eq!(n, 0, "Dubins, time to go: {n} allocations in {steps} steps");
+}
+
+#[test]
 fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
     // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).

@@ -24,6 +24,7 @@ extern crate std;
 pub mod brt;
 pub mod discretize;
 pub mod disturbance;
+pub mod dubins_path;
 pub mod exact;
 pub mod frt;
 pub mod hj;

@@ -31,6 +31,12 @@ pub trait F64Ext: Sized {
     fn powi(self, n: i32) -> Self;
     /// The least non-negative remainder of self / rhs.
     fn rem_euclid(self, rhs: Self) -> Self;
+    /// The four-quadrant arctangent of self / x.
+    fn atan2(self, x: Self) -> Self;
+    /// Arccosine.
+    fn acos(self) -> Self;
+    /// sqrt(self^2 + y^2) without overflow.
+    fn hypot(self, y: Self) -> Self;
 }
 
 impl F64Ext for f64 {
@@ -68,5 +74,14 @@ impl F64Ext for f64 {
         // std's definition: r = self % rhs, then shifted into [0, |rhs|).
         let r = self % rhs;
         if r < 0.0 { r + rhs.abs() } else { r }
+    }
+    fn atan2(self, x: Self) -> Self {
+        libm::atan2(self, x)
+    }
+    fn acos(self) -> Self {
+        libm::acos(self)
+    }
+    fn hypot(self, y: Self) -> Self {
+        libm::hypot(self, y)
     }
 }

@@ -252,6 +252,22 @@ pub trait Dynamics {
         None
     }
 
+    /// An estimate of the minimum time from `x` into the ball of radius `radius` around `goal`,
+    /// in closed form, where the model has one (the Dubins car: the shortest path to the best of
+    /// a fixed set of poses in the ball, [`crate::dubins_path`]). Where the estimate is known to
+    /// be at least `cutoff` the method may return any value >= `cutoff` instead (a caller
+    /// ranking points passes the best so far). The `time-to-go` target metric ranks the FRT's
+    /// points by it.
+    fn time_to_go(
+        &self,
+        _x: Self::State,
+        _goal: Self::State,
+        _radius: f64,
+        _cutoff: f64,
+    ) -> Option<f64> {
+        None
+    }
+
     /// The local affine model of eqs. (13)–(15) at (x0, u0):
     /// A = df/dx, B = df/du and E = f(x0, u0) - A x0 - B u0.
     fn linearize(&self, x0: Self::State, u0: f64) -> Result<LinearModel<Self::State>, ModelError> {
@@ -642,6 +658,39 @@ impl DubinsCar {
     }
 }
 
+impl DubinsCar {
+    /// The least time (s) before `limit` at which a full left turn, a straight line or a full
+    /// right turn from the error `e` (state minus the ball's centre, heading wrapped) enters the
+    /// ball of radius `radius`, sampled every 0.01 s; infinite if none does. A path that enters
+    /// the ball: an upper bound of the minimum time, and the estimate near the ball, where the
+    /// poses of [`Dynamics::time_to_go`] are too few to aim at.
+    fn arc_entry(&self, e: DVec3, radius: f64, limit: f64) -> f64 {
+        const STEP_S: f64 = 0.01;
+        let limit = limit.min(core::f64::consts::PI / self.turn_rate_max);
+        let steps = (limit / STEP_S) as u32;
+        let mut best = f64::INFINITY;
+        for turn in [1.0, 0.0, -1.0] {
+            let w = turn * self.turn_rate_max;
+            for n in 1..=steps {
+                let t = f64::from(n) * STEP_S;
+                let th = e.z + w * t;
+                let (dx, dy) = if turn == 0.0 {
+                    let (s, c) = e.z.sin_cos();
+                    (self.speed * t * c, self.speed * t * s)
+                } else {
+                    let r = self.speed / w;
+                    (r * (th.sin() - e.z.sin()), -r * (th.cos() - e.z.cos()))
+                };
+                if DVec3::new(e.x + dx, e.y + dy, wrap_angle(th)).length() <= radius {
+                    best = best.min(t);
+                    break;
+                }
+            }
+        }
+        best
+    }
+}
+
 impl Default for DubinsCar {
     /// Section 5.3 and Table 1: V = 1 m/s, U = [-1, 1] rad/s.
     fn default() -> Self {
@@ -685,6 +734,47 @@ impl Dynamics for DubinsCar {
 
     fn angle_axes(&self) -> &'static [usize] {
         &[2]
+    }
+
+    /// The least shortest-path time to the ball's centre and to the 26 poses at 0.9 of its
+    /// radius in the directions of a cube's faces, edges and corners: an upper bound of the
+    /// minimum time into the ball (a path that ends inside it entered it), within about half the
+    /// radius over V of it where the best entry lies between those poses; 0 inside. A pose
+    /// whose straight-line distance already takes longer than the best so far (or `cutoff`) is
+    /// skipped, and a state whose distance to the ball alone does returns that bound.
+    fn time_to_go(&self, x: DVec3, goal: DVec3, radius: f64, cutoff: f64) -> Option<f64> {
+        let mut e = x - goal;
+        e.z = wrap_angle(e.z);
+        if e.length() <= radius {
+            return Some(0.0);
+        }
+        let v = self.speed;
+        let bound = (e.truncate().length() - radius) / v;
+        if bound >= cutoff {
+            return Some(bound);
+        }
+        let rho = v / self.turn_rate_max;
+        let mut best = f64::INFINITY;
+        for i in 0..28 {
+            // The centre (i = 27), then the cube's 26 directions (i = 13 is its centre).
+            let to = if i == 27 {
+                goal
+            } else if i == 13 {
+                continue;
+            } else {
+                let d = DVec3::new(
+                    f64::from(i % 3) - 1.0,
+                    f64::from((i / 3) % 3) - 1.0,
+                    f64::from(i / 9) - 1.0,
+                );
+                goal + d.normalize() * (0.9 * radius)
+            };
+            if (to.truncate() - x.truncate()).length() / v >= best.min(cutoff) {
+                continue;
+            }
+            best = best.min(crate::dubins_path::shortest_path(x, to, rho).length() / v);
+        }
+        Some(best.min(self.arc_entry(e, radius, best.min(cutoff))))
     }
 }
 

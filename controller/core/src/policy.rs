@@ -49,7 +49,7 @@ use crate::hj::{
 use crate::identify::{Fit, IdentifyError, MAX_WINDOW, Regression, TransitionWindow};
 #[cfg(not(feature = "std"))]
 use crate::math::F64Ext as _;
-use crate::rollout::{RolloutError, RolloutTube};
+use crate::rollout::{Guide, RolloutError, RolloutTube};
 use crate::target::TargetPath;
 use crate::{Dynamics, ModelError, Vector};
 use core::f64::consts::TAU;
@@ -244,6 +244,21 @@ pub enum FrtModel {
     Rollout,
 }
 
+/// How a replan ranks the points of its forward tube ([`ZonoReachSettings::target_metric`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "kebab-case")
+)]
+pub enum TargetMetric {
+    /// The Euclidean distance to the target (eq. 19, the paper).
+    Distance,
+    /// The estimated arrival time: the step's time plus the model's closed-form time to go
+    /// from the point ([`Dynamics::time_to_go`]).
+    TimeToGo,
+}
+
 /// The settings of the ZonoReach policy: the `[zonoreach]` table of a scenario file, field for
 /// field (with the `serde` feature it deserialises from it). The paper fixes k and n_c (Table 1;
 /// dt is the plant's period, given to [`ZonoReach::new`]); the rest are our choices, with their
@@ -322,6 +337,13 @@ pub struct ZonoReachSettings {
     /// else comes closest to it (with `frt_stretch`, over every stretch too).
     /// Jacobian models only, a static target, not with `robust`.
     pub frt_model: FrtModel,
+    /// How the intermediate target is chosen while the target is not in the FRT: `distance`,
+    /// the point closest to the target (eq. 19, the paper), or `time-to-go`, the point of least
+    /// estimated arrival time, its step's time plus the model's closed-form minimum time from
+    /// it to the target's centre ([`Dynamics::time_to_go`]; the Dubins car's shortest path),
+    /// among each set's closest point and its nominal rollout's state; the progress watch then
+    /// watches that estimate. With `frt_model = "rollout"` only, on a model with a time to go.
+    pub target_metric: TargetMetric,
     /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
     pub replan: ReplanSchedule,
     /// With `replan = "planner"`: the steps from a plan's request to its adoption, 1..=n_c.
@@ -488,6 +510,7 @@ impl ZonoReachSettings {
             target_set: TargetSet::Closest,
             approach: Approach::Brt,
             frt_model: FrtModel::Local,
+            target_metric: TargetMetric::Distance,
             replan: ReplanSchedule::Inline,
             plan_delay: n_c,
             plan_from: PlanFrom::Predicted,
@@ -631,6 +654,13 @@ impl ZonoReachSettings {
                 "frt_model",
                 "\"local\" with robust = true or model = \"identified\" (the rollout tube \
                  linearises the Jacobian model along its nominal)",
+            );
+        }
+        if self.target_metric == TargetMetric::TimeToGo && self.frt_model != FrtModel::Rollout {
+            return bad(
+                "target_metric",
+                "\"distance\" unless frt_model = \"rollout\" (the time to go ranks the rollout \
+                 tube's points)",
             );
         }
         if self.replan == ReplanSchedule::Planner
@@ -918,10 +948,13 @@ pub struct StepInfo<V> {
 pub struct Unreachable {
     /// Replans done.
     pub replans: usize,
-    /// The FRT's closest approach to the target when the growth started.
+    /// The FRT's closest approach to the target when the growth started (with the
+    /// `time-to-go` metric, the estimated arrival time in s).
     pub first_distance: f64,
-    /// Its closest approach now.
+    /// Its closest approach now (or the estimated arrival time).
     pub last_distance: f64,
+    /// Whether the two figures are estimated arrival times (`target_metric = "time-to-go"`).
+    pub by_time_to_go: bool,
 }
 
 /// The ZonoReach controller for plant `D`, with FRT capacity `K` steps and the BRT backend `B`
@@ -1061,6 +1094,9 @@ pub struct Plan<V: Vector, const K: usize, B> {
     stretch: usize,
     /// Whether the goal was in the FRT (Algorithm 1, line 5).
     goal_in_frt: bool,
+    /// The intermediate target's estimated arrival time (s) with the `time-to-go` metric;
+    /// infinite without it.
+    arrival_s: f64,
 }
 
 impl<V: Vector, const K: usize, B> Plan<V, K, B> {
@@ -1081,6 +1117,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
             local: None,
             stretch: 1,
             goal_in_frt: false,
+            arrival_s: f64::INFINITY,
         }
     }
 
@@ -1250,6 +1287,7 @@ struct Frt<'a, D: Dynamics> {
     dynamics: &'a D,
     k: usize,
     target_set: TargetSet,
+    metric: TargetMetric,
     x: D::State,
     goal: D::State,
     goal_radius: f64,
@@ -1361,6 +1399,11 @@ fn stretched_frt<D: Dynamics, const K: usize, B>(
     Ok(best)
 }
 
+/// How much sooner (s) another nominal must be estimated to arrive than the plan carried on
+/// to replace it, with the `time-to-go` metric: without it, near-ties of the estimate (where
+/// two shortest paths are equally long) switch the plan back and forth at every replan.
+const COMMIT_MARGIN_S: f64 = 0.05;
+
 /// Which of a replan's rollout tubes is kept: one that holds the goal, at the earliest time
 /// (`arrival`, in plant periods), else the closest approach.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1370,6 +1413,8 @@ struct RolloutChoice {
     holds: bool,
     arrival: usize,
     distance: f64,
+    /// The estimated arrival time with the `time-to-go` metric (infinite without).
+    arrival_s: f64,
 }
 
 impl RolloutChoice {
@@ -1380,6 +1425,18 @@ impl RolloutChoice {
             // The warm start (nominal 0) holding the goal keeps the plan in force.
             (true, true) => {
                 other.nominal != 0 && (self.nominal == 0 || self.arrival < other.arrival)
+            }
+            // The warm start (the plan carried on) is kept unless another tube is estimated
+            // to arrive sooner by more than COMMIT_MARGIN_S.
+            (false, false) if self.arrival_s.is_finite() || other.arrival_s.is_finite() => {
+                // Also the warm start at a coarser stretch: the plan carried on at its finest
+                // step is kept. A warm start replaces a held nominal when sooner at all.
+                let margin = if other.nominal == 0 {
+                    COMMIT_MARGIN_S
+                } else {
+                    1e-9
+                };
+                self.arrival_s < other.arrival_s - margin
             }
             (false, false) => self.distance < other.distance,
         }
@@ -1393,12 +1450,15 @@ impl RolloutChoice {
 struct Warm<const K: usize> {
     inputs: [f64; K],
     len: usize,
+    /// The input past the plan's end: `None`, its last held (the command the policy falls back
+    /// on there); with the time-to-go metric, the middle input.
+    after: Option<f64>,
     stretch: usize,
     shift: usize,
 }
 
 impl<const K: usize> Warm<K> {
-    fn of<V: Vector, B>(plan: &Plan<V, K, B>, from_step: u64) -> Option<Self> {
+    fn of<V: Vector, B>(plan: &Plan<V, K, B>, from_step: u64, after: Option<f64>) -> Option<Self> {
         let len = plan.it.inputs.len();
         let shift = usize::try_from(from_step - plan.from_step).ok()?;
         if len == 0 || plan.local.is_some() || shift >= len * plan.stretch {
@@ -1409,6 +1469,7 @@ impl<const K: usize> Warm<K> {
         Some(Self {
             inputs,
             len,
+            after,
             stretch: plan.stretch,
             shift,
         })
@@ -1416,7 +1477,11 @@ impl<const K: usize> Warm<K> {
 
     /// The nominal input of tube step t at `stretch` periods a step.
     fn at(&self, t: usize, stretch: usize) -> f64 {
-        self.inputs[((self.shift + t * stretch) / self.stretch).min(self.len - 1)]
+        let i = (self.shift + t * stretch) / self.stretch;
+        match self.after {
+            Some(u) if i >= self.len => u,
+            _ => self.inputs[i.min(self.len - 1)],
+        }
     }
 }
 
@@ -1436,6 +1501,15 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
     let input = f.dynamics.input_box();
     // Nominal 0 is the warm start; the others hold one input.
     let held = [input.center(), input.lo(), input.hi()];
+    let time_to_go = |p, cutoff| f.dynamics.time_to_go(p, f.goal, f.goal_radius, cutoff);
+    let guide = |stretch: usize| {
+        (f.metric == TargetMetric::TimeToGo).then_some(Guide {
+            radius: f.goal_radius,
+            first_ranked: if stretch == 1 { 1 } else { f.k / 2 + 1 },
+            sets_hold: stretch == 1,
+            time_to_go: &time_to_go,
+        })
+    };
     let run = |stretch: usize, nominal: usize, plan: &mut Plan<D::State, K, B>| {
         let mut inputs = [0.0; K];
         for (t, u) in inputs[..f.k].iter_mut().enumerate() {
@@ -1450,7 +1524,7 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
                 (f.x, dt * stretch as f64),
                 &inputs[..f.k],
                 f.goal,
-                f.target_set == TargetSet::Last,
+                (f.target_set == TargetSet::Last, guide(stretch)),
                 &mut plan.it,
             )
             .map_err(PolicyError::Rollout)
@@ -1479,6 +1553,7 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
                 holds: a.distance <= f.goal_radius,
                 arrival: a.step * stretch,
                 distance: a.distance,
+                arrival_s: a.arrival_s,
             };
             if best.is_none_or(|b| c.better_than(&b)) {
                 best = Some(c);
@@ -1497,6 +1572,7 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
     if last != Some((best.stretch, best.nominal)) {
         run(best.stretch, best.nominal, plan)?;
     }
+    plan.arrival_s = best.arrival_s;
     Ok(best.stretch)
 }
 
@@ -1517,10 +1593,15 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
 ) -> Result<(), PolicyError> {
     // The plan this buffer held: the rollout tube's warm start.
     let warm = (plan.valid && plan.from_step <= from_step)
-        .then(|| Warm::of(plan, from_step))
+        .then(|| {
+            let after =
+                (s.target_metric == TargetMetric::TimeToGo).then(|| dynamics.input_box().center());
+            Warm::of(plan, from_step, after)
+        })
         .flatten();
     plan.valid = false;
     plan.local = local.copied();
+    plan.arrival_s = f64::INFINITY;
     let input = dynamics.input_box();
     // Lines 2-3: local model at the current state and input, exact ZOH; or the identified
     // model (issue 19), discrete as identified and its continuous counterpart.
@@ -1561,6 +1642,7 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
             dynamics,
             k: s.k,
             target_set: s.target_set,
+            metric: s.target_metric,
             x,
             goal,
             goal_radius,
@@ -1692,6 +1774,17 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         }
         if !(goal_radius.is_finite() && goal_radius > 0.0) {
             return bad("target_radius", "a finite radius > 0");
+        }
+        if s.target_metric == TargetMetric::TimeToGo
+            && dynamics
+                .time_to_go(goal_center, goal_center, goal_radius, f64::INFINITY)
+                .is_none()
+        {
+            return bad(
+                "target_metric",
+                "\"distance\" for this system (it has no closed-form time to go; the Dubins car \
+                 has)",
+            );
         }
         Ok(Self {
             dynamics,
@@ -1921,8 +2014,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     /// Bookkeeping after a replan: the count and the progress watch.
     fn after_replan(&mut self) {
         self.replans += 1;
-        // Progress watch: the FRT's closest approach to the target.
-        let d = self.plan.it.distance;
+        // Progress watch: the FRT's closest approach to the target, or with the `time-to-go`
+        // metric the intermediate target's estimated arrival time.
+        let d = if self.plan.arrival_s.is_finite() {
+            self.plan.arrival_s
+        } else {
+            self.plan.it.distance
+        };
         if d > self.last_distance + 1e-12 {
             if self.growth == 0 {
                 self.growth_start = self.last_distance;
@@ -1945,12 +2043,17 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let input = self.dynamics.input_box();
         let planned = |u_prev| {
             // The plan's inputs are per tube step, `stretch` periods each.
+            // Past its end: the last command, or with the time-to-go metric the middle input
+            // (the plan's point is where its segment ends).
             self.plan
                 .it
                 .inputs
                 .get(age / self.plan.stretch)
                 .copied()
-                .unwrap_or(u_prev)
+                .unwrap_or(match self.settings.target_metric {
+                    TargetMetric::Distance => u_prev,
+                    TargetMetric::TimeToGo => input.center(),
+                })
         };
         if self.settings.approach == Approach::Plan && !self.plan.goal_in_frt {
             return Ok((planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan));
@@ -2245,6 +2348,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 replans: self.replans,
                 first_distance: self.growth_start,
                 last_distance: self.last_distance,
+                by_time_to_go: self.settings.target_metric == TargetMetric::TimeToGo,
             });
         Ok(StepInfo {
             u,

@@ -88,6 +88,39 @@ pub struct Approach {
     /// |g_0| / |g_(k-1)| of the last set: the oldest input's generator against the newest's
     /// (the tube's growth over its horizon, as the time-invariant tube's |A^(k-1) B| / |B|).
     pub growth: f64,
+    /// With a [`Guide`]: the estimated arrival time (s) of the chosen point, its step's time
+    /// plus its time to go (the step's time alone when a set holds the goal); else infinite.
+    pub arrival_s: f64,
+}
+
+/// Estimates of arrival within this many seconds of the least are ties (the later state wins).
+const TIE_S: f64 = 2e-3;
+
+/// Ranks a rollout tube's points by estimated arrival time instead of distance (the
+/// `time-to-go` target metric).
+#[derive(Clone, Copy)]
+pub struct Guide<'a, V> {
+    /// The goal ball's radius: the first set that comes within it of the goal holds the goal.
+    pub radius: f64,
+    /// The first step whose state is ranked (the steps before are only checked for the goal:
+    /// a tube of twice the step repeats the one before's first half).
+    pub first_ranked: usize,
+    /// Whether a set within the radius of the goal holds it too (not only a nominal state):
+    /// for short tubes, whose first-order sets are accurate.
+    pub sets_hold: bool,
+    /// The time to go (s) from a point to the goal, or any value >= the second argument where
+    /// it is at least that; `None` where it is not known.
+    pub time_to_go: &'a dyn Fn(V, f64) -> Option<f64>,
+}
+
+/// A candidate intermediate target of step j: its point, its distance from the goal, and where
+/// its input sequence comes from.
+#[derive(Clone, Copy)]
+enum Candidate<V> {
+    /// The point of FRS_j with the coefficients in the tube's `alpha` buffer.
+    Coefficients(V, f64),
+    /// The nominal rollout's state after j steps (its inputs the nominal's).
+    Nominal(V, f64),
 }
 
 /// Working buffers for one rollout tube: one set's generators, every set's interval hull.
@@ -136,7 +169,10 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
     /// The tube of `dynamics` from `x0` along `nominal` (k = `nominal.len()` inputs, steps of
     /// `h` s), and its intermediate target against `goal` (eq. 19): the closest point of the
     /// tube, the first set that holds the goal if one does, or (`last_only`) the closest point
-    /// of FRS_k. Writes the point, distance, step and input sequence into `out`.
+    /// of FRS_k. Writes the point, distance, step and input sequence into `out`. With a
+    /// `guide`, the first set within its radius of the goal holds it; before one does, the kept
+    /// point is the one of least estimated arrival time among each set's closest point and the
+    /// nominal's state (the earliest on ties within 1 ns).
     ///
     /// # Errors
     /// [`RolloutError`] for a bad horizon, a non-finite start, goal or set, or a failed
@@ -147,7 +183,7 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
         (x0, h): (V, f64),
         nominal: &[f64],
         goal: V,
-        last_only: bool,
+        (last_only, guide): (bool, Option<Guide<'_, V>>),
         out: &mut IntermediateTarget<V, K>,
     ) -> Result<Approach, RolloutError> {
         let k = nominal.len();
@@ -174,6 +210,7 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
         out.goal = goal;
         let (mut xn, mut c) = (x0, x0);
         let mut warm = None;
+        let mut arrival_s = f64::INFINITY;
         for (t, &un) in nominal.iter().enumerate() {
             let lin = dynamics.linearize(xn, un).map_err(RolloutError::Model)?;
             let m = discretize(&lin, h).map_err(RolloutError::Discretize)?;
@@ -197,33 +234,32 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
             if last_only && j < k {
                 continue;
             }
-            let scale = (c - goal).length()
-                + self.generators[..j]
-                    .iter()
-                    .map(|g| g.norm_l1())
-                    .sum::<f64>();
-            let q = z
-                .distance_query(goal, warm, Some(scale))
-                .map_err(RolloutError::Zonotope)?;
-            out.projections += 1;
-            warm = if q.inside { None } else { Some(-q.direction) };
-            let d = if q.inside { 0.0 } else { q.distance };
-            if d < out.distance {
-                let point = z.coefficients(&q, &mut self.alpha[..j]);
-                out.point = if q.inside { goal } else { point };
-                out.distance = if q.inside {
-                    0.0
-                } else {
-                    (point - goal).length()
-                };
-                out.robust_distance = out.distance;
-                out.step = j;
-                out.target_in_frt = q.inside;
-                out.inputs.clear();
-                for &a in &self.alpha[..j] {
-                    // Cannot fail: j <= K.
-                    let _ = out.inputs.push(input.from_coefficient(a));
+            if let Some(g) = guide {
+                let state = (dynamics.wrap_state(xn - goal).length(), xn);
+                let tube = (nominal, input);
+                if self.guided_step(&g, (j, c, goal), state, tube, &mut warm, out)? {
+                    arrival_s = j as f64 * h;
+                    break;
                 }
+                // The latest state within TIE_S of the least estimate: along a shortest path's
+                // first segment the estimate is flat, and its end is where the plan turns.
+                let t = j as f64 * h;
+                if j >= g.first_ranked
+                    && let Some(ttg) =
+                        (g.time_to_go)(xn, arrival_s + TIE_S - t).filter(|v| v.is_finite())
+                    && t + ttg < arrival_s + TIE_S
+                {
+                    arrival_s = arrival_s.min(t + ttg);
+                    self.keep(out, Candidate::Nominal(xn, state.0), j, nominal, input);
+                }
+                continue;
+            }
+            let (point, d, q) = self.project(c, j, goal, &mut warm, out)?;
+            // Compared by the projection's distance, kept with the point's.
+            let dq = if q.inside { 0.0 } else { q.distance };
+            if dq < out.distance {
+                self.keep(out, Candidate::Coefficients(point, d), j, nominal, input);
+                out.target_in_frt = q.inside;
             }
             if q.inside {
                 break;
@@ -235,7 +271,95 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
             distance: out.distance,
             step: out.step,
             growth: if last > 0.0 { first / last } else { 1.0 },
+            arrival_s,
         })
+    }
+
+    /// With a guide, whether step `j` holds the goal: the nominal's state (its distance from
+    /// the goal and the state) in the ball, or (with `sets_hold`) FRS_j, centre `c`, within
+    /// the ball's radius of `goal`; writes the holding point into `out`.
+    fn guided_step(
+        &mut self,
+        g: &Guide<'_, V>,
+        (j, c, goal): (usize, V, V),
+        (d, xn): (f64, V),
+        (nominal, input): (&[f64], InputBox),
+        warm: &mut Option<V>,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<bool, RolloutError> {
+        if d <= g.radius {
+            self.keep(out, Candidate::Nominal(xn, d), j, nominal, input);
+            return Ok(true);
+        }
+        if g.sets_hold {
+            let (point, pd, q) = self.project(c, j, goal, warm, out)?;
+            if pd <= g.radius {
+                self.keep(out, Candidate::Coefficients(point, pd), j, nominal, input);
+                out.target_in_frt = q.inside;
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// The point of FRS_j (centre `c`, the first j generators) closest to `goal` (the goal
+    /// itself inside), its distance, and the projection; its coefficients in `alpha`.
+    fn project(
+        &mut self,
+        c: V,
+        j: usize,
+        goal: V,
+        warm: &mut Option<V>,
+        out: &mut IntermediateTarget<V, K>,
+    ) -> Result<(V, f64, crate::zonotope::DistanceQuery<V>), RolloutError> {
+        let z = ZonoRef::new(c, &self.generators[..j]);
+        let scale = (c - goal).length()
+            + self.generators[..j]
+                .iter()
+                .map(|g| g.norm_l1())
+                .sum::<f64>();
+        let q = z
+            .distance_query(goal, *warm, Some(scale))
+            .map_err(RolloutError::Zonotope)?;
+        out.projections += 1;
+        *warm = if q.inside { None } else { Some(-q.direction) };
+        let point = z.coefficients(&q, &mut self.alpha[..j]);
+        Ok(if q.inside {
+            (goal, 0.0, q)
+        } else {
+            (point, (point - goal).length(), q)
+        })
+    }
+
+    /// Writes candidate `c` of step `j` into `out`: point, distance, step and inputs.
+    fn keep(
+        &self,
+        out: &mut IntermediateTarget<V, K>,
+        c: Candidate<V>,
+        j: usize,
+        nominal: &[f64],
+        input: InputBox,
+    ) {
+        let (point, distance) = match c {
+            Candidate::Coefficients(p, d) | Candidate::Nominal(p, d) => (p, d),
+        };
+        out.point = point;
+        out.distance = distance;
+        out.robust_distance = distance;
+        out.step = j;
+        out.target_in_frt = false;
+        out.inputs.clear();
+        // Cannot fail: j <= K.
+        match c {
+            Candidate::Coefficients(..) => {
+                for &a in &self.alpha[..j] {
+                    let _ = out.inputs.push(input.from_coefficient(a));
+                }
+            }
+            Candidate::Nominal(..) => {
+                let _ = out.inputs.extend_from_slice(&nominal[..j]);
+            }
+        }
     }
 }
 

@@ -3,7 +3,7 @@
 //! One policy per horizon setting changed alone from the scenario's (the FRT horizon k halved
 //! and doubled, the control horizon n_c, the BRT horizon factor, the intermediate-target
 //! radius), then the adaptive plan's settings (`frt_stretch`, `target_set`, `approach`,
-//! `frt_model`). The grid backend's runs are about a hundred times slower than the exact
+//! `frt_model`, and on the Dubins car `target_metric`). The grid backend's runs are about a hundred times slower than the exact
 //! backend's, so with `zonoreach.brt = "grid"` the study runs a subset. The starts default to
 //! the study's grid of the scenario, and the excess figures count the starts whose minimum time
 //! is at least [`EXCESS_FLOOR_S`].
@@ -33,10 +33,18 @@ pub fn starts(system: SystemKind) -> Option<&'static str> {
     }
 }
 
-/// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
-/// `brt` (the grid's subset).
+/// Whether the study ranks the tube by time to go on `system` (it has a closed-form time to
+/// go: [`zonoreach_core::Dynamics::time_to_go`]).
 #[must_use]
-pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
+pub fn has_time_to_go(system: SystemKind) -> bool {
+    matches!(system, SystemKind::Dubins)
+}
+
+/// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
+/// `brt` (the grid's subset), and with `time_to_go` the rollout plan ranked by time to go
+/// (`rollout16-plan-ttg`) last.
+#[must_use]
+pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Vec<String> {
     let Study::Horizon = study;
     let one = |label: &str, sets: &[String]| {
         let mut p = format!("{label}:zonoreach");
@@ -48,6 +56,11 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
     };
     let rollout = ["frt_model=rollout".to_owned(), "frt_stretch=16".to_owned()];
     let rollout_plan = [rollout.as_slice(), &["approach=plan".to_owned()]].concat();
+    let ttg = [
+        rollout_plan.as_slice(),
+        &["target_metric=time-to-go".to_owned()],
+    ]
+    .concat();
     let mut p = vec![one("paper", &[])];
     if brt == BrtBackend::Grid {
         if 2 * k <= MAX_FRT_STEPS {
@@ -60,6 +73,9 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
         p.push(one("last", &["target_set=last".to_owned()]));
         p.push(one("plan", &["approach=plan".to_owned()]));
         p.push(one("rollout16-plan", &rollout_plan));
+        if time_to_go {
+            p.push(one("rollout16-plan-ttg", &ttg));
+        }
         return p;
     }
     // Within the settings' limits (1 <= n_c <= k <= the capacity), each value once.
@@ -99,6 +115,9 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend) -> Vec<String> {
     ]
     .concat();
     p.push(one("rollout16-plan-patient", &patient));
+    if time_to_go {
+        p.push(one("rollout16-plan-ttg", &ttg));
+    }
     p
 }
 
@@ -108,12 +127,12 @@ mod tests {
 
     #[test]
     fn the_exact_study_changes_one_setting_at_a_time_and_the_grid_runs_a_subset() {
-        let exact = policies(Study::Horizon, 50, BrtBackend::Exact);
+        let exact = policies(Study::Horizon, 50, BrtBackend::Exact, false);
         assert_eq!(exact.len(), 21);
         assert_eq!(exact[0], "paper:zonoreach");
         assert!(exact.contains(&"k25:zonoreach@zonoreach.k=25".to_owned()));
         assert!(exact.contains(&"nc20:zonoreach@zonoreach.n_c=20".to_owned()));
-        let grid = policies(Study::Horizon, 50, BrtBackend::Grid);
+        let grid = policies(Study::Horizon, 50, BrtBackend::Grid, false);
         assert_eq!(grid.len(), 8);
         for g in &grid {
             let label = g.split(':').next().unwrap_or_default();
@@ -123,11 +142,11 @@ mod tests {
             );
         }
         // n_c never exceeds k (the pendulum's k is 15).
-        let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact);
+        let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact, false);
         assert!(pendulum.contains(&"nc15:zonoreach@zonoreach.n_c=15".to_owned()));
         // Small and large k: no duplicate label, no setting out of its range.
         for k in [1, 2, 10, 100] {
-            let p = policies(Study::Horizon, k, BrtBackend::Exact);
+            let p = policies(Study::Horizon, k, BrtBackend::Exact, true);
             let labels: Vec<&str> = p.iter().map(|s| s.split(':').next().unwrap()).collect();
             let mut unique = labels.clone();
             unique.sort_unstable();
@@ -138,6 +157,11 @@ mod tests {
                 "{labels:?}"
             );
         }
+        // The time-to-go plan only where the system has one.
+        let ttg = |p: &[String]| p.iter().any(|s| s.starts_with("rollout16-plan-ttg:"));
+        assert!(!ttg(&exact) && !ttg(&grid));
+        assert!(ttg(&policies(Study::Horizon, 40, BrtBackend::Grid, true)));
+        assert!(has_time_to_go(SystemKind::Dubins) && !has_time_to_go(SystemKind::Pendulum));
         // Labels carry no '.', which a policy label may not contain.
         for p in exact.iter().chain(&grid) {
             assert!(

@@ -9,6 +9,7 @@ fn choice(nominal: usize, holds: bool, arrival: usize, distance: f64) -> Rollout
         holds,
         arrival,
         distance,
+        arrival_s: f64::INFINITY,
     }
 }
 
@@ -38,6 +39,7 @@ fn the_warm_start_carries_the_plan_on_from_the_new_state() {
     let w = Warm::<8> {
         inputs,
         len: 3,
+        after: None,
         stretch: 2,
         shift: 3,
     };
@@ -46,4 +48,37 @@ fn the_warm_start_carries_the_plan_on_from_the_new_state() {
     assert_eq!(per_period, [2.0, 3.0, 3.0, 3.0, 3.0]);
     // At four periods a step: periods 3 and 7.
     assert_eq!((w.at(0, 4), w.at(1, 4)), (2.0, 3.0));
+    // With the time-to-go metric, the middle input past the end.
+    let w = Warm::<8> {
+        after: Some(0.5),
+        ..w
+    };
+    let per_period: Vec<f64> = (0..5).map(|t| w.at(t, 1)).collect();
+    assert_eq!(per_period, [2.0, 3.0, 3.0, 0.5, 0.5]);
+}
+
+#[test]
+fn ranked_by_time_to_go_the_warm_start_keeps_its_plan_within_the_margin() {
+    let ranked = |nominal: usize, arrival_s: f64| RolloutChoice {
+        arrival_s,
+        ..choice(nominal, false, 10, 1.0)
+    };
+    let warm = ranked(0, 3.0);
+    // Another nominal replaces the plan carried on only when sooner by the margin.
+    assert!(!ranked(1, 3.0 - 0.5 * super::COMMIT_MARGIN_S).better_than(&warm));
+    assert!(ranked(1, 3.0 - 2.0 * super::COMMIT_MARGIN_S).better_than(&warm));
+    // The warm start replaces a held nominal when sooner at all.
+    assert!(warm.better_than(&ranked(2, 3.0 + 1e-6)));
+    assert!(!warm.better_than(&ranked(2, 3.0 - 1e-6)));
+    // The warm start of a coarser stretch does not replace it within the margin either.
+    let coarse = RolloutChoice {
+        stretch: 4,
+        ..ranked(0, 3.0 - 0.5 * super::COMMIT_MARGIN_S)
+    };
+    assert!(!coarse.better_than(&warm));
+    // Between the held nominals, the sooner; the distance no longer decides.
+    assert!(ranked(1, 2.0).better_than(&ranked(2, 2.5)));
+    assert!(!ranked(2, 2.5).better_than(&ranked(1, 2.0)));
+    // A tube that holds the goal still wins.
+    assert!(choice(3, true, 50, 0.0).better_than(&ranked(1, 0.1)));
 }

@@ -31,7 +31,14 @@ fn a_linear_model_gives_the_time_invariant_tube_whatever_the_nominal() {
         let nominal: Vec<f64> = (0..50).map(|_| rng.uniform()).collect();
         let mut got = IntermediateTarget::new();
         let a = tube
-            .target(&d, (x0, 0.01), &nominal, DVec2::ZERO, false, &mut got)
+            .target(
+                &d,
+                (x0, 0.01),
+                &nominal,
+                DVec2::ZERO,
+                (false, None),
+                &mut got,
+            )
             .unwrap();
         assert_eq!(a.step, want.step);
         assert!((a.distance - want.distance).abs() < 1e-9, "{a:?} {want:?}");
@@ -56,7 +63,14 @@ fn the_inputs_of_x_int_land_on_it_through_the_time_varying_model() {
         let nominal: Vec<f64> = (0..40).map(|_| u.from_coefficient(rng.uniform())).collect();
         let mut it = IntermediateTarget::new();
         let a = tube
-            .target(&car, (x0, 0.05), &nominal, goal, case % 2 == 0, &mut it)
+            .target(
+                &car,
+                (x0, 0.05),
+                &nominal,
+                goal,
+                (case % 2 == 0, None),
+                &mut it,
+            )
             .unwrap();
         assert_eq!(it.inputs.len(), a.step);
         assert!(it.inputs.iter().all(|&v| u.contains(v)));
@@ -87,7 +101,14 @@ fn a_goal_in_the_tube_is_met_at_its_first_set() {
     let mut tube = RolloutTube::<DVec2, 32>::new();
     let mut it = IntermediateTarget::new();
     let a = tube
-        .target(&p, (x0, 0.02), &[0.0; 30], DVec2::ZERO, false, &mut it)
+        .target(
+            &p,
+            (x0, 0.02),
+            &[0.0; 30],
+            DVec2::ZERO,
+            (false, None),
+            &mut it,
+        )
         .unwrap();
     assert_eq!(a.distance, 0.0);
     assert!(it.target_in_frt && it.point == DVec2::ZERO);
@@ -100,7 +121,7 @@ fn a_goal_in_the_tube_is_met_at_its_first_set() {
         (x0, 0.02),
         &vec![0.0; a.step - 1],
         DVec2::ZERO,
-        true,
+        (true, None),
         &mut before,
     )
     .unwrap();
@@ -117,7 +138,7 @@ fn bad_input_is_a_typed_error() {
         (DVec2::ZERO, 0.01),
         &[0.0; 9],
         DVec2::ONE,
-        false,
+        (false, None),
         &mut it,
     );
     assert!(matches!(
@@ -128,9 +149,76 @@ fn bad_input_is_a_typed_error() {
             ..
         })
     ));
-    let e = tube.target(&d, (DVec2::ZERO, 0.01), &[], DVec2::ONE, false, &mut it);
+    let e = tube.target(
+        &d,
+        (DVec2::ZERO, 0.01),
+        &[],
+        DVec2::ONE,
+        (false, None),
+        &mut it,
+    );
     assert!(matches!(e, Err(RolloutError::Horizon { k: 0, .. })));
-    let e = tube.target(&d, (DVec2::NAN, 0.01), &[0.0], DVec2::ONE, false, &mut it);
+    let e = tube.target(
+        &d,
+        (DVec2::NAN, 0.01),
+        &[0.0],
+        DVec2::ONE,
+        (false, None),
+        &mut it,
+    );
     assert!(matches!(e, Err(RolloutError::NonFinite { .. })));
     assert!(tube.hull(1).is_none());
+}
+
+#[test]
+fn a_guide_ranks_the_nominal_states_by_arrival_time() {
+    // The Dubins car facing away from the goal pose, turning left at full rate: the kept point
+    // is the nominal's own state after `step` steps (its inputs the nominal's prefix), its
+    // estimate the step's time plus the time to go, no later state estimated sooner by more
+    // than the tie tolerance; a nominal that enters the ball holds it.
+    let car = DubinsCar::default();
+    let goal = DVec3::ZERO;
+    let ttg = |p: DVec3, cutoff: f64| car.time_to_go(p, goal, 0.5, cutoff);
+    let guide = Guide {
+        radius: 0.5,
+        first_ranked: 1,
+        sets_hold: false,
+        time_to_go: &ttg,
+    };
+    let x0 = DVec3::new(3.0, 0.0, 0.0);
+    let (h, nominal) = (0.16, [1.0; 40]);
+    let mut tube = RolloutTube::<DVec3, 64>::new();
+    let mut it = IntermediateTarget::new();
+    let a = tube
+        .target(&car, (x0, h), &nominal, goal, (false, Some(guide)), &mut it)
+        .unwrap();
+    assert!(
+        a.step >= 1 && it.inputs.as_slice() == &nominal[..a.step],
+        "{a:?}"
+    );
+    let state = drive(&car, x0, h, &nominal, &nominal[..a.step]);
+    assert!((state - it.point).length() < 1e-12);
+    let mut best = f64::INFINITY;
+    for j in 1..=40 {
+        let x = drive(&car, x0, h, &nominal, &nominal[..j]);
+        let e = j as f64 * h + car.time_to_go(x, goal, 0.5, f64::INFINITY).unwrap();
+        best = best.min(e);
+    }
+    assert!((a.arrival_s - best).abs() < 1e-12, "{a:?}, best {best}");
+    let kept = a.step as f64 * h + car.time_to_go(it.point, goal, 0.5, f64::INFINITY).unwrap();
+    assert!(kept < best + 2e-3, "{kept} vs {best}");
+    // Straight at the goal from 1.05 m: the state after 0.6 m is the first in the ball.
+    let x0 = DVec3::new(-1.05, 0.0, 0.0);
+    let a = tube
+        .target(
+            &car,
+            (x0, 0.1),
+            &[0.0; 20],
+            goal,
+            (false, Some(guide)),
+            &mut it,
+        )
+        .unwrap();
+    assert!(a.distance <= 0.5 && a.step == 6, "{a:?}");
+    assert!((a.arrival_s - 0.6).abs() < 1e-12, "{a:?}");
 }

@@ -103,7 +103,12 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     // A study's policies, and its starts unless --starts is given.
     let (policies, starts) = match args.study {
         Some(s) => (
-            study::policies(s, config.zonoreach.k, config.zonoreach.brt),
+            study::policies(
+                s,
+                config.zonoreach.k,
+                config.zonoreach.brt,
+                study::has_time_to_go(config.system),
+            ),
             match (&args.starts, study::starts(config.system)) {
                 (Some(given), _) => given.clone(),
                 (None, Some(grid)) => grid.to_owned(),
