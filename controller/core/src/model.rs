@@ -669,8 +669,21 @@ impl DubinsCar {
         let limit = limit.min(core::f64::consts::PI / self.turn_rate_max);
         let steps = (limit / STEP_S) as u32;
         let mut best = f64::INFINITY;
+        let (s0, c0) = e.z.sin_cos();
+        let rho = self.speed / self.turn_rate_max;
         for turn in [1.0, 0.0, -1.0] {
             let w = turn * self.turn_rate_max;
+            // The path's (x, y) stays on a line or a circle of radius rho: skip it where that
+            // never comes within the radius of the centre (exact, changes no result).
+            let clear = if turn == 0.0 {
+                (e.x * s0 - e.y * c0).abs() > radius
+            } else {
+                let centre = (e.x - turn * rho * s0, e.y + turn * rho * c0);
+                (centre.0.hypot(centre.1) - rho).abs() > radius
+            };
+            if clear {
+                continue;
+            }
             for n in 1..=steps {
                 let t = f64::from(n) * STEP_S;
                 let th = e.z + w * t;
