@@ -22,6 +22,10 @@
 //! not stored: [`RolloutTube::target`] sweeps j = 1..k once with one set's k generators, keeps
 //! the closest point's input sequence, and stores each set's interval hull for the BRT's box.
 //! Cost O(k^2 n^2) per tube against the time-invariant tube's O(k n^2).
+//!
+//! With a [`Guide`] (`target_metric = "time-to-go"`) the intermediate target is chosen among the
+//! nominal's own states by estimated arrival time instead of among the sets' points by distance
+//! (DERIVATIONS.md, section 7, "Ranking by time to go").
 
 use crate::discretize::{DiscretizeError, discretize};
 use crate::frt::IntermediateTarget;
@@ -170,9 +174,10 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
     /// `h` s), and its intermediate target against `goal` (eq. 19): the closest point of the
     /// tube, the first set that holds the goal if one does, or (`last_only`) the closest point
     /// of FRS_k. Writes the point, distance, step and input sequence into `out`. With a
-    /// `guide`, the first set within its radius of the goal holds it; before one does, the kept
-    /// point is the one of least estimated arrival time among each set's closest point and the
-    /// nominal's state (the earliest on ties within 1 ns).
+    /// `guide` the candidates are the nominal's own states: the first in the ball holds the
+    /// goal (or, with `sets_hold`, the first set within the ball's radius of it); before one
+    /// does, the kept state is the latest whose estimated arrival time (step time plus time to
+    /// go) is within `TIE_S` (2 ms) of the least.
     ///
     /// # Errors
     /// [`RolloutError`] for a bad horizon, a non-finite start, goal or set, or a failed
