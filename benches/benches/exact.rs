@@ -122,30 +122,31 @@ fn bench_stretch(c: &mut Criterion) {
         ("double-integrator", "[-1.0,-1.0]"),
         ("dubins", "[2.0,0.0,0.0]"),
     ] {
-        let ttg = scenario == "dubins";
-        for (stretch, model) in [
-            (1, "local"),
-            (16, "local"),
-            (1, "rollout"),
-            (16, "rollout"),
-            (16, "rollout-ttg"),
+        for (stretch, model, ttg) in [
+            (1, "local", false),
+            (16, "local", false),
+            (1, "rollout", false),
+            (16, "rollout", false),
+            (16, "rollout", true),
         ] {
-            if model == "rollout-ttg" && !ttg {
+            // The time to go: the Dubins car's.
+            if ttg && scenario != "dubins" {
                 continue;
             }
             let mut set = vec![
                 format!("x0={x0}"),
                 format!("zonoreach.frt_stretch={stretch}"),
-                format!("zonoreach.frt_model={}", &model[..model.len().min(7)]),
+                format!("zonoreach.frt_model={model}"),
             ];
-            if model == "rollout-ttg" {
+            if ttg {
                 set.push("zonoreach.target_metric=time-to-go".to_owned());
                 set.push("zonoreach.approach=plan".to_owned());
             }
             let config = ScenarioConfig::load(scenario, None, &set).expect("valid");
-            let name = match model {
-                "local" => format!("{scenario}-away-stretch{stretch}"),
-                _ => format!("{scenario}-away-{model}-stretch{stretch}"),
+            let name = match (model, ttg) {
+                ("local", _) => format!("{scenario}-away-stretch{stretch}"),
+                (_, false) => format!("{scenario}-away-rollout-stretch{stretch}"),
+                (_, true) => format!("{scenario}-away-rollout-ttg-stretch{stretch}"),
             };
             if scenario == "dubins" {
                 bench_one(c, &name, DubinsCar::default(), &config);

@@ -101,6 +101,22 @@ pub enum Model {
 }
 
 impl Model {
+    /// Whether the model has a closed-form time to go (`Dynamics::time_to_go`), which the
+    /// `time-to-go` target metric needs.
+    #[must_use]
+    pub fn has_time_to_go(&self) -> bool {
+        fn has<D: zonoreach_core::Dynamics>(d: &D) -> bool {
+            let x = <D::State as zonoreach_core::Vector>::ZERO;
+            d.time_to_go(x, x, 1.0, f64::INFINITY).is_some()
+        }
+        match self {
+            Self::DoubleIntegrator(d) => has(d),
+            Self::Pendulum(d) => has(d),
+            Self::Dubins(d) => has(d),
+            Self::QuadIntegrator(d) => has(d),
+        }
+    }
+
     /// The largest |eigenvalue| of the model's Jacobian df/dx over all states (1/s): what
     /// [`MAX_RATE_DT`] and [`MAX_RATE_HORIZON`] bound. The pendulum's
     /// ([`Pendulum::fastest_rate`]); 0 for the double integrator, the Dubins car and the chain of
@@ -1010,6 +1026,22 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_dubins_car_has_a_time_to_go() {
+        for (name, has) in [
+            ("dubins", true),
+            ("pendulum", false),
+            ("double-integrator", false),
+            ("quad-integrator", false),
+        ] {
+            let m = ScenarioConfig::load(name, None, &[])
+                .unwrap()
+                .model()
+                .unwrap();
+            assert_eq!(m.has_time_to_go(), has, "{name}");
+        }
+    }
 
     #[test]
     fn presets_are_table_1() {

@@ -166,15 +166,20 @@ fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
     );
 }
 
-#[test]
-fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
-    // The tube linearised along rollouts (four nominals, the warm start among them, at 1, 2,
-    // 4, ... periods per step), following the plan, on the pendulum's swing-round start.
-    let mut c = ScenarioConfig::preset(SystemKind::Pendulum);
+/// `c` on the exact backend with the rollout tube, stretched to 16, following the plan.
+fn exact_rollout_plan(mut c: ScenarioConfig) -> ScenarioConfig {
     c.zonoreach.brt = BrtBackend::Exact;
     c.zonoreach.frt_model = zonoreach_core::policy::FrtModel::Rollout;
     c.zonoreach.frt_stretch = 16;
     c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+    c
+}
+
+#[test]
+fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
+    // The tube linearised along rollouts (four nominals, the warm start among them, at 1, 2,
+    // 4, ... periods per step), following the plan, on the pendulum's swing-round start.
+    let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Pendulum));
     c.x0 = vec![-0.35, -0.6];
     let p = zonoreach_core::Pendulum::paper(zonoreach_core::PendulumGravity::CentreOfMass);
     let (n, steps, _) = run(p, &c, ExactBrt::<_, 128>::new());
@@ -185,11 +190,7 @@ fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
 #[test]
 fn a_whole_run_ranked_by_time_to_go_allocates_nothing() {
     // The Dubins car facing away, its rollout states ranked by the closed-form time to go.
-    let mut c = ScenarioConfig::preset(SystemKind::Dubins);
-    c.zonoreach.brt = BrtBackend::Exact;
-    c.zonoreach.frt_model = zonoreach_core::policy::FrtModel::Rollout;
-    c.zonoreach.frt_stretch = 16;
-    c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+    let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Dubins));
     c.zonoreach.target_metric = zonoreach_core::policy::TargetMetric::TimeToGo;
     c.x0 = vec![3.0, 0.0, 0.0];
     let (n, steps, _) = run(

@@ -254,7 +254,7 @@ pub trait Dynamics {
 
     /// An estimate of the minimum time from `x` into the ball of radius `radius` around `goal`,
     /// in closed form, where the model has one (the Dubins car: the shortest path to the best of
-    /// a fixed set of poses in the ball, [`crate::dubins_path`]). Where the estimate is known to
+    /// a fixed set of poses in the ball, [`crate::dubins_path`], or a turn into it). Where the estimate is known to
     /// be at least `cutoff` the method may return any value >= `cutoff` instead (a caller
     /// ranking points passes the best so far). The `time-to-go` target metric ranks the FRT's
     /// points by it.
@@ -688,11 +688,10 @@ impl DubinsCar {
                 let t = f64::from(n) * STEP_S;
                 let th = e.z + w * t;
                 let (dx, dy) = if turn == 0.0 {
-                    let (s, c) = e.z.sin_cos();
-                    (self.speed * t * c, self.speed * t * s)
+                    (self.speed * t * c0, self.speed * t * s0)
                 } else {
-                    let r = self.speed / w;
-                    (r * (th.sin() - e.z.sin()), -r * (th.cos() - e.z.cos()))
+                    let r = turn * rho;
+                    (r * (th.sin() - s0), -r * (th.cos() - c0))
                 };
                 if DVec3::new(e.x + dx, e.y + dy, wrap_angle(th)).length() <= radius {
                     best = best.min(t);
@@ -750,9 +749,10 @@ impl Dynamics for DubinsCar {
     }
 
     /// The least shortest-path time to the ball's centre and to the 26 poses at 0.9 of its
-    /// radius in the directions of a cube's faces, edges and corners: an upper bound of the
-    /// minimum time into the ball (a path that ends inside it entered it), within about half the
-    /// radius over V of it where the best entry lies between those poses; 0 inside. A pose
+    /// radius in the directions of a cube's faces, edges and corners, and of the entry along a
+    /// full turn or a straight line (`arc_entry`): an upper bound of the minimum time into the
+    /// ball (a path that ends inside it entered it), at most 0.7 s above it over the tested
+    /// poses; 0 inside. A pose
     /// whose straight-line distance already takes longer than the best so far (or `cutoff`) is
     /// skipped, and a state whose distance to the ball alone does returns that bound.
     fn time_to_go(&self, x: DVec3, goal: DVec3, radius: f64, cutoff: f64) -> Option<f64> {

@@ -338,11 +338,12 @@ pub struct ZonoReachSettings {
     /// Jacobian models only, a static target, not with `robust`.
     pub frt_model: FrtModel,
     /// How the intermediate target is chosen while the target is not in the FRT: `distance`,
-    /// the point closest to the target (eq. 19, the paper), or `time-to-go`, the point of least
-    /// estimated arrival time, its step's time plus the model's closed-form minimum time from
-    /// it to the target's centre ([`Dynamics::time_to_go`]; the Dubins car's shortest path),
-    /// among each set's closest point and its nominal rollout's state; the progress watch then
-    /// watches that estimate. With `frt_model = "rollout"` only, on a model with a time to go.
+    /// the point closest to the target (eq. 19, the paper), or `time-to-go`, the nominal
+    /// rollout's state of least estimated arrival time, its step's time plus the model's
+    /// closed-form estimate of the minimum time from it into the target ball
+    /// ([`Dynamics::time_to_go`]; the Dubins car's shortest paths), the plan its inputs and then
+    /// the middle input; the progress watch then watches that estimate. With
+    /// `frt_model = "rollout"` only, on a model with a time to go.
     pub target_metric: TargetMetric,
     /// When plans are made: `inline` (Algorithm 1, the default) or `planner`.
     pub replan: ReplanSchedule,
@@ -1443,6 +1444,12 @@ impl RolloutChoice {
     }
 }
 
+/// The input past the end of a plan's sequence, if fixed: with the time-to-go metric the middle
+/// input (the plan's point is where its segment ends); `None`, the last command held.
+fn input_after_plan(metric: TargetMetric, input: crate::InputBox) -> Option<f64> {
+    (metric == TargetMetric::TimeToGo).then(|| input.center())
+}
+
 /// An earlier plan's input sequence, per plant period from the new plan's state: the rollout
 /// tube's warm-start nominal (the plan carried on, its last input held past its end). It is
 /// the plan the buffer being written held: inline, the plan before; with the planner schedule,
@@ -1450,8 +1457,8 @@ impl RolloutChoice {
 struct Warm<const K: usize> {
     inputs: [f64; K],
     len: usize,
-    /// The input past the plan's end: `None`, its last held (the command the policy falls back
-    /// on there); with the time-to-go metric, the middle input.
+    /// The input past the plan's end ([`input_after_plan`]; `None`: its last held, as the
+    /// policy holds its last command there).
     after: Option<f64>,
     stretch: usize,
     shift: usize,
@@ -1594,8 +1601,7 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     // The plan this buffer held: the rollout tube's warm start.
     let warm = (plan.valid && plan.from_step <= from_step)
         .then(|| {
-            let after =
-                (s.target_metric == TargetMetric::TimeToGo).then(|| dynamics.input_box().center());
+            let after = input_after_plan(s.target_metric, dynamics.input_box());
             Warm::of(plan, from_step, after)
         })
         .flatten();
@@ -2043,16 +2049,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let input = self.dynamics.input_box();
         let planned = |u_prev| {
             // The plan's inputs are per tube step, `stretch` periods each.
-            // Past its end: the last command, or with the time-to-go metric the middle input
-            // (the plan's point is where its segment ends).
             self.plan
                 .it
                 .inputs
                 .get(age / self.plan.stretch)
                 .copied()
-                .unwrap_or(match self.settings.target_metric {
-                    TargetMetric::Distance => u_prev,
-                    TargetMetric::TimeToGo => input.center(),
+                .unwrap_or_else(|| {
+                    input_after_plan(self.settings.target_metric, input).unwrap_or(u_prev)
                 })
         };
         if self.settings.approach == Approach::Plan && !self.plan.goal_in_frt {

@@ -3,8 +3,8 @@
 //! One policy per horizon setting changed alone from the scenario's (the FRT horizon k halved
 //! and doubled, the control horizon n_c, the BRT horizon factor, the intermediate-target
 //! radius), then the adaptive plan's settings (`frt_stretch`, `target_set`, `approach`,
-//! `frt_model`, and on the Dubins car `target_metric`). The grid backend's runs are about a hundred times slower than the exact
-//! backend's, so with `zonoreach.brt = "grid"` the study runs a subset. The starts default to
+//! `frt_model`, and where the model has a time to go `target_metric`). The grid backend's runs
+//! are about a hundred times slower than the exact backend's, so with `zonoreach.brt = "grid"` the study runs a subset. The starts default to
 //! the study's grid of the scenario, and the excess figures count the starts whose minimum time
 //! is at least [`EXCESS_FLOOR_S`].
 
@@ -33,15 +33,9 @@ pub fn starts(system: SystemKind) -> Option<&'static str> {
     }
 }
 
-/// Whether the study ranks the tube by time to go on `system` (it has a closed-form time to
-/// go: [`zonoreach_core::Dynamics::time_to_go`]).
-#[must_use]
-pub fn has_time_to_go(system: SystemKind) -> bool {
-    matches!(system, SystemKind::Dubins)
-}
-
 /// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
-/// `brt` (the grid's subset), and with `time_to_go` the rollout plan ranked by time to go
+/// `brt` (the grid's subset), and with `time_to_go` (the model has one:
+/// `zonoreach_shared::scenario::Model::has_time_to_go`) the rollout plan ranked by time to go
 /// (`rollout16-plan-ttg`) last.
 #[must_use]
 pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Vec<String> {
@@ -161,7 +155,6 @@ mod tests {
         let ttg = |p: &[String]| p.iter().any(|s| s.starts_with("rollout16-plan-ttg:"));
         assert!(!ttg(&exact) && !ttg(&grid));
         assert!(ttg(&policies(Study::Horizon, 40, BrtBackend::Grid, true)));
-        assert!(has_time_to_go(SystemKind::Dubins) && !has_time_to_go(SystemKind::Pendulum));
         // Labels carry no '.', which a policy label may not contain.
         for p in exact.iter().chain(&grid) {
             assert!(

@@ -107,7 +107,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
                 s,
                 config.zonoreach.k,
                 config.zonoreach.brt,
-                study::has_time_to_go(config.system),
+                config.model()?.has_time_to_go(),
             ),
             match (&args.starts, study::starts(config.system)) {
                 (Some(given), _) => given.clone(),
