@@ -8,7 +8,9 @@
 //! `exact_replan/<scenario>-away-stretch<s>`: the adaptive FRT horizon's replan
 //! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target;
 //! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.frt_model`),
-//! `.../dubins-away-rollout-ttg-stretch16` ranked by the time to go (`zonoreach.target_metric`).
+//! `.../dubins-away-rollout-ttg-stretch16` ranked by the time to go (`zonoreach.target_metric`),
+//! `.../pendulum-away-rollout-plan-only-stretch16` followed into the target
+//! (`zonoreach.approach = "plan-only"`) beside `.../pendulum-away-stretch1`.
 //!
 //! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
 //! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
@@ -116,7 +118,8 @@ fn bench_exact_replan(c: &mut Criterion) {
 /// car facing away (no stretch holds it: all five tubes, then the kept one again). The same with
 /// the rollout tube (`frt_model = "rollout"`: four nominals at each stretch, the plan before's
 /// warm start among them, as every replan at the same state has one), and on the Dubins car
-/// ranked by the time to go (`target_metric = "time-to-go"`).
+/// ranked by the time to go (`target_metric = "time-to-go"`); the pendulum falling away with the
+/// plan followed into the target.
 fn bench_stretch(c: &mut Criterion) {
     for (scenario, x0) in [
         ("double-integrator", "[-1.0,-1.0]"),
@@ -154,6 +157,24 @@ fn bench_stretch(c: &mut Criterion) {
                 bench_one(c, &name, DoubleIntegrator::default(), &config);
             }
         }
+    }
+    // The pendulum falling away (the swing round): the paper's replan beside the rollout
+    // tube's followed into the target (`approach = "plan-only"`, no BRT).
+    for (name, set) in [
+        ("pendulum-away-stretch1", &[][..]),
+        (
+            "pendulum-away-rollout-plan-only-stretch16",
+            &[
+                "zonoreach.frt_model=rollout",
+                "zonoreach.frt_stretch=16",
+                "zonoreach.approach=plan-only",
+            ][..],
+        ),
+    ] {
+        let mut set: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
+        set.push("x0=[-0.35,-0.6]".to_owned());
+        let config = ScenarioConfig::load("pendulum", None, &set).expect("valid");
+        bench_one(c, name, config.pendulum().expect("valid"), &config);
     }
 }
 

@@ -109,6 +109,47 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
 }
 
 #[test]
+fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_without_a_brt() {
+    // `approach = "plan-only"`: the rollout tube's inputs all the way to its first set within
+    // the target; no BRT is solved, so the two backends run the same trajectory.
+    let pendulum = |x0: &str, brt: &str| {
+        let o: Vec<String> = [
+            brt,
+            "zonoreach.frt_model=rollout",
+            "zonoreach.frt_stretch=16",
+            "zonoreach.approach=plan-only",
+            x0,
+        ]
+        .map(str::to_owned)
+        .to_vec();
+        let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
+        let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
+        let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
+        (e, t_min)
+    };
+    for x0 in [
+        "x0=[0.2617993877991494,0]",
+        "x0=[-0.35,-0.6]",
+        "x0=[0.15,-0.6]",
+    ] {
+        let (exact, t_min) = pendulum(x0, "zonoreach.brt=exact");
+        let (grid, _) = pendulum(x0, "zonoreach.brt=grid");
+        assert_eq!(exact.outcome.status, Status::Reached, "{x0}");
+        assert_eq!(exact.trajectory_sha256, grid.trajectory_sha256, "{x0}");
+        assert!(
+            exact.rows.iter().all(|r| r.value.is_nan()),
+            "{x0}: a BRT value"
+        );
+        let t = exact.outcome.time_to_reach.unwrap();
+        // The paper start's minimum is 0.49 s; the swing round's 1.32 s.
+        assert!(
+            t >= t_min - 1e-9 && t <= 1.25 * t_min,
+            "{x0}: {t} s, minimum {t_min} s"
+        );
+    }
+}
+
+#[test]
 fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
     // frt_stretch = 1 (the default) with the other new settings at their defaults computes what
     // the paper's settings compute: the same trajectory hash as without the keys.
@@ -142,6 +183,7 @@ fn bad_adaptive_settings_are_refused_by_name() {
         ("zonoreach.target_set=middle", "target_set"),
         ("zonoreach.approach=guess", "approach"),
         ("zonoreach.frt_model=global", "frt_model"),
+        ("zonoreach.approach=plan-only", "approach"),
     ] {
         let err = ScenarioConfig::load("double-integrator", None, &[o.to_owned()])
             .err()

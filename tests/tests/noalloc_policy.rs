@@ -188,6 +188,24 @@ fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
 }
 
 #[test]
+fn a_whole_run_following_the_plan_into_the_target_allocates_nothing() {
+    // `approach = "plan-only"` on the grid backend (whose buffers it never touches): the
+    // rollout tube held at its first set within the target, on the swing-round start.
+    let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Pendulum));
+    c.zonoreach.approach = zonoreach_core::policy::Approach::PlanOnly;
+    c.zonoreach.brt = BrtBackend::Grid;
+    c.zonoreach.precision = f64::PRECISION;
+    c.x0 = vec![-0.35, -0.6];
+    let p = zonoreach_core::Pendulum::paper(zonoreach_core::PendulumGravity::CentreOfMass);
+    let (n, steps, _) = run(p, &c, grid_brt_in::<_, f64>(51).unwrap());
+    assert!(steps > 100, "{steps}");
+    assert_eq!(
+        n, 0,
+        "pendulum, plan only: {n} allocations in {steps} steps"
+    );
+}
+
+#[test]
 fn a_whole_run_ranked_by_time_to_go_allocates_nothing() {
     // The Dubins car facing away, its rollout states ranked by the closed-form time to go.
     let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Dubins));

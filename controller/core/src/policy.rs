@@ -216,7 +216,7 @@ pub enum TargetSet {
     Last,
 }
 
-/// How the policy steers while the target is not in the FRT ([`ZonoReachSettings::approach`]).
+/// How the policy steers ([`ZonoReachSettings::approach`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -226,8 +226,13 @@ pub enum TargetSet {
 pub enum Approach {
     /// Eq. (21) from the BRT around the intermediate target.
     Brt,
-    /// The intermediate target's input sequence.
+    /// The intermediate target's input sequence while the target is not in the FRT, then the
+    /// BRT.
     Plan,
+    /// The intermediate target's input sequence all the way: once a set of the tube comes
+    /// within the target's radius, its point closest to the target's centre (the first such
+    /// set); no BRT is solved.
+    PlanOnly,
 }
 
 /// The model a replan's forward tube is made from ([`ZonoReachSettings::frt_model`]).
@@ -328,6 +333,9 @@ pub struct ZonoReachSettings {
     /// FRS point's coefficients: an admissible sequence that takes the local model to x_int),
     /// held open loop until the next replan. Once the target is in the FRT both use the BRT
     /// (with `frt_model = "rollout"`, `plan` uses it only where it holds the state, V <= 0).
+    /// `plan-only` (with `frt_model = "rollout"`) follows the plan into the target too: its
+    /// intermediate target is then the point of the first set within the target's radius
+    /// closest to the centre, and no BRT is solved (the `brt` backend is unused).
     pub approach: Approach,
     /// The forward tube's model: `local`, the plant linearised at the current state (the
     /// paper), or `rollout`, the plant linearised anew at every step of a nominal rollout (the
@@ -655,6 +663,13 @@ impl ZonoReachSettings {
                 "frt_model",
                 "\"local\" with robust = true or model = \"identified\" (the rollout tube \
                  linearises the Jacobian model along its nominal)",
+            );
+        }
+        if self.approach == Approach::PlanOnly && self.frt_model != FrtModel::Rollout {
+            return bad(
+                "approach",
+                "\"brt\" or \"plan\" unless frt_model = \"rollout\" (\"plan-only\" aims at the \
+                 rollout tube's first set within the target)",
             );
         }
         if self.target_metric == TargetMetric::TimeToGo && self.frt_model != FrtModel::Rollout {
@@ -1292,6 +1307,9 @@ struct Frt<'a, D: Dynamics> {
     x: D::State,
     goal: D::State,
     goal_radius: f64,
+    /// With `approach = "plan-only"`: the first rollout set within this radius of the goal
+    /// holds it.
+    hold: Option<f64>,
     path: Option<TargetPath<D::State>>,
     t_plan: f64,
 }
@@ -1531,7 +1549,7 @@ fn rollout_frt<D: Dynamics, const K: usize, B>(
                 (f.x, dt * stretch as f64),
                 &inputs[..f.k],
                 f.goal,
-                (f.target_set == TargetSet::Last, guide(stretch)),
+                (f.target_set == TargetSet::Last, f.hold, guide(stretch)),
                 &mut plan.it,
             )
             .map_err(PolicyError::Rollout)
@@ -1652,6 +1670,7 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
             x,
             goal,
             goal_radius,
+            hold: (s.approach == Approach::PlanOnly).then_some(goal_radius),
             path,
             t_plan,
         };
@@ -1725,6 +1744,11 @@ fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     }
     plan.box_lo = lo;
     plan.box_hi = hi;
+    if s.approach == Approach::PlanOnly {
+        // The plan steers all the way: no BRT.
+        plan.valid = true;
+        return Ok(());
+    }
     // An identified model is local to the data around x: it is the BRT's model too (there is
     // no model at x_int to linearise).
     let brt_model = match local {
@@ -2058,7 +2082,12 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                     input_after_plan(self.settings.target_metric, input).unwrap_or(u_prev)
                 })
         };
-        if self.settings.approach == Approach::Plan && !self.plan.goal_in_frt {
+        let plan_steers = match self.settings.approach {
+            Approach::Brt => false,
+            Approach::Plan => !self.plan.goal_in_frt,
+            Approach::PlanOnly => true,
+        };
+        if plan_steers {
             return Ok((planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan));
         }
         Ok(match self.plan.brt.query(x)? {

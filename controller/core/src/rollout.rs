@@ -172,8 +172,9 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
 
     /// The tube of `dynamics` from `x0` along `nominal` (k = `nominal.len()` inputs, steps of
     /// `h` s), and its intermediate target against `goal` (eq. 19): the closest point of the
-    /// tube, the first set that holds the goal if one does, or (`last_only`) the closest point
-    /// of FRS_k. Writes the point, distance, step and input sequence into `out`. With a
+    /// tube, the first set that holds the goal if one does (with `hold`, the first set within
+    /// that radius of the goal: its point closest to the goal), or (`last_only`) the closest
+    /// point of FRS_k. Writes the point, distance, step and input sequence into `out`. With a
     /// `guide` the candidates are the nominal's own states: the first in the ball holds the
     /// goal (or, with `sets_hold`, the first set within the ball's radius of it); before one
     /// does, the kept state is the latest whose estimated arrival time (step time plus time to
@@ -188,7 +189,7 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
         (x0, h): (V, f64),
         nominal: &[f64],
         goal: V,
-        (last_only, guide): (bool, Option<Guide<'_, V>>),
+        (last_only, hold, guide): (bool, Option<f64>, Option<Guide<'_, V>>),
         out: &mut IntermediateTarget<V, K>,
     ) -> Result<Approach, RolloutError> {
         let k = nominal.len();
@@ -262,11 +263,12 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
             let (point, d, q) = self.project(c, j, goal, &mut warm, out)?;
             // Compared by the projection's distance, kept with the point's.
             let dq = if q.inside { 0.0 } else { q.distance };
-            if dq < out.distance {
+            let held = hold.is_some_and(|r| d <= r);
+            if dq < out.distance || held {
                 self.keep(out, Candidate::Coefficients(point, d), j, nominal, input);
                 out.target_in_frt = q.inside;
             }
-            if q.inside {
+            if q.inside || held {
                 break;
             }
         }

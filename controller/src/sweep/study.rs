@@ -36,7 +36,8 @@ pub fn starts(system: SystemKind) -> Option<&'static str> {
 /// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
 /// `brt` (the grid's subset), and with `time_to_go` (the model has one:
 /// `zonoreach_shared::scenario::Model::has_time_to_go`) the rollout plan ranked by time to go
-/// (`rollout16-plan-ttg`) last.
+/// (`rollout16-plan-ttg`) last; the plan followed into the target (`rollout16-plan-only`)
+/// before it.
 #[must_use]
 pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Vec<String> {
     let Study::Horizon = study;
@@ -50,6 +51,7 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
     };
     let rollout = ["frt_model=rollout".to_owned(), "frt_stretch=16".to_owned()];
     let rollout_plan = [rollout.as_slice(), &["approach=plan".to_owned()]].concat();
+    let plan_only = [rollout.as_slice(), &["approach=plan-only".to_owned()]].concat();
     let ttg = [
         rollout_plan.as_slice(),
         &["target_metric=time-to-go".to_owned()],
@@ -67,6 +69,7 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
         p.push(one("last", &["target_set=last".to_owned()]));
         p.push(one("plan", &["approach=plan".to_owned()]));
         p.push(one("rollout16-plan", &rollout_plan));
+        p.push(one("rollout16-plan-only", &plan_only));
         if time_to_go {
             p.push(one("rollout16-plan-ttg", &ttg));
         }
@@ -109,6 +112,7 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
     ]
     .concat();
     p.push(one("rollout16-plan-patient", &patient));
+    p.push(one("rollout16-plan-only", &plan_only));
     if time_to_go {
         p.push(one("rollout16-plan-ttg", &ttg));
     }
@@ -122,12 +126,12 @@ mod tests {
     #[test]
     fn the_exact_study_changes_one_setting_at_a_time_and_the_grid_runs_a_subset() {
         let exact = policies(Study::Horizon, 50, BrtBackend::Exact, false);
-        assert_eq!(exact.len(), 21);
+        assert_eq!(exact.len(), 22);
         assert_eq!(exact[0], "paper:zonoreach");
         assert!(exact.contains(&"k25:zonoreach@zonoreach.k=25".to_owned()));
         assert!(exact.contains(&"nc20:zonoreach@zonoreach.n_c=20".to_owned()));
         let grid = policies(Study::Horizon, 50, BrtBackend::Grid, false);
-        assert_eq!(grid.len(), 8);
+        assert_eq!(grid.len(), 9);
         for g in &grid {
             let label = g.split(':').next().unwrap_or_default();
             assert!(

@@ -36,7 +36,7 @@ fn a_linear_model_gives_the_time_invariant_tube_whatever_the_nominal() {
                 (x0, 0.01),
                 &nominal,
                 DVec2::ZERO,
-                (false, None),
+                (false, None, None),
                 &mut got,
             )
             .unwrap();
@@ -68,7 +68,7 @@ fn the_inputs_of_x_int_land_on_it_through_the_time_varying_model() {
                 (x0, 0.05),
                 &nominal,
                 goal,
-                (case % 2 == 0, None),
+                (case % 2 == 0, None, None),
                 &mut it,
             )
             .unwrap();
@@ -106,7 +106,7 @@ fn a_goal_in_the_tube_is_met_at_its_first_set() {
             (x0, 0.02),
             &[0.0; 30],
             DVec2::ZERO,
-            (false, None),
+            (false, None, None),
             &mut it,
         )
         .unwrap();
@@ -121,7 +121,7 @@ fn a_goal_in_the_tube_is_met_at_its_first_set() {
         (x0, 0.02),
         &vec![0.0; a.step - 1],
         DVec2::ZERO,
-        (true, None),
+        (true, None, None),
         &mut before,
     )
     .unwrap();
@@ -138,7 +138,7 @@ fn bad_input_is_a_typed_error() {
         (DVec2::ZERO, 0.01),
         &[0.0; 9],
         DVec2::ONE,
-        (false, None),
+        (false, None, None),
         &mut it,
     );
     assert!(matches!(
@@ -154,7 +154,7 @@ fn bad_input_is_a_typed_error() {
         (DVec2::ZERO, 0.01),
         &[],
         DVec2::ONE,
-        (false, None),
+        (false, None, None),
         &mut it,
     );
     assert!(matches!(e, Err(RolloutError::Horizon { k: 0, .. })));
@@ -163,7 +163,7 @@ fn bad_input_is_a_typed_error() {
         (DVec2::NAN, 0.01),
         &[0.0],
         DVec2::ONE,
-        (false, None),
+        (false, None, None),
         &mut it,
     );
     assert!(matches!(e, Err(RolloutError::NonFinite { .. })));
@@ -190,7 +190,14 @@ fn a_guide_ranks_the_nominal_states_by_arrival_time() {
     let mut tube = RolloutTube::<DVec3, 64>::new();
     let mut it = IntermediateTarget::new();
     let a = tube
-        .target(&car, (x0, h), &nominal, goal, (false, Some(guide)), &mut it)
+        .target(
+            &car,
+            (x0, h),
+            &nominal,
+            goal,
+            (false, None, Some(guide)),
+            &mut it,
+        )
         .unwrap();
     assert!(
         a.step >= 1 && it.inputs.as_slice() == &nominal[..a.step],
@@ -215,10 +222,63 @@ fn a_guide_ranks_the_nominal_states_by_arrival_time() {
             (x0, 0.1),
             &[0.0; 20],
             goal,
-            (false, Some(guide)),
+            (false, None, Some(guide)),
             &mut it,
         )
         .unwrap();
     assert!(a.distance <= 0.5 && a.step == 6, "{a:?}");
     assert!((a.arrival_s - 0.6).abs() < 1e-12, "{a:?}");
+}
+
+#[test]
+fn with_a_hold_radius_the_first_set_within_it_holds_the_goal_at_its_nearest_point() {
+    // The double integrator's tube is the time-invariant one; the distance of each of its
+    // sets from the goal by brute force over directions, dist = max over unit l of
+    // (l . goal - h_Z(l)), against the hold's choice.
+    let d = DoubleIntegrator::default();
+    let (x0, goal, r, k) = (DVec2::new(0.15, -0.15), DVec2::ZERO, 0.1, 60);
+    let mut lti = ForwardTube::<DVec2, 64>::new();
+    let m = discretize(&d.linearize(x0, 0.0).unwrap(), 0.01).unwrap();
+    lti.compute(&m, x0, d.input_box(), k).unwrap();
+    let dist = |j: usize| {
+        let z = lti.frs(j).unwrap();
+        (0..36_000)
+            .map(|i| {
+                let a = f64::from(i) * core::f64::consts::TAU / 36_000.0;
+                let l = DVec2::new(a.cos(), a.sin());
+                l.dot(goal) - z.support(l)
+            })
+            .fold(0.0_f64, f64::max)
+    };
+    let first = (1..=k).find(|&j| dist(j) <= r).unwrap();
+    let nominal = vec![0.0; k];
+    let mut tube = RolloutTube::<DVec2, 64>::new();
+    let mut held = IntermediateTarget::new();
+    let a = tube
+        .target(
+            &d,
+            (x0, 0.01),
+            &nominal,
+            goal,
+            (false, Some(r), None),
+            &mut held,
+        )
+        .unwrap();
+    assert_eq!(a.step, first, "{a:?}");
+    assert!((a.distance - dist(first)).abs() < 1e-6, "{a:?}");
+    let landed = drive(&d, x0, 0.01, &nominal[..first], &held.inputs[..first]);
+    assert!((landed - held.point).length() < 1e-9 && landed.length() <= r);
+    // Without the hold the tube goes on to sets nearer the goal's centre.
+    let mut centre = IntermediateTarget::new();
+    let b = tube
+        .target(
+            &d,
+            (x0, 0.01),
+            &nominal,
+            goal,
+            (false, None, None),
+            &mut centre,
+        )
+        .unwrap();
+    assert!(b.step > first && b.distance < a.distance, "{b:?}");
 }
