@@ -324,8 +324,8 @@ fn the_horizon_study_is_a_sweep_mode() {
     ]);
     assert!(ok, "{err}");
     // One policy per setting (the paper's first), the excess over starts of at least 0.2 s.
-    assert_eq!(doc["counts"]["policies"], 21);
-    assert_eq!(doc["counts"]["runs"], 21 * 4);
+    assert_eq!(doc["counts"]["policies"], 22);
+    assert_eq!(doc["counts"]["runs"], 22 * 4);
     assert_eq!(doc["policies"][0]["label"], "paper");
     assert_eq!(doc["excess_floor_s"], 0.2);
     let stats = |label: &str| {
@@ -340,6 +340,7 @@ fn the_horizon_study_is_a_sweep_mode() {
     // From [-1, -1] the paper's tube gives up; the stretched tube reaches from all four.
     assert_eq!(stats("paper")["statuses"]["gave_up"], 1);
     assert_eq!(stats("stretch16")["reached"], 4);
+    assert_eq!(stats("rollout16-plan-only")["reached"], 4);
     let svg = std::fs::read_to_string(dir.join("sweep.svg")).unwrap();
     assert!(svg.contains("success rate") && svg.contains("mean excess over the minimum time"));
     // --study replaces --policy; a negative floor is refused.
