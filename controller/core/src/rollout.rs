@@ -175,10 +175,10 @@ impl<V: Vector, const K: usize> RolloutTube<V, K> {
     /// tube, the first set that holds the goal if one does (with `hold`, the first set within
     /// that radius of the goal: its point closest to the goal), or (`last_only`) the closest
     /// point of FRS_k. Writes the point, distance, step and input sequence into `out`. With a
-    /// `guide` the candidates are the nominal's own states: the first in the ball holds the
-    /// goal (or, with `sets_hold`, the first set within the ball's radius of it); before one
-    /// does, the kept state is the latest whose estimated arrival time (step time plus time to
-    /// go) is within `TIE_S` (2 ms) of the least.
+    /// `guide` (`hold` is then unused) the candidates are the nominal's own states: the first
+    /// in the ball holds the goal (or, with `sets_hold`, the first set within the ball's radius
+    /// of it); before one does, the kept state is the latest whose estimated arrival time (step
+    /// time plus time to go) is within `TIE_S` (2 ms) of the least.
     ///
     /// # Errors
     /// [`RolloutError`] for a bad horizon, a non-finite start, goal or set, or a failed
