@@ -122,6 +122,9 @@ fn the_exit_status_says_whether_the_run_reached() {
                 "double-integrator",
                 "--brt",
                 "exact",
+                // Algorithm 1's plan, which gives up moving away.
+                "--set",
+                "zonoreach.plan=paper",
                 "--json",
                 "--out",
             ])
@@ -162,6 +165,8 @@ fn a_proven_unreachable_run_says_why() {
             "--brt",
             "exact",
             "--set",
+            "zonoreach.plan=paper",
+            "--set",
             "x0=[-1,-1]",
             "--set",
             "time_limit=1",
@@ -182,7 +187,11 @@ fn a_proven_unreachable_run_says_why() {
 #[test]
 fn pendulum_as_printed_gives_up_with_the_reason() {
     let d = out_dir("printed");
-    let (ok, v, err) = simulate("pendulum-as-printed", &d, &[]);
+    let (ok, v, err) = simulate(
+        "pendulum-as-printed",
+        &d,
+        &["--set", "zonoreach.plan=paper"],
+    );
     assert!(ok, "{err}");
     assert_eq!(v["status"], "gave_up");
     assert_eq!(v["reached"], false);
@@ -214,12 +223,14 @@ fn dubins_reaches_the_target() {
 #[test]
 fn chattering_filters_are_settings() {
     let d = out_dir("chatter");
-    let (ok, off, _) = simulate("double-integrator", &d, &[]);
+    // Eq. (21)'s commands, which the filters act on: Algorithm 1's plan.
+    let paper = ["--set", "zonoreach.plan=paper"];
+    let (ok, off, _) = simulate("double-integrator", &d, &paper);
     assert!(ok);
     let (ok, hyst, err) = simulate(
         "double-integrator",
         &d,
-        &["--set", "zonoreach.chattering=hysteresis"],
+        &[&paper[..], &["--set", "zonoreach.chattering=hysteresis"]].concat(),
     );
     assert!(ok, "{err}");
     assert_eq!(hyst["status"], "reached");
@@ -227,7 +238,7 @@ fn chattering_filters_are_settings() {
     let (ok, lp, err) = simulate(
         "double-integrator",
         &d,
-        &["--set", "zonoreach.chattering=low-pass"],
+        &[&paper[..], &["--set", "zonoreach.chattering=low-pass"]].concat(),
     );
     assert!(ok, "{err}");
     assert_eq!(lp["status"], "reached");

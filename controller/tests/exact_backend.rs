@@ -13,8 +13,13 @@ use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReach};
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
+/// `scenario` with `set`, under Algorithm 1's plan (the backends compared where the BRT steers).
 fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {
-    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let set: Vec<String> = ["zonoreach.plan=paper"]
+        .iter()
+        .chain(set)
+        .map(|s| s.to_string())
+        .collect();
     let c = ScenarioConfig::load(scenario, None, &set).unwrap();
     let e = simulate(&c).unwrap();
     (e.outcome.status, e.outcome.time_to_reach)

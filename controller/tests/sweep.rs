@@ -148,6 +148,9 @@ fn sweep_json_agrees_with_the_csv_rows() {
         dir.to_str().unwrap(),
         "--set",
         "zonoreach.brt=exact",
+        // Algorithm 1's plan, which does not reach from every start.
+        "--set",
+        "zonoreach.plan=paper",
         "--starts",
         "grid:-1,1,5;-1,1,4",
         "--policy",

@@ -286,9 +286,23 @@ fn err(field: &str, message: impl Into<String>) -> ConfigError {
 }
 
 impl ScenarioConfig {
-    /// Table 1's experiment for `system`, with our defaults for what the paper leaves open.
+    /// Table 1's experiment for `system`, with our defaults for what the paper leaves open and
+    /// the adaptive plan ([`ZonoReachSettings::with_adaptive_plan`]; the Dubins car's ranked by
+    /// its time to go) on the paper's three systems; the chain of four integrators keeps
+    /// [`ScenarioConfig::paper_preset`]'s.
     #[must_use]
     pub fn preset(system: SystemKind) -> Self {
+        let mut c = Self::paper_preset(system);
+        if system != SystemKind::QuadIntegrator {
+            c.zonoreach = c.zonoreach.with_adaptive_plan(system == SystemKind::Dubins);
+        }
+        c
+    }
+
+    /// Table 1's experiment for `system` with Algorithm 1's plan
+    /// ([`ZonoReachSettings::with_paper_plan`]) and our defaults for what the paper leaves open.
+    #[must_use]
+    pub fn paper_preset(system: SystemKind) -> Self {
         let zr = |k, n_c, r_int| ZonoReachSettings {
             intermediate_radius: r_int,
             exact_intermediate_radius: r_int,
@@ -394,7 +408,8 @@ impl ScenarioConfig {
     /// from rest chasing a ball whose centre moves at constant velocity (its position at 0.2 m/s,
     /// the velocity entry constant at 0.2 m/s, consistent); `dubins-chase`, the Dubins car
     /// catching up with a ball that moves along the x axis on waypoints (0.3 m/s for 5 s, then
-    /// held), its heading entry constant at 0.
+    /// held), its heading entry constant at 0. The moving-target presets have Algorithm 1's
+    /// plan (the rollout tube takes a static target).
     #[must_use]
     pub fn preset_named(name: &str) -> Option<Self> {
         if let Some(system) = SystemKind::from_name(name) {
@@ -410,7 +425,7 @@ impl ScenarioConfig {
                     times: Vec::new(),
                     points: Vec::new(),
                 }),
-                ..Self::preset(SystemKind::DoubleIntegrator)
+                ..Self::paper_preset(SystemKind::DoubleIntegrator)
             }),
             "dubins-chase" => Some(Self {
                 x0: vec![-2.0, 0.5, core::f64::consts::FRAC_PI_6],
@@ -421,7 +436,7 @@ impl ScenarioConfig {
                     times: vec![0.0, 5.0],
                     points: vec![vec![0.5, 0.0, 0.0], vec![2.0, 0.0, 0.0]],
                 }),
-                ..Self::preset(SystemKind::Dubins)
+                ..Self::paper_preset(SystemKind::Dubins)
             }),
             _ => None,
         }
@@ -641,7 +656,11 @@ impl ScenarioConfig {
                 ),
             )
         })?;
-        let system = preset.system.name();
+        let kind = preset.system;
+        let system = kind.name();
+        // The `[zonoreach]` keys the file and the overrides set (the plan's defaults depend on
+        // them: `resolve_plan`).
+        let mut set_keys: Vec<String> = Vec::new();
         let mut table =
             toml::Table::try_from(preset).map_err(|e| err("", format!("internal: {e}")))?;
         if let Some(text) = file {
@@ -656,6 +675,19 @@ impl ScenarioConfig {
                     format!("the file is for '{s}' but the scenario '{scenario}' is '{system}'"),
                 ));
             }
+            let mut t = t;
+            if let Some(toml::Value::Table(z)) = t.get_mut("zonoreach") {
+                // `plan = "paper" | "adaptive"` stands for the plan's four keys; the file's own
+                // keys among them win.
+                if let Some(v) = z.remove("plan") {
+                    for (k, v) in plan_keys(&v, kind)? {
+                        if !z.contains_key(k) {
+                            z.insert(k.to_owned(), v);
+                        }
+                    }
+                }
+                set_keys.extend(z.keys().cloned());
+            }
             merge(&mut table, t);
         }
         for o in overrides {
@@ -663,16 +695,54 @@ impl ScenarioConfig {
                 .split_once('=')
                 .ok_or_else(|| err(o, "an override is key=value, e.g. zonoreach.k=60"))?;
             let key = key.trim();
+            if let Some(k) = key.strip_prefix("zonoreach.") {
+                set_keys.push(k.to_owned());
+            } else if key == "zonoreach" {
+                set_keys.extend(ZonoReachSettings::PLAN_KEYS.map(str::to_owned));
+            }
             let value: toml::Value = parse_value(value.trim())
                 .map_err(|m| err(key, format!("cannot read the value '{value}': {m}")))?;
+            if key == "zonoreach.plan" {
+                for (k, v) in plan_keys(&value, kind)? {
+                    set_keys.push(k.to_owned());
+                    set_path(&mut table, &format!("zonoreach.{k}"), v)?;
+                }
+                continue;
+            }
             set_path(&mut table, key, value)?;
         }
         crate::uncertainty::check_seed(&table).map_err(|m| err("plant.seed", m))?;
-        let config: Self = toml::Value::Table(table)
+        let mut config: Self = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| err("", format!("configuration: {e}")))?;
+        config.resolve_plan(&set_keys);
         config.validate()?;
         Ok(config)
+    }
+
+    /// Where the adaptive plan does not apply (an identified model, the robust variant, a
+    /// moving target), the plan's settings not set explicitly (`set_keys`) take Algorithm 1's
+    /// values ([`ZonoReachSettings::with_paper_plan`]); explicit ones stay, for the validation
+    /// to judge.
+    fn resolve_plan(&mut self, set_keys: &[String]) {
+        if self.zonoreach.adaptive_plan_applies() && self.target_path.is_none() {
+            return;
+        }
+        let paper = self.zonoreach.with_paper_plan();
+        let z = &mut self.zonoreach;
+        let unset = |k: &str| !set_keys.iter().any(|s| s == k);
+        if unset("frt_model") {
+            z.frt_model = paper.frt_model;
+        }
+        if unset("frt_stretch") {
+            z.frt_stretch = paper.frt_stretch;
+        }
+        if unset("approach") {
+            z.approach = paper.approach;
+        }
+        if unset("target_metric") {
+            z.target_metric = paper.target_metric;
+        }
     }
 
     /// Checks every field; the first problem is returned with the field's name.
@@ -1006,6 +1076,38 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
+/// `zonoreach.plan`: `"paper"`, Algorithm 1's plan ([`ZonoReachSettings::with_paper_plan`]), or
+/// `"adaptive"`, the presets' ([`ZonoReachSettings::with_adaptive_plan`], ranked by time to go
+/// on the Dubins car), as the four keys it stands for.
+fn plan_keys(
+    value: &toml::Value,
+    system: SystemKind,
+) -> Result<[(&'static str, toml::Value); 4], ConfigError> {
+    let base = ScenarioConfig::paper_preset(system).zonoreach;
+    let z = match value.as_str() {
+        Some("paper") => base.with_paper_plan(),
+        Some("adaptive") => base.with_adaptive_plan(system == SystemKind::Dubins),
+        _ => {
+            return Err(err(
+                "zonoreach.plan",
+                format!("'{value}' is not a plan; use \"paper\" or \"adaptive\""),
+            ));
+        }
+    };
+    let value = |v: Result<toml::Value, toml::ser::Error>| {
+        v.map_err(|e| err("zonoreach.plan", format!("internal: {e}")))
+    };
+    Ok([
+        ("frt_model", value(toml::Value::try_from(z.frt_model))?),
+        ("frt_stretch", value(toml::Value::try_from(z.frt_stretch))?),
+        ("approach", value(toml::Value::try_from(z.approach))?),
+        (
+            "target_metric",
+            value(toml::Value::try_from(z.target_metric))?,
+        ),
+    ])
+}
+
 fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ConfigError> {
     let mut parts: Vec<&str> = key.split('.').collect();
     let last = parts.pop().unwrap_or_default();
@@ -1026,6 +1128,82 @@ fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
+        use zonoreach_core::policy::{Approach, FrtModel, TargetMetric};
+        let plan = |name: &str, o: &[&str]| {
+            let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+            let z = ScenarioConfig::load(name, None, &o).unwrap().zonoreach;
+            (z.frt_model, z.frt_stretch, z.approach, z.target_metric)
+        };
+        let paper = (FrtModel::Local, 1, Approach::Brt, TargetMetric::Distance);
+        let followed = (
+            FrtModel::Rollout,
+            16,
+            Approach::PlanOnly,
+            TargetMetric::Distance,
+        );
+        assert_eq!(plan("double-integrator", &[]), followed);
+        assert_eq!(plan("pendulum", &[]), followed);
+        assert_eq!(
+            plan("dubins", &[]),
+            (
+                FrtModel::Rollout,
+                16,
+                Approach::Plan,
+                TargetMetric::TimeToGo
+            )
+        );
+        assert_eq!(plan("quad-integrator", &[]), paper);
+        // Where the rollout tube does not apply, the unset plan keys are the paper's.
+        assert_eq!(plan("dubins", &["zonoreach.model=identified"]), paper);
+        assert_eq!(plan("double-integrator-chase", &[]), paper);
+        let robust = [
+            "zonoreach.robust=true",
+            "zonoreach.disturbance_lo=[0.0,-0.1]",
+            "zonoreach.disturbance_hi=[0.0,0.1]",
+        ];
+        assert_eq!(plan("double-integrator", &robust), paper);
+        // ... and an explicit one is judged by the validation.
+        let e = ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &[
+                "zonoreach.model=identified".to_owned(),
+                "zonoreach.frt_model=rollout".to_owned(),
+            ],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("frt_model"), "{e}");
+        // `plan` stands for the four keys; a later key wins.
+        assert_eq!(plan("pendulum", &["zonoreach.plan=paper"]), paper);
+        assert_eq!(
+            plan(
+                "dubins",
+                &["zonoreach.plan=paper", "zonoreach.plan=adaptive"]
+            ),
+            plan("dubins", &[])
+        );
+        assert_eq!(
+            plan(
+                "pendulum",
+                &["zonoreach.plan=paper", "zonoreach.frt_stretch=4"]
+            ),
+            (FrtModel::Local, 4, Approach::Brt, TargetMetric::Distance)
+        );
+        let file = "[zonoreach]\nplan = \"paper\"\napproach = \"plan\"\n";
+        let z = ScenarioConfig::load("pendulum", Some(file), &[])
+            .unwrap()
+            .zonoreach;
+        assert_eq!((z.frt_model, z.approach), (FrtModel::Local, Approach::Plan));
+        let e = ScenarioConfig::load("pendulum", None, &["zonoreach.plan=fast".to_owned()])
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("zonoreach.plan") && e.to_string().contains("\"paper\""),
+            "{e}"
+        );
+    }
 
     #[test]
     fn only_the_dubins_car_has_a_time_to_go() {

@@ -15,8 +15,17 @@ use zonoreach_controller::experiment::simulate_policy;
 use zonoreach_controller::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
-fn run(x0: [f64; 2], overrides: &[&str]) -> (Status, Option<f64>) {
-    let mut o: Vec<String> = overrides.iter().map(|s| (*s).to_owned()).collect();
+/// Algorithm 1's plan first (the presets' default is the adaptive plan), then `overrides`.
+fn overrides(o: &[&str]) -> Vec<String> {
+    ["zonoreach.plan=paper"]
+        .iter()
+        .chain(o)
+        .map(|s| (*s).to_owned())
+        .collect()
+}
+
+fn run(x0: [f64; 2], overrides_: &[&str]) -> (Status, Option<f64>) {
+    let mut o = overrides(overrides_);
     o.push(format!("x0=[{},{}]", x0[0], x0[1]));
     let c = ScenarioConfig::load("double-integrator", None, &o).unwrap();
     let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
@@ -77,7 +86,7 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
     // settings give up; stretched, the run gives up or times out); linearised along rollouts
     // it does.
     let pendulum = |o: &[&str]| {
-        let mut o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        let mut o = overrides(o);
         o.push("x0=[-0.35,-0.6]".to_owned());
         let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
         let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
@@ -154,8 +163,7 @@ fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
     // frt_stretch = 1 (the default) with the other new settings at their defaults computes what
     // the paper's settings compute: the same trajectory hash as without the keys.
     let hash = |o: &[&str]| {
-        let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
-        let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
+        let c = ScenarioConfig::load("pendulum", None, &overrides(o)).unwrap();
         simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap())
             .unwrap()
             .trajectory_sha256
@@ -185,7 +193,7 @@ fn bad_adaptive_settings_are_refused_by_name() {
         ("zonoreach.frt_model=global", "frt_model"),
         ("zonoreach.approach=plan-only", "approach"),
     ] {
-        let err = ScenarioConfig::load("double-integrator", None, &[o.to_owned()])
+        let err = ScenarioConfig::load("double-integrator", None, &overrides(&[o]))
             .err()
             .unwrap_or_else(|| panic!("{o} accepted"));
         assert!(err.to_string().contains(name), "{o}: {err}");
@@ -231,7 +239,7 @@ fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
         ("x0=[0,3,-1.5708]", &["exact"][..]),
     ] {
         let load = |o: &[&str]| {
-            let mut o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+            let mut o = overrides(o);
             o.push(x0.to_owned());
             ScenarioConfig::load("dubins", None, &o).unwrap()
         };
@@ -264,7 +272,7 @@ fn the_time_to_go_metric_is_refused_where_it_has_no_meaning() {
     let err = ScenarioConfig::load(
         "dubins",
         None,
-        &["zonoreach.target_metric=time-to-go".to_owned()],
+        &overrides(&["zonoreach.target_metric=time-to-go"]),
     )
     .err()
     .unwrap();
@@ -272,10 +280,10 @@ fn the_time_to_go_metric_is_refused_where_it_has_no_meaning() {
     let c = ScenarioConfig::load(
         "pendulum",
         None,
-        &[
-            "zonoreach.frt_model=rollout".to_owned(),
-            "zonoreach.target_metric=time-to-go".to_owned(),
-        ],
+        &overrides(&[
+            "zonoreach.frt_model=rollout",
+            "zonoreach.target_metric=time-to-go",
+        ]),
     )
     .unwrap();
     let err = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap())

@@ -670,10 +670,84 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &["zonoreach.replan=planner", "zonoreach.brt=exact"],
         "4a6d4dd9b258a9a742917233f71be8ba57849158049768f81ad9113b2a404866",
     ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=exact",
+            "zonoreach.precision=f64",
+        ],
+        "a0e785c4a5bf3a75da02e91129ae5dc11450f5dd64c30ab8a4ad5e0c52887882",
+    ),
+    (
+        "double-integrator",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
+        "a0e785c4a5bf3a75da02e91129ae5dc11450f5dd64c30ab8a4ad5e0c52887882",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=exact",
+            "zonoreach.precision=f64",
+        ],
+        "acdea86753193979c982caaefd877d619c513f9c0d7010cd848b684002ca75ea",
+    ),
+    (
+        "pendulum",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
+        "acdea86753193979c982caaefd877d619c513f9c0d7010cd848b684002ca75ea",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=exact",
+            "zonoreach.precision=f64",
+        ],
+        "878d9c0f0d842319f24b8361f7126dcb1d07e7c6545d8ccec96409e749131c9e",
+    ),
+    (
+        "dubins",
+        "zonoreach",
+        &[
+            "zonoreach.plan=adaptive",
+            "zonoreach.brt=grid",
+            "zonoreach.precision=f64",
+        ],
+        "4bc74ef00173d0235fa0840beddf0ebcc60f935d564483af17d5c070cccd4b67",
+    ),
+];
+
+/// Algorithm 1's plan, which every row was recorded with (the presets' default since is the
+/// adaptive plan, which the last six rows pin with `zonoreach.plan=adaptive`): the row's own
+/// overrides come after these.
+const PAPER_PLAN: [&str; 4] = [
+    "zonoreach.frt_model=local",
+    "zonoreach.frt_stretch=1",
+    "zonoreach.approach=brt",
+    "zonoreach.target_metric=distance",
 ];
 
 fn config(scenario: &str, overrides: &[&str]) -> ScenarioConfig {
-    let overrides: Vec<String> = overrides.iter().map(|o| (*o).to_owned()).collect();
+    let overrides: Vec<String> = PAPER_PLAN
+        .iter()
+        .chain(overrides)
+        .map(|o| (*o).to_owned())
+        .collect();
     ScenarioConfig::load(scenario, None, &overrides).expect("scenario and overrides in the table")
 }
 

@@ -161,6 +161,11 @@ fn arbitrary_valid_settings_run_a_short_closed_loop_without_an_error() {
     let t0 = std::time::Instant::now();
     runner
         .run(&settings(), |(scenario, set)| {
+            // Algorithm 1's plan: the adaptive plan's rollout tubes at up to 128 steps and 16
+            // stretches make a debug build's case take seconds (its own tests cover it).
+            let set: Vec<String> = std::iter::once("zonoreach.plan=paper".to_owned())
+                .chain(set)
+                .collect();
             let mut cfg = match ScenarioConfig::load(scenario, None, &set) {
                 Ok(cfg) => cfg,
                 Err(e) => {

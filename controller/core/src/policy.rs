@@ -541,6 +541,56 @@ impl ZonoReachSettings {
         }
     }
 
+    /// The names of the settings [`Self::with_paper_plan`] and [`Self::with_adaptive_plan`]
+    /// set: how a replan makes its tube and steers.
+    pub const PLAN_KEYS: [&'static str; 4] =
+        ["frt_model", "frt_stretch", "approach", "target_metric"];
+
+    /// These settings with Algorithm 1's plan: the tube of the model linearised at the state
+    /// (`frt_model = "local"`, `frt_stretch = 1`), eq. (21) from the BRT (`approach = "brt"`),
+    /// the intermediate target by distance (eq. 19).
+    #[must_use]
+    pub fn with_paper_plan(self) -> Self {
+        Self {
+            frt_model: FrtModel::Local,
+            frt_stretch: 1,
+            approach: Approach::Brt,
+            target_metric: TargetMetric::Distance,
+            ..self
+        }
+    }
+
+    /// These settings with the adaptive plan: the rollout tube stretched up to 16 periods per
+    /// step, followed into the target (`approach = "plan-only"`), or with `time_to_go` (the
+    /// model has a closed-form time to go) ranked by it and handed to the BRT once the target
+    /// is in the tube (`approach = "plan"`).
+    #[must_use]
+    pub fn with_adaptive_plan(self, time_to_go: bool) -> Self {
+        Self {
+            frt_model: FrtModel::Rollout,
+            frt_stretch: 16,
+            approach: if time_to_go {
+                Approach::Plan
+            } else {
+                Approach::PlanOnly
+            },
+            target_metric: if time_to_go {
+                TargetMetric::TimeToGo
+            } else {
+                TargetMetric::Distance
+            },
+            ..self
+        }
+    }
+
+    /// Whether the adaptive plan applies: a Jacobian model and not `robust` (the rollout tube
+    /// linearises the model's equations along its nominal; a static target is the caller's to
+    /// check).
+    #[must_use]
+    pub fn adaptive_plan_applies(&self) -> bool {
+        self.model == ModelSource::Jacobian && !self.robust
+    }
+
     /// The identified model's regression settings.
     #[must_use]
     pub fn regression(&self) -> Regression {

@@ -41,8 +41,9 @@ pub fn starts(system: SystemKind) -> Option<&'static str> {
 #[must_use]
 pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Vec<String> {
     let Study::Horizon = study;
+    // Every setting is changed alone from Algorithm 1's plan (the presets' is the adaptive).
     let one = |label: &str, sets: &[String]| {
-        let mut p = format!("{label}:zonoreach");
+        let mut p = format!("{label}:zonoreach@zonoreach.plan=paper");
         for s in sets {
             p.push_str("@zonoreach.");
             p.push_str(s);
@@ -127,9 +128,9 @@ mod tests {
     fn the_exact_study_changes_one_setting_at_a_time_and_the_grid_runs_a_subset() {
         let exact = policies(Study::Horizon, 50, BrtBackend::Exact, false);
         assert_eq!(exact.len(), 22);
-        assert_eq!(exact[0], "paper:zonoreach");
-        assert!(exact.contains(&"k25:zonoreach@zonoreach.k=25".to_owned()));
-        assert!(exact.contains(&"nc20:zonoreach@zonoreach.n_c=20".to_owned()));
+        assert_eq!(exact[0], "paper:zonoreach@zonoreach.plan=paper");
+        assert!(exact.contains(&"k25:zonoreach@zonoreach.plan=paper@zonoreach.k=25".to_owned()));
+        assert!(exact.contains(&"nc20:zonoreach@zonoreach.plan=paper@zonoreach.n_c=20".to_owned()));
         let grid = policies(Study::Horizon, 50, BrtBackend::Grid, false);
         assert_eq!(grid.len(), 9);
         for g in &grid {
@@ -141,7 +142,9 @@ mod tests {
         }
         // n_c never exceeds k (the pendulum's k is 15).
         let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact, false);
-        assert!(pendulum.contains(&"nc15:zonoreach@zonoreach.n_c=15".to_owned()));
+        assert!(
+            pendulum.contains(&"nc15:zonoreach@zonoreach.plan=paper@zonoreach.n_c=15".to_owned())
+        );
         // Small and large k: no duplicate label, no setting out of its range.
         for k in [1, 2, 10, 100] {
             let p = policies(Study::Horizon, k, BrtBackend::Exact, true);
