@@ -24,6 +24,14 @@ use zonoreach_core::policy::{BrtBackend, ZonoReach};
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
+/// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
+/// bench sets the plan's keys).
+fn paper_plan(set: &[String]) -> Vec<String> {
+    std::iter::once("zonoreach.plan=paper".to_owned())
+        .chain(set.iter().cloned())
+        .collect()
+}
+
 fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &ScenarioConfig) {
     let mut s = config.zonoreach;
     s.brt = BrtBackend::Exact;
@@ -63,7 +71,8 @@ fn bench_robust(c: &mut Criterion) {
             format!("zonoreach.disturbance_lo={lo}"),
             format!("zonoreach.disturbance_hi={hi}"),
         ];
-        let config = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
+        let config =
+            ScenarioConfig::load("double-integrator", None, &paper_plan(&set)).expect("valid");
         let d = DoubleIntegrator::new(config.model.u_max).expect("valid");
         bench_one(c, name, d, &config);
     }
@@ -72,7 +81,7 @@ fn bench_robust(c: &mut Criterion) {
         "zonoreach.disturbance_lo=[0.0,0.0,-0.1]".to_string(),
         "zonoreach.disturbance_hi=[0.0,0.0,0.1]".to_string(),
     ];
-    let config = ScenarioConfig::load("dubins", None, &set).expect("valid");
+    let config = ScenarioConfig::load("dubins", None, &paper_plan(&set)).expect("valid");
     bench_one(c, "dubins-robust", DubinsCar::default(), &config);
 }
 
@@ -84,7 +93,7 @@ fn bench_exact_replan(c: &mut Criterion) {
         SystemKind::Dubins,
         SystemKind::QuadIntegrator,
     ] {
-        let config = ScenarioConfig::preset(kind);
+        let config = ScenarioConfig::paper_preset(kind);
         let m = &config.model;
         match kind {
             SystemKind::DoubleIntegrator => bench_one(
@@ -145,7 +154,7 @@ fn bench_stretch(c: &mut Criterion) {
                 set.push("zonoreach.target_metric=time-to-go".to_owned());
                 set.push("zonoreach.approach=plan".to_owned());
             }
-            let config = ScenarioConfig::load(scenario, None, &set).expect("valid");
+            let config = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("valid");
             let name = match (model, ttg) {
                 ("local", _) => format!("{scenario}-away-stretch{stretch}"),
                 (_, false) => format!("{scenario}-away-rollout-stretch{stretch}"),
@@ -173,7 +182,7 @@ fn bench_stretch(c: &mut Criterion) {
     ] {
         let mut set: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
         set.push("x0=[-0.35,-0.6]".to_owned());
-        let config = ScenarioConfig::load("pendulum", None, &set).expect("valid");
+        let config = ScenarioConfig::load("pendulum", None, &paper_plan(&set)).expect("valid");
         bench_one(c, name, config.pendulum().expect("valid"), &config);
     }
 }

@@ -19,6 +19,14 @@ use zonoreach_core::{DoubleIntegrator, Vector};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::with_model;
 
+/// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
+/// bench sets the plan's keys).
+fn paper_plan(set: &[String]) -> Vec<String> {
+    std::iter::once("zonoreach.plan=paper".to_owned())
+        .chain(set.iter().cloned())
+        .collect()
+}
+
 /// Times only the steps that replan (`replan = true`) or only the others, over `iters` of them.
 fn policy_steps<V: zonoreach_core::Vector>(
     p: &mut dyn Feedback<V>,
@@ -47,7 +55,7 @@ fn bench_policy(c: &mut Criterion) {
     for (precision, suffix) in [("f32", ""), ("f64", "-f64")] {
         for scenario in ["double-integrator", "pendulum", "dubins"] {
             let set = [format!("zonoreach.precision={precision}")];
-            let cfg = ScenarioConfig::load(scenario, None, &set).expect("preset");
+            let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("preset");
             with_model!(cfg.model().expect("preset model"), d => {
                 let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
                 let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
@@ -66,7 +74,7 @@ fn bench_policy(c: &mut Criterion) {
         "zonoreach.intermediate_radius=0.005".to_string(),
         "zonoreach.precision=f64".to_string(),
     ];
-    let cfg = ScenarioConfig::load("double-integrator", None, &set).expect("valid");
+    let cfg = ScenarioConfig::load("double-integrator", None, &paper_plan(&set)).expect("valid");
     let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
     let d = DoubleIntegrator::new(cfg.model.u_max).expect("preset");
     let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
@@ -86,7 +94,7 @@ fn bench_policy(c: &mut Criterion) {
             format!("zonoreach.disturbance_lo={lo}"),
             format!("zonoreach.disturbance_hi={hi}"),
         ];
-        let cfg = ScenarioConfig::load(scenario, None, &set).expect("valid");
+        let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("valid");
         with_model!(cfg.model().expect("preset model"), d => {
             let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
             let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).expect("builds");
@@ -254,7 +262,7 @@ fn bench_control_cycle(c: &mut Criterion) {
     g.sample_size(20);
     for scenario in ["double-integrator", "pendulum", "dubins"] {
         let set = ["zonoreach.replan=planner".to_string()];
-        let cfg = ScenarioConfig::load(scenario, None, &set).expect("preset");
+        let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("preset");
         with_model!(cfg.model().expect("preset model"), d => {
             let x0 = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
             let goal = Vector::try_from_slice(&cfg.target).expect("target of the state's dimension");
