@@ -2,8 +2,8 @@
 
 use super::*;
 
-/// The no-alloc claim over long runs: a target ball too small to enter keeps every scenario's
-/// controller cycling until the time limit (a longer control horizon keeps the test short);
+/// The no-alloc claim over long runs: a target ball too small for Algorithm 1 to enter keeps
+/// every scenario's controller cycling until the time limit (a longer control horizon keeps the test short);
 /// with the planner schedule, on both the control and the planning thread.
 #[test]
 fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
@@ -50,6 +50,10 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
             "--json",
             "--set",
             "target_radius=0.0001",
+            // Algorithm 1's plan (the presets' plan followed into the target lands even in
+            // this ball).
+            "--set",
+            "zonoreach.plan=paper",
         ];
         for e in &extra {
             args.push("--set");

@@ -88,6 +88,9 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
             d.join("out").to_str().unwrap(),
             "--timeout-ms",
             "5000",
+            // Algorithm 1's plan: its grid replans keep the run going long enough to kill.
+            "--set",
+            "zonoreach.plan=paper",
         ],
     );
     let mut launcher = launcher;
@@ -792,6 +795,8 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         // A loaded machine (tests run in parallel) must not turn this into a timeout.
         "--timeout-ms",
         "20000",
+        "--set",
+        "zonoreach.plan=paper",
         "--set",
         "dt=2",
         "--set",

@@ -151,6 +151,9 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
             "--out",
             out.to_str().unwrap(),
             "--json",
+            // Algorithm 1's plan: its progress watch gives up on the as-printed pendulum.
+            "--set",
+            "zonoreach.plan=paper",
         ]);
         assert!(ok, "{err}");
         assert_eq!(s["mode"], "realtime");

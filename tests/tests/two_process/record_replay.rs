@@ -196,7 +196,8 @@ fn commands_of(csv: &Path) -> Vec<f64> {
 
 #[test]
 fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_step() {
-    // The recording is of the default horizon k = 50; the replay runs k = 40. Where the two
+    // The recording is of Algorithm 1's plan with the default horizon k = 50; the replay runs
+    // k = 40. Where the two
     // part is known independently: the first step at which `simulate` with k = 40 commands
     // another input than `simulate` with k = 50 (both see the same states until then).
     let d = temp_dir("rec-diverge");
@@ -206,7 +207,7 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
         "double-integrator",
         &rec,
         &d.join("run"),
-        &[],
+        &["--set", "zonoreach.plan=paper"],
     );
     let u = |k: &str| {
         let out = d.join(format!("sim-{k}"));
@@ -215,6 +216,8 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
             "double-integrator",
             "--out",
             out.to_str().unwrap(),
+            "--set",
+            "zonoreach.plan=paper",
             "--set",
             &format!("zonoreach.k={k}"),
         ]);
@@ -231,7 +234,7 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
         "double-integrator",
         &rec,
         &d.join("replay"),
-        &["--set", "zonoreach.k=40"],
+        &["--set", "zonoreach.plan=paper", "--set", "zonoreach.k=40"],
     );
     assert!(!ok && err.contains("first divergence at step"), "{err}");
     assert_eq!(j["identical"], false);
