@@ -113,17 +113,62 @@ pub fn height(plan: &SweepPlan) -> u32 {
     TOP + legend + maps
 }
 
+/// A bar chart with one bar per policy: its caption, y axis and top, and per policy the bar's
+/// height (none: no bar drawn) and the label above it.
+struct BarChart {
+    caption: &'static str,
+    y_desc: &'static str,
+    top: f64,
+    /// How far above its bar a label is drawn.
+    label_dy: f64,
+    height: fn(&PolicyStats) -> Option<f64>,
+    label: fn(f64, &PolicyStats) -> String,
+}
+
+impl BarChart {
+    /// The success rate per policy.
+    fn success() -> Self {
+        Self {
+            caption: "success rate per policy",
+            y_desc: "runs that reached the target (%)",
+            top: 110.0,
+            label_dy: 7.0,
+            height: |s| Some(100.0 * s.success_rate),
+            label: |h, s| format!("{h:.1} % of {}", s.runs),
+        }
+    }
+
+    /// The mean excess of the time to reach over the minimum time per policy (none drawn for a
+    /// policy without a reached run that has a minimum time).
+    fn excess(stats: &[PolicyStats]) -> Self {
+        let top = stats
+            .iter()
+            .filter_map(|s| s.mean_excess_pct)
+            .fold(1.0_f64, f64::max)
+            * 1.2;
+        Self {
+            caption: "mean excess over the minimum time",
+            y_desc: "reached runs: mean excess (%)",
+            top,
+            label_dy: top * 0.04,
+            height: |s| s.mean_excess_pct,
+            label: |h, _| format!("{h:.1} %"),
+        }
+    }
+}
+
 fn bars<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     stats: &[PolicyStats],
+    bar_chart: &BarChart,
 ) -> Result<(), String> {
     let n = stats.len();
     let mut chart = ChartBuilder::on(area)
-        .caption("success rate per policy", (FONT, 18))
+        .caption(bar_chart.caption, (FONT, 18))
         .margin(12)
         .x_label_area_size(44)
         .y_label_area_size(64)
-        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..110.0)
+        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..bar_chart.top)
         .map_err(err)?;
     chart
         .configure_mesh()
@@ -141,77 +186,14 @@ fn bars<DB: DrawingBackend>(
         })
         .y_label_formatter(&tick)
         .x_desc("policy (legend below)")
-        .y_desc("runs that reached the target (%)")
+        .y_desc(bar_chart.y_desc)
         .label_style((FONT, 13))
         .axis_desc_style((FONT, 15))
         .draw()
         .map_err(err)?;
     for (i, s) in stats.iter().enumerate() {
         let x = i as f64;
-        let h = 100.0 * s.success_rate;
-        chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(x - 0.35, 0.0), (x + 0.35, h)],
-                colour(i).filled(),
-            )))
-            .map_err(err)?;
-        if n > MAX_BAR_LABELS {
-            continue;
-        }
-        chart
-            .draw_series(std::iter::once(Text::new(
-                format!("{h:.1} % of {}", s.runs),
-                (x - 0.3, h + 7.0),
-                (FONT, 12),
-            )))
-            .map_err(err)?;
-    }
-    Ok(())
-}
-
-/// The mean excess of the time to reach over the minimum time per policy (bars; none drawn for
-/// a policy without a reached run that has a minimum time).
-fn excess_bars<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    stats: &[PolicyStats],
-) -> Result<(), String> {
-    let n = stats.len();
-    let top = stats
-        .iter()
-        .filter_map(|s| s.mean_excess_pct)
-        .fold(1.0_f64, f64::max)
-        * 1.2;
-    let mut chart = ChartBuilder::on(area)
-        .caption("mean excess over the minimum time", (FONT, 18))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .x_labels(n.max(1))
-        .x_label_formatter(&|v: &f64| {
-            let i = v.round();
-            if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < n {
-                format!("#{}", i as usize + 1)
-            } else {
-                String::new()
-            }
-        })
-        .y_label_formatter(&tick)
-        .x_desc("policy (legend below)")
-        .y_desc("reached runs: mean excess (%)")
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 15))
-        .draw()
-        .map_err(err)?;
-    for (i, s) in stats.iter().enumerate() {
-        let x = i as f64;
-        let Some(h) = s.mean_excess_pct else {
+        let Some(h) = (bar_chart.height)(s) else {
             continue;
         };
         chart
@@ -225,8 +207,8 @@ fn excess_bars<DB: DrawingBackend>(
         }
         chart
             .draw_series(std::iter::once(Text::new(
-                format!("{h:.1} %"),
-                (x - 0.3, h + top * 0.04),
+                (bar_chart.label)(h, s),
+                (x - 0.3, h + bar_chart.label_dy),
                 (FONT, 12),
             )))
             .map_err(err)?;
@@ -509,8 +491,8 @@ fn draw<DB: DrawingBackend>(
     let (top, rest) = root.split_vertically(TOP);
     let (left, right) = top.split_horizontally(WIDTH * 30 / 100);
     let (middle, right) = right.split_horizontally(WIDTH * 30 / 100);
-    bars(&left, stats)?;
-    excess_bars(&middle, stats)?;
+    bars(&left, stats, &BarChart::success())?;
+    bars(&middle, stats, &BarChart::excess(stats))?;
     distribution(&right, plan, rows)?;
     let legend_h = 10 + LEGEND_ROW * legend_rows(&labels).len() as u32;
     let (legend, maps) = rest.split_vertically(legend_h);

@@ -10,16 +10,23 @@
 
 use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_result};
 use clap::Args;
+use iceoryx2::prelude::Config;
 use std::collections::HashMap;
 use std::error::Error;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 use zonoreach_controller::closed_loop::{Outcome, Status};
 use zonoreach_controller::experiment::{self, Experiment, Row};
 use zonoreach_controller::harness::PolicyChoice;
-use zonoreach_controller::report::{ControllerReport, ControllerRow, LatencyFigures, RunFigures};
+use zonoreach_controller::report::{
+    ControllerReport, ControllerRow, LatencyFigures, RunFigures, Summary,
+};
+use zonoreach_shared::ipc::endpoint;
 use zonoreach_shared::report::{PlantReport, read_json};
+use zonoreach_shared::rt::RtOptions;
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 
@@ -253,21 +260,41 @@ fn merge_realtime(e: &mut Experiment, controller: &ControllerReport, plant: &Pla
     e.trajectory_sha256 = experiment::sha256_hex(&experiment::trajectory_bytes(&e.rows, e.dim));
 }
 
-/// Runs `zonoreach run`.
-///
-/// # Errors
-/// Bad configuration, missing binaries, a run id in use, an unwritable output directory (all
-/// before anything starts), a child process that failed (with its message), or an interruption
-/// by SIGINT/SIGTERM/SIGHUP (after the children are stopped and the results so far written).
-#[allow(clippy::too_many_lines)]
-pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use zonoreach_shared::ipc::endpoint;
+/// The checked settings of a run: the scenario, the policy and the real-time options of the
+/// three threads that have them.
+struct Checked {
+    set: Vec<String>,
+    config: ScenarioConfig,
+    policy: PolicyChoice,
+    rt: RtOptions,
+    planner_rt: RtOptions,
+    plant_rt: RtOptions,
+}
 
-    // iceoryx2 warns when no config file exists; the defaults are what we want.
-    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
-    // Catch SIGINT/SIGTERM/SIGHUP from the start, so that no child is ever left behind.
+/// Where a run goes: the binaries, the run id and its iceoryx2 domain, the output directory and
+/// the reports the children write, and the arguments both children get.
+struct Rig {
+    dir: PathBuf,
+    plant_bin: PathBuf,
+    controller_bin: PathBuf,
+    run_id: String,
+    icfg: Config,
+    mode: &'static str,
+    report_path: PathBuf,
+    plant_report_path: PathBuf,
+    common: Vec<String>,
+}
+
+/// What the children left: the controller's report, the plant's (if any) and the iceoryx2
+/// files that remain.
+struct Collected {
+    report: ControllerReport,
+    plant_report: Option<PlantReport>,
+    left: Vec<PathBuf>,
+}
+
+/// Catches SIGINT/SIGTERM/SIGHUP: the flag holds the last signal's number (0: none).
+fn catch_signals() -> Result<Arc<AtomicUsize>, Box<dyn Error>> {
     let term = Arc::new(AtomicUsize::new(0));
     for sig in [
         signal_hook::consts::SIGINT,
@@ -276,6 +303,11 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     ] {
         signal_hook::flag::register_usize(sig, Arc::clone(&term), sig as usize)?;
     }
+    Ok(term)
+}
+
+/// Loads the scenario and checks the policy and every option, before anything starts.
+fn check(args: &RunArgs) -> Result<Checked, Box<dyn Error>> {
     let (set, config) = args.scenario.load()?;
     if args.mode == Mode::Realtime {
         config.check_realtime_timeout(args.timeout_ms)?;
@@ -290,13 +322,13 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         )
         .into());
     }
-    let rt = zonoreach_shared::rt::RtOptions {
+    let rt = RtOptions {
         cpu: args.cpu,
         priority: args.rt_priority,
         lock_memory: args.lock_memory,
     };
     rt.check()?;
-    let planner_rt = zonoreach_shared::rt::RtOptions {
+    let planner_rt = RtOptions {
         cpu: args.planner_cpu,
         priority: args.planner_rt_priority,
         lock_memory: false,
@@ -309,7 +341,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             c
         }
     });
-    let plant_rt = zonoreach_shared::rt::RtOptions {
+    let plant_rt = RtOptions {
         cpu: plant_cpu,
         ..rt
     };
@@ -319,6 +351,19 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if let Some(d) = &args.record {
         zonoreach_shared::record::check_new_dir(d)?;
     }
+    Ok(Checked {
+        set,
+        config,
+        policy,
+        rt,
+        planner_rt,
+        plant_rt,
+    })
+}
+
+/// Finds the binaries, checks that the run id is free and the output directory writable, and
+/// makes the arguments both children get.
+fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
     let dir = args
         .out
         .clone()
@@ -349,10 +394,26 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     };
     let report_path = dir.join(format!(".controller-report-{run_id}.json"));
     let plant_report_path = dir.join(format!(".plant-report-{run_id}.json"));
+    let common = common_args(args, set, &run_id, mode);
+    Ok(Rig {
+        dir,
+        plant_bin,
+        controller_bin,
+        run_id,
+        icfg,
+        mode,
+        report_path,
+        plant_report_path,
+        common,
+    })
+}
+
+/// The arguments of both children: the scenario, the run, the configuration and the timeouts.
+fn common_args(args: &RunArgs, set: &[String], run_id: &str, mode: &str) -> Vec<String> {
     let mut common: Vec<String> = vec![
         args.scenario.scenario.clone(),
         "--run-id".into(),
-        run_id.clone(),
+        run_id.to_string(),
         "--mode".into(),
         mode.into(),
     ];
@@ -360,7 +421,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         common.push("--config".into());
         common.push(c.display().to_string());
     }
-    for s in &set {
+    for s in set {
         common.push("--set".into());
         common.push(s.clone());
     }
@@ -368,35 +429,48 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     common.push(args.timeout_ms.to_string());
     common.push("--startup-timeout-ms".into());
     common.push(args.startup_timeout_ms.to_string());
+    common
+}
 
-    let spawn = |bin: &Path, extra: &[String]| {
-        Command::new(bin)
-            .args(&common)
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", bin.display()))
-    };
+/// Starts a child: `bin` with the common arguments and `extra`, its stderr kept.
+fn spawn(bin: &Path, common: &[String], extra: &[String]) -> Result<Child, String> {
+    Command::new(bin)
+        .args(common)
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", bin.display()))
+}
+
+/// Starts the controller, then the plant (if the plant cannot start, the controller is stopped
+/// and the run's domain released): (controller, plant).
+fn spawn_children(
+    args: &RunArgs,
+    checked: &Checked,
+    rig: &Rig,
+) -> Result<(Child, Child), Box<dyn Error>> {
     let mut controller = spawn(
-        &controller_bin,
+        &rig.controller_bin,
+        &rig.common,
         &[
             "--report".into(),
-            report_path.display().to_string(),
+            rig.report_path.display().to_string(),
             "--policy".into(),
-            policy.name().into(),
+            checked.policy.name().into(),
         ]
         .into_iter()
-        .chain(rt.to_args())
-        .chain(planner_rt.to_planner_args())
+        .chain(checked.rt.to_args())
+        .chain(checked.planner_rt.to_planner_args())
         .collect::<Vec<_>>(),
     )?;
-    let mut plant = match spawn(
-        &plant_bin,
+    let plant = match spawn(
+        &rig.plant_bin,
+        &rig.common,
         &[
             "--report".into(),
-            plant_report_path.display().to_string(),
+            rig.plant_report_path.display().to_string(),
             "--max-missed".into(),
             args.max_missed.to_string(),
             "--safe-u".into(),
@@ -408,22 +482,41 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 .iter()
                 .flat_map(|d| ["--record".to_string(), d.display().to_string()]),
         )
-        .chain(plant_rt.to_args())
+        .chain(checked.plant_rt.to_args())
         .collect::<Vec<_>>(),
     ) {
         Ok(p) => p,
         Err(e) => {
             stop(&mut controller, Duration::from_millis(200));
-            endpoint::release_domain(&icfg);
+            endpoint::release_domain(&rig.icfg);
             return Err(e.into());
         }
     };
     eprintln!(
-        "zonoreach: run {run_id} ({mode}): plant-sim pid {}, controller pid {}",
+        "zonoreach: run {} ({}): plant-sim pid {}, controller pid {}",
+        rig.run_id,
+        rig.mode,
         plant.id(),
         controller.id()
     );
-    // Supervise: both must end with success; the first failure stops the other.
+    Ok((controller, plant))
+}
+
+/// How the supervision ended.
+struct Supervised {
+    /// Why a child failed, with what it said.
+    failure: Option<String>,
+    /// The signal that stopped both children (its name).
+    interrupted: Option<&'static str>,
+}
+
+/// Supervises the children until both have ended: both must end with success; the first
+/// failure stops the other, a signal stops both.
+fn supervise(
+    term: &AtomicUsize,
+    controller: &mut Child,
+    plant: &mut Child,
+) -> Result<Supervised, Box<dyn Error>> {
     let grace = Duration::from_millis(500);
     let mut interrupted = None;
     let failure = loop {
@@ -434,8 +527,8 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 libc::SIGHUP => "SIGHUP",
                 _ => "SIGTERM",
             });
-            stop(&mut plant, grace);
-            stop(&mut controller, grace);
+            stop(plant, grace);
+            stop(controller, grace);
             break None;
         }
         let c = controller.try_wait()?;
@@ -448,52 +541,69 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
                 break Some(format!(
                     "controller {}{}; plant-sim {}{}",
                     ended(cs),
-                    detail(stderr_of(&mut controller)),
+                    detail(stderr_of(controller)),
                     ended(ps),
-                    detail(stderr_of(&mut plant))
+                    detail(stderr_of(plant))
                 ));
             }
             (Some(cs), None) if !cs.success() => {
-                stop(&mut plant, grace);
+                stop(plant, grace);
                 break Some(format!(
                     "controller {}{}",
                     ended(cs),
-                    detail(stderr_of(&mut controller))
+                    detail(stderr_of(controller))
                 ));
             }
             (None, Some(ps)) if !ps.success() => {
                 // Give the controller a moment to notice and say why, then stop it (it notices
                 // a dead plant within about 100 ms; 1 s leaves room on a loaded machine).
-                wait_for(&mut controller, Duration::from_millis(1000));
-                let c_msg = stderr_of_if_done(&mut controller);
-                stop(&mut controller, grace);
+                wait_for(controller, Duration::from_millis(1000));
+                let c_msg = stderr_of_if_done(controller);
+                stop(controller, grace);
                 break Some(format!(
                     "plant-sim {}{}{c_msg}",
                     ended(ps),
-                    detail(stderr_of(&mut plant))
+                    detail(stderr_of(plant))
                 ));
             }
             _ => std::thread::sleep(Duration::from_millis(2)),
         }
     };
+    Ok(Supervised {
+        failure,
+        interrupted,
+    })
+}
+
+/// A report that is absent is a fact to report; one that is malformed is an error.
+fn read<T: for<'de> serde::Deserialize<'de>>(p: &Path) -> Result<Option<T>, String> {
+    if !p.exists() {
+        return Ok(None);
+    }
+    let r = read_json(p);
+    let _ = std::fs::remove_file(p);
+    r.map(Some)
+}
+
+/// After both children are gone: removes what the run left in shared memory, reads the
+/// reports, passes on what the children said, and fails with the supervision's failure or
+/// without a controller report.
+fn collect(
+    rig: &Rig,
+    controller: &mut Child,
+    plant: &mut Child,
+    failure: Option<String>,
+    interrupted: Option<&'static str>,
+) -> Result<Collected, Box<dyn Error>> {
     // Both children are gone: remove whatever the run left (a killed child leaves its shared
     // memory), then look.
-    endpoint::release_domain(&icfg);
-    let left = endpoint::leftover_files(&icfg);
-    // A report that is absent is a fact to report; one that is malformed is an error.
-    fn read<T: for<'de> serde::Deserialize<'de>>(p: &Path) -> Result<Option<T>, String> {
-        if !p.exists() {
-            return Ok(None);
-        }
-        let r = read_json(p);
-        let _ = std::fs::remove_file(p);
-        r.map(Some)
-    }
-    let report: Option<ControllerReport> = read(&report_path)?;
-    let plant_report: Option<PlantReport> = read(&plant_report_path)?;
+    endpoint::release_domain(&rig.icfg);
+    let left = endpoint::leftover_files(&rig.icfg);
+    let report: Option<ControllerReport> = read(&rig.report_path)?;
+    let plant_report: Option<PlantReport> = read(&rig.plant_report_path)?;
     // What the children said on stderr (warnings, safe-command notices), passed on.
     if failure.is_none() {
-        for (who, c) in [("controller", &mut controller), ("plant-sim", &mut plant)] {
+        for (who, c) in [("controller", controller), ("plant-sim", plant)] {
             let e = stderr_of(c);
             for line in e.lines() {
                 // The children prefix their own messages ("plant-sim: note: ..."): once.
@@ -525,22 +635,38 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             .into()),
             None => Err(format!(
                 "the controller wrote no report at {}",
-                report_path.display()
+                rig.report_path.display()
             )
             .into()),
         };
     };
-    let mut e = experiment_from_report(&config, policy, &report);
-    if let Some(p) = plant_report
+    Ok(Collected {
+        report,
+        plant_report,
+        left,
+    })
+}
+
+/// The run as an experiment: the controller's report, the plant's true final state and, in
+/// realtime, the plant's trajectory; an interrupted run's status says so.
+fn experiment_of(
+    args: &RunArgs,
+    checked: &Checked,
+    got: &Collected,
+    interrupted: Option<&'static str>,
+) -> Experiment {
+    let mut e = experiment_from_report(&checked.config, checked.policy, &got.report);
+    if let Some(p) = got
+        .plant_report
         .as_ref()
         .filter(|p| !p.true_final_state.is_empty())
     {
         e.true_final_state.clone_from(&p.true_final_state);
     }
     if args.mode == Mode::Realtime
-        && let Some(p) = &plant_report
+        && let Some(p) = &got.plant_report
     {
-        merge_realtime(&mut e, &report, p);
+        merge_realtime(&mut e, &got.report, p);
     }
     if interrupted.is_some() {
         e.outcome.status = Status::Interrupted;
@@ -550,13 +676,23 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             e.rows.last().map_or(0.0, |r| r.t)
         ));
     }
-    let mut s = summary(&e);
-    let pct = |xs: &[f64]| (!xs.is_empty()).then(|| Percentiles::of(&mut xs.to_vec()));
-    s.run = Some(RunFigures {
+    e
+}
+
+/// The percentiles of a sample; none of an empty one.
+fn pct(xs: &[f64]) -> Option<Percentiles> {
+    (!xs.is_empty()).then(|| Percentiles::of(&mut xs.to_vec()))
+}
+
+/// What the two processes add to the summary.
+fn run_figures(run_id: &str, got: &Collected) -> RunFigures {
+    let report = &got.report;
+    let plant_report = &got.plant_report;
+    RunFigures {
         mode: report.mode,
         processes: 2,
-        run_id: run_id.clone(),
-        shm_files_left: left.len(),
+        run_id: run_id.to_string(),
+        shm_files_left: got.left.len(),
         alloc: report.alloc,
         rejected_messages: report.rejected_messages,
         rejected_by_reason: report.rejected_by_reason.clone(),
@@ -571,42 +707,57 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
             ipc_round_trip: plant_report.as_ref().map(|p| p.ipc.rtt_us),
         },
         missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
-    });
-    let text = write_result(&dir, &e, &s, args.png)?;
-    if args.json {
-        println!("{text}");
-    } else {
-        let ipc = s.run.as_ref().and_then(|r| r.ipc.as_ref());
-        let rtt = ipc.map(|i| i.rtt_us);
-        println!(
-            "{} with {} (two processes, {mode}, run id {run_id}): {} in {} steps, {} replans; \
-             round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
-             controller heap allocations after init: {} in {} cycles ({} from the fixed pool); \
-             results in {}",
-            config.system.name(),
-            policy.name(),
-            e.outcome
-                .time_to_reach
-                .map_or(e.outcome.status.name().to_string(), |t| format!(
-                    "reached the target at {t:.2} s"
-                )),
-            e.outcome.steps,
-            e.outcome.replans,
-            rtt.map_or(f64::NAN, |r| r.p50),
-            rtt.map_or(f64::NAN, |r| r.p99),
-            rtt.map_or(f64::NAN, |r| r.max),
-            ipc.map_or(0, |i| i.commands_late),
-            ipc.map_or(0, |i| i.periods_missed),
-            ipc.map_or(0, |i| i.safe_steps),
-            report.alloc.allocations_after_init,
-            report.alloc.cycles_after_init,
-            report.alloc.pool_allocations_after_init,
-            dir.display()
-        );
-        if let Some(m) = &e.outcome.message {
-            println!("  {m}");
-        }
     }
+}
+
+/// The line `zonoreach run` prints without `--json` (and the run's message, if any).
+fn print_line(
+    checked: &Checked,
+    rig: &Rig,
+    e: &Experiment,
+    s: &Summary,
+    report: &ControllerReport,
+) {
+    let ipc = s.run.as_ref().and_then(|r| r.ipc.as_ref());
+    let rtt = ipc.map(|i| i.rtt_us);
+    println!(
+        "{} with {} (two processes, {}, run id {}): {} in {} steps, {} replans; \
+         round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
+         controller heap allocations after init: {} in {} cycles ({} from the fixed pool); \
+         results in {}",
+        checked.config.system.name(),
+        checked.policy.name(),
+        rig.mode,
+        rig.run_id,
+        e.outcome
+            .time_to_reach
+            .map_or(e.outcome.status.name().to_string(), |t| format!(
+                "reached the target at {t:.2} s"
+            )),
+        e.outcome.steps,
+        e.outcome.replans,
+        rtt.map_or(f64::NAN, |r| r.p50),
+        rtt.map_or(f64::NAN, |r| r.p99),
+        rtt.map_or(f64::NAN, |r| r.max),
+        ipc.map_or(0, |i| i.commands_late),
+        ipc.map_or(0, |i| i.periods_missed),
+        ipc.map_or(0, |i| i.safe_steps),
+        report.alloc.allocations_after_init,
+        report.alloc.cycles_after_init,
+        report.alloc.pool_allocations_after_init,
+        rig.dir.display()
+    );
+    if let Some(m) = &e.outcome.message {
+        println!("  {m}");
+    }
+}
+
+/// How the run ends, after its files are written: interrupted, an error, or not reached.
+fn finish(
+    e: &Experiment,
+    dir: &Path,
+    interrupted: Option<&'static str>,
+) -> Result<(), Box<dyn Error>> {
     if let Some(sig) = interrupted {
         return Err(format!(
             "interrupted by {sig}: both processes stopped; the results so far are in {}",
@@ -626,5 +777,36 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         )
         .into());
     }
-    crate::simulate::not_reached(e.outcome.status, &dir)
+    crate::simulate::not_reached(e.outcome.status, dir)
+}
+
+/// Runs `zonoreach run`.
+///
+/// # Errors
+/// Bad configuration, missing binaries, a run id in use, an unwritable output directory (all
+/// before anything starts), a child process that failed (with its message), or an interruption
+/// by SIGINT/SIGTERM/SIGHUP (after the children are stopped and the results so far written).
+pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
+    // iceoryx2 warns when no config file exists; the defaults are what we want.
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    // Catch SIGINT/SIGTERM/SIGHUP from the start, so that no child is ever left behind.
+    let term = catch_signals()?;
+    let checked = check(args)?;
+    let rig = prepare(args, &checked.set)?;
+    let (mut controller, mut plant) = spawn_children(args, &checked, &rig)?;
+    let Supervised {
+        failure,
+        interrupted,
+    } = supervise(&term, &mut controller, &mut plant)?;
+    let got = collect(&rig, &mut controller, &mut plant, failure, interrupted)?;
+    let e = experiment_of(args, &checked, &got, interrupted);
+    let mut s = summary(&e);
+    s.run = Some(run_figures(&rig.run_id, &got));
+    let text = write_result(&rig.dir, &e, &s, args.png)?;
+    if args.json {
+        println!("{text}");
+    } else {
+        print_line(&checked, &rig, &e, &s, &got.report);
+    }
+    finish(&e, &rig.dir, interrupted)
 }

@@ -1,0 +1,32 @@
+//! The IPC contract between the plant process and the controller process (iceoryx2
+//! publish-subscribe, zero-copy). Layout, units and meaning: `shared/IPC-CONTRACT.md`; the
+//! byte offsets are asserted at compile time (`ipc/wire.rs`).
+//!
+//! Four services per run, named from the run id so two rigs on one host never collide:
+//! `zonoreach/<run-id>/state` (plant -> controller, [`PlantState`]),
+//! `zonoreach/<run-id>/command` (controller -> plant, [`Command`]), and the handshake's
+//! `zonoreach/<run-id>/plant-description` and `zonoreach/<run-id>/controller-description`
+//! ([`RunDescription`], each side's view of the run, compared by both before state 0).
+
+// The parts: the wire types and the `sim_time_ns` formula (`wire.rs`), the checks of received
+// messages (`check.rs`), the pacing and the timeouts (`pacing.rs`), the service names and the
+// iceoryx2 file prefix (`names.rs`), and the iceoryx2 endpoint (`endpoint.rs`).
+
+mod check;
+pub mod endpoint;
+mod names;
+mod pacing;
+mod wire;
+
+pub use check::{REJECTIONS, Rejection, StateRules, check_command, check_header, check_state};
+pub use names::{description_service_names, service_names};
+pub use pacing::{MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, Timeouts, parse_timeout_ms};
+pub use wire::{
+    CONTRACT_VERSION, Command, CommandKind, Header, MAGIC, MAX_STATE_DIM, PlantState, SystemId,
+    Transport, dt_ns, sim_time_ns,
+};
+
+pub use crate::handshake::{HandshakeError, Role, RunDescription};
+
+#[cfg(test)]
+mod tests;

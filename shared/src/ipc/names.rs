@@ -1,0 +1,41 @@
+//! The names of a run's services and the prefix of its iceoryx2 files.
+
+/// The service names of a run: (state, command).
+///
+/// # Errors
+/// A message if the run id is empty or has characters other than ASCII letters, digits, '-'
+/// and '_' (or is longer than 64).
+pub fn service_names(run_id: &str) -> Result<(String, String), String> {
+    if run_id.is_empty()
+        || run_id.len() > 64
+        || !run_id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(format!(
+            "run id '{run_id}' must be 1-64 characters of A-Z a-z 0-9 - _"
+        ));
+    }
+    Ok((
+        format!("zonoreach/{run_id}/state"),
+        format!("zonoreach/{run_id}/command"),
+    ))
+}
+
+/// The handshake's service names of a run: (plant's description, controller's description).
+///
+/// # Errors
+/// As [`service_names`].
+pub fn description_service_names(run_id: &str) -> Result<(String, String), String> {
+    service_names(run_id)?;
+    Ok((
+        format!("zonoreach/{run_id}/plant-description"),
+        format!("zonoreach/{run_id}/controller-description"),
+    ))
+}
+
+/// The iceoryx2 file prefix of run `run_id`: `zr_<run_id>_`.
+#[must_use]
+pub fn prefix(run_id: &str) -> String {
+    format!("zr_{run_id}_")
+}

@@ -1,0 +1,224 @@
+//! The registry of the systems: [`SystemKind`] with its names and sizes, the concrete
+//! [`Model`]s, and the one place a scenario's system becomes one ([`ScenarioConfig::model`]).
+
+use serde::{Deserialize, Serialize};
+use zonoreach_core::model::{
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
+};
+
+use super::ScenarioConfig;
+
+/// The plant of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SystemKind {
+    /// Eq. (22).
+    DoubleIntegrator,
+    /// Eq. (24) with gravity at the rod's centre of mass (the default pendulum;
+    /// controller/core/DERIVATIONS.md, section 4).
+    Pendulum,
+    /// Eq. (24) exactly as printed.
+    PendulumAsPrinted,
+    /// Eq. (25).
+    Dubins,
+    /// A chain of four integrators (n = 4; not in the paper): the higher-dimensional linear
+    /// system of the exact BRT backend (issue 8). The grid backend cannot run it.
+    QuadIntegrator,
+}
+
+impl SystemKind {
+    /// State dimension.
+    #[must_use]
+    pub fn dim(self) -> usize {
+        match self {
+            Self::Dubins => 3,
+            Self::QuadIntegrator => 4,
+            _ => 2,
+        }
+    }
+
+    /// The scenario name (`double-integrator`, `pendulum`, `pendulum-as-printed`, `dubins`,
+    /// `quad-integrator`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::DoubleIntegrator => "double-integrator",
+            Self::Pendulum => "pendulum",
+            Self::PendulumAsPrinted => "pendulum-as-printed",
+            Self::Dubins => "dubins",
+            Self::QuadIntegrator => "quad-integrator",
+        }
+    }
+
+    /// Parses a scenario name.
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        [
+            Self::DoubleIntegrator,
+            Self::Pendulum,
+            Self::PendulumAsPrinted,
+            Self::Dubins,
+            Self::QuadIntegrator,
+        ]
+        .into_iter()
+        .find(|k| k.name() == name)
+    }
+}
+
+impl SystemKind {
+    /// The BRT grid nodes per axis of the system's ZonoReach policy with the grid backend (our
+    /// choice; README), 0 for the chain of four integrators, which only the exact backend runs.
+    /// With [`MAX_FRT_STEPS`] and [`ScenarioConfig::model`], the registry of the systems.
+    ///
+    /// [`MAX_FRT_STEPS`]: super::MAX_FRT_STEPS
+    #[must_use]
+    pub fn grid_nodes(self) -> usize {
+        match self {
+            Self::DoubleIntegrator => 81,
+            Self::Pendulum | Self::PendulumAsPrinted => 51,
+            Self::Dubins => 21,
+            Self::QuadIntegrator => 0,
+        }
+    }
+}
+
+/// A system's model, concrete: what [`ScenarioConfig::model`] makes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Model {
+    /// Eq. (22).
+    DoubleIntegrator(DoubleIntegrator),
+    /// Eq. (24), either gravity model.
+    Pendulum(Pendulum),
+    /// Eq. (25).
+    Dubins(DubinsCar),
+    /// The chain of four integrators.
+    QuadIntegrator(ChainOfIntegrators4),
+}
+
+impl Model {
+    /// Whether the model has a closed-form time to go (`Dynamics::time_to_go`), which the
+    /// `time-to-go` target metric needs.
+    #[must_use]
+    pub fn has_time_to_go(&self) -> bool {
+        fn has<D: zonoreach_core::Dynamics>(d: &D) -> bool {
+            let x = <D::State as zonoreach_core::Vector>::ZERO;
+            d.time_to_go(x, x, 1.0, f64::INFINITY).is_some()
+        }
+        match self {
+            Self::DoubleIntegrator(d) => has(d),
+            Self::Pendulum(d) => has(d),
+            Self::Dubins(d) => has(d),
+            Self::QuadIntegrator(d) => has(d),
+        }
+    }
+
+    /// The largest |eigenvalue| of the model's Jacobian df/dx over all states (1/s): what
+    /// [`MAX_RATE_DT`] and [`MAX_RATE_HORIZON`] bound. The pendulum's
+    /// ([`Pendulum::fastest_rate`]); 0 for the double integrator, the Dubins car and the chain of
+    /// integrators, whose Jacobians are nilpotent at every state.
+    ///
+    /// [`MAX_RATE_DT`]: super::MAX_RATE_DT
+    /// [`MAX_RATE_HORIZON`]: super::MAX_RATE_HORIZON
+    #[must_use]
+    pub fn fastest_rate(&self) -> f64 {
+        match self {
+            Self::Pendulum(p) => p.fastest_rate(),
+            Self::DoubleIntegrator(_) | Self::Dubins(_) | Self::QuadIntegrator(_) => 0.0,
+        }
+    }
+}
+
+/// A concrete model type recovered from a [`Model`] of its system (what builds the plant's own,
+/// mismatched, model with the controller's model's type).
+pub trait FromModel: Sized {
+    /// `Some` if `m` is this type's system.
+    fn from_model(m: Model) -> Option<Self>;
+}
+
+macro_rules! from_model {
+    ($($variant:ident => $ty:ty),*) => {$(
+        impl FromModel for $ty {
+            fn from_model(m: Model) -> Option<Self> {
+                match m {
+                    Model::$variant(d) => Some(d),
+                    _ => None,
+                }
+            }
+        }
+    )*};
+}
+
+from_model!(DoubleIntegrator => DoubleIntegrator, Pendulum => Pendulum, Dubins => DubinsCar,
+    QuadIntegrator => ChainOfIntegrators4);
+
+/// Runs `$body` with `$d` bound to the concrete model inside a [`Model`] (one monomorphised
+/// copy per system): `with_model!(config.model()?, d => run(d, &config))`.
+#[macro_export]
+macro_rules! with_model {
+    ($model:expr, $d:ident => $body:expr) => {
+        match $model {
+            $crate::scenario::Model::DoubleIntegrator($d) => $body,
+            $crate::scenario::Model::Pendulum($d) => $body,
+            $crate::scenario::Model::Dubins($d) => $body,
+            $crate::scenario::Model::QuadIntegrator($d) => $body,
+        }
+    };
+}
+
+impl ScenarioConfig {
+    /// The system's model with this scenario's parameters: the one place a [`SystemKind`]
+    /// becomes a concrete [`zonoreach_core::Dynamics`] (run generic code on it with
+    /// [`with_model!`](crate::with_model)).
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn model(&self) -> Result<Model, ModelError> {
+        let m = &self.model;
+        Ok(match self.system {
+            SystemKind::DoubleIntegrator => {
+                Model::DoubleIntegrator(DoubleIntegrator::new(m.u_max)?)
+            }
+            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
+                Model::Pendulum(self.pendulum()?)
+            }
+            SystemKind::Dubins => Model::Dubins(DubinsCar::new(m.speed, m.u_max)?),
+            SystemKind::QuadIntegrator => Model::QuadIntegrator(ChainOfIntegrators4::new(m.u_max)?),
+        })
+    }
+
+    /// The plant's model: [`ScenarioConfig::model`] with the parameters scaled by
+    /// `[plant.mismatch]` (the actuator gain is the plant's, not the model's). The same as
+    /// `model()` when there is no mismatch.
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn plant_model(&self) -> Result<Model, ModelError> {
+        let f = &self.plant.mismatch;
+        let mut scaled = self.clone();
+        scaled.model.mass *= f.mass;
+        scaled.model.length *= f.length;
+        scaled.model.damping *= f.damping;
+        scaled.model.speed *= f.speed;
+        scaled.model()
+    }
+
+    /// The pendulum of this scenario (for the pendulum systems).
+    ///
+    /// # Errors
+    /// A [`ModelError`] for bad parameters.
+    pub fn pendulum(&self) -> Result<Pendulum, ModelError> {
+        let g = if self.system == SystemKind::PendulumAsPrinted {
+            PendulumGravity::AsPrinted
+        } else {
+            PendulumGravity::CentreOfMass
+        };
+        Pendulum::new(
+            self.model.mass,
+            self.model.length,
+            self.model.damping,
+            self.model.gravity,
+            self.model.u_max,
+            g,
+        )
+    }
+}

@@ -1,0 +1,534 @@
+use super::*;
+use zonoreach_core::model::PendulumGravity;
+use zonoreach_core::policy::BrtBackend;
+
+#[test]
+fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
+    use zonoreach_core::policy::{Approach, FrtModel, TargetMetric};
+    let plan = |name: &str, o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
+        let z = ScenarioConfig::load(name, None, &o).unwrap().zonoreach;
+        (z.frt_model, z.frt_stretch, z.approach, z.target_metric)
+    };
+    let paper = (FrtModel::Local, 1, Approach::Brt, TargetMetric::Distance);
+    let followed = (
+        FrtModel::Rollout,
+        16,
+        Approach::PlanOnly,
+        TargetMetric::Distance,
+    );
+    assert_eq!(plan("double-integrator", &[]), followed);
+    assert_eq!(plan("pendulum", &[]), followed);
+    assert_eq!(
+        plan("dubins", &[]),
+        (
+            FrtModel::Rollout,
+            16,
+            Approach::Plan,
+            TargetMetric::TimeToGo
+        )
+    );
+    assert_eq!(plan("quad-integrator", &[]), paper);
+    // Where the rollout tube does not apply, the unset plan keys are the paper's.
+    assert_eq!(plan("dubins", &["zonoreach.model=identified"]), paper);
+    assert_eq!(plan("double-integrator-chase", &[]), paper);
+    let robust = [
+        "zonoreach.robust=true",
+        "zonoreach.disturbance_lo=[0.0,-0.1]",
+        "zonoreach.disturbance_hi=[0.0,0.1]",
+    ];
+    assert_eq!(plan("double-integrator", &robust), paper);
+    // ... and an explicit one is judged by the validation.
+    let e = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &[
+            "zonoreach.model=identified".to_owned(),
+            "zonoreach.frt_model=rollout".to_owned(),
+        ],
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("frt_model"), "{e}");
+    // `plan` stands for the four keys; a later key wins.
+    assert_eq!(plan("pendulum", &["zonoreach.plan=paper"]), paper);
+    assert_eq!(
+        plan(
+            "dubins",
+            &["zonoreach.plan=paper", "zonoreach.plan=adaptive"]
+        ),
+        plan("dubins", &[])
+    );
+    assert_eq!(
+        plan(
+            "pendulum",
+            &["zonoreach.plan=paper", "zonoreach.frt_stretch=4"]
+        ),
+        (FrtModel::Local, 4, Approach::Brt, TargetMetric::Distance)
+    );
+    let file = "[zonoreach]\nplan = \"paper\"\napproach = \"plan\"\n";
+    let z = ScenarioConfig::load("pendulum", Some(file), &[])
+        .unwrap()
+        .zonoreach;
+    assert_eq!((z.frt_model, z.approach), (FrtModel::Local, Approach::Plan));
+    let e =
+        ScenarioConfig::load("pendulum", None, &["zonoreach.plan=fast".to_owned()]).unwrap_err();
+    assert!(
+        e.to_string().contains("zonoreach.plan") && e.to_string().contains("\"paper\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn only_the_dubins_car_has_a_time_to_go() {
+    for (name, has) in [
+        ("dubins", true),
+        ("pendulum", false),
+        ("double-integrator", false),
+        ("quad-integrator", false),
+    ] {
+        let m = ScenarioConfig::load(name, None, &[])
+            .unwrap()
+            .model()
+            .unwrap();
+        assert_eq!(m.has_time_to_go(), has, "{name}");
+    }
+}
+
+#[test]
+fn presets_are_table_1() {
+    let di = ScenarioConfig::load("double-integrator", None, &[]).unwrap();
+    assert_eq!(
+        (di.zonoreach.k, di.zonoreach.n_c, di.target_radius),
+        (50, 5, 0.1)
+    );
+    let p = ScenarioConfig::load("pendulum", None, &[]).unwrap();
+    assert_eq!(
+        (p.zonoreach.k, p.model.u_max, p.target_radius),
+        (15, 2.0, 0.05)
+    );
+    assert_eq!(
+        p.pendulum().unwrap().gravity_model(),
+        PendulumGravity::CentreOfMass
+    );
+    let pp = ScenarioConfig::load("pendulum-as-printed", None, &[]).unwrap();
+    assert_eq!(
+        pp.pendulum().unwrap().gravity_model(),
+        PendulumGravity::AsPrinted
+    );
+    assert_eq!(di.zonoreach.brt, BrtBackend::Grid, "grid is the default");
+    let e =
+        ScenarioConfig::load("double-integrator", None, &["zonoreach.brt=exact".into()]).unwrap();
+    assert_eq!(e.zonoreach.brt, BrtBackend::Exact);
+    let q = ScenarioConfig::load("quad-integrator", None, &[]).unwrap();
+    assert_eq!((q.x0.len(), q.zonoreach.brt), (4, BrtBackend::Exact));
+    let d = ScenarioConfig::load("dubins", None, &[]).unwrap();
+    assert_eq!(
+        (d.zonoreach.k, d.zonoreach.n_c, d.target_radius, d.x0.len()),
+        (40, 10, 0.5, 3)
+    );
+}
+
+#[test]
+fn the_chase_presets_load_and_bad_target_paths_name_the_field() {
+    for name in SCENARIOS {
+        let c = ScenarioConfig::load(name, None, &[]).unwrap();
+        assert_eq!(c.target_path.is_some(), name.ends_with("-chase"), "{name}");
+    }
+    let di = ScenarioConfig::load("double-integrator-chase", None, &[]).unwrap();
+    assert_eq!(di.target_at(1.0).unwrap(), vec![0.7, 0.2]);
+    let du = ScenarioConfig::load("dubins-chase", None, &[]).unwrap();
+    assert_eq!(du.target_at(9.0).unwrap(), vec![2.0, 0.0, 0.0]);
+    let field = |scenario: &str, o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        ScenarioConfig::load(scenario, None, &o).unwrap_err()
+    };
+    let di = "double-integrator-chase";
+    let du = "dubins-chase";
+    let e = field(du, &["target_path.times=[0.0,-1.0]"]);
+    assert_eq!(e.field, "target_path.times");
+    assert!(e.message.contains("strictly increasing"), "{e}");
+    for (scenario, set, want) in [
+        (di, "target_path.velocity=[nan,0]", "target_path.velocity"),
+        (di, "target_path.velocity=[1]", "target_path.velocity"),
+        (di, "target_path.velocity=[1e300,0]", "target_path.velocity"),
+        (di, "target_path.times=[0.0]", "target_path.times"),
+        (du, "target_path.times=[0.0,inf]", "target_path.times"),
+        (du, "target_path.times=[1.0,2.0]", "target_path.times"),
+        (du, "target_path.times=[0.0,1.0,2.0]", "target_path.points"),
+        (
+            du,
+            "target_path.points=[[0.5,0,0],[nan,0,0]]",
+            "target_path.points[1]",
+        ),
+        (
+            du,
+            "target_path.points=[[0.5,0,0],[1,0]]",
+            "target_path.points[1]",
+        ),
+    ] {
+        assert_eq!(field(scenario, &[set]).field, want, "{set}");
+    }
+    assert_eq!(field(du, &["target=[0,0,0]"]).field, "target");
+    assert_eq!(field(du, &["target_path.kind=bogus"]).field, "");
+    assert_eq!(field(di, &["zonoreach.robust=true"]).field, "target_path");
+    // A path on a static preset, from the command line.
+    let c = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &[
+            "target_path.kind=constant-velocity".into(),
+            "target_path.velocity=[0.1,0]".into(),
+        ],
+    )
+    .unwrap();
+    assert!(c.target_path.is_some());
+    // A file for the chase preset's system is accepted.
+    let c = ScenarioConfig::load(di, Some("system = \"double-integrator\"\n"), &[]).unwrap();
+    assert_eq!(c.x0, vec![0.0, 0.0]);
+}
+
+#[test]
+fn the_example_file_is_the_default() {
+    let text = include_str!("../../scenarios/double-integrator.toml");
+    let from_file = ScenarioConfig::load("double-integrator", Some(text), &[]).unwrap();
+    assert_eq!(
+        from_file,
+        ScenarioConfig::preset(SystemKind::DoubleIntegrator)
+    );
+}
+
+#[test]
+fn a_number_too_large_for_an_f64_and_a_negative_damping_say_so() {
+    let e = ScenarioConfig::load("pendulum", None, &["time_limit=1e400".into()])
+        .expect_err("out of range")
+        .to_string();
+    assert!(e.contains("out of the range of a 64-bit float"), "{e}");
+    let e = ScenarioConfig::load("pendulum", None, &["model.damping=-5".into()])
+        .expect_err("negative")
+        .to_string();
+    assert!(e.contains("must be zero or positive"), "{e}");
+    assert!(ScenarioConfig::load("pendulum", None, &["model.damping=0".into()]).is_ok());
+}
+
+#[test]
+fn sizes_derived_from_settings_are_bounded_and_named() {
+    let bad = |set: &[&str], field: &str, says: &str| {
+        let set: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
+        let e = ScenarioConfig::load("double-integrator", None, &set)
+            .expect_err("must be refused")
+            .to_string();
+        assert!(e.contains(field) && e.contains(says), "{set:?}: {e}");
+    };
+    // ~1e301 steps; 1e6 + 1 steps; a period of 1e300 s; n_c past the FRT horizon.
+    bad(&["dt=1e-300"], "time_limit", "at most 1000000");
+    bad(
+        &["dt=1e-5", "time_limit=10.00001"],
+        "time_limit",
+        "at most 1000000",
+    );
+    bad(&["dt=1e300"], "dt", "longest sampling period");
+    bad(
+        &["zonoreach.n_c=1000000000"],
+        "zonoreach.n_c",
+        "FRT horizon",
+    );
+    bad(&["zonoreach.n_c=51"], "zonoreach.n_c", "zonoreach.k = 50");
+    // The bounds themselves are allowed.
+    let ok = [
+        "dt=1e-5".to_owned(),
+        "time_limit=10".to_owned(),
+        "zonoreach.n_c=50".to_owned(),
+    ];
+    assert!(ScenarioConfig::load("double-integrator", None, &ok).is_ok());
+    assert!(
+        ScenarioConfig::load(
+            "double-integrator",
+            None,
+            &["dt=60".into(), "time_limit=60".into()]
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn file_and_overrides_merge_over_the_preset() {
+    let file = "[zonoreach]\nk = 30\nchattering = \"low-pass\"\n";
+    let c = ScenarioConfig::load(
+        "double-integrator",
+        Some(file),
+        &[
+            "x0=[0.4, 0.1]".into(),
+            "zonoreach.n_c=3".into(),
+            "zonoreach.chattering=hysteresis".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(c.zonoreach.k, 30);
+    assert_eq!(c.zonoreach.n_c, 3);
+    assert_eq!(
+        c.zonoreach.chattering,
+        zonoreach_core::policy::ChatteringMode::Hysteresis
+    );
+    assert_eq!(c.x0, vec![0.4, 0.1]);
+    assert_eq!(c.target_radius, 0.1, "untouched fields keep the preset");
+}
+
+#[test]
+fn settings_that_would_fail_inside_the_loop_are_refused_with_their_limit() {
+    // Each of these passed the validation once and then failed at the first replan (a grid
+    // box of 1e308, 1e8 CFL steps, e^(A dt) overflowing) or in the plant (RK4 unstable).
+    let e = |scenario: &str, o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        ScenarioConfig::load(scenario, None, &o)
+            .unwrap_err()
+            .to_string()
+    };
+    let di = "double-integrator";
+    assert!(e(di, &["zonoreach.box_margin=1e308"]).contains("[0, 100]"));
+    assert!(e(di, &["zonoreach.brt_horizon_factor=1e6"]).contains("(0, 10]"));
+    assert!(e(di, &["zonoreach.cfl=1e-10"]).contains("[0.05, 1]"));
+    assert!(e(di, &["zonoreach.min_box_extent=1e300"]).contains("(0, 1e6]"));
+    assert!(e(di, &["zonoreach.intermediate_radius=1e300"]).contains("(0, 1e6]"));
+    assert!(e(di, &["zonoreach.hysteresis_band=1e300"]).contains("[0, 1e6]"));
+    assert!(e(di, &["x0=[1.7e308, 1e308]"]).contains("x0: entry 1.7e308"));
+    assert!(e(di, &["target=[0, -2e6]"]).contains("target"));
+    assert!(e(di, &["target_radius=1e7"]).contains("target_radius"));
+    assert!(e(di, &["model.u_max=1e7"]).contains("model.u_max"));
+    // The pendulum's fastest rate at Table 1's values: 3.9117 1/s, so dt <= 0.2556 s.
+    let p = "pendulum";
+    let g = e(p, &["model.gravity=5e5"]);
+    assert!(g.starts_with("dt:") && g.contains("fastest rate"), "{g}");
+    assert!(e(p, &["model.length=1.7e-5"]).contains("fastest rate"));
+    assert!(e(p, &["model.mass=5.7e-11"]).contains("fastest rate"));
+    assert!(e(p, &["dt=0.3"]).contains("use dt <= 2.556e-1 s"));
+    assert!(ScenarioConfig::load(p, None, &["dt=0.25".into()]).is_ok());
+    // The look-ahead: rate k dt <= 20, i.e. k <= 511 at dt = 0.01 (k is capped at 128 by the
+    // FRT capacity anyway), k <= 20 at dt = 0.25.
+    let k = e(p, &["dt=0.25", "zonoreach.k=21", "zonoreach.n_c=5"]);
+    assert!(
+        k.starts_with("zonoreach.k:") && k.contains("use k <= 20"),
+        "{k}"
+    );
+    assert!(ScenarioConfig::load(p, None, &["dt=0.25".into(), "zonoreach.k=20".into()]).is_ok());
+    let c = ScenarioConfig::preset(SystemKind::Pendulum);
+    let rate = c.pendulum().unwrap().fastest_rate();
+    assert!((rate - (0.15 + (0.15f64.powi(2) + 4.0 * 14.715).sqrt()) / 2.0).abs() < 1e-12);
+}
+
+#[test]
+fn bad_configurations_name_the_field() {
+    let e = |file: Option<&str>, o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        ScenarioConfig::load("double-integrator", file, &o)
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(e(None, &["target_radius=-1"]).contains("target_radius"));
+    assert!(e(None, &["zonoreach.k=500"]).contains("zonoreach.k"));
+    assert!(e(None, &["x0=[1.0]"]).contains("x0"));
+    assert!(e(None, &["x0=[nan, 0.0]"]).contains("x0"));
+    assert!(e(None, &["dt=0"]).contains("dt"));
+    assert!(e(None, &["zonoreach.cfl=1.5"]).contains("zonoreach.cfl"));
+    assert!(
+        e(None, &["zonoreach.exact_intermediate_radius=0.0"])
+            .contains("zonoreach.exact_intermediate_radius")
+    );
+    assert!(e(Some("bogus = 1\n"), &[]).contains("bogus"));
+    assert!(e(Some("[zonoreach]\ngrid = 3\n"), &[]).contains("grid"));
+    assert!(e(Some("system = \"dubins\"\n"), &[]).contains("system"));
+    assert!(
+        e(None, &["zonoreach.k=abc"]).contains("zonoreach.k")
+            || e(None, &["zonoreach.k=abc"]).contains("invalid type")
+    );
+    assert!(e(Some("this is not toml"), &[]).contains("config file"));
+    assert!(
+        ScenarioConfig::load("cartpole", None, &[])
+            .unwrap_err()
+            .to_string()
+            .contains("unknown scenario")
+    );
+    assert!(e(None, &["model.u_max=0"]).contains("model.u_max"));
+    assert!(
+        e(None, &["zonoreach.brt=hj"]).contains("brt")
+            || e(None, &["zonoreach.brt=hj"]).contains("unknown variant")
+    );
+    assert!(
+        e(
+            None,
+            &["zonoreach.brt=exact", "zonoreach.brt_horizon_factor=3"]
+        )
+        .contains("zonoreach.brt_horizon_factor")
+    );
+    let q =
+        ScenarioConfig::load("quad-integrator", None, &["zonoreach.brt=grid".into()]).unwrap_err();
+    assert_eq!(q.field, "zonoreach.brt");
+    assert!(q.to_string().contains("exact"), "{q}");
+}
+
+#[test]
+fn bad_identification_settings_name_the_field() {
+    let e = |o: &str| {
+        let o = vec!["zonoreach.model=identified".to_string(), o.to_string()];
+        ScenarioConfig::load("dubins", None, &o)
+            .unwrap_err()
+            .to_string()
+    };
+    // The Dubins car has n = 3: the regression has 5 unknowns per component.
+    let forgetting = "zonoreach.identify_forgetting: must be a forgetting factor in (0, 1]";
+    let noise_count = "zonoreach.identify_noise: must be one standard deviation per state";
+    let noise_sd = "zonoreach.identify_noise: must be finite standard deviations";
+    let noise_weight = "zonoreach.identify_noise_weight: must be a finite weight";
+    let oe_ridge = "zonoreach.identify_output_error_ridge: must be a finite weight";
+    let mut cases = vec![
+        (
+            "zonoreach.identify_output_error=21".to_string(),
+            "zonoreach.identify_output_error: must be 0 (no output-error refinement) to 20",
+        ),
+        (
+            "zonoreach.identify_window=4".to_string(),
+            "zonoreach.identify_window: must be at least n + 2",
+        ),
+        (
+            "zonoreach.identify_window=65".into(),
+            "zonoreach.identify_window",
+        ),
+        (
+            "zonoreach.identify_prior_weight=-1".into(),
+            "zonoreach.identify_prior_weight",
+        ),
+        (
+            "zonoreach.identify_prior_weight=inf".into(),
+            "zonoreach.identify_prior_weight",
+        ),
+        (
+            "zonoreach.identify_min_excitation=2".into(),
+            "zonoreach.identify_min_excitation",
+        ),
+        (
+            "zonoreach.startup_steps=4".into(),
+            "zonoreach.startup_steps: must be at least n + 2",
+        ),
+        (
+            "zonoreach.replan=planner".into(),
+            "zonoreach.model: must be \"jacobian\" with replan = \"planner\"",
+        ),
+        (
+            "zonoreach.identify_state_after=65".into(),
+            "zonoreach.identify_state_after: must be 0 (fit the state columns from the first \
+             fit) to 64",
+        ),
+        ("zonoreach.identify_noise=[0.01,0.01]".into(), noise_count),
+        (
+            "zonoreach.identify_noise=[0.01,-0.01,0.02]".into(),
+            noise_sd,
+        ),
+    ];
+    for bad in ["0", "1.5", "nan", "-0.5"] {
+        cases.push((format!("zonoreach.identify_forgetting={bad}"), forgetting));
+    }
+    for bad in ["-1", "nan", "inf"] {
+        cases.push((
+            format!("zonoreach.identify_noise_weight={bad}"),
+            noise_weight,
+        ));
+        cases.push((
+            format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"),
+            noise_sd,
+        ));
+        cases.push((
+            format!("zonoreach.identify_output_error_ridge={bad}"),
+            oe_ridge,
+        ));
+    }
+    for (set, want) in &cases {
+        let got = e(set);
+        assert!(got.starts_with(want), "{set}: {got}");
+    }
+    assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
+    assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
+    // The Jacobian model ignores the identification settings; the same window is fine there.
+    let ok = vec!["zonoreach.identify_window=4".to_string()];
+    assert!(ScenarioConfig::load("dubins", None, &ok).is_ok());
+}
+
+#[test]
+fn bad_uncertainty_and_robust_settings_name_the_field() {
+    let e = |o: &[&str]| {
+        let o: Vec<String> = o.iter().map(|s| s.to_string()).collect();
+        ScenarioConfig::load("double-integrator", None, &o)
+            .unwrap_err()
+            .to_string()
+    };
+    let state = "plant.disturbance.on=state";
+    assert!(
+        e(&[
+            state,
+            "plant.disturbance.lo=[0,1]",
+            "plant.disturbance.hi=[0,-1]"
+        ])
+        .starts_with("plant.disturbance: is not a box")
+    );
+    assert!(
+        e(&[
+            state,
+            "plant.disturbance.lo=[0]",
+            "plant.disturbance.hi=[0]"
+        ])
+        .starts_with("plant.disturbance.lo: has 1 entries")
+    );
+    assert!(e(&["plant.disturbance.lo=[0,1]"]).starts_with("plant.disturbance.on"));
+    assert!(
+        e(&["plant.noise.kind=gaussian", "plant.noise.level=[-1,0]"])
+            .starts_with("plant.noise.level: entry -1")
+    );
+    assert!(
+        e(&["plant.noise.kind=uniform", "plant.noise.level=[inf,0]"])
+            .starts_with("plant.noise.level")
+    );
+    assert!(e(&["plant.seed=-3"]).starts_with("plant.seed: -3 is not an unsigned integer"));
+    assert!(e(&["plant.seed=1.5"]).starts_with("plant.seed"));
+    assert!(e(&["plant.mismatch.gain=0"]).starts_with("plant.mismatch.gain"));
+    assert!(e(&["plant.mismatch.mass=-1"]).starts_with("plant.mismatch.mass"));
+    assert!(e(&["plant.bogus=1"]).contains("bogus"));
+    assert!(
+        e(&["plant.mismatch.speed=1.1"])
+            .starts_with("plant.mismatch.speed: the double-integrator has no speed")
+    );
+    assert!(
+        e(&["plant.disturbance.pattern=against-command"]).starts_with("plant.disturbance.pattern")
+    );
+    assert!(
+        e(&[
+            "zonoreach.robust=true",
+            "zonoreach.disturbance_lo=[0,0]",
+            "zonoreach.disturbance_hi=[0,inf]"
+        ])
+        .starts_with("zonoreach.disturbance_hi")
+    );
+    assert!(e(&["zonoreach.robust=true"]).starts_with("zonoreach.disturbance_lo"));
+    assert!(
+        e(&[
+            "zonoreach.robust=true",
+            "zonoreach.disturbance_lo=[0,0.1]",
+            "zonoreach.disturbance_hi=[0,-0.1]"
+        ])
+        .contains("not a valid box")
+    );
+    assert!(e(&["zonoreach.disturbance_hi=[0,0.1]"]).starts_with("zonoreach.robust"));
+    // A pendulum mismatch that makes the plant's RK4 step unstable is refused up front.
+    let p =
+        ScenarioConfig::load("pendulum", None, &["plant.mismatch.length=1e-6".into()]).unwrap_err();
+    assert_eq!(p.field, "plant.mismatch");
+    let ok = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &[
+            state.into(),
+            "plant.disturbance.lo=[0,-0.1]".into(),
+            "plant.disturbance.hi=[0,0.1]".into(),
+            "plant.seed=9223372036854775807".into(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(ok.plant.seed, i64::MAX as u64);
+}
