@@ -1,6 +1,6 @@
 //! `zonoreach sweep`: the rows do not depend on the thread count, a row is the single run of
 //! its configuration, sweep.json agrees with sweep.csv, and bad flags exit 2 naming the flag.
-//! (Spec parsing and the cap: the unit tests of `controller/src/sweep.rs`.)
+//! (Spec parsing and the cap: the unit tests of `controller/src/sweep/tests.rs`.)
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
