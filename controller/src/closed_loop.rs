@@ -7,7 +7,7 @@
 //! The cycle is receive -> act -> publish; logging, timing and FRS snapshots come after the
 //! publish, into buffers allocated before the first cycle.
 
-use crate::harness::Feedback;
+use crate::harness::{Act, Feedback};
 use std::time::Instant;
 use zonoreach_core::policy::{ControlSource, PolicyError};
 use zonoreach_core::{Dynamics, Vector};
@@ -288,45 +288,64 @@ where
             hooks.after_apply(cycle);
         }
         // After the publish: the log, the timing, the FRS snapshot.
-        if act.replanned {
-            log.replan_us.push(took);
-            let mut g = [[0.0; 2]; MAX_FRT_STEPS];
-            if let Some((c, len)) = policy.frs_2d(&mut g) {
-                log.frs.push((t, c, g, len));
-            }
-        } else {
-            log.step_us.push(took);
-        }
-        log.seqs.push(seq);
-        log.records.push(Record {
-            t,
-            x,
-            u: act.u,
-            x_int: act.x_int,
-            value: act.value,
-            replan: act.replanned,
-            source: Some(act.source),
-        });
+        log_step(policy, log, seq, t, x, &act, took);
         last_x_int = Some(act.x_int);
         cycle += 1;
         if act.unreachable {
-            let gave_up = policy.unreachable_message(x, t);
-            (out.status, out.message) = match policy.out_of_reach(x, t, time_limit - t) {
-                Some(proof) => (Status::Unreachable, Some(format!("{proof}; {gave_up}"))),
-                None => (
-                    Status::GaveUp,
-                    Some(format!(
-                        "{gave_up}; this does not prove the target out of reach \
-                         (zonoreach.unreachable_patience sets the count)"
-                    )),
-                ),
-            };
+            (out.status, out.message) = give_up_outcome(policy, x, t, time_limit);
             break;
         }
     }
     out.replans = policy.replans();
     out.replan_us.clone_from(&log.replan_us);
     Ok(out)
+}
+
+/// Logs one answered step after its publish: the timing, the FRS snapshot, the record.
+fn log_step<V, F>(policy: &F, log: &mut RunLog<V>, seq: u64, t: f64, x: V, act: &Act<V>, took: f64)
+where
+    V: Vector,
+    F: Feedback<V> + ?Sized,
+{
+    if act.replanned {
+        log.replan_us.push(took);
+        let mut g = [[0.0; 2]; MAX_FRT_STEPS];
+        if let Some((c, len)) = policy.frs_2d(&mut g) {
+            log.frs.push((t, c, g, len));
+        }
+    } else {
+        log.step_us.push(took);
+    }
+    log.seqs.push(seq);
+    log.records.push(Record {
+        t,
+        x,
+        u: act.u,
+        x_int: act.x_int,
+        value: act.value,
+        replan: act.replanned,
+        source: Some(act.source),
+    });
+}
+
+/// The status and message of a run the policy gave up at `x` and time `t`: `unreachable` with
+/// the proof if the scenario has one, `gave_up` otherwise.
+fn give_up_outcome<V, F>(policy: &F, x: V, t: f64, time_limit: f64) -> (Status, Option<String>)
+where
+    V: Vector,
+    F: Feedback<V> + ?Sized,
+{
+    let gave_up = policy.unreachable_message(x, t);
+    match policy.out_of_reach(x, t, time_limit - t) {
+        Some(proof) => (Status::Unreachable, Some(format!("{proof}; {gave_up}"))),
+        None => (
+            Status::GaveUp,
+            Some(format!(
+                "{gave_up}; this does not prove the target out of reach \
+                 (zonoreach.unreachable_patience sets the count)"
+            )),
+        ),
+    }
 }
 
 /// The plant in this process: [`PlantPort`] over the plant library (RK4 under zero-order

@@ -9,7 +9,7 @@
 //! (`controller/assets/`, Bitstream Vera licence), so a PNG renders the same on a machine
 //! without system fonts; an SVG names the family and leaves the glyphs to its viewer.
 
-use crate::experiment::{Experiment, FrsSnapshot};
+use crate::experiment::{Experiment, FrsSnapshot, Row};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -346,6 +346,69 @@ fn plane_chart<'a, DB: DrawingBackend>(
     Ok(chart)
 }
 
+/// The FRS holding x_int at up to four replans, filled and outlined (one legend entry).
+fn draw_frs<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    frs: &[&FrsSnapshot],
+    items: &mut Vec<(String, RGBColor, Mark)>,
+) -> Result<(), String> {
+    for (i, f) in frs.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = f.polygon.iter().map(|p| (p[0], p[1])).collect();
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                pts.clone(),
+                FRS.mix(0.22).filled(),
+            )))
+            .map_err(err)?;
+        if i == 0 {
+            items.push((
+                format!("FRS holding x_int ({} replans)", frs.len()),
+                FRS,
+                Mark::Patch,
+            ));
+        }
+        let mut closed = pts;
+        if let Some(p) = closed.first().copied() {
+            closed.push(p);
+        }
+        chart
+            .draw_series(LineSeries::new(closed, FRS.stroke_width(1)))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Headings of the Dubins car, about fifteen along the path, as marks `len` long.
+fn draw_headings<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    rows: &[Row],
+    len: f64,
+) -> Result<(), String> {
+    let step = (rows.len() / 15).max(1);
+    let marks: Vec<_> = rows.iter().step_by(step).collect();
+    for q in &marks {
+        let tip = (q.x[0] + len * q.x[2].cos(), q.x[1] + len * q.x[2].sin());
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                [(q.x[0], q.x[1]), tip],
+                HEADING.stroke_width(2),
+            )))
+            .map_err(err)?;
+        chart
+            .draw_series(std::iter::once(Circle::new(tip, 3, HEADING.filled())))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
 /// One run: the state plane with its overlays, and the control.
 fn draw_run<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -386,30 +449,7 @@ fn draw_run<DB: DrawingBackend>(
     let caption = format!("{system}: trajectory, {}", time_to_reach(e));
     let mut chart = plane_chart(&left, &caption, (xl, yl), xr.clone(), yr)?;
     let mut items: Vec<(String, RGBColor, Mark)> = Vec::new();
-    // The FRS holding x_int at up to four replans (one legend entry).
-    for (i, f) in frs.iter().enumerate() {
-        let pts: Vec<(f64, f64)> = f.polygon.iter().map(|p| (p[0], p[1])).collect();
-        chart
-            .draw_series(std::iter::once(Polygon::new(
-                pts.clone(),
-                FRS.mix(0.22).filled(),
-            )))
-            .map_err(err)?;
-        if i == 0 {
-            items.push((
-                format!("FRS holding x_int ({} replans)", frs.len()),
-                FRS,
-                Mark::Patch,
-            ));
-        }
-        let mut closed = pts;
-        if let Some(p) = closed.first().copied() {
-            closed.push(p);
-        }
-        chart
-            .draw_series(LineSeries::new(closed, FRS.stroke_width(1)))
-            .map_err(err)?;
-    }
+    draw_frs(&mut chart, &frs, &mut items)?;
     chart
         .draw_series(std::iter::once(Polygon::new(
             ball.clone(),
@@ -431,22 +471,7 @@ fn draw_run<DB: DrawingBackend>(
             .map_err(err)?;
     }
     if e.dim == 3 {
-        // Headings of the Dubins car, about fifteen along the path.
-        let len = 0.04 * (xr.end - xr.start);
-        let step = (rows.len() / 15).max(1);
-        let marks: Vec<_> = rows.iter().step_by(step).collect();
-        for q in &marks {
-            let tip = (q.x[0] + len * q.x[2].cos(), q.x[1] + len * q.x[2].sin());
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    [(q.x[0], q.x[1]), tip],
-                    HEADING.stroke_width(2),
-                )))
-                .map_err(err)?;
-            chart
-                .draw_series(std::iter::once(Circle::new(tip, 3, HEADING.filled())))
-                .map_err(err)?;
-        }
+        draw_headings(&mut chart, rows, 0.04 * (xr.end - xr.start))?;
     }
     chart
         .draw_series(x_int.iter().map(|&p| Circle::new(p, 3, X_INT.filled())))

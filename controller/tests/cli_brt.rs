@@ -140,110 +140,30 @@ fn bad_input_fails_with_a_message_and_nonzero_exit() {
         "--target",
         "0,0",
     ];
-    let cases: [(&[&str], &str); 7] = [
+    let cases: [(Vec<&str>, &str); 7] = [
+        (grid_args("0", "--lo=-1,-1", "1,1", "51", "0.5"), "radius"),
         (
-            &[
-                "--radius",
-                "0",
-                "--lo=-1,-1",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "51",
-                "--horizon",
-                "0.5",
-            ],
-            "radius",
-        ),
-        (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=-1,-1",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "300",
-                "--horizon",
-                "0.5",
-            ],
+            grid_args("0.1", "--lo=-1,-1", "1,1", "300", "0.5"),
             "at most 68921 nodes",
         ),
+        (grid_args("0.1", "--lo=1,-1", "1,1", "51", "0.5"), "axis 0"),
+        (grid_args("0.1", "--lo=-1,-1", "1,1", "51", "-1"), "horizon"),
         (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=1,-1",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "51",
-                "--horizon",
-                "0.5",
-            ],
-            "axis 0",
-        ),
-        (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=-1,-1",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "51",
-                "--horizon",
-                "-1",
-            ],
-            "horizon",
-        ),
-        (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=-1,-1",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "51",
-                "--horizon",
-                "0.5",
-                "--cfl",
-                "2",
-            ],
+            [
+                grid_args("0.1", "--lo=-1,-1", "1,1", "51", "0.5"),
+                vec!["--cfl", "2"],
+            ]
+            .concat(),
             "CFL",
         ),
+        (grid_args("0.1", "--lo=-1,-1,0", "1,1", "51", "0.5"), "--lo"),
         (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=-1,-1,0",
-                "--hi",
-                "1,1",
-                "--nodes",
-                "51",
-                "--horizon",
-                "0.5",
-            ],
-            "--lo",
-        ),
-        (
-            &[
-                "--radius",
-                "0.1",
-                "--lo=-1,-1",
-                "--hi",
-                "1,x",
-                "--nodes",
-                "51",
-                "--horizon",
-                "0.5",
-            ],
+            grid_args("0.1", "--lo=-1,-1", "1,x", "51", "0.5"),
             "not a number",
         ),
     ];
     for (extra, needle) in cases {
-        let out = zonoreach().args(base).args(extra).output().unwrap();
+        let out = zonoreach().args(base).args(&extra).output().unwrap();
         assert!(!out.status.success(), "{extra:?} should fail");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
@@ -253,20 +173,32 @@ fn bad_input_fails_with_a_message_and_nonzero_exit() {
     }
     let out = zonoreach()
         .args(base)
-        .args([
-            "--radius",
-            "0.1",
-            "--lo=-1,-1",
-            "--hi",
-            "1,1",
-            "--nodes",
-            "51",
-            "--horizon",
-            "0.5",
-        ])
+        .args(grid_args("0.1", "--lo=-1,-1", "1,1", "51", "0.5"))
         .args(["--dump", "/nonexistent-dir/v.npy"])
         .output()
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write --dump"));
+}
+
+/// The grid arguments of a `brt` run: `--radius`, the `--lo=` token as given, `--hi`,
+/// `--nodes` and `--horizon`, in that order.
+fn grid_args(
+    radius: &'static str,
+    lo: &'static str,
+    hi: &'static str,
+    nodes: &'static str,
+    horizon: &'static str,
+) -> Vec<&'static str> {
+    vec![
+        "--radius",
+        radius,
+        lo,
+        "--hi",
+        hi,
+        "--nodes",
+        nodes,
+        "--horizon",
+        horizon,
+    ]
 }

@@ -561,12 +561,38 @@ const DATA_START: &str = "### Recorded Data Start ###";
 /// `payload:`) and a blank line, with hex bytes of the right counts, ending after a complete
 /// record. Returns the number of records.
 fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordError> {
-    let err = |offset: usize, record: Option<u64>, what: String| RecordError {
+    let mut pos = check_header(file, text, stream)?;
+    let (_, size) = stream.payload();
+    let fields: [(&str, usize); 4] = [
+        ("time:     ", 0),
+        ("sys head: ", SYSTEM_HEADER),
+        ("usr head: ", 0),
+        ("payload:  ", size),
+    ];
+    let mut record = 0u64;
+    let mut last_time = 0u64;
+    while pos < text.len() {
+        pos = check_record(file, text, pos, record, &fields, &mut last_time)?;
+        record += 1;
+    }
+    Ok(record)
+}
+
+/// The [`RecordError`] of `file` at byte `offset` ([`check_layout`]'s faults).
+fn layout_error(file: &Path, offset: usize, record: Option<u64>, what: String) -> RecordError {
+    RecordError {
         file: file.to_path_buf(),
         offset: offset as u64,
         record,
         what,
-    };
+    }
+}
+
+/// Checks the header of the record file `text` of `stream` (its service and payload type).
+/// Returns the offset of the first record, just after the [`DATA_START`] line.
+fn check_header(file: &Path, text: &str, stream: Stream) -> Result<usize, RecordError> {
+    let err =
+        |offset: usize, record: Option<u64>, what: String| layout_error(file, offset, record, what);
     let Some(start) = text.find(DATA_START) else {
         return Err(err(
             0,
@@ -610,103 +636,115 @@ fn check_layout(file: &Path, text: &str, stream: Stream) -> Result<u64, RecordEr
     if text[pos..].starts_with('\n') {
         pos += 1;
     }
-    let fields: [(&str, usize); 4] = [
-        ("time:     ", 0),
-        ("sys head: ", SYSTEM_HEADER),
-        ("usr head: ", 0),
-        ("payload:  ", size),
-    ];
-    let mut record = 0u64;
-    let mut last_time = 0u64;
-    while pos < text.len() {
-        for (i, (prefix, bytes)) in fields.iter().enumerate() {
-            let rest = &text[pos..];
-            let Some(end) = rest.find('\n') else {
-                return Err(err(
-                    pos,
-                    Some(record),
-                    format!(
-                        "the file ends inside record {record} (its '{}' line is cut off): the \
-                         recording is truncated",
-                        prefix.trim_end()
-                    ),
-                ));
-            };
-            let line = &rest[..end];
-            let Some(value) = line.strip_prefix(prefix) else {
-                return Err(err(
-                    pos,
-                    Some(record),
-                    format!(
-                        "expected a line starting '{prefix}', found '{}'",
-                        short(line)
-                    ),
-                ));
-            };
-            if i == 0 {
-                let Some(t) = value
-                    .parse::<u64>()
-                    .ok()
-                    .filter(|_| value.bytes().all(|b| b.is_ascii_digit()))
-                else {
-                    return Err(err(
-                        pos,
-                        Some(record),
-                        format!("the time '{}' is not a whole number of ms", short(value)),
-                    ));
-                };
-                if t < last_time {
-                    return Err(err(
-                        pos,
-                        Some(record),
-                        format!("the time {t} ms is before the previous record's {last_time} ms"),
-                    ));
-                }
-                last_time = t;
-            } else {
-                let tokens: Vec<&str> = value.split_whitespace().collect();
-                if tokens.len() != *bytes
-                    || !tokens
-                        .iter()
-                        .all(|t| t.len() == 2 && t.bytes().all(|b| b.is_ascii_hexdigit()))
-                {
-                    return Err(err(
-                        pos,
-                        Some(record),
-                        format!(
-                            "the '{}' line should hold {bytes} hex bytes; it holds '{}'",
-                            prefix.trim_end(),
-                            short(value)
-                        ),
-                    ));
-                }
-            }
-            pos += end + 1;
-        }
-        // The blank line that ends a record.
-        match text[pos..].find('\n') {
-            Some(0) => pos += 1,
-            Some(_) => {
-                return Err(err(
-                    pos,
-                    Some(record),
-                    "expected the blank line that ends a record".into(),
-                ));
-            }
-            None => {
-                return Err(err(
-                    pos,
-                    Some(record),
-                    format!(
-                        "the file ends inside record {record} (its closing blank line is \
-                         missing): the recording is truncated"
-                    ),
-                ));
-            }
-        }
-        record += 1;
+    Ok(pos)
+}
+
+/// Checks record number `record` of `text`, starting at byte `pos`: its lines of `fields`
+/// (prefix and hex byte count; the first is the time, not before `last_time`, which it
+/// updates) and the blank line that ends it. Returns the offset just after the record.
+fn check_record(
+    file: &Path,
+    text: &str,
+    mut pos: usize,
+    record: u64,
+    fields: &[(&str, usize); 4],
+    last_time: &mut u64,
+) -> Result<usize, RecordError> {
+    let err =
+        |offset: usize, record: Option<u64>, what: String| layout_error(file, offset, record, what);
+    for (i, (prefix, bytes)) in fields.iter().enumerate() {
+        let rest = &text[pos..];
+        let Some(end) = rest.find('\n') else {
+            return Err(err(
+                pos,
+                Some(record),
+                format!(
+                    "the file ends inside record {record} (its '{}' line is cut off): the \
+                     recording is truncated",
+                    prefix.trim_end()
+                ),
+            ));
+        };
+        let line = &rest[..end];
+        let Some(value) = line.strip_prefix(prefix) else {
+            return Err(err(
+                pos,
+                Some(record),
+                format!(
+                    "expected a line starting '{prefix}', found '{}'",
+                    short(line)
+                ),
+            ));
+        };
+        let checked = if i == 0 {
+            check_time(value, last_time)
+        } else {
+            check_hex_bytes(value, prefix, *bytes)
+        };
+        checked.map_err(|what| err(pos, Some(record), what))?;
+        pos += end + 1;
     }
-    Ok(record)
+    // The blank line that ends a record.
+    match text[pos..].find('\n') {
+        Some(0) => pos += 1,
+        Some(_) => {
+            return Err(err(
+                pos,
+                Some(record),
+                "expected the blank line that ends a record".into(),
+            ));
+        }
+        None => {
+            return Err(err(
+                pos,
+                Some(record),
+                format!(
+                    "the file ends inside record {record} (its closing blank line is \
+                     missing): the recording is truncated"
+                ),
+            ));
+        }
+    }
+    Ok(pos)
+}
+
+/// Checks a record's time `value`: a whole number of ms, not before `last_time`, which it
+/// then becomes.
+fn check_time(value: &str, last_time: &mut u64) -> Result<(), String> {
+    let Some(t) = value
+        .parse::<u64>()
+        .ok()
+        .filter(|_| value.bytes().all(|b| b.is_ascii_digit()))
+    else {
+        return Err(format!(
+            "the time '{}' is not a whole number of ms",
+            short(value)
+        ));
+    };
+    if t < *last_time {
+        return Err(format!(
+            "the time {t} ms is before the previous record's {last_time} ms"
+        ));
+    }
+    *last_time = t;
+    Ok(())
+}
+
+/// Checks that the `value` of a record's line `prefix` holds exactly `bytes` hex bytes.
+fn check_hex_bytes(value: &str, prefix: &str, bytes: usize) -> Result<(), String> {
+    let tokens: Vec<&str> = value.split_whitespace().collect();
+    if tokens.len() != bytes
+        || !tokens
+            .iter()
+            .all(|t| t.len() == 2 && t.bytes().all(|b| b.is_ascii_hexdigit()))
+    {
+        return Err(format!(
+            "the '{}' line should hold {bytes} hex bytes; it holds '{}'",
+            prefix.trim_end(),
+            short(value)
+        ));
+    }
+    Ok(())
 }
 
 /// The offset of the start of the line holding byte `at`.

@@ -151,116 +151,133 @@ impl PlantConfig {
     /// # Errors
     /// The field's dotted name under `plant.` and what is allowed.
     pub fn validate(&self, n: usize) -> Result<(), (String, String)> {
-        let bad = |f: &str, m: String| Err((format!("plant.{f}"), m));
-        let d = &self.disturbance;
-        let want = match d.on {
-            DisturbanceOn::None => None,
-            DisturbanceOn::State => Some(n),
-            DisturbanceOn::Input => Some(1),
-        };
-        match want {
-            None if !(d.lo.is_empty() && d.hi.is_empty()) => {
-                return bad(
-                    "disturbance.on",
-                    "is \"none\" but lo / hi are given; set on = \"state\" or \"input\"".into(),
-                );
-            }
-            None if d.pattern != DisturbancePattern::Uniform => {
-                return bad(
-                    "disturbance.pattern",
-                    "is set but on = \"none\"; set on = \"state\" or \"input\"".into(),
-                );
-            }
-            None => {}
-            Some(len) => {
-                for (name, v) in [("lo", &d.lo), ("hi", &d.hi)] {
-                    if v.len() != len {
-                        return bad(
-                            &format!("disturbance.{name}"),
-                            format!(
-                                "has {} entries; a disturbance on the {} has {len}",
-                                v.len(),
-                                if d.on == DisturbanceOn::State {
-                                    "state"
-                                } else {
-                                    "input"
-                                }
-                            ),
-                        );
-                    }
-                    if let Some(x) = v
-                        .iter()
-                        .find(|x| !(x.is_finite() && x.abs() <= MAX_UNCERTAINTY))
-                    {
-                        return bad(
-                            &format!("disturbance.{name}"),
-                            format!("entry {x} must be finite and at most {MAX_UNCERTAINTY:e}"),
-                        );
-                    }
-                }
-                if let Some(i) = (0..len).find(|&i| d.lo[i] > d.hi[i]) {
+        validate_disturbance(&self.disturbance, n)?;
+        validate_noise(&self.noise, n)?;
+        validate_mismatch(&self.mismatch)
+    }
+}
+
+/// The (field, message) of a fault in the field `f` under `plant.`.
+fn bad(f: &str, m: String) -> Result<(), (String, String)> {
+    Err((format!("plant.{f}"), m))
+}
+
+/// [`PlantConfig::validate`]'s check of `[plant.disturbance]` for a state of dimension `n`.
+fn validate_disturbance(d: &DisturbanceConfig, n: usize) -> Result<(), (String, String)> {
+    let want = match d.on {
+        DisturbanceOn::None => None,
+        DisturbanceOn::State => Some(n),
+        DisturbanceOn::Input => Some(1),
+    };
+    match want {
+        None if !(d.lo.is_empty() && d.hi.is_empty()) => {
+            return bad(
+                "disturbance.on",
+                "is \"none\" but lo / hi are given; set on = \"state\" or \"input\"".into(),
+            );
+        }
+        None if d.pattern != DisturbancePattern::Uniform => {
+            return bad(
+                "disturbance.pattern",
+                "is set but on = \"none\"; set on = \"state\" or \"input\"".into(),
+            );
+        }
+        None => {}
+        Some(len) => {
+            for (name, v) in [("lo", &d.lo), ("hi", &d.hi)] {
+                if v.len() != len {
                     return bad(
-                        "disturbance",
+                        &format!("disturbance.{name}"),
                         format!(
-                            "is not a box: lo[{i}] = {} is above hi[{i}] = {}",
-                            d.lo[i], d.hi[i]
+                            "has {} entries; a disturbance on the {} has {len}",
+                            v.len(),
+                            if d.on == DisturbanceOn::State {
+                                "state"
+                            } else {
+                                "input"
+                            }
                         ),
                     );
                 }
-            }
-        }
-        let z = &self.noise;
-        match z.kind {
-            NoiseKind::None if !z.level.is_empty() => {
-                return bad(
-                    "noise.kind",
-                    "is \"none\" but a level is given; set kind = \"uniform\" or \"gaussian\""
-                        .into(),
-                );
-            }
-            NoiseKind::None => {}
-            NoiseKind::Uniform | NoiseKind::Gaussian => {
-                if z.level.len() != n {
-                    return bad(
-                        "noise.level",
-                        format!("has {} entries; the state has {n}", z.level.len()),
-                    );
-                }
-                if let Some(x) = z
-                    .level
+                if let Some(x) = v
                     .iter()
-                    .find(|x| !(x.is_finite() && **x >= 0.0 && **x <= MAX_UNCERTAINTY))
+                    .find(|x| !(x.is_finite() && x.abs() <= MAX_UNCERTAINTY))
                 {
                     return bad(
-                        "noise.level",
-                        format!(
-                            "entry {x} must be a finite level >= 0 and at most \
-                             {MAX_UNCERTAINTY:e}"
-                        ),
+                        &format!("disturbance.{name}"),
+                        format!("entry {x} must be finite and at most {MAX_UNCERTAINTY:e}"),
                     );
                 }
             }
-        }
-        let m = &self.mismatch;
-        for (name, v) in [
-            ("mass", m.mass),
-            ("length", m.length),
-            ("damping", m.damping),
-            ("speed", m.speed),
-            ("gain", m.gain),
-        ] {
-            if !(v.is_finite() && v > 0.0 && v <= MAX_UNCERTAINTY) {
+            if let Some(i) = (0..len).find(|&i| d.lo[i] > d.hi[i]) {
                 return bad(
-                    &format!("mismatch.{name}"),
+                    "disturbance",
                     format!(
-                        "{v} must be a factor > 0 (1 = the model's value) and at most \
+                        "is not a box: lo[{i}] = {} is above hi[{i}] = {}",
+                        d.lo[i], d.hi[i]
+                    ),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// [`PlantConfig::validate`]'s check of `[plant.noise]` for a state of dimension `n`.
+fn validate_noise(z: &NoiseConfig, n: usize) -> Result<(), (String, String)> {
+    match z.kind {
+        NoiseKind::None if !z.level.is_empty() => {
+            return bad(
+                "noise.kind",
+                "is \"none\" but a level is given; set kind = \"uniform\" or \"gaussian\"".into(),
+            );
+        }
+        NoiseKind::None => {}
+        NoiseKind::Uniform | NoiseKind::Gaussian => {
+            if z.level.len() != n {
+                return bad(
+                    "noise.level",
+                    format!("has {} entries; the state has {n}", z.level.len()),
+                );
+            }
+            if let Some(x) = z
+                .level
+                .iter()
+                .find(|x| !(x.is_finite() && **x >= 0.0 && **x <= MAX_UNCERTAINTY))
+            {
+                return bad(
+                    "noise.level",
+                    format!(
+                        "entry {x} must be a finite level >= 0 and at most \
                          {MAX_UNCERTAINTY:e}"
                     ),
                 );
             }
         }
-        Ok(())
     }
+    Ok(())
+}
+
+/// [`PlantConfig::validate`]'s check of `[plant.mismatch]`: every factor in (0, max].
+fn validate_mismatch(m: &MismatchConfig) -> Result<(), (String, String)> {
+    for (name, v) in [
+        ("mass", m.mass),
+        ("length", m.length),
+        ("damping", m.damping),
+        ("speed", m.speed),
+        ("gain", m.gain),
+    ] {
+        if !(v.is_finite() && v > 0.0 && v <= MAX_UNCERTAINTY) {
+            return bad(
+                &format!("mismatch.{name}"),
+                format!(
+                    "{v} must be a factor > 0 (1 = the model's value) and at most \
+                     {MAX_UNCERTAINTY:e}"
+                ),
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Checks that `plant.seed`, where a table sets it, is an unsigned integer (before the table is

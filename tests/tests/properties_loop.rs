@@ -116,34 +116,44 @@ fn settings() -> impl Strategy<Value = (&'static str, Vec<String>)> {
                     set.push(format!("dt={dt:e}"));
                 }
                 if set_model {
-                    let (u_max, mass, length, damping, gravity, speed) = m;
-                    set.extend([
-                        format!("model.u_max={u_max:e}"),
-                        format!("model.mass={mass:e}"),
-                        format!("model.length={length:e}"),
-                        format!("model.damping={damping:e}"),
-                        format!("model.gravity={gravity:e}"),
-                        format!("model.speed={speed:e}"),
-                    ]);
+                    set.extend(model_settings(m));
                 }
                 if set_policy {
-                    let (r_int, r_exact, margin, min_box, factor, cfl, band, alpha, patience) = p;
-                    set.extend([
-                        format!("zonoreach.intermediate_radius={r_int:e}"),
-                        format!("zonoreach.exact_intermediate_radius={r_exact:e}"),
-                        format!("zonoreach.box_margin={margin:e}"),
-                        format!("zonoreach.min_box_extent={min_box:e}"),
-                        format!("zonoreach.brt_horizon_factor={factor:e}"),
-                        format!("zonoreach.cfl={cfl:e}"),
-                        format!("zonoreach.hysteresis_band={band:e}"),
-                        format!("zonoreach.low_pass_alpha={alpha:e}"),
-                        format!("zonoreach.unreachable_patience={patience}"),
-                    ]);
+                    set.extend(policy_settings(p));
                 }
                 (sc, set)
             },
         )
     })
+}
+
+/// A case's `[model]` settings from its draws (u_max, mass, length, damping, gravity, speed).
+fn model_settings(m: (f64, f64, f64, f64, f64, f64)) -> [String; 6] {
+    let (u_max, mass, length, damping, gravity, speed) = m;
+    [
+        format!("model.u_max={u_max:e}"),
+        format!("model.mass={mass:e}"),
+        format!("model.length={length:e}"),
+        format!("model.damping={damping:e}"),
+        format!("model.gravity={gravity:e}"),
+        format!("model.speed={speed:e}"),
+    ]
+}
+
+/// A case's policy settings from its draws (in the order of [`settings`]' `policy` tuple).
+fn policy_settings(p: (f64, f64, f64, f64, f64, f64, f64, f64, usize)) -> [String; 9] {
+    let (r_int, r_exact, margin, min_box, factor, cfl, band, alpha, patience) = p;
+    [
+        format!("zonoreach.intermediate_radius={r_int:e}"),
+        format!("zonoreach.exact_intermediate_radius={r_exact:e}"),
+        format!("zonoreach.box_margin={margin:e}"),
+        format!("zonoreach.min_box_extent={min_box:e}"),
+        format!("zonoreach.brt_horizon_factor={factor:e}"),
+        format!("zonoreach.cfl={cfl:e}"),
+        format!("zonoreach.hysteresis_band={band:e}"),
+        format!("zonoreach.low_pass_alpha={alpha:e}"),
+        format!("zonoreach.unreachable_patience={patience}"),
+    ]
 }
 
 #[test]

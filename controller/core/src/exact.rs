@@ -186,6 +186,25 @@ pub struct ExactBrt<V: Vector, const K: usize> {
         crate::disturbance::DisturbanceTube<V, K, { crate::disturbance::DISTURBANCE_GENERATORS }>,
 }
 
+/// The best step found so far by [`ExactBrt::query`]'s search.
+#[derive(Debug, Clone, Copy)]
+struct Best<V> {
+    /// The step j (0: x itself).
+    j: usize,
+    /// dist(y, Z_j) plus the step's inflation (the value + r).
+    d: f64,
+    /// The unit direction from Z_j to y (zero if x = x_int at j = 0).
+    dir: V,
+    /// y = A_d^j x + c_j(0), the centre of FRS_j(x) (x itself at j = 0).
+    y: V,
+    /// dist(y, Z_j) without the inflation (0: x_int in FRS_j(x)).
+    raw: f64,
+    /// The centre of Z_j: the target centre (shifted, in the robust variant).
+    zc: V,
+    /// The step's inflation.
+    inflate: f64,
+}
+
 impl<V: Vector, const K: usize> Default for ExactBrt<V, K> {
     fn default() -> Self {
         Self::new()
@@ -312,93 +331,113 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
         // j = 0: FRS_0(x) = {x}.
         let e = x - self.center;
         let d0 = e.length();
-        let mut best_j = 0;
-        let mut best_d = d0;
-        let mut best_dir = if d0 > 0.0 { e / d0 } else { V::ZERO };
-        let mut best_y = x;
-        // The robust variant's Pontryagin difference at step j: the target centre and the
-        // distance's inflation (the nominal problem: the centre and 0).
-        let at = |j: usize| {
-            if self.robust {
-                (self.center - self.shift[j - 1], self.inflate[j - 1])
-            } else {
-                (self.center, 0.0)
-            }
+        let mut best = Best {
+            j: 0,
+            d: d0,
+            dir: if d0 > 0.0 { e / d0 } else { V::ZERO },
+            y: x,
+            raw: d0,
+            zc: self.center,
+            inflate: 0.0,
         };
-        let mut best_raw = d0;
-        let mut best_zc = self.center;
-        let mut best_inflate = 0.0;
         if d0 > 0.0 && !(first_reach && d0 <= r) {
             // Pass 1 (first-reach rule): the first j within r. Pass 2 (full rule, or no step
-            // reaches): the j of least distance. A step is skipped without GJK when the
-            // separating-hyperplane bound d.(y - x_int) - sum |d.g_i| <= dist(y, Z_j) (d the
-            // last unit direction from Z to the query point) already rules it out.
+            // reaches): the j of least distance.
             let passes: &[bool] = if first_reach {
                 &[true, false]
             } else {
                 &[false]
             };
             for &reach_pass in passes {
-                let mut warm: Option<V> = None;
-                let mut bound_dir = best_dir;
-                let mut gen_scale = 0.0;
-                for j in 1..=self.steps {
-                    let Some(frs0) = self.tube.frs(j) else {
-                        return Err(ExactError::NotPrepared);
-                    };
-                    let (zc, inflate) = at(j);
-                    gen_scale += frs0.generators[j - 1].norm_l1();
-                    let y = self.powers[j - 1] * x + frs0.center;
-                    let z = ZonoRef::new(zc, frs0.generators);
-                    let lower = bound_dir.dot(y - zc)
-                        - frs0
-                            .generators
-                            .iter()
-                            .map(|g| bound_dir.dot(*g).abs())
-                            .sum::<f64>();
-                    let cut = if reach_pass { r } else { best_d };
-                    if lower + inflate > cut * (1.0 + 1e-12) {
-                        continue;
-                    }
-                    let scale = (y - zc).length() + gen_scale;
-                    let q = z.distance_query(y, warm, Some(scale))?;
-                    warm = if q.inside { None } else { Some(-q.direction) };
-                    if !q.inside {
-                        bound_dir = q.direction;
-                    }
-                    let dq = q.distance + inflate;
-                    if dq < best_d && (!reach_pass || dq <= r) {
-                        best_j = j;
-                        best_d = dq;
-                        best_raw = q.distance;
-                        best_dir = q.direction;
-                        best_y = y;
-                        best_zc = zc;
-                        best_inflate = inflate;
-                    }
-                    // Nothing later can beat 0 (ties go to the earliest j; the inflation never
-                    // shrinks with j); the first-reach pass stops at the first step within r.
-                    if q.inside || (reach_pass && dq <= r) {
-                        break;
-                    }
-                }
-                if reach_pass && best_j > 0 {
+                self.search_pass(x, reach_pass, &mut best)?;
+                if reach_pass && best.j > 0 {
                     break;
                 }
             }
         }
-        let inside = best_raw == 0.0;
-        let (signed, dir) = if inside && best_j > 0 {
-            let frs0 = self.tube.frs(best_j).ok_or(ExactError::NotPrepared)?;
-            let (depth, normal) = ZonoRef::new(best_zc, frs0.generators).depth_normal(best_y);
-            (best_inflate - depth, normal)
+        self.answer(&best)
+    }
+
+    /// The robust variant's Pontryagin difference at step j: the target centre and the
+    /// distance's inflation (the nominal problem: the centre and 0).
+    fn target_at(&self, j: usize) -> (V, f64) {
+        if self.robust {
+            (self.center - self.shift[j - 1], self.inflate[j - 1])
         } else {
-            (best_d, best_dir)
+            (self.center, 0.0)
+        }
+    }
+
+    /// One pass of [`ExactBrt::query`]'s search over j = 1..=steps, improving `best`: the
+    /// first j within r (`reach_pass`) or the j of least distance. A step is skipped without
+    /// GJK when the separating-hyperplane bound d.(y - x_int) - sum |d.g_i| <= dist(y, Z_j) (d
+    /// the last unit direction from Z to the query point) already rules it out.
+    fn search_pass(&self, x: V, reach_pass: bool, best: &mut Best<V>) -> Result<(), ExactError> {
+        let r = self.radius;
+        let mut warm: Option<V> = None;
+        let mut bound_dir = best.dir;
+        let mut gen_scale = 0.0;
+        for j in 1..=self.steps {
+            let Some(frs0) = self.tube.frs(j) else {
+                return Err(ExactError::NotPrepared);
+            };
+            let (zc, inflate) = self.target_at(j);
+            gen_scale += frs0.generators[j - 1].norm_l1();
+            let y = self.powers[j - 1] * x + frs0.center;
+            let z = ZonoRef::new(zc, frs0.generators);
+            let lower = bound_dir.dot(y - zc)
+                - frs0
+                    .generators
+                    .iter()
+                    .map(|g| bound_dir.dot(*g).abs())
+                    .sum::<f64>();
+            let cut = if reach_pass { r } else { best.d };
+            if lower + inflate > cut * (1.0 + 1e-12) {
+                continue;
+            }
+            let scale = (y - zc).length() + gen_scale;
+            let q = z.distance_query(y, warm, Some(scale))?;
+            warm = if q.inside { None } else { Some(-q.direction) };
+            if !q.inside {
+                bound_dir = q.direction;
+            }
+            let dq = q.distance + inflate;
+            if dq < best.d && (!reach_pass || dq <= r) {
+                *best = Best {
+                    j,
+                    d: dq,
+                    raw: q.distance,
+                    dir: q.direction,
+                    y,
+                    zc,
+                    inflate,
+                };
+            }
+            // Nothing later can beat 0 (ties go to the earliest j; the inflation never
+            // shrinks with j); the first-reach pass stops at the first step within r.
+            if q.inside || (reach_pass && dq <= r) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`ExactBrt::query`]'s answer from the selected step: the signed value (the depth inside
+    /// the FRS) and its gradient through A_d^j.
+    fn answer(&self, best: &Best<V>) -> Result<ExactQuery<V>, ExactError> {
+        let r = self.radius;
+        let inside = best.raw == 0.0;
+        let (signed, dir) = if inside && best.j > 0 {
+            let frs0 = self.tube.frs(best.j).ok_or(ExactError::NotPrepared)?;
+            let (depth, normal) = ZonoRef::new(best.zc, frs0.generators).depth_normal(best.y);
+            (best.inflate - depth, normal)
+        } else {
+            (best.d, best.dir)
         };
-        let grad = if best_j == 0 {
+        let grad = if best.j == 0 {
             dir
         } else {
-            self.powers[best_j - 1].transpose() * dir
+            self.powers[best.j - 1].transpose() * dir
         };
         if !(grad.is_finite() && signed.is_finite()) {
             return Err(ExactError::NonFinite {
@@ -406,10 +445,10 @@ impl<V: Vector, const K: usize> ExactBrt<V, K> {
             });
         }
         Ok(ExactQuery {
-            value: best_d - r,
+            value: best.d - r,
             signed_value: signed - r,
             grad,
-            step: best_j,
+            step: best.j,
             inside,
         })
     }

@@ -197,6 +197,174 @@ pub fn solve_dare<V: Vector>(
     })
 }
 
+/// Checks the scenario's system and the settings; returns k and the control weight r.
+fn check_settings(
+    config: &ScenarioConfig,
+    settings: &MpcSettings,
+) -> Result<(usize, f64), BaselineError> {
+    if config.system != SystemKind::DoubleIntegrator {
+        return Err(BaselineError::WrongSystem {
+            baseline: "linear-mpc",
+            system: config.system,
+        });
+    }
+    let k = check_horizon("horizon", settings.horizon, MPC_MAX_HORIZON)?;
+    let n_c = check_horizon("control_horizon", settings.control_horizon, MPC_MAX_HORIZON)?;
+    if n_c > k {
+        return Err(BaselineError::ControlHorizonTooLong { n_c, k });
+    }
+    check_weight("q[0]", settings.q.x)?;
+    check_weight("q[1]", settings.q.y)?;
+    if settings.q.x + settings.q.y <= 0.0 {
+        return Err(BaselineError::InvalidSetting {
+            name: "q",
+            value: 0.0,
+            allowed: "at least one state weight must be > 0",
+        });
+    }
+    let r = check_weight("control_weight", settings.control_weight)?;
+    check_positive("solver.tolerance", settings.solver.tolerance)?;
+    if settings.solver.max_iter == 0 {
+        return Err(BaselineError::InvalidSetting {
+            name: "solver.max_iter",
+            value: 0.0,
+            allowed: "at least 1 iteration",
+        });
+    }
+    Ok((k, r))
+}
+
+/// The condensed QP: the scaled Hessian and the gradient map e_0 -> q (module docs).
+struct CondensedQp {
+    /// The scaled Hessian, dense row-major k x k.
+    hessian: Vec<f64>,
+    /// The gradient's e_0 coefficients.
+    grad_e0: Vec<DVec2>,
+    /// The gradient's constant term.
+    grad_const: Vec<f64>,
+    /// 1 / max_i H_ii.
+    scale: f64,
+}
+
+/// Eliminates the states: the Hessian H and the gradient map for horizon `k`, scaled by
+/// 1 / max_i H_ii.
+fn condense(
+    ad: DMat2,
+    bd: DVec2,
+    offset: DVec2,
+    qm: DMat2,
+    terminal_p: DMat2,
+    r: f64,
+    k: usize,
+) -> Result<CondensedQp, BaselineError> {
+    // Powers A^0..A^k and the free offset response g_j = sum_{i<j} A^{j-1-i} offset.
+    let mut pow = vec![DMat2::IDENTITY; k + 1];
+    for j in 1..=k {
+        pow[j] = ad * pow[j - 1];
+    }
+    let mut g = vec![DVec2::ZERO; k + 1];
+    for j in 1..=k {
+        g[j] = ad * g[j - 1] + offset;
+    }
+    let w = |j: usize| if j == k { terminal_p } else { qm };
+    // Gamma_{j,i} = A^{j-1-i} B for i < j.
+    let gamma = |j: usize, i: usize| pow[j - 1 - i] * bd;
+    let mut hessian = vec![0.0; k * k];
+    let mut grad_e0 = vec![DVec2::ZERO; k];
+    let mut grad_const = vec![0.0; k];
+    for j in 1..=k {
+        let wj = w(j);
+        for i in 0..j {
+            let wg = wj * gamma(j, i);
+            for l in 0..=i {
+                let v = 2.0 * wg.dot(gamma(j, l));
+                hessian[i * k + l] += v;
+            }
+            // 2 Gamma^T W Phi_j (a row vector) and 2 Gamma^T W g_j.
+            grad_e0[i] += pow[j].transpose() * wg * 2.0;
+            grad_const[i] += 2.0 * wg.dot(g[j]);
+        }
+    }
+    for i in 0..k {
+        hessian[i * k + i] += 2.0 * r;
+        for l in 0..i {
+            hessian[l * k + i] = hessian[i * k + l];
+        }
+    }
+    let diag_max = (0..k).map(|i| hessian[i * k + i]).fold(0.0, f64::max);
+    if !(diag_max.is_finite() && diag_max > 0.0) {
+        return Err(BaselineError::SolverSetup {
+            reason: "the condensed Hessian is zero or not finite",
+        });
+    }
+    let scale = 1.0 / diag_max;
+    for v in &mut hessian {
+        *v *= scale;
+    }
+    Ok(CondensedQp {
+        hessian,
+        grad_e0,
+        grad_const,
+        scale,
+    })
+}
+
+/// Clarabel's solver for the QP with the scaled Hessian `hessian` (k x k), the box rows of
+/// `input` and the linear term `q0`.
+fn clarabel_solver(
+    hessian: &[f64],
+    k: usize,
+    input: InputBox,
+    q0: &[f64],
+    qp: QpSettings,
+) -> Result<DefaultSolver<f64>, BaselineError> {
+    // Clarabel data: P = upper triangle of H (CSC, column by column), A = [I; -I], b = [hi; -lo].
+    let mut colptr = Vec::with_capacity(k + 1);
+    let mut rowval = Vec::with_capacity(k * (k + 1) / 2);
+    let mut nzval = Vec::with_capacity(k * (k + 1) / 2);
+    colptr.push(0);
+    for c in 0..k {
+        for rr in 0..=c {
+            rowval.push(rr);
+            nzval.push(hessian[rr * k + c]);
+        }
+        colptr.push(rowval.len());
+    }
+    let p_csc = CscMatrix::new(k, k, colptr, rowval, nzval);
+    let mut a_col = Vec::with_capacity(k + 1);
+    let mut a_row = Vec::with_capacity(2 * k);
+    let mut a_val = Vec::with_capacity(2 * k);
+    a_col.push(0);
+    for c in 0..k {
+        a_row.push(c);
+        a_val.push(1.0);
+        a_row.push(k + c);
+        a_val.push(-1.0);
+        a_col.push(a_row.len());
+    }
+    let a_csc = CscMatrix::new(2 * k, k, a_col, a_row, a_val);
+    let mut b = vec![input.hi(); 2 * k];
+    for v in &mut b[k..] {
+        *v = -input.lo();
+    }
+    let cones = [NonnegativeConeT(2 * k)];
+    let cl = DefaultSettings {
+        verbose: false,
+        presolve_enable: false,
+        max_iter: qp.max_iter,
+        tol_gap_abs: qp.tolerance,
+        tol_gap_rel: qp.tolerance,
+        tol_feas: qp.tolerance,
+        ..DefaultSettings::default()
+    };
+    let solver = DefaultSolver::new(&p_csc, q0, &a_csc, &b, &cones, cl).map_err(|_| {
+        BaselineError::SolverSetup {
+            reason: "Clarabel rejected the QP data or settings",
+        }
+    })?;
+    Ok(solver)
+}
+
 /// Linear MPC on the exact discrete double integrator (module docs).
 pub struct LinearMpc {
     settings: MpcSettings,
@@ -237,35 +405,7 @@ impl LinearMpc {
     /// tolerance, iteration limit), [`BaselineError::Model`], [`BaselineError::Discretize`],
     /// [`BaselineError::RiccatiNotConverged`], [`BaselineError::SolverSetup`].
     pub fn new(config: &ScenarioConfig, settings: MpcSettings) -> Result<Self, BaselineError> {
-        if config.system != SystemKind::DoubleIntegrator {
-            return Err(BaselineError::WrongSystem {
-                baseline: "linear-mpc",
-                system: config.system,
-            });
-        }
-        let k = check_horizon("horizon", settings.horizon, MPC_MAX_HORIZON)?;
-        let n_c = check_horizon("control_horizon", settings.control_horizon, MPC_MAX_HORIZON)?;
-        if n_c > k {
-            return Err(BaselineError::ControlHorizonTooLong { n_c, k });
-        }
-        check_weight("q[0]", settings.q.x)?;
-        check_weight("q[1]", settings.q.y)?;
-        if settings.q.x + settings.q.y <= 0.0 {
-            return Err(BaselineError::InvalidSetting {
-                name: "q",
-                value: 0.0,
-                allowed: "at least one state weight must be > 0",
-            });
-        }
-        let r = check_weight("control_weight", settings.control_weight)?;
-        check_positive("solver.tolerance", settings.solver.tolerance)?;
-        if settings.solver.max_iter == 0 {
-            return Err(BaselineError::InvalidSetting {
-                name: "solver.max_iter",
-                value: 0.0,
-                allowed: "at least 1 iteration",
-            });
-        }
+        let (k, r) = check_settings(config, &settings)?;
         let di = DoubleIntegrator::new(config.model.u_max)?;
         let input = di.input_box();
         let center: DVec2 = state_from("target", &config.target)?;
@@ -286,96 +426,15 @@ impl LinearMpc {
             });
         }
 
-        // Powers A^0..A^k and the free offset response g_j = sum_{i<j} A^{j-1-i} offset.
-        let mut pow = vec![DMat2::IDENTITY; k + 1];
-        for j in 1..=k {
-            pow[j] = ad * pow[j - 1];
-        }
-        let mut g = vec![DVec2::ZERO; k + 1];
-        for j in 1..=k {
-            g[j] = ad * g[j - 1] + offset;
-        }
-        let w = |j: usize| if j == k { terminal_p } else { qm };
-        // Gamma_{j,i} = A^{j-1-i} B for i < j.
-        let gamma = |j: usize, i: usize| pow[j - 1 - i] * bd;
-        let mut hessian = vec![0.0; k * k];
-        let mut grad_e0 = vec![DVec2::ZERO; k];
-        let mut grad_const = vec![0.0; k];
-        for j in 1..=k {
-            let wj = w(j);
-            for i in 0..j {
-                let wg = wj * gamma(j, i);
-                for l in 0..=i {
-                    let v = 2.0 * wg.dot(gamma(j, l));
-                    hessian[i * k + l] += v;
-                }
-                // 2 Gamma^T W Phi_j (a row vector) and 2 Gamma^T W g_j.
-                grad_e0[i] += pow[j].transpose() * wg * 2.0;
-                grad_const[i] += 2.0 * wg.dot(g[j]);
-            }
-        }
-        for i in 0..k {
-            hessian[i * k + i] += 2.0 * r;
-            for l in 0..i {
-                hessian[l * k + i] = hessian[i * k + l];
-            }
-        }
-        let diag_max = (0..k).map(|i| hessian[i * k + i]).fold(0.0, f64::max);
-        if !(diag_max.is_finite() && diag_max > 0.0) {
-            return Err(BaselineError::SolverSetup {
-                reason: "the condensed Hessian is zero or not finite",
-            });
-        }
-        let scale = 1.0 / diag_max;
-        for v in &mut hessian {
-            *v *= scale;
-        }
+        let CondensedQp {
+            hessian,
+            grad_e0,
+            grad_const,
+            scale,
+        } = condense(ad, bd, offset, qm, terminal_p, r, k)?;
 
-        // Clarabel data: P = upper triangle of H (CSC, column by column), A = [I; -I], b = [hi; -lo].
-        let mut colptr = Vec::with_capacity(k + 1);
-        let mut rowval = Vec::with_capacity(k * (k + 1) / 2);
-        let mut nzval = Vec::with_capacity(k * (k + 1) / 2);
-        colptr.push(0);
-        for c in 0..k {
-            for rr in 0..=c {
-                rowval.push(rr);
-                nzval.push(hessian[rr * k + c]);
-            }
-            colptr.push(rowval.len());
-        }
-        let p_csc = CscMatrix::new(k, k, colptr, rowval, nzval);
-        let mut a_col = Vec::with_capacity(k + 1);
-        let mut a_row = Vec::with_capacity(2 * k);
-        let mut a_val = Vec::with_capacity(2 * k);
-        a_col.push(0);
-        for c in 0..k {
-            a_row.push(c);
-            a_val.push(1.0);
-            a_row.push(k + c);
-            a_val.push(-1.0);
-            a_col.push(a_row.len());
-        }
-        let a_csc = CscMatrix::new(2 * k, k, a_col, a_row, a_val);
-        let mut b = vec![input.hi(); 2 * k];
-        for v in &mut b[k..] {
-            *v = -input.lo();
-        }
         let q0 = vec![0.0; k];
-        let cones = [NonnegativeConeT(2 * k)];
-        let cl = DefaultSettings {
-            verbose: false,
-            presolve_enable: false,
-            max_iter: settings.solver.max_iter,
-            tol_gap_abs: settings.solver.tolerance,
-            tol_gap_rel: settings.solver.tolerance,
-            tol_feas: settings.solver.tolerance,
-            ..DefaultSettings::default()
-        };
-        let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b, &cones, cl).map_err(|_| {
-            BaselineError::SolverSetup {
-                reason: "Clarabel rejected the QP data or settings",
-            }
-        })?;
+        let solver = clarabel_solver(&hessian, k, input, &q0, settings.solver)?;
         Ok(Self {
             settings,
             input,

@@ -121,131 +121,146 @@ pub fn dubins_settings(
 /// A message if the scenario's model cannot be built, or the system has no baseline to tune.
 pub fn sweep(cfg: &ScenarioConfig) -> Result<Vec<TuneRow>, String> {
     let mut rows = Vec::new();
-    let c = &cfg.target;
     match cfg.system {
         SystemKind::DoubleIntegrator => {
-            let d = zonoreach_core::DoubleIntegrator::new(cfg.model.u_max)
-                .map_err(|e| e.to_string())?;
-            for q in PLANE_Q {
-                for r in [0.0, 0.01, 0.1] {
-                    for (terminal, tname) in
-                        [(TerminalCost::Lqr, "lqr"), (TerminalCost::None, "none")]
-                    {
-                        let s = mpc_settings(q, r, terminal);
-                        let (status, t) = match LinearMpc::new(cfg, s) {
-                            Ok(mut b) => {
-                                let plant = Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
-                                    .map_err(|e| e.to_string())?;
-                                outcome(run_to_target(
-                                    plant,
-                                    &mut b,
-                                    DVec2::new(c[0], c[1]),
-                                    cfg.target_radius,
-                                    cfg.time_limit,
-                                ))
-                            }
-                            Err(e) => (format!("error: {e}"), None),
-                        };
-                        rows.push(TuneRow {
-                            baseline: "mpc",
-                            horizon: s.horizon,
-                            q: q.to_vec(),
-                            r,
-                            r_rate: None,
-                            terminal: tname,
-                            status,
-                            time_to_reach_s: t,
-                        });
-                    }
-                }
-            }
+            sweep_double_integrator(cfg, &mut rows)?;
         }
         SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-            let d = cfg.pendulum().map_err(|e| e.to_string())?;
-            for q in PLANE_Q {
-                for r in [0.0, 0.01] {
-                    for r_rate in [0.0, 0.1] {
-                        for (terminal, tname) in
-                            [(TerminalWeight::Lqr, "lqr"), (TerminalWeight::None, "none")]
-                        {
-                            let s = pendulum_settings(q, r, r_rate, terminal);
-                            let (status, t) = match Nmpc::pendulum(cfg, s) {
-                                Ok(mut b) => {
-                                    let plant =
-                                        Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
-                                            .map_err(|e| e.to_string())?;
-                                    outcome(run_to_target(
-                                        plant,
-                                        &mut b,
-                                        DVec2::new(c[0], c[1]),
-                                        cfg.target_radius,
-                                        cfg.time_limit,
-                                    ))
-                                }
-                                Err(e) => (format!("error: {e}"), None),
-                            };
-                            rows.push(TuneRow {
-                                baseline: "nmpc",
-                                horizon: s.horizon,
-                                q: q.to_vec(),
-                                r,
-                                r_rate: Some(r_rate),
-                                terminal: tname,
-                                status,
-                                time_to_reach_s: t,
-                            });
-                        }
-                    }
-                }
-            }
+            sweep_pendulum(cfg, &mut rows)?;
         }
         SystemKind::Dubins => {
-            let d = zonoreach_core::DubinsCar::new(cfg.model.speed, cfg.model.u_max)
-                .map_err(|e| e.to_string())?;
-            for q in CAR_Q {
-                for r in [0.0, 0.01] {
-                    for r_rate in [0.0, 0.1] {
-                        let tenfold = DVec3::from_array(q) * 10.0;
-                        for (terminal, tname) in [
-                            (TerminalWeight::None, "none"),
-                            (TerminalWeight::Diagonal(tenfold), "10 Q"),
-                        ] {
-                            let s = dubins_settings(q, r, r_rate, terminal);
-                            let (status, t) = match Nmpc::dubins(cfg, s) {
-                                Ok(mut b) => {
-                                    let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
-                                    let plant =
-                                        Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
-                                    outcome(run_to_target(
-                                        plant,
-                                        &mut b,
-                                        DVec3::new(c[0], c[1], c[2]),
-                                        cfg.target_radius,
-                                        cfg.time_limit,
-                                    ))
-                                }
-                                Err(e) => (format!("error: {e}"), None),
-                            };
-                            rows.push(TuneRow {
-                                baseline: "nmpc",
-                                horizon: s.horizon,
-                                q: q.to_vec(),
-                                r,
-                                r_rate: Some(r_rate),
-                                terminal: tname,
-                                status,
-                                time_to_reach_s: t,
-                            });
-                        }
-                    }
-                }
-            }
+            sweep_dubins(cfg, &mut rows)?;
         }
         SystemKind::QuadIntegrator => {
             return Err("the chain of four integrators has no baseline to tune".into());
         }
     }
     Ok(rows)
+}
+
+/// The double integrator's linear MPC over the grid of Q, r and terminal cost.
+fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
+    let c = &cfg.target;
+    let d = zonoreach_core::DoubleIntegrator::new(cfg.model.u_max).map_err(|e| e.to_string())?;
+    for q in PLANE_Q {
+        for r in [0.0, 0.01, 0.1] {
+            for (terminal, tname) in [(TerminalCost::Lqr, "lqr"), (TerminalCost::None, "none")] {
+                let s = mpc_settings(q, r, terminal);
+                let (status, t) = match LinearMpc::new(cfg, s) {
+                    Ok(mut b) => {
+                        let plant = Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
+                            .map_err(|e| e.to_string())?;
+                        outcome(run_to_target(
+                            plant,
+                            &mut b,
+                            DVec2::new(c[0], c[1]),
+                            cfg.target_radius,
+                            cfg.time_limit,
+                        ))
+                    }
+                    Err(e) => (format!("error: {e}"), None),
+                };
+                rows.push(TuneRow {
+                    baseline: "mpc",
+                    horizon: s.horizon,
+                    q: q.to_vec(),
+                    r,
+                    r_rate: None,
+                    terminal: tname,
+                    status,
+                    time_to_reach_s: t,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The pendulum's NMPC over the grid of Q, r, r_rate and terminal weight.
+fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
+    let c = &cfg.target;
+    let d = cfg.pendulum().map_err(|e| e.to_string())?;
+    for q in PLANE_Q {
+        for r in [0.0, 0.01] {
+            for r_rate in [0.0, 0.1] {
+                for (terminal, tname) in
+                    [(TerminalWeight::Lqr, "lqr"), (TerminalWeight::None, "none")]
+                {
+                    let s = pendulum_settings(q, r, r_rate, terminal);
+                    let (status, t) = match Nmpc::pendulum(cfg, s) {
+                        Ok(mut b) => {
+                            let plant = Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
+                                .map_err(|e| e.to_string())?;
+                            outcome(run_to_target(
+                                plant,
+                                &mut b,
+                                DVec2::new(c[0], c[1]),
+                                cfg.target_radius,
+                                cfg.time_limit,
+                            ))
+                        }
+                        Err(e) => (format!("error: {e}"), None),
+                    };
+                    rows.push(TuneRow {
+                        baseline: "nmpc",
+                        horizon: s.horizon,
+                        q: q.to_vec(),
+                        r,
+                        r_rate: Some(r_rate),
+                        terminal: tname,
+                        status,
+                        time_to_reach_s: t,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The Dubins car's NMPC over the grid of Q, r, r_rate and terminal weight.
+fn sweep_dubins(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
+    let c = &cfg.target;
+    let d = zonoreach_core::DubinsCar::new(cfg.model.speed, cfg.model.u_max)
+        .map_err(|e| e.to_string())?;
+    for q in CAR_Q {
+        for r in [0.0, 0.01] {
+            for r_rate in [0.0, 0.1] {
+                let tenfold = DVec3::from_array(q) * 10.0;
+                for (terminal, tname) in [
+                    (TerminalWeight::None, "none"),
+                    (TerminalWeight::Diagonal(tenfold), "10 Q"),
+                ] {
+                    let s = dubins_settings(q, r, r_rate, terminal);
+                    let (status, t) = match Nmpc::dubins(cfg, s) {
+                        Ok(mut b) => {
+                            let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
+                            let plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
+                            outcome(run_to_target(
+                                plant,
+                                &mut b,
+                                DVec3::new(c[0], c[1], c[2]),
+                                cfg.target_radius,
+                                cfg.time_limit,
+                            ))
+                        }
+                        Err(e) => (format!("error: {e}"), None),
+                    };
+                    rows.push(TuneRow {
+                        baseline: "nmpc",
+                        horizon: s.horizon,
+                        q: q.to_vec(),
+                        r,
+                        r_rate: Some(r_rate),
+                        terminal: tname,
+                        status,
+                        time_to_reach_s: t,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `mpc-tuned`: the double integrator's linear MPC with the sweep's best weights on the preset

@@ -318,45 +318,7 @@ fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
-    // The handshake, bounded by the start-up wait: the controller's description, answered with
-    // ours and compared.
-    let deadline = Instant::now() + args.startup_timeout;
-    let mut v1_since: Option<Instant> = None;
-    while rig.answer_descriptions()? == 0 {
-        let now = Instant::now();
-        // A command publisher without a description publisher (a version-2 controller makes
-        // its description publisher first): a controller of contract version 1.
-        if command_svc.dynamic_config().number_of_publishers() > 0
-            && rig.descriptions.peer_publishers() == 0
-        {
-            // ... from the controller's node (not, say, `iox2 service replay` onto the run).
-            if now.duration_since(*v1_since.get_or_insert(now)) > Duration::from_millis(500)
-                && endpoint::peer(icfg, &rig.controller_name) == Ok(endpoint::Peer::Alive)
-            {
-                return Err(format!(
-                    "a controller publishes commands but no run description: it speaks contract \
-                     version 1, this plant version {} (IPC-CONTRACT.md, \"Handshake\"); use a \
-                     controller of version {}",
-                    ipc::CONTRACT_VERSION,
-                    ipc::CONTRACT_VERSION
-                ));
-            }
-        } else {
-            v1_since = None;
-        }
-        if now > deadline {
-            return Err(format!(
-                "no controller sent its run description on zonoreach/{}/controller-description \
-                 within {} ms (--startup-timeout-ms); start `controller {} --run-id {}`",
-                args.run_id,
-                args.startup_timeout.as_millis(),
-                args.scenario,
-                args.run_id
-            ));
-        }
-        endpoint::wait(node, Duration::from_millis(1))
-            .map_err(|_| "terminated while waiting for the controller".to_string())?;
-    }
+    handshake(&rig, &command_svc, args)?;
     let status = step_loop(&rig, &mut plant, cfg, args, &mut log, max_steps)?;
     if log.rejected_total() > 0 {
         eprintln!(
@@ -393,6 +355,53 @@ fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     })
 }
 
+/// The handshake, bounded by the start-up wait: the controller's description, answered with
+/// ours and compared (a controller of contract version 1, or none in time, ends the run).
+fn handshake(
+    rig: &Rig<'_>,
+    command_svc: &endpoint::Service<Command>,
+    args: &Args,
+) -> Result<(), String> {
+    let deadline = Instant::now() + args.startup_timeout;
+    let mut v1_since: Option<Instant> = None;
+    while rig.answer_descriptions()? == 0 {
+        let now = Instant::now();
+        // A command publisher without a description publisher (a version-2 controller makes
+        // its description publisher first): a controller of contract version 1.
+        if command_svc.dynamic_config().number_of_publishers() > 0
+            && rig.descriptions.peer_publishers() == 0
+        {
+            // ... from the controller's node (not, say, `iox2 service replay` onto the run).
+            if now.duration_since(*v1_since.get_or_insert(now)) > Duration::from_millis(500)
+                && endpoint::peer(rig.cfg, &rig.controller_name) == Ok(endpoint::Peer::Alive)
+            {
+                return Err(format!(
+                    "a controller publishes commands but no run description: it speaks contract \
+                     version 1, this plant version {} (IPC-CONTRACT.md, \"Handshake\"); use a \
+                     controller of version {}",
+                    ipc::CONTRACT_VERSION,
+                    ipc::CONTRACT_VERSION
+                ));
+            }
+        } else {
+            v1_since = None;
+        }
+        if now > deadline {
+            return Err(format!(
+                "no controller sent its run description on zonoreach/{}/controller-description \
+                 within {} ms (--startup-timeout-ms); start `controller {} --run-id {}`",
+                args.run_id,
+                args.startup_timeout.as_millis(),
+                args.scenario,
+                args.run_id
+            ));
+        }
+        endpoint::wait(rig.node, Duration::from_millis(1))
+            .map_err(|_| "terminated while waiting for the controller".to_string())?;
+    }
+    Ok(())
+}
+
 /// The plant's one stepping loop: publish state k, wait for its answer, step. The pacing only
 /// changes how long it waits and what a missing answer means:
 ///
@@ -412,40 +421,24 @@ fn step_loop<D: Dynamics>(
     max_steps: u64,
 ) -> Result<PlantStatus, String> {
     let realtime = args.mode == Mode::Realtime;
-    let dt_ns = rig.dt_ns;
-    let n = D::State::DIM;
-    let msg = |k: u64, x: D::State, flags: u32| {
-        let mut m = PlantState {
-            header: Header::new(
-                rig.system,
-                k,
-                ipc::sim_time_ns(k, dt_ns).unwrap_or(u64::MAX),
-            ),
-            dim: n as u32,
-            flags,
-            x: [0.0; ipc::MAX_STATE_DIM],
-        };
-        for i in 0..n {
-            m.x[i] = x[i];
-        }
-        m
-    };
     let period = Duration::from_secs_f64(cfg.dt);
     let start = Instant::now();
-    let mut held = args.safe_u;
-    let mut silent_periods = 0u32;
-    let mut safe_last = false;
+    let mut hold = Hold {
+        held: args.safe_u,
+        silent_periods: 0,
+        safe_last: false,
+    };
     loop {
         let k = plant.steps();
         // The published state: the true state plus the `[plant.noise]`.
         let x = plant.measured();
         let end = realtime && k >= max_steps;
-        let flags = if safe_last {
+        let flags = if hold.safe_last {
             PlantState::FLAG_SAFE_COMMAND
         } else {
             0
         } | if end { PlantState::FLAG_END } else { 0 };
-        rig.publish(msg(k, x, flags))?;
+        rig.publish(state_message(rig, k, x, flags))?;
         let t_pub = Instant::now();
         if end {
             log.row(k, cfg.dt, x, 0.0, false, Got::Nothing);
@@ -455,13 +448,13 @@ fn step_loop<D: Dynamics>(
         // so state 0 waits the start-up wait until the controller is heard from (a hold or a
         // rejected command: it is there), every later state the in-run silence timeout.
         let heard_before = log.holds + log.rejected_total();
-        let mut startup_wait = k == 0;
+        let startup_wait = k == 0;
         let answer_wait = if startup_wait {
             args.startup_timeout
         } else {
             args.timeout
         };
-        let mut deadline = if realtime {
+        let deadline = if realtime {
             start + period * (k as u32 + 1)
         } else {
             t_pub + answer_wait
@@ -469,117 +462,76 @@ fn step_loop<D: Dynamics>(
         if realtime && t_pub > deadline {
             log.overruns += 1;
         }
-        let mut next_check = t_pub + Duration::from_millis(50);
-        let mut next_resend = t_pub + Duration::from_millis(50);
-        let mut answer = None;
-        let mut late = None;
-        'wait: loop {
-            while let Some(c) = rig.receive(log)? {
-                let seq = c.header.seq;
-                let finish = c.kind == CommandKind::Finish as u32;
-                if !realtime && seq != k {
-                    log.reject(Rejection::Sequence);
-                } else if realtime && finish && seq <= k {
-                    // The controller ended the run, answering this state or (late) an older
-                    // one.
-                    log.row(k, cfg.dt, x, 0.0, false, Got::OnTime);
-                    return Ok(PlantStatus::Finished);
-                } else if seq == k {
-                    if answer.is_none() {
-                        log.rtt_us.push(t_pub.elapsed().as_secs_f64() * 1e6);
-                    }
-                    if finish {
-                        log.on_time += 1;
-                        log.row(k, cfg.dt, x, 0.0, false, Got::OnTime);
-                        return Ok(PlantStatus::Finished);
-                    }
-                    answer = Some(c.u);
-                    if !realtime {
-                        break 'wait;
-                    }
-                } else if seq < k {
-                    log.late += 1;
-                    if c.kind == CommandKind::Apply as u32 {
-                        late = Some(c.u);
-                    }
-                } else {
-                    log.reject(Rejection::Sequence);
-                }
-            }
-            let now = Instant::now();
-            if !realtime && startup_wait && log.holds + log.rejected_total() > heard_before {
-                startup_wait = false;
-                deadline = deadline.min(now + args.timeout);
-            }
-            if !realtime {
-                if log.on_time == 0 && now > next_resend {
-                    // Until the first answer, another subscriber (an observer) may have started
-                    // us before the controller subscribed, and a subscriber sees only what is
-                    // published after it connects: publish the first state again. The
-                    // controller ignores an exact repeat of the state it already has.
-                    next_resend = now + Duration::from_millis(50);
-                    rig.publish(msg(k, x, 0))?;
-                }
-                if now > next_check {
-                    // Silent for a while: is the controller still there?
-                    next_check = now + Duration::from_millis(50);
-                    let peer = endpoint::peer(rig.cfg, &rig.controller_name).map_err(|e| {
-                        format!("cannot list the iceoryx2 nodes to check on the controller: {e:?}")
-                    })?;
-                    if peer == endpoint::Peer::Dead {
-                        endpoint::cleanup_dead_nodes(rig.cfg);
-                        return Err(format!(
-                            "the controller process died (its iceoryx2 node is dead) while state \
-                             {k} waited for its answer"
-                        ));
-                    }
-                }
-            }
-            if now >= deadline {
-                if realtime {
-                    break 'wait;
-                }
-                let why = if log.rejected_total() > 0 {
-                    format!("; its commands were rejected: {}", log.rejected_summary())
-                } else {
-                    String::new()
-                };
-                return Err(format!(
-                    "controller did not answer state {k} within {} ms ({}){why}",
-                    if startup_wait {
-                        answer_wait.as_millis()
-                    } else {
-                        args.timeout.as_millis()
-                    },
-                    if startup_wait {
-                        "--startup-timeout-ms"
-                    } else {
-                        "--timeout-ms"
-                    }
-                ));
-            }
-            let wait = if realtime && answer.is_some() {
-                // Answered on time: nothing more is due before the deadline (a repeat of the
-                // answer is read at the next drain), so sleep through to it instead of polling.
-                deadline.saturating_duration_since(now)
-            } else if realtime {
-                deadline
-                    .saturating_duration_since(now)
-                    .min(Duration::from_micros(50))
-            } else {
-                Duration::from_micros(10)
-            };
-            if endpoint::wait(rig.node, wait).is_err() {
-                let (u, safe) = if realtime {
-                    (held, safe_last)
-                } else {
-                    (0.0, false)
-                };
-                log.row(k, cfg.dt, x, u, safe, Got::Nothing);
-                return Ok(PlantStatus::Interrupted);
-            }
+        let mut wait = Wait {
+            k,
+            t_pub,
+            deadline,
+            startup_wait,
+            answer_wait,
+            heard_before,
+            next_check: t_pub + Duration::from_millis(50),
+            next_resend: t_pub + Duration::from_millis(50),
+            answer: None,
+            late: None,
+        };
+        if let Some(status) = await_answer(rig, cfg, args, log, &mut wait, x, &hold)? {
+            return Ok(status);
         }
         let t = k as f64 * cfg.dt;
+        let (applied, safe) = hold.settle(wait.answer, wait.late, t, args, rig, log);
+        let got = match (wait.answer, wait.late) {
+            (Some(_), _) => Got::OnTime,
+            (None, Some(_)) => Got::Late,
+            (None, None) => Got::Nothing,
+        };
+        log.row(k, cfg.dt, x, applied, safe, got);
+        plant.step(applied).map_err(|e| e.to_string())?;
+    }
+}
+
+/// The state message of step `k` publishing `x` with `flags`.
+fn state_message<V: Vector>(rig: &Rig<'_>, k: u64, x: V, flags: u32) -> PlantState {
+    let n = V::DIM;
+    let mut m = PlantState {
+        header: Header::new(
+            rig.system,
+            k,
+            ipc::sim_time_ns(k, rig.dt_ns).unwrap_or(u64::MAX),
+        ),
+        dim: n as u32,
+        flags,
+        x: [0.0; ipc::MAX_STATE_DIM],
+    };
+    for i in 0..n {
+        m.x[i] = x[i];
+    }
+    m
+}
+
+/// The command the plant falls back on across periods ([`step_loop`]).
+struct Hold {
+    /// The last command received (at first `--safe-u`).
+    held: f64,
+    /// Consecutive periods without a command.
+    silent_periods: u32,
+    /// Whether the last period applied `--safe-u`.
+    safe_last: bool,
+}
+
+impl Hold {
+    /// Ends the period at time `t` that got `answer` (to its state) and `late` (the newest
+    /// command answering an older one): counts it, holds the command, and enters or leaves the
+    /// safe command after `--max-missed` silent periods. Returns the input to apply and whether
+    /// it is the safe one.
+    fn settle(
+        &mut self,
+        answer: Option<f64>,
+        late: Option<f64>,
+        t: f64,
+        args: &Args,
+        rig: &Rig<'_>,
+        log: &mut Log,
+    ) -> (f64, bool) {
         let u = match (answer, late) {
             (Some(u), _) => {
                 log.on_time += 1;
@@ -591,13 +543,14 @@ fn step_loop<D: Dynamics>(
             }
         };
         if let Some(u) = u {
-            held = u;
-            silent_periods = 0;
+            self.held = u;
+            self.silent_periods = 0;
         } else {
-            silent_periods = silent_periods.saturating_add(1);
+            self.silent_periods = self.silent_periods.saturating_add(1);
         }
+        let silent_periods = self.silent_periods;
         let safe = silent_periods >= args.max_missed;
-        if safe && !safe_last {
+        if safe && !self.safe_last {
             log.first_safe_t.get_or_insert(t);
             log.safe_episodes.push(SafeEpisode {
                 from_t: t,
@@ -613,23 +566,213 @@ fn step_loop<D: Dynamics>(
             endpoint::cleanup_dead_nodes(rig.cfg);
         }
         if !safe
-            && safe_last
+            && self.safe_last
             && let Some(e) = log.safe_episodes.last_mut()
         {
             e.to_t = Some(t);
         }
-        let applied = if safe { args.safe_u } else { held };
+        let applied = if safe { args.safe_u } else { self.held };
         if safe {
             log.safe_steps += 1;
         }
-        safe_last = safe;
-        let got = match (answer, late) {
-            (Some(_), _) => Got::OnTime,
-            (None, Some(_)) => Got::Late,
-            (None, None) => Got::Nothing,
+        self.safe_last = safe;
+        (applied, safe)
+    }
+}
+
+/// One period's wait for the answer to state `k` ([`step_loop`]).
+struct Wait {
+    k: u64,
+    /// When state k was published.
+    t_pub: Instant,
+    /// When the wait ends (realtime: the next period; lockstep: the answer's timeout).
+    deadline: Instant,
+    /// Lockstep state 0: the wait is still the start-up wait (the controller not heard from).
+    startup_wait: bool,
+    /// The wait's bound at the start.
+    answer_wait: Duration,
+    /// Holds and rejected commands before the wait (more: the controller is there).
+    heard_before: u64,
+    /// Lockstep: the next liveness check of the controller.
+    next_check: Instant,
+    /// Lockstep: the next publish again of state 0 until it is answered.
+    next_resend: Instant,
+    /// The command answering state k.
+    answer: Option<f64>,
+    /// The newest `Apply` answering an older state.
+    late: Option<f64>,
+}
+
+/// What a drain of the commands found ([`Wait::drain`]).
+enum Drained {
+    /// Nothing that ends the wait.
+    Empty,
+    /// Lockstep: the answer to k.
+    Answered,
+    /// The controller ended the run.
+    Finished,
+}
+
+/// Waits for the answer to state `wait.k` (published as `x`), draining the commands as they
+/// come, until the answer (lockstep) or the deadline (realtime). `Some` status: the run ended
+/// during the wait (finished or interrupted), its last row logged.
+fn await_answer<V: Vector>(
+    rig: &Rig<'_>,
+    cfg: &ScenarioConfig,
+    args: &Args,
+    log: &mut Log,
+    wait: &mut Wait,
+    x: V,
+    hold: &Hold,
+) -> Result<Option<PlantStatus>, String> {
+    let realtime = args.mode == Mode::Realtime;
+    let k = wait.k;
+    loop {
+        match wait.drain(rig, realtime, log)? {
+            Drained::Finished => {
+                log.row(k, cfg.dt, x, 0.0, false, Got::OnTime);
+                return Ok(Some(PlantStatus::Finished));
+            }
+            Drained::Answered => return Ok(None),
+            Drained::Empty => {}
+        }
+        let now = Instant::now();
+        if !realtime {
+            wait.lockstep_checks(rig, args, log, now, x)?;
+        }
+        if now >= wait.deadline {
+            if realtime {
+                return Ok(None);
+            }
+            return Err(wait.timeout_error(args, log));
+        }
+        if endpoint::wait(rig.node, wait.pause(realtime, now)).is_err() {
+            let (u, safe) = if realtime {
+                (hold.held, hold.safe_last)
+            } else {
+                (0.0, false)
+            };
+            log.row(k, cfg.dt, x, u, safe, Got::Nothing);
+            return Ok(Some(PlantStatus::Interrupted));
+        }
+    }
+}
+
+impl Wait {
+    /// Reads every command waiting: the answer to k (its round trip timed), late answers to
+    /// older states, rejections of the rest.
+    fn drain(&mut self, rig: &Rig<'_>, realtime: bool, log: &mut Log) -> Result<Drained, String> {
+        let k = self.k;
+        while let Some(c) = rig.receive(log)? {
+            let seq = c.header.seq;
+            let finish = c.kind == CommandKind::Finish as u32;
+            if !realtime && seq != k {
+                log.reject(Rejection::Sequence);
+            } else if realtime && finish && seq <= k {
+                // The controller ended the run, answering this state or (late) an older
+                // one.
+                return Ok(Drained::Finished);
+            } else if seq == k {
+                if self.answer.is_none() {
+                    log.rtt_us.push(self.t_pub.elapsed().as_secs_f64() * 1e6);
+                }
+                if finish {
+                    log.on_time += 1;
+                    return Ok(Drained::Finished);
+                }
+                self.answer = Some(c.u);
+                if !realtime {
+                    return Ok(Drained::Answered);
+                }
+            } else if seq < k {
+                log.late += 1;
+                if c.kind == CommandKind::Apply as u32 {
+                    self.late = Some(c.u);
+                }
+            } else {
+                log.reject(Rejection::Sequence);
+            }
+        }
+        Ok(Drained::Empty)
+    }
+
+    /// Lockstep, between drains: ends state 0's start-up wait once the controller is heard
+    /// from, publishes the first state `x` again until it is answered, and checks now and then
+    /// that the controller is alive.
+    fn lockstep_checks<V: Vector>(
+        &mut self,
+        rig: &Rig<'_>,
+        args: &Args,
+        log: &Log,
+        now: Instant,
+        x: V,
+    ) -> Result<(), String> {
+        if self.startup_wait && log.holds + log.rejected_total() > self.heard_before {
+            self.startup_wait = false;
+            self.deadline = self.deadline.min(now + args.timeout);
+        }
+        if log.on_time == 0 && now > self.next_resend {
+            // Until the first answer, another subscriber (an observer) may have started
+            // us before the controller subscribed, and a subscriber sees only what is
+            // published after it connects: publish the first state again. The
+            // controller ignores an exact repeat of the state it already has.
+            self.next_resend = now + Duration::from_millis(50);
+            rig.publish(state_message(rig, self.k, x, 0))?;
+        }
+        if now > self.next_check {
+            // Silent for a while: is the controller still there?
+            self.next_check = now + Duration::from_millis(50);
+            let peer = endpoint::peer(rig.cfg, &rig.controller_name).map_err(|e| {
+                format!("cannot list the iceoryx2 nodes to check on the controller: {e:?}")
+            })?;
+            if peer == endpoint::Peer::Dead {
+                endpoint::cleanup_dead_nodes(rig.cfg);
+                return Err(format!(
+                    "the controller process died (its iceoryx2 node is dead) while state \
+                     {} waited for its answer",
+                    self.k
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The error of a lockstep wait that timed out, naming the option that bounds it.
+    fn timeout_error(&self, args: &Args, log: &Log) -> String {
+        let why = if log.rejected_total() > 0 {
+            format!("; its commands were rejected: {}", log.rejected_summary())
+        } else {
+            String::new()
         };
-        log.row(k, cfg.dt, x, applied, safe, got);
-        plant.step(applied).map_err(|e| e.to_string())?;
+        format!(
+            "controller did not answer state {} within {} ms ({}){why}",
+            self.k,
+            if self.startup_wait {
+                self.answer_wait.as_millis()
+            } else {
+                args.timeout.as_millis()
+            },
+            if self.startup_wait {
+                "--startup-timeout-ms"
+            } else {
+                "--timeout-ms"
+            }
+        )
+    }
+
+    /// How long to sleep before the next drain.
+    fn pause(&self, realtime: bool, now: Instant) -> Duration {
+        if realtime && self.answer.is_some() {
+            // Answered on time: nothing more is due before the deadline (a repeat of the
+            // answer is read at the next drain), so sleep through to it instead of polling.
+            self.deadline.saturating_duration_since(now)
+        } else if realtime {
+            self.deadline
+                .saturating_duration_since(now)
+                .min(Duration::from_micros(50))
+        } else {
+            Duration::from_micros(10)
+        }
     }
 }
 

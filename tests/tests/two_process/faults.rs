@@ -351,6 +351,18 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let d = temp_dir("bad");
     let out = d.join("out");
     let o = out.to_str().unwrap();
+    launcher_refuses_bad_settings(&out, o);
+    children_refuse_an_option_given_twice();
+    children_refuse_a_report_they_cannot_write();
+    launcher_refuses_to_run_without_its_binaries(&d, o);
+    a_run_id_in_use_is_refused(o);
+    a_side_alone_gives_up_naming_its_peer(&d);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Bad settings of `zonoreach run` (writing to `o`, the directory `out`): each refused, naming
+/// the cause, before any child starts.
+fn launcher_refuses_bad_settings(out: &Path, o: &str) {
     let (ok, _, err) = zonoreach(&["run", "cartpole", "--out", o]);
     assert!(!ok && err.contains("unknown scenario"), "{err}");
     let (ok, _, err) = zonoreach(&["run", "pendulum", "--run-id", "a/b", "--out", o]);
@@ -383,7 +395,10 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let (ok, _, err) = zonoreach(&["run", "pendulum", "--set", "dt=1e-300", "--out", o]);
     assert!(!ok && err.contains("at most 1000000"), "{err}");
     assert!(!out.join("summary.json").exists());
-    // An option given twice (the second value would silently win).
+}
+
+/// An option given twice (the second value would silently win): refused by either child.
+fn children_refuse_an_option_given_twice() {
     for bin in ["controller", "plant-sim"] {
         let o = Proc::start(bin, &["pendulum", "--run-id", "a", "--run-id", "b"])
             .wait(Duration::from_secs(20));
@@ -393,7 +408,10 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
             "{bin}: {err}"
         );
     }
-    // A report that cannot be written is refused before the run, by either child.
+}
+
+/// A report that cannot be written is refused before the run, by either child.
+fn children_refuse_a_report_they_cannot_write() {
     for (bin, extra) in [
         ("controller", vec!["--report"]),
         ("plant-sim", vec!["--report"]),
@@ -412,8 +430,10 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
         );
         assert_clean(&run);
     }
+}
 
-    // A binary not found next to the launcher.
+/// A binary not found next to the launcher (a lone copy of it in `d`, writing to `o`).
+fn launcher_refuses_to_run_without_its_binaries(d: &Path, o: &str) {
     let lone = d.join("lone");
     std::fs::create_dir_all(&lone).unwrap();
     std::fs::copy(
@@ -430,8 +450,10 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
         !o2.status.success() && err.contains("plant-sim binary was not found"),
         "{err}"
     );
+}
 
-    // A run id already in use.
+/// A run id already in use: refused by the launcher (writing to `o`) and by a second plant.
+fn a_run_id_in_use_is_refused(o: &str) {
     let run = run_id("in-use");
     let plant = Proc::start(
         "plant-sim",
@@ -452,8 +474,11 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let o4 = plant.wait(Duration::from_secs(10));
     assert!(!o4.status.success());
     assert_clean(&run);
+}
 
-    // A missing peer: each side alone gives up within its timeout, naming what it waited for.
+/// A missing peer: each side alone gives up within its timeout, naming what it waited for (the
+/// controller's report in `d`).
+fn a_side_alone_gives_up_naming_its_peer(d: &Path) {
     let run = run_id("alone");
     let o = Proc::start(
         "plant-sim",
@@ -497,8 +522,6 @@ fn bad_input_is_refused_before_anything_starts_with_the_cause() {
         "{e}"
     );
     assert_clean(&run);
-
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// Starts plant-sim and controller of run `run` with their own arguments (after the scenario

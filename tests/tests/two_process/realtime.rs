@@ -91,6 +91,23 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
 
     let p = json_file(&plant_report);
     let r2 = json_file(&c2);
+    check_safe_command_and_takeover(&p, &r2, kill_seq, max_missed, &safe);
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Checks the reports of
+/// [`realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over`]: the plant's
+/// (`p`) safe command came within `max_missed` periods of the last command after the kill at
+/// `kill_seq` and before the observed safe state `safe`, its episode ended when commands
+/// returned, and the second controller (`r2`) reached the target allocating nothing.
+fn check_safe_command_and_takeover(
+    p: &Value,
+    r2: &Value,
+    kill_seq: usize,
+    max_missed: usize,
+    safe: &PlantState,
+) {
     assert_eq!(p["mode"], "realtime");
     assert_eq!(p["status"], "finished", "{p}");
     assert_eq!(r2["status"], "reached", "{r2}\n{p}");
@@ -131,8 +148,6 @@ fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
     );
     // The controller's own steady state allocated nothing on the heap.
     assert_eq!(r2["alloc"]["allocations_after_init"], 0);
-    assert_clean(&run);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]

@@ -8,7 +8,7 @@ use std::error::Error;
 use std::io::BufWriter;
 use std::path::PathBuf;
 use std::time::Instant;
-use zonoreach_controller::harness::grid_brt_in;
+use zonoreach_controller::harness::{GridBrt, grid_brt_in};
 use zonoreach_controller::npy;
 use zonoreach_core::hj::Real;
 use zonoreach_core::hj::{
@@ -332,7 +332,8 @@ fn state_dim(args: &BrtArgs) -> Result<usize, String> {
     Ok(n)
 }
 
-fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
+/// The BRT problem of the arguments, every dimension and box checked.
+fn brt_problem<V: Vector>(args: &BrtArgs) -> Result<BrtProblem<V>, Box<dyn Error>> {
     let n = V::DIM;
     need_dim("--target", &args.target, n)?;
     need_dim("--lo", &args.lo, n)?;
@@ -358,7 +359,7 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         None => None,
     };
     let (model, input) = linear_model::<V>(args)?;
-    let problem = BrtProblem {
+    Ok(BrtProblem {
         model,
         input,
         target_center: vec_of(&args.target),
@@ -386,8 +387,12 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
             }
             _ => None,
         },
-    };
-    let settings = SolverSettings {
+    })
+}
+
+/// The solver settings of the arguments: scheme, integrator, CFL number.
+fn solver_settings(args: &BrtArgs) -> SolverSettings {
+    SolverSettings {
         scheme: match args.scheme {
             SchemeArg::FirstOrder => UpwindScheme::FirstOrder,
             SchemeArg::Eno2 => UpwindScheme::Eno2,
@@ -399,7 +404,14 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
             IntegratorArg::Rk3 => TimeIntegrator::Rk3,
         },
         cfl: args.cfl,
-    };
+    }
+}
+
+/// What [`open_dump`] returns: the temporary path, its guard and the open file.
+type OpenDump = (Option<PathBuf>, TmpGuard, Option<std::fs::File>);
+
+/// The dump's temporary path, its guard and the open file (`None`s without --dump).
+fn open_dump(args: &BrtArgs) -> Result<OpenDump, Box<dyn Error>> {
     // Open the dump's temporary file before solving so an unwritable path fails before any
     // work; it is renamed into place once complete (a failed write leaves nothing).
     let dump_tmp = args.dump.as_ref().map(|p| {
@@ -408,7 +420,7 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         PathBuf::from(t)
     });
     // Whatever ends this function early (a solver error) removes the temporary file too.
-    let mut guard = TmpGuard(dump_tmp.clone());
+    let guard = TmpGuard(dump_tmp.clone());
     let dump = match &dump_tmp {
         Some(tmp) => Some(std::fs::File::create(tmp).map_err(|e| {
             format!(
@@ -418,20 +430,14 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
         })?),
         None => None,
     };
-    let mut solver = grid_brt_in::<V, T>(args.nodes)?;
-    let mut times = Vec::with_capacity(args.repeat as usize);
-    let mut report = None;
-    for _ in 0..args.repeat {
-        let t0 = Instant::now();
-        report = Some(solver.solve(&problem, &settings)?);
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-    }
-    let report = report.ok_or("--repeat must be at least 1")?;
-    let mut sorted = times.clone();
-    sorted.sort_by(f64::total_cmp);
-    let solve_ms = sorted[sorted.len() / 2];
+    Ok((dump_tmp, guard, dump))
+}
+
+/// The value, gradient, control and tube membership at each --query state.
+fn query_values<V: Vector, T: Real>(solver: &GridBrt<V, T>, query: &[Coords]) -> Vec<Value> {
+    let n = V::DIM;
     let mut queries = Vec::new();
-    for q in &args.query {
+    for q in query {
         let x: V = vec_of(q);
         match solver.query(x) {
             Ok(a) => queries.push(json!({
@@ -444,20 +450,53 @@ fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>>
             Err(e) => queries.push(json!({ "x": q.0, "error": e.to_string() })),
         }
     }
+    queries
+}
+
+/// Writes the value array as .npy into the temporary file and renames it into place.
+fn write_dump<V: Vector, T: Real>(
+    solver: &GridBrt<V, T>,
+    shape: &[usize],
+    file: std::fs::File,
+    path: &std::path::Path,
+    tmp: &std::path::Path,
+) -> Result<(), Box<dyn Error>> {
+    let mut w = BufWriter::new(file);
+    let written = npy::write_f64(&mut w, shape, |f| solver.for_each_value(f))
+        .and_then(|()| std::io::Write::flush(&mut w))
+        .and_then(|()| w.get_ref().sync_all())
+        .and_then(|()| std::fs::rename(tmp, path));
+    if let Err(e) = written {
+        return Err(format!(
+            "cannot write --dump {}: {e}; nothing was written",
+            path.display()
+        )
+        .into());
+    }
+    Ok(())
+}
+
+fn run_grid<V: Vector, T: Real>(args: &BrtArgs) -> Result<Value, Box<dyn Error>> {
+    let n = V::DIM;
+    let problem = brt_problem::<V>(args)?;
+    let settings = solver_settings(args);
+    let (dump_tmp, mut guard, dump) = open_dump(args)?;
+    let mut solver = grid_brt_in::<V, T>(args.nodes)?;
+    let mut times = Vec::with_capacity(args.repeat as usize);
+    let mut report = None;
+    for _ in 0..args.repeat {
+        let t0 = Instant::now();
+        report = Some(solver.solve(&problem, &settings)?);
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let report = report.ok_or("--repeat must be at least 1")?;
+    let mut sorted = times.clone();
+    sorted.sort_by(f64::total_cmp);
+    let solve_ms = sorted[sorted.len() / 2];
+    let queries = query_values(&solver, &args.query);
     let shape: Vec<usize> = solver.nodes()[..n].to_vec();
     if let (Some(file), Some(path), Some(tmp)) = (dump, &args.dump, &dump_tmp) {
-        let mut w = BufWriter::new(file);
-        let written = npy::write_f64(&mut w, &shape, |f| solver.for_each_value(f))
-            .and_then(|()| std::io::Write::flush(&mut w))
-            .and_then(|()| w.get_ref().sync_all())
-            .and_then(|()| std::fs::rename(tmp, path));
-        if let Err(e) = written {
-            return Err(format!(
-                "cannot write --dump {}: {e}; nothing was written",
-                path.display()
-            )
-            .into());
-        }
+        write_dump(&solver, &shape, file, path, tmp)?;
         guard.0 = None;
     }
     Ok(json!({

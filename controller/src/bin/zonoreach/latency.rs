@@ -9,6 +9,7 @@ use std::error::Error;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
+use zonoreach_controller::alloc::AllocCounts;
 use zonoreach_controller::latency::{self, Histogram, Iox, Link, Socket, Transport, Wait};
 use zonoreach_shared::ipc::endpoint;
 
@@ -113,6 +114,88 @@ impl Drop for Echo {
     }
 }
 
+/// Checks that `cpu` and the next CPU (the echo's) exist, for --cpu.
+fn check_cpus(cpu: Option<usize>) -> Result<(), Box<dyn Error>> {
+    if let Some(c) = cpu {
+        zonoreach_shared::rt::check_cpu(c)?;
+        if zonoreach_shared::rt::check_cpu(c + 1).is_err() {
+            return Err(format!(
+                "--cpu {c}: the echo process takes the next CPU, {}, which this machine does \
+                 not have; give a lower --cpu",
+                c + 1
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The echo process's command line, without its peer (this executable's `latency-echo`).
+fn echo_command(t: Transport, w: Wait, cpu: Option<usize>) -> Result<Command, Box<dyn Error>> {
+    let exe = std::env::current_exe()?;
+    let mut cmd = Command::new(exe);
+    cmd.args(["latency-echo", "--transport", t.name(), "--wait", w.name()])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit());
+    if let Some(c) = cpu {
+        cmd.args(["--cpu", &(c + 1).to_string()]);
+    }
+    Ok(cmd)
+}
+
+/// Asks the echo process to stop, waits for it up to 500 ms, then kills it (by drop).
+fn stop_echo(link: &mut dyn Link, mut child: Echo) {
+    let _ = link.send(u64::MAX);
+    let deadline = std::time::Instant::now() + Duration::from_millis(500);
+    while !matches!(child.0.try_wait(), Ok(Some(_))) && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(child);
+}
+
+/// Prints the measurement: JSON with `json`, a line otherwise.
+fn print_report(
+    json: bool,
+    t: Transport,
+    w: Wait,
+    h: &Histogram,
+    before: AllocCounts,
+    after: AllocCounts,
+) -> Result<(), Box<dyn Error>> {
+    let q = |p: f64| h.quantile_us(p);
+    let doc = json!({
+        "transport": t.name(),
+        "wait": w.name(),
+        "iterations": h.len(),
+        "p50_us": q(0.5),
+        "p90_us": q(0.9),
+        "p99_us": q(0.99),
+        "p999_us": q(0.999),
+        "max_us": h.max_us(),
+        "heap_allocations_while_measuring": after.heap - before.heap,
+        "pool_allocations_while_measuring": after.pool - before.pool,
+    });
+    if json {
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!(
+            "{} {} round trip over {} iterations: p50 {:.2} us, p90 {:.2} us, p99 {:.2} us, \
+             p99.9 {:.2} us, max {:.2} us (heap allocations while measuring: {})",
+            t.name(),
+            w.name(),
+            h.len(),
+            q(0.5),
+            q(0.9),
+            q(0.99),
+            q(0.999),
+            h.max_us(),
+            after.heap - before.heap
+        );
+    }
+    Ok(())
+}
+
 /// Runs `zonoreach latency`.
 ///
 /// # Errors
@@ -127,27 +210,9 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     if args.iterations == 0 {
         return Err("--iterations must be at least 1".into());
     }
-    if let Some(c) = args.cpu {
-        zonoreach_shared::rt::check_cpu(c)?;
-        if zonoreach_shared::rt::check_cpu(c + 1).is_err() {
-            return Err(format!(
-                "--cpu {c}: the echo process takes the next CPU, {}, which this machine does \
-                 not have; give a lower --cpu",
-                c + 1
-            )
-            .into());
-        }
-    }
+    check_cpus(args.cpu)?;
     let id = format!("lat-{}", std::process::id());
-    let exe = std::env::current_exe()?;
-    let mut cmd = Command::new(exe);
-    cmd.args(["latency-echo", "--transport", t.name(), "--wait", w.name()])
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit());
-    if let Some(c) = args.cpu {
-        cmd.args(["--cpu", &(c + 1).to_string()]);
-    }
+    let mut cmd = echo_command(t, w, args.cpu)?;
     let uds_ping = std::env::temp_dir().join(format!("zr-{id}-ping.sock"));
     let uds_echo = std::env::temp_dir().join(format!("zr-{id}-echo.sock"));
     let (mut iox, mut sock) = (None, None);
@@ -198,12 +263,7 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     let after = ALLOC.counts();
     // Stop the echo process (politely, then by drop), and remove the run's files, however
     // the measurement ended.
-    let _ = link.send(u64::MAX);
-    let deadline = std::time::Instant::now() + Duration::from_millis(500);
-    while !matches!(child.0.try_wait(), Ok(Some(_))) && std::time::Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    drop(child);
+    stop_echo(link, child);
     drop(iox);
     drop(sock);
     if t == Transport::Iceoryx2 {
@@ -212,35 +272,6 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     let _ = std::fs::remove_file(&uds_ping);
     let _ = std::fs::remove_file(&uds_echo);
     measured?;
-    let q = |p: f64| h.quantile_us(p);
-    let doc = json!({
-        "transport": t.name(),
-        "wait": w.name(),
-        "iterations": h.len(),
-        "p50_us": q(0.5),
-        "p90_us": q(0.9),
-        "p99_us": q(0.99),
-        "p999_us": q(0.999),
-        "max_us": h.max_us(),
-        "heap_allocations_while_measuring": after.heap - before.heap,
-        "pool_allocations_while_measuring": after.pool - before.pool,
-    });
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&doc)?);
-    } else {
-        println!(
-            "{} {} round trip over {} iterations: p50 {:.2} us, p90 {:.2} us, p99 {:.2} us, \
-             p99.9 {:.2} us, max {:.2} us (heap allocations while measuring: {})",
-            t.name(),
-            w.name(),
-            h.len(),
-            q(0.5),
-            q(0.9),
-            q(0.99),
-            q(0.999),
-            h.max_us(),
-            after.heap - before.heap
-        );
-    }
+    print_report(args.json, t, w, &h, before, after)?;
     Ok(())
 }
