@@ -273,11 +273,16 @@ fn a_realtime_run_with_late_and_missed_periods_replays_bit_for_bit() {
     // each command answers), but its recording is: the replay answers the states the
     // controller answered and gives the commands it sent. The periods are shorter than a grid
     // replan (the double integrator's 101 x 101 grid, the Dubins car's 21^3), so the run has
-    // late commands and missed periods.
+    // late commands and missed periods (with Algorithm 1's plan, which solves the grid at
+    // every replan).
     let d = temp_dir("rec-realtime");
+    let paper = ["--set", "zonoreach.plan=paper"];
     for (scenario, sets) in [
-        ("double-integrator", &["--set", "dt=0.002"][..]),
-        ("dubins", &["--set", "dt=0.005"]),
+        (
+            "double-integrator",
+            &[paper[0], paper[1], "--set", "dt=0.002"][..],
+        ),
+        ("dubins", &[paper[0], paper[1], "--set", "dt=0.005"]),
     ] {
         let rec = d.join(format!("rec-{scenario}"));
         let mut extra = vec!["--mode", "realtime"];
