@@ -5,7 +5,7 @@ periods, with 0 late commands, with no late plan, how many of the runs with no l
 missed period (and no late command or safe command) have the lockstep trajectory hash, the runs
 with 0 heap allocations after init on the process, the control thread and the planning thread,
 and the control cycle (receive -> publish): the median over the runs of each run's p99, the
-largest maximum, and the runs within issue 13's budget (p99 <= 20 µs, max <= 200 µs); and the runs
+largest maximum, and the runs within the control path's budget (p99 <= 20 µs, max <= 200 µs); and the runs
 in which the plant itself overran a deadline (the machine stalled the plant). Standard library only; uses the release binaries:
 
     cargo build --release --workspace

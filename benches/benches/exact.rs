@@ -1,4 +1,4 @@
-//! Criterion benchmark of one full ZonoReach replan with the exact BRT backend (issue 8), for
+//! Criterion benchmark of one full ZonoReach replan with the exact BRT backend, for
 //! every scenario at its x0: linearise, discretise, FRT and intermediate target (Algorithm 1,
 //! lines 2–9), the exact backend's prepare (line 10) and the first V / grad V query with the
 //! command of eq. (21) (lines 12–13). Target: <= 50 us per replan.

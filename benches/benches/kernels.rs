@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the ZonoReach kernels: discretisation, FRT + intermediate target,
-//! the identified model's fit (issue 19).
+//! the identified model's fit.
 //!
 //! Inputs are prepared outside the timed closures and passed through `black_box`.
 

@@ -1,4 +1,4 @@
-//! Plans off the control path (`zonoreach.replan = "planner"`, issue 13): a plan (lines 2-10 of
+//! Plans off the control path (`zonoreach.replan = "planner"`): a plan (lines 2-10 of
 //! Algorithm 1) is requested at step 0 and every n_c steps after, from the state predicted for
 //! its adoption step (or the newest state, `plan_from`), and adopted `plan_delay` steps later;
 //! the control steps in between query the plan in force. The first plan is made at start-up.

@@ -16,7 +16,7 @@ use zonoreach_shared::report::{PlantFigures, RejectedByReason};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::stats::Percentiles;
 
-/// The identified model's figures (`zonoreach.model = "identified"`, issue 19).
+/// The identified model's figures (`zonoreach.model = "identified"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyFigures {

@@ -1,13 +1,13 @@
 //! The trajectory hash of every scenario, BRT backend, chattering filter and baseline, recorded
-//! before the one-loop redesign (issue 12) and kept equal by it, and of the planner schedule
-//! (issue 13), recorded before its plans moved after the publish: a refactor changes no result.
+//! before the one-loop redesign and kept equal by it, and of the planner schedule,
+//! recorded before its plans moved after the publish: a refactor changes no result.
 //! Every grid row is pinned to `zonoreach.precision=f64` (the hashes recorded before the solver
-//! became generic over its real type, issue 15, and kept equal by it) and has an f32 twin
+//! became generic over its real type, and kept equal by it) and has an f32 twin
 //! (`zonoreach.precision=f32`, single precision), recorded when f32 was added.
 //!
 //! The grid rows were re-recorded since, when WENO5 went from six divisions to one and its
 //! smoothness indicators were written mirror-symmetrically to be shared between neighbouring
-//! nodes (issue 15: the same expressions in exact arithmetic, a few ulps apart). The hash covers
+//! nodes (the same expressions in exact arithmetic, a few ulps apart). The hash covers
 //! the value V at the current state, and only V moved: `python3 benches/compare_builds.py OLD
 //! NEW` on the `zonoreach` binaries of ca34070 and of the change found t, x, u, x_int and the
 //! replan flags identical in all 51 rows, and max |dV| 6.6e-16 (f64) and 6.6e-7 (f32).
@@ -27,7 +27,7 @@ use zonoreach_shared::scenario::ScenarioConfig;
 /// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
 /// third, recorded when the hysteresis filter was made to hold only planned commands, a noisy
 /// Dubins car with the output-error refinement and that filter; of the eight after it, the
-/// first two are told the sensor noise (`identify_noise`). The next five (issue 18) pin the
+/// first two are told the sensor noise (`identify_noise`). The next five pin the
 /// plant's seeded draws (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (
@@ -409,7 +409,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         &["zonoreach.brt=exact"],
         "3cafaefbac8f0960834e20567f7bc043a9a23456506f61f62c08f6386be67d41",
     ),
-    // The planner schedule (issue 13), recorded at d2b955a, before plans were adopted and
+    // The planner schedule, recorded at d2b955a, before plans were adopted and
     // requested after the publish: the move changed no result. (The Dubins rows name the
     // plan delay they were recorded with, 8: the preset's is 10 since.)
     (
@@ -639,7 +639,7 @@ const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
         ],
         "3bd999bbf12b5ee87677e6d8157fe2ac18ce2898e4f0f33042d9125111912c72",
     ),
-    // Moving targets (issue 19), recorded when the chase presets were added.
+    // Moving targets, recorded when the chase presets were added.
     (
         "double-integrator-chase",
         "zonoreach",

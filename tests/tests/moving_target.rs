@@ -1,4 +1,4 @@
-//! Moving targets (issue 19): the double integrator and the Dubins car chase a target whose
+//! Moving targets: the double integrator and the Dubins car chase a target whose
 //! centre moves on a known path (the `double-integrator-chase` and `dubins-chase` presets), with
 //! the grid and the exact BRT backends. Each run must reach the moving ball, end inside the ball
 //! where it is at the time of the last state, and take a time between the independent reference

@@ -39,7 +39,7 @@ fn run_on<M: Dynamics<State = D::State>, D: Dynamics, B: Brt<D::State>>(
     let goal = <D::State as Vector>::try_from_slice(&c.target).unwrap();
     let mut policy =
         ZonoReach::<M, 128, B>::new(model, c.zonoreach, c.dt, goal, c.target_radius, brt).unwrap();
-    // A moving target (issue 19): the policy follows the path.
+    // A moving target: the policy follows the path.
     if let Some(path) = c.target_path::<D::State>().unwrap() {
         policy = policy.with_target_path(path).unwrap();
     }
@@ -304,7 +304,7 @@ fn a_whole_robust_run_allocates_nothing() {
 
 #[test]
 fn a_whole_identified_run_allocates_nothing() {
-    // Identified models (issue 19), on the model the controller is given (`Unknown`: no f, no
+    // Identified models, on the model the controller is given (`Unknown`: no f, no
     // Jacobians): every step records a transition, every replan fits the window (Givens, the
     // excitation's pivot), takes the continuous model's logarithm and plans with it; the
     // start-up excitation first. Both backends, three scenarios, the pendulum under sensor

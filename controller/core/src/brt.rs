@@ -24,7 +24,7 @@ pub struct BrtRequest<'a, V: Vector> {
     /// x' = A x + B u + E, linearised at x_int and the last command (eqs. 13-15), or the
     /// continuous form of an identified model.
     pub model: LinearModel<V>,
-    /// An identified model's discrete form (issue 19): the exact backend uses it as it is
+    /// An identified model's discrete form: the exact backend uses it as it is
     /// (`None`: it discretises `model`, eq. 18).
     pub discrete: Option<DiscreteModel<V>>,
     /// The input box.

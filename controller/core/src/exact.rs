@@ -1,4 +1,4 @@
-//! The grid-free BRT backend (issue 8): the exact reach value of the discretised linear model
+//! The grid-free BRT backend: the exact reach value of the discretised linear model
 //! and its gradient at one state, from the zonotopes themselves. The derivation is in
 //! controller/core/DERIVATIONS.md, section 3.
 //!

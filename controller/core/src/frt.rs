@@ -504,7 +504,7 @@ impl<V: Vector, const K: usize> ForwardTube<V, K> {
 }
 
 impl<V: Vector, const K: usize> ForwardTube<V, K> {
-    /// Eq. (19) for a moving target (issue 19): FRS_j is compared with the ball of `radius`
+    /// Eq. (19) for a moving target: FRS_j is compared with the ball of `radius`
     /// around `goal(j)`, the target's centre at the time of step j (t + j dt). The first step
     /// whose FRS meets its ball is the intercept: `step` = j*, `goal` = `goal(j*)`,
     /// `target_in_frt` set and `distance` = dist(goal(j*), FRS_j*) (<= `radius`). When no FRS

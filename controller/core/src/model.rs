@@ -405,7 +405,7 @@ impl Dynamics for DoubleIntegrator {
 }
 
 /// A chain of four integrators (not in the paper; the higher-dimensional linear system of the
-/// exact BRT backend, issue 8): x1' = x2, x2' = x3, x3' = x4, x4' = u, |u| <= u_max
+/// exact BRT backend): x1' = x2, x2' = x3, x3' = x4, x4' = u, |u| <= u_max
 /// (position, velocity, acceleration, jerk; u is the snap).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ChainOfIntegrators4 {

@@ -1,4 +1,4 @@
-//! A moving target: the centre of the target ball on a known path c(t) (issue 19). `Copy`, inline
+//! A moving target: the centre of the target ball on a known path c(t). `Copy`, inline
 //! and allocation-free: a constant velocity, or up to [`MAX_WAYPOINTS`] waypoints with times,
 //! linear between them and held before the first and after the last.
 //!

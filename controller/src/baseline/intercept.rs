@@ -1,4 +1,4 @@
-//! Minimum intercept times of a moving target (issue 19): the references a moving-target run's
+//! Minimum intercept times of a moving target: the references a moving-target run's
 //! time to reach is measured against. Independent of the controller's FRT code.
 //!
 //! # The double integrator: support functions, continuous time

@@ -132,7 +132,7 @@ pub fn min_time<D: Dynamics>(
 }
 
 /// [`min_time`] to a moving ball: after N periods the state must be in the ball of `radius`
-/// around `target(N)` (a moving target's centre at N dt; issue 19). `from` must be a proven
+/// around `target(N)` (a moving target's centre at N dt). `from` must be a proven
 /// lower bound.
 ///
 /// # Errors

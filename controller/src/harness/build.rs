@@ -53,7 +53,7 @@ where
     if config.zonoreach.model == ModelSource::Identified
         && config.zonoreach.identify_prior == IdentifyPrior::None
     {
-        // Identified models with no prior (issue 19): the policy is given only what
+        // Identified models with no prior: the policy is given only what
         // `Unknown::like` keeps (name, input box, angle components); calling the model's f
         // or Jacobians would panic. Boxed as a feedback on the same state type.
         return zonoreach_inner(Unknown::like(&dynamics), config, mode);

@@ -50,7 +50,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             brt,
         )
         .map_err(|e| e.to_string())?;
-        // A moving target (issue 19): the path the FRT, the BRT target and `reached` follow.
+        // A moving target: the path the FRT, the BRT target and `reached` follow.
         let policy = match config
             .target_path::<D::State>()
             .map_err(|e| e.to_string())?

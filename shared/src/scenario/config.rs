@@ -51,7 +51,7 @@ pub struct ScenarioConfig {
     /// seed of the plant's draws (all off by default; read by the plant only).
     #[serde(default)]
     pub plant: PlantConfig,
-    /// A moving target (issue 19): the path of the target ball's centre. Absent (the default):
+    /// A moving target: the path of the target ball's centre. Absent (the default):
     /// the ball stays at `target`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_path: Option<TargetPathConfig>,

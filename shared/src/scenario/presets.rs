@@ -138,7 +138,7 @@ impl ScenarioConfig {
     }
 
     /// The preset of a scenario name ([`SCENARIOS`]): a system's ([`ScenarioConfig::preset`])
-    /// or a moving-target preset (issue 19): `double-integrator-chase`, the double integrator
+    /// or a moving-target preset: `double-integrator-chase`, the double integrator
     /// from rest chasing a ball whose centre moves at constant velocity (its position at 0.2 m/s,
     /// the velocity entry constant at 0.2 m/s, consistent); `dubins-chase`, the Dubins car
     /// catching up with a ball that moves along the x axis on waypoints (0.3 m/s for 5 s, then

@@ -22,7 +22,7 @@ pub enum SystemKind {
     /// Eq. (25).
     Dubins,
     /// A chain of four integrators (n = 4; not in the paper): the higher-dimensional linear
-    /// system of the exact BRT backend (issue 8). The grid backend cannot run it.
+    /// system of the exact BRT backend. The grid backend cannot run it.
     QuadIntegrator,
 }
 

@@ -741,7 +741,7 @@ proptest::proptest! {
 #[test]
 fn one_division_weno5_solves_agree_with_the_textbook_kernel() {
     // The whole solve with the production WENO5 against the same solve with the textbook
-    // reconstruction (issue 15, point 2), in both precisions: max |dV| over every node, relative
+    // reconstruction, in both precisions: max |dV| over every node, relative
     // to max |V|, within 1e-13 (f64; measured 3e-15 and 4e-15) and 2e-5 (f32; 1.3e-6 and 2.4e-6), far below the scheme's 1e-2 and the 1e-4
     // asked of f32 against f64. The per-stencil difference is a few ulps (the property test
     // above); it is carried through the time steps without growth.

@@ -1,4 +1,4 @@
-//! Identified local models (issue 19): the affine model x_{k+1} ~ A_d x_k + B_d u_k + E_d of
+//! Identified local models: the affine model x_{k+1} ~ A_d x_k + B_d u_k + E_d of
 //! eq. (16), estimated from the transitions the controller observed, in place of the model's
 //! Jacobians (eqs. 13-15) and their discretisation (eq. 18).
 //!

@@ -1,4 +1,4 @@
-//! Identified local models in the policy (issue 19): the observed transitions, the fits made
+//! Identified local models in the policy: the observed transitions, the fits made
 //! from them at each replan and their fallbacks, the start-up excitation, and the counts.
 
 use super::plan::{Goal, replan};
@@ -18,7 +18,7 @@ pub(super) struct Identification<V: Vector> {
     pub(super) stats: IdentifyStats,
 }
 
-/// What the identified model did over a run (issue 19): the summary's `identify` figures.
+/// What the identified model did over a run: the summary's `identify` figures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifyStats {
     /// Replans with a fresh fit (excitation at or above the minimum).
@@ -60,7 +60,7 @@ impl Default for IdentifyStats {
     }
 }
 
-/// An identified replan's model (issue 19): the fit, its discrete form (the FRT's and the exact
+/// An identified replan's model: the fit, its discrete form (the FRT's and the exact
 /// backend's, eq. 16) and its continuous form (the grid backend's, and eq. 21's B).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalModel<V: Vector> {
@@ -101,7 +101,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.identify.stats
     }
 
-    /// [`ZonoReach::step`] with identified models (issue 19): the transition into `x` is
+    /// [`ZonoReach::step`] with identified models: the transition into `x` is
     /// observed; the start-up excitation until `startup_steps` transitions exist (and on until a
     /// first fit is trusted); at each replan the model is fitted to the window, or the previous
     /// trusted fit is kept. The model's equations are not used (unless `identify_prior =

@@ -19,7 +19,7 @@
 //! defaults and why). [`ZonoReach::step`] allocates nothing.
 //!
 //! # Moving targets
-//! With a [`TargetPath`] ([`ZonoReach::with_target_path`], issue 19) lines 5-9 compare FRS_j
+//! With a [`TargetPath`] ([`ZonoReach::with_target_path`]) lines 5-9 compare FRS_j
 //! (eq. 17) with the ball around the centre at t + j dt
 //! ([`ForwardTube::moving_intermediate_target`], eq. 19 per step); at the first step j* that
 //! meets it, line 10's BRT aims at the ball at the intercept point c(t + j* dt); line 1's test
@@ -28,7 +28,7 @@
 //!
 //! # BRT backends
 //! [`BrtBackend::Grid`] is the paper's: the HJ grid solver on a box around x_int (n <= 3).
-//! [`BrtBackend::Exact`] (issue 8) solves nothing on a grid: at each step it evaluates V and
+//! [`BrtBackend::Exact`] solves nothing on a grid: at each step it evaluates V and
 //! grad V at the current state only, from the zonotopes of the same linear model (linearised at
 //! x_int, discretised with dt, the same target ball, or `exact_intermediate_radius` around an
 //! intermediate x_int), as the exact reach
@@ -136,7 +136,7 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     chattering: Chattering,
     goal_center: D::State,
     goal_radius: f64,
-    /// The moving target's path (issue 19); `None`: the static ball around `goal_center`.
+    /// The moving target's path; `None`: the static ball around `goal_center`.
     path: Option<TargetPath<D::State>>,
     /// The plan in force (lines 2-10 of the last replan or the last adopted plan).
     plan: Plan<D::State, K, B>,
@@ -153,7 +153,7 @@ pub struct ZonoReach<D: Dynamics, const K: usize, B> {
     growth: usize,
     growth_start: f64,
     last_distance: f64,
-    /// The identified model's data and state (issue 19; unused with the Jacobian model).
+    /// The identified model's data and state (unused with the Jacobian model).
     identify: Identification<D::State>,
 }
 
@@ -347,7 +347,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         }
     }
 
-    /// Makes the target move on `path` (issue 19) before the first plan: the FRT compares FRS_j
+    /// Makes the target move on `path` before the first plan: the FRT compares FRS_j
     /// with the ball at `path.center_at(t + j dt)`, the BRT aims at the intercept point, and
     /// [`ZonoReach::reached_at`] tests the ball at the given time. The static centre given to
     /// [`ZonoReach::new`] is then unused.

@@ -42,7 +42,7 @@ pub enum ChatteringMode {
     Hysteresis,
 }
 
-/// When plans are made (issue 13): as Algorithm 1 is written, or by a planner off the control
+/// When plans are made: as Algorithm 1 is written, or by a planner off the control
 /// path.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
@@ -73,7 +73,7 @@ pub enum PlanFrom {
     Predicted,
 }
 
-/// Where a replan's local linear model comes from (issue 19).
+/// Where a replan's local linear model comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -89,7 +89,7 @@ pub enum ModelSource {
     Identified,
 }
 
-/// What the identified model's ridge pulls towards (issue 19).
+/// What the identified model's ridge pulls towards.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",

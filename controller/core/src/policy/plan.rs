@@ -261,7 +261,7 @@ pub(super) fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     plan.arrival_s = f64::INFINITY;
     let input = dynamics.input_box();
     // Lines 2-3: local model at the current state and input, exact ZOH; or the identified
-    // model (issue 19), discrete as identified and its continuous counterpart.
+    // model, discrete as identified and its continuous counterpart.
     let (lin, model) = match local {
         Some(l) => (l.continuous, l.discrete),
         None => {

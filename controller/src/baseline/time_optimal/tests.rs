@@ -132,10 +132,7 @@ fn closed_loop_reaches_the_ball_in_the_minimum_time() {
     eprintln!("time-optimal (ball): reached at {t:.2} s, minimum {t_min:.4} s");
     assert!(t >= t_min - 1e-9, "faster than the minimum time: {t}");
     assert!(t <= t_min + CLOSED_LOOP_TOL_STEPS * c.dt, "{t} vs {t_min}");
-    assert!(
-        t <= 1.55 + 1e-9,
-        "issue 6 acceptance: at most 1.55 s, got {t}"
-    );
+    assert!(t <= 1.55 + 1e-9, "at most 1.55 s, got {t}");
     assert!(run.log.iter().all(|s| s.u.abs() == 1.0));
     // Eq. (23) to the origin enters the ball later (about 1.61 s: it aims at the centre).
     let mut policy = TimeOptimal::new(&c, TimeOptimalAim::Centre).unwrap();
