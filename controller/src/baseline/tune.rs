@@ -15,9 +15,10 @@
 
 use super::linear_mpc::{LinearMpc, MpcSettings, TerminalCost};
 use super::nmpc::{Nmpc, NmpcSettings, NmpcWeights, TerminalWeight};
-use super::run_to_target;
+use super::{Baseline, run_to_target};
 use glam::{DVec2, DVec3};
 use serde::Serialize;
+use zonoreach_core::Dynamics;
 use zonoreach_plant_sim::Plant;
 use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
@@ -138,28 +139,52 @@ pub fn sweep(cfg: &ScenarioConfig) -> Result<Vec<TuneRow>, String> {
     Ok(rows)
 }
 
+/// The start and the target centre of a system in the plane.
+fn plane_ends(cfg: &ScenarioConfig) -> (DVec2, DVec2) {
+    (
+        DVec2::new(cfg.x0[0], cfg.x0[1]),
+        DVec2::new(cfg.target[0], cfg.target[1]),
+    )
+}
+
+/// One trial: the baseline `made` (or the error that refused its settings) run on the plant of
+/// `d` from `x0` to the ball around `target`: (status, time to reach).
+fn trial<D, B, E>(
+    cfg: &ScenarioConfig,
+    d: D,
+    x0: D::State,
+    target: D::State,
+    made: Result<B, E>,
+) -> Result<(String, Option<f64>), String>
+where
+    D: Dynamics + Clone,
+    B: Baseline<State = D::State>,
+    E: core::fmt::Display,
+{
+    Ok(match made {
+        Ok(mut b) => {
+            let plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
+            outcome(run_to_target(
+                plant,
+                &mut b,
+                target,
+                cfg.target_radius,
+                cfg.time_limit,
+            ))
+        }
+        Err(e) => (format!("error: {e}"), None),
+    })
+}
+
 /// The double integrator's linear MPC over the grid of Q, r and terminal cost.
 fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let c = &cfg.target;
     let d = zonoreach_core::DoubleIntegrator::new(cfg.model.u_max).map_err(|e| e.to_string())?;
+    let (x0, target) = plane_ends(cfg);
     for q in PLANE_Q {
         for r in [0.0, 0.01, 0.1] {
             for (terminal, tname) in [(TerminalCost::Lqr, "lqr"), (TerminalCost::None, "none")] {
                 let s = mpc_settings(q, r, terminal);
-                let (status, t) = match LinearMpc::new(cfg, s) {
-                    Ok(mut b) => {
-                        let plant = Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
-                            .map_err(|e| e.to_string())?;
-                        outcome(run_to_target(
-                            plant,
-                            &mut b,
-                            DVec2::new(c[0], c[1]),
-                            cfg.target_radius,
-                            cfg.time_limit,
-                        ))
-                    }
-                    Err(e) => (format!("error: {e}"), None),
-                };
+                let (status, t) = trial(cfg, d, x0, target, LinearMpc::new(cfg, s))?;
                 rows.push(TuneRow {
                     baseline: "mpc",
                     horizon: s.horizon,
@@ -178,8 +203,8 @@ fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Res
 
 /// The pendulum's NMPC over the grid of Q, r, r_rate and terminal weight.
 fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let c = &cfg.target;
     let d = cfg.pendulum().map_err(|e| e.to_string())?;
+    let (x0, target) = plane_ends(cfg);
     for q in PLANE_Q {
         for r in [0.0, 0.01] {
             for r_rate in [0.0, 0.1] {
@@ -187,20 +212,7 @@ fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), S
                     [(TerminalWeight::Lqr, "lqr"), (TerminalWeight::None, "none")]
                 {
                     let s = pendulum_settings(q, r, r_rate, terminal);
-                    let (status, t) = match Nmpc::pendulum(cfg, s) {
-                        Ok(mut b) => {
-                            let plant = Plant::new(d, DVec2::new(cfg.x0[0], cfg.x0[1]), cfg.dt)
-                                .map_err(|e| e.to_string())?;
-                            outcome(run_to_target(
-                                plant,
-                                &mut b,
-                                DVec2::new(c[0], c[1]),
-                                cfg.target_radius,
-                                cfg.time_limit,
-                            ))
-                        }
-                        Err(e) => (format!("error: {e}"), None),
-                    };
+                    let (status, t) = trial(cfg, d, x0, target, Nmpc::pendulum(cfg, s))?;
                     rows.push(TuneRow {
                         baseline: "nmpc",
                         horizon: s.horizon,
@@ -220,9 +232,10 @@ fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), S
 
 /// The Dubins car's NMPC over the grid of Q, r, r_rate and terminal weight.
 fn sweep_dubins(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let c = &cfg.target;
     let d = zonoreach_core::DubinsCar::new(cfg.model.speed, cfg.model.u_max)
         .map_err(|e| e.to_string())?;
+    let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
+    let target = DVec3::new(cfg.target[0], cfg.target[1], cfg.target[2]);
     for q in CAR_Q {
         for r in [0.0, 0.01] {
             for r_rate in [0.0, 0.1] {
@@ -232,20 +245,7 @@ fn sweep_dubins(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), Str
                     (TerminalWeight::Diagonal(tenfold), "10 Q"),
                 ] {
                     let s = dubins_settings(q, r, r_rate, terminal);
-                    let (status, t) = match Nmpc::dubins(cfg, s) {
-                        Ok(mut b) => {
-                            let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
-                            let plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
-                            outcome(run_to_target(
-                                plant,
-                                &mut b,
-                                DVec3::new(c[0], c[1], c[2]),
-                                cfg.target_radius,
-                                cfg.time_limit,
-                            ))
-                        }
-                        Err(e) => (format!("error: {e}"), None),
-                    };
+                    let (status, t) = trial(cfg, d, x0, target, Nmpc::dubins(cfg, s))?;
                     rows.push(TuneRow {
                         baseline: "nmpc",
                         horizon: s.horizon,

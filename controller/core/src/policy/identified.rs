@@ -1,7 +1,6 @@
 //! Identified local models in the policy: the observed transitions, the fits made
 //! from them at each replan and their fallbacks, the start-up excitation, and the counts.
 
-use super::plan::{Goal, replan};
 use super::{ControlSource, IdentifyPrior, PolicyError, StepInfo, ZonoReach};
 use crate::brt::Brt;
 use crate::discretize::{DiscreteModel, discretize};
@@ -119,23 +118,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if self.since_replan == 0 {
             match self.identify(x)? {
                 Some(local) => {
-                    replan(
-                        &self.dynamics,
-                        &self.settings,
-                        self.dt,
-                        Goal {
-                            center: self.goal_center,
-                            radius: self.goal_radius,
-                            path: self.path,
-                            t: self.steps as f64 * self.dt,
-                        },
-                        &mut self.plan,
-                        (x, self.last_u, self.steps),
-                        Some(&local),
-                    )?;
-                    self.plan.from_step = self.steps;
-                    self.plan.id = self.replans as u64 + 1;
-                    self.after_replan();
+                    self.replan(x, Some(&local))?;
                     self.adopted = true;
                 }
                 None => return Ok(self.excite(x)),

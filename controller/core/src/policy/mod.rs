@@ -306,7 +306,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                           needs observed transitions",
             });
         }
-        self.replan(x)?;
+        self.replan(x, None)?;
         self.adopted = true;
         self.since_replan = 0;
         Ok(())
@@ -389,8 +389,13 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.replans
     }
 
-    /// Lines 2–10 of Algorithm 1 into the plan in force.
-    fn replan(&mut self, x: D::State) -> Result<(), PolicyError> {
+    /// Lines 2–10 of Algorithm 1 into the plan in force, with the identified model `local`
+    /// (`None`: the dynamics' own linearisation).
+    fn replan(
+        &mut self,
+        x: D::State,
+        local: Option<&LocalModel<D::State>>,
+    ) -> Result<(), PolicyError> {
         replan(
             &self.dynamics,
             &self.settings,
@@ -403,7 +408,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             },
             &mut self.plan,
             (x, self.last_u, self.steps),
-            None,
+            local,
         )?;
         self.plan.from_step = self.steps;
         self.plan.id = self.replans as u64 + 1;
@@ -551,7 +556,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             return self.step_identified(x);
         }
         if self.since_replan == 0 {
-            self.replan(x)?;
+            self.replan(x, None)?;
             self.adopted = true;
         }
         let info = self.control(x)?;
