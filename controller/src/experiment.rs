@@ -238,7 +238,7 @@ fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
 ) -> Result<Experiment, String> {
     // `dynamics` is the scenario's model: the identified models' reference here (the plant
     // runs its own, `[plant.mismatch]`; an identified policy is not given it).
-    let plant = Plant::<D>::for_scenario(config)?;
+    let plant = Plant::<D>::for_scenario(config).map_err(|e| e.to_string())?;
     let mut port = InProcess::new(plant);
     let mut log = RunLog::for_run(config.time_limit, config.dt, config.zonoreach.n_c);
     let outcome = match control_loop(

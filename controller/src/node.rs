@@ -219,9 +219,12 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     ) -> Result<Self, String> {
         // The handshake's ports first: a plant that sees a command publisher without them
         // takes this for a version-1 controller.
-        let mine = ipc::RunDescription::of(cfg, mode, ipc::Role::Controller)?;
-        let descriptions = endpoint::Descriptions::open(node, run_id, mine)?;
-        let (state_svc, command_svc) = endpoint::services(node, run_id)?;
+        let mine =
+            ipc::RunDescription::of(cfg, mode, ipc::Role::Controller).map_err(|e| e.to_string())?;
+        let descriptions =
+            endpoint::Descriptions::open(node, run_id, mine).map_err(|e| e.to_string())?;
+        let (state_svc, command_svc) =
+            endpoint::services(node, run_id).map_err(|e| e.to_string())?;
         let subscriber = state_svc
             .subscriber_builder()
             .buffer_size(endpoint::PEER_QUEUE)

@@ -196,7 +196,7 @@ pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, Stri
     } else {
         Mode::Lockstep
     };
-    let mine = RunDescription::of(cfg, mode, Role::Controller)?;
+    let mine = RunDescription::of(cfg, mode, Role::Controller).map_err(|e| e.to_string())?;
     if let Some((field, r, m)) = zonoreach_shared::handshake::first_difference(&recorded, &mine) {
         return Err(format!(
             "the recording is of another run: {field}: recorded {r}, this replay {m}; give the \
@@ -383,7 +383,7 @@ pub fn replay_plant<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     let (states, answers, _) = feed(rec)?;
     // The scenario's plant, with its `[plant]` disturbance, noise and seed: the published states
     // are compared.
-    let mut plant = Plant::<D>::for_scenario(cfg)?;
+    let mut plant = Plant::<D>::for_scenario(cfg).map_err(|e| e.to_string())?;
     let n = D::State::DIM;
     let mut compared = 0;
     for (k, s) in states.iter().enumerate() {

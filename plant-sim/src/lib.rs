@@ -77,6 +77,20 @@ impl core::fmt::Display for PlantError {
 
 impl core::error::Error for PlantError {}
 
+/// Why the plant of a scenario ([`Plant::for_scenario`]) could not be made.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum PlantSetupError {
+    /// The plant's model refuses the scenario's parameters (scaled by `[plant.mismatch]`).
+    #[error(transparent)]
+    Model(#[from] zonoreach_core::ModelError),
+    /// The scenario's model is of another system than the plant's type (a bug of the caller).
+    #[error("internal: the plant's model is of another system")]
+    OtherSystem,
+    /// The plant refuses x0, dt or the `[plant]` table.
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+}
+
 /// One classic RK4 step of x' = f(x, u) with u held constant over [0, dt].
 #[inline]
 #[must_use]
@@ -154,13 +168,13 @@ impl<D: Dynamics> Plant<D> {
     /// disturbance and noise, the worst case aimed against the scenario's target.
     ///
     /// # Errors
-    /// A message for a bad model or x0.
-    pub fn for_scenario(config: &ScenarioConfig) -> Result<Self, String>
+    /// A [`PlantSetupError`] for a bad model or x0.
+    pub fn for_scenario(config: &ScenarioConfig) -> Result<Self, PlantSetupError>
     where
         D: FromModel,
     {
-        let model = config.plant_model().map_err(|e| e.to_string())?;
-        let d = D::from_model(model).ok_or("internal: the plant's model is of another system")?;
+        let model = config.plant_model()?;
+        let d = D::from_model(model).ok_or(PlantSetupError::OtherSystem)?;
         let v = |x: &[f64]| D::State::from_fn(|i| x.get(i).copied().unwrap_or(0.0));
         Self::with_uncertainty(
             d,
@@ -169,7 +183,7 @@ impl<D: Dynamics> Plant<D> {
             &config.plant,
             v(&config.target),
         )
-        .map_err(|e| e.to_string())
+        .map_err(PlantSetupError::from)
     }
 
     /// The true state.

@@ -241,10 +241,14 @@ impl RunDescription {
     /// parameters, x0 wrapped as the plant wraps it.
     ///
     /// # Errors
-    /// The model's error, as text, for parameters the model refuses.
-    pub fn of(cfg: &ScenarioConfig, mode: Mode, role: Role) -> Result<Self, String> {
+    /// The model's [`ModelError`](zonoreach_core::ModelError) for parameters it refuses.
+    pub fn of(
+        cfg: &ScenarioConfig,
+        mode: Mode,
+        role: Role,
+    ) -> Result<Self, zonoreach_core::ModelError> {
         use crate::scenario::SystemKind;
-        let model = cfg.model().map_err(|e| e.to_string())?;
+        let model = cfg.model()?;
         let (dim, x0, lo, hi) = crate::with_model!(model, d => wrapped(&d, &cfg.x0));
         let m = &cfg.model;
         let params = match cfg.system {

@@ -19,7 +19,8 @@ use crate::ipc::{Command, Header, MAX_STATE_DIM, PlantState, RunDescription};
 use core::time::Duration;
 use iceoryx2::prelude::SemanticString;
 use iceoryx2_userland_record_and_replay::prelude::{
-    DataRepresentation, FilePath, RawRecord, RecorderBuilder, ReplayerOpener, ServiceTypes,
+    DataRepresentation, FilePath, RawRecord, RecorderBuilder, RecorderCreateError,
+    RecorderWriteError, ReplayerOpener, ServiceTypes,
 };
 use iceoryx2_userland_record_and_replay::recorder::Recorder;
 use std::path::{Path, PathBuf};
@@ -81,23 +82,112 @@ impl Stream {
     }
 }
 
+/// Why a recording could not be made or written (reading one back: [`RecordError`]).
+/// iceoryx2's errors are kept as they are.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The `--record` directory exists but could not be read.
+    #[error("cannot read --record {}: {source}", dir.display())]
+    ReadDir {
+        /// The directory.
+        dir: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The `--record` directory exists and is not empty: give a new one.
+    #[error("--record {}: the directory exists and is not empty; give a new one", dir.display())]
+    NotEmpty {
+        /// The directory.
+        dir: PathBuf,
+    },
+    /// The `--record` directory could not be created.
+    #[error("cannot create --record {}: {source}", dir.display())]
+    CreateDir {
+        /// The directory.
+        dir: PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// iceoryx2 does not take the record file's path.
+    #[error("record file {}: {source:?}", path.display())]
+    FilePath {
+        /// The record file.
+        path: PathBuf,
+        /// iceoryx2's error.
+        #[source]
+        source: iceoryx2::prelude::SemanticStringError,
+    },
+    /// iceoryx2 could not create the record file.
+    #[error("cannot create the record file {}: {source:?}", path.display())]
+    CreateFile {
+        /// The record file.
+        path: PathBuf,
+        /// iceoryx2's error.
+        #[source]
+        source: RecorderCreateError,
+    },
+    /// iceoryx2 could not write a record.
+    #[error("cannot write to the record file {}: {source:?}", path.display())]
+    Write {
+        /// The record file.
+        path: PathBuf,
+        /// iceoryx2's error.
+        #[source]
+        source: RecorderWriteError,
+    },
+    /// The run's services or the recorder's node could not be opened.
+    #[error(transparent)]
+    Endpoint(#[from] crate::ipc::endpoint::EndpointError),
+    /// The run id cannot name the run's services.
+    #[error(transparent)]
+    RunId(#[from] crate::ipc::InvalidRunId),
+    /// iceoryx2 could not make the recorder's subscriber.
+    #[error("the recorder cannot subscribe: {0:?}")]
+    Subscribe(#[source] iceoryx2::port::subscriber::SubscriberCreateError),
+    /// iceoryx2 could not receive a message for the recorder.
+    #[error("the recorder cannot receive: {0:?}")]
+    Receive(#[source] iceoryx2::port::ReceiveError),
+}
+
 /// Checks that `dir` can take a new recording: it does not exist or is an empty directory.
 ///
 /// # Errors
-/// A message naming the directory.
-pub fn check_new_dir(dir: &Path) -> Result<(), String> {
+/// [`RecordingError::ReadDir`] or [`RecordingError::NotEmpty`], naming the directory.
+pub fn check_new_dir(dir: &Path) -> Result<(), RecordingError> {
     if dir.exists()
         && std::fs::read_dir(dir)
-            .map_err(|e| format!("cannot read --record {}: {e}", dir.display()))?
+            .map_err(|source| RecordingError::ReadDir {
+                dir: dir.to_path_buf(),
+                source,
+            })?
             .next()
             .is_some()
     {
-        return Err(format!(
-            "--record {}: the directory exists and is not empty; give a new one",
-            dir.display()
-        ));
+        return Err(RecordingError::NotEmpty {
+            dir: dir.to_path_buf(),
+        });
     }
     Ok(())
+}
+
+/// The recorder of `stream` in the recording directory `dir`, for the service `name` of
+/// payload `types`.
+fn recorder(
+    dir: &Path,
+    stream: Stream,
+    (name, types): (iceoryx2::prelude::ServiceName, ServiceTypes),
+) -> Result<Recorder, RecordingError> {
+    let path = stream.file(dir);
+    let fp = match FilePath::new(path.to_string_lossy().as_bytes()) {
+        Ok(fp) => fp,
+        Err(source) => return Err(RecordingError::FilePath { path, source }),
+    };
+    RecorderBuilder::new(&types)
+        .data_representation(DataRepresentation::HumanReadable)
+        .create(&fp, &name)
+        .map_err(|source| RecordingError::CreateFile { path, source })
 }
 
 /// A recording being written: one iceoryx2 recorder per stream.
@@ -117,28 +207,24 @@ impl Recording {
     /// [`Stream::ALL`]`[i]` and `service[i]` its name.
     ///
     /// # Errors
-    /// A message naming the directory or file.
+    /// A [`RecordingError`] naming the directory or file.
     pub fn create(
         dir: &Path,
         services: [(iceoryx2::prelude::ServiceName, ServiceTypes); 4],
-    ) -> Result<Self, String> {
+    ) -> Result<Self, RecordingError> {
         check_new_dir(dir)?;
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("cannot create --record {}: {e}", dir.display()))?;
-        let mut made = Vec::with_capacity(4);
-        for (stream, (name, types)) in Stream::ALL.into_iter().zip(services) {
-            let path = stream.file(dir);
-            let fp = FilePath::new(path.to_string_lossy().as_bytes())
-                .map_err(|e| format!("record file {}: {e:?}", path.display()))?;
-            let r = RecorderBuilder::new(&types)
-                .data_representation(DataRepresentation::HumanReadable)
-                .create(&fp, &name)
-                .map_err(|e| format!("cannot create the record file {}: {e:?}", path.display()))?;
-            made.push(r);
-        }
-        let recorders: [Recorder; 4] = made
-            .try_into()
-            .map_err(|_| "four recorders were made".to_string())?;
+        std::fs::create_dir_all(dir).map_err(|source| RecordingError::CreateDir {
+            dir: dir.to_path_buf(),
+            source,
+        })?;
+        let [s, c, p, d] = Stream::ALL;
+        let [s_svc, c_svc, p_svc, d_svc] = services;
+        let recorders = [
+            recorder(dir, s, s_svc)?,
+            recorder(dir, c, c_svc)?,
+            recorder(dir, p, p_svc)?,
+            recorder(dir, d, d_svc)?,
+        ];
         Ok(Self {
             recorders,
             start: Instant::now(),
@@ -159,7 +245,7 @@ impl Recording {
         self.records
     }
 
-    fn write(&mut self, stream: Stream, payload: &[u8]) -> Result<(), String> {
+    fn write(&mut self, stream: Stream, payload: &[u8]) -> Result<(), RecordingError> {
         let i = Stream::ALL.iter().position(|s| *s == stream).unwrap_or(0);
         self.recorders[i]
             .write(RawRecord {
@@ -168,11 +254,9 @@ impl Recording {
                 user_header: &[],
                 payload,
             })
-            .map_err(|e| {
-                format!(
-                    "cannot write to the record file {}: {e:?}",
-                    stream.file(&self.dir).display()
-                )
+            .map_err(|source| RecordingError::Write {
+                path: stream.file(&self.dir),
+                source,
             })?;
         self.records[i] += 1;
         Ok(())
@@ -182,7 +266,7 @@ impl Recording {
     ///
     /// # Errors
     /// The file could not be written.
-    pub fn state(&mut self, s: &PlantState) -> Result<(), String> {
+    pub fn state(&mut self, s: &PlantState) -> Result<(), RecordingError> {
         self.write(Stream::State, &state_bytes(s))
     }
 
@@ -190,7 +274,7 @@ impl Recording {
     ///
     /// # Errors
     /// The file could not be written.
-    pub fn command(&mut self, c: &Command) -> Result<(), String> {
+    pub fn command(&mut self, c: &Command) -> Result<(), RecordingError> {
         self.write(Stream::Command, &command_bytes(c))
     }
 
@@ -198,7 +282,7 @@ impl Recording {
     ///
     /// # Errors
     /// The file could not be written.
-    pub fn description(&mut self, d: &RunDescription) -> Result<(), String> {
+    pub fn description(&mut self, d: &RunDescription) -> Result<(), RecordingError> {
         let stream = if d.role == crate::ipc::Role::Plant as u32 {
             Stream::PlantDescription
         } else {
@@ -216,7 +300,7 @@ type Named = (iceoryx2::prelude::ServiceName, ServiceTypes);
 fn recorded<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     node: &Node,
     name: &str,
-) -> Result<(crate::ipc::endpoint::Service<T>, Named), String> {
+) -> Result<(crate::ipc::endpoint::Service<T>, Named), RecordingError> {
     use iceoryx2::prelude::PortFactory as _;
     let svc = crate::ipc::endpoint::open_service::<T>(node, name)?;
     let m = svc.static_config().message_type_details();
@@ -242,7 +326,7 @@ fn open_all(
         (crate::ipc::endpoint::Service<RunDescription>, Named),
         (crate::ipc::endpoint::Service<RunDescription>, Named),
     ),
-    String,
+    RecordingError,
 > {
     let (state, command) = crate::ipc::service_names(run_id)?;
     let (plant, controller) = crate::ipc::description_service_names(run_id)?;
@@ -259,8 +343,8 @@ fn open_all(
 /// contract's settings and checked).
 ///
 /// # Errors
-/// A message naming the service.
-pub fn services(node: &Node, run_id: &str) -> Result<[Named; 4], String> {
+/// A [`RecordingError`] naming the service.
+pub fn services(node: &Node, run_id: &str) -> Result<[Named; 4], RecordingError> {
     let (s, c, p, d) = open_all(node, run_id)?;
     Ok([s.1, c.1, p.1, d.1])
 }
@@ -268,11 +352,11 @@ pub fn services(node: &Node, run_id: &str) -> Result<[Named; 4], String> {
 /// A recorder's subscriber on `svc`, with the deepest queue.
 fn subscriber<T: core::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
     svc: &crate::ipc::endpoint::Service<T>,
-) -> Result<iceoryx2::port::subscriber::Subscriber<crate::ipc::Transport, T, ()>, String> {
+) -> Result<iceoryx2::port::subscriber::Subscriber<crate::ipc::Transport, T, ()>, RecordingError> {
     svc.subscriber_builder()
         .buffer_size(crate::ipc::endpoint::RECORDER_QUEUE)
         .create()
-        .map_err(|e| format!("the recorder cannot subscribe: {e:?}"))
+        .map_err(RecordingError::Subscribe)
 }
 
 /// What a recorder ([`record_run`]) wrote.
@@ -301,8 +385,12 @@ pub const RECORDER_POLL: Duration = Duration::from_micros(50);
 /// which runs it in a child process so that nothing of it is on the controller's path.
 ///
 /// # Errors
-/// A message naming the directory, file or service.
-pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<RecordSummary, String> {
+/// A [`RecordingError`] naming the directory, file or service.
+pub fn record_run(
+    run_id: &str,
+    dir: &Path,
+    ready: impl FnOnce(),
+) -> Result<RecordSummary, RecordingError> {
     use crate::ipc::endpoint;
     check_new_dir(dir)?;
     let cfg = endpoint::config(run_id)?;
@@ -314,7 +402,7 @@ pub fn record_run(run_id: &str, dir: &Path, ready: impl FnOnce()) -> Result<Reco
     let plant_desc = subscriber(&p.0)?;
     let controller_desc = subscriber(&d.0)?;
     ready();
-    let recv = |e: iceoryx2::port::ReceiveError| format!("the recorder cannot receive: {e:?}");
+    let recv = RecordingError::Receive;
     let mut last_seq: Option<u64> = None;
     let mut missed = 0;
     let mut last_answer: Option<u64> = None;
@@ -681,7 +769,7 @@ fn check_record(
         } else {
             check_hex_bytes(value, prefix, *bytes)
         };
-        checked.map_err(|what| err(pos, Some(record), what))?;
+        checked.map_err(|what| err(pos, Some(record), what.to_string()))?;
         pos += end + 1;
     }
     // The blank line that ends a record.
@@ -708,41 +796,71 @@ fn check_record(
     Ok(pos)
 }
 
+/// What is wrong with a line of a record ([`check_record`]'s faults, the `what` of a
+/// [`RecordError`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+enum LineFault {
+    /// The time is not a whole number of ms.
+    #[error("the time '{}' is not a whole number of ms", short(.value))]
+    TimeNotWhole {
+        /// The time's text.
+        value: String,
+    },
+    /// The time goes back.
+    #[error("the time {time} ms is before the previous record's {last} ms")]
+    TimeBackwards {
+        /// The record's time (ms).
+        time: u64,
+        /// The previous record's (ms).
+        last: u64,
+    },
+    /// A line of hex bytes holds the wrong count, or not hex bytes.
+    #[error("the '{}' line should hold {bytes} hex bytes; it holds '{}'", .line.trim_end(), short(.value))]
+    HexBytes {
+        /// The line's prefix.
+        line: String,
+        /// The bytes it should hold.
+        bytes: usize,
+        /// The line's value.
+        value: String,
+    },
+}
+
 /// Checks a record's time `value`: a whole number of ms, not before `last_time`, which it
 /// then becomes.
-fn check_time(value: &str, last_time: &mut u64) -> Result<(), String> {
+fn check_time(value: &str, last_time: &mut u64) -> Result<(), LineFault> {
     let Some(t) = value
         .parse::<u64>()
         .ok()
         .filter(|_| value.bytes().all(|b| b.is_ascii_digit()))
     else {
-        return Err(format!(
-            "the time '{}' is not a whole number of ms",
-            short(value)
-        ));
+        return Err(LineFault::TimeNotWhole {
+            value: value.to_string(),
+        });
     };
     if t < *last_time {
-        return Err(format!(
-            "the time {t} ms is before the previous record's {last_time} ms"
-        ));
+        return Err(LineFault::TimeBackwards {
+            time: t,
+            last: *last_time,
+        });
     }
     *last_time = t;
     Ok(())
 }
 
 /// Checks that the `value` of a record's line `prefix` holds exactly `bytes` hex bytes.
-fn check_hex_bytes(value: &str, prefix: &str, bytes: usize) -> Result<(), String> {
+fn check_hex_bytes(value: &str, prefix: &str, bytes: usize) -> Result<(), LineFault> {
     let tokens: Vec<&str> = value.split_whitespace().collect();
     if tokens.len() != bytes
         || !tokens
             .iter()
             .all(|t| t.len() == 2 && t.bytes().all(|b| b.is_ascii_hexdigit()))
     {
-        return Err(format!(
-            "the '{}' line should hold {bytes} hex bytes; it holds '{}'",
-            prefix.trim_end(),
-            short(value)
-        ));
+        return Err(LineFault::HexBytes {
+            line: prefix.to_string(),
+            bytes,
+            value: value.to_string(),
+        });
     }
     Ok(())
 }

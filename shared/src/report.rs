@@ -117,18 +117,75 @@ pub struct PlantReport {
     pub true_final_state: Vec<f64>,
 }
 
+/// Why a report could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// The value could not be serialised to JSON (a bug: every report type serialises).
+    #[error("report {path}: {source}")]
+    Serialize {
+        /// The report file.
+        path: String,
+        /// serde_json's error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The file (or its temporary file) could not be written: check the directory exists and
+    /// is writable.
+    #[error("cannot write --report {path}: {source}")]
+    Write {
+        /// The report file.
+        path: String,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Checked before the run: the file will not be writable.
+    #[error("cannot write --report {path}: {source} (checked before the run)")]
+    NotWritable {
+        /// The report file.
+        path: String,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The report file could not be read.
+    #[error("cannot read the report {}: {source}", path.display())]
+    Read {
+        /// The report file.
+        path: std::path::PathBuf,
+        /// The system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The report is not valid JSON of the expected type (the error names the field).
+    #[error("the report {} is malformed: {source}", path.display())]
+    Malformed {
+        /// The report file.
+        path: std::path::PathBuf,
+        /// serde_json's error, naming the field.
+        #[source]
+        source: serde_json::Error,
+    },
+}
+
 /// Writes `value` as JSON to `path` atomically (a temporary file, then a rename).
 ///
 /// # Errors
-/// A message naming the file.
-pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), String> {
-    let text = serde_json::to_string(value).map_err(|e| format!("report {path}: {e}"))?;
+/// [`ReportError::Serialize`] or [`ReportError::Write`], naming the file.
+pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), ReportError> {
+    let text = serde_json::to_string(value).map_err(|source| ReportError::Serialize {
+        path: path.to_string(),
+        source,
+    })?;
     let tmp = format!("{path}.tmp");
     let written = std::fs::write(&tmp, text).and_then(|()| std::fs::rename(&tmp, path));
-    written.map_err(|e| {
+    written.map_err(|source| {
         // Nothing half-written is left behind.
         let _ = std::fs::remove_file(&tmp);
-        format!("cannot write --report {path}: {e}")
+        ReportError::Write {
+            path: path.to_string(),
+            source,
+        }
     })
 }
 
@@ -136,21 +193,29 @@ pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), String> {
 /// removes its temporary file.
 ///
 /// # Errors
-/// A message naming the file and the cause.
-pub fn check_writable(path: &str) -> Result<(), String> {
+/// [`ReportError::NotWritable`], naming the file and the cause.
+pub fn check_writable(path: &str) -> Result<(), ReportError> {
     let tmp = format!("{path}.tmp");
     std::fs::write(&tmp, b"")
         .and_then(|()| std::fs::remove_file(&tmp))
-        .map_err(|e| format!("cannot write --report {path}: {e} (checked before the run)"))
+        .map_err(|source| ReportError::NotWritable {
+            path: path.to_string(),
+            source,
+        })
 }
 
 /// Reads a report written by [`write_json`].
 ///
 /// # Errors
-/// A message naming the file and, for a malformed report, the field.
-pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read the report {}: {e}", path.display()))?;
-    serde_json::from_str(&text)
-        .map_err(|e| format!("the report {} is malformed: {e}", path.display()))
+/// [`ReportError::Read`] naming the file or, for a malformed report,
+/// [`ReportError::Malformed`] naming the file and the field.
+pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, ReportError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ReportError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| ReportError::Malformed {
+        path: path.to_path_buf(),
+        source,
+    })
 }

@@ -2,6 +2,54 @@
 //! (no privilege, RT throttling) is a warning, not an error; a request that cannot be valid (a
 //! CPU that does not exist, a priority out of range) is an error before anything starts.
 
+/// Why a real-time option cannot be valid, or its value cannot be read (a refusal by the
+/// system is a warning, not one of these).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RtError {
+    /// `--cpu N` names a CPU this machine does not have: give one of `0..=last`.
+    #[error("--cpu {cpu}: this machine has CPUs 0..={last}")]
+    NoSuchCpu {
+        /// The CPU asked for.
+        cpu: usize,
+        /// The last CPU there is.
+        last: usize,
+    },
+    /// `--rt-priority P` is outside the system's SCHED_FIFO range `min..=max`.
+    #[error("--rt-priority {priority}: SCHED_FIFO priorities are {min}..={max}")]
+    PriorityOutOfRange {
+        /// The priority asked for.
+        priority: i32,
+        /// The lowest SCHED_FIFO priority.
+        min: i32,
+        /// The highest SCHED_FIFO priority.
+        max: i32,
+    },
+    /// An option was given without its value.
+    #[error("{flag} needs a value")]
+    MissingValue {
+        /// The option (`--cpu`, `--rt-priority`).
+        flag: &'static str,
+    },
+    /// The value of `--cpu` is not a CPU index.
+    #[error("--cpu {value}: give a CPU index")]
+    NotACpuIndex {
+        /// The value given.
+        value: String,
+        /// Why it does not parse.
+        #[source]
+        source: std::num::ParseIntError,
+    },
+    /// The value of `--rt-priority` is not a number.
+    #[error("--rt-priority {value}: give a number")]
+    NotAPriority {
+        /// The value given.
+        value: String,
+        /// Why it does not parse.
+        #[source]
+        source: std::num::ParseIntError,
+    },
+}
+
 /// Asks the kernel to send SIGTERM to the calling process when its parent dies (Linux
 /// `PR_SET_PDEATHSIG`: a launcher killed by SIGKILL takes its children with it; SIGTERM ends
 /// their run like any termination request). Returns the parent's pid, to compare with
@@ -44,17 +92,17 @@ pub fn die_on_broken_pipe() {
 /// Checks that CPU `cpu` exists.
 ///
 /// # Errors
-/// A message naming the CPUs there are.
-pub fn check_cpu(cpu: usize) -> Result<(), String> {
+/// [`RtError::NoSuchCpu`], naming the CPUs there are.
+pub fn check_cpu(cpu: usize) -> Result<(), RtError> {
     let n = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
     // SAFETY: sysconf has no preconditions.
     let online = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
     let n = usize::try_from(online).unwrap_or(n).max(n);
     if cpu >= n {
-        return Err(format!(
-            "--cpu {cpu}: this machine has CPUs 0..={}",
-            n.saturating_sub(1)
-        ));
+        return Err(RtError::NoSuchCpu {
+            cpu,
+            last: n.saturating_sub(1),
+        });
     }
     Ok(())
 }
@@ -64,7 +112,7 @@ pub fn check_cpu(cpu: usize) -> Result<(), String> {
 ///
 /// # Errors
 /// The CPU does not exist.
-pub fn pin(cpu: usize) -> Result<(), String> {
+pub fn pin(cpu: usize) -> Result<(), RtError> {
     check_cpu(cpu)?;
     if let Some(m) = current_mask() {
         let _ = ORIGINAL_MASK.set(m);
@@ -131,8 +179,8 @@ pub fn set_batch() {
 /// Checks a SCHED_FIFO priority against the system's range (1..=99 on Linux).
 ///
 /// # Errors
-/// A message with the range.
-pub fn check_priority(p: i32) -> Result<(), String> {
+/// [`RtError::PriorityOutOfRange`], with the range.
+pub fn check_priority(p: i32) -> Result<(), RtError> {
     // SAFETY: no preconditions.
     let (lo, hi) = unsafe {
         (
@@ -141,9 +189,11 @@ pub fn check_priority(p: i32) -> Result<(), String> {
         )
     };
     if p < lo || p > hi {
-        return Err(format!(
-            "--rt-priority {p}: SCHED_FIFO priorities are {lo}..={hi}"
-        ));
+        return Err(RtError::PriorityOutOfRange {
+            priority: p,
+            min: lo,
+            max: hi,
+        });
     }
     Ok(())
 }
@@ -153,7 +203,7 @@ pub fn check_priority(p: i32) -> Result<(), String> {
 ///
 /// # Errors
 /// The priority is out of range.
-pub fn set_fifo(p: i32) -> Result<(), String> {
+pub fn set_fifo(p: i32) -> Result<(), RtError> {
     check_priority(p)?;
     let param = libc::sched_param { sched_priority: p };
     // SAFETY: a valid sched_param for the calling thread (pid 0).
@@ -205,7 +255,7 @@ impl RtOptions {
     ///
     /// # Errors
     /// A CPU that does not exist or a priority out of range.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), RtError> {
         if let Some(c) = self.cpu {
             check_cpu(c)?;
         }
@@ -219,7 +269,7 @@ impl RtOptions {
     ///
     /// # Errors
     /// As [`RtOptions::check`].
-    pub fn apply(&self) -> Result<(), String> {
+    pub fn apply(&self) -> Result<(), RtError> {
         self.check()?;
         if let Some(c) = self.cpu {
             pin(c)?;
@@ -256,7 +306,7 @@ impl RtOptions {
     ///
     /// # Errors
     /// As [`RtOptions::check`].
-    pub fn apply_to_thread(&self) -> Result<(), String> {
+    pub fn apply_to_thread(&self) -> Result<(), RtError> {
         self.check()?;
         match self.cpu {
             Some(c) => pin(c)?,
@@ -273,25 +323,27 @@ impl RtOptions {
     /// `next`); returns whether `arg` was one of them.
     ///
     /// # Errors
-    /// A value that is not a number.
+    /// A missing value or one that is not a number ([`RtError`]).
     pub fn parse_arg(
         &mut self,
         arg: &str,
         next: &mut dyn FnMut() -> Option<String>,
-    ) -> Result<bool, String> {
+    ) -> Result<bool, RtError> {
         match arg {
             "--cpu" => {
-                let v = next().ok_or("--cpu needs a value")?;
+                let v = next().ok_or(RtError::MissingValue { flag: "--cpu" })?;
                 self.cpu = Some(
                     v.parse()
-                        .map_err(|_| format!("--cpu {v}: give a CPU index"))?,
+                        .map_err(|source| RtError::NotACpuIndex { value: v, source })?,
                 );
             }
             "--rt-priority" => {
-                let v = next().ok_or("--rt-priority needs a value")?;
+                let v = next().ok_or(RtError::MissingValue {
+                    flag: "--rt-priority",
+                })?;
                 self.priority = Some(
                     v.parse()
-                        .map_err(|_| format!("--rt-priority {v}: give a number"))?,
+                        .map_err(|source| RtError::NotAPriority { value: v, source })?,
                 );
             }
             "--lock-memory" => self.lock_memory = true,
@@ -339,10 +391,16 @@ mod tests {
         assert!(
             check_cpu(100_000)
                 .unwrap_err()
+                .to_string()
                 .contains("this machine has CPUs")
         );
         assert!(check_priority(0).is_err());
-        assert!(check_priority(100).unwrap_err().contains("1..=99"));
+        assert!(
+            check_priority(100)
+                .unwrap_err()
+                .to_string()
+                .contains("1..=99")
+        );
         let o = RtOptions {
             cpu: Some(0),
             priority: None,

@@ -280,21 +280,26 @@ fn validate_mismatch(m: &MismatchConfig) -> Result<(), (String, String)> {
     Ok(())
 }
 
+/// `plant.seed` is not an unsigned integer: give an integer from 0 to `i64::MAX`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{value} is not an unsigned integer; a seed is an integer from 0 to {max}", max = i64::MAX)]
+pub struct SeedError {
+    /// The value given.
+    pub value: toml::Value,
+}
+
 /// Checks that `plant.seed`, where a table sets it, is an unsigned integer (before the table is
 /// read into [`PlantConfig`], whose error would not name the key).
 ///
 /// # Errors
-/// The message for `plant.seed`.
-pub fn check_seed(table: &toml::Table) -> Result<(), String> {
+/// [`SeedError`], the message for `plant.seed`.
+pub fn check_seed(table: &toml::Table) -> Result<(), SeedError> {
     let Some(toml::Value::Table(plant)) = table.get("plant") else {
         return Ok(());
     };
     match plant.get("seed") {
         None => Ok(()),
         Some(toml::Value::Integer(i)) if *i >= 0 => Ok(()),
-        Some(v) => Err(format!(
-            "{v} is not an unsigned integer; a seed is an integer from 0 to {}",
-            i64::MAX
-        )),
+        Some(v) => Err(SeedError { value: v.clone() }),
     }
 }

@@ -72,6 +72,7 @@ fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
     let Err(err) = endpoint::services(&node, &run) else {
         panic!("a service with three publishers was accepted");
     };
+    let err = err.to_string();
     assert!(
         err.contains("max_publishers = 3") && err.contains("is 2"),
         "{err}"
@@ -88,6 +89,7 @@ fn a_service_created_with_other_settings_is_refused_naming_the_setting() {
     let Err(err) = endpoint::services(&node, &run) else {
         panic!("a service with queues of 2 was accepted");
     };
+    let err = err.to_string();
     println!("{err}");
     assert!(err.contains("subscriber_max_buffer_size"), "{err}");
     drop((v1, node));

@@ -76,7 +76,10 @@ fn parse_args() -> Result<Args, String> {
         if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
             return Err(format!("{arg} is given twice; give it once"));
         }
-        if a.rt.parse_arg(&arg, &mut || it.next())? {
+        if a.rt
+            .parse_arg(&arg, &mut || it.next())
+            .map_err(|e| e.to_string())?
+        {
             continue;
         }
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
@@ -87,11 +90,13 @@ fn parse_args() -> Result<Args, String> {
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--timeout-ms" => {
-                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)?;
+                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)
+                    .map_err(|e| e.to_string())?;
             }
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
-                a.startup_timeout = ipc::parse_timeout_ms("--startup-timeout-ms", &v)?;
+                a.startup_timeout =
+                    ipc::parse_timeout_ms("--startup-timeout-ms", &v).map_err(|e| e.to_string())?;
             }
             "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
             "--planner-cpu" => {
@@ -108,7 +113,7 @@ fn parse_args() -> Result<Args, String> {
                         .map_err(|_| format!("--planner-rt-priority {v}: give a number"))?,
                 );
             }
-            "--mode" => a.mode = Mode::parse(&val("--mode")?)?,
+            "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
             s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
@@ -307,23 +312,24 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
-        zonoreach_shared::report::check_writable(&args.report)?;
+        zonoreach_shared::report::check_writable(&args.report).map_err(|e| e.to_string())?;
         if args.mode == Mode::Realtime {
-            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)?;
+            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
+                .map_err(|e| e.to_string())?;
         }
-        args.rt.check()?;
-        args.planner_rt.check()?;
+        args.rt.check().map_err(|e| e.to_string())?;
+        args.planner_rt.check().map_err(|e| e.to_string())?;
         if let Some(dir) = &args.record {
-            zonoreach_shared::record::check_new_dir(dir)?;
+            zonoreach_shared::record::check_new_dir(dir).map_err(|e| e.to_string())?;
         }
-        let (icfg, node) = endpoint::open("controller", &args.run_id)?;
+        let (icfg, node) = endpoint::open("controller", &args.run_id).map_err(|e| e.to_string())?;
         // The recorder subscribes before this side's ports exist, so it sees the handshake.
         let recorder = match &args.record {
             Some(dir) => Some(RecorderChild::start(&args.run_id, dir)?),
             None => None,
         };
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
-        args.rt.apply()?;
+        args.rt.apply().map_err(|e| e.to_string())?;
         // The policy is built (all its buffers allocated, the planning thread started) before
         // the first state arrives.
         let model = cfg.model().map_err(|e| e.to_string())?;
@@ -349,7 +355,7 @@ fn main() -> ExitCode {
             return Err("the parent process (the launcher) died; the run ended, no report".into());
         }
         // The run's report first: a recording that failed does not take the run with it.
-        write_json(&args.report, &report)?;
+        write_json(&args.report, &report).map_err(|e| e.to_string())?;
         recorded?;
         if node::interrupted(&report) {
             return Err("terminated by a signal; report written".into());

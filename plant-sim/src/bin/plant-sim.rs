@@ -89,7 +89,10 @@ fn parse_args() -> Result<Args, String> {
         if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
             return Err(format!("{arg} is given twice; give it once"));
         }
-        if a.rt.parse_arg(&arg, &mut || it.next())? {
+        if a.rt
+            .parse_arg(&arg, &mut || it.next())
+            .map_err(|e| e.to_string())?
+        {
             continue;
         }
         let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
@@ -101,10 +104,12 @@ fn parse_args() -> Result<Args, String> {
             "--record" => a.record = Some(val("--record")?.into()),
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
-                a.startup_timeout = ipc::parse_timeout_ms("--startup-timeout-ms", &v)?;
+                a.startup_timeout =
+                    ipc::parse_timeout_ms("--startup-timeout-ms", &v).map_err(|e| e.to_string())?;
             }
             "--timeout-ms" => {
-                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)?;
+                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)
+                    .map_err(|e| e.to_string())?;
             }
             "--max-missed" => {
                 let v = val("--max-missed")?;
@@ -122,7 +127,7 @@ fn parse_args() -> Result<Args, String> {
                     .filter(|u: &f64| u.is_finite())
                     .ok_or_else(|| format!("--safe-u {v}: give a finite number"))?;
             }
-            "--mode" => a.mode = Mode::parse(&val("--mode")?)?,
+            "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
             s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
             s => a.scenario = s.to_string(),
         }
@@ -224,10 +229,13 @@ struct Rig<'a> {
 impl Rig<'_> {
     fn publish(&self, msg: PlantState) -> Result<(), String> {
         endpoint::publish(&self.publisher, msg).map_err(|e| e.to_string())?;
-        self.record(|r| r.state(&msg))
+        self.record(|r| r.state(&msg)).map_err(|e| e.to_string())
     }
     /// Writes to the recording, if there is one.
-    fn record(&self, f: impl FnOnce(&mut Recording) -> Result<(), String>) -> Result<(), String> {
+    fn record(
+        &self,
+        f: impl FnOnce(&mut Recording) -> Result<(), record::RecordingError>,
+    ) -> Result<(), record::RecordingError> {
         match self.recording.borrow_mut().as_mut() {
             Some(r) => f(r),
             None => Ok(()),
@@ -238,6 +246,7 @@ impl Rig<'_> {
     fn answer_descriptions(&self) -> Result<usize, String> {
         self.descriptions
             .answer_with(&mut |d| self.record(|r| r.description(d)))
+            .map_err(|e| e.to_string())
             .inspect_err(|_| self.linger())
     }
 
@@ -265,7 +274,7 @@ impl Rig<'_> {
                 return Ok(None);
             };
             let c = *s;
-            self.record(|r| r.command(&c))?;
+            self.record(|r| r.command(&c)).map_err(|e| e.to_string())?;
             match ipc::check_command(&c, self.system, self.dt_ns) {
                 Ok(()) if c.kind == CommandKind::Hold as u32 => log.holds += 1,
                 Ok(()) => return Ok(Some(c)),
@@ -283,14 +292,18 @@ fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
     icfg: &Config,
 ) -> Result<PlantReport, String> {
     let system = SystemId::of(cfg.system);
-    let mine = ipc::RunDescription::of(cfg, args.mode, ipc::Role::Plant)?;
-    let descriptions = endpoint::Descriptions::open(node, &args.run_id, mine)?;
-    let (state_svc, command_svc) = endpoint::services(node, &args.run_id)?;
+    let mine =
+        ipc::RunDescription::of(cfg, args.mode, ipc::Role::Plant).map_err(|e| e.to_string())?;
+    let descriptions =
+        endpoint::Descriptions::open(node, &args.run_id, mine).map_err(|e| e.to_string())?;
+    let (state_svc, command_svc) =
+        endpoint::services(node, &args.run_id).map_err(|e| e.to_string())?;
     let recording = match &args.record {
-        Some(dir) => Some(Recording::create(
-            dir,
-            record::services(node, &args.run_id)?,
-        )?),
+        Some(dir) => Some(
+            record::services(node, &args.run_id)
+                .and_then(|services| Recording::create(dir, services))
+                .map_err(|e| e.to_string())?,
+        ),
         None => None,
     };
     let rig = Rig {
@@ -314,7 +327,7 @@ fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
         controller_name: format!("controller-{}", args.run_id),
     };
     let _ = d; // the controller's model; the plant runs its own (`[plant.mismatch]`)
-    let mut plant = Plant::<D>::for_scenario(cfg)?;
+    let mut plant = Plant::<D>::for_scenario(cfg).map_err(|e| e.to_string())?;
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
     let mut log = Log::new(max_steps as usize + 2);
 
@@ -798,18 +811,19 @@ fn main() -> ExitCode {
             ));
         }
         if let Some(path) = &args.report {
-            zonoreach_shared::report::check_writable(path)?;
+            zonoreach_shared::report::check_writable(path).map_err(|e| e.to_string())?;
         }
         if let Some(dir) = &args.record {
-            zonoreach_shared::record::check_new_dir(dir)?;
+            zonoreach_shared::record::check_new_dir(dir).map_err(|e| e.to_string())?;
         }
         if args.mode == Mode::Realtime {
-            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)?;
+            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
+                .map_err(|e| e.to_string())?;
         }
-        args.rt.check()?;
-        let (icfg, node) = endpoint::open("plant", &args.run_id)?;
+        args.rt.check().map_err(|e| e.to_string())?;
+        let (icfg, node) = endpoint::open("plant", &args.run_id).map_err(|e| e.to_string())?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
-        args.rt.apply()?;
+        args.rt.apply().map_err(|e| e.to_string())?;
         let report = cfg
             .model()
             .map_err(|e| e.to_string())
@@ -824,7 +838,7 @@ fn main() -> ExitCode {
             return Err("the parent process (the launcher) died; the run ended, no report".into());
         }
         if let Some(path) = &args.report {
-            write_json(path, &report)?;
+            write_json(path, &report).map_err(|e| e.to_string())?;
         }
         if report.status == PlantStatus::Interrupted {
             return Err("terminated by a signal; report written".into());

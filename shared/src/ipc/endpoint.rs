@@ -17,16 +17,148 @@ use std::sync::{Arc, OnceLock};
 
 pub use super::names::prefix;
 
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
+use iceoryx2::port::ReceiveError;
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::service_name::ServiceNameError;
+
+/// Why a process's side of the run's iceoryx2 domain (its configuration, node, services and
+/// description ports) could not be opened. iceoryx2's errors are kept as they are.
+#[derive(Debug, thiserror::Error)]
+pub enum EndpointError {
+    /// The run id cannot name the run's services.
+    #[error(transparent)]
+    RunId(#[from] super::InvalidRunId),
+    /// iceoryx2 refused the run's file prefix.
+    #[error("iceoryx2 prefix {prefix}: {source:?}")]
+    Prefix {
+        /// The prefix.
+        prefix: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SemanticStringError,
+    },
+    /// iceoryx2 refused the node name.
+    #[error("node name {name}: {source:?}")]
+    NodeName {
+        /// The node name.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: SemanticStringError,
+    },
+    /// iceoryx2 could not create the node.
+    #[error("cannot create the iceoryx2 node: {0:?}")]
+    CreateNode(#[source] NodeCreationFailure),
+    /// iceoryx2 refused the service name.
+    #[error("service name {name}: {source:?}")]
+    ServiceName {
+        /// The service name.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: ServiceNameError,
+    },
+    /// iceoryx2 could not open (or create) a contract service; the message says what an
+    /// incompatible existing service means and what to do.
+    #[error("cannot open service {name}: {source:?}{}", open_hint(.source))]
+    OpenService {
+        /// The service name.
+        name: String,
+        /// iceoryx2's error.
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// The opened service has a setting other than the contract's: set every service setting
+    /// as the contract lists it, remove the run's files and start again.
+    #[error(
+        "service {service} was created with {setting} = {got}; the contract's is {contract} \
+         (shared/IPC-CONTRACT.md, \"Services\"): set every service setting as the contract \
+         lists it, remove the run's files and start again"
+    )]
+    ServiceSetting {
+        /// The service name.
+        service: String,
+        /// The setting ([`ServiceSettings`]'s field).
+        setting: &'static str,
+        /// The service's value.
+        got: String,
+        /// The contract's value.
+        contract: String,
+    },
+    /// The opened service's payload alignment or user header size is not the contract's.
+    #[error(
+        "service {service} was created with payload alignment {alignment} and user header size \
+         {user_header_size}; the contract's are 8 and 0 (a `repr(C)` struct with u64 and f64 \
+         fields, user header `()`)"
+    )]
+    PayloadLayout {
+        /// The service name.
+        service: String,
+        /// The service's payload alignment.
+        alignment: usize,
+        /// The service's user header size.
+        user_header_size: usize,
+    },
+    /// iceoryx2 could not create the run-description publisher.
+    #[error("cannot create the run-description publisher: {0:?}")]
+    DescriptionPublisher(#[source] PublisherCreateError),
+    /// iceoryx2 could not create the run-description subscriber.
+    #[error("cannot create the run-description subscriber: {0:?}")]
+    DescriptionSubscriber(#[source] SubscriberCreateError),
+    /// iceoryx2 could not list the run's nodes.
+    #[error("cannot list the nodes of run '{run_id}': {source:?}")]
+    ListNodes {
+        /// The run id.
+        run_id: String,
+        /// iceoryx2's error.
+        #[source]
+        source: NodeListFailure,
+    },
+    /// A live process of the same role and run exists on this host: choose another
+    /// `--run-id` or stop the other rig.
+    #[error(
+        "run id '{run_id}' is in use: a live {role} of that run exists on this host; choose \
+         another --run-id or stop the other rig"
+    )]
+    RunIdInUse {
+        /// The run id.
+        run_id: String,
+        /// The role (`plant`, `controller`).
+        role: String,
+    },
+}
+
+/// Why the plant's side of the handshake ([`Descriptions::answer`]) ended.
+#[derive(Debug, thiserror::Error)]
+pub enum AnswerError {
+    /// iceoryx2 could not receive a run description.
+    #[error("iceoryx2 could not receive a run description: {0:?}")]
+    Receive(#[source] ReceiveError),
+    /// The answer could not be published.
+    #[error(transparent)]
+    Publish(#[from] PublishError),
+    /// The descriptions differ, or the controller's breaks the contract.
+    #[error(transparent)]
+    Handshake(#[from] super::HandshakeError),
+    /// A description could not be recorded.
+    #[error(transparent)]
+    Record(#[from] crate::record::RecordingError),
+}
+
 /// The iceoryx2 configuration of run `run_id`: the library defaults with the run's prefix.
 ///
 /// # Errors
-/// A message if the run id is not valid (see [`super::service_names`]).
-pub fn config(run_id: &str) -> Result<Config, String> {
+/// [`EndpointError::RunId`] if the run id is not valid (see [`super::service_names`]), or
+/// [`EndpointError::Prefix`].
+pub fn config(run_id: &str) -> Result<Config, EndpointError> {
     super::service_names(run_id)?;
     let mut cfg = Config::global_config().clone();
     let p = prefix(run_id);
-    cfg.global.prefix =
-        FileName::new(p.as_bytes()).map_err(|e| format!("iceoryx2 prefix {p}: {e:?}"))?;
+    cfg.global.prefix = FileName::new(p.as_bytes())
+        .map_err(|source| EndpointError::Prefix { prefix: p, source })?;
     Ok(cfg)
 }
 
@@ -144,17 +276,18 @@ fn collect(dir: &StdPath, prefix: &str, out: &mut Vec<PathBuf>, depth: usize) {
 /// write its report and drop its ports and node before it exits.
 ///
 /// # Errors
-/// The iceoryx2 error, as text.
-pub fn node(name: &str, cfg: &Config) -> Result<Node<ipc::Service>, String> {
-    let name: NodeName = name
-        .try_into()
-        .map_err(|e| format!("node name {name}: {e:?}"))?;
+/// iceoryx2's error ([`EndpointError::NodeName`], [`EndpointError::CreateNode`]).
+pub fn node(name: &str, cfg: &Config) -> Result<Node<ipc::Service>, EndpointError> {
+    let name: NodeName = name.try_into().map_err(|source| EndpointError::NodeName {
+        name: name.to_string(),
+        source,
+    })?;
     let node = NodeBuilder::new()
         .name(&name)
         .config(cfg)
         .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
         .create::<ipc::Service>()
-        .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))?;
+        .map_err(EndpointError::CreateNode)?;
     // After the node, whose handlers (iceoryx2 catches SIGINT and SIGTERM, and also
     // SIGCONT, SIGURG, SIGTSTP, SIGUSR1, ... only to interrupt its sleep) are then chained
     // behind ours.
@@ -218,24 +351,15 @@ pub type Service<T> =
 pub type Publisher<T> = iceoryx2::port::publisher::Publisher<super::Transport, T, ()>;
 
 /// Why a message could not be published (iceoryx2's own errors, kept as they are).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum PublishError {
     /// No sample could be loaned from the publisher's shared memory.
-    Loan(iceoryx2::port::LoanError),
+    #[error("iceoryx2 could not loan a sample: {0:?}")]
+    Loan(#[source] iceoryx2::port::LoanError),
     /// The sample could not be delivered.
-    Send(iceoryx2::port::SendError),
+    #[error("iceoryx2 could not send the sample: {0:?}")]
+    Send(#[source] iceoryx2::port::SendError),
 }
-
-impl core::fmt::Display for PublishError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            Self::Loan(e) => write!(f, "iceoryx2 could not loan a sample: {e:?}"),
-            Self::Send(e) => write!(f, "iceoryx2 could not send the sample: {e:?}"),
-        }
-    }
-}
-
-impl core::error::Error for PublishError {}
 
 /// Publishes one message: a loan, a copy into shared memory, a send.
 ///
@@ -302,13 +426,13 @@ pub const SERVICE_SETTINGS: ServiceSettings = ServiceSettings {
 /// [`SERVICE_SETTINGS`].
 ///
 /// # Errors
-/// A message naming the service; if it exists with another message type, the peer speaks
-/// another contract version, and the message says so; if it exists with other settings or
-/// another payload layout, the message names the setting and both values.
+/// An [`EndpointError`] naming the service; if it exists with another message type, the peer
+/// speaks another contract version, and the message says so; if it exists with other settings
+/// or another payload layout, the message names the setting and both values.
 pub fn services(
     node: &Node<ipc::Service>,
     run_id: &str,
-) -> Result<(Service<super::PlantState>, Service<super::Command>), String> {
+) -> Result<(Service<super::PlantState>, Service<super::Command>), EndpointError> {
     let (state_name, command_name) = super::service_names(run_id)?;
     Ok((
         open_service(node, &state_name)?,
@@ -321,10 +445,13 @@ pub fn services(
 pub(crate) fn open_service<T: core::fmt::Debug + ZeroCopySend>(
     node: &Node<ipc::Service>,
     name: &str,
-) -> Result<Service<T>, String> {
-    let service_name: ServiceName = name
-        .try_into()
-        .map_err(|e| format!("service name {name}: {e:?}"))?;
+) -> Result<Service<T>, EndpointError> {
+    let service_name: ServiceName =
+        name.try_into()
+            .map_err(|source| EndpointError::ServiceName {
+                name: name.to_string(),
+                source,
+            })?;
     let c = SERVICE_SETTINGS;
     let service = node
         .service_builder(&service_name)
@@ -337,15 +464,16 @@ pub(crate) fn open_service<T: core::fmt::Debug + ZeroCopySend>(
         .max_subscribers(c.max_subscribers)
         .max_nodes(c.max_nodes)
         .open_or_create()
-        .map_err(|e| format!("cannot open service {name}: {e:?}{}", open_hint(&e)))?;
+        .map_err(|source| EndpointError::OpenService {
+            name: name.to_string(),
+            source,
+        })?;
     check_service(name, service.static_config())?;
     Ok(service)
 }
 
 /// What an open failure of a contract service means, for its message.
-fn open_hint(
-    e: &iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError,
-) -> String {
+fn open_hint(e: &PublishSubscribeOpenOrCreateError) -> String {
     use iceoryx2::service::builder::publish_subscribe::{
         PublishSubscribeOpenError as O, PublishSubscribeOpenOrCreateError as E,
     };
@@ -397,7 +525,7 @@ fn open_hint(
 fn check_service(
     name: &str,
     ps: &iceoryx2::service::static_config::publish_subscribe::StaticConfig,
-) -> Result<(), String> {
+) -> Result<(), EndpointError> {
     let c = SERVICE_SETTINGS;
     let got = ServiceSettings {
         history_size: ps.history_size(),
@@ -412,14 +540,12 @@ fn check_service(
     macro_rules! same {
         ($($field:ident),*) => {$(
             if got.$field != c.$field {
-                return Err(format!(
-                    "service {name} was created with {} = {}; the contract's is {} \
-                     (shared/IPC-CONTRACT.md, \"Services\"): set every service setting as \
-                     the contract lists it, remove the run's files and start again",
-                    stringify!($field),
-                    got.$field,
-                    c.$field
-                ));
+                return Err(EndpointError::ServiceSetting {
+                    service: name.to_string(),
+                    setting: stringify!($field),
+                    got: got.$field.to_string(),
+                    contract: c.$field.to_string(),
+                });
             }
         )*};
     }
@@ -435,13 +561,11 @@ fn check_service(
     let payload = ps.message_type_details().payload;
     let user_header = ps.message_type_details().user_header;
     if payload.alignment() != 8 || user_header.size() != 0 {
-        return Err(format!(
-            "service {name} was created with payload alignment {} and user header size {}; \
-             the contract's are 8 and 0 (a `repr(C)` struct with u64 and f64 fields, user \
-             header `()`)",
-            payload.alignment(),
-            user_header.size()
-        ));
+        return Err(EndpointError::PayloadLayout {
+            service: name.to_string(),
+            alignment: payload.alignment(),
+            user_header_size: user_header.size(),
+        });
     }
     Ok(())
 }
@@ -463,12 +587,12 @@ impl Descriptions {
     /// version-1 controller.
     ///
     /// # Errors
-    /// A message naming the service or port.
+    /// An [`EndpointError`] naming the service or port.
     pub fn open(
         node: &Node<ipc::Service>,
         run_id: &str,
         mine: super::RunDescription,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, EndpointError> {
         let (plant_name, controller_name) = super::description_service_names(run_id)?;
         let plant_svc = open_service::<super::RunDescription>(node, &plant_name)?;
         let controller_svc = open_service::<super::RunDescription>(node, &controller_name)?;
@@ -480,12 +604,12 @@ impl Descriptions {
         let publisher = own
             .publisher_builder()
             .create()
-            .map_err(|e| format!("cannot create the run-description publisher: {e:?}"))?;
+            .map_err(EndpointError::DescriptionPublisher)?;
         let subscriber = peer
             .subscriber_builder()
             .buffer_size(PEER_QUEUE)
             .create()
-            .map_err(|e| format!("cannot create the run-description subscriber: {e:?}"))?;
+            .map_err(EndpointError::DescriptionSubscriber)?;
         Ok(Self {
             mine,
             publisher,
@@ -526,9 +650,9 @@ impl Descriptions {
     /// its own and judges each ([`crate::handshake::judge`]). Returns how many it answered.
     ///
     /// # Errors
-    /// The first [`super::HandshakeError`] of a description it answered, or iceoryx2's
-    /// failure, as text.
-    pub fn answer(&self) -> Result<usize, String> {
+    /// The first [`super::HandshakeError`] of a description it answered
+    /// ([`AnswerError::Handshake`]), or iceoryx2's failure.
+    pub fn answer(&self) -> Result<usize, AnswerError> {
         self.answer_with(&mut |_| Ok(()))
     }
 
@@ -536,23 +660,20 @@ impl Descriptions {
     /// `seen` (the recorder) as it goes.
     ///
     /// # Errors
-    /// As [`Descriptions::answer`], and `seen`'s error.
+    /// As [`Descriptions::answer`], and `seen`'s error ([`AnswerError::Record`]).
     pub fn answer_with(
         &self,
-        seen: &mut dyn FnMut(&super::RunDescription) -> Result<(), String>,
-    ) -> Result<usize, String> {
+        seen: &mut dyn FnMut(&super::RunDescription) -> Result<(), crate::record::RecordingError>,
+    ) -> Result<usize, AnswerError> {
         let mut answered = 0;
-        while let Some(theirs) = self
-            .receive()
-            .map_err(|e| format!("iceoryx2 could not receive a run description: {e:?}"))?
-        {
+        while let Some(theirs) = self.receive().map_err(AnswerError::Receive)? {
             seen(&theirs)?;
             // The answer goes out whatever the verdict: the controller names the same
             // difference from it.
-            self.publish().map_err(|e| e.to_string())?;
+            self.publish()?;
             seen(&self.mine)?;
             answered += 1;
-            crate::handshake::judge(&self.mine, &theirs).map_err(|e| e.to_string())?;
+            crate::handshake::judge(&self.mine, &theirs)?;
         }
         Ok(answered)
     }
@@ -562,18 +683,20 @@ impl Descriptions {
 /// if a live node of the same name exists (the run id is in use by another rig).
 ///
 /// # Errors
-/// A message naming the cause.
-pub fn open(role: &str, run_id: &str) -> Result<(Config, Node<ipc::Service>), String> {
+/// An [`EndpointError`] naming the cause.
+pub fn open(role: &str, run_id: &str) -> Result<(Config, Node<ipc::Service>), EndpointError> {
     let cfg = config(run_id)?;
     cleanup_dead_nodes(&cfg);
     let name = format!("{role}-{run_id}");
-    let state =
-        peer(&cfg, &name).map_err(|e| format!("cannot list the nodes of run '{run_id}': {e:?}"))?;
+    let state = peer(&cfg, &name).map_err(|source| EndpointError::ListNodes {
+        run_id: run_id.to_string(),
+        source,
+    })?;
     if state == Peer::Alive {
-        return Err(format!(
-            "run id '{run_id}' is in use: a live {role} of that run exists on this host; \
-             choose another --run-id or stop the other rig"
-        ));
+        return Err(EndpointError::RunIdInUse {
+            run_id: run_id.to_string(),
+            role: role.to_string(),
+        });
     }
     let node = node(&name, &cfg)?;
     Ok((cfg, node))

@@ -19,8 +19,10 @@ mod pacing;
 mod wire;
 
 pub use check::{REJECTIONS, Rejection, StateRules, check_command, check_header, check_state};
-pub use names::{description_service_names, service_names};
-pub use pacing::{MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, Timeouts, parse_timeout_ms};
+pub use names::{InvalidRunId, description_service_names, service_names};
+pub use pacing::{
+    MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, TimeoutError, Timeouts, UnknownMode, parse_timeout_ms,
+};
 pub use wire::{
     CONTRACT_VERSION, Command, CommandKind, Header, MAGIC, MAX_STATE_DIM, PlantState, SystemId,
     Transport, dt_ns, sim_time_ns,

@@ -1,20 +1,29 @@
 //! The names of a run's services and the prefix of its iceoryx2 files.
 
+/// A run id that cannot name a run's services: give 1-64 characters of ASCII letters, digits,
+/// '-' and '_'.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("run id '{run_id}' must be 1-64 characters of A-Z a-z 0-9 - _")]
+pub struct InvalidRunId {
+    /// The run id given.
+    pub run_id: String,
+}
+
 /// The service names of a run: (state, command).
 ///
 /// # Errors
-/// A message if the run id is empty or has characters other than ASCII letters, digits, '-'
-/// and '_' (or is longer than 64).
-pub fn service_names(run_id: &str) -> Result<(String, String), String> {
+/// [`InvalidRunId`] if the run id is empty or has characters other than ASCII letters, digits,
+/// '-' and '_' (or is longer than 64).
+pub fn service_names(run_id: &str) -> Result<(String, String), InvalidRunId> {
     if run_id.is_empty()
         || run_id.len() > 64
         || !run_id
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
     {
-        return Err(format!(
-            "run id '{run_id}' must be 1-64 characters of A-Z a-z 0-9 - _"
-        ));
+        return Err(InvalidRunId {
+            run_id: run_id.to_string(),
+        });
     }
     Ok((
         format!("zonoreach/{run_id}/state"),
@@ -26,7 +35,7 @@ pub fn service_names(run_id: &str) -> Result<(String, String), String> {
 ///
 /// # Errors
 /// As [`service_names`].
-pub fn description_service_names(run_id: &str) -> Result<(String, String), String> {
+pub fn description_service_names(run_id: &str) -> Result<(String, String), InvalidRunId> {
     service_names(run_id)?;
     Ok((
         format!("zonoreach/{run_id}/plant-description"),

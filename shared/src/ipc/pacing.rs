@@ -10,20 +10,47 @@ pub const STARTUP_TIMEOUT_MS: u64 = 30_000;
 /// not left to overflow a deadline.
 pub const MAX_TIMEOUT_MS: u64 = 86_400_000;
 
+/// Why the value of a milliseconds option (`--timeout-ms`, `--startup-timeout-ms`) was refused.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TimeoutError {
+    /// Not a whole number of milliseconds.
+    #[error("{flag} {value} is not a number of milliseconds")]
+    NotANumber {
+        /// The option.
+        flag: String,
+        /// The value given.
+        value: String,
+        /// Why it does not parse.
+        #[source]
+        source: core::num::ParseIntError,
+    },
+    /// Longer than [`MAX_TIMEOUT_MS`]: give at most that.
+    #[error("{flag} {value} is more than a day ({MAX_TIMEOUT_MS} ms); give at most that")]
+    TooLong {
+        /// The option.
+        flag: String,
+        /// The value given.
+        value: String,
+    },
+}
+
 /// Parses the value `v` of the milliseconds option `flag` (`--timeout-ms`,
 /// `--startup-timeout-ms`).
 ///
 /// # Errors
-/// A message naming the option unless `v` is a whole number of milliseconds up to
+/// A [`TimeoutError`] naming the option unless `v` is a whole number of milliseconds up to
 /// [`MAX_TIMEOUT_MS`].
-pub fn parse_timeout_ms(flag: &str, v: &str) -> Result<core::time::Duration, String> {
-    let ms: u64 = v
-        .parse()
-        .map_err(|_| format!("{flag} {v} is not a number of milliseconds"))?;
+pub fn parse_timeout_ms(flag: &str, v: &str) -> Result<core::time::Duration, TimeoutError> {
+    let ms: u64 = v.parse().map_err(|source| TimeoutError::NotANumber {
+        flag: flag.to_string(),
+        value: v.to_string(),
+        source,
+    })?;
     if ms > MAX_TIMEOUT_MS {
-        return Err(format!(
-            "{flag} {v} is more than a day ({MAX_TIMEOUT_MS} ms); give at most that"
-        ));
+        return Err(TimeoutError::TooLong {
+            flag: flag.to_string(),
+            value: v.to_string(),
+        });
     }
     Ok(core::time::Duration::from_millis(ms))
 }
@@ -35,6 +62,14 @@ pub struct Timeouts {
     pub startup: core::time::Duration,
     /// Between messages once the run is under way (`--timeout-ms`).
     pub silence: core::time::Duration,
+}
+
+/// A `--mode` value that is neither `lockstep` nor `realtime`: choose one of them.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--mode {value}: choose lockstep or realtime")]
+pub struct UnknownMode {
+    /// The value given.
+    pub value: String,
 }
 
 /// How the plant is paced (shared/IPC-CONTRACT.md): lockstep (it waits for the answer to each
@@ -52,12 +87,14 @@ impl Mode {
     /// From a `--mode` value.
     ///
     /// # Errors
-    /// A message naming the two choices.
-    pub fn parse(v: &str) -> Result<Self, String> {
+    /// [`UnknownMode`], naming the two choices.
+    pub fn parse(v: &str) -> Result<Self, UnknownMode> {
         match v {
             "lockstep" => Ok(Self::Lockstep),
             "realtime" => Ok(Self::Realtime),
-            _ => Err(format!("--mode {v}: choose lockstep or realtime")),
+            _ => Err(UnknownMode {
+                value: v.to_string(),
+            }),
         }
     }
 

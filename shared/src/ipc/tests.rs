@@ -154,7 +154,9 @@ fn an_exact_repeat_is_the_same_bytes_and_timeouts_are_bounded() {
         parse_timeout_ms("--timeout-ms", "2000"),
         Ok(core::time::Duration::from_millis(2000))
     );
-    let e = parse_timeout_ms("--startup-timeout-ms", "99999999999").unwrap_err();
+    let e = parse_timeout_ms("--startup-timeout-ms", "99999999999")
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("--startup-timeout-ms") && e.contains("more than a day"),
         "{e}"

@@ -84,7 +84,7 @@ impl ScenarioConfig {
             }
             set_path(&mut table, key, value)?;
         }
-        crate::uncertainty::check_seed(&table).map_err(|m| err("plant.seed", m))?;
+        crate::uncertainty::check_seed(&table).map_err(|m| err("plant.seed", m.to_string()))?;
         let mut config: Self = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| err("", format!("configuration: {e}")))?;
@@ -119,15 +119,32 @@ impl ScenarioConfig {
     }
 }
 
-fn parse_value(text: &str) -> Result<toml::Value, String> {
+/// Why the value of a `--set key=value` override could not be read.
+#[derive(Debug, thiserror::Error)]
+enum ValueError {
+    /// The value is empty.
+    #[error("empty value")]
+    Empty,
+    /// A number too large for an f64 (e.g. 1e400): give a finite number.
+    #[error("{text} is out of the range of a 64-bit float (about 1.8e308); give a finite number")]
+    OutOfRange {
+        /// The value given.
+        text: String,
+    },
+    /// Not a TOML value (nor a bare word).
+    #[error(transparent)]
+    Toml(#[from] toml::de::Error),
+}
+
+fn parse_value(text: &str) -> Result<toml::Value, ValueError> {
     // A bare word that is not a TOML literal is taken as a string (e.g. chattering=low-pass).
     let doc = format!("v = {text}");
     match doc.parse::<toml::Table>() {
-        Ok(mut t) => t.remove("v").ok_or_else(|| "empty value".to_string()),
+        Ok(mut t) => t.remove("v").ok_or(ValueError::Empty),
         // 1e400: a number, too large for an f64 (not a bare word).
-        Err(_) if text.parse::<f64>().is_ok_and(f64::is_infinite) => Err(format!(
-            "{text} is out of the range of a 64-bit float (about 1.8e308); give a finite number"
-        )),
+        Err(_) if text.parse::<f64>().is_ok_and(f64::is_infinite) => Err(ValueError::OutOfRange {
+            text: text.to_string(),
+        }),
         Err(_)
             if !text.is_empty()
                 && text
@@ -136,7 +153,7 @@ fn parse_value(text: &str) -> Result<toml::Value, String> {
         {
             Ok(toml::Value::String(text.to_string()))
         }
-        Err(e) => Err(e.to_string()),
+        Err(e) => Err(ValueError::Toml(e)),
     }
 }
 

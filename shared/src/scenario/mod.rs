@@ -21,7 +21,7 @@ pub use presets::SCENARIOS;
 pub use registry::{FromModel, Model, SystemKind};
 pub use validate::{
     MAX_DT, MAX_FRT_STEPS, MAX_PARAMETER, MAX_RATE_DT, MAX_RATE_HORIZON, MAX_RUN_STEPS,
-    MAX_STATE_ABS,
+    MAX_STATE_ABS, TimeoutTooShort,
 };
 
 pub use crate::uncertainty::PlantConfig;

@@ -5,6 +5,20 @@ use zonoreach_core::policy::PolicyError;
 use super::config::err;
 use super::{ConfigError, ScenarioConfig, SystemKind, TargetPathConfig, TargetPathKind};
 
+/// Realtime pacing with a silence timeout not longer than dt: a state comes every dt, so the wait
+/// for one would time out. Raise `--timeout-ms` or lower dt.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "dt = {dt} s is not shorter than --timeout-ms {timeout_ms}: in realtime a state comes every \
+     dt, so the wait for one would time out; raise --timeout-ms or lower dt"
+)]
+pub struct TimeoutTooShort {
+    /// The scenario's dt (s).
+    pub dt: f64,
+    /// The `--timeout-ms` given.
+    pub timeout_ms: u64,
+}
+
 impl ScenarioConfig {
     /// Checks every field; the first problem is returned with the field's name.
     ///
@@ -357,15 +371,13 @@ impl ScenarioConfig {
     /// wait longer than dt.
     ///
     /// # Errors
-    /// A message naming dt and `--timeout-ms`.
-    pub fn check_realtime_timeout(&self, timeout_ms: u64) -> Result<(), String> {
+    /// [`TimeoutTooShort`], naming dt and `--timeout-ms`.
+    pub fn check_realtime_timeout(&self, timeout_ms: u64) -> Result<(), TimeoutTooShort> {
         if self.dt * 1e3 >= timeout_ms as f64 {
-            return Err(format!(
-                "dt = {} s is not shorter than --timeout-ms {timeout_ms}: in realtime a state \
-                 comes every dt, so the wait for one would time out; raise --timeout-ms or lower \
-                 dt",
-                self.dt
-            ));
+            return Err(TimeoutTooShort {
+                dt: self.dt,
+                timeout_ms,
+            });
         }
         Ok(())
     }

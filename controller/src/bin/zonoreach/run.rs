@@ -580,7 +580,7 @@ fn read<T: for<'de> serde::Deserialize<'de>>(p: &Path) -> Result<Option<T>, Stri
     if !p.exists() {
         return Ok(None);
     }
-    let r = read_json(p);
+    let r = read_json(p).map_err(|e| e.to_string());
     let _ = std::fs::remove_file(p);
     r.map(Some)
 }
