@@ -6,7 +6,6 @@
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::{DVec2, DVec3};
 use std::hint::black_box;
-use zonoreach_controller::harness::{grid_brt, grid_brt_in};
 use zonoreach_core::discretize::DiscreteModel;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::frt::{ForwardTube, IntermediateTarget};
@@ -17,6 +16,7 @@ use zonoreach_core::identify::{
 use zonoreach_core::policy::ZonoReachSettings;
 use zonoreach_core::zonotope::{ReductionMethod, Zonotope};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics, Pendulum, PendulumGravity};
+use zonoreach_runtime::harness::{grid_brt, grid_brt_in};
 
 const DT: f64 = 0.01;
 

@@ -11,11 +11,11 @@ use std::hint::black_box;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
-use zonoreach_controller::harness::{self, Feedback, PolicyChoice};
-use zonoreach_controller::harness::{grid_brt, grid_brt_in};
-use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_core::hj::SolverSettings;
 use zonoreach_core::{DoubleIntegrator, Vector};
+use zonoreach_lab::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_runtime::harness::{self, Feedback, PolicyChoice};
+use zonoreach_runtime::harness::{grid_brt, grid_brt_in};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::with_model;
 

@@ -4,7 +4,7 @@ Not part of the test suite (it needs JAX). Usage:
 
     python3 -m venv /tmp/hjvenv && /tmp/hjvenv/bin/pip install jax==0.10.2 jaxlib==0.10.2 \
         hj_reachability==0.7.0 numpy==2.4.6
-    cargo build --release -p zonoreach-controller --bin zonoreach
+    cargo build --release -p zonoreach-cli --bin zonoreach
     taskset -c 0 /tmp/hjvenv/bin/python benches/crosscheck/hj_reachability.py target/release/zonoreach
 
 (`taskset -c 0` pins both solvers to one core, as the README's figures are; without it JAX uses

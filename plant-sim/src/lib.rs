@@ -13,6 +13,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use zonoreach_core::integrate::{rk4_step, rk4_with};
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_shared::scenario::{FromModel, ScenarioConfig};
 use zonoreach_shared::uncertainty::{DisturbanceOn, DisturbancePattern, NoiseKind, PlantConfig};
@@ -89,17 +90,6 @@ pub enum PlantSetupError {
     /// The plant refuses x0, dt or the `[plant]` table.
     #[error(transparent)]
     Plant(#[from] PlantError),
-}
-
-/// One classic RK4 step of x' = f(x, u) with u held constant over [0, dt].
-#[inline]
-#[must_use]
-pub fn rk4_step<D: Dynamics>(d: &D, x: D::State, u: f64, dt: f64) -> D::State {
-    let k1 = d.f(x, u);
-    let k2 = d.f(x + k1 * (0.5 * dt), u);
-    let k3 = d.f(x + k2 * (0.5 * dt), u);
-    let k4 = d.f(x + k3 * dt, u);
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
 }
 
 impl<D: Dynamics> Plant<D> {
@@ -332,16 +322,6 @@ impl<V: Vector> Uncertainty<V> {
         };
         d.wrap_state(x + noise)
     }
-}
-
-/// One classic RK4 step of x' = f(x) over [0, dt].
-#[inline]
-fn rk4_with<V: Vector>(f: impl Fn(V) -> V, x: V, dt: f64) -> V {
-    let k1 = f(x);
-    let k2 = f(x + k1 * (0.5 * dt));
-    let k3 = f(x + k2 * (0.5 * dt));
-    let k4 = f(x + k3 * dt);
-    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
 }
 
 #[cfg(test)]

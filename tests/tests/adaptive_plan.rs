@@ -9,10 +9,10 @@
 use glam::DVec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use zonoreach_controller::baseline::time_optimal::min_time_to_ball;
-use zonoreach_controller::closed_loop::Status;
-use zonoreach_controller::experiment::simulate_policy;
-use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_baselines::time_optimal::min_time_to_ball;
+use zonoreach_lab::experiment::simulate_policy;
+use zonoreach_runtime::closed_loop::Status;
+use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// Algorithm 1's plan first (the presets' default is the adaptive plan), then `overrides`.
@@ -94,7 +94,7 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
     };
     let (c, status, _) = pendulum(&["zonoreach.brt=exact"]);
     assert_eq!(status, Status::GaveUp);
-    let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
+    let t_min = zonoreach_lab::sweep::reference_min_time_s(&c).unwrap();
     assert!((t_min - 1.32).abs() < 0.011, "{t_min}");
     let (_, status, _) = pendulum(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
     assert!(
@@ -133,7 +133,7 @@ fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_with
         .to_vec();
         let c = ScenarioConfig::load("pendulum", None, &o).unwrap();
         let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
-        let t_min = zonoreach_controller::sweep::reference_min_time_s(&c).unwrap();
+        let t_min = zonoreach_lab::sweep::reference_min_time_s(&c).unwrap();
         (e, t_min)
     };
     for x0 in [
@@ -244,7 +244,7 @@ fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
             ScenarioConfig::load("dubins", None, &o).unwrap()
         };
         let paper = load(&["zonoreach.brt=exact"]);
-        let t_min = zonoreach_controller::sweep::reference_min_time_s(&paper).unwrap();
+        let t_min = zonoreach_lab::sweep::reference_min_time_s(&paper).unwrap();
         let e = simulate_policy(&paper, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
         if x0 == "x0=[3,0,0]" {
             assert_eq!(e.outcome.status, Status::GaveUp, "{x0}");

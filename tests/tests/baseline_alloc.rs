@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::baseline::{
+use zonoreach_baselines::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, TimeOptimal, TimeOptimalAim,
 };
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};

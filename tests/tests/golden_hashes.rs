@@ -17,8 +17,8 @@
 //! a change in what the controller computes: if it is meant, re-record the row with
 //! `cargo test -p zonoreach-tests --test golden_hashes -- --nocapture` and say why in the commit.
 
-use zonoreach_controller::experiment::simulate_policy;
-use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_lab::experiment::simulate_policy;
+use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (issue

@@ -2,16 +2,16 @@
 //! centre moves on a known path (the `double-integrator-chase` and `dubins-chase` presets), with
 //! the grid and the exact BRT backends. Each run must reach the moving ball, end inside the ball
 //! where it is at the time of the last state, and take a time between the independent reference
-//! (`zonoreach_controller::baseline::intercept`) and [`FACTOR`] times it. The table of the
+//! (`zonoreach_baselines::intercept`) and [`FACTOR`] times it. The table of the
 //! README prints with
 //! `cargo test --release -p zonoreach-tests --test moving_target -- --nocapture`.
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
-use zonoreach_controller::baseline::intercept;
-use zonoreach_controller::experiment::{simulate_policy, target_distance};
-use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_baselines::intercept;
+use zonoreach_lab::experiment::{simulate_policy, target_distance};
+use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// The controller is not time-optimal: its time to reach is at most this factor times the

@@ -5,9 +5,9 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
-use zonoreach_controller::harness::{grid_brt, grid_brt_in};
 use zonoreach_core::hj::{BrtProblem, EarlyStop, SolverSettings, TimeIntegrator, UpwindScheme};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
+use zonoreach_runtime::harness::{grid_brt, grid_brt_in};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]

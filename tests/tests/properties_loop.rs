@@ -15,9 +15,9 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::cell::Cell;
-use zonoreach_controller::closed_loop::Status;
-use zonoreach_controller::experiment::simulate_policy;
-use zonoreach_controller::harness::PolicyChoice;
+use zonoreach_lab::experiment::simulate_policy;
+use zonoreach_runtime::closed_loop::Status;
+use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_shared::scenario::ScenarioConfig;
 
 /// A value drawn log-uniformly in [10^lo, 10^hi].

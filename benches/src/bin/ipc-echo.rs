@@ -1,5 +1,5 @@
 //! The echo process of the round-trip benchmarks (`benches/benches/rig.rs`): answers every
-//! ping of `zonoreach_controller::latency`. With `--scenario NAME` it runs one ZonoReach policy
+//! ping of `zonoreach_lab::latency`. With `--scenario NAME` it runs one ZonoReach policy
 //! step per ping before answering (the controller side of a closed-loop cycle).
 //!
 //! ```text
@@ -8,9 +8,9 @@
 
 use std::process::ExitCode;
 use std::time::Duration;
-use zonoreach_controller::harness::{self, PolicyChoice};
-use zonoreach_controller::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_core::Vector;
+use zonoreach_lab::latency::{self, Iox, Link, Socket, Transport, Wait};
+use zonoreach_runtime::harness::{self, PolicyChoice};
 use zonoreach_shared::scenario::ScenarioConfig;
 use zonoreach_shared::with_model;
 

@@ -29,6 +29,7 @@ pub mod exact;
 pub mod frt;
 pub mod hj;
 pub mod identify;
+pub mod integrate;
 pub mod linalg;
 mod math;
 pub mod model;
@@ -41,6 +42,7 @@ pub mod zonotope;
 #[cfg(test)]
 pub(crate) mod testutil;
 
+pub use integrate::rk4_step;
 pub use linalg::{Matrix, Vector};
 pub use model::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, InputBox, LinearModel, ModelError,

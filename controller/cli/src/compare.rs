@@ -1,0 +1,155 @@
+//! `zonoreach compare <scenario>`: ZonoReach and every baseline of the scenario, in-process,
+//! through the same harness; one table, `compare.json` (every run's summary) and `compare.svg`
+//! (all trajectories and control signals).
+
+use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_set};
+use clap::Args;
+use serde::Serialize;
+use std::error::Error;
+use std::path::PathBuf;
+use zonoreach_lab::experiment;
+use zonoreach_lab::plot;
+use zonoreach_runtime::closed_loop::Status;
+use zonoreach_runtime::harness::PolicyChoice;
+use zonoreach_runtime::report::Summary;
+
+/// Arguments of `zonoreach compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output directory (default out/<scenario>/compare/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print compare.json to stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the figure as PNG (compare.png).
+    #[arg(long)]
+    png: bool,
+}
+
+/// One line of the comparison table.
+#[derive(Debug, Serialize)]
+struct CompareRow {
+    policy: String,
+    status: Status,
+    time_to_reach_s: Option<f64>,
+    switches: usize,
+    control_effort: f64,
+    replan_us_p50: f64,
+    replan_us_p99: f64,
+    replans: usize,
+    /// time_to_reach_s - the reference minimum time (s), when both exist.
+    excess_over_min_time_s: Option<f64>,
+}
+
+/// `compare.json`.
+#[derive(Debug, Serialize)]
+struct CompareDoc {
+    scenario: String,
+    table: Vec<CompareRow>,
+    runs: Vec<Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reference_min_time_s: Option<f64>,
+}
+
+/// The reference's method, as the first run's summary states it.
+fn summaries_method(runs: &[Summary]) -> Option<&str> {
+    runs.first()
+        .and_then(|s| s.reference_min_time_method.as_deref())
+}
+
+fn ms(us: f64) -> String {
+    format!("{:.2}", us / 1000.0)
+}
+
+/// Runs `zonoreach compare`.
+///
+/// # Errors
+/// Bad configuration or an unwritable output directory (before anything runs), or a policy that
+/// cannot be built.
+pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
+    let (_, config) = args.scenario.load()?;
+    config.validate()?;
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out")
+            .join(&args.scenario.scenario)
+            .join("compare")
+    });
+    prepare_out_dir(&dir)?;
+    let mut runs = Vec::new();
+    for choice in PolicyChoice::for_system(config.system) {
+        // A moving target: ZonoReach only (the baselines aim at a static target).
+        if config.target_path.is_some() && choice != PolicyChoice::ZonoReach {
+            continue;
+        }
+        runs.push(experiment::simulate_policy(&config, choice)?);
+    }
+    let summaries: Vec<Summary> = runs.iter().map(summary).collect();
+    let table: Vec<CompareRow> = summaries
+        .iter()
+        .map(|s| CompareRow {
+            policy: s.policy.clone(),
+            status: s.status,
+            time_to_reach_s: s.time_to_reach_s,
+            switches: s.switches,
+            control_effort: s.control_effort,
+            replan_us_p50: s.replan_us.p50,
+            replan_us_p99: s.replan_us.p99,
+            replans: s.replans,
+            excess_over_min_time_s: s.excess_over_min_time_s,
+        })
+        .collect();
+    let doc = CompareDoc {
+        scenario: config.system.name().to_string(),
+        reference_min_time_s: summaries.first().and_then(|s| s.reference_min_time_s),
+        table,
+        runs: summaries,
+    };
+    let refs: Vec<_> = runs.iter().collect();
+    let text = serde_json::to_string_pretty(&doc)?;
+    let svg = plot::render_compare(&refs)?;
+    let json = format!("{text}\n");
+    let png = if args.png {
+        Some(plot::render_compare_png(&refs)?)
+    } else {
+        None
+    };
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("compare.svg", svg.as_bytes()),
+        ("compare.json", json.as_bytes()),
+    ];
+    if let Some(p) = &png {
+        files.push(("compare.png", p));
+    }
+    write_set(&dir, &files)?;
+    if args.json {
+        println!("{text}");
+        return Ok(());
+    }
+    println!(
+        "{:<16} {:<12} {:>10} {:>8} {:>9} {:>8} {:>12} {:>12}",
+        "policy", "status", "reach (s)", "excess", "switches", "effort", "replan p50", "replan p99"
+    );
+    for row in &doc.table {
+        println!(
+            "{:<16} {:<12} {:>10} {:>8} {:>9} {:>8.3} {:>9} ms {:>9} ms",
+            row.policy,
+            row.status.name(),
+            row.time_to_reach_s
+                .map_or("-".into(), |t| format!("{t:.2}")),
+            row.excess_over_min_time_s
+                .map_or("-".into(), |t| format!("{t:+.2}")),
+            row.switches,
+            row.control_effort,
+            ms(row.replan_us_p50),
+            ms(row.replan_us_p99),
+        );
+    }
+    if let (Some(t), Some(how)) = (doc.reference_min_time_s, summaries_method(&doc.runs)) {
+        println!("minimum time into the target set: {t:.4} s ({how}); excess = reach - it");
+    }
+    println!("results in {}", dir.display());
+    Ok(())
+}

@@ -1,0 +1,113 @@
+//! `zonoreach`: the project's user-facing command.
+//!
+//! ```text
+//! zonoreach brt ...            solve one local BRT and report it (JSON with --json, .npy with --dump)
+//! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
+//! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
+//! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
+//! zonoreach sweep SCENARIO      many runs (starts x seeds x policies) in parallel, with reports
+//! zonoreach replay SCENARIO DIR this build's controller against a recording of a run
+//! zonoreach tune SCENARIO       the baseline's weight sweep, ranked by time to reach
+//! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
+//! ```
+//!
+//! Exit status: 0 when the command did its work (for `simulate` and `run`: the run reached the
+//! target); 1 when `simulate` or `run` completed, results written, without reaching the target
+//! (`unreachable`, `gave_up`, `time_limit`); 2 for an error (bad input, a failed run).
+
+mod brt;
+mod compare;
+mod latency;
+mod replay;
+mod run;
+mod simulate;
+mod sweep;
+mod tune;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+use zonoreach_runtime::alloc::PoolAlloc;
+
+/// Counting allocator (with the small-block pool of the controller process), so that
+/// `zonoreach latency` can report the allocations made while it measures.
+#[global_allocator]
+pub(crate) static ALLOC: PoolAlloc<64, 4> = PoolAlloc::new();
+
+/// ZonoReach: a reachability-guided controller (zonotope forward tubes, local HJ backward tubes).
+#[derive(Debug, Parser)]
+#[command(name = "zonoreach", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Solve one local Hamilton-Jacobi backward reachable tube and report it.
+    Brt(Box<brt::BrtArgs>),
+    /// Run a paper experiment in one process (the closed loop of Algorithm 1) and write
+    /// trajectory.csv, summary.json and plot.svg.
+    Simulate(simulate::SimulateArgs),
+    /// Run a paper experiment as two processes (plant-sim and controller over iceoryx2) and
+    /// write the same results as `simulate`.
+    Run(run::RunArgs),
+    /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
+    /// compare.json, compare.svg).
+    Compare(compare::CompareArgs),
+    /// Run many closed loops in parallel (starts x plant seeds x policies) and report them
+    /// (table, sweep.csv, sweep.json, sweep.svg in out/SCENARIO/sweep/).
+    Sweep(sweep::SweepArgs),
+    /// Replay a recording (`run --record DIR`) against this build's controller and compare its
+    /// commands with the recorded ones: "identical over N steps" or the first divergence.
+    Replay(replay::ReplayArgs),
+    /// Sweep the weights of the scenario's MPC or NMPC baseline and rank them by time to reach
+    /// (the `mpc-tuned` and `nmpc-tuned` policies come from it).
+    Tune(tune::TuneArgs),
+    /// Measure the two-process round-trip latency of a transport (ping-pong, fixed-bucket
+    /// histogram): p50, p90, p99, p99.9, max.
+    Latency(latency::LatencyArgs),
+    /// The echo side of `zonoreach latency` (started by it).
+    #[command(hide = true)]
+    LatencyEcho(latency::EchoArgs),
+}
+
+/// A `simulate` or `run` that completed without reaching the target: exit status 1.
+#[derive(Debug)]
+pub(crate) struct NotReached(pub(crate) String);
+
+impl std::fmt::Display for NotReached {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for NotReached {}
+
+fn main() -> ExitCode {
+    // `zonoreach run ... --json | head -1`: a closed stdout ends the process quietly, as it
+    // does any other producer of a pipe (the files are written before anything is printed).
+    zonoreach_shared::rt::die_on_broken_pipe();
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Command::Brt(args) => brt::run(args),
+        Command::Simulate(args) => simulate::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Tune(args) => tune::run(args),
+        Command::Latency(args) => latency::run(args),
+        Command::LatencyEcho(args) => latency::echo(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is::<NotReached>() => {
+            eprintln!("zonoreach: {e}");
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("zonoreach: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

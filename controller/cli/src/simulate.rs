@@ -1,0 +1,372 @@
+//! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
+
+use crate::NotReached;
+use clap::{Args, ValueEnum};
+use std::error::Error;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use zonoreach_lab::experiment::{self, Experiment};
+use zonoreach_lab::plot;
+use zonoreach_runtime::closed_loop;
+use zonoreach_runtime::harness::PolicyChoice;
+use zonoreach_runtime::report::{ReplanTimes, Summary, TRAJECTORY_HASH_ORDER};
+use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+
+/// Arguments of `zonoreach simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output directory (default out/<scenario>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also print summary.json to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Also write the plot as PNG (plot.png).
+    #[arg(long)]
+    png: bool,
+    /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
+    /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
+    /// nmpc-100 for the pendulum).
+    #[arg(long, default_value = "zonoreach")]
+    policy: String,
+}
+
+/// The scenario arguments of `simulate`, `run` and `compare`.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
+    /// quad-integrator (exact backend only), double-integrator-chase and dubins-chase (moving
+    /// targets).
+    pub scenario: String,
+    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt=grid|exact (applied
+    /// after the --set values, and passed to the controller process as that --set).
+    #[arg(long, value_enum)]
+    pub brt: Option<BrtArg>,
+    /// When ZonoReach replans: shorthand for --set zonoreach.replan=inline|planner (applied
+    /// like --brt).
+    #[arg(long, value_enum)]
+    pub replan: Option<ReplanArg>,
+}
+
+/// The `--replan` flag of `simulate`, `run` and `compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ReplanArg {
+    /// Algorithm 1 as written: the replanning step waits for the replan.
+    Inline,
+    /// Plans off the control path, adopted `zonoreach.plan_delay` steps after each request.
+    Planner,
+}
+
+impl ScenarioArgs {
+    /// The `--set` list with `--brt` and `--replan` appended, and the validated configuration.
+    ///
+    /// # Errors
+    /// As [`load_config`].
+    pub fn load(&self) -> Result<(Vec<String>, ScenarioConfig), Box<dyn Error>> {
+        let mut set = with_brt(&self.set, self.brt);
+        if let Some(r) = self.replan {
+            let name = match r {
+                ReplanArg::Inline => "inline",
+                ReplanArg::Planner => "planner",
+            };
+            set.push(format!("zonoreach.replan={name}"));
+        }
+        let config = load_config(&self.scenario, self.config.as_deref(), &set)?;
+        Ok((set, config))
+    }
+}
+
+/// The `--brt` flag of `simulate`, `run` and `compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BrtArg {
+    /// The HJ grid solver (the paper; the default of the paper's scenarios).
+    Grid,
+    /// The grid-free exact value of the linear model at the current state.
+    Exact,
+}
+
+/// The `--set` list with `--brt` appended as `zonoreach.brt=...` (so the flag wins).
+fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
+    let mut out = set.to_vec();
+    if let Some(b) = brt {
+        let name = match b {
+            BrtArg::Grid => "grid",
+            BrtArg::Exact => "exact",
+        };
+        out.push(format!("zonoreach.brt={name}"));
+    }
+    out
+}
+
+/// Loads and validates the configuration of a run.
+pub fn load_config(
+    scenario: &str,
+    config: Option<&Path>,
+    set: &[String],
+) -> Result<ScenarioConfig, Box<dyn Error>> {
+    let text = match config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
+    Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)
+}
+
+/// Creates `dir` and checks that it is writable, before any work.
+pub fn prepare_out_dir(dir: &Path) -> Result<(), Box<dyn Error>> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
+    let probe = dir.join(".zonoreach-write-test");
+    std::fs::write(&probe, b"")
+        .map_err(|e| format!("output directory {} is not writable: {e}", dir.display()))?;
+    std::fs::remove_file(&probe).map_err(|e| format!("output directory {}: {e}", dir.display()))?;
+    Ok(())
+}
+
+/// Writes one result set into `dir`: every file to a temporary name first (`.name.tmp`,
+/// synced), then each renamed into place, so the directory holds either the old complete set or
+/// the new one. If a file cannot be written (a full disk), every temporary is removed, nothing
+/// of the new set is in place, and the error names the file.
+pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), Box<dyn Error>> {
+    let tmp = |name: &str| dir.join(format!(".{name}.tmp"));
+    let remove_all = || {
+        for (name, _) in files {
+            let _ = std::fs::remove_file(tmp(name));
+        }
+    };
+    for (name, bytes) in files {
+        let written = std::fs::File::create(tmp(name)).and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        });
+        if let Err(e) = written {
+            remove_all();
+            return Err(format!(
+                "cannot write {}: {e}; no file of this result was written (the directory keeps \
+                 its previous files, if any)",
+                dir.join(name).display()
+            )
+            .into());
+        }
+    }
+    for (name, _) in files {
+        if let Err(e) = std::fs::rename(tmp(name), dir.join(name)) {
+            remove_all();
+            return Err(format!(
+                "cannot put {} in place: {e}; the directory's result files are incomplete",
+                dir.join(name).display()
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// Writes an experiment's result set (trajectory.csv, plot.svg, with `png` also plot.png,
+/// summary.json) with [`write_set`]; returns the summary's JSON text.
+pub fn write_result(
+    dir: &Path,
+    e: &Experiment,
+    s: &Summary,
+    png: bool,
+) -> Result<String, Box<dyn Error>> {
+    let text = serde_json::to_string_pretty(s)?;
+    let csv = trajectory_csv(e);
+    let svg = plot::render(e)?;
+    let summary = format!("{text}\n");
+    let png_bytes = if png {
+        Some(plot::render_png(e)?)
+    } else {
+        None
+    };
+    let mut files: Vec<(&str, &[u8])> = vec![
+        ("trajectory.csv", csv.as_bytes()),
+        ("plot.svg", svg.as_bytes()),
+        ("summary.json", summary.as_bytes()),
+    ];
+    if let Some(p) = &png_bytes {
+        files.push(("plot.png", p));
+    }
+    write_set(dir, &files)?;
+    Ok(text)
+}
+
+/// The trajectory as CSV: t, state, command, x_int, V, replan.
+pub fn trajectory_csv(e: &Experiment) -> String {
+    let n = e.dim;
+    let mut s = String::from("t");
+    for i in 0..n {
+        s.push_str(&format!(",x{i}"));
+    }
+    s.push_str(",u");
+    for i in 0..n {
+        s.push_str(&format!(",x_int{i}"));
+    }
+    s.push_str(",value,replan\n");
+    for r in &e.rows {
+        s.push_str(&format!("{}", r.t));
+        for i in 0..n {
+            s.push_str(&format!(",{}", r.x[i]));
+        }
+        s.push_str(&format!(",{}", r.u));
+        for i in 0..n {
+            s.push_str(&format!(",{}", r.x_int[i]));
+        }
+        s.push_str(&format!(",{},{}\n", r.value, u8::from(r.replan)));
+    }
+    s
+}
+
+/// The minimum time into the target set from x0 and how it was found: the closed forms of the
+/// double integrator (eq. 23) and the Dubins car (shortest Dubins paths), the pendulum's direct
+/// search at dt (`baseline::reference_min_time`); none for the other systems, or if the search
+/// fails.
+fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
+    // A moving target: the minimum intercept time (`baseline::intercept`).
+    if c.target_path.is_some() {
+        return match zonoreach_baselines::intercept::reference(c) {
+            Ok(Some((t, how))) => (Some(t), Some(how)),
+            _ => (None, None),
+        };
+    }
+    if matches!(c.system, SystemKind::DoubleIntegrator | SystemKind::Dubins) {
+        return match zonoreach_baselines::closed_form_reference(c) {
+            Some((t, how)) => (Some(t), Some(how.into())),
+            None => (None, None),
+        };
+    }
+    match zonoreach_baselines::reference_min_time(c) {
+        Ok(Some(m)) => (
+            Some(m.time_s),
+            Some(format!(
+                "direct search at dt: the smallest number of periods ({}) after which some \
+                 admissible input sequence puts the state in the target set",
+                m.steps
+            )),
+        ),
+        _ => (None, None),
+    }
+}
+
+/// summary.json of a run.
+pub fn summary(e: &Experiment) -> Summary {
+    let o = &e.outcome;
+    let (p50, p99, max) = closed_loop::percentiles(&o.replan_us);
+    let (switches, effort) = e.control_figures();
+    let c = &e.config;
+    // The reference of every double-integrator run: the minimum time into the target ball from
+    // x0 (time-optimal control, eq. 23).
+    let (reference_min_time_s, reference_min_time_method) = reference(c);
+    let pendulum_model = match c.system {
+        SystemKind::Pendulum => Some("centre-of-mass".to_string()),
+        SystemKind::PendulumAsPrinted => Some("as-printed".to_string()),
+        _ => None,
+    };
+    Summary {
+        scenario: c.system.name().to_string(),
+        policy: e.policy.to_string(),
+        status: o.status,
+        reached: o.status == closed_loop::Status::Reached,
+        time_to_reach_s: o.time_to_reach,
+        steps: o.steps,
+        replans: o.replans,
+        switches,
+        control_effort: effort,
+        replan_us: ReplanTimes { p50, p99, max },
+        trajectory_sha256: e.trajectory_sha256.clone(),
+        trajectory_hash_order: TRAJECTORY_HASH_ORDER.to_string(),
+        grid_nodes_per_axis: e.grid_nodes,
+        message: o.message.clone(),
+        solver: e.solver.clone(),
+        planner: e.planner,
+        identify: e.identify.clone(),
+        step_allocates: e.step_allocates,
+        settings: c.clone(),
+        reference_min_time_s,
+        reference_min_time_method,
+        excess_over_min_time_s: o
+            .time_to_reach
+            .zip(reference_min_time_s)
+            .map(|(t, r)| t - r),
+        pendulum_model,
+        plant_seed: (!c.plant.is_nominal()).then_some(c.plant.seed),
+        true_final_distance: (!c.plant.is_nominal()).then(|| {
+            // A moving target: the distance from the ball where it is at the end.
+            let end = e.rows.last().map_or(0.0, |r| r.t);
+            let mut at_end = c.clone();
+            at_end.target = c.target_at(end).unwrap_or_else(|| c.target.clone());
+            experiment::target_distance(&at_end, &e.true_final_state)
+        }),
+        run: None,
+    }
+}
+
+/// Runs `zonoreach simulate`.
+///
+/// # Errors
+/// Bad configuration or an unwritable output directory, before any work.
+pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
+    let (_, config) = args.scenario.load()?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario.scenario));
+    prepare_out_dir(&dir)?;
+    let policy = PolicyChoice::parse(&args.policy)?;
+    policy.check(config.system)?;
+    let e = experiment::simulate_policy(&config, policy)?;
+    let s = summary(&e);
+    let text = write_result(&dir, &e, &s, args.png)?;
+    if args.json {
+        println!("{text}");
+    } else {
+        println!(
+            "{}: {} in {} steps, {} replans, replan p50 {:.0} us; results in {}",
+            config.system.name(),
+            match e.outcome.time_to_reach {
+                Some(t) => format!("reached the target at {t:.2} s"),
+                None => e.outcome.status.name().to_string(),
+            },
+            e.outcome.steps,
+            e.outcome.replans,
+            s.replan_us.p50,
+            dir.display()
+        );
+        if let Some(m) = &e.outcome.message {
+            println!("  {m}");
+        }
+    }
+    if e.outcome.status == closed_loop::Status::Error {
+        return Err(e
+            .outcome
+            .message
+            .unwrap_or_else(|| "the run failed".into())
+            .into());
+    }
+    not_reached(e.outcome.status, &dir)
+}
+
+/// `Err(NotReached)` (exit status 1) unless `status` is `reached`.
+///
+/// # Errors
+/// [`NotReached`] naming the status and where the results are.
+pub fn not_reached(status: closed_loop::Status, dir: &Path) -> Result<(), Box<dyn Error>> {
+    if status == closed_loop::Status::Reached {
+        return Ok(());
+    }
+    Err(Box::new(NotReached(format!(
+        "the run did not reach the target ({}); the results are in {}",
+        status.name(),
+        dir.display()
+    ))))
+}

@@ -1,0 +1,77 @@
+//! `zonoreach tune <scenario>`: the weight sweep of the scenario's MPC or NMPC baseline
+//! (`zonoreach_baselines::tune`), a table ranked by time to reach, and tune.json.
+
+use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
+use clap::Args;
+use std::error::Error;
+use std::path::PathBuf;
+use zonoreach_lab::tune;
+
+/// Arguments of `zonoreach tune`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Output directory for tune.json (default out/<scenario>/tune/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print tune.json to stdout instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `zonoreach tune`.
+///
+/// # Errors
+/// Bad configuration, a system without a baseline, an unwritable output directory.
+pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
+    let (_, config) = args.scenario.load()?;
+    if config.target_path.is_some() {
+        return Err(
+            "the MPC and NMPC baselines aim at a static target; this scenario's target \
+                    moves ([target_path]): there is nothing to tune"
+                .into(),
+        );
+    }
+    let dir = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("out")
+            .join(&args.scenario.scenario)
+            .join("tune")
+    });
+    prepare_out_dir(&dir)?;
+    let rows = tune::sweep(&config)?;
+    let best = tune::best(&rows).cloned();
+    let doc = serde_json::json!({ "scenario": config.system.name(), "rows": rows, "best": best });
+    let text = serde_json::to_string_pretty(&doc)?;
+    write_set(&dir, &[("tune.json", format!("{text}\n").as_bytes())])?;
+    if args.json {
+        println!("{text}");
+        return Ok(());
+    }
+    let mut ranked: Vec<&tune::TuneRow> = rows.iter().collect();
+    ranked.sort_by(|a, b| {
+        let key = |r: &tune::TuneRow| r.time_to_reach_s.unwrap_or(f64::INFINITY);
+        key(a)
+            .partial_cmp(&key(b))
+            .unwrap_or(core::cmp::Ordering::Equal)
+    });
+    println!(
+        "{:<6} {:>3} {:<18} {:>6} {:>7} {:<6} {:>10}",
+        "policy", "N", "Q (diagonal)", "r", "r_rate", "term.", "reach (s)"
+    );
+    for r in ranked {
+        println!(
+            "{:<6} {:>3} {:<18} {:>6} {:>7} {:<6} {:>10}",
+            r.baseline,
+            r.horizon,
+            format!("{:?}", r.q),
+            r.r,
+            r.r_rate.map_or("-".into(), |v| v.to_string()),
+            r.terminal,
+            r.time_to_reach_s
+                .map_or_else(|| r.status.clone(), |t| format!("{t:.2}")),
+        );
+    }
+    println!("results in {}", dir.display());
+    Ok(())
+}

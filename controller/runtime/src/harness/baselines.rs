@@ -1,0 +1,206 @@
+//! The baselines as [`Feedback`]s: [`BaselineFeedback`] and, per system, the baselines it has
+//! ([`Baselines`]).
+
+use super::choice::PolicyChoice;
+use super::feedback::{Act, ActError, BoxedFeedback, Feedback};
+use zonoreach_baselines::{
+    Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
+    TimeOptimal, TimeOptimalAim,
+};
+use zonoreach_core::policy::ControlSource;
+use zonoreach_core::{
+    ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Vector,
+};
+use zonoreach_shared::scenario::ScenarioConfig;
+
+/// A [`Baseline`] as a [`Feedback`]: the target ball of the scenario decides the end.
+pub struct BaselineFeedback<D: Dynamics, B> {
+    baseline: B,
+    dynamics: D,
+    target: D::State,
+    radius: f64,
+    name: &'static str,
+    allocates: bool,
+    /// Solver status and iterations of every re-solve: (t, status, iterations).
+    solves: Vec<(f64, SolveStatus, u32)>,
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> BaselineFeedback<D, B> {
+    /// Wraps `baseline` for the scenario `config` (target and radius), under the `--policy`
+    /// name `name`; `allocates` says whether its step allocates (measured).
+    #[must_use]
+    pub fn new(
+        baseline: B,
+        dynamics: D,
+        config: &ScenarioConfig,
+        name: &'static str,
+        allocates: bool,
+    ) -> Self {
+        let capacity = (config.time_limit / config.dt).ceil() as usize + 2;
+        Self {
+            baseline,
+            dynamics,
+            target: D::State::from_fn(|i| config.target[i]),
+            radius: config.target_radius,
+            name,
+            allocates,
+            solves: Vec::with_capacity(capacity),
+        }
+    }
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for BaselineFeedback<D, B> {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn reached(&self, x: D::State, _t: f64) -> bool {
+        // A static target: the baselines refuse a moving one (`build_with`).
+        let mut e = x - self.target;
+        for &i in self.dynamics.angle_axes() {
+            e[i] = zonoreach_core::wrap_angle(e[i]);
+        }
+        e.length() <= self.radius
+    }
+    fn act(&mut self, x: D::State, t: f64) -> Result<Act<D::State>, ActError> {
+        let s = self.baseline.step(x).map_err(|error| ActError::Baseline {
+            name: self.name,
+            error,
+        })?;
+        if !s.u.is_finite() {
+            return Err(ActError::NonFiniteCommand { name: self.name });
+        }
+        if s.resolved && self.solves.len() < self.solves.capacity() {
+            self.solves.push((t, s.status, s.iterations));
+        }
+        Ok(Act {
+            u: s.u,
+            x_int: self.target,
+            value: f64::NAN,
+            replanned: s.resolved,
+            source: ControlSource::Baseline,
+            unreachable: false,
+        })
+    }
+    fn unreachable_message(&self, _x: D::State, t: f64) -> String {
+        format!("{} gave up at t = {t:.2} s", self.name)
+    }
+    fn replans(&self) -> usize {
+        self.baseline.stats().solves as usize
+    }
+    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
+        None
+    }
+    fn solver_stats(&self) -> Option<SolveStats> {
+        Some(self.baseline.stats())
+    }
+    fn step_allocates(&self) -> bool {
+        self.allocates
+    }
+    fn solves(&self) -> &[(f64, SolveStatus, u32)] {
+        &self.solves
+    }
+}
+
+/// The baselines a system has (its model type decides which exist).
+pub trait Baselines: Dynamics + Clone + Send + 'static
+where
+    Self::State: Send,
+{
+    /// The baseline `choice` for the scenario `config` (`choice` is not ZonoReach and is
+    /// available for the system).
+    ///
+    /// # Errors
+    /// The baseline's construction error, as text.
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String>;
+}
+
+fn boxed<D: Dynamics + 'static, B: Baseline<State = D::State> + 'static>(
+    b: B,
+    d: D,
+    config: &ScenarioConfig,
+    choice: PolicyChoice,
+    allocates: bool,
+) -> BoxedFeedback<D> {
+    Box::new(BaselineFeedback::new(
+        b,
+        d,
+        config,
+        choice.name(),
+        allocates,
+    ))
+}
+
+impl Baselines for DoubleIntegrator {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let settings = match choice {
+            PolicyChoice::TimeOptimal => {
+                let b = TimeOptimal::new(config, TimeOptimalAim::TargetBall)
+                    .map_err(|e| e.to_string())?;
+                return Ok(boxed(b, self, config, choice, false));
+            }
+            PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
+            PolicyChoice::MpcTuned => zonoreach_baselines::tuned::tuned_mpc(),
+            PolicyChoice::MpcNoTerminal => MpcSettings {
+                terminal: TerminalCost::None,
+                ..MpcSettings::paper()
+            },
+            _ => MpcSettings::paper(),
+        };
+        let b = LinearMpc::new(config, settings).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for Pendulum {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let settings = match choice {
+            PolicyChoice::Nmpc100 => NmpcSettings::pendulum(100),
+            PolicyChoice::NmpcTuned => zonoreach_baselines::tuned::tuned_pendulum(),
+            _ => NmpcSettings::pendulum(15),
+        };
+        let b = Nmpc::pendulum(config, settings).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for DubinsCar {
+    fn baseline(
+        self,
+        config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        let settings = if choice == PolicyChoice::NmpcTuned {
+            zonoreach_baselines::tuned::tuned_dubins()
+        } else {
+            NmpcSettings::dubins()
+        };
+        let b = Nmpc::dubins(config, settings).map_err(|e| e.to_string())?;
+        Ok(boxed(b, self, config, choice, true))
+    }
+}
+
+impl Baselines for ChainOfIntegrators4 {
+    fn baseline(
+        self,
+        _config: &ScenarioConfig,
+        choice: PolicyChoice,
+    ) -> Result<BoxedFeedback<Self>, String> {
+        Err(format!(
+            "policy '{}' has no baseline for the chain of four integrators; this is a bug in \
+             the caller",
+            choice.name()
+        ))
+    }
+}
