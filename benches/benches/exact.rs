@@ -19,10 +19,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::policy::{BrtBackend, ZonoReach};
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
 /// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
 /// bench sets the plan's keys).

@@ -11,13 +11,13 @@ use std::hint::black_box;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::with_model;
 use zonoreach_core::hj::SolverSettings;
 use zonoreach_core::{DoubleIntegrator, Vector};
 use zonoreach_lab::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_runtime::harness::{self, Feedback, PolicyChoice};
 use zonoreach_runtime::harness::{grid_brt, grid_brt_in};
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::with_model;
 
 /// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
 /// bench sets the plan's keys).
@@ -113,8 +113,8 @@ impl Drop for Echo {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
-        if let Ok(cfg) = zonoreach_shared::ipc::endpoint::config(&self.1) {
-            zonoreach_shared::ipc::endpoint::release_domain(&cfg);
+        if let Ok(cfg) = zonoreach_transport::endpoint::config(&self.1) {
+            zonoreach_transport::endpoint::release_domain(&cfg);
         }
     }
 }
@@ -267,7 +267,7 @@ fn bench_control_cycle(c: &mut Criterion) {
             let x0 = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
             let goal = Vector::try_from_slice(&cfg.target).expect("target of the state's dimension");
             let nodes = cfg.system.grid_nodes();
-            let mut policy = ZonoReach::<_, { zonoreach_shared::scenario::MAX_FRT_STEPS }, _>::new(
+            let mut policy = ZonoReach::<_, { zonoreach_contract::scenario::MAX_FRT_STEPS }, _>::new(
                 d,
                 cfg.zonoreach,
                 cfg.dt,

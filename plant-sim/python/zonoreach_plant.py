@@ -35,7 +35,7 @@ import tomllib
 PROG = "zonoreach_plant"
 
 # --------------------------------------------------------------------------------------------
-# The contract: constants and message layouts (shared/src/ipc/wire.rs, shared/IPC-CONTRACT.md).
+# The contract: constants and message layouts (shared/contract/src/ipc/wire.rs, shared/IPC-CONTRACT.md).
 # --------------------------------------------------------------------------------------------
 
 MAGIC = 0x4843525A  # b"ZRCH" little-endian
@@ -56,7 +56,7 @@ MODE_IDS = {"lockstep": 1, "realtime": 2}
 STARTUP_TIMEOUT_MS = 30_000
 MAX_TIMEOUT_MS = 86_400_000
 
-# Run limits of ScenarioConfig::validate (shared/src/scenario/validate.rs).
+# Run limits of ScenarioConfig::validate (shared/contract/src/scenario/validate.rs).
 MAX_RUN_STEPS = 1_000_000
 MAX_DT = 60.0
 MAX_STATE_ABS = 1e6
@@ -805,7 +805,7 @@ US = 1_000
 
 
 # --------------------------------------------------------------------------------------------
-# iceoryx2 (shared/src/ipc/endpoint.rs).
+# iceoryx2 (shared/transport/src/endpoint.rs).
 # --------------------------------------------------------------------------------------------
 
 

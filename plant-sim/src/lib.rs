@@ -13,10 +13,10 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
+use zonoreach_contract::scenario::{FromModel, ScenarioConfig};
+use zonoreach_contract::uncertainty::{DisturbanceOn, DisturbancePattern, NoiseKind, PlantConfig};
 use zonoreach_core::integrate::{rk4_step, rk4_with};
 use zonoreach_core::{Dynamics, Vector};
-use zonoreach_shared::scenario::{FromModel, ScenarioConfig};
-use zonoreach_shared::uncertainty::{DisturbanceOn, DisturbancePattern, NoiseKind, PlantConfig};
 
 /// A plant: the system, its state and the simulated time.
 #[derive(Debug, Clone)]
@@ -380,7 +380,7 @@ mod tests {
 
     fn config(set: &[&str]) -> PlantConfig {
         let set: Vec<String> = set.iter().map(|s| (*s).to_string()).collect();
-        zonoreach_shared::scenario::ScenarioConfig::load("double-integrator", None, &set)
+        zonoreach_contract::scenario::ScenarioConfig::load("double-integrator", None, &set)
             .unwrap()
             .plant
     }

@@ -83,7 +83,7 @@ impl Proc {
     /// Sends `sig` to the process.
     pub fn signal(&self, sig: i32) {
         // A child we have not reaped yet.
-        zonoreach_shared::rt::signal(self.pid, sig);
+        zonoreach_transport::rt::signal(self.pid, sig);
     }
 
     /// Whether it has exited (without reaping the output).
@@ -147,8 +147,8 @@ pub fn alive(pid: u32) -> bool {
 /// Files of run `run_id` in `/dev/shm` and iceoryx2's directory.
 #[must_use]
 pub fn leftovers(run_id: &str) -> Vec<PathBuf> {
-    let cfg = zonoreach_shared::ipc::endpoint::config(run_id).expect("valid run id");
-    zonoreach_shared::ipc::endpoint::leftover_files(&cfg)
+    let cfg = zonoreach_transport::endpoint::config(run_id).expect("valid run id");
+    zonoreach_transport::endpoint::leftover_files(&cfg)
 }
 
 /// Names in `dir` that start with '.': the temporary files an atomic write leaves if it does not

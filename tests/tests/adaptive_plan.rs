@@ -10,10 +10,10 @@ use glam::DVec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use zonoreach_baselines::time_optimal::min_time_to_ball;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate_policy;
 use zonoreach_runtime::closed_loop::Status;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// Algorithm 1's plan first (the presets' default is the adaptive plan), then `overrides`.
 fn overrides(o: &[&str]) -> Vec<String> {

@@ -10,9 +10,9 @@ use glam::{DVec2, DVec3};
 use zonoreach_baselines::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, TimeOptimal, TimeOptimalAim,
 };
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::{DoubleIntegrator, DubinsCar, Dynamics};
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]

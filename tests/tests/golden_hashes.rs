@@ -17,9 +17,9 @@
 //! a change in what the controller computes: if it is meant, re-record the row with
 //! `cargo test -p zonoreach-tests --test golden_hashes -- --nocapture` and say why in the commit.
 
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate_policy;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (issue
 /// 19, recorded when they were added) pin the identified models: the first two, recorded when

@@ -10,9 +10,9 @@
 #![allow(clippy::unwrap_used)]
 
 use zonoreach_baselines::intercept;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::{simulate_policy, target_distance};
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// The controller is not time-optimal: its time to reach is at most this factor times the
 /// reference (measured: 1.05 at most, README).

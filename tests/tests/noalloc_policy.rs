@@ -6,6 +6,7 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::{DVec2, DVec3};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::Real;
@@ -14,7 +15,6 @@ use zonoreach_core::policy::ZonoReach;
 use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_runtime::harness::grid_brt_in;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_tests::{CountingAlloc, count_allocations};
 
 #[global_allocator]

@@ -15,10 +15,10 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::cell::Cell;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate_policy;
 use zonoreach_runtime::closed_loop::Status;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// A value drawn log-uniformly in [10^lo, 10^hi].
 fn log_uniform(lo: f64, hi: f64) -> impl Strategy<Value = f64> {

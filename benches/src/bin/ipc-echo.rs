@@ -8,11 +8,11 @@
 
 use std::process::ExitCode;
 use std::time::Duration;
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::with_model;
 use zonoreach_core::Vector;
 use zonoreach_lab::latency::{self, Iox, Link, Socket, Transport, Wait};
 use zonoreach_runtime::harness::{self, PolicyChoice};
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::with_model;
 
 /// A link that runs a policy step on every received ping.
 struct Computing<'a> {

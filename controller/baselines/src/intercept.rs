@@ -26,9 +26,9 @@
 
 use super::min_time;
 use glam::{DVec2, DVec3};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::DubinsCar;
 use zonoreach_core::Dynamics;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// Unit directions the double integrator's distance is maximised over.
 pub const DIRECTIONS: usize = 7200;

@@ -29,15 +29,15 @@ pub mod tuned;
 
 use core::fmt;
 use glam::{DVec2, DVec3};
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_core::discretize::DiscretizeError;
 use zonoreach_core::{DubinsCar, Dynamics, ModelError, Vector};
-use zonoreach_shared::scenario::SystemKind;
 
 pub use linear_mpc::{LinearMpc, MpcSettings, QpSettings, TerminalCost};
 pub use nmpc::{Nmpc, NmpcSettings, NmpcWeights, PanocSettings, TerminalWeight};
 pub use time_optimal::{TimeOptimal, TimeOptimalAim};
 
-pub use zonoreach_shared::scenario::ScenarioConfig;
+pub use zonoreach_contract::scenario::ScenarioConfig;
 
 /// How the command of one step came about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

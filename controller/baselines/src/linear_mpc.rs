@@ -58,9 +58,9 @@ use clarabel::solver::{
     DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus as ClarabelStatus,
 };
 use glam::{DMat2, DVec2};
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::{DoubleIntegrator, Dynamics, InputBox, Matrix, Vector};
-use zonoreach_shared::scenario::SystemKind;
 
 /// The largest prediction horizon k accepted (steps).
 pub const MPC_MAX_HORIZON: usize = 200;

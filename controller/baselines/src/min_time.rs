@@ -310,7 +310,7 @@ mod tests {
 mod presets {
     use super::*;
     use crate::reference_min_time;
-    use zonoreach_shared::scenario::ScenarioConfig;
+    use zonoreach_contract::scenario::ScenarioConfig;
 
     #[test]
     fn the_paper_scenarios_have_their_minimum_times_and_the_dubins_bound_holds() {

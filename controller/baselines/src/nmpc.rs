@@ -63,8 +63,8 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::core::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{Problem, SolverError};
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_core::{DubinsCar, Dynamics, InputBox, Matrix, Pendulum, Vector};
-use zonoreach_shared::scenario::SystemKind;
 
 /// The largest prediction horizon N accepted (steps); the cost and gradient keep N + 1 states
 /// on the stack.

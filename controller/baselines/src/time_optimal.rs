@@ -26,8 +26,8 @@ use super::{
     Baseline, BaselineError, BaselineStep, ScenarioConfig, SolveStats, SolveStatus, state_from,
 };
 use glam::DVec2;
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_core::{DoubleIntegrator, Dynamics};
-use zonoreach_shared::scenario::SystemKind;
 
 /// Points of the dense grid over the ball's boundary in [`min_time_to_ball`].
 pub const BALL_GRID: usize = 720;

@@ -11,7 +11,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 use zonoreach_lab::latency::{self, Histogram, Iox, Link, Socket, Transport, Wait};
 use zonoreach_runtime::alloc::AllocCounts;
-use zonoreach_shared::ipc::endpoint;
+use zonoreach_transport::endpoint;
 
 /// Arguments of `zonoreach latency`.
 #[derive(Debug, Args)]
@@ -68,10 +68,10 @@ pub fn echo(args: &EchoArgs) -> Result<(), Box<dyn Error>> {
     iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     // Dies with `zonoreach latency` (SIGTERM ends the echo loop); then it removes the domain
     // its parent can no longer remove.
-    let parent = zonoreach_shared::rt::die_with_parent();
+    let parent = zonoreach_transport::rt::die_with_parent();
     let _ = endpoint::termination_requested();
     let r = echo_loop(args);
-    if zonoreach_shared::rt::parent_gone(parent)
+    if zonoreach_transport::rt::parent_gone(parent)
         && Transport::parse(&args.transport).ok() == Some(Transport::Iceoryx2)
         && let Ok(cfg) = endpoint::config(&args.peer)
     {
@@ -84,7 +84,7 @@ fn echo_loop(args: &EchoArgs) -> Result<(), Box<dyn Error>> {
     let t = Transport::parse(&args.transport)?;
     let w = Wait::parse(&args.wait)?;
     if let Some(c) = args.cpu {
-        zonoreach_shared::rt::pin(c)?;
+        zonoreach_transport::rt::pin(c)?;
     }
     let idle = Duration::from_secs(10);
     match t {
@@ -117,8 +117,8 @@ impl Drop for Echo {
 /// Checks that `cpu` and the next CPU (the echo's) exist, for --cpu.
 fn check_cpus(cpu: Option<usize>) -> Result<(), Box<dyn Error>> {
     if let Some(c) = cpu {
-        zonoreach_shared::rt::check_cpu(c)?;
-        if zonoreach_shared::rt::check_cpu(c + 1).is_err() {
+        zonoreach_transport::rt::check_cpu(c)?;
+        if zonoreach_transport::rt::check_cpu(c + 1).is_err() {
             return Err(format!(
                 "--cpu {c}: the echo process takes the next CPU, {}, which this machine does \
                  not have; give a lower --cpu",
@@ -248,7 +248,7 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
         (None, None) => return Err("no link".into()),
     };
     if let Some(c) = args.cpu {
-        zonoreach_shared::rt::pin(c)?;
+        zonoreach_transport::rt::pin(c)?;
     }
     let mut h = Histogram::new();
     let timeout = Duration::from_secs(2);

@@ -86,7 +86,7 @@ impl std::error::Error for NotReached {}
 fn main() -> ExitCode {
     // `zonoreach run ... --json | head -1`: a closed stdout ends the process quietly, as it
     // does any other producer of a pipe (the files are written before anything is printed).
-    zonoreach_shared::rt::die_on_broken_pipe();
+    zonoreach_transport::rt::die_on_broken_pipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Brt(args) => brt::run(args),

@@ -7,10 +7,10 @@ use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
 use clap::Args;
 use std::error::Error;
 use std::path::PathBuf;
+use zonoreach_contract::ipc::Mode;
+use zonoreach_contract::with_model;
 use zonoreach_lab::replay;
 use zonoreach_runtime::harness::{self, PolicyChoice};
-use zonoreach_shared::ipc::Mode;
-use zonoreach_shared::with_model;
 
 /// Arguments of `zonoreach replay`.
 #[derive(Debug, Args)]
@@ -52,7 +52,7 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
             .join("replay")
     });
     prepare_out_dir(&dir)?;
-    let rec = zonoreach_shared::record::read(&args.recording)?;
+    let rec = zonoreach_contract::record::read(&args.recording)?;
     let mode = replay::check_scenario(&rec, &config)?;
     let model = config.model().map_err(|e| e.to_string())?;
     let report = with_model!(model, d => {

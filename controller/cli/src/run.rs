@@ -18,6 +18,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
+use zonoreach_contract::report::{PlantReport, read_json};
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::stats::Percentiles;
 use zonoreach_lab::experiment::{self, Experiment};
 use zonoreach_runtime::closed_loop::{Outcome, Status};
 use zonoreach_runtime::harness::PolicyChoice;
@@ -26,11 +29,8 @@ use zonoreach_runtime::report::{
 };
 use zonoreach_runtime::trajectory;
 use zonoreach_runtime::trajectory::Row;
-use zonoreach_shared::ipc::endpoint;
-use zonoreach_shared::report::{PlantReport, read_json};
-use zonoreach_shared::rt::RtOptions;
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::stats::Percentiles;
+use zonoreach_transport::endpoint;
+use zonoreach_transport::rt::RtOptions;
 
 /// Pacing of the plant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -67,13 +67,13 @@ pub struct RunArgs {
     /// How long either process waits for a silent peer once the run is under way before giving
     /// up (ms).
     #[arg(long, default_value_t = 2000,
-          value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
+          value_parser = clap::value_parser!(u64).range(..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
     timeout_ms: u64,
     /// How long either process waits to hear from its peer (ms): the plant for the controller's
     /// description, then in lockstep for its first command; the controller for the plant's
     /// description.
-    #[arg(long, default_value_t = zonoreach_shared::ipc::STARTUP_TIMEOUT_MS,
-          value_parser = clap::value_parser!(u64).range(..=zonoreach_shared::ipc::MAX_TIMEOUT_MS))]
+    #[arg(long, default_value_t = zonoreach_contract::ipc::STARTUP_TIMEOUT_MS,
+          value_parser = clap::value_parser!(u64).range(..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
     startup_timeout_ms: u64,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
     /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
@@ -129,7 +129,7 @@ fn sibling(name: &str) -> Result<PathBuf, Box<dyn Error>> {
 
 fn signal(child: &Child, sig: i32) {
     // Our own child's pid: it is not reaped before try_wait says so.
-    zonoreach_shared::rt::signal(child.id(), sig);
+    zonoreach_transport::rt::signal(child.id(), sig);
 }
 
 fn wait_for(child: &mut Child, grace: Duration) -> bool {
@@ -337,7 +337,7 @@ fn check(args: &RunArgs) -> Result<Checked, Box<dyn Error>> {
     };
     planner_rt.check()?;
     let plant_cpu = args.cpu.map(|c| {
-        if zonoreach_shared::rt::check_cpu(c + 1).is_ok() {
+        if zonoreach_transport::rt::check_cpu(c + 1).is_ok() {
             c + 1
         } else {
             c
@@ -351,7 +351,7 @@ fn check(args: &RunArgs) -> Result<Checked, Box<dyn Error>> {
         return Err("--max-missed must be at least 1".into());
     }
     if let Some(d) = &args.record {
-        zonoreach_shared::record::check_new_dir(d)?;
+        zonoreach_transport::recorder::check_new_dir(d)?;
     }
     Ok(Checked {
         set,

@@ -5,12 +5,12 @@ use clap::{Args, ValueEnum};
 use std::error::Error;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_lab::experiment::{self, Experiment};
 use zonoreach_lab::plot;
 use zonoreach_runtime::closed_loop;
 use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_runtime::report::{ReplanTimes, Summary, TRAJECTORY_HASH_ORDER};
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// Arguments of `zonoreach simulate`.
 #[derive(Debug, Args)]

@@ -141,7 +141,7 @@ fn a_killed_or_interrupted_latency_run_takes_its_echo_process_and_files_with_it(
         };
         // Measuring.
         std::thread::sleep(std::time::Duration::from_millis(300));
-        assert!(zonoreach_shared::rt::signal(pid, sig));
+        assert!(zonoreach_transport::rt::signal(pid, sig));
         let status = parent.wait().unwrap();
         assert!(!status.success());
         let mut err = String::new();

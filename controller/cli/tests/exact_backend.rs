@@ -5,13 +5,13 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::DVec4;
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::ChainOfIntegrators4;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::policy::{BrtBackend, PolicyError, ZonoReach};
 use zonoreach_lab::experiment::simulate;
 use zonoreach_runtime::closed_loop::Status;
 use zonoreach_runtime::harness::grid_brt;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// `scenario` with `set`, under Algorithm 1's plan (the backends compared where the BRT steers).
 fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {

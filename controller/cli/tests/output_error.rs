@@ -5,9 +5,9 @@
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate;
 use zonoreach_runtime::closed_loop::Status;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// Seeds 0-9 on the exact backend: the runs that reach, and the median over runs of each run's
 /// p50 relative error of A_d against the model's exact ZOH at the same state and input.

@@ -8,10 +8,10 @@
 mod common;
 
 use std::process::Command;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate_policy;
 use zonoreach_lab::sweep::{self, SweepInput, SweepPlan, rows_identical};
 use zonoreach_runtime::closed_loop::Status;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| (*s).to_string()).collect()

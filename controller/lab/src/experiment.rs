@@ -3,6 +3,9 @@
 //! dimension-free result (rows, FRS polygons, the trajectory hash) for writing files.
 
 use crate::in_process::InProcess;
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_contract::stats::Percentiles;
+use zonoreach_contract::with_model;
 use zonoreach_core::discretize::discretize;
 use zonoreach_core::policy::BrtBackend;
 use zonoreach_core::{Dynamics, Matrix, Vector};
@@ -14,9 +17,6 @@ use zonoreach_runtime::report::{IdentifyAccuracy, IdentifyFigures, SolverSummary
 use zonoreach_runtime::trajectory::{
     FrsSnapshot, Row, frs_snapshots, rows_of, sha256_hex, trajectory_bytes,
 };
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
-use zonoreach_shared::stats::Percentiles;
-use zonoreach_shared::with_model;
 
 /// The result of one experiment.
 #[derive(Debug, Clone)]
@@ -105,7 +105,7 @@ pub fn target_distance(config: &ScenarioConfig, x: &[f64]) -> f64 {
         .sqrt()
 }
 
-fn run_with<D: Dynamics + zonoreach_shared::scenario::FromModel>(
+fn run_with<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     dynamics: D,
     policy: &mut dyn Feedback<D::State>,
     config: &ScenarioConfig,

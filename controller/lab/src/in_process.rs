@@ -5,12 +5,12 @@
 
 use core::fmt;
 use zonoreach_baselines::{Baseline, BaselineError, BaselineStep, SolveStats, state_error};
+use zonoreach_contract::ipc::CommandKind;
 use zonoreach_core::policy::ControlSource;
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_runtime::closed_loop::{Incoming, PlantPort, RunLog, control_loop};
 use zonoreach_runtime::harness::{Act, ActError, Feedback};
-use zonoreach_shared::ipc::CommandKind;
 
 /// The plant in this process: [`PlantPort`] over the plant library (RK4 under zero-order
 /// hold), for `zonoreach simulate` and the tests.

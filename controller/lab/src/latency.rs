@@ -5,7 +5,7 @@
 //! The message is 64 bytes (a [`PlantState`]-sized payload whose `seq` is the ping number); the
 //! echo process sends every ping straight back. iceoryx2 uses publish-subscribe services
 //! `zonoreach/<id>/ping` and `zonoreach/<id>/pong` in the run's own domain (see
-//! [`zonoreach_shared::ipc::endpoint`]); the blocking wait adds an event service per direction
+//! [`zonoreach_transport::endpoint`]); the blocking wait adds an event service per direction
 //! (notifier after send, listener `timed_wait` before receive), the iceoryx2 way to sleep until
 //! a sample arrives.
 
@@ -20,7 +20,8 @@ use std::net::UdpSocket;
 use std::os::unix::net::UnixDatagram;
 use std::path::PathBuf;
 use std::time::Instant;
-use zonoreach_shared::ipc::{Header, PlantState, SystemId, Transport as Ipc, endpoint};
+use zonoreach_contract::ipc::{Header, PlantState, SystemId, Transport as Ipc};
+use zonoreach_transport::endpoint;
 
 /// The transport of the ping-pong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -215,7 +216,7 @@ fn msg(seq: u64) -> PlantState {
 
 fn to_bytes(seq: u64) -> [u8; 64] {
     let mut b = [0u8; 64];
-    b[..4].copy_from_slice(&zonoreach_shared::ipc::MAGIC.to_le_bytes());
+    b[..4].copy_from_slice(&zonoreach_contract::ipc::MAGIC.to_le_bytes());
     b[8..16].copy_from_slice(&seq.to_le_bytes());
     b
 }
@@ -505,7 +506,7 @@ pub fn ping_pong(
     histogram: &mut Histogram,
 ) -> io::Result<()> {
     for i in 0..warmup + iterations {
-        if zonoreach_shared::ipc::endpoint::termination_requested() {
+        if zonoreach_transport::endpoint::termination_requested() {
             return Err(io::Error::new(
                 ErrorKind::Interrupted,
                 "a termination request (SIGINT, SIGTERM, SIGHUP) stopped the measurement",
@@ -543,7 +544,7 @@ pub fn echo(link: &mut dyn Link, idle: Duration) -> io::Result<u64> {
     let mut n = 0;
     let mut quiet_since = Instant::now();
     loop {
-        if zonoreach_shared::ipc::endpoint::termination_requested() {
+        if zonoreach_transport::endpoint::termination_requested() {
             return Err(io::Error::new(
                 ErrorKind::Interrupted,
                 "a termination request stopped the echo",

@@ -652,8 +652,8 @@ pub fn render_compare_png(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
 mod tests {
     use super::*;
     use crate::experiment::simulate_policy;
+    use zonoreach_contract::scenario::ScenarioConfig;
     use zonoreach_runtime::harness::PolicyChoice;
-    use zonoreach_shared::scenario::ScenarioConfig;
 
     fn run(name: &str, policy: PolicyChoice) -> Experiment {
         let cfg = ScenarioConfig::load(name, None, &[]).unwrap();

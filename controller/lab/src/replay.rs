@@ -1,4 +1,4 @@
-//! Replaying a recording (`zonoreach run --record`, `plant-sim --record`; [`zonoreach_shared::record`])
+//! Replaying a recording (`zonoreach run --record`, `plant-sim --record`; [`zonoreach_contract::record`])
 //! against this build's controller: the one closed loop ([`control_loop`]) runs the policy
 //! against the recorded states, through a [`PlantPort`] that hands it the states the recorded
 //! controller answered, in the order it answered them, and compares every command it publishes
@@ -20,14 +20,14 @@
 //! applied in each period was decided by its clock.
 
 use serde::Serialize;
+use zonoreach_contract::handshake::Role;
+use zonoreach_contract::ipc::{Command, CommandKind, Mode, PlantState, RunDescription};
+use zonoreach_contract::record::Recorded;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_runtime::closed_loop::{Incoming, PlantPort, RunLog, control_loop};
 use zonoreach_runtime::harness::Feedback;
-use zonoreach_shared::handshake::Role;
-use zonoreach_shared::ipc::{Command, CommandKind, Mode, PlantState, RunDescription};
-use zonoreach_shared::record::Recorded;
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// A command as the report shows it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -197,7 +197,7 @@ pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, Stri
         Mode::Lockstep
     };
     let mine = RunDescription::of(cfg, mode, Role::Controller).map_err(|e| e.to_string())?;
-    if let Some((field, r, m)) = zonoreach_shared::handshake::first_difference(&recorded, &mine) {
+    if let Some((field, r, m)) = zonoreach_contract::handshake::first_difference(&recorded, &mine) {
         return Err(format!(
             "the recording is of another run: {field}: recorded {r}, this replay {m}; give the \
              scenario and the --set / --config values the run had"
@@ -377,7 +377,7 @@ pub fn replay<V: Vector>(
 ///
 /// # Errors
 /// A message if the recording is inconsistent or the plant refuses a recorded command.
-pub fn replay_plant<D: Dynamics + zonoreach_shared::scenario::FromModel>(
+pub fn replay_plant<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     _dynamics: D,
     rec: &Recorded,
     cfg: &ScenarioConfig,

@@ -20,9 +20,9 @@ use zonoreach_baselines::Baseline;
 use zonoreach_baselines::linear_mpc::{LinearMpc, TerminalCost};
 use zonoreach_baselines::nmpc::{Nmpc, TerminalWeight};
 use zonoreach_baselines::tuned::{dubins_settings, mpc_settings, pendulum_settings};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::Dynamics;
 use zonoreach_plant_sim::Plant;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// One combination and its closed-loop result.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -8,6 +8,7 @@ use glam::DVec2;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig};
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::model::DoubleIntegrator;
 use zonoreach_core::policy::{Planner, PolicyError};
@@ -16,7 +17,6 @@ use zonoreach_plant_sim::Plant;
 use zonoreach_runtime::closed_loop::{Outcome, RunLog, Status, control_loop};
 use zonoreach_runtime::harness::{Feedback, ZonoReachFeedback};
 use zonoreach_runtime::planner::{BoxedPlan, MAX_WAIT, Made, PlanSource, Threaded};
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig};
 
 type Brt = ExactBrt<DVec2, MAX_FRT_STEPS>;
 type Policy = ZonoReachFeedback<DoubleIntegrator, Brt>;

@@ -9,10 +9,10 @@
 
 use crate::harness::{Act, Feedback};
 use std::time::Instant;
+use zonoreach_contract::ipc::CommandKind;
+use zonoreach_contract::scenario::MAX_FRT_STEPS;
 use zonoreach_core::Vector;
 use zonoreach_core::policy::{ControlSource, PolicyError};
-use zonoreach_shared::ipc::CommandKind;
-use zonoreach_shared::scenario::MAX_FRT_STEPS;
 
 /// One logged step: the state at time t, the command applied over [t, t + dt], the intermediate
 /// target, V at the state, whether the step replanned.
@@ -105,7 +105,7 @@ pub struct Outcome {
 /// The (p50, p99, max) of a sample, nearest-rank; zeros when empty.
 #[must_use]
 pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
-    let p = zonoreach_shared::stats::Percentiles::of(&mut sample.to_vec());
+    let p = zonoreach_contract::stats::Percentiles::of(&mut sample.to_vec());
     (p.p50, p.p99, p.max)
 }
 

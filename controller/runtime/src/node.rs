@@ -24,12 +24,13 @@ use iceoryx2::node::NodeListFailure;
 use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::*;
 use std::time::Instant;
-use zonoreach_core::Vector;
-use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
+use zonoreach_contract::ipc::{
+    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId,
 };
-use zonoreach_shared::report::rejected_by_reason;
-use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_contract::report::rejected_by_reason;
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_core::Vector;
+use zonoreach_transport::endpoint;
 
 /// Why the controller's port onto the plant failed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -372,7 +373,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
                 next_send = now + Duration::from_millis(50);
             }
             if let Some(theirs) = self.descriptions.receive().map_err(PortError::Receive)? {
-                zonoreach_shared::handshake::judge(self.descriptions.mine(), &theirs)
+                zonoreach_contract::handshake::judge(self.descriptions.mine(), &theirs)
                     .map_err(PortError::Handshake)?;
                 self.shaken = true;
                 self.heard = true;

@@ -18,10 +18,10 @@ use serde::{Deserialize, Serialize};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+use zonoreach_contract::scenario::MAX_FRT_STEPS;
 use zonoreach_core::Dynamics;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{Plan, Planner, PolicyError};
-use zonoreach_shared::scenario::MAX_FRT_STEPS;
 
 /// A plan of the process's FRT capacity, boxed (it moves between threads as a pointer).
 pub type BoxedPlan<D, B> = Box<Plan<<D as Dynamics>::State, MAX_FRT_STEPS, B>>;

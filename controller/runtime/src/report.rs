@@ -3,7 +3,7 @@
 //! back (an unknown or renamed field, or a missing required one, is an error naming it; an
 //! absent `Option` field reads as `None`) and writes [`Summary`],
 //! the same type `zonoreach simulate` writes; the plant's report is
-//! [`zonoreach_shared::report::PlantReport`].
+//! [`zonoreach_contract::report::PlantReport`].
 
 use crate::closed_loop::Status;
 use crate::planner::PlannerStats;
@@ -11,10 +11,10 @@ use crate::trajectory::{FrsSnapshot, Row};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use zonoreach_baselines::{SolveStats, SolveStatus};
-use zonoreach_shared::ipc::Mode;
-use zonoreach_shared::report::{PlantFigures, RejectedByReason};
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::stats::Percentiles;
+use zonoreach_contract::ipc::Mode;
+use zonoreach_contract::report::{PlantFigures, RejectedByReason};
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::stats::Percentiles;
 
 /// The identified model's figures (`zonoreach.model = "identified"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -35,18 +35,19 @@ use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
 use std::time::Instant;
-use zonoreach_core::{Dynamics, Vector};
-use zonoreach_plant_sim::Plant;
-use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId, endpoint,
+use zonoreach_contract::ipc::{
+    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId,
 };
-use zonoreach_shared::record::{self, Recording};
-use zonoreach_shared::report::{
+use zonoreach_contract::report::{
     PlantFigures, PlantReport, PlantRow, PlantStatus, SafeEpisode, rejected_by_reason, write_json,
 };
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::stats::Percentiles;
-use zonoreach_shared::with_model;
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::stats::Percentiles;
+use zonoreach_contract::with_model;
+use zonoreach_core::{Dynamics, Vector};
+use zonoreach_plant_sim::Plant;
+use zonoreach_transport::endpoint;
+use zonoreach_transport::recorder::{self, Recording};
 
 struct Args {
     scenario: String,
@@ -56,7 +57,7 @@ struct Args {
     set: Vec<String>,
     timeout: Duration,
     startup_timeout: Duration,
-    rt: zonoreach_shared::rt::RtOptions,
+    rt: zonoreach_transport::rt::RtOptions,
     max_missed: u32,
     safe_u: f64,
     report: Option<String>,
@@ -77,7 +78,7 @@ fn parse_args() -> Result<Args, String> {
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
         startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
-        rt: zonoreach_shared::rt::RtOptions::default(),
+        rt: zonoreach_transport::rt::RtOptions::default(),
         max_missed: 10,
         safe_u: 0.0,
         report: None,
@@ -234,8 +235,8 @@ impl Rig<'_> {
     /// Writes to the recording, if there is one.
     fn record(
         &self,
-        f: impl FnOnce(&mut Recording) -> Result<(), record::RecordingError>,
-    ) -> Result<(), record::RecordingError> {
+        f: impl FnOnce(&mut Recording) -> Result<(), recorder::RecordingError>,
+    ) -> Result<(), recorder::RecordingError> {
         match self.recording.borrow_mut().as_mut() {
             Some(r) => f(r),
             None => Ok(()),
@@ -284,7 +285,7 @@ impl Rig<'_> {
     }
 }
 
-fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
+fn run<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     d: D,
     cfg: &ScenarioConfig,
     args: &Args,
@@ -300,7 +301,7 @@ fn run<D: Dynamics + zonoreach_shared::scenario::FromModel>(
         endpoint::services(node, &args.run_id).map_err(|e| e.to_string())?;
     let recording = match &args.record {
         Some(dir) => Some(
-            record::services(node, &args.run_id)
+            recorder::services(node, &args.run_id)
                 .and_then(|services| Recording::create(dir, services))
                 .map_err(|e| e.to_string())?,
         ),
@@ -793,7 +794,7 @@ fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
     // Dies with the launcher (its SIGTERM ends the run; see below for the report).
-    let parent = zonoreach_shared::rt::die_with_parent();
+    let parent = zonoreach_transport::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
         let text = match &args.config {
             Some(p) => Some(
@@ -811,10 +812,10 @@ fn main() -> ExitCode {
             ));
         }
         if let Some(path) = &args.report {
-            zonoreach_shared::report::check_writable(path).map_err(|e| e.to_string())?;
+            zonoreach_contract::report::check_writable(path).map_err(|e| e.to_string())?;
         }
         if let Some(dir) = &args.record {
-            zonoreach_shared::record::check_new_dir(dir).map_err(|e| e.to_string())?;
+            zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
         }
         if args.mode == Mode::Realtime {
             cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
@@ -833,7 +834,8 @@ fn main() -> ExitCode {
         drop(node);
         endpoint::release_domain(&icfg);
         let report = report?;
-        if report.status == PlantStatus::Interrupted && zonoreach_shared::rt::parent_gone(parent) {
+        if report.status == PlantStatus::Interrupted && zonoreach_transport::rt::parent_gone(parent)
+        {
             // The launcher died: nobody will read the report, which would be left behind.
             return Err("the parent process (the launcher) died; the run ended, no report".into());
         }

@@ -110,7 +110,7 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
     };
     std::thread::sleep(Duration::from_millis(300));
     // The plant-sim process of this test's run.
-    assert!(zonoreach_shared::rt::signal(plant_pid, libc::SIGKILL));
+    assert!(zonoreach_transport::rt::signal(plant_pid, libc::SIGKILL));
     let o = launcher.wait(Duration::from_secs(10));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
@@ -719,13 +719,13 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
         args.extend(set);
         let (launcher, children) = launch_under_way(&run, &args, 20);
         for &pid in &children {
-            assert!(zonoreach_shared::rt::signal(pid, libc::SIGSTOP));
+            assert!(zonoreach_transport::rt::signal(pid, libc::SIGSTOP));
             std::thread::sleep(Duration::from_millis(200));
-            assert!(zonoreach_shared::rt::signal(pid, libc::SIGCONT));
+            assert!(zonoreach_transport::rt::signal(pid, libc::SIGCONT));
             for sig in [libc::SIGCONT, libc::SIGURG, libc::SIGUSR1, libc::SIGCHLD] {
                 std::thread::sleep(Duration::from_millis(20));
                 assert!(
-                    zonoreach_shared::rt::signal(pid, sig),
+                    zonoreach_transport::rt::signal(pid, sig),
                     "signal {sig} to {pid}"
                 );
             }

@@ -17,12 +17,12 @@ use iceoryx2::prelude::*;
 use serde_json::Value;
 use std::path::Path;
 use std::time::Instant;
-use zonoreach_shared::ipc::{
-    self, Command, CommandKind, Header, Mode, PlantState, Role, RunDescription, SystemId,
-    Transport, endpoint,
+use zonoreach_contract::ipc::{
+    self, Command, CommandKind, Header, Mode, PlantState, Role, RunDescription, SystemId, Transport,
 };
-use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_tests::rig::{Proc, alive, completed, leftovers, run_id, temp_dir, temporary_files};
+use zonoreach_transport::endpoint;
 
 fn json_file(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()

@@ -4,7 +4,7 @@
 //! bit for bit, and a damaged recording is refused naming the file, record and byte offset.
 
 use super::*;
-use zonoreach_shared::record::{self, Recorded};
+use zonoreach_contract::record::{self, Recorded};
 
 /// `zonoreach run <scenario> --record <rec>` with `extra` arguments; the run summary.
 fn record_run(run: &str, scenario: &str, rec: &Path, out: &Path, extra: &[&str]) -> Value {

@@ -7,8 +7,8 @@ use zonoreach_baselines::linear_mpc::{LinearMpc, MpcSettings, TerminalCost};
 use zonoreach_baselines::nmpc::{Nmpc, NmpcSettings, NmpcWeights};
 use zonoreach_baselines::time_optimal::{TimeOptimal, TimeOptimalAim};
 use zonoreach_baselines::{BaselineStep, SolveStatus};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::{DoubleIntegrator, DubinsCar};
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// (median, max) of the iteration counts of the steps that solved.
 fn iteration_summary(log: &[BaselineStep]) -> (u32, u32) {

@@ -7,8 +7,8 @@ use crate::experiment::{self, simulate_policy};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_runtime::closed_loop::Status;
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
 
 /// One run of a sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]

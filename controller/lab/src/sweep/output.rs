@@ -5,7 +5,7 @@ use super::exec::{SweepResult, SweepRow, rows_identical};
 use super::plan::SweepPlan;
 use super::stats::PolicyStats;
 use serde::Serialize;
-use zonoreach_shared::scenario::SystemKind;
+use zonoreach_contract::scenario::SystemKind;
 
 /// The counts of a sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -3,7 +3,7 @@
 
 use super::error::{MAX_SWEEP_RUNS, SweepError, starts_err};
 use super::spec::{PolicySpec, SeedsSpec, StartsSpec};
-use zonoreach_shared::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 
 /// A policy of a sweep with its loaded configuration (the scenario, the `--set`s, its
 /// overrides).

@@ -4,8 +4,8 @@
 use super::error::{MAX_SEED, SweepError, seeds_err, starts_err};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::SystemKind;
 
 /// A finite number of a `--starts` spec.
 fn number(s: &str) -> Result<f64, SweepError> {

@@ -3,8 +3,8 @@
 use super::exec::SweepRow;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use zonoreach_contract::stats::Percentiles;
 use zonoreach_runtime::closed_loop::Status;
-use zonoreach_shared::stats::Percentiles;
 
 /// Time to reach over the reached runs of a policy (nearest rank).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -8,8 +8,8 @@
 //! the study's grid of the scenario, and the excess figures count the starts whose minimum time
 //! is at least [`EXCESS_FLOOR_S`].
 
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, SystemKind};
 use zonoreach_core::policy::BrtBackend;
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, SystemKind};
 
 /// A built-in study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -35,7 +35,7 @@ pub fn starts(system: SystemKind) -> Option<&'static str> {
 
 /// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
 /// `brt` (the grid's subset), and with `time_to_go` (the model has one:
-/// `zonoreach_shared::scenario::Model::has_time_to_go`) the rollout plan ranked by time to go
+/// `zonoreach_contract::scenario::Model::has_time_to_go`) the rollout plan ranked by time to go
 /// (`rollout16-plan-ttg`) last; the plan followed into the target (`rollout16-plan-only`)
 /// before it.
 #[must_use]

@@ -2,8 +2,8 @@
 
 use super::output::csv_field;
 use super::*;
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_shared::scenario::SystemKind;
 
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| (*s).to_string()).collect()

@@ -19,15 +19,16 @@
 use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
+use zonoreach_contract::ipc::{self, Mode};
+use zonoreach_contract::report::write_json;
+use zonoreach_contract::scenario::ScenarioConfig;
+use zonoreach_contract::with_model;
 use zonoreach_core::Vector;
 use zonoreach_runtime::alloc::{AllocCounts, PoolAlloc};
 use zonoreach_runtime::harness::{self, Feedback, PlanningMode, PolicyChoice};
 use zonoreach_runtime::node::{self, Allocator, IpcPlant, Liveness};
 use zonoreach_runtime::report::ControllerReport;
-use zonoreach_shared::ipc::{self, Mode, endpoint};
-use zonoreach_shared::report::write_json;
-use zonoreach_shared::scenario::ScenarioConfig;
-use zonoreach_shared::with_model;
+use zonoreach_transport::endpoint;
 
 /// Counting allocator with a fixed pool of 256 blocks of 64 bytes (16 KiB, static) for the
 /// small blocks iceoryx2 allocates per loan; see `zonoreach_runtime::alloc`.
@@ -43,8 +44,8 @@ struct Args {
     set: Vec<String>,
     timeout: Duration,
     startup_timeout: Duration,
-    rt: zonoreach_shared::rt::RtOptions,
-    planner_rt: zonoreach_shared::rt::RtOptions,
+    rt: zonoreach_transport::rt::RtOptions,
+    planner_rt: zonoreach_transport::rt::RtOptions,
     policy: PolicyChoice,
     record: Option<std::path::PathBuf>,
 }
@@ -65,8 +66,8 @@ fn parse_args() -> Result<Args, String> {
         set: Vec::new(),
         timeout: Duration::from_millis(2000),
         startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
-        rt: zonoreach_shared::rt::RtOptions::default(),
-        planner_rt: zonoreach_shared::rt::RtOptions::default(),
+        rt: zonoreach_transport::rt::RtOptions::default(),
+        planner_rt: zonoreach_transport::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
         record: None,
     };
@@ -211,7 +212,7 @@ impl RecorderChild {
     /// [`RECORDER_GRACE`], then SIGKILL. Its exit status, if it exited by itself.
     fn end(&mut self) -> Option<std::process::ExitStatus> {
         let mut child = self.0.take()?;
-        zonoreach_shared::rt::signal(child.id(), libc::SIGTERM);
+        zonoreach_transport::rt::signal(child.id(), libc::SIGTERM);
         let deadline = std::time::Instant::now() + RECORDER_GRACE;
         loop {
             if let Ok(Some(status)) = child.try_wait() {
@@ -251,8 +252,8 @@ impl Drop for RecorderChild {
 /// `controller --recorder RUN_ID DIR`: the recorder child of `--record`.
 fn recorder_main(run_id: &str, dir: &std::path::Path) -> ExitCode {
     use std::io::Write;
-    let _ = zonoreach_shared::rt::die_with_parent();
-    let r = zonoreach_shared::record::record_run(run_id, dir, || {
+    let _ = zonoreach_transport::rt::die_with_parent();
+    let r = zonoreach_transport::recorder::record_run(run_id, dir, || {
         println!("ready");
         let _ = std::io::stdout().flush();
     });
@@ -302,7 +303,7 @@ fn main() -> ExitCode {
         };
     }
     // Dies with the launcher (its SIGTERM ends the run; see below for the report).
-    let parent = zonoreach_shared::rt::die_with_parent();
+    let parent = zonoreach_transport::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
         let text = match &args.config {
             Some(p) => Some(
@@ -312,7 +313,7 @@ fn main() -> ExitCode {
         };
         let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
             .map_err(|e| e.to_string())?;
-        zonoreach_shared::report::check_writable(&args.report).map_err(|e| e.to_string())?;
+        zonoreach_contract::report::check_writable(&args.report).map_err(|e| e.to_string())?;
         if args.mode == Mode::Realtime {
             cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
                 .map_err(|e| e.to_string())?;
@@ -320,7 +321,7 @@ fn main() -> ExitCode {
         args.rt.check().map_err(|e| e.to_string())?;
         args.planner_rt.check().map_err(|e| e.to_string())?;
         if let Some(dir) = &args.record {
-            zonoreach_shared::record::check_new_dir(dir).map_err(|e| e.to_string())?;
+            zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
         }
         let (icfg, node) = endpoint::open("controller", &args.run_id).map_err(|e| e.to_string())?;
         // The recorder subscribes before this side's ports exist, so it sees the handshake.
@@ -350,7 +351,7 @@ fn main() -> ExitCode {
         let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
         endpoint::release_domain(&icfg);
         let report = report?;
-        if node::interrupted(&report) && zonoreach_shared::rt::parent_gone(parent) {
+        if node::interrupted(&report) && zonoreach_transport::rt::parent_gone(parent) {
             // The launcher died: nobody will read the report, which would be left behind.
             return Err("the parent process (the launcher) died; the run ended, no report".into());
         }

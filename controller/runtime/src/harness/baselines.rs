@@ -7,11 +7,11 @@ use zonoreach_baselines::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
     TimeOptimal, TimeOptimalAim,
 };
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_core::policy::ControlSource;
 use zonoreach_core::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics, Pendulum, Vector,
 };
-use zonoreach_shared::scenario::ScenarioConfig;
 
 /// A [`Baseline`] as a [`Feedback`]: the target ball of the scenario decides the end.
 pub struct BaselineFeedback<D: Dynamics, B> {

@@ -6,12 +6,12 @@ use super::choice::PolicyChoice;
 use super::feedback::BoxedFeedback;
 use super::planning::PlanningMode;
 use super::zonoreach::ZonoReachFeedback;
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::exact::ExactBrt;
 use zonoreach_core::hj::{HjSolver, Precision, Real};
 use zonoreach_core::policy::{BrtBackend, IdentifyPrior, ModelSource, PolicyError, ReplanSchedule};
 use zonoreach_core::{Dynamics, Unknown, Vector};
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig};
 
 /// The grid backend with its arrays on the heap (allocated once, at construction), in the real
 /// type `T` (f64 by default, or f32).

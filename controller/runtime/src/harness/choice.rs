@@ -1,6 +1,6 @@
 //! The `--policy` setting ([`PolicyChoice`]).
 
-use zonoreach_shared::scenario::SystemKind;
+use zonoreach_contract::scenario::SystemKind;
 
 /// The `--policy` setting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,10 +3,10 @@
 
 use super::feedback::ActError;
 use crate::planner::{BoxedPlan, Made, PlanSource, PlannerStats};
+use zonoreach_contract::scenario::MAX_FRT_STEPS;
 use zonoreach_core::Dynamics;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{PlanFrom, ZonoReach};
-use zonoreach_shared::scenario::MAX_FRT_STEPS;
 
 /// Where the plans of `replan = "planner"` are made.
 #[derive(Debug, Clone, Copy)]
@@ -22,7 +22,7 @@ pub enum PlanningMode {
         thread_counts: Option<fn() -> (u64, u64)>,
         /// Pinning and priority of the planning thread (`--planner-cpu`,
         /// `--planner-rt-priority`).
-        rt: zonoreach_shared::rt::RtOptions,
+        rt: zonoreach_transport::rt::RtOptions,
     },
 }
 

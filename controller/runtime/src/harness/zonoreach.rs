@@ -6,10 +6,10 @@ use super::planning::{Planning, PlanningMode, RequestAt};
 use crate::closed_loop;
 use crate::planner::{Deferred, PlanSource, PlannerStats, Threaded};
 use zonoreach_baselines::SolveStats;
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{IdentifyStats, ModelSource, Plan, PlanFrom, ZonoReach};
 use zonoreach_core::{Dynamics, Vector};
-use zonoreach_shared::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 
 /// How far the closed-form minimum time must exceed the time left for a proof of `unreachable`.
 const PROOF_MARGIN_S: f64 = 0.01;
@@ -352,7 +352,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
     }
     fn planner_stats(&self) -> Option<PlannerStats> {
         let p = self.planning.as_ref()?;
-        let times = zonoreach_shared::stats::Percentiles::of(&mut p.replan_us.clone());
+        let times = zonoreach_contract::stats::Percentiles::of(&mut p.replan_us.clone());
         let total: u64 = p.ages.iter().sum();
         let mut seen = 0;
         let mut age_p50 = 0;

@@ -6,10 +6,10 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 use std::cell::Cell;
-use zonoreach_shared::ipc::{
+use zonoreach_contract::ipc::{
     self, CONTRACT_VERSION, Command, CommandKind, MAGIC, PlantState, Rejection, SystemId,
 };
-use zonoreach_shared::scenario::ScenarioConfig;
+use zonoreach_contract::scenario::ScenarioConfig;
 
 /// A runner with a fixed seed: the same cases on every run.
 fn runner(cases: u32) -> TestRunner {

@@ -189,7 +189,7 @@ fn the_chase_presets_load_and_bad_target_paths_name_the_field() {
 
 #[test]
 fn the_example_file_is_the_default() {
-    let text = include_str!("../../scenarios/double-integrator.toml");
+    let text = include_str!("../../../scenarios/double-integrator.toml");
     let from_file = ScenarioConfig::load("double-integrator", Some(text), &[]).unwrap();
     assert_eq!(
         from_file,

@@ -15,7 +15,7 @@ use iceoryx2::prelude::*;
 use std::path::{Path as StdPath, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-pub use super::names::prefix;
+pub use zonoreach_contract::ipc::prefix;
 
 use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::ReceiveError;
@@ -30,7 +30,7 @@ use iceoryx2::service::service_name::ServiceNameError;
 pub enum EndpointError {
     /// The run id cannot name the run's services.
     #[error(transparent)]
-    RunId(#[from] super::InvalidRunId),
+    RunId(#[from] zonoreach_contract::ipc::InvalidRunId),
     /// iceoryx2 refused the run's file prefix.
     #[error("iceoryx2 prefix {prefix}: {source:?}")]
     Prefix {
@@ -142,19 +142,19 @@ pub enum AnswerError {
     Publish(#[from] PublishError),
     /// The descriptions differ, or the controller's breaks the contract.
     #[error(transparent)]
-    Handshake(#[from] super::HandshakeError),
+    Handshake(#[from] zonoreach_contract::ipc::HandshakeError),
     /// A description could not be recorded.
     #[error(transparent)]
-    Record(#[from] crate::record::RecordingError),
+    Record(#[from] crate::recorder::RecordingError),
 }
 
 /// The iceoryx2 configuration of run `run_id`: the library defaults with the run's prefix.
 ///
 /// # Errors
-/// [`EndpointError::RunId`] if the run id is not valid (see [`super::service_names`]), or
+/// [`EndpointError::RunId`] if the run id is not valid (see [`zonoreach_contract::ipc::service_names`]), or
 /// [`EndpointError::Prefix`].
 pub fn config(run_id: &str) -> Result<Config, EndpointError> {
-    super::service_names(run_id)?;
+    zonoreach_contract::ipc::service_names(run_id)?;
     let mut cfg = Config::global_config().clone();
     let p = prefix(run_id);
     cfg.global.prefix = FileName::new(p.as_bytes())
@@ -344,11 +344,15 @@ pub fn wait(node: &Node<ipc::Service>, d: Duration) -> Result<(), Terminated> {
 }
 
 /// An opened publish-subscribe service of the contract.
-pub type Service<T> =
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<super::Transport, T, ()>;
+pub type Service<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+    zonoreach_contract::ipc::Transport,
+    T,
+    (),
+>;
 
 /// A publisher on one of the contract's services.
-pub type Publisher<T> = iceoryx2::port::publisher::Publisher<super::Transport, T, ()>;
+pub type Publisher<T> =
+    iceoryx2::port::publisher::Publisher<zonoreach_contract::ipc::Transport, T, ()>;
 
 /// Why a message could not be published (iceoryx2's own errors, kept as they are).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -432,8 +436,14 @@ pub const SERVICE_SETTINGS: ServiceSettings = ServiceSettings {
 pub fn services(
     node: &Node<ipc::Service>,
     run_id: &str,
-) -> Result<(Service<super::PlantState>, Service<super::Command>), EndpointError> {
-    let (state_name, command_name) = super::service_names(run_id)?;
+) -> Result<
+    (
+        Service<zonoreach_contract::ipc::PlantState>,
+        Service<zonoreach_contract::ipc::Command>,
+    ),
+    EndpointError,
+> {
+    let (state_name, command_name) = zonoreach_contract::ipc::service_names(run_id)?;
     Ok((
         open_service(node, &state_name)?,
         open_service(node, &command_name)?,
@@ -494,7 +504,7 @@ fn open_hint(e: &PublishSubscribeOpenOrCreateError) -> String {
             "; it exists with another message type or layout: the peer speaks another \
              contract version (this is version {}) or registered another type name, size \
              or alignment",
-            super::CONTRACT_VERSION
+            zonoreach_contract::ipc::CONTRACT_VERSION
         ),
         O::DoesNotSupportRequestedMinBufferSize => smaller(
             "subscriber_max_buffer_size",
@@ -573,10 +583,14 @@ fn check_service(
 /// One side's ports of the handshake (shared/IPC-CONTRACT.md, "Handshake"): a publisher of
 /// its own description on its service and a subscriber to the peer's.
 pub struct Descriptions {
-    mine: super::RunDescription,
-    publisher: Publisher<super::RunDescription>,
-    subscriber: iceoryx2::port::subscriber::Subscriber<super::Transport, super::RunDescription, ()>,
-    peer_service: Service<super::RunDescription>,
+    mine: zonoreach_contract::ipc::RunDescription,
+    publisher: Publisher<zonoreach_contract::ipc::RunDescription>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<
+        zonoreach_contract::ipc::Transport,
+        zonoreach_contract::ipc::RunDescription,
+        (),
+    >,
+    peer_service: Service<zonoreach_contract::ipc::RunDescription>,
 }
 
 impl Descriptions {
@@ -591,12 +605,14 @@ impl Descriptions {
     pub fn open(
         node: &Node<ipc::Service>,
         run_id: &str,
-        mine: super::RunDescription,
+        mine: zonoreach_contract::ipc::RunDescription,
     ) -> Result<Self, EndpointError> {
-        let (plant_name, controller_name) = super::description_service_names(run_id)?;
-        let plant_svc = open_service::<super::RunDescription>(node, &plant_name)?;
-        let controller_svc = open_service::<super::RunDescription>(node, &controller_name)?;
-        let (own, peer) = if mine.role == super::Role::Plant as u32 {
+        let (plant_name, controller_name) =
+            zonoreach_contract::ipc::description_service_names(run_id)?;
+        let plant_svc = open_service::<zonoreach_contract::ipc::RunDescription>(node, &plant_name)?;
+        let controller_svc =
+            open_service::<zonoreach_contract::ipc::RunDescription>(node, &controller_name)?;
+        let (own, peer) = if mine.role == zonoreach_contract::ipc::Role::Plant as u32 {
             (plant_svc, controller_svc)
         } else {
             (controller_svc, plant_svc)
@@ -620,7 +636,7 @@ impl Descriptions {
 
     /// This side's description.
     #[must_use]
-    pub fn mine(&self) -> &super::RunDescription {
+    pub fn mine(&self) -> &zonoreach_contract::ipc::RunDescription {
         &self.mine
     }
 
@@ -636,7 +652,9 @@ impl Descriptions {
     ///
     /// # Errors
     /// iceoryx2's receive error.
-    pub fn receive(&self) -> Result<Option<super::RunDescription>, iceoryx2::port::ReceiveError> {
+    pub fn receive(
+        &self,
+    ) -> Result<Option<zonoreach_contract::ipc::RunDescription>, iceoryx2::port::ReceiveError> {
         Ok(self.subscriber.receive()?.map(|s| *s))
     }
 
@@ -647,10 +665,10 @@ impl Descriptions {
     }
 
     /// The plant's side of the exchange: answers every controller description waiting with
-    /// its own and judges each ([`crate::handshake::judge`]). Returns how many it answered.
+    /// its own and judges each ([`zonoreach_contract::handshake::judge`]). Returns how many it answered.
     ///
     /// # Errors
-    /// The first [`super::HandshakeError`] of a description it answered
+    /// The first [`zonoreach_contract::ipc::HandshakeError`] of a description it answered
     /// ([`AnswerError::Handshake`]), or iceoryx2's failure.
     pub fn answer(&self) -> Result<usize, AnswerError> {
         self.answer_with(&mut |_| Ok(()))
@@ -663,7 +681,9 @@ impl Descriptions {
     /// As [`Descriptions::answer`], and `seen`'s error ([`AnswerError::Record`]).
     pub fn answer_with(
         &self,
-        seen: &mut dyn FnMut(&super::RunDescription) -> Result<(), crate::record::RecordingError>,
+        seen: &mut dyn FnMut(
+            &zonoreach_contract::ipc::RunDescription,
+        ) -> Result<(), crate::recorder::RecordingError>,
     ) -> Result<usize, AnswerError> {
         let mut answered = 0;
         while let Some(theirs) = self.receive().map_err(AnswerError::Receive)? {
@@ -673,7 +693,7 @@ impl Descriptions {
             self.publish()?;
             seen(&self.mine)?;
             answered += 1;
-            crate::handshake::judge(&self.mine, &theirs)?;
+            zonoreach_contract::handshake::judge(&self.mine, &theirs)?;
         }
         Ok(answered)
     }

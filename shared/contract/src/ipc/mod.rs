@@ -9,17 +9,17 @@
 //! ([`RunDescription`], each side's view of the run, compared by both before state 0).
 
 // The parts: the wire types and the `sim_time_ns` formula (`wire.rs`), the checks of received
-// messages (`check.rs`), the pacing and the timeouts (`pacing.rs`), the service names and the
-// iceoryx2 file prefix (`names.rs`), and the iceoryx2 endpoint (`endpoint.rs`).
+// messages (`check.rs`), the pacing and the timeouts (`pacing.rs`), and the service names and
+// the iceoryx2 file prefix (`names.rs`). The iceoryx2 endpoint is the transport crate's
+// (`zonoreach_transport::endpoint`).
 
 mod check;
-pub mod endpoint;
 mod names;
 mod pacing;
 mod wire;
 
 pub use check::{REJECTIONS, Rejection, StateRules, check_command, check_header, check_state};
-pub use names::{InvalidRunId, description_service_names, service_names};
+pub use names::{InvalidRunId, description_service_names, prefix, service_names};
 pub use pacing::{
     MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, TimeoutError, Timeouts, UnknownMode, parse_timeout_ms,
 };

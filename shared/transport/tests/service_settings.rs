@@ -2,7 +2,8 @@
 //! (by a foreign plant, say) is refused with the setting and both values named.
 
 use iceoryx2::prelude::*;
-use zonoreach_shared::ipc::{self, PlantState, endpoint};
+use zonoreach_contract::ipc::{self, PlantState};
+use zonoreach_transport::endpoint;
 
 /// A run id no other test uses (this process's pid and a tag).
 fn run_id(tag: &str) -> String {
