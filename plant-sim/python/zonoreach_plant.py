@@ -63,13 +63,13 @@ MAX_STATE_ABS = 1e6
 MAX_PARAMETER = 1e6
 MAX_RATE_DT = 1.0
 
-# The queue of the description subscriber (ipc::endpoint::PEER_QUEUE), and the largest queue of a
+# The queue of the description subscriber (zonoreach_transport::endpoint::PEER_QUEUE), and the largest queue of a
 # subscriber, which contract version 2 raised for recorders and the plant's command subscriber
-# (ipc::endpoint::RECORDER_QUEUE; contract version 1 used iceoryx2's default, 2).
+# (zonoreach_transport::endpoint::RECORDER_QUEUE; contract version 1 used iceoryx2's default, 2).
 PEER_QUEUE = 2
 RECORDER_QUEUE = 64
 
-# The settings of every service of the contract (ipc::endpoint::SERVICE_SETTINGS), in the order
+# The settings of every service of the contract (zonoreach_transport::endpoint::SERVICE_SETTINGS), in the order
 # in which they are compared after opening (contract version 2; version 1's
 # subscriber_max_buffer_size is 2).
 SERVICE_SETTINGS = (
