@@ -10,7 +10,7 @@ use zonoreach_core::policy::ControlSource;
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::{Plant, PlantError};
 use zonoreach_runtime::closed_loop::{Incoming, PlantPort, RunLog, control_loop};
-use zonoreach_runtime::harness::{Act, ActError, Feedback};
+use zonoreach_runtime::harness::{Act, ActError, Feedback, Telemetry};
 
 /// The plant in this process: [`PlantPort`] over the plant library (RK4 under zero-order
 /// hold), for `zonoreach simulate` and the tests.
@@ -138,11 +138,11 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Recordin
     fn unreachable_message(&self, _x: D::State, t: f64) -> String {
         format!("baseline gave up at t = {t:.2} s")
     }
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> Telemetry<D::State> for Recording<'_, D, B> {
     fn replans(&self) -> usize {
         self.baseline.stats().solves as usize
-    }
-    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
-        None
     }
     fn solver_stats(&self) -> Option<SolveStats> {
         Some(self.baseline.stats())

@@ -15,7 +15,7 @@ use zonoreach_core::policy::{Planner, PolicyError};
 use zonoreach_lab::in_process::InProcess;
 use zonoreach_plant_sim::Plant;
 use zonoreach_runtime::closed_loop::{Outcome, RunLog, Status, control_loop};
-use zonoreach_runtime::harness::{Feedback, ZonoReachFeedback};
+use zonoreach_runtime::harness::{Telemetry, ZonoReachFeedback};
 use zonoreach_runtime::planner::{BoxedPlan, MAX_WAIT, Made, PlanSource, Threaded};
 
 type Brt = ExactBrt<DVec2, MAX_FRT_STEPS>;

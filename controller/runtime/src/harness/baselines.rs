@@ -2,7 +2,7 @@
 //! ([`Baselines`]).
 
 use super::choice::PolicyChoice;
-use super::feedback::{Act, ActError, BoxedFeedback, Feedback};
+use super::feedback::{Act, ActError, BoxedFeedback, Feedback, Telemetry};
 use zonoreach_baselines::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
     TimeOptimal, TimeOptimalAim,
@@ -84,11 +84,11 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
     fn unreachable_message(&self, _x: D::State, t: f64) -> String {
         format!("{} gave up at t = {t:.2} s", self.name)
     }
+}
+
+impl<D: Dynamics, B: Baseline<State = D::State>> Telemetry<D::State> for BaselineFeedback<D, B> {
     fn replans(&self) -> usize {
         self.baseline.stats().solves as usize
-    }
-    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
-        None
     }
     fn solver_stats(&self) -> Option<SolveStats> {
         Some(self.baseline.stats())

@@ -87,8 +87,10 @@ impl ActError {
     }
 }
 
-/// A policy the closed loop can run.
-pub trait Feedback<V: Vector> {
+/// A policy the closed loop can run: the control lifecycle (is the state in the target, what to
+/// do at this state, the work after the command went out, why it gave up). What the policy
+/// reports about itself is its [`Telemetry`].
+pub trait Feedback<V: Vector>: Telemetry<V> {
     /// The `--policy` name.
     fn name(&self) -> &'static str;
     /// Whether `x` is inside the target ball at time `t` (s) (the loop ends there; a moving
@@ -99,22 +101,6 @@ pub trait Feedback<V: Vector> {
     /// # Errors
     /// An [`ActError`]: the run ends with status `error`.
     fn act(&mut self, x: V, t: f64) -> Result<Act<V>, ActError>;
-    /// Why the policy gave up, after [`Act::unreachable`] (allocates; end of run only).
-    fn unreachable_message(&self, x: V, t: f64) -> String;
-    /// After [`Act::unreachable`] at `x` and time `t`: a proof that the target is out of reach
-    /// within the `time_left` seconds, if the scenario has one (allocates; end of run only).
-    fn out_of_reach(&self, _x: V, _t: f64, _time_left: f64) -> Option<String> {
-        None
-    }
-    /// Replans (ZonoReach) or re-solves (baselines) so far.
-    fn replans(&self) -> usize;
-    /// The FRS of the last replan on axes 0 and 1: writes the generators into `gens` and
-    /// returns (centre, number of generators); `None` for policies without a tube.
-    fn frs_2d(&self, gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)>;
-    /// The solver counters (baselines), for the summary.
-    fn solver_stats(&self) -> Option<SolveStats>;
-    /// Whether the step may allocate (measured; see the README).
-    fn step_allocates(&self) -> bool;
     /// Work for after the command was published, before the next state: off the control
     /// path (ZonoReach's planner schedule adopts and requests plans here). A failure is
     /// returned by the next [`Feedback::act`], or by [`Feedback::take_fault`] if the run ends
@@ -123,6 +109,32 @@ pub trait Feedback<V: Vector> {
     /// A failure found by [`Feedback::after_publish`] that no act returned yet (the run ended
     /// first: the loop reports it unless the target was reached).
     fn take_fault(&mut self) -> Option<ActError> {
+        None
+    }
+    /// Why the policy gave up, after [`Act::unreachable`] (allocates; end of run only).
+    fn unreachable_message(&self, x: V, t: f64) -> String;
+    /// After [`Act::unreachable`] at `x` and time `t`: a proof that the target is out of reach
+    /// within the `time_left` seconds, if the scenario has one (allocates; end of run only).
+    fn out_of_reach(&self, _x: V, _t: f64, _time_left: f64) -> Option<String> {
+        None
+    }
+}
+
+/// What a policy reports about itself, for the run's log and reports: read by the loop
+/// between cycles and by the report writers after the run, never needed to decide a command.
+/// Every figure has a default for a policy that has none of it.
+pub trait Telemetry<V: Vector> {
+    /// Replans (ZonoReach) or re-solves (baselines) so far.
+    fn replans(&self) -> usize;
+    /// Whether the step may allocate (measured; see the README).
+    fn step_allocates(&self) -> bool;
+    /// The FRS of the last replan on axes 0 and 1: writes the generators into `gens` and
+    /// returns (centre, number of generators); `None` for policies without a tube.
+    fn frs_2d(&self, _gens: &mut [[f64; 2]]) -> Option<([f64; 2], usize)> {
+        None
+    }
+    /// The solver counters (baselines), for the summary.
+    fn solver_stats(&self) -> Option<SolveStats> {
         None
     }
     /// Every re-solve of a baseline: (t, solver status, iterations); empty for ZonoReach.

@@ -26,6 +26,6 @@ mod zonoreach;
 pub use baselines::{BaselineFeedback, Baselines};
 pub use build::{GridBrt, build, build_with, grid_brt, grid_brt_in};
 pub use choice::PolicyChoice;
-pub use feedback::{Act, ActError, BoxedFeedback, Feedback, FitRow};
+pub use feedback::{Act, ActError, BoxedFeedback, Feedback, FitRow, Telemetry};
 pub use planning::PlanningMode;
 pub use zonoreach::ZonoReachFeedback;

@@ -1,11 +1,10 @@
 //! ZonoReach (Algorithm 1) as a [`Feedback`]: [`ZonoReachFeedback`], with the inline schedule
 //! or the planner schedule.
 
-use super::feedback::{Act, ActError, Feedback, FitRow};
+use super::feedback::{Act, ActError, Feedback, FitRow, Telemetry};
 use super::planning::{Planning, PlanningMode, RequestAt};
 use crate::closed_loop;
 use crate::planner::{Deferred, PlanSource, PlannerStats, Threaded};
-use zonoreach_baselines::SolveStats;
 use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{IdentifyStats, ModelSource, Plan, PlanFrom, ZonoReach};
@@ -328,6 +327,9 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             )
         })
     }
+}
+
+impl<D: Dynamics + Clone, B: Brt<D::State>> Telemetry<D::State> for ZonoReachFeedback<D, B> {
     fn replans(&self) -> usize {
         self.policy.replans()
     }
@@ -339,9 +341,6 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             len += 1;
         }
         Some(([z.center[0], z.center[1]], len))
-    }
-    fn solver_stats(&self) -> Option<SolveStats> {
-        None
     }
     fn step_allocates(&self) -> bool {
         false
