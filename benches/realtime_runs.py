@@ -1,6 +1,6 @@
 """Repeated realtime two-process runs with the planner schedule, against one lockstep run.
 
-Prints, per scenario, the README's table row ("Real time with the grid"): runs with 0 missed
+Prints, per scenario, the book's table row ("Real time with the grid"): runs with 0 missed
 periods, with 0 late commands, with no late plan, how many of the runs with no late plan and no
 missed period (and no late command or safe command) have the lockstep trajectory hash, the runs
 with 0 heap allocations after init on the process, the control thread and the planning thread,

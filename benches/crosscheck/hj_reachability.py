@@ -7,7 +7,7 @@ Not part of the test suite (it needs JAX). Usage:
     cargo build --release -p zonoreach-cli --bin zonoreach
     taskset -c 0 /tmp/hjvenv/bin/python benches/crosscheck/hj_reachability.py target/release/zonoreach
 
-(`taskset -c 0` pins both solvers to one core, as the README's figures are; without it JAX uses
+(`taskset -c 0` pins both solvers to one core, as the book's figures are; without it JAX uses
 every core in 3-D.)
 
 For each problem and each precision (JAX float64 against `zonoreach brt --precision f64`, JAX

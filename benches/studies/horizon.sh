@@ -5,7 +5,7 @@
 # times slower: about 30 minutes on two cores, against two minutes for the exact backend), each
 # start's minimum time as the reference. Writes OUT/<scenario>-<backend>/{sweep.csv,sweep.json,
 # sweep.svg} and prints each table; benches/studies/summarise.py prints the figures quoted in the
-# README from the csv files.
+# book from the csv files.
 #
 #   cargo build --release --workspace && bash benches/studies/horizon.sh [OUT]
 set -euo pipefail

@@ -95,14 +95,14 @@
 //! solves the least-squares problem [J; ridge rows] d = [r; -ridge rows theta] in square-root
 //! form (Givens rotations, as the equation-error fit: the normal equations would square the
 //! condition number). Cost O(L n (n p + n)^2) a step, for three steps 21-31 times the
-//! equation-error fit's (README, "Cost and allocation"). Gauss-Newton converges only linearly
+//! equation-error fit's (book, "Cost and allocation"). Gauss-Newton converges only linearly
 //! here (the residuals are the noise, not small): a few steps refine the equation-error fit
 //! rather than reach the optimum, and the iterate of least cost is kept (the start included:
 //! a step may raise the cost). Fewer than p + 2 chained transitions (the first fits after the
 //! start-up), or a refinement that fails: the equation-error fit as it is (the latter counted,
 //! `refine_failures` in the summary).
 //!
-//! Measured (README, "The output-error refinement"): on the noisy Dubins car the refined fits
+//! Measured (book, "The output-error refinement"): on the noisy Dubins car the refined fits
 //! are the more accurate in closed loop, and more runs reach; the ridge's weight does not
 //! follow the output error's curvature along the input's and the constant's columns (small for
 //! a switching input), so on noise-free data and on the pendulum it pulls B_d far from the
@@ -125,7 +125,7 @@
 //! excitation of a held fit is the input's column against the constant's alone (the states
 //! are not regressors then). A model with A_d = I still has the offset's motion and the
 //! input's effect on every component; what it lacks is how a state's change feeds into the
-//! others, which the later fits add from a longer window. Measured (README, "Held state
+//! others, which the later fits add from a longer window. Measured (book, "Held state
 //! columns"): on the noisy Dubins car the first plan decides most runs, and from five noisy
 //! transitions it was a coin toss; with 8 start-up steps and T = 46, 91-95 % of the no-model
 //! runs reach from either start (56-72 % without). The pendulum, whose fall needs gravity's

@@ -233,7 +233,7 @@ fn the_output_error_fit_is_a_least_squares_minimum() {
 
 #[test]
 fn the_output_error_ridge_tilts_the_dubins_heading_column_along_the_path() {
-    // The mechanism behind the released refinement's Dubins car figures (README, "The
+    // The mechanism behind the released refinement's Dubins car figures (book, "The
     // output-error refinement"). Noise-free: the car (speed 1.1, as under the mismatch) from
     // heading 0.55 under blocks of 10 steps of u = +-1 ending with `last` (the switching
     // seen in closed loop), 32 transitions, the regression told the Dubins sensor noise

@@ -54,7 +54,7 @@ pub struct ZonoReachSettings {
     /// BRT CFL number in (0, 1] (grid backend).
     pub cfl: f64,
     /// The grid solver's real type, `"f32"` (the default: the same closed-loop results as f64,
-    /// faster plans; README, "Single precision") or `"f64"` (grid backend): its arrays and
+    /// faster plans; book, "Single precision") or `"f64"` (grid backend): its arrays and
     /// kernel; geometry, the CFL step and the queries stay f64 (`hj::Real`).
     pub precision: Precision,
     /// Chattering mitigation (off by default).

@@ -20,7 +20,7 @@ pub const MAX_BOX_MARGIN: f64 = 100.0;
 /// needs to cover the tube, k steps). With [`MIN_CFL`] it keeps the grid solver's CFL step count
 /// far from its limit (`hj::MAX_STEPS`) at the paper's scales; the count also depends on the
 /// box each replan computes, so a combination of large settings can still reach the limit, a
-/// typed error before any solve work (README, "Limits of the settings").
+/// typed error before any solve work (book, "Limits of the settings").
 pub const MAX_BRT_HORIZON_FACTOR: f64 = 10.0;
 
 /// The largest `frt_stretch`: the FRT's step is at most 64 plant periods.

@@ -61,7 +61,7 @@ impl ScenarioConfig {
                 model: model(1.0),
                 zonoreach: ZonoReachSettings {
                     // Fifteen starts: mean excess over the minimum time 5.9 % with 0.005, 6.9 %
-                    // with 0.02 (README, "Exact vs grid from fifteen starts"). Planner: an 81^2
+                    // with 0.02 (book, "Exact vs grid from fifteen starts"). Planner: an 81^2
                     // replan takes 26-42 ms, so plan_delay = n_c = 5 periods (50 ms; 3 and 4
                     // reach at 1.61 s in lockstep, 5 at 1.60 s).
                     exact_intermediate_radius: 0.005,

@@ -67,7 +67,7 @@ impl SystemKind {
 
 impl SystemKind {
     /// The BRT grid nodes per axis of the system's ZonoReach policy with the grid backend (our
-    /// choice; README), 0 for the chain of four integrators, which only the exact backend runs.
+    /// choice; book), 0 for the chain of four integrators, which only the exact backend runs.
     /// With [`MAX_FRT_STEPS`] and [`ScenarioConfig::model`], the registry of the systems.
     ///
     /// [`MAX_FRT_STEPS`]: super::MAX_FRT_STEPS
