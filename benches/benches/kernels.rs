@@ -221,7 +221,7 @@ fn window<D: Dynamics>(
 }
 
 fn bench_identify(c: &mut Criterion) {
-    // Issue 19: the identified model of one replan, per scenario, at the presets' settings
+    // The identified model of one replan, per scenario, at the presets' settings
     // (window 32, lambda 1, ridge 1e-3 towards the previous fit): the fit alone (Givens
     // square-root form, the excitation's pivot, back substitution), and with the
     // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves),

@@ -69,7 +69,7 @@ fn bench_policy(c: &mut Criterion) {
         }
     }
     // The grid with the exact backend's smaller intermediate ball (why the two backends have
-    // their own radius, README), in f64 as when the README's figures were measured.
+    // their own radius, the book), in f64 as when the book's figures were measured.
     let set = [
         "zonoreach.intermediate_radius=0.005".to_string(),
         "zonoreach.precision=f64".to_string(),

@@ -3,7 +3,7 @@
 //! the grid and the exact BRT backends. Each run must reach the moving ball, end inside the ball
 //! where it is at the time of the last state, and take a time between the independent reference
 //! (`zonoreach_baselines::intercept`) and [`FACTOR`] times it. The table of the
-//! README prints with
+//! book prints with
 //! `cargo test --release -p zonoreach-tests --test moving_target -- --nocapture`.
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
@@ -15,7 +15,7 @@ use zonoreach_lab::experiment::{simulate_policy, target_distance};
 use zonoreach_runtime::harness::PolicyChoice;
 
 /// The controller is not time-optimal: its time to reach is at most this factor times the
-/// reference (measured: 1.05 at most, README).
+/// reference (measured: 1.05 at most, the book).
 const FACTOR: f64 = 1.15;
 
 #[test]

@@ -37,7 +37,7 @@ fn policy_step(scenario: &str) -> Result<Box<dyn FnMut()>, String> {
     let cfg = ScenarioConfig::load(scenario, None, &[]).map_err(|e| e.to_string())?;
     let model = cfg.model().map_err(|e| e.to_string())?;
     with_model!(model, d => {
-        let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach)?;
+        let mut p = harness::build(d, &cfg, PolicyChoice::ZonoReach).map_err(|e| e.to_string())?;
         let x = Vector::try_from_slice(&cfg.x0).ok_or("x0 of the scenario's dimension")?;
         Ok(Box::new(move || {
             let _ = std::hint::black_box(p.act(x, 0.0));
@@ -62,7 +62,11 @@ fn main() -> ExitCode {
         let [t, w, peer, rest @ ..] = pos.as_slice() else {
             return Err("usage: ipc-echo <transport> <wait> <peer> [<bind>] [--scenario S]".into());
         };
-        let (t, w) = (Transport::parse(t)?, Wait::parse(w)?);
+        let parse = |e: latency::ParseError| e.to_string();
+        let (t, w) = (
+            Transport::parse(t).map_err(parse)?,
+            Wait::parse(w).map_err(parse)?,
+        );
         let step = scenario.as_deref().map(policy_step).transpose()?;
         let io = |e: std::io::Error| e.to_string();
         let mut iox;

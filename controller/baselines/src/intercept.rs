@@ -25,6 +25,7 @@
 //! is an upper bound on the discrete minimum.
 
 use super::min_time;
+use crate::ReferenceError;
 use glam::{DVec2, DVec3};
 use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::DubinsCar;
@@ -119,14 +120,14 @@ pub fn double_integrator_intercept(
 /// N dt at which the position could be within r of the centre's, having moved at most V N dt.
 ///
 /// # Errors
-/// A path that does not validate.
-pub fn dubins_lower_bound(cfg: &ScenarioConfig) -> Result<f64, String> {
+/// [`ReferenceError::TargetPath`] for a path that does not validate.
+pub fn dubins_lower_bound(cfg: &ScenarioConfig) -> Result<f64, ReferenceError> {
     let max_steps = (cfg.time_limit / cfg.dt).ceil() as usize;
     let mut n = 0;
     while n < max_steps {
         let c = cfg
             .target_at(n as f64 * cfg.dt)
-            .ok_or("the target path does not validate")?;
+            .ok_or(ReferenceError::TargetPath)?;
         let gap = (cfg.x0[0] - c[0]).hypot(cfg.x0[1] - c[1]) - cfg.target_radius;
         if gap <= cfg.model.speed * n as f64 * cfg.dt {
             break;
@@ -140,12 +141,13 @@ pub fn dubins_lower_bound(cfg: &ScenarioConfig) -> Result<f64, String> {
 /// for a static target or a system without one (the pendulums, the chain of integrators).
 ///
 /// # Errors
-/// The model's or the search's error, as text.
-pub fn reference(cfg: &ScenarioConfig) -> Result<Option<(f64, String)>, String> {
+/// [`ReferenceError::TargetPath`] for a path that does not validate, [`ReferenceError::Model`]
+/// for a model that does not, [`ReferenceError::Search`] for the search's error.
+pub fn reference(cfg: &ScenarioConfig) -> Result<Option<(f64, String)>, ReferenceError> {
     if cfg.target_path.is_none() {
         return Ok(None);
     }
-    let at = |t: f64| cfg.target_at(t).ok_or("the target path does not validate");
+    let at = |t: f64| cfg.target_at(t).ok_or(ReferenceError::TargetPath);
     match cfg.system {
         SystemKind::DoubleIntegrator => {
             let x0 = DVec2::new(cfg.x0[0], cfg.x0[1]);
@@ -172,7 +174,7 @@ pub fn reference(cfg: &ScenarioConfig) -> Result<Option<(f64, String)>, String> 
             }))
         }
         SystemKind::Dubins => {
-            let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max).map_err(|e| e.to_string())?;
+            let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max)?;
             let max_steps = ((cfg.time_limit / cfg.dt).ceil() as usize).min(800);
             // A proven lower bound: the position must be within r of c(N dt) after moving at
             // most V N dt.
@@ -192,8 +194,7 @@ pub fn reference(cfg: &ScenarioConfig) -> Result<Option<(f64, String)>, String> 
                 cfg.dt,
                 from,
                 max_steps,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             Ok(Some((
                 m.time_s,
                 format!(

@@ -494,14 +494,17 @@ pub fn closed_form_reference(cfg: &ScenarioConfig) -> Option<(f64, &'static str)
 /// pendulum, which cannot reach the target (DERIVATIONS.md, section 4).
 ///
 /// # Errors
-/// The model's or the search's error, as text (a target no sequence of up to the time limit, at
-/// most 400 periods, reaches).
-pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTime>, String> {
+/// [`ReferenceError::Model`] for a model that does not validate; [`ReferenceError::Search`] for
+/// the search's error (a target no sequence of up to the time limit, at most 400 periods,
+/// reaches).
+pub fn reference_min_time(
+    cfg: &ScenarioConfig,
+) -> Result<Option<min_time::MinTime>, ReferenceError> {
     let max_steps = ((cfg.time_limit / cfg.dt).ceil() as usize).min(400);
     let c = &cfg.target;
     let found = match cfg.system {
         SystemKind::Pendulum => {
-            let d = cfg.pendulum().map_err(|e| e.to_string())?;
+            let d = cfg.pendulum()?;
             let x0 = DVec2::new(cfg.x0[0], cfg.x0[1]);
             let b = d.input_box();
             min_time::min_time(
@@ -517,7 +520,7 @@ pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTi
             )
         }
         SystemKind::Dubins => {
-            let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max).map_err(|e| e.to_string())?;
+            let d = DubinsCar::new(cfg.model.speed, cfg.model.u_max)?;
             let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
             let from = dubins::min_time_to_ball(
                 x0,
@@ -543,8 +546,7 @@ pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTi
             )
         }
         SystemKind::QuadIntegrator => {
-            let d = zonoreach_core::ChainOfIntegrators4::new(cfg.model.u_max)
-                .map_err(|e| e.to_string())?;
+            let d = zonoreach_core::ChainOfIntegrators4::new(cfg.model.u_max)?;
             let v = |x: &[f64]| glam::DVec4::new(x[0], x[1], x[2], x[3]);
             min_time::min_time(
                 &d,
@@ -560,7 +562,24 @@ pub fn reference_min_time(cfg: &ScenarioConfig) -> Result<Option<min_time::MinTi
         }
         SystemKind::DoubleIntegrator | SystemKind::PendulumAsPrinted => return Ok(None),
     };
-    found.map(Some).map_err(|e| e.to_string())
+    Ok(Some(found?))
+}
+
+/// Why a minimum-time or intercept reference could not be computed
+/// ([`reference_min_time`], [`intercept::reference`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceError {
+    /// The scenario's target path does not give a centre at some time; fix the scenario's
+    /// `target_path`.
+    #[error("the target path does not validate")]
+    TargetPath,
+    /// The scenario's model parameters do not validate; fix the scenario's model.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The direct search failed (no input sequence reaches the target within the limit, or a bad
+    /// dt, radius or input box); the scenario has no reference.
+    #[error(transparent)]
+    Search(#[from] min_time::MinTimeError),
 }
 
 #[cfg(test)]

@@ -88,7 +88,7 @@ pub struct RunArgs {
     #[arg(long)]
     cpu: Option<usize>,
     /// Run both children under SCHED_FIFO at this priority (1..=99; needs privilege, else a
-    /// warning). Do not combine with busy-polling on a 2-core machine (RT throttling, README).
+    /// warning). Do not combine with busy-polling on a 2-core machine (RT throttling, the book).
     #[arg(long)]
     rt_priority: Option<i32>,
     /// Lock both children's memory (mlockall).

@@ -49,7 +49,7 @@ fn double_integrator_exact_is_no_later_than_grid() {
 /// each against its exact minimum time into the ball (`time_optimal::min_time_to_ball`): the
 /// excess of each backend with its intermediate radius from the scenario (exact 0.005, grid
 /// 0.02) and with the other one.
-/// Prints the table of the README (`cargo test -p zonoreach-cli --test exact_backend
+/// Prints the table of the book (`cargo test -p zonoreach-cli --test exact_backend
 /// starts -- --nocapture`).
 #[test]
 fn double_integrator_starts_exact_vs_grid_against_time_optimal() {

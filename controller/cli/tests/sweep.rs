@@ -67,6 +67,7 @@ fn rows_do_not_depend_on_the_thread_count() {
     let mut other = two.rows.clone();
     other[5].control_effort = f64::from_bits(other[5].control_effort.to_bits() ^ 1);
     let e = rows_identical(&one.rows, &other).unwrap_err();
+    let e = e.to_string();
     assert!(e.starts_with("row 5 "), "{e}");
 }
 

@@ -43,7 +43,7 @@ pub struct Experiment {
     pub planner: Option<PlannerStats>,
     /// The identified model's figures, with their accuracy against the scenario's model.
     pub identify: Option<IdentifyFigures>,
-    /// Whether the policy's step allocates (measured; README).
+    /// Whether the policy's step allocates (measured; the book).
     pub step_allocates: bool,
     /// The plant's true state at the end (the last row holds the published one, which differs
     /// under sensor noise).
@@ -105,15 +105,32 @@ pub fn target_distance(config: &ScenarioConfig, x: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// Why an in-process experiment could not run ([`simulate`], [`simulate_policy`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// The configuration does not validate; the message names the field.
+    #[error(transparent)]
+    Config(#[from] zonoreach_contract::scenario::ConfigError),
+    /// The scenario's model refuses its parameters; fix the scenario's model.
+    #[error(transparent)]
+    Model(#[from] zonoreach_core::ModelError),
+    /// The policy does not exist for the scenario, or its construction failed.
+    #[error(transparent)]
+    Build(#[from] harness::BuildError),
+    /// The scenario's plant cannot be built (its model or x0).
+    #[error(transparent)]
+    Plant(#[from] zonoreach_plant_sim::PlantSetupError),
+}
+
 fn run_with<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     dynamics: D,
     policy: &mut dyn Feedback<D::State>,
     config: &ScenarioConfig,
     grid_nodes: usize,
-) -> Result<Experiment, String> {
+) -> Result<Experiment, ExperimentError> {
     // `dynamics` is the scenario's model: the identified models' reference here (the plant
     // runs its own, `[plant.mismatch]`; an identified policy is not given it).
-    let plant = Plant::<D>::for_scenario(config).map_err(|e| e.to_string())?;
+    let plant = Plant::<D>::for_scenario(config)?;
     let mut port = InProcess::new(plant);
     let mut log = RunLog::for_run(config.time_limit, config.dt, config.zonoreach.n_c);
     let outcome = match control_loop(
@@ -195,23 +212,25 @@ pub fn grid_nodes_for(config: &ScenarioConfig, policy: PolicyChoice) -> usize {
 /// Runs the ZonoReach experiment of `config` in-process.
 ///
 /// # Errors
-/// A message if the model or the policy cannot be built from the (validated) configuration.
-pub fn simulate(config: &ScenarioConfig) -> Result<Experiment, String> {
+/// An [`ExperimentError`] if the model or the policy cannot be built from the (validated)
+/// configuration.
+pub fn simulate(config: &ScenarioConfig) -> Result<Experiment, ExperimentError> {
     simulate_policy(config, PolicyChoice::ZonoReach)
 }
 
 /// Runs the experiment of `config` in-process with the policy `choice`.
 ///
 /// # Errors
-/// A message if the configuration is invalid, the policy does not exist for the scenario, or
-/// the model or the policy cannot be built.
+/// [`ExperimentError::Config`] if the configuration is invalid, [`ExperimentError::Build`] if
+/// the policy does not exist for the scenario or cannot be built, [`ExperimentError::Model`] or
+/// [`ExperimentError::Plant`] if the model or the plant cannot be built.
 pub fn simulate_policy(
     config: &ScenarioConfig,
     choice: PolicyChoice,
-) -> Result<Experiment, String> {
-    config.validate().map_err(|e| e.to_string())?;
+) -> Result<Experiment, ExperimentError> {
+    config.validate()?;
     let nodes = grid_nodes_for(config, choice);
-    let model = config.model().map_err(|e| e.to_string())?;
+    let model = config.model()?;
     with_model!(model, d => {
         let mut p = harness::build(d, config, choice)?;
         run_with(d, p.as_mut(), config, nodes)

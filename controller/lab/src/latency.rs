@@ -23,6 +23,24 @@ use std::time::Instant;
 use zonoreach_contract::ipc::{Header, PlantState, SystemId, Transport as Ipc};
 use zonoreach_transport::endpoint;
 
+/// A `--transport` or `--wait` name that names no choice ([`Transport::parse`],
+/// [`Wait::parse`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ParseError {
+    /// No transport has this name; choose iceoryx2, uds or udp.
+    #[error("unknown transport '{name}'; choose iceoryx2, uds or udp")]
+    UnknownTransport {
+        /// The name given.
+        name: String,
+    },
+    /// No wait mode has this name; choose spin or block.
+    #[error("unknown wait mode '{name}'; choose spin or block")]
+    UnknownWait {
+        /// The name given.
+        name: String,
+    },
+}
+
 /// The transport of the ping-pong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Transport {
@@ -38,15 +56,13 @@ impl Transport {
     /// From `iceoryx2`, `uds` or `udp`.
     ///
     /// # Errors
-    /// A message naming the choices.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    /// [`ParseError::UnknownTransport`] (its message names the choices).
+    pub fn parse(s: &str) -> Result<Self, ParseError> {
         match s {
             "iceoryx2" => Ok(Self::Iceoryx2),
             "uds" => Ok(Self::Uds),
             "udp" => Ok(Self::Udp),
-            _ => Err(format!(
-                "unknown transport '{s}'; choose iceoryx2, uds or udp"
-            )),
+            _ => Err(ParseError::UnknownTransport { name: s.into() }),
         }
     }
     /// The name.
@@ -74,12 +90,12 @@ impl Wait {
     /// From `spin` or `block`.
     ///
     /// # Errors
-    /// A message naming the choices.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    /// [`ParseError::UnknownWait`] (its message names the choices).
+    pub fn parse(s: &str) -> Result<Self, ParseError> {
         match s {
             "spin" => Ok(Self::Spin),
             "block" => Ok(Self::Block),
-            _ => Err(format!("unknown wait mode '{s}'; choose spin or block")),
+            _ => Err(ParseError::UnknownWait { name: s.into() }),
         }
     }
     /// The name.
@@ -600,6 +616,7 @@ mod tests {
         assert!(
             Transport::parse("tcp")
                 .unwrap_err()
+                .to_string()
                 .contains("iceoryx2, uds or udp")
         );
         assert_eq!(Wait::parse("block"), Ok(Wait::Block));

@@ -50,9 +50,29 @@ pub(crate) fn fonts() {
     });
 }
 
-/// A drawing error, as text.
-pub(crate) fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("cannot draw the plot: {e:?}")
+/// Why a figure could not be drawn or encoded (the plots of runs, [`crate::sweep::figure`]).
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// plotters could not draw (its error is generic over the backend: kept as its text); a
+    /// bug, or an output the backend cannot write.
+    #[error("cannot draw the plot: {message}")]
+    Draw {
+        /// plotters' error (its `Debug` text).
+        message: String,
+    },
+    /// The pixel buffer is not of the figure's size (a bug).
+    #[error("the pixel buffer is not of the figure's size")]
+    BufferSize,
+    /// The PNG encoder failed.
+    #[error("cannot encode the PNG: {0}")]
+    Encode(#[source] image::ImageError),
+}
+
+/// A drawing error ([`PlotError::Draw`]).
+pub(crate) fn err<E: std::fmt::Debug>(e: E) -> PlotError {
+    PlotError::Draw {
+        message: format!("{e:?}"),
+    }
 }
 
 /// Axis labels with units of the state-plane panel: (x, y).
@@ -148,7 +168,7 @@ enum Mark {
 fn legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     items: &[(String, RGBColor, Mark)],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let (w, _) = area.dim_in_pixel();
     let (mut x, mut y) = (80_i32, 12_i32);
     for (label, colour, mark) in items {
@@ -221,7 +241,7 @@ fn draw_path<DB: DrawingBackend>(
     >,
     path: &[(f64, f64)],
     items: &mut Vec<(String, RGBColor, Mark)>,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     if path.is_empty() {
         return Ok(());
     }
@@ -265,7 +285,7 @@ fn control_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     runs: &[(&Experiment, RGBColor)],
     caption: &str,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let Some((first, _)) = runs.first() else {
         return Ok(());
     };
@@ -323,7 +343,7 @@ fn plane_chart<'a, DB: DrawingBackend>(
         DB,
         Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
     >,
-    String,
+    PlotError,
 > {
     let mut chart = ChartBuilder::on(area)
         .caption(caption, (FONT, 18))
@@ -356,7 +376,7 @@ fn draw_frs<DB: DrawingBackend>(
     >,
     frs: &[&FrsSnapshot],
     items: &mut Vec<(String, RGBColor, Mark)>,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     for (i, f) in frs.iter().enumerate() {
         let pts: Vec<(f64, f64)> = f.polygon.iter().map(|p| (p[0], p[1])).collect();
         chart
@@ -392,7 +412,7 @@ fn draw_headings<DB: DrawingBackend>(
     >,
     rows: &[Row],
     len: f64,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let step = (rows.len() / 15).max(1);
     let marks: Vec<_> = rows.iter().step_by(step).collect();
     for q in &marks {
@@ -414,7 +434,7 @@ fn draw_headings<DB: DrawingBackend>(
 fn draw_run<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     e: &Experiment,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     fonts();
     root.fill(&WHITE).map_err(err)?;
     let (panels, strip) = root.split_vertically(SIZE.1 - LEGEND_STRIP);
@@ -503,7 +523,7 @@ fn draw_run<DB: DrawingBackend>(
 fn draw_compare<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     runs: &[&Experiment],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     fonts();
     root.fill(&WHITE).map_err(err)?;
     let Some(first) = runs.first() else {
@@ -572,8 +592,8 @@ fn draw_compare<DB: DrawingBackend>(
 /// Renders the run as an SVG document.
 ///
 /// # Errors
-/// plotters' error, as text (none is expected: the drawing is into a string).
-pub fn render(e: &Experiment) -> Result<String, String> {
+/// [`PlotError::Draw`], plotters' error (none is expected: the drawing is into a string).
+pub fn render(e: &Experiment) -> Result<String, PlotError> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
@@ -585,8 +605,8 @@ pub fn render(e: &Experiment) -> Result<String, String> {
 /// Renders the run as an RGB pixel buffer of [`SIZE`] (3 bytes a pixel).
 ///
 /// # Errors
-/// plotters' error, as text.
-pub fn render_pixels(e: &Experiment) -> Result<Vec<u8>, String> {
+/// [`PlotError::Draw`], plotters' error.
+pub fn render_pixels(e: &Experiment) -> Result<Vec<u8>, PlotError> {
     let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
@@ -598,18 +618,18 @@ pub fn render_pixels(e: &Experiment) -> Result<Vec<u8>, String> {
 /// The run as PNG bytes.
 ///
 /// # Errors
-/// plotters' or the encoder's error, as text.
-pub fn render_png(e: &Experiment) -> Result<Vec<u8>, String> {
+/// [`PlotError::Draw`] for plotters' error, [`PlotError::BufferSize`] or
+/// [`PlotError::Encode`] for the encoder's.
+pub fn render_png(e: &Experiment) -> Result<Vec<u8>, PlotError> {
     png(render_pixels(e)?)
 }
 
 /// Encodes an RGB buffer of [`SIZE`] as PNG.
-fn png(pixels: Vec<u8>) -> Result<Vec<u8>, String> {
-    let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, pixels)
-        .ok_or_else(|| "the pixel buffer is not of the figure's size".to_string())?;
+fn png(pixels: Vec<u8>) -> Result<Vec<u8>, PlotError> {
+    let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, pixels).ok_or(PlotError::BufferSize)?;
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageOutputFormat::Png)
-        .map_err(|e| format!("cannot encode the PNG: {e}"))?;
+        .map_err(PlotError::Encode)?;
     Ok(out.into_inner())
 }
 
@@ -617,8 +637,8 @@ fn png(pixels: Vec<u8>) -> Result<Vec<u8>, String> {
 /// Figs. 2 and 3.
 ///
 /// # Errors
-/// plotters' error, as text.
-pub fn render_compare(runs: &[&Experiment]) -> Result<String, String> {
+/// [`PlotError::Draw`], plotters' error.
+pub fn render_compare(runs: &[&Experiment]) -> Result<String, PlotError> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
@@ -630,8 +650,8 @@ pub fn render_compare(runs: &[&Experiment]) -> Result<String, String> {
 /// [`render_compare`] as an RGB pixel buffer of [`SIZE`].
 ///
 /// # Errors
-/// plotters' error, as text.
-pub fn render_compare_pixels(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
+/// [`PlotError::Draw`], plotters' error.
+pub fn render_compare_pixels(runs: &[&Experiment]) -> Result<Vec<u8>, PlotError> {
     let mut buf = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
@@ -643,8 +663,9 @@ pub fn render_compare_pixels(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
 /// [`render_compare`] as PNG bytes.
 ///
 /// # Errors
-/// plotters' or the encoder's error, as text.
-pub fn render_compare_png(runs: &[&Experiment]) -> Result<Vec<u8>, String> {
+/// [`PlotError::Draw`] for plotters' error, [`PlotError::BufferSize`] or
+/// [`PlotError::Encode`] for the encoder's.
+pub fn render_compare_png(runs: &[&Experiment]) -> Result<Vec<u8>, PlotError> {
     png(render_compare_pixels(runs)?)
 }
 

@@ -176,32 +176,93 @@ impl ReplayReport {
     }
 }
 
+/// Why a recording could not be replayed ([`check_scenario`], [`replay`], [`replay_plant`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The recording has no controller description: the run never got past its handshake.
+    #[error(
+        "the recording has no controller description (controller-description.iox2 is empty): \
+         the run never got past its handshake"
+    )]
+    NoControllerDescription,
+    /// The scenario's model refuses its parameters; fix the scenario.
+    #[error(transparent)]
+    Model(#[from] zonoreach_core::ModelError),
+    /// The recording is of another run; give the scenario and settings the run had.
+    #[error(
+        "the recording is of another run: {field}: recorded {recorded}, this replay {replay}; \
+         give the scenario and the --set / --config values the run had"
+    )]
+    OtherRun {
+        /// The first field that differs.
+        field: zonoreach_contract::handshake::Field,
+        /// The recorded value.
+        recorded: zonoreach_contract::handshake::Value,
+        /// This replay's value.
+        replay: zonoreach_contract::handshake::Value,
+    },
+    /// A recorded answer's state is not in the recording: it is incomplete or out of order.
+    #[error(
+        "command.iox2 record {record} answers state {seq}, which is not in state.iox2 after the \
+         states answered before it: the recording is incomplete or out of order"
+    )]
+    MissingState {
+        /// The record number in command.iox2.
+        record: usize,
+        /// The state's sequence number.
+        seq: u64,
+    },
+    /// The recording holds no answered state: there is nothing to replay.
+    #[error(
+        "the recording holds no answered state ({states} states, {commands} commands): the run \
+         never got past its handshake, so there is nothing to replay"
+    )]
+    NothingToReplay {
+        /// The recorded states.
+        states: usize,
+        /// The recorded commands.
+        commands: usize,
+    },
+    /// The scenario's plant cannot be built (its model or x0).
+    #[error(transparent)]
+    PlantSetup(#[from] zonoreach_plant_sim::PlantSetupError),
+    /// The plant refuses a recorded command: the recording is not of this plant.
+    #[error("the plant refuses the recorded command {step} ({u}): {source}")]
+    PlantRefuses {
+        /// The command's index among the answers.
+        step: usize,
+        /// The command.
+        u: f64,
+        /// The plant's error.
+        #[source]
+        source: zonoreach_plant_sim::PlantError,
+    },
+}
+
 /// Checks that `cfg` (the replay's scenario and settings) describes the recorded run: the
 /// controller's recorded description against this configuration's, field by field. Returns the
 /// recording's pacing.
 ///
 /// # Errors
-/// A message naming the first field that differs and both values, or saying the recording has
-/// no controller description.
-pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, String> {
+/// [`ReplayError::OtherRun`] naming the first field that differs and both values,
+/// [`ReplayError::NoControllerDescription`] if the recording has no controller description,
+/// [`ReplayError::Model`] if the scenario's model refuses its parameters.
+pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, ReplayError> {
     let Some(recorded) = rec.controller_descriptions.first().map(|t| t.msg) else {
-        return Err(
-            "the recording has no controller description (controller-description.iox2 \
-                    is empty): the run never got past its handshake"
-                .into(),
-        );
+        return Err(ReplayError::NoControllerDescription);
     };
     let mode = if recorded.mode == Mode::Realtime.code() {
         Mode::Realtime
     } else {
         Mode::Lockstep
     };
-    let mine = RunDescription::of(cfg, mode, Role::Controller).map_err(|e| e.to_string())?;
+    let mine = RunDescription::of(cfg, mode, Role::Controller)?;
     if let Some((field, r, m)) = zonoreach_contract::handshake::first_difference(&recorded, &mine) {
-        return Err(format!(
-            "the recording is of another run: {field}: recorded {r}, this replay {m}; give the \
-             scenario and the --set / --config values the run had"
-        ));
+        return Err(ReplayError::OtherRun {
+            field,
+            recorded: r,
+            replay: m,
+        });
     }
     Ok(mode)
 }
@@ -210,9 +271,10 @@ pub fn check_scenario(rec: &Recorded, cfg: &ScenarioConfig) -> Result<Mode, Stri
 /// and the recorded answers.
 ///
 /// # Errors
-/// A message if a recorded answer's state is not in the recording, or if the recording holds
-/// no answer and no end state (the run never got past its handshake).
-fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String> {
+/// [`ReplayError::MissingState`] if a recorded answer's state is not in the recording,
+/// [`ReplayError::NothingToReplay`] if the recording holds no answer and no end state (the run
+/// never got past its handshake).
+fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), ReplayError> {
     // The answers with their record numbers in command.iox2 (holds left out).
     let numbered: Vec<(usize, Command)> = rec
         .commands
@@ -233,10 +295,7 @@ fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String
             .position(|s| s.msg.header.seq == seq)
             .map(|k| k + from)
         else {
-            return Err(format!(
-                "command.iox2 record {i} answers state {seq}, which is not in state.iox2 after \
-                 the states answered before it: the recording is incomplete or out of order"
-            ));
+            return Err(ReplayError::MissingState { record: i, seq });
         };
         states.push(rec.states[k].msg);
         from = k;
@@ -250,12 +309,10 @@ fn feed(rec: &Recorded) -> Result<(Vec<PlantState>, Vec<Command>, usize), String
         states.push(last.msg);
     }
     if states.is_empty() {
-        return Err(format!(
-            "the recording holds no answered state ({} states, {} commands): the run never got \
-             past its handshake, so there is nothing to replay",
-            rec.states.len(),
-            rec.commands.len()
-        ));
+        return Err(ReplayError::NothingToReplay {
+            states: rec.states.len(),
+            commands: rec.commands.len(),
+        });
     }
     Ok((states, answers, holds))
 }
@@ -320,13 +377,13 @@ impl<V: Vector> PlantPort<V> for Replay<'_, V> {
 /// Replays `rec` against `policy` (built from `cfg`, which [`check_scenario`] has checked).
 ///
 /// # Errors
-/// A message if the recording is inconsistent (an answer to a state it does not hold).
+/// A [`ReplayError`] if the recording is inconsistent (an answer to a state it does not hold).
 pub fn replay<V: Vector>(
     policy: &mut dyn Feedback<V>,
     rec: &Recorded,
     cfg: &ScenarioConfig,
     mode: Mode,
-) -> Result<ReplayReport, String> {
+) -> Result<ReplayReport, ReplayError> {
     let (states, answers, holds) = feed(rec)?;
     let recording_complete = answers
         .last()
@@ -376,16 +433,18 @@ pub fn replay<V: Vector>(
 /// the recorded `finish` (or the first difference).
 ///
 /// # Errors
-/// A message if the recording is inconsistent or the plant refuses a recorded command.
+/// A [`ReplayError`] if the recording is inconsistent, the plant cannot be built
+/// ([`ReplayError::PlantSetup`]) or it refuses a recorded command
+/// ([`ReplayError::PlantRefuses`]).
 pub fn replay_plant<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     _dynamics: D,
     rec: &Recorded,
     cfg: &ScenarioConfig,
-) -> Result<PlantReplay, String> {
+) -> Result<PlantReplay, ReplayError> {
     let (states, answers, _) = feed(rec)?;
     // The scenario's plant, with its `[plant]` disturbance, noise and seed: the published states
     // are compared.
-    let mut plant = Plant::<D>::for_scenario(cfg).map_err(|e| e.to_string())?;
+    let mut plant = Plant::<D>::for_scenario(cfg)?;
     let n = D::State::DIM;
     let mut compared = 0;
     for (k, s) in states.iter().enumerate() {
@@ -404,9 +463,13 @@ pub fn replay_plant<D: Dynamics + zonoreach_contract::scenario::FromModel>(
         compared += 1;
         match answers.get(k) {
             Some(c) if c.kind == CommandKind::Apply as u32 => {
-                plant.step(c.u).map_err(|e| {
-                    format!("the plant refuses the recorded command {k} ({}): {e}", c.u)
-                })?;
+                plant
+                    .step(c.u)
+                    .map_err(|source| ReplayError::PlantRefuses {
+                        step: k,
+                        u: c.u,
+                        source,
+                    })?;
             }
             _ => break,
         }

@@ -24,6 +24,20 @@ use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_core::Dynamics;
 use zonoreach_plant_sim::Plant;
 
+/// Why the weight sweep could not run ([`sweep`]).
+#[derive(Debug, thiserror::Error)]
+pub enum TuneError {
+    /// The scenario's model refuses its parameters; fix the scenario's model.
+    #[error(transparent)]
+    Model(#[from] zonoreach_core::ModelError),
+    /// The plant refuses the scenario's period; fix the scenario's `dt`.
+    #[error(transparent)]
+    Plant(#[from] zonoreach_plant_sim::PlantError),
+    /// The system has no baseline whose weights could be tuned; choose another scenario.
+    #[error("the chain of four integrators has no baseline to tune")]
+    NoBaseline,
+}
+
 /// One combination and its closed-loop result.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TuneRow {
@@ -72,8 +86,9 @@ fn outcome<E: core::fmt::Display>(
 /// Runs the sweep of `cfg`'s system (module docs); rows in the grid's order.
 ///
 /// # Errors
-/// A message if the scenario's model cannot be built, or the system has no baseline to tune.
-pub fn sweep(cfg: &ScenarioConfig) -> Result<Vec<TuneRow>, String> {
+/// [`TuneError::Model`] or [`TuneError::Plant`] if the scenario's model or plant cannot be
+/// built, [`TuneError::NoBaseline`] if the system has no baseline to tune.
+pub fn sweep(cfg: &ScenarioConfig) -> Result<Vec<TuneRow>, TuneError> {
     let mut rows = Vec::new();
     match cfg.system {
         SystemKind::DoubleIntegrator => {
@@ -86,7 +101,7 @@ pub fn sweep(cfg: &ScenarioConfig) -> Result<Vec<TuneRow>, String> {
             sweep_dubins(cfg, &mut rows)?;
         }
         SystemKind::QuadIntegrator => {
-            return Err("the chain of four integrators has no baseline to tune".into());
+            return Err(TuneError::NoBaseline);
         }
     }
     Ok(rows)
@@ -108,7 +123,7 @@ fn trial<D, B, E>(
     x0: D::State,
     target: D::State,
     made: Result<B, E>,
-) -> Result<(String, Option<f64>), String>
+) -> Result<(String, Option<f64>), TuneError>
 where
     D: Dynamics + Clone,
     B: Baseline<State = D::State>,
@@ -116,7 +131,7 @@ where
 {
     Ok(match made {
         Ok(mut b) => {
-            let plant = Plant::new(d, x0, cfg.dt).map_err(|e| e.to_string())?;
+            let plant = Plant::new(d, x0, cfg.dt)?;
             outcome(run_to_target(
                 plant,
                 &mut b,
@@ -130,8 +145,8 @@ where
 }
 
 /// The double integrator's linear MPC over the grid of Q, r and terminal cost.
-fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let d = zonoreach_core::DoubleIntegrator::new(cfg.model.u_max).map_err(|e| e.to_string())?;
+fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), TuneError> {
+    let d = zonoreach_core::DoubleIntegrator::new(cfg.model.u_max)?;
     let (x0, target) = plane_ends(cfg);
     for q in PLANE_Q {
         for r in [0.0, 0.01, 0.1] {
@@ -155,8 +170,8 @@ fn sweep_double_integrator(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Res
 }
 
 /// The pendulum's NMPC over the grid of Q, r, r_rate and terminal weight.
-fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let d = cfg.pendulum().map_err(|e| e.to_string())?;
+fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), TuneError> {
+    let d = cfg.pendulum()?;
     let (x0, target) = plane_ends(cfg);
     for q in PLANE_Q {
         for r in [0.0, 0.01] {
@@ -184,9 +199,8 @@ fn sweep_pendulum(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), S
 }
 
 /// The Dubins car's NMPC over the grid of Q, r, r_rate and terminal weight.
-fn sweep_dubins(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), String> {
-    let d = zonoreach_core::DubinsCar::new(cfg.model.speed, cfg.model.u_max)
-        .map_err(|e| e.to_string())?;
+fn sweep_dubins(cfg: &ScenarioConfig, rows: &mut Vec<TuneRow>) -> Result<(), TuneError> {
+    let d = zonoreach_core::DubinsCar::new(cfg.model.speed, cfg.model.u_max)?;
     let x0 = DVec3::new(cfg.x0[0], cfg.x0[1], cfg.x0[2]);
     let target = DVec3::new(cfg.target[0], cfg.target[1], cfg.target[2]);
     for q in CAR_Q {

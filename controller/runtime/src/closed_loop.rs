@@ -1,5 +1,5 @@
 //! The closed loop, once: [`control_loop`] runs a [`Feedback`] policy against a [`PlantPort`],
-//! wherever the plant is. [`InProcess`] steps the plant library in this process
+//! wherever the plant is. The lab's `InProcess` port steps the plant library in this process
 //! (`zonoreach simulate`, the tests); the controller process's port crosses iceoryx2
 //! (`crate::node`). So "`simulate` equals `run`" holds by construction: the same loop, the same
 //! records, the same hash.

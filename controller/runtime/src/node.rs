@@ -200,13 +200,31 @@ pub struct IpcPlant<'a, V> {
     _state: core::marker::PhantomData<V>,
 }
 
+/// Why [`IpcPlant::open`] could not open the controller's side of the run.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    /// The scenario's model refuses its parameters (the run description needs it); fix the
+    /// scenario.
+    #[error(transparent)]
+    Model(#[from] zonoreach_core::ModelError),
+    /// A service or the run-description ports could not be opened; the message says what to do.
+    #[error(transparent)]
+    Endpoint(#[from] endpoint::EndpointError),
+    /// iceoryx2 could not create the state subscriber.
+    #[error("cannot create the state subscriber: {0:?}")]
+    StateSubscriber(#[source] iceoryx2::port::subscriber::SubscriberCreateError),
+    /// iceoryx2 could not create the command publisher.
+    #[error("cannot create the command publisher: {0:?}")]
+    CommandPublisher(#[source] iceoryx2::port::publisher::PublisherCreateError),
+}
+
 impl<'a, V: Vector> IpcPlant<'a, V> {
     /// The port of run `run_id` on `node` (the services opened, a subscriber and a publisher
     /// made). `counts` reads the process's allocation counters (for the liveness checks' own
     /// allocations, reported apart from the cycle's).
     ///
     /// # Errors
-    /// A message naming the service or port that could not be made.
+    /// An [`OpenError`] naming the service or port that could not be made.
     #[allow(clippy::too_many_arguments)]
     pub fn open(
         node: &'a Node<ipc::Transport>,
@@ -217,24 +235,21 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         timeouts: ipc::Timeouts,
         liveness: &'a Liveness,
         counts: fn() -> AllocCounts,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, OpenError> {
         // The handshake's ports first: a plant that sees a command publisher without them
         // takes this for a version-1 controller.
-        let mine =
-            ipc::RunDescription::of(cfg, mode, ipc::Role::Controller).map_err(|e| e.to_string())?;
-        let descriptions =
-            endpoint::Descriptions::open(node, run_id, mine).map_err(|e| e.to_string())?;
-        let (state_svc, command_svc) =
-            endpoint::services(node, run_id).map_err(|e| e.to_string())?;
+        let mine = ipc::RunDescription::of(cfg, mode, ipc::Role::Controller)?;
+        let descriptions = endpoint::Descriptions::open(node, run_id, mine)?;
+        let (state_svc, command_svc) = endpoint::services(node, run_id)?;
         let subscriber = state_svc
             .subscriber_builder()
             .buffer_size(endpoint::PEER_QUEUE)
             .create()
-            .map_err(|e| format!("cannot create the state subscriber: {e:?}"))?;
+            .map_err(OpenError::StateSubscriber)?;
         let publisher = command_svc
             .publisher_builder()
             .create()
-            .map_err(|e| format!("cannot create the command publisher: {e:?}"))?;
+            .map_err(OpenError::CommandPublisher)?;
         Ok(Self {
             node,
             icfg,

@@ -117,6 +117,18 @@ pub struct Threaded<D: Dynamics, B> {
     max_wait: Duration,
 }
 
+/// Why the planning thread could not be started ([`Threaded::start`]).
+#[derive(Debug, thiserror::Error)]
+pub enum PlannerStartError {
+    /// The system refused a new thread (resources, limits); free some, or use the inline
+    /// schedule.
+    #[error("cannot start the planning thread: {0}")]
+    Spawn(#[source] std::io::Error),
+    /// The thread ended before it said it was ready (its setup panicked).
+    #[error("the planning thread ended at start-up")]
+    EndedAtStartUp,
+}
+
 impl<D, B> Threaded<D, B>
 where
     D: Dynamics + Send + 'static,
@@ -128,12 +140,12 @@ where
     /// in a process with the counting allocator), or `None`.
     ///
     /// # Errors
-    /// The thread could not be started.
+    /// [`PlannerStartError`]: the thread could not be started.
     pub fn start(
         planner: Planner<D, MAX_FRT_STEPS>,
         setup: impl FnOnce() + Send + 'static,
         thread_counts: Option<fn() -> (u64, u64)>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, PlannerStartError> {
         Self::start_with(
             move |plan, x, u_prev, step, id| planner.plan(plan, x, u_prev, step, id),
             setup,
@@ -145,12 +157,12 @@ where
     /// the tests use a planner that stalls or panics).
     ///
     /// # Errors
-    /// The thread could not be started.
+    /// [`PlannerStartError`]: the thread could not be started.
     pub fn start_with<F>(
         mut make: F,
         setup: impl FnOnce() + Send + 'static,
         thread_counts: Option<fn() -> (u64, u64)>,
-    ) -> Result<Self, String>
+    ) -> Result<Self, PlannerStartError>
     where
         F: FnMut(
                 &mut Plan<D::State, MAX_FRT_STEPS, B>,
@@ -201,13 +213,13 @@ where
                     }
                 }
             })
-            .map_err(|e| format!("cannot start the planning thread: {e}"))?;
+            .map_err(PlannerStartError::Spawn)?;
         loop {
             match ready_rx.try_recv() {
                 Ok(()) => break,
                 Err(TryRecvError::Empty) => std::thread::sleep(POLL),
                 Err(TryRecvError::Disconnected) => {
-                    return Err("the planning thread ended at start-up".into());
+                    return Err(PlannerStartError::EndedAtStartUp);
                 }
             }
         }

@@ -86,7 +86,7 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         // No heap allocation in the controller's steady-state cycle, IPC included; iceoryx2's
         // one small block per published command comes from the fixed pool, which never fills.
         // The QP/NLP solvers of the MPC baselines allocate inside their solve (measured and
-        // reported, README).
+        // reported, the book).
         if run["step_allocates"] == false {
             assert_eq!(run["allocations_after_init"], 0, "{run}");
             // The planning thread over its whole life after start-up, which the process's

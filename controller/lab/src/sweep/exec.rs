@@ -141,7 +141,7 @@ impl SweepPlan {
         let e = match ran {
             Ok(Ok(e)) => e,
             Ok(Err(m)) => {
-                row.message = Some(m);
+                row.message = Some(m.to_string());
                 return row;
             }
             Err(panic) => {
@@ -245,23 +245,51 @@ pub fn row_identical(a: &SweepRow, b: &SweepRow) -> bool {
         && a.message == b.message
 }
 
+/// How two sweeps' rows differ ([`rows_identical`]): the sweep is not reproducible.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RowsDiffer {
+    /// The sweeps have different numbers of rows.
+    #[error("{left} rows against {right}")]
+    Count {
+        /// The first sweep's rows.
+        left: usize,
+        /// The second sweep's rows.
+        right: usize,
+    },
+    /// The first row that differs, in both sweeps.
+    #[error(
+        "row {index} (start {}, seed {}, policy {}) differs: {left:?} against {right:?}",
+        fmt_start(&.left.start),
+        .left.seed,
+        .left.policy
+    )]
+    Row {
+        /// The row's index.
+        index: usize,
+        /// The first sweep's row.
+        left: Box<SweepRow>,
+        /// The second sweep's row.
+        right: Box<SweepRow>,
+    },
+}
+
 /// Checks that two sweeps' rows are identical, every number bit for bit.
 ///
 /// # Errors
-/// The first difference, as text.
-pub fn rows_identical(a: &[SweepRow], b: &[SweepRow]) -> Result<(), String> {
+/// [`RowsDiffer`], the first difference.
+pub fn rows_identical(a: &[SweepRow], b: &[SweepRow]) -> Result<(), RowsDiffer> {
     if a.len() != b.len() {
-        return Err(format!("{} rows against {}", a.len(), b.len()));
+        return Err(RowsDiffer::Count {
+            left: a.len(),
+            right: b.len(),
+        });
     }
     match a.iter().zip(b).position(|(x, y)| !row_identical(x, y)) {
         None => Ok(()),
-        Some(i) => Err(format!(
-            "row {i} (start {}, seed {}, policy {}) differs: {:?} against {:?}",
-            fmt_start(&a[i].start),
-            a[i].seed,
-            a[i].policy,
-            a[i],
-            b[i]
-        )),
+        Some(i) => Err(RowsDiffer::Row {
+            index: i,
+            left: Box::new(a[i].clone()),
+            right: Box::new(b[i].clone()),
+        }),
     }
 }

@@ -6,6 +6,8 @@
 //! infinite; a start whose median is infinite is marked with a cross).
 
 use super::{PolicyStats, SweepPlan, SweepRow};
+/// The figures' error, shared with [`crate::plot`].
+pub use crate::plot::PlotError;
 use crate::plot::{COLOURS, FONT, GRID_BOLD, GRID_LIGHT, TARGET, err, fonts, state_labels, tick};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -73,7 +75,7 @@ fn legend_rows(labels: &[String]) -> Vec<Vec<usize>> {
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     labels: &[String],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let mut y = 12_i32;
     for row in legend_rows(labels) {
         let mut x = 80_i32;
@@ -161,7 +163,7 @@ fn bars<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     stats: &[PolicyStats],
     bar_chart: &BarChart,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let n = stats.len();
     let mut chart = ChartBuilder::on(area)
         .caption(bar_chart.caption, (FONT, 18))
@@ -238,7 +240,7 @@ fn distribution<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     plan: &SweepPlan,
     rows: &[SweepRow],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let t_max = rows
         .iter()
         .filter(|r| r.status == Status::Reached)
@@ -354,7 +356,7 @@ fn map_panel<DB: DrawingBackend>(
     layout: Option<(f64, f64)>,
     xr: Range<f64>,
     yr: Range<f64>,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let (xl, yl) = state_labels(plan.system.name());
     let mut chart = ChartBuilder::on(area)
         .caption(
@@ -439,7 +441,7 @@ fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     scale: (f64, f64),
     seeds: usize,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let (x0, y0, w, h) = (80_i32, 14_i32, 360_i32, 14_i32);
     for i in 0..w {
         let c = viridis(f64::from(i) / f64::from(w - 1));
@@ -484,7 +486,7 @@ fn draw<DB: DrawingBackend>(
     plan: &SweepPlan,
     rows: &[SweepRow],
     stats: &[PolicyStats],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     fonts();
     root.fill(&WHITE).map_err(err)?;
     let labels: Vec<String> = plan.policies.iter().map(|p| p.spec.label.clone()).collect();
@@ -534,12 +536,12 @@ fn draw<DB: DrawingBackend>(
 /// `sweep.svg` of a sweep: its plan, rows and per-policy figures.
 ///
 /// # Errors
-/// plotters' error, as text (none is expected: the drawing is into a string).
+/// [`PlotError::Draw`], plotters' error (none is expected: the drawing is into a string).
 pub fn render(
     plan: &SweepPlan,
     rows: &[SweepRow],
     stats: &[PolicyStats],
-) -> Result<String, String> {
+) -> Result<String, PlotError> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, (WIDTH, height(plan))).into_drawing_area();
@@ -551,22 +553,22 @@ pub fn render(
 /// `sweep.png`: [`render`] as PNG bytes, drawn with the shipped DejaVu Sans.
 ///
 /// # Errors
-/// plotters' or the encoder's error, as text.
+/// [`PlotError::Draw`] for plotters' error, [`PlotError::BufferSize`] or
+/// [`PlotError::Encode`] for the encoder's.
 pub fn render_png(
     plan: &SweepPlan,
     rows: &[SweepRow],
     stats: &[PolicyStats],
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, PlotError> {
     let size = (WIDTH, height(plan));
     let mut buf = vec![0u8; (size.0 as usize) * (size.1 as usize) * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         draw(&root, plan, rows, stats)?;
     }
-    let img = image::RgbImage::from_raw(size.0, size.1, buf)
-        .ok_or_else(|| "the pixel buffer is not of the figure's size".to_string())?;
+    let img = image::RgbImage::from_raw(size.0, size.1, buf).ok_or(PlotError::BufferSize)?;
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageOutputFormat::Png)
-        .map_err(|e| format!("cannot encode the PNG: {e}"))?;
+        .map_err(PlotError::Encode)?;
     Ok(out.into_inner())
 }

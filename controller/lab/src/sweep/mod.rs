@@ -34,7 +34,9 @@ mod stats;
 mod tests;
 
 pub use error::{MAX_SEED, MAX_SWEEP_RUNS, SweepError};
-pub use exec::{SweepResult, SweepRow, pool, reference_min_time_s, row_identical, rows_identical};
+pub use exec::{
+    RowsDiffer, SweepResult, SweepRow, pool, reference_min_time_s, row_identical, rows_identical,
+};
 pub use output::{Counts, OneThread, PolicyEntry, SweepReport, csv};
 pub use plan::{PlannedPolicy, SweepInput, SweepPlan};
 pub use spec::{PolicySpec, SeedsSpec, StartsSpec};

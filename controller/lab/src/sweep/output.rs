@@ -163,7 +163,7 @@ impl SweepReport {
             runs_per_second: one.runs_per_second(),
             speedup: one.runs_wall_s / result.runs_wall_s.max(1e-9),
             identical: check.is_ok(),
-            first_difference: check.err(),
+            first_difference: check.err().map(|e| e.to_string()),
         });
     }
 

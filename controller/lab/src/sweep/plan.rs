@@ -113,7 +113,9 @@ impl SweepPlan {
             if policies.iter().any(|q| q.spec.label == spec.label) {
                 return Err(bad("given twice (labels must differ)".into()));
             }
-            spec.choice.check(base.system).map_err(bad)?;
+            spec.choice
+                .check(base.system)
+                .map_err(|e| bad(e.to_string()))?;
             let set: Vec<String> = input.set.iter().chain(&spec.overrides).cloned().collect();
             let config = ScenarioConfig::load(input.scenario, input.file, &set)
                 .map_err(|e| bad(e.to_string()))?;

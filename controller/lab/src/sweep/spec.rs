@@ -341,7 +341,7 @@ impl PolicySpec {
         };
         let mut parts = body.split('@');
         let name = parts.next().unwrap_or("").trim();
-        let choice = PolicyChoice::parse(name).map_err(bad)?;
+        let choice = PolicyChoice::parse(name).map_err(|e| bad(e.to_string()))?;
         let mut overrides = Vec::new();
         for o in parts {
             let o = o.trim();

@@ -99,7 +99,9 @@ fn parse_args() -> Result<Args, String> {
                 a.startup_timeout =
                     ipc::parse_timeout_ms("--startup-timeout-ms", &v).map_err(|e| e.to_string())?;
             }
-            "--policy" => a.policy = PolicyChoice::parse(&val("--policy")?)?,
+            "--policy" => {
+                a.policy = PolicyChoice::parse(&val("--policy")?).map_err(|e| e.to_string())?
+            }
             "--planner-cpu" => {
                 let v = val("--planner-cpu")?;
                 a.planner_rt.cpu = Some(
@@ -154,7 +156,8 @@ fn serve<V: Vector>(
         },
         &liveness,
         counts,
-    )?;
+    )
+    .map_err(|e| e.to_string())?;
     let alloc = Allocator {
         counts,
         activate,
@@ -342,7 +345,8 @@ fn main() -> ExitCode {
                 thread_counts: Some(zonoreach_runtime::alloc::thread_counts),
                 rt: args.planner_rt,
             };
-            let mut p = harness::build_with(d, &cfg, args.policy, mode)?;
+            let mut p =
+                harness::build_with(d, &cfg, args.policy, mode).map_err(|e| e.to_string())?;
             serve(p.as_mut(), &cfg, &args, &node, &icfg)
         });
         // Drop the ports (inside serve) and the node, then leave nothing of the run behind if

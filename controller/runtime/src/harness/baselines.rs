@@ -2,6 +2,7 @@
 //! ([`Baselines`]).
 
 use super::choice::PolicyChoice;
+use super::error::BuildError;
 use super::feedback::{Act, ActError, BoxedFeedback, Feedback, Telemetry};
 use zonoreach_baselines::{
     Baseline, LinearMpc, MpcSettings, Nmpc, NmpcSettings, SolveStats, SolveStatus, TerminalCost,
@@ -110,12 +111,13 @@ where
     /// available for the system).
     ///
     /// # Errors
-    /// The baseline's construction error, as text.
+    /// [`BuildError::Baseline`], the baseline's construction error; [`BuildError::NoBaseline`]
+    /// for a system without baselines.
     fn baseline(
         self,
         config: &ScenarioConfig,
         choice: PolicyChoice,
-    ) -> Result<BoxedFeedback<Self>, String>;
+    ) -> Result<BoxedFeedback<Self>, BuildError>;
 }
 
 fn boxed<D: Dynamics + 'static, B: Baseline<State = D::State> + 'static>(
@@ -139,11 +141,10 @@ impl Baselines for DoubleIntegrator {
         self,
         config: &ScenarioConfig,
         choice: PolicyChoice,
-    ) -> Result<BoxedFeedback<Self>, String> {
+    ) -> Result<BoxedFeedback<Self>, BuildError> {
         let settings = match choice {
             PolicyChoice::TimeOptimal => {
-                let b = TimeOptimal::new(config, TimeOptimalAim::TargetBall)
-                    .map_err(|e| e.to_string())?;
+                let b = TimeOptimal::new(config, TimeOptimalAim::TargetBall)?;
                 return Ok(boxed(b, self, config, choice, false));
             }
             PolicyChoice::MpcQDiag => MpcSettings::paper_q_diag(),
@@ -154,7 +155,7 @@ impl Baselines for DoubleIntegrator {
             },
             _ => MpcSettings::paper(),
         };
-        let b = LinearMpc::new(config, settings).map_err(|e| e.to_string())?;
+        let b = LinearMpc::new(config, settings)?;
         Ok(boxed(b, self, config, choice, true))
     }
 }
@@ -164,13 +165,13 @@ impl Baselines for Pendulum {
         self,
         config: &ScenarioConfig,
         choice: PolicyChoice,
-    ) -> Result<BoxedFeedback<Self>, String> {
+    ) -> Result<BoxedFeedback<Self>, BuildError> {
         let settings = match choice {
             PolicyChoice::Nmpc100 => NmpcSettings::pendulum(100),
             PolicyChoice::NmpcTuned => zonoreach_baselines::tuned::tuned_pendulum(),
             _ => NmpcSettings::pendulum(15),
         };
-        let b = Nmpc::pendulum(config, settings).map_err(|e| e.to_string())?;
+        let b = Nmpc::pendulum(config, settings)?;
         Ok(boxed(b, self, config, choice, true))
     }
 }
@@ -180,13 +181,13 @@ impl Baselines for DubinsCar {
         self,
         config: &ScenarioConfig,
         choice: PolicyChoice,
-    ) -> Result<BoxedFeedback<Self>, String> {
+    ) -> Result<BoxedFeedback<Self>, BuildError> {
         let settings = if choice == PolicyChoice::NmpcTuned {
             zonoreach_baselines::tuned::tuned_dubins()
         } else {
             NmpcSettings::dubins()
         };
-        let b = Nmpc::dubins(config, settings).map_err(|e| e.to_string())?;
+        let b = Nmpc::dubins(config, settings)?;
         Ok(boxed(b, self, config, choice, true))
     }
 }
@@ -196,11 +197,7 @@ impl Baselines for ChainOfIntegrators4 {
         self,
         _config: &ScenarioConfig,
         choice: PolicyChoice,
-    ) -> Result<BoxedFeedback<Self>, String> {
-        Err(format!(
-            "policy '{}' has no baseline for the chain of four integrators; this is a bug in \
-             the caller",
-            choice.name()
-        ))
+    ) -> Result<BoxedFeedback<Self>, BuildError> {
+        Err(BuildError::NoBaseline { policy: choice })
     }
 }

@@ -3,6 +3,7 @@
 
 use super::baselines::Baselines;
 use super::choice::PolicyChoice;
+use super::error::BuildError;
 use super::feedback::BoxedFeedback;
 use super::planning::PlanningMode;
 use super::zonoreach::ZonoReachFeedback;
@@ -45,7 +46,7 @@ fn zonoreach<D>(
     dynamics: D,
     config: &ScenarioConfig,
     mode: PlanningMode,
-) -> Result<BoxedFeedback<D>, String>
+) -> Result<BoxedFeedback<D>, BuildError>
 where
     D: Dynamics + Clone + Send + 'static,
     D::State: Send,
@@ -66,7 +67,7 @@ fn zonoreach_inner<D>(
     dynamics: D,
     config: &ScenarioConfig,
     mode: PlanningMode,
-) -> Result<BoxedFeedback<D>, String>
+) -> Result<BoxedFeedback<D>, BuildError>
 where
     D: Dynamics + Clone + Send + 'static,
     D::State: Send,
@@ -74,9 +75,9 @@ where
     fn with<D, B>(
         dynamics: D,
         config: &ScenarioConfig,
-        mut make: impl FnMut() -> Result<B, String>,
+        mut make: impl FnMut() -> Result<B, BuildError>,
         mode: PlanningMode,
-    ) -> Result<BoxedFeedback<D>, String>
+    ) -> Result<BoxedFeedback<D>, BuildError>
     where
         D: Dynamics + Clone + Send + 'static,
         D::State: Send,
@@ -98,13 +99,13 @@ where
         (BrtBackend::Grid, Precision::F64) => with(
             dynamics,
             config,
-            || grid_brt_in::<D::State, f64>(nodes).map_err(|e| e.to_string()),
+            || Ok(grid_brt_in::<D::State, f64>(nodes)?),
             mode,
         ),
         (BrtBackend::Grid, Precision::F32) => with(
             dynamics,
             config,
-            || grid_brt_in::<D::State, f32>(nodes).map_err(|e| e.to_string()),
+            || Ok(grid_brt_in::<D::State, f32>(nodes)?),
             mode,
         ),
         (BrtBackend::Exact, _) => with(
@@ -121,12 +122,15 @@ where
 /// builds a policy.
 ///
 /// # Errors
-/// The policy does not exist for the scenario, or its construction failed (bad settings).
+/// [`BuildError::Choice`] if the policy does not exist for the scenario,
+/// [`BuildError::MovingTarget`] for a baseline and a moving target, or the construction's error
+/// (bad settings: [`BuildError::Policy`], [`BuildError::Baseline`]; the planner's start:
+/// [`BuildError::FirstPlan`], [`BuildError::Planner`]).
 pub fn build<D: Baselines>(
     dynamics: D,
     config: &ScenarioConfig,
     choice: PolicyChoice,
-) -> Result<BoxedFeedback<D>, String>
+) -> Result<BoxedFeedback<D>, BuildError>
 where
     D::State: Send,
 {
@@ -142,18 +146,13 @@ pub fn build_with<D: Baselines>(
     config: &ScenarioConfig,
     choice: PolicyChoice,
     mode: PlanningMode,
-) -> Result<BoxedFeedback<D>, String>
+) -> Result<BoxedFeedback<D>, BuildError>
 where
     D::State: Send,
 {
     choice.check(config.system)?;
     if config.target_path.is_some() && choice != PolicyChoice::ZonoReach {
-        return Err(format!(
-            "--policy {}: the baselines aim at a static target; this scenario's target moves \
-             ([target_path]), which only ZonoReach follows (use --policy zonoreach, or remove \
-             [target_path])",
-            choice.name()
-        ));
+        return Err(BuildError::MovingTarget { policy: choice });
     }
     match choice {
         PolicyChoice::ZonoReach => zonoreach(dynamics, config, mode),

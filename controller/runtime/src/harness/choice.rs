@@ -2,12 +2,48 @@
 
 use zonoreach_contract::scenario::SystemKind;
 
+/// A `--policy` setting that names no policy, or one the scenario's system does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ChoiceError {
+    /// No policy has this name; pass one of [`PolicyChoice::ALL`]'s names.
+    #[error(
+        "unknown policy '{name}'; choose one of {}",
+        PolicyChoice::ALL.map(PolicyChoice::name).join(", ")
+    )]
+    Unknown {
+        /// The name given.
+        name: String,
+    },
+    /// The policy exists but not for this system; pass one of [`PolicyChoice::for_system`].
+    #[error(
+        "policy '{}' is not defined for {}; choose one of {}",
+        .policy.name(),
+        .system.name(),
+        names(PolicyChoice::for_system(*.system))
+    )]
+    NotDefined {
+        /// The policy asked for.
+        policy: PolicyChoice,
+        /// The scenario's system.
+        system: SystemKind,
+    },
+}
+
+/// The `--policy` names of `choices`, comma-separated.
+fn names(choices: Vec<PolicyChoice>) -> String {
+    choices
+        .iter()
+        .map(|c| c.name())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The `--policy` setting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PolicyChoice {
     /// ZonoReach (Algorithm 1), every scenario. The default.
     ZonoReach,
-    /// The minimum-time bang-bang law into the target ball (eq. 23, [27]); double integrator.
+    /// The minimum-time bang-bang law into the target ball (eq. 23, ref. \[27\]); double integrator.
     TimeOptimal,
     /// Linear MPC, the paper's setup: k = 50, n_c = 5, Q = I, no control penalty, LQR terminal
     /// cost (reproduces the paper's 2.51 s); double integrator.
@@ -59,17 +95,12 @@ impl PolicyChoice {
     /// From a `--policy` name.
     ///
     /// # Errors
-    /// A message listing the names.
-    pub fn parse(s: &str) -> Result<Self, String> {
+    /// [`ChoiceError::Unknown`] (its message lists the names).
+    pub fn parse(s: &str) -> Result<Self, ChoiceError> {
         Self::ALL
             .into_iter()
             .find(|c| c.name() == s)
-            .ok_or_else(|| {
-                format!(
-                    "unknown policy '{s}'; choose one of {}",
-                    Self::ALL.map(Self::name).join(", ")
-                )
-            })
+            .ok_or_else(|| ChoiceError::Unknown { name: s.into() })
     }
 
     /// Whether the policy exists for `system`.
@@ -102,20 +133,14 @@ impl PolicyChoice {
     /// Checks that the policy exists for the scenario.
     ///
     /// # Errors
-    /// A message naming the policies that do.
-    pub fn check(self, system: SystemKind) -> Result<(), String> {
+    /// [`ChoiceError::NotDefined`] (its message names the policies that do).
+    pub fn check(self, system: SystemKind) -> Result<(), ChoiceError> {
         if self.available(system) {
             return Ok(());
         }
-        Err(format!(
-            "policy '{}' is not defined for {}; choose one of {}",
-            self.name(),
-            system.name(),
-            Self::for_system(system)
-                .iter()
-                .map(|c| c.name())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))
+        Err(ChoiceError::NotDefined {
+            policy: self,
+            system,
+        })
     }
 }

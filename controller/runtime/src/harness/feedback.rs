@@ -126,7 +126,7 @@ pub trait Feedback<V: Vector>: Telemetry<V> {
 pub trait Telemetry<V: Vector> {
     /// Replans (ZonoReach) or re-solves (baselines) so far.
     fn replans(&self) -> usize;
-    /// Whether the step may allocate (measured; see the README).
+    /// Whether the step may allocate (measured; see the book).
     fn step_allocates(&self) -> bool;
     /// The FRS of the last replan on axes 0 and 1: writes the generators into `gens` and
     /// returns (centre, number of generators); `None` for policies without a tube.

@@ -19,13 +19,15 @@
 mod baselines;
 mod build;
 mod choice;
+mod error;
 mod feedback;
 mod planning;
 mod zonoreach;
 
 pub use baselines::{BaselineFeedback, Baselines};
 pub use build::{GridBrt, build, build_with, grid_brt, grid_brt_in};
-pub use choice::PolicyChoice;
+pub use choice::{ChoiceError, PolicyChoice};
+pub use error::BuildError;
 pub use feedback::{Act, ActError, BoxedFeedback, Feedback, FitRow, Telemetry};
 pub use planning::PlanningMode;
 pub use zonoreach::ZonoReachFeedback;

@@ -1,10 +1,11 @@
 //! ZonoReach (Algorithm 1) as a [`Feedback`]: [`ZonoReachFeedback`], with the inline schedule
 //! or the planner schedule.
 
+use super::error::BuildError;
 use super::feedback::{Act, ActError, Feedback, FitRow, Telemetry};
 use super::planning::{Planning, PlanningMode, RequestAt};
 use crate::closed_loop;
-use crate::planner::{Deferred, PlanSource, PlannerStats, Threaded};
+use crate::planner::{Deferred, PlanSource, PlannerStartError, PlannerStats, Threaded};
 use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{IdentifyStats, ModelSource, Plan, PlanFrom, ZonoReach};
@@ -37,8 +38,9 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
     /// The policy of `config` for `dynamics` with the backend `brt`.
     ///
     /// # Errors
-    /// The policy's construction error, as text.
-    pub fn new(dynamics: D, config: &ScenarioConfig, brt: B) -> Result<Self, String> {
+    /// [`BuildError::Policy`], the policy's construction error; [`BuildError::TargetPath`] for a
+    /// target path that does not validate.
+    pub fn new(dynamics: D, config: &ScenarioConfig, brt: B) -> Result<Self, BuildError> {
         let goal = D::State::from_fn(|i| config.target[i]);
         let policy = ZonoReach::new(
             dynamics.clone(),
@@ -47,15 +49,11 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             goal,
             config.target_radius,
             brt,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         // A moving target: the path the FRT, the BRT target and `reached` follow.
-        let policy = match config
-            .target_path::<D::State>()
-            .map_err(|e| e.to_string())?
-        {
+        let policy = match config.target_path::<D::State>()? {
             None => policy,
-            Some(path) => policy.with_target_path(path).map_err(|e| e.to_string())?,
+            Some(path) => policy.with_target_path(path)?,
         };
         let identified = config.zonoreach.model == ModelSource::Identified;
         Ok(Self {
@@ -86,14 +84,15 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
     /// `spare` (a second backend, allocated now), adopted `plan_delay` steps after each request.
     ///
     /// # Errors
-    /// The policy's construction error or the planning thread's start, as text.
+    /// As [`Self::new`], [`BuildError::FirstPlan`] for the first plan's failure,
+    /// [`BuildError::Planner`] if the planning thread does not start.
     pub fn with_planner(
         dynamics: D,
         config: &ScenarioConfig,
         brt: B,
         spare: B,
         mode: PlanningMode,
-    ) -> Result<Self, String>
+    ) -> Result<Self, BuildError>
     where
         D: Send + 'static,
         D::State: Send,
@@ -125,7 +124,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
     /// step (the tests use sources that stall or fail).
     ///
     /// # Errors
-    /// The policy's construction error, the first plan's failure or `source`'s, as text.
+    /// As [`Self::new`], [`BuildError::FirstPlan`] for the first plan's failure,
+    /// [`BuildError::Planner`] for `source`'s.
     pub fn with_source(
         dynamics: D,
         config: &ScenarioConfig,
@@ -133,16 +133,14 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
         spare: B,
         source: impl FnOnce(
             zonoreach_core::policy::Planner<D, MAX_FRT_STEPS>,
-        ) -> Result<(Box<dyn PlanSource<D, B>>, bool), String>,
-    ) -> Result<Self, String> {
+        ) -> Result<(Box<dyn PlanSource<D, B>>, bool), PlannerStartError>,
+    ) -> Result<Self, BuildError> {
         let mut f = Self::new(dynamics, config, brt)?;
         // The first plan, from the scenario's initial state as the plant has it (angles
         // wrapped), at start-up: the first control step then waits for nothing. Without it
         // there is no valid plan, and the run does not start.
         let primed = f.dynamics.wrap_state(D::State::from_fn(|i| config.x0[i]));
-        f.policy
-            .plan_now(primed)
-            .map_err(|e| format!("the first plan (from x0, at start-up) failed: {e}"))?;
+        f.policy.plan_now(primed).map_err(BuildError::FirstPlan)?;
         let (source, wait) = source(f.policy.planner())?;
         f.planning = Some(Planning {
             source,
