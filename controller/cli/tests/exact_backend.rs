@@ -1,4 +1,4 @@
-//! Issue 8: the exact BRT backend in closed loop, against the grid backend, and its refusal
+//! The exact BRT backend in closed loop, against the grid backend, and its refusal
 //! cases.
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
@@ -33,7 +33,7 @@ fn double_integrator_exact_is_no_later_than_grid() {
     eprintln!("double integrator: grid {tg:.2} s, exact {te:.2} s, time-optimal 1.5354 s");
     assert_eq!((sg, se), (Status::Reached, Status::Reached));
     assert!(te <= tg + 1e-9, "exact {te} later than grid {tg}");
-    // Issue 8's target: within 2 % of the minimum time into the ball (1.56 s, 1.6 %, with the
+    // The target: within 2 % of the minimum time into the ball (1.56 s, 1.6 %, with the
     // scenario's intermediate radius 0.005; 1.58 s with 0.02).
     assert!(te <= 1.5354 * 1.02, "{te}");
     let (_, t60) = run(

@@ -648,7 +648,7 @@ fn workspace_bytes_match_the_documented_table() {
 
 #[test]
 fn exact_backend_control_agrees_with_the_weno5_grid() {
-    // Issue 8: the exact backend's command (eq. 21 from its gradient, the policy's dt = 0.01 and
+    // The exact backend's command (eq. 21 from its gradient, the policy's dt = 0.01 and
     // horizon 0.5 s = 50 steps, the whole horizon as the grid without early stop) against the
     // grid's (WENO5 + RK3, 201 x 201 nodes on [-1, 1]^2), at every node within 0.5 of the target
     // where both |B^T grad V| exceed 5 % of their maxima (away from the switching surface and
@@ -713,7 +713,7 @@ proptest::proptest! {
         ..proptest::prelude::ProptestConfig::default()
     })]
 
-    /// Issue 15, point 2: the one-division WENO5 (candidates scaled by 6, weights by 10 q1 q2 q3)
+    /// The one-division WENO5 (candidates scaled by 6, weights by 10 q1 q2 q3)
     /// against the textbook form, in both precisions, over smooth, kinked and random stencils at
     /// scales from 1e-4 to 1e4. The two are the same expression in exact arithmetic; each rounds
     /// a convex combination of three candidates whose terms are at most (2 + 7 + 11) M / 6 in
@@ -822,7 +822,7 @@ proptest::proptest! {
         ..proptest::prelude::ProptestConfig::default()
     })]
 
-    /// Issue 15, point 2: the per-interface WENO5 along the contiguous axis gives the per-node
+    /// The per-interface WENO5 along the contiguous axis gives the per-node
     /// stencil's values bit for bit (both precisions, 1-3 vectors a line, values from 1e-4 to
     /// 1e4 in magnitude, random or a kinked ramp), since its indicators are written
     /// mirror-symmetrically.

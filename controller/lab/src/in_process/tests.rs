@@ -48,7 +48,7 @@ fn closed_loop(settings: MpcSettings) -> (f64, BaselineRun) {
     (run.time_to_reach.unwrap_or(f64::INFINITY), run)
 }
 
-/// Issue 6 acceptance: Q = I with the LQR terminal cost within 0.1 s of the paper's 2.51 s.
+/// Q = I with the LQR terminal cost within 0.1 s of the paper's 2.51 s.
 #[test]
 fn lqr_terminal_reproduces_the_paper() {
     let (t, run) = closed_loop(MpcSettings::paper());
