@@ -8,7 +8,7 @@
 The same plant as the Rust `plant-sim` binary: it publishes the plant state on
 `zonoreach/<ID>/state`, receives commands on `zonoreach/<ID>/command`, and integrates the true
 nonlinear dynamics with classic RK4 under zero-order hold, in exactly the floating-point order
-of operations of the Rust code (plant-sim/src/lib.rs, controller/core/src/model.rs), so a
+of operations of the Rust code (controller/core/src/integrate.rs, controller/core/src/model.rs), so a
 lockstep run gives the controller the same trajectory, bit for bit, as `zonoreach simulate`.
 
 Contract version 2 (the default) adds the run-description handshake on
@@ -608,7 +608,7 @@ class DubinsCar:
 
 
 def rk4_step(d, x: list[float], u: float, dt: float) -> list[float]:
-    """`plant-sim/src/lib.rs`, rk4_step, per component."""
+    """`controller/core/src/integrate.rs`, rk4_step, per component."""
     h = 0.5 * dt
     k1 = d.f(x, u)
     k2 = d.f([a + b * h for a, b in zip(x, k1)], u)

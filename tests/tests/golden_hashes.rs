@@ -21,8 +21,8 @@ use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_lab::experiment::simulate_policy;
 use zonoreach_runtime::harness::PolicyChoice;
 
-/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (issue
-/// 19, recorded when they were added) pin the identified models: the first two, recorded when
+/// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (recorded
+/// when they were added) pin the identified models: the first two, recorded when
 /// held state columns were added (`identify_state_after`), a noisy Dubins car on the grid
 /// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
 /// third, recorded when the hysteresis filter was made to hold only planned commands, a noisy

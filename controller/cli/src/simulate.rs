@@ -229,10 +229,10 @@ pub fn trajectory_csv(e: &Experiment) -> String {
 
 /// The minimum time into the target set from x0 and how it was found: the closed forms of the
 /// double integrator (eq. 23) and the Dubins car (shortest Dubins paths), the pendulum's direct
-/// search at dt (`baseline::reference_min_time`); none for the other systems, or if the search
+/// search at dt (`zonoreach_baselines::reference_min_time`); none for the other systems, or if the search
 /// fails.
 fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
-    // A moving target: the minimum intercept time (`baseline::intercept`).
+    // A moving target: the minimum intercept time (`zonoreach_baselines::intercept`).
     if c.target_path.is_some() {
         return match zonoreach_baselines::intercept::reference(c) {
             Ok(Some((t, how))) => (Some(t), Some(how)),

@@ -294,8 +294,8 @@ pub trait Dynamics {
 }
 
 /// A plant known only by the shape of its state, its input box and which components are
-/// angles: what a controller with identified models (`zonoreach.model = "identified"`, issue
-/// 19) is given. Its vector field and Jacobians are unknown; calling them is a bug in the
+/// angles: what a controller with identified models (`zonoreach.model = "identified"`)
+/// is given. Its vector field and Jacobians are unknown; calling them is a bug in the
 /// caller and panics, so a run that completes with this model never used the plant's equations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Unknown<V> {

@@ -390,7 +390,7 @@ pub struct Summary {
     pub settings: ScenarioConfig,
     /// The minimum time into the target ball from x0 (s), where the project knows it: the
     /// double integrator's closed form (eq. 23), the pendulum's and the Dubins car's smallest
-    /// whole number of periods (`baseline::min_time`).
+    /// whole number of periods (`zonoreach_baselines::min_time`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_min_time_s: Option<f64>,
     /// How `reference_min_time_s` was found: `closed form (eq. 23)` or `direct search at dt`.

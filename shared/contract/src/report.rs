@@ -1,5 +1,5 @@
 //! The reports the two processes write for the launcher (`--report FILE`, JSON), as Rust types
-//! defined once: the plant's here, the controller's in the controller crate. Reading a report
+//! defined once: the plant's here, the controller's in the runtime crate (`zonoreach-runtime`). Reading a report
 //! with an unknown or renamed field, or without a required one, is an error naming the field
 //! (serde, `deny_unknown_fields`); an absent `Option` field reads as `None`.
 

@@ -18,7 +18,7 @@ use zonoreach_contract::record::{
     SYSTEM_HEADER, Stream, command_bytes, description_bytes, state_bytes,
 };
 
-/// Why a recording could not be made or written (reading one back: [`RecordError`]).
+/// Why a recording could not be made or written (reading one back: [`zonoreach_contract::record::RecordError`]).
 /// iceoryx2's errors are kept as they are.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
