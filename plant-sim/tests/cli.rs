@@ -19,6 +19,7 @@ fn plant_sim(args: &[&str]) -> (bool, String) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_input_is_refused_with_the_cause() {
     let (ok, err) = plant_sim(&["cartpole", "--run-id", "x"]);
     assert!(!ok && err.contains("unknown scenario"), "{err}");

@@ -751,28 +751,123 @@ fn config(scenario: &str, overrides: &[&str]) -> ScenarioConfig {
     ScenarioConfig::load(scenario, None, &overrides).expect("scenario and overrides in the table")
 }
 
+/// Runs row `i` of [`GOLDEN`] and checks that its trajectory hash is the recorded one (prints the
+/// row as the table writes it, to re-record a changed row on purpose).
+fn check_row(i: usize) {
+    let (scenario, policy, overrides, want) = GOLDEN[i];
+    let choice = PolicyChoice::parse(policy).expect("policy name in the table");
+    let e = simulate_policy(&config(scenario, overrides), choice)
+        .unwrap_or_else(|err| panic!("{scenario} {policy} {overrides:?}: {err}"));
+    println!(
+        "    (\"{scenario}\", \"{policy}\", &{overrides:?}, \"{}\"),",
+        e.trajectory_sha256
+    );
+    assert_eq!(
+        e.trajectory_sha256, want,
+        "row {i}, {scenario} {policy} {overrides:?}: the trajectory hash changed"
+    );
+}
+
+/// One test per row of [`GOLDEN`], so that the rows run in parallel; `ROW_TESTS` counts them.
+macro_rules! golden_rows {
+    ($($name:ident: $i:expr),* $(,)?) => {
+        $(
+            #[test]
+            fn $name() {
+                check_row($i);
+            }
+        )*
+        const ROW_TESTS: usize = [$($i),*].len();
+    };
+}
+
+golden_rows!(
+    row_00: 0,
+    row_01: 1,
+    row_02: 2,
+    row_03: 3,
+    row_04: 4,
+    row_05: 5,
+    row_06: 6,
+    row_07: 7,
+    row_08: 8,
+    row_09: 9,
+    row_10: 10,
+    row_11: 11,
+    row_12: 12,
+    row_13: 13,
+    row_14: 14,
+    row_15: 15,
+    row_16: 16,
+    row_17: 17,
+    row_18: 18,
+    row_19: 19,
+    row_20: 20,
+    row_21: 21,
+    row_22: 22,
+    row_23: 23,
+    row_24: 24,
+    row_25: 25,
+    row_26: 26,
+    row_27: 27,
+    row_28: 28,
+    row_29: 29,
+    row_30: 30,
+    row_31: 31,
+    row_32: 32,
+    row_33: 33,
+    row_34: 34,
+    row_35: 35,
+    row_36: 36,
+    row_37: 37,
+    row_38: 38,
+    row_39: 39,
+    row_40: 40,
+    row_41: 41,
+    row_42: 42,
+    row_43: 43,
+    row_44: 44,
+    row_45: 45,
+    row_46: 46,
+    row_47: 47,
+    row_48: 48,
+    row_49: 49,
+    row_50: 50,
+    row_51: 51,
+    row_52: 52,
+    row_53: 53,
+    row_54: 54,
+    row_55: 55,
+    row_56: 56,
+    row_57: 57,
+    row_58: 58,
+    row_59: 59,
+    row_60: 60,
+    row_61: 61,
+    row_62: 62,
+    row_63: 63,
+    row_64: 64,
+    row_65: 65,
+    row_66: 66,
+    row_67: 67,
+    row_68: 68,
+    row_69: 69,
+    row_70: 70,
+    row_71: 71,
+    row_72: 72,
+    row_73: 73,
+    row_74: 74,
+    row_75: 75,
+    row_76: 76,
+    row_77: 77,
+);
+
 #[test]
-fn every_scenario_backend_and_baseline_keeps_its_trajectory_hash() {
+fn every_row_has_its_test() {
     assert!(!GOLDEN.is_empty(), "no golden hashes recorded");
-    let mut wrong = Vec::new();
-    for (scenario, policy, overrides, want) in GOLDEN {
-        let choice = PolicyChoice::parse(policy).expect("policy name in the table");
-        let e = simulate_policy(&config(scenario, overrides), choice)
-            .unwrap_or_else(|err| panic!("{scenario} {policy} {overrides:?}: {err}"));
-        println!(
-            "    (\"{scenario}\", \"{policy}\", &{overrides:?}, \"{}\"),",
-            e.trajectory_sha256
-        );
-        if e.trajectory_sha256 != *want {
-            wrong.push(format!(
-                "{scenario} {policy} {overrides:?}: {} (recorded {want})",
-                e.trajectory_sha256
-            ));
-        }
-    }
-    assert!(
-        wrong.is_empty(),
-        "trajectory hashes changed:\n{}",
-        wrong.join("\n")
+    assert_eq!(
+        ROW_TESTS,
+        GOLDEN.len(),
+        "add a `row_NN: NN` line for every row of GOLDEN"
     );
 }

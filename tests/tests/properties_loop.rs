@@ -157,6 +157,7 @@ fn policy_settings(p: (f64, f64, f64, f64, f64, f64, f64, f64, usize)) -> [Strin
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn arbitrary_valid_settings_run_a_short_closed_loop_without_an_error() {
     let cases = 256;
     let mut runner = TestRunner::new_with_rng(

@@ -41,6 +41,7 @@ fn simulate(scenario: &str, policy: &str) -> Value {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_baselines_reproduce_the_reference_times() {
     let t = simulate("double-integrator", "time-optimal");
     assert_eq!(t["policy"], "time-optimal");
@@ -73,6 +74,7 @@ fn double_integrator_baselines_reproduce_the_reference_times() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn nmpc_reports_its_solver_status_per_replan() {
     for (scenario, policy) in [("pendulum", "nmpc"), ("dubins", "nmpc")] {
         let s = simulate(scenario, policy);
@@ -91,6 +93,7 @@ fn nmpc_reports_its_solver_status_per_replan() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn compare_runs_every_policy_of_the_scenario() {
     let d = dir("compare");
     let (ok, doc, err) = zonoreach(&[
@@ -139,6 +142,7 @@ fn compare_runs_every_policy_of_the_scenario() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_policy_must_exist_for_the_scenario() {
     let d = dir("bad-policy");
     let o = d.to_str().unwrap();

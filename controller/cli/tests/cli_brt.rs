@@ -14,6 +14,7 @@ fn unique_path(name: &str) -> std::path::PathBuf {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn json_summary_queries_and_npy_dump() {
     let dump = unique_path("v.npy");
     let out = zonoreach()
@@ -87,6 +88,7 @@ fn json_summary_queries_and_npy_dump() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn three_dimensional_explicit_model() {
     let out = zonoreach()
         .args([
@@ -130,6 +132,7 @@ fn three_dimensional_explicit_model() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_input_fails_with_a_message_and_nonzero_exit() {
     let base = [
         "brt",

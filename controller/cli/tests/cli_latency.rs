@@ -8,6 +8,7 @@ mod common;
 use common::zonoreach;
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn every_transport_and_wait_mode_ping_pongs_without_allocating() {
     for t in ["iceoryx2", "uds", "udp"] {
         for w in ["spin", "block"] {
@@ -43,6 +44,7 @@ fn every_transport_and_wait_mode_ping_pongs_without_allocating() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_latency_and_real_time_options_are_refused_up_front() {
     let cases: [(&[&str], &str); 6] = [
         (
@@ -119,6 +121,7 @@ fn shm_files_of(pid: u32) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_killed_or_interrupted_latency_run_takes_its_echo_process_and_files_with_it() {
     for sig in [libc::SIGKILL, libc::SIGINT, libc::SIGTERM] {
         let mut parent = std::process::Command::new(env!("CARGO_BIN_EXE_zonoreach"))
@@ -169,6 +172,7 @@ fn a_killed_or_interrupted_latency_run_takes_its_echo_process_and_files_with_it(
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_closed_stdout_ends_quietly_without_a_panic() {
     use std::os::unix::process::ExitStatusExt;
     for args in [

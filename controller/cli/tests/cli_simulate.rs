@@ -29,6 +29,7 @@ fn simulate(scenario: &str, dir: &std::path::Path, extra: &[&str]) -> (bool, Val
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     let (d1, d2) = (out_dir("di1"), out_dir("di2"));
     let (ok, a, err) = simulate("double-integrator", &d1, &[]);
@@ -84,6 +85,7 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn pendulum_reaches_within_0_60_s_without_overshoot() {
     let d = out_dir("pend");
     let (ok, v, err) = simulate("pendulum", &d, &[]);
@@ -112,6 +114,7 @@ fn pendulum_reaches_within_0_60_s_without_overshoot() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_exit_status_says_whether_the_run_reached() {
     // 0 reached; 1 ended without reaching (the results written); 2 an error.
     let code = |extra: &[&str]| {
@@ -156,6 +159,7 @@ fn the_exit_status_says_whether_the_run_reached() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_proven_unreachable_run_says_why() {
     let d = out_dir("proof");
     let (ok, v, err) = simulate(
@@ -185,6 +189,7 @@ fn a_proven_unreachable_run_says_why() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn pendulum_as_printed_gives_up_with_the_reason() {
     let d = out_dir("printed");
     let (ok, v, err) = simulate(
@@ -209,6 +214,7 @@ fn pendulum_as_printed_gives_up_with_the_reason() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn dubins_reaches_the_target() {
     let d = out_dir("dubins");
     let (ok, v, err) = simulate("dubins", &d, &[]);
@@ -221,6 +227,7 @@ fn dubins_reaches_the_target() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn chattering_filters_are_settings() {
     let d = out_dir("chatter");
     // Eq. (21)'s commands, which the filters act on: Algorithm 1's plan.
@@ -246,6 +253,7 @@ fn chattering_filters_are_settings() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_input_fails_before_any_work_and_leaves_nothing() {
     let cases: [(&str, &[&str], &str); 6] = [
         ("cartpole", &[], "unknown scenario"),
@@ -345,6 +353,7 @@ fn second_run_fails_cleanly(d: &std::path::Path, keep: &str) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_failed_write_keeps_the_previous_result_whole() {
     // Injected: a directory where plot.svg's temporary file must go.
     let d = out_dir("write-fail");

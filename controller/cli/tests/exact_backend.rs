@@ -26,6 +26,7 @@ fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_exact_is_no_later_than_grid() {
     let (sg, tg) = run("double-integrator", &["zonoreach.brt=grid"]);
     let (se, te) = run("double-integrator", &["zonoreach.brt=exact"]);
@@ -52,6 +53,7 @@ fn double_integrator_exact_is_no_later_than_grid() {
 /// Prints the table of the book (`cargo test -p zonoreach-cli --test exact_backend
 /// starts -- --nocapture`).
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_starts_exact_vs_grid_against_time_optimal() {
     use zonoreach_baselines::time_optimal::min_time_to_ball;
     // (backend, intermediate radius): the scenario's, then the other one.
@@ -102,6 +104,7 @@ fn double_integrator_starts_exact_vs_grid_against_time_optimal() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn every_scenario_runs_with_both_backends() {
     for (scenario, reachable) in [
         ("pendulum", true),
@@ -124,6 +127,7 @@ fn every_scenario_runs_with_both_backends() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
     let e =
         ScenarioConfig::load("quad-integrator", None, &["zonoreach.brt=grid".into()]).unwrap_err();
@@ -171,6 +175,7 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn simulate_quad_integrator_with_the_brt_flag() {
     let dir = std::env::temp_dir().join(format!("zonoreach-exact-{}", std::process::id()));
     let ok = std::process::Command::new(env!("CARGO_BIN_EXE_zonoreach"))

@@ -43,6 +43,7 @@ fn noisy_dubins(output_error: usize) -> (usize, f64) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_output_error_refinement_makes_the_noisy_dubins_cars_fits_more_accurate() {
     // Measured: 2 of 10 reach with the equation-error fit alone (A_d's error 4.1 %), 7 with
     // three Gauss-Newton steps (1.5 %); the book, "The output-error refinement".
@@ -93,6 +94,7 @@ fn noisy_dubins_both_starts(extra: &[&str]) -> usize {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn held_state_columns_and_a_longer_start_up_make_more_noisy_dubins_runs_reach() {
     // Measured: 15 of 20 reach with the refinement alone, 19 with A_d's state columns held at
     // the identity for the first 46 transitions after an 8-step start-up (the book, "Held state

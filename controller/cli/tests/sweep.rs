@@ -42,6 +42,7 @@ fn plan() -> SweepPlan {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn rows_do_not_depend_on_the_thread_count() {
     let plan = plan();
     assert_eq!(plan.runs(), 9 * 2 * 3);
@@ -72,6 +73,7 @@ fn rows_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_row_is_the_single_run_of_its_configuration() {
     let plan = plan();
     let result = plan.run(&sweep::pool(Some(2)).unwrap(), &|| {});
@@ -138,6 +140,7 @@ fn fields(line: &str) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn sweep_json_agrees_with_the_csv_rows() {
     let dir = std::env::temp_dir().join(format!("zonoreach-sweep-{}-json", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -224,6 +227,7 @@ fn sweep_json_agrees_with_the_csv_rows() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_flags_exit_2_naming_the_flag_before_any_run() {
     let dir = std::env::temp_dir().join(format!("zonoreach-sweep-{}-bad", std::process::id()));
     for (args, what) in [
@@ -261,6 +265,7 @@ fn bad_flags_exit_2_naming_the_flag_before_any_run() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn progress_counts_every_step_and_no_min_time_leaves_the_excess_empty() {
     use std::sync::atomic::{AtomicUsize, Ordering};
     for min_time in [true, false] {
@@ -310,6 +315,7 @@ fn progress_counts_every_step_and_no_min_time_leaves_the_excess_empty() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_horizon_study_is_a_sweep_mode() {
     let dir = std::env::temp_dir().join(format!("zonoreach-sweep-{}-study", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -6,6 +6,7 @@ use super::*;
 /// every scenario's controller cycling until the time limit (a longer control horizon keeps the test short);
 /// with the planner schedule, on both the control and the planning thread.
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
     let d = temp_dir("long");
     for (scenario, extra) in [

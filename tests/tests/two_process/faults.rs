@@ -24,6 +24,7 @@ fn launch_under_way(run: &str, args: &[&str], seq: u64) -> (Proc, Vec<u32>) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn killing_the_plant_stops_the_controller_with_the_cause() {
     let run = run_id("kill-plant");
     let d = temp_dir("kill-plant");
@@ -124,6 +125,7 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn sigterm_or_sighup_to_the_launcher_stops_both_children_and_leaves_complete_files() {
     for (sig, name) in [(libc::SIGTERM, "SIGTERM"), (libc::SIGHUP, "SIGHUP")] {
         let run = run_id(&format!("launcher-{name}"));
@@ -255,6 +257,7 @@ fn pendulum_state(seq: u64, x: [f64; 2]) -> PlantState {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn rogue_states_are_rejected_counted_and_answered_with_hold() {
     let run = run_id("rogue");
     let d = temp_dir("rogue");
@@ -347,6 +350,7 @@ fn rogue_states_are_rejected_counted_and_answered_with_hold() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn bad_input_is_refused_before_anything_starts_with_the_cause() {
     let d = temp_dir("bad");
     let out = d.join("out");
@@ -553,6 +557,7 @@ fn pair(run: &str, plant: &[&str], controller: &[&str], report: &Path) -> [(bool
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_field() {
     // Contract v2's handshake: the field that differs first and both values, on both sides,
     // before state 0 (so no wrong run is reported as reached).
@@ -611,6 +616,7 @@ fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_fi
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn peers_of_contract_version_1_are_refused_by_name() {
     // A version-1 plant sends no description and starts with state 0 (version 1 in its
     // header): the controller refuses it by name at once, not after its start-up wait.
@@ -695,6 +701,7 @@ fn peers_of_contract_version_1_are_refused_by_name() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run() {
     // Only a termination request (SIGINT, SIGTERM, SIGHUP) may end a run: a process stopped
     // and continued (a debugger, Ctrl-Z and fg), or a lone SIGCONT, SIGURG or SIGUSR1 (which
@@ -759,6 +766,7 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
     let run = run_id("launcher-kill");
     let d = temp_dir("launcher-kill");
@@ -798,6 +806,7 @@ fn killing_the_launcher_takes_both_children_with_it_and_leaves_nothing() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
     // Every setting is in its validated range, but together they ask the grid solver for more
     // CFL steps than its limit at the first replan (a 2560 s BRT horizon on a box that the
@@ -855,6 +864,7 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
     // The start-up wait (--startup-timeout-ms, 30 s by default) is apart from the in-run
     // silence timeout: a controller with --timeout-ms 1000 waits for a plant started 2.5 s
@@ -914,6 +924,7 @@ fn a_plant_started_after_the_silence_timeout_still_finds_the_controller() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn realtime_counts_the_states_it_never_received() {
     // Realtime takes the newest state, so a gap in the sequence numbers is accepted (lockstep
     // refuses it) and counted as states lost.

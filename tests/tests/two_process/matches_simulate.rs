@@ -132,26 +132,31 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_two_processes_match_simulate() {
     same_as_simulate("double-integrator");
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn pendulum_two_processes_match_simulate() {
     same_as_simulate("pendulum");
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn pendulum_as_printed_two_processes_match_simulate() {
     same_as_simulate("pendulum-as-printed");
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn dubins_two_processes_match_simulate() {
     same_as_simulate("dubins");
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn moving_targets_run_as_two_processes_and_match_simulate() {
     // The path is the controller's (the handshake carries no target): both presets, one run
     // each, one per backend.
@@ -160,6 +165,7 @@ fn moving_targets_run_as_two_processes_and_match_simulate() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn exact_backend_runs_as_two_processes_and_matches_simulate() {
     same_as_simulate_brt("double-integrator", "zonoreach", 1, "exact");
     same_as_simulate_brt("dubins", "zonoreach", 1, "exact");
@@ -167,6 +173,7 @@ fn exact_backend_runs_as_two_processes_and_matches_simulate() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn baselines_run_as_two_processes_and_match_simulate() {
     same_as_simulate_with("double-integrator", "time-optimal", 1);
     same_as_simulate_with("double-integrator", "mpc", 1);
@@ -175,6 +182,7 @@ fn baselines_run_as_two_processes_and_match_simulate() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn planner_schedule_runs_as_two_processes_and_matches_simulate() {
     // The controller process makes its plans on a planning thread; in lockstep each adoption
     // step waits for its plan, so the run is `simulate`'s (plans made at the request, in one
@@ -187,6 +195,7 @@ fn planner_schedule_runs_as_two_processes_and_matches_simulate() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
     // The plant's seeded disturbance and noise are drawn in the plant process, the same draws in
     // the same order as in `simulate`; the robust controller sees only the published state.
@@ -217,6 +226,7 @@ fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn identified_models_run_as_two_processes_and_match_simulate() {
     // `zonoreach.model = identified`: the controller process is given no equations (the
     // harness builds the policy on `Unknown`); it fits its models to the states it receives.

@@ -100,6 +100,7 @@ fn hash_of_simulate(scenario: &str, out: &Path) -> String {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_python_plant_drives_the_rust_controller_bit_for_bit_as_simulate() {
     let d = temp_dir("py-plant");
     for scenario in ["double-integrator", "pendulum", "dubins"] {
@@ -184,6 +185,7 @@ fn the_python_plant_drives_the_rust_controller_bit_for_bit_as_simulate() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_python_plant_and_the_rust_controller_refuse_each_others_mismatches_by_name() {
     let d = temp_dir("py-refuse");
     let report = d.join("c.json");

@@ -4,6 +4,7 @@
 use super::*;
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn realtime_plant_applies_the_safe_command_and_a_new_controller_takes_over() {
     let run = run_id("kill-controller");
     let d = temp_dir("kill-controller");
@@ -151,6 +152,7 @@ fn check_safe_command_and_takeover(
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
     let d = temp_dir("realtime");
     for (scenario, status) in [("pendulum", "reached"), ("pendulum-as-printed", "gave_up")] {
@@ -198,6 +200,7 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn realtime_with_no_late_plan_and_no_missed_period_is_the_lockstep_trajectory() {
     // The hardware-in-the-loop property of the planner schedule: when every plan was ready at
     // its adoption step and every period got its command in time, a realtime run applied

@@ -52,6 +52,7 @@ fn streams(r: &Recorded) -> (Vec<PlantState>, Vec<Command>) {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_recording_of_every_scenario_replays_identically() {
     let d = temp_dir("rec-every");
     for (scenario, extra) in [
@@ -114,6 +115,7 @@ fn a_recording_of_every_scenario_replays_identically() {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_controllers_recorder_sees_what_the_plant_recorded_and_allocates_nothing_in_the_controller() {
     // `controller --record` (a recorder child process, a third subscriber) against a plant
     // that records too: the same states and commands, byte for byte; the controller's
@@ -195,6 +197,7 @@ fn commands_of(csv: &Path) -> Vec<f64> {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_step() {
     // The recording is of Algorithm 1's plan with the default horizon k = 50; the replay runs
     // k = 40. Where the two
@@ -268,6 +271,7 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_realtime_run_with_late_and_missed_periods_replays_bit_for_bit() {
     // Realtime is not reproducible by running it again (the wall clock decides which state
     // each command answers), but its recording is: the replay answers the states the
@@ -324,6 +328,7 @@ fn line_start(text: &str, at: usize) -> usize {
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_truncated_or_corrupted_recording_is_refused_naming_the_file_record_and_offset() {
     let d = temp_dir("rec-damaged");
     let rec = d.join("rec");
@@ -411,6 +416,7 @@ fn a_truncated_or_corrupted_recording_is_refused_naming_the_file_record_and_offs
 }
 
 #[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn a_recorded_state_the_plant_does_not_reproduce_is_named_unless_controller_only() {
     // One bit of state 20's position changed in the recording: the re-simulated plant parts
     // from it exactly there. `--controller-only` replays only the controller's side.
