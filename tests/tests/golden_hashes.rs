@@ -768,7 +768,7 @@ fn check_row(i: usize) {
     );
 }
 
-/// One test per row of [`GOLDEN`], so that the rows run in parallel; `ROW_TESTS` counts them.
+/// One test per row of [`GOLDEN`], so that the rows run in parallel; `ROW_TESTS` lists their rows.
 macro_rules! golden_rows {
     ($($name:ident: $i:expr),* $(,)?) => {
         $(
@@ -777,7 +777,8 @@ macro_rules! golden_rows {
                 check_row($i);
             }
         )*
-        const ROW_TESTS: usize = [$($i),*].len();
+        /// The rows the tests run, in the order they are listed.
+        const ROW_TESTS: &[usize] = &[$($i),*];
     };
 }
 
@@ -865,9 +866,9 @@ golden_rows!(
 #[test]
 fn every_row_has_its_test() {
     assert!(!GOLDEN.is_empty(), "no golden hashes recorded");
+    let all: Vec<usize> = (0..GOLDEN.len()).collect();
     assert_eq!(
-        ROW_TESTS,
-        GOLDEN.len(),
-        "add a `row_NN: NN` line for every row of GOLDEN"
+        ROW_TESTS, all,
+        "every row of GOLDEN needs its `row_NN: NN` line, each index once and in order"
     );
 }
