@@ -60,7 +60,7 @@ def main():
     bad = 0
     with tempfile.TemporaryDirectory() as tmp:
         for i, (scenario, policy, sets) in enumerate(rows()):
-            if grid_only and not any(s == "zonoreach.brt=grid" for s in sets):
+            if grid_only and not any(s == "zonoreach.brt.backend=grid" for s in sets):
                 continue
             a = simulate(old, scenario, policy, sets, f"{tmp}/old{i}")
             b = simulate(new, scenario, policy, sets, f"{tmp}/new{i}")

@@ -11,7 +11,7 @@ in which the plant itself overran a deadline (the machine stalled the plant). St
     cargo build --release --workspace
     python3 benches/realtime_runs.py --runs 20 double-integrator pendulum dubins
 
-Extra scenario settings go through --set (repeatable), e.g. --set zonoreach.plan_delay=2;
+Extra scenario settings go through --set (repeatable), e.g. --set zonoreach.schedule.plan_delay=2;
 --rt-priority P runs the plant and the control thread under SCHED_FIFO (the planning thread
 stays SCHED_BATCH).
 Realtime runs depend on the machine's load: the counts are measurements, not assertions.

@@ -6,11 +6,11 @@
 //! `n_c = 1` makes every `step` a replan at the same state.
 //!
 //! `exact_replan/<scenario>-away-stretch<s>`: the adaptive FRT horizon's replan
-//! (`zonoreach.frt_stretch`) against the paper's from a start that moves away from the target;
-//! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.frt_model`),
-//! `.../dubins-away-rollout-ttg-stretch16` ranked by the time to go (`zonoreach.target_metric`),
+//! (`zonoreach.plan.frt_stretch`) against the paper's from a start that moves away from the target;
+//! `.../<scenario>-away-rollout-stretch<s>` the same with the rollout tube (`zonoreach.plan.frt_model`),
+//! `.../dubins-away-rollout-ttg-stretch16` ranked by the time to go (`zonoreach.plan.target_metric`),
 //! `.../pendulum-away-rollout-plan-only-stretch16` followed into the target
-//! (`zonoreach.approach = "plan-only"`) beside `.../pendulum-away-stretch1`.
+//! (`zonoreach.plan.approach = "plan-only"`) beside `.../pendulum-away-stretch1`.
 //!
 //! `exact_inside/...`: the costly case of a query, when x_int lies inside the selected FRS and
 //! the signed distance needs the depth to the nearest facet (`ZonoRef::depth_normal`, C(p, n-1)
@@ -27,7 +27,7 @@ use zonoreach_core::{ChainOfIntegrators4, DoubleIntegrator, DubinsCar, Dynamics,
 /// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
 /// bench sets the plan's keys).
 fn paper_plan(set: &[String]) -> Vec<String> {
-    std::iter::once("zonoreach.plan=paper".to_owned())
+    std::iter::once("zonoreach.plan.preset=paper".to_owned())
         .chain(set.iter().cloned())
         .collect()
 }
@@ -67,9 +67,9 @@ fn bench_robust(c: &mut Criterion) {
         ),
     ] {
         let set = [
-            "zonoreach.robust=true".to_string(),
-            format!("zonoreach.disturbance_lo={lo}"),
-            format!("zonoreach.disturbance_hi={hi}"),
+            "zonoreach.robust.enabled=true".to_string(),
+            format!("zonoreach.robust.disturbance_lo={lo}"),
+            format!("zonoreach.robust.disturbance_hi={hi}"),
         ];
         let config =
             ScenarioConfig::load("double-integrator", None, &paper_plan(&set)).expect("valid");
@@ -77,9 +77,9 @@ fn bench_robust(c: &mut Criterion) {
         bench_one(c, name, d, &config);
     }
     let set = [
-        "zonoreach.robust=true".to_string(),
-        "zonoreach.disturbance_lo=[0.0,0.0,-0.1]".to_string(),
-        "zonoreach.disturbance_hi=[0.0,0.0,0.1]".to_string(),
+        "zonoreach.robust.enabled=true".to_string(),
+        "zonoreach.robust.disturbance_lo=[0.0,0.0,-0.1]".to_string(),
+        "zonoreach.robust.disturbance_hi=[0.0,0.0,0.1]".to_string(),
     ];
     let config = ScenarioConfig::load("dubins", None, &paper_plan(&set)).expect("valid");
     bench_one(c, "dubins-robust", DubinsCar::default(), &config);
@@ -147,12 +147,12 @@ fn bench_stretch(c: &mut Criterion) {
             }
             let mut set = vec![
                 format!("x0={x0}"),
-                format!("zonoreach.frt_stretch={stretch}"),
-                format!("zonoreach.frt_model={model}"),
+                format!("zonoreach.plan.frt_stretch={stretch}"),
+                format!("zonoreach.plan.frt_model={model}"),
             ];
             if ttg {
-                set.push("zonoreach.target_metric=time-to-go".to_owned());
-                set.push("zonoreach.approach=plan".to_owned());
+                set.push("zonoreach.plan.target_metric=time-to-go".to_owned());
+                set.push("zonoreach.plan.approach=plan".to_owned());
             }
             let config = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("valid");
             let name = match (model, ttg) {
@@ -174,9 +174,9 @@ fn bench_stretch(c: &mut Criterion) {
         (
             "pendulum-away-rollout-plan-only-stretch16",
             &[
-                "zonoreach.frt_model=rollout",
-                "zonoreach.frt_stretch=16",
-                "zonoreach.approach=plan-only",
+                "zonoreach.plan.frt_model=rollout",
+                "zonoreach.plan.frt_stretch=16",
+                "zonoreach.plan.approach=plan-only",
             ][..],
         ),
     ] {

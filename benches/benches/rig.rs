@@ -22,7 +22,7 @@ use zonoreach_runtime::harness::{grid_brt, grid_brt_in};
 /// Algorithm 1's plan, then `set` (the figures in the docs are the paper's plan's unless a
 /// bench sets the plan's keys).
 fn paper_plan(set: &[String]) -> Vec<String> {
-    std::iter::once("zonoreach.plan=paper".to_owned())
+    std::iter::once("zonoreach.plan.preset=paper".to_owned())
         .chain(set.iter().cloned())
         .collect()
 }
@@ -54,7 +54,7 @@ fn bench_policy(c: &mut Criterion) {
     // The default precision (f32) under the plain names, f64 with a suffix.
     for (precision, suffix) in [("f32", ""), ("f64", "-f64")] {
         for scenario in ["double-integrator", "pendulum", "dubins"] {
-            let set = [format!("zonoreach.precision={precision}")];
+            let set = [format!("zonoreach.brt.precision={precision}")];
             let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("preset");
             with_model!(cfg.model().expect("preset model"), d => {
                 let x = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");
@@ -71,8 +71,8 @@ fn bench_policy(c: &mut Criterion) {
     // The grid with the exact backend's smaller intermediate ball (why the two backends have
     // their own radius, the book), in f64 as when the book's figures were measured.
     let set = [
-        "zonoreach.intermediate_radius=0.005".to_string(),
-        "zonoreach.precision=f64".to_string(),
+        "zonoreach.brt.intermediate_radius=0.005".to_string(),
+        "zonoreach.brt.precision=f64".to_string(),
     ];
     let cfg = ScenarioConfig::load("double-integrator", None, &paper_plan(&set)).expect("valid");
     let x = DVec2::new(cfg.x0[0], cfg.x0[1]);
@@ -90,9 +90,9 @@ fn bench_policy(c: &mut Criterion) {
         ("dubins", "[0.0,0.0,-0.1]", "[0.0,0.0,0.1]"),
     ] {
         let set = [
-            "zonoreach.robust=true".to_string(),
-            format!("zonoreach.disturbance_lo={lo}"),
-            format!("zonoreach.disturbance_hi={hi}"),
+            "zonoreach.robust.enabled=true".to_string(),
+            format!("zonoreach.robust.disturbance_lo={lo}"),
+            format!("zonoreach.robust.disturbance_hi={hi}"),
         ];
         let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("valid");
         with_model!(cfg.model().expect("preset model"), d => {
@@ -261,7 +261,7 @@ fn bench_control_cycle(c: &mut Criterion) {
     let mut g = c.benchmark_group("control_cycle");
     g.sample_size(20);
     for scenario in ["double-integrator", "pendulum", "dubins"] {
-        let set = ["zonoreach.replan=planner".to_string()];
+        let set = ["zonoreach.schedule.replan=planner".to_string()];
         let cfg = ScenarioConfig::load(scenario, None, &paper_plan(&set)).expect("preset");
         with_model!(cfg.model().expect("preset model"), d => {
             let x0 = Vector::try_from_slice(&cfg.x0).expect("x0 of the state's dimension");

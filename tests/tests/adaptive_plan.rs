@@ -1,4 +1,4 @@
-//! The adaptive FRT horizon (`zonoreach.frt_stretch`) on the double integrator, against its
+//! The adaptive FRT horizon (`zonoreach.plan.frt_stretch`) on the double integrator, against its
 //! closed-form minimum time (eq. 23): from starts that move away from the target, where the
 //! paper's 50-step tube cannot hold the target, the stretched tube holds it, the BRT aims at the
 //! target itself, and the run reaches within a few percent of the minimum on both backends.
@@ -17,7 +17,7 @@ use zonoreach_runtime::harness::PolicyChoice;
 
 /// Algorithm 1's plan first (the presets' default is the adaptive plan), then `overrides`.
 fn overrides(o: &[&str]) -> Vec<String> {
-    ["zonoreach.plan=paper"]
+    ["zonoreach.plan.preset=paper"]
         .iter()
         .chain(o)
         .map(|s| (*s).to_owned())
@@ -42,10 +42,10 @@ fn moving_away_the_paper_tube_gives_up_and_the_stretched_tube_reaches() {
     let x0 = [-1.0, -1.0];
     let t_min = min_time(x0);
     assert!((t_min - 3.32).abs() < 0.01, "{t_min}");
-    let (status, _) = run(x0, &["zonoreach.brt=exact"]);
+    let (status, _) = run(x0, &["zonoreach.brt.backend=exact"]);
     assert_eq!(status, Status::GaveUp);
-    for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
-        let (status, t) = run(x0, &[brt, "zonoreach.frt_stretch=16"]);
+    for brt in ["zonoreach.brt.backend=exact", "zonoreach.brt.backend=grid"] {
+        let (status, t) = run(x0, &[brt, "zonoreach.plan.frt_stretch=16"]);
         assert_eq!(status, Status::Reached, "{brt}");
         let t = t.unwrap();
         assert!(
@@ -64,7 +64,13 @@ fn stretched_runs_from_random_starts_reach_near_the_minimum() {
     for _ in 0..12 {
         let x0 = [rng.random_range(-1.5..1.5), rng.random_range(-1.5..1.5)];
         let t_min = min_time(x0);
-        let (status, t) = run(x0, &["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
+        let (status, t) = run(
+            x0,
+            &[
+                "zonoreach.brt.backend=exact",
+                "zonoreach.plan.frt_stretch=16",
+            ],
+        );
         assert_eq!(status, Status::Reached, "{x0:?}");
         let t = t.unwrap();
         assert!(
@@ -92,21 +98,24 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
         let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
         (c, e.outcome.status, e.outcome.time_to_reach)
     };
-    let (c, status, _) = pendulum(&["zonoreach.brt=exact"]);
+    let (c, status, _) = pendulum(&["zonoreach.brt.backend=exact"]);
     assert_eq!(status, Status::GaveUp);
     let t_min = zonoreach_lab::sweep::reference_min_time_s(&c).unwrap();
     assert!((t_min - 1.32).abs() < 0.011, "{t_min}");
-    let (_, status, _) = pendulum(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"]);
+    let (_, status, _) = pendulum(&[
+        "zonoreach.brt.backend=exact",
+        "zonoreach.plan.frt_stretch=16",
+    ]);
     assert!(
         matches!(status, Status::GaveUp | Status::TimeLimit),
         "{status:?}"
     );
-    for brt in ["zonoreach.brt=exact", "zonoreach.brt=grid"] {
+    for brt in ["zonoreach.brt.backend=exact", "zonoreach.brt.backend=grid"] {
         let (_, status, t) = pendulum(&[
             brt,
-            "zonoreach.frt_model=rollout",
-            "zonoreach.frt_stretch=16",
-            "zonoreach.approach=plan",
+            "zonoreach.plan.frt_model=rollout",
+            "zonoreach.plan.frt_stretch=16",
+            "zonoreach.plan.approach=plan",
         ]);
         assert_eq!(status, Status::Reached, "{brt}");
         let t = t.unwrap();
@@ -124,9 +133,9 @@ fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_with
     let pendulum = |x0: &str, brt: &str| {
         let o: Vec<String> = [
             brt,
-            "zonoreach.frt_model=rollout",
-            "zonoreach.frt_stretch=16",
-            "zonoreach.approach=plan-only",
+            "zonoreach.plan.frt_model=rollout",
+            "zonoreach.plan.frt_stretch=16",
+            "zonoreach.plan.approach=plan-only",
             x0,
         ]
         .map(str::to_owned)
@@ -141,8 +150,8 @@ fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_with
         "x0=[-0.35,-0.6]",
         "x0=[0.15,-0.6]",
     ] {
-        let (exact, t_min) = pendulum(x0, "zonoreach.brt=exact");
-        let (grid, _) = pendulum(x0, "zonoreach.brt=grid");
+        let (exact, t_min) = pendulum(x0, "zonoreach.brt.backend=exact");
+        let (grid, _) = pendulum(x0, "zonoreach.brt.backend=grid");
         assert_eq!(exact.outcome.status, Status::Reached, "{x0}");
         assert_eq!(exact.trajectory_sha256, grid.trajectory_sha256, "{x0}");
         assert!(
@@ -168,30 +177,33 @@ fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
             .unwrap()
             .trajectory_sha256
     };
-    let plain = hash(&["zonoreach.brt=exact"]);
+    let plain = hash(&["zonoreach.brt.backend=exact"]);
     let explicit = hash(&[
-        "zonoreach.brt=exact",
-        "zonoreach.frt_stretch=1",
-        "zonoreach.target_set=closest",
-        "zonoreach.approach=brt",
-        "zonoreach.frt_model=local",
+        "zonoreach.brt.backend=exact",
+        "zonoreach.plan.frt_stretch=1",
+        "zonoreach.plan.target_set=closest",
+        "zonoreach.plan.approach=brt",
+        "zonoreach.plan.frt_model=local",
     ]);
     assert_eq!(plain, explicit);
     assert_ne!(
         plain,
-        hash(&["zonoreach.brt=exact", "zonoreach.frt_stretch=16"])
+        hash(&[
+            "zonoreach.brt.backend=exact",
+            "zonoreach.plan.frt_stretch=16"
+        ])
     );
 }
 
 #[test]
 fn bad_adaptive_settings_are_refused_by_name() {
     for (o, name) in [
-        ("zonoreach.frt_stretch=0", "frt_stretch"),
-        ("zonoreach.frt_stretch=65", "frt_stretch"),
-        ("zonoreach.target_set=middle", "target_set"),
-        ("zonoreach.approach=guess", "approach"),
-        ("zonoreach.frt_model=global", "frt_model"),
-        ("zonoreach.approach=plan-only", "approach"),
+        ("zonoreach.plan.frt_stretch=0", "frt_stretch"),
+        ("zonoreach.plan.frt_stretch=65", "frt_stretch"),
+        ("zonoreach.plan.target_set=middle", "target_set"),
+        ("zonoreach.plan.approach=guess", "approach"),
+        ("zonoreach.plan.frt_model=global", "frt_model"),
+        ("zonoreach.plan.approach=plan-only", "approach"),
     ] {
         let err = ScenarioConfig::load("double-integrator", None, &overrides(&[o]))
             .err()
@@ -202,18 +214,24 @@ fn bad_adaptive_settings_are_refused_by_name() {
         "double-integrator",
         None,
         &[
-            "zonoreach.frt_stretch=4".to_owned(),
+            "zonoreach.plan.frt_stretch=4".to_owned(),
             "zonoreach.model=identified".to_owned(),
         ],
     )
     .err()
     .unwrap();
     assert!(err.to_string().contains("frt_stretch"), "{err}");
-    for other in ["zonoreach.model=identified", "zonoreach.robust=true"] {
+    for other in [
+        "zonoreach.model=identified",
+        "zonoreach.robust.enabled=true",
+    ] {
         let err = ScenarioConfig::load(
             "double-integrator",
             None,
-            &["zonoreach.frt_model=rollout".to_owned(), other.to_owned()],
+            &[
+                "zonoreach.plan.frt_model=rollout".to_owned(),
+                other.to_owned(),
+            ],
         )
         .err()
         .unwrap_or_else(|| panic!("rollout with {other} accepted"));
@@ -228,10 +246,10 @@ fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
     // rollouts, the car turns round and reaches within 10 % of the closed-form minimum on both
     // backends.
     let guided = [
-        "zonoreach.frt_model=rollout",
-        "zonoreach.frt_stretch=16",
-        "zonoreach.approach=plan",
-        "zonoreach.target_metric=time-to-go",
+        "zonoreach.plan.frt_model=rollout",
+        "zonoreach.plan.frt_stretch=16",
+        "zonoreach.plan.approach=plan",
+        "zonoreach.plan.target_metric=time-to-go",
     ];
     for (x0, backends) in [
         ("x0=[3,0,0]", &["exact", "grid"][..]),
@@ -243,7 +261,7 @@ fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
             o.push(x0.to_owned());
             ScenarioConfig::load("dubins", None, &o).unwrap()
         };
-        let paper = load(&["zonoreach.brt=exact"]);
+        let paper = load(&["zonoreach.brt.backend=exact"]);
         let t_min = zonoreach_lab::sweep::reference_min_time_s(&paper).unwrap();
         let e = simulate_policy(&paper, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
         if x0 == "x0=[3,0,0]" {
@@ -251,7 +269,7 @@ fn a_dubins_car_facing_away_turns_round_near_the_minimum_time() {
         }
         for brt in backends {
             let mut o = guided.to_vec();
-            let b = format!("zonoreach.brt={brt}");
+            let b = format!("zonoreach.brt.backend={brt}");
             o.push(&b);
             let c = load(&o);
             let e = simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap()).unwrap();
@@ -272,7 +290,7 @@ fn the_time_to_go_metric_is_refused_where_it_has_no_meaning() {
     let err = ScenarioConfig::load(
         "dubins",
         None,
-        &overrides(&["zonoreach.target_metric=time-to-go"]),
+        &overrides(&["zonoreach.plan.target_metric=time-to-go"]),
     )
     .err()
     .unwrap();
@@ -281,8 +299,8 @@ fn the_time_to_go_metric_is_refused_where_it_has_no_meaning() {
         "pendulum",
         None,
         &overrides(&[
-            "zonoreach.frt_model=rollout",
-            "zonoreach.target_metric=time-to-go",
+            "zonoreach.plan.frt_model=rollout",
+            "zonoreach.plan.target_metric=time-to-go",
         ]),
     )
     .unwrap();

@@ -26,7 +26,7 @@ fn the_chase_presets_intercept_between_the_reference_and_a_stated_factor_of_it()
     println!("|---|---|---|---|---|---|");
     for scenario in ["double-integrator-chase", "dubins-chase"] {
         for brt in ["grid", "exact"] {
-            let set = [format!("zonoreach.brt={brt}")];
+            let set = [format!("zonoreach.brt.backend={brt}")];
             let config = ScenarioConfig::load(scenario, None, &set).unwrap();
             let e = simulate_policy(&config, PolicyChoice::ZonoReach).unwrap();
             let t = e

@@ -70,7 +70,7 @@ fn run_on<M: Dynamics<State = D::State>, D: Dynamics, B: Brt<D::State>>(
 fn every_grid_scenario<T: Real>() {
     let preset = |system| {
         let mut c = ScenarioConfig::preset(system);
-        c.zonoreach.precision = T::PRECISION;
+        c.zonoreach.brt.precision = T::PRECISION;
         c
     };
     let p = T::PRECISION.name();
@@ -110,11 +110,11 @@ fn a_whole_run_with_a_moving_target_allocates_nothing() {
     // termination test at the current time: both chase presets, each backend once.
     let chase = |name: &str, brt: BrtBackend| {
         let mut c = ScenarioConfig::preset_named(name).unwrap();
-        c.zonoreach.brt = brt;
+        c.zonoreach.brt.backend = brt;
         c
     };
     let mut c = chase("double-integrator-chase", BrtBackend::Grid);
-    c.zonoreach.precision = <f64 as Real>::PRECISION;
+    c.zonoreach.brt.precision = <f64 as Real>::PRECISION;
     let (n, steps, reached) = run(
         DoubleIntegrator::default(),
         &c,
@@ -137,10 +137,10 @@ fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
     // step), the last-set intermediate target and the plan-following approach, on both backends,
     // from a start that moves away from the target.
     let adaptive = |mut c: ScenarioConfig, brt| {
-        c.zonoreach.brt = brt;
-        c.zonoreach.frt_stretch = 16;
-        c.zonoreach.target_set = zonoreach_core::policy::TargetSet::Last;
-        c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+        c.zonoreach.brt.backend = brt;
+        c.zonoreach.plan.frt_stretch = 16;
+        c.zonoreach.plan.target_set = zonoreach_core::policy::TargetSet::Last;
+        c.zonoreach.plan.approach = zonoreach_core::policy::Approach::Plan;
         c.x0 = vec![-1.0, -1.0];
         c
     };
@@ -153,7 +153,7 @@ fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
         "double integrator, exact: {n} allocations in {steps} steps"
     );
     let mut c = adaptive(base, BrtBackend::Grid);
-    c.zonoreach.precision = f64::PRECISION;
+    c.zonoreach.brt.precision = f64::PRECISION;
     let (n, steps, _) = run(
         DoubleIntegrator::default(),
         &c,
@@ -168,10 +168,10 @@ fn a_whole_run_with_the_adaptive_plan_allocates_nothing() {
 
 /// `c` on the exact backend with the rollout tube, stretched to 16, following the plan.
 fn exact_rollout_plan(mut c: ScenarioConfig) -> ScenarioConfig {
-    c.zonoreach.brt = BrtBackend::Exact;
-    c.zonoreach.frt_model = zonoreach_core::policy::FrtModel::Rollout;
-    c.zonoreach.frt_stretch = 16;
-    c.zonoreach.approach = zonoreach_core::policy::Approach::Plan;
+    c.zonoreach.brt.backend = BrtBackend::Exact;
+    c.zonoreach.plan.frt_model = zonoreach_core::policy::FrtModel::Rollout;
+    c.zonoreach.plan.frt_stretch = 16;
+    c.zonoreach.plan.approach = zonoreach_core::policy::Approach::Plan;
     c
 }
 
@@ -192,9 +192,9 @@ fn a_whole_run_following_the_plan_into_the_target_allocates_nothing() {
     // `approach = "plan-only"` on the grid backend (whose buffers it never touches): the
     // rollout tube held at its first set within the target, on the swing-round start.
     let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Pendulum));
-    c.zonoreach.approach = zonoreach_core::policy::Approach::PlanOnly;
-    c.zonoreach.brt = BrtBackend::Grid;
-    c.zonoreach.precision = f64::PRECISION;
+    c.zonoreach.plan.approach = zonoreach_core::policy::Approach::PlanOnly;
+    c.zonoreach.brt.backend = BrtBackend::Grid;
+    c.zonoreach.brt.precision = f64::PRECISION;
     c.x0 = vec![-0.35, -0.6];
     let p = zonoreach_core::Pendulum::paper(zonoreach_core::PendulumGravity::CentreOfMass);
     let (n, steps, _) = run(p, &c, grid_brt_in::<_, f64>(51).unwrap());
@@ -209,7 +209,7 @@ fn a_whole_run_following_the_plan_into_the_target_allocates_nothing() {
 fn a_whole_run_ranked_by_time_to_go_allocates_nothing() {
     // The Dubins car facing away, its rollout states ranked by the closed-form time to go.
     let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Dubins));
-    c.zonoreach.target_metric = zonoreach_core::policy::TargetMetric::TimeToGo;
+    c.zonoreach.plan.target_metric = zonoreach_core::policy::TargetMetric::TimeToGo;
     c.x0 = vec![3.0, 0.0, 0.0];
     let (n, steps, _) = run(
         zonoreach_core::DubinsCar::default(),
@@ -226,7 +226,7 @@ fn a_whole_run_with_the_exact_backend_allocates_nothing() {
     // Every step evaluates V and grad V at the state (GJK per FRS step, depth inside); every
     // replan prepares the exact backend. No grid exists (1 x 1 x 1 nodes).
     let exact = |mut c: ScenarioConfig| {
-        c.zonoreach.brt = BrtBackend::Exact;
+        c.zonoreach.brt.backend = BrtBackend::Exact;
         c
     };
     let c = exact(ScenarioConfig::preset(SystemKind::DoubleIntegrator));
@@ -263,10 +263,10 @@ fn a_whole_robust_run_allocates_nothing() {
             "double-integrator",
             None,
             &[
-                format!("zonoreach.brt={}", brt.name()),
-                "zonoreach.robust=true".into(),
-                "zonoreach.disturbance_lo=[0.0,-0.1]".into(),
-                "zonoreach.disturbance_hi=[0.0,0.1]".into(),
+                format!("zonoreach.brt.backend={}", brt.name()),
+                "zonoreach.robust.enabled=true".into(),
+                "zonoreach.robust.disturbance_lo=[0.0,-0.1]".into(),
+                "zonoreach.robust.disturbance_hi=[0.0,0.1]".into(),
                 "plant.disturbance.on=state".into(),
                 "plant.disturbance.lo=[0.0,-0.1]".into(),
                 "plant.disturbance.hi=[0.0,0.1]".into(),
@@ -292,8 +292,9 @@ fn a_whole_robust_run_allocates_nothing() {
     // A disturbance on the position as well (no matched part: the exact backend's Pontryagin
     // difference, the tube's reductions: two generators a step).
     let mut c = robust(BrtBackend::Exact);
-    c.zonoreach.disturbance_lo = zonoreach_core::policy::Entries::new(&[-0.01, -0.1]).unwrap();
-    c.zonoreach.disturbance_hi = zonoreach_core::policy::Entries::new(&[0.01, 0.1]).unwrap();
+    c.zonoreach.robust.disturbance_lo =
+        zonoreach_core::policy::Entries::new(&[-0.01, -0.1]).unwrap();
+    c.zonoreach.robust.disturbance_hi = zonoreach_core::policy::Entries::new(&[0.01, 0.1]).unwrap();
     let (n, steps, _) = run(DoubleIntegrator::default(), &c, ExactBrt::<_, 128>::new());
     assert!(steps > 50, "{steps} steps");
     assert_eq!(
@@ -316,7 +317,7 @@ fn a_whole_identified_run_allocates_nothing() {
         ScenarioConfig::load(system, None, &o).unwrap()
     };
     for brt in [BrtBackend::Grid, BrtBackend::Exact] {
-        let b = format!("zonoreach.brt={}", brt.name());
+        let b = format!("zonoreach.brt.backend={}", brt.name());
         // The Dubins car on the model it is given (no f, no Jacobians), on this backend.
         let dubins = |c: &ScenarioConfig| {
             let blind = zonoreach_core::Unknown::like(&DubinsCar::default());
@@ -364,7 +365,7 @@ fn a_whole_identified_run_allocates_nothing() {
                 "plant.noise.level=[0.002,0.01]",
                 "plant.mismatch.mass=1.1",
                 "plant.seed=3",
-                "zonoreach.identify_noise=[0.002,0.01]",
+                "zonoreach.identify.noise=[0.002,0.01]",
             ],
         );
         let pend = c.pendulum().unwrap();
@@ -387,10 +388,10 @@ fn a_whole_identified_run_allocates_nothing() {
                 "plant.noise.kind=uniform",
                 "plant.noise.level=[0.01,0.01,0.02]",
                 "plant.seed=1",
-                "zonoreach.identify_noise=[0.0058,0.0058,0.0115]",
-                "zonoreach.identify_output_error=3",
-                "zonoreach.identify_state_after=46",
-                "zonoreach.startup_steps=8",
+                "zonoreach.identify.noise=[0.0058,0.0058,0.0115]",
+                "zonoreach.identify.output_error=3",
+                "zonoreach.identify.state_after=46",
+                "zonoreach.identify.startup_steps=8",
             ],
         );
         let (n, steps, _) = dubins(&c);

@@ -95,15 +95,15 @@ fn settings() -> impl Strategy<Value = (&'static str, Vec<String>)> {
                 let (chat, replan, from, (precision, early_stop), radius, sets) = md;
                 let (set_model, set_policy, set_dt) = sets;
                 let mut set = vec![
-                    format!("zonoreach.brt={brt}"),
+                    format!("zonoreach.brt.backend={brt}"),
                     format!("zonoreach.k={k}"),
                     format!("zonoreach.n_c={n_c}"),
-                    format!("zonoreach.plan_delay={delay}"),
-                    format!("zonoreach.chattering={chat}"),
-                    format!("zonoreach.replan={replan}"),
-                    format!("zonoreach.plan_from={from}"),
-                    format!("zonoreach.brt_early_stop={early_stop}"),
-                    format!("zonoreach.precision={precision}"),
+                    format!("zonoreach.schedule.plan_delay={delay}"),
+                    format!("zonoreach.chattering.mode={chat}"),
+                    format!("zonoreach.schedule.replan={replan}"),
+                    format!("zonoreach.schedule.plan_from={from}"),
+                    format!("zonoreach.brt.early_stop={early_stop}"),
+                    format!("zonoreach.brt.precision={precision}"),
                     format!("target_radius={radius:e}"),
                 ];
                 if set_x0 {
@@ -144,14 +144,14 @@ fn model_settings(m: (f64, f64, f64, f64, f64, f64)) -> [String; 6] {
 fn policy_settings(p: (f64, f64, f64, f64, f64, f64, f64, f64, usize)) -> [String; 9] {
     let (r_int, r_exact, margin, min_box, factor, cfl, band, alpha, patience) = p;
     [
-        format!("zonoreach.intermediate_radius={r_int:e}"),
-        format!("zonoreach.exact_intermediate_radius={r_exact:e}"),
-        format!("zonoreach.box_margin={margin:e}"),
-        format!("zonoreach.min_box_extent={min_box:e}"),
-        format!("zonoreach.brt_horizon_factor={factor:e}"),
-        format!("zonoreach.cfl={cfl:e}"),
-        format!("zonoreach.hysteresis_band={band:e}"),
-        format!("zonoreach.low_pass_alpha={alpha:e}"),
+        format!("zonoreach.brt.intermediate_radius={r_int:e}"),
+        format!("zonoreach.brt.exact_intermediate_radius={r_exact:e}"),
+        format!("zonoreach.brt.box_margin={margin:e}"),
+        format!("zonoreach.brt.min_box_extent={min_box:e}"),
+        format!("zonoreach.brt.horizon_factor={factor:e}"),
+        format!("zonoreach.brt.cfl={cfl:e}"),
+        format!("zonoreach.chattering.hysteresis_band={band:e}"),
+        format!("zonoreach.chattering.low_pass_alpha={alpha:e}"),
         format!("zonoreach.unreachable_patience={patience}"),
     ]
 }
@@ -174,7 +174,7 @@ fn arbitrary_valid_settings_run_a_short_closed_loop_without_an_error() {
         .run(&settings(), |(scenario, set)| {
             // Algorithm 1's plan: the adaptive plan's rollout tubes at up to 128 steps and 16
             // stretches make a debug build's case take seconds (its own tests cover it).
-            let set: Vec<String> = std::iter::once("zonoreach.plan=paper".to_owned())
+            let set: Vec<String> = std::iter::once("zonoreach.plan.preset=paper".to_owned())
                 .chain(set)
                 .collect();
             let mut cfg = match ScenarioConfig::load(scenario, None, &set) {

@@ -59,7 +59,7 @@ pub enum IntegratorArg {
 pub enum PrecisionArg {
     /// Double precision.
     F64,
-    /// Single precision (the policy's default, `zonoreach.precision`).
+    /// Single precision (the policy's default, `zonoreach.brt.precision`).
     F32,
 }
 

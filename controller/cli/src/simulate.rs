@@ -46,11 +46,11 @@ pub struct ScenarioArgs {
     /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt=grid|exact (applied
+    /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt.backend=grid|exact (applied
     /// after the --set values, and passed to the controller process as that --set).
     #[arg(long, value_enum)]
     pub brt: Option<BrtArg>,
-    /// When ZonoReach replans: shorthand for --set zonoreach.replan=inline|planner (applied
+    /// When ZonoReach replans: shorthand for --set zonoreach.schedule.replan=inline|planner (applied
     /// like --brt).
     #[arg(long, value_enum)]
     pub replan: Option<ReplanArg>,
@@ -61,7 +61,7 @@ pub struct ScenarioArgs {
 pub enum ReplanArg {
     /// Algorithm 1 as written: the replanning step waits for the replan.
     Inline,
-    /// Plans off the control path, adopted `zonoreach.plan_delay` steps after each request.
+    /// Plans off the control path, adopted `zonoreach.schedule.plan_delay` steps after each request.
     Planner,
 }
 
@@ -77,7 +77,7 @@ impl ScenarioArgs {
                 ReplanArg::Inline => "inline",
                 ReplanArg::Planner => "planner",
             };
-            set.push(format!("zonoreach.replan={name}"));
+            set.push(format!("zonoreach.schedule.replan={name}"));
         }
         let config = load_config(&self.scenario, self.config.as_deref(), &set)?;
         Ok((set, config))
@@ -93,7 +93,7 @@ pub enum BrtArg {
     Exact,
 }
 
-/// The `--set` list with `--brt` appended as `zonoreach.brt=...` (so the flag wins).
+/// The `--set` list with `--brt` appended as `zonoreach.brt.backend=...` (so the flag wins).
 fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
     let mut out = set.to_vec();
     if let Some(b) = brt {
@@ -101,7 +101,7 @@ fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
             BrtArg::Grid => "grid",
             BrtArg::Exact => "exact",
         };
-        out.push(format!("zonoreach.brt={name}"));
+        out.push(format!("zonoreach.brt.backend={name}"));
     }
     out
 }

@@ -44,7 +44,7 @@ pub struct SweepArgs {
     )]
     seeds: String,
     /// A policy, optionally with its own overrides and a label: [LABEL:]NAME[@key=value]...,
-    /// e.g. exact:zonoreach@zonoreach.brt=exact (repeatable; the label, or else the whole
+    /// e.g. exact:zonoreach@zonoreach.brt.backend=exact (repeatable; the label, or else the whole
     /// value, names the policy in every output).
     #[arg(long = "policy", value_name = "SPEC", default_value = "zonoreach")]
     policies: Vec<String>,
@@ -106,7 +106,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
             study::policies(
                 s,
                 config.zonoreach.k,
-                config.zonoreach.brt,
+                config.zonoreach.brt.backend,
                 config.model()?.has_time_to_go(),
             ),
             match (&args.starts, study::starts(config.system)) {

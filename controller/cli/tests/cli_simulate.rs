@@ -127,7 +127,7 @@ fn the_exit_status_says_whether_the_run_reached() {
                 "exact",
                 // Algorithm 1's plan, which gives up moving away.
                 "--set",
-                "zonoreach.plan=paper",
+                "zonoreach.plan.preset=paper",
                 "--json",
                 "--out",
             ])
@@ -169,7 +169,7 @@ fn a_proven_unreachable_run_says_why() {
             "--brt",
             "exact",
             "--set",
-            "zonoreach.plan=paper",
+            "zonoreach.plan.preset=paper",
             "--set",
             "x0=[-1,-1]",
             "--set",
@@ -195,7 +195,7 @@ fn pendulum_as_printed_gives_up_with_the_reason() {
     let (ok, v, err) = simulate(
         "pendulum-as-printed",
         &d,
-        &["--set", "zonoreach.plan=paper"],
+        &["--set", "zonoreach.plan.preset=paper"],
     );
     assert!(ok, "{err}");
     assert_eq!(v["status"], "gave_up");
@@ -231,13 +231,17 @@ fn dubins_reaches_the_target() {
 fn chattering_filters_are_settings() {
     let d = out_dir("chatter");
     // Eq. (21)'s commands, which the filters act on: Algorithm 1's plan.
-    let paper = ["--set", "zonoreach.plan=paper"];
+    let paper = ["--set", "zonoreach.plan.preset=paper"];
     let (ok, off, _) = simulate("double-integrator", &d, &paper);
     assert!(ok);
     let (ok, hyst, err) = simulate(
         "double-integrator",
         &d,
-        &[&paper[..], &["--set", "zonoreach.chattering=hysteresis"]].concat(),
+        &[
+            &paper[..],
+            &["--set", "zonoreach.chattering.mode=hysteresis"],
+        ]
+        .concat(),
     );
     assert!(ok, "{err}");
     assert_eq!(hyst["status"], "reached");
@@ -245,7 +249,7 @@ fn chattering_filters_are_settings() {
     let (ok, lp, err) = simulate(
         "double-integrator",
         &d,
-        &[&paper[..], &["--set", "zonoreach.chattering=low-pass"]].concat(),
+        &[&paper[..], &["--set", "zonoreach.chattering.mode=low-pass"]].concat(),
     );
     assert!(ok, "{err}");
     assert_eq!(lp["status"], "reached");
@@ -269,7 +273,11 @@ fn bad_input_fails_before_any_work_and_leaves_nothing() {
         ),
         ("double-integrator", &["--set", "x0=[nan, 0.0]"], "x0"),
         ("dubins", &["--set", "zonoreach.bogus=1"], "bogus"),
-        ("pendulum", &["--set", "zonoreach.scheme=weno9"], "weno9"),
+        (
+            "pendulum",
+            &["--set", "zonoreach.brt.scheme=weno9"],
+            "weno9",
+        ),
     ];
     for (i, (scenario, extra, needle)) in cases.iter().enumerate() {
         let d = out_dir(&format!("bad{i}"));

@@ -15,7 +15,7 @@ use zonoreach_runtime::harness::grid_brt;
 
 /// `scenario` with `set`, under Algorithm 1's plan (the backends compared where the BRT steers).
 fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {
-    let set: Vec<String> = ["zonoreach.plan=paper"]
+    let set: Vec<String> = ["zonoreach.plan.preset=paper"]
         .iter()
         .chain(set)
         .map(|s| s.to_string())
@@ -28,8 +28,8 @@ fn run(scenario: &str, set: &[&str]) -> (Status, Option<f64>) {
 #[test]
 #[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn double_integrator_exact_is_no_later_than_grid() {
-    let (sg, tg) = run("double-integrator", &["zonoreach.brt=grid"]);
-    let (se, te) = run("double-integrator", &["zonoreach.brt=exact"]);
+    let (sg, tg) = run("double-integrator", &["zonoreach.brt.backend=grid"]);
+    let (se, te) = run("double-integrator", &["zonoreach.brt.backend=exact"]);
     let (tg, te) = (tg.unwrap(), te.unwrap());
     eprintln!("double integrator: grid {tg:.2} s, exact {te:.2} s, time-optimal 1.5354 s");
     assert_eq!((sg, se), (Status::Reached, Status::Reached));
@@ -39,7 +39,7 @@ fn double_integrator_exact_is_no_later_than_grid() {
     assert!(te <= 1.5354 * 1.02, "{te}");
     let (_, t60) = run(
         "double-integrator",
-        &["zonoreach.brt=exact", "zonoreach.k=60"],
+        &["zonoreach.brt.backend=exact", "zonoreach.k=60"],
     );
     let t60 = t60.unwrap();
     eprintln!("double integrator, exact, k = 60: {t60:.2} s");
@@ -75,9 +75,9 @@ fn double_integrator_starts_exact_vs_grid_against_time_optimal() {
                     "double-integrator",
                     &[
                         &x0,
-                        &format!("zonoreach.brt={brt}"),
-                        &format!("zonoreach.intermediate_radius={r}"),
-                        &format!("zonoreach.exact_intermediate_radius={r}"),
+                        &format!("zonoreach.brt.backend={brt}"),
+                        &format!("zonoreach.brt.intermediate_radius={r}"),
+                        &format!("zonoreach.brt.exact_intermediate_radius={r}"),
                     ],
                 );
                 assert_eq!(s, Status::Reached, "{x0} {brt} r = {r}");
@@ -112,7 +112,7 @@ fn every_scenario_runs_with_both_backends() {
         ("dubins", true),
     ] {
         for brt in ["grid", "exact"] {
-            let (s, t) = run(scenario, &[&format!("zonoreach.brt={brt}")]);
+            let (s, t) = run(scenario, &[&format!("zonoreach.brt.backend={brt}")]);
             eprintln!("{scenario} {brt}: {s:?} {t:?}");
             if reachable {
                 assert_eq!(s, Status::Reached, "{scenario} {brt}");
@@ -129,20 +129,24 @@ fn every_scenario_runs_with_both_backends() {
 #[test]
 #[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
-    let e =
-        ScenarioConfig::load("quad-integrator", None, &["zonoreach.brt=grid".into()]).unwrap_err();
-    assert_eq!(e.field, "zonoreach.brt");
+    let e = ScenarioConfig::load(
+        "quad-integrator",
+        None,
+        &["zonoreach.brt.backend=grid".into()],
+    )
+    .unwrap_err();
+    assert_eq!(e.field, "zonoreach.brt.backend");
     assert!(e.to_string().contains("exact"), "{e}");
     // The policy itself, built past the configuration check.
     let c = ScenarioConfig::preset(SystemKind::QuadIntegrator);
     let mut s = c.zonoreach;
-    s.brt = BrtBackend::Grid;
+    s.brt.backend = BrtBackend::Grid;
     let err = grid_brt::<DVec4>(21).err().unwrap();
     assert_eq!(err, PolicyError::GridDimension { dim: 4 });
     assert!(err.to_string().contains("--brt exact"), "{err}");
     // Out-of-capacity and non-finite inputs are typed errors with the exact backend too.
-    s.brt = BrtBackend::Exact;
-    s.brt_horizon_factor = 10.0;
+    s.brt.backend = BrtBackend::Exact;
+    s.brt.horizon_factor = 10.0;
     assert!(matches!(
         ZonoReach::<_, 128, _>::new(
             ChainOfIntegrators4::default(),
@@ -153,11 +157,11 @@ fn the_grid_backend_refuses_four_dimensions_naming_the_exact_backend() {
             ExactBrt::<DVec4, 128>::new(),
         ),
         Err(PolicyError::InvalidSetting {
-            name: "brt_horizon_factor",
+            name: "brt.horizon_factor",
             ..
         })
     ));
-    s.brt_horizon_factor = 1.0;
+    s.brt.horizon_factor = 1.0;
     let mut p = ZonoReach::<_, 128, _>::new(
         ChainOfIntegrators4::default(),
         s,
@@ -206,7 +210,7 @@ fn simulate_quad_integrator_with_the_brt_flag() {
     assert!(!bad.status.success());
     let msg = String::from_utf8_lossy(&bad.stderr);
     assert!(
-        msg.contains("zonoreach.brt") && msg.contains("exact"),
+        msg.contains("zonoreach.brt.backend") && msg.contains("exact"),
         "{msg}"
     );
     let _ = std::fs::remove_dir_all(&dir);

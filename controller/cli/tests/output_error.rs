@@ -17,8 +17,8 @@ fn noisy_dubins(output_error: usize) -> (usize, f64) {
     for seed in 0..10 {
         let set: Vec<String> = [
             "zonoreach.model=identified",
-            "zonoreach.brt=exact",
-            "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+            "zonoreach.brt.backend=exact",
+            "zonoreach.identify.noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
             "plant.noise.kind=uniform",
             "plant.noise.level=[0.01,0.01,0.02]",
             "plant.mismatch.speed=1.1",
@@ -27,7 +27,7 @@ fn noisy_dubins(output_error: usize) -> (usize, f64) {
         .map(|s| s.to_string())
         .chain([
             format!("plant.seed={seed}"),
-            format!("zonoreach.identify_output_error={output_error}"),
+            format!("zonoreach.identify.output_error={output_error}"),
         ])
         .collect();
         let e = simulate(&ScenarioConfig::load("dubins", None, &set).unwrap()).unwrap();
@@ -74,9 +74,9 @@ fn noisy_dubins_both_starts(extra: &[&str]) -> usize {
         for seed in 0..10 {
             let set: Vec<String> = [
                 "zonoreach.model=identified",
-                "zonoreach.brt=grid",
-                "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
-                "zonoreach.identify_output_error=3",
+                "zonoreach.brt.backend=grid",
+                "zonoreach.identify.noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+                "zonoreach.identify.output_error=3",
                 "plant.noise.kind=uniform",
                 "plant.noise.level=[0.01,0.01,0.02]",
                 "plant.mismatch.speed=1.1",
@@ -101,8 +101,8 @@ fn held_state_columns_and_a_longer_start_up_make_more_noisy_dubins_runs_reach() 
     // columns"): the first fits then cannot turn the car the wrong way on noise in A_d.
     let refined = noisy_dubins_both_starts(&[]);
     let held = noisy_dubins_both_starts(&[
-        "zonoreach.identify_state_after=46",
-        "zonoreach.startup_steps=8",
+        "zonoreach.identify.state_after=46",
+        "zonoreach.identify.startup_steps=8",
     ]);
     eprintln!("noisy Dubins, grid, no model, both starts: refined {refined}/20, held {held}/20");
     assert!(held >= 18, "held: {held} of 20 reach");

@@ -57,7 +57,7 @@ pub struct BrtValue<V> {
 
 /// A BRT backend of the ZonoReach policy.
 pub trait Brt<V: Vector> {
-    /// Which backend this is (the `zonoreach.brt` setting it implements).
+    /// Which backend this is (the `zonoreach.brt.backend` setting it implements).
     const BACKEND: BrtBackend;
 
     /// Checks the settings this backend reads, at construction.
@@ -69,8 +69,8 @@ pub trait Brt<V: Vector> {
     /// The radius of the ball around an intermediate x_int.
     fn intermediate_radius(&self, settings: &ZonoReachSettings) -> f64 {
         match Self::BACKEND {
-            BrtBackend::Grid => settings.intermediate_radius,
-            BrtBackend::Exact => settings.exact_intermediate_radius,
+            BrtBackend::Grid => settings.brt.intermediate_radius,
+            BrtBackend::Exact => settings.brt.exact_intermediate_radius,
         }
     }
 
@@ -92,14 +92,14 @@ impl<V: Vector, S: GridBuffer<T>, T: Real> Brt<V> for HjSolver<V, S, T> {
     const BACKEND: BrtBackend = BrtBackend::Grid;
 
     fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
-        if s.precision != T::PRECISION {
+        if s.brt.precision != T::PRECISION {
             return Err(PolicyError::InvalidSetting {
-                name: "precision",
+                name: "brt.precision",
                 allowed: "the precision of the grid solver the policy is built with",
             });
         }
         for n in self.nodes().iter().take(V::DIM) {
-            if *n < s.scheme.min_nodes() {
+            if *n < s.brt.scheme.min_nodes() {
                 return Err(PolicyError::InvalidSetting {
                     name: "grid",
                     allowed: "at least the scheme's stencil width of nodes per axis",
@@ -116,12 +116,12 @@ impl<V: Vector, S: GridBuffer<T>, T: Real> Brt<V> for HjSolver<V, S, T> {
             input: r.input,
             target_center: r.center,
             target_radius: r.radius,
-            horizon: s.brt_horizon_factor * s.k as f64 * r.dt,
+            horizon: s.brt.horizon_factor * s.k as f64 * r.dt,
             lo: r.lo,
             hi: r.hi,
             periodic: [false; 3],
             disturbance: r.disturbance,
-            early_stop: if s.brt_early_stop {
+            early_stop: if s.brt.early_stop {
                 Some(EarlyStop {
                     state: r.state,
                     threshold: 0.0,
@@ -155,7 +155,7 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
     fn check(&self, s: &ZonoReachSettings) -> Result<(), PolicyError> {
         if s.exact_steps(K).is_none() {
             return Err(PolicyError::InvalidSetting {
-                name: "brt_horizon_factor",
+                name: "brt.horizon_factor",
                 allowed: "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
                           (exact backend)",
             });
@@ -171,7 +171,7 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
             Some(m) => m,
             None => discretize(&r.model, r.dt).map_err(PolicyError::Discretize)?,
         };
-        let rule = if s.brt_early_stop {
+        let rule = if s.brt.early_stop {
             HorizonRule::FirstReach
         } else {
             HorizonRule::Full

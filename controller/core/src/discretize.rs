@@ -135,6 +135,23 @@ pub fn exp_and_phi<V: Vector>(
 /// Discretises the affine model x' = A x + B u + E under zero-order hold with period `dt`
 /// (eq. 18 in its exact form: A_d = e^{A dt}, B_d = Phi B, E_d = Phi E).
 ///
+/// ```
+/// use glam::{DMat2, DVec2};
+/// use zonoreach_core::discretize::discretize;
+/// use zonoreach_core::{DoubleIntegrator, Dynamics};
+///
+/// // The double integrator: A_d = [[1, dt], [0, 1]], B_d = (dt^2 / 2, dt), E_d = 0.
+/// let model = DoubleIntegrator::default().linearize(DVec2::ZERO, 0.0)?;
+/// let d = discretize(&model, 0.1)?;
+/// let ad = DMat2::from_cols(DVec2::new(1.0, 0.0), DVec2::new(0.1, 1.0));
+/// assert!(d.ad.abs_diff_eq(ad, 1e-15));
+/// assert!(d.bd.abs_diff_eq(DVec2::new(0.005, 0.1), 1e-15));
+/// assert_eq!(d.ed, DVec2::ZERO);
+/// // One step of the discrete model is the plant's step under zero-order hold.
+/// assert!(d.step(DVec2::new(0.5, 0.25), -1.0).abs_diff_eq(DVec2::new(0.52, 0.15), 1e-15));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
 /// # Errors
 /// As [`exp_and_phi`]; also [`DiscretizeError::NonFiniteModel`] if B or E is not finite.
 pub fn discretize<V: Vector>(

@@ -81,6 +81,33 @@ impl From<ZonotopeError> for FrtError {
 /// The forward reachable tube FRS_1..FRS_k of a discrete affine model from a point, for horizons
 /// up to the compiled capacity `K`. Create once, then [`ForwardTube::compute`] at every replan.
 ///
+/// ```
+/// use glam::DVec2;
+/// use zonoreach_core::discretize::discretize;
+/// use zonoreach_core::frt::{ForwardTube, IntermediateTarget, simulate_inputs};
+/// use zonoreach_core::{DoubleIntegrator, Dynamics};
+///
+/// // Algorithm 1, lines 2-9, for the double integrator at x0 = (0.5, 0.25): k = 50 steps of
+/// // 10 ms, then x_int for the target at the origin.
+/// let (plant, x0) = (DoubleIntegrator::default(), DVec2::new(0.5, 0.25));
+/// let model = discretize(&plant.linearize(x0, 0.0)?, 0.01)?;
+/// let mut tube = ForwardTube::<DVec2, 64>::new();
+/// tube.compute(&model, x0, plant.input_box(), 50)?;
+/// assert_eq!(tube.horizon(), 50);
+/// // Braking at full input for 0.5 s ends at (0.5 + 0.125 - 0.125, 0.25 - 0.5): in FRS_50.
+/// assert!(tube.contains(DVec2::new(0.5, -0.25))?);
+/// // The origin is out of reach in 0.5 s (the position cannot go below 0.5): x_int is the
+/// // tube's closest point to it, with the admissible inputs that reach it.
+/// let mut x_int = IntermediateTarget::new();
+/// tube.intermediate_target(DVec2::ZERO, &mut x_int)?;
+/// assert!(!x_int.target_in_frt && x_int.distance >= 0.5);
+/// assert_eq!(x_int.inputs.len(), x_int.step);
+/// assert!(x_int.inputs.iter().all(|u| u.abs() <= 1.0 + 1e-12));
+/// let end = simulate_inputs(&model, x0, &x_int.inputs);
+/// assert!((end - x_int.point).length() < 1e-9);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
 /// # Memory
 /// `size_of::<ForwardTube<V, K>>()` is about `K * (2 * size_of::<V>() + 8)` bytes: 5 KiB for 2-D
 /// with K = 128, 7 KiB for 3-D. Everything is inline; nothing is allocated.

@@ -7,6 +7,17 @@
 use crate::{Dynamics, Vector};
 
 /// One classic RK4 step of x' = f(x, u) with u held constant over [0, dt].
+///
+/// ```
+/// use glam::DVec2;
+/// use zonoreach_core::{DoubleIntegrator, rk4_step};
+///
+/// // The double integrator under a held input is a quadratic in t, which RK4 integrates
+/// // exactly: x1 + x2 dt + u dt^2 / 2, x2 + u dt.
+/// let (x, u, dt) = (DVec2::new(0.5, 0.25), -1.0, 0.1);
+/// let y = rk4_step(&DoubleIntegrator::default(), x, u, dt);
+/// assert!((y - DVec2::new(0.52, 0.15)).abs().max_element() < 1e-15);
+/// ```
 #[inline]
 #[must_use]
 pub fn rk4_step<D: Dynamics>(d: &D, x: D::State, u: f64, dt: f64) -> D::State {

@@ -270,6 +270,23 @@ pub trait Dynamics {
 
     /// The local affine model of eqs. (13)–(15) at (x0, u0):
     /// A = df/dx, B = df/du and E = f(x0, u0) - A x0 - B u0.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use zonoreach_core::{DubinsCar, Dynamics};
+    ///
+    /// // The Dubins car (x, y, heading) at heading pi/6 turning at 0.5 rad/s.
+    /// let car = DubinsCar::default();
+    /// let (x0, u0) = (DVec3::new(1.0, -2.0, core::f64::consts::FRAC_PI_6), 0.5);
+    /// let m = car.linearize(x0, u0)?;
+    /// // The local model is exact at the point (E absorbs the rest) and first order near it.
+    /// assert!((m.f(x0, u0) - car.f(x0, u0)).length() < 1e-15);
+    /// let dx = DVec3::new(0.0, 0.0, 1e-4);
+    /// assert!((m.f(x0 + dx, u0) - car.f(x0 + dx, u0)).length() < 1e-8);
+    /// // B = df/du = (0, 0, 1): the input turns the heading.
+    /// assert_eq!(m.b, DVec3::Z);
+    /// # Ok::<(), zonoreach_core::ModelError>(())
+    /// ```
     fn linearize(&self, x0: Self::State, u0: f64) -> Result<LinearModel<Self::State>, ModelError> {
         if !x0.is_finite() {
             return Err(ModelError::NonFinite {

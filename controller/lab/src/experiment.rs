@@ -203,7 +203,7 @@ fn accuracy<D: Dynamics>(
 /// with ZonoReach's grid backend, else 0 (the exact backend, a baseline).
 #[must_use]
 pub fn grid_nodes_for(config: &ScenarioConfig, policy: PolicyChoice) -> usize {
-    match (policy, config.zonoreach.brt) {
+    match (policy, config.zonoreach.brt.backend) {
         (PolicyChoice::ZonoReach, BrtBackend::Grid) => config.system.grid_nodes(),
         _ => 0,
     }

@@ -9,7 +9,7 @@
 //! states never reached it, replays exactly as it ran; `hold`s answer refused states, which the
 //! policy never saw, and are skipped; a last state with the end flag that nobody answered ends
 //! the replay as it ended the run. The policy is built in-process (plans made at their request,
-//! as `zonoreach simulate` makes them), so a run with `zonoreach.replan = "planner"` replays
+//! as `zonoreach simulate` makes them), so a run with `zonoreach.schedule.replan = "planner"` replays
 //! identically as long as no plan of the recorded run was late (a late plan is adopted at a
 //! later step, which only the recorded run's wall clock decided).
 //!

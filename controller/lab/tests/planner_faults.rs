@@ -1,4 +1,4 @@
-//! Faults of the planner schedule (`zonoreach.replan = "planner"`): a planning thread that
+//! Faults of the planner schedule (`zonoreach.schedule.replan = "planner"`): a planning thread that
 //! stalls, one that panics, plans that fail. Each runs the one closed loop in this process
 //! (`InProcess`) with a planning thread that misbehaves on purpose (`Threaded::start_with`),
 //! or a source that never answers; nothing here depends on timing except the bounded lockstep
@@ -23,8 +23,8 @@ type Policy = ZonoReachFeedback<DoubleIntegrator, Brt>;
 
 fn config() -> ScenarioConfig {
     let set = [
-        "zonoreach.replan=planner".to_owned(),
-        "zonoreach.brt=exact".to_owned(),
+        "zonoreach.schedule.replan=planner".to_owned(),
+        "zonoreach.brt.backend=exact".to_owned(),
     ];
     ScenarioConfig::load("double-integrator", None, &set).expect("the scenario loads")
 }
@@ -197,7 +197,7 @@ fn a_plan_later_than_the_frt_horizon_ends_a_realtime_run() {
     // Until then the first plan (made at start-up) controlled every step.
     assert_eq!(
         out.steps,
-        (cfg.zonoreach.plan_delay + cfg.zonoreach.k) as u64 + 1,
+        (cfg.zonoreach.schedule.plan_delay + cfg.zonoreach.k) as u64 + 1,
         "{out:?}"
     );
 }

@@ -1,4 +1,4 @@
-//! Plans off the control path (`zonoreach.replan = "planner"`): a plan (lines 2-10 of
+//! Plans off the control path (`zonoreach.schedule.replan = "planner"`): a plan (lines 2-10 of
 //! Algorithm 1) is requested at step 0 and every n_c steps after, from the state predicted for
 //! its adoption step (or the newest state, `plan_from`), and adopted `plan_delay` steps later;
 //! the control steps in between query the plan in force. The first plan is made at start-up.
@@ -307,7 +307,7 @@ impl<D: Dynamics, B> Drop for Threaded<D, B> {
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerStats {
-    /// The steps from a request to its adoption (`zonoreach.plan_delay`).
+    /// The steps from a request to its adoption (`zonoreach.schedule.plan_delay`).
     pub plan_delay: usize,
     /// Plans requested.
     pub plans_requested: u64,

@@ -384,6 +384,37 @@ pub fn first_difference(a: &RunDescription, b: &RunDescription) -> Option<(Field
 /// ([`check_description`]), then the comparison ([`compare`]), with the plant's values first
 /// whoever judges.
 ///
+/// ```
+/// use zonoreach_contract::handshake::{Field, HandshakeError, Value, judge};
+/// use zonoreach_contract::ipc::{Mode, Role, RunDescription};
+/// use zonoreach_contract::scenario::ScenarioConfig;
+///
+/// let cfg = ScenarioConfig::load("double-integrator", None, &[])?;
+/// let plant = RunDescription::of(&cfg, Mode::Lockstep, Role::Plant)?;
+/// let controller = RunDescription::of(&cfg, Mode::Lockstep, Role::Controller)?;
+/// assert_eq!(judge(&plant, &controller), Ok(()));
+/// assert_eq!(judge(&controller, &plant), Ok(()));
+/// // A controller at another dt: both sides name the field and both values, the plant's first.
+/// let other = ScenarioConfig::load("double-integrator", None, &["dt=0.02".to_string()])?;
+/// let controller = RunDescription::of(&other, Mode::Lockstep, Role::Controller)?;
+/// let want = HandshakeError::Mismatch {
+///     field: Field::Dt,
+///     plant: Value::Real(0.01),
+///     controller: Value::Real(0.02),
+/// };
+/// assert_eq!(judge(&plant, &controller), Err(want));
+/// assert_eq!(judge(&controller, &plant), Err(want));
+/// assert!(want.to_string().starts_with("run description mismatch: dt: plant 0.01, controller 0.02"));
+/// // A description that breaks a rule is malformed, whatever the other fields say.
+/// let mut bad = controller;
+/// bad.reserved = 1;
+/// assert!(matches!(
+///     judge(&plant, &bad),
+///     Err(HandshakeError::Malformed { from: Role::Controller, field: Field::Reserved, .. })
+/// ));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
 /// # Errors
 /// The [`HandshakeError`].
 pub fn judge(mine: &RunDescription, theirs: &RunDescription) -> Result<(), HandshakeError> {

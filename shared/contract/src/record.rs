@@ -573,6 +573,34 @@ fn read_stream<T>(
 
 /// Reads the recording in `dir` (every stream's file, checked).
 ///
+/// ```
+/// use zonoreach_contract::ipc::{Header, PlantState, SystemId};
+/// use zonoreach_contract::record::{Stream, parse_state, read, state_bytes};
+///
+/// // A record's payload is the message's bytes as the contract lays them out.
+/// let s = PlantState {
+///     header: Header::new(SystemId::DoubleIntegrator, 7, 70_000_000),
+///     dim: 2,
+///     flags: 0,
+///     x: [0.5, -0.25, 0.0, 0.0],
+/// };
+/// let bytes = state_bytes(&s);
+/// assert_eq!((bytes.len(), &bytes[..4]), (64, &b"ZRCH"[..]));
+/// assert!(parse_state(&bytes).is_some_and(|r| r.same_bytes(&s)));
+/// // Every file is checked before it is read: the error names the file, the byte offset and
+/// // what is wrong.
+/// let dir = std::env::temp_dir().join(format!("zonoreach-doc-record-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir)?;
+/// let e = read(&dir).unwrap_err();
+/// assert!(e.file.ends_with("state.iox2") && e.what.starts_with("cannot read it"));
+/// std::fs::write(Stream::State.file(&dir), "not a record file\n")?;
+/// let e = read(&dir).unwrap_err();
+/// assert_eq!((e.file, e.offset, e.record), (Stream::State.file(&dir), 0, None));
+/// assert!(e.what.contains("not a human-readable iceoryx2 record file"));
+/// std::fs::remove_dir_all(&dir)?;
+/// # Ok::<(), std::io::Error>(())
+/// ```
+///
 /// # Errors
 /// A [`RecordError`] naming the file, the byte offset and the record.
 pub fn read(dir: &Path) -> Result<Recorded, RecordError> {

@@ -164,11 +164,11 @@ fn set_string() -> impl Strategy<Value = String> {
         Just("model.damping".to_owned()),
         Just("zonoreach.k".to_owned()),
         Just("zonoreach.n_c".to_owned()),
-        Just("zonoreach.plan_delay".to_owned()),
-        Just("zonoreach.box_margin".to_owned()),
-        Just("zonoreach.brt".to_owned()),
-        Just("zonoreach.chattering".to_owned()),
-        Just("zonoreach.replan".to_owned()),
+        Just("zonoreach.schedule.plan_delay".to_owned()),
+        Just("zonoreach.brt.box_margin".to_owned()),
+        Just("zonoreach.brt.backend".to_owned()),
+        Just("zonoreach.chattering.mode".to_owned()),
+        Just("zonoreach.schedule.replan".to_owned()),
         "[a-z_.]{1,20}",
     ];
     let value = prop_oneof![

@@ -20,7 +20,7 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
                 "time_limit=12",
                 "zonoreach.n_c=25",
                 "target=[60.0,0.0]",
-                "zonoreach.replan=planner",
+                "zonoreach.schedule.replan=planner",
             ],
         ),
         ("pendulum", vec!["time_limit=15", "zonoreach.n_c=15"]),
@@ -33,7 +33,7 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
             vec!["time_limit=12", "zonoreach.n_c=40", "target=[30.0,0.0,0.0]"],
         ),
     ] {
-        let planner = extra.contains(&"zonoreach.replan=planner");
+        let planner = extra.contains(&"zonoreach.schedule.replan=planner");
         let label = if planner {
             format!("{scenario}-planner")
         } else {
@@ -54,7 +54,7 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
             // Algorithm 1's plan (the presets' plan followed into the target lands even in
             // this ball).
             "--set",
-            "zonoreach.plan=paper",
+            "zonoreach.plan.preset=paper",
         ];
         for e in &extra {
             args.push("--set");

@@ -91,7 +91,7 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
             "5000",
             // Algorithm 1's plan: its grid replans keep the run going long enough to kill.
             "--set",
-            "zonoreach.plan=paper",
+            "zonoreach.plan.preset=paper",
         ],
     );
     let mut launcher = launcher;
@@ -828,7 +828,7 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "--timeout-ms",
         "20000",
         "--set",
-        "zonoreach.plan=paper",
+        "zonoreach.plan.preset=paper",
         "--set",
         "dt=2",
         "--set",
@@ -838,11 +838,11 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "--set",
         "zonoreach.n_c=1",
         "--set",
-        "zonoreach.brt_horizon_factor=10",
+        "zonoreach.brt.horizon_factor=10",
         "--set",
-        "zonoreach.cfl=0.05",
+        "zonoreach.brt.cfl=0.05",
         "--set",
-        "zonoreach.intermediate_radius=4e5",
+        "zonoreach.brt.intermediate_radius=4e5",
         "--set",
         "target_radius=4e5",
         "--set",

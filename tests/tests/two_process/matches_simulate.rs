@@ -187,7 +187,7 @@ fn planner_schedule_runs_as_two_processes_and_matches_simulate() {
     // The controller process makes its plans on a planning thread; in lockstep each adoption
     // step waits for its plan, so the run is `simulate`'s (plans made at the request, in one
     // thread) bit for bit, and neither thread allocates in the steady state.
-    let planner = ["zonoreach.replan=planner"];
+    let planner = ["zonoreach.schedule.replan=planner"];
     for scenario in ["double-integrator", "pendulum", "dubins"] {
         same_as_simulate_set(scenario, "zonoreach", 1, "grid", &planner);
     }
@@ -206,9 +206,9 @@ fn an_uncertain_plant_and_the_robust_variant_match_simulate_as_two_processes() {
         "plant.noise.kind=gaussian",
         "plant.noise.level=[0.001,0.002]",
         "plant.seed=11",
-        "zonoreach.robust=true",
-        "zonoreach.disturbance_lo=[0.0,-0.1]",
-        "zonoreach.disturbance_hi=[0.0,0.1]",
+        "zonoreach.robust.enabled=true",
+        "zonoreach.robust.disturbance_lo=[0.0,-0.1]",
+        "zonoreach.robust.disturbance_hi=[0.0,0.1]",
     ];
     same_as_simulate_set("double-integrator", "zonoreach", 1, "grid", &disturbed);
     same_as_simulate_set("double-integrator", "zonoreach", 1, "exact", &disturbed);
@@ -248,7 +248,7 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
         "plant.mismatch.mass=1.1",
         "plant.mismatch.length=1.1",
         "plant.seed=5",
-        "zonoreach.identify_noise=[0.002,0.01]",
+        "zonoreach.identify.noise=[0.002,0.01]",
     ];
     same_as_simulate_set("pendulum", "zonoreach", 1, "exact", &noisy);
     // The noisy Dubins car with the output-error refinement and held state columns.
@@ -258,10 +258,10 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
         "plant.noise.level=[0.01,0.01,0.02]",
         "plant.mismatch.speed=1.1",
         "plant.seed=3",
-        "zonoreach.identify_noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
-        "zonoreach.identify_output_error=3",
-        "zonoreach.identify_state_after=46",
-        "zonoreach.startup_steps=8",
+        "zonoreach.identify.noise=[0.005773502691896258,0.005773502691896258,0.011547005383792516]",
+        "zonoreach.identify.output_error=3",
+        "zonoreach.identify.state_after=46",
+        "zonoreach.identify.startup_steps=8",
     ];
     same_as_simulate_set("dubins", "zonoreach", 1, "grid", &held);
 }

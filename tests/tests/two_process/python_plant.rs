@@ -18,12 +18,7 @@ fn repo() -> PathBuf {
 fn python() -> &'static Path {
     static PY: OnceLock<PathBuf> = OnceLock::new();
     PY.get_or_init(|| {
-        let target = zonoreach_tests::rig::bin("zonoreach")
-            .parent()
-            .and_then(Path::parent)
-            .unwrap()
-            .to_path_buf();
-        let venv = target.join("python-plant-venv");
+        let venv = zonoreach_tests::rig::target_dir().join("python-plant-venv");
         let py = venv.join("bin").join("python");
         // The pinned version (requirements.txt: iceoryx2==X), installed: a changed pin is
         // installed again.

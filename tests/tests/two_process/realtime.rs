@@ -170,7 +170,7 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
             "--json",
             // Algorithm 1's plan: its progress watch gives up on the as-printed pendulum.
             "--set",
-            "zonoreach.plan=paper",
+            "zonoreach.plan.preset=paper",
         ]);
         assert!(ok, "{err}");
         assert_eq!(s["mode"], "realtime");
@@ -211,9 +211,9 @@ fn realtime_with_no_late_plan_and_no_missed_period_is_the_lockstep_trajectory() 
     let d = temp_dir("planner-hil");
     let set = [
         "--set",
-        "zonoreach.replan=planner",
+        "zonoreach.schedule.replan=planner",
         "--set",
-        "zonoreach.plan_delay=5",
+        "zonoreach.schedule.plan_delay=5",
     ];
     let out = d.join("out");
     let out = out.to_str().unwrap();

@@ -210,7 +210,7 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
         "double-integrator",
         &rec,
         &d.join("run"),
-        &["--set", "zonoreach.plan=paper"],
+        &["--set", "zonoreach.plan.preset=paper"],
     );
     let u = |k: &str| {
         let out = d.join(format!("sim-{k}"));
@@ -220,7 +220,7 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
             "--out",
             out.to_str().unwrap(),
             "--set",
-            "zonoreach.plan=paper",
+            "zonoreach.plan.preset=paper",
             "--set",
             &format!("zonoreach.k={k}"),
         ]);
@@ -237,7 +237,12 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
         "double-integrator",
         &rec,
         &d.join("replay"),
-        &["--set", "zonoreach.plan=paper", "--set", "zonoreach.k=40"],
+        &[
+            "--set",
+            "zonoreach.plan.preset=paper",
+            "--set",
+            "zonoreach.k=40",
+        ],
     );
     assert!(!ok && err.contains("first divergence at step"), "{err}");
     assert_eq!(j["identical"], false);
@@ -280,7 +285,7 @@ fn a_realtime_run_with_late_and_missed_periods_replays_bit_for_bit() {
     // late commands and missed periods (with Algorithm 1's plan, which solves the grid at
     // every replan).
     let d = temp_dir("rec-realtime");
-    let paper = ["--set", "zonoreach.plan=paper"];
+    let paper = ["--set", "zonoreach.plan.preset=paper"];
     for (scenario, sets) in [
         (
             "double-integrator",

@@ -49,6 +49,43 @@
 //! interpolant of V, whose gradient is discontinuous across every cell face and inconsistent with
 //! the scheme's own derivatives; the interpolated node gradient is continuous and a query costs
 //! one pass over the 2^n cell corners.
+//!
+//! # Example
+//! The BRT of the double integrator around the origin (radius 0.1, horizon 1 s) on a 41 x 41
+//! grid over [-1, 1]^2, and eq. (21)'s command at a state inside it:
+//!
+//! ```
+//! use glam::DVec2;
+//! use zonoreach_core::hj::{BrtProblem, HjSolver, SolverSettings, TubeMembership};
+//! use zonoreach_core::{DoubleIntegrator, Dynamics};
+//!
+//! let plant = DoubleIntegrator::default();
+//! let mut grid = HjSolver::<DVec2, Box<[f64]>>::with_buffers([41, 41, 1], |len| {
+//!     vec![0.0; len].into_boxed_slice()
+//! })?;
+//! let problem = BrtProblem {
+//!     model: plant.linearize(DVec2::ZERO, 0.0)?,
+//!     input: plant.input_box(),
+//!     target_center: DVec2::ZERO,
+//!     target_radius: 0.1,
+//!     horizon: 1.0,
+//!     lo: DVec2::splat(-1.0),
+//!     hi: DVec2::splat(1.0),
+//!     periodic: [false; 3],
+//!     early_stop: None,
+//!     disturbance: None,
+//! };
+//! let report = grid.solve(&problem, &SolverSettings::default())?;
+//! assert_eq!(report.time, 1.0);
+//! // From rest at 0.3 the ball is 2 sqrt(0.2) = 0.89 s away (bang-bang): inside the 1 s tube,
+//! // and the command accelerates towards the origin.
+//! let q = grid.query(DVec2::new(0.3, 0.0))?;
+//! assert_eq!(q.membership, TubeMembership::InTube);
+//! assert_eq!(q.control, -1.0);
+//! // At (0.9, 0.9), moving away at 0.9 m/s, it is not.
+//! assert!(grid.query(DVec2::new(0.9, 0.9))?.value > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::{InputBox, LinearModel, Vector};
 use core::fmt;

@@ -39,12 +39,11 @@ fn rk4<D: Dynamics>(d: &D, x: D::State, u: f64, dt: f64) -> D::State {
 /// The identified settings most of these tests share: the exact backend, four start-up
 /// steps, the paper's k and n_c.
 fn identified() -> ZonoReachSettings {
-    ZonoReachSettings {
-        brt: BrtBackend::Exact,
-        model: ModelSource::Identified,
-        startup_steps: 4,
-        ..ZonoReachSettings::paper(50, 5)
-    }
+    let mut s = ZonoReachSettings::paper(50, 5);
+    s.brt.backend = BrtBackend::Exact;
+    s.model = ModelSource::Identified;
+    s.identify.startup_steps = 4;
+    s
 }
 
 /// A policy with `settings` on the spring-mass plant's `Unknown` twin (no f, no
@@ -80,12 +79,10 @@ fn an_identified_policy_drives_a_plant_it_does_not_know() {
     // Jacobians is the reference: within 10 % of its time to reach, the start-up's four
     // steps included.
     let dt = 0.01;
-    let settings = ZonoReachSettings {
-        brt: BrtBackend::Exact,
-        exact_intermediate_radius: 0.005,
-        startup_steps: 4,
-        ..ZonoReachSettings::paper(50, 5)
-    };
+    let mut settings = ZonoReachSettings::paper(50, 5);
+    settings.brt.backend = BrtBackend::Exact;
+    settings.brt.exact_intermediate_radius = 0.005;
+    settings.identify.startup_steps = 4;
     let (x0, goal, radius) = (DVec2::new(0.6, 0.0), DVec2::ZERO, 0.05);
     let plant = SpringMass;
     let blind = Unknown::<DVec2>::new("spring-mass", plant.input_box(), &[]);
@@ -125,11 +122,9 @@ fn the_hysteresis_filter_holds_no_start_up_command() {
     // only planned commands are held after it. A band of 1e3 holds every planned command.
     let plant = SpringMass;
     let plain = identified();
-    let held = ZonoReachSettings {
-        chattering: crate::policy::ChatteringMode::Hysteresis,
-        hysteresis_band: 1e3,
-        ..plain
-    };
+    let mut held = plain;
+    held.chattering.mode = crate::policy::ChatteringMode::Hysteresis;
+    held.chattering.hysteresis_band = 1e3;
     let (mut a, mut b) = (blind(plain), blind(held));
     let dt = 0.01;
     let mut x = DVec2::new(0.6, 0.0);
@@ -161,10 +156,8 @@ fn a_jacobian_prior_replaces_the_start_up() {
     // With `identify_prior = "jacobian"` the first plans use the prior's model: no start-up
     // excitation, and the first replan at step 0.
     let plant = SpringMass;
-    let settings = ZonoReachSettings {
-        identify_prior: crate::policy::IdentifyPrior::Jacobian,
-        ..identified()
-    };
+    let mut settings = identified();
+    settings.identify.prior = crate::policy::IdentifyPrior::Jacobian;
     let mut p = ZonoReach::new(plant, settings, 0.01, DVec2::ZERO, 0.05, ExactBrt::new()).unwrap();
     let info = p.step(DVec2::new(0.6, 0.0)).unwrap();
     assert!(info.replanned);
@@ -181,12 +174,11 @@ fn the_robust_check_sees_an_identified_input_channel() {
     // disturbance does not overpower the input still finds the driven component (here 1,
     // B = 1.5 there: a box of half-width 2 is 1.33 in input units) at the first replan.
     let plant = SpringMass;
-    let mut p = blind(ZonoReachSettings {
-        robust: true,
-        disturbance_lo: crate::policy::Entries::new(&[0.0, -2.0]).unwrap(),
-        disturbance_hi: crate::policy::Entries::new(&[0.0, 2.0]).unwrap(),
-        ..identified()
-    });
+    let mut settings = identified();
+    settings.robust.enabled = true;
+    settings.robust.disturbance_lo = crate::policy::Entries::new(&[0.0, -2.0]).unwrap();
+    settings.robust.disturbance_hi = crate::policy::Entries::new(&[0.0, 2.0]).unwrap();
+    let mut p = blind(settings);
     let mut x = DVec2::new(0.6, 0.0);
     let mut failed = None;
     for k in 0..6 {
@@ -239,11 +231,10 @@ fn a_rank_deficient_regression_is_a_counted_fallback() {
     // unique solution: the previous fit is kept and counted, every command stays finite
     // and in the box (`run` asserts it), and the run still reaches.
     let plant = SpringMass;
-    let mut p = blind(ZonoReachSettings {
-        identify_prior_weight: 0.0,
-        identify_window: 8,
-        ..identified()
-    });
+    let mut settings = identified();
+    settings.identify.prior_weight = 0.0;
+    settings.identify.window = 8;
+    let mut p = blind(settings);
     assert!(run(&mut p, &plant, DVec2::new(0.6, 0.0), 0.01).is_some());
     let stats = p.identify_stats();
     assert!(stats.fallbacks > 0, "{stats:?}");
@@ -254,9 +245,8 @@ fn a_rank_deficient_regression_is_a_counted_fallback() {
 #[should_panic(expected = "not given")]
 fn the_jacobian_path_on_an_unknown_model_panics() {
     // The guard itself: the Jacobian policy on `Unknown` calls its Jacobians at once.
-    let mut p = blind(ZonoReachSettings {
-        brt: BrtBackend::Exact,
-        ..ZonoReachSettings::paper(50, 5)
-    });
+    let mut settings = ZonoReachSettings::paper(50, 5);
+    settings.brt.backend = BrtBackend::Exact;
+    let mut p = blind(settings);
     let _ = p.step(DVec2::new(0.6, 0.0));
 }

@@ -1,5 +1,8 @@
 //! Why the policy could not produce a command ([`PolicyError`]).
 
+use super::Limit;
+#[cfg(doc)]
+use super::ZonoReachSettings;
 use crate::ModelError;
 use crate::discretize::DiscretizeError;
 use crate::exact::ExactError;
@@ -17,6 +20,15 @@ pub enum PolicyError {
         name: &'static str,
         /// What is allowed.
         allowed: &'static str,
+    },
+    /// A setting is outside its limit in the settings' table ([`ZonoReachSettings::SECTIONS`]).
+    OutOfRange {
+        /// The setting's key below `zonoreach`.
+        name: &'static str,
+        /// Its limit.
+        limit: Limit,
+        /// The value given.
+        value: f64,
     },
     /// The state handed to the policy is not finite.
     NonFiniteState,
@@ -64,6 +76,12 @@ impl fmt::Display for PolicyError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::InvalidSetting { name, allowed } => write!(f, "setting {name}: {allowed}"),
+            Self::OutOfRange { name, limit, value } => {
+                write!(
+                    f,
+                    "setting {name}: {value} is outside its limit; use {limit}"
+                )
+            }
             Self::NonFiniteState => write!(f, "the state is not finite"),
             Self::Model(e) => write!(f, "linearisation: {e}"),
             Self::Discretize(e) => write!(f, "discretisation: {e}"),
@@ -73,7 +91,7 @@ impl fmt::Display for PolicyError {
             Self::GridDimension { dim } => write!(
                 f,
                 "the grid BRT backend supports states of dimension 2 and 3, this one has {dim}; \
-                 use the exact backend (--brt exact, zonoreach.brt = \"exact\")"
+                 use the exact backend (--brt exact, zonoreach.brt.backend = \"exact\")"
             ),
             Self::Exact(e) => write!(f, "exact backward reachable tube: {e}"),
             Self::AlreadyStarted => write!(
@@ -86,7 +104,7 @@ impl fmt::Display for PolicyError {
             } => write!(
                 f,
                 "the robust goal is empty: the goal ball of radius {goal_radius} shrunk by the \
-                 disturbance's reachable set (zonoreach.disturbance_lo..disturbance_hi \
+                 disturbance's reachable set (zonoreach.robust.disturbance_lo..disturbance_hi \
                  propagated through the FRT; radius at least {disturbance_radius:.4e} at every \
                  step) leaves nothing; use a smaller disturbance box, a shorter horizon k, or a \
                  larger target_radius"
@@ -100,7 +118,7 @@ impl fmt::Display for PolicyError {
                 "the robust disturbance box overpowers the input: on state component {axis}, \
                  which the input drives, it reaches {disturbance:.4e} in input units against \
                  the input box's half-width {input:.4e}; use a smaller \
-                 zonoreach.disturbance_lo..disturbance_hi"
+                 zonoreach.robust.disturbance_lo..disturbance_hi"
             ),
             Self::NoPlan => write!(
                 f,

@@ -135,11 +135,11 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         let s = &self.settings;
         let angles = self.dynamics.angle_axes();
         let id = &mut self.identify;
-        let with_prior = s.identify_prior == IdentifyPrior::Jacobian;
-        if !with_prior && id.stats.excitation_steps < s.startup_steps {
+        let with_prior = s.identify.prior == IdentifyPrior::Jacobian;
+        if !with_prior && id.stats.excitation_steps < s.identify.startup_steps {
             return Ok(None);
         }
-        let prior = match s.identify_prior {
+        let prior = match s.identify.prior {
             IdentifyPrior::Jacobian => {
                 let lin = self
                     .dynamics
@@ -190,7 +190,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         };
         let trusted = fresh
             .ok()
-            .filter(|f| f.excitation >= s.identify_min_excitation)
+            .filter(|f| f.excitation >= s.identify.min_excitation)
             .and_then(|f| local(f, true));
         if let Some(m) = trusted {
             id.fit = Some(m.fit);

@@ -39,21 +39,30 @@
 
 mod error;
 mod identified;
+mod limits;
 mod options;
 mod plan;
+mod sections;
 mod settings;
 mod tube;
 mod validate;
 
 pub use error::PolicyError;
 pub use identified::{IdentifyStats, LocalModel};
+pub use limits::{
+    Limit, MAX_BOX_MARGIN, MAX_BRT_HORIZON_FACTOR, MAX_FRT_STRETCH, MAX_LENGTH, MIN_CFL, Section,
+    Setting,
+};
 pub use options::{
     Approach, BrtBackend, Chattering, ChatteringMode, FrtModel, IdentifyPrior, ModelSource,
     PlanFrom, ReplanSchedule, TargetMetric, TargetSet,
 };
 pub use plan::{Plan, Planner};
-pub use settings::{Entries, ZonoReachSettings};
-pub use validate::{MAX_BOX_MARGIN, MAX_BRT_HORIZON_FACTOR, MAX_FRT_STRETCH, MAX_LENGTH, MIN_CFL};
+pub use sections::{
+    BrtSettings, ChatteringSettings, IdentifySettings, PlanSettings, RobustSettings,
+    ScheduleSettings,
+};
+pub use settings::{DEFAULT_PATIENCE, Entries, ZonoReachSettings};
 
 use crate::brt::Brt;
 use crate::discretize::discretize;
@@ -178,8 +187,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
             return bad("dt", "a finite time step > 0");
         }
         s.validate(K, D::State::DIM)?;
-        if s.brt != B::BACKEND {
-            return bad("brt", "the backend the policy is built with");
+        if s.brt.backend != B::BACKEND {
+            return bad("brt.backend", "the backend the policy is built with");
         }
         brt.check(s)?;
         if !goal_center.is_finite() {
@@ -188,7 +197,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         if !(goal_radius.is_finite() && goal_radius > 0.0) {
             return bad("target_radius", "a finite radius > 0");
         }
-        if s.target_metric == TargetMetric::TimeToGo
+        if s.plan.target_metric == TargetMetric::TimeToGo
             && dynamics
                 .time_to_go(goal_center, goal_center, goal_radius, f64::INFINITY)
                 .is_none()
@@ -356,16 +365,16 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     /// [`PolicyError::InvalidSetting`] for the robust variant (its intermediate target takes a
     /// static goal), or after the first plan ([`PolicyError::AlreadyStarted`]).
     pub fn with_target_path(mut self, path: TargetPath<D::State>) -> Result<Self, PolicyError> {
-        if self.settings.robust {
+        if self.settings.robust.enabled {
             return Err(PolicyError::InvalidSetting {
-                name: "robust",
+                name: "robust.enabled",
                 allowed: "false with a moving target (target_path): the robust intermediate \
                           target takes a static goal",
             });
         }
-        if self.settings.frt_model == FrtModel::Rollout {
+        if self.settings.plan.frt_model == FrtModel::Rollout {
             return Err(PolicyError::InvalidSetting {
-                name: "frt_model",
+                name: "plan.frt_model",
                 allowed: "\"local\" with a moving target (target_path): the rollout tube \
                           takes a static goal",
             });
@@ -454,10 +463,10 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 .get(age / self.plan.stretch)
                 .copied()
                 .unwrap_or_else(|| {
-                    input_after_plan(self.settings.target_metric, input).unwrap_or(u_prev)
+                    input_after_plan(self.settings.plan.target_metric, input).unwrap_or(u_prev)
                 })
         };
-        let plan_steers = match self.settings.approach {
+        let plan_steers = match self.settings.plan.approach {
             Approach::Brt => false,
             Approach::Plan => !self.plan.goal_in_frt,
             Approach::PlanOnly => true,
@@ -468,8 +477,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         Ok(match self.plan.brt.query(x)? {
             // Following the plan, the BRT takes over where it holds the state (V <= 0).
             Some(q)
-                if self.settings.approach == Approach::Plan
-                    && self.settings.frt_model == FrtModel::Rollout
+                if self.settings.plan.approach == Approach::Plan
+                    && self.settings.plan.frt_model == FrtModel::Rollout
                     && q.membership == TubeMembership::NotInTube =>
             {
                 (planned(u_prev), f64::NAN, f64::NAN, ControlSource::FrtPlan)
@@ -604,7 +613,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 replans: self.replans,
                 first_distance: self.growth_start,
                 last_distance: self.last_distance,
-                by_time_to_go: self.settings.target_metric == TargetMetric::TimeToGo,
+                by_time_to_go: self.settings.plan.target_metric == TargetMetric::TimeToGo,
             });
         Ok(StepInfo {
             u,

@@ -74,7 +74,7 @@ pub enum PlanFrom {
 }
 
 /// Where a replan's local linear model comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(
     feature = "serde",
     derive(serde::Serialize, serde::Deserialize),
@@ -83,6 +83,7 @@ pub enum PlanFrom {
 pub enum ModelSource {
     /// The model's Jacobians at the current state and at x_int (eqs. 13-15), discretised
     /// (eq. 18): the paper's "perfect access to local linear models".
+    #[default]
     Jacobian,
     /// Estimated at each replan from the transitions the controller observed
     /// ([`crate::identify`]): the model's equations are not used.

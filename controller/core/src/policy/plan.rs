@@ -252,7 +252,7 @@ pub(super) fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     // The plan this buffer held: the rollout tube's warm start.
     let warm = (plan.valid && plan.from_step <= from_step)
         .then(|| {
-            let after = input_after_plan(s.target_metric, dynamics.input_box());
+            let after = input_after_plan(s.plan.target_metric, dynamics.input_box());
             Warm::of(plan, from_step, after)
         })
         .flatten();
@@ -286,18 +286,18 @@ pub(super) fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
         let frt = Frt {
             dynamics,
             k: s.k,
-            target_set: s.target_set,
-            metric: s.target_metric,
+            target_set: s.plan.target_set,
+            metric: s.plan.target_metric,
             x,
             goal,
             goal_radius,
-            hold: (s.approach == Approach::PlanOnly).then_some(goal_radius),
+            hold: (s.plan.approach == Approach::PlanOnly).then_some(goal_radius),
             path,
             t_plan,
         };
-        plan.stretch = match s.frt_model {
-            FrtModel::Local => stretched_frt(&frt, s.frt_stretch, &lin, (&model, dt), plan)?,
-            FrtModel::Rollout => rollout_frt(&frt, s.frt_stretch, dt, warm.as_ref(), plan)?,
+        plan.stretch = match s.plan.frt_model {
+            FrtModel::Local => stretched_frt(&frt, s.plan.frt_stretch, &lin, (&model, dt), plan)?,
+            FrtModel::Rollout => rollout_frt(&frt, s.plan.frt_stretch, dt, warm.as_ref(), plan)?,
         };
     }
     // The plan's step: the plant's period, stretched with `frt_stretch` (the BRT is solved at
@@ -316,7 +316,7 @@ pub(super) fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
     let (lo, hi) = brt_box(plan, s, x, (x_int, radius), disturbance.is_some());
     plan.box_lo = lo;
     plan.box_hi = hi;
-    if s.approach == Approach::PlanOnly {
+    if s.plan.approach == Approach::PlanOnly {
         // The plan steers all the way: no BRT.
         plan.valid = true;
         return Ok(());
@@ -425,7 +425,7 @@ fn brt_box<V: Vector, const K: usize, B>(
 ) -> (V, V) {
     let mut lo = x;
     let mut hi = x;
-    let rollout = s.frt_model == FrtModel::Rollout;
+    let rollout = s.plan.frt_model == FrtModel::Rollout;
     let horizon = if rollout {
         plan.rollout.horizon()
     } else {
@@ -453,9 +453,9 @@ fn brt_box<V: Vector, const K: usize, B>(
     for i in 0..V::DIM {
         lo[i] = lo[i].min(x_int[i] - radius);
         hi[i] = hi[i].max(x_int[i] + radius);
-        let extent = (hi[i] - lo[i]).max(s.min_box_extent);
+        let extent = (hi[i] - lo[i]).max(s.brt.min_box_extent);
         let mid = 0.5 * (lo[i] + hi[i]);
-        let half = 0.5 * extent * (1.0 + 2.0 * s.box_margin);
+        let half = 0.5 * extent * (1.0 + 2.0 * s.brt.box_margin);
         lo[i] = mid - half;
         hi[i] = mid + half;
     }

@@ -7,6 +7,26 @@ use crate::{InputBox, Vector};
 use heapless::Vec as HVec;
 
 /// A zonotope with at most `P` generators, stored inline.
+///
+/// ```
+/// use glam::DVec2;
+/// use zonoreach_core::zonotope::Zonotope;
+///
+/// // The box [-1, 1] x [-0.5, 0.5] (two generators), room for four.
+/// let mut z = Zonotope::<DVec2, 4>::from_box(DVec2::new(-1.0, -0.5), DVec2::new(1.0, 0.5))?;
+/// assert_eq!(z.generators().len(), 2);
+/// assert_eq!(z.signed_distance(DVec2::new(3.0, 0.0))?, 2.0);
+/// assert_eq!(z.signed_distance(DVec2::ZERO)?, -0.5);
+/// // Minkowski sum with the segment from -(1, 1) to (1, 1): a hexagon.
+/// z.push_generators(&[DVec2::new(1.0, 1.0)])?;
+/// assert_eq!(z.interval_hull(), (DVec2::new(-2.0, -1.5), DVec2::new(2.0, 1.5)));
+/// assert_eq!(z.support(DVec2::X), 2.0);
+/// assert!(z.contains(DVec2::new(1.9, 1.4))?);
+/// assert!(!z.contains(DVec2::new(1.9, -1.4))?);
+/// // The capacity is a compile-time bound: a fifth generator is an error, not a reallocation.
+/// assert!(z.push_generators(&[DVec2::X, DVec2::Y]).is_err());
+/// # Ok::<(), zonoreach_core::zonotope::ZonotopeError>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Zonotope<V: Vector, const P: usize> {
     pub(super) center: V,

@@ -350,7 +350,7 @@ impl PolicySpec {
                 _ => {
                     return Err(bad(format!(
                         "'{o}' is not an override; write NAME@key=value@key=value, e.g. \
-                         zonoreach@zonoreach.brt=exact"
+                         zonoreach@zonoreach.brt.backend=exact"
                     )));
                 }
             }

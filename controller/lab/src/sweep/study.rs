@@ -4,7 +4,7 @@
 //! and doubled, the control horizon n_c, the BRT horizon factor, the intermediate-target
 //! radius), then the adaptive plan's settings (`frt_stretch`, `target_set`, `approach`,
 //! `frt_model`, and where the model has a time to go `target_metric`). The grid backend's runs
-//! are about a hundred times slower than the exact backend's, so with `zonoreach.brt = "grid"` the study runs a subset. The starts default to
+//! are about a hundred times slower than the exact backend's, so with `zonoreach.brt.backend = "grid"` the study runs a subset. The starts default to
 //! the study's grid of the scenario, and the excess figures count the starts whose minimum time
 //! is at least [`EXCESS_FLOOR_S`].
 
@@ -43,7 +43,7 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
     let Study::Horizon = study;
     // Every setting is changed alone from Algorithm 1's plan (the presets' is the adaptive).
     let one = |label: &str, sets: &[String]| {
-        let mut p = format!("{label}:zonoreach@zonoreach.plan=paper");
+        let mut p = format!("{label}:zonoreach@zonoreach.plan.preset=paper");
         for s in sets {
             p.push_str("@zonoreach.");
             p.push_str(s);
@@ -128,9 +128,15 @@ mod tests {
     fn the_exact_study_changes_one_setting_at_a_time_and_the_grid_runs_a_subset() {
         let exact = policies(Study::Horizon, 50, BrtBackend::Exact, false);
         assert_eq!(exact.len(), 22);
-        assert_eq!(exact[0], "paper:zonoreach@zonoreach.plan=paper");
-        assert!(exact.contains(&"k25:zonoreach@zonoreach.plan=paper@zonoreach.k=25".to_owned()));
-        assert!(exact.contains(&"nc20:zonoreach@zonoreach.plan=paper@zonoreach.n_c=20".to_owned()));
+        assert_eq!(exact[0], "paper:zonoreach@zonoreach.plan.preset=paper");
+        assert!(
+            exact.contains(&"k25:zonoreach@zonoreach.plan.preset=paper@zonoreach.k=25".to_owned())
+        );
+        assert!(
+            exact.contains(
+                &"nc20:zonoreach@zonoreach.plan.preset=paper@zonoreach.n_c=20".to_owned()
+            )
+        );
         let grid = policies(Study::Horizon, 50, BrtBackend::Grid, false);
         assert_eq!(grid.len(), 9);
         for g in &grid {
@@ -143,7 +149,9 @@ mod tests {
         // n_c never exceeds k (the pendulum's k is 15).
         let pendulum = policies(Study::Horizon, 15, BrtBackend::Exact, false);
         assert!(
-            pendulum.contains(&"nc15:zonoreach@zonoreach.plan=paper@zonoreach.n_c=15".to_owned())
+            pendulum.contains(
+                &"nc15:zonoreach@zonoreach.plan.preset=paper@zonoreach.n_c=15".to_owned()
+            )
         );
         // Small and large k: no duplicate label, no setting out of its range.
         for k in [1, 2, 10, 100] {

@@ -119,15 +119,18 @@ fn seeds_specs_parse_and_bad_ones_name_the_flag() {
 
 #[test]
 fn policy_specs_parse_and_are_checked_before_any_run() {
-    let p = PolicySpec::parse("zonoreach@zonoreach.brt=exact@zonoreach.k=60").unwrap();
+    let p = PolicySpec::parse("zonoreach@zonoreach.brt.backend=exact@zonoreach.k=60").unwrap();
     assert_eq!(p.choice, PolicyChoice::ZonoReach);
     assert_eq!(
         p.overrides,
-        strings(&["zonoreach.brt=exact", "zonoreach.k=60"])
+        strings(&["zonoreach.brt.backend=exact", "zonoreach.k=60"])
     );
-    assert_eq!(p.label, "zonoreach@zonoreach.brt=exact@zonoreach.k=60");
-    let named =
-        PolicySpec::parse("exact-k60:zonoreach@zonoreach.brt=exact@zonoreach.k=60").unwrap();
+    assert_eq!(
+        p.label,
+        "zonoreach@zonoreach.brt.backend=exact@zonoreach.k=60"
+    );
+    let named = PolicySpec::parse("exact-k60:zonoreach@zonoreach.brt.backend=exact@zonoreach.k=60")
+        .unwrap();
     assert_eq!(
         (named.label.as_str(), named.overrides),
         ("exact-k60", p.overrides.clone())
@@ -167,7 +170,7 @@ fn policy_specs_parse_and_are_checked_before_any_run() {
     assert!(e.contains("zonoreach.nope"), "{e}");
     let e = plan(&["mpc", "mpc"]).unwrap_err().to_string();
     assert!(e.contains("given twice"), "{e}");
-    assert!(plan(&["mpc", "zonoreach@zonoreach.brt=exact"]).is_ok());
+    assert!(plan(&["mpc", "zonoreach@zonoreach.brt.backend=exact"]).is_ok());
     let e = refused(&SweepInput {
         scenario: "double-integrator",
         file: None,

@@ -52,7 +52,7 @@ where
     D::State: Send,
 {
     if config.zonoreach.model == ModelSource::Identified
-        && config.zonoreach.identify_prior == IdentifyPrior::None
+        && config.zonoreach.identify.prior == IdentifyPrior::None
     {
         // Identified models with no prior: the policy is given only what
         // `Unknown::like` keeps (name, input box, angle components); calling the model's f
@@ -83,7 +83,7 @@ where
         D::State: Send,
         B: Brt<D::State> + Send + 'static,
     {
-        Ok(match config.zonoreach.replan {
+        Ok(match config.zonoreach.schedule.replan {
             ReplanSchedule::Inline => Box::new(ZonoReachFeedback::new(dynamics, config, make()?)?),
             ReplanSchedule::Planner => Box::new(ZonoReachFeedback::with_planner(
                 dynamics,
@@ -95,7 +95,7 @@ where
         })
     }
     let nodes = config.system.grid_nodes();
-    match (config.zonoreach.brt, config.zonoreach.precision) {
+    match (config.zonoreach.brt.backend, config.zonoreach.brt.precision) {
         (BrtBackend::Grid, Precision::F64) => with(
             dynamics,
             config,

@@ -5,7 +5,7 @@
 //! to do at this state. [`ZonoReachFeedback`] wraps the ZonoReach policy without changing a bit
 //! of what it does; [`BaselineFeedback`] wraps any [`Baseline`]. [`PolicyChoice`] is the
 //! `--policy` setting and [`build`] / [`build_with`] make the boxed policy of a scenario from its
-//! model (`ScenarioConfig::model`). With the exact BRT backend (`zonoreach.brt = "exact"`) ZonoReach is built without
+//! model (`ScenarioConfig::model`). With the exact BRT backend (`zonoreach.brt.backend = "exact"`) ZonoReach is built without
 //! a grid ([`ExactBrt`] as its backend, no grid workspace).
 //!
 //! The parts, by role: `feedback` (the [`Feedback`] trait and what it returns), `zonoreach`

@@ -149,7 +149,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             request: None,
             fault: None,
             wait,
-            plan_from: config.zonoreach.plan_from,
+            plan_from: config.zonoreach.schedule.plan_from,
             primed,
             stuck_after: config.zonoreach.k as u64,
             replan_us: Vec::with_capacity(
@@ -158,7 +158,7 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             ages: [0; 64],
             n_c: config.zonoreach.n_c as u64,
             stats: PlannerStats {
-                plan_delay: config.zonoreach.plan_delay,
+                plan_delay: config.zonoreach.schedule.plan_delay,
                 ..PlannerStats::default()
             },
         });

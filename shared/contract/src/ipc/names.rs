@@ -11,6 +11,20 @@ pub struct InvalidRunId {
 
 /// The service names of a run: (state, command).
 ///
+/// ```
+/// use zonoreach_contract::ipc::{description_service_names, prefix, service_names};
+///
+/// let (state, command) = service_names("demo-1")?;
+/// assert_eq!((state.as_str(), command.as_str()), ("zonoreach/demo-1/state", "zonoreach/demo-1/command"));
+/// let (plant, controller) = description_service_names("demo-1")?;
+/// assert_eq!(plant, "zonoreach/demo-1/plant-description");
+/// assert_eq!(controller, "zonoreach/demo-1/controller-description");
+/// // The run's iceoryx2 files all start with its prefix.
+/// assert_eq!(prefix("demo-1"), "zr_demo-1_");
+/// assert!(service_names("a/b").is_err() && service_names("").is_err());
+/// # Ok::<(), zonoreach_contract::ipc::InvalidRunId>(())
+/// ```
+///
 /// # Errors
 /// [`InvalidRunId`] if the run id is empty or has characters other than ASCII letters, digits,
 /// '-' and '_' (or is longer than 64).

@@ -1,10 +1,11 @@
 //! Loading: the preset, then a TOML file merged over it, then `--set key=value` overrides
-//! (dotted keys, TOML values; `zonoreach.plan` stands for the plan's keys), then the
+//! (dotted keys, TOML values; `zonoreach.plan.preset` stands for the plan's keys), then the
 //! validation.
 
 use zonoreach_core::policy::ZonoReachSettings;
 
 use super::config::err;
+use super::moved::moved_to;
 use super::{ConfigError, SCENARIOS, ScenarioConfig, SystemKind};
 
 impl ScenarioConfig {
@@ -50,16 +51,20 @@ impl ScenarioConfig {
             }
             let mut t = t;
             if let Some(toml::Value::Table(z)) = t.get_mut("zonoreach") {
-                // `plan = "paper" | "adaptive"` stands for the plan's four keys; the file's own
-                // keys among them win.
-                if let Some(v) = z.remove("plan") {
+                refuse_moved(z)?;
+                // `plan.preset = "paper" | "adaptive"` stands for the plan's four keys; the
+                // file's own keys among them win.
+                if let Some(toml::Value::Table(plan)) = z.get_mut("plan")
+                    && let Some(v) = plan.remove("preset")
+                {
                     for (k, v) in plan_keys(&v, kind)? {
-                        if !z.contains_key(k) {
-                            z.insert(k.to_owned(), v);
+                        let leaf = k.strip_prefix("plan.").unwrap_or(k);
+                        if !plan.contains_key(leaf) {
+                            plan.insert(leaf.to_owned(), v);
                         }
                     }
                 }
-                set_keys.extend(z.keys().cloned());
+                set_keys.extend(dotted_keys(z));
             }
             merge(&mut table, t);
         }
@@ -68,19 +73,25 @@ impl ScenarioConfig {
                 .split_once('=')
                 .ok_or_else(|| err(o, "an override is key=value, e.g. zonoreach.k=60"))?;
             let key = key.trim();
-            if let Some(k) = key.strip_prefix("zonoreach.") {
-                set_keys.push(k.to_owned());
-            } else if key == "zonoreach" {
-                set_keys.extend(ZonoReachSettings::PLAN_KEYS.map(str::to_owned));
-            }
             let value: toml::Value = parse_value(value.trim())
                 .map_err(|m| err(key, format!("cannot read the value '{value}': {m}")))?;
-            if key == "zonoreach.plan" {
-                for (k, v) in plan_keys(&value, kind)? {
-                    set_keys.push(k.to_owned());
-                    set_path(&mut table, &format!("zonoreach.{k}"), v)?;
+            if let Some(k) = key.strip_prefix("zonoreach.") {
+                if let Some(new) = moved_to(k, value.is_table()) {
+                    return Err(moved(k, new));
                 }
-                continue;
+                if k == "plan.preset" {
+                    for (k, v) in plan_keys(&value, kind)? {
+                        set_keys.push(k.to_owned());
+                        set_path(&mut table, &format!("zonoreach.{k}"), v)?;
+                    }
+                    continue;
+                }
+                set_keys.push(k.to_owned());
+            } else if key == "zonoreach" {
+                if let toml::Value::Table(z) = &value {
+                    refuse_moved(z)?;
+                }
+                set_keys.extend(ZonoReachSettings::PLAN_KEYS.map(str::to_owned));
             }
             set_path(&mut table, key, value)?;
         }
@@ -104,17 +115,17 @@ impl ScenarioConfig {
         let paper = self.zonoreach.with_paper_plan();
         let z = &mut self.zonoreach;
         let unset = |k: &str| !set_keys.iter().any(|s| s == k);
-        if unset("frt_model") {
-            z.frt_model = paper.frt_model;
+        if unset("plan.frt_model") {
+            z.plan.frt_model = paper.plan.frt_model;
         }
-        if unset("frt_stretch") {
-            z.frt_stretch = paper.frt_stretch;
+        if unset("plan.frt_stretch") {
+            z.plan.frt_stretch = paper.plan.frt_stretch;
         }
-        if unset("approach") {
-            z.approach = paper.approach;
+        if unset("plan.approach") {
+            z.plan.approach = paper.plan.approach;
         }
-        if unset("target_metric") {
-            z.target_metric = paper.target_metric;
+        if unset("plan.target_metric") {
+            z.plan.target_metric = paper.plan.target_metric;
         }
     }
 }
@@ -168,7 +179,7 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
-/// `zonoreach.plan`: `"paper"`, Algorithm 1's plan ([`ZonoReachSettings::with_paper_plan`]), or
+/// `zonoreach.plan.preset`: `"paper"`, Algorithm 1's plan ([`ZonoReachSettings::with_paper_plan`]), or
 /// `"adaptive"`, the presets' ([`ZonoReachSettings::with_adaptive_plan`], ranked by time to go
 /// on the Dubins car), as the four keys it stands for.
 fn plan_keys(
@@ -181,23 +192,53 @@ fn plan_keys(
         Some("adaptive") => base.with_adaptive_plan(system == SystemKind::Dubins),
         _ => {
             return Err(err(
-                "zonoreach.plan",
+                "zonoreach.plan.preset",
                 format!("'{value}' is not a plan; use \"paper\" or \"adaptive\""),
             ));
         }
     };
     let value = |v: Result<toml::Value, toml::ser::Error>| {
-        v.map_err(|e| err("zonoreach.plan", format!("internal: {e}")))
+        v.map_err(|e| err("zonoreach.plan.preset", format!("internal: {e}")))
     };
+    let [m, s, a, t] = ZonoReachSettings::PLAN_KEYS;
     Ok([
-        ("frt_model", value(toml::Value::try_from(z.frt_model))?),
-        ("frt_stretch", value(toml::Value::try_from(z.frt_stretch))?),
-        ("approach", value(toml::Value::try_from(z.approach))?),
-        (
-            "target_metric",
-            value(toml::Value::try_from(z.target_metric))?,
-        ),
+        (m, value(toml::Value::try_from(z.plan.frt_model))?),
+        (s, value(toml::Value::try_from(z.plan.frt_stretch))?),
+        (a, value(toml::Value::try_from(z.plan.approach))?),
+        (t, value(toml::Value::try_from(z.plan.target_metric))?),
     ])
+}
+
+/// The keys below `zonoreach` a table gives, dotted one section deep (`k`, `plan.frt_model`).
+fn dotted_keys(z: &toml::Table) -> Vec<String> {
+    let mut keys = Vec::new();
+    for (k, v) in z {
+        match v {
+            toml::Value::Table(section) => keys.extend(section.keys().map(|s| format!("{k}.{s}"))),
+            _ => keys.push(k.clone()),
+        }
+    }
+    keys
+}
+
+/// A [`ConfigError`] for a flat key of the `[zonoreach]` table that has a new key in a section.
+fn refuse_moved(z: &toml::Table) -> Result<(), ConfigError> {
+    for (k, v) in z {
+        if let Some(new) = moved_to(k, v.is_table()) {
+            return Err(moved(k, new));
+        }
+    }
+    Ok(())
+}
+
+fn moved(old: &str, new: &str) -> ConfigError {
+    err(
+        &format!("zonoreach.{old}"),
+        format!(
+            "this key is now zonoreach.{new} (the [zonoreach] table has sections: plan, brt, \
+             schedule, chattering, robust, identify; the settings reference lists every key)"
+        ),
+    )
 }
 
 fn set_path(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), ConfigError> {

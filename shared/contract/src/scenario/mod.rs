@@ -4,7 +4,7 @@
 //! A scenario file has the fields of [`ScenarioConfig`] (unknown keys are rejected); any field
 //! may be omitted, and then the preset of the scenario named on the command line supplies it (a
 //! file whose `system` names another scenario is refused).
-//! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering="low-pass"`.
+//! Overrides use dotted paths: `zonoreach.k=60`, `x0=[0.4,0.2]`, `zonoreach.chattering.mode="low-pass"`.
 
 // The parts: the registry of the systems (`registry.rs`), the configuration's types
 // (`config.rs`), the presets (`presets.rs`), loading, merging and overrides (`load.rs`), the
@@ -12,12 +12,16 @@
 
 mod config;
 mod load;
+mod moved;
 mod presets;
+mod reference;
 mod registry;
 mod validate;
 
 pub use config::{ConfigError, ModelConfig, ScenarioConfig, TargetPathConfig, TargetPathKind};
+pub use moved::{MOVED, moved_to};
 pub use presets::SCENARIOS;
+pub use reference::settings_reference;
 pub use registry::{FromModel, Model, SystemKind};
 pub use validate::{
     MAX_DT, MAX_FRT_STEPS, MAX_PARAMETER, MAX_RATE_DT, MAX_RATE_HORIZON, MAX_RUN_STEPS,

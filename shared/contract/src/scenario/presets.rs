@@ -37,10 +37,15 @@ impl ScenarioConfig {
     /// ([`ZonoReachSettings::with_paper_plan`]) and our defaults for what the paper leaves open.
     #[must_use]
     pub fn paper_preset(system: SystemKind) -> Self {
-        let zr = |k, n_c, r_int| ZonoReachSettings {
-            intermediate_radius: r_int,
-            exact_intermediate_radius: r_int,
-            ..ZonoReachSettings::paper(k, n_c)
+        // Table 1's k and n_c, the intermediate radius of both backends `r_int`, the start-up
+        // phase of an identified model and the planner thread's delay; the rest the defaults.
+        let zr = |(k, n_c), r_int, startup_steps, plan_delay| {
+            let mut z = ZonoReachSettings::paper(k, n_c);
+            z.brt.intermediate_radius = r_int;
+            z.brt.exact_intermediate_radius = r_int;
+            z.identify.startup_steps = startup_steps;
+            z.schedule.plan_delay = plan_delay;
+            z
         };
         let model = |u_max| ModelConfig {
             u_max,
@@ -59,14 +64,14 @@ impl ScenarioConfig {
                 dt: 0.01,
                 time_limit: 10.0,
                 model: model(1.0),
-                zonoreach: ZonoReachSettings {
-                    // Fifteen starts: mean excess over the minimum time 5.9 % with 0.005, 6.9 %
-                    // with 0.02 (book, "Exact vs grid from fifteen starts"). Planner: an 81^2
-                    // replan takes 26-42 ms, so plan_delay = n_c = 5 periods (50 ms; 3 and 4
-                    // reach at 1.61 s in lockstep, 5 at 1.60 s).
-                    exact_intermediate_radius: 0.005,
-                    startup_steps: 4,
-                    ..zr(50, 5, 0.02)
+                // The exact backend's intermediate radius 0.005: mean excess over the minimum
+                // time from fifteen starts 5.9 % against 6.9 % with 0.02 (book, "Exact vs grid
+                // from fifteen starts"). Planner: an 81^2 replan takes 26-42 ms, so the delay
+                // is n_c = 5 periods (50 ms).
+                zonoreach: {
+                    let mut z = zr((50, 5), 0.02, 4, 5);
+                    z.brt.exact_intermediate_radius = 0.005;
+                    z
                 },
                 plant: PlantConfig::default(),
                 target_path: None,
@@ -82,11 +87,7 @@ impl ScenarioConfig {
                 // Planner: a 51^2 replan takes about 12 ms; 3 periods (30 ms) leave room for a
                 // loaded machine (with 2, 15 of 20 realtime runs had a late plan) and still reach
                 // at 0.56 s in lockstep (4 and 5: 0.62 and 0.60 s).
-                zonoreach: ZonoReachSettings {
-                    plan_delay: 3,
-                    startup_steps: 4,
-                    ..zr(15, 5, 0.01)
-                },
+                zonoreach: zr((15, 5), 0.01, 4, 3),
                 plant: PlantConfig::default(),
                 target_path: None,
             },
@@ -102,11 +103,7 @@ impl ScenarioConfig {
                 // machine; with 8 periods (80 ms) 2 of 20 realtime runs had a late plan, so all
                 // 10 periods of n_c (8, 9 and 10 reach at 1.72, 1.72, 1.73 s in lockstep;
                 // inline 1.73 s).
-                zonoreach: ZonoReachSettings {
-                    plan_delay: 10,
-                    startup_steps: 5,
-                    ..zr(40, 10, 0.05)
-                },
+                zonoreach: zr((40, 10), 0.05, 5, 10),
                 plant: PlantConfig::default(),
                 target_path: None,
             },
@@ -124,12 +121,11 @@ impl ScenarioConfig {
                 dt: 0.04,
                 time_limit: 20.0,
                 model: model(1.0),
-                zonoreach: ZonoReachSettings {
-                    brt: BrtBackend::Exact,
-                    // Planner: an exact replan takes about 15 µs, so the next period.
-                    plan_delay: 1,
-                    startup_steps: 6,
-                    ..zr(30, 3, 0.02)
+                // Planner: an exact replan takes about 15 µs, so the next period.
+                zonoreach: {
+                    let mut z = zr((30, 3), 0.02, 6, 1);
+                    z.brt.backend = BrtBackend::Exact;
+                    z
                 },
                 plant: PlantConfig::default(),
                 target_path: None,

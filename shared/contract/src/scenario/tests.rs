@@ -8,7 +8,12 @@ fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
     let plan = |name: &str, o: &[&str]| {
         let o: Vec<String> = o.iter().map(|s| (*s).to_owned()).collect();
         let z = ScenarioConfig::load(name, None, &o).unwrap().zonoreach;
-        (z.frt_model, z.frt_stretch, z.approach, z.target_metric)
+        (
+            z.plan.frt_model,
+            z.plan.frt_stretch,
+            z.plan.approach,
+            z.plan.target_metric,
+        )
     };
     let paper = (FrtModel::Local, 1, Approach::Brt, TargetMetric::Distance);
     let followed = (
@@ -33,9 +38,9 @@ fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
     assert_eq!(plan("dubins", &["zonoreach.model=identified"]), paper);
     assert_eq!(plan("double-integrator-chase", &[]), paper);
     let robust = [
-        "zonoreach.robust=true",
-        "zonoreach.disturbance_lo=[0.0,-0.1]",
-        "zonoreach.disturbance_hi=[0.0,0.1]",
+        "zonoreach.robust.enabled=true",
+        "zonoreach.robust.disturbance_lo=[0.0,-0.1]",
+        "zonoreach.robust.disturbance_hi=[0.0,0.1]",
     ];
     assert_eq!(plan("double-integrator", &robust), paper);
     // ... and an explicit one is judged by the validation.
@@ -44,36 +49,45 @@ fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
         None,
         &[
             "zonoreach.model=identified".to_owned(),
-            "zonoreach.frt_model=rollout".to_owned(),
+            "zonoreach.plan.frt_model=rollout".to_owned(),
         ],
     )
     .unwrap_err();
     assert!(e.to_string().contains("frt_model"), "{e}");
     // `plan` stands for the four keys; a later key wins.
-    assert_eq!(plan("pendulum", &["zonoreach.plan=paper"]), paper);
+    assert_eq!(plan("pendulum", &["zonoreach.plan.preset=paper"]), paper);
     assert_eq!(
         plan(
             "dubins",
-            &["zonoreach.plan=paper", "zonoreach.plan=adaptive"]
+            &[
+                "zonoreach.plan.preset=paper",
+                "zonoreach.plan.preset=adaptive"
+            ]
         ),
         plan("dubins", &[])
     );
     assert_eq!(
         plan(
             "pendulum",
-            &["zonoreach.plan=paper", "zonoreach.frt_stretch=4"]
+            &[
+                "zonoreach.plan.preset=paper",
+                "zonoreach.plan.frt_stretch=4"
+            ]
         ),
         (FrtModel::Local, 4, Approach::Brt, TargetMetric::Distance)
     );
-    let file = "[zonoreach]\nplan = \"paper\"\napproach = \"plan\"\n";
+    let file = "[zonoreach.plan]\npreset = \"paper\"\napproach = \"plan\"\n";
     let z = ScenarioConfig::load("pendulum", Some(file), &[])
         .unwrap()
         .zonoreach;
-    assert_eq!((z.frt_model, z.approach), (FrtModel::Local, Approach::Plan));
-    let e =
-        ScenarioConfig::load("pendulum", None, &["zonoreach.plan=fast".to_owned()]).unwrap_err();
+    assert_eq!(
+        (z.plan.frt_model, z.plan.approach),
+        (FrtModel::Local, Approach::Plan)
+    );
+    let e = ScenarioConfig::load("pendulum", None, &["zonoreach.plan.preset=fast".to_owned()])
+        .unwrap_err();
     assert!(
-        e.to_string().contains("zonoreach.plan") && e.to_string().contains("\"paper\""),
+        e.to_string().contains("zonoreach.plan.preset") && e.to_string().contains("\"paper\""),
         "{e}"
     );
 }
@@ -115,12 +129,23 @@ fn presets_are_table_1() {
         pp.pendulum().unwrap().gravity_model(),
         PendulumGravity::AsPrinted
     );
-    assert_eq!(di.zonoreach.brt, BrtBackend::Grid, "grid is the default");
-    let e =
-        ScenarioConfig::load("double-integrator", None, &["zonoreach.brt=exact".into()]).unwrap();
-    assert_eq!(e.zonoreach.brt, BrtBackend::Exact);
+    assert_eq!(
+        di.zonoreach.brt.backend,
+        BrtBackend::Grid,
+        "grid is the default"
+    );
+    let e = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &["zonoreach.brt.backend=exact".into()],
+    )
+    .unwrap();
+    assert_eq!(e.zonoreach.brt.backend, BrtBackend::Exact);
     let q = ScenarioConfig::load("quad-integrator", None, &[]).unwrap();
-    assert_eq!((q.x0.len(), q.zonoreach.brt), (4, BrtBackend::Exact));
+    assert_eq!(
+        (q.x0.len(), q.zonoreach.brt.backend),
+        (4, BrtBackend::Exact)
+    );
     let d = ScenarioConfig::load("dubins", None, &[]).unwrap();
     assert_eq!(
         (d.zonoreach.k, d.zonoreach.n_c, d.target_radius, d.x0.len()),
@@ -170,7 +195,10 @@ fn the_chase_presets_load_and_bad_target_paths_name_the_field() {
     }
     assert_eq!(field(du, &["target=[0,0,0]"]).field, "target");
     assert_eq!(field(du, &["target_path.kind=bogus"]).field, "");
-    assert_eq!(field(di, &["zonoreach.robust=true"]).field, "target_path");
+    assert_eq!(
+        field(di, &["zonoreach.robust.enabled=true"]).field,
+        "target_path"
+    );
     // A path on a static preset, from the command line.
     let c = ScenarioConfig::load(
         "double-integrator",
@@ -252,21 +280,21 @@ fn sizes_derived_from_settings_are_bounded_and_named() {
 
 #[test]
 fn file_and_overrides_merge_over_the_preset() {
-    let file = "[zonoreach]\nk = 30\nchattering = \"low-pass\"\n";
+    let file = "[zonoreach]\nk = 30\n[zonoreach.chattering]\nmode = \"low-pass\"\n";
     let c = ScenarioConfig::load(
         "double-integrator",
         Some(file),
         &[
             "x0=[0.4, 0.1]".into(),
             "zonoreach.n_c=3".into(),
-            "zonoreach.chattering=hysteresis".into(),
+            "zonoreach.chattering.mode=hysteresis".into(),
         ],
     )
     .unwrap();
     assert_eq!(c.zonoreach.k, 30);
     assert_eq!(c.zonoreach.n_c, 3);
     assert_eq!(
-        c.zonoreach.chattering,
+        c.zonoreach.chattering.mode,
         zonoreach_core::policy::ChatteringMode::Hysteresis
     );
     assert_eq!(c.x0, vec![0.4, 0.1]);
@@ -284,12 +312,12 @@ fn settings_that_would_fail_inside_the_loop_are_refused_with_their_limit() {
             .to_string()
     };
     let di = "double-integrator";
-    assert!(e(di, &["zonoreach.box_margin=1e308"]).contains("[0, 100]"));
-    assert!(e(di, &["zonoreach.brt_horizon_factor=1e6"]).contains("(0, 10]"));
-    assert!(e(di, &["zonoreach.cfl=1e-10"]).contains("[0.05, 1]"));
-    assert!(e(di, &["zonoreach.min_box_extent=1e300"]).contains("(0, 1e6]"));
-    assert!(e(di, &["zonoreach.intermediate_radius=1e300"]).contains("(0, 1e6]"));
-    assert!(e(di, &["zonoreach.hysteresis_band=1e300"]).contains("[0, 1e6]"));
+    assert!(e(di, &["zonoreach.brt.box_margin=1e308"]).contains("[0, 100]"));
+    assert!(e(di, &["zonoreach.brt.horizon_factor=1e6"]).contains("(0, 10]"));
+    assert!(e(di, &["zonoreach.brt.cfl=1e-10"]).contains("[0.05, 1]"));
+    assert!(e(di, &["zonoreach.brt.min_box_extent=1e300"]).contains("(0, 1e6]"));
+    assert!(e(di, &["zonoreach.brt.intermediate_radius=1e300"]).contains("(0, 1e6]"));
+    assert!(e(di, &["zonoreach.chattering.hysteresis_band=1e300"]).contains("[0, 1e6]"));
     assert!(e(di, &["x0=[1.7e308, 1e308]"]).contains("x0: entry 1.7e308"));
     assert!(e(di, &["target=[0, -2e6]"]).contains("target"));
     assert!(e(di, &["target_radius=1e7"]).contains("target_radius"));
@@ -328,10 +356,10 @@ fn bad_configurations_name_the_field() {
     assert!(e(None, &["x0=[1.0]"]).contains("x0"));
     assert!(e(None, &["x0=[nan, 0.0]"]).contains("x0"));
     assert!(e(None, &["dt=0"]).contains("dt"));
-    assert!(e(None, &["zonoreach.cfl=1.5"]).contains("zonoreach.cfl"));
+    assert!(e(None, &["zonoreach.brt.cfl=1.5"]).contains("zonoreach.brt.cfl"));
     assert!(
-        e(None, &["zonoreach.exact_intermediate_radius=0.0"])
-            .contains("zonoreach.exact_intermediate_radius")
+        e(None, &["zonoreach.brt.exact_intermediate_radius=0.0"])
+            .contains("zonoreach.brt.exact_intermediate_radius")
     );
     assert!(e(Some("bogus = 1\n"), &[]).contains("bogus"));
     assert!(e(Some("[zonoreach]\ngrid = 3\n"), &[]).contains("grid"));
@@ -349,19 +377,26 @@ fn bad_configurations_name_the_field() {
     );
     assert!(e(None, &["model.u_max=0"]).contains("model.u_max"));
     assert!(
-        e(None, &["zonoreach.brt=hj"]).contains("brt")
-            || e(None, &["zonoreach.brt=hj"]).contains("unknown variant")
+        e(None, &["zonoreach.brt.backend=hj"]).contains("brt")
+            || e(None, &["zonoreach.brt.backend=hj"]).contains("unknown variant")
     );
     assert!(
         e(
             None,
-            &["zonoreach.brt=exact", "zonoreach.brt_horizon_factor=3"]
+            &[
+                "zonoreach.brt.backend=exact",
+                "zonoreach.brt.horizon_factor=3"
+            ]
         )
-        .contains("zonoreach.brt_horizon_factor")
+        .contains("zonoreach.brt.horizon_factor")
     );
-    let q =
-        ScenarioConfig::load("quad-integrator", None, &["zonoreach.brt=grid".into()]).unwrap_err();
-    assert_eq!(q.field, "zonoreach.brt");
+    let q = ScenarioConfig::load(
+        "quad-integrator",
+        None,
+        &["zonoreach.brt.backend=grid".into()],
+    )
+    .unwrap_err();
+    assert_eq!(q.field, "zonoreach.brt.backend");
     assert!(q.to_string().contains("exact"), "{q}");
 }
 
@@ -374,69 +409,68 @@ fn bad_identification_settings_name_the_field() {
             .to_string()
     };
     // The Dubins car has n = 3: the regression has 5 unknowns per component.
-    let forgetting = "zonoreach.identify_forgetting: must be a forgetting factor in (0, 1]";
-    let noise_count = "zonoreach.identify_noise: must be one standard deviation per state";
-    let noise_sd = "zonoreach.identify_noise: must be finite standard deviations";
-    let noise_weight = "zonoreach.identify_noise_weight: must be a finite weight";
-    let oe_ridge = "zonoreach.identify_output_error_ridge: must be a finite weight";
+    let forgetting = "zonoreach.identify.forgetting: ";
+    let noise_count = "zonoreach.identify.noise: must be one standard deviation per state";
+    let noise_sd = "zonoreach.identify.noise: must be finite standard deviations";
+    let noise_weight = "zonoreach.identify.noise_weight: ";
+    let oe_ridge = "zonoreach.identify.output_error_ridge: ";
     let mut cases = vec![
         (
-            "zonoreach.identify_output_error=21".to_string(),
-            "zonoreach.identify_output_error: must be 0 (no output-error refinement) to 20",
+            "zonoreach.identify.output_error=21".to_string(),
+            "zonoreach.identify.output_error: 21 is outside its limit: use an integer in 0..=20",
         ),
         (
-            "zonoreach.identify_window=4".to_string(),
-            "zonoreach.identify_window: must be at least n + 2",
+            "zonoreach.identify.window=4".to_string(),
+            "zonoreach.identify.window: must be at least n + 2",
         ),
         (
-            "zonoreach.identify_window=65".into(),
-            "zonoreach.identify_window",
+            "zonoreach.identify.window=65".into(),
+            "zonoreach.identify.window",
         ),
         (
-            "zonoreach.identify_prior_weight=-1".into(),
-            "zonoreach.identify_prior_weight",
+            "zonoreach.identify.prior_weight=-1".into(),
+            "zonoreach.identify.prior_weight",
         ),
         (
-            "zonoreach.identify_prior_weight=inf".into(),
-            "zonoreach.identify_prior_weight",
+            "zonoreach.identify.prior_weight=inf".into(),
+            "zonoreach.identify.prior_weight",
         ),
         (
-            "zonoreach.identify_min_excitation=2".into(),
-            "zonoreach.identify_min_excitation",
+            "zonoreach.identify.min_excitation=2".into(),
+            "zonoreach.identify.min_excitation",
         ),
         (
-            "zonoreach.startup_steps=4".into(),
-            "zonoreach.startup_steps: must be at least n + 2",
+            "zonoreach.identify.startup_steps=4".into(),
+            "zonoreach.identify.startup_steps: must be at least n + 2",
         ),
         (
-            "zonoreach.replan=planner".into(),
-            "zonoreach.model: must be \"jacobian\" with replan = \"planner\"",
+            "zonoreach.schedule.replan=planner".into(),
+            "zonoreach.model: must be \"jacobian\" with schedule.replan = \"planner\"",
         ),
         (
-            "zonoreach.identify_state_after=65".into(),
-            "zonoreach.identify_state_after: must be 0 (fit the state columns from the first \
-             fit) to 64",
+            "zonoreach.identify.state_after=65".into(),
+            "zonoreach.identify.state_after: 65 is outside its limit: use an integer in 0..=64",
         ),
-        ("zonoreach.identify_noise=[0.01,0.01]".into(), noise_count),
+        ("zonoreach.identify.noise=[0.01,0.01]".into(), noise_count),
         (
-            "zonoreach.identify_noise=[0.01,-0.01,0.02]".into(),
+            "zonoreach.identify.noise=[0.01,-0.01,0.02]".into(),
             noise_sd,
         ),
     ];
     for bad in ["0", "1.5", "nan", "-0.5"] {
-        cases.push((format!("zonoreach.identify_forgetting={bad}"), forgetting));
+        cases.push((format!("zonoreach.identify.forgetting={bad}"), forgetting));
     }
     for bad in ["-1", "nan", "inf"] {
         cases.push((
-            format!("zonoreach.identify_noise_weight={bad}"),
+            format!("zonoreach.identify.noise_weight={bad}"),
             noise_weight,
         ));
         cases.push((
-            format!("zonoreach.identify_noise=[0.01,0.01,{bad}]"),
+            format!("zonoreach.identify.noise=[0.01,0.01,{bad}]"),
             noise_sd,
         ));
         cases.push((
-            format!("zonoreach.identify_output_error_ridge={bad}"),
+            format!("zonoreach.identify.output_error_ridge={bad}"),
             oe_ridge,
         ));
     }
@@ -444,10 +478,13 @@ fn bad_identification_settings_name_the_field() {
         let got = e(set);
         assert!(got.starts_with(want), "{set}: {got}");
     }
-    assert!(e("zonoreach.identify_prior=bogus").contains("zonoreach.identify_prior"));
+    // The limits come from the settings' table, in its words.
+    assert!(e("zonoreach.identify.forgetting=1.5").ends_with("use a number in (0, 1]"));
+    assert!(e("zonoreach.identify.noise_weight=-1").ends_with("use a number in [0, 1e6]"));
+    assert!(e("zonoreach.identify.prior=bogus").contains("zonoreach.identify.prior"));
     assert!(e("zonoreach.model=bogus").contains("zonoreach.model"));
     // The Jacobian model ignores the identification settings; the same window is fine there.
-    let ok = vec!["zonoreach.identify_window=4".to_string()];
+    let ok = vec!["zonoreach.identify.window=4".to_string()];
     assert!(ScenarioConfig::load("dubins", None, &ok).is_ok());
 }
 
@@ -499,22 +536,24 @@ fn bad_uncertainty_and_robust_settings_name_the_field() {
     );
     assert!(
         e(&[
-            "zonoreach.robust=true",
-            "zonoreach.disturbance_lo=[0,0]",
-            "zonoreach.disturbance_hi=[0,inf]"
+            "zonoreach.robust.enabled=true",
+            "zonoreach.robust.disturbance_lo=[0,0]",
+            "zonoreach.robust.disturbance_hi=[0,inf]"
         ])
-        .starts_with("zonoreach.disturbance_hi")
+        .starts_with("zonoreach.robust.disturbance_hi")
     );
-    assert!(e(&["zonoreach.robust=true"]).starts_with("zonoreach.disturbance_lo"));
+    assert!(e(&["zonoreach.robust.enabled=true"]).starts_with("zonoreach.robust.disturbance_lo"));
     assert!(
         e(&[
-            "zonoreach.robust=true",
-            "zonoreach.disturbance_lo=[0,0.1]",
-            "zonoreach.disturbance_hi=[0,-0.1]"
+            "zonoreach.robust.enabled=true",
+            "zonoreach.robust.disturbance_lo=[0,0.1]",
+            "zonoreach.robust.disturbance_hi=[0,-0.1]"
         ])
         .contains("not a valid box")
     );
-    assert!(e(&["zonoreach.disturbance_hi=[0,0.1]"]).starts_with("zonoreach.robust"));
+    assert!(
+        e(&["zonoreach.robust.disturbance_hi=[0,0.1]"]).starts_with("zonoreach.robust.enabled")
+    );
     // A pendulum mismatch that makes the plant's RK4 step unstable is refused up front.
     let p =
         ScenarioConfig::load("pendulum", None, &["plant.mismatch.length=1e-6".into()]).unwrap_err();
@@ -531,4 +570,64 @@ fn bad_uncertainty_and_robust_settings_name_the_field() {
     )
     .unwrap();
     assert_eq!(ok.plant.seed, i64::MAX as u64);
+}
+
+#[test]
+fn the_settings_reference_is_current() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../book/src/settings-reference.md"
+    );
+    let generated = super::settings_reference();
+    if std::env::var_os("ZONOREACH_BLESS").is_some() {
+        std::fs::write(path, &generated).unwrap();
+    }
+    let committed = std::fs::read_to_string(path).unwrap_or_default();
+    assert!(
+        committed == generated,
+        "book/src/settings-reference.md is not the settings' table; rewrite it with \
+         `ZONOREACH_BLESS=1 cargo test -p zonoreach-contract settings_reference`"
+    );
+    // Every key of the table is in it, with its limit.
+    for section in zonoreach_core::policy::ZonoReachSettings::SECTIONS {
+        for s in section.settings {
+            assert!(
+                generated.contains(&format!("| `zonoreach.{}` |", s.key)),
+                "{}",
+                s.key
+            );
+        }
+    }
+    assert!(generated.contains("| `zonoreach.plan.frt_stretch` | `1` | an integer in 1..=64;"));
+}
+
+#[test]
+fn the_old_flat_keys_are_refused_naming_the_new_key() {
+    for (old, new) in super::MOVED {
+        let set = format!("zonoreach.{old}=1");
+        let e = ScenarioConfig::load("double-integrator", None, &[set]).unwrap_err();
+        assert_eq!(e.field, format!("zonoreach.{old}"));
+        assert!(e.message.contains(&format!("zonoreach.{new}")), "{e}");
+        // The new key exists: a file with it in its section loads (or fails on its value only).
+        let (section, leaf) = new.split_once('.').unwrap();
+        let file = format!("[zonoreach.{section}]\n{leaf} = 1\n");
+        if let Err(e) = ScenarioConfig::load("double-integrator", Some(&file), &[]) {
+            assert!(!e.message.contains("unknown field"), "{new}: {e}");
+        }
+    }
+    let file = "[zonoreach]\nfrt_stretch = 4\n";
+    let e = ScenarioConfig::load("double-integrator", Some(file), &[]).unwrap_err();
+    assert!(e.to_string().contains("zonoreach.plan.frt_stretch"), "{e}");
+    let e = ScenarioConfig::load("pendulum", None, &["zonoreach.plan=paper".into()]).unwrap_err();
+    assert!(e.to_string().contains("zonoreach.plan.preset"), "{e}");
+    // A section given as a table is not an old key.
+    let ok = ScenarioConfig::load(
+        "pendulum",
+        Some("[zonoreach.brt]\nbackend = \"exact\"\n"),
+        &[],
+    );
+    assert_eq!(
+        ok.unwrap().zonoreach.brt.backend,
+        zonoreach_core::policy::BrtBackend::Exact
+    );
 }

@@ -216,7 +216,7 @@ impl ScenarioConfig {
         if let Err(e) = self.zonoreach.validate(MAX_FRT_STEPS, n) {
             return Err(match e {
                 PolicyError::InvalidSetting { name, allowed } => {
-                    let capacity = if matches!(name, "k" | "brt_horizon_factor") {
+                    let capacity = if matches!(name, "k" | "brt.horizon_factor") {
                         format!(" (the compiled FRT capacity is {MAX_FRT_STEPS} steps)")
                     } else {
                         String::new()
@@ -226,6 +226,10 @@ impl ScenarioConfig {
                         format!("must be {allowed}{capacity}"),
                     )
                 }
+                PolicyError::OutOfRange { name, limit, value } => err(
+                    &format!("zonoreach.{name}"),
+                    format!("{value} is outside its limit: use {limit}"),
+                ),
                 other => err("zonoreach", other.to_string()),
             });
         }
@@ -240,11 +244,11 @@ impl ScenarioConfig {
             TargetPathKind::ConstantVelocity => self.validate_constant_velocity(p)?,
             TargetPathKind::Waypoints => self.validate_waypoints(p)?,
         }
-        if self.zonoreach.robust {
+        if self.zonoreach.robust.enabled {
             return Err(err(
                 "target_path",
-                "the robust variant (zonoreach.robust = true) takes a static target; remove \
-                 [target_path] or set zonoreach.robust = false",
+                "the robust variant (zonoreach.robust.enabled = true) takes a static target; remove \
+                 [target_path] or set zonoreach.robust.enabled = false",
             ));
         }
         if self.plant.disturbance.on != crate::uncertainty::DisturbanceOn::None
