@@ -34,7 +34,7 @@ fn paper_plan(set: &[String]) -> Vec<String> {
 
 fn bench_one<D: Dynamics>(c: &mut Criterion, name: &str, d: D, config: &ScenarioConfig) {
     let mut s = config.zonoreach;
-    s.brt = BrtBackend::Exact;
+    s.brt.backend = BrtBackend::Exact;
     s.n_c = 1;
     let goal = D::State::from_fn(|i| config.target[i]);
     let x0 = D::State::from_fn(|i| config.x0[i]);
@@ -121,14 +121,14 @@ fn bench_exact_replan(c: &mut Criterion) {
     }
 }
 
-/// The adaptive FRT horizon's replan (`frt_stretch = 16`) beside the paper's, from a start the
+/// The adaptive FRT horizon's replan (`plan.frt_stretch = 16`) beside the paper's, from a start the
 /// paper's tube cannot hold the target from: x0 = [-1, -1] on the double integrator (the stretched
 /// tubes of 1, 2, 4 and 8 periods per step are made before the one of 16 holds it) and the Dubins
 /// car facing away (no stretch holds it: all five tubes, then the kept one again). The same with
-/// the rollout tube (`frt_model = "rollout"`: four nominals at each stretch, the plan before's
-/// warm start among them, as every replan at the same state has one), and on the Dubins car
-/// ranked by the time to go (`target_metric = "time-to-go"`); the pendulum falling away with the
-/// plan followed into the target.
+/// the rollout tube (`plan.frt_model = "rollout"`: four nominals at each stretch, the plan before's
+/// warm start among them, as every replan at the same state has one), and on the Dubins car ranked
+/// by the time to go (`plan.target_metric = "time-to-go"`); the pendulum falling away with the plan
+/// followed into the target.
 fn bench_stretch(c: &mut Criterion) {
     for (scenario, x0) in [
         ("double-integrator", "[-1.0,-1.0]"),
@@ -168,7 +168,7 @@ fn bench_stretch(c: &mut Criterion) {
         }
     }
     // The pendulum falling away (the swing round): the paper's replan beside the rollout
-    // tube's followed into the target (`approach = "plan-only"`, no BRT).
+    // tube's followed into the target (`plan.approach = "plan-only"`, no BRT).
     for (name, set) in [
         ("pendulum-away-stretch1", &[][..]),
         (

@@ -225,8 +225,8 @@ fn bench_identify(c: &mut Criterion) {
     // (window 32, lambda 1, ridge 1e-3 towards the previous fit): the fit alone (Givens
     // square-root form, the excitation's pivot, back substitution), and with the
     // continuous model the grid backend and eq. (21) use (matrix logarithm, Phi, two solves),
-    // with the sensor noise's compensation (`identify_noise`), and with the output-error
-    // refinement on top of that (`identify_output_error`).
+    // with the sensor noise's compensation (`identify.noise`), and with the output-error
+    // refinement on top of that (`identify.output_error`).
     let mut g = c.benchmark_group("identify");
     let reg = ZonoReachSettings::paper(50, 5).regression();
     fn pair<D: Dynamics>(
@@ -251,7 +251,7 @@ fn bench_identify(c: &mut Criterion) {
         g.bench_function(format!("{name}/fit+noise"), |b| {
             b.iter(|| fit(black_box(&w), black_box(x), angles, &noisy, &prior).expect("fits"))
         });
-        // With the output-error refinement (`identify_output_error = 3`): three Gauss-Newton
+        // With the output-error refinement (`identify.output_error = 3`): three Gauss-Newton
         // steps on the window's simulated run, each folding (N + 1) n data rows and n p ridge
         // rows of n p + n entries (and one pass more for the last iterate's cost).
         let refined = Regression {

@@ -249,11 +249,11 @@ fn bench_brt_scaling(c: &mut Criterion) {
     g.finish();
 }
 
-/// The control thread's cycle under the planner schedule (`replan = "planner"`): the command
-/// of eq. (21) from the plan in force at the state (`ZonoReach::control`, what the control
-/// thread does between receive and publish), with the planning thread idle and with it busy
-/// making plans back to back (the paper's grid, on the other core), per paper scenario. The
-/// ratio of the two is the planner's interference (caches, memory bandwidth, scheduling).
+/// The control thread's cycle under the planner schedule (`schedule.replan = "planner"`): the
+/// command of eq. (21) from the plan in force at the state (`ZonoReach::control`, what the control
+/// thread does between receive and publish), with the planning thread idle and with it busy making
+/// plans back to back (the paper's grid, on the other core), per paper scenario. The ratio of the
+/// two is the planner's interference (caches, memory bandwidth, scheduling).
 fn bench_control_cycle(c: &mut Criterion) {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};

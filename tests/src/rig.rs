@@ -1,30 +1,221 @@
-//! Starting and stopping the real binaries in tests: where they are, unique run ids, children
-//! that are always stopped by pid (even when the test panics), and the run's leftover files.
+//! Starting and stopping the real binaries in tests: built fresh on first use and found, unique
+//! run ids, children that are always stopped by pid (even when the test panics), and the run's
+//! leftover files.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// The directory holding the workspace's binaries (`target/<profile>/`), found from the test
-/// executable (`target/<profile>/deps/<test>-<hash>`).
+/// A binary (`--bin`) or an example (`--example`) of a package.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Bin,
+    Example,
+}
+
+/// The workspace's programs the tests start, by group: (kind, name, package). A group is built
+/// by one `cargo build` on first use of any of its programs, so that a test which starts one
+/// program never waits for another's build while the first one's start-up wait runs out. The
+/// rig's group also holds what `zonoreach run` starts from its own directory (`plant-sim`,
+/// `controller`).
+const GROUPS: [&[(Kind, &str, &str)]; 2] = [
+    &[
+        (Kind::Bin, "controller", "zonoreach-runtime"),
+        (Kind::Bin, "plant-sim", "zonoreach-plant-sim"),
+        (Kind::Bin, "zonoreach", "zonoreach-cli"),
+        (Kind::Example, "plant", "zonoreach-plant-sim"),
+    ],
+    &[
+        (Kind::Bin, "ipc-echo", "zonoreach-benches"),
+        (Kind::Bin, "bench-medians", "zonoreach-benches"),
+    ],
+];
+
+/// The path of the workspace's binary `name`, built for this test's profile on first use in
+/// this test process (with the rest of its group, `GROUPS`), so a test never runs a stale
+/// build.
+///
+/// The build is `$CARGO build -p <package>... --bin <name>... --example <name>...`
+/// (`--release` when this test runs from `target/release`, `--profile <p>` from another
+/// profile's directory) against the workspace's manifest and into this test's target directory
+/// ([`target_dir`]); when everything is up to date it costs one no-op `cargo build`.
 ///
 /// # Panics
-/// If the binaries are not there: the two-process tests need `cargo test --workspace`, which
-/// builds `zonoreach`, `controller` and `plant-sim` first.
+/// For a binary that is not one of the workspace's, or if the build fails (with cargo's
+/// stderr).
 #[must_use]
 pub fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("the test executable has a path");
-    let dir = exe
+    program(Kind::Bin, name)
+}
+
+/// The path of the workspace's example `name` (`<package>/examples/<name>.rs`), built as
+/// [`bin`] builds a binary.
+///
+/// # Panics
+/// For an example that is not one of the workspace's, or if the build fails (with cargo's
+/// stderr).
+#[must_use]
+pub fn example(name: &str) -> PathBuf {
+    program(Kind::Example, name)
+}
+
+/// [`bin`] or [`example`].
+fn program(kind: Kind, name: &str) -> PathBuf {
+    static BUILT: [OnceLock<Vec<PathBuf>>; GROUPS.len()] =
+        [const { OnceLock::new() }; GROUPS.len()];
+    let (g, i) = GROUPS
+        .iter()
+        .enumerate()
+        .find_map(|(g, group)| {
+            let i = group.iter().position(|&(k, n, _)| k == kind && n == name)?;
+            Some((g, i))
+        })
+        .unwrap_or_else(|| panic!("{name} is not a program of the workspace the tests know"));
+    BUILT[g].get_or_init(|| build(GROUPS[g]))[i].clone()
+}
+
+/// The target directory the tests run from and [`bin`] builds into (`CARGO_TARGET_DIR` when set
+/// and absolute, else the directory holding `<profile>/deps/<test executable>`).
+///
+/// # Panics
+/// If the test executable is not in a cargo target directory.
+#[must_use]
+pub fn target_dir() -> PathBuf {
+    Layout::of_this_test().target_dir
+}
+
+/// Where this test executable was built: the target directory, the profile and the target
+/// triple (with `--target`).
+struct Layout {
+    target_dir: PathBuf,
+    profile: String,
+    triple: Option<String>,
+}
+
+impl Layout {
+    /// From the test executable's path, `<target>/[<triple>/]<profile>/deps/<test>-<hash>`
+    /// (the target directory is the one with cargo's `CACHEDIR.TAG`).
+    fn of_this_test() -> Self {
+        let exe = std::env::current_exe().expect("the test executable has a path");
+        let profile_dir = exe
+            .parent()
+            .and_then(Path::parent)
+            .expect("tests run from <target>/<profile>/deps");
+        let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
+        let profile = name(profile_dir).expect("a profile directory has a name");
+        let up = profile_dir.parent().expect("a target directory");
+        let (derived, triple) = match up.parent() {
+            Some(root)
+                if !up.join("CACHEDIR.TAG").is_file() && root.join("CACHEDIR.TAG").is_file() =>
+            {
+                (root.to_path_buf(), name(up))
+            }
+            _ => (up.to_path_buf(), None),
+        };
+        let target_dir = std::env::var_os("CARGO_TARGET_DIR")
+            .map(PathBuf::from)
+            .filter(|d| d.is_absolute())
+            .unwrap_or(derived);
+        Self {
+            target_dir,
+            profile,
+            triple,
+        }
+    }
+}
+
+/// Builds the programs of `group` for this test's profile and target; their paths, in the
+/// group's order (from cargo's artifact messages).
+fn build(group: &[(Kind, &str, &str)]) -> Vec<PathBuf> {
+    let lay = Layout::of_this_test();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
-        .and_then(|d| d.parent())
-        .expect("tests run from target/<profile>/deps");
-    let p = dir.join(name);
+        .expect("the tests crate is in the workspace")
+        .to_path_buf();
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(&cargo);
+    cmd.current_dir(&root)
+        .arg("build")
+        .arg("--manifest-path")
+        .arg(root.join("Cargo.toml"))
+        .arg("--target-dir")
+        .arg(&lay.target_dir)
+        .arg("--message-format=json-render-diagnostics");
+    let mut packages: Vec<&str> = group.iter().map(|&(.., p)| p).collect();
+    packages.sort_unstable();
+    packages.dedup();
+    for p in packages {
+        cmd.args(["-p", p]);
+    }
+    for &(kind, name, _) in group {
+        cmd.args([kind.flag(), name]);
+    }
+    match lay.profile.as_str() {
+        "debug" => {}
+        "release" => {
+            cmd.arg("--release");
+        }
+        other => {
+            cmd.args(["--profile", other]);
+        }
+    }
+    if let Some(t) = &lay.triple {
+        cmd.args(["--target", t]);
+    }
+    let out = cmd.stdin(Stdio::null()).output().unwrap_or_else(|e| {
+        panic!(
+            "cannot run {} to build the tests' programs: {e}",
+            cargo.to_string_lossy()
+        )
+    });
     assert!(
-        p.is_file(),
-        "{} not found: run the tests with `cargo test --workspace` so that the binaries are built",
-        p.display()
+        out.status.success(),
+        "building the tests' programs failed ({cmd:?}):\n{}",
+        String::from_utf8_lossy(&out.stderr)
     );
-    p
+    let artifacts: Vec<serde_json::Value> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .filter(|m: &serde_json::Value| m["reason"] == "compiler-artifact")
+        .collect();
+    let profile_dir = lay
+        .target_dir
+        .join(lay.triple.unwrap_or_default())
+        .join(&lay.profile);
+    group
+        .iter()
+        .map(|&(kind, name, _)| {
+            let kind_name = match kind {
+                Kind::Bin => "bin",
+                Kind::Example => "example",
+            };
+            let p = artifacts
+                .iter()
+                .filter(|m| m["target"]["name"] == name && m["target"]["kind"][0] == kind_name)
+                .find_map(|m| m["executable"].as_str().map(PathBuf::from))
+                .unwrap_or_else(|| match kind {
+                    Kind::Bin => profile_dir.join(name),
+                    Kind::Example => profile_dir.join("examples").join(name),
+                });
+            assert!(
+                p.is_file(),
+                "cargo built {name} but {} is not a file",
+                p.display()
+            );
+            p
+        })
+        .collect()
+}
+
+impl Kind {
+    /// Cargo's option selecting a target of this kind.
+    fn flag(self) -> &'static str {
+        match self {
+            Self::Bin => "--bin",
+            Self::Example => "--example",
+        }
+    }
 }
 
 /// A run id unique to this test process and `tag`, so parallel tests never share services.

@@ -128,7 +128,7 @@ fn a_falling_pendulum_swings_round_along_the_rollout_tube() {
 
 #[test]
 fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_without_a_brt() {
-    // `approach = "plan-only"`: the rollout tube's inputs all the way to its first set within
+    // `plan.approach = "plan-only"`: the rollout tube's inputs all the way to its first set within
     // the target; no BRT is solved, so the two backends run the same trajectory.
     let pendulum = |x0: &str, brt: &str| {
         let o: Vec<String> = [
@@ -169,8 +169,8 @@ fn the_pendulum_following_its_plan_into_the_target_reaches_near_the_minimum_with
 
 #[test]
 fn a_stretch_of_one_is_the_paper_tube_bit_for_bit() {
-    // frt_stretch = 1 (the default) with the other new settings at their defaults computes what
-    // the paper's settings compute: the same trajectory hash as without the keys.
+    // plan.frt_stretch = 1 (the default) with the other new settings at their defaults computes
+    // what the paper's settings compute: the same trajectory hash as without the keys.
     let hash = |o: &[&str]| {
         let c = ScenarioConfig::load("pendulum", None, &overrides(o)).unwrap();
         simulate_policy(&c, PolicyChoice::parse("zonoreach").unwrap())

@@ -23,11 +23,11 @@ use zonoreach_runtime::harness::PolicyChoice;
 
 /// (scenario, policy, overrides, SHA-256 of the trajectory bytes). The first eleven rows (recorded
 /// when they were added) pin the identified models: the first two, recorded when
-/// held state columns were added (`identify_state_after`), a noisy Dubins car on the grid
+/// held state columns were added (`identify.state_after`), a noisy Dubins car on the grid
 /// backend (f64 and f32) with them, the output-error refinement and an 8-step start-up; the
 /// third, recorded when the hysteresis filter was made to hold only planned commands, a noisy
 /// Dubins car with the output-error refinement and that filter; of the eight after it, the
-/// first two are told the sensor noise (`identify_noise`). The next five pin the
+/// first two are told the sensor noise (`identify.noise`). The next five pin the
 /// plant's seeded draws (disturbance, noise, mismatch) and the robust variant.
 const GOLDEN: &[(&str, &str, &[&str], &str)] = &[
     (

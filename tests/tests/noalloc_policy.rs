@@ -189,7 +189,7 @@ fn a_whole_run_with_the_rollout_tube_allocates_nothing() {
 
 #[test]
 fn a_whole_run_following_the_plan_into_the_target_allocates_nothing() {
-    // `approach = "plan-only"` on the grid backend (whose buffers it never touches): the
+    // `plan.approach = "plan-only"` on the grid backend (whose buffers it never touches): the
     // rollout tube held at its first set within the target, on the swing-round start.
     let mut c = exact_rollout_plan(ScenarioConfig::preset(SystemKind::Pendulum));
     c.zonoreach.plan.approach = zonoreach_core::policy::Approach::PlanOnly;

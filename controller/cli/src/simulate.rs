@@ -239,7 +239,7 @@ fn reference(c: &ScenarioConfig) -> (Option<f64>, Option<String>) {
             _ => (None, None),
         };
     }
-    if matches!(c.system, SystemKind::DoubleIntegrator | SystemKind::Dubins) {
+    if c.system.spec().closed_form_min_time {
         return match zonoreach_baselines::closed_form_reference(c) {
             Some((t, how)) => (Some(t), Some(how.into())),
             None => (None, None),

@@ -1,4 +1,4 @@
-//! The output-error refinement of the identified fits (`identify_output_error`) in
+//! The output-error refinement of the identified fits (`identify.output_error`) in
 //! closed loop, on the Dubins car under the uncertainty issue's sensor noise and speed mismatch,
 //! with no model (the controller is told only the noise's standard deviations).
 

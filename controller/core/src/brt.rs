@@ -156,7 +156,7 @@ impl<V: Vector, const K: usize> Brt<V> for ExactBrt<V, K> {
         if s.exact_steps(K).is_none() {
             return Err(PolicyError::InvalidSetting {
                 name: "brt.horizon_factor",
-                allowed: "round(brt_horizon_factor * k) between 1 and the compiled FRT capacity \
+                allowed: "round(brt.horizon_factor * k) between 1 and the compiled FRT capacity \
                           (exact backend)",
             });
         }

@@ -103,7 +103,7 @@ impl fmt::Display for ExactError {
             Self::HorizonAboveCapacity { steps, capacity } => write!(
                 f,
                 "exact BRT horizon of {steps} steps exceeds the compiled capacity of {capacity}; \
-                 use a shorter horizon (k or brt_horizon_factor)"
+                 use a shorter horizon (zonoreach.k or zonoreach.brt.horizon_factor)"
             ),
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
             Self::InvalidRadius { radius } => write!(

@@ -12,6 +12,37 @@
 //! AVX2 / AVX-512 at run time; without it maths come from `libm` and the SIMD build is chosen at
 //! compile time. Both give the same bits for the operations used here except `sin` and `cos`
 //! (pendulum model), which are correctly rounded in neither.
+//!
+//! # A closed loop
+//! ZonoReach with the paper's k = 50 and n_c = 5 and the HJ grid backend (here a coarse
+//! 15 x 15 grid in f32, its arrays given once, to keep this quick unoptimised; the paper's
+//! 81 x 81 is `examples/closed_loop.rs`) drives the double integrator from (0.5, 0.25) into the
+//! ball of radius 0.1 around the origin, the plant stepped by RK4 every 10 ms:
+//!
+//! ```
+//! use glam::DVec2;
+//! use zonoreach_core::hj::HjSolver;
+//! use zonoreach_core::policy::{ZonoReach, ZonoReachSettings};
+//! use zonoreach_core::{DoubleIntegrator, rk4_step};
+//!
+//! let (plant, dt) = (DoubleIntegrator::new(1.0)?, 0.01);
+//! let grid = HjSolver::<DVec2, Box<[f32]>, f32>::with_buffers([15, 15, 1], |len| {
+//!     vec![0.0; len].into_boxed_slice()
+//! })?;
+//! let settings = ZonoReachSettings::paper(50, 5);
+//! let mut policy = ZonoReach::<_, 64, _>::new(plant, settings, dt, DVec2::ZERO, 0.1, grid)?;
+//! let mut x = DVec2::new(0.5, 0.25);
+//! let mut steps = 0;
+//! while !policy.reached(x) {
+//!     let u = policy.step(x)?.u;
+//!     assert!(u.abs() <= 1.0, "the command stays in the input box");
+//!     x = rk4_step(&plant, x, u, dt);
+//!     steps += 1;
+//!     assert!(steps < 250, "reached within 2.5 s");
+//! }
+//! assert!(x.length() <= 0.1);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 #![no_std]
 

@@ -1,6 +1,6 @@
 //! The forward tube along a nominal rollout: eq. (17) with the model linearised anew at every
-//! step of a nominal trajectory instead of once at the current state (the `frt_model = "rollout"`
-//! setting; controller/core/DERIVATIONS.md, section 7).
+//! step of a nominal trajectory instead of once at the current state (the
+//! `plan.frt_model = "rollout"` setting; controller/core/DERIVATIONS.md, section 7).
 //!
 //! With a nominal input sequence ū_0..ū_(k-1) and x̄_0 = x0, step t linearises the plant at
 //! (x̄_t, ū_t) (eq. 13), discretises it exactly with step h (eq. 18) into (A_t, B_t, E_t), and
@@ -23,8 +23,8 @@
 //! the closest point's input sequence, and stores each set's interval hull for the BRT's box.
 //! Cost O(k^2 n^2) per tube against the time-invariant tube's O(k n^2).
 //!
-//! With a [`Guide`] (`target_metric = "time-to-go"`) the intermediate target is chosen among the
-//! nominal's own states by estimated arrival time instead of among the sets' points by distance
+//! With a [`Guide`] (`plan.target_metric = "time-to-go"`) the intermediate target is chosen among
+//! the nominal's own states by estimated arrival time instead of among the sets' points by distance
 //! (DERIVATIONS.md, section 7, "Ranking by time to go").
 
 use crate::discretize::{DiscretizeError, discretize};

@@ -3,7 +3,7 @@
 //! dimension-free result (rows, FRS polygons, the trajectory hash) for writing files.
 
 use crate::in_process::InProcess;
-use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_contract::stats::Percentiles;
 use zonoreach_contract::with_model;
 use zonoreach_core::discretize::discretize;
@@ -39,7 +39,7 @@ pub struct Experiment {
     pub policy: &'static str,
     /// A baseline's solver figures (None for ZonoReach).
     pub solver: Option<SolverSummary>,
-    /// The planner schedule's figures (`replan = "planner"`).
+    /// The planner schedule's figures (`schedule.replan = "planner"`).
     pub planner: Option<PlannerStats>,
     /// The identified model's figures, with their accuracy against the scenario's model.
     pub identify: Option<IdentifyFigures>,
@@ -84,11 +84,10 @@ impl Experiment {
 /// what the target ball's radius bounds.
 #[must_use]
 pub fn target_distance(config: &ScenarioConfig, x: &[f64]) -> f64 {
-    let angles: &[usize] = match config.system {
-        SystemKind::Pendulum | SystemKind::PendulumAsPrinted => &[0],
-        SystemKind::Dubins => &[2],
-        _ => &[],
-    };
+    let angles: &[usize] = config.model().map_or(
+        &[],
+        |m| zonoreach_contract::with_model!(m, d => d.angle_axes()),
+    );
     x.iter()
         .zip(&config.target)
         .enumerate()

@@ -12,6 +12,7 @@
 use crate::experiment::Experiment;
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use zonoreach_contract::scenario::SystemKind;
 use zonoreach_runtime::trajectory::{FrsSnapshot, Row};
 
 /// The size of every figure (pixels).
@@ -77,22 +78,19 @@ pub(crate) fn err<E: std::fmt::Debug>(e: E) -> PlotError {
 
 /// Axis labels with units of the state-plane panel: (x, y).
 pub(crate) fn state_labels(system: &str) -> (&'static str, &'static str) {
-    match system {
-        "dubins" => ("x (m)", "y (m)"),
-        "double-integrator" => ("position x1 (m)", "velocity x2 (m/s)"),
-        "quad-integrator" => ("position x1 (m)", "velocity x2 (m/s)"),
-        _ => ("angle theta (rad)", "angular velocity omega (rad/s)"),
-    }
+    let [x, y, _] = labels(system);
+    (x, y)
+}
+
+/// A system's plot labels from its declaration ([`SystemKind::spec`]); plain ones for an
+/// unknown name.
+fn labels(system: &str) -> [&'static str; 3] {
+    SystemKind::from_name(system).map_or(["x1", "x2", "u"], |k| k.spec().labels)
 }
 
 /// The control axis label with units.
 fn control_label(system: &str) -> &'static str {
-    match system {
-        "dubins" => "turn rate u (rad/s)",
-        "double-integrator" => "acceleration u (m/s²)",
-        "quad-integrator" => "snap u (m/s⁴)",
-        _ => "torque u (N m)",
-    }
+    labels(system)[2]
 }
 
 /// The range of `vals` with 5 % of margin on each side (a unit range around a constant).

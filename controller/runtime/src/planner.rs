@@ -1,6 +1,7 @@
 //! Plans off the control path (`zonoreach.schedule.replan = "planner"`): a plan (lines 2-10 of
 //! Algorithm 1) is requested at step 0 and every n_c steps after, from the state predicted for
-//! its adoption step (or the newest state, `plan_from`), and adopted `plan_delay` steps later;
+//! its adoption step (or the newest state, `schedule.plan_from`), and adopted
+//! `schedule.plan_delay` steps later;
 //! the control steps in between query the plan in force. The first plan is made at start-up.
 //!
 //! Where the plan is made is a [`PlanSource`]: [`Deferred`] makes it at once in the calling

@@ -20,7 +20,7 @@ use zonoreach_contract::stats::Percentiles;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyFigures {
-    /// Replans with their own fit (excitation at or above `identify_min_excitation`).
+    /// Replans with their own fit (excitation at or above `identify.min_excitation`).
     pub trusted_fits: usize,
     /// Replans that kept the previous trusted fit (excitation below the minimum, or no
     /// solution).
@@ -28,7 +28,7 @@ pub struct IdentifyFigures {
     /// Fits tried before any was trusted: each one more step of the start-up excitation.
     pub startup_extensions: usize,
     /// Replans before any trusted fit planned with the Jacobian prior's model
-    /// (`identify_prior = "jacobian"`, which has no start-up excitation).
+    /// (`identify.prior = "jacobian"`, which has no start-up excitation).
     pub prior_models: usize,
     /// Steps of start-up excitation applied.
     pub excitation_steps: usize,
@@ -39,7 +39,7 @@ pub struct IdentifyFigures {
     pub excitation: Percentiles,
     /// The least excitation of every fit made (trusted or not); 0 when none was made.
     pub excitation_min: f64,
-    /// Fits refined by the output-error steps (`identify_output_error`; 0 without).
+    /// Fits refined by the output-error steps (`identify.output_error`; 0 without).
     pub refined_fits: usize,
     /// Output-error refinements that failed, where the equation-error fit was used as it is.
     pub refine_failures: usize,
@@ -262,7 +262,7 @@ pub struct ControllerReport {
     pub step_allocates: bool,
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,
-    /// The planner schedule's figures (`replan = "planner"`).
+    /// The planner schedule's figures (`schedule.replan = "planner"`).
     pub planner: Option<PlannerStats>,
     /// The identified model's figures (`zonoreach.model = "identified"`).
     pub identify: Option<IdentifyFigures>,
@@ -378,7 +378,7 @@ pub struct Summary {
     pub message: Option<String>,
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,
-    /// The planner schedule's figures (`replan = "planner"` only).
+    /// The planner schedule's figures (`schedule.replan = "planner"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerStats>,
     /// The identified model's figures (`zonoreach.model = "identified"` only).

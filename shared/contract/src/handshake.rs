@@ -247,17 +247,20 @@ impl RunDescription {
         mode: Mode,
         role: Role,
     ) -> Result<Self, zonoreach_core::ModelError> {
-        use crate::scenario::SystemKind;
+        use crate::scenario::Parameter;
         let model = cfg.model()?;
         let (dim, x0, lo, hi) = crate::with_model!(model, d => wrapped(&d, &cfg.x0));
         let m = &cfg.model;
-        let params = match cfg.system {
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => {
-                [m.mass, m.length, m.damping, m.gravity, 0.0]
-            }
-            SystemKind::Dubins => [0.0, 0.0, 0.0, 0.0, m.speed],
-            SystemKind::DoubleIntegrator | SystemKind::QuadIntegrator => [0.0; PARAMS],
-        };
+        // The parameters the system reads, in the wire's order (0 for the others).
+        let has = |p| cfg.system.spec().parameters.contains(&p);
+        let params = [
+            (Parameter::Mass, m.mass),
+            (Parameter::Length, m.length),
+            (Parameter::Damping, m.damping),
+            (Parameter::Gravity, m.gravity),
+            (Parameter::Speed, m.speed),
+        ]
+        .map(|(p, v)| if has(p) { v } else { 0.0 });
         Ok(Self {
             header: Header::new(SystemId::of(cfg.system), 0, 0),
             role: role as u32,

@@ -7,7 +7,8 @@
 //! [`faults`] (dead peers, signals, rogue messages, bad input), [`realtime`] (wall-clock pacing,
 //! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle),
 //! [`record_replay`] (recordings and their replay), [`python_plant`] (a plant in Python
-//! against the Rust controller).
+//! against the Rust controller), [`rust_plant`] (the smallest plant in Rust, an example of
+//! `plant-sim`, against it).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
@@ -138,3 +139,4 @@ mod matches_simulate;
 mod python_plant;
 mod realtime;
 mod record_replay;
+mod rust_plant;

@@ -231,7 +231,7 @@ fn identified_models_run_as_two_processes_and_match_simulate() {
     // `zonoreach.model = identified`: the controller process is given no equations (the
     // harness builds the policy on `Unknown`); it fits its models to the states it receives.
     // The same bits as in-process, for the three paper scenarios and a noisy, mismatched
-    // pendulum whose controller is told the noise (`identify_noise`) and a noisy Dubins car with
+    // pendulum whose controller is told the noise (`identify.noise`) and a noisy Dubins car with
     // the output-error refinement and held state columns; the identification counts agree too.
     let identified = ["zonoreach.model=identified"];
     for (scenario, brt) in [

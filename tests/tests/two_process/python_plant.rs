@@ -74,8 +74,10 @@ fn python() -> &'static Path {
     })
 }
 
-/// Starts the Python plant with `args`.
+/// Starts the Python plant with `args` (after the rig's binaries are built: a build while the
+/// plant's start-up wait runs could outlast it).
 fn python_plant(args: &[&str]) -> Proc {
+    let _ = zonoreach_tests::rig::bin("controller");
     let script = repo().join("plant-sim/python/zonoreach_plant.py");
     let mut all = vec![script.to_str().unwrap()];
     all.extend_from_slice(args);

@@ -153,7 +153,7 @@ fn the_hysteresis_filter_holds_no_start_up_command() {
 
 #[test]
 fn a_jacobian_prior_replaces_the_start_up() {
-    // With `identify_prior = "jacobian"` the first plans use the prior's model: no start-up
+    // With `identify.prior = "jacobian"` the first plans use the prior's model: no start-up
     // excitation, and the first replan at step 0.
     let plant = SpringMass;
     let mut settings = identified();

@@ -31,7 +31,7 @@ impl fmt::Display for IdentifyError {
             Self::RankDeficient => write!(
                 f,
                 "the regression is rank deficient (the window's inputs and states do not excite \
-                 every direction); give identify_prior_weight > 0"
+                 every direction); give zonoreach.identify.prior_weight > 0"
             ),
             Self::NonFinite => write!(f, "a transition, the state or the estimate is not finite"),
             Self::NoContinuousModel => write!(

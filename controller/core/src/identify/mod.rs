@@ -32,7 +32,7 @@
 //! 1 for an input uncorrelated with the states and 0 when the input over the window is a
 //! combination of them: a constant input, as bang-bang control gives away from its switches,
 //! is collinear with the constant column, and B_d is then not determined by the data. The
-//! policy trusts a fit only at or above `identify_min_excitation` (its previous fit otherwise).
+//! policy trusts a fit only at or above `identify.min_excitation` (its previous fit otherwise).
 //! The states' own directions need not all be excited (the Dubins car's x and y move together
 //! along any one path, and do not enter its dynamics): there the ridge keeps the prior's
 //! columns. (The whole regressor's condition number would say "ill-conditioned" for the
@@ -40,7 +40,7 @@
 //!
 //! # Sensor noise
 //! When the measured states are y_i = x_i + e_i with white noise of covariance
-//! S = diag(sigma^2) (`Regression::noise_sd`, the setting `identify_noise`), the plain fit is
+//! S = diag(sigma^2) (`Regression::noise_sd`, the setting `identify.noise`), the plain fit is
 //! biased (errors in variables): e_i enters both the regressor z_i and, with the opposite sign,
 //! the increment d_i, so E[Phi^T Lambda Phi] = G0 + W S and E[Phi^T Lambda D] = G0 M^T - W S
 //! (S padded with zeros for the input and constant columns; G0 the noise-free Gram matrix).
@@ -65,7 +65,7 @@
 //! sqrt(1 + mu) sigma_j, the prior's column below (where the plain compensated estimate would
 //! be the difference of two noise terms of equal mean and swing wildly). It is unbiased only
 //! where the data's variation dominates, or where the prior is right. `noise_weight` mu is the
-//! setting `identify_noise_weight` (64 by default). The expectations take the regressors'
+//! setting `identify.noise_weight` (64 by default). The expectations take the regressors'
 //! noise independent of the inputs; in closed loop u_k is computed from the noisy x_k, which
 //! biases B_d a little more. In square-root form the noise ridge is n more Givens rows, and
 //! the compensation C = W S A_p^T (p x n, rows j < n: W sigma_j^2 A_p[:, j]^T / s_j in scaled
@@ -111,7 +111,7 @@
 //! # Held state columns
 //! From n + 2 transitions (the start-up's) the fit has as many equations per component as
 //! unknowns, and under sensor noise the state columns of A_d are then mostly noise. With
-//! `hold_state_below` = T ([`Regression`], the setting `identify_state_after`), while the
+//! `hold_state_below` = T ([`Regression`], the setting `identify.state_after`), while the
 //! window holds fewer than T transitions the fit keeps the prior's state columns (the
 //! identity with no model: no coupling between the states) and fits only B_d and g, by the
 //! same weighted ridge least squares on the increments less the prior's state part:

@@ -28,16 +28,16 @@ pub struct IdentifyStats {
     /// Fits tried after the start-up before any was trusted: each is one more step of the
     /// start-up excitation (the fit is tried again at the next step).
     pub startup_extensions: usize,
-    /// Replans before any trusted fit that used the prior's model (`identify_prior =
+    /// Replans before any trusted fit that used the prior's model (`identify.prior =
     /// "jacobian"`: no start-up excitation).
     pub prior_models: usize,
-    /// Steps of start-up excitation applied (`startup_steps` plus one per extension).
+    /// Steps of start-up excitation applied (`identify.startup_steps` plus one per extension).
     pub excitation_steps: usize,
     /// The least excitation of the fits made (1 before any).
     pub excitation_min: f64,
     /// The largest.
     pub excitation_max: f64,
-    /// Fits refined by the output-error steps (`identify_output_error`).
+    /// Fits refined by the output-error steps (`identify.output_error`).
     pub refined: usize,
     /// Refinements that failed (the equation-error fit was used as it is).
     pub refine_failures: usize,
@@ -73,11 +73,11 @@ pub struct LocalModel<V: Vector> {
     pub trusted: bool,
 }
 
-/// The start-up excitation's coefficient at step `i` (`startup_steps`): u_c + u_r times the
-/// Thue-Morse sequence in +-1 (+1 where i has an even number of one bits): +1 -1 -1 +1 -1 +1 +1
-/// -1 ... Each block of 2^m steps sums to zero (the state returns near its start) and the
-/// sequence is not periodic (a periodic one can be an exact combination of the states it drives:
-/// a repeated doublet on the Dubins car is).
+/// The start-up excitation's coefficient at step `i` (`identify.startup_steps`): u_c + u_r times
+/// the Thue-Morse sequence in +-1 (+1 where i has an even number of one bits): +1 -1 -1 +1 -1 +1 +1
+/// -1 ... Each block of 2^m steps sums to zero (the state returns near its start) and the sequence
+/// is not periodic (a periodic one can be an exact combination of the states it drives: a repeated
+/// doublet on the Dubins car is).
 fn excitation(i: usize) -> f64 {
     if i.count_ones().is_multiple_of(2) {
         1.0
@@ -100,11 +100,10 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         self.identify.stats
     }
 
-    /// [`ZonoReach::step`] with identified models: the transition into `x` is
-    /// observed; the start-up excitation until `startup_steps` transitions exist (and on until a
-    /// first fit is trusted); at each replan the model is fitted to the window, or the previous
-    /// trusted fit is kept. The model's equations are not used (unless `identify_prior =
-    /// "jacobian"`).
+    /// [`ZonoReach::step`] with identified models: the transition into `x` is observed; the
+    /// start-up excitation until `identify.startup_steps` transitions exist (and on until a first
+    /// fit is trusted); at each replan the model is fitted to the window, or the previous trusted
+    /// fit is kept. The model's equations are not used (unless `identify.prior = "jacobian"`).
     pub(super) fn step_identified(
         &mut self,
         x: D::State,

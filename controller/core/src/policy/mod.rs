@@ -30,12 +30,12 @@
 //! [`BrtBackend::Grid`] is the paper's: the HJ grid solver on a box around x_int (n <= 3).
 //! [`BrtBackend::Exact`] solves nothing on a grid: at each step it evaluates V and
 //! grad V at the current state only, from the zonotopes of the same linear model (linearised at
-//! x_int, discretised with dt, the same target ball, or `exact_intermediate_radius` around an
+//! x_int, discretised with dt, the same target ball, or `brt.exact_intermediate_radius` around an
 //! intermediate x_int), as the exact reach
 //! value V(x) = min_j dist(x_int, FRS_j(x)) - r of the discretised model ([`crate::exact`]);
-//! the brt_early_stop setting picks [`HorizonRule::FirstReach`] (the horizon truncated at the
-//! first step that reaches, as the grid's early stop) and the horizon is
-//! round(brt_horizon_factor k) steps. The command is eq. (21) with the same B as the grid's.
+//! the `brt.early_stop` setting picks [`crate::exact::HorizonRule::FirstReach`] (the horizon
+//! truncated at the first step that reaches, as the grid's early stop) and the horizon is
+//! round(`brt.horizon_factor` k) steps. The command is eq. (21) with the same B as the grid's.
 
 mod error;
 mod identified;
@@ -89,7 +89,7 @@ pub enum ControlSource {
     FrtPlan,
     /// A baseline's command (time-optimal law, MPC, NMPC; `crate::harness`).
     Baseline,
-    /// The identified model's start-up excitation: no model yet (`startup_steps`).
+    /// The identified model's start-up excitation: no model yet (`identify.startup_steps`).
     Excitation,
 }
 
@@ -129,7 +129,7 @@ pub struct Unreachable {
     pub first_distance: f64,
     /// Its closest approach now (or the estimated arrival time).
     pub last_distance: f64,
-    /// Whether the two figures are estimated arrival times (`target_metric = "time-to-go"`).
+    /// Whether the two figures are estimated arrival times (`plan.target_metric = "time-to-go"`).
     pub by_time_to_go: bool,
 }
 
@@ -171,8 +171,8 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
     /// backend `brt` (made, with its buffers, by the caller).
     ///
     /// # Errors
-    /// [`PolicyError::InvalidSetting`] naming the first bad setting (including a `brt` setting
-    /// that is not the backend given).
+    /// [`PolicyError::InvalidSetting`] naming the first bad setting (including a `brt.backend`
+    /// setting that is not the backend given).
     pub fn new(
         dynamics: D,
         settings: ZonoReachSettings,
@@ -203,7 +203,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
                 .is_none()
         {
             return bad(
-                "target_metric",
+                "plan.target_metric",
                 "\"distance\" for this system (it has no closed-form time to go; the Dubins car \
                  has)",
             );
@@ -247,7 +247,7 @@ impl<D: Dynamics, const K: usize, B: Brt<D::State>> ZonoReach<D, K, B> {
         &self.settings
     }
 
-    /// The forward tube of the last replan (for plots; empty with `frt_model = "rollout"`,
+    /// The forward tube of the last replan (for plots; empty with `plan.frt_model = "rollout"`,
     /// whose sets are not stored).
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<D::State, K> {

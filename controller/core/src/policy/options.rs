@@ -2,7 +2,7 @@
 //! source, the BRT backend, and how a replan makes its tube, picks its target and steers.
 
 #[cfg(doc)]
-use super::{ZonoReach, ZonoReachSettings};
+use super::{PlanSettings, ZonoReach, ZonoReachSettings};
 #[cfg(doc)]
 use crate::Dynamics;
 
@@ -54,7 +54,7 @@ pub enum ReplanSchedule {
     /// Algorithm 1 as written: the control step that replans waits for lines 2-10.
     Inline,
     /// A plan is requested at step 0 and every n_c steps after (from the state predicted for its
-    /// adoption step, or the newest, `plan_from`) and adopted `plan_delay` steps
+    /// adoption step, or the newest, `schedule.plan_from`) and adopted `schedule.plan_delay` steps
     /// later; the control steps in between use the plan in force.
     Planner,
 }
@@ -67,7 +67,7 @@ pub enum ReplanSchedule {
     serde(rename_all = "kebab-case")
 )]
 pub enum PlanFrom {
-    /// The newest state, at the request (the plan is `plan_delay` steps old when adopted).
+    /// The newest state, at the request (the plan is `schedule.plan_delay` steps old when adopted).
     Newest,
     /// The state predicted for the adoption step ([`ZonoReach::predict`]).
     Predicted,
@@ -131,7 +131,7 @@ impl BrtBackend {
 }
 
 /// Which sets of the FRT the intermediate target is chosen from while the target is not in the
-/// tube ([`ZonoReachSettings::target_set`]).
+/// tube ([`PlanSettings::target_set`], `zonoreach.plan.target_set`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -145,7 +145,7 @@ pub enum TargetSet {
     Last,
 }
 
-/// How the policy steers ([`ZonoReachSettings::approach`]).
+/// How the policy steers ([`PlanSettings::approach`], `zonoreach.plan.approach`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -164,7 +164,8 @@ pub enum Approach {
     PlanOnly,
 }
 
-/// The model a replan's forward tube is made from ([`ZonoReachSettings::frt_model`]).
+/// The model a replan's forward tube is made from ([`PlanSettings::frt_model`],
+/// `zonoreach.plan.frt_model`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",
@@ -178,7 +179,8 @@ pub enum FrtModel {
     Rollout,
 }
 
-/// How a replan ranks the points of its forward tube ([`ZonoReachSettings::target_metric`]).
+/// How a replan ranks the points of its forward tube ([`PlanSettings::target_metric`],
+/// `zonoreach.plan.target_metric`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(
     feature = "serde",

@@ -24,7 +24,7 @@ use core::f64::consts::TAU;
 #[derive(Debug)]
 pub struct Plan<V: Vector, const K: usize, B> {
     pub(super) tube: ForwardTube<V, K>,
-    /// The rollout tube's buffers (`frt_model = "rollout"`; unused otherwise).
+    /// The rollout tube's buffers (`plan.frt_model = "rollout"`; unused otherwise).
     pub(super) rollout: RolloutTube<V, K>,
     /// The robust variant's disturbance tube (unused otherwise).
     pub(super) disturbance: DisturbanceTube<V, K, DISTURBANCE_GENERATORS>,
@@ -38,7 +38,7 @@ pub struct Plan<V: Vector, const K: usize, B> {
     pub(super) valid: bool,
     /// The identified model the plan was made with (`None`: the Jacobian model).
     pub(super) local: Option<LocalModel<V>>,
-    /// The stretch of the tube's step (plant periods per FRT step; `frt_stretch`).
+    /// The stretch of the tube's step (plant periods per FRT step; `plan.frt_stretch`).
     pub(super) stretch: usize,
     /// Whether the goal was in the FRT (Algorithm 1, line 5).
     pub(super) goal_in_frt: bool,
@@ -69,7 +69,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
         }
     }
 
-    /// Plant periods per step of the plan's tube and BRT (1 but with `frt_stretch`).
+    /// Plant periods per step of the plan's tube and BRT (1 but with `plan.frt_stretch`).
     #[must_use]
     pub fn stretch(&self) -> usize {
         self.stretch
@@ -81,7 +81,7 @@ impl<V: Vector, const K: usize, B> Plan<V, K, B> {
         self.local.as_ref()
     }
 
-    /// The forward tube (empty with `frt_model = "rollout"`, whose sets are not stored).
+    /// The forward tube (empty with `plan.frt_model = "rollout"`, whose sets are not stored).
     #[must_use]
     pub fn tube(&self) -> &ForwardTube<V, K> {
         &self.tube
@@ -300,7 +300,7 @@ pub(super) fn replan<D: Dynamics, const K: usize, B: Brt<D::State>>(
             FrtModel::Rollout => rollout_frt(&frt, s.plan.frt_stretch, dt, warm.as_ref(), plan)?,
         };
     }
-    // The plan's step: the plant's period, stretched with `frt_stretch` (the BRT is solved at
+    // The plan's step: the plant's period, stretched with `plan.frt_stretch` (the BRT is solved at
     // the tube's step).
     let dt = dt * plan.stretch as f64;
     let (x_int, radius) = brt_target(
@@ -393,8 +393,8 @@ fn brt_target<V: Vector, const K: usize, B: Brt<V>>(
     // Line 5: the target (a ball) is in the FRT when the FRT comes within its radius; then
     // line 6 sets x_int to the target and the BRT's target is the goal ball itself, so the
     // control is time-optimal to the goal set rather than to its centre. Otherwise x_int is
-    // the closest point (line 8) with a ball of `intermediate_radius` around it (grid
-    // backend) or of `exact_intermediate_radius` (exact backend).
+    // the closest point (line 8) with a ball of `brt.intermediate_radius` around it (grid
+    // backend) or of `brt.exact_intermediate_radius` (exact backend).
     // The robust variant: the goal is in the FRT when the worst case lands in it.
     let goal_in_frt = if robust {
         plan.it.robust_distance <= goal_radius
@@ -415,7 +415,7 @@ fn brt_target<V: Vector, const K: usize, B: Brt<V>>(
 
 /// Line 10's box in [`replan`]: the interval hull of the plan's whole FRT (with `robust`, of
 /// FRS_j (+) D_j), the current state `x` and the BRT's target ball (`x_int`, `radius`), grown
-/// to `min_box_extent` and by `box_margin` on every side: (lo, hi).
+/// to `brt.min_box_extent` and by `brt.box_margin` on every side: (lo, hi).
 fn brt_box<V: Vector, const K: usize, B>(
     plan: &Plan<V, K, B>,
     s: &ZonoReachSettings,

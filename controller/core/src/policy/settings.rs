@@ -215,8 +215,8 @@ impl ZonoReachSettings {
     ];
 
     /// These settings with Algorithm 1's plan: the tube of the model linearised at the state
-    /// (`frt_model = "local"`, `frt_stretch = 1`), eq. (21) from the BRT (`approach = "brt"`),
-    /// the intermediate target by distance (eq. 19).
+    /// (`plan.frt_model = "local"`, `plan.frt_stretch = 1`), eq. (21) from the BRT
+    /// (`plan.approach = "brt"`), the intermediate target by distance (eq. 19).
     #[must_use]
     pub fn with_paper_plan(self) -> Self {
         let d = PlanSettings::default();
@@ -231,9 +231,9 @@ impl ZonoReachSettings {
     }
 
     /// These settings with the adaptive plan: the rollout tube stretched up to 16 periods per
-    /// step, followed into the target (`approach = "plan-only"`), or with `time_to_go` (the
+    /// step, followed into the target (`plan.approach = "plan-only"`), or with `time_to_go` (the
     /// model has a closed-form time to go) ranked by it and handed to the BRT once the target
-    /// is in the tube (`approach = "plan"`).
+    /// is in the tube (`plan.approach = "plan"`).
     #[must_use]
     pub fn with_adaptive_plan(self, time_to_go: bool) -> Self {
         let plan = PlanSettings {
@@ -254,8 +254,8 @@ impl ZonoReachSettings {
         Self { plan, ..self }
     }
 
-    /// Whether the adaptive plan applies: a Jacobian model and not `robust` (the rollout tube
-    /// linearises the model's equations along its nominal; a static target is the caller's to
+    /// Whether the adaptive plan applies: a Jacobian model and not `robust.enabled` (the rollout
+    /// tube linearises the model's equations along its nominal; a static target is the caller's to
     /// check).
     #[must_use]
     pub fn adaptive_plan_applies(&self) -> bool {

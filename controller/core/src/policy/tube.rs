@@ -1,6 +1,6 @@
 //! Lines 4-9 of Algorithm 1: a replan's forward tube and its intermediate target, from the
-//! model linearised at the state (with the adaptive horizon, `frt_stretch`) or along nominal
-//! rollouts (`frt_model = "rollout"`), and the rollout tubes' ranking and warm start.
+//! model linearised at the state (with the adaptive horizon, `plan.frt_stretch`) or along
+//! nominal rollouts (`plan.frt_model = "rollout"`), and the rollout tubes' ranking and warm start.
 
 use super::plan::local_goal;
 use super::{Plan, PolicyError, TargetMetric, TargetSet};
@@ -19,7 +19,7 @@ pub(super) struct Frt<'a, D: Dynamics> {
     pub(super) x: D::State,
     pub(super) goal: D::State,
     pub(super) goal_radius: f64,
-    /// With `approach = "plan-only"`: the first rollout set within this radius of the goal
+    /// With `plan.approach = "plan-only"`: the first rollout set within this radius of the goal
     /// holds it.
     pub(super) hold: Option<f64>,
     pub(super) path: Option<TargetPath<D::State>>,
@@ -82,7 +82,7 @@ fn tube_growth<V: Vector, const K: usize>(tube: &ForwardTube<V, K>) -> f64 {
     }
 }
 
-/// The adaptive FRT horizon (`frt_stretch`): the nominal tube with steps of s dt for
+/// The adaptive FRT horizon (`plan.frt_stretch`): the nominal tube with steps of s dt for
 /// s = 1, 2, 4, ... up to `max_stretch`, stopping at the first s whose tube holds the goal
 /// (Algorithm 1, line 5); else the s of least closest approach (the smallest on ties), among
 /// the tubes whose generators grow by at most [`MAX_STRETCHED_GROWTH`]. Leaves
@@ -226,7 +226,7 @@ impl<const K: usize> Warm<K> {
     }
 }
 
-/// Lines 4-9 of Algorithm 1 with the rollout tube (`frt_model = "rollout"`): for the stretches
+/// Lines 4-9 of Algorithm 1 with the rollout tube (`plan.frt_model = "rollout"`): for the stretches
 /// s = 1, 2, 4, ... up to `max_stretch` (stopping at the first whose tubes hold the goal) and
 /// the nominals holding the middle, the lowest and the highest input, the tube of k steps of
 /// s dt along the nominal ([`crate::rollout`]), among those whose generators grow by at most

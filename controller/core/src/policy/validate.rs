@@ -34,7 +34,7 @@ impl ZonoReachSettings {
     }
 
     /// How a replan makes its tube and steers (`plan.*`) against the model and the robust
-    /// variant, and the planner schedule's `plan_delay`.
+    /// variant, and the planner schedule's `schedule.plan_delay`.
     fn validate_plan(&self) -> Result<(), PolicyError> {
         let p = &self.plan;
         let identified = self.model == ModelSource::Identified;

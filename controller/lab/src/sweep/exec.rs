@@ -7,7 +7,7 @@ use crate::experiment::{self, simulate_policy};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
-use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
+use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_runtime::closed_loop::Status;
 
 /// One run of a sweep.
@@ -81,7 +81,7 @@ pub fn reference_min_time_s(c: &ScenarioConfig) -> Option<f64> {
             .flatten()
             .map(|(t, _)| t);
     }
-    if matches!(c.system, SystemKind::DoubleIntegrator | SystemKind::Dubins) {
+    if c.system.spec().closed_form_min_time {
         return zonoreach_baselines::closed_form_reference(c).map(|(t, _)| t);
     }
     zonoreach_baselines::reference_min_time(c)

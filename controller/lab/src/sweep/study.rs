@@ -2,11 +2,12 @@
 //!
 //! One policy per horizon setting changed alone from the scenario's (the FRT horizon k halved
 //! and doubled, the control horizon n_c, the BRT horizon factor, the intermediate-target
-//! radius), then the adaptive plan's settings (`frt_stretch`, `target_set`, `approach`,
-//! `frt_model`, and where the model has a time to go `target_metric`). The grid backend's runs
-//! are about a hundred times slower than the exact backend's, so with `zonoreach.brt.backend = "grid"` the study runs a subset. The starts default to
-//! the study's grid of the scenario, and the excess figures count the starts whose minimum time
-//! is at least [`EXCESS_FLOOR_S`].
+//! radius), then the adaptive plan's settings (`plan.frt_stretch`, `plan.target_set`,
+//! `plan.approach`, `plan.frt_model`, and where the model has a time to go
+//! `plan.target_metric`). The grid backend's runs are about a hundred times slower than the
+//! exact backend's, so with `zonoreach.brt.backend = "grid"` the study runs a subset. The starts
+//! default to the study's grid of the scenario, and the excess figures count the starts whose
+//! minimum time is at least [`EXCESS_FLOOR_S`].
 
 use zonoreach_contract::scenario::{MAX_FRT_STEPS, SystemKind};
 use zonoreach_core::policy::BrtBackend;
@@ -25,12 +26,7 @@ pub const EXCESS_FLOOR_S: f64 = 0.2;
 /// The study's starts of `system` (a `--starts` value), if it has a grid.
 #[must_use]
 pub fn starts(system: SystemKind) -> Option<&'static str> {
-    match system {
-        SystemKind::DoubleIntegrator => Some("grid:-1,1,20;-1,1,20"),
-        SystemKind::Pendulum => Some("grid:-0.35,0.35,8;-0.6,0.6,5"),
-        SystemKind::Dubins => Some("grid:-3,3,5;-3,3,5;-3.1416,1.5708,4"),
-        _ => None,
-    }
+    system.spec().study_starts
 }
 
 /// The study's `--policy` values for a scenario whose FRT horizon is `k`, with the backend
@@ -50,12 +46,15 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
         }
         p
     };
-    let rollout = ["frt_model=rollout".to_owned(), "frt_stretch=16".to_owned()];
-    let rollout_plan = [rollout.as_slice(), &["approach=plan".to_owned()]].concat();
-    let plan_only = [rollout.as_slice(), &["approach=plan-only".to_owned()]].concat();
+    let rollout = [
+        "plan.frt_model=rollout".to_owned(),
+        "plan.frt_stretch=16".to_owned(),
+    ];
+    let rollout_plan = [rollout.as_slice(), &["plan.approach=plan".to_owned()]].concat();
+    let plan_only = [rollout.as_slice(), &["plan.approach=plan-only".to_owned()]].concat();
     let ttg = [
         rollout_plan.as_slice(),
-        &["target_metric=time-to-go".to_owned()],
+        &["plan.target_metric=time-to-go".to_owned()],
     ]
     .concat();
     let mut p = vec![one("paper", &[])];
@@ -65,10 +64,13 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
         }
         p.push(one("nc10", &["n_c=10".to_owned()]));
         for s in [4, 16] {
-            p.push(one(&format!("stretch{s}"), &[format!("frt_stretch={s}")]));
+            p.push(one(
+                &format!("stretch{s}"),
+                &[format!("plan.frt_stretch={s}")],
+            ));
         }
-        p.push(one("last", &["target_set=last".to_owned()]));
-        p.push(one("plan", &["approach=plan".to_owned()]));
+        p.push(one("last", &["plan.target_set=last".to_owned()]));
+        p.push(one("plan", &["plan.approach=plan".to_owned()]));
         p.push(one("rollout16-plan", &rollout_plan));
         p.push(one("rollout16-plan-only", &plan_only));
         if time_to_go {
@@ -89,21 +91,29 @@ pub fn policies(study: Study, k: usize, brt: BrtBackend, time_to_go: bool) -> Ve
             p.push(one(&format!("nc{nc}"), &[format!("n_c={nc}")]));
         }
     }
-    p.push(one("brtf05", &["brt_horizon_factor=0.5".to_owned()]));
-    p.push(one("brtf2", &["brt_horizon_factor=2".to_owned()]));
+    p.push(one("brtf05", &["brt.horizon_factor=0.5".to_owned()]));
+    p.push(one("brtf2", &["brt.horizon_factor=2".to_owned()]));
     for (label, r) in [("ir001", "0.01"), ("ir005", "0.05")] {
         let sets = [
-            format!("intermediate_radius={r}"),
-            format!("exact_intermediate_radius={r}"),
+            format!("brt.intermediate_radius={r}"),
+            format!("brt.exact_intermediate_radius={r}"),
         ];
         p.push(one(label, &sets));
     }
     for s in [2, 4, 16, 64] {
-        p.push(one(&format!("stretch{s}"), &[format!("frt_stretch={s}")]));
+        p.push(one(
+            &format!("stretch{s}"),
+            &[format!("plan.frt_stretch={s}")],
+        ));
     }
-    p.push(one("last", &["target_set=last".to_owned()]));
-    p.push(one("plan", &["approach=plan".to_owned()]));
-    let adaptive = ["frt_stretch=16", "target_set=last", "approach=plan"].map(str::to_owned);
+    p.push(one("last", &["plan.target_set=last".to_owned()]));
+    p.push(one("plan", &["plan.approach=plan".to_owned()]));
+    let adaptive = [
+        "plan.frt_stretch=16",
+        "plan.target_set=last",
+        "plan.approach=plan",
+    ]
+    .map(str::to_owned);
     p.push(one("stretch16-last-plan", &adaptive));
     p.push(one("rollout16", &rollout));
     p.push(one("rollout16-plan", &rollout_plan));

@@ -338,8 +338,8 @@ fn main() -> ExitCode {
         // the first state arrives.
         let model = cfg.model().map_err(|e| e.to_string())?;
         let report = with_model!(model, d => {
-            // Plans of replan = "planner" come from a planning thread started here; lockstep
-            // waits for each at its adoption step (deterministic), realtime never waits.
+            // Plans of schedule.replan = "planner" come from a planning thread started here;
+            // lockstep waits for each at its adoption step (deterministic), realtime never waits.
             let mode = PlanningMode::Thread {
                 wait: args.mode == Mode::Lockstep,
                 thread_counts: Some(zonoreach_runtime::alloc::thread_counts),

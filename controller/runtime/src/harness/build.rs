@@ -137,7 +137,7 @@ where
     build_with(dynamics, config, choice, PlanningMode::InProcess)
 }
 
-/// [`build`], with the plans of `replan = "planner"` made by `mode`.
+/// [`build`], with the plans of `schedule.replan = "planner"` made by `mode`.
 ///
 /// # Errors
 /// As [`build`].

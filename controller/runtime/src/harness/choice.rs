@@ -112,11 +112,8 @@ impl PolicyChoice {
             | Self::Mpc
             | Self::MpcQDiag
             | Self::MpcNoTerminal
-            | Self::MpcTuned => system == SystemKind::DoubleIntegrator,
-            Self::Nmpc | Self::NmpcTuned => matches!(
-                system,
-                SystemKind::Pendulum | SystemKind::PendulumAsPrinted | SystemKind::Dubins
-            ),
+            | Self::MpcTuned => system.spec().linear_baselines,
+            Self::Nmpc | Self::NmpcTuned => system.spec().nmpc,
             Self::Nmpc100 => matches!(system, SystemKind::Pendulum | SystemKind::PendulumAsPrinted),
         }
     }

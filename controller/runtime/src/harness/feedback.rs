@@ -141,7 +141,7 @@ pub trait Telemetry<V: Vector> {
     fn solves(&self) -> &[(f64, SolveStatus, u32)] {
         &[]
     }
-    /// The planner schedule's figures (`replan = "planner"`); `None` otherwise.
+    /// The planner schedule's figures (`schedule.replan = "planner"`); `None` otherwise.
     fn planner_stats(&self) -> Option<PlannerStats> {
         None
     }

@@ -1,4 +1,4 @@
-//! The planner schedule of ZonoReach (`replan = "planner"`): where its plans are made
+//! The planner schedule of ZonoReach (`schedule.replan = "planner"`): where its plans are made
 //! ([`PlanningMode`]) and the control side's state of it.
 
 use super::feedback::ActError;
@@ -8,7 +8,7 @@ use zonoreach_core::Dynamics;
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{PlanFrom, ZonoReach};
 
-/// Where the plans of `replan = "planner"` are made.
+/// Where the plans of `schedule.replan = "planner"` are made.
 #[derive(Debug, Clone, Copy)]
 pub enum PlanningMode {
     /// In the calling thread, at the request (simulate, tests): deterministic.

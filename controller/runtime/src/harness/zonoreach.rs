@@ -6,7 +6,7 @@ use super::feedback::{Act, ActError, Feedback, FitRow, Telemetry};
 use super::planning::{Planning, PlanningMode, RequestAt};
 use crate::closed_loop;
 use crate::planner::{Deferred, PlanSource, PlannerStartError, PlannerStats, Threaded};
-use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig, SystemKind};
+use zonoreach_contract::scenario::{MAX_FRT_STEPS, ScenarioConfig};
 use zonoreach_core::brt::Brt;
 use zonoreach_core::policy::{IdentifyStats, ModelSource, Plan, PlanFrom, ZonoReach};
 use zonoreach_core::{Dynamics, Vector};
@@ -66,10 +66,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
             dt: config.dt,
             // A proof needs the closed form (double integrator, Dubins car) of the plant as
             // modelled: a static target and a nominal plant (no disturbance, noise or mismatch).
-            reference: (matches!(
-                config.system,
-                SystemKind::DoubleIntegrator | SystemKind::Dubins
-            ) && config.target_path.is_none()
+            reference: (config.system.spec().closed_form_min_time
+                && config.target_path.is_none()
                 && config.plant.is_nominal())
             .then(|| Box::new(config.clone())),
             fits: Vec::with_capacity(if identified {
@@ -81,7 +79,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> ZonoReachFeedback<D, B> {
     }
 
     /// The policy with the planner schedule: plans are made by `mode` into a second plan over
-    /// `spare` (a second backend, allocated now), adopted `plan_delay` steps after each request.
+    /// `spare` (a second backend, allocated now), adopted `schedule.plan_delay` steps after each
+    /// request.
     ///
     /// # Errors
     /// As [`Self::new`], [`BuildError::FirstPlan`] for the first plan's failure,
@@ -281,8 +280,8 @@ impl<D: Dynamics + Clone, B: Brt<D::State>> Feedback<D::State> for ZonoReachFeed
             }
         }
         // Then adopt the plan in flight if the step about to come is its step (or later: a
-        // late plan), so that step is controlled by it; with plan_delay = 1 that is the plan
-        // just requested. Lockstep waits for it here.
+        // late plan), so that step is controlled by it; with schedule.plan_delay = 1 that is the
+        // plan just requested. Lockstep waits for it here.
         if let Some(at) = p.pending
             && next >= at
             && !p.collect(&mut self.policy, next, p.wait)

@@ -165,13 +165,6 @@ impl SystemId {
     /// The id of a scenario's system.
     #[must_use]
     pub fn of(kind: crate::scenario::SystemKind) -> Self {
-        use crate::scenario::SystemKind;
-        match kind {
-            SystemKind::DoubleIntegrator => Self::DoubleIntegrator,
-            SystemKind::Pendulum => Self::Pendulum,
-            SystemKind::PendulumAsPrinted => Self::PendulumAsPrinted,
-            SystemKind::Dubins => Self::Dubins,
-            SystemKind::QuadIntegrator => Self::QuadIntegrator,
-        }
+        kind.spec().wire
     }
 }

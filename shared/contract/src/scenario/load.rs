@@ -189,7 +189,11 @@ fn plan_keys(
     let base = ScenarioConfig::paper_preset(system).zonoreach;
     let z = match value.as_str() {
         Some("paper") => base.with_paper_plan(),
-        Some("adaptive") => base.with_adaptive_plan(system == SystemKind::Dubins),
+        Some("adaptive") => base.with_adaptive_plan(
+            ScenarioConfig::paper_preset(system)
+                .model()
+                .is_ok_and(|m| m.has_time_to_go()),
+        ),
         _ => {
             return Err(err(
                 "zonoreach.plan.preset",

@@ -16,13 +16,15 @@ mod moved;
 mod presets;
 mod reference;
 mod registry;
+mod systems;
 mod validate;
 
 pub use config::{ConfigError, ModelConfig, ScenarioConfig, TargetPathConfig, TargetPathKind};
 pub use moved::{MOVED, moved_to};
 pub use presets::SCENARIOS;
 pub use reference::settings_reference;
-pub use registry::{FromModel, Model, SystemKind};
+pub use registry::{FromModel, Model};
+pub use systems::{Parameter, PresetSpec, SYSTEMS, SystemKind, SystemSpec};
 pub use validate::{
     MAX_DT, MAX_FRT_STEPS, MAX_PARAMETER, MAX_RATE_DT, MAX_RATE_HORIZON, MAX_RUN_STEPS,
     MAX_STATE_ABS, TimeoutTooShort,

@@ -3,7 +3,7 @@
 //! defaults and the presets, so that it cannot drift from the code.
 
 use core::fmt::Write as _;
-use zonoreach_core::policy::{Section, Setting, ZonoReachSettings};
+use zonoreach_core::policy::{ScheduleSettings, Section, Setting, ZonoReachSettings};
 
 use super::{MAX_FRT_STEPS, SCENARIOS, ScenarioConfig};
 
@@ -15,7 +15,10 @@ pub fn settings_reference() -> String {
         .iter()
         .filter_map(|name| Some((*name, policy_table(&ScenarioConfig::preset_named(name)?))))
         .collect();
-    let defaults = policy_table_of(&ZonoReachSettings::paper(0, 0));
+    // The sections' own defaults (`paper` sets the planner's delay to its n_c).
+    let mut settings = ZonoReachSettings::paper(0, 0);
+    settings.schedule = ScheduleSettings::default();
+    let defaults = policy_table_of(&settings);
     let mut out = String::from(HEADER);
     for section in ZonoReachSettings::SECTIONS {
         write_section(&mut out, &section, &defaults, &presets);

@@ -1,86 +1,11 @@
-//! The registry of the systems: [`SystemKind`] with its names and sizes, the concrete
-//! [`Model`]s, and the one place a scenario's system becomes one ([`ScenarioConfig::model`]).
+//! The concrete [`Model`]s of the systems ([`super::SYSTEMS`] declares the systems), and the
+//! one place a scenario's system becomes one ([`ScenarioConfig::model`]).
 
-use serde::{Deserialize, Serialize};
 use zonoreach_core::model::{
     ChainOfIntegrators4, DoubleIntegrator, DubinsCar, ModelError, Pendulum, PendulumGravity,
 };
 
-use super::ScenarioConfig;
-
-/// The plant of a scenario.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SystemKind {
-    /// Eq. (22).
-    DoubleIntegrator,
-    /// Eq. (24) with gravity at the rod's centre of mass (the default pendulum;
-    /// controller/core/DERIVATIONS.md, section 4).
-    Pendulum,
-    /// Eq. (24) exactly as printed.
-    PendulumAsPrinted,
-    /// Eq. (25).
-    Dubins,
-    /// A chain of four integrators (n = 4; not in the paper): the higher-dimensional linear
-    /// system of the exact BRT backend. The grid backend cannot run it.
-    QuadIntegrator,
-}
-
-impl SystemKind {
-    /// State dimension.
-    #[must_use]
-    pub fn dim(self) -> usize {
-        match self {
-            Self::Dubins => 3,
-            Self::QuadIntegrator => 4,
-            _ => 2,
-        }
-    }
-
-    /// The scenario name (`double-integrator`, `pendulum`, `pendulum-as-printed`, `dubins`,
-    /// `quad-integrator`).
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::DoubleIntegrator => "double-integrator",
-            Self::Pendulum => "pendulum",
-            Self::PendulumAsPrinted => "pendulum-as-printed",
-            Self::Dubins => "dubins",
-            Self::QuadIntegrator => "quad-integrator",
-        }
-    }
-
-    /// Parses a scenario name.
-    #[must_use]
-    pub fn from_name(name: &str) -> Option<Self> {
-        [
-            Self::DoubleIntegrator,
-            Self::Pendulum,
-            Self::PendulumAsPrinted,
-            Self::Dubins,
-            Self::QuadIntegrator,
-        ]
-        .into_iter()
-        .find(|k| k.name() == name)
-    }
-}
-
-impl SystemKind {
-    /// The BRT grid nodes per axis of the system's ZonoReach policy with the grid backend (our
-    /// choice; book), 0 for the chain of four integrators, which only the exact backend runs.
-    /// With [`MAX_FRT_STEPS`] and [`ScenarioConfig::model`], the registry of the systems.
-    ///
-    /// [`MAX_FRT_STEPS`]: super::MAX_FRT_STEPS
-    #[must_use]
-    pub fn grid_nodes(self) -> usize {
-        match self {
-            Self::DoubleIntegrator => 81,
-            Self::Pendulum | Self::PendulumAsPrinted => 51,
-            Self::Dubins => 21,
-            Self::QuadIntegrator => 0,
-        }
-    }
-}
+use super::{ScenarioConfig, SystemKind};
 
 /// A system's model, concrete: what [`ScenarioConfig::model`] makes.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -54,7 +54,7 @@ fn the_presets_plan_adaptively_and_fall_back_to_the_paper_where_that_cannot() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("frt_model"), "{e}");
-    // `plan` stands for the four keys; a later key wins.
+    // `plan.preset` stands for the four keys; a later key wins.
     assert_eq!(plan("pendulum", &["zonoreach.plan.preset=paper"]), paper);
     assert_eq!(
         plan(
@@ -630,4 +630,40 @@ fn the_old_flat_keys_are_refused_naming_the_new_key() {
         ok.unwrap().zonoreach.brt.backend,
         zonoreach_core::policy::BrtBackend::Exact
     );
+}
+
+#[test]
+fn every_system_is_declared_once_in_order() {
+    use super::{SYSTEMS, SystemKind};
+    for (i, kind) in SystemKind::ALL.into_iter().enumerate() {
+        let spec = kind.spec();
+        assert_eq!(spec.kind, kind);
+        assert_eq!(SYSTEMS[i].kind, kind);
+        assert_eq!(SystemKind::from_name(spec.name), Some(kind));
+        // Names, wire ids: one system each.
+        for other in &SYSTEMS[i + 1..] {
+            assert_ne!(other.name, spec.name);
+            assert_ne!(other.wire as u16, spec.wire as u16);
+        }
+        // The declaration agrees with the model it names.
+        let c = ScenarioConfig::preset(kind);
+        assert_eq!(c.x0.len(), spec.dim, "{}", spec.name);
+        let dim = zonoreach_contract_dim(&c);
+        assert_eq!(dim, spec.dim, "{}", spec.name);
+        assert_eq!(
+            spec.grid_nodes == 0,
+            spec.preset.exact_only,
+            "{}",
+            spec.name
+        );
+        assert!(super::SCENARIOS.contains(&spec.name));
+    }
+}
+
+fn zonoreach_contract_dim(c: &ScenarioConfig) -> usize {
+    use zonoreach_core::Vector;
+    fn dim<D: zonoreach_core::Dynamics>(_: &D) -> usize {
+        D::State::DIM
+    }
+    crate::with_model!(c.model().unwrap(), d => dim(&d))
 }

@@ -2,8 +2,9 @@
 
 use zonoreach_core::policy::PolicyError;
 
+use super::Parameter;
 use super::config::err;
-use super::{ConfigError, ScenarioConfig, SystemKind, TargetPathConfig, TargetPathKind};
+use super::{ConfigError, ScenarioConfig, TargetPathConfig, TargetPathKind};
 
 /// Realtime pacing with a silence timeout not longer than dt: a state comes every dt, so the wait
 /// for one would time out. Raise `--timeout-ms` or lower dt.
@@ -169,11 +170,14 @@ impl ScenarioConfig {
             .map_err(|(field, message)| err(&field, message))?;
         // A mismatch factor of a parameter this system does not have would do nothing.
         let f = &self.plant.mismatch;
-        let has: &[&str] = match self.system {
-            SystemKind::Pendulum | SystemKind::PendulumAsPrinted => &["mass", "length", "damping"],
-            SystemKind::Dubins => &["speed"],
-            SystemKind::DoubleIntegrator | SystemKind::QuadIntegrator => &[],
-        };
+        let has: Vec<&str> = self
+            .system
+            .spec()
+            .parameters
+            .iter()
+            .filter(|p| **p != Parameter::Gravity)
+            .map(|p| p.name())
+            .collect();
         for (name, v) in [
             ("mass", f.mass),
             ("length", f.length),
