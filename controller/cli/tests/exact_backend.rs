@@ -201,7 +201,7 @@ fn simulate_quad_integrator_with_the_brt_flag() {
     );
     let v: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(v["status"], "reached");
-    assert_eq!(v["settings"]["zonoreach"]["brt"], "exact");
+    assert_eq!(v["settings"]["zonoreach"]["brt"]["backend"], "exact");
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_zonoreach"))
         .args(["simulate", "quad-integrator", "--brt", "grid", "--out"])
         .arg(&dir)
