@@ -9,6 +9,7 @@
 //! zonoreach replay SCENARIO DIR this build's controller against a recording of a run
 //! zonoreach tune SCENARIO       the baseline's weight sweep, ranked by time to reach
 //! zonoreach latency             two-process ping-pong latency (iceoryx2, uds, udp)
+//! zonoreach scenario SCENARIO   the scenario's complete TOML, every key with its value
 //! ```
 //!
 //! Exit status: 0 when the command did its work (for `simulate` and `run`: the run reached the
@@ -20,6 +21,7 @@ mod compare;
 mod latency;
 mod replay;
 mod run;
+mod scenario;
 mod simulate;
 mod sweep;
 mod tune;
@@ -66,6 +68,9 @@ enum Command {
     /// Measure the two-process round-trip latency of a transport (ping-pong, fixed-bucket
     /// histogram): p50, p90, p99, p99.9, max.
     Latency(latency::LatencyArgs),
+    /// Print a scenario's complete TOML (every key with its value: the preset, the --config
+    /// file and the --set values), the form --config reads.
+    Scenario(scenario::ScenarioArgs),
     /// The echo side of `zonoreach latency` (started by it).
     #[command(hide = true)]
     LatencyEcho(latency::EchoArgs),
@@ -97,6 +102,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => replay::run(args),
         Command::Tune(args) => tune::run(args),
         Command::Latency(args) => latency::run(args),
+        Command::Scenario(args) => scenario::run(args),
         Command::LatencyEcho(args) => latency::echo(args),
     };
     match result {

@@ -403,3 +403,43 @@ fn a_failed_write_keeps_the_previous_result_whole() {
         std::panic::resume_unwind(p);
     }
 }
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn scenario_prints_a_file_that_simulate_reads_back() {
+    let dir = out_dir("scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["scenario", "pendulum", "--set", "zonoreach.k=20"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("[zonoreach.identify]") && text.contains("k = 20"),
+        "{text}"
+    );
+    let file = dir.join("pendulum.toml");
+    std::fs::write(&file, &text).unwrap();
+    let (_, from_file, err) = simulate(
+        "pendulum",
+        &dir.join("a"),
+        &["--config", file.to_str().unwrap()],
+    );
+    let (_, from_set, _) = simulate("pendulum", &dir.join("b"), &["--set", "zonoreach.k=20"]);
+    assert_eq!(
+        from_file["trajectory_sha256"], from_set["trajectory_sha256"],
+        "{err}"
+    );
+    let bad = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["scenario", "pendulum", "--set", "zonoreach.kk=20"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("did you mean zonoreach.k?"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -75,10 +75,13 @@ impl ScenarioConfig {
             let key = key.trim();
             let value: toml::Value = parse_value(value.trim())
                 .map_err(|m| err(key, format!("cannot read the value '{value}': {m}")))?;
+            if let Some(k) = key.strip_prefix("zonoreach.")
+                && let Some(new) = moved_to(k, value.is_table())
+            {
+                return Err(moved(k, new));
+            }
+            check_key(&table, key)?;
             if let Some(k) = key.strip_prefix("zonoreach.") {
-                if let Some(new) = moved_to(k, value.is_table()) {
-                    return Err(moved(k, new));
-                }
                 if k == "plan.preset" {
                     for (k, v) in plan_keys(&value, kind)? {
                         set_keys.push(k.to_owned());
@@ -102,6 +105,20 @@ impl ScenarioConfig {
         config.resolve_plan(&set_keys);
         config.validate()?;
         Ok(config)
+    }
+
+    /// The scenario as a complete TOML file, every key with its value, headed by a comment: what
+    /// [`ScenarioConfig::load`] reads back to this configuration.
+    ///
+    /// # Errors
+    /// A [`ConfigError`] if TOML cannot write a value (a non-finite number).
+    pub fn to_toml(&self) -> Result<String, ConfigError> {
+        let body = toml::to_string(self).map_err(|e| err("", format!("to TOML: {e}")))?;
+        Ok(format!(
+            "# Scenario `{}`: every key with its value (the book's settings reference has each\n\
+             # setting's default and limit). Read it back with --config FILE.\n\n{body}",
+            self.system.name()
+        ))
     }
 
     /// Where the adaptive plan does not apply (an identified model, the robust variant, a
@@ -223,6 +240,48 @@ fn dotted_keys(z: &toml::Table) -> Vec<String> {
         }
     }
     keys
+}
+
+/// A `--set` key that names nothing in the scenario (`table`, the preset with the file over it):
+/// a [`ConfigError`] saying so, with the closest key there is. The optional `[target_path]` and
+/// the preset pseudo-key `zonoreach.plan.preset` are not in the table and pass.
+fn check_key(table: &toml::Table, key: &str) -> Result<(), ConfigError> {
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts[0] == "target_path" || key == "zonoreach.plan.preset" {
+        return Ok(());
+    }
+    let mut t = table;
+    for (i, part) in parts.iter().enumerate() {
+        match t.get(*part) {
+            Some(toml::Value::Table(inner)) if i + 1 < parts.len() => t = inner,
+            // A value, or a whole section replaced (a non-table value with more parts is
+            // `set_path`'s to refuse).
+            Some(_) => return Ok(()),
+            None => {
+                let prefix: String = parts[..i].iter().map(|p| format!("{p}.")).collect();
+                let hint = closest(t.keys(), part)
+                    .map(|c| format!("; did you mean {prefix}{c}?"))
+                    .unwrap_or_default();
+                return Err(err(
+                    key,
+                    format!(
+                        "--set names no setting{hint} (`zonoreach scenario <name>` prints every \
+                         key of a scenario with its value)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The candidate closest to `word` (Jaro-Winkler similarity above 0.8), as clap suggests.
+fn closest<'a>(candidates: impl Iterator<Item = &'a String>, word: &str) -> Option<&'a str> {
+    candidates
+        .map(|c| (strsim::jaro_winkler(word, c), c))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, c)| c.as_str())
 }
 
 /// A [`ConfigError`] for a flat key of the `[zonoreach]` table that has a new key in a section.

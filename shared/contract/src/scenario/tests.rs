@@ -667,3 +667,37 @@ fn zonoreach_contract_dim(c: &ScenarioConfig) -> usize {
     }
     crate::with_model!(c.model().unwrap(), d => dim(&d))
 }
+
+#[test]
+fn a_scenario_written_as_toml_reads_back_the_same() {
+    for name in super::SCENARIOS {
+        let c = ScenarioConfig::preset_named(name).unwrap();
+        let text = c.to_toml().unwrap();
+        let back = ScenarioConfig::load(name, Some(&text), &[]).unwrap();
+        assert_eq!(back, c, "{name}");
+        assert!(text.contains("[zonoreach.plan]"), "{name}");
+    }
+}
+
+#[test]
+fn a_mistyped_set_key_is_refused_with_the_closest_key() {
+    let e = |set: &str| {
+        ScenarioConfig::load("double-integrator", None, &[set.to_owned()])
+            .unwrap_err()
+            .to_string()
+    };
+    let kk = e("zonoreach.kk=60");
+    assert!(
+        kk.starts_with("zonoreach.kk: --set names no setting"),
+        "{kk}"
+    );
+    assert!(kk.contains("did you mean zonoreach.k?"), "{kk}");
+    let stretch = e("zonoreach.plan.frt_strech=4");
+    assert!(
+        stretch.contains("did you mean zonoreach.plan.frt_stretch?"),
+        "{stretch}"
+    );
+    let far = e("zonoreach.brt.zzzzzz=1");
+    assert!(!far.contains("did you mean"), "{far}");
+    assert!(e("tagret_radius=0.2").contains("did you mean target_radius?"));
+}
