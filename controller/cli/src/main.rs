@@ -12,9 +12,11 @@
 //! zonoreach scenario SCENARIO   the scenario's complete TOML, every key with its value
 //! ```
 //!
-//! Exit status: 0 when the command did its work (for `simulate` and `run`: the run reached the
-//! target); 1 when `simulate` or `run` completed, results written, without reaching the target
-//! (`unreachable`, `gave_up`, `time_limit`); 2 for an error (bad input, a failed run).
+//! Exit status ([`Exit`]): 0 when the command did its work (for `simulate` and `run`: the run
+//! reached the target); 1 when a run completed, results written, without reaching the target
+//! (`unreachable`, `gave_up`, `time_limit`); 2 for bad input or a usage error (nothing was run);
+//! 3 for a failure during the run (a process died or left, a report is missing, the policy
+//! failed, an interruption by a signal); 4 when a replay diverged from its recording.
 
 mod brt;
 mod compare;
@@ -76,17 +78,43 @@ enum Command {
     LatencyEcho(latency::EchoArgs),
 }
 
-/// A `simulate` or `run` that completed without reaching the target: exit status 1.
-#[derive(Debug)]
-pub(crate) struct NotReached(pub(crate) String);
+/// The exit statuses of `zonoreach`, one per kind of ending (the book's command-line page has
+/// the same table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Exit {
+    /// A run completed, results written, without reaching the target.
+    NotReached = 1,
+    /// Bad input or a usage error: nothing was run.
+    Usage = 2,
+    /// A failure during the run: a process died or left, a report is missing, the policy
+    /// failed, or a signal interrupted it.
+    RunFailed = 3,
+    /// A replay diverged from its recording.
+    Diverged = 4,
+}
 
-impl std::fmt::Display for NotReached {
+/// An ending with a non-zero status other than [`Exit::Usage`] (the default of any other
+/// error): the message and its [`Exit`].
+#[derive(Debug)]
+pub(crate) struct Ending(pub(crate) Exit, pub(crate) String);
+
+impl std::fmt::Display for Ending {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        f.write_str(&self.1)
     }
 }
 
-impl std::error::Error for NotReached {}
+impl std::error::Error for Ending {}
+
+/// A `simulate` or `run` that completed without reaching the target: [`Exit::NotReached`].
+pub(crate) fn not_reached_error(message: String) -> Box<dyn std::error::Error> {
+    Box::new(Ending(Exit::NotReached, message))
+}
+
+/// A failure during a run: [`Exit::RunFailed`].
+pub(crate) fn run_failed(message: impl Into<String>) -> Box<dyn std::error::Error> {
+    Box::new(Ending(Exit::RunFailed, message.into()))
+}
 
 fn main() -> ExitCode {
     // `zonoreach run ... --json | head -1`: a closed stdout ends the process quietly, as it
@@ -107,13 +135,19 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.is::<NotReached>() => {
-            eprintln!("zonoreach: {e}");
-            ExitCode::from(1)
-        }
-        Err(e) => {
-            eprintln!("zonoreach: error: {e}");
-            ExitCode::from(2)
-        }
+        Err(e) => match e.downcast_ref::<Ending>() {
+            Some(Ending(Exit::NotReached, m)) => {
+                eprintln!("zonoreach: {m}");
+                ExitCode::from(Exit::NotReached as u8)
+            }
+            Some(Ending(exit, m)) => {
+                eprintln!("zonoreach: error: {m}");
+                ExitCode::from(*exit as u8)
+            }
+            None => {
+                eprintln!("zonoreach: error: {e}");
+                ExitCode::from(Exit::Usage as u8)
+            }
+        },
     }
 }

@@ -75,11 +75,13 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
     if report.identical {
         Ok(())
     } else {
-        Err(format!(
-            "the replay diverged from the recording ({}); replay.json in {}",
-            report.summary(),
-            dir.display()
-        )
-        .into())
+        Err(Box::new(crate::Ending(
+            crate::Exit::Diverged,
+            format!(
+                "the replay diverged from the recording ({}); replay.json in {}",
+                report.summary(),
+                dir.display()
+            ),
+        )))
     }
 }

@@ -626,20 +626,18 @@ fn collect(
                 left.len()
             )
         };
-        return Err(format!("{f}{left}").into());
+        return Err(crate::run_failed(format!("{f}{left}")));
     }
     let Some(report) = report else {
         return match interrupted {
-            Some(sig) => Err(format!(
+            Some(sig) => Err(crate::run_failed(format!(
                 "interrupted by {sig} before the controller reported; both processes stopped, \
                  nothing written"
-            )
-            .into()),
-            None => Err(format!(
+            ))),
+            None => Err(crate::run_failed(format!(
                 "the controller wrote no report at {}",
                 rig.report_path.display()
-            )
-            .into()),
+            ))),
         };
     };
     Ok(Collected {
@@ -761,23 +759,21 @@ fn finish(
     interrupted: Option<&'static str>,
 ) -> Result<(), Box<dyn Error>> {
     if let Some(sig) = interrupted {
-        return Err(format!(
+        return Err(crate::run_failed(format!(
             "interrupted by {sig}: both processes stopped; the results so far are in {}",
             dir.display()
-        )
-        .into());
+        )));
     }
     if e.outcome.status == Status::Error {
         // As `simulate`: a run that ended in an error fails, with the cause, after its files.
-        return Err(format!(
+        return Err(crate::run_failed(format!(
             "{}; the results so far are in {}",
             e.outcome
                 .message
                 .as_deref()
                 .unwrap_or("the run ended with an error"),
             dir.display()
-        )
-        .into());
+        )));
     }
     crate::simulate::not_reached(e.outcome.status, dir)
 }

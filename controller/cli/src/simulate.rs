@@ -1,6 +1,5 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
-use crate::NotReached;
 use clap::{Args, ValueEnum};
 use std::error::Error;
 use std::io::Write;
@@ -347,26 +346,24 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
         }
     }
     if e.outcome.status == closed_loop::Status::Error {
-        return Err(e
-            .outcome
-            .message
-            .unwrap_or_else(|| "the run failed".into())
-            .into());
+        return Err(crate::run_failed(
+            e.outcome.message.unwrap_or_else(|| "the run failed".into()),
+        ));
     }
     not_reached(e.outcome.status, &dir)
 }
 
-/// `Err(NotReached)` (exit status 1) unless `status` is `reached`.
+/// `Err` with [`Exit::NotReached`](crate::Exit) (exit status 1) unless `status` is `reached`.
 ///
 /// # Errors
-/// [`NotReached`] naming the status and where the results are.
+/// The ending naming the status and where the results are.
 pub fn not_reached(status: closed_loop::Status, dir: &Path) -> Result<(), Box<dyn Error>> {
     if status == closed_loop::Status::Reached {
         return Ok(());
     }
-    Err(Box::new(NotReached(format!(
+    Err(crate::not_reached_error(format!(
         "the run did not reach the target ({}); the results are in {}",
         status.name(),
         dir.display()
-    ))))
+    )))
 }

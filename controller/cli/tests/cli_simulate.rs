@@ -156,6 +156,30 @@ fn the_exit_status_says_whether_the_run_reached() {
         (Some(1), Some("time_limit".into()))
     );
     assert_eq!(code(&["--set", "zonoreach.k=0"]), (Some(2), None));
+    // 3: a failure during the run. Every setting is in range, but together they ask the grid
+    // solver for more CFL steps than its limit at the first replan.
+    let d = out_dir("exit3");
+    let failed = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["simulate", "double-integrator", "--json", "--out"])
+        .arg(&d)
+        .args([
+            "--set=zonoreach.plan.preset=paper",
+            "--set=dt=2",
+            "--set=time_limit=20",
+            "--set=zonoreach.k=128",
+            "--set=zonoreach.n_c=1",
+            "--set=zonoreach.brt.horizon_factor=10",
+            "--set=zonoreach.brt.cfl=0.05",
+            "--set=zonoreach.brt.intermediate_radius=4e5",
+            "--set=target_radius=4e5",
+            "--set=x0=[1e6,0]",
+        ])
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+    let err = String::from_utf8_lossy(&failed.stderr);
+    assert_eq!(failed.status.code(), Some(3), "{err}");
+    assert!(err.contains("CFL condition needs"), "{err}");
 }
 
 #[test]

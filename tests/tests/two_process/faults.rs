@@ -816,7 +816,7 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
     let run = run_id("controller-fails");
     let d = temp_dir("controller-fails");
     let out = d.join("out");
-    let (ok, s, err) = zonoreach(&[
+    let (code, s, err) = zonoreach_code(&[
         "run",
         "double-integrator",
         "--run-id",
@@ -848,7 +848,7 @@ fn a_controller_failure_inside_run_fails_the_run_with_its_cause() {
         "--set",
         "x0=[1e6,0]",
     ]);
-    assert!(!ok, "exit 0 for a failed run: {err}");
+    assert_eq!(code, Some(3), "a failure during the run exits 3: {err}");
     assert!(err.contains("CFL condition needs"), "{err}");
     assert_eq!(s["status"], "error", "{s}");
     assert!(

@@ -39,6 +39,18 @@ fn zonoreach(args: &[&str]) -> (bool, Value, String) {
     )
 }
 
+/// `zonoreach args` with its exit status (the CLI's table: 1 not reached, 2 bad input, 3 a
+/// failure during the run, 4 a replay diverged).
+fn zonoreach_code(args: &[&str]) -> (Option<i32>, Value, String) {
+    let o = Proc::start("zonoreach", args).wait(Duration::from_secs(120));
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(Value::Null);
+    (
+        o.status.code(),
+        v,
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 fn assert_clean(run: &str) {
     let left = leftovers(run);
     assert!(left.is_empty(), "run {run} left files behind: {left:?}");

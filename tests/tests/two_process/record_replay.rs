@@ -233,18 +233,21 @@ fn a_replay_with_a_changed_setting_reports_the_first_divergence_at_the_right_ste
         .zip(&u40)
         .position(|(a, b)| a.to_bits() != b.to_bits())
         .unwrap();
-    let (ok, j, err) = replay(
+    let out = d.join("replay");
+    let (code, j, err) = super::zonoreach_code(&[
+        "replay",
         "double-integrator",
-        &rec,
-        &d.join("replay"),
-        &[
-            "--set",
-            "zonoreach.plan.preset=paper",
-            "--set",
-            "zonoreach.k=40",
-        ],
-    );
-    assert!(!ok && err.contains("first divergence at step"), "{err}");
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+        "--set",
+        "zonoreach.plan.preset=paper",
+        "--set",
+        "zonoreach.k=40",
+    ]);
+    assert_eq!(code, Some(4), "a diverged replay exits 4: {err}");
+    assert!(err.contains("first divergence at step"), "{err}");
     assert_eq!(j["identical"], false);
     let dv = &j["divergence"];
     assert_eq!(dv["step"], first);
