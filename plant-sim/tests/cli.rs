@@ -32,3 +32,28 @@ fn bad_input_is_refused_with_the_cause() {
     let (ok, err) = plant_sim(&["pendulum", "--run-id", "x", "--bogus"]);
     assert!(!ok && err.contains("--bogus"), "{err}");
 }
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn help_explains_every_option_with_an_example() {
+    for help in ["--help", "-h"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_plant-sim"))
+            .args(["pendulum", help])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{help}");
+        for option in [
+            "--run-id",
+            "--mode",
+            "--max-missed",
+            "--safe-u",
+            "--quiet",
+            "example",
+        ] {
+            assert!(text.contains(option), "{option} missing from {text}");
+        }
+    }
+    let (ok, err) = plant_sim(&["pendulum", "--run-id", "x", "--bogus"]);
+    assert!(!ok && err.contains("unknown option --bogus"), "{err}");
+}

@@ -461,6 +461,7 @@ fn spawn_children(
             rig.report_path.display().to_string(),
             "--policy".into(),
             checked.policy.name().into(),
+            "--quiet".into(),
         ]
         .into_iter()
         .chain(checked.rt.to_args())
@@ -477,6 +478,7 @@ fn spawn_children(
             args.max_missed.to_string(),
             "--safe-u".into(),
             args.safe_u.to_string(),
+            "--quiet".into(),
         ]
         .into_iter()
         .chain(

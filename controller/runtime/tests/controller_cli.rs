@@ -35,11 +35,23 @@ fn bad_input_is_refused_with_the_cause() {
     );
     let (code, err) = controller(&["pendulum", "--run-id", "a/b", "--report", report]);
     assert!(code == Some(2) && err.contains("run id 'a/b'"), "{err}");
-    let (code, err) = controller(&["pendulum", "--help"]);
+    let (code, err) = controller(&["pendulum", "--bogus"]);
     assert!(
-        code == Some(2) && err.contains("unknown option --help"),
+        code == Some(2) && err.contains("unknown option --bogus") && err.contains("--help"),
         "{err}"
     );
+    for help in ["--help", "-h"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_controller"))
+            .arg(help)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{help}");
+        assert!(
+            text.contains("usage: controller") && text.contains("example"),
+            "{text}"
+        );
+    }
     assert!(
         !std::path::Path::new(report).exists(),
         "no report for refused input"

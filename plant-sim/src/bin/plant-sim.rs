@@ -62,11 +62,42 @@ struct Args {
     safe_u: f64,
     report: Option<String>,
     record: Option<std::path::PathBuf>,
+    /// No start line and no result line (the launcher reports the run itself).
+    quiet: bool,
 }
 
 const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
                      [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
                      [--safe-u U] [--report FILE] [--record DIR]";
+
+const HELP: &str = "plant-sim: the simulated plant of a ZonoReach run. It integrates the\n\
+scenario's model (RK4 under zero-order hold), publishes its state and applies the controller's\n\
+commands over the run's iceoryx2 services (zonoreach/<run-id>/...).
+
+usage: plant-sim <scenario> --run-id ID [options]
+
+  <scenario>                  double-integrator, pendulum, pendulum-as-printed, dubins,
+                              quad-integrator, double-integrator-chase, dubins-chase
+  --run-id ID                 names the run's services; the controller must use the same id
+  --mode lockstep|realtime    lockstep (default): waits for each command; realtime: paced on
+                              the wall clock, holding the last command when one is late
+  --config FILE               a scenario file merged over the preset
+  --set KEY=VALUE             override one value (repeatable), e.g. x0=[0.4,0.2]
+  --timeout-ms MS             silence from the controller that ends the run (default 2000)
+  --startup-timeout-ms MS     how long to wait for the controller (default 30000)
+  --max-missed N              realtime: silent periods before the safe input (default 10)
+  --safe-u U                  realtime: the safe input (default 0)
+  --report FILE               a JSON report at the end (rows, IPC figures)
+  --record DIR                record the run in iceoryx2's record format
+  --cpu N, --rt-priority P, --lock-memory
+                              pin the stepping thread, SCHED_FIFO, mlockall
+  --quiet                     no start and result lines on stderr
+  -h, --help                  this text
+
+example, in two terminals (either first):
+  controller double-integrator --run-id demo --report /tmp/demo.json
+  plant-sim double-integrator --run-id demo
+";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -83,6 +114,7 @@ fn parse_args() -> Result<Args, String> {
         safe_u: 0.0,
         report: None,
         record: None,
+        quiet: false,
     };
     let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
@@ -103,6 +135,7 @@ fn parse_args() -> Result<Args, String> {
             "--set" => a.set.push(val("--set")?),
             "--report" => a.report = Some(val("--report")?),
             "--record" => a.record = Some(val("--record")?.into()),
+            "--quiet" => a.quiet = true,
             "--startup-timeout-ms" => {
                 let v = val("--startup-timeout-ms")?;
                 a.startup_timeout =
@@ -129,7 +162,11 @@ fn parse_args() -> Result<Args, String> {
                     .ok_or_else(|| format!("--safe-u {v}: give a finite number"))?;
             }
             "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
-            s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
+            s if s.starts_with('-') => {
+                return Err(format!(
+                    "unknown option {s}; {USAGE} (--help explains each)"
+                ));
+            }
             s => a.scenario = s.to_string(),
         }
     }
@@ -793,6 +830,10 @@ impl Wait {
 fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
+    if std::env::args().skip(1).any(|a| a == "--help" || a == "-h") {
+        print!("{HELP}");
+        return ExitCode::SUCCESS;
+    }
     // Dies with the launcher (its SIGTERM ends the run; see below for the report).
     let parent = zonoreach_transport::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
@@ -825,6 +866,15 @@ fn main() -> ExitCode {
         let (icfg, node) = endpoint::open("plant", &args.run_id).map_err(|e| e.to_string())?;
         // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
         args.rt.apply().map_err(|e| e.to_string())?;
+        if !args.quiet {
+            eprintln!(
+                "plant-sim: run {id} ({scenario}, {mode}): waiting for the controller, e.g. \
+                 `controller {scenario} --run-id {id} --mode {mode} --report FILE`",
+                id = args.run_id,
+                scenario = args.scenario,
+                mode = args.mode.name(),
+            );
+        }
         let report = cfg
             .model()
             .map_err(|e| e.to_string())
@@ -841,6 +891,21 @@ fn main() -> ExitCode {
         }
         if let Some(path) = &args.report {
             write_json(path, &report).map_err(|e| e.to_string())?;
+        }
+        if !args.quiet {
+            let status = match report.status {
+                PlantStatus::Finished => "finished (the controller ended the run)",
+                PlantStatus::TimeLimit => "time limit",
+                PlantStatus::Interrupted => "interrupted",
+            };
+            eprintln!(
+                "plant-sim: {status} after {} steps of {} s{}",
+                report.steps,
+                report.dt,
+                args.report
+                    .as_ref()
+                    .map_or_else(String::new, |p| format!("; report in {p}"))
+            );
         }
         if report.status == PlantStatus::Interrupted {
             return Err("terminated by a signal; report written".into());

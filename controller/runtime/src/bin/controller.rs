@@ -48,12 +48,43 @@ struct Args {
     planner_rt: zonoreach_transport::rt::RtOptions,
     policy: PolicyChoice,
     record: Option<std::path::PathBuf>,
+    /// No start line and no result line (the launcher reports the run itself).
+    quiet: bool,
 }
 
 const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
                      [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
                      [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
                      [--planner-cpu N] [--planner-rt-priority P] [--record DIR]";
+
+const HELP: &str = "controller: the ZonoReach controller process. It waits for a plant on the\n\
+run's iceoryx2 services (zonoreach/<run-id>/...), runs the scenario's policy against it and\n\
+writes a JSON report at the end.
+
+usage: controller <scenario> --run-id ID --report FILE [options]
+
+  <scenario>                  double-integrator, pendulum, pendulum-as-printed, dubins,
+                              quad-integrator, double-integrator-chase, dubins-chase
+  --run-id ID                 names the run's services; the plant must use the same id
+  --report FILE               the JSON report written at the end
+  --mode lockstep|realtime    lockstep (default): one command per state, deterministic
+  --config FILE               a scenario file merged over the preset
+  --set KEY=VALUE             override one setting (repeatable), e.g. zonoreach.k=60
+  --policy NAME               zonoreach (default) or a baseline (time-optimal, mpc, nmpc, ...)
+  --timeout-ms MS             silence from the plant that ends the run (default 2000)
+  --startup-timeout-ms MS     how long to wait for the plant to appear (default 30000)
+  --cpu N, --rt-priority P, --lock-memory
+                              pin the control thread, SCHED_FIFO, mlockall
+  --planner-cpu N, --planner-rt-priority P
+                              the same for the planning thread (schedule.replan = planner)
+  --record DIR                record the run in iceoryx2's record format
+  --quiet                     no start and result lines on stderr
+  -h, --help                  this text
+
+example, in two terminals (either first):
+  controller double-integrator --run-id demo --report /tmp/demo.json
+  plant-sim double-integrator --run-id demo
+";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
@@ -70,6 +101,7 @@ fn parse_args() -> Result<Args, String> {
         planner_rt: zonoreach_transport::rt::RtOptions::default(),
         policy: PolicyChoice::ZonoReach,
         record: None,
+        quiet: false,
     };
     let mut seen = std::collections::HashSet::new();
     while let Some(arg) = it.next() {
@@ -88,6 +120,7 @@ fn parse_args() -> Result<Args, String> {
             "--run-id" => a.run_id = val("--run-id")?,
             "--report" => a.report = val("--report")?,
             "--record" => a.record = Some(val("--record")?.into()),
+            "--quiet" => a.quiet = true,
             "--config" => a.config = Some(val("--config")?),
             "--set" => a.set.push(val("--set")?),
             "--timeout-ms" => {
@@ -117,7 +150,11 @@ fn parse_args() -> Result<Args, String> {
                 );
             }
             "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
-            s if s.starts_with("--") => return Err(format!("unknown option {s}; {USAGE}")),
+            s if s.starts_with('-') => {
+                return Err(format!(
+                    "unknown option {s}; {USAGE} (--help explains each)"
+                ));
+            }
             s => a.scenario = s.to_string(),
         }
     }
@@ -305,6 +342,10 @@ fn main() -> ExitCode {
             }
         };
     }
+    if argv.iter().skip(1).any(|a| a == "--help" || a == "-h") {
+        print!("{HELP}");
+        return ExitCode::SUCCESS;
+    }
     // Dies with the launcher (its SIGTERM ends the run; see below for the report).
     let parent = zonoreach_transport::rt::die_with_parent();
     let result = parse_args().and_then(|args| {
@@ -347,6 +388,15 @@ fn main() -> ExitCode {
             };
             let mut p =
                 harness::build_with(d, &cfg, args.policy, mode).map_err(|e| e.to_string())?;
+            if !args.quiet {
+                eprintln!(
+                    "controller: run {id} ({scenario}, {mode}): waiting for the plant, e.g. \
+                     `plant-sim {scenario} --run-id {id} --mode {mode}`",
+                    id = args.run_id,
+                    scenario = args.scenario,
+                    mode = args.mode.name(),
+                );
+            }
             serve(p.as_mut(), &cfg, &args, &node, &icfg)
         });
         // Drop the ports (inside serve) and the node, then leave nothing of the run behind if
@@ -361,6 +411,17 @@ fn main() -> ExitCode {
         }
         // The run's report first: a recording that failed does not take the run with it.
         write_json(&args.report, &report).map_err(|e| e.to_string())?;
+        if !args.quiet {
+            let at = report
+                .time_to_reach_s
+                .map_or_else(String::new, |t| format!(" at t = {t:.2} s"));
+            eprintln!(
+                "controller: {}{at} after {} steps; report in {}",
+                report.status.name(),
+                report.steps,
+                args.report
+            );
+        }
         recorded?;
         if node::interrupted(&report) {
             return Err("terminated by a signal; report written".into());
