@@ -18,7 +18,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
-use zonoreach_contract::report::{PlantReport, read_json};
+use zonoreach_contract::report::{PlantFigures, PlantReport, read_json};
 use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_contract::stats::Percentiles;
 use zonoreach_lab::experiment::{self, Experiment};
@@ -720,13 +720,18 @@ fn print_line(
     s: &Summary,
     report: &ControllerReport,
 ) {
+    use crate::simulate::{duration, replan_text};
     let ipc = s.run.as_ref().and_then(|r| r.ipc.as_ref());
     let rtt = ipc.map(|i| i.rtt_us);
+    let pacing = match ipc {
+        Some(i) if rig.mode == "realtime" => format!("; {}", realtime_verdict(checked, s, i)),
+        _ => String::new(),
+    };
     println!(
-        "{} with {} (two processes, {}, run id {}): {} in {} steps, {} replans; \
-         round trip p50 {:.0} us p99 {:.0} us max {:.0} us; late {} missed {} safe {}; \
-         controller heap allocations after init: {} in {} cycles ({} from the fixed pool); \
-         results in {}",
+        "{} with {} (two processes, {}, run id {}): {} in {} steps, {} replans, {}; state to \
+         command p50 {} p99 {} max {} (the controller's step included: replans are the \
+         tail){pacing}; controller heap allocations after init: {} in {} cycles ({} from the \
+         fixed pool); results in {}",
         checked.config.system.name(),
         checked.policy.name(),
         rig.mode,
@@ -738,12 +743,10 @@ fn print_line(
             )),
         e.outcome.steps,
         e.outcome.replans,
-        rtt.map_or(f64::NAN, |r| r.p50),
-        rtt.map_or(f64::NAN, |r| r.p99),
-        rtt.map_or(f64::NAN, |r| r.max),
-        ipc.map_or(0, |i| i.commands_late),
-        ipc.map_or(0, |i| i.periods_missed),
-        ipc.map_or(0, |i| i.safe_steps),
+        replan_text(s),
+        duration(rtt.map_or(f64::NAN, |r| r.p50)),
+        duration(rtt.map_or(f64::NAN, |r| r.p99)),
+        duration(rtt.map_or(f64::NAN, |r| r.max)),
         report.alloc.allocations_after_init,
         report.alloc.cycles_after_init,
         report.alloc.pool_allocations_after_init,
@@ -752,6 +755,34 @@ fn print_line(
     if let Some(m) = &e.outcome.message {
         println!("  {m}");
     }
+}
+
+/// A realtime run's pacing in words: its late, missed and safe periods (and late plans), and
+/// whether it kept time, with the likely cause and the fix when it did not.
+fn realtime_verdict(checked: &Checked, s: &Summary, i: &PlantFigures) -> String {
+    use crate::simulate::duration;
+    let plans_late = s
+        .planner
+        .as_ref()
+        .map_or(String::new(), |p| format!(", {} plans late", p.plans_late));
+    let counts = format!(
+        "{} commands late, {} periods missed, {} safe steps{plans_late}",
+        i.commands_late, i.periods_missed, i.safe_steps
+    );
+    if i.commands_late == 0 && i.periods_missed == 0 {
+        return format!("on time every period ({counts})");
+    }
+    let dt_us = checked.config.dt * 1e6;
+    let hint = if s.planner.is_none() && s.replan_us.p99 > dt_us {
+        format!(
+            "a replan takes up to {} (p99) against a period of {}: use --replan planner",
+            duration(s.replan_us.p99),
+            duration(dt_us)
+        )
+    } else {
+        "the machine was busy: pin the processes (--cpu, --rt-priority) or lengthen dt".into()
+    };
+    format!("not on time: {counts}; {hint}")
 }
 
 /// How the run ends, after its files are written: interrupted, an error, or not reached.

@@ -330,7 +330,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
         println!("{text}");
     } else {
         println!(
-            "{}: {} in {} steps, {} replans, replan p50 {:.0} us; results in {}",
+            "{}: {} in {} steps, {} replans, {}; results in {}",
             config.system.name(),
             match e.outcome.time_to_reach {
                 Some(t) => format!("reached the target at {t:.2} s"),
@@ -338,7 +338,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             },
             e.outcome.steps,
             e.outcome.replans,
-            s.replan_us.p50,
+            replan_text(&s),
             dir.display()
         );
         if let Some(m) = &e.outcome.message {
@@ -351,6 +351,29 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
         ));
     }
     not_reached(e.outcome.status, &dir)
+}
+
+/// The headline's replan figure: the time to make a plan, where it is made (inline, in the
+/// control step, or on the planning thread, whose plans the control step only adopts).
+pub fn replan_text(s: &Summary) -> String {
+    match &s.planner {
+        Some(p) => format!(
+            "a plan takes {} (p50, planning thread; {} of {} adopted late)",
+            duration(p.replan_us_p50),
+            p.plans_late,
+            p.plans_adopted
+        ),
+        None => format!("a replan takes {} (p50)", duration(s.replan_us.p50)),
+    }
+}
+
+/// A duration given in µs, in the unit that reads best (µs below 1 ms, else ms).
+pub fn duration(us: f64) -> String {
+    if us < 1000.0 {
+        format!("{us:.0} µs")
+    } else {
+        format!("{:.1} ms", us / 1000.0)
+    }
 }
 
 /// `Err` with [`Exit::NotReached`](crate::Exit) (exit status 1) unless `status` is `reached`.
