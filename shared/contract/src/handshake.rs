@@ -153,6 +153,10 @@ pub enum Value {
     Int(u64),
     /// A float field.
     Real(f64),
+    /// A system id (`header.system`), printed as the system's name.
+    System(u16),
+    /// A mode code (`mode`), printed as `lockstep` or `realtime`.
+    Mode(u32),
 }
 
 impl Value {
@@ -162,6 +166,8 @@ impl Value {
         match (self, other) {
             (Self::Int(a), Self::Int(b)) => a == b,
             (Self::Real(a), Self::Real(b)) => a.to_bits() == b.to_bits(),
+            (Self::System(a), Self::System(b)) => a == b,
+            (Self::Mode(a), Self::Mode(b)) => a == b,
             _ => false,
         }
     }
@@ -169,9 +175,21 @@ impl Value {
 
 impl core::fmt::Display for Value {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
+        match *self {
             Self::Int(v) => write!(f, "{v}"),
             Self::Real(v) => write!(f, "{v:?}"),
+            Self::System(id) => match crate::scenario::SYSTEMS
+                .iter()
+                .find(|s| s.wire as u16 == id)
+            {
+                Some(s) => write!(f, "{}", s.name),
+                None => write!(f, "an unknown system (id {id})"),
+            },
+            Self::Mode(code) => match code {
+                1 => f.write_str("lockstep"),
+                2 => f.write_str("realtime"),
+                _ => write!(f, "an unknown mode (code {code})"),
+            },
         }
     }
 }
@@ -285,8 +303,8 @@ impl RunDescription {
         let x = |i: usize| (Field::X0(i as u8), Value::Real(self.x0[i]));
         [
             (Field::Version, Value::Int(self.header.version.into())),
-            (Field::System, Value::Int(self.header.system.into())),
-            (Field::Mode, Value::Int(self.mode.into())),
+            (Field::System, Value::System(self.header.system)),
+            (Field::Mode, Value::Mode(self.mode)),
             (Field::Dim, Value::Int(self.dim.into())),
             (Field::Dt, Value::Real(self.dt)),
             (Field::DtNs, Value::Int(self.dt_ns)),
@@ -536,10 +554,15 @@ mod tests {
             judge(&p, &c),
             Err(HandshakeError::Mismatch {
                 field: Field::System,
-                plant: Value::Int(2),
-                controller: Value::Int(4)
+                plant: Value::System(2),
+                controller: Value::System(4)
             })
         ));
+        let e = judge(&p, &c).unwrap_err().to_string();
+        assert!(
+            e.contains("system: plant pendulum, controller dubins"),
+            "{e}"
+        );
         // -0.0 is not 0.0: the comparison is by bits.
         let mut c = describe("double-integrator", &[], Mode::Lockstep, Role::Controller);
         let p = describe("double-integrator", &[], Mode::Lockstep, Role::Plant);

@@ -46,7 +46,10 @@ impl ScenarioConfig {
             {
                 return Err(err(
                     "system",
-                    format!("the file is for '{s}' but the scenario '{scenario}' is '{system}'"),
+                    format!(
+                        "the file is for the system '{s}', but the scenario '{scenario}' runs \
+                         '{system}': name a scenario of '{s}' or change the file's system"
+                    ),
                 ));
             }
             let mut t = t;
@@ -101,7 +104,7 @@ impl ScenarioConfig {
         crate::uncertainty::check_seed(&table).map_err(|m| err("plant.seed", m.to_string()))?;
         let mut config: Self = toml::Value::Table(table)
             .try_into()
-            .map_err(|e: toml::de::Error| err("", format!("configuration: {e}")))?;
+            .map_err(|e: toml::de::Error| in_words(&e.to_string()))?;
         config.resolve_plan(&set_keys);
         config.validate()?;
         Ok(config)
@@ -240,6 +243,37 @@ fn dotted_keys(z: &toml::Table) -> Vec<String> {
         }
     }
     keys
+}
+
+/// A deserialisation error of the merged configuration as a [`ConfigError`]: the field from
+/// its path, the types in words rather than Rust's (`expected usize` is "expected a whole
+/// number").
+fn in_words(text: &str) -> ConfigError {
+    let (message, field) = match text.split_once("\nin `") {
+        Some((m, rest)) => (m, rest.split('`').next().unwrap_or_default()),
+        None => (text.trim_end(), ""),
+    };
+    let mut m = message.trim().to_owned();
+    for (rust, words) in [
+        ("expected usize", "expected a whole number (0 or more)"),
+        ("expected u64", "expected a whole number (0 or more)"),
+        ("expected u32", "expected a whole number (0 or more)"),
+        ("expected u16", "expected a whole number (0 or more)"),
+        ("expected f64", "expected a number"),
+        ("expected a sequence", "expected a list, e.g. [0.5, 0.25]"),
+        ("expected a boolean", "expected true or false"),
+        ("expected a string", "expected a word in quotes"),
+        ("invalid type: string", "got the text"),
+        ("invalid type: integer", "got the number"),
+        ("invalid type: floating point", "got the number"),
+        ("invalid type: sequence", "got a list"),
+        ("invalid type: boolean", "got"),
+        ("invalid type: map", "got a table"),
+        ("invalid value: integer", "got the number"),
+    ] {
+        m = m.replace(rust, words);
+    }
+    err(field, m.replace('`', ""))
 }
 
 /// A `--set` key that names nothing in the scenario (`table`, the preset with the file over it):

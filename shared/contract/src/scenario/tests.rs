@@ -194,7 +194,10 @@ fn the_chase_presets_load_and_bad_target_paths_name_the_field() {
         assert_eq!(field(scenario, &[set]).field, want, "{set}");
     }
     assert_eq!(field(du, &["target=[0,0,0]"]).field, "target");
-    assert_eq!(field(du, &["target_path.kind=bogus"]).field, "");
+    assert_eq!(
+        field(du, &["target_path.kind=bogus"]).field,
+        "target_path.kind"
+    );
     assert_eq!(
         field(di, &["zonoreach.robust.enabled=true"]).field,
         "target_path"
@@ -700,4 +703,32 @@ fn a_mistyped_set_key_is_refused_with_the_closest_key() {
     let far = e("zonoreach.brt.zzzzzz=1");
     assert!(!far.contains("did you mean"), "{far}");
     assert!(e("tagret_radius=0.2").contains("did you mean target_radius?"));
+}
+
+#[test]
+fn type_errors_name_the_field_and_the_types_in_words() {
+    let e = |set: &str| ScenarioConfig::load("pendulum", None, &[set.to_owned()]).unwrap_err();
+    let k = e("zonoreach.k=abc");
+    assert_eq!(k.field, "zonoreach.k");
+    assert_eq!(
+        k.message,
+        "got the text \"abc\", expected a whole number (0 or more)"
+    );
+    let x0 = e("x0=1");
+    assert_eq!(x0.field, "x0");
+    assert!(x0.message.contains("expected a list"), "{x0}");
+    for set in [
+        "zonoreach.brt.cfl=[1]",
+        "zonoreach.brt.early_stop=3",
+        "zonoreach.k=-3",
+    ] {
+        let m = e(set).to_string();
+        assert!(
+            !m.contains("usize") && !m.contains("f64") && !m.contains("sequence"),
+            "{m}"
+        );
+    }
+    let file = "system = \"dubins\"\n";
+    let wrong = ScenarioConfig::load("pendulum", Some(file), &[]).unwrap_err();
+    assert!(wrong.message.contains("runs 'pendulum'"), "{wrong}");
 }
