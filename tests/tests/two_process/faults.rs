@@ -574,7 +574,7 @@ fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_fi
             "system",
             &["dubins"],
             &["pendulum"],
-            "run description mismatch: system: plant 4, controller 2",
+            "run description mismatch: system: plant dubins, controller pendulum",
         ),
         (
             "mass",
@@ -608,7 +608,7 @@ fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_fi
         &["double-integrator"],
         &report,
     );
-    let want = "run description mismatch: mode: plant 2, controller 1";
+    let want = "run description mismatch: mode: plant realtime, controller lockstep";
     assert!(!c_ok && ec.contains(want), "{ec}");
     assert!(!p_ok && ep.contains(want), "{ep}");
     assert_clean(&run);
