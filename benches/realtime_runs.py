@@ -66,17 +66,18 @@ def main():
             within = overran = 0
             for _ in range(a.runs):
                 r = run(sc, "realtime", a.sets, out, a.rt_priority)
-                ipc = r["ipc"]
-                m0 = r["missed_deadlines"] == 0
+                rig = r["run"]
+                ipc = rig["ipc"]
+                m0 = ipc["periods_missed"] == 0
                 l0 = ipc["commands_late"] == 0
                 p0 = r["planner"]["plans_late"] == 0
                 missed0 += m0
                 late0 += l0
                 plans0 += p0
-                alloc0 += (r["allocations_after_init"] == 0
-                           and r["control_thread_allocations_after_init"] == 0
+                alloc0 += (rig["allocations_after_init"] == 0
+                           and rig["control_thread_allocations_after_init"] == 0
                            and r["planner"]["planner_thread_allocations"] == 0)
-                cyc = r["latency_us"]["cycle"]
+                cyc = rig["latency_us"]["cycle"]
                 p99s.append(cyc["p99"])
                 maxes.append(cyc["max"])
                 within += cyc["p99"] <= 20.0 and cyc["max"] <= 200.0

@@ -2,11 +2,12 @@
 //! through the same harness; one table, `compare.json` (every run's summary) and `compare.svg`
 //! (all trajectories and control signals).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_set};
+use crate::DuringRun;
+use crate::out_dir::OutArgs;
+use crate::simulate::{ScenarioArgs, summary};
 use clap::Args;
 use serde::Serialize;
 use std::error::Error;
-use std::path::PathBuf;
 use zonoreach_lab::experiment;
 use zonoreach_lab::plot;
 use zonoreach_runtime::closed_loop::Status;
@@ -18,10 +19,9 @@ use zonoreach_runtime::report::Summary;
 pub struct CompareArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Output directory (default out/<scenario>/compare/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Print compare.json to stdout instead of the table.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print compare.json to stdout in place of the table (the file is written either way).
     #[arg(long)]
     json: bool,
     /// Also write the figure as PNG (compare.png).
@@ -72,19 +72,14 @@ fn ms(us: f64) -> String {
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let (_, config) = args.scenario.load()?;
     config.validate()?;
-    let dir = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out")
-            .join(&args.scenario.scenario)
-            .join("compare")
-    });
-    prepare_out_dir(&dir)?;
+    let dir = args.out.prepare(&args.scenario.scenario, "compare")?;
     let mut runs = Vec::new();
     for choice in PolicyChoice::for_system(config.system) {
         // A moving target: ZonoReach only (the baselines aim at a static target).
         if config.target_path.is_some() && choice != PolicyChoice::ZonoReach {
             continue;
         }
-        runs.push(experiment::simulate_policy(&config, choice)?);
+        runs.push(experiment::simulate_policy(&config, choice).during_run()?);
     }
     let summaries: Vec<Summary> = runs.iter().map(summary).collect();
     let table: Vec<CompareRow> = summaries
@@ -123,7 +118,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     if let Some(p) = &png {
         files.push(("compare.png", p));
     }
-    write_set(&dir, &files)?;
+    dir.write_set(&files).during_run()?;
     if args.json {
         println!("{text}");
         return Ok(());
@@ -150,6 +145,6 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     if let (Some(t), Some(how)) = (doc.reference_min_time_s, summaries_method(&doc.runs)) {
         println!("minimum time into the target set: {t:.4} s ({how}); excess = reach - it");
     }
-    println!("results in {}", dir.display());
+    println!("results in {}", dir.describe());
     Ok(())
 }

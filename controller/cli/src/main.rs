@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! zonoreach brt ...            solve one local BRT and report it (JSON with --json, .npy with --dump)
-//! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/
+//! zonoreach simulate SCENARIO   the closed loop in-process, results in out/SCENARIO/simulate/
 //! zonoreach run SCENARIO        the same as two processes over iceoryx2 (lockstep|realtime)
 //! zonoreach compare SCENARIO    ZonoReach and every baseline of the scenario, one table
 //! zonoreach sweep SCENARIO      many runs (starts x seeds x policies) in parallel, with reports
@@ -21,6 +21,7 @@
 mod brt;
 mod compare;
 mod latency;
+mod out_dir;
 mod replay;
 mod run;
 mod scenario;
@@ -72,7 +73,7 @@ enum Command {
     Latency(latency::LatencyArgs),
     /// Print a scenario's complete TOML (every key with its value: the preset, the --config
     /// file and the --set values), the form --config reads.
-    Scenario(scenario::ScenarioArgs),
+    Scenario(scenario::ScenarioCmdArgs),
     /// The echo side of `zonoreach latency` (started by it).
     #[command(hide = true)]
     LatencyEcho(latency::EchoArgs),
@@ -114,6 +115,26 @@ pub(crate) fn not_reached_error(message: String) -> Box<dyn std::error::Error> {
 /// A failure during a run: [`Exit::RunFailed`].
 pub(crate) fn run_failed(message: impl Into<String>) -> Box<dyn std::error::Error> {
     Box::new(Ending(Exit::RunFailed, message.into()))
+}
+
+/// Tags the error of a step that runs or writes (after the input was checked) as
+/// [`Exit::RunFailed`], unless it already has its ending.
+pub(crate) trait DuringRun<T> {
+    /// The result, its error (if any) an [`Ending`] with [`Exit::RunFailed`].
+    fn during_run(self) -> Result<T, Box<dyn std::error::Error>>;
+}
+
+impl<T, E: Into<Box<dyn std::error::Error>>> DuringRun<T> for Result<T, E> {
+    fn during_run(self) -> Result<T, Box<dyn std::error::Error>> {
+        self.map_err(|e| {
+            let e: Box<dyn std::error::Error> = e.into();
+            if e.downcast_ref::<Ending>().is_some() {
+                e
+            } else {
+                run_failed(e.to_string())
+            }
+        })
+    }
 }
 
 fn main() -> ExitCode {

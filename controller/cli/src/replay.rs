@@ -3,7 +3,9 @@
 //! unless `--controller-only`) the plant re-simulated under the recorded commands, its states
 //! compared with the recorded ones (`zonoreach_lab::replay`).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
+use crate::DuringRun;
+use crate::out_dir::OutArgs;
+use crate::simulate::ScenarioArgs;
 use clap::Args;
 use std::error::Error;
 use std::path::PathBuf;
@@ -22,10 +24,9 @@ pub struct ReplayArgs {
     /// The policy (as in `run`).
     #[arg(long, default_value = "zonoreach")]
     policy: String,
-    /// Output directory for replay.json (default out/<scenario>/replay/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Also print replay.json to stdout.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print replay.json to stdout in place of the line (the file is written either way).
     #[arg(long)]
     json: bool,
     /// Replay only the controller's side. Without it, the plant's side of a lockstep recording
@@ -46,12 +47,7 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
     let (_, config) = args.scenario.load()?;
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
-    let dir = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out")
-            .join(&args.scenario.scenario)
-            .join("replay")
-    });
-    prepare_out_dir(&dir)?;
+    let dir = args.out.prepare(&args.scenario.scenario, "replay")?;
     let rec = zonoreach_contract::record::read(&args.recording)?;
     let mode = replay::check_scenario(&rec, &config)?;
     let model = config.model().map_err(|e| e.to_string())?;
@@ -66,7 +62,8 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         r
     });
     let text = serde_json::to_string_pretty(&report)?;
-    write_set(&dir, &[("replay.json", format!("{text}\n").as_bytes())])?;
+    dir.write_set(&[("replay.json", format!("{text}\n").as_bytes())])
+        .during_run()?;
     if args.json {
         println!("{text}");
     } else {
@@ -80,7 +77,7 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
             format!(
                 "the replay diverged from the recording ({}); replay.json in {}",
                 report.summary(),
-                dir.display()
+                dir.path().display()
             ),
         )))
     }

@@ -8,7 +8,9 @@
 //! every run it removes whatever the run left in `/dev/shm` and iceoryx2's directory (a killed
 //! child leaves its shared memory behind) and reports what remains (`shm_files_left`).
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, summary, write_result};
+use crate::DuringRun;
+use crate::out_dir::{OutArgs, OutDir};
+use crate::simulate::{ScenarioArgs, summary, write_result};
 use clap::Args;
 use iceoryx2::prelude::Config;
 use std::collections::HashMap;
@@ -51,10 +53,9 @@ pub struct RunArgs {
     /// Pacing of the plant.
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     mode: Mode,
-    /// Output directory (default out/<scenario>/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Also print summary.json to stdout.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print summary.json to stdout in place of the headline (the file is written either way).
     #[arg(long)]
     json: bool,
     /// Also write the plot as PNG (plot.png).
@@ -276,7 +277,7 @@ struct Checked {
 /// Where a run goes: the binaries, the run id and its iceoryx2 domain, the output directory and
 /// the reports the children write, and the arguments both children get.
 struct Rig {
-    dir: PathBuf,
+    dir: OutDir,
     plant_bin: PathBuf,
     controller_bin: PathBuf,
     run_id: String,
@@ -366,10 +367,6 @@ fn check(args: &RunArgs) -> Result<Checked, Box<dyn Error>> {
 /// Finds the binaries, checks that the run id is free and the output directory writable, and
 /// makes the arguments both children get.
 fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario.scenario));
     let plant_bin = sibling("plant-sim")?;
     let controller_bin = sibling("controller")?;
     let run_id = args
@@ -389,13 +386,13 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
             .into());
         }
     }
-    prepare_out_dir(&dir)?;
+    let dir = args.out.prepare(&args.scenario.scenario, "run")?;
     let mode = match args.mode {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
     };
-    let report_path = dir.join(format!(".controller-report-{run_id}.json"));
-    let plant_report_path = dir.join(format!(".plant-report-{run_id}.json"));
+    let report_path = dir.path().join(format!(".controller-report-{run_id}.json"));
+    let plant_report_path = dir.path().join(format!(".plant-report-{run_id}.json"));
     let common = common_args(args, set, &run_id, mode);
     Ok(Rig {
         dir,
@@ -706,9 +703,7 @@ fn run_figures(run_id: &str, got: &Collected) -> RunFigures {
             replan: pct(&report.replan_us),
             step: pct(&report.step_us),
             cycle: pct(&report.cycle_us),
-            ipc_round_trip: plant_report.as_ref().map(|p| p.ipc.rtt_us),
         },
-        missed_deadlines: plant_report.as_ref().map(|p| p.ipc.periods_missed),
     }
 }
 
@@ -750,7 +745,7 @@ fn print_line(
         report.alloc.allocations_after_init,
         report.alloc.cycles_after_init,
         report.alloc.pool_allocations_after_init,
-        rig.dir.display()
+        rig.dir.describe()
     );
     if let Some(m) = &e.outcome.message {
         println!("  {m}");
@@ -824,20 +819,20 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let term = catch_signals()?;
     let checked = check(args)?;
     let rig = prepare(args, &checked.set)?;
-    let (mut controller, mut plant) = spawn_children(args, &checked, &rig)?;
+    let (mut controller, mut plant) = spawn_children(args, &checked, &rig).during_run()?;
     let Supervised {
         failure,
         interrupted,
-    } = supervise(&term, &mut controller, &mut plant)?;
-    let got = collect(&rig, &mut controller, &mut plant, failure, interrupted)?;
+    } = supervise(&term, &mut controller, &mut plant).during_run()?;
+    let got = collect(&rig, &mut controller, &mut plant, failure, interrupted).during_run()?;
     let e = experiment_of(args, &checked, &got, interrupted);
     let mut s = summary(&e);
     s.run = Some(run_figures(&rig.run_id, &got));
-    let text = write_result(&rig.dir, &e, &s, args.png)?;
+    let text = write_result(&rig.dir, &e, &s, args.png).during_run()?;
     if args.json {
         println!("{text}");
     } else {
         print_line(&checked, &rig, &e, &s, &got.report);
     }
-    finish(&e, &rig.dir, interrupted)
+    finish(&e, rig.dir.path(), interrupted)
 }

@@ -1,25 +1,27 @@
 //! `zonoreach simulate <scenario>`: the closed loop in one process, results written out.
 
+use crate::DuringRun;
+use crate::out_dir::{OutArgs, OutDir};
 use clap::{Args, ValueEnum};
 use std::error::Error;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_lab::experiment::{self, Experiment};
 use zonoreach_lab::plot;
 use zonoreach_runtime::closed_loop;
 use zonoreach_runtime::harness::PolicyChoice;
-use zonoreach_runtime::report::{ReplanTimes, Summary, TRAJECTORY_HASH_ORDER};
+use zonoreach_runtime::report::{
+    ReplanTimes, SUMMARY_SCHEMA_VERSION, Summary, TRAJECTORY_HASH_ORDER,
+};
 
 /// Arguments of `zonoreach simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Output directory (default out/<scenario>/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Also print summary.json to stdout.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print summary.json to stdout in place of the headline (the file is written either way).
     #[arg(long)]
     json: bool,
     /// Also write the plot as PNG (plot.png).
@@ -32,27 +34,54 @@ pub struct SimulateArgs {
     policy: String,
 }
 
-/// The scenario arguments of `simulate`, `run` and `compare`.
+/// The scenario, a `--config` file and `--set` values: what every command that runs a scenario
+/// takes.
 #[derive(Debug, Args)]
-pub struct ScenarioArgs {
+pub struct ScenarioSource {
     /// double-integrator, pendulum (gravity at the centre of mass), pendulum-as-printed, dubins,
     /// quad-integrator (exact backend only), double-integrator-chase and dubins-chase (moving
     /// targets).
     pub scenario: String,
-    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors).
+    /// A TOML scenario file merged over the scenario's defaults (unknown keys are errors;
+    /// `zonoreach scenario NAME` prints a complete one).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Override one value, e.g. --set zonoreach.k=60 --set x0=[0.4,0.2] (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+}
+
+impl ScenarioSource {
+    /// The validated configuration.
+    ///
+    /// # Errors
+    /// As [`load_config`].
+    pub fn load(&self) -> Result<ScenarioConfig, Box<dyn Error>> {
+        load_config(&self.scenario, self.config.as_deref(), &self.set)
+    }
+}
+
+/// The scenario arguments of the commands that run ZonoReach (`simulate`, `run`, `compare`,
+/// `sweep`, `replay`, `scenario`): [`ScenarioSource`] and the `--brt` and `--replan` shorthands.
+#[derive(Debug, Args)]
+pub struct ScenarioArgs {
+    #[command(flatten)]
+    pub source: ScenarioSource,
     /// The BRT backend of ZonoReach: shorthand for --set zonoreach.brt.backend=grid|exact (applied
-    /// after the --set values, and passed to the controller process as that --set).
+    /// after the --set values; `run` passes it to the controller process as that --set).
     #[arg(long, value_enum)]
     pub brt: Option<BrtArg>,
     /// When ZonoReach replans: shorthand for --set zonoreach.schedule.replan=inline|planner (applied
     /// like --brt).
     #[arg(long, value_enum)]
     pub replan: Option<ReplanArg>,
+}
+
+impl std::ops::Deref for ScenarioArgs {
+    type Target = ScenarioSource;
+    fn deref(&self) -> &ScenarioSource {
+        &self.source
+    }
 }
 
 /// The `--replan` flag of `simulate`, `run` and `compare`.
@@ -121,60 +150,10 @@ pub fn load_config(
     Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)
 }
 
-/// Creates `dir` and checks that it is writable, before any work.
-pub fn prepare_out_dir(dir: &Path) -> Result<(), Box<dyn Error>> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
-    let probe = dir.join(".zonoreach-write-test");
-    std::fs::write(&probe, b"")
-        .map_err(|e| format!("output directory {} is not writable: {e}", dir.display()))?;
-    std::fs::remove_file(&probe).map_err(|e| format!("output directory {}: {e}", dir.display()))?;
-    Ok(())
-}
-
-/// Writes one result set into `dir`: every file to a temporary name first (`.name.tmp`,
-/// synced), then each renamed into place, so the directory holds either the old complete set or
-/// the new one. If a file cannot be written (a full disk), every temporary is removed, nothing
-/// of the new set is in place, and the error names the file.
-pub fn write_set(dir: &Path, files: &[(&str, &[u8])]) -> Result<(), Box<dyn Error>> {
-    let tmp = |name: &str| dir.join(format!(".{name}.tmp"));
-    let remove_all = || {
-        for (name, _) in files {
-            let _ = std::fs::remove_file(tmp(name));
-        }
-    };
-    for (name, bytes) in files {
-        let written = std::fs::File::create(tmp(name)).and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        });
-        if let Err(e) = written {
-            remove_all();
-            return Err(format!(
-                "cannot write {}: {e}; no file of this result was written (the directory keeps \
-                 its previous files, if any)",
-                dir.join(name).display()
-            )
-            .into());
-        }
-    }
-    for (name, _) in files {
-        if let Err(e) = std::fs::rename(tmp(name), dir.join(name)) {
-            remove_all();
-            return Err(format!(
-                "cannot put {} in place: {e}; the directory's result files are incomplete",
-                dir.join(name).display()
-            )
-            .into());
-        }
-    }
-    Ok(())
-}
-
 /// Writes an experiment's result set (trajectory.csv, plot.svg, with `png` also plot.png,
-/// summary.json) with [`write_set`]; returns the summary's JSON text.
+/// summary.json) with [`OutDir::write_set`]; returns the summary's JSON text.
 pub fn write_result(
-    dir: &Path,
+    dir: &OutDir,
     e: &Experiment,
     s: &Summary,
     png: bool,
@@ -196,7 +175,7 @@ pub fn write_result(
     if let Some(p) = &png_bytes {
         files.push(("plot.png", p));
     }
-    write_set(dir, &files)?;
+    dir.write_set(&files)?;
     Ok(text)
 }
 
@@ -272,6 +251,9 @@ pub fn summary(e: &Experiment) -> Summary {
         _ => None,
     };
     Summary {
+        schema_version: SUMMARY_SCHEMA_VERSION,
+        zonoreach_version: env!("CARGO_PKG_VERSION").to_string(),
+        git_commit: option_env!("ZONOREACH_GIT_COMMIT").map(str::to_string),
         scenario: c.system.name().to_string(),
         policy: e.policy.to_string(),
         status: o.status,
@@ -316,16 +298,12 @@ pub fn summary(e: &Experiment) -> Summary {
 /// Bad configuration or an unwritable output directory, before any work.
 pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     let (_, config) = args.scenario.load()?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.scenario.scenario));
-    prepare_out_dir(&dir)?;
+    let dir = args.out.prepare(&args.scenario.scenario, "simulate")?;
     let policy = PolicyChoice::parse(&args.policy)?;
     policy.check(config.system)?;
-    let e = experiment::simulate_policy(&config, policy)?;
+    let e = experiment::simulate_policy(&config, policy).during_run()?;
     let s = summary(&e);
-    let text = write_result(&dir, &e, &s, args.png)?;
+    let text = write_result(&dir, &e, &s, args.png).during_run()?;
     if args.json {
         println!("{text}");
     } else {
@@ -339,7 +317,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             e.outcome.steps,
             e.outcome.replans,
             replan_text(&s),
-            dir.display()
+            dir.describe()
         );
         if let Some(m) = &e.outcome.message {
             println!("  {m}");
@@ -350,7 +328,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
             e.outcome.message.unwrap_or_else(|| "the run failed".into()),
         ));
     }
-    not_reached(e.outcome.status, &dir)
+    not_reached(e.outcome.status, dir.path())
 }
 
 /// The headline's replan figure: the time to make a plan, where it is made (inline, in the

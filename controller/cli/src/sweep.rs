@@ -1,15 +1,17 @@
 //! `zonoreach sweep <scenario>`: many closed-loop runs (starts x seeds x policies) in parallel,
 //! with `sweep.csv`, `sweep.json`, `sweep.svg` and a table.
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
+use crate::DuringRun;
+use crate::out_dir::OutArgs;
+use crate::simulate::ScenarioArgs;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use std::error::Error;
 use std::io::IsTerminal;
-use std::path::PathBuf;
+
 use zonoreach_lab::sweep::study::{self, Study};
 use zonoreach_lab::sweep::{
-    self, SweepError, SweepInput, SweepPlan, SweepReport, SweepResult, figure,
+    self, SweepError, SweepInput, SweepPlan, SweepReport, SweepResult, counted, figure,
 };
 
 /// Arguments of `zonoreach sweep`.
@@ -17,10 +19,9 @@ use zonoreach_lab::sweep::{
 pub struct SweepArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Output directory (default out/<scenario>/sweep/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Print sweep.json to stdout instead of the table.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print sweep.json to stdout in place of the table (the file is written either way).
     #[arg(long)]
     json: bool,
     /// Also write the figure as PNG (sweep.png).
@@ -70,24 +71,47 @@ pub struct SweepArgs {
     excess_floor: Option<f64>,
 }
 
-/// A progress bar on stderr when it is a terminal, hidden otherwise.
-fn progress(runs: usize, what: &str) -> ProgressBar {
+/// The rate and the time left, from the whole elapsed time (the tasks differ in cost, so a
+/// recent-rate estimate swings): `2.4 tasks/s, about 12 s left`.
+fn rate_and_left(state: &ProgressState, w: &mut dyn std::fmt::Write) {
+    let done = state.pos();
+    let elapsed = state.elapsed().as_secs_f64();
+    if done == 0 || elapsed <= 0.0 {
+        let _ = write!(w, "starting");
+        return;
+    }
+    let rate = done as f64 / elapsed;
+    let left = state.len().unwrap_or(done).saturating_sub(done) as f64 / rate;
+    let _ = write!(w, "{rate:.1} tasks/s, about {left:.0} s left");
+}
+
+/// A progress bar on stderr when it is a terminal, hidden otherwise. Its tasks are the
+/// sweep's runs and its minimum-time searches (one per start), as the message says.
+fn progress(plan: &SweepPlan, what: &str) -> ProgressBar {
     if !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
-    let bar = ProgressBar::new(runs as u64);
+    let bar = ProgressBar::new(plan.steps() as u64);
     if let Ok(style) = ProgressStyle::with_template(
-        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} ({per_sec}, eta {eta})",
+        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} tasks ({rate_and_left})",
     ) {
-        bar.set_style(style);
+        bar.set_style(style.with_key("rate_and_left", rate_and_left));
     }
-    bar.set_message(what.to_string());
+    let searches = plan.reference_count();
+    let mut message = format!("{what}: {}", counted(plan.runs(), "run"));
+    if searches > 0 {
+        message.push_str(&format!(
+            " + {}",
+            counted(searches, "minimum-time search")
+        ));
+    }
+    bar.set_message(message);
     bar
 }
 
 fn run_on(plan: &SweepPlan, threads: Option<usize>, what: &str) -> Result<SweepResult, SweepError> {
     let pool = sweep::pool(threads)?;
-    let bar = progress(plan.steps(), what);
+    let bar = progress(plan, what);
     let result = plan.run(&pool, &|| bar.inc(1));
     bar.finish_and_clear();
     Ok(result)
@@ -148,13 +172,8 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     plan.excess_floor_s = floor;
     // Checked before any run: 0 threads is a flag error, not a failed sweep.
     sweep::pool(args.threads)?;
-    let dir = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out")
-            .join(&args.scenario.scenario)
-            .join("sweep")
-    });
-    prepare_out_dir(&dir)?;
-    let result = run_on(&plan, args.threads, "sweep")?;
+    let dir = args.out.prepare(&args.scenario.scenario, "sweep")?;
+    let result = run_on(&plan, args.threads, "sweep").during_run()?;
     let config_file = args
         .scenario
         .config
@@ -162,7 +181,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
         .map(|p| p.display().to_string());
     let mut report = SweepReport::new(&plan, &result, config_file);
     if args.compare_one_thread {
-        let one = run_on(&plan, Some(1), "one thread")?;
+        let one = run_on(&plan, Some(1), "one thread").during_run()?;
         report.set_one_thread(&result, &one);
     }
     let json = serde_json::to_string_pretty(&report)?;
@@ -182,12 +201,12 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     if let Some(p) = &png {
         files.push(("sweep.png", p));
     }
-    write_set(&dir, &files)?;
+    dir.write_set(&files).during_run()?;
     if args.json {
         println!("{json}");
     } else {
         print!("{}", report.table());
-        println!("results in {}", dir.display());
+        println!("results in {}", dir.describe());
     }
     if let Some(o) = &report.one_thread
         && let Some(d) = &o.first_difference

@@ -1,21 +1,21 @@
 //! `zonoreach tune <scenario>`: the weight sweep of the scenario's MPC or NMPC baseline
 //! (`zonoreach_baselines::tune`), a table ranked by time to reach, and tune.json.
 
-use crate::simulate::{ScenarioArgs, prepare_out_dir, write_set};
+use crate::DuringRun;
+use crate::out_dir::OutArgs;
+use crate::simulate::ScenarioSource;
 use clap::Args;
 use std::error::Error;
-use std::path::PathBuf;
 use zonoreach_lab::tune;
 
 /// Arguments of `zonoreach tune`.
 #[derive(Debug, Args)]
 pub struct TuneArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Output directory for tune.json (default out/<scenario>/tune/).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Print tune.json to stdout instead of the table.
+    scenario: ScenarioSource,
+    #[command(flatten)]
+    out: OutArgs,
+    /// Print tune.json to stdout in place of the table (the file is written either way).
     #[arg(long)]
     json: bool,
 }
@@ -25,7 +25,7 @@ pub struct TuneArgs {
 /// # Errors
 /// Bad configuration, a system without a baseline, an unwritable output directory.
 pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
-    let (_, config) = args.scenario.load()?;
+    let config = args.scenario.load()?;
     if config.target_path.is_some() {
         return Err(
             "the MPC and NMPC baselines aim at a static target; this scenario's target \
@@ -33,17 +33,13 @@ pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
                 .into(),
         );
     }
-    let dir = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from("out")
-            .join(&args.scenario.scenario)
-            .join("tune")
-    });
-    prepare_out_dir(&dir)?;
-    let rows = tune::sweep(&config)?;
+    let dir = args.out.prepare(&args.scenario.scenario, "tune")?;
+    let rows = tune::sweep(&config).during_run()?;
     let best = tune::best(&rows).cloned();
     let doc = serde_json::json!({ "scenario": config.system.name(), "rows": rows, "best": best });
     let text = serde_json::to_string_pretty(&doc)?;
-    write_set(&dir, &[("tune.json", format!("{text}\n").as_bytes())])?;
+    dir.write_set(&[("tune.json", format!("{text}\n").as_bytes())])
+        .during_run()?;
     if args.json {
         println!("{text}");
         return Ok(());
@@ -72,6 +68,6 @@ pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
                 .map_or_else(|| r.status.clone(), |t| format!("{t:.2}")),
         );
     }
-    println!("results in {}", dir.display());
+    println!("results in {}", dir.describe());
     Ok(())
 }

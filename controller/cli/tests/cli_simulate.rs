@@ -353,7 +353,7 @@ fn temporaries(dir: &std::path::Path, keep: &str) -> Vec<String> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with('.') && n != keep)
+        .filter(|n| n.starts_with('.') && n != keep && n != ".zonoreach-result.json")
         .collect()
 }
 
@@ -368,8 +368,13 @@ fn second_run_fails_cleanly(d: &std::path::Path, keep: &str) {
     ];
     let before = result_files(d);
     let dir = d.to_path_buf();
-    let (ok, _, err) = simulate("double-integrator", &dir, &longer);
-    assert!(!ok, "the write must fail");
+    let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(["simulate", "double-integrator", "--out", dir.to_str().unwrap()])
+        .args(longer)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(3), "a failed write is a run-time failure: {err}");
     assert!(
         err.contains("cannot write") && err.contains(&d.display().to_string()),
         "{err}"
@@ -466,4 +471,47 @@ fn scenario_prints_a_file_that_simulate_reads_back() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("did you mean zonoreach.k?"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `zonoreach` with `args`: (exit status, stdout, stderr).
+fn zonoreach_status(args: &[&str]) -> (Option<i32>, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn an_output_directory_holds_one_result_and_nothing_else() {
+    let d = out_dir("one-result");
+    let dir = d.to_str().unwrap();
+    let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir, "--png"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(d.join("plot.png").exists());
+    // A second result replaces the first as a whole: no stale plot.png beside it.
+    let (code, out, err) = zonoreach_status(&[
+        "simulate", "double-integrator", "--out", dir, "--set", "x0=[-0.5,0.3]",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("replacing the earlier simulate result"), "{out}");
+    assert!(!d.join("plot.png").exists(), "the earlier result's plot.png stayed");
+    assert!(d.join("summary.json").exists() && d.join("plot.svg").exists());
+    // A file that is not a zonoreach result: refused (exit 2), the file kept.
+    std::fs::write(d.join("notes.txt"), b"mine").unwrap();
+    let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("notes.txt") && err.contains("--force"), "{err}");
+    assert!(d.join("notes.txt").exists());
+    // --force clears it first.
+    let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir, "--force"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!d.join("notes.txt").exists());
+    assert!(d.join("summary.json").exists());
+    std::fs::remove_dir_all(&d).unwrap();
 }

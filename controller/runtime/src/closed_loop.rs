@@ -52,6 +52,7 @@ impl<V> Record<V> {
 
 /// How a run ended (as reports and summaries write it: `reached`, `time_limit`, ...).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// The state entered the target ball.

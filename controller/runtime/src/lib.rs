@@ -13,4 +13,6 @@ pub mod harness;
 pub mod node;
 pub mod planner;
 pub mod report;
+#[cfg(feature = "schema")]
+pub mod summary_schema;
 pub mod trajectory;

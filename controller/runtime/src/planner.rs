@@ -306,6 +306,7 @@ impl<D: Dynamics, B> Drop for Threaded<D, B> {
 
 /// What the planner schedule did, for the summary.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlannerStats {
     /// The steps from a request to its adoption (`zonoreach.schedule.plan_delay`).
@@ -322,23 +323,24 @@ pub struct PlannerStats {
     pub plans_failed: u64,
     /// Those failures by reason.
     pub failed_by_reason: PlanFailures,
-    /// Heap allocations on the planning thread after its start-up (`None`: not counted, e.g.
+    /// Heap allocations on the planning thread after its start-up (null: not counted, e.g.
     /// plans made in the calling thread by `simulate`).
     pub planner_thread_allocations: Option<u64>,
     /// Time to make a plan on the planning thread (µs): median.
     pub replan_us_p50: f64,
-    /// 99th percentile.
+    /// Time to make a plan (µs): 99th percentile.
     pub replan_us_p99: f64,
-    /// Maximum.
+    /// Time to make a plan (µs): maximum.
     pub replan_us_max: f64,
     /// The age of the plan in force at each control step (steps since its state): median.
     pub plan_age_p50: u64,
-    /// Maximum.
+    /// The age of the plan in force (steps): maximum.
     pub plan_age_max: u64,
 }
 
 /// Failed plans by reason (counted without allocating, on the control thread).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanFailures {
     /// The state planned from was not finite.

@@ -18,6 +18,7 @@ use zonoreach_contract::stats::Percentiles;
 
 /// The identified model's figures (`zonoreach.model = "identified"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyFigures {
     /// Replans with their own fit (excitation at or above `identify.min_excitation`).
@@ -44,14 +45,15 @@ pub struct IdentifyFigures {
     /// Output-error refinements that failed, where the equation-error fit was used as it is.
     pub refine_failures: usize,
     /// Against the scenario's model (its Jacobians at each replan's state and input, exact
-    /// ZOH): `simulate` only (the controller process is not given the model).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// ZOH): `simulate` only (the controller process is not given the model; null in `run`).
+    #[serde(default)]
     pub accuracy: Option<IdentifyAccuracy>,
 }
 
 /// The identified models' relative errors against the Jacobian discretisation, over the
 /// replans' own (trusted) fits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct IdentifyAccuracy {
     /// ||A_d - A_d,J||_F / ||A_d,J||_F.
@@ -100,6 +102,7 @@ impl IdentifyFigures {
 
 /// One re-solve of a baseline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SolveRecord {
     /// Time of the re-solve (s).
@@ -113,6 +116,7 @@ pub struct SolveRecord {
 /// A baseline's solver figures (absent for ZonoReach): counters, iterations per re-solve (p50
 /// and max), the count of each status, and every re-solve.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SolverSummary {
     /// Solves attempted.
@@ -217,6 +221,7 @@ impl ControllerRow {
 
 /// The controller's allocation figures over the steady-state cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct AllocFigures {
     /// Heap allocations after the first cycle, liveness checks excluded.
@@ -292,6 +297,7 @@ pub struct ControllerReport {
 
 /// p50, p99 and max of the replan times (µs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ReplanTimes {
     /// Median.
@@ -304,6 +310,7 @@ pub struct ReplanTimes {
 
 /// Tail latency of a two-process run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LatencyFigures {
     /// Replan time (controller).
@@ -312,12 +319,11 @@ pub struct LatencyFigures {
     pub step: Option<Percentiles>,
     /// The control cycle, state receipt to command publish (controller).
     pub cycle: Option<Percentiles>,
-    /// State publish to command receipt (plant).
-    pub ipc_round_trip: Option<Percentiles>,
 }
 
 /// What a two-process run adds to the summary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct RunFigures {
     /// Pacing.
     pub mode: Mode,
@@ -336,18 +342,29 @@ pub struct RunFigures {
     pub rejected_by_reason: RejectedByReason,
     /// Realtime: states the controller never received (gaps in the sequence numbers).
     pub states_lost: u64,
-    /// The plant's IPC figures (absent if the plant wrote no report).
+    /// The plant's IPC figures (null if the plant wrote no report).
     pub ipc: Option<PlantFigures>,
-    /// Tail latency.
+    /// The controller's tail latencies (the IPC round trip is `ipc.rtt_us`).
     pub latency_us: LatencyFigures,
-    /// Periods the plant missed (realtime).
-    pub missed_deadlines: Option<u64>,
 }
 
+/// The layout version of [`Summary`] (`schema_version`): raised whenever a key is renamed,
+/// removed or changes meaning.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 1;
+
 /// `summary.json`: the run's result, written by `simulate`, `run` and (one per policy)
-/// `compare`. (Flattened parts rule out serde's `deny_unknown_fields` here.)
+/// `compare`. Every key is present in every outcome, null where it does not apply.
+/// (Flattened parts rule out serde's `deny_unknown_fields` here.)
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Summary {
+    /// The version of this layout (`SUMMARY_SCHEMA_VERSION`, 1 for this one); a reader checks
+    /// it first.
+    pub schema_version: u32,
+    /// The version of the zonoreach tools that wrote it.
+    pub zonoreach_version: String,
+    /// The git commit of the build that wrote it (null for a build outside a git checkout).
+    pub git_commit: Option<String>,
     /// The scenario's name.
     pub scenario: String,
     /// The `--policy` name.
@@ -379,40 +396,34 @@ pub struct Summary {
     /// A baseline's solver figures.
     pub solver: Option<SolverSummary>,
     /// The planner schedule's figures (`schedule.replan = "planner"` only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerStats>,
     /// The identified model's figures (`zonoreach.model = "identified"` only).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub identify: Option<IdentifyFigures>,
     /// Whether the policy's step allocates.
     pub step_allocates: bool,
-    /// The scenario that ran.
+    /// The scenario that ran: every key as `zonoreach scenario` prints it (the settings
+    /// reference describes each).
+    #[cfg_attr(feature = "schema", schemars(with = "serde_json::Value"))]
     pub settings: ScenarioConfig,
     /// The minimum time into the target ball from x0 (s), where the project knows it: the
     /// double integrator's closed form (eq. 23), the pendulum's and the Dubins car's smallest
     /// whole number of periods (`zonoreach_baselines::min_time`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_min_time_s: Option<f64>,
     /// How `reference_min_time_s` was found: `closed form (eq. 23)` or `direct search at dt`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_min_time_method: Option<String>,
-    /// time_to_reach_s - reference_min_time_s (s), when both exist.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// time_to_reach_s - reference_min_time_s (s); null unless both exist.
     pub excess_over_min_time_s: Option<f64>,
     /// Pendulum: `centre-of-mass` or `as-printed`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pendulum_model: Option<String>,
     /// The seed of the plant's random draws, when the `[plant]` table is not nominal (also under
-    /// `settings.plant.seed`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// `settings.plant.seed`; null otherwise).
     pub plant_seed: Option<u64>,
-    /// With a non-nominal plant: the true final state's distance from the target centre (the
+    /// With a non-nominal plant (null otherwise): the true final state's distance from the target centre (the
     /// controller judged `reached` on the published, noisy, state; at most `target_radius`
     /// when the truth agrees).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub true_final_distance: Option<f64>,
-    /// Two-process runs: mode, run id, allocations, IPC figures.
-    #[serde(default, skip_serializing_if = "Option::is_none", flatten)]
+    /// A two-process run's figures (`zonoreach run`): mode, run id, allocations, IPC; null for
+    /// a run in one process (`simulate`, `compare`).
     pub run: Option<RunFigures>,
 }
 

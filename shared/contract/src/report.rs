@@ -55,6 +55,7 @@ pub struct PlantRow {
 
 /// A stretch of periods under the safe command.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SafeEpisode {
     /// First period under the safe command (s).
@@ -65,6 +66,7 @@ pub struct SafeEpisode {
 
 /// The plant's IPC figures: its report's and, as `ipc`, the two-process summary's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlantFigures {
     /// Round trip from state publish to command receipt (µs).

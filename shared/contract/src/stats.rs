@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// p50, p90, p99, p99.9 and the maximum of a sample, nearest rank; zeros when empty.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Percentiles {
     /// Median.

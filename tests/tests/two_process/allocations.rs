@@ -63,9 +63,9 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
         let (ok, s, err) = zonoreach(&args);
         assert!(ok, "{scenario}: {err}");
         assert_eq!(s["status"], "time_limit", "{scenario}: {}", s["message"]);
-        let cycles = s["cycles_after_init"].as_u64().unwrap();
+        let cycles = s["run"]["cycles_after_init"].as_u64().unwrap();
         assert!(cycles >= 1000, "{scenario}: only {cycles} cycles");
-        assert_eq!(s["allocations_after_init"], 0, "{label}");
+        assert_eq!(s["run"]["allocations_after_init"], 0, "{label}");
         if planner {
             assert_eq!(s["planner"]["planner_thread_allocations"], 0, "{label}");
             assert!(
@@ -73,16 +73,16 @@ fn controller_cycle_makes_no_heap_allocation_over_thousands_of_cycles() {
                 "{label}"
             );
         }
-        assert_eq!(s["pool_fallbacks_after_init"], 0, "{label}");
-        let pool = s["pool_allocations_after_init"].as_u64().unwrap();
+        assert_eq!(s["run"]["pool_fallbacks_after_init"], 0, "{label}");
+        let pool = s["run"]["pool_allocations_after_init"].as_u64().unwrap();
         assert!(
             pool >= cycles && pool <= cycles + 4,
             "{pool} pool blocks in {cycles} cycles"
         );
-        assert!(s["pool_high_water"].as_u64().unwrap() <= 2);
+        assert!(s["run"]["pool_high_water"].as_u64().unwrap() <= 2);
         println!(
             "{label}: {cycles} cycles, 0 heap allocations, {} pool blocks (high water {})",
-            s["pool_allocations_after_init"], s["pool_high_water"]
+            s["run"]["pool_allocations_after_init"], s["run"]["pool_high_water"]
         );
         assert_clean(&id);
     }

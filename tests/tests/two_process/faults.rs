@@ -758,7 +758,7 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
             assert_eq!(s["trajectory_sha256"], sim["trajectory_sha256"]);
         } else {
             // The stopped controller let the plant hold, then apply the safe command.
-            assert!(s["ipc"]["periods_missed"].as_u64().unwrap() >= 10, "{s}");
+            assert!(s["run"]["ipc"]["periods_missed"].as_u64().unwrap() >= 10, "{s}");
         }
         assert_clean(&run);
     }

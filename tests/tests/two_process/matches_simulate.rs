@@ -49,9 +49,17 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         );
         assert_eq!(run["status"], sim["status"]);
         assert_eq!(run["steps"], sim["steps"]);
-        assert_eq!(run["mode"], "lockstep");
-        assert_eq!(run["processes"], 2);
-        assert_eq!(run["rejected_messages"], 0);
+        // What `run` writes is summary.json's schema (the book's summary reference).
+        let schema = zonoreach_runtime::summary_schema::summary_schema();
+        let validator = jsonschema::validator_for(&schema).unwrap();
+        let errors: Vec<String> = validator
+            .iter_errors(&run)
+            .map(|e| format!("{e} at {}", e.instance_path()))
+            .collect();
+        assert!(errors.is_empty(), "{scenario}: {errors:?}");
+        assert_eq!(run["run"]["mode"], "lockstep");
+        assert_eq!(run["run"]["processes"], 2);
+        assert_eq!(run["run"]["rejected_messages"], 0);
         assert_eq!(run["policy"], policy);
         assert_eq!(run["solver"]["solves"], sim["solver"]["solves"]);
         // The identified models' counts (`zonoreach.model = identified`); their accuracy
@@ -88,7 +96,7 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         // The QP/NLP solvers of the MPC baselines allocate inside their solve (measured and
         // reported, the book).
         if run["step_allocates"] == false {
-            assert_eq!(run["allocations_after_init"], 0, "{run}");
+            assert_eq!(run["run"]["allocations_after_init"], 0, "{run}");
             // The planning thread over its whole life after start-up, which the process's
             // figure (the steady-state window) does not cover (counted only in the
             // controller process).
@@ -99,27 +107,27 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         } else {
             println!(
                 "{scenario} {policy}: {} heap allocations after init",
-                run["allocations_after_init"]
+                run["run"]["allocations_after_init"]
             );
         }
-        assert_eq!(run["pool_fallbacks_after_init"], 0);
+        assert_eq!(run["run"]["pool_fallbacks_after_init"], 0);
         // One pool block per published command, plus at most a few when iceoryx2 updates a
         // port's connections (a peer port that appeared late on a loaded machine).
         let (pool, cycles) = (
-            run["pool_allocations_after_init"].as_u64().unwrap(),
-            run["cycles_after_init"].as_u64().unwrap(),
+            run["run"]["pool_allocations_after_init"].as_u64().unwrap(),
+            run["run"]["cycles_after_init"].as_u64().unwrap(),
         );
         assert!(
             pool >= cycles && pool <= cycles + 4,
             "{pool} pool blocks in {cycles} cycles"
         );
-        assert!(run["pool_high_water"].as_u64().unwrap() <= 4);
-        assert_eq!(run["shm_files_left"], 0);
+        assert!(run["run"]["pool_high_water"].as_u64().unwrap() <= 4);
+        assert_eq!(run["run"]["shm_files_left"], 0);
         assert_eq!(
-            run["ipc"]["commands_on_time"],
+            run["run"]["ipc"]["commands_on_time"],
             run["steps"].as_u64().unwrap() + 1
         );
-        assert!(run["ipc"]["rtt_us"]["p50"].as_f64().unwrap() > 0.0);
+        assert!(run["run"]["ipc"]["rtt_us"]["p50"].as_f64().unwrap() > 0.0);
         assert_eq!(
             std::fs::read_to_string(sim_dir.join("trajectory.csv")).unwrap(),
             std::fs::read_to_string(run_dir.join("trajectory.csv")).unwrap()

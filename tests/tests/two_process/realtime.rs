@@ -173,21 +173,21 @@ fn realtime_runs_through_the_launcher_end_when_the_controller_says_so() {
             "zonoreach.plan.preset=paper",
         ]);
         assert!(ok, "{err}");
-        assert_eq!(s["mode"], "realtime");
+        assert_eq!(s["run"]["mode"], "realtime");
         assert_eq!(s["status"], status, "{s}");
         // The plant stopped on the controller's Finish (even a late one), long before the 10 s
         // time limit of 1,000 periods (about 60 when unloaded; a loaded machine stretches the
         // run by missed periods and safe-command episodes).
         assert!(s["steps"].as_u64().unwrap() < 500, "{s}");
-        let ipc = &s["ipc"];
+        let ipc = &s["run"]["ipc"];
         let periods = s["steps"].as_u64().unwrap();
         assert_eq!(
             ipc["commands_on_time"].as_u64().unwrap() + ipc["periods_missed"].as_u64().unwrap(),
             periods,
             "every period is on time or missed: {ipc}"
         );
-        assert_eq!(s["allocations_after_init"], 0);
-        assert_eq!(s["shm_files_left"], 0);
+        assert_eq!(s["run"]["allocations_after_init"], 0);
+        assert_eq!(s["run"]["shm_files_left"], 0);
         let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
         assert_eq!(
             csv.lines().count() as u64,
@@ -233,12 +233,12 @@ fn realtime_with_no_late_plan_and_no_missed_period_is_the_lockstep_trajectory() 
         let (ok, rt, err) = zonoreach(&args);
         assert!(ok, "{err}");
         assert_clean(&id);
-        assert_eq!(rt["allocations_after_init"], 0, "{rt}");
+        assert_eq!(rt["run"]["allocations_after_init"], 0, "{rt}");
         assert_eq!(rt["planner"]["planner_thread_allocations"], 0, "{rt}");
         let clean = rt["planner"]["plans_late"] == 0
-            && rt["missed_deadlines"] == 0
-            && rt["ipc"]["commands_late"] == 0
-            && rt["ipc"]["safe_steps"] == 0;
+            && rt["run"]["ipc"]["periods_missed"] == 0
+            && rt["run"]["ipc"]["commands_late"] == 0
+            && rt["run"]["ipc"]["safe_steps"] == 0;
         if clean {
             qualified += 1;
             assert_eq!(

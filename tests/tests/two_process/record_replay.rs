@@ -306,7 +306,7 @@ fn a_realtime_run_with_late_and_missed_periods_replays_bit_for_bit() {
             &d.join(scenario),
             &extra,
         );
-        let ipc = &s["ipc"];
+        let ipc = &s["run"]["ipc"];
         let (late, missed) = (
             ipc["commands_late"].as_u64().unwrap(),
             ipc["periods_missed"].as_u64().unwrap(),

@@ -37,7 +37,7 @@ pub use error::{MAX_SEED, MAX_SWEEP_RUNS, SweepError};
 pub use exec::{
     RowsDiffer, SweepResult, SweepRow, pool, reference_min_time_s, row_identical, rows_identical,
 };
-pub use output::{Counts, OneThread, PolicyEntry, SweepReport, csv};
+pub use output::{Counts, OneThread, PolicyEntry, SweepReport, counted, csv};
 pub use plan::{PlannedPolicy, SweepInput, SweepPlan};
 pub use spec::{PolicySpec, SeedsSpec, StartsSpec};
 pub use stats::{PolicyStats, TimeStats};

@@ -178,40 +178,43 @@ impl SweepReport {
             .unwrap_or(6)
             .max(6);
         let mut s = format!(
-            "{:<w$}  {:>6}  {:>8}  {:>7}  {:>7}  {:>7}  {:>17}  {:>7}\n",
-            "policy", "runs", "success", "p50 s", "p90 s", "max s", "mean excess", "worst"
+            "{:<w$}  {:>6}  {:>8}  {:>7}  {:>7}  {:>7}  {:>8}  {:>8}  {:>8}\n",
+            "policy",
+            "runs",
+            "success",
+            "p50 s",
+            "p90 s",
+            "max s",
+            "excess s",
+            "excess %",
+            "worst %"
         );
         let opt =
             |v: Option<f64>, d: usize| v.map_or_else(|| "-".to_string(), |v| format!("{v:.d$}"));
         for p in &self.per_policy {
             let t = p.time_to_reach_s;
-            let excess = match (p.mean_excess_s, p.mean_excess_pct) {
-                (Some(e), Some(pc)) => format!("{e:.3} s {pc:5.2} %"),
-                _ => "-".into(),
-            };
             s.push_str(&format!(
-                "{:<w$}  {:>6}  {:>6.1} %  {:>7}  {:>7}  {:>7}  {:>17}  {:>7}\n",
+                "{:<w$}  {:>6}  {:>6.1} %  {:>7}  {:>7}  {:>7}  {:>8}  {:>8}  {:>8}\n",
                 p.policy,
                 p.runs,
                 100.0 * p.success_rate,
                 opt(t.map(|t| t.p50), 3),
                 opt(t.map(|t| t.p90), 3),
                 opt(t.map(|t| t.max), 3),
-                excess,
-                p.worst_excess_pct
-                    .map_or_else(|| "-".to_string(), |v| format!("{v:.2} %")),
+                opt(p.mean_excess_s, 3),
+                opt(p.mean_excess_pct, 2),
+                opt(p.worst_excess_pct, 2),
             ));
         }
         s.push_str(&format!(
-            "{} runs ({} starts x {} seeds x {} policies) in {:.2} s on {} thread{}: {:.1} runs/s \
-             (minimum times {:.3} s, runs {:.2} s)\n",
-            self.counts.runs,
-            self.counts.starts,
-            self.counts.seeds,
-            self.counts.policies,
+            "{} ({} x {} x {}) in {:.2} s on {}: {:.1} runs/s (minimum times {:.3} s, runs \
+             {:.2} s); excess: the mean over the reached runs, worst: the largest\n",
+            counted(self.counts.runs, "run"),
+            counted(self.counts.starts, "start"),
+            counted(self.counts.seeds, "seed"),
+            counted(self.counts.policies, "policy"),
             self.wall_s,
-            self.threads,
-            if self.threads == 1 { "" } else { "s" },
+            counted(self.threads, "thread"),
             self.runs_per_second,
             self.min_time_wall_s,
             self.runs_wall_s,
@@ -286,4 +289,18 @@ pub fn csv(plan: &SweepPlan, rows: &[SweepRow]) -> String {
         ));
     }
     s
+}
+
+/// "1 run", "36 runs", "2 policies", "3 searches".
+#[must_use]
+pub fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else if let Some(stem) = noun.strip_suffix('y') {
+        format!("{n} {stem}ies")
+    } else if noun.ends_with("ch") || noun.ends_with("sh") || noun.ends_with('s') {
+        format!("{n} {noun}es")
+    } else {
+        format!("{n} {noun}s")
+    }
 }

@@ -234,3 +234,13 @@ fn csv_quotes_what_needs_it() {
     assert_eq!(csv_field("say \"x\""), "\"say \"\"x\"\"\"");
     assert_eq!(csv_field("plain"), "plain");
 }
+
+#[test]
+fn counts_are_in_words_with_their_plural() {
+    use super::counted;
+    assert_eq!(counted(1, "seed"), "1 seed");
+    assert_eq!(counted(36, "run"), "36 runs");
+    assert_eq!(counted(2, "policy"), "2 policies");
+    assert_eq!(counted(3, "minimum-time search"), "3 minimum-time searches");
+    assert_eq!(counted(0, "thread"), "0 threads");
+}

@@ -75,6 +75,7 @@ pub struct UnknownMode {
 /// How the plant is paced (shared/IPC-CONTRACT.md): lockstep (it waits for the answer to each
 /// state) or realtime (absolute deadlines every dt).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// The plant waits for the command that answers each state.
