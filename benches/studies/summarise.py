@@ -20,12 +20,12 @@ def summarise(path: Path) -> None:
     name = path.parent.name
     for policy in dict.fromkeys(r["policy"] for r in rows):
         runs = [r for r in rows if r["policy"] == policy]
-        with_ref = [r for r in runs if r["min_time_s"]]
+        with_ref = [r for r in runs if r["reference_min_time_s"]]
         reached = [r for r in with_ref if r["status"] == "reached"]
         pct = [
-            100.0 * (float(r["time_to_reach_s"]) - float(r["min_time_s"])) / float(r["min_time_s"])
+            100.0 * (float(r["time_to_reach_s"]) - float(r["reference_min_time_s"])) / float(r["reference_min_time_s"])
             for r in reached
-            if float(r["min_time_s"]) >= FLOOR_S
+            if float(r["reference_min_time_s"]) >= FLOOR_S
         ]
         ended = {}
         for r in runs:

@@ -354,6 +354,7 @@ pub fn temporary_files(dir: &Path) -> Vec<String> {
                 .to_string_lossy()
                 .into_owned()
         })
-        .filter(|n| n.starts_with('.'))
+        // The result's manifest is the directory's own bookkeeping, not a temporary.
+        .filter(|n| n.starts_with('.') && n != ".zonoreach-result.json")
         .collect()
 }

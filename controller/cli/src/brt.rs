@@ -65,6 +65,9 @@ pub enum PrecisionArg {
 
 /// Arguments of `zonoreach brt`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach brt --system double-integrator --at=0,0 --target=0,0 --radius 0.05 --lo=-1,-1 --hi 1,1 --nodes 101 --horizon 1 --dump values.npy\n  zonoreach brt --system dubins --at=0,0,0 --target=0,0,0 --radius 0.2 --lo=-1,-1,-3.2 --hi 1,1,3.2 --nodes 31 --horizon 0.5 --json"
+)]
 pub struct BrtArgs {
     /// A system of the paper, linearised at --at (and --u0). Alternatively give --a, --b, --e,
     /// --u-min and --u-max.
@@ -103,8 +106,8 @@ pub struct BrtArgs {
     /// Upper corner of the grid box, comma-separated.
     #[arg(long, allow_hyphen_values = true)]
     hi: Coords,
-    /// Nodes per axis, any count from 2 up to the grid's capacity of 68 921 nodes in all
-    /// (262 per axis in 2-D, 41 in 3-D).
+    /// Nodes per axis: at least 5 with weno5 (the default), 3 with eno2, 2 with first-order; at
+    /// most the grid's capacity of 68 921 nodes in all (262 per axis in 2-D, 41 in 3-D).
     #[arg(long)]
     nodes: usize,
     /// Horizon T (s).
@@ -545,13 +548,16 @@ pub fn run(args: &BrtArgs) -> Result<(), Box<dyn Error>> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
-            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {}, {} steps of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
+            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {}, {} of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
             nodes,
             summary["scheme"].as_str().unwrap_or(""),
             summary["integrator"].as_str().unwrap_or(""),
             args.cfl,
             summary["precision"].as_str().unwrap_or(""),
-            summary["steps"],
+            zonoreach_lab::sweep::counted(
+                usize::try_from(summary["steps"].as_u64().unwrap_or(0)).unwrap_or(usize::MAX),
+                "step"
+            ),
             summary["dt"].as_f64().unwrap_or(f64::NAN),
             summary["time_reached"],
             summary["solve_ms"].as_f64().unwrap_or(f64::NAN),

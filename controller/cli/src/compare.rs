@@ -10,12 +10,16 @@ use serde::Serialize;
 use std::error::Error;
 use zonoreach_lab::experiment;
 use zonoreach_lab::plot;
+use zonoreach_lab::plot::FigureArgs;
 use zonoreach_runtime::closed_loop::Status;
 use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_runtime::report::Summary;
 
 /// Arguments of `zonoreach compare`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach compare double-integrator\n  zonoreach compare pendulum --format png --json > compare.json"
+)]
 pub struct CompareArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
@@ -24,9 +28,8 @@ pub struct CompareArgs {
     /// Print compare.json to stdout in place of the table (the file is written either way).
     #[arg(long)]
     json: bool,
-    /// Also write the figure as PNG (compare.png).
-    #[arg(long)]
-    png: bool,
+    #[command(flatten)]
+    figure: FigureArgs,
 }
 
 /// One line of the comparison table.
@@ -50,7 +53,6 @@ struct CompareDoc {
     scenario: String,
     table: Vec<CompareRow>,
     runs: Vec<Summary>,
-    #[serde(skip_serializing_if = "Option::is_none")]
     reference_min_time_s: Option<f64>,
 }
 
@@ -104,20 +106,24 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     };
     let refs: Vec<_> = runs.iter().collect();
     let text = serde_json::to_string_pretty(&doc)?;
-    let svg = plot::render_compare(&refs)?;
+    let fig = plot::compare_figure(&refs, &args.figure)?;
+    let fig_name = format!("compare.{}", fig.extension);
     let json = format!("{text}\n");
-    let png = if args.png {
-        Some(plot::render_compare_png(&refs)?)
-    } else {
-        None
-    };
+    // Each policy's trajectory, so that the figure can be redrawn from the files.
+    let csvs: Vec<(String, String)> = runs
+        .iter()
+        .map(|e| {
+            (
+                format!("trajectory-{}.csv", e.policy),
+                crate::simulate::trajectory_csv(e),
+            )
+        })
+        .collect();
     let mut files: Vec<(&str, &[u8])> = vec![
-        ("compare.svg", svg.as_bytes()),
+        (fig_name.as_str(), fig.bytes.as_slice()),
         ("compare.json", json.as_bytes()),
     ];
-    if let Some(p) = &png {
-        files.push(("compare.png", p));
-    }
+    files.extend(csvs.iter().map(|(n, c)| (n.as_str(), c.as_bytes())));
     dir.write_set(&files).during_run()?;
     if args.json {
         println!("{text}");

@@ -15,6 +15,9 @@ use zonoreach_transport::endpoint;
 
 /// Arguments of `zonoreach latency`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach latency\n  zonoreach latency --transport uds --wait block --iterations 20000 --json"
+)]
 pub struct LatencyArgs {
     /// iceoryx2, uds or udp.
     #[arg(long, default_value = "iceoryx2")]

@@ -79,7 +79,8 @@ fn entries(dir: &Path) -> Result<Vec<String>, Box<dyn Error>> {
     let list = std::fs::read_dir(dir)
         .map_err(|e| format!("cannot list output directory {}: {e}", dir.display()))?;
     for entry in list {
-        let entry = entry.map_err(|e| format!("cannot list output directory {}: {e}", dir.display()))?;
+        let entry =
+            entry.map_err(|e| format!("cannot list output directory {}: {e}", dir.display()))?;
         names.push(entry.file_name().to_string_lossy().into_owned());
     }
     names.sort();
@@ -92,7 +93,9 @@ fn check_clearable(dir: &Path) -> Result<(), Box<dyn Error>> {
     let canon = dir
         .canonicalize()
         .map_err(|e| format!("output directory {}: {e}", dir.display()))?;
-    let cwd = std::env::current_dir().ok().and_then(|c| c.canonicalize().ok());
+    let cwd = std::env::current_dir()
+        .ok()
+        .and_then(|c| c.canonicalize().ok());
     let home = std::env::var_os("HOME").and_then(|h| PathBuf::from(h).canonicalize().ok());
     let protected = canon.parent().is_none()
         || home.as_deref() == Some(canon.as_path())
@@ -140,9 +143,17 @@ impl OutDir {
     /// # Errors
     /// `dir` is not a directory, cannot be created or written, holds other files (without
     /// `force`), or `force` would clear the root, home or working directory.
-    pub fn prepare(dir: &Path, force: bool, command: &'static str) -> Result<OutDir, Box<dyn Error>> {
+    pub fn prepare(
+        dir: &Path,
+        force: bool,
+        command: &'static str,
+    ) -> Result<OutDir, Box<dyn Error>> {
         if dir.exists() && !dir.is_dir() {
-            return Err(format!("output directory {} is a file; give --out a directory", dir.display()).into());
+            return Err(format!(
+                "output directory {} is a file; give --out a directory",
+                dir.display()
+            )
+            .into());
         }
         std::fs::create_dir_all(dir)
             .map_err(|e| format!("cannot create output directory {}: {e}", dir.display()))?;
@@ -173,7 +184,8 @@ impl OutDir {
         let probe = dir.join(".zonoreach-write-test");
         std::fs::write(&probe, b"")
             .map_err(|e| format!("output directory {} is not writable: {e}", dir.display()))?;
-        std::fs::remove_file(&probe).map_err(|e| format!("output directory {}: {e}", dir.display()))?;
+        std::fs::remove_file(&probe)
+            .map_err(|e| format!("output directory {}: {e}", dir.display()))?;
         Ok(OutDir {
             dir: dir.to_path_buf(),
             command,
@@ -190,7 +202,11 @@ impl OutDir {
     /// `out/x/simulate` or `out/x/simulate (replacing the earlier simulate result)`.
     pub fn describe(&self) -> String {
         match &self.previous {
-            Some(m) => format!("{} (replacing the earlier {} result)", self.dir.display(), m.command),
+            Some(m) => format!(
+                "{} (replacing the earlier {} result)",
+                self.dir.display(),
+                m.command
+            ),
             None => self.dir.display().to_string(),
         }
     }
@@ -278,7 +294,8 @@ mod tests {
     use super::*;
 
     fn scratch(name: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("zonoreach-outdir-{}-{name}", std::process::id()));
+        let d =
+            std::env::temp_dir().join(format!("zonoreach-outdir-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         d
     }
@@ -291,12 +308,22 @@ mod tests {
             .write_set(&[("summary.json", b"1"), ("plot.png", b"png")])
             .unwrap();
         let second = OutDir::prepare(&d, false, "run").unwrap();
-        assert!(second.describe().contains("replacing the earlier simulate result"));
+        assert!(
+            second
+                .describe()
+                .contains("replacing the earlier simulate result")
+        );
         second.write_set(&[("summary.json", b"2")]).unwrap();
         assert_eq!(std::fs::read(d.join("summary.json")).unwrap(), b"2");
-        assert!(!d.join("plot.png").exists(), "the earlier set's plot.png stays");
+        assert!(
+            !d.join("plot.png").exists(),
+            "the earlier set's plot.png stays"
+        );
         let names = entries(&d).unwrap();
-        assert_eq!(names, vec![MANIFEST.to_string(), "summary.json".to_string()]);
+        assert_eq!(
+            names,
+            vec![MANIFEST.to_string(), "summary.json".to_string()]
+        );
         std::fs::remove_dir_all(&d).unwrap();
     }
 
@@ -305,8 +332,13 @@ mod tests {
         let d = scratch("foreign");
         std::fs::create_dir_all(d.join("sub")).unwrap();
         std::fs::write(d.join("notes.txt"), b"mine").unwrap();
-        let e = OutDir::prepare(&d, false, "simulate").unwrap_err().to_string();
-        assert!(e.contains("notes.txt") && e.contains("sub") && e.contains("--force"), "{e}");
+        let e = OutDir::prepare(&d, false, "simulate")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("notes.txt") && e.contains("sub") && e.contains("--force"),
+            "{e}"
+        );
         assert!(d.join("notes.txt").exists());
         let out = OutDir::prepare(&d, true, "simulate").unwrap();
         assert!(entries(&d).unwrap().is_empty());
@@ -320,7 +352,9 @@ mod tests {
         assert!(check_clearable(&cwd).is_err());
         let d = scratch("file");
         std::fs::write(&d, b"x").unwrap();
-        let e = OutDir::prepare(&d, true, "simulate").unwrap_err().to_string();
+        let e = OutDir::prepare(&d, true, "simulate")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("is a file"), "{e}");
         std::fs::remove_file(&d).unwrap();
     }

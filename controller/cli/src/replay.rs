@@ -16,6 +16,9 @@ use zonoreach_runtime::harness::{self, PolicyChoice};
 
 /// Arguments of `zonoreach replay`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach run pendulum --record rec/   (record a run first)\n  zonoreach replay pendulum rec/\n  zonoreach replay pendulum rec/ --controller-only --json"
+)]
 pub struct ReplayArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,

@@ -24,6 +24,7 @@ use zonoreach_contract::report::{PlantFigures, PlantReport, read_json};
 use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_contract::stats::Percentiles;
 use zonoreach_lab::experiment::{self, Experiment};
+use zonoreach_lab::plot::FigureArgs;
 use zonoreach_runtime::closed_loop::{Outcome, Status};
 use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_runtime::report::{
@@ -47,6 +48,9 @@ pub enum Mode {
 
 /// Arguments of `zonoreach run`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach run double-integrator\n  zonoreach run pendulum --mode realtime --replan planner\n  zonoreach run dubins --set 'x0=[-1.0,0.5,0.0]' --format png --out out/dubins-left\n  zonoreach run double-integrator --record rec/ --run-id bench1"
+)]
 pub struct RunArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
@@ -58,9 +62,8 @@ pub struct RunArgs {
     /// Print summary.json to stdout in place of the headline (the file is written either way).
     #[arg(long)]
     json: bool,
-    /// Also write the plot as PNG (plot.png).
-    #[arg(long)]
-    png: bool,
+    #[command(flatten)]
+    figure: FigureArgs,
     /// Run id: names the iceoryx2 services, so two rigs on one host never collide
     /// (default run-<pid>).
     #[arg(long)]
@@ -68,13 +71,13 @@ pub struct RunArgs {
     /// How long either process waits for a silent peer once the run is under way before giving
     /// up (ms).
     #[arg(long, default_value_t = 2000,
-          value_parser = clap::value_parser!(u64).range(..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
+          value_parser = clap::value_parser!(u64).range(1..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
     timeout_ms: u64,
     /// How long either process waits to hear from its peer (ms): the plant for the controller's
     /// description, then in lockstep for its first command; the controller for the plant's
     /// description.
     #[arg(long, default_value_t = zonoreach_contract::ipc::STARTUP_TIMEOUT_MS,
-          value_parser = clap::value_parser!(u64).range(..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
+          value_parser = clap::value_parser!(u64).range(1..=zonoreach_contract::ipc::MAX_TIMEOUT_MS))]
     startup_timeout_ms: u64,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
     /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
@@ -83,7 +86,7 @@ pub struct RunArgs {
     policy: String,
     /// Realtime: consecutive periods without a command after which the plant applies the safe
     /// command.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
     max_missed: u32,
     /// Pin the controller to this CPU and the plant to the next one (if it exists).
     #[arg(long)]
@@ -393,6 +396,21 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
     };
     let report_path = dir.path().join(format!(".controller-report-{run_id}.json"));
     let plant_report_path = dir.path().join(format!(".plant-report-{run_id}.json"));
+    // A report left by an earlier run of this id (a launcher that died) is never read as this
+    // run's.
+    for stale in [&report_path, &plant_report_path] {
+        match std::fs::remove_file(stale) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => {
+                return Err(format!(
+                    "cannot remove {}, a report left by an earlier run of '{run_id}': {e}",
+                    stale.display()
+                )
+                .into());
+            }
+        }
+    }
     let common = common_args(args, set, &run_id, mode);
     Ok(Rig {
         dir,
@@ -828,7 +846,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let e = experiment_of(args, &checked, &got, interrupted);
     let mut s = summary(&e);
     s.run = Some(run_figures(&rig.run_id, &got));
-    let text = write_result(&rig.dir, &e, &s, args.png).during_run()?;
+    let text = write_result(&rig.dir, &e, &s, &args.figure).during_run()?;
     if args.json {
         println!("{text}");
     } else {

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use zonoreach_contract::scenario::{ScenarioConfig, SystemKind};
 use zonoreach_lab::experiment::{self, Experiment};
 use zonoreach_lab::plot;
+use zonoreach_lab::plot::FigureArgs;
 use zonoreach_runtime::closed_loop;
 use zonoreach_runtime::harness::PolicyChoice;
 use zonoreach_runtime::report::{
@@ -16,6 +17,9 @@ use zonoreach_runtime::report::{
 
 /// Arguments of `zonoreach simulate`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach simulate double-integrator\n  zonoreach simulate dubins --set 'x0=[-1.0,0.5,0.0]' --format pdf\n  zonoreach simulate pendulum --policy nmpc --json\n  zonoreach simulate double-integrator --config my.toml   (zonoreach scenario double-integrator > my.toml)"
+)]
 pub struct SimulateArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
@@ -24,9 +28,8 @@ pub struct SimulateArgs {
     /// Print summary.json to stdout in place of the headline (the file is written either way).
     #[arg(long)]
     json: bool,
-    /// Also write the plot as PNG (plot.png).
-    #[arg(long)]
-    png: bool,
+    #[command(flatten)]
+    figure: FigureArgs,
     /// The policy: zonoreach, or a baseline (time-optimal, mpc, mpc-q-diag, mpc-no-terminal,
     /// mpc-tuned for the double integrator; nmpc, nmpc-tuned for the pendulum and Dubins car;
     /// nmpc-100 for the pendulum).
@@ -150,31 +153,24 @@ pub fn load_config(
     Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)
 }
 
-/// Writes an experiment's result set (trajectory.csv, plot.svg, with `png` also plot.png,
-/// summary.json) with [`OutDir::write_set`]; returns the summary's JSON text.
+/// Writes an experiment's result set (trajectory.csv, the figure as plot.svg, plot.png or
+/// plot.pdf, summary.json) with [`OutDir::write_set`]; returns the summary's JSON text.
 pub fn write_result(
     dir: &OutDir,
     e: &Experiment,
     s: &Summary,
-    png: bool,
+    figure: &FigureArgs,
 ) -> Result<String, Box<dyn Error>> {
     let text = serde_json::to_string_pretty(s)?;
     let csv = trajectory_csv(e);
-    let svg = plot::render(e)?;
+    let fig = plot::figure(e, figure)?;
+    let name = format!("plot.{}", fig.extension);
     let summary = format!("{text}\n");
-    let png_bytes = if png {
-        Some(plot::render_png(e)?)
-    } else {
-        None
-    };
-    let mut files: Vec<(&str, &[u8])> = vec![
+    let files: Vec<(&str, &[u8])> = vec![
         ("trajectory.csv", csv.as_bytes()),
-        ("plot.svg", svg.as_bytes()),
+        (name.as_str(), fig.bytes.as_slice()),
         ("summary.json", summary.as_bytes()),
     ];
-    if let Some(p) = &png_bytes {
-        files.push(("plot.png", p));
-    }
     dir.write_set(&files)?;
     Ok(text)
 }
@@ -303,7 +299,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), Box<dyn Error>> {
     policy.check(config.system)?;
     let e = experiment::simulate_policy(&config, policy).during_run()?;
     let s = summary(&e);
-    let text = write_result(&dir, &e, &s, args.png).during_run()?;
+    let text = write_result(&dir, &e, &s, &args.figure).during_run()?;
     if args.json {
         println!("{text}");
     } else {

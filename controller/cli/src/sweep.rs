@@ -8,6 +8,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 use std::error::Error;
 use std::io::IsTerminal;
+use zonoreach_lab::plot::FigureArgs;
 
 use zonoreach_lab::sweep::study::{self, Study};
 use zonoreach_lab::sweep::{
@@ -16,6 +17,9 @@ use zonoreach_lab::sweep::{
 
 /// Arguments of `zonoreach sweep`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach sweep double-integrator --starts 'grid:-1,1,5;-1,1,5'\n  zonoreach sweep dubins --study horizon --threads 2\n  zonoreach sweep pendulum --policy zonoreach --policy nmpc --no-min-time"
+)]
 pub struct SweepArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
@@ -24,9 +28,8 @@ pub struct SweepArgs {
     /// Print sweep.json to stdout in place of the table (the file is written either way).
     #[arg(long)]
     json: bool,
-    /// Also write the figure as PNG (sweep.png).
-    #[arg(long)]
-    png: bool,
+    #[command(flatten)]
+    figure: FigureArgs,
     /// The starts: x0 (the scenario's), grid:LO,HI,N;LO,HI,N (N values from LO to HI per axis,
     /// the product, first axis slowest), values:a,b,c;d,e (lists per axis, the product), or
     /// random:N:LO,HI;LO,HI (N uniform draws in the box, seeded by --start-seed). Default x0,
@@ -49,7 +52,7 @@ pub struct SweepArgs {
     /// value, names the policy in every output).
     #[arg(long = "policy", value_name = "SPEC", default_value = "zonoreach")]
     policies: Vec<String>,
-    /// Do not find each start's minimum time (min_time_s, the excess figures stay empty): the
+    /// Do not find each start's minimum time (reference_min_time_s, the excess figures stay empty): the
     /// pendulum's and the Dubins car's direct search costs about a second per start.
     #[arg(long)]
     no_min_time: bool,
@@ -100,10 +103,7 @@ fn progress(plan: &SweepPlan, what: &str) -> ProgressBar {
     let searches = plan.reference_count();
     let mut message = format!("{what}: {}", counted(plan.runs(), "run"));
     if searches > 0 {
-        message.push_str(&format!(
-            " + {}",
-            counted(searches, "minimum-time search")
-        ));
+        message.push_str(&format!(" + {}", counted(searches, "minimum-time search")));
     }
     bar.set_message(message);
     bar
@@ -186,21 +186,14 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     }
     let json = serde_json::to_string_pretty(&report)?;
     let csv = sweep::csv(&plan, &result.rows);
-    let svg = figure::render(&plan, &result.rows, &report.per_policy)?;
+    let fig = figure::figure(&plan, &result.rows, &report.per_policy, &args.figure)?;
+    let fig_name = format!("sweep.{}", fig.extension);
     let json_file = format!("{json}\n");
-    let png = if args.png {
-        Some(figure::render_png(&plan, &result.rows, &report.per_policy)?)
-    } else {
-        None
-    };
-    let mut files: Vec<(&str, &[u8])> = vec![
+    let files: Vec<(&str, &[u8])> = vec![
         ("sweep.csv", csv.as_bytes()),
         ("sweep.json", json_file.as_bytes()),
-        ("sweep.svg", svg.as_bytes()),
+        (fig_name.as_str(), fig.bytes.as_slice()),
     ];
-    if let Some(p) = &png {
-        files.push(("sweep.png", p));
-    }
     dir.write_set(&files).during_run()?;
     if args.json {
         println!("{json}");

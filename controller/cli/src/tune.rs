@@ -10,6 +10,9 @@ use zonoreach_lab::tune;
 
 /// Arguments of `zonoreach tune`.
 #[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  zonoreach tune double-integrator\n  zonoreach tune pendulum --json > tune.json"
+)]
 pub struct TuneArgs {
     #[command(flatten)]
     scenario: ScenarioSource,

@@ -138,6 +138,19 @@ fn compare_runs_every_policy_of_the_scenario() {
         );
     }
     assert!(d.join("compare.json").is_file());
+    // Each policy's trajectory, in trajectory.csv's columns, one row per step and a final row.
+    for (n, run) in names.iter().zip(doc["runs"].as_array().unwrap()) {
+        let csv = std::fs::read_to_string(d.join(format!("trajectory-{n}.csv"))).unwrap();
+        assert!(csv.starts_with("t,x0,x1,u,"), "{n}");
+        assert_eq!(
+            csv.lines().count() as u64,
+            run["steps"].as_u64().unwrap() + 2,
+            "{n}"
+        );
+        // The summary's replans are the rows marked `replan`.
+        let marked = csv.lines().skip(1).filter(|l| l.ends_with(",1")).count();
+        assert_eq!(marked as u64, run["replans"].as_u64().unwrap(), "{n}");
+    }
     std::fs::remove_dir_all(&d).unwrap();
 }
 

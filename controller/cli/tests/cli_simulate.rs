@@ -38,16 +38,18 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     let t = a["time_to_reach_s"].as_f64().unwrap();
     assert!(t <= 1.60 + 1e-9, "time to reach {t} s");
     assert!(t >= 1.535, "cannot beat the time-optimal 1.5354 s: {t}");
-    let (ok, b, err) = simulate("double-integrator", &d2, &["--png"]);
+    let (ok, b, err) = simulate("double-integrator", &d2, &["--format", "png"]);
     assert!(ok, "{err}");
     assert_eq!(
         a["trajectory_sha256"], b["trajectory_sha256"],
         "two runs must be bit-identical"
     );
-    // --png: the figure as PNG too (its drawing is checked in the plot module's tests).
+    // --format png: the figure as PNG in place of the SVG (its drawing is checked in the plot
+    // module's tests).
     let png = std::fs::read(d2.join("plot.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    assert!(!d1.join("plot.png").exists(), "no PNG without --png");
+    assert!(!d1.join("plot.png").exists(), "no PNG without --format png");
+    assert!(!d2.join("plot.svg").exists(), "the PNG in place of the SVG");
     // The files are complete and consistent with the summary.
     let csv = std::fs::read_to_string(d1.join("trajectory.csv")).unwrap();
     let mut lines = csv.lines();
@@ -60,7 +62,7 @@ fn double_integrator_reaches_within_1_60_s_and_is_deterministic() {
     assert!(
         svg.starts_with("<svg")
             && svg.trim_end().ends_with("</svg>")
-            && svg.contains("velocity x2 (m/s)")
+            && svg.contains("x1 = velocity (m/s)")
             && svg.contains("time t (s)")
     );
     let on_disk: Value =
@@ -369,12 +371,21 @@ fn second_run_fails_cleanly(d: &std::path::Path, keep: &str) {
     let before = result_files(d);
     let dir = d.to_path_buf();
     let o = Command::new(env!("CARGO_BIN_EXE_zonoreach"))
-        .args(["simulate", "double-integrator", "--out", dir.to_str().unwrap()])
+        .args([
+            "simulate",
+            "double-integrator",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
         .args(longer)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(3), "a failed write is a run-time failure: {err}");
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "a failed write is a run-time failure: {err}"
+    );
     assert!(
         err.contains("cannot write") && err.contains(&d.display().to_string()),
         "{err}"
@@ -491,25 +502,58 @@ fn zonoreach_status(args: &[&str]) -> (Option<i32>, String, String) {
 fn an_output_directory_holds_one_result_and_nothing_else() {
     let d = out_dir("one-result");
     let dir = d.to_str().unwrap();
-    let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir, "--png"]);
+    let (code, _, err) = zonoreach_status(&[
+        "simulate",
+        "double-integrator",
+        "--out",
+        dir,
+        "--format",
+        "png",
+    ]);
     assert_eq!(code, Some(0), "{err}");
     assert!(d.join("plot.png").exists());
     // A second result replaces the first as a whole: no stale plot.png beside it.
     let (code, out, err) = zonoreach_status(&[
-        "simulate", "double-integrator", "--out", dir, "--set", "x0=[-0.5,0.3]",
+        "simulate",
+        "double-integrator",
+        "--out",
+        dir,
+        "--set",
+        "x0=[-0.5,0.3]",
     ]);
     assert_eq!(code, Some(0), "{err}");
-    assert!(out.contains("replacing the earlier simulate result"), "{out}");
-    assert!(!d.join("plot.png").exists(), "the earlier result's plot.png stayed");
+    assert!(
+        out.contains("replacing the earlier simulate result"),
+        "{out}"
+    );
+    assert!(
+        !d.join("plot.png").exists(),
+        "the earlier result's plot.png stayed"
+    );
     assert!(d.join("summary.json").exists() && d.join("plot.svg").exists());
+    // A bad --size is a usage error naming the form.
+    let (code, _, err) = zonoreach_status(&[
+        "simulate",
+        "double-integrator",
+        "--out",
+        dir,
+        "--size",
+        "12x",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("WIDTHxHEIGHT"), "{err}");
     // A file that is not a zonoreach result: refused (exit 2), the file kept.
     std::fs::write(d.join("notes.txt"), b"mine").unwrap();
     let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir]);
     assert_eq!(code, Some(2), "{err}");
-    assert!(err.contains("notes.txt") && err.contains("--force"), "{err}");
+    assert!(
+        err.contains("notes.txt") && err.contains("--force"),
+        "{err}"
+    );
     assert!(d.join("notes.txt").exists());
     // --force clears it first.
-    let (code, _, err) = zonoreach_status(&["simulate", "double-integrator", "--out", dir, "--force"]);
+    let (code, _, err) =
+        zonoreach_status(&["simulate", "double-integrator", "--out", dir, "--force"]);
     assert_eq!(code, Some(0), "{err}");
     assert!(!d.join("notes.txt").exists());
     assert!(d.join("summary.json").exists());

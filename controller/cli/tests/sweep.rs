@@ -202,7 +202,7 @@ fn sweep_json_agrees_with_the_csv_rows() {
         assert_eq!(t["max"].as_f64().unwrap(), *times.last().unwrap());
         let known: Vec<(f64, f64)> = reached
             .iter()
-            .map(|r| (num(r, "time_to_reach_s"), num(r, "min_time_s")))
+            .map(|r| (num(r, "time_to_reach_s"), num(r, "reference_min_time_s")))
             .filter(|&(_, m)| m > 0.0)
             .collect();
         assert_eq!(p["with_min_time"], known.len());
@@ -246,6 +246,7 @@ fn bad_flags_exit_2_naming_the_flag_before_any_run() {
         (vec!["--policy", "nmpc"], "--policy 'nmpc'"),
         (vec!["--policy", "zonoreach@zonoreach.k=0"], "zonoreach.k"),
         (vec!["--threads", "0"], "--threads"),
+        (vec!["--threads", "10000"], "per core"),
         (
             vec!["--starts", "grid:-1,1,400;-1,1,300"],
             "more runs than a sweep can hold: 120000 starts",

@@ -83,6 +83,14 @@ pub enum PortError {
     },
 }
 
+/// "after state 49", or "before any state".
+fn after_state(last: Option<u64>) -> String {
+    last.map_or_else(
+        || "before any state".to_string(),
+        |s| format!("after state {s}"),
+    )
+}
+
 impl PortError {
     /// What happened and what to do, for a run of `scenario` with run id `run_id`.
     #[must_use]
@@ -94,11 +102,14 @@ impl PortError {
                 format!("refusing to publish a non-finite command for state {seq}")
             }
             Self::PlantDied { after } => format!(
-                "the plant-sim process died (its iceoryx2 node is dead; killed?) after state \
-                 {after:?}"
+                "the plant process died (its iceoryx2 node is dead; killed?) {}",
+                after_state(after)
             ),
             Self::PlantLeft { after } => {
-                format!("plant-sim left the run without ending it (after state {after:?})")
+                format!(
+                    "the plant left the run without ending it ({})",
+                    after_state(after)
+                )
             }
             Self::NodeList(e) => format!(
                 "cannot list the iceoryx2 nodes of run {run_id} to check on the plant: {e:?}"
@@ -107,7 +118,7 @@ impl PortError {
             Self::PeerVersion { version } => format!(
                 "the plant speaks contract version {version}: its first state came without a run \
                  description; this controller speaks version {}, which begins with the \
-                 run-description handshake (IPC-CONTRACT.md, \"Handshake\"): update the plant",
+                 run-description handshake (shared/IPC-CONTRACT.md, \"Handshake\"): update the plant",
                 ipc::CONTRACT_VERSION
             ),
             Self::NoDescription { ms } => format!(
@@ -144,8 +155,9 @@ impl PortError {
                     "--timeout-ms"
                 };
                 format!(
-                    "no valid state from the plant for {ms} ms ({which}; last state {last:?}); \
-                     is plant-sim running with run id {run_id}?{why}"
+                    "no valid state from the plant for {ms} ms ({which}; {}); is the plant \
+                     (plant-sim) running with run id {run_id}?{why}",
+                    after_state(last)
                 )
             }
         }

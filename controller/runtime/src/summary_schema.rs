@@ -49,14 +49,20 @@ A type used in many places (`Percentiles`) is described once, under the table.
 pub fn summary_reference(schema: &Value) -> String {
     let mut out = String::from(HEADER);
     let empty = Map::new();
-    let defs = schema.get("$defs").and_then(Value::as_object).unwrap_or(&empty);
+    let defs = schema
+        .get("$defs")
+        .and_then(Value::as_object)
+        .unwrap_or(&empty);
     let mut shared: Vec<&str> = defs
         .keys()
         .map(String::as_str)
         .filter(|name| refs_to(schema, name) >= SHARED_USES)
         .collect();
     shared.sort_unstable();
-    let w = Walk { defs, shared: &shared };
+    let w = Walk {
+        defs,
+        shared: &shared,
+    };
     w.rows(&mut out, "", schema, 0);
     for name in &shared {
         if let Some(def) = defs.get(*name) {
@@ -135,7 +141,10 @@ fn type_words(s: &Value, nullable: bool) -> String {
     let mut t = if let Some(alts) = s.get("oneOf").and_then(Value::as_array) {
         let names: Vec<String> = alts
             .iter()
-            .filter_map(|a| a.get("const").or_else(|| a.get("enum").and_then(|e| e.get(0))))
+            .filter_map(|a| {
+                a.get("const")
+                    .or_else(|| a.get("enum").and_then(|e| e.get(0)))
+            })
             .map(|c| format!("`{c}`"))
             .collect();
         if names.is_empty() {
@@ -191,15 +200,28 @@ impl Walk<'_> {
             let path = format!("{prefix}{name}");
             let (prop, nullable) = non_null(raw, self.defs);
             // The description sits on the property (a field's doc) or else on its type.
-            let doc = if raw.get("description").is_some() { raw } else { prop };
+            let doc = if raw.get("description").is_some() {
+                raw
+            } else {
+                prop
+            };
             if let Some(def) = shared_ref(raw, self.shared) {
                 let null = if nullable { " or null" } else { "" };
                 let anchor = def.to_lowercase();
-                let _ = writeln!(out, "| `{path}` | [`{def}`](#{anchor}){null} | {} |", cell(doc));
+                let _ = writeln!(
+                    out,
+                    "| `{path}` | [`{def}`](#{anchor}){null} | {} |",
+                    cell(doc)
+                );
                 continue;
             }
             let is_array = prop.get("type").and_then(Value::as_str) == Some("array");
-            let _ = writeln!(out, "| `{path}` | {} | {} |", type_words(prop, nullable), cell(doc));
+            let _ = writeln!(
+                out,
+                "| `{path}` | {} | {} |",
+                type_words(prop, nullable),
+                cell(doc)
+            );
             if depth >= 6 {
                 continue;
             }

@@ -3,11 +3,12 @@
 //! `zonoreach simulate` (RK4 under zero-order hold).
 //!
 //! ```text
-//! plant-sim <scenario> --run-id ID [--mode lockstep|realtime] [--config FILE]
-//!           [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
-//!           [--max-missed 10] [--safe-u 0]
-//!           [--report FILE] [--record DIR]
+//! plant-sim [OPTIONS] --run-id <ID> <SCENARIO>
 //! ```
+//!
+//! The command line is clap's ([`args::Cli`]): the options it shares with `controller` are
+//! `zonoreach_transport::rig_args::RigArgs`; `--report`, `--max-missed` and `--safe-u` are its
+//! own. `plant-sim --help` explains each, with examples.
 //!
 //! First the handshake (contract v2): it waits, bounded by `--startup-timeout-ms`, for the
 //! controller's run description on `zonoreach/<run-id>/controller-description`, answers it with
@@ -31,6 +32,10 @@
 //! `--record DIR` records every state it publishes, every command it receives and both run
 //! descriptions into a new directory, in iceoryx2's record format (`zonoreach replay`).
 
+#[path = "plant-sim/args.rs"]
+mod args;
+
+use args::{Args, Cli};
 use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
@@ -48,133 +53,7 @@ use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
 use zonoreach_transport::endpoint;
 use zonoreach_transport::recorder::{self, Recording};
-
-struct Args {
-    scenario: String,
-    run_id: String,
-    mode: Mode,
-    config: Option<String>,
-    set: Vec<String>,
-    timeout: Duration,
-    startup_timeout: Duration,
-    rt: zonoreach_transport::rt::RtOptions,
-    max_missed: u32,
-    safe_u: f64,
-    report: Option<String>,
-    record: Option<std::path::PathBuf>,
-    /// No start line and no result line (the launcher reports the run itself).
-    quiet: bool,
-}
-
-const USAGE: &str = "usage: plant-sim <scenario> --run-id ID [--mode lockstep|realtime] \
-                     [--config FILE] [--set KEY=VALUE]... [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--max-missed N] \
-                     [--safe-u U] [--report FILE] [--record DIR]";
-
-const HELP: &str = "plant-sim: the simulated plant of a ZonoReach run. It integrates the\n\
-scenario's model (RK4 under zero-order hold), publishes its state and applies the controller's\n\
-commands over the run's iceoryx2 services (zonoreach/<run-id>/...).
-
-usage: plant-sim <scenario> --run-id ID [options]
-
-  <scenario>                  double-integrator, pendulum, pendulum-as-printed, dubins,
-                              quad-integrator, double-integrator-chase, dubins-chase
-  --run-id ID                 names the run's services; the controller must use the same id
-  --mode lockstep|realtime    lockstep (default): waits for each command; realtime: paced on
-                              the wall clock, holding the last command when one is late
-  --config FILE               a scenario file merged over the preset
-  --set KEY=VALUE             override one value (repeatable), e.g. x0=[0.4,0.2]
-  --timeout-ms MS             silence from the controller that ends the run (default 2000)
-  --startup-timeout-ms MS     how long to wait for the controller (default 30000)
-  --max-missed N              realtime: silent periods before the safe input (default 10)
-  --safe-u U                  realtime: the safe input (default 0)
-  --report FILE               a JSON report at the end (rows, IPC figures)
-  --record DIR                record the run in iceoryx2's record format
-  --cpu N, --rt-priority P, --lock-memory
-                              pin the stepping thread, SCHED_FIFO, mlockall
-  --quiet                     no start and result lines on stderr
-  -h, --help                  this text
-
-example, in two terminals (either first):
-  controller double-integrator --run-id demo --report /tmp/demo.json
-  plant-sim double-integrator --run-id demo
-";
-
-fn parse_args() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let mut a = Args {
-        scenario: String::new(),
-        run_id: String::new(),
-        mode: Mode::Lockstep,
-        config: None,
-        set: Vec::new(),
-        timeout: Duration::from_millis(2000),
-        startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
-        rt: zonoreach_transport::rt::RtOptions::default(),
-        max_missed: 10,
-        safe_u: 0.0,
-        report: None,
-        record: None,
-        quiet: false,
-    };
-    let mut seen = std::collections::HashSet::new();
-    while let Some(arg) = it.next() {
-        // Every option but --set once: a second value would silently win.
-        if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
-            return Err(format!("{arg} is given twice; give it once"));
-        }
-        if a.rt
-            .parse_arg(&arg, &mut || it.next())
-            .map_err(|e| e.to_string())?
-        {
-            continue;
-        }
-        let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
-        match arg.as_str() {
-            "--run-id" => a.run_id = val("--run-id")?,
-            "--config" => a.config = Some(val("--config")?),
-            "--set" => a.set.push(val("--set")?),
-            "--report" => a.report = Some(val("--report")?),
-            "--record" => a.record = Some(val("--record")?.into()),
-            "--quiet" => a.quiet = true,
-            "--startup-timeout-ms" => {
-                let v = val("--startup-timeout-ms")?;
-                a.startup_timeout =
-                    ipc::parse_timeout_ms("--startup-timeout-ms", &v).map_err(|e| e.to_string())?;
-            }
-            "--timeout-ms" => {
-                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)
-                    .map_err(|e| e.to_string())?;
-            }
-            "--max-missed" => {
-                let v = val("--max-missed")?;
-                a.max_missed = v
-                    .parse()
-                    .ok()
-                    .filter(|&n| n >= 1)
-                    .ok_or_else(|| format!("--max-missed {v}: give a whole number >= 1"))?;
-            }
-            "--safe-u" => {
-                let v = val("--safe-u")?;
-                a.safe_u = v
-                    .parse()
-                    .ok()
-                    .filter(|u: &f64| u.is_finite())
-                    .ok_or_else(|| format!("--safe-u {v}: give a finite number"))?;
-            }
-            "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
-            s if s.starts_with('-') => {
-                return Err(format!(
-                    "unknown option {s}; {USAGE} (--help explains each)"
-                ));
-            }
-            s => a.scenario = s.to_string(),
-        }
-    }
-    if a.scenario.is_empty() || a.run_id.is_empty() {
-        return Err(USAGE.into());
-    }
-    Ok(a)
-}
+use zonoreach_transport::rig_args;
 
 /// Which command a period got.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -830,93 +709,100 @@ impl Wait {
 fn main() -> ExitCode {
     // iceoryx2 warns when no config file exists; the defaults are what we want.
     set_log_level(LogLevel::Error);
-    if std::env::args().skip(1).any(|a| a == "--help" || a == "-h") {
-        print!("{HELP}");
-        return ExitCode::SUCCESS;
-    }
-    // Dies with the launcher (its SIGTERM ends the run; see below for the report).
+    // Dies with the launcher (its SIGTERM ends the run; see `start` for the report).
     let parent = zonoreach_transport::rt::die_with_parent();
-    let result = parse_args().and_then(|args| {
-        let text = match &args.config {
-            Some(p) => Some(
-                std::fs::read_to_string(p).map_err(|e| format!("cannot read --config {p}: {e}"))?,
-            ),
-            None => None,
-        };
-        let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
-            .map_err(|e| e.to_string())?;
-        let (in_box_lo, in_box_hi) = (-cfg.model.u_max, cfg.model.u_max);
-        if !(in_box_lo..=in_box_hi).contains(&args.safe_u) {
-            return Err(format!(
-                "--safe-u {} is outside the input box [{in_box_lo}, {in_box_hi}]",
-                args.safe_u
-            ));
-        }
-        if let Some(path) = &args.report {
-            zonoreach_contract::report::check_writable(path).map_err(|e| e.to_string())?;
-        }
-        if let Some(dir) = &args.record {
-            zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
-        }
-        if args.mode == Mode::Realtime {
-            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
-                .map_err(|e| e.to_string())?;
-        }
-        args.rt.check().map_err(|e| e.to_string())?;
-        let (icfg, node) = endpoint::open("plant", &args.run_id).map_err(|e| e.to_string())?;
-        // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
-        args.rt.apply().map_err(|e| e.to_string())?;
-        if !args.quiet {
-            eprintln!(
-                "plant-sim: run {id} ({scenario}, {mode}): waiting for the controller, e.g. \
-                 `controller {scenario} --run-id {id} --mode {mode} --report FILE`",
-                id = args.run_id,
-                scenario = args.scenario,
-                mode = args.mode.name(),
-            );
-        }
-        let report = cfg
-            .model()
-            .map_err(|e| e.to_string())
-            .and_then(|model| with_model!(model, d => run(d, &cfg, &args, &node, &icfg)));
-        // Drop the node and its ports before the report, then leave nothing of the run behind
-        // if this was its last process.
-        drop(node);
-        endpoint::release_domain(&icfg);
-        let report = report?;
-        if report.status == PlantStatus::Interrupted && zonoreach_transport::rt::parent_gone(parent)
-        {
-            // The launcher died: nobody will read the report, which would be left behind.
-            return Err("the parent process (the launcher) died; the run ended, no report".into());
-        }
-        if let Some(path) = &args.report {
-            write_json(path, &report).map_err(|e| e.to_string())?;
-        }
-        if !args.quiet {
-            let status = match report.status {
-                PlantStatus::Finished => "finished (the controller ended the run)",
-                PlantStatus::TimeLimit => "time limit",
-                PlantStatus::Interrupted => "interrupted",
-            };
-            eprintln!(
-                "plant-sim: {status} after {} steps of {} s{}",
-                report.steps,
-                report.dt,
-                args.report
-                    .as_ref()
-                    .map_or_else(String::new, |p| format!("; report in {p}"))
-            );
-        }
-        if report.status == PlantStatus::Interrupted {
-            return Err("terminated by a signal; report written".into());
-        }
-        Ok(())
-    });
-    match result {
+    // `--help` and `-h` exit 0 here, a usage error exits 2 naming the option.
+    let args = Args::from(rig_args::parse::<Cli>());
+    match start(&args, parent) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("plant-sim: error: {e}");
             ExitCode::from(2)
         }
     }
+}
+
+/// The scenario of the run, and every check that can be made before anything starts.
+fn load(args: &Args) -> Result<ScenarioConfig, String> {
+    let text = match &args.config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
+    let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
+        .map_err(|e| e.to_string())?;
+    let (in_box_lo, in_box_hi) = (-cfg.model.u_max, cfg.model.u_max);
+    if !(in_box_lo..=in_box_hi).contains(&args.safe_u) {
+        return Err(format!(
+            "--safe-u {} is outside the input box [{in_box_lo}, {in_box_hi}]",
+            args.safe_u
+        ));
+    }
+    if let Some(path) = &args.report {
+        zonoreach_contract::report::check_writable(path).map_err(|e| e.to_string())?;
+    }
+    if let Some(dir) = &args.record {
+        zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
+    }
+    if args.mode == Mode::Realtime {
+        cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
+            .map_err(|e| e.to_string())?;
+    }
+    args.rt.check().map_err(|e| e.to_string())?;
+    Ok(cfg)
+}
+
+/// The run: the checks, the node, the stepping loop, the report. `parent` is the launcher's
+/// pid ([`zonoreach_transport::rt::die_with_parent`]).
+fn start(args: &Args, parent: i32) -> Result<(), String> {
+    let cfg = load(args)?;
+    let (icfg, node) = endpoint::open("plant", &args.run_id).map_err(|e| e.to_string())?;
+    // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
+    args.rt.apply().map_err(|e| e.to_string())?;
+    if !args.quiet {
+        eprintln!(
+            "plant-sim: run {id} ({scenario}, {mode}): waiting for the controller, e.g. \
+             `controller {scenario} --run-id {id} --mode {mode} --report FILE`",
+            id = args.run_id,
+            scenario = args.scenario,
+            mode = args.mode.name(),
+        );
+    }
+    let report = cfg
+        .model()
+        .map_err(|e| e.to_string())
+        .and_then(|model| with_model!(model, d => run(d, &cfg, args, &node, &icfg)));
+    // Drop the node and its ports before the report, then leave nothing of the run behind
+    // if this was its last process.
+    drop(node);
+    endpoint::release_domain(&icfg);
+    let report = report?;
+    if report.status == PlantStatus::Interrupted && zonoreach_transport::rt::parent_gone(parent) {
+        // The launcher died: nobody will read the report, which would be left behind.
+        return Err("the parent process (the launcher) died; the run ended, no report".into());
+    }
+    if let Some(path) = &args.report {
+        write_json(path, &report).map_err(|e| e.to_string())?;
+    }
+    if !args.quiet {
+        let status = match report.status {
+            PlantStatus::Finished => "finished (the controller ended the run)",
+            PlantStatus::TimeLimit => "time limit",
+            PlantStatus::Interrupted => "interrupted",
+        };
+        eprintln!(
+            "plant-sim: {status} after {} steps of {} s{}",
+            report.steps,
+            report.dt,
+            args.report
+                .as_ref()
+                .map_or_else(String::new, |p| format!("; report in {p}"))
+        );
+    }
+    if report.status == PlantStatus::Interrupted {
+        return Err("terminated by a signal; report written".into());
+    }
+    Ok(())
 }

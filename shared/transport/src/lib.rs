@@ -1,9 +1,10 @@
 //! How the ZonoReach processes meet: the iceoryx2 endpoint of a run (its per-run domain, the
 //! services of the contract, liveness and clean-up: [`endpoint`]), the recorder of a run in
-//! iceoryx2's record format ([`recorder`]), and the real-time options of a process (CPU
-//! pinning, SCHED_FIFO, mlockall, signals: [`rt`]). The messages themselves are the contract
-//! crate's (`zonoreach_contract`).
+//! iceoryx2's record format ([`recorder`]), the real-time options of a process (CPU pinning,
+//! SCHED_FIFO, mlockall, signals: [`rt`]) and the command line both rig processes share
+//! ([`rig_args`]). The messages themselves are the contract crate's (`zonoreach_contract`).
 
 pub mod endpoint;
 pub mod recorder;
+pub mod rig_args;
 pub mod rt;

@@ -24,30 +24,6 @@ pub enum RtError {
         /// The highest SCHED_FIFO priority.
         max: i32,
     },
-    /// An option was given without its value.
-    #[error("{flag} needs a value")]
-    MissingValue {
-        /// The option (`--cpu`, `--rt-priority`).
-        flag: &'static str,
-    },
-    /// The value of `--cpu` is not a CPU index.
-    #[error("--cpu {value}: give a CPU index")]
-    NotACpuIndex {
-        /// The value given.
-        value: String,
-        /// Why it does not parse.
-        #[source]
-        source: std::num::ParseIntError,
-    },
-    /// The value of `--rt-priority` is not a number.
-    #[error("--rt-priority {value}: give a number")]
-    NotAPriority {
-        /// The value given.
-        value: String,
-        /// Why it does not parse.
-        #[source]
-        source: std::num::ParseIntError,
-    },
 }
 
 /// Asks the kernel to send SIGTERM to the calling process when its parent dies (Linux
@@ -319,39 +295,6 @@ impl RtOptions {
         Ok(())
     }
 
-    /// Parses `--cpu N`, `--rt-priority P` or `--lock-memory` at `arg` (with its value from
-    /// `next`); returns whether `arg` was one of them.
-    ///
-    /// # Errors
-    /// A missing value or one that is not a number ([`RtError`]).
-    pub fn parse_arg(
-        &mut self,
-        arg: &str,
-        next: &mut dyn FnMut() -> Option<String>,
-    ) -> Result<bool, RtError> {
-        match arg {
-            "--cpu" => {
-                let v = next().ok_or(RtError::MissingValue { flag: "--cpu" })?;
-                self.cpu = Some(
-                    v.parse()
-                        .map_err(|source| RtError::NotACpuIndex { value: v, source })?,
-                );
-            }
-            "--rt-priority" => {
-                let v = next().ok_or(RtError::MissingValue {
-                    flag: "--rt-priority",
-                })?;
-                self.priority = Some(
-                    v.parse()
-                        .map_err(|source| RtError::NotAPriority { value: v, source })?,
-                );
-            }
-            "--lock-memory" => self.lock_memory = true,
-            _ => return Ok(false),
-        }
-        Ok(true)
-    }
-
     /// The options as command-line arguments (to pass to a child).
     #[must_use]
     pub fn to_args(&self) -> Vec<String> {
@@ -407,14 +350,11 @@ mod tests {
             lock_memory: false,
         };
         assert!(o.apply().is_ok());
-        let mut p = RtOptions::default();
-        let mut vals = vec!["3".to_string()].into_iter();
-        assert_eq!(p.parse_arg("--cpu", &mut || vals.next()), Ok(true));
-        assert_eq!(p.cpu, Some(3));
+        let p = RtOptions {
+            cpu: Some(3),
+            priority: None,
+            lock_memory: false,
+        };
         assert_eq!(p.to_args(), ["--cpu", "3"]);
-        assert!(
-            p.parse_arg("--rt-priority", &mut || Some("x".into()))
-                .is_err()
-        );
     }
 }

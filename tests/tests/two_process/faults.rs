@@ -69,7 +69,7 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
     let err = String::from_utf8_lossy(&o.stderr);
     println!("controller noticed the dead plant after {noticed:?}: {err}");
     assert!(!o.status.success());
-    assert!(err.contains("plant-sim process died"), "{err}");
+    assert!(err.contains("the plant process died"), "{err}");
     // It did not wait for its 5 s timeout.
     assert!(noticed < Duration::from_secs(4), "{noticed:?}");
     assert!(!report.exists(), "a failed controller writes no report");
@@ -758,7 +758,10 @@ fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run()
             assert_eq!(s["trajectory_sha256"], sim["trajectory_sha256"]);
         } else {
             // The stopped controller let the plant hold, then apply the safe command.
-            assert!(s["run"]["ipc"]["periods_missed"].as_u64().unwrap() >= 10, "{s}");
+            assert!(
+                s["run"]["ipc"]["periods_missed"].as_u64().unwrap() >= 10,
+                "{s}"
+            );
         }
         assert_clean(&run);
     }
@@ -944,6 +947,38 @@ fn realtime_counts_the_states_it_never_received() {
     let r = json_file(&report);
     assert_eq!(r["states_lost"], 2 + 3, "{r}");
     assert_eq!(r["rejected_messages"], 0);
+    assert_clean(&run);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn a_report_left_by_an_earlier_run_of_the_id_is_never_read() {
+    // What a launcher that died leaves: both children's reports, under the run id, in --out.
+    let d = temp_dir("stale-report");
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let run = run_id("stale");
+    for name in [
+        format!(".controller-report-{run}.json"),
+        format!(".plant-report-{run}.json"),
+    ] {
+        std::fs::write(out.join(name), b"{\"left\": \"by an earlier run\"}").unwrap();
+    }
+    let (ok, s, err) = zonoreach(&[
+        "run",
+        "double-integrator",
+        "--run-id",
+        &run,
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(s["status"], "reached");
+    assert_eq!(s["run"]["run_id"], run.as_str());
+    let left = temporary_files(&out);
+    assert!(left.is_empty(), "{left:?}");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -15,6 +15,17 @@ fn same_as_simulate_brt(scenario: &str, policy: &str, runs: usize, brt: &str) {
     same_as_simulate_set(scenario, policy, runs, brt, &[]);
 }
 
+/// What `run` writes is summary.json's schema (the book's summary reference).
+fn assert_is_the_summary_schema(scenario: &str, run: &serde_json::Value) {
+    let schema = zonoreach_runtime::summary_schema::summary_schema();
+    let validator = jsonschema::validator_for(&schema).unwrap();
+    let errors: Vec<String> = validator
+        .iter_errors(run)
+        .map(|e| format!("{e} at {}", e.instance_path()))
+        .collect();
+    assert!(errors.is_empty(), "{scenario}: {errors:?}");
+}
+
 fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, set: &[&str]) {
     // A short tag per override keeps the run id within its 64 characters; many overrides: their
     // count and a hash of them.
@@ -49,14 +60,7 @@ fn same_as_simulate_set(scenario: &str, policy: &str, runs: usize, brt: &str, se
         );
         assert_eq!(run["status"], sim["status"]);
         assert_eq!(run["steps"], sim["steps"]);
-        // What `run` writes is summary.json's schema (the book's summary reference).
-        let schema = zonoreach_runtime::summary_schema::summary_schema();
-        let validator = jsonschema::validator_for(&schema).unwrap();
-        let errors: Vec<String> = validator
-            .iter_errors(&run)
-            .map(|e| format!("{e} at {}", e.instance_path()))
-            .collect();
-        assert!(errors.is_empty(), "{scenario}: {errors:?}");
+        assert_is_the_summary_schema(scenario, &run);
         assert_eq!(run["run"]["mode"], "lockstep");
         assert_eq!(run["run"]["processes"], 2);
         assert_eq!(run["run"]["rejected_messages"], 0);

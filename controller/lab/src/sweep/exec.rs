@@ -197,13 +197,25 @@ impl SweepPlan {
     }
 }
 
+/// `--threads` beyond this many per core is refused.
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
 /// A rayon pool of `threads` threads (`None`: rayon's default, every core).
 ///
 /// # Errors
-/// [`SweepError::Threads`] for 0, [`SweepError::Pool`] if rayon cannot start it.
+/// [`SweepError::Threads`] for 0 or more than [`MAX_THREADS_PER_CORE`] per core,
+/// [`SweepError::Pool`] if rayon cannot start it.
 pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
     if threads == Some(0) {
         return Err(SweepError::Threads("0 threads; give N >= 1".into()));
+    }
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get);
+    let most = MAX_THREADS_PER_CORE * cores;
+    if let Some(n) = threads.filter(|n| *n > most) {
+        return Err(SweepError::Threads(format!(
+            "{n} threads on {cores} cores; give at most {most} ({MAX_THREADS_PER_CORE} per core: \
+             more only adds threads that wait, the rows are the same on any number)"
+        )));
     }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))

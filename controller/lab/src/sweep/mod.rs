@@ -35,7 +35,8 @@ mod tests;
 
 pub use error::{MAX_SEED, MAX_SWEEP_RUNS, SweepError};
 pub use exec::{
-    RowsDiffer, SweepResult, SweepRow, pool, reference_min_time_s, row_identical, rows_identical,
+    MAX_THREADS_PER_CORE, RowsDiffer, SweepResult, SweepRow, pool, reference_min_time_s,
+    row_identical, rows_identical,
 };
 pub use output::{Counts, OneThread, PolicyEntry, SweepReport, counted, csv};
 pub use plan::{PlannedPolicy, SweepInput, SweepPlan};

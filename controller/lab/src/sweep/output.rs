@@ -251,8 +251,8 @@ pub(super) fn csv_field(s: &str) -> String {
     }
 }
 
-/// `sweep.csv`: one line per run (x0_0.., seed, policy, status, time_to_reach_s, min_time_s,
-/// excess_s, switches, control_effort, true_final_distance, replans, steps,
+/// `sweep.csv`: one line per run (start_x0.., seed, policy, status, time_to_reach_s,
+/// reference_min_time_s, excess_over_min_time_s, switches, control_effort, true_final_distance, replans, steps,
 /// trajectory_sha256, message); an unknown value is empty, numbers are written so that they
 /// read back to the same bits.
 #[must_use]
@@ -260,11 +260,11 @@ pub fn csv(plan: &SweepPlan, rows: &[SweepRow]) -> String {
     let n = plan.system.dim();
     let mut s = String::new();
     for i in 0..n {
-        s.push_str(&format!("x0_{i},"));
+        s.push_str(&format!("start_x{i},"));
     }
     s.push_str(
-        "seed,policy,status,time_to_reach_s,min_time_s,excess_s,switches,control_effort,\
-         true_final_distance,replans,steps,trajectory_sha256,message\n",
+        "seed,policy,status,time_to_reach_s,reference_min_time_s,excess_over_min_time_s,switches,\
+         control_effort,true_final_distance,replans,steps,trajectory_sha256,message\n",
     );
     let opt = |v: Option<f64>| v.map_or_else(String::new, |v| format!("{v}"));
     for r in rows {

@@ -4,18 +4,19 @@
 //! allocation count) for the launcher.
 //!
 //! ```text
-//! controller <scenario> --run-id ID --report FILE [--mode lockstep|realtime] [--config FILE]
-//!            [--set KEY=VALUE]... [--timeout-ms 2000] [--startup-timeout-ms 30000]
-//!            [--policy NAME] [--cpu N]
-//!            [--rt-priority P] [--lock-memory] [--planner-cpu N] [--planner-rt-priority P]
-//!            [--record DIR]
+//! controller [OPTIONS] --run-id <ID> --report <FILE> <SCENARIO>
 //! ```
+//!
+//! The command line is clap's ([`Cli`]): the options it shares with `plant-sim` are
+//! `zonoreach_transport::rig_args::RigArgs`; `--report`, `--policy`, `--planner-cpu` and
+//! `--planner-rt-priority` are its own. `controller --help` explains each, with examples.
 //!
 //! `--record DIR` records the run (both message streams and both run descriptions, in
 //! iceoryx2's record format) from a recorder of its own: this binary started again as a child
 //! process (`controller --recorder RUN_ID DIR`, a third subscriber with its own node), so that
 //! nothing of the recording runs on the controller's threads or allocates in its process.
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use core::time::Duration;
 use iceoryx2::prelude::*;
 use std::process::ExitCode;
@@ -29,18 +30,20 @@ use zonoreach_runtime::harness::{self, Feedback, PlanningMode, PolicyChoice};
 use zonoreach_runtime::node::{self, Allocator, IpcPlant, Liveness};
 use zonoreach_runtime::report::ControllerReport;
 use zonoreach_transport::endpoint;
+use zonoreach_transport::rig_args::{self, RigArgs};
 
 /// Counting allocator with a fixed pool of 256 blocks of 64 bytes (16 KiB, static) for the
 /// small blocks iceoryx2 allocates per loan; see `zonoreach_runtime::alloc`.
 #[global_allocator]
 static ALLOC: PoolAlloc<64, 4> = PoolAlloc::new();
 
+/// What the run needs of the command line ([`Cli`], resolved).
 struct Args {
     scenario: String,
     run_id: String,
     report: String,
     mode: Mode,
-    config: Option<String>,
+    config: Option<std::path::PathBuf>,
     set: Vec<String>,
     timeout: Duration,
     startup_timeout: Duration,
@@ -52,116 +55,109 @@ struct Args {
     quiet: bool,
 }
 
-const USAGE: &str = "usage: controller <scenario> --run-id ID --report FILE \
-                     [--mode lockstep|realtime] [--config FILE] [--set KEY=VALUE]... \
-                     [--timeout-ms MS] [--startup-timeout-ms MS] [--cpu N] [--rt-priority P] [--lock-memory] [--policy NAME] \
-                     [--planner-cpu N] [--planner-rt-priority P] [--record DIR]";
+const ABOUT: &str = "The ZonoReach controller process: it waits for a plant on the run's iceoryx2
+services, runs the scenario's policy against it and writes a JSON report.";
 
-const HELP: &str = "controller: the ZonoReach controller process. It waits for a plant on the\n\
-run's iceoryx2 services (zonoreach/<run-id>/...), runs the scenario's policy against it and\n\
-writes a JSON report at the end.
+const LONG_ABOUT: &str = "\
+The ZonoReach controller process. It waits for a plant (plant-sim, or any plant
+that follows shared/IPC-CONTRACT.md) on the run's iceoryx2 services
+(zonoreach/<run-id>/...), exchanges run descriptions with it (a difference in
+system, pacing, dt, input box, model or x0 stops both, naming the field), runs
+the scenario's policy against it and writes a JSON report at the end.
 
-usage: controller <scenario> --run-id ID --report FILE [options]
+It prints one line when it starts (what it waits for) and one when it ends (how
+the run ended); --quiet leaves both out. Exit status: 0 when the run ended (its
+outcome is in the report), 2 for a usage error, bad input, a failure during the
+run or a signal.";
 
-  <scenario>                  double-integrator, pendulum, pendulum-as-printed, dubins,
-                              quad-integrator, double-integrator-chase, dubins-chase
-  --run-id ID                 names the run's services; the plant must use the same id
-  --report FILE               the JSON report written at the end
-  --mode lockstep|realtime    lockstep (default): one command per state, deterministic
-  --config FILE               a scenario file merged over the preset
-  --set KEY=VALUE             override one setting (repeatable), e.g. zonoreach.k=60
-  --policy NAME               zonoreach (default) or a baseline (time-optimal, mpc, nmpc, ...)
-  --timeout-ms MS             silence from the plant that ends the run (default 2000)
-  --startup-timeout-ms MS     how long to wait for the plant to appear (default 30000)
-  --cpu N, --rt-priority P, --lock-memory
-                              pin the control thread, SCHED_FIFO, mlockall
-  --planner-cpu N, --planner-rt-priority P
-                              the same for the planning thread (schedule.replan = planner)
-  --record DIR                record the run in iceoryx2's record format
-  --quiet                     no start and result lines on stderr
-  -h, --help                  this text
+const EXAMPLES: &str = "\
+Examples:
+  A paper experiment by hand, in two terminals with the same run id (either
+  first, within --startup-timeout-ms of the other):
+    plant-sim double-integrator --run-id bench1
+    controller double-integrator --run-id bench1 --report /tmp/bench1.json
 
-example, in two terminals (either first):
-  controller double-integrator --run-id demo --report /tmp/demo.json
-  plant-sim double-integrator --run-id demo
-";
+  Paced on the wall clock, pinned, from another start (the settings of the run
+  description, such as x0 and dt, must be the same on both sides):
+    plant-sim double-integrator --run-id bench2 --mode realtime \\
+        --set 'x0=[0.4,0.2]' --cpu 1
+    controller double-integrator --run-id bench2 --mode realtime \\
+        --set 'x0=[0.4,0.2]' --cpu 0 --report /tmp/bench2.json
 
-fn parse_args() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let mut a = Args {
-        scenario: String::new(),
-        run_id: String::new(),
-        report: String::new(),
-        mode: Mode::Lockstep,
-        config: None,
-        set: Vec::new(),
-        timeout: Duration::from_millis(2000),
-        startup_timeout: Duration::from_millis(ipc::STARTUP_TIMEOUT_MS),
-        rt: zonoreach_transport::rt::RtOptions::default(),
-        planner_rt: zonoreach_transport::rt::RtOptions::default(),
-        policy: PolicyChoice::ZonoReach,
-        record: None,
-        quiet: false,
-    };
-    let mut seen = std::collections::HashSet::new();
-    while let Some(arg) = it.next() {
-        // Every option but --set once: a second value would silently win.
-        if arg.starts_with("--") && arg != "--set" && !seen.insert(arg.clone()) {
-            return Err(format!("{arg} is given twice; give it once"));
-        }
-        if a.rt
-            .parse_arg(&arg, &mut || it.next())
-            .map_err(|e| e.to_string())?
-        {
-            continue;
-        }
-        let mut val = |name: &str| it.next().ok_or_else(|| format!("{name} needs a value"));
-        match arg.as_str() {
-            "--run-id" => a.run_id = val("--run-id")?,
-            "--report" => a.report = val("--report")?,
-            "--record" => a.record = Some(val("--record")?.into()),
-            "--quiet" => a.quiet = true,
-            "--config" => a.config = Some(val("--config")?),
-            "--set" => a.set.push(val("--set")?),
-            "--timeout-ms" => {
-                a.timeout = ipc::parse_timeout_ms("--timeout-ms", &val("--timeout-ms")?)
-                    .map_err(|e| e.to_string())?;
-            }
-            "--startup-timeout-ms" => {
-                let v = val("--startup-timeout-ms")?;
-                a.startup_timeout =
-                    ipc::parse_timeout_ms("--startup-timeout-ms", &v).map_err(|e| e.to_string())?;
-            }
-            "--policy" => {
-                a.policy = PolicyChoice::parse(&val("--policy")?).map_err(|e| e.to_string())?
-            }
-            "--planner-cpu" => {
-                let v = val("--planner-cpu")?;
-                a.planner_rt.cpu = Some(
-                    v.parse()
-                        .map_err(|_| format!("--planner-cpu {v}: give a CPU index"))?,
-                );
-            }
-            "--planner-rt-priority" => {
-                let v = val("--planner-rt-priority")?;
-                a.planner_rt.priority = Some(
-                    v.parse()
-                        .map_err(|_| format!("--planner-rt-priority {v}: give a number"))?,
-                );
-            }
-            "--mode" => a.mode = Mode::parse(&val("--mode")?).map_err(|e| e.to_string())?,
-            s if s.starts_with('-') => {
-                return Err(format!(
-                    "unknown option {s}; {USAGE} (--help explains each)"
-                ));
-            }
-            s => a.scenario = s.to_string(),
+  Algorithm 1 as the paper states it, recorded for `zonoreach replay`; a
+  baseline instead of ZonoReach:
+    controller double-integrator --run-id bench3 --report /tmp/bench3.json \\
+        --set zonoreach.plan.preset=paper --record /tmp/bench3-rec
+    controller double-integrator --run-id bench4 --report /tmp/bench4.json \\
+        --policy mpc
+
+  `zonoreach run double-integrator` starts both processes itself.";
+
+/// The command line of the controller process.
+#[derive(Debug, clap::Parser)]
+#[command(name = "controller", about = ABOUT, long_about = LONG_ABOUT, after_help = EXAMPLES)]
+struct Cli {
+    #[command(flatten)]
+    rig: RigArgs,
+    /// The JSON report written at the end
+    ///
+    /// The trajectory, the outcome, the allocation and IPC figures
+    /// (`zonoreach run` reads it).
+    #[arg(long, value_name = "FILE", verbatim_doc_comment)]
+    report: String,
+    /// zonoreach, or a baseline of the scenario
+    ///
+    /// Baselines: time-optimal, mpc, mpc-q-diag, mpc-no-terminal and
+    /// mpc-tuned for the double integrator; nmpc and nmpc-tuned for
+    /// the pendulum and the Dubins car; nmpc-100 for the pendulum.
+    #[arg(long, value_name = "NAME", default_value = "zonoreach", value_parser = policy(),
+          verbatim_doc_comment)]
+    policy: PolicyChoice,
+    /// Pin the planning thread to this CPU
+    ///
+    /// With --set zonoreach.schedule.replan=planner (--cpu then pins
+    /// the control thread only).
+    #[arg(long, value_name = "N", help_heading = rig_args::RT_HEADING,
+          allow_negative_numbers = true, verbatim_doc_comment)]
+    planner_cpu: Option<usize>,
+    /// Run the planning thread under SCHED_FIFO
+    ///
+    /// With --set zonoreach.schedule.replan=planner: its priority
+    /// (1-99).
+    #[arg(long, value_name = "P", help_heading = rig_args::RT_HEADING,
+          allow_negative_numbers = true, verbatim_doc_comment)]
+    planner_rt_priority: Option<i32>,
+}
+
+/// The `--policy` value: one of the policies' names (clap lists them).
+fn policy() -> impl TypedValueParser<Value = PolicyChoice> {
+    PossibleValuesParser::new(PolicyChoice::ALL.map(PolicyChoice::name))
+        .try_map(|s| PolicyChoice::parse(&s))
+}
+
+impl From<Cli> for Args {
+    fn from(c: Cli) -> Self {
+        let timeouts = c.rig.timeouts();
+        Self {
+            timeout: timeouts.silence,
+            startup_timeout: timeouts.startup,
+            rt: c.rig.rt.into(),
+            planner_rt: zonoreach_transport::rt::RtOptions {
+                cpu: c.planner_cpu,
+                priority: c.planner_rt_priority,
+                lock_memory: false,
+            },
+            scenario: c.rig.scenario,
+            run_id: c.rig.run_id,
+            report: c.report,
+            mode: c.rig.mode,
+            config: c.rig.config,
+            set: c.rig.set,
+            policy: c.policy,
+            record: c.rig.record,
+            quiet: c.rig.quiet,
         }
     }
-    if a.scenario.is_empty() || a.run_id.is_empty() || a.report.is_empty() {
-        return Err(USAGE.into());
-    }
-    Ok(a)
 }
 
 fn counts() -> AllocCounts {
@@ -342,97 +338,234 @@ fn main() -> ExitCode {
             }
         };
     }
-    if argv.iter().skip(1).any(|a| a == "--help" || a == "-h") {
-        print!("{HELP}");
-        return ExitCode::SUCCESS;
-    }
-    // Dies with the launcher (its SIGTERM ends the run; see below for the report).
+    // Dies with the launcher (its SIGTERM ends the run; see `run` for the report).
     let parent = zonoreach_transport::rt::die_with_parent();
-    let result = parse_args().and_then(|args| {
-        let text = match &args.config {
-            Some(p) => Some(
-                std::fs::read_to_string(p).map_err(|e| format!("cannot read --config {p}: {e}"))?,
-            ),
-            None => None,
-        };
-        let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
-            .map_err(|e| e.to_string())?;
-        zonoreach_contract::report::check_writable(&args.report).map_err(|e| e.to_string())?;
-        if args.mode == Mode::Realtime {
-            cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
-                .map_err(|e| e.to_string())?;
-        }
-        args.rt.check().map_err(|e| e.to_string())?;
-        args.planner_rt.check().map_err(|e| e.to_string())?;
-        if let Some(dir) = &args.record {
-            zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
-        }
-        let (icfg, node) = endpoint::open("controller", &args.run_id).map_err(|e| e.to_string())?;
-        // The recorder subscribes before this side's ports exist, so it sees the handshake.
-        let recorder = match &args.record {
-            Some(dir) => Some(RecorderChild::start(&args.run_id, dir)?),
-            None => None,
-        };
-        // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
-        args.rt.apply().map_err(|e| e.to_string())?;
-        // The policy is built (all its buffers allocated, the planning thread started) before
-        // the first state arrives.
-        let model = cfg.model().map_err(|e| e.to_string())?;
-        let report = with_model!(model, d => {
-            // Plans of schedule.replan = "planner" come from a planning thread started here;
-            // lockstep waits for each at its adoption step (deterministic), realtime never waits.
-            let mode = PlanningMode::Thread {
-                wait: args.mode == Mode::Lockstep,
-                thread_counts: Some(zonoreach_runtime::alloc::thread_counts),
-                rt: args.planner_rt,
-            };
-            let mut p =
-                harness::build_with(d, &cfg, args.policy, mode).map_err(|e| e.to_string())?;
-            if !args.quiet {
-                eprintln!(
-                    "controller: run {id} ({scenario}, {mode}): waiting for the plant, e.g. \
-                     `plant-sim {scenario} --run-id {id} --mode {mode}`",
-                    id = args.run_id,
-                    scenario = args.scenario,
-                    mode = args.mode.name(),
-                );
-            }
-            serve(p.as_mut(), &cfg, &args, &node, &icfg)
-        });
-        // Drop the ports (inside serve) and the node, then leave nothing of the run behind if
-        // this was its last process.
-        drop(node);
-        let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
-        endpoint::release_domain(&icfg);
-        let report = report?;
-        if node::interrupted(&report) && zonoreach_transport::rt::parent_gone(parent) {
-            // The launcher died: nobody will read the report, which would be left behind.
-            return Err("the parent process (the launcher) died; the run ended, no report".into());
-        }
-        // The run's report first: a recording that failed does not take the run with it.
-        write_json(&args.report, &report).map_err(|e| e.to_string())?;
-        if !args.quiet {
-            let at = report
-                .time_to_reach_s
-                .map_or_else(String::new, |t| format!(" at t = {t:.2} s"));
-            eprintln!(
-                "controller: {}{at} after {} steps; report in {}",
-                report.status.name(),
-                report.steps,
-                args.report
-            );
-        }
-        recorded?;
-        if node::interrupted(&report) {
-            return Err("terminated by a signal; report written".into());
-        }
-        Ok(())
-    });
-    match result {
+    // `--help` and `-h` exit 0 here, a usage error exits 2 naming the option.
+    let args = Args::from(rig_args::parse::<Cli>());
+    match run(&args, parent) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("controller: error: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// The scenario of the run, and every check that can be made before anything starts.
+fn load(args: &Args) -> Result<ScenarioConfig, String> {
+    let text = match &args.config {
+        Some(p) => Some(
+            std::fs::read_to_string(p)
+                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+        ),
+        None => None,
+    };
+    let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
+        .map_err(|e| e.to_string())?;
+    zonoreach_contract::report::check_writable(&args.report).map_err(|e| e.to_string())?;
+    if args.mode == Mode::Realtime {
+        cfg.check_realtime_timeout(args.timeout.as_millis() as u64)
+            .map_err(|e| e.to_string())?;
+    }
+    args.rt.check().map_err(|e| e.to_string())?;
+    args.planner_rt.check().map_err(|e| e.to_string())?;
+    if let Some(dir) = &args.record {
+        zonoreach_transport::recorder::check_new_dir(dir).map_err(|e| e.to_string())?;
+    }
+    Ok(cfg)
+}
+
+/// The run: the checks, the node, the recorder, the policy, the closed loop, the report.
+/// `parent` is the launcher's pid ([`zonoreach_transport::rt::die_with_parent`]).
+fn run(args: &Args, parent: i32) -> Result<(), String> {
+    let cfg = load(args)?;
+    let (icfg, node) = endpoint::open("controller", &args.run_id).map_err(|e| e.to_string())?;
+    // The recorder subscribes before this side's ports exist, so it sees the handshake.
+    let recorder = match &args.record {
+        Some(dir) => Some(RecorderChild::start(&args.run_id, dir)?),
+        None => None,
+    };
+    // Pinning, SCHED_FIFO, mlockall: warnings, not errors, where the system refuses.
+    args.rt.apply().map_err(|e| e.to_string())?;
+    // The policy is built (all its buffers allocated, the planning thread started) before
+    // the first state arrives.
+    let model = cfg.model().map_err(|e| e.to_string())?;
+    let report = with_model!(model, d => {
+        // Plans of schedule.replan = "planner" come from a planning thread started here;
+        // lockstep waits for each at its adoption step (deterministic), realtime never waits.
+        let mode = PlanningMode::Thread {
+            wait: args.mode == Mode::Lockstep,
+            thread_counts: Some(zonoreach_runtime::alloc::thread_counts),
+            rt: args.planner_rt,
+        };
+        let mut p =
+            harness::build_with(d, &cfg, args.policy, mode).map_err(|e| e.to_string())?;
+        if !args.quiet {
+            eprintln!(
+                "controller: run {id} ({scenario}, {mode}): waiting for the plant, e.g. \
+                 `plant-sim {scenario} --run-id {id} --mode {mode}`",
+                id = args.run_id,
+                scenario = args.scenario,
+                mode = args.mode.name(),
+            );
+        }
+        serve(p.as_mut(), &cfg, args, &node, &icfg)
+    });
+    // Drop the ports (inside serve) and the node, then leave nothing of the run behind if
+    // this was its last process.
+    drop(node);
+    let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
+    endpoint::release_domain(&icfg);
+    let report = report?;
+    if node::interrupted(&report) && zonoreach_transport::rt::parent_gone(parent) {
+        // The launcher died: nobody will read the report, which would be left behind.
+        return Err("the parent process (the launcher) died; the run ended, no report".into());
+    }
+    // The run's report first: a recording that failed does not take the run with it.
+    write_json(&args.report, &report).map_err(|e| e.to_string())?;
+    if !args.quiet {
+        let at = report
+            .time_to_reach_s
+            .map_or_else(String::new, |t| format!(" at t = {t:.2} s"));
+        eprintln!(
+            "controller: {}{at} after {} steps; report in {}",
+            report.status.name(),
+            report.steps,
+            args.report
+        );
+    }
+    recorded?;
+    if node::interrupted(&report) {
+        return Err("terminated by a signal; report written".into());
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::error::ErrorKind;
+    use clap::{CommandFactory, Parser};
+    use zonoreach_transport::rt::RtOptions;
+
+    fn parse(args: &[&str]) -> Result<Cli, clap::Error> {
+        Cli::try_parse_from(std::iter::once("controller").chain(args.iter().copied()))
+            .map_err(|e| rig_args::explain(e, &mut Cli::command()))
+    }
+
+    #[test]
+    fn the_definitions_are_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    /// Exactly what `zonoreach run` passes the controller (controller/cli/src/run.rs:
+    /// `common_args`, then the controller's part of `spawn_children`).
+    #[test]
+    fn the_launchers_arguments_are_accepted() {
+        let rt = RtOptions {
+            cpu: Some(0),
+            priority: Some(20),
+            lock_memory: true,
+        };
+        let planner = RtOptions {
+            cpu: Some(1),
+            priority: Some(10),
+            lock_memory: false,
+        };
+        let mut argv: Vec<String> = [
+            "pendulum",
+            "--run-id",
+            "run-77",
+            "--mode",
+            "lockstep",
+            "--config",
+            "p.toml",
+            "--set",
+            "zonoreach.schedule.replan=planner",
+            "--timeout-ms",
+            "2000",
+            "--startup-timeout-ms",
+            "30000",
+            "--report",
+            "out/.controller-report-run-77.json",
+            "--policy",
+            PolicyChoice::Nmpc.name(),
+            "--quiet",
+        ]
+        .map(String::from)
+        .to_vec();
+        argv.extend(rt.to_args());
+        argv.extend(planner.to_planner_args());
+        let argv: Vec<&str> = argv.iter().map(String::as_str).collect();
+        let a = Args::from(parse(&argv).expect("accepted"));
+        assert_eq!(
+            (a.scenario.as_str(), a.run_id.as_str()),
+            ("pendulum", "run-77")
+        );
+        assert_eq!(a.mode, Mode::Lockstep);
+        assert_eq!(a.config, Some(std::path::PathBuf::from("p.toml")));
+        assert_eq!(a.set, ["zonoreach.schedule.replan=planner"]);
+        assert_eq!(
+            (a.timeout, a.startup_timeout),
+            (Duration::from_secs(2), Duration::from_secs(30))
+        );
+        assert_eq!(a.report, "out/.controller-report-run-77.json");
+        assert_eq!(a.policy, PolicyChoice::Nmpc);
+        assert!(a.quiet && a.record.is_none());
+        assert_eq!((a.rt, a.planner_rt), (rt, planner));
+    }
+
+    #[test]
+    fn every_policy_is_accepted_by_its_name() {
+        for p in PolicyChoice::ALL {
+            let a = parse(&[
+                "dubins",
+                "--run-id",
+                "x",
+                "--report",
+                "r.json",
+                "--policy",
+                p.name(),
+            ]);
+            assert_eq!(a.expect("accepted").policy, p);
+        }
+        let a = parse(&["dubins", "--run-id", "x", "--report", "r.json"]).expect("accepted");
+        assert_eq!(a.policy, PolicyChoice::ZonoReach);
+    }
+
+    #[test]
+    fn bad_values_name_the_option() {
+        for (extra, option) in [
+            (&["--policy", "mcp"][..], "--policy"),
+            (&["--planner-cpu", "-1"], "--planner-cpu"),
+            (&["--planner-rt-priority", "max"], "--planner-rt-priority"),
+        ] {
+            let argv: Vec<&str> = ["pendulum", "--run-id", "x", "--report", "r.json"]
+                .iter()
+                .chain(extra)
+                .copied()
+                .collect();
+            let e = parse(&argv).map(|_| ()).expect_err("refused");
+            assert_eq!(e.exit_code(), 2);
+            assert!(e.to_string().contains(option), "{extra:?}: {e}");
+        }
+        let e = parse(&["pendulum", "--run-id", "x"])
+            .map(|_| ())
+            .expect_err("refused");
+        assert_eq!(e.kind(), ErrorKind::MissingRequiredArgument);
+        assert!(e.to_string().contains("--report <FILE>"), "{e}");
+    }
+
+    #[test]
+    fn the_help_has_the_examples() {
+        let help = Cli::command().render_long_help().to_string();
+        assert!(
+            help.contains("plant-sim double-integrator --run-id bench1"),
+            "{help}"
+        );
+        assert!(
+            help.contains("controller double-integrator --run-id bench1 --report"),
+            "{help}"
+        );
     }
 }

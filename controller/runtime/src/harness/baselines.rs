@@ -24,6 +24,9 @@ pub struct BaselineFeedback<D: Dynamics, B> {
     allocates: bool,
     /// Solver status and iterations of every re-solve: (t, status, iterations).
     solves: Vec<(f64, SolveStatus, u32)>,
+    /// Steps that re-solved (the rows marked `replan`; the time-optimal law's evaluations
+    /// included, which `SolveStats::solves` leaves out).
+    resolved_steps: usize,
 }
 
 impl<D: Dynamics, B: Baseline<State = D::State>> BaselineFeedback<D, B> {
@@ -46,6 +49,7 @@ impl<D: Dynamics, B: Baseline<State = D::State>> BaselineFeedback<D, B> {
             name,
             allocates,
             solves: Vec::with_capacity(capacity),
+            resolved_steps: 0,
         }
     }
 }
@@ -70,8 +74,11 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
         if !s.u.is_finite() {
             return Err(ActError::NonFiniteCommand { name: self.name });
         }
-        if s.resolved && self.solves.len() < self.solves.capacity() {
-            self.solves.push((t, s.status, s.iterations));
+        if s.resolved {
+            self.resolved_steps += 1;
+            if self.solves.len() < self.solves.capacity() {
+                self.solves.push((t, s.status, s.iterations));
+            }
         }
         Ok(Act {
             u: s.u,
@@ -89,7 +96,8 @@ impl<D: Dynamics, B: Baseline<State = D::State>> Feedback<D::State> for Baseline
 
 impl<D: Dynamics, B: Baseline<State = D::State>> Telemetry<D::State> for BaselineFeedback<D, B> {
     fn replans(&self) -> usize {
-        self.baseline.stats().solves as usize
+        // As many as the rows marked `replan`.
+        self.resolved_steps
     }
     fn solver_stats(&self) -> Option<SolveStats> {
         Some(self.baseline.stats())

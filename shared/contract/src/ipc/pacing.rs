@@ -32,20 +32,31 @@ pub enum TimeoutError {
         /// The value given.
         value: String,
     },
+    /// Zero: every wait would end at once; give at least 1 ms.
+    #[error("{flag} 0: a wait of 0 ms ends at once; give at least 1")]
+    Zero {
+        /// The option.
+        flag: String,
+    },
 }
 
 /// Parses the value `v` of the milliseconds option `flag` (`--timeout-ms`,
 /// `--startup-timeout-ms`).
 ///
 /// # Errors
-/// A [`TimeoutError`] naming the option unless `v` is a whole number of milliseconds up to
-/// [`MAX_TIMEOUT_MS`].
+/// A [`TimeoutError`] naming the option unless `v` is a whole number of milliseconds from 1 up
+/// to [`MAX_TIMEOUT_MS`].
 pub fn parse_timeout_ms(flag: &str, v: &str) -> Result<core::time::Duration, TimeoutError> {
     let ms: u64 = v.parse().map_err(|source| TimeoutError::NotANumber {
         flag: flag.to_string(),
         value: v.to_string(),
         source,
     })?;
+    if ms == 0 {
+        return Err(TimeoutError::Zero {
+            flag: flag.to_string(),
+        });
+    }
     if ms > MAX_TIMEOUT_MS {
         return Err(TimeoutError::TooLong {
             flag: flag.to_string(),

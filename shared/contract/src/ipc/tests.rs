@@ -162,6 +162,13 @@ fn an_exact_repeat_is_the_same_bytes_and_timeouts_are_bounded() {
         "{e}"
     );
     assert!(parse_timeout_ms("--timeout-ms", "2 s").is_err());
+    let zero = parse_timeout_ms("--timeout-ms", "0")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        zero.contains("--timeout-ms 0") && zero.contains("at least 1"),
+        "{zero}"
+    );
 }
 
 #[test]
