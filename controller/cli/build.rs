@@ -1,5 +1,6 @@
-//! Puts the build's git commit into `ZONOREACH_GIT_COMMIT` (summary.json's `git_commit`), with
-//! `-dirty` when the work tree has changes; nothing outside a git checkout.
+//! Puts the commit the build was made at (`git rev-parse HEAD`) into `ZONOREACH_GIT_COMMIT`
+//! (summary.json's `git_commit`); nothing outside a git checkout. Changes in the work tree are
+//! not marked: the script reruns when HEAD moves, not on every edit.
 
 use std::process::Command;
 
@@ -15,13 +16,10 @@ fn main() {
     if let Some(dir) = git(&["-C", root, "rev-parse", "--git-dir"]) {
         let dir = std::path::Path::new(root).join(dir);
         println!("cargo:rerun-if-changed={}", dir.join("HEAD").display());
-        println!("cargo:rerun-if-changed={}", dir.join("index").display());
         println!("cargo:rerun-if-changed={}", dir.join("refs").display());
+        println!("cargo:rerun-if-changed={}", dir.join("packed-refs").display());
     }
     if let Some(commit) = git(&["-C", root, "rev-parse", "HEAD"]) {
-        let dirty = git(&["-C", root, "status", "--porcelain", "--untracked-files=no"])
-            .is_some_and(|s| !s.is_empty());
-        let suffix = if dirty { "-dirty" } else { "" };
-        println!("cargo:rustc-env=ZONOREACH_GIT_COMMIT={commit}{suffix}");
+        println!("cargo:rustc-env=ZONOREACH_GIT_COMMIT={commit}");
     }
 }

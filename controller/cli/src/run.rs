@@ -280,6 +280,8 @@ struct Checked {
 /// Where a run goes: the binaries, the run id and its iceoryx2 domain, the output directory and
 /// the reports the children write, and the arguments both children get.
 struct Rig {
+    /// The run id, held exclusively until the run ends.
+    _lock: zonoreach_transport::run_lock::RunLock,
     dir: OutDir,
     plant_bin: PathBuf,
     controller_bin: PathBuf,
@@ -377,6 +379,9 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
         .clone()
         .unwrap_or_else(|| format!("run-{}", std::process::id()));
     let icfg = endpoint::config(&run_id)?;
+    // Taken before anything of the run is looked at: a second launcher of this id, even one
+    // started at the same instant, is refused here.
+    let lock = zonoreach_transport::run_lock::RunLock::take(&run_id)?;
     endpoint::cleanup_dead_nodes(&icfg);
     for role in ["plant", "controller"] {
         let state = endpoint::peer(&icfg, &format!("{role}-{run_id}"))
@@ -413,6 +418,7 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
     }
     let common = common_args(args, set, &run_id, mode);
     Ok(Rig {
+        _lock: lock,
         dir,
         plant_bin,
         controller_bin,
@@ -451,8 +457,10 @@ fn common_args(args: &RunArgs, set: &[String], run_id: &str, mode: &str) -> Vec<
 
 /// Starts a child: `bin` with the common arguments and `extra`, its stderr kept.
 fn spawn(bin: &Path, common: &[String], extra: &[String]) -> Result<Child, String> {
-    Command::new(bin)
-        .args(common)
+    let mut cmd = Command::new(bin);
+    // A launcher that dies at any moment, even right after the fork, takes the child with it.
+    zonoreach_transport::rt::tie_to_this_process(&mut cmd);
+    cmd.args(common)
         .args(extra)
         .stdin(Stdio::null())
         .stdout(Stdio::null())

@@ -144,10 +144,7 @@ pub fn load_config(
     set: &[String],
 ) -> Result<ScenarioConfig, Box<dyn Error>> {
     let text = match config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
-        ),
+        Some(p) => Some(zonoreach_contract::scenario::read_scenario_file(p)?),
         None => None,
     };
     Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)

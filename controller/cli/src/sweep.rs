@@ -153,10 +153,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
         return Err(format!("--excess-floor {floor}: a time of at least 0 s").into());
     }
     let file = match &args.scenario.config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
-        ),
+        Some(p) => Some(zonoreach_contract::scenario::read_scenario_file(p)?),
         None => None,
     };
     let mut plan = SweepPlan::new(&SweepInput {

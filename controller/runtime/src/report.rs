@@ -363,7 +363,8 @@ pub struct Summary {
     pub schema_version: u32,
     /// The version of the zonoreach tools that wrote it.
     pub zonoreach_version: String,
-    /// The git commit of the build that wrote it (null for a build outside a git checkout).
+    /// The git commit the tools were built at (HEAD at build time; changes in the work tree are
+    /// not marked; null for a build outside a git checkout).
     pub git_commit: Option<String>,
     /// The scenario's name.
     pub scenario: String,

@@ -726,8 +726,7 @@ fn main() -> ExitCode {
 fn load(args: &Args) -> Result<ScenarioConfig, String> {
     let text = match &args.config {
         Some(p) => Some(
-            std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
+            zonoreach_contract::scenario::read_scenario_file(p).map_err(|e| e.to_string())?,
         ),
         None => None,
     };

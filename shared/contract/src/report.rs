@@ -197,6 +197,12 @@ pub fn write_json<T: Serialize>(path: &str, value: &T) -> Result<(), ReportError
 /// # Errors
 /// [`ReportError::NotWritable`], naming the file and the cause.
 pub fn check_writable(path: &str) -> Result<(), ReportError> {
+    if Path::new(path).is_dir() {
+        return Err(ReportError::NotWritable {
+            path: path.to_string(),
+            source: std::io::Error::other("it is a directory; give a file name"),
+        });
+    }
     let tmp = format!("{path}.tmp");
     std::fs::write(&tmp, b"")
         .and_then(|()| std::fs::remove_file(&tmp))

@@ -8,3 +8,4 @@ pub mod endpoint;
 pub mod recorder;
 pub mod rig_args;
 pub mod rt;
+pub mod run_lock;

@@ -47,6 +47,34 @@ pub fn die_with_parent() -> i32 {
     }
 }
 
+/// Makes the child `cmd` starts die with this process, from its first instruction: between
+/// fork and exec the child asks for SIGTERM on its parent's death (`PR_SET_PDEATHSIG`) and, if
+/// its parent is already gone (this process died in between), exits at once with status 3
+/// before it creates anything. (The child's own [`die_with_parent`] in its `main` comes too
+/// late for a parent that dies right after the fork.)
+pub fn tie_to_this_process(cmd: &mut std::process::Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: getpid has no preconditions.
+    let parent = unsafe { libc::getpid() };
+    // SAFETY: the closure runs in the forked child before exec and calls only
+    // async-signal-safe functions (prctl, getppid, _exit); it allocates nothing.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(
+                libc::PR_SET_PDEATHSIG,
+                libc::SIGTERM as libc::c_ulong,
+                0,
+                0,
+                0,
+            );
+            if libc::getppid() != parent {
+                libc::_exit(3);
+            }
+            Ok(())
+        });
+    }
+}
+
 /// Whether the parent whose pid [`die_with_parent`] returned is gone (the process was
 /// re-parented).
 #[must_use]

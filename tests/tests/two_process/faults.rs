@@ -72,7 +72,15 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
     assert!(err.contains("the plant process died"), "{err}");
     // It did not wait for its 5 s timeout.
     assert!(noticed < Duration::from_secs(4), "{noticed:?}");
-    assert!(!report.exists(), "a failed controller writes no report");
+    // A failed run leaves its report: status error, the cause, the rows until then.
+    let r = json_file(&report);
+    assert_eq!(r["status"], "error", "{r}");
+    assert!(
+        r["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("the plant process died")),
+        "{r}"
+    );
     let _ = plant.wait(Duration::from_secs(5));
     assert_clean(&run);
 
@@ -594,10 +602,14 @@ fn a_plant_and_a_controller_that_describe_different_runs_both_stop_naming_the_fi
         let [(c_ok, ec), (p_ok, ep)] = pair(&run, plant, controller, &report);
         assert!(!c_ok && ec.contains(want), "{what}: controller: {ec}");
         assert!(!p_ok && ep.contains(want), "{what}: plant: {ep}");
+        // A failed handshake leaves its report: status error and the cause.
+        let r = json_file(&report);
+        assert_eq!(r["status"], "error", "{what}: {r}");
         assert!(
-            !report.exists(),
-            "{what}: a failed handshake writes no report"
+            r["message"].as_str().is_some_and(|m| m.contains(want)),
+            "{what}: {r}"
         );
+        std::fs::remove_file(&report).unwrap();
         assert_clean(&run);
     }
     // The pacing is part of the run: a realtime plant and a lockstep controller.
@@ -981,4 +993,137 @@ fn a_report_left_by_an_earlier_run_of_the_id_is_never_read() {
     assert!(left.is_empty(), "{left:?}");
     assert_clean(&run);
     std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Waits up to `limit` for every process of run `run` to be gone; kills (and names) any left.
+fn children_gone_within(run: &str, limit: Duration) -> Vec<String> {
+    let deadline = Instant::now() + limit;
+    loop {
+        let left: Vec<(&str, u32)> = ["plant-sim", "controller"]
+            .iter()
+            .filter_map(|n| find_pid(n, run).map(|p| (*n, p)))
+            .collect();
+        if left.is_empty() {
+            return Vec::new();
+        }
+        if Instant::now() > deadline {
+            for (_, pid) in &left {
+                zonoreach_transport::rt::signal(*pid, libc::SIGKILL);
+            }
+            return left.iter().map(|(n, p)| format!("{n} {p}")).collect();
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn a_launcher_that_dies_as_it_starts_its_children_takes_them_with_it() {
+    use std::io::BufRead;
+    use std::process::{Command, Stdio};
+    for case in ["sigkill at the pid line", "stderr a closed pipe"] {
+        let run = run_id(if case.starts_with("sigkill") {
+            "die-kill"
+        } else {
+            "die-pipe"
+        });
+        let d = temp_dir(&run);
+        let out = d.join("out");
+        let mut launcher = Command::new(zonoreach_tests::rig::bin("zonoreach"))
+            .args(["run", "double-integrator", "--run-id", &run, "--out"])
+            .arg(&out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let stderr = launcher.stderr.take().unwrap();
+        if case.starts_with("sigkill") {
+            // The moment the launcher names its children: they have just been forked.
+            let mut lines = std::io::BufReader::new(stderr).lines();
+            let line = lines.next().unwrap().unwrap();
+            assert!(line.contains("pid"), "{line}");
+            zonoreach_transport::rt::signal(launcher.id(), libc::SIGKILL);
+        } else {
+            // Its first write (the pid line) kills it with SIGPIPE.
+            drop(stderr);
+            drop(launcher.stdout.take());
+        }
+        let status = launcher.wait().unwrap();
+        assert!(!status.success(), "{case}: {status}");
+        let left = children_gone_within(&run, Duration::from_secs(3));
+        assert!(
+            left.is_empty(),
+            "{case}: children alive 3 s after the launcher died: {left:?}"
+        );
+        // Nothing of the run remains: no reports, no iceoryx2 files (after a dead node's
+        // clean-up, which any later run of the id does).
+        let reports = if out.exists() {
+            temporary_files(&out)
+        } else {
+            Vec::new()
+        };
+        assert!(reports.is_empty(), "{case}: {reports:?}");
+        let cfg = endpoint::config(&run).unwrap();
+        endpoint::cleanup_dead_nodes(&cfg);
+        endpoint::release_domain(&cfg);
+        assert_clean(&run);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn two_launchers_of_one_run_id_at_the_same_instant_one_runs_the_other_is_refused() {
+    for attempt in 0..3 {
+        let run = run_id(&format!("twin-{attempt}"));
+        let d = temp_dir(&run);
+        let (a, b) = (d.join("a"), d.join("b"));
+        let args = |o: &Path| {
+            vec![
+                "run".to_string(),
+                "double-integrator".into(),
+                "--run-id".into(),
+                run.clone(),
+                "--out".into(),
+                o.display().to_string(),
+            ]
+        };
+        let (args_a, args_b) = (args(&a), args(&b));
+        let pa: Vec<&str> = args_a.iter().map(String::as_str).collect();
+        let pb: Vec<&str> = args_b.iter().map(String::as_str).collect();
+        let first = Proc::start("zonoreach", &pa);
+        let second = Proc::start("zonoreach", &pb);
+        let (oa, ob) = (
+            first.wait(Duration::from_secs(60)),
+            second.wait(Duration::from_secs(60)),
+        );
+        let codes = [oa.status.code(), ob.status.code()];
+        let errs = [
+            String::from_utf8_lossy(&oa.stderr).into_owned(),
+            String::from_utf8_lossy(&ob.stderr).into_owned(),
+        ];
+        assert!(
+            codes.contains(&Some(0)) && codes.contains(&Some(2)),
+            "one runs, one is refused: {codes:?} {errs:?}"
+        );
+        let loser = usize::from(codes[1] == Some(2));
+        assert!(
+            errs[loser].contains(&format!("run id '{run}' is in use")),
+            "{}",
+            errs[loser]
+        );
+        assert!(
+            !errs[loser].contains("plant-sim pid"),
+            "the loser started children: {}",
+            errs[loser]
+        );
+        // The winner's run was not disturbed: no state rejected.
+        let winner = [&a, &b][1 - loser];
+        let s = json_file(&winner.join("summary.json"));
+        assert_eq!(s["status"], "reached");
+        assert_eq!(s["run"]["rejected_messages"], 0);
+        assert_clean(&run);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }

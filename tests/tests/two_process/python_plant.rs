@@ -211,7 +211,11 @@ fn the_python_plant_and_the_rust_controller_refuse_each_others_mismatches_by_nam
     );
     assert!(!oc.status.success() && ec.contains(want), "{ec}");
     assert!(!op.status.success() && ep.contains(want), "{ep}");
-    assert!(!report.exists());
+    // The controller's report says why.
+    let r = json_file(&report);
+    assert_eq!(r["status"], "error", "{r}");
+    assert!(r["message"].as_str().is_some_and(|m| m.contains(want)), "{r}");
+    std::fs::remove_file(&report).unwrap();
     assert_clean(&run);
     // A plant of contract version 1 (the Python plant's --contract 1) that made the services
     // with version 1's settings: the controller cannot open them and says why.

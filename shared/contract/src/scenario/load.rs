@@ -273,8 +273,23 @@ fn in_words(text: &str) -> ConfigError {
     ] {
         m = m.replace(rust, words);
     }
-    err(field, m.replace('`', ""))
+    err(field, shortened(&m.replace('`', "")))
 }
+
+/// A message of at most [`MESSAGE_CHARS`] characters: a long value echoed in it (a 10 MB string
+/// in a file) is cut, with the length said.
+fn shortened(m: &str) -> String {
+    let n = m.chars().count();
+    if n <= MESSAGE_CHARS {
+        return m.to_owned();
+    }
+    let head: String = m.chars().take(MESSAGE_CHARS - 60).collect();
+    let tail: String = m.chars().skip(n - 40).collect();
+    format!("{head} ... ({} characters left out) ... {tail}", n - (MESSAGE_CHARS - 20))
+}
+
+/// The longest message a configuration error gives.
+const MESSAGE_CHARS: usize = 300;
 
 /// A `--set` key that names nothing in the scenario (`table`, the preset with the file over it):
 /// a [`ConfigError`] saying so, with the closest key there is. The optional `[target_path]` and

@@ -11,6 +11,7 @@
 // validation and its limits (`validate.rs`).
 
 mod config;
+mod file;
 mod load;
 mod moved;
 mod presets;
@@ -19,6 +20,7 @@ mod registry;
 mod systems;
 mod validate;
 
+pub use file::{MAX_SCENARIO_FILE_BYTES, ScenarioFileError, read_scenario_file};
 pub use config::{ConfigError, ModelConfig, ScenarioConfig, TargetPathConfig, TargetPathKind};
 pub use moved::{MOVED, moved_to};
 pub use presets::SCENARIOS;

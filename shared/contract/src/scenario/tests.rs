@@ -732,3 +732,13 @@ fn type_errors_name_the_field_and_the_types_in_words() {
     let wrong = ScenarioConfig::load("pendulum", Some(file), &[]).unwrap_err();
     assert!(wrong.message.contains("runs 'pendulum'"), "{wrong}");
 }
+
+#[test]
+fn a_huge_value_is_not_echoed_whole() {
+    let text = format!("dt = \"{}\"\n", "x".repeat(100_000));
+    let e = ScenarioConfig::load("double-integrator", Some(&text), &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.len() < 600, "{} characters", e.len());
+    assert!(e.contains("characters left out") && e.contains("dt"), "{e}");
+}
