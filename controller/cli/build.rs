@@ -17,7 +17,10 @@ fn main() {
         let dir = std::path::Path::new(root).join(dir);
         println!("cargo:rerun-if-changed={}", dir.join("HEAD").display());
         println!("cargo:rerun-if-changed={}", dir.join("refs").display());
-        println!("cargo:rerun-if-changed={}", dir.join("packed-refs").display());
+        println!(
+            "cargo:rerun-if-changed={}",
+            dir.join("packed-refs").display()
+        );
     }
     if let Some(commit) = git(&["-C", root, "rev-parse", "HEAD"]) {
         println!("cargo:rustc-env=ZONOREACH_GIT_COMMIT={commit}");

@@ -299,6 +299,9 @@ struct Collected {
     report: ControllerReport,
     plant_report: Option<PlantReport>,
     left: Vec<PathBuf>,
+    /// Why a child failed, when the controller reported all the same (a failed run's report:
+    /// status `error`, the cause): the results so far are written, then the run fails with it.
+    failure: Option<String>,
 }
 
 /// Catches SIGINT/SIGTERM/SIGHUP: the flag holds the last signal's number (0: none).
@@ -403,7 +406,15 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
     let plant_report_path = dir.path().join(format!(".plant-report-{run_id}.json"));
     // A report left by an earlier run of this id (a launcher that died) is never read as this
     // run's.
-    for stale in [&report_path, &plant_report_path] {
+    let temporaries = [&report_path, &plant_report_path].map(|p| {
+        let mut t = p.clone().into_os_string();
+        t.push(".tmp");
+        PathBuf::from(t)
+    });
+    for stale in [&report_path, &plant_report_path]
+        .into_iter()
+        .chain(temporaries.iter())
+    {
         match std::fs::remove_file(stale) {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
@@ -643,7 +654,7 @@ fn collect(
         }
     }
     if let Some(f) = failure {
-        let left = if left.is_empty() {
+        let remain = if left.is_empty() {
             String::new()
         } else {
             format!(
@@ -651,7 +662,17 @@ fn collect(
                 left.len()
             )
         };
-        return Err(crate::run_failed(format!("{f}{left}")));
+        let f = format!("{f}{remain}");
+        // A failed run's controller reports what happened until the failure: its results.
+        let Some(report) = report else {
+            return Err(crate::run_failed(f));
+        };
+        return Ok(Collected {
+            report,
+            plant_report,
+            left,
+            failure: Some(f),
+        });
     }
     let Some(report) = report else {
         return match interrupted {
@@ -669,6 +690,7 @@ fn collect(
         report,
         plant_report,
         left,
+        failure: None,
     })
 }
 
@@ -692,6 +714,14 @@ fn experiment_of(
         && let Some(p) = &got.plant_report
     {
         merge_realtime(&mut e, &got.report, p);
+    }
+    if let Some(f) = &got.failure
+        && e.outcome.status != Status::Error
+    {
+        // A child failed after the controller's run ended otherwise (e.g. the plant could not
+        // write its report): the run failed.
+        e.outcome.status = Status::Error;
+        e.outcome.message = Some(f.clone());
     }
     if interrupted.is_some() {
         e.outcome.status = Status::Interrupted;
@@ -811,7 +841,14 @@ fn finish(
     e: &Experiment,
     dir: &Path,
     interrupted: Option<&'static str>,
+    failure: Option<&str>,
 ) -> Result<(), Box<dyn Error>> {
+    if let Some(f) = failure {
+        return Err(crate::run_failed(format!(
+            "{f}; the results so far are in {}",
+            dir.display()
+        )));
+    }
     if let Some(sig) = interrupted {
         return Err(crate::run_failed(format!(
             "interrupted by {sig}: both processes stopped; the results so far are in {}",
@@ -860,5 +897,5 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     } else {
         print_line(&checked, &rig, &e, &s, &got.report);
     }
-    finish(&e, rig.dir.path(), interrupted)
+    finish(&e, rig.dir.path(), interrupted, got.failure.as_deref())
 }

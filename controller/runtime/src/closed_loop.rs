@@ -103,6 +103,28 @@ pub struct Outcome {
     pub message: Option<String>,
 }
 
+impl Outcome {
+    /// The outcome of a run whose port failed (the plant died, fell silent or refused the run
+    /// before state 0), from what `log` holds of it (what [`control_loop`] logged before its
+    /// error): status `error` with `message`, the last state answered as the steps (0 before
+    /// any), the policy's replans and their times so far.
+    #[must_use]
+    pub fn failed<V, F>(policy: &F, log: &RunLog<V>, message: Option<String>) -> Self
+    where
+        V: Vector,
+        F: Feedback<V> + ?Sized,
+    {
+        Self {
+            status: Status::Error,
+            time_to_reach: None,
+            steps: log.seqs.last().copied().unwrap_or(0),
+            replans: policy.replans(),
+            replan_us: log.replan_us.clone(),
+            message,
+        }
+    }
+}
+
 /// The (p50, p99, max) of a sample, nearest-rank; zeros when empty.
 #[must_use]
 pub fn percentiles(sample: &[f64]) -> (f64, f64, f64) {
@@ -205,7 +227,8 @@ impl<V> RunLog<V> {
 /// a baseline), any [`PlantPort`].
 ///
 /// # Errors
-/// The port's failure (the run ends there; `log` holds what happened before).
+/// The port's failure (the run ends there; `log` holds what happened before, and
+/// [`Outcome::failed`] is its outcome).
 pub fn control_loop<V, F, P, H>(
     policy: &mut F,
     port: &mut P,
@@ -230,6 +253,8 @@ where
     };
     let mut last_x_int: Option<V> = None;
     let mut last_t = 0.0;
+    // The time limit in whole periods: the loop ends at the first state past it.
+    let last_period = zonoreach_contract::ipc::periods_within(time_limit, dt);
     let mut cycle = 0u64;
     loop {
         let received = port.receive()?;
@@ -250,7 +275,7 @@ where
         out.steps = seq;
         let t = seq as f64 * dt;
         last_t = t;
-        if end || policy.reached(x, t) || t > time_limit + 1e-9 {
+        if end || policy.reached(x, t) || seq > last_period {
             let reached = policy.reached(x, t);
             if !end {
                 port.publish(seq, CommandKind::Finish, 0.0)?;

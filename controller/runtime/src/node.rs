@@ -1,7 +1,8 @@
 //! The controller process: [`IpcPlant`], the [`PlantPort`] onto a plant across iceoryx2, and
 //! [`run`], which runs the one closed loop ([`control_loop`]) over it and returns the typed
-//! [`ControllerReport`]. The binary (`bin/controller.rs`) parses arguments, builds the policy
-//! and opens the node; everything else is here.
+//! [`ControllerReport`] (a failed run's too, with its cause: [`Failed`]). The binary
+//! (`bin/controller.rs`) parses arguments, builds the policy and opens the node; everything else
+//! is here.
 //!
 //! The port's first receive does the handshake (contract v2, [`IpcPlant`]'s `handshake`): this
 //! side's run description published every 50 ms until the plant's arrives, then judged. The
@@ -304,6 +305,15 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     #[must_use]
     pub fn states_lost(&self) -> u64 {
         self.states_lost
+    }
+
+    /// What the report takes of the port.
+    fn figures(&self) -> PortFigures {
+        PortFigures {
+            mode: self.mode,
+            rejected: self.rejected,
+            states_lost: self.states_lost,
+        }
     }
 
     /// Publishes a command for state `seq` at `t_ns` (never a non-finite one).
@@ -628,7 +638,24 @@ impl CycleHooks for Counting<'_> {
     }
 }
 
-impl Counting<'_> {
+impl<'a> Counting<'a> {
+    /// Counting from now (nothing counted until the second cycle).
+    fn new(alloc: Allocator, liveness: &'a Liveness) -> Self {
+        let start = (alloc.counts)();
+        let thread = (alloc.thread_counts)();
+        Self {
+            alloc,
+            liveness,
+            at_init: start,
+            at_last_apply: start,
+            thread_at_init: thread,
+            thread_at_last_apply: thread,
+            liveness_at_init: (0, 0, 0),
+            liveness_at_last_apply: (0, 0, 0),
+            steady_cycles: 0,
+        }
+    }
+
     fn figures(&self) -> AllocFigures {
         let now = self.at_last_apply;
         let (c0, h0, p0) = self.liveness_at_init;
@@ -650,31 +677,52 @@ impl Counting<'_> {
     }
 }
 
+/// A run that failed (IPC, a dead or silent plant, a refusal before state 0): why, and the
+/// report of what happened until then.
+#[derive(Debug)]
+pub struct Failed {
+    /// Why.
+    pub error: PortError,
+    /// Status `error`, the rows, steps, replans, timings and allocation figures up to the
+    /// failure; its `message` is `None` until [`Failed::worded`] sets it.
+    pub report: ControllerReport,
+}
+
+impl Failed {
+    /// The failure's message ([`PortError::message`]) and the report with it as its message.
+    #[must_use]
+    pub fn worded(self, scenario: &str, run_id: &str) -> (String, ControllerReport) {
+        let message = self.error.message(scenario, run_id);
+        let mut report = self.report;
+        report.message = Some(message.clone());
+        (message, report)
+    }
+}
+
 /// Runs the controller of `cfg` with `policy` against the plant behind `port` until the run
 /// ends; the report of what happened.
 ///
 /// # Errors
-/// The port's failure (IPC, a dead or silent plant): no report, the run failed.
+/// The port's failure (IPC, a dead or silent plant, a refusal before state 0), with the
+/// report of the run until then ([`Failed`]).
 pub fn run<V: Vector>(
     policy: &mut dyn Feedback<V>,
     port: &mut IpcPlant<'_, V>,
     cfg: &ScenarioConfig,
     alloc: Allocator,
-) -> Result<ControllerReport, PortError> {
+) -> Result<ControllerReport, Box<Failed>> {
     let mut log = RunLog::for_run(cfg.time_limit, cfg.dt, cfg.zonoreach.n_c);
-    let start = (alloc.counts)();
-    let mut hooks = Counting {
-        alloc,
-        liveness: port.liveness,
-        at_init: start,
-        at_last_apply: start,
-        thread_at_init: (alloc.thread_counts)(),
-        thread_at_last_apply: (alloc.thread_counts)(),
-        liveness_at_init: (0, 0, 0),
-        liveness_at_last_apply: (0, 0, 0),
-        steady_cycles: 0,
+    let mut hooks = Counting::new(alloc, port.liveness);
+    let outcome = match control_loop(policy, port, cfg.dt, cfg.time_limit, &mut log, &mut hooks) {
+        Ok(o) => o,
+        Err(error) => {
+            // After the loop: what it logged is the failed run's report.
+            let outcome = Outcome::failed(&*policy, &log, None);
+            let (figures, counted) = (port.figures(), hooks.figures());
+            let report = report(policy, figures, &log, outcome, counted, cfg.dt);
+            return Err(Box::new(Failed { error, report }));
+        }
     };
-    let outcome = control_loop(policy, port, cfg.dt, cfg.time_limit, &mut log, &mut hooks)?;
     if outcome.status != Status::Interrupted {
         // The run ended with a `Finish` (or the plant's `End`): keep the ports until the plant
         // has read it and left. A sample lives in its publisher's shared memory, so a
@@ -682,19 +730,51 @@ pub fn run<V: Vector>(
         // command with it before the plant read it.
         port.wait_for_plant_to_leave();
     }
-    Ok(report(policy, port, &log, outcome, hooks.figures(), cfg.dt))
+    let (figures, counted) = (port.figures(), hooks.figures());
+    Ok(report(policy, figures, &log, outcome, counted, cfg.dt))
+}
+
+/// The report of a run that failed before its port onto the plant was open
+/// ([`IpcPlant::open`]'s error, e.g. services made by a peer of another contract version):
+/// status `error` with `message`, nothing received, nothing answered.
+#[must_use]
+pub fn report_before_port<V: Vector>(
+    policy: &dyn Feedback<V>,
+    cfg: &ScenarioConfig,
+    mode: Mode,
+    alloc: Allocator,
+    message: String,
+) -> ControllerReport {
+    let log = RunLog::for_run(0.0, cfg.dt, 1);
+    let liveness = Liveness::default();
+    let figures = PortFigures {
+        mode,
+        rejected: [0; ipc::REJECTIONS],
+        states_lost: 0,
+    };
+    let outcome = Outcome::failed(policy, &log, Some(message));
+    let alloc = Counting::new(alloc, &liveness).figures();
+    report(policy, figures, &log, outcome, alloc, cfg.dt)
+}
+
+/// What a report takes of the port onto the plant.
+#[derive(Debug, Clone, Copy)]
+struct PortFigures {
+    mode: Mode,
+    rejected: [u64; ipc::REJECTIONS],
+    states_lost: u64,
 }
 
 fn report<V: Vector>(
     policy: &dyn Feedback<V>,
-    port: &IpcPlant<'_, V>,
+    port: PortFigures,
     log: &RunLog<V>,
     outcome: Outcome,
     alloc: AllocFigures,
     dt: f64,
 ) -> ControllerReport {
     let rows = rows_of(&log.records);
-    let rejected = port.rejected();
+    let rejected = port.rejected;
     ControllerReport {
         mode: port.mode,
         status: outcome.status,
@@ -716,7 +796,7 @@ fn report<V: Vector>(
         alloc,
         rejected_messages: rejected.iter().sum(),
         rejected_by_reason: rejected_by_reason(&rejected),
-        states_lost: port.states_lost(),
+        states_lost: port.states_lost,
         rows: log
             .seqs
             .iter()

@@ -271,5 +271,12 @@ fn the_launchers_arguments_are_accepted() {
             !quiet,
             "{err}"
         );
+        // The failed run leaves its report: status error and the cause.
+        let text = std::fs::read_to_string(&report).unwrap();
+        assert!(
+            text.contains("\"error\"") && text.contains("no run description"),
+            "{text}"
+        );
+        std::fs::remove_file(&report).unwrap();
     }
 }

@@ -725,9 +725,9 @@ fn main() -> ExitCode {
 /// The scenario of the run, and every check that can be made before anything starts.
 fn load(args: &Args) -> Result<ScenarioConfig, String> {
     let text = match &args.config {
-        Some(p) => Some(
-            zonoreach_contract::scenario::read_scenario_file(p).map_err(|e| e.to_string())?,
-        ),
+        Some(p) => {
+            Some(zonoreach_contract::scenario::read_scenario_file(p).map_err(|e| e.to_string())?)
+        }
         None => None,
     };
     let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)

@@ -84,7 +84,13 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
     let _ = plant.wait(Duration::from_secs(5));
     assert_clean(&run);
 
-    // Through the launcher: it reports the cause and cleans up.
+    the_launcher_reports_a_killed_plant(&d);
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// Through the launcher: a killed plant's run reports the cause, writes the results so far and
+/// cleans up (`d`: the test's directory).
+fn the_launcher_reports_a_killed_plant(d: &Path) {
     let run2 = run_id("kill-plant-launcher");
     let launcher = Proc::start(
         "zonoreach",
@@ -127,9 +133,15 @@ fn killing_the_plant_stops_the_controller_with_the_cause() {
         err.contains("plant-sim was killed (SIGKILL)") && err.contains("died"),
         "{err}"
     );
-    assert!(!d.join("out").join("summary.json").exists());
+    // The results until the plant died: status error, the cause; exit 3.
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let s = json_file(&d.join("out").join("summary.json"));
+    assert_eq!(s["status"], "error", "{s}");
+    assert!(
+        s["message"].as_str().is_some_and(|m| m.contains("died")),
+        "{s}"
+    );
     assert_clean(&run2);
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -1056,17 +1068,21 @@ fn a_launcher_that_dies_as_it_starts_its_children_takes_them_with_it() {
             left.is_empty(),
             "{case}: children alive 3 s after the launcher died: {left:?}"
         );
-        // Nothing of the run remains: no reports, no iceoryx2 files (after a dead node's
-        // clean-up, which any later run of the id does).
-        let reports = if out.exists() {
-            temporary_files(&out)
-        } else {
-            Vec::new()
-        };
-        assert!(reports.is_empty(), "{case}: {reports:?}");
-        let cfg = endpoint::config(&run).unwrap();
-        endpoint::cleanup_dead_nodes(&cfg);
-        endpoint::release_domain(&cfg);
+        // A child killed before it could handle SIGTERM may leave a report's temporary file or
+        // a dead node's records; the next run of the id removes them and runs cleanly.
+        let (ok, s, err) = zonoreach(&[
+            "run",
+            "double-integrator",
+            "--run-id",
+            &run,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(ok, "{case}: the next run of the id: {err}");
+        assert_eq!(s["run"]["shm_files_left"], 0, "{case}");
+        let left = temporary_files(&out);
+        assert!(left.is_empty(), "{case}: {left:?}");
         assert_clean(&run);
         std::fs::remove_dir_all(&d).unwrap();
     }

@@ -6,9 +6,9 @@
 //! One test binary, by theme: [`matches_simulate`] (lockstep runs are `simulate` bit for bit),
 //! [`faults`] (dead peers, signals, rogue messages, bad input), [`realtime`] (wall-clock pacing,
 //! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle),
-//! [`record_replay`] (recordings and their replay), [`python_plant`] (a plant in Python
-//! against the Rust controller), [`rust_plant`] (the smallest plant in Rust, an example of
-//! `plant-sim`, against it).
+//! [`record_replay`] (recordings and their replay), [`reports`] (a failed run's report),
+//! [`python_plant`] (a plant in Python against the Rust controller), [`rust_plant`] (the
+//! smallest plant in Rust, an example of `plant-sim`, against it).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
@@ -151,4 +151,5 @@ mod matches_simulate;
 mod python_plant;
 mod realtime;
 mod record_replay;
+mod reports;
 mod rust_plant;

@@ -214,7 +214,10 @@ fn the_python_plant_and_the_rust_controller_refuse_each_others_mismatches_by_nam
     // The controller's report says why.
     let r = json_file(&report);
     assert_eq!(r["status"], "error", "{r}");
-    assert!(r["message"].as_str().is_some_and(|m| m.contains(want)), "{r}");
+    assert!(
+        r["message"].as_str().is_some_and(|m| m.contains(want)),
+        "{r}"
+    );
     std::fs::remove_file(&report).unwrap();
     assert_clean(&run);
     // A plant of contract version 1 (the Python plant's --contract 1) that made the services

@@ -1,9 +1,13 @@
 //! Recordings (`zonoreach run --record`, `controller --record`) and their replay
 //! (`zonoreach replay`): every scenario replays identically, a changed setting diverges at the
 //! step an independent run says it must, a realtime run with late and missed periods replays
-//! bit for bit, and a damaged recording is refused naming the file, record and byte offset.
+//! bit for bit, a damaged recording is refused naming the file, record and byte offset, and a
+//! changed field of any message (a copy of a real recording, changed at the contract's byte
+//! offsets) never replays identical: a state or command diverges (exit 4) with the field named,
+//! a run description is refused (exit 2) naming the field and both values.
 
 use super::*;
+use std::path::PathBuf;
 use zonoreach_contract::record::{self, Recorded};
 
 /// `zonoreach run <scenario> --record <rec>` with `extra` arguments; the run summary.
@@ -107,6 +111,9 @@ fn a_recording_of_every_scenario_replays_identically() {
             commands.len() as u64,
             "{tag}"
         );
+        // Every recorded state went through the controller's checks; no state was rejected.
+        assert_eq!(j["states_checked"], r.states.len(), "{tag}");
+        assert_eq!(j["holds_compared"], 0, "{tag}");
         // The plant's side: re-simulated under the recorded commands, every state the same.
         assert_eq!(j["plant"]["identical"], true, "{tag}");
         assert_eq!(j["plant"]["steps_compared"], states.len(), "{tag}");
@@ -322,6 +329,9 @@ fn a_realtime_run_with_late_and_missed_periods_replays_bit_for_bit() {
         assert_eq!(j["mode"], "realtime");
         assert_eq!(j["identical"], true, "{scenario}");
         assert_eq!(j["steps_compared"], commands.len(), "{scenario}");
+        // The plant's side: every state the plant's step under a command it had received.
+        assert_eq!(j["plant"]["identical"], true, "{scenario}: {err}");
+        assert_eq!(j["plant"]["steps_compared"], r.states.len(), "{scenario}");
         println!(
             "{scenario} realtime: {late} late, {missed} missed, {} answers replayed identically",
             commands.len()
@@ -470,5 +480,299 @@ fn a_recorded_state_the_plant_does_not_reproduce_is_named_unless_controller_only
         &["--controller-only"],
     );
     assert!(j["plant"].is_null());
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+/// A copy, in `dir`, of the recording `rec` with the bits `mask` of byte `byte` of the payload
+/// of record `record` of `file` flipped (the byte offsets of IPC-CONTRACT.md, section 3).
+fn flipped(rec: &Path, dir: &Path, file: &str, record: usize, byte: usize, mask: u8) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    for f in std::fs::read_dir(rec).unwrap() {
+        let f = f.unwrap();
+        std::fs::copy(f.path(), dir.join(f.file_name())).unwrap();
+    }
+    let text = std::fs::read_to_string(rec.join(file)).unwrap();
+    let at = text.match_indices("payload:  ").nth(record).unwrap().0 + 10 + 3 * byte;
+    let b = u8::from_str_radix(&text[at..at + 2], 16).unwrap() ^ mask;
+    let text = format!("{}{b:02x}{}", &text[..at], &text[at + 2..]);
+    std::fs::write(dir.join(file), text).unwrap();
+    dir.to_path_buf()
+}
+
+/// `zonoreach replay` of `rec` with `extra`: (exit status, stderr).
+fn replay_code(scenario: &str, rec: &Path, out: &Path, extra: &[&str]) -> (Option<i32>, String) {
+    let mut args = vec![
+        "replay",
+        scenario,
+        rec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (code, _, err) = super::zonoreach_code(&args);
+    (code, err)
+}
+
+/// A change of one message of a recording: the file, the record, the payload byte, the bits
+/// flipped, the exit status the replay must end with and the words its message must hold.
+type Change<'a> = (&'a str, usize, usize, u8, i32, &'a str);
+
+/// Replays a changed copy of `rec` (in `dir`) for every change of `changes`.
+fn replay_changes(scenario: &str, rec: &Path, dir: &Path, extra: &[&str], changes: &[Change]) {
+    for (n, &(file, record, byte, mask, code, words)) in changes.iter().enumerate() {
+        let copy = flipped(
+            rec,
+            &dir.join(format!("copy-{n}")),
+            file,
+            record,
+            byte,
+            mask,
+        );
+        let (got, err) = replay_code(scenario, &copy, &dir.join(format!("out-{n}")), extra);
+        assert_eq!(got, Some(code), "{file} record {record} byte {byte}: {err}");
+        assert!(
+            err.contains(words),
+            "{file} record {record} byte {byte}: {err}"
+        );
+    }
+}
+
+/// A deterministic pseudo-random sequence (a 64-bit LCG's high bits).
+struct Lcg(u64);
+
+impl Lcg {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((self.0 >> 33) % n as u64) as usize
+    }
+}
+
+/// Six single-bit flips of `rec`'s messages at pseudo-random records, bytes and bits (seeded
+/// by `seed`), none of which may replay identical: a divergence (exit 4) or a refusal (2).
+fn random_flips(scenario: &str, rec: &Path, dir: &Path, extra: &[&str], seed: u64) {
+    let r = record::read(rec).unwrap();
+    let files = [
+        ("state.iox2", r.states.len(), 64),
+        ("command.iox2", r.commands.len(), 40),
+        ("plant-description.iox2", r.plant_descriptions.len(), 144),
+        (
+            "controller-description.iox2",
+            r.controller_descriptions.len(),
+            144,
+        ),
+    ];
+    let mut rng = Lcg(seed);
+    for n in 0..6 {
+        // Mostly states and commands, as many as a run has.
+        let (file, records, size) = files[[0, 0, 1, 1, 2, 3][rng.below(6)]];
+        let (record, byte, bit) = (rng.below(records), rng.below(size), rng.below(8));
+        let copy = flipped(
+            rec,
+            &dir.join(format!("flip-{n}")),
+            file,
+            record,
+            byte,
+            1 << bit,
+        );
+        let (code, err) = replay_code(scenario, &copy, &dir.join(format!("flip-out-{n}")), extra);
+        assert!(
+            matches!(code, Some(2 | 4)),
+            "{file} record {record} byte {byte} bit {bit} replayed {code:?}: {err}"
+        );
+    }
+}
+
+/// The changes of a lockstep double-integrator recording whose state 20 is record `k`: (file,
+/// record, byte, bits, exit status, words).
+fn lockstep_changes(k: usize) -> Vec<Change<'static>> {
+    // A state: each field the controller checks (a divergence: the live controller answers
+    // hold), then what only the plant's side sees.
+    let state: [(usize, u8, &str); 9] = [
+        (
+            0,
+            0x01,
+            "magic 0x4843525b, not the contract's 0x4843525a (\"ZRCH\") [magic]",
+        ),
+        (4, 0x01, "contract version 3, not 2 [version]"),
+        (
+            6,
+            0x02,
+            "system pendulum-as-printed (id 3), not this run's double-integrator",
+        ),
+        (
+            16,
+            0x01,
+            "sim_time_ns 200000001, not seq * dt_ns = 200000000 [time]",
+        ),
+        (24, 0x01, "dim 3, not this run's 2 [value]"),
+        (
+            28,
+            0x04,
+            "flags 0x4: bit(s) 0x4 unknown (the contract defines bits 0 and 1)",
+        ),
+        (
+            56,
+            0x01,
+            "x[3] = 5e-324 (bits 0x0000000000000001) past dim 2",
+        ),
+        (32, 0x01, "(seq 20) is not the plant's: x[0]: recorded "),
+        (
+            28,
+            0x01,
+            "(seq 20) is not the plant's: flags: recorded 0x1, the plant's 0x0",
+        ),
+    ];
+    // The plant's run description (the live controller refuses the run at the handshake), the
+    // controller's (the recording is of another run): refused before anything runs.
+    let plant: [(usize, u8, &str); 6] = [
+        (
+            40,
+            0x01,
+            "plant described another run: dt_ns: recorded 10000001, this replay 10000000",
+        ),
+        (
+            48,
+            0x01,
+            "dt: recorded 0.009999999999999998, this replay 0.01",
+        ),
+        (
+            70,
+            0x10,
+            "u_max: recorded 0.5, this replay 1.0 (plant-description.iox2 record 0)",
+        ),
+        (
+            112,
+            0x01,
+            "x0[0]: recorded 0.5000000000000001, this replay 0.5",
+        ),
+        (24, 0x02, "the plant's run description has role = 3"),
+        (36, 0x01, "the plant's run description has reserved = 1"),
+    ];
+    let controller = "another run: dt_ns: recorded 10000001, this replay 10000000 (controller-";
+    // A command: every field compared with this build's.
+    let command: [(usize, u8, &str); 4] = [
+        (
+            16,
+            0x01,
+            "record 30: sim_time_ns: recorded 300000001, this build's controller 300000000",
+        ),
+        (39, 0x80, "command.iox2 record 30: u: recorded "),
+        (
+            0,
+            0x01,
+            "command.iox2 record 30: magic: recorded 0x4843525b",
+        ),
+        (
+            28,
+            0x01,
+            "command.iox2 record 30: reserved: recorded 1, this build's controller 0",
+        ),
+    ];
+    let mut changes: Vec<Change> = Vec::new();
+    changes.extend(state.map(|(b, m, w)| ("state.iox2", k, b, m, 4, w)));
+    changes.extend(plant.map(|(b, m, w)| ("plant-description.iox2", 0, b, m, 2, w)));
+    changes.push(("controller-description.iox2", 0, 40, 0x01, 2, controller));
+    changes.extend(command.map(|(b, m, w)| ("command.iox2", 30, b, m, 4, w)));
+    changes
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn a_changed_field_of_a_lockstep_recording_never_replays_identical() {
+    let d = temp_dir("rec-fields");
+    let rec = d.join("rec");
+    let scenario = "double-integrator";
+    record_run(&run_id("rec-fields"), scenario, &rec, &d.join("run"), &[]);
+    let r = record::read(&rec).unwrap();
+    // The record of state 20 (state 0 may have been published more than once).
+    let k = r.states.iter().position(|s| s.msg.header.seq == 20);
+    replay_changes(scenario, &rec, &d, &[], &lockstep_changes(k.unwrap()));
+    // The system header of a record (not a message, but 48 zero bytes in a recording).
+    let copy = flipped(&rec, &d.join("sys-head"), "state.iox2", 0, 0, 0);
+    let text = std::fs::read_to_string(copy.join("state.iox2")).unwrap();
+    let text = text.replacen("sys head: 00", "sys head: 01", 1);
+    std::fs::write(copy.join("state.iox2"), text).unwrap();
+    let (code, err) = replay_code(scenario, &copy, &d.join("out-sys"), &[]);
+    assert!(
+        code == Some(2) && err.contains("system header is 48 zero bytes"),
+        "{err}"
+    );
+    random_flips(scenario, &rec, &d, &[], 37);
+    // The unchanged recording still replays identically.
+    let (code, err) = replay_code(scenario, &rec, &d.join("out-same"), &[]);
+    assert_eq!(code, Some(0), "{err}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn a_changed_field_of_a_realtime_recording_never_replays_identical() {
+    // Realtime at dt = 2 ms with Algorithm 1's grid replans: late commands, missed periods and
+    // states the controller never saw (no command answers or holds them).
+    let d = temp_dir("rec-rt-fields");
+    let rec = d.join("rec");
+    let scenario = "double-integrator";
+    let sets = ["--set", "zonoreach.plan.preset=paper", "--set", "dt=0.002"];
+    let mut extra = vec!["--mode", "realtime"];
+    extra.extend_from_slice(&sets);
+    record_run(
+        &run_id("rec-rt-fields"),
+        scenario,
+        &rec,
+        &d.join("run"),
+        &extra,
+    );
+    let r = record::read(&rec).unwrap();
+    let answered = |k: u64| r.commands.iter().any(|c| c.msg.header.seq == k);
+    let seqs = 20..r.states.len() as u64;
+    let Some(unseen) = seqs.clone().find(|&k| !answered(k)) else {
+        panic!("every state was answered: no missed state to change");
+    };
+    let seen = seqs.clone().find(|&k| answered(k)).unwrap();
+    let at = |k: u64| r.states.iter().position(|s| s.msg.header.seq == k).unwrap();
+    let s = "state.iox2";
+    let changes: [Change; 5] = [
+        (
+            s,
+            at(unseen),
+            0,
+            0x01,
+            4,
+            "[magic]; the live controller answers it with hold, and the \
+            recording has no hold for it",
+        ),
+        (
+            s,
+            at(unseen),
+            32,
+            0x01,
+            4,
+            "is not the plant's: x[0]: recorded ",
+        ),
+        (
+            s,
+            at(unseen),
+            28,
+            0x02,
+            4,
+            "is not the plant's: flags: recorded 0x2, the plant's 0x0",
+        ),
+        (s, at(seen), 16, 0x01, 4, "not seq * dt_ns"),
+        (
+            s,
+            at(seen),
+            40,
+            0x01,
+            4,
+            "is not the plant's: x[1]: recorded ",
+        ),
+    ];
+    replay_changes(scenario, &rec, &d, &sets, &changes);
+    random_flips(scenario, &rec, &d, &sets, 4);
+    let (code, err) = replay_code(scenario, &rec, &d.join("out-same"), &sets);
+    assert_eq!(code, Some(0), "{err}");
     std::fs::remove_dir_all(&d).unwrap();
 }

@@ -196,3 +196,33 @@ fn closed_loop_reaches_the_ball_in_the_minimum_time() {
     eprintln!("time-optimal (eq. 23 to the origin): reached the ball at {t:.2} s");
     assert!((t - 1.608).abs() <= CLOSED_LOOP_TOL_STEPS * c.dt, "{t}");
 }
+
+#[test]
+fn the_time_limit_counts_whole_periods_even_for_a_tiny_dt() {
+    // dt = 1e-12 s: an absolute tolerance of 1e-9 s in the end test ran 1,101 periods for a
+    // limit of 100. Now as any time-limited run: states 0..=100 answered, the run ends at 101.
+    let c = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &["dt=1e-12".into(), "time_limit=1e-10".into()],
+    )
+    .unwrap();
+    let e = crate::experiment::simulate_policy(
+        &c,
+        zonoreach_runtime::harness::PolicyChoice::TimeOptimal,
+    )
+    .unwrap();
+    assert_eq!(e.outcome.steps, 101);
+    assert_eq!(
+        e.outcome.status,
+        zonoreach_runtime::closed_loop::Status::TimeLimit
+    );
+    // And at the paper's dt the count is as before: 0.3 s of 0.01 s.
+    let c = ScenarioConfig::load("double-integrator", None, &["time_limit=0.3".into()]).unwrap();
+    let e = crate::experiment::simulate_policy(
+        &c,
+        zonoreach_runtime::harness::PolicyChoice::TimeOptimal,
+    )
+    .unwrap();
+    assert_eq!(e.outcome.steps, 31);
+}

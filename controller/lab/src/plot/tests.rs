@@ -89,9 +89,14 @@ fn hex(c: RGBColor) -> String {
 /// Writes every figure (SVG, PNG, PDF) into `$FIGURE_DIR` to be looked at:
 /// `FIGURE_DIR=/tmp/fig cargo test -p zonoreach-lab figures_for_a_look -- --ignored`.
 #[test]
-#[ignore = "writes files for a person to look at"]
+#[ignore = "slow tier: cargo test --workspace -- --ignored (writes files to look at)"]
 fn figures_for_a_look() {
-    let dir = std::path::PathBuf::from(std::env::var("FIGURE_DIR").unwrap());
+    // Without FIGURE_DIR (the slow tier) the figures go to a temporary directory, removed after.
+    let given = std::env::var_os("FIGURE_DIR");
+    let dir = given.clone().map_or_else(
+        || std::env::temp_dir().join(format!("zonoreach-figures-{}", std::process::id())),
+        std::path::PathBuf::from,
+    );
     std::fs::create_dir_all(&dir).unwrap();
     let write = |name: &str, d: &dyn Drawing, size: Option<Size>| {
         for format in [FigureFormat::Svg, FigureFormat::Png, FigureFormat::Pdf] {
@@ -148,6 +153,9 @@ fn figures_for_a_look() {
             stats: &report.per_policy,
         };
         write(name, &fig, None);
+    }
+    if given.is_none() {
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
 

@@ -102,7 +102,9 @@ struct Cli {
     /// The JSON report written at the end
     ///
     /// The trajectory, the outcome, the allocation and IPC figures
-    /// (`zonoreach run` reads it).
+    /// (`zonoreach run` reads it). A run that fails once under way
+    /// (a dead or silent plant, a refusal before state 0) writes it
+    /// too: status error, the cause, what happened until then.
     #[arg(long, value_name = "FILE", verbatim_doc_comment)]
     report: String,
     /// zonoreach, or a baseline of the scenario
@@ -168,6 +170,14 @@ fn activate() {
     ALLOC.activate();
 }
 
+/// How a run that started ended: its report, and for a failed run (its port onto the plant
+/// failed: a dead or silent plant, a refusal before state 0) the cause, which is also the
+/// report's message.
+struct Ended {
+    report: ControllerReport,
+    failure: Option<String>,
+}
+
 /// The run: the port onto the plant, then the one closed loop over it.
 fn serve<V: Vector>(
     policy: &mut dyn Feedback<V>,
@@ -175,9 +185,15 @@ fn serve<V: Vector>(
     args: &Args,
     node: &Node<ipc::Transport>,
     icfg: &Config,
-) -> Result<ControllerReport, String> {
+) -> Ended {
     let liveness = Liveness::default();
-    let mut port = IpcPlant::open(
+    let alloc = Allocator {
+        counts,
+        activate,
+        capacity: ALLOC.capacity(),
+        thread_counts: zonoreach_runtime::alloc::thread_counts,
+    };
+    let opened = IpcPlant::open(
         node,
         icfg,
         &args.run_id,
@@ -189,15 +205,30 @@ fn serve<V: Vector>(
         },
         &liveness,
         counts,
-    )
-    .map_err(|e| e.to_string())?;
-    let alloc = Allocator {
-        counts,
-        activate,
-        capacity: ALLOC.capacity(),
-        thread_counts: zonoreach_runtime::alloc::thread_counts,
+    );
+    let mut port = match opened {
+        Ok(p) => p,
+        Err(e) => {
+            let message = e.to_string();
+            return Ended {
+                report: node::report_before_port(policy, cfg, args.mode, alloc, message.clone()),
+                failure: Some(message),
+            };
+        }
     };
-    node::run(policy, &mut port, cfg, alloc).map_err(|e| e.message(&args.scenario, &args.run_id))
+    match node::run(policy, &mut port, cfg, alloc) {
+        Ok(report) => Ended {
+            report,
+            failure: None,
+        },
+        Err(f) => {
+            let (message, report) = f.worded(&args.scenario, &args.run_id);
+            Ended {
+                report,
+                failure: Some(message),
+            }
+        }
+    }
 }
 
 /// The recorder child of `--record`: started, and waited for until it is subscribed; stopped
@@ -354,10 +385,9 @@ fn main() -> ExitCode {
 /// The scenario of the run, and every check that can be made before anything starts.
 fn load(args: &Args) -> Result<ScenarioConfig, String> {
     let text = match &args.config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .map_err(|e| format!("cannot read --config {}: {e}", p.display()))?,
-        ),
+        Some(p) => {
+            Some(zonoreach_contract::scenario::read_scenario_file(p).map_err(|e| e.to_string())?)
+        }
         None => None,
     };
     let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
@@ -390,7 +420,7 @@ fn run(args: &Args, parent: i32) -> Result<(), String> {
     // The policy is built (all its buffers allocated, the planning thread started) before
     // the first state arrives.
     let model = cfg.model().map_err(|e| e.to_string())?;
-    let report = with_model!(model, d => {
+    let ended = with_model!(model, d => {
         // Plans of schedule.replan = "planner" come from a planning thread started here;
         // lockstep waits for each at its adoption step (deterministic), realtime never waits.
         let mode = PlanningMode::Thread {
@@ -416,12 +446,16 @@ fn run(args: &Args, parent: i32) -> Result<(), String> {
     drop(node);
     let recorded = recorder.map_or(Ok(()), RecorderChild::stop);
     endpoint::release_domain(&icfg);
-    let report = report?;
-    if node::interrupted(&report) && zonoreach_transport::rt::parent_gone(parent) {
+    let Ended { report, failure } = ended;
+    if (node::interrupted(&report) || failure.is_some())
+        && zonoreach_transport::rt::parent_gone(parent)
+    {
         // The launcher died: nobody will read the report, which would be left behind.
-        return Err("the parent process (the launcher) died; the run ended, no report".into());
+        return Err(failure.map_or_else(String::new, |f| format!("{f}; "))
+            + "the parent process (the launcher) died; the run ended, no report");
     }
-    // The run's report first: a recording that failed does not take the run with it.
+    // The run's report first, a failed run's too (its status `error`, the cause its
+    // message): a recording that failed does not take the run with it.
     write_json(&args.report, &report).map_err(|e| e.to_string())?;
     if !args.quiet {
         let at = report
@@ -433,6 +467,10 @@ fn run(args: &Args, parent: i32) -> Result<(), String> {
             report.steps,
             args.report
         );
+    }
+    if let Some(f) = failure {
+        // The cause, as the report's message has it (the recorder's error, if any, is above).
+        return Err(f);
     }
     recorded?;
     if node::interrupted(&report) {

@@ -53,14 +53,17 @@
 // (`zonoreach_transport::endpoint`).
 
 mod check;
+mod gate;
 mod names;
 mod pacing;
 mod wire;
 
 pub use check::{REJECTIONS, Rejection, StateRules, check_command, check_header, check_state};
+pub use gate::{StateFault, StateGate, Verdict, command_for, hold_for, state_fault};
 pub use names::{InvalidRunId, description_service_names, prefix, service_names};
 pub use pacing::{
-    MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, TimeoutError, Timeouts, UnknownMode, parse_timeout_ms,
+    MAX_TIMEOUT_MS, Mode, STARTUP_TIMEOUT_MS, TimeoutError, Timeouts, UnknownMode,
+    parse_timeout_ms, periods_within,
 };
 pub use wire::{
     CONTRACT_VERSION, Command, CommandKind, Header, MAGIC, MAX_STATE_DIM, PlantState, SystemId,

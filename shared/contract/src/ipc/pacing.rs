@@ -40,6 +40,28 @@ pub enum TimeoutError {
     },
 }
 
+/// The whole periods of `dt` in `time_limit`, counted as an integer: `time_limit / dt` rounded
+/// to the nearest whole number when it is within a relative 1e-9 of it (a limit of 10 s at
+/// dt = 0.01 s is 1,000 periods, whatever the rounding of 10 / 0.01), else rounded down. The
+/// closed loop ends at the first state past it, so the number of steps never depends on an
+/// absolute tolerance in seconds (which a dt of 1e-12 s would be far below). 0 for a limit
+/// below one period; saturates at `u64::MAX`.
+#[must_use]
+pub fn periods_within(time_limit: f64, dt: f64) -> u64 {
+    let r = time_limit / dt;
+    if !(r.is_finite() && r > 0.0) {
+        return if r == f64::INFINITY { u64::MAX } else { 0 };
+    }
+    let n = r.round();
+    let whole = if (r - n).abs() <= 1e-9 * n.max(1.0) {
+        n
+    } else {
+        r.floor()
+    };
+    // A float in [0, 2^64) converts exactly to its integer part; larger saturates.
+    whole as u64
+}
+
 /// Parses the value `v` of the milliseconds option `flag` (`--timeout-ms`,
 /// `--startup-timeout-ms`).
 ///

@@ -182,3 +182,26 @@ fn service_names_follow_the_run_id() {
     assert!(service_names("a/b").is_err());
     assert_eq!(&MAGIC.to_le_bytes(), b"ZRCH");
 }
+
+#[test]
+fn a_time_limit_is_counted_in_whole_periods() {
+    use super::periods_within;
+    assert_eq!(periods_within(10.0, 0.01), 1000);
+    assert_eq!(periods_within(0.3, 0.01), 30);
+    assert_eq!(periods_within(2.5, 0.02), 125);
+    assert_eq!(periods_within(0.305, 0.01), 30);
+    // Far below any absolute tolerance in seconds.
+    assert_eq!(periods_within(1e-10, 1e-12), 100);
+    assert_eq!(periods_within(1e-296, 1e-300), 10_000);
+    assert_eq!(periods_within(0.001, 0.01), 0);
+    assert_eq!(periods_within(1e300, 1e-300), u64::MAX);
+    // Brute force against the exact rule on small cases: the largest n with n dt <= T, with
+    // T / dt within 1e-9 of a whole number taken as that number.
+    for steps in 1..2000_u64 {
+        for dt in [0.01, 0.02, 0.005, 0.1, 1e-3] {
+            let t = steps as f64 * dt;
+            assert_eq!(periods_within(t, dt), steps, "{t} / {dt}");
+            assert_eq!(periods_within(t + 0.4 * dt, dt), steps, "{t} + 0.4 dt");
+        }
+    }
+}

@@ -98,6 +98,9 @@ mod tests {
         let e = read_scenario_file(Path::new("/nonexistent/x.toml"))
             .unwrap_err()
             .to_string();
-        assert!(e.contains("cannot read --config /nonexistent/x.toml"), "{e}");
+        assert!(
+            e.contains("cannot read --config /nonexistent/x.toml"),
+            "{e}"
+        );
     }
 }

@@ -285,7 +285,10 @@ fn shortened(m: &str) -> String {
     }
     let head: String = m.chars().take(MESSAGE_CHARS - 60).collect();
     let tail: String = m.chars().skip(n - 40).collect();
-    format!("{head} ... ({} characters left out) ... {tail}", n - (MESSAGE_CHARS - 20))
+    format!(
+        "{head} ... ({} characters left out) ... {tail}",
+        n - (MESSAGE_CHARS - 20)
+    )
 }
 
 /// The longest message a configuration error gives.
