@@ -274,7 +274,8 @@ pub fn run(args: &LatencyArgs) -> Result<(), Box<dyn Error>> {
     }
     let _ = std::fs::remove_file(&uds_ping);
     let _ = std::fs::remove_file(&uds_echo);
-    measured?;
+    // A failure or a signal during the measurement: exit 3, as any run's.
+    crate::DuringRun::during_run(measured)?;
     print_report(args.json, t, w, &h, before, after)?;
     Ok(())
 }

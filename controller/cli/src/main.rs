@@ -16,7 +16,8 @@
 //! reached the target); 1 when a run completed, results written, without reaching the target
 //! (`unreachable`, `gave_up`, `time_limit`); 2 for bad input or a usage error (nothing was run);
 //! 3 for a failure during the run (a process died or left, a report is missing, the policy
-//! failed, an interruption by a signal); 4 when a replay diverged from its recording.
+//! failed, a result file could not be written, an interruption by a signal); 4 when a replay
+//! diverged from its recording.
 
 mod brt;
 mod compare;
@@ -51,16 +52,16 @@ enum Command {
     /// Solve one local Hamilton-Jacobi backward reachable tube and report it.
     Brt(Box<brt::BrtArgs>),
     /// Run a paper experiment in one process (the closed loop of Algorithm 1) and write
-    /// trajectory.csv, summary.json and plot.svg.
+    /// trajectory.csv, summary.json and the figure (plot.svg, or .png/.pdf with --format).
     Simulate(simulate::SimulateArgs),
     /// Run a paper experiment as two processes (plant-sim and controller over iceoryx2) and
     /// write the same results as `simulate`.
     Run(run::RunArgs),
     /// Run ZonoReach and every baseline of a scenario in one process and compare them (table,
-    /// compare.json, compare.svg).
+    /// compare.json, each policy's trajectory-<policy>.csv, compare.svg or .png/.pdf).
     Compare(compare::CompareArgs),
     /// Run many closed loops in parallel (starts x plant seeds x policies) and report them
-    /// (table, sweep.csv, sweep.json, sweep.svg in out/SCENARIO/sweep/).
+    /// (table, sweep.csv, sweep.json, sweep.svg or .png/.pdf in out/SCENARIO/sweep/).
     Sweep(sweep::SweepArgs),
     /// Replay a recording (`run --record DIR`) against this build's controller and compare its
     /// commands with the recorded ones: "identical over N steps" or the first divergence.
@@ -88,7 +89,7 @@ pub(crate) enum Exit {
     /// Bad input or a usage error: nothing was run.
     Usage = 2,
     /// A failure during the run: a process died or left, a report is missing, the policy
-    /// failed, or a signal interrupted it.
+    /// failed, a result file could not be written, or a signal interrupted it.
     RunFailed = 3,
     /// A replay diverged from its recording.
     Diverged = 4,

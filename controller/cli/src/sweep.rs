@@ -201,7 +201,10 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
     if let Some(o) = &report.one_thread
         && let Some(d) = &o.first_difference
     {
-        return Err(SweepError::NotIdentical(d.clone()).into());
+        // The files are written; the rows that differ are a failure of the run (exit 3).
+        return Err(crate::run_failed(
+            SweepError::NotIdentical(d.clone()).to_string(),
+        ));
     }
     Ok(())
 }

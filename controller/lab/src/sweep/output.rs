@@ -82,7 +82,7 @@ pub struct SweepReport {
     pub one_thread: Option<OneThread>,
     /// The target radius.
     pub target_radius: f64,
-    /// How `min_time_s` is found.
+    /// How `reference_min_time_s` is found.
     pub min_time_method: &'static str,
     /// The excess figures leave out the starts whose minimum time is below this (s).
     pub excess_floor_s: f64,

@@ -101,8 +101,9 @@ struct Cli {
     rig: RigArgs,
     /// The JSON report written at the end
     ///
-    /// The trajectory, the outcome, the allocation and IPC figures
-    /// (`zonoreach run` reads it). A run that fails once under way
+    /// The trajectory, the outcome, the timings, the allocation figures
+    /// and the rejected and lost states (`zonoreach run` reads it).
+    /// A run that fails once under way
     /// (a dead or silent plant, a refusal before state 0) writes it
     /// too: status error, the cause, what happened until then.
     #[arg(long, value_name = "FILE", verbatim_doc_comment)]
