@@ -25,12 +25,11 @@ use iceoryx2::node::NodeListFailure;
 use iceoryx2::port::ReceiveError;
 use iceoryx2::prelude::*;
 use std::time::Instant;
-use zonoreach_contract::ipc::{
-    self, Command, CommandKind, Header, Mode, PlantState, Rejection, SystemId,
-};
+use zonoreach_contract::ipc::{self, Command, CommandKind, Mode, PlantState, Rejection, SystemId};
 use zonoreach_contract::report::rejected_by_reason;
 use zonoreach_contract::scenario::ScenarioConfig;
 use zonoreach_core::Vector;
+use zonoreach_transport::awake::AwakeDeadline;
 use zonoreach_transport::endpoint;
 
 /// Why the controller's port onto the plant failed.
@@ -199,9 +198,8 @@ pub struct IpcPlant<'a, V> {
     mode: Mode,
     timeouts: ipc::Timeouts,
     plant_name: String,
-    last_seq: Option<u64>,
-    last_state: Option<PlantState>,
-    rules: ipc::StateRules,
+    /// The decision on each received state: the one the replay of a recording makes too.
+    gate: ipc::StateGate,
     rejected: [u64; ipc::REJECTIONS],
     states_lost: u64,
     /// Whether any state (valid or not) has arrived: the start-up wait ends then.
@@ -210,6 +208,10 @@ pub struct IpcPlant<'a, V> {
     counts: fn() -> AllocCounts,
     period: Duration,
     schedule_start: Option<Instant>,
+    /// Realtime: a receipt that put the schedule's start more than half a period later than
+    /// `schedule_start` (the plant restarts its schedule after it was itself stopped); a
+    /// second one in a row moves the schedule.
+    later_start: Option<Instant>,
     _state: core::marker::PhantomData<V>,
 }
 
@@ -275,14 +277,12 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             mode,
             timeouts,
             plant_name: format!("plant-{run_id}"),
-            last_seq: None,
-            last_state: None,
-            rules: ipc::StateRules {
+            gate: ipc::StateGate::new(ipc::StateRules {
                 system: SystemId::of(cfg.system),
                 dim: V::DIM,
                 dt_ns: ipc::dt_ns(cfg.dt),
                 mode,
-            },
+            }),
             rejected: [0; ipc::REJECTIONS],
             states_lost: 0,
             heard: false,
@@ -291,6 +291,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             // A period Duration cannot hold (validation keeps dt sane) only turns the sleep off.
             period: Duration::try_from_secs_f64(cfg.dt).unwrap_or(Duration::ZERO),
             schedule_start: None,
+            later_start: None,
             _state: core::marker::PhantomData,
         })
     }
@@ -316,26 +317,21 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         }
     }
 
-    /// Publishes a command for state `seq` at `t_ns` (never a non-finite one).
-    fn publish_at(
-        &mut self,
-        seq: u64,
-        t_ns: u64,
-        kind: CommandKind,
-        u: f64,
-    ) -> Result<(), PortError> {
+    /// Publishes `msg` (never a non-finite one).
+    fn publish_command(&mut self, msg: Command) -> Result<(), PortError> {
         // Never publish a non-finite command (the policy's output is finite by construction;
         // this is the last line of defence).
-        if !u.is_finite() {
-            return Err(PortError::NonFiniteCommand { seq });
+        if !msg.u.is_finite() {
+            return Err(PortError::NonFiniteCommand {
+                seq: msg.header.seq,
+            });
         }
-        let msg = Command {
-            header: Header::new(self.system, seq, t_ns),
-            kind: kind as u32,
-            reserved: 0,
-            u,
-        };
         endpoint::publish(&self.publisher, msg).map_err(PortError::Publish)
+    }
+
+    /// The last accepted state's sequence number.
+    fn last_seq(&self) -> Option<u64> {
+        self.gate.last_seq()
     }
 
     /// Realtime: records the receipt of state `seq` for the plant's schedule (only receipts
@@ -344,6 +340,10 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     /// schedule's start plus this state's delay (IPC and the poll interval): never earlier
     /// than the start, and the smallest value seen is the best estimate, later than the start
     /// by the smallest delay (tens of µs, well inside [`SCHEDULE_GUARD`]).
+    ///
+    /// A plant that was itself stopped restarts its schedule from the state it publishes on
+    /// waking (plant-sim, "Realtime"): two receipts in a row that put the start more than half
+    /// a period later move the estimate there (one alone is this process's own delay).
     fn observe_schedule(&mut self, seq: u64) {
         if self.mode != Mode::Realtime {
             return;
@@ -352,8 +352,21 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         let Some(start) = self.since_start(seq).and_then(|d| now.checked_sub(d)) else {
             return;
         };
-        if self.schedule_start.is_none_or(|s| start < s) {
-            self.schedule_start = Some(start);
+        match self.schedule_start {
+            Some(s) if start > s + self.period / 2 => {
+                if let Some(p) = self.later_start.take() {
+                    self.schedule_start = Some(p.min(start));
+                } else {
+                    self.later_start = Some(start);
+                }
+            }
+            Some(s) => {
+                self.later_start = None;
+                if start < s {
+                    self.schedule_start = Some(start);
+                }
+            }
+            None => self.schedule_start = Some(start),
         }
     }
 
@@ -367,7 +380,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     /// first state, in lockstep (where the next state follows the command at once) and where
     /// the arithmetic would overflow (absurd periods or sequence numbers: then it polls).
     fn next_due(&self) -> Option<Instant> {
-        let (start, last) = (self.schedule_start?, self.last_seq?);
+        let (start, last) = (self.schedule_start?, self.last_seq()?);
         if self.period.is_zero() {
             return None;
         }
@@ -455,11 +468,11 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             endpoint::Peer::Dead => {
                 endpoint::cleanup_dead_nodes(self.icfg);
                 Err(PortError::PlantDied {
-                    after: self.last_seq,
+                    after: self.last_seq(),
                 })
             }
-            endpoint::Peer::Absent if self.last_seq.is_some() => Err(PortError::PlantLeft {
-                after: self.last_seq,
+            endpoint::Peer::Absent if self.last_seq().is_some() => Err(PortError::PlantLeft {
+                after: self.last_seq(),
             }),
             _ => Ok(()),
         }
@@ -484,7 +497,9 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
         } else {
             self.timeouts.silence
         };
-        let deadline = t_wait + limit;
+        // The timeout counts only time this process ran ([`AwakeDeadline`]): stopped with the
+        // plant (Ctrl-Z on the rig) it blames nobody for the time lost.
+        let mut deadline = AwakeDeadline::new(t_wait, limit);
         let mut next_check = t_wait + Duration::from_millis(50);
         if let Some(due) = self.next_due() {
             // Realtime: the next state is not due before `due` on the plant's schedule; sleep
@@ -497,6 +512,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
             if !early.is_zero() && endpoint::wait(self.node, early).is_err() {
                 return Ok(Incoming::Interrupted);
             }
+            deadline.after_wait(Instant::now(), early);
         }
         // Whether a drain of the queue has come up empty in this receive: a state found after
         // that arrived within one poll interval (its receipt times the plant's schedule), one
@@ -515,38 +531,28 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     },
                 };
                 self.heard = true;
-                if self.last_state.is_some_and(|l| l.same_bytes(&st)) {
-                    // The plant's retransmission of the state already answered (connection
-                    // handshake, shared/IPC-CONTRACT.md): not a fault.
-                    continue;
-                }
-                match ipc::check_state(&st, &self.rules, self.last_seq) {
-                    Ok(()) => {
+                // The gate of `zonoreach_contract::ipc::gate`, which replay runs too: an exact
+                // repeat of the state already answered (the lockstep plant's retransmission of
+                // state 0, shared/IPC-CONTRACT.md) is ignored; a state that breaks a rule is
+                // counted and answered with a `hold` echoing its seq and sim_time_ns (u = 0 is
+                // not applied).
+                match self.gate.judge(&st) {
+                    ipc::Verdict::Repeat => {}
+                    ipc::Verdict::Accepted { lost } => {
                         if polled_empty {
                             self.observe_schedule(st.header.seq);
                         }
                         // Realtime accepts a gap (lockstep refuses one): the states between
                         // were never received.
-                        if let Some(l) = self.last_seq {
-                            self.states_lost += st.header.seq - l - 1;
-                        }
-                        self.last_seq = Some(st.header.seq);
-                        self.last_state = Some(st);
+                        self.states_lost += lost;
                         newest = Some(st);
                         if self.mode == Mode::Lockstep {
                             break;
                         }
                     }
-                    Err(r) => {
-                        self.rejected[r.index()] += 1;
-                        // Tell the sender which state was refused (its seq and sim_time_ns
-                        // echoed); u = 0 is not applied.
-                        self.publish_at(
-                            st.header.seq,
-                            st.header.sim_time_ns,
-                            CommandKind::Hold,
-                            0.0,
-                        )?;
+                    ipc::Verdict::Rejected(fault) => {
+                        self.rejected[fault.rejection().index()] += 1;
+                        self.publish_command(ipc::hold_for(&st, self.system))?;
                     }
                 }
             }
@@ -567,25 +573,24 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                 next_check = now + Duration::from_millis(50);
                 self.check_plant()?;
             }
-            if now > deadline {
+            if deadline.passed(now) {
                 return Err(PortError::Timeout {
                     ms: limit.as_millis() as u64,
                     startup,
-                    last: self.last_seq,
+                    last: self.last_seq(),
                     rejected: self.rejected,
                 });
             }
             if endpoint::wait(self.node, Duration::from_micros(10)).is_err() {
                 return Ok(Incoming::Interrupted);
             }
+            deadline.after_wait(Instant::now(), Duration::from_micros(10));
         }
     }
 
     fn publish(&mut self, seq: u64, kind: CommandKind, u: f64) -> Result<(), PortError> {
-        // The time of the state it answers (0 if seq * dt_ns is past u64, which no accepted
-        // state is).
-        let t_ns = ipc::sim_time_ns(seq, self.rules.dt_ns).unwrap_or(0);
-        self.publish_at(seq, t_ns, kind, u)
+        let dt_ns = self.gate.rules().dt_ns;
+        self.publish_command(ipc::command_for(self.system, dt_ns, seq, kind, u))
     }
 }
 

@@ -18,14 +18,20 @@
 //! - `lockstep`: after publishing state k it waits (bounded by `--timeout-ms`; state 0 by
 //!   `--startup-timeout-ms` until the controller is heard from) for the command
 //!   that answers k, then steps. Deterministic: bit-identical to `zonoreach simulate`. It ends
-//!   when the controller sends `Finish`; it fails if the controller dies or stays silent.
+//!   when the controller sends `Finish`; it fails if the controller dies or stays silent (the
+//!   wait counts only the time this process ran: stopped with the controller, e.g. Ctrl-Z on
+//!   the rig, it blames nobody; `zonoreach_transport::awake`).
 //! - `realtime`: state k is published at the absolute deadline start + k dt; the plant then
 //!   steps with the command that answered k if it arrived before the next deadline, else it
 //!   holds the last command (counted as missed; a command answering an older state counts as
 //!   late and becomes the held command). After `--max-missed` consecutive periods without any
 //!   command it applies `--safe-u` (flagged in the state and counted) until commands return —
 //!   a controller started again with the same run id reconnects and the run continues. It ends
-//!   on `Finish` or at the scenario's time limit (the last state carries `FLAG_END`).
+//!   on `Finish` or at the scenario's time limit (the last state carries `FLAG_END`). A state
+//!   published more than half a period late (this process was stopped or not scheduled)
+//!   restarts the schedule from it: the controller gets whole periods again, and the lost time
+//!   is counted as the plant's (`schedule_restarts`, `schedule_lost_s`), never as periods the
+//!   controller missed.
 //!
 //! Either way it writes a JSON report (`--report`): what it applied, on-time / late / missed
 //! commands, safe-command periods and the round trip from state publish to command receipt.
@@ -51,6 +57,7 @@ use zonoreach_contract::stats::Percentiles;
 use zonoreach_contract::with_model;
 use zonoreach_core::{Dynamics, Vector};
 use zonoreach_plant_sim::Plant;
+use zonoreach_transport::awake::AwakeDeadline;
 use zonoreach_transport::endpoint;
 use zonoreach_transport::recorder::{self, Recording};
 use zonoreach_transport::rig_args;
@@ -78,6 +85,8 @@ struct Log {
     first_safe_t: Option<f64>,
     safe_episodes: Vec<SafeEpisode>,
     overruns: u64,
+    schedule_restarts: u64,
+    schedule_lost: Duration,
     rejected: [u64; ipc::REJECTIONS],
 }
 
@@ -94,6 +103,8 @@ impl Log {
             first_safe_t: None,
             safe_episodes: Vec::new(),
             overruns: 0,
+            schedule_restarts: 0,
+            schedule_lost: Duration::ZERO,
             rejected: [0; ipc::REJECTIONS],
         }
     }
@@ -245,7 +256,7 @@ fn run<D: Dynamics + zonoreach_contract::scenario::FromModel>(
     };
     let _ = d; // the controller's model; the plant runs its own (`[plant.mismatch]`)
     let mut plant = Plant::<D>::for_scenario(cfg).map_err(|e| e.to_string())?;
-    let max_steps = (cfg.time_limit / cfg.dt).ceil() as u64;
+    let max_steps = ipc::periods_within(cfg.time_limit, cfg.dt);
     let mut log = Log::new(max_steps as usize + 2);
 
     handshake(&rig, &command_svc, args)?;
@@ -274,6 +285,8 @@ fn run<D: Dynamics + zonoreach_contract::scenario::FromModel>(
             first_safe_t: log.first_safe_t,
             safe_episodes: log.safe_episodes,
             deadline_overruns: log.overruns,
+            schedule_restarts: log.schedule_restarts,
+            schedule_lost_s: log.schedule_lost.as_secs_f64(),
             rejected_commands: log.rejected.iter().sum(),
         },
         rejected_by_reason: rejected_by_reason(&log.rejected),
@@ -351,8 +364,7 @@ fn step_loop<D: Dynamics>(
     max_steps: u64,
 ) -> Result<PlantStatus, String> {
     let realtime = args.mode == Mode::Realtime;
-    let period = Duration::from_secs_f64(cfg.dt);
-    let start = Instant::now();
+    let mut schedule = Schedule::new(Instant::now(), Duration::from_secs_f64(cfg.dt));
     let mut hold = Hold {
         held: args.safe_u,
         silent_periods: 0,
@@ -384,18 +396,21 @@ fn step_loop<D: Dynamics>(
         } else {
             args.timeout
         };
+        if realtime && t_pub > schedule.due(k + 1) {
+            log.overruns += 1;
+        }
+        if realtime {
+            schedule.restart_if_late(k, t_pub, log);
+        }
         let deadline = if realtime {
-            start + period * (k as u32 + 1)
+            schedule.due(k + 1)
         } else {
             t_pub + answer_wait
         };
-        if realtime && t_pub > deadline {
-            log.overruns += 1;
-        }
         let mut wait = Wait {
             k,
             t_pub,
-            deadline,
+            deadline: AwakeDeadline::new(t_pub, deadline.saturating_duration_since(t_pub)),
             startup_wait,
             answer_wait,
             heard_before,
@@ -416,6 +431,51 @@ fn step_loop<D: Dynamics>(
         };
         log.row(k, cfg.dt, x, applied, safe, got);
         plant.step(applied).map_err(|e| e.to_string())?;
+    }
+}
+
+/// Realtime: the plant's schedule, state k due at `anchor + (k - anchor_k) period`. A state
+/// published more than half a period after it was due (the plant itself was stopped, e.g.
+/// SIGSTOP, or descheduled) restarts the schedule from that state: every period then gives
+/// the controller its whole length, and the lost time is counted as the plant's
+/// (`schedule_restarts`, `schedule_lost_s`), not as periods the controller missed.
+struct Schedule {
+    anchor: Instant,
+    anchor_k: u64,
+    period: Duration,
+}
+
+impl Schedule {
+    fn new(start: Instant, period: Duration) -> Self {
+        Self {
+            anchor: start,
+            anchor_k: 0,
+            period,
+        }
+    }
+
+    /// When state `k` is due (`k` before the anchor: the anchor).
+    fn due(&self, k: u64) -> Instant {
+        let n = u32::try_from(k.saturating_sub(self.anchor_k)).unwrap_or(u32::MAX);
+        self.anchor + self.period.saturating_mul(n)
+    }
+
+    /// Restarts the schedule from state `k`, published at `t_pub`, if that was more than half a
+    /// period after `k` was due.
+    fn restart_if_late(&mut self, k: u64, t_pub: Instant, log: &mut Log) {
+        let late = t_pub.saturating_duration_since(self.due(k));
+        if late <= self.period / 2 {
+            return;
+        }
+        log.schedule_restarts += 1;
+        log.schedule_lost += late;
+        eprintln!(
+            "plant-sim: state {k} went out {:.1} ms late (this process was stopped or not \
+             scheduled); the schedule restarts from it",
+            late.as_secs_f64() * 1e3
+        );
+        self.anchor = t_pub;
+        self.anchor_k = k;
     }
 }
 
@@ -515,8 +575,9 @@ struct Wait {
     k: u64,
     /// When state k was published.
     t_pub: Instant,
-    /// When the wait ends (realtime: the next period; lockstep: the answer's timeout).
-    deadline: Instant,
+    /// When the wait ends (realtime: the next period; lockstep: the answer's timeout, counting
+    /// only the time this process ran: [`AwakeDeadline`]).
+    deadline: AwakeDeadline,
     /// Lockstep state 0: the wait is still the start-up wait (the controller not heard from).
     startup_wait: bool,
     /// The wait's bound at the start.
@@ -570,13 +631,19 @@ fn await_answer<V: Vector>(
         if !realtime {
             wait.lockstep_checks(rig, args, log, now, x)?;
         }
-        if now >= wait.deadline {
+        if now >= wait.deadline.at() {
             if realtime {
                 return Ok(None);
             }
             return Err(wait.timeout_error(args, log));
         }
-        if endpoint::wait(rig.node, wait.pause(realtime, now)).is_err() {
+        let pause = wait.pause(realtime, now);
+        let interrupted = endpoint::wait(rig.node, pause).is_err();
+        if !realtime {
+            // Lockstep: time this process was stopped does not count against the controller.
+            wait.deadline.after_wait(Instant::now(), pause);
+        }
+        if interrupted {
             let (u, safe) = if realtime {
                 (hold.held, hold.safe_last)
             } else {
@@ -639,7 +706,7 @@ impl Wait {
     ) -> Result<(), String> {
         if self.startup_wait && log.holds + log.rejected_total() > self.heard_before {
             self.startup_wait = false;
-            self.deadline = self.deadline.min(now + args.timeout);
+            self.deadline.shorten_to(now + args.timeout);
         }
         if log.on_time == 0 && now > self.next_resend {
             // Until the first answer, another subscriber (an observer) may have started
@@ -695,9 +762,10 @@ impl Wait {
         if realtime && self.answer.is_some() {
             // Answered on time: nothing more is due before the deadline (a repeat of the
             // answer is read at the next drain), so sleep through to it instead of polling.
-            self.deadline.saturating_duration_since(now)
+            self.deadline.at().saturating_duration_since(now)
         } else if realtime {
             self.deadline
+                .at()
                 .saturating_duration_since(now)
                 .min(Duration::from_micros(50))
         } else {

@@ -91,6 +91,13 @@ pub struct PlantFigures {
     pub safe_episodes: Vec<SafeEpisode>,
     /// Periods whose state was published after its deadline.
     pub deadline_overruns: u64,
+    /// Realtime: times the plant restarted its schedule because it published a state more than
+    /// half a period late (the plant itself was stopped or descheduled): the controller is not
+    /// counted as missing periods the plant did not run.
+    pub schedule_restarts: u64,
+    /// Realtime: the time those restarts moved the schedule by (s): how far the plant's
+    /// simulated time fell behind the wall clock.
+    pub schedule_lost_s: f64,
     /// Commands rejected.
     pub rejected_commands: u64,
 }

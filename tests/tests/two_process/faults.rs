@@ -3,26 +3,6 @@
 
 use super::*;
 
-/// Starts `zonoreach run` with `args` and returns it once the run is under way (an observer saw
-/// state `seq`), with the pids of its plant-sim and controller.
-fn launch_under_way(run: &str, args: &[&str], seq: u64) -> (Proc, Vec<u32>) {
-    let launcher = Proc::start("zonoreach", args);
-    {
-        let peer = Peer::new("observer", run);
-        let sub = peer
-            .state_service(run)
-            .subscriber_builder()
-            .create()
-            .unwrap();
-        watch(&sub, "the run under way", &|s| s.header.seq >= seq);
-    }
-    let children = ["plant-sim", "controller"]
-        .iter()
-        .map(|n| find_pid(n, run).unwrap())
-        .collect();
-    (launcher, children)
-}
-
 #[test]
 #[ignore = "slow tier: cargo test --workspace -- --ignored"]
 fn killing_the_plant_stops_the_controller_with_the_cause() {
@@ -721,74 +701,6 @@ fn peers_of_contract_version_1_are_refused_by_name() {
         "{e}"
     );
     assert_clean(&run);
-    std::fs::remove_dir_all(&d).unwrap();
-}
-
-#[test]
-#[ignore = "slow tier: cargo test --workspace -- --ignored"]
-fn stopping_and_continuing_a_process_or_a_harmless_signal_does_not_end_the_run() {
-    // Only a termination request (SIGINT, SIGTERM, SIGHUP) may end a run: a process stopped
-    // and continued (a debugger, Ctrl-Z and fg), or a lone SIGCONT, SIGURG or SIGUSR1 (which
-    // iceoryx2 catches), must not. In lockstep the run is then still `simulate`'s bit for bit.
-    let d = temp_dir("harmless-signals");
-    // Long enough that both processes are still running when the last signal is sent.
-    for (mode, limit) in [("lockstep", "time_limit=10"), ("realtime", "time_limit=3")] {
-        let set = ["--set", limit, "--set", "target=[40.0,0.0,0.0]"];
-        let run = run_id(&format!("harmless-{mode}"));
-        let out = d.join(mode);
-        let mut args = vec![
-            "run",
-            "dubins",
-            "--mode",
-            mode,
-            "--run-id",
-            &run,
-            "--out",
-            out.to_str().unwrap(),
-            "--json",
-        ];
-        args.extend(set);
-        let (launcher, children) = launch_under_way(&run, &args, 20);
-        for &pid in &children {
-            assert!(zonoreach_transport::rt::signal(pid, libc::SIGSTOP));
-            std::thread::sleep(Duration::from_millis(200));
-            assert!(zonoreach_transport::rt::signal(pid, libc::SIGCONT));
-            for sig in [libc::SIGCONT, libc::SIGURG, libc::SIGUSR1, libc::SIGCHLD] {
-                std::thread::sleep(Duration::from_millis(20));
-                assert!(
-                    zonoreach_transport::rt::signal(pid, sig),
-                    "signal {sig} to {pid}"
-                );
-            }
-        }
-        let o = launcher.wait(Duration::from_secs(60));
-        let err = String::from_utf8_lossy(&o.stderr);
-        let s: Value = serde_json::from_slice(&o.stdout).unwrap();
-        // Exit status 1: the run completed without reaching the target.
-        assert_eq!(o.status.code(), Some(1), "{mode}: {err}");
-        assert_eq!(s["status"], "time_limit", "{mode}: {s}");
-        assert!(!err.contains("terminated by a signal"), "{mode}: {err}");
-        if mode == "lockstep" {
-            let mut sim = vec![
-                "simulate",
-                "dubins",
-                "--out",
-                out.to_str().unwrap(),
-                "--json",
-            ];
-            sim.extend(set);
-            let (ok, sim, e) = zonoreach(&sim);
-            assert!(ok, "{e}");
-            assert_eq!(s["trajectory_sha256"], sim["trajectory_sha256"]);
-        } else {
-            // The stopped controller let the plant hold, then apply the safe command.
-            assert!(
-                s["run"]["ipc"]["periods_missed"].as_u64().unwrap() >= 10,
-                "{s}"
-            );
-        }
-        assert_clean(&run);
-    }
     std::fs::remove_dir_all(&d).unwrap();
 }
 

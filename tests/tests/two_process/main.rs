@@ -8,7 +8,8 @@
 //! the safe command, reconnection), [`allocations`] (the controller's steady-state cycle),
 //! [`record_replay`] (recordings and their replay), [`reports`] (a failed run's report),
 //! [`python_plant`] (a plant in Python against the Rust controller), [`rust_plant`] (the
-//! smallest plant in Rust, an example of `plant-sim`, against it).
+//! smallest plant in Rust, an example of `plant-sim`, against it), [`stops`] (a process or the
+//! whole rig stopped and continued).
 
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
@@ -49,6 +50,26 @@ fn zonoreach_code(args: &[&str]) -> (Option<i32>, Value, String) {
         v,
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
+}
+
+/// Starts `zonoreach run` with `args` and returns it once the run is under way (an observer saw
+/// state `seq`), with the pids of its plant-sim and controller.
+fn launch_under_way(run: &str, args: &[&str], seq: u64) -> (Proc, Vec<u32>) {
+    let launcher = Proc::start("zonoreach", args);
+    {
+        let peer = Peer::new("observer", run);
+        let sub = peer
+            .state_service(run)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        watch(&sub, "the run under way", &|s| s.header.seq >= seq);
+    }
+    let children = ["plant-sim", "controller"]
+        .iter()
+        .map(|n| find_pid(n, run).unwrap())
+        .collect();
+    (launcher, children)
 }
 
 fn assert_clean(run: &str) {
@@ -153,3 +174,4 @@ mod realtime;
 mod record_replay;
 mod reports;
 mod rust_plant;
+mod stops;

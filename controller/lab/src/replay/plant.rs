@@ -137,11 +137,10 @@ pub fn replay_plant<D: Dynamics + FromModel + Clone>(
     // The scenario's plant, with its `[plant]` disturbance, noise and seed: the published states
     // are compared.
     let plant = Plant::<D>::for_scenario(cfg)?;
-    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
     let wire = Wire {
         system: SystemId::of(cfg.system),
         dt_ns: ipc::dt_ns(cfg.dt),
-        end_seq: (mode == Mode::Realtime).then(|| (cfg.time_limit / cfg.dt).ceil() as u64),
+        end_seq: (mode == Mode::Realtime).then(|| ipc::periods_within(cfg.time_limit, cfg.dt)),
     };
     Ok(match mode {
         Mode::Lockstep => lockstep(plant, rec, wire),
