@@ -55,23 +55,43 @@ pub enum RecordingError {
         #[source]
         source: iceoryx2::prelude::SemanticStringError,
     },
-    /// iceoryx2 could not create the record file.
-    #[error("cannot create the record file {}: {source:?}", path.display())]
+    /// iceoryx2 could not create the record file (a full disk, no permission); what was
+    /// created of the recording is removed.
+    #[error(
+        "cannot create the record file {}: {source:?}; {}",
+        path.display(),
+        discarded.words()
+    )]
     CreateFile {
         /// The record file.
         path: PathBuf,
         /// iceoryx2's error.
         #[source]
         source: RecorderCreateError,
+        /// What became of the recording's files.
+        discarded: Discarded,
     },
-    /// iceoryx2 could not write a record.
-    #[error("cannot write to the record file {}: {source:?}", path.display())]
+    /// iceoryx2 could not write a record (a full disk): the recording would be incomplete, so
+    /// it is removed (a recording is kept whole or not at all).
+    #[error(
+        "cannot write to the record file {}: {source:?}, after {} states, {} commands and {} \
+         run descriptions; {}",
+        path.display(),
+        written[0],
+        written[1],
+        written[2] + written[3],
+        discarded.words()
+    )]
     Write {
         /// The record file.
         path: PathBuf,
         /// iceoryx2's error.
         #[source]
         source: RecorderWriteError,
+        /// Records written before it, per stream ([`Stream::ALL`]).
+        written: [u64; 4],
+        /// What became of the recording's files.
+        discarded: Discarded,
     },
     /// The run's services or the recorder's node could not be opened.
     #[error(transparent)]
@@ -85,6 +105,42 @@ pub enum RecordingError {
     /// iceoryx2 could not receive a message for the recorder.
     #[error("the recorder cannot receive: {0:?}")]
     Receive(#[source] iceoryx2::port::ReceiveError),
+}
+
+/// What became of a recording that could not be written whole ([`Recording::discard`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Discarded {
+    /// Its files (and the directory, which the recording had created) were removed.
+    Removed {
+        /// The directory.
+        dir: PathBuf,
+    },
+    /// A file could not be removed: what is left is incomplete.
+    Left {
+        /// The directory.
+        dir: PathBuf,
+        /// The system's error.
+        error: String,
+    },
+}
+
+impl Discarded {
+    /// In words, with what to do.
+    #[must_use]
+    pub fn words(&self) -> String {
+        match self {
+            Self::Removed { dir } => format!(
+                "the incomplete recording {} was removed (a recording is kept whole or not at \
+                 all): free space there or give another --record",
+                dir.display()
+            ),
+            Self::Left { dir, error } => format!(
+                "the recording {} is INCOMPLETE and could not be removed ({error}): delete it; \
+                 `zonoreach replay` of it is not a replay of the run",
+                dir.display()
+            ),
+        }
+    }
 }
 
 /// Checks that `dir` can take a new recording: it does not exist or is an empty directory.
@@ -110,8 +166,11 @@ pub fn check_new_dir(dir: &Path) -> Result<(), RecordingError> {
 
 /// The recorder of `stream` in the recording directory `dir`, for the service `name` of
 /// payload `types`.
+/// On failure, what was created of the recording is removed (with the directory if
+/// `made_dir`).
 fn recorder(
     dir: &Path,
+    made_dir: bool,
     stream: Stream,
     (name, types): (iceoryx2::prelude::ServiceName, ServiceTypes),
 ) -> Result<Recorder, RecordingError> {
@@ -123,14 +182,44 @@ fn recorder(
     RecorderBuilder::new(&types)
         .data_representation(DataRepresentation::HumanReadable)
         .create(&fp, &name)
-        .map_err(|source| RecordingError::CreateFile { path, source })
+        .map_err(|source| RecordingError::CreateFile {
+            path,
+            source,
+            discarded: discard(dir, made_dir),
+        })
 }
 
-/// A recording being written: one iceoryx2 recorder per stream.
+/// Removes the record files of [`Stream::ALL`] in `dir`, and `dir` itself if `made_dir`.
+fn discard(dir: &Path, made_dir: bool) -> Discarded {
+    let mut error = None;
+    for s in Stream::ALL {
+        match std::fs::remove_file(s.file(dir)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => error = Some(e.to_string()),
+        }
+    }
+    if made_dir
+        && error.is_none()
+        && let Err(e) = std::fs::remove_dir(dir)
+    {
+        error = Some(e.to_string());
+    }
+    let dir = dir.to_path_buf();
+    match error {
+        None => Discarded::Removed { dir },
+        Some(error) => Discarded::Left { dir, error },
+    }
+}
+
+/// A recording being written: one iceoryx2 recorder per stream. Written whole or not at
+/// all: a record that cannot be written removes the recording ([`Recording::discard`]).
 pub struct Recording {
     recorders: [Recorder; 4],
     start: Instant,
     dir: PathBuf,
+    /// Whether [`Recording::create`] made the directory (then a discard removes it too).
+    made_dir: bool,
     records: [u64; 4],
 }
 
@@ -146,6 +235,7 @@ impl Recording {
         services: [(iceoryx2::prelude::ServiceName, ServiceTypes); 4],
     ) -> Result<Self, RecordingError> {
         check_new_dir(dir)?;
+        let made_dir = !dir.exists();
         std::fs::create_dir_all(dir).map_err(|source| RecordingError::CreateDir {
             dir: dir.to_path_buf(),
             source,
@@ -153,17 +243,23 @@ impl Recording {
         let [s, c, p, d] = Stream::ALL;
         let [s_svc, c_svc, p_svc, d_svc] = services;
         let recorders = [
-            recorder(dir, s, s_svc)?,
-            recorder(dir, c, c_svc)?,
-            recorder(dir, p, p_svc)?,
-            recorder(dir, d, d_svc)?,
+            recorder(dir, made_dir, s, s_svc)?,
+            recorder(dir, made_dir, c, c_svc)?,
+            recorder(dir, made_dir, p, p_svc)?,
+            recorder(dir, made_dir, d, d_svc)?,
         ];
         Ok(Self {
             recorders,
             start: Instant::now(),
             dir: dir.to_path_buf(),
+            made_dir,
             records: [0; 4],
         })
+    }
+
+    /// Removes the recording's files, and its directory if [`Recording::create`] made it.
+    pub fn discard(&self) -> Discarded {
+        discard(&self.dir, self.made_dir)
     }
 
     /// The directory.
@@ -180,17 +276,20 @@ impl Recording {
 
     fn write(&mut self, stream: Stream, payload: &[u8]) -> Result<(), RecordingError> {
         let i = Stream::ALL.iter().position(|s| *s == stream).unwrap_or(0);
-        self.recorders[i]
-            .write(RawRecord {
-                timestamp: self.start.elapsed(),
-                system_header: &[0; SYSTEM_HEADER],
-                user_header: &[],
-                payload,
-            })
-            .map_err(|source| RecordingError::Write {
+        let written = self.recorders[i].write(RawRecord {
+            timestamp: self.start.elapsed(),
+            system_header: &[0; SYSTEM_HEADER],
+            user_header: &[],
+            payload,
+        });
+        if let Err(source) = written {
+            return Err(RecordingError::Write {
                 path: stream.file(&self.dir),
                 source,
-            })?;
+                written: self.records,
+                discarded: self.discard(),
+            });
+        }
         self.records[i] += 1;
         Ok(())
     }

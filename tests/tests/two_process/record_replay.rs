@@ -776,3 +776,69 @@ fn a_changed_field_of_a_realtime_recording_never_replays_identical() {
     assert_eq!(code, Some(0), "{err}");
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// Mounts a tmpfs of `size` at `dir` (root only); false where the machine does not allow it.
+fn mount_tmpfs(dir: &Path, size: &str) -> bool {
+    std::fs::create_dir_all(dir).unwrap();
+    std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+        .arg(dir)
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+#[ignore = "slow tier: cargo test --workspace -- --ignored"]
+fn a_recording_that_cannot_be_written_whole_is_removed_and_said_so() {
+    // A 64 KiB tmpfs: a double-integrator recording takes about 75 KiB, so the disk fills
+    // during the run; filled beforehand, the first record file cannot even be created.
+    let d = temp_dir("record-full-disk");
+    let disk = d.join("disk");
+    if !mount_tmpfs(&disk, "64k") {
+        println!("no tmpfs mount here (not root?): the full-disk recording is not tried");
+        std::fs::remove_dir_all(&d).unwrap();
+        return;
+    }
+    let result = std::panic::catch_unwind(|| {
+        for (case, fill) in [("during the run", 0), ("before the run", 64 * 1024)] {
+            let filler = disk.join("fill");
+            if fill > 0 {
+                // As much as fits: the write stops at the full disk.
+                let _ = std::fs::write(&filler, vec![0u8; fill]);
+            }
+            let run = run_id("record-full");
+            let rec = disk.join("rec");
+            let out = d.join("out");
+            let args = [
+                "run",
+                "double-integrator",
+                "--run-id",
+                &run,
+                "--record",
+                rec.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ];
+            let (code, _, err) = zonoreach_code(&args);
+            assert_eq!(code, Some(3), "{case}: {err}");
+            assert!(err.contains("cannot "), "{case}: {err}");
+            assert!(
+                err.contains("the incomplete recording") && err.contains("was removed"),
+                "{case}: {err}"
+            );
+            assert!(!rec.exists(), "{case}: {} is left", rec.display());
+            assert_clean(&run);
+            let _ = std::fs::remove_file(&filler);
+        }
+    });
+    let unmounted = std::process::Command::new("umount").arg(&disk).status();
+    assert!(
+        unmounted.is_ok_and(|s| s.success()),
+        "umount {}",
+        disk.display()
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+    if let Err(p) = result {
+        std::panic::resume_unwind(p);
+    }
+}
