@@ -70,7 +70,7 @@ impl core::fmt::Display for PlantError {
             }
             Self::NonFiniteState => write!(f, "integration produced a non-finite state"),
             Self::InvalidTimeStep { dt } => {
-                write!(f, "plant time step dt = {dt} must be finite and > 0")
+                write!(f, "plant time step dt = {dt:?} must be finite and > 0")
             }
         }
     }

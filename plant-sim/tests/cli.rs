@@ -180,7 +180,7 @@ fn bad_input_is_refused_with_the_cause() {
     for (extra, why) in [
         (
             &["--safe-u", "7"][..],
-            "--safe-u 7 is outside the input box [-2, 2]",
+            "--safe-u 7.0 is outside the input box [-2.0, 2.0]",
         ),
         (&["--cpu", "100000"], "--cpu 100000: this machine has CPUs"),
         (

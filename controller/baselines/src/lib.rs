@@ -303,7 +303,7 @@ impl fmt::Display for BaselineError {
                 name,
                 value,
                 allowed,
-            } => write!(f, "setting {name} = {value} is invalid: {allowed}"),
+            } => write!(f, "setting {name} = {value:?} is invalid: {allowed}"),
             Self::HorizonOutOfRange { name, value, max } => write!(
                 f,
                 "setting {name} = {value} is out of range: give a number of steps from 1 to {max} \
@@ -317,7 +317,7 @@ impl fmt::Display for BaselineError {
             Self::TargetNotAtRest { velocity } => write!(
                 f,
                 "the time-optimal law to the origin (eq. 23) needs a target at rest, but the \
-                 target velocity is {velocity}; use TimeOptimalAim::TargetBall"
+                 target velocity is {velocity:?}; use TimeOptimalAim::TargetBall"
             ),
             Self::NonFiniteState => write!(
                 f,

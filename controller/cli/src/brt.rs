@@ -380,8 +380,8 @@ fn brt_problem<V: Vector>(args: &BrtArgs) -> Result<BrtProblem<V>, Box<dyn Error
                     (0..n).find(|&i| lo[i].partial_cmp(&hi[i]).is_none_or(|o| o.is_gt()))
                 {
                     return Err(format!(
-                        "--disturbance-lo / --disturbance-hi: not a box, lo[{i}] = {} is not at \
-                         most hi[{i}] = {}",
+                        "--disturbance-lo / --disturbance-hi: not a box, lo[{i}] = {:?} is not at \
+                         most hi[{i}] = {:?}",
                         lo[i], hi[i]
                     )
                     .into());
@@ -548,7 +548,7 @@ pub fn run(args: &BrtArgs) -> Result<(), Box<dyn Error>> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         println!(
-            "BRT solved: {} nodes per axis, {} + {}, CFL {}, {}, {} of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
+            "BRT solved: {} nodes per axis, {} + {}, CFL {:?}, {}, {} of {:.6} s to tau = {} s in {:.2} ms (workspace {} bytes)",
             nodes,
             summary["scheme"].as_str().unwrap_or(""),
             summary["integrator"].as_str().unwrap_or(""),

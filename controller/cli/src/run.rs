@@ -327,7 +327,7 @@ fn check(args: &RunArgs) -> Result<Checked, Box<dyn Error>> {
     policy.check(config.system)?;
     if !args.safe_u.is_finite() || args.safe_u.abs() > config.model.u_max {
         return Err(format!(
-            "--safe-u {} must be finite and within the input box [-{u}, {u}]",
+            "--safe-u {:?} must be finite and within the input box [-{u:?}, {u:?}]",
             args.safe_u,
             u = config.model.u_max
         )

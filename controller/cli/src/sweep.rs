@@ -150,7 +150,7 @@ pub fn run(args: &SweepArgs) -> Result<(), Box<dyn Error>> {
         0.0
     });
     if !(floor.is_finite() && floor >= 0.0) {
-        return Err(format!("--excess-floor {floor}: a time of at least 0 s").into());
+        return Err(format!("--excess-floor {floor:?}: a time of at least 0 s").into());
     }
     let file = match &args.scenario.config {
         Some(p) => Some(zonoreach_contract::scenario::read_scenario_file(p)?),

@@ -60,12 +60,12 @@ pub fn run(args: &TuneArgs) -> Result<(), Box<dyn Error>> {
     );
     for r in ranked {
         println!(
-            "{:<6} {:>3} {:<18} {:>6} {:>7} {:<6} {:>10}",
+            "{:<6} {:>3} {:<18} {:>6?} {:>7} {:<6} {:>10}",
             r.baseline,
             r.horizon,
             format!("{:?}", r.q),
             r.r,
-            r.r_rate.map_or("-".into(), |v| v.to_string()),
+            r.r_rate.map_or("-".into(), |v| format!("{v:?}")),
             r.terminal,
             r.time_to_reach_s
                 .map_or_else(|| r.status.clone(), |t| format!("{t:.2}")),

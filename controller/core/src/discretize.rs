@@ -68,7 +68,7 @@ impl fmt::Display for DiscretizeError {
             Self::InvalidTimeStep { dt } => {
                 write!(
                     f,
-                    "time step dt = {dt} must be a finite number greater than 0"
+                    "time step dt = {dt:?} must be a finite number greater than 0"
                 )
             }
             Self::NonFiniteModel => {
@@ -76,7 +76,7 @@ impl fmt::Display for DiscretizeError {
             }
             Self::Overflow { norm } => write!(
                 f,
-                "e^(A dt) overflows (||A dt||_1 = {norm}); use a smaller time step"
+                "e^(A dt) overflows (||A dt||_1 = {norm:?}); use a smaller time step"
             ),
         }
     }

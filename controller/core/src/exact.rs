@@ -108,7 +108,7 @@ impl fmt::Display for ExactError {
             Self::NonFinite { what } => write!(f, "{what} is not finite (NaN or infinite)"),
             Self::InvalidRadius { radius } => write!(
                 f,
-                "target radius {radius} must be a finite number greater than 0"
+                "target radius {radius:?} must be a finite number greater than 0"
             ),
             Self::NotPrepared => write!(
                 f,

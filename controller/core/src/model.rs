@@ -52,14 +52,14 @@ impl fmt::Display for ModelError {
                 )
             }
             Self::Negative { what, value } => {
-                write!(f, "{what} = {value} must be zero or positive")
+                write!(f, "{what} = {value:?} must be zero or positive")
             }
             Self::NotPositive { what, value } => {
-                write!(f, "{what} = {value} must be strictly positive")
+                write!(f, "{what} = {value:?} must be strictly positive")
             }
             Self::InvalidInputBox { lo, hi } => write!(
                 f,
-                "input box [{lo}, {hi}] is empty, inverted or not finite; \
+                "input box [{lo:?}, {hi:?}] is empty, inverted or not finite; \
                  give finite bounds with lo < hi"
             ),
         }
@@ -209,7 +209,7 @@ impl fmt::Display for WhyUnreachable {
             } => write!(
                 f,
                 "the gravity torque m g l_g sin(theta) = {torque:.2} N m at theta = {theta:.3} rad \
-                 exceeds the torque limit of {limit} N m ({model} gravity model)"
+                 exceeds the torque limit of {limit:?} N m ({model} gravity model)"
             ),
         }
     }

@@ -548,7 +548,7 @@ impl Hold {
             });
             eprintln!(
                 "plant-sim: no command for {silent_periods} periods at t = {t:.3} s; applying the \
-                 safe command u = {}",
+                 safe command u = {:?}",
                 args.safe_u
             );
             // The controller may have died: release its stale resources so a new one can
@@ -803,7 +803,7 @@ fn load(args: &Args) -> Result<ScenarioConfig, String> {
     let (in_box_lo, in_box_hi) = (-cfg.model.u_max, cfg.model.u_max);
     if !(in_box_lo..=in_box_hi).contains(&args.safe_u) {
         return Err(format!(
-            "--safe-u {} is outside the input box [{in_box_lo}, {in_box_hi}]",
+            "--safe-u {:?} is outside the input box [{in_box_lo:?}, {in_box_hi:?}]",
             args.safe_u
         ));
     }
@@ -860,7 +860,7 @@ fn start(args: &Args, parent: i32) -> Result<(), String> {
             PlantStatus::Interrupted => "interrupted",
         };
         eprintln!(
-            "plant-sim: {status} after {} steps of {} s{}",
+            "plant-sim: {status} after {} steps of {:?} s{}",
             report.steps,
             report.dt,
             args.report

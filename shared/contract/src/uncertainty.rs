@@ -205,7 +205,7 @@ fn validate_disturbance(d: &DisturbanceConfig, n: usize) -> Result<(), (String, 
                 {
                     return bad(
                         &format!("disturbance.{name}"),
-                        format!("entry {x} must be finite and at most {MAX_UNCERTAINTY:e}"),
+                        format!("entry {x:?} must be finite and at most {MAX_UNCERTAINTY:e}"),
                     );
                 }
             }
@@ -213,7 +213,7 @@ fn validate_disturbance(d: &DisturbanceConfig, n: usize) -> Result<(), (String, 
                 return bad(
                     "disturbance",
                     format!(
-                        "is not a box: lo[{i}] = {} is above hi[{i}] = {}",
+                        "is not a box: lo[{i}] = {:?} is above hi[{i}] = {:?}",
                         d.lo[i], d.hi[i]
                     ),
                 );
@@ -248,7 +248,7 @@ fn validate_noise(z: &NoiseConfig, n: usize) -> Result<(), (String, String)> {
                 return bad(
                     "noise.level",
                     format!(
-                        "entry {x} must be a finite level >= 0 and at most \
+                        "entry {x:?} must be a finite level >= 0 and at most \
                          {MAX_UNCERTAINTY:e}"
                     ),
                 );
@@ -271,7 +271,7 @@ fn validate_mismatch(m: &MismatchConfig) -> Result<(), (String, String)> {
             return bad(
                 &format!("mismatch.{name}"),
                 format!(
-                    "{v} must be a factor > 0 (1 = the model's value) and at most \
+                    "{v:?} must be a factor > 0 (1 = the model's value) and at most \
                      {MAX_UNCERTAINTY:e}"
                 ),
             );
@@ -282,10 +282,27 @@ fn validate_mismatch(m: &MismatchConfig) -> Result<(), (String, String)> {
 
 /// `plant.seed` is not an unsigned integer: give an integer from 0 to `i64::MAX`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{value} is not an unsigned integer; a seed is an integer from 0 to {max}", max = i64::MAX)]
+#[error(
+    "{} is not an unsigned integer; a seed is an integer from 0 to {max}",
+    spelled(.value),
+    max = i64::MAX
+)]
 pub struct SeedError {
     /// The value given.
     pub value: toml::Value,
+}
+
+/// A TOML value as a message prints it: its floats as `{:?}` spells them (`1e300`, `-2.0`;
+/// TOML's own `Display` writes 1e300 with 301 digits).
+fn spelled(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(x) => format!("{x:?}"),
+        toml::Value::Array(a) => {
+            let items: Vec<String> = a.iter().map(spelled).collect();
+            format!("[{}]", items.join(", "))
+        }
+        other => other.to_string(),
+    }
 }
 
 /// Checks that `plant.seed`, where a table sets it, is an unsigned integer (before the table is

@@ -388,7 +388,7 @@ fn launcher_refuses_bad_settings(out: &Path, o: &str) {
         o,
     ]);
     assert!(
-        !ok && err.contains("dt = 3 s") && err.contains("--timeout-ms 2000"),
+        !ok && err.contains("dt = 3.0 s") && err.contains("--timeout-ms 2000"),
         "{err}"
     );
     assert!(

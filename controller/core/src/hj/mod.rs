@@ -347,7 +347,7 @@ impl fmt::Display for HjError {
             ),
             Self::InvalidBox { axis, lo, hi } => write!(
                 f,
-                "grid box on axis {axis} is [{lo}, {hi}]; give finite bounds with lo < hi"
+                "grid box on axis {axis} is [{lo:?}, {hi:?}]; give finite bounds with lo < hi"
             ),
             Self::TooFewNodes {
                 axis,
@@ -362,14 +362,14 @@ impl fmt::Display for HjError {
             Self::InvalidRadius { radius } => {
                 write!(
                     f,
-                    "target radius {radius} must be a finite number greater than 0"
+                    "target radius {radius:?} must be a finite number greater than 0"
                 )
             }
-            Self::InvalidCfl { cfl } => write!(f, "CFL number {cfl} must be in (0, 1]"),
+            Self::InvalidCfl { cfl } => write!(f, "CFL number {cfl:?} must be in (0, 1]"),
             Self::InvalidHorizon { horizon } => {
                 write!(
                     f,
-                    "horizon {horizon} must be a finite number of seconds greater than 0"
+                    "horizon {horizon:?} must be a finite number of seconds greater than 0"
                 )
             }
             Self::TooManySteps { needed, limit } => write!(
@@ -379,7 +379,7 @@ impl fmt::Display for HjError {
             ),
             Self::NonFiniteValue { node, time } => write!(
                 f,
-                "the solve produced a non-finite value at node {node:?} at time-to-go {time} s; \
+                "the solve produced a non-finite value at node {node:?} at time-to-go {time:?} s; \
                  check the model and the box (the CFL step may be too large for this problem)"
             ),
         }
@@ -456,7 +456,7 @@ impl fmt::Display for QueryError {
                 hi,
             } => write!(
                 f,
-                "query coordinate {value} on axis {axis} is outside the grid box [{lo}, {hi}]"
+                "query coordinate {value:?} on axis {axis} is outside the grid box [{lo:?}, {hi:?}]"
             ),
         }
     }

@@ -79,7 +79,8 @@ impl fmt::Display for PolicyError {
             Self::OutOfRange { name, limit, value } => {
                 write!(
                     f,
-                    "setting {name}: {value} is outside its limit; use {limit}"
+                    "setting {name}: {} is outside its limit; use {limit}",
+                    limit.given(*value)
                 )
             }
             Self::NonFiniteState => write!(f, "the state is not finite"),
@@ -103,7 +104,7 @@ impl fmt::Display for PolicyError {
                 disturbance_radius,
             } => write!(
                 f,
-                "the robust goal is empty: the goal ball of radius {goal_radius} shrunk by the \
+                "the robust goal is empty: the goal ball of radius {goal_radius:?} shrunk by the \
                  disturbance's reachable set (zonoreach.robust.disturbance_lo..disturbance_hi \
                  propagated through the FRT; radius at least {disturbance_radius:.4e} at every \
                  step) leaves nothing; use a smaller disturbance box, a shorter horizon k, or a \

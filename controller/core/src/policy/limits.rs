@@ -104,6 +104,36 @@ impl Limit {
             }
         }
     }
+
+    /// `value`, checked against this limit, as messages print it: a count as the integer it
+    /// is, any other value in Rust's shortest round-trip form (`{:?}`: `1e-300`, `-2.0`).
+    #[must_use]
+    pub fn given(&self, value: f64) -> impl fmt::Display {
+        Given {
+            count: matches!(self, Self::Count { .. }),
+            value,
+        }
+    }
+}
+
+/// A value as [`Limit::given`] prints it.
+struct Given {
+    /// Whether the limit is a count.
+    count: bool,
+    /// The value.
+    value: f64,
+}
+
+impl fmt::Display for Given {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // A count's value is a usize as f64: exact, and printed as that integer, up to 2^53.
+        let v = self.value;
+        if self.count && (0.0..=9_007_199_254_740_992.0).contains(&v) && v == v as u64 as f64 {
+            write!(f, "{v:.0}")
+        } else {
+            write!(f, "{v:?}")
+        }
+    }
 }
 
 impl fmt::Display for Limit {

@@ -92,7 +92,7 @@ impl fmt::Display for ZonotopeError {
             }
             Self::InvertedBox { axis, lo, hi } => write!(
                 f,
-                "box component {axis} is inverted (lo = {lo} > hi = {hi}); give lo <= hi"
+                "box component {axis} is inverted (lo = {lo:?} > hi = {hi:?}); give lo <= hi"
             ),
         }
     }

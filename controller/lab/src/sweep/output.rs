@@ -221,7 +221,7 @@ impl SweepReport {
         ));
         if self.excess_floor_s > 0.0 {
             s.push_str(&format!(
-                "mean excess over the reached runs whose minimum time is at least {} s\n",
+                "mean excess over the reached runs whose minimum time is at least {:?} s\n",
                 self.excess_floor_s
             ));
         }

@@ -37,7 +37,7 @@ fn bounds(lo: &str, hi: &str, axis: usize) -> Result<(f64, f64), SweepError> {
     let (lo, hi) = (number(lo)?, number(hi)?);
     if lo > hi {
         return Err(starts_err(format!(
-            "axis {axis}: LO {lo} is larger than HI {hi}"
+            "axis {axis}: LO {lo:?} is larger than HI {hi:?}"
         )));
     }
     Ok((lo, hi))

@@ -253,7 +253,7 @@ fn in_words(text: &str) -> ConfigError {
         Some((m, rest)) => (m, rest.split('`').next().unwrap_or_default()),
         None => (text.trim_end(), ""),
     };
-    let mut m = message.trim().to_owned();
+    let mut m = float_respelled(message.trim());
     for (rust, words) in [
         ("expected usize", "expected a whole number (0 or more)"),
         ("expected u64", "expected a whole number (0 or more)"),
@@ -274,6 +274,22 @@ fn in_words(text: &str) -> ConfigError {
         m = m.replace(rust, words);
     }
     err(field, shortened(&m.replace('`', "")))
+}
+
+/// serde's message with the float of a type error ("floating point" and the number in
+/// backquotes) spelled as `{:?}` does (`1e300`), not as serde's `{}` (301 digits).
+fn float_respelled(m: &str) -> String {
+    const FLOAT: &str = "floating point `";
+    let Some(start) = m.find(FLOAT).map(|at| at + FLOAT.len()) else {
+        return m.to_owned();
+    };
+    let Some(len) = m[start..].find('`') else {
+        return m.to_owned();
+    };
+    match m[start..start + len].parse::<f64>() {
+        Ok(v) => format!("{}{v:?}{}", &m[..start], &m[start + len..]),
+        Err(_) => m.to_owned(),
+    }
 }
 
 /// A message of at most [`MESSAGE_CHARS`] characters: a long value echoed in it (a 10 MB string

@@ -742,3 +742,110 @@ fn a_huge_value_is_not_echoed_whole() {
     assert!(e.len() < 600, "{} characters", e.len());
     assert!(e.contains("characters left out") && e.contains("dt"), "{e}");
 }
+
+/// The longest run of consecutive ASCII digits in `s`.
+fn longest_digit_run(s: &str) -> usize {
+    s.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
+}
+
+#[test]
+fn extreme_values_are_spelled_in_messages_as_debug_does() {
+    for scenario in ["double-integrator", "pendulum", "dubins"] {
+        let n = ScenarioConfig::load(scenario, None, &[])
+            .unwrap()
+            .system
+            .dim();
+        // A state vector of the scenario's dimension with `first` as its first entry.
+        let vector = |first: &str| {
+            let mut v = vec![first.to_owned()];
+            v.resize(n, "0.0".to_owned());
+            format!("[{}]", v.join(","))
+        };
+        let x0 = format!("x0={}", vector("1e300"));
+        let target = format!("target={}", vector("1.5e300"));
+        let tiny_x0 = format!("x0={}", vector("-1e-300"));
+        // Each is refused, and the message names the value as `{:?}` spells it.
+        let refused: Vec<(Vec<&str>, &str)> = vec![
+            (vec!["dt=1e-300"], "1e-300"),
+            (vec!["dt=1e300"], "1e300"),
+            (vec!["dt=-1e-300"], "-1e-300"),
+            (vec!["dt=-2"], "-2.0"),
+            (vec!["time_limit=1e300"], "1e300"),
+            (vec!["time_limit=-1e-300"], "-1e-300"),
+            (
+                vec!["dt=0.30000000000000004", "time_limit=1e300"],
+                "0.30000000000000004",
+            ),
+            (vec!["target_radius=1e300"], "1e300"),
+            (vec!["target_radius=-1e-300"], "-1e-300"),
+            (vec!["model.u_max=1e300"], "1e300"),
+            (vec!["model.u_max=-1e-300"], "-1e-300"),
+            (vec![x0.as_str()], "1e300"),
+            (vec![target.as_str()], "1.5e300"),
+            (vec!["plant.mismatch.gain=1e300"], "1e300"),
+            (vec!["plant.mismatch.gain=-1e-300"], "-1e-300"),
+            (vec!["zonoreach.brt.cfl=1e-300"], "1e-300"),
+            (vec!["zonoreach.brt.box_margin=1e300"], "1e300"),
+            (vec!["zonoreach.k=1e300"], "1e300"),
+            (vec!["plant.seed=1e300"], "1e300"),
+            (vec!["plant.seed=[1e300]"], "[1e300]"),
+            (
+                vec!["target_path.kind=waypoints", "target_path.times=[1e300]"],
+                "1e300",
+            ),
+            (
+                vec![
+                    "target_path.kind=waypoints",
+                    "target_path.times=[-1e300,-1e300]",
+                ],
+                "-1e300",
+            ),
+        ];
+        for (set, value) in &refused {
+            let set: Vec<String> = set.iter().map(|s| (*s).to_owned()).collect();
+            let e = ScenarioConfig::load(scenario, None, &set)
+                .expect_err("must be refused")
+                .to_string();
+            assert!(longest_digit_run(&e) <= 20, "{scenario} {set:?}: {e}");
+            assert!(e.contains(value), "{scenario} {set:?}: no {value} in: {e}");
+        }
+        // These may load; where one is refused, its message has no long run of digits.
+        for set in [
+            vec!["model.u_max=1e-300".to_owned()],
+            vec!["target_radius=1e-300".to_owned()],
+            vec![tiny_x0.clone()],
+            vec!["dt=1e-300".to_owned(), "time_limit=1e-300".to_owned()],
+        ] {
+            if let Err(e) = ScenarioConfig::load(scenario, None, &set) {
+                let e = e.to_string();
+                assert!(longest_digit_run(&e) <= 20, "{scenario} {set:?}: {e}");
+            }
+        }
+    }
+    // The models' own checks name the parameter's value the same way.
+    for (scenario, set, value) in [
+        ("pendulum", "model.damping=-1e-300", "damping = -1e-300"),
+        ("pendulum", "model.mass=-2", "mass = -2.0"),
+        ("dubins", "model.speed=-1e-300", "speed = -1e-300"),
+    ] {
+        let e = ScenarioConfig::load(scenario, None, &[set.to_owned()])
+            .expect_err("must be refused")
+            .to_string();
+        assert!(e.contains(value), "{scenario} {set}: no {value} in: {e}");
+    }
+    // The realtime pacing check names dt as `{:?}` spells it.
+    let c = ScenarioConfig::load(
+        "double-integrator",
+        None,
+        &["dt=0.30000000000000004".into()],
+    )
+    .unwrap();
+    let e = c.check_realtime_timeout(100).unwrap_err().to_string();
+    assert!(
+        e.starts_with("dt = 0.30000000000000004 s is not shorter"),
+        "{e}"
+    );
+}

@@ -10,7 +10,7 @@ use super::{ConfigError, ScenarioConfig, TargetPathConfig, TargetPathKind};
 /// for one would time out. Raise `--timeout-ms` or lower dt.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 #[error(
-    "dt = {dt} s is not shorter than --timeout-ms {timeout_ms}: in realtime a state comes every \
+    "dt = {dt:?} s is not shorter than --timeout-ms {timeout_ms}: in realtime a state comes every \
      dt, so the wait for one would time out; raise --timeout-ms or lower dt"
 )]
 pub struct TimeoutTooShort {
@@ -77,7 +77,7 @@ impl ScenarioConfig {
             return Err(err(
                 "dt",
                 format!(
-                    "{:e} s is longer than the longest sampling period, {MAX_DT} s",
+                    "{:e} s is longer than the longest sampling period, {MAX_DT:?} s",
                     self.dt
                 ),
             ));
@@ -87,7 +87,7 @@ impl ScenarioConfig {
             return Err(err(
                 "time_limit",
                 format!(
-                    "time_limit / dt = {} / {} = {steps:.3e} steps; a run has at most \
+                    "time_limit / dt = {:?} / {:?} = {steps:.3e} steps; a run has at most \
                  {MAX_RUN_STEPS} (raise dt or lower time_limit)",
                     self.time_limit, self.dt
                 ),
@@ -135,9 +135,9 @@ impl ScenarioConfig {
             return Err(err(
                 "dt",
                 format!(
-                    "{} s is too long for this {system}: its fastest rate (from its [model] \
+                    "{:?} s is too long for this {system}: its fastest rate (from its [model] \
                  parameters) is {rate:.4e} 1/s, and dt times it must be at most \
-                 {MAX_RATE_DT} (the plant integrates one RK4 step per dt); use dt <= \
+                 {MAX_RATE_DT:?} (the plant integrates one RK4 step per dt); use dt <= \
                  {:.3e} s",
                     self.dt,
                     MAX_RATE_DT / rate
@@ -149,10 +149,10 @@ impl ScenarioConfig {
             return Err(err(
                 "zonoreach.k",
                 format!(
-                    "{} steps of dt = {} s are too long a look-ahead for this {system}: its \
+                    "{} steps of dt = {:?} s are too long a look-ahead for this {system}: its \
                  fastest rate is {rate:.4e} 1/s, and the FRT horizon k dt times it is \
-                 {growth:.3e}, more than {MAX_RATE_HORIZON} (the tube, the BRT box and the \
-                 values on it would grow by e^{growth:.0}); use k <= {}",
+                 {growth:.3e}, more than {MAX_RATE_HORIZON:?} (the tube, the BRT box and the \
+                 values on it would grow by e^{growth:.0}); use k <= {:.0}",
                     self.zonoreach.k,
                     self.dt,
                     (MAX_RATE_HORIZON / (rate * self.dt)).floor()
@@ -204,8 +204,8 @@ impl ScenarioConfig {
                 return Err(err(
                     "plant.mismatch",
                     format!(
-                        "the scaled plant's fastest rate is {rate:.4e} 1/s, and dt = {} s times \
-                     it is more than {MAX_RATE_DT} (one RK4 step per dt is unstable); scale \
+                        "the scaled plant's fastest rate is {rate:.4e} 1/s, and dt = {:?} s times \
+                     it is more than {MAX_RATE_DT:?} (one RK4 step per dt is unstable); scale \
                      the parameters less or lower dt",
                         self.dt
                     ),
@@ -232,7 +232,7 @@ impl ScenarioConfig {
                 }
                 PolicyError::OutOfRange { name, limit, value } => err(
                     &format!("zonoreach.{name}"),
-                    format!("{value} is outside its limit: use {limit}"),
+                    format!("{} is outside its limit: use {limit}", limit.given(value)),
                 ),
                 other => err("zonoreach", other.to_string()),
             });
@@ -282,7 +282,7 @@ impl ScenarioConfig {
                 "target_path.velocity",
                 format!(
                     "takes the centre beyond {MAX_STATE_ABS:e} in magnitude by \
-                     time_limit = {} s",
+                     time_limit = {:?} s",
                     self.time_limit
                 ),
             ));
@@ -304,13 +304,16 @@ impl ScenarioConfig {
             ));
         }
         if let Some(t) = p.times.iter().find(|t| !t.is_finite()) {
-            return Err(err("target_path.times", format!("entry {t} is not finite")));
+            return Err(err(
+                "target_path.times",
+                format!("entry {t:?} is not finite"),
+            ));
         }
         if let Some(w) = p.times.windows(2).find(|w| w[1] <= w[0]) {
             return Err(err(
                 "target_path.times",
                 format!(
-                    "are not strictly increasing ({} then {}); give the waypoints in \
+                    "are not strictly increasing ({:?} then {:?}); give the waypoints in \
                      time order",
                     w[0], w[1]
                 ),
@@ -320,7 +323,7 @@ impl ScenarioConfig {
             return Err(err(
                 "target_path.times",
                 format!(
-                    "starts at {} s; the first waypoint must be at or before t = 0",
+                    "starts at {:?} s; the first waypoint must be at or before t = 0",
                     p.times[0]
                 ),
             ));
@@ -364,7 +367,7 @@ impl ScenarioConfig {
             ));
         }
         if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-            return Err(err(name, format!("entry {x} is not finite")));
+            return Err(err(name, format!("entry {x:?} is not finite")));
         }
         if let Some(x) = v.iter().find(|x| x.abs() > MAX_STATE_ABS) {
             return Err(err(
@@ -396,7 +399,7 @@ fn positive(name: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(err(name, format!("{v} must be a finite number > 0")))
+        Err(err(name, format!("{v:?} must be a finite number > 0")))
     }
 }
 
