@@ -8,41 +8,16 @@
 // A test fails by panicking; unwrap is how these tests say "this must work".
 #![allow(clippy::unwrap_used)]
 
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+#[path = "../../tests/src/run_to_end.rs"]
+mod run_to_end;
 
-/// The binary's exit code, stdout and stderr for `args`. A process still running after 30 s is
-/// killed (by its pid: `Child::kill`) and the test fails.
+use std::time::Duration;
+
+/// The binary's exit code, stdout and stderr for `args` (killed, and the test failed, if it
+/// is still running after 30 s).
 fn plant_sim(args: &[&str]) -> (Option<i32>, String, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_plant-sim"))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(30);
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            child.kill().unwrap();
-            let o = child.wait_with_output().unwrap();
-            panic!(
-                "plant-sim {args:?} did not end within 30 s: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let Output {
-        status,
-        stdout,
-        stderr,
-    } = child.wait_with_output().unwrap();
-    (
-        status.code(),
-        String::from_utf8_lossy(&stdout).into_owned(),
-        String::from_utf8_lossy(&stderr).into_owned(),
-    )
+    let bin = std::path::Path::new(env!("CARGO_BIN_EXE_plant-sim"));
+    run_to_end::run_to_end(bin, args, Duration::from_secs(30))
 }
 
 /// A run id of this test process alone.

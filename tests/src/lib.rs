@@ -1,11 +1,13 @@
 //! Test support shared by the integration tests in `tests/tests/`: a counting global allocator,
-//! and ([`rig`]) starting the real binaries for the two-process tests.
+//! ([`rig`]) starting the real binaries for the two-process tests, and ([`run_to_end`]) a
+//! program run to its end under a time limit.
 //!
 //! Each integration-test binary that proves a no-alloc claim installs [`CountingAlloc`] as its
 //! global allocator and measures a closure with [`count_allocations`]. Counts are per thread, so
 //! tests running in parallel threads of the same binary do not see each other's allocations.
 
 pub mod rig;
+pub mod run_to_end;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

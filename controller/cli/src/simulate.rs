@@ -58,9 +58,13 @@ impl ScenarioSource {
     /// The validated configuration.
     ///
     /// # Errors
-    /// As [`load_config`].
+    /// As [`ScenarioConfig::load_from`].
     pub fn load(&self) -> Result<ScenarioConfig, Box<dyn Error>> {
-        load_config(&self.scenario, self.config.as_deref(), &self.set)
+        Ok(ScenarioConfig::load_from(
+            &self.scenario,
+            self.config.as_deref(),
+            &self.set,
+        )?)
     }
 }
 
@@ -100,7 +104,7 @@ impl ScenarioArgs {
     /// The `--set` list with `--brt` and `--replan` appended, and the validated configuration.
     ///
     /// # Errors
-    /// As [`load_config`].
+    /// As [`ScenarioConfig::load_from`].
     pub fn load(&self) -> Result<(Vec<String>, ScenarioConfig), Box<dyn Error>> {
         let mut set = with_brt(&self.set, self.brt);
         if let Some(r) = self.replan {
@@ -110,7 +114,7 @@ impl ScenarioArgs {
             };
             set.push(format!("zonoreach.schedule.replan={name}"));
         }
-        let config = load_config(&self.scenario, self.config.as_deref(), &set)?;
+        let config = ScenarioConfig::load_from(&self.scenario, self.config.as_deref(), &set)?;
         Ok((set, config))
     }
 }
@@ -135,19 +139,6 @@ fn with_brt(set: &[String], brt: Option<BrtArg>) -> Vec<String> {
         out.push(format!("zonoreach.brt.backend={name}"));
     }
     out
-}
-
-/// Loads and validates the configuration of a run.
-pub fn load_config(
-    scenario: &str,
-    config: Option<&Path>,
-    set: &[String],
-) -> Result<ScenarioConfig, Box<dyn Error>> {
-    let text = match config {
-        Some(p) => Some(zonoreach_contract::scenario::read_scenario_file(p)?),
-        None => None,
-    };
-    Ok(ScenarioConfig::load(scenario, text.as_deref(), set)?)
 }
 
 /// Writes an experiment's result set (trajectory.csv, the figure as plot.svg, plot.png or

@@ -792,13 +792,7 @@ fn main() -> ExitCode {
 
 /// The scenario of the run, and every check that can be made before anything starts.
 fn load(args: &Args) -> Result<ScenarioConfig, String> {
-    let text = match &args.config {
-        Some(p) => {
-            Some(zonoreach_contract::scenario::read_scenario_file(p).map_err(|e| e.to_string())?)
-        }
-        None => None,
-    };
-    let cfg = ScenarioConfig::load(&args.scenario, text.as_deref(), &args.set)
+    let cfg = ScenarioConfig::load_from(&args.scenario, args.config.as_deref(), &args.set)
         .map_err(|e| e.to_string())?;
     let (in_box_lo, in_box_hi) = (-cfg.model.u_max, cfg.model.u_max);
     if !(in_box_lo..=in_box_hi).contains(&args.safe_u) {

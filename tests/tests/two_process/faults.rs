@@ -531,19 +531,12 @@ fn a_side_alone_gives_up_naming_its_peer(d: &Path) {
 /// Starts plant-sim and controller of run `run` with their own arguments (after the scenario
 /// and the run id) and returns both outputs, each with its stderr.
 fn pair(run: &str, plant: &[&str], controller: &[&str], report: &Path) -> [(bool, String); 2] {
-    let mut pa = vec!["--run-id", run, "--timeout-ms", "2000"];
-    pa.splice(0..0, plant.iter().copied());
-    let mut ca = vec![
-        "--run-id",
+    let (p, c) = start_pair(
         run,
-        "--report",
-        report.to_str().unwrap(),
-        "--timeout-ms",
-        "2000",
-    ];
-    ca.splice(0..0, controller.iter().copied());
-    let p = Proc::start("plant-sim", &pa);
-    let c = Proc::start("controller", &ca);
+        &[plant, &["--timeout-ms", "2000"]].concat(),
+        &[controller, &["--timeout-ms", "2000"]].concat(),
+        report,
+    );
     [
         c.wait(Duration::from_secs(30)),
         p.wait(Duration::from_secs(30)),

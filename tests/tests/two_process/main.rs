@@ -72,6 +72,27 @@ fn launch_under_way(run: &str, args: &[&str], seq: u64) -> (Proc, Vec<u32>) {
     (launcher, children)
 }
 
+/// Starts `controller` of run `run` with `args` (the scenario first), `--run-id` and
+/// `--report report`.
+fn start_controller(run: &str, report: &Path, args: &[&str]) -> Proc {
+    let rest = ["--run-id", run, "--report", report.to_str().unwrap()];
+    Proc::start("controller", &[args, &rest].concat())
+}
+
+/// Starts `plant-sim` of run `run` with `args` (the scenario first) and `--run-id`.
+fn start_plant(run: &str, args: &[&str]) -> Proc {
+    Proc::start("plant-sim", &[args, &["--run-id", run]].concat())
+}
+
+/// Starts the plant, then the controller, of run `run` ([`start_plant`],
+/// [`start_controller`]).
+fn start_pair(run: &str, plant: &[&str], controller: &[&str], report: &Path) -> (Proc, Proc) {
+    (
+        start_plant(run, plant),
+        start_controller(run, report, controller),
+    )
+}
+
 fn assert_clean(run: &str) {
     let left = leftovers(run);
     assert!(left.is_empty(), "run {run} left files behind: {left:?}");

@@ -48,31 +48,19 @@ fn a_killed_plant_leaves_the_controllers_report_up_to_its_death() {
     let run = run_id("rep-kill");
     let d = temp_dir("rep-kill");
     let report = d.join("c.json");
-    let controller = Proc::start(
-        "controller",
+    // Algorithm 1's plan: its grid replans keep the run going long enough to kill.
+    let controller = start_controller(
+        &run,
+        &report,
         &[
             "double-integrator",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
             "--timeout-ms",
             "5000",
-            // Algorithm 1's plan: its grid replans keep the run going long enough to kill.
             "--set",
             "zonoreach.plan.preset=paper",
         ],
     );
-    let plant = Proc::start(
-        "plant-sim",
-        &[
-            "double-integrator",
-            "--run-id",
-            &run,
-            "--timeout-ms",
-            "5000",
-        ],
-    );
+    let plant = start_plant(&run, &["double-integrator", "--timeout-ms", "5000"]);
     {
         let peer = Peer::new("observer", &run);
         let sub = peer
@@ -115,14 +103,11 @@ fn a_controller_whose_plant_never_comes_reports_the_missing_plant() {
     let run = run_id("rep-alone");
     let d = temp_dir("rep-alone");
     let report = d.join("c.json");
-    let o = Proc::start(
-        "controller",
+    let o = start_controller(
+        &run,
+        &report,
         &[
             "pendulum",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
             "--timeout-ms",
             "300",
             "--startup-timeout-ms",
@@ -174,18 +159,7 @@ fn a_plant_that_falls_silent_leaves_the_report_up_to_its_last_state() {
         .subscriber_builder()
         .create()
         .unwrap();
-    let controller = Proc::start(
-        "controller",
-        &[
-            "pendulum",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
-            "--timeout-ms",
-            "300",
-        ],
-    );
+    let controller = start_controller(&run, &report, &["pendulum", "--timeout-ms", "300"]);
     let descriptions = peer.handshake_as_plant(&run, "pendulum", Mode::Lockstep);
     for seq in 0..3 {
         let sample = publisher.loan_uninit().unwrap();
@@ -226,29 +200,17 @@ fn a_refusal_before_state_0_leaves_a_report_with_the_cause() {
     // A plant at another dt: both stop at the handshake, naming the field.
     let run = run_id("rep-dt");
     let report = d.join("dt.json");
-    let plant = Proc::start(
-        "plant-sim",
+    let (plant, controller) = start_pair(
+        &run,
         &[
             "double-integrator",
-            "--run-id",
-            &run,
             "--set",
             "dt=0.02",
             "--timeout-ms",
             "2000",
         ],
-    );
-    let controller = Proc::start(
-        "controller",
-        &[
-            "double-integrator",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
-            "--timeout-ms",
-            "2000",
-        ],
+        &["double-integrator", "--timeout-ms", "2000"],
+        &report,
     );
     let (oc, op) = (
         controller.wait(Duration::from_secs(30)),
@@ -274,16 +236,7 @@ fn a_refusal_before_state_0_leaves_a_report_with_the_cause() {
 fn a_version_1_plant_is_refused_in_the_report(d: &Path) {
     let run = run_id("rep-v1");
     let report = d.join("v1.json");
-    let mut controller = Proc::start(
-        "controller",
-        &[
-            "double-integrator",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
-        ],
-    );
+    let mut controller = start_controller(&run, &report, &["double-integrator"]);
     {
         let peer = Peer::new("plant", &run);
         let publisher = peer
@@ -339,17 +292,7 @@ fn services_of_another_contract_are_refused_in_the_report(d: &Path) {
         .max_nodes(20)
         .create()
         .unwrap();
-    let o = Proc::start(
-        "controller",
-        &[
-            "double-integrator",
-            "--run-id",
-            &run,
-            "--report",
-            report.to_str().unwrap(),
-        ],
-    )
-    .wait(Duration::from_secs(20));
+    let o = start_controller(&run, &report, &["double-integrator"]).wait(Duration::from_secs(20));
     drop((service, peer));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "{err}");

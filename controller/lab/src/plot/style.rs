@@ -120,32 +120,20 @@ pub(crate) fn point(x: &[f64]) -> String {
     format!("({})", parts.join(", "))
 }
 
-/// A system's declared labels (state plane x and y, control), plain ones for an unknown name.
+/// A system's declared labels (state plane x and y, control), none for an unknown name.
 fn declared(system: &str) -> [&'static str; 3] {
     zonoreach_contract::scenario::SystemKind::from_name(system)
-        .map_or(["x1", "x2", "u"], |k| k.spec().labels)
+        .map_or(["", "", ""], |k| k.spec().labels)
 }
 
-/// An axis label in the form of trajectory.csv's columns: `column = name (unit)`, from a
-/// declared label such as "position x1 (m)": the variable (`x1`, `u`) is dropped from the name
-/// and the column (`x0`, `u`) leads, so the plot and the CSV name an axis alike.
+/// An axis label in the form of trajectory.csv's columns, `column = quantity (unit)`, from a
+/// system's declared label ("position (m)"), so the plot and the CSV name an axis alike; the
+/// column alone for an empty label.
 pub(crate) fn axis_label(declared: &str, column: &str) -> String {
-    let (name, unit) = match declared.rfind(" (") {
-        Some(i) if declared.ends_with(')') => (&declared[..i], &declared[i..]),
-        _ => (declared, ""),
-    };
-    let is_variable = |w: &str| {
-        w == "u"
-            || (w.len() > 1 && w.starts_with('x') && w[1..].chars().all(|c| c.is_ascii_digit()))
-    };
-    let words: Vec<&str> = name
-        .split_whitespace()
-        .filter(|w| !is_variable(w))
-        .collect();
-    if words.is_empty() {
-        format!("{column}{unit}")
+    if declared.is_empty() {
+        column.to_string()
     } else {
-        format!("{column} = {}{unit}", words.join(" "))
+        format!("{column} = {declared}")
     }
 }
 

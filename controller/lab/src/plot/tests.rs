@@ -481,17 +481,39 @@ fn ticks_are_round_and_never_minus_zero() {
 
 #[test]
 fn axis_labels_name_the_csv_column_and_the_quantity() {
-    assert_eq!(axis_label("position x1 (m)", "x0"), "x0 = position (m)");
-    assert_eq!(
-        axis_label("angle theta (rad)", "x0"),
-        "x0 = angle theta (rad)"
-    );
-    assert_eq!(axis_label("x (m)", "x0"), "x0 = x (m)");
-    assert_eq!(
-        axis_label("acceleration u (m/s²)", "u"),
-        "u = acceleration (m/s²)"
-    );
-    assert_eq!(axis_label("x1", "x0"), "x0");
+    use super::style::{control_label, state_labels};
+    let want = [
+        (
+            "double-integrator",
+            "x0 = position (m)",
+            "x1 = velocity (m/s)",
+            "u = acceleration (m/s²)",
+        ),
+        (
+            "pendulum",
+            "x0 = angle theta (rad)",
+            "x1 = angular velocity omega (rad/s)",
+            "u = torque (N m)",
+        ),
+        (
+            "dubins",
+            "x0 = x (m)",
+            "x1 = y (m)",
+            "u = turn rate (rad/s)",
+        ),
+        (
+            "quad-integrator",
+            "x0 = position (m)",
+            "x1 = velocity (m/s)",
+            "u = snap (m/s⁴)",
+        ),
+        ("no-such-system", "x0", "x1", "u"),
+    ];
+    for (system, x, y, u) in want {
+        assert_eq!(state_labels(system), (x.to_string(), y.to_string()));
+        assert_eq!(control_label(system), u);
+    }
+    assert_eq!(axis_label("", "x0"), "x0");
 }
 
 #[test]

@@ -104,3 +104,33 @@ mod tests {
         );
     }
 }
+
+/// Why a scenario could not be loaded from its name, a `--config` file and `--set` values
+/// ([`ScenarioConfig::load_from`]).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    /// The `--config` file could not be read.
+    #[error(transparent)]
+    File(#[from] ScenarioFileError),
+    /// The scenario, the file's contents or a `--set` value is refused.
+    #[error(transparent)]
+    Config(#[from] super::ConfigError),
+}
+
+impl super::ScenarioConfig {
+    /// The scenario `scenario` with the scenario file `config` (read by
+    /// [`read_scenario_file`]) merged over its preset, then the `set` overrides
+    /// ([`ScenarioConfig::load`](super::ScenarioConfig::load)): what every command's
+    /// `SCENARIO [--config FILE] [--set KEY=VALUE ...]` means.
+    ///
+    /// # Errors
+    /// A [`LoadError`] naming the file or the setting.
+    pub fn load_from(
+        scenario: &str,
+        config: Option<&Path>,
+        set: &[String],
+    ) -> Result<Self, LoadError> {
+        let text = config.map(read_scenario_file).transpose()?;
+        Ok(Self::load(scenario, text.as_deref(), set)?)
+    }
+}

@@ -21,7 +21,7 @@ mod systems;
 mod validate;
 
 pub use config::{ConfigError, ModelConfig, ScenarioConfig, TargetPathConfig, TargetPathKind};
-pub use file::{MAX_SCENARIO_FILE_BYTES, ScenarioFileError, read_scenario_file};
+pub use file::{LoadError, MAX_SCENARIO_FILE_BYTES, ScenarioFileError, read_scenario_file};
 pub use moved::{MOVED, moved_to};
 pub use presets::SCENARIOS;
 pub use reference::settings_reference;

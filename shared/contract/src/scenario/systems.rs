@@ -110,7 +110,8 @@ pub struct SystemSpec {
     pub preset: PresetSpec,
     /// The horizon study's starts (a `--starts` value), if it has one.
     pub study_starts: Option<&'static str>,
-    /// Plot labels with units: the state plane's x and y axes, the control.
+    /// Plot labels, a quantity and its unit: the state plane's x and y axes, the control (a
+    /// plot puts the CSV column before each: `x0 = position (m)`).
     pub labels: [&'static str; 3],
     /// Whether its minimum time has a closed form (`zonoreach_baselines::closed_form_reference`):
     /// the sweep's reference and the controller's proof of `unreachable`.
@@ -171,11 +172,7 @@ pub const SYSTEMS: [SystemSpec; 5] = [
             adaptive: true,
         },
         study_starts: Some("grid:-1,1,20;-1,1,20"),
-        labels: [
-            "position x1 (m)",
-            "velocity x2 (m/s)",
-            "acceleration u (m/s²)",
-        ],
+        labels: ["position (m)", "velocity (m/s)", "acceleration (m/s²)"],
         closed_form_min_time: true,
         linear_baselines: true,
         nmpc: false,
@@ -192,7 +189,7 @@ pub const SYSTEMS: [SystemSpec; 5] = [
         labels: [
             "angle theta (rad)",
             "angular velocity omega (rad/s)",
-            "torque u (N m)",
+            "torque (N m)",
         ],
         closed_form_min_time: false,
         linear_baselines: false,
@@ -210,7 +207,7 @@ pub const SYSTEMS: [SystemSpec; 5] = [
         labels: [
             "angle theta (rad)",
             "angular velocity omega (rad/s)",
-            "torque u (N m)",
+            "torque (N m)",
         ],
         closed_form_min_time: false,
         linear_baselines: false,
@@ -239,7 +236,7 @@ pub const SYSTEMS: [SystemSpec; 5] = [
             adaptive: true,
         },
         study_starts: Some("grid:-3,3,5;-3,3,5;-3.1416,1.5708,4"),
-        labels: ["x (m)", "y (m)", "turn rate u (rad/s)"],
+        labels: ["x (m)", "y (m)", "turn rate (rad/s)"],
         closed_form_min_time: true,
         linear_baselines: false,
         nmpc: true,
@@ -270,7 +267,7 @@ pub const SYSTEMS: [SystemSpec; 5] = [
             adaptive: false,
         },
         study_starts: None,
-        labels: ["position x1 (m)", "velocity x2 (m/s)", "snap u (m/s⁴)"],
+        labels: ["position (m)", "velocity (m/s)", "snap (m/s⁴)"],
         closed_form_min_time: false,
         linear_baselines: false,
         nmpc: false,
