@@ -397,6 +397,27 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
             .into());
         }
     }
+    // With the lock held and no node of the run alive, whatever the run's domain still holds
+    // is stale (a child killed as it started): removed, so that `shm_files_left` counts only
+    // what this run leaves.
+    if endpoint::alive_nodes(&icfg) == 0 {
+        for stale in endpoint::leftover_files(&icfg) {
+            let removed = if stale.is_dir() {
+                std::fs::remove_dir_all(&stale)
+            } else {
+                std::fs::remove_file(&stale)
+            };
+            if let Err(e) = removed
+                && e.kind() != std::io::ErrorKind::NotFound
+            {
+                return Err(format!(
+                    "cannot remove {}, left by an earlier run of '{run_id}': {e}",
+                    stale.display()
+                )
+                .into());
+            }
+        }
+    }
     let dir = args.out.prepare(&args.scenario.scenario, "run")?;
     let mode = match args.mode {
         Mode::Lockstep => "lockstep",
