@@ -56,6 +56,7 @@ pub mod brt;
 pub mod discretize;
 pub mod disturbance;
 pub mod dubins_path;
+pub mod estimate;
 pub mod exact;
 pub mod frt;
 pub mod hj;
