@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the ZonoReach kernels: discretisation, FRT + intermediate target,
-//! the identified model's fit.
+//! the identified model's fit, the state estimators' step.
 //!
 //! Inputs are prepared outside the timed closures and passed through `black_box`.
 
@@ -295,8 +295,73 @@ fn bench_identify(c: &mut Criterion) {
     g.finish();
 }
 
+/// One estimator step (correction by the position, prediction) of the double integrator and the
+/// chain of four integrators, the set-membership estimator against the EKF. The simulated state
+/// follows the estimator's model under an alternating input, so every measurement is consistent
+/// and the state stays bounded over the benchmark's iterations.
+fn bench_estimate(c: &mut Criterion) {
+    use glam::{DMat2, DMat4, DVec4};
+    use zonoreach_core::ChainOfIntegrators4;
+    use zonoreach_core::estimate::{Ekf, Sensor, SetEstimator};
+    let mut g = c.benchmark_group("estimate");
+    let di = DoubleIntegrator::default();
+    let m2 = discretize(&di.linearize(DVec2::ZERO, 0.0).expect("valid"), DT).expect("valid");
+    let s2 = Sensor::<DVec2>::components(&[0], &[0.01]).expect("valid");
+    let start2 = Zonotope::from_box(DVec2::splat(-1.0), DVec2::splat(1.0)).expect("valid");
+    let mut set2 = SetEstimator::<DVec2, 32>::new(start2, s2.clone()).expect("valid");
+    let mut ekf2 =
+        Ekf::new(DVec2::ZERO, DMat2::IDENTITY, DMat2::IDENTITY * 1e-6, s2).expect("valid");
+    let (mut x, mut xe, mut k) = (DVec2::ZERO, DVec2::ZERO, 0u64);
+    g.bench_function("set/double-integrator/P=32", |b| {
+        b.iter(|| {
+            k += 1;
+            let u = if k % 2 == 0 { 1.0 } else { -1.0 };
+            set2.correct(black_box(&[x.x])).expect("consistent");
+            set2.predict(&m2, u, DVec2::ZERO).expect("finite");
+            x = m2.step(x, u);
+        })
+    });
+    g.bench_function("ekf/double-integrator", |b| {
+        b.iter(|| {
+            k += 1;
+            let u = if k % 2 == 0 { 1.0 } else { -1.0 };
+            ekf2.correct(black_box(&[xe.x])).expect("finite");
+            ekf2.predict(&m2, u).expect("finite");
+            xe = m2.step(xe, u);
+        })
+    });
+    let quad = ChainOfIntegrators4::default();
+    let m4 = discretize(&quad.linearize(DVec4::ZERO, 0.0).expect("valid"), 0.04).expect("valid");
+    let s4 = Sensor::<DVec4>::components(&[0], &[0.01]).expect("valid");
+    let start4 = Zonotope::from_box(DVec4::splat(-1.0), DVec4::splat(1.0)).expect("valid");
+    let mut set4 = SetEstimator::<DVec4, 48>::new(start4, s4.clone()).expect("valid");
+    let mut ekf4 =
+        Ekf::new(DVec4::ZERO, DMat4::IDENTITY, DMat4::IDENTITY * 1e-6, s4).expect("valid");
+    let (mut x4, mut x4e) = (DVec4::ZERO, DVec4::ZERO);
+    g.bench_function("set/quad-integrator/P=48", |b| {
+        b.iter(|| {
+            k += 1;
+            let u = if k % 2 == 0 { 1.0 } else { -1.0 };
+            set4.correct(black_box(&[x4.x])).expect("consistent");
+            set4.predict(&m4, u, DVec4::ZERO).expect("finite");
+            x4 = m4.step(x4, u);
+        })
+    });
+    g.bench_function("ekf/quad-integrator", |b| {
+        b.iter(|| {
+            k += 1;
+            let u = if k % 2 == 0 { 1.0 } else { -1.0 };
+            ekf4.correct(black_box(&[x4e.x])).expect("finite");
+            ekf4.predict(&m4, u).expect("finite");
+            x4e = m4.step(x4e, u);
+        })
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    bench_estimate,
     bench_discretize,
     bench_frt,
     bench_frt_reduced,

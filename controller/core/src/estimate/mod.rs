@@ -1,6 +1,7 @@
 //! State estimation from measurements y = C x + v, for a controller that does not see the
 //! state: a guaranteed set ([`SetEstimator`], bounded noise) and a point estimate with a
-//! covariance ([`Ekf`], Gaussian noise), both in fixed capacity with no allocation.
+//! covariance ([`Ekf`], Gaussian noise), both in fixed capacity with no allocation; and
+//! whether a sensor can determine the state at all ([`observability_rank`]).
 //!
 //! # The set-membership estimator
 //! [`SetEstimator`] keeps a zonotope X_k (eq. 11) that contains every state consistent with the
@@ -44,11 +45,13 @@ use core::fmt;
 use heapless::Vec as HVec;
 
 mod ekf;
+mod observe;
 mod set;
 #[cfg(test)]
 mod tests;
 
 pub use ekf::Ekf;
+pub use observe::observability_rank;
 pub use set::SetEstimator;
 
 /// What is measured: outputs y_i = c_iᵀ x + v_i, each with its noise level (the bound σ_i of

@@ -262,3 +262,43 @@ fn bad_sensors_and_capacities_name_what_is_wrong() {
         }
     );
 }
+
+#[test]
+fn observability_is_the_rank_of_the_outputs_and_their_derivatives() {
+    use crate::{DubinsCar, Pendulum, PendulumGravity};
+    use glam::DVec3;
+    let di = DoubleIntegrator::new(1.0).unwrap();
+    let a2 = di.linearize(DVec2::ZERO, 0.0).unwrap().a;
+    let rank2 = |axes: &[usize]| {
+        observability_rank(
+            &a2,
+            &Sensor::<DVec2>::components(axes, &[0.01; 2][..axes.len()]).unwrap(),
+        )
+    };
+    assert_eq!((rank2(&[0]), rank2(&[1]), rank2(&[0, 1])), (2, 1, 2));
+    // The pendulum's angle alone determines its state; its angular velocity alone does too
+    // wherever gravity's torque changes with the angle (cos theta != 0), not at theta = pi/2.
+    let p = Pendulum::paper(PendulumGravity::CentreOfMass);
+    let at = |theta: f64| p.linearize(DVec2::new(theta, 0.0), 0.0).unwrap().a;
+    let angle = Sensor::<DVec2>::components(&[0], &[0.01]).unwrap();
+    let omega = Sensor::<DVec2>::components(&[1], &[0.01]).unwrap();
+    assert_eq!(observability_rank(&at(0.3), &angle), 2);
+    assert_eq!(observability_rank(&at(0.3), &omega), 2);
+    assert_eq!(
+        observability_rank(&at(core::f64::consts::FRAC_PI_2), &omega),
+        1
+    );
+    // The Dubins car: x and y determine the heading (its speed is not zero); the heading alone
+    // does not determine the position.
+    let car = DubinsCar::default();
+    let a3 = car.linearize(DVec3::new(0.0, 0.0, 0.4), 0.0).unwrap().a;
+    let xy = Sensor::<DVec3>::components(&[0, 1], &[0.01, 0.01]).unwrap();
+    let heading = Sensor::<DVec3>::components(&[2], &[0.01]).unwrap();
+    assert_eq!(observability_rank(&a3, &xy), 3);
+    assert_eq!(observability_rank(&a3, &heading), 1);
+    // The chain of four from its position: all four.
+    let quad = ChainOfIntegrators4::default();
+    let a4 = quad.linearize(DVec4::ZERO, 0.0).unwrap().a;
+    let pos = Sensor::<DVec4>::components(&[0], &[0.01]).unwrap();
+    assert_eq!(observability_rank(&a4, &pos), 4);
+}
