@@ -246,6 +246,21 @@ pub trait Dynamics {
         x
     }
 
+    /// A componentwise bound of what the local affine model at `c` misses of f over the box
+    /// |y - c| <= `r` at input `u`: |f(y, u) - f(c, u) - A (y - c)| <= the result, A = df/dx
+    /// at (c, u) (f is affine in u for every system here, so the input leaves no remainder).
+    /// From the bound on f's second derivatives (Taylor's remainder: |h(c + d) - h(c) -
+    /// h'(c) d| <= sup |h''| d² / 2); `None` where the model has none. The set-membership
+    /// estimator's model error ([`crate::estimate::model_error`]) is built on it.
+    fn linearisation_remainder(
+        &self,
+        _c: Self::State,
+        _r: Self::State,
+        _u: f64,
+    ) -> Option<Self::State> {
+        None
+    }
+
     /// A physical reason why the target may be out of reach from `x`, if the model knows one
     /// (e.g. gravity torque above the torque limit); used in the `gave_up` message.
     fn why_unreachable(&self, _x: Self::State) -> Option<WhyUnreachable> {
@@ -405,6 +420,11 @@ impl Dynamics for DoubleIntegrator {
         DVec2::new(x.y, u)
     }
 
+    /// Linear: nothing.
+    fn linearisation_remainder(&self, _c: DVec2, _r: DVec2, _u: f64) -> Option<DVec2> {
+        Some(DVec2::ZERO)
+    }
+
     #[inline]
     fn jacobians(&self, _x: DVec2, _u: f64) -> (DMat2, DVec2) {
         (
@@ -455,6 +475,11 @@ impl Dynamics for ChainOfIntegrators4 {
     #[inline]
     fn f(&self, x: DVec4, u: f64) -> DVec4 {
         DVec4::new(x.y, x.z, x.w, u)
+    }
+
+    /// Linear: nothing.
+    fn linearisation_remainder(&self, _c: DVec4, _r: DVec4, _u: f64) -> Option<DVec4> {
+        Some(DVec4::ZERO)
     }
 
     #[inline]
@@ -617,6 +642,13 @@ impl Dynamics for Pendulum {
         DVec2::new(x.y, acc)
     }
 
+    /// Only sin(theta) is nonlinear, |sin''| <= 1: the angular acceleration's remainder is at
+    /// most (G / I) r_theta² / 2.
+    fn linearisation_remainder(&self, _c: DVec2, r: DVec2, _u: f64) -> Option<DVec2> {
+        let k = self.gravity_torque() / self.inertia();
+        Some(DVec2::new(0.0, 0.5 * k * r.x * r.x))
+    }
+
     #[inline]
     fn jacobians(&self, x: DVec2, _u: f64) -> (DMat2, DVec2) {
         let inv_i = 1.0 / self.inertia();
@@ -741,6 +773,13 @@ impl Dynamics for DubinsCar {
     fn f(&self, x: DVec3, u: f64) -> DVec3 {
         let (s, c) = x.z.sin_cos();
         DVec3::new(self.speed * c, self.speed * s, u)
+    }
+
+    /// V cos(heading) and V sin(heading), second derivatives at most V: remainders of at most
+    /// V r_heading² / 2 in x' and y'.
+    fn linearisation_remainder(&self, _c: DVec3, r: DVec3, _u: f64) -> Option<DVec3> {
+        let e = 0.5 * self.speed * r.z * r.z;
+        Some(DVec3::new(e, e, 0.0))
     }
 
     #[inline]

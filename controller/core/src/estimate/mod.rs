@@ -45,12 +45,14 @@ use core::fmt;
 use heapless::Vec as HVec;
 
 mod ekf;
+mod model_error;
 mod observe;
 mod set;
 #[cfg(test)]
 mod tests;
 
 pub use ekf::Ekf;
+pub use model_error::model_error;
 pub use observe::observability_rank;
 pub use set::SetEstimator;
 
@@ -184,6 +186,12 @@ pub enum EstimateError {
         /// The output.
         output: usize,
     },
+    /// No bound of the model error for this system, or none for this step (far too long for
+    /// the set).
+    NoModelError {
+        /// The system's name.
+        system: &'static str,
+    },
     /// A zonotope operation failed.
     Zonotope(ZonotopeError),
 }
@@ -222,6 +230,11 @@ impl fmt::Display for EstimateError {
                 f,
                 "the EKF's innovation variance for output {output} is not positive: give \
                  noise levels > 0 or a positive definite Q"
+            ),
+            Self::NoModelError { system } => write!(
+                f,
+                "no bound of the model error of {system} over this step: give the model error \
+                 box yourself, or a shorter dt"
             ),
             Self::Zonotope(e) => write!(f, "{e}"),
         }

@@ -147,11 +147,15 @@ where
         width += (0..n).map(|i| hi[i] - lo[i]).sum::<f64>() / n as f64;
         let u = if rng.random::<f64>() < 0.5 { -1.0 } else { 1.0 };
         let model = discretize(&plant.linearize(est.set().center(), u).unwrap(), dt).unwrap();
-        // The integrators' RK4 step is their exact flow: the model error is rounding alone.
-        let scale = 1.0 + x.norm_linf();
-        est.predict(&model, u, D::State::from_fn(|_| 1e-12 * scale))
-            .unwrap();
+        // The model error over the set (for the integrators, whose RK4 step is their exact
+        // flow, the RK4 allowance alone).
+        let w = model_error(plant, est.set(), u, dt).unwrap();
+        est.predict(&model, u, w).unwrap();
         x = rk4_step(plant, x, u, dt);
+        if plant.angle_axes().iter().any(|&i| x[i].abs() > 2.5) {
+            // The pendulum falls; past here its angle would wrap, which the set does not.
+            return (k + 1, width / (k + 1) as f64);
+        }
     }
     (steps, width / steps as f64)
 }
@@ -301,4 +305,51 @@ fn observability_is_the_rank_of_the_outputs_and_their_derivatives() {
     let a4 = quad.linearize(DVec4::ZERO, 0.0).unwrap().a;
     let pos = Sensor::<DVec4>::components(&[0], &[0.01]).unwrap();
     assert_eq!(observability_rank(&a4, &pos), 4);
+}
+
+#[test]
+fn the_set_holds_the_true_state_of_the_pendulum_and_the_car_with_the_computed_model_error() {
+    use crate::{DubinsCar, Pendulum, PendulumGravity};
+    let pendulum = Pendulum::paper(PendulumGravity::CentreOfMass);
+    let car = DubinsCar::default();
+    let (mut steps, mut widths) = ([0; 2], [0.0; 2]);
+    for seed in 0..100 {
+        // The angle alone (until the upright pendulum has fallen past 2.5 rad); the car's x
+        // and y. Every step of every run asserts that the set holds the true state.
+        let (k, w) = contained_run::<_, 32>(&pendulum, seed, &[0], 0.01, 0.01, 150);
+        (steps[0], widths[0]) = (steps[0] + k, widths[0] + w);
+        let (k, w) = contained_run::<_, 40>(&car, seed, &[0, 1], 0.01, 0.01, 300);
+        (steps[1], widths[1]) = (steps[1] + k, widths[1] + w);
+    }
+    let mean = widths.map(|w| w / 100.0);
+    std::println!("steps held: {steps:?}; mean set widths: {mean:?}");
+    assert!(steps[0] > 5000 && steps[1] == 30_000, "{steps:?}");
+    // The pendulum's velocity is learnt from its angle. The car's heading is not learnt from
+    // its position: from a heading known to ±1 rad the linearisation's error (V r² / 2 per
+    // unit time in x and y) swamps the 1 cm a step the heading shows in, and the heading's
+    // interval grows (an open point of the estimator, not of containment).
+    assert!(mean[0] < 0.3, "{mean:?}");
+}
+
+#[test]
+fn the_model_error_of_a_linear_system_is_rounding_and_of_the_pendulum_its_curvature() {
+    use crate::{Pendulum, PendulumGravity};
+    let di = DoubleIntegrator::new(1.0).unwrap();
+    let set = Zonotope::<DVec2, 8>::from_box(DVec2::splat(-0.1), DVec2::splat(0.1)).unwrap();
+    let w = model_error(&di, &set, 1.0, 0.01).unwrap();
+    assert!(w.max_element() < 1e-11, "{w:?}");
+    // The pendulum's angle known to ±0.1 rad: the angular velocity's error is about
+    // dt (G / I) r² / 2 = 0.01 * 14.7 * 0.01 / 2 = 7.4e-4, the angle's dt / 2 of it.
+    let p = Pendulum::paper(PendulumGravity::CentreOfMass);
+    let w = model_error(&p, &set, 0.0, 0.01).unwrap();
+    assert!(w.y > 7.0e-4 && w.y < 9.0e-4, "{w:?}");
+    assert!(w.x > 3.0e-6 && w.x < 6.0e-6, "{w:?}");
+    // The true successor of every sampled point of the set is within w of the affine model's.
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let model = discretize(&p.linearize(DVec2::ZERO, 0.0).unwrap(), 0.01).unwrap();
+    for _ in 0..2000 {
+        let x = DVec2::new(0.1 * unit(&mut rng), 0.1 * unit(&mut rng));
+        let miss = (rk4_step(&p, x, 0.0, 0.01) - model.step(x, 0.0)).abs();
+        assert!(miss.x <= w.x && miss.y <= w.y, "{miss:?} > {w:?}");
+    }
 }

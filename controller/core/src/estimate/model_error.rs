@@ -1,0 +1,85 @@
+//! [`model_error`]: the box W that bounds what the affine prediction of eq. (16) misses of the
+//! plant's step from a set (controller/core/DERIVATIONS.md, section 8, "The model error").
+
+use super::EstimateError;
+use crate::discretize::exp_and_phi;
+use crate::zonotope::Zonotope;
+use crate::{Dynamics, Matrix, Vector};
+
+/// Doublings of the a-priori enclosure tried before giving up ([`model_error`]).
+const ENCLOSURE_TRIES: usize = 8;
+
+/// Half-widths w with |x_{k+1} - (A_d x_k + B_d u + E_d)| <= w for every x_k in `set`, where
+/// the affine model is `d` linearised at the set's centre under `u` and discretised at `dt`,
+/// and x_{k+1} is the exact flow of `d` over dt under the constant `u`; plus an allowance for
+/// the plant's RK4 step against that flow.
+///
+/// How (DERIVATIONS.md, section 8): the states of the step stay in a box B around the centre
+/// (an a-priori enclosure: B = R + dt F(B) holds with F a bound of |f| over B); over B the
+/// linearisation misses at most r = `d.linearisation_remainder(c, B, u)`; that error, passed
+/// through the linear flow, is at most Φ(|A|) r with Φ(|A|) = ∫₀^dt e^{|A| s} ds (|e^{A s}| <=
+/// e^{|A| s} elementwise). RK4's own error adds (L dt)⁵ / 60 e^{L dt} of the state's scale,
+/// L = ‖A‖∞ + the remainder's slopes: an allowance from the local error of RK4 on a linear
+/// system (its stability function misses e^z by z⁵/120 + ...), doubled; it is not a proof for
+/// a nonlinear f.
+///
+/// # Errors
+/// [`EstimateError::NoModelError`] if `d` has no remainder bound, or no enclosure is found
+/// (a step far too long for the set).
+pub fn model_error<D: Dynamics, const P: usize>(
+    d: &D,
+    set: &Zonotope<D::State, P>,
+    u: f64,
+    dt: f64,
+) -> Result<D::State, EstimateError> {
+    let c = set.center();
+    let (lo, hi) = set.interval_hull();
+    let radius = (hi - lo) * 0.5;
+    let (a, _) = d.jacobians(c, u);
+    let abs_a = <D::State as Vector>::Matrix::from_fn(|i, j| a.get(i, j).abs());
+    let fc = d.f(c, u).abs();
+    // |f| over the box of half-widths b: |f(c)| + |A| b + the remainder over b.
+    let f_bound = |b: D::State| -> Option<D::State> {
+        Some(fc + abs_a * b + d.linearisation_remainder(c, b, u)?)
+    };
+    let none = EstimateError::NoModelError { system: d.name() };
+    let mut enclosure = radius + f_bound(radius).ok_or(none)? * (2.0 * dt);
+    let mut found = false;
+    for _ in 0..ENCLOSURE_TRIES {
+        let need = radius + f_bound(enclosure).ok_or(none)? * dt;
+        if (0..D::State::DIM).all(|i| need[i] <= enclosure[i]) {
+            found = true;
+            break;
+        }
+        enclosure = need * 2.0;
+    }
+    if !found {
+        return Err(none);
+    }
+    let r = d.linearisation_remainder(c, enclosure, u).ok_or(none)?;
+    let (_, phi_abs) = exp_and_phi::<D::State>(abs_a, dt).map_err(|_| none)?;
+    let linearisation = phi_abs * r;
+    // The remainder's slope along each axis over the enclosure, by a difference: for a
+    // remainder quadratic in b, (r(b + b_j e_j) - r(b)) / b_j = 3 Q b_j >= its slope 2 Q b_j.
+    let mut slope = 0.0;
+    for j in 0..D::State::DIM {
+        if enclosure[j] > 0.0 {
+            let wider = enclosure + D::State::unit(j) * enclosure[j];
+            let r2 = d.linearisation_remainder(c, wider, u).ok_or(none)?;
+            slope += (r2 - r).norm_linf() / enclosure[j];
+        }
+    }
+    let l = (0..D::State::DIM)
+        .map(|i| (0..D::State::DIM).map(|j| a.get(i, j).abs()).sum::<f64>())
+        .fold(0.0f64, f64::max)
+        + slope;
+    let ld = l * dt;
+    let scale =
+        c.norm_linf() + enclosure.norm_linf() + dt * f_bound(enclosure).ok_or(none)?.norm_linf();
+    let rk4 = ld.powi(5) / 60.0 * ld.exp() * scale;
+    let w = linearisation + D::State::from_fn(|_| rk4);
+    if !w.is_finite() {
+        return Err(none);
+    }
+    Ok(w)
+}
