@@ -291,6 +291,8 @@ struct Rig {
     report_path: PathBuf,
     plant_report_path: PathBuf,
     common: Vec<String>,
+    /// Files of the run's domain there before it started.
+    stale: Vec<PathBuf>,
 }
 
 /// What the children left: the controller's report, the plant's (if any) and the iceoryx2
@@ -397,27 +399,10 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
             .into());
         }
     }
-    // With the lock held and no node of the run alive, whatever the run's domain still holds
-    // is stale (a child killed as it started): removed, so that `shm_files_left` counts only
-    // what this run leaves.
-    if endpoint::alive_nodes(&icfg) == 0 {
-        for stale in endpoint::leftover_files(&icfg) {
-            let removed = if stale.is_dir() {
-                std::fs::remove_dir_all(&stale)
-            } else {
-                std::fs::remove_file(&stale)
-            };
-            if let Err(e) = removed
-                && e.kind() != std::io::ErrorKind::NotFound
-            {
-                return Err(format!(
-                    "cannot remove {}, left by an earlier run of '{run_id}': {e}",
-                    stale.display()
-                )
-                .into());
-            }
-        }
-    }
+    // Files of the run's domain already there (a child of an earlier run of this id, killed
+    // as it started, leaves some iceoryx2 does not know): not this run's to count; removed at
+    // its end if no node of the domain is left then.
+    let stale = endpoint::leftover_files(&icfg);
     let dir = args.out.prepare(&args.scenario.scenario, "run")?;
     let mode = match args.mode {
         Mode::Lockstep => "lockstep",
@@ -460,6 +445,7 @@ fn prepare(args: &RunArgs, set: &[String]) -> Result<Rig, Box<dyn Error>> {
         report_path,
         plant_report_path,
         common,
+        stale,
     })
 }
 
@@ -657,7 +643,15 @@ fn collect(
     // Both children are gone: remove whatever the run left (a killed child leaves its shared
     // memory), then look.
     endpoint::release_domain(&rig.icfg);
-    let left = endpoint::leftover_files(&rig.icfg);
+    if !rig.stale.is_empty() && endpoint::any_node(&rig.icfg) == Ok(false) {
+        for f in &rig.stale {
+            let _ = std::fs::remove_file(f);
+        }
+    }
+    let left: Vec<PathBuf> = endpoint::leftover_files(&rig.icfg)
+        .into_iter()
+        .filter(|f| !rig.stale.contains(f))
+        .collect();
     let report: Option<ControllerReport> = read(&rig.report_path)?;
     let plant_report: Option<PlantReport> = read(&rig.plant_report_path)?;
     // What the children said on stderr (warnings, safe-command notices), passed on.

@@ -212,6 +212,9 @@ pub struct IpcPlant<'a, V> {
     /// `schedule_start` (the plant restarts its schedule after it was itself stopped); a
     /// second one in a row moves the schedule.
     later_start: Option<Instant>,
+    /// Realtime: receives in a row whose state was already waiting when the sleep before it
+    /// ended.
+    late_wakes: u32,
     _state: core::marker::PhantomData<V>,
 }
 
@@ -292,6 +295,7 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
             period: Duration::try_from_secs_f64(cfg.dt).unwrap_or(Duration::ZERO),
             schedule_start: None,
             later_start: None,
+            late_wakes: 0,
             _state: core::marker::PhantomData,
         })
     }
@@ -343,7 +347,10 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
     ///
     /// A plant that was itself stopped restarts its schedule from the state it publishes on
     /// waking (plant-sim, "Realtime"): two receipts in a row that put the start more than half
-    /// a period later move the estimate there (one alone is this process's own delay).
+    /// a period later, and agree to within [`SCHEDULE_GUARD`], move the estimate there (one
+    /// alone, or two that disagree, are this process's own delays). A state already waiting
+    /// when the sleep before it ends, three receives in a row, means the estimate is late: it
+    /// is dropped and learnt again ([`IpcPlant::receive`]).
     fn observe_schedule(&mut self, seq: u64) {
         if self.mode != Mode::Realtime {
             return;
@@ -354,10 +361,14 @@ impl<'a, V: Vector> IpcPlant<'a, V> {
         };
         match self.schedule_start {
             Some(s) if start > s + self.period / 2 => {
-                if let Some(p) = self.later_start.take() {
-                    self.schedule_start = Some(p.min(start));
-                } else {
-                    self.later_start = Some(start);
+                // A restart gives the same start in both receipts (to within µs); two delays of
+                // this process do not agree to within the guard.
+                let agree = self.later_start.take().filter(|p| {
+                    p.max(&start).saturating_duration_since(*p.min(&start)) <= SCHEDULE_GUARD
+                });
+                match agree {
+                    Some(p) => self.schedule_start = Some(p.min(start)),
+                    None => self.later_start = Some(start),
                 }
             }
             Some(s) => {
@@ -501,6 +512,8 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
         // plant (Ctrl-Z on the rig) it blames nobody for the time lost.
         let mut deadline = AwakeDeadline::new(t_wait, limit);
         let mut next_check = t_wait + Duration::from_millis(50);
+        // Whether this receive slept through to the schedule's guard before the first drain.
+        let mut slept = false;
         if let Some(due) = self.next_due() {
             // Realtime: the next state is not due before `due` on the plant's schedule; sleep
             // through to a guard before it instead of polling (a poller on a 2-core machine
@@ -513,6 +526,7 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                 return Ok(Incoming::Interrupted);
             }
             deadline.after_wait(Instant::now(), early);
+            slept = !early.is_zero();
         }
         // Whether a drain of the queue has come up empty in this receive: a state found after
         // that arrived within one poll interval (its receipt times the plant's schedule), one
@@ -540,7 +554,18 @@ impl<V: Vector> PlantPort<V> for IpcPlant<'_, V> {
                     ipc::Verdict::Repeat => {}
                     ipc::Verdict::Accepted { lost } => {
                         if polled_empty {
+                            self.late_wakes = 0;
                             self.observe_schedule(st.header.seq);
+                        } else if slept {
+                            // Already there when the sleep ended: this process woke late, or
+                            // the schedule's estimate is (the plant restarted its schedule).
+                            // Three in a row: learn the schedule again.
+                            self.late_wakes += 1;
+                            if self.late_wakes >= 3 {
+                                self.late_wakes = 0;
+                                self.schedule_start = None;
+                                self.later_start = None;
+                            }
                         }
                         // Realtime accepts a gap (lockstep refuses one): the states between
                         // were never received.

@@ -380,8 +380,10 @@ fn step_loop<D: Dynamics>(
         } else {
             0
         } | if end { PlantState::FLAG_END } else { 0 };
-        rig.publish(state_message(rig, k, x, flags))?;
+        // The schedule's view of the publish: before the recording's write, so a slow disk is
+        // not taken for a stop of this process.
         let t_pub = Instant::now();
+        rig.publish(state_message(rig, k, x, flags))?;
         if end {
             log.row(k, cfg.dt, x, 0.0, false, Got::Nothing);
             return Ok(PlantStatus::TimeLimit);

@@ -257,13 +257,41 @@ pub fn leftover_files(cfg: &Config) -> Vec<PathBuf> {
     out
 }
 
+/// Whether `name` is a file of the domain of `prefix` (`zr_<id>_`): iceoryx2 names every file
+/// of a domain by the prefix and then a hash of at least 20 hex digits (a service's, or a
+/// node's id), up to a `.` or `_`. A run id may hold `_`, so `zr_a_` also begins the files of
+/// run `a_b`; those continue with `b_`, not with such a hash, and are not run `a`'s.
+fn is_run_file(name: &str, prefix: &str) -> bool {
+    let Some(rest) = name.strip_prefix(prefix) else {
+        return false;
+    };
+    let hash = rest.bytes().take_while(|b| b.is_ascii_hexdigit()).count();
+    hash >= 20 && matches!(rest.as_bytes().get(hash), Some(b'.' | b'_'))
+}
+
+/// Whether any node of the run's domain is not dead (alive, being created, or one this
+/// process cannot read); an error if the node list cannot be read.
+///
+/// # Errors
+/// iceoryx2's error listing the nodes.
+pub fn any_node(cfg: &Config) -> Result<bool, iceoryx2::node::NodeListFailure> {
+    let mut any = false;
+    Node::<ipc::Service>::list(cfg, |state| {
+        if !matches!(state, NodeState::Dead(_)) {
+            any = true;
+        }
+        CallbackProgression::Continue
+    })?;
+    Ok(any)
+}
+
 fn collect(dir: &StdPath, prefix: &str, out: &mut Vec<PathBuf>, depth: usize) {
     let Ok(rd) = std::fs::read_dir(dir) else {
         return;
     };
     for e in rd.flatten() {
         let path = e.path();
-        if e.file_name().to_string_lossy().starts_with(prefix) {
+        if is_run_file(&e.file_name().to_string_lossy(), prefix) {
             out.push(path);
         } else if depth < 4 && path.is_dir() && dir != StdPath::new("/dev/shm") {
             collect(&path, prefix, out, depth + 1);
@@ -720,4 +748,26 @@ pub fn open(role: &str, run_id: &str) -> Result<(Config, Node<ipc::Service>), En
     }
     let node = node(&name, &cfg)?;
     Ok((cfg, node))
+}
+
+#[cfg(test)]
+mod run_file_tests {
+    use super::is_run_file;
+
+    #[test]
+    fn a_runs_files_are_its_own_and_not_those_of_a_longer_id() {
+        let hash = "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5";
+        for name in [
+            format!("zr_a_{hash}_node.0_10_0.global_mgmt"),
+            format!("zr_a_{hash}.service_tag"),
+            "zr_a_79228400110579816797822787034.node_monitor".to_string(),
+        ] {
+            assert!(is_run_file(&name, "zr_a_"), "{name}");
+            // Run `a_b`'s files start with `zr_a_` too.
+            let other = name.replacen("zr_a_", "zr_a_b_", 1);
+            assert!(!is_run_file(&other, "zr_a_"), "{other}");
+            assert!(is_run_file(&other, "zr_a_b_"), "{other}");
+        }
+        assert!(!is_run_file("zr_a_short.node", "zr_a_"));
+    }
 }

@@ -25,7 +25,8 @@
 //!   wide where P = 12 lets it grow to about 1 m/s (the boxes of repeated reductions).
 //!
 //! So the set contains the true state at every step whenever the initial set does, the noise
-//! stays within σ and the plant's step stays within the affine model ⊕ W. A measurement that
+//! stays within σ and the plant's step stays within the affine model ⊕ W (the set is not
+//! wrapped: an angle that wraps past ±π leaves it). A measurement that
 //! no state of X⁻ explains (the strip misses the set) means one of those bounds was broken: it
 //! is an error ([`EstimateError::Inconsistent`]), never silently ignored. The derivation of the
 //! strip update, and of W for the integrators (whose RK4 step is their exact flow), is in

@@ -18,20 +18,29 @@ const ENCLOSURE_TRIES: usize = 8;
 /// (an a-priori enclosure: B = R + dt F(B) holds with F a bound of |f| over B); over B the
 /// linearisation misses at most r = `d.linearisation_remainder(c, B, u)`; that error, passed
 /// through the linear flow, is at most Φ(|A|) r with Φ(|A|) = ∫₀^dt e^{|A| s} ds (|e^{A s}| <=
-/// e^{|A| s} elementwise). RK4's own error adds (L dt)⁵ / 60 e^{L dt} of the state's scale,
-/// L = ‖A‖∞ + the remainder's slopes: an allowance from the local error of RK4 on a linear
-/// system (its stability function misses e^z by z⁵/120 + ...), doubled; it is not a proof for
-/// a nonlinear f.
+/// e^{|A| s} elementwise). RK4's own error adds (L dt)⁵ / 60 e^{L dt} ‖F‖ / L, L = ‖A‖∞ + the
+/// remainder's slopes: twice the local error of RK4 on an affine system (h Σ_{k>=4} (hA)^k /
+/// (k+1)! f), an allowance, not a proof for a nonlinear f.
+///
+/// The set is not wrapped: an angle that wraps past ±π leaves it (keep the angles' sets
+/// away from ±π, or unwrap the measurements).
 ///
 /// # Errors
 /// [`EstimateError::NoModelError`] if `d` has no remainder bound, or no enclosure is found
-/// (a step far too long for the set).
+/// (a step far too long for the set); [`EstimateError::NonFinite`] for a `dt` that is not
+/// finite and > 0 or a non-finite `u`.
 pub fn model_error<D: Dynamics, const P: usize>(
     d: &D,
     set: &Zonotope<D::State, P>,
     u: f64,
     dt: f64,
 ) -> Result<D::State, EstimateError> {
+    let none = EstimateError::NoModelError { system: d.name() };
+    if !(dt.is_finite() && dt > 0.0 && u.is_finite()) {
+        return Err(EstimateError::NonFinite {
+            what: "the step dt (> 0) or the input",
+        });
+    }
     let c = set.center();
     let (lo, hi) = set.interval_hull();
     let radius = (hi - lo) * 0.5;
@@ -42,7 +51,6 @@ pub fn model_error<D: Dynamics, const P: usize>(
     let f_bound = |b: D::State| -> Option<D::State> {
         Some(fc + abs_a * b + d.linearisation_remainder(c, b, u)?)
     };
-    let none = EstimateError::NoModelError { system: d.name() };
     let mut enclosure = radius + f_bound(radius).ok_or(none)? * (2.0 * dt);
     let mut found = false;
     for _ in 0..ENCLOSURE_TRIES {
@@ -73,10 +81,14 @@ pub fn model_error<D: Dynamics, const P: usize>(
         .map(|i| (0..D::State::DIM).map(|j| a.get(i, j).abs()).sum::<f64>())
         .fold(0.0f64, f64::max)
         + slope;
+    // RK4 on x' = A x + b misses the flow by h sum_{k>=4} (hA)^k / (k+1)! f, at most
+    // (L h)^5 / 120 e^{L h} |f| / L; doubled.
     let ld = l * dt;
-    let scale =
-        c.norm_linf() + enclosure.norm_linf() + dt * f_bound(enclosure).ok_or(none)?.norm_linf();
-    let rk4 = ld.powi(5) / 60.0 * ld.exp() * scale;
+    let rk4 = if l > 0.0 {
+        ld.powi(5) / 60.0 * ld.exp() * f_bound(enclosure).ok_or(none)?.norm_linf() / l
+    } else {
+        0.0
+    };
     let w = linearisation + D::State::from_fn(|_| rk4);
     if !w.is_finite() {
         return Err(none);

@@ -118,7 +118,8 @@ impl<V: Vector, const P: usize> SetEstimator<V, P> {
     ///
     /// # Errors
     /// [`EstimateError::Outputs`] or [`EstimateError::NonFinite`] for a bad `y`;
-    /// [`EstimateError::Inconsistent`] if a strip misses the set (the set is then unchanged).
+    /// [`EstimateError::Inconsistent`] if a strip misses the set (the set is then as before
+    /// the strips, reduced if it had to make room for them).
     pub fn correct(&mut self, y: &[f64]) -> Result<(), EstimateError> {
         let m = self.sensor.outputs();
         if y.len() != m {
