@@ -3,6 +3,8 @@
 
 use super::EstimateError;
 use crate::discretize::exp_and_phi;
+#[cfg(not(feature = "std"))]
+use crate::math::F64Ext as _;
 use crate::zonotope::Zonotope;
 use crate::{Dynamics, Matrix, Vector};
 
